@@ -1,0 +1,99 @@
+//! `cpu-seq`: the paper's sequential version (its Code 1 and Code 2).
+
+use std::time::Instant;
+
+use crate::Error;
+use crate::sim::physics::{integrate_sphere, spheres_overlap};
+use crate::sim::{Engine, ParticleState, SimParams, StepStats, TimerKind};
+
+/// One thread; an O(N) loop for motion and the ground plane, then the O(N²)
+/// double loop over pairs for sphere–sphere detection.
+pub struct CpuSeqEngine {
+    params: SimParams,
+    state: ParticleState,
+}
+
+impl CpuSeqEngine {
+    /// Takes ownership of a validated start state.
+    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+        params.validate()?;
+        state.validate()?;
+        Ok(CpuSeqEngine { params, state })
+    }
+
+    /// The state, without copying.
+    pub fn state(&self) -> &ParticleState {
+        &self.state
+    }
+
+    /// One step; returns its statistics.
+    pub fn step(&mut self) -> StepStats {
+        let t0 = Instant::now();
+        for (p, v) in self.state.positions.iter_mut().zip(&mut self.state.velocities) {
+            integrate_sphere(p, v, &self.params);
+        }
+        let t1 = Instant::now();
+        let colliding = detect(&mut self.state);
+        let t2 = Instant::now();
+        StepStats {
+            colliding,
+            integrate: t1 - t0,
+            detect: t2 - t1,
+        }
+    }
+}
+
+/// Marks `colours[i].w` for every sphere that overlaps another and returns
+/// how many do. Each unordered pair is tested once and marks both spheres.
+pub fn detect(state: &mut ParticleState) -> u32 {
+    let n = state.len();
+    let mut hit = vec![false; n];
+    for i in 0..n {
+        for j in i + 1..n {
+            if spheres_overlap(state.positions[i], state.positions[j]) {
+                hit[i] = true;
+                hit[j] = true;
+            }
+        }
+    }
+    for (c, &h) in state.colours.iter_mut().zip(&hit) {
+        c.w = if h { 1.0 } else { 0.0 };
+    }
+    hit.iter().filter(|&&h| h).count() as u32
+}
+
+impl Engine for CpuSeqEngine {
+    fn name(&self) -> &'static str {
+        "cpu-seq"
+    }
+
+    fn device(&self) -> String {
+        "CPU, 1 thread".to_string()
+    }
+
+    fn timer(&self) -> TimerKind {
+        TimerKind::CpuClock
+    }
+
+    fn len(&self) -> usize {
+        self.state.len()
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let mut stats = Vec::with_capacity(steps as usize);
+        for _ in 0..steps {
+            stats.push(self.step());
+        }
+        if let Some(i) = self.state.first_non_finite() {
+            return Err(Error::NonFinite(format!(
+                "sphere {i} became non-finite (position {}, velocity {})",
+                self.state.positions[i], self.state.velocities[i]
+            )));
+        }
+        Ok(stats)
+    }
+
+    fn read_state(&mut self) -> Result<ParticleState, Error> {
+        Ok(self.state.clone())
+    }
+}

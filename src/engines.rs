@@ -1,0 +1,74 @@
+//! The engine registry: every engine by name, and how to build one. The
+//! CLI, the tests and the benchmarks all go through here, so a new engine
+//! is added in one place.
+
+use std::sync::Arc;
+
+use crate::Error;
+use crate::cpu::CpuSeqEngine;
+use crate::gpu::{GpuBruteEngine, GpuContext};
+use crate::sim::{Engine, ParticleState, SimParams};
+
+/// The engines jostle has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
+pub enum EngineKind {
+    /// The paper's sequential version: one CPU thread, O(N²) double loop.
+    /// The reference every other engine is checked against.
+    CpuSeq,
+    /// The paper's parallel version: compute shaders, brute-force detection
+    /// tiled through workgroup shared memory.
+    GpuBrute,
+}
+
+impl EngineKind {
+    /// Every engine, the reference first.
+    pub const ALL: [EngineKind; 2] = [EngineKind::CpuSeq, EngineKind::GpuBrute];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::CpuSeq => "cpu-seq",
+            EngineKind::GpuBrute => "gpu-brute",
+        }
+    }
+
+    /// Whether the engine needs a GPU adapter.
+    pub fn needs_gpu(self) -> bool {
+        matches!(self, EngineKind::GpuBrute)
+    }
+
+    /// Checks, before any state is built, that the engine can take N
+    /// spheres with these parameters on this device.
+    pub fn check(self, gpu: Option<&GpuContext>, params: &SimParams, count: u32) -> Result<(), Error> {
+        params.validate()?;
+        match (self.needs_gpu(), gpu) {
+            (false, _) => Ok(()),
+            (true, Some(ctx)) => crate::gpu::check_limits(ctx, count, params.workgroup_size),
+            (true, None) => Err(no_gpu(self)),
+        }
+    }
+
+    /// Builds the engine on `state`. GPU engines need `gpu`.
+    pub fn build(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        state: &ParticleState,
+    ) -> Result<Box<dyn Engine>, Error> {
+        Ok(match self {
+            EngineKind::CpuSeq => Box::new(CpuSeqEngine::new(params, state.clone())?),
+            EngineKind::GpuBrute => {
+                let ctx = gpu.ok_or_else(|| no_gpu(self))?;
+                Box::new(GpuBruteEngine::new(ctx.clone(), params, state)?)
+            }
+        })
+    }
+}
+
+fn no_gpu(kind: EngineKind) -> Error {
+    Error::NoGpu(format!(
+        "engine {} needs a GPU adapter and none was found: {}",
+        kind.name(),
+        crate::gpu::NO_ADAPTER_HELP
+    ))
+}

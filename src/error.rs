@@ -1,0 +1,52 @@
+//! The library's error type. Every message says what was wrong and what to
+//! do about it; the binary prints it as one line.
+
+use std::path::PathBuf;
+
+/// Errors from the library. The variants are grouped by who can fix them:
+/// bad input (the user), no usable GPU (the machine), and failures at run
+/// time.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A parameter or scene value is out of range.
+    #[error("{0}")]
+    InvalidInput(String),
+
+    /// No GPU adapter (or no device) could be had.
+    #[error("{0}")]
+    NoGpu(String),
+
+    /// The GPU reported an error at run time (out of memory, device lost,
+    /// a validation error that input checks should have prevented).
+    #[error("GPU error: {0}")]
+    Gpu(String),
+
+    /// The simulation produced a non-finite value.
+    #[error("{0}")]
+    NonFinite(String),
+
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidInput`].
+    pub fn invalid(msg: impl Into<String>) -> Self {
+        Error::InvalidInput(msg.into())
+    }
+
+    /// Exit code for the binary: 2 for bad input (as clap uses for bad
+    /// arguments), 3 when no usable GPU was found, 1 for anything else.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::InvalidInput(_) => 2,
+            Error::NoGpu(_) => 3,
+            _ => 1,
+        }
+    }
+}

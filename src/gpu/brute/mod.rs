@@ -1,0 +1,215 @@
+//! `gpu-brute`: the paper's parallel version. Integration and the ground
+//! plane in one pass, then sphere–sphere detection of every pair, tiled
+//! through workgroup memory (`detect.wgsl`).
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::integrate::IntegrateStage;
+use super::pipeline::{bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry};
+use super::timestamps::PassTimer;
+use super::{Dispatch, GpuContext, StateBuffers, check_limits, describe_adapter};
+use crate::Error;
+use crate::sim::{Engine, ParticleState, SimParams, StepStats, TimerKind};
+
+pub const DETECT_SHADER: &str = concat!(include_str!("../common.wgsl"), "\n", include_str!("detect.wgsl"));
+
+/// Steps recorded into one submission before the per-step colliding counts
+/// and timestamps are read back.
+const BATCH: u32 = 64;
+
+/// The brute-force GPU engine. The state lives in GPU buffers between
+/// steps; only the per-step colliding counts (4 bytes a step) and
+/// timestamps come back, once per batch of up to 64 steps.
+pub struct GpuBruteEngine {
+    ctx: Arc<GpuContext>,
+    state: StateBuffers,
+    grid: (u32, u32),
+    integrate: IntegrateStage,
+    detect: wgpu::ComputePipeline,
+    detect_bind_group: wgpu::BindGroup,
+    /// One counter slot per step of a batch, `count_stride` bytes apart
+    /// (the device's storage offset alignment).
+    counts: wgpu::Buffer,
+    count_stride: u32,
+    timer: Option<PassTimer>,
+}
+
+impl GpuBruteEngine {
+    /// Checks the device's limits, uploads `state` and builds the
+    /// pipelines.
+    pub fn new(ctx: Arc<GpuContext>, params: SimParams, state: &ParticleState) -> Result<Self, Error> {
+        params.validate()?;
+        state.validate()?;
+        let n = u32::try_from(state.len())
+            .map_err(|_| Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
+        let wg = params.workgroup_size;
+        check_limits(&ctx, n, wg)?;
+        let dispatch = Dispatch::new(n, wg, ctx.limits().max_compute_workgroups_per_dimension)?;
+        let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
+        let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
+
+        let count_stride = ctx.limits().min_storage_buffer_offset_alignment.max(4);
+        let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("colliding counts"),
+            size: u64::from(count_stride) * u64::from(BATCH),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("brute detect"),
+            entries: &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, false),
+                dynamic_storage_entry(3, 4),
+            ],
+        });
+        let detect = compute_pipeline(&ctx, "brute detect", DETECT_SHADER, "detect", &layout, wg)?;
+        let detect_bind_group = bind_buffers(
+            &ctx,
+            "brute detect",
+            &layout,
+            &[
+                buffers.dispatch.as_entire_binding(),
+                buffers.positions.as_entire_binding(),
+                buffers.colours.as_entire_binding(),
+                wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &counts,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(4),
+                }),
+            ],
+        );
+        let timer = PassTimer::new(&ctx, 2 * BATCH);
+        ctx.check()?;
+        Ok(GpuBruteEngine {
+            grid: dispatch.grid(),
+            ctx,
+            state: buffers,
+            integrate,
+            detect,
+            detect_bind_group,
+            counts,
+            count_stride,
+            timer,
+        })
+    }
+
+    /// The GPU buffers, for a renderer that draws straight from them.
+    pub fn buffers(&self) -> &StateBuffers {
+        &self.state
+    }
+
+    fn record_integrate(&self, encoder: &mut wgpu::CommandEncoder, timed_pass: Option<u32>) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("integrate"),
+            timestamp_writes: self.timer.as_ref().zip(timed_pass).map(|(t, i)| t.writes(i)),
+        });
+        self.integrate.record(&mut pass, self.grid);
+    }
+
+    fn record_detect(&self, encoder: &mut wgpu::CommandEncoder, slot: u32, timed_pass: Option<u32>) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("brute detect"),
+            timestamp_writes: self.timer.as_ref().zip(timed_pass).map(|(t, i)| t.writes(i)),
+        });
+        pass.set_pipeline(&self.detect);
+        pass.set_bind_group(0, &self.detect_bind_group, &[slot * self.count_stride]);
+        pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
+    }
+
+    fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> Result<Duration, Error> {
+        let t0 = Instant::now();
+        self.ctx.queue.submit([encoder.finish()]);
+        self.ctx.wait()?;
+        Ok(t0.elapsed())
+    }
+
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.ctx.device.create_command_encoder(&Default::default())
+    }
+
+    /// Runs `steps` ≤ [`BATCH`] steps.
+    fn run_batch(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let mut encoder = self.encoder();
+        encoder.clear_buffer(&self.counts, 0, None);
+        let mut wall = Vec::new();
+        if let Some(timer) = &self.timer {
+            // Everything in one submission; the timestamps time each pass.
+            for s in 0..steps {
+                self.record_integrate(&mut encoder, Some(2 * s));
+                self.record_detect(&mut encoder, s, Some(2 * s + 1));
+            }
+            timer.resolve(&mut encoder, 2 * steps);
+            self.submit_and_wait(encoder)?;
+        } else {
+            // No timestamps: submit each pass on its own and time the wait.
+            self.submit_and_wait(encoder)?;
+            for s in 0..steps {
+                let mut e = self.encoder();
+                self.record_integrate(&mut e, None);
+                let integrate = self.submit_and_wait(e)?;
+                let mut e = self.encoder();
+                self.record_detect(&mut e, s, None);
+                wall.push((integrate, self.submit_and_wait(e)?));
+            }
+        }
+        let stride = self.count_stride as usize / 4;
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(
+            &self.ctx.read_buffer(&self.counts, u64::from(self.count_stride) * u64::from(steps))?,
+        );
+        let times: Vec<(Duration, Duration)> = match &self.timer {
+            Some(timer) => timer
+                .read(&self.ctx, 2 * steps)?
+                .chunks_exact(2)
+                .map(|p| (p[0], p[1]))
+                .collect(),
+            None => wall,
+        };
+        Ok((0..steps as usize)
+            .map(|s| StepStats {
+                colliding: words[s * stride],
+                integrate: times[s].0,
+                detect: times[s].1,
+            })
+            .collect())
+    }
+}
+
+impl Engine for GpuBruteEngine {
+    fn name(&self) -> &'static str {
+        "gpu-brute"
+    }
+
+    fn device(&self) -> String {
+        describe_adapter(&self.ctx.info)
+    }
+
+    fn timer(&self) -> TimerKind {
+        if self.timer.is_some() {
+            TimerKind::GpuTimestamps
+        } else {
+            TimerKind::WallClock
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.state.len as usize
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let mut stats = Vec::with_capacity(steps as usize);
+        let mut left = steps;
+        while left > 0 {
+            let b = left.min(BATCH);
+            stats.extend(self.run_batch(b)?);
+            left -= b;
+        }
+        Ok(stats)
+    }
+
+    fn read_state(&mut self) -> Result<ParticleState, Error> {
+        self.state.download(&self.ctx)
+    }
+}

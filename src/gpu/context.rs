@@ -1,0 +1,196 @@
+//! Finding an adapter, opening a device, and the few helpers every GPU
+//! engine needs (waiting, reading a buffer back, catching wgpu errors).
+
+use std::sync::{Arc, Mutex};
+
+use crate::Error;
+
+/// What to tell a user who has no adapter.
+pub const NO_ADAPTER_HELP: &str = "install a Vulkan driver: on Debian or Ubuntu without a GPU, \
+     `apt-get install mesa-vulkan-drivers libvulkan1` gives Mesa's lavapipe software driver \
+     (scripts/setup.sh does this), or run on the CPU with --engine cpu-seq";
+
+/// An adapter and the device opened on it.
+pub struct GpuContext {
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    /// Whether timestamp queries were enabled on the device.
+    pub timestamps: bool,
+    /// Errors wgpu reported that no error scope caught. wgpu's default is
+    /// to panic on these; jostle collects them and returns them as
+    /// [`Error::Gpu`] at the next [`GpuContext::check`].
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+fn adapters_on(backends: wgpu::Backends) -> Vec<wgpu::Adapter> {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = backends;
+    // `with_env` lets WGPU_BACKEND (vulkan, gl, …) override the backends.
+    let instance = wgpu::Instance::new(desc.with_env());
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+}
+
+/// Every adapter wgpu can see, in the order [`GpuContext::new`] prefers
+/// them (hardware GPUs before software ones). The primary backends
+/// (Vulkan, Metal, DX12) are asked first and GL only when they have no
+/// adapter: on Linux, probing EGL without a display prints warnings and
+/// adds nothing Vulkan does not have. `WGPU_BACKEND` overrides both.
+pub fn list_adapters() -> Vec<wgpu::Adapter> {
+    let mut adapters = adapters_on(wgpu::Backends::PRIMARY);
+    if adapters.is_empty() {
+        adapters = adapters_on(wgpu::Backends::SECONDARY);
+    }
+    adapters.sort_by_key(|a| preference(&a.get_info()));
+    adapters
+}
+
+/// Lower is better.
+fn preference(info: &wgpu::AdapterInfo) -> u8 {
+    match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+/// One line naming an adapter: name, backend, device type.
+pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+}
+
+impl GpuContext {
+    /// Opens the preferred adapter, or the first whose name contains
+    /// `WGPU_ADAPTER_NAME` (case-insensitive) when that is set. The device
+    /// gets the adapter's own limits (wgpu's defaults are tighter than most
+    /// hardware) and timestamp queries when the adapter has them.
+    pub fn new() -> Result<Self, Error> {
+        let adapters = list_adapters();
+        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(want) => {
+                let want = want.to_lowercase();
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&want))
+                    .ok_or_else(|| {
+                        Error::NoGpu(format!(
+                            "WGPU_ADAPTER_NAME={want:?} matches no adapter (found: {}); \
+                             unset it or pick one that `jostle info` lists",
+                            if names.is_empty() { "none".into() } else { names.join(", ") }
+                        ))
+                    })?
+            }
+            Err(_) => adapters.into_iter().next().ok_or_else(|| {
+                Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}"))
+            })?,
+        };
+        let info = adapter.get_info();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let required_features = if timestamps {
+            wgpu::Features::TIMESTAMP_QUERY
+        } else {
+            wgpu::Features::empty()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("jostle"),
+            required_features,
+            required_limits: adapter.limits(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| {
+            Error::NoGpu(format!(
+                "could not open a device on {}: {e}",
+                describe_adapter(&info)
+            ))
+        })?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            sink.lock().unwrap_or_else(|p| p.into_inner()).push(e.to_string());
+        }));
+        Ok(GpuContext {
+            adapter,
+            device,
+            queue,
+            info,
+            timestamps,
+            errors,
+        })
+    }
+
+    /// Name, backend and type of the adapter.
+    pub fn describe(&self) -> String {
+        describe_adapter(&self.info)
+    }
+
+    /// True for a software adapter (lavapipe, llvmpipe, WARP): its timings
+    /// are CPU timings, not GPU ones.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// The device's limits.
+    pub fn limits(&self) -> wgpu::Limits {
+        self.device.limits()
+    }
+
+    /// Largest buffer a shader may bind as storage, in bytes.
+    pub fn max_storage_bytes(&self) -> u64 {
+        let l = self.limits();
+        l.max_storage_buffer_binding_size.min(l.max_buffer_size)
+    }
+
+    /// Returns the errors wgpu reported since the last check, if any.
+    pub fn check(&self) -> Result<(), Error> {
+        let mut errors = self.errors.lock().unwrap_or_else(|p| p.into_inner());
+        if errors.is_empty() {
+            return Ok(());
+        }
+        let msg = errors.join("; ");
+        errors.clear();
+        Err(Error::Gpu(msg))
+    }
+
+    /// Blocks until all submitted work is done.
+    pub fn wait(&self) -> Result<(), Error> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("waiting for the device failed: {e}")))?;
+        self.check()
+    }
+
+    /// Copies `size` bytes from the start of `buffer` (which needs
+    /// `COPY_SRC`) into host memory, through a staging buffer.
+    pub fn read_buffer(&self, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>, Error> {
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+        self.queue.submit([encoder.finish()]);
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .map_err(|_| Error::Gpu("buffer mapping was dropped".into()))?
+            .map_err(|e| Error::Gpu(format!("mapping a buffer for reading failed: {e}")))?;
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("reading a mapped buffer failed: {e}")))?
+            .to_vec();
+        staging.unmap();
+        Ok(bytes)
+    }
+}

@@ -1,0 +1,47 @@
+//! The integration + ground-plane stage, shared by every GPU engine.
+
+use super::pipeline::{bind_buffers, compute_pipeline, storage_entry, uniform_entry};
+use super::{GpuContext, StateBuffers};
+use crate::Error;
+
+pub const SHADER: &str = concat!(include_str!("common.wgsl"), "\n", include_str!("integrate.wgsl"));
+
+/// One invocation per sphere: Euler step and ground bounce, in place.
+pub struct IntegrateStage {
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+}
+
+impl IntegrateStage {
+    pub fn new(ctx: &GpuContext, state: &StateBuffers, workgroup_size: u32) -> Result<Self, Error> {
+        let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("integrate"),
+            entries: &[
+                uniform_entry(0),
+                uniform_entry(1),
+                storage_entry(2, false),
+                storage_entry(3, false),
+            ],
+        });
+        let pipeline = compute_pipeline(ctx, "integrate", SHADER, "integrate", &layout, workgroup_size)?;
+        let bind_group = bind_buffers(
+            ctx,
+            "integrate",
+            &layout,
+            &[
+                state.params.as_entire_binding(),
+                state.dispatch.as_entire_binding(),
+                state.positions.as_entire_binding(),
+                state.velocities.as_entire_binding(),
+            ],
+        );
+        Ok(IntegrateStage { pipeline, bind_group })
+    }
+
+    /// Records the stage into `pass`.
+    pub fn record(&self, pass: &mut wgpu::ComputePass<'_>, grid: (u32, u32)) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.dispatch_workgroups(grid.0, grid.1, 1);
+    }
+}

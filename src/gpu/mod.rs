@@ -1,0 +1,71 @@
+//! GPU engines on wgpu, and what they share: the device context, the
+//! dispatch layout, the integration stage and timestamp timing.
+//!
+//! Shaders sit beside the Rust that dispatches them. `common.wgsl` is
+//! prepended to every one (WGSL has no includes); [`SHADERS`] lists each
+//! composed module so a test can validate them all without an adapter.
+
+pub mod brute;
+mod context;
+mod dispatch;
+mod integrate;
+mod pipeline;
+mod state;
+mod timestamps;
+
+pub use brute::GpuBruteEngine;
+pub use context::{GpuContext, NO_ADAPTER_HELP, describe_adapter, list_adapters};
+pub use dispatch::Dispatch;
+pub use state::StateBuffers;
+
+/// Declarations shared by every shader: `SimParams`, `Dispatch`,
+/// `WORKGROUP_SIZE`, `integrate_sphere`.
+pub const COMMON_WGSL: &str = include_str!("common.wgsl");
+
+/// Every shader module as the device receives it (`common.wgsl` first),
+/// by name.
+pub const SHADERS: &[(&str, &str)] = &[
+    ("integrate", integrate::SHADER),
+    ("brute/detect", brute::DETECT_SHADER),
+];
+
+/// Size in bytes of one `vec4<f32>` per sphere: every state buffer is N of
+/// these.
+pub const BYTES_PER_SPHERE_BUFFER: u64 = 16;
+
+/// Checks what every GPU engine needs of the device for N spheres in
+/// workgroups of `workgroup_size`, before anything is allocated. Each error
+/// names the value, the device's limit and what to do.
+pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result<(), crate::Error> {
+    let limits = ctx.limits();
+    let max_wg = limits
+        .max_compute_invocations_per_workgroup
+        .min(limits.max_compute_workgroup_size_x);
+    if workgroup_size > max_wg {
+        return Err(crate::Error::invalid(format!(
+            "workgroup size {workgroup_size} exceeds this adapter's limit of {max_wg} invocations \
+             per workgroup ({}): use --workgroup-size {} or less",
+            ctx.info.name,
+            max_wg
+        )));
+    }
+    // The brute-force tile: one vec4 per invocation, plus a counter.
+    let shared = u64::from(workgroup_size) * 16 + 4;
+    if shared > u64::from(limits.max_compute_workgroup_storage_size) {
+        return Err(crate::Error::invalid(format!(
+            "workgroup size {workgroup_size} needs {shared} bytes of workgroup memory, over this \
+             adapter's limit of {} bytes: use a smaller --workgroup-size",
+            limits.max_compute_workgroup_storage_size
+        )));
+    }
+    let bytes = u64::from(count) * BYTES_PER_SPHERE_BUFFER;
+    let max = ctx.max_storage_bytes();
+    if bytes > max {
+        return Err(crate::Error::invalid(format!(
+            "N = {count} spheres needs {bytes} bytes per state buffer, over this adapter's \
+             storage-buffer limit of {max} bytes (at most {} spheres): use a smaller -n",
+            max / BYTES_PER_SPHERE_BUFFER
+        )));
+    }
+    Dispatch::new(count, workgroup_size, limits.max_compute_workgroups_per_dimension).map(|_| ())
+}

@@ -1,0 +1,104 @@
+//! Small helpers for building compute pipelines and their layouts.
+
+use std::borrow::Cow;
+use std::num::NonZeroU64;
+
+use super::GpuContext;
+use crate::Error;
+
+/// A compute-visible uniform buffer binding.
+pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(binding, wgpu::BufferBindingType::Uniform, false, None)
+}
+
+/// A compute-visible storage buffer binding.
+pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(binding, wgpu::BufferBindingType::Storage { read_only }, false, None)
+}
+
+/// A read-write storage binding of `size` bytes whose offset is given at
+/// `set_bind_group` time.
+pub fn dynamic_storage_entry(binding: u32, size: u64) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Storage { read_only: false },
+        true,
+        NonZeroU64::new(size),
+    )
+}
+
+fn buffer_entry(
+    binding: u32,
+    ty: wgpu::BufferBindingType,
+    has_dynamic_offset: bool,
+    min_binding_size: Option<NonZeroU64>,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset,
+            min_binding_size,
+        },
+        count: None,
+    }
+}
+
+/// Compiles `source` and builds a pipeline for `entry_point` with one bind
+/// group of `layout`, the `WORKGROUP_SIZE` override set to
+/// `workgroup_size`. Errors wgpu reports are returned, not panicked on.
+pub fn compute_pipeline(
+    ctx: &GpuContext,
+    label: &str,
+    source: &'static str,
+    entry_point: &str,
+    layout: &wgpu::BindGroupLayout,
+    workgroup_size: u32,
+) -> Result<wgpu::ComputePipeline, Error> {
+    let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
+    });
+    let pipeline_layout = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout: Some(&pipeline_layout),
+        module: &module,
+        entry_point: Some(entry_point),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
+            ..Default::default()
+        },
+        cache: None,
+    });
+    ctx.check()
+        .map_err(|e| Error::Gpu(format!("building the {label} pipeline: {e}")))?;
+    Ok(pipeline)
+}
+
+/// Binds whole buffers, in binding order 0, 1, 2, ….
+pub fn bind_buffers(
+    ctx: &GpuContext,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[wgpu::BindingResource<'_>],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, resource)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: resource.clone(),
+        })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}

@@ -1,0 +1,83 @@
+//! The particle state on the GPU: three linear `vec4<f32>` buffers and the
+//! two uniforms every stage reads.
+
+use wgpu::util::DeviceExt;
+
+use super::{Dispatch, GpuContext};
+use crate::Error;
+use crate::sim::{ParticleState, SimParams};
+
+/// GPU-resident state. `positions` is also usable as a vertex (instance)
+/// buffer, so a renderer can draw it without a copy to the CPU.
+pub struct StateBuffers {
+    pub positions: wgpu::Buffer,
+    pub velocities: wgpu::Buffer,
+    pub colours: wgpu::Buffer,
+    /// `SimParams` uniform.
+    pub params: wgpu::Buffer,
+    /// `Dispatch` uniform.
+    pub dispatch: wgpu::Buffer,
+    pub len: u32,
+}
+
+impl StateBuffers {
+    /// Uploads `state` (checked beforehand against the device's limits by
+    /// [`super::check_limits`]).
+    pub fn upload(
+        ctx: &GpuContext,
+        params: &SimParams,
+        dispatch: &Dispatch,
+        state: &ParticleState,
+    ) -> Result<Self, Error> {
+        let storage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
+        let init = |label, contents: &[u8], usage| {
+            ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let buffers = StateBuffers {
+            positions: init(
+                "positions",
+                bytemuck::cast_slice(&state.positions),
+                storage | wgpu::BufferUsages::VERTEX,
+            ),
+            velocities: init("velocities", bytemuck::cast_slice(&state.velocities), storage),
+            colours: init(
+                "colours",
+                bytemuck::cast_slice(&state.colours),
+                storage | wgpu::BufferUsages::VERTEX,
+            ),
+            params: init(
+                "params",
+                bytemuck::bytes_of(params),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            dispatch: init(
+                "dispatch",
+                bytemuck::bytes_of(dispatch),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            len: state.len() as u32,
+        };
+        ctx.check()
+            .map_err(|e| Error::Gpu(format!("uploading {} spheres: {e}", state.len())))?;
+        Ok(buffers)
+    }
+
+    /// Copies the whole state back to the CPU.
+    pub fn download(&self, ctx: &GpuContext) -> Result<ParticleState, Error> {
+        let size = u64::from(self.len) * super::BYTES_PER_SPHERE_BUFFER;
+        let read = |b: &wgpu::Buffer| -> Result<Vec<glam::Vec4>, Error> {
+            Ok(bytemuck::pod_collect_to_vec(&ctx.read_buffer(b, size)?))
+        };
+        Ok(ParticleState {
+            positions: read(&self.positions)?,
+            velocities: read(&self.velocities)?,
+            colours: read(&self.colours)?,
+        })
+    }
+}

@@ -1,0 +1,186 @@
+//! The final state as CSV: `x,y,z,r,vx,vy,vz,collided`, one sphere a row.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec4;
+
+use crate::Error;
+use crate::sim::ParticleState;
+
+/// The CSV header, in column order.
+pub const HEADER: [&str; 8] = ["x", "y", "z", "r", "vx", "vy", "vz", "collided"];
+
+/// A CSV destination opened before the run: creating the temporary file up
+/// front proves the folder is writable, so a bad path fails before any
+/// simulation time is spent.
+pub struct StateCsvWriter {
+    path: PathBuf,
+    temp: tempfile::NamedTempFile,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+impl StateCsvWriter {
+    /// Prepares to write `path`. Fails if its folder does not exist or is
+    /// not writable, or if `path` is a folder.
+    pub fn create(path: impl Into<PathBuf>) -> Result<Self, Error> {
+        let path: PathBuf = path.into();
+        if path.is_dir() {
+            return Err(Error::invalid(format!(
+                "output path {} is a folder: give a file name, e.g. {}/final.csv",
+                path.display(),
+                path.display()
+            )));
+        }
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !dir.is_dir() {
+            return Err(Error::invalid(format!(
+                "cannot write {}: folder {} does not exist (create it, or choose another --out)",
+                path.display(),
+                dir.display()
+            )));
+        }
+        let temp = tempfile::Builder::new()
+            .prefix(".jostle-")
+            .suffix(".tmp")
+            .tempfile_in(&dir)
+            .map_err(|source| Error::Io {
+                path: path.clone(),
+                source: std::io::Error::new(
+                    source.kind(),
+                    format!("cannot write in folder {}: {source}", dir.display()),
+                ),
+            })?;
+        Ok(StateCsvWriter { path, temp })
+    }
+
+    /// Where the file will be.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes `state` and renames the file into place.
+    pub fn write(mut self, state: &ParticleState) -> Result<PathBuf, Error> {
+        {
+            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(self.temp.as_file_mut()));
+            let csv_err = |e: csv::Error| Error::Io {
+                path: self.path.clone(),
+                source: std::io::Error::other(e),
+            };
+            w.write_record(HEADER).map_err(csv_err)?;
+            for i in 0..state.len() {
+                let (p, v) = (state.positions[i], state.velocities[i]);
+                let collided = if state.collided(i) { "1" } else { "0" };
+                w.write_record([
+                    p.x.to_string(),
+                    p.y.to_string(),
+                    p.z.to_string(),
+                    p.w.to_string(),
+                    v.x.to_string(),
+                    v.y.to_string(),
+                    v.z.to_string(),
+                    collided.to_string(),
+                ])
+                .map_err(csv_err)?;
+            }
+            w.flush().map_err(io_err(&self.path))?;
+        }
+        self.temp.as_file().sync_all().map_err(io_err(&self.path))?;
+        self.temp
+            .persist(&self.path)
+            .map_err(|e| io_err(&self.path)(e.error))?;
+        Ok(self.path)
+    }
+}
+
+/// Reads a file written by [`StateCsvWriter`]. Colours come back grey; the
+/// collided flag is kept in `colour.w`.
+pub fn read_state_csv(path: &Path) -> Result<ParticleState, Error> {
+    let mut reader = csv::Reader::from_path(path).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    let headers = reader.headers().map_err(|e| bad_csv(path, 1, e))?.clone();
+    if headers.iter().ne(HEADER) {
+        return Err(Error::invalid(format!(
+            "{}: header is {:?}, expected {:?}",
+            path.display(),
+            headers.iter().collect::<Vec<_>>(),
+            HEADER
+        )));
+    }
+    let mut state = ParticleState::default();
+    for (row, record) in reader.records().enumerate() {
+        let line = row + 2;
+        let record = record.map_err(|e| bad_csv(path, line, e))?;
+        let mut values = [0f32; 8];
+        for (k, field) in record.iter().enumerate() {
+            values[k] = field.trim().parse().map_err(|_| {
+                Error::invalid(format!(
+                    "{}:{line}: column {} is {field:?}, not a number",
+                    path.display(),
+                    HEADER[k]
+                ))
+            })?;
+        }
+        let [x, y, z, r, vx, vy, vz, c] = values;
+        state.positions.push(Vec4::new(x, y, z, r));
+        state.velocities.push(Vec4::new(vx, vy, vz, 0.0));
+        state.colours.push(Vec4::new(0.8, 0.8, 0.8, c));
+    }
+    Ok(state)
+}
+
+fn bad_csv(path: &Path, line: usize, e: csv::Error) -> Error {
+    Error::invalid(format!("{}:{line}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_no_temp_left_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.csv");
+        let state = ParticleState {
+            positions: vec![Vec4::new(1.5, -2.25, 3.0e-7, 0.05), Vec4::new(0.1, 0.2, 0.3, 0.4)],
+            velocities: vec![Vec4::new(0.0, -1.0, 2.5, 0.0), Vec4::new(1.0, 2.0, 3.0, 0.0)],
+            colours: vec![Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, 0.0)],
+        };
+        let writer = StateCsvWriter::create(&path).unwrap();
+        assert!(!path.exists(), "nothing at the destination before the write");
+        writer.write(&state).unwrap();
+        let back = read_state_csv(&path).unwrap();
+        assert_eq!(back.positions, state.positions);
+        assert_eq!(back.velocities, state.velocities);
+        assert_eq!(back.colliding_count(), 1);
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("s.csv")]);
+    }
+
+    #[test]
+    fn unwritable_destinations_fail_up_front() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no/such/dir/s.csv");
+        let e = StateCsvWriter::create(&missing).err().unwrap().to_string();
+        assert!(e.contains("does not exist"), "{e}");
+        let e = StateCsvWriter::create(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("is a folder"), "{e}");
+    }
+
+    #[test]
+    fn a_dropped_writer_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        drop(StateCsvWriter::create(dir.path().join("s.csv")).unwrap());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}

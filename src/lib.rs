@@ -1,0 +1,23 @@
+//! jostle: a GPU particle simulator.
+//!
+//! Spheres move under gravity, bounce on a ground plane and are tested for
+//! sphere–sphere overlap every step, on the CPU (the sequential reference)
+//! or in wgpu compute shaders. The crate is laid out by pipeline stage; see
+//! `ARCHITECTURE.md` for the code map.
+//!
+//! - [`sim`]: state, parameters, scenes, the per-sphere physics and the
+//!   [`Engine`](sim::Engine) trait every engine implements. Never touches
+//!   the GPU.
+//! - [`cpu`]: CPU engines (`cpu-seq`, the reference).
+//! - [`gpu`]: adapter/device set-up and the GPU engines (`gpu-brute`).
+//! - [`engines`]: every engine by name, and how to build one.
+//! - [`io`]: writing state to disk, atomically.
+
+pub mod cpu;
+pub mod engines;
+pub mod error;
+pub mod gpu;
+pub mod io;
+pub mod sim;
+
+pub use error::Error;

@@ -1,0 +1,70 @@
+//! The small trait between the engines and everything that drives them
+//! (the CLI, tests, benchmarks).
+
+use std::time::Duration;
+
+use super::ParticleState;
+use crate::Error;
+
+/// How a stage time was measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimerKind {
+    /// A monotonic clock around CPU work.
+    CpuClock,
+    /// GPU timestamp queries written at the start and end of each pass.
+    GpuTimestamps,
+    /// Wall clock around submit-and-wait, on adapters without timestamps:
+    /// includes submission and synchronisation overhead.
+    WallClock,
+}
+
+impl TimerKind {
+    pub fn describe(self) -> &'static str {
+        match self {
+            TimerKind::CpuClock => "CPU monotonic clock",
+            TimerKind::GpuTimestamps => "GPU timestamp queries",
+            TimerKind::WallClock => "wall clock around submit-and-wait (no timestamp queries)",
+        }
+    }
+}
+
+/// What one step produced, without reading the particle state back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepStats {
+    /// Spheres that overlapped at least one other sphere in this step.
+    pub colliding: u32,
+    /// Time of the integration + ground-plane stage.
+    pub integrate: Duration,
+    /// Time of the sphere–sphere detection stage.
+    pub detect: Duration,
+}
+
+/// A simulation engine: owns a particle state and advances it.
+///
+/// Engines never read their state back unless asked: a GPU engine keeps it
+/// in GPU buffers between steps, and [`Engine::read_state`] is the one
+/// explicit copy back.
+pub trait Engine {
+    /// The name used on the command line, e.g. `cpu-seq`.
+    fn name(&self) -> &'static str;
+
+    /// What it runs on, e.g. the CPU or the adapter's name and backend.
+    fn device(&self) -> String;
+
+    /// How [`StepStats`] times are measured.
+    fn timer(&self) -> TimerKind;
+
+    /// Number of spheres.
+    fn len(&self) -> usize;
+
+    /// True when the engine holds no spheres (never, once built).
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Advances `steps` steps and returns one [`StepStats`] per step.
+    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error>;
+
+    /// Copies the current state back (for GPU engines, from the GPU).
+    fn read_state(&mut self) -> Result<ParticleState, Error>;
+}

@@ -1,0 +1,279 @@
+//! Built-in start scenes. The same [`SceneSpec`] and seed give the same
+//! state, bit for bit, whichever engine then runs it.
+
+use glam::Vec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::{ParticleState, SimParams};
+use crate::Error;
+
+/// The built-in scenes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneKind {
+    /// The paper's first animation: centres uniformly random in a cube
+    /// above the ground, velocity (0, U[−1, 1], 0) m/s, so spheres move
+    /// vertically and meet often. Spheres may start overlapping.
+    Random,
+    /// The paper's second animation: spheres laid out by workgroup, so the
+    /// `workgroup_size` spheres of workgroup k sit together in one block
+    /// (a small lattice, 2.2 r apart), blocks side by side on the ground;
+    /// velocity (0, U[−1, 1], 0) m/s.
+    Aligned,
+    /// A jittered lattice that starts without overlaps: spacing 2.2 r,
+    /// jitter U[−0.05 r, 0.05 r] per axis, lowest layer centred at
+    /// y = h + 2 r, velocity (0, U[−1, 0], 0) m/s.
+    Lattice,
+}
+
+impl SceneKind {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SceneKind::Random => "random",
+            SceneKind::Aligned => "aligned",
+            SceneKind::Lattice => "lattice",
+        }
+    }
+}
+
+/// Volume fraction the `random` scene fills when no box size is given:
+/// about a third of the spheres then overlap a neighbour at the start.
+pub const DEFAULT_VOLUME_FRACTION: f32 = 0.05;
+
+/// What to build: a scene kind, a sphere count, and for `random` an
+/// optional box size. Radius, seed, ground height and workgroup size come
+/// from [`SimParams`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneSpec {
+    pub kind: SceneKind,
+    /// Number of spheres N, at least 1.
+    pub count: u32,
+    /// Side of the `random` scene's cube, m. `None` sizes it so the spheres
+    /// fill [`DEFAULT_VOLUME_FRACTION`] of it, so the density does not
+    /// change with N. The paper kept the box fixed, so its colliding count
+    /// grows with N; give a side to do the same. Ignored by other scenes.
+    pub box_size: Option<f32>,
+}
+
+impl SceneSpec {
+    pub fn new(kind: SceneKind, count: u32) -> Self {
+        SceneSpec {
+            kind,
+            count,
+            box_size: None,
+        }
+    }
+
+    /// Checks the count and box size.
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.count == 0 {
+            return Err(Error::invalid(
+                "N = 0 spheres: give at least one sphere (-n 1 or more)",
+            ));
+        }
+        if let Some(side) = self.box_size
+            && !(side.is_finite() && side > 0.0)
+        {
+            return Err(Error::invalid(format!(
+                "box size = {side} must be a positive finite length in metres (--box)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Side of the `random` scene's cube for these parameters.
+    pub fn random_box_side(&self, params: &SimParams) -> f32 {
+        self.box_size.unwrap_or_else(|| {
+            let sphere_volume = 4.0 / 3.0 * std::f32::consts::PI * params.radius.powi(3);
+            (self.count as f32 * sphere_volume / DEFAULT_VOLUME_FRACTION).cbrt()
+        })
+    }
+
+    /// Builds the start state. Fails only on invalid input.
+    pub fn build(&self, params: &SimParams) -> Result<ParticleState, Error> {
+        params.validate()?;
+        self.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
+        let n = self.count as usize;
+        let r = params.radius;
+        let h = params.ground_height;
+        let mut state = ParticleState {
+            positions: Vec::with_capacity(n),
+            velocities: Vec::with_capacity(n),
+            colours: Vec::with_capacity(n),
+        };
+        match self.kind {
+            SceneKind::Random => {
+                let side = self.random_box_side(params);
+                for i in 0..n {
+                    let c = Vec3::new(
+                        rng.random_range(-0.5..0.5) * side,
+                        h + r + rng.random::<f32>() * side,
+                        rng.random_range(-0.5..0.5) * side,
+                    );
+                    let vy = rng.random_range(-1.0..1.0);
+                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                }
+            }
+            SceneKind::Aligned => {
+                let wg = params.workgroup_size as usize;
+                let groups = n.div_ceil(wg);
+                let per_side = cube_side(wg);
+                let blocks_per_row = (groups as f32).sqrt().ceil() as usize;
+                let spacing = 2.2 * r;
+                // One block spacing and a gap of two spacings between blocks.
+                let block_pitch = (per_side + 2) as f32 * spacing;
+                let origin = -0.5 * blocks_per_row as f32 * block_pitch;
+                for i in 0..n {
+                    let (group, k) = (i / wg, i % wg);
+                    let (bx, bz) = (group % blocks_per_row, group / blocks_per_row);
+                    let (lx, ly, lz) = lattice_coords(k, per_side, per_side);
+                    let c = Vec3::new(
+                        origin + bx as f32 * block_pitch + lx as f32 * spacing,
+                        h + 2.0 * r + ly as f32 * spacing,
+                        origin + bz as f32 * block_pitch + lz as f32 * spacing,
+                    );
+                    let vy = rng.random_range(-1.0..1.0);
+                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(group as f32 * GOLDEN));
+                }
+            }
+            SceneKind::Lattice => {
+                let side = cube_side(n);
+                let spacing = 2.2 * r;
+                let origin = -0.5 * (side - 1) as f32 * spacing;
+                let jitter = 0.05 * r;
+                for i in 0..n {
+                    let (lx, ly, lz) = lattice_coords(i, side, side);
+                    let mut c = Vec3::new(
+                        origin + lx as f32 * spacing,
+                        h + 2.0 * r + ly as f32 * spacing,
+                        origin + lz as f32 * spacing,
+                    );
+                    c += Vec3::new(
+                        rng.random_range(-jitter..=jitter),
+                        rng.random_range(-jitter..=jitter),
+                        rng.random_range(-jitter..=jitter),
+                    );
+                    let vy = rng.random_range(-1.0..=0.0);
+                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(ly as f32 * GOLDEN));
+                }
+            }
+        }
+        Ok(state)
+    }
+}
+
+impl ParticleState {
+    fn push(&mut self, centre: Vec3, radius: f32, velocity: Vec3, rgb: Vec3) {
+        self.positions.push(centre.extend(radius));
+        self.velocities.push(velocity.extend(0.0));
+        self.colours.push(rgb.extend(0.0));
+    }
+}
+
+/// Fractional part of the golden ratio: successive multiples spread hues
+/// evenly around the colour wheel.
+const GOLDEN: f32 = 0.618_034;
+
+/// Smallest side s with s³ ≥ count.
+fn cube_side(count: usize) -> usize {
+    let mut s = (count as f64).cbrt().floor() as usize;
+    while s * s * s < count {
+        s += 1;
+    }
+    s.max(1)
+}
+
+/// Lattice coordinates of item `i`, filling x first, then z, then y (layer
+/// by layer from the ground up).
+fn lattice_coords(i: usize, nx: usize, nz: usize) -> (usize, usize, usize) {
+    (i % nx, i / (nx * nz), (i / nx) % nz)
+}
+
+/// A soft, fully saturated-enough colour for hue `t` (any real; only the
+/// fractional part counts).
+fn hue(t: f32) -> Vec3 {
+    let t = t.rem_euclid(1.0);
+    let k = Vec3::new(0.0, 2.0 / 3.0, 1.0 / 3.0);
+    let p = ((Vec3::splat(t) + k).fract() * 6.0 - 3.0).abs();
+    let rgb = (p - 1.0).clamp(Vec3::ZERO, Vec3::ONE);
+    // Mix with white so colours stay light under shading.
+    rgb * 0.7 + Vec3::splat(0.3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::physics::spheres_overlap;
+
+    fn build(kind: SceneKind, n: u32) -> ParticleState {
+        SceneSpec::new(kind, n)
+            .build(&SimParams::default())
+            .unwrap()
+    }
+
+    #[test]
+    fn every_scene_has_n_valid_spheres_above_the_ground() {
+        for kind in [SceneKind::Random, SceneKind::Aligned, SceneKind::Lattice] {
+            for n in [1, 7, 128, 1000] {
+                let s = build(kind, n);
+                assert_eq!(s.len(), n as usize);
+                s.validate().unwrap();
+                for p in &s.positions {
+                    assert!(p.y - p.w >= 0.0, "{kind:?}: sphere below ground at {p}");
+                }
+                assert!(s.colours.iter().all(|c| c.w == 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_scene_other_seed_other_scene() {
+        let a = build(SceneKind::Random, 500);
+        assert_eq!(a, build(SceneKind::Random, 500));
+        let other = SimParams { seed: 2, ..Default::default() };
+        let b = SceneSpec::new(SceneKind::Random, 500).build(&other).unwrap();
+        assert_ne!(a.positions, b.positions);
+    }
+
+    #[test]
+    fn lattice_starts_without_overlaps() {
+        let s = build(SceneKind::Lattice, 1000);
+        for i in 0..s.len() {
+            for j in i + 1..s.len() {
+                assert!(!spheres_overlap(s.positions[i], s.positions[j]), "{i} {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn aligned_keeps_each_workgroup_in_its_own_block() {
+        let params = SimParams { workgroup_size: 64, ..Default::default() };
+        let s = SceneSpec::new(SceneKind::Aligned, 9 * 64).build(&params).unwrap();
+        // Bounding boxes of the groups' centres, grown by the radius, are
+        // pairwise disjoint.
+        let bbox = |g: usize| {
+            let ps = &s.positions[g * 64..(g + 1) * 64];
+            let lo = ps.iter().fold(Vec3::INFINITY, |a, p| a.min(p.truncate())) - params.radius;
+            let hi = ps.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(p.truncate())) + params.radius;
+            (lo, hi)
+        };
+        for a in 0..9 {
+            for b in a + 1..9 {
+                let ((alo, ahi), (blo, bhi)) = (bbox(a), bbox(b));
+                let overlap = alo.cmple(bhi).all() && blo.cmple(ahi).all();
+                assert!(!overlap, "groups {a} and {b} share space");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_specs_are_rejected() {
+        let p = SimParams::default();
+        let zero = SceneSpec::new(SceneKind::Random, 0).build(&p);
+        assert!(zero.unwrap_err().to_string().contains("N = 0"));
+        let bad_box = SceneSpec { box_size: Some(-1.0), ..SceneSpec::new(SceneKind::Random, 4) };
+        assert!(bad_box.build(&p).unwrap_err().to_string().contains("box size"));
+    }
+}

@@ -1,0 +1,90 @@
+//! Particle state: three linear arrays of `vec4<f32>`, laid out exactly as
+//! the GPU buffers are.
+
+use glam::Vec4;
+
+use crate::Error;
+
+/// The state of N spheres, structure of arrays, one `Vec4` per sphere in
+/// each array:
+///
+/// - `positions[i]` = (x, y, z, r): centre in metres and radius in metres.
+///   On the GPU this same buffer is the instance buffer that is drawn.
+/// - `velocities[i]` = (vx, vy, vz, 0), m/s. `w` is unused and kept 0.
+/// - `colours[i]` = (r, g, b, collided): the sphere's colour in [0, 1], and
+///   `collided` = 1 when the sphere overlapped another in the last step,
+///   else 0.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleState {
+    pub positions: Vec<Vec4>,
+    pub velocities: Vec<Vec4>,
+    pub colours: Vec<Vec4>,
+}
+
+impl ParticleState {
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// True when there are no spheres.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Radius of sphere `i`.
+    pub fn radius(&self, i: usize) -> f32 {
+        self.positions[i].w
+    }
+
+    /// Whether sphere `i` overlapped another sphere in the last step.
+    pub fn collided(&self, i: usize) -> bool {
+        self.colours[i].w != 0.0
+    }
+
+    /// Number of spheres flagged as colliding in the last step.
+    pub fn colliding_count(&self) -> u32 {
+        self.colours.iter().filter(|c| c.w != 0.0).count() as u32
+    }
+
+    /// Checks the state is usable: arrays of equal, non-zero length, every
+    /// number finite, every radius positive. The message names the first
+    /// offending sphere.
+    pub fn validate(&self) -> Result<(), Error> {
+        let n = self.positions.len();
+        if n == 0 {
+            return Err(Error::invalid(
+                "the state has no spheres (N = 0): give at least one sphere (-n 1 or more)",
+            ));
+        }
+        if self.velocities.len() != n || self.colours.len() != n {
+            return Err(Error::invalid(format!(
+                "state arrays differ in length: {} positions, {} velocities, {} colours",
+                n,
+                self.velocities.len(),
+                self.colours.len()
+            )));
+        }
+        if let Some(i) = self.first_non_finite() {
+            return Err(Error::NonFinite(format!(
+                "sphere {i} has a non-finite value (position {}, velocity {})",
+                self.positions[i], self.velocities[i]
+            )));
+        }
+        if let Some(i) = (0..n).find(|&i| self.positions[i].w <= 0.0) {
+            return Err(Error::invalid(format!(
+                "sphere {i} has radius {} ≤ 0: every radius must be positive",
+                self.positions[i].w
+            )));
+        }
+        Ok(())
+    }
+
+    /// Index of the first sphere with a non-finite position or velocity.
+    pub fn first_non_finite(&self) -> Option<usize> {
+        self.positions
+            .iter()
+            .zip(&self.velocities)
+            .position(|(p, v)| !p.is_finite() || !v.is_finite())
+    }
+}
