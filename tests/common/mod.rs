@@ -18,3 +18,47 @@ pub fn gpu() -> Arc<GpuContext> {
     })
     .clone()
 }
+
+/// A seed for "fresh random input": new on every run (printed, so a
+/// failure can be replayed), or `JOSTLE_TEST_SEED` when that is set.
+pub fn fresh_seed(test: &str) -> u64 {
+    let seed = match std::env::var("JOSTLE_TEST_SEED") {
+        Ok(s) => s.parse().expect("JOSTLE_TEST_SEED must be an integer"),
+        Err(_) => std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos() as u64,
+    };
+    eprintln!("{test}: seed {seed} (replay with JOSTLE_TEST_SEED={seed})");
+    seed
+}
+
+/// N spheres with random centres in a cube of side `side`, radii uniform in
+/// `radii`, random 3D velocities: polydisperse, some overlapping, some
+/// resting near the ground.
+pub fn random_state(
+    rng: &mut impl rand::Rng,
+    n: usize,
+    side: f32,
+    radii: std::ops::Range<f32>,
+) -> jostle::sim::ParticleState {
+    use glam::Vec4;
+    let mut s = jostle::sim::ParticleState::default();
+    for _ in 0..n {
+        let r = rng.random_range(radii.clone());
+        s.positions.push(Vec4::new(
+            rng.random_range(-0.5..0.5) * side,
+            r + rng.random::<f32>() * side,
+            rng.random_range(-0.5..0.5) * side,
+            r,
+        ));
+        s.velocities.push(Vec4::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-1.0..1.0),
+            0.0,
+        ));
+        s.colours.push(Vec4::new(0.5, 0.5, 0.5, 0.0));
+    }
+    s
+}

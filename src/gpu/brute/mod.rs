@@ -39,13 +39,28 @@ impl GpuBruteEngine {
     /// Checks the device's limits, uploads `state` and builds the
     /// pipelines.
     pub fn new(ctx: Arc<GpuContext>, params: SimParams, state: &ParticleState) -> Result<Self, Error> {
+        let limit = ctx.limits().max_compute_workgroups_per_dimension;
+        Self::with_max_groups_per_dim(ctx, params, state, limit)
+    }
+
+    /// As [`GpuBruteEngine::new`], with at most `max_per_dim` workgroups per
+    /// dispatch dimension (capped at the device's limit). A small value
+    /// forces the 2D dispatch that only millions of spheres need otherwise,
+    /// so tests can check it on small N.
+    pub fn with_max_groups_per_dim(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+        max_per_dim: u32,
+    ) -> Result<Self, Error> {
         params.validate()?;
         state.validate()?;
         let n = u32::try_from(state.len())
             .map_err(|_| Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
         let wg = params.workgroup_size;
         check_limits(&ctx, n, wg)?;
-        let dispatch = Dispatch::new(n, wg, ctx.limits().max_compute_workgroups_per_dimension)?;
+        let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
+        let dispatch = Dispatch::new(n, wg, max_per_dim)?;
         let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
         let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
 
@@ -94,6 +109,11 @@ impl GpuBruteEngine {
             count_stride,
             timer,
         })
+    }
+
+    /// The (x, y) workgroup grid each pass dispatches.
+    pub fn grid(&self) -> (u32, u32) {
+        self.grid
     }
 
     /// The GPU buffers, for a renderer that draws straight from them.

@@ -1,0 +1,120 @@
+//! Every shader parses and validates with naga, without an adapter, so a
+//! WGSL typo fails here in a second rather than on a device.
+
+use std::path::{Path, PathBuf};
+
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+
+fn validate(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name} does not parse:\n{}", e.emit_to_string(source)));
+    let info = Validator::new(ValidationFlags::all(), Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name} does not validate:\n{}", e.emit_to_string(source)));
+    (module, info)
+}
+
+fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            wgsl_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "wgsl") {
+            out.push(path);
+        }
+    }
+}
+
+/// Each `.wgsl` file under `src/` is either the common prelude or a shader
+/// that becomes valid once the prelude is prepended; the composed modules
+/// the engines compile are all listed in `gpu::SHADERS`.
+#[test]
+fn every_wgsl_file_validates() {
+    let mut files = Vec::new();
+    wgsl_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    assert!(files.len() >= 3, "found only {files:?}");
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap();
+        let name = path.display().to_string();
+        if text == jostle::gpu::COMMON_WGSL {
+            validate(&name, &text);
+        } else {
+            validate(&name, &format!("{}\n{text}", jostle::gpu::COMMON_WGSL));
+            assert!(
+                jostle::gpu::SHADERS.iter().any(|(_, src)| src.ends_with(&text)),
+                "{name} is not in gpu::SHADERS, so no engine compiles it"
+            );
+        }
+    }
+}
+
+/// With the workgroup size overridden as the engines do, each module still
+/// validates and translates to SPIR-V (what the Vulkan backend runs).
+#[test]
+fn composed_shaders_specialise_for_every_workgroup_size() {
+    for (name, source) in jostle::gpu::SHADERS {
+        let (module, info) = validate(name, source);
+        assert!(!module.entry_points.is_empty(), "{name} has no entry point");
+        for wg in [1u32, 8, 64, 256, 1024] {
+            let mut constants = naga::back::PipelineConstants::default();
+            constants.insert("WORKGROUP_SIZE".to_string(), f64::from(wg));
+            let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
+                .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg}: {e}"));
+            assert_eq!(m.entry_points[0].workgroup_size, [wg, 1, 1], "{name}");
+            naga::back::spv::write_vec(&m, &i, &Default::default(), None)
+                .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg} to SPIR-V: {e}"));
+        }
+    }
+}
+
+/// `struct SimParams` and `struct Dispatch` in `common.wgsl` have the same
+/// fields at the same offsets as the Rust structs uploaded into them.
+#[test]
+fn wgsl_structs_mirror_the_rust_ones() {
+    use std::mem::{offset_of, size_of};
+    use jostle::gpu::Dispatch;
+    use jostle::sim::SimParams;
+    let (module, _) = validate("common.wgsl", jostle::gpu::COMMON_WGSL);
+    let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
+        let ty = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no struct {name} in common.wgsl"))
+            .1;
+        match &ty.inner {
+            naga::TypeInner::Struct { members, span } => (
+                members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect(),
+                *span,
+            ),
+            other => panic!("{name} is {other:?}"),
+        }
+    };
+    let sim = vec![
+        ("gravity", offset_of!(SimParams, gravity)),
+        ("dt", offset_of!(SimParams, dt)),
+        ("ground_height", offset_of!(SimParams, ground_height)),
+        ("restitution", offset_of!(SimParams, restitution)),
+        ("radius", offset_of!(SimParams, radius)),
+        ("workgroup_size", offset_of!(SimParams, workgroup_size)),
+        ("seed", offset_of!(SimParams, seed)),
+        ("_pad0", offset_of!(SimParams, _pad0)),
+        ("_pad1", offset_of!(SimParams, _pad1)),
+        ("_pad2", offset_of!(SimParams, _pad2)),
+    ];
+    let dispatch = vec![
+        ("num_spheres", offset_of!(Dispatch, num_spheres)),
+        ("groups_x", offset_of!(Dispatch, groups_x)),
+        ("num_groups", offset_of!(Dispatch, num_groups)),
+        ("_pad", offset_of!(Dispatch, _pad)),
+    ];
+    for (name, rust, size) in [
+        ("SimParams", sim, size_of::<SimParams>()),
+        ("Dispatch", dispatch, size_of::<Dispatch>()),
+    ] {
+        let (members, span) = layout(name);
+        let rust: Vec<(String, u32)> = rust.into_iter().map(|(n, o)| (n.to_string(), o as u32)).collect();
+        assert_eq!(members, rust, "{name} fields or offsets differ between WGSL and Rust");
+        assert_eq!(span as usize, size, "{name} size differs");
+    }
+}
