@@ -39,7 +39,12 @@ impl EngineKind {
 
     /// Checks, before any state is built, that the engine can take N
     /// spheres with these parameters on this device.
-    pub fn check(self, gpu: Option<&GpuContext>, params: &SimParams, count: u32) -> Result<(), Error> {
+    pub fn check(
+        self,
+        gpu: Option<&GpuContext>,
+        params: &SimParams,
+        count: u32,
+    ) -> Result<(), Error> {
         params.validate()?;
         match (self.needs_gpu(), gpu) {
             (false, _) => Ok(()),

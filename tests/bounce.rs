@@ -20,16 +20,27 @@ fn dropped_sphere_stays_above_ground_and_rebounds_with_restitution() {
     let ctx = common::gpu();
     for (restitution, ground) in [(0.8, 0.0), (0.5, -1.25), (1.0, 2.0)] {
         let r = 0.05;
-        let params = SimParams { restitution, ground_height: ground, ..Default::default() };
+        let params = SimParams {
+            restitution,
+            ground_height: ground,
+            ..Default::default()
+        };
         for kind in EngineKind::ALL {
-            let mut engine = kind.build(Some(&ctx), params, &one_sphere(ground + 1.0, r)).unwrap();
+            let mut engine = kind
+                .build(Some(&ctx), params, &one_sphere(ground + 1.0, r))
+                .unwrap();
             let mut prev = engine.read_state().unwrap();
             let mut bounces = 0;
             for step in 0..400 {
                 engine.run(1).unwrap();
                 let now = engine.read_state().unwrap();
                 let (p, v) = (now.positions[0], now.velocities[0]);
-                assert!(p.y >= ground + r, "{}: step {step} ends at y = {} < h + r", kind.name(), p.y);
+                assert!(
+                    p.y >= ground + r,
+                    "{}: step {step} ends at y = {} < h + r",
+                    kind.name(),
+                    p.y
+                );
                 assert_eq!(p.w, r, "radius changed");
                 assert_eq!(v.x, 0.5, "the bounce must not touch tangential velocity");
                 let v_in = prev.velocities[0].y + params.gravity[1] * params.dt;
@@ -49,7 +60,11 @@ fn dropped_sphere_stays_above_ground_and_rebounds_with_restitution() {
                 }
                 prev = now;
             }
-            assert!(bounces >= 2, "{}: only {bounces} bounces in 2 s", kind.name());
+            assert!(
+                bounces >= 2,
+                "{}: only {bounces} bounces in 2 s",
+                kind.name()
+            );
         }
     }
 }
@@ -57,9 +72,15 @@ fn dropped_sphere_stays_above_ground_and_rebounds_with_restitution() {
 #[test]
 fn restitution_one_returns_to_the_drop_height_within_euler_error() {
     let ctx = common::gpu();
-    let params = SimParams { restitution: 1.0, dt: 0.001, ..Default::default() };
+    let params = SimParams {
+        restitution: 1.0,
+        dt: 0.001,
+        ..Default::default()
+    };
     for kind in EngineKind::ALL {
-        let mut engine = kind.build(Some(&ctx), params, &one_sphere(1.05, 0.05)).unwrap();
+        let mut engine = kind
+            .build(Some(&ctx), params, &one_sphere(1.05, 0.05))
+            .unwrap();
         let mut highest_after_bounce = 0.0f32;
         let mut bounced = false;
         for _ in 0..20 {

@@ -10,7 +10,12 @@ use sha2::{Digest, Sha256};
 
 fn digest(state: &ParticleState) -> String {
     let mut h = Sha256::new();
-    for v in state.positions.iter().chain(&state.velocities).chain(&state.colours) {
+    for v in state
+        .positions
+        .iter()
+        .chain(&state.velocities)
+        .chain(&state.colours)
+    {
         for x in v.to_array() {
             h.update(x.to_bits().to_le_bytes());
         }
@@ -19,7 +24,11 @@ fn digest(state: &ParticleState) -> String {
 }
 
 fn run(kind: SceneKind, steps: u32) -> (ParticleState, u32) {
-    let params = SimParams { seed: 7, workgroup_size: 32, ..Default::default() };
+    let params = SimParams {
+        seed: 7,
+        workgroup_size: 32,
+        ..Default::default()
+    };
     let start = SceneSpec::new(kind, 600).build(&params).unwrap();
     let mut engine = CpuSeqEngine::new(params, start).unwrap();
     let colliding: u32 = engine.run(steps).unwrap().iter().map(|s| s.colliding).sum();
@@ -29,13 +38,25 @@ fn run(kind: SceneKind, steps: u32) -> (ParticleState, u32) {
 #[test]
 fn cpu_state_after_200_steps_matches_the_committed_digest() {
     let expected = [
-        (SceneKind::Random, "a8f7aa070c874f3295dabd21d654e7eba201e58051d37a12271df377c2e647fe"),
-        (SceneKind::Aligned, "b8ccb8b285dcfd48f180e6eb80f3617146214bb141e0305f4e11e5c067787d11"),
-        (SceneKind::Lattice, "276c5073ebc755c1a105e22a1218092d6e87dd3e076347532559876df159e37f"),
+        (
+            SceneKind::Random,
+            "a8f7aa070c874f3295dabd21d654e7eba201e58051d37a12271df377c2e647fe",
+        ),
+        (
+            SceneKind::Aligned,
+            "b8ccb8b285dcfd48f180e6eb80f3617146214bb141e0305f4e11e5c067787d11",
+        ),
+        (
+            SceneKind::Lattice,
+            "276c5073ebc755c1a105e22a1218092d6e87dd3e076347532559876df159e37f",
+        ),
     ];
     for (kind, want) in expected {
         let (state, colliding) = run(kind, 200);
-        assert!(colliding > 0, "{kind:?}: no collisions, a poor digest scene");
+        assert!(
+            colliding > 0,
+            "{kind:?}: no collisions, a poor digest scene"
+        );
         assert_eq!(digest(&state), want, "{kind:?}: the CPU state drifted");
     }
 }

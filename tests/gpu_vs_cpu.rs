@@ -16,7 +16,9 @@ use std::sync::Arc;
 
 use jostle::cpu::CpuSeqEngine;
 use jostle::gpu::{GpuBruteEngine, GpuContext};
-use jostle::sim::{Engine, ParticleState, SceneKind, SceneSpec, SimParams, Tolerance, compare_states};
+use jostle::sim::{
+    Engine, ParticleState, SceneKind, SceneSpec, SimParams, Tolerance, compare_states,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -24,7 +26,9 @@ use rand_chacha::ChaCha8Rng;
 /// the issue names) and beyond, up to what the adapter allows.
 fn workgroup_sizes(ctx: &GpuContext) -> Vec<u32> {
     let l = ctx.limits();
-    let max = l.max_compute_invocations_per_workgroup.min(l.max_compute_workgroup_size_x);
+    let max = l
+        .max_compute_invocations_per_workgroup
+        .min(l.max_compute_workgroup_size_x);
     (3..=10).map(|k| 1u32 << k).filter(|&w| w <= max).collect()
 }
 
@@ -32,7 +36,12 @@ fn workgroup_sizes(ctx: &GpuContext) -> Vec<u32> {
 /// the CPU takes the GPU's state, so every step is checked on its own, with
 /// no drift. Returns (sphere-steps checked, left out as ambiguous, found
 /// colliding).
-fn lockstep(ctx: &Arc<GpuContext>, params: SimParams, start: &ParticleState, steps: u32) -> (usize, usize, usize) {
+fn lockstep(
+    ctx: &Arc<GpuContext>,
+    params: SimParams,
+    start: &ParticleState,
+    steps: u32,
+) -> (usize, usize, usize) {
     let mut gpu = GpuBruteEngine::new(ctx.clone(), params, start).unwrap();
     let mut state = start.clone();
     let (mut checked, mut ambiguous, mut colliding) = (0, 0, 0);
@@ -48,11 +57,18 @@ fn lockstep(ctx: &Arc<GpuContext>, params: SimParams, start: &ParticleState, ste
             params.workgroup_size
         );
         assert!(c.agrees(), "{ctx_msg}");
-        assert_eq!(gpu_stats[0].colliding, state.colliding_count(), "GPU counter vs its own flags: {ctx_msg}");
+        assert_eq!(
+            gpu_stats[0].colliding,
+            state.colliding_count(),
+            "GPU counter vs its own flags: {ctx_msg}"
+        );
         if c.ambiguous == 0 {
             assert_eq!(cpu_stats[0].colliding, gpu_stats[0].colliding, "{ctx_msg}");
         } else {
-            assert!(cpu_stats[0].colliding.abs_diff(gpu_stats[0].colliding) as usize <= c.ambiguous, "{ctx_msg}");
+            assert!(
+                cpu_stats[0].colliding.abs_diff(gpu_stats[0].colliding) as usize <= c.ambiguous,
+                "{ctx_msg}"
+            );
         }
         checked += c.len - c.ambiguous;
         ambiguous += c.ambiguous;
@@ -73,7 +89,10 @@ fn same_flags_and_counts_every_step_for_every_n_and_workgroup_size() {
             // A cube sized for a few contacts per sphere; radii 0.02–0.08.
             let side = (n as f32).cbrt() * 0.16;
             let start = common::random_state(&mut rng, n, side, 0.02..0.08);
-            let params = SimParams { workgroup_size: wg, ..Default::default() };
+            let params = SimParams {
+                workgroup_size: wg,
+                ..Default::default()
+            };
             let (c, a, hits) = lockstep(&ctx, params, &start, 3);
             checked += c;
             ambiguous += a;
@@ -81,20 +100,33 @@ fn same_flags_and_counts_every_step_for_every_n_and_workgroup_size() {
         }
     }
     // Both answers are well represented.
-    assert!(colliding_seen > checked / 10 && colliding_seen < checked * 9 / 10, "{colliding_seen} of {checked}");
+    assert!(
+        colliding_seen > checked / 10 && colliding_seen < checked * 9 / 10,
+        "{colliding_seen} of {checked}"
+    );
     assert!(checked > 10_000, "only {checked} sphere-steps checked");
-    assert!(ambiguous * 1000 <= checked, "{ambiguous} ambiguous of {checked}: epsilon too loose?");
+    assert!(
+        ambiguous * 1000 <= checked,
+        "{ambiguous} ambiguous of {checked}: epsilon too loose?"
+    );
 }
 
 #[test]
 fn dense_clusters_and_the_paper_scenes_agree() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("clusters"));
-    let params = SimParams { workgroup_size: 64, seed: rand::Rng::random(&mut rng), ..Default::default() };
+    let params = SimParams {
+        workgroup_size: 64,
+        seed: rand::Rng::random(&mut rng),
+        ..Default::default()
+    };
     // A tight cluster where nearly every sphere touches several others.
     let dense = common::random_state(&mut rng, 500, 0.5, 0.03..0.06);
     let (checked, _, hits) = lockstep(&ctx, params, &dense, 2);
-    assert!(checked >= 900 && hits > checked / 2, "{checked} checked, {hits} colliding");
+    assert!(
+        checked >= 900 && hits > checked / 2,
+        "{checked} checked, {hits} colliding"
+    );
     for kind in [SceneKind::Random, SceneKind::Aligned, SceneKind::Lattice] {
         let start = SceneSpec::new(kind, 1000).build(&params).unwrap();
         lockstep(&ctx, params, &start, 2);
@@ -109,18 +141,35 @@ fn positions_agree_after_many_free_running_steps() {
     for (n, wg) in [(1, 8), (1000, 32), (2500, 256)] {
         let side = (n as f32).cbrt() * 0.2;
         let start = common::random_state(&mut rng, n, side, 0.03..0.05);
-        let params = SimParams { workgroup_size: wg, ..Default::default() };
+        let params = SimParams {
+            workgroup_size: wg,
+            ..Default::default()
+        };
         let mut cpu = CpuSeqEngine::new(params, start.clone()).unwrap();
         let mut gpu = GpuBruteEngine::new(ctx.clone(), params, &start).unwrap();
         let cpu_stats = cpu.run(steps).unwrap();
         let gpu_stats = gpu.run(steps).unwrap();
-        let c = compare_states(cpu.state(), &gpu.read_state().unwrap(), Tolerance::after_steps(steps));
+        let c = compare_states(
+            cpu.state(),
+            &gpu.read_state().unwrap(),
+            Tolerance::after_steps(steps),
+        );
         assert!(c.agrees(), "N = {n}, workgroup {wg}: {c:?}");
         // Many spheres hit the ground in 60 steps: the bounce is exercised.
         let moved_up = cpu.state().velocities.iter().filter(|v| v.y > 0.0).count();
-        assert!(n == 1 || moved_up > n / 10, "only {moved_up} spheres bounced");
-        let differing = cpu_stats.iter().zip(&gpu_stats).filter(|(a, b)| a.colliding != b.colliding).count();
-        assert!(differing <= steps as usize / 10, "colliding counts differ in {differing} of {steps} steps");
+        assert!(
+            n == 1 || moved_up > n / 10,
+            "only {moved_up} spheres bounced"
+        );
+        let differing = cpu_stats
+            .iter()
+            .zip(&gpu_stats)
+            .filter(|(a, b)| a.colliding != b.colliding)
+            .count();
+        assert!(
+            differing <= steps as usize / 10,
+            "colliding counts differ in {differing} of {steps} steps"
+        );
     }
 }
 
@@ -130,14 +179,21 @@ fn two_dimensional_dispatch_covers_every_sphere() {
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("2d dispatch"));
     let n = 1000;
     let start = common::random_state(&mut rng, n, 1.6, 0.02..0.08);
-    let params = SimParams { workgroup_size: 8, ..Default::default() };
+    let params = SimParams {
+        workgroup_size: 8,
+        ..Default::default()
+    };
     // 125 workgroups with at most 16 per row: a 16×8 grid, 3 spare groups.
     let mut gpu = GpuBruteEngine::with_max_groups_per_dim(ctx.clone(), params, &start, 16).unwrap();
     assert_eq!(gpu.grid(), (16, 8));
     let mut cpu = CpuSeqEngine::new(params, start).unwrap();
     cpu.run(2).unwrap();
     gpu.run(2).unwrap();
-    let c = compare_states(cpu.state(), &gpu.read_state().unwrap(), Tolerance::after_steps(2));
+    let c = compare_states(
+        cpu.state(),
+        &gpu.read_state().unwrap(),
+        Tolerance::after_steps(2),
+    );
     assert!(c.agrees(), "{c:?}");
     assert!(c.colliding.0 > 50, "the scene should have contacts: {c:?}");
 }

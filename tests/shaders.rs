@@ -31,7 +31,10 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
 #[test]
 fn every_wgsl_file_validates() {
     let mut files = Vec::new();
-    wgsl_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    wgsl_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+        &mut files,
+    );
     assert!(files.len() >= 3, "found only {files:?}");
     for path in &files {
         let text = std::fs::read_to_string(path).unwrap();
@@ -41,7 +44,9 @@ fn every_wgsl_file_validates() {
         } else {
             validate(&name, &format!("{}\n{text}", jostle::gpu::COMMON_WGSL));
             assert!(
-                jostle::gpu::SHADERS.iter().any(|(_, src)| src.ends_with(&text)),
+                jostle::gpu::SHADERS
+                    .iter()
+                    .any(|(_, src)| src.ends_with(&text)),
                 "{name} is not in gpu::SHADERS, so no engine compiles it"
             );
         }
@@ -58,8 +63,9 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
         for wg in [1u32, 8, 64, 256, 1024] {
             let mut constants = naga::back::PipelineConstants::default();
             constants.insert("WORKGROUP_SIZE".to_string(), f64::from(wg));
-            let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
-                .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg}: {e}"));
+            let (m, i) =
+                naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
+                    .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg}: {e}"));
             assert_eq!(m.entry_points[0].workgroup_size, [wg, 1, 1], "{name}");
             naga::back::spv::write_vec(&m, &i, &Default::default(), None)
                 .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg} to SPIR-V: {e}"));
@@ -71,9 +77,9 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
 /// fields at the same offsets as the Rust structs uploaded into them.
 #[test]
 fn wgsl_structs_mirror_the_rust_ones() {
-    use std::mem::{offset_of, size_of};
     use jostle::gpu::Dispatch;
     use jostle::sim::SimParams;
+    use std::mem::{offset_of, size_of};
     let (module, _) = validate("common.wgsl", jostle::gpu::COMMON_WGSL);
     let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
         let ty = module
@@ -84,7 +90,10 @@ fn wgsl_structs_mirror_the_rust_ones() {
             .1;
         match &ty.inner {
             naga::TypeInner::Struct { members, span } => (
-                members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect(),
+                members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap(), m.offset))
+                    .collect(),
                 *span,
             ),
             other => panic!("{name} is {other:?}"),
@@ -113,8 +122,14 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("Dispatch", dispatch, size_of::<Dispatch>()),
     ] {
         let (members, span) = layout(name);
-        let rust: Vec<(String, u32)> = rust.into_iter().map(|(n, o)| (n.to_string(), o as u32)).collect();
-        assert_eq!(members, rust, "{name} fields or offsets differ between WGSL and Rust");
+        let rust: Vec<(String, u32)> = rust
+            .into_iter()
+            .map(|(n, o)| (n.to_string(), o as u32))
+            .collect();
+        assert_eq!(
+            members, rust,
+            "{name} fields or offsets differ between WGSL and Rust"
+        );
         assert_eq!(span as usize, size, "{name} size differs");
     }
 }

@@ -65,19 +65,19 @@ struct SimArgs {
     /// Side of the random scene's cube, in metres. Default: sized so the
     /// spheres fill 5% of it whatever N is. The paper kept a fixed box,
     /// so its colliding count grows with N.
-    #[arg(long = "box", value_name = "METRES")]
+    #[arg(long = "box", value_name = "METRES", allow_negative_numbers = true)]
     box_size: Option<f32>,
 
     /// Time step in seconds.
-    #[arg(long, default_value_t = SimParams::default().dt)]
+    #[arg(long, default_value_t = SimParams::default().dt, allow_negative_numbers = true)]
     dt: f32,
 
     /// Radius of every sphere in metres.
-    #[arg(long, default_value_t = SimParams::default().radius)]
+    #[arg(long, default_value_t = SimParams::default().radius, allow_negative_numbers = true)]
     radius: f32,
 
     /// Restitution of the ground bounce, in [0, 1].
-    #[arg(long, default_value_t = SimParams::default().restitution)]
+    #[arg(long, default_value_t = SimParams::default().restitution, allow_negative_numbers = true)]
     restitution: f32,
 
     /// Gravity vector in m/s², as X,Y,Z.

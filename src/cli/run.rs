@@ -15,43 +15,50 @@ use jostle::sim::{
 
 use super::{EngineChoice, SimArgs};
 
+/// The engine `run` settled on.
+struct Choice {
+    kind: EngineKind,
+    gpu: Option<Arc<GpuContext>>,
+    /// Why `auto` chose what it chose, when that needs saying.
+    note: Option<String>,
+}
+
 /// Picks the engine for `choice`, opening a GPU context when one is needed
-/// or worth trying. The note, if any, says why `auto` chose what it chose.
-fn choose_engine(
-    choice: EngineChoice,
-) -> Result<(EngineKind, Option<Arc<GpuContext>>, Option<String>), Error> {
+/// or worth trying.
+fn choose_engine(choice: EngineChoice) -> Result<Choice, Error> {
+    let cpu = |note| Choice {
+        kind: EngineKind::CpuSeq,
+        gpu: None,
+        note,
+    };
+    let gpu = |ctx| Choice {
+        kind: EngineKind::GpuBrute,
+        gpu: Some(Arc::new(ctx)),
+        note: None,
+    };
     match choice {
-        EngineChoice::CpuSeq => Ok((EngineKind::CpuSeq, None, None)),
-        EngineChoice::GpuBrute | EngineChoice::All => {
-            let ctx = GpuContext::new().map_err(|e| {
-                Error::NoGpu(format!("engine gpu-brute needs a GPU adapter: {e}"))
-            })?;
-            Ok((EngineKind::GpuBrute, Some(Arc::new(ctx)), None))
-        }
-        EngineChoice::Auto => match GpuContext::new() {
-            Ok(ctx) if !ctx.is_software() => Ok((EngineKind::GpuBrute, Some(Arc::new(ctx)), None)),
-            Ok(ctx) => Ok((
-                EngineKind::CpuSeq,
-                None,
-                Some(format!(
-                    "the only adapter, {}, is a software rasterizer: compute shaders run on the \
-                     CPU there, slower than cpu-seq, so auto chose cpu-seq (--engine gpu-brute \
-                     runs it anyway)",
-                    ctx.info.name
-                )),
-            )),
-            Err(e) => Ok((
-                EngineKind::CpuSeq,
-                None,
-                Some(format!("{e}; falling back to cpu-seq")),
-            )),
-        },
+        EngineChoice::CpuSeq => Ok(cpu(None)),
+        EngineChoice::GpuBrute | EngineChoice::All => GpuContext::new()
+            .map(gpu)
+            .map_err(|e| Error::NoGpu(format!("engine gpu-brute needs a GPU adapter: {e}"))),
+        EngineChoice::Auto => Ok(match GpuContext::new() {
+            Ok(ctx) if !ctx.is_software() => gpu(ctx),
+            Ok(ctx) => cpu(Some(format!(
+                "the only adapter, {}, is a software rasterizer: compute shaders run on the \
+                 CPU there, slower than cpu-seq, so auto chose cpu-seq (--engine gpu-brute \
+                 runs it anyway)",
+                ctx.info.name
+            ))),
+            Err(e) => cpu(Some(format!("{e}; falling back to cpu-seq"))),
+        }),
     }
 }
 
 fn check_steps(steps: u32) -> Result<(), Error> {
     if steps == 0 {
-        return Err(Error::invalid("steps = 0: give at least one step (--steps 1 or more)"));
+        return Err(Error::invalid(
+            "steps = 0: give at least one step (--steps 1 or more)",
+        ));
     }
     Ok(())
 }
@@ -61,11 +68,14 @@ fn drive(engine: &mut dyn Engine, steps: u32, quiet: bool) -> Result<Vec<StepSta
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
-        let bar = ProgressBar::with_draw_target(Some(u64::from(steps)), ProgressDrawTarget::stderr());
+        let bar =
+            ProgressBar::with_draw_target(Some(u64::from(steps)), ProgressDrawTarget::stderr());
         bar.set_style(
-            ProgressStyle::with_template("{prefix:>10} [{bar:40}] {pos}/{len} steps, {elapsed} elapsed, ~{eta} left")
-                .expect("static template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix:>10} [{bar:40}] {pos}/{len} steps, {elapsed} elapsed, ~{eta} left",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
         );
         bar.set_prefix(engine.name());
         bar
@@ -101,11 +111,23 @@ fn final_state(engine: &mut dyn Engine, steps: u32) -> Result<ParticleState, Err
 
 fn ms(d: Duration) -> String {
     let ms = d.as_secs_f64() * 1e3;
-    if ms >= 100.0 { format!("{ms:.0} ms") } else if ms >= 1.0 { format!("{ms:.2} ms") } else { format!("{ms:.4} ms") }
+    if ms >= 100.0 {
+        format!("{ms:.0} ms")
+    } else if ms >= 1.0 {
+        format!("{ms:.2} ms")
+    } else {
+        format!("{ms:.4} ms")
+    }
 }
 
 fn scene_line(spec: &SceneSpec, params: &SimParams) -> String {
-    let mut line = format!("{}, N = {}, seed {}, radius {} m", spec.kind.name(), spec.count, params.seed, params.radius);
+    let mut line = format!(
+        "{}, N = {}, seed {}, radius {} m",
+        spec.kind.name(),
+        spec.count,
+        params.seed,
+        params.radius
+    );
     if spec.kind == SceneKind::Random {
         line += &format!(", box {:.3} m", spec.random_box_side(params));
     }
@@ -125,7 +147,7 @@ pub fn run(sim: &SimArgs, count: u32, steps: u32, choice: EngineChoice) -> Resul
     let spec = sim.scene(count)?;
     check_steps(steps)?;
     let out = StateCsvWriter::create(&sim.out)?;
-    let (kind, gpu, note) = choose_engine(choice)?;
+    let Choice { kind, gpu, note } = choose_engine(choice)?;
     if let Some(note) = &note {
         eprintln!("jostle: note: {note}");
     }
@@ -142,7 +164,10 @@ pub fn run(sim: &SimArgs, count: u32, steps: u32, choice: EngineChoice) -> Resul
     let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
     println!("  scene        {}", scene_line(&spec, &params));
-    println!("  engine       {}", device_line(engine.as_ref(), gpu.as_deref()));
+    println!(
+        "  engine       {}",
+        device_line(engine.as_ref(), gpu.as_deref())
+    );
     if kind.needs_gpu() {
         println!(
             "  workgroups   {} of {} invocations",
@@ -159,9 +184,18 @@ pub fn run(sim: &SimArgs, count: u32, steps: u32, choice: EngineChoice) -> Resul
         "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
         summary.colliding.min, summary.colliding.mean, summary.colliding.max
     );
-    println!("  stage times  median per step, by {}", engine.timer().describe());
-    println!("    integration + ground plane  {}", ms(summary.median_integrate));
-    println!("    sphere–sphere detection     {}", ms(summary.median_detect));
+    println!(
+        "  stage times  median per step, by {}",
+        engine.timer().describe()
+    );
+    println!(
+        "    integration + ground plane  {}",
+        ms(summary.median_integrate)
+    );
+    println!(
+        "    sphere–sphere detection     {}",
+        ms(summary.median_detect)
+    );
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     println!("  final state  {}", path.display());
     Ok(())
@@ -172,7 +206,7 @@ pub fn verify(sim: &SimArgs, count: u32, steps: u32) -> Result<(), Error> {
     let spec = sim.scene(count)?;
     check_steps(steps)?;
     let out = StateCsvWriter::create(&sim.out)?;
-    let (_, gpu, _) = choose_engine(EngineChoice::All)?;
+    let gpu = choose_engine(EngineChoice::All)?.gpu;
     for kind in EngineKind::ALL {
         kind.check(gpu.as_deref(), &params, count)?;
     }
@@ -180,7 +214,10 @@ pub fn verify(sim: &SimArgs, count: u32, steps: u32) -> Result<(), Error> {
 
     println!("jostle verify");
     println!("  scene        {}", scene_line(&spec, &params));
-    println!("  steps        {steps}, workgroup size {}", params.workgroup_size);
+    println!(
+        "  steps        {steps}, workgroup size {}",
+        params.workgroup_size
+    );
     let tol = Tolerance::after_steps(steps);
     println!(
         "  tolerance    |Δ| ≤ {:.1e} + {:.1e}·|x| per component; contacts within {:.1e} of touching are ambiguous",
@@ -206,7 +243,11 @@ pub fn verify(sim: &SimArgs, count: u32, steps: u32) -> Result<(), Error> {
             None => reference = Some((state, stats)),
             Some((ref_state, ref_stats)) => {
                 let c = compare_states(ref_state, &state, tol);
-                let equal_steps = ref_stats.iter().zip(&stats).filter(|(a, b)| a.colliding == b.colliding).count();
+                let equal_steps = ref_stats
+                    .iter()
+                    .zip(&stats)
+                    .filter(|(a, b)| a.colliding == b.colliding)
+                    .count();
                 let worst = ref_stats
                     .iter()
                     .zip(&stats)
@@ -231,13 +272,18 @@ pub fn verify(sim: &SimArgs, count: u32, steps: u32) -> Result<(), Error> {
     }
     let (ref_state, _) = reference.expect("at least one engine");
     let path = out.write(&ref_state)?;
-    println!("  final state  {} (from {})", path.display(), EngineKind::ALL[0].name());
+    println!(
+        "  final state  {} (from {})",
+        path.display(),
+        EngineKind::ALL[0].name()
+    );
     if all_agree {
         println!("verdict: all engines agree");
         Ok(())
     } else {
         Err(Error::Gpu(
-            "engines disagree (see above); please report this with the command line you used".into(),
+            "engines disagree (see above); please report this with the command line you used"
+                .into(),
         ))
     }
 }

@@ -29,7 +29,12 @@ impl CpuSeqEngine {
     /// One step; returns its statistics.
     pub fn step(&mut self) -> StepStats {
         let t0 = Instant::now();
-        for (p, v) in self.state.positions.iter_mut().zip(&mut self.state.velocities) {
+        for (p, v) in self
+            .state
+            .positions
+            .iter_mut()
+            .zip(&mut self.state.velocities)
+        {
             integrate_sphere(p, v, &self.params);
         }
         let t1 = Instant::now();

@@ -80,13 +80,18 @@ impl GpuContext {
                         Error::NoGpu(format!(
                             "WGPU_ADAPTER_NAME={want:?} matches no adapter (found: {}); \
                              unset it or pick one that `jostle info` lists",
-                            if names.is_empty() { "none".into() } else { names.join(", ") }
+                            if names.is_empty() {
+                                "none".into()
+                            } else {
+                                names.join(", ")
+                            }
                         ))
                     })?
             }
-            Err(_) => adapters.into_iter().next().ok_or_else(|| {
-                Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}"))
-            })?,
+            Err(_) => adapters
+                .into_iter()
+                .next()
+                .ok_or_else(|| Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}")))?,
         };
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
@@ -112,7 +117,9 @@ impl GpuContext {
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-            sink.lock().unwrap_or_else(|p| p.into_inner()).push(e.to_string());
+            sink.lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(e.to_string());
         }));
         Ok(GpuContext {
             adapter,

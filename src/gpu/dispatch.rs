@@ -43,7 +43,10 @@ impl Dispatch {
     /// The (x, y) workgroup counts to dispatch. x × y ≥ m; the spare
     /// groups of the last row find no spheres and do nothing.
     pub fn grid(&self) -> (u32, u32) {
-        (self.groups_x, self.num_groups.div_ceil(self.groups_x).max(1))
+        (
+            self.groups_x,
+            self.num_groups.div_ceil(self.groups_x).max(1),
+        )
     }
 }
 
@@ -65,6 +68,9 @@ mod tests {
         let (x, y) = d.grid();
         assert!(x * y >= d.num_groups && x <= 10 && y <= 10 && (y - 1) * x < d.num_groups);
         assert_eq!(d.grid(), (10, 7));
-        assert!(Dispatch::new(1000, 8, 10).is_err(), "125 groups do not fit 10×10");
+        assert!(
+            Dispatch::new(1000, 8, 10).is_err(),
+            "125 groups do not fit 10×10"
+        );
     }
 }

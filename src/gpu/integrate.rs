@@ -4,7 +4,11 @@ use super::pipeline::{bind_buffers, compute_pipeline, storage_entry, uniform_ent
 use super::{GpuContext, StateBuffers};
 use crate::Error;
 
-pub const SHADER: &str = concat!(include_str!("common.wgsl"), "\n", include_str!("integrate.wgsl"));
+pub const SHADER: &str = concat!(
+    include_str!("common.wgsl"),
+    "\n",
+    include_str!("integrate.wgsl")
+);
 
 /// One invocation per sphere: Euler step and ground bounce, in place.
 pub struct IntegrateStage {
@@ -14,16 +18,25 @@ pub struct IntegrateStage {
 
 impl IntegrateStage {
     pub fn new(ctx: &GpuContext, state: &StateBuffers, workgroup_size: u32) -> Result<Self, Error> {
-        let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("integrate"),
-            entries: &[
-                uniform_entry(0),
-                uniform_entry(1),
-                storage_entry(2, false),
-                storage_entry(3, false),
-            ],
-        });
-        let pipeline = compute_pipeline(ctx, "integrate", SHADER, "integrate", &layout, workgroup_size)?;
+        let layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("integrate"),
+                entries: &[
+                    uniform_entry(0),
+                    uniform_entry(1),
+                    storage_entry(2, false),
+                    storage_entry(3, false),
+                ],
+            });
+        let pipeline = compute_pipeline(
+            ctx,
+            "integrate",
+            SHADER,
+            "integrate",
+            &layout,
+            workgroup_size,
+        )?;
         let bind_group = bind_buffers(
             ctx,
             "integrate",
@@ -35,7 +48,10 @@ impl IntegrateStage {
                 state.velocities.as_entire_binding(),
             ],
         );
-        Ok(IntegrateStage { pipeline, bind_group })
+        Ok(IntegrateStage {
+            pipeline,
+            bind_group,
+        })
     }
 
     /// Records the stage into `pass`.

@@ -45,8 +45,7 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
         return Err(crate::Error::invalid(format!(
             "workgroup size {workgroup_size} exceeds this adapter's limit of {max_wg} invocations \
              per workgroup ({}): use --workgroup-size {} or less",
-            ctx.info.name,
-            max_wg
+            ctx.info.name, max_wg
         )));
     }
     // The brute-force tile: one vec4 per invocation, plus a counter.
@@ -67,5 +66,10 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
             max / BYTES_PER_SPHERE_BUFFER
         )));
     }
-    Dispatch::new(count, workgroup_size, limits.max_compute_workgroups_per_dimension).map(|_| ())
+    Dispatch::new(
+        count,
+        workgroup_size,
+        limits.max_compute_workgroups_per_dimension,
+    )
+    .map(|_| ())
 }

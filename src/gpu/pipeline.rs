@@ -13,7 +13,12 @@ pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
 
 /// A compute-visible storage buffer binding.
 pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    buffer_entry(binding, wgpu::BufferBindingType::Storage { read_only }, false, None)
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Storage { read_only },
+        false,
+        None,
+    )
 }
 
 /// A read-write storage binding of `size` bytes whose offset is given at
@@ -56,26 +61,32 @@ pub fn compute_pipeline(
     layout: &wgpu::BindGroupLayout,
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
-    let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(label),
-        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
-    });
-    let pipeline_layout = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(label),
-        bind_group_layouts: &[Some(layout)],
-        immediate_size: 0,
-    });
-    let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(label),
-        layout: Some(&pipeline_layout),
-        module: &module,
-        entry_point: Some(entry_point),
-        compilation_options: wgpu::PipelineCompilationOptions {
-            constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
-            ..Default::default()
-        },
-        cache: None,
-    });
+    let module = ctx
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
+        });
+    let pipeline_layout = ctx
+        .device
+        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(layout)],
+            immediate_size: 0,
+        });
+    let pipeline = ctx
+        .device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(label),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(entry_point),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
+                ..Default::default()
+            },
+            cache: None,
+        });
     ctx.check()
         .map_err(|e| Error::Gpu(format!("building the {label} pipeline: {e}")))?;
     Ok(pipeline)

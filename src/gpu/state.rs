@@ -33,11 +33,12 @@ impl StateBuffers {
             | wgpu::BufferUsages::COPY_SRC
             | wgpu::BufferUsages::COPY_DST;
         let init = |label, contents: &[u8], usage| {
-            ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage,
-            })
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage,
+                })
         };
         let buffers = StateBuffers {
             positions: init(
@@ -45,7 +46,11 @@ impl StateBuffers {
                 bytemuck::cast_slice(&state.positions),
                 storage | wgpu::BufferUsages::VERTEX,
             ),
-            velocities: init("velocities", bytemuck::cast_slice(&state.velocities), storage),
+            velocities: init(
+                "velocities",
+                bytemuck::cast_slice(&state.velocities),
+                storage,
+            ),
             colours: init(
                 "colours",
                 bytemuck::cast_slice(&state.colours),

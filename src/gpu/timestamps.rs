@@ -63,7 +63,9 @@ impl PassTimer {
         let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
         Ok(ticks
             .chunks_exact(2)
-            .map(|t| Duration::from_nanos((t[1].saturating_sub(t[0]) as f64 * self.period_ns) as u64))
+            .map(|t| {
+                Duration::from_nanos((t[1].saturating_sub(t[0]) as f64 * self.period_ns) as u64)
+            })
             .collect())
     }
 }

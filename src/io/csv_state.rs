@@ -152,18 +152,30 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("s.csv");
         let state = ParticleState {
-            positions: vec![Vec4::new(1.5, -2.25, 3.0e-7, 0.05), Vec4::new(0.1, 0.2, 0.3, 0.4)],
-            velocities: vec![Vec4::new(0.0, -1.0, 2.5, 0.0), Vec4::new(1.0, 2.0, 3.0, 0.0)],
+            positions: vec![
+                Vec4::new(1.5, -2.25, 3.0e-7, 0.05),
+                Vec4::new(0.1, 0.2, 0.3, 0.4),
+            ],
+            velocities: vec![
+                Vec4::new(0.0, -1.0, 2.5, 0.0),
+                Vec4::new(1.0, 2.0, 3.0, 0.0),
+            ],
             colours: vec![Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, 0.0)],
         };
         let writer = StateCsvWriter::create(&path).unwrap();
-        assert!(!path.exists(), "nothing at the destination before the write");
+        assert!(
+            !path.exists(),
+            "nothing at the destination before the write"
+        );
         writer.write(&state).unwrap();
         let back = read_state_csv(&path).unwrap();
         assert_eq!(back.positions, state.positions);
         assert_eq!(back.velocities, state.velocities);
         assert_eq!(back.colliding_count(), 1);
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("s.csv")]);
     }
 
@@ -173,7 +185,10 @@ mod tests {
         let missing = dir.path().join("no/such/dir/s.csv");
         let e = StateCsvWriter::create(&missing).err().unwrap().to_string();
         assert!(e.contains("does not exist"), "{e}");
-        let e = StateCsvWriter::create(dir.path()).err().unwrap().to_string();
+        let e = StateCsvWriter::create(dir.path())
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("is a folder"), "{e}");
     }
 

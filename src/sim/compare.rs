@@ -88,8 +88,16 @@ pub fn compare_states(
         let (va, vb) = (reference.velocities[i], candidate.velocities[i]);
         out.max_position_diff = out.max_position_diff.max((pa - pb).abs().max_element());
         out.max_velocity_diff = out.max_velocity_diff.max((va - vb).abs().max_element());
-        let ok = pa.to_array().iter().zip(pb.to_array()).all(|(&a, b)| close(a, b))
-            && va.to_array().iter().zip(vb.to_array()).all(|(&a, b)| close(a, b));
+        let ok = pa
+            .to_array()
+            .iter()
+            .zip(pb.to_array())
+            .all(|(&a, b)| close(a, b))
+            && va
+                .to_array()
+                .iter()
+                .zip(vb.to_array())
+                .all(|(&a, b)| close(a, b));
         if !ok {
             out.out_of_tolerance.push(i);
         }

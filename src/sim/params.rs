@@ -134,14 +134,62 @@ mod tests {
     #[test]
     fn each_bad_value_is_rejected_with_its_name() {
         let cases: Vec<(SimParams, &str)> = vec![
-            (SimParams { dt: 0.0, ..Default::default() }, "dt = 0"),
-            (SimParams { dt: -1.0, ..Default::default() }, "dt = -1"),
-            (SimParams { dt: f32::NAN, ..Default::default() }, "dt = NaN"),
-            (SimParams { radius: 0.0, ..Default::default() }, "radius = 0"),
-            (SimParams { radius: f32::INFINITY, ..Default::default() }, "radius = inf"),
-            (SimParams { restitution: 1.5, ..Default::default() }, "restitution = 1.5"),
-            (SimParams { workgroup_size: 96, ..Default::default() }, "workgroup size 96"),
-            (SimParams { gravity: [0.0, f32::NAN, 0.0], ..Default::default() }, "gravity"),
+            (
+                SimParams {
+                    dt: 0.0,
+                    ..Default::default()
+                },
+                "dt = 0",
+            ),
+            (
+                SimParams {
+                    dt: -1.0,
+                    ..Default::default()
+                },
+                "dt = -1",
+            ),
+            (
+                SimParams {
+                    dt: f32::NAN,
+                    ..Default::default()
+                },
+                "dt = NaN",
+            ),
+            (
+                SimParams {
+                    radius: 0.0,
+                    ..Default::default()
+                },
+                "radius = 0",
+            ),
+            (
+                SimParams {
+                    radius: f32::INFINITY,
+                    ..Default::default()
+                },
+                "radius = inf",
+            ),
+            (
+                SimParams {
+                    restitution: 1.5,
+                    ..Default::default()
+                },
+                "restitution = 1.5",
+            ),
+            (
+                SimParams {
+                    workgroup_size: 96,
+                    ..Default::default()
+                },
+                "workgroup size 96",
+            ),
+            (
+                SimParams {
+                    gravity: [0.0, f32::NAN, 0.0],
+                    ..Default::default()
+                },
+                "gravity",
+            ),
         ];
         for (p, needle) in cases {
             let msg = p.validate().unwrap_err().to_string();

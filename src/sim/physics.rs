@@ -69,7 +69,10 @@ mod tests {
 
     #[test]
     fn ground_puts_sphere_back_and_reverses_normal_velocity() {
-        let params = SimParams { restitution: 0.5, ..Default::default() };
+        let params = SimParams {
+            restitution: 0.5,
+            ..Default::default()
+        };
         let mut p = Vec4::new(1.0, 0.051, 2.0, 0.05);
         let mut v = Vec4::new(0.3, -2.0, 0.0, 0.0);
         integrate_sphere(&mut p, &mut v, &params);

@@ -98,11 +98,20 @@ impl SceneSpec {
         let n = self.count as usize;
         let r = params.radius;
         let h = params.ground_height;
-        let mut state = ParticleState {
-            positions: Vec::with_capacity(n),
-            velocities: Vec::with_capacity(n),
-            colours: Vec::with_capacity(n),
-        };
+        let mut state = ParticleState::default();
+        for v in [
+            &mut state.positions,
+            &mut state.velocities,
+            &mut state.colours,
+        ] {
+            v.try_reserve_exact(n).map_err(|_| {
+                Error::invalid(format!(
+                    "N = {n} spheres needs {} MB for its state, more memory than this machine \
+                     can give: use a smaller -n",
+                    n as u64 * 48 / 1_000_000
+                ))
+            })?;
+        }
         match self.kind {
             SceneKind::Random => {
                 let side = self.random_box_side(params);
@@ -232,8 +241,13 @@ mod tests {
     fn same_seed_same_scene_other_seed_other_scene() {
         let a = build(SceneKind::Random, 500);
         assert_eq!(a, build(SceneKind::Random, 500));
-        let other = SimParams { seed: 2, ..Default::default() };
-        let b = SceneSpec::new(SceneKind::Random, 500).build(&other).unwrap();
+        let other = SimParams {
+            seed: 2,
+            ..Default::default()
+        };
+        let b = SceneSpec::new(SceneKind::Random, 500)
+            .build(&other)
+            .unwrap();
         assert_ne!(a.positions, b.positions);
     }
 
@@ -249,14 +263,22 @@ mod tests {
 
     #[test]
     fn aligned_keeps_each_workgroup_in_its_own_block() {
-        let params = SimParams { workgroup_size: 64, ..Default::default() };
-        let s = SceneSpec::new(SceneKind::Aligned, 9 * 64).build(&params).unwrap();
+        let params = SimParams {
+            workgroup_size: 64,
+            ..Default::default()
+        };
+        let s = SceneSpec::new(SceneKind::Aligned, 9 * 64)
+            .build(&params)
+            .unwrap();
         // Bounding boxes of the groups' centres, grown by the radius, are
         // pairwise disjoint.
         let bbox = |g: usize| {
             let ps = &s.positions[g * 64..(g + 1) * 64];
             let lo = ps.iter().fold(Vec3::INFINITY, |a, p| a.min(p.truncate())) - params.radius;
-            let hi = ps.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(p.truncate())) + params.radius;
+            let hi = ps
+                .iter()
+                .fold(Vec3::NEG_INFINITY, |a, p| a.max(p.truncate()))
+                + params.radius;
             (lo, hi)
         };
         for a in 0..9 {
@@ -273,7 +295,16 @@ mod tests {
         let p = SimParams::default();
         let zero = SceneSpec::new(SceneKind::Random, 0).build(&p);
         assert!(zero.unwrap_err().to_string().contains("N = 0"));
-        let bad_box = SceneSpec { box_size: Some(-1.0), ..SceneSpec::new(SceneKind::Random, 4) };
-        assert!(bad_box.build(&p).unwrap_err().to_string().contains("box size"));
+        let bad_box = SceneSpec {
+            box_size: Some(-1.0),
+            ..SceneSpec::new(SceneKind::Random, 4)
+        };
+        assert!(
+            bad_box
+                .build(&p)
+                .unwrap_err()
+                .to_string()
+                .contains("box size")
+        );
     }
 }

@@ -6,13 +6,19 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::integrate::IntegrateStage;
-use super::pipeline::{bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry};
+use super::pipeline::{
+    bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry,
+};
 use super::timestamps::PassTimer;
 use super::{Dispatch, GpuContext, StateBuffers, check_limits, describe_adapter};
 use crate::Error;
 use crate::sim::{Engine, ParticleState, SimParams, StepStats, TimerKind};
 
-pub const DETECT_SHADER: &str = concat!(include_str!("../common.wgsl"), "\n", include_str!("detect.wgsl"));
+pub const DETECT_SHADER: &str = concat!(
+    include_str!("../common.wgsl"),
+    "\n",
+    include_str!("detect.wgsl")
+);
 
 /// Steps recorded into one submission before the per-step colliding counts
 /// and timestamps are read back.
@@ -38,7 +44,11 @@ pub struct GpuBruteEngine {
 impl GpuBruteEngine {
     /// Checks the device's limits, uploads `state` and builds the
     /// pipelines.
-    pub fn new(ctx: Arc<GpuContext>, params: SimParams, state: &ParticleState) -> Result<Self, Error> {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+    ) -> Result<Self, Error> {
         let limit = ctx.limits().max_compute_workgroups_per_dimension;
         Self::with_max_groups_per_dim(ctx, params, state, limit)
     }
@@ -68,18 +78,22 @@ impl GpuBruteEngine {
         let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("colliding counts"),
             size: u64::from(count_stride) * u64::from(BATCH),
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("brute detect"),
-            entries: &[
-                uniform_entry(0),
-                storage_entry(1, true),
-                storage_entry(2, false),
-                dynamic_storage_entry(3, 4),
-            ],
-        });
+        let layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("brute detect"),
+                entries: &[
+                    uniform_entry(0),
+                    storage_entry(1, true),
+                    storage_entry(2, false),
+                    dynamic_storage_entry(3, 4),
+                ],
+            });
         let detect = compute_pipeline(&ctx, "brute detect", DETECT_SHADER, "detect", &layout, wg)?;
         let detect_bind_group = bind_buffers(
             &ctx,
@@ -124,15 +138,28 @@ impl GpuBruteEngine {
     fn record_integrate(&self, encoder: &mut wgpu::CommandEncoder, timed_pass: Option<u32>) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("integrate"),
-            timestamp_writes: self.timer.as_ref().zip(timed_pass).map(|(t, i)| t.writes(i)),
+            timestamp_writes: self
+                .timer
+                .as_ref()
+                .zip(timed_pass)
+                .map(|(t, i)| t.writes(i)),
         });
         self.integrate.record(&mut pass, self.grid);
     }
 
-    fn record_detect(&self, encoder: &mut wgpu::CommandEncoder, slot: u32, timed_pass: Option<u32>) {
+    fn record_detect(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        slot: u32,
+        timed_pass: Option<u32>,
+    ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("brute detect"),
-            timestamp_writes: self.timer.as_ref().zip(timed_pass).map(|(t, i)| t.writes(i)),
+            timestamp_writes: self
+                .timer
+                .as_ref()
+                .zip(timed_pass)
+                .map(|(t, i)| t.writes(i)),
         });
         pass.set_pipeline(&self.detect);
         pass.set_bind_group(0, &self.detect_bind_group, &[slot * self.count_stride]);
@@ -176,9 +203,10 @@ impl GpuBruteEngine {
             }
         }
         let stride = self.count_stride as usize / 4;
-        let words: Vec<u32> = bytemuck::pod_collect_to_vec(
-            &self.ctx.read_buffer(&self.counts, u64::from(self.count_stride) * u64::from(steps))?,
-        );
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&self.ctx.read_buffer(
+            &self.counts,
+            u64::from(self.count_stride) * u64::from(steps),
+        )?);
         let times: Vec<(Duration, Duration)> = match &self.timer {
             Some(timer) => timer
                 .read(&self.ctx, 2 * steps)?

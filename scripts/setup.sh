@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Installs what jostle needs that a fresh Debian machine may lack, and says
+# what it does. Safe to run again: it only installs what is missing.
+#
+#  - a Rust toolchain (cargo) must already be there: https://rustup.rs
+#  - a Vulkan loader (libvulkan1) and a Vulkan driver. Where no driver is
+#    installed (no GPU, or a GPU without its driver), it installs Mesa's
+#    lavapipe (mesa-vulkan-drivers): a real Vulkan driver that runs on the
+#    CPU, so every shader runs, only slower.
+set -euo pipefail
+
+say() { printf 'setup: %s\n' "$*"; }
+
+if ! command -v cargo >/dev/null 2>&1; then
+    say "cargo not found: install Rust first (https://rustup.rs), then run this again."
+    exit 1
+fi
+
+as_root() {
+    if [ "$(id -u)" -eq 0 ]; then "$@"
+    elif command -v sudo >/dev/null 2>&1; then sudo "$@"
+    else say "need root to run: $*"; exit 1
+    fi
+}
+
+apt_updated=0
+apt_install() {
+    if ! command -v apt-get >/dev/null 2>&1; then
+        say "no apt-get here: install $* with your package manager, then run this again."
+        exit 1
+    fi
+    if [ "$apt_updated" -eq 0 ]; then
+        say "apt-get update"
+        as_root apt-get update -qq
+        apt_updated=1
+    fi
+    say "installing: $*"
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
+}
+
+have_loader() { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
+# A driver counts when it can run here: lavapipe always can; a hardware
+# driver (NVIDIA, AMD, Intel) only when a GPU device node exists.
+have_driver() {
+    local dirs="/usr/share/vulkan/icd.d /etc/vulkan/icd.d /usr/local/share/vulkan/icd.d"
+    local d
+    for d in $dirs; do
+        compgen -G "$d/lvp_icd*.json" >/dev/null && return 0
+    done
+    if compgen -G "/dev/nvidia[0-9]*" >/dev/null || compgen -G "/dev/dri/renderD*" >/dev/null; then
+        for d in $dirs; do
+            compgen -G "$d/*.json" >/dev/null && return 0
+        done
+    fi
+    return 1
+}
+
+if have_loader; then
+    say "Vulkan loader: present"
+else
+    say "Vulkan loader: missing"
+    apt_install libvulkan1
+fi
+
+if have_driver; then
+    say "Vulkan driver: present"
+else
+    say "Vulkan driver: none found; installing Mesa's lavapipe (Vulkan on the CPU)"
+    apt_install mesa-vulkan-drivers
+fi
+say "done"

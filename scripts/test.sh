@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The whole test suite, as CI runs it: sets up what is missing (the Vulkan
+# software driver where there is no GPU driver), checks formatting, runs
+# every test (GPU tests fail, never skip, when no adapter is found), then
+# clippy with warnings as errors.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+echo "test: cargo fmt --check"
+cargo fmt --all -- --check
+echo "test: cargo test (dependencies optimised; see Cargo.toml [profile.dev])"
+cargo test --locked --all-targets
+echo "test: cargo clippy -D warnings"
+cargo clippy --locked --all-targets -- -D warnings
+echo "test: all passed"

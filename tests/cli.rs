@@ -1,0 +1,239 @@
+//! The `jostle` binary: the default job, `--engine all`, `verify`, `info`,
+//! and one clear error with the documented exit code for each bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn jostle(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run jostle")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Checks the run failed with `code`, one `jostle: error:` line naming
+/// `needle`, no panic and no wgpu dump.
+fn assert_error(o: &Output, code: i32, needle: &str) {
+    let (out, err) = text(o);
+    assert_eq!(o.status.code(), Some(code), "stdout: {out}\nstderr: {err}");
+    // Our errors say `jostle: error:`, clap's `error:`. (Mesa may add an
+    // unrelated `error: XDG_RUNTIME_DIR …` line on machines with no session.)
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| {
+            l.starts_with("jostle: error:")
+                || (l.starts_with("error:") && !l.contains("XDG_RUNTIME_DIR"))
+        })
+        .collect();
+    assert_eq!(lines.len(), 1, "want one error line: {err}");
+    assert!(
+        lines[0].contains(needle),
+        "{:?} should mention {needle:?}",
+        lines[0]
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("Validation Error"),
+        "{err}"
+    );
+}
+
+fn rows(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn default_run_exits_0_and_writes_a_readable_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    // Exactly the defaults: random scene, 16384 spheres, 200 steps.
+    let o = jostle(dir.path(), &["run"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    for needle in [
+        "random, N = 16384",
+        "200 × dt",
+        "colliding    min",
+        "sphere–sphere detection",
+        "final state",
+    ] {
+        assert!(out.contains(needle), "summary lacks {needle:?}:\n{out}");
+    }
+    let csv = dir.path().join("jostle-final-state.csv");
+    let state = jostle::io::read_state_csv(&csv).unwrap();
+    assert_eq!(state.len(), 16384);
+    state.validate().unwrap();
+    assert!(
+        state.positions.iter().all(|p| p.y >= p.w),
+        "a sphere ended below the ground"
+    );
+    assert!(state.colliding_count() > 0);
+}
+
+#[test]
+fn gpu_run_writes_the_state_it_simulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(
+        dir.path(),
+        &[
+            "run",
+            "-e",
+            "gpu-brute",
+            "-n",
+            "300",
+            "-s",
+            "20",
+            "-w",
+            "32",
+            "--scene",
+            "aligned",
+            "-o",
+            "g.csv",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("gpu-brute on") && out.contains("timestamp") || out.contains("wall clock"),
+        "{out}"
+    );
+    assert!(out.contains("10 of 32 invocations"), "{out}");
+    let r = rows(&dir.path().join("g.csv"));
+    assert_eq!(r[0], ["x", "y", "z", "r", "vx", "vy", "vz", "collided"]);
+    assert_eq!(r.len(), 301);
+}
+
+#[test]
+fn engine_all_and_verify_report_agreement() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &["run", "--engine", "all", "-n", "700", "-s", "30"][..],
+        &[
+            "verify", "-n", "500", "-s", "40", "--scene", "lattice", "-w", "16",
+        ][..],
+    ] {
+        let o = jostle(dir.path(), args);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{args:?}\n{out}\n{err}");
+        assert!(
+            out.contains("AGREES") && out.contains("verdict: all engines agree"),
+            "{out}"
+        );
+        assert!(
+            out.contains("cpu-seq") && out.contains("gpu-brute"),
+            "{out}"
+        );
+    }
+}
+
+#[test]
+fn info_lists_the_adapter_and_its_limits() {
+    let o = jostle(Path::new("."), &["info"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        out.contains("chosen:") && out.contains("max spheres N"),
+        "{out}"
+    );
+}
+
+#[test]
+fn each_bad_input_gets_its_error_and_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&["run", "-n", "0"], 2, "N = 0"),
+        (&["run", "-n", "-3"], 2, "'-3'"),
+        (&["run", "-n", "many"], 2, "'many'"),
+        (&["run", "--radius", "0"], 2, "radius = 0"),
+        (&["run", "--radius", "-0.1"], 2, "radius = -0.1"),
+        (&["run", "--dt", "0"], 2, "dt = 0"),
+        (&["run", "--dt", "-1"], 2, "dt = -1"),
+        (&["run", "--dt", "NaN"], 2, "dt = NaN"),
+        (&["run", "--dt", "inf"], 2, "dt = inf"),
+        (&["run", "--gravity", "0,nan,0"], 2, "gravity"),
+        (&["run", "--restitution", "2"], 2, "restitution = 2"),
+        (&["run", "--box", "0"], 2, "box size = 0"),
+        (&["run", "--steps", "0"], 2, "steps = 0"),
+        (
+            &["run", "-w", "96"],
+            2,
+            "workgroup size 96 is not a power of two",
+        ),
+        (
+            &["run", "-e", "gpu-brute", "-w", "4096"],
+            2,
+            "exceeds this adapter's limit",
+        ),
+        (
+            &["run", "-e", "gpu-brute", "-n", "4000000000"],
+            2,
+            "storage-buffer limit",
+        ),
+        (
+            &["run", "-e", "cpu-seq", "-n", "4000000000"],
+            2,
+            "more memory than this machine",
+        ),
+        (&["run", "--scene", "spiral"], 2, "spiral"),
+        (
+            &["run", "-o", "no/such/folder/out.csv"],
+            2,
+            "does not exist",
+        ),
+        (&["run", "-o", "."], 2, "is a folder"),
+        (&["verify", "-n", "0"], 2, "N = 0"),
+    ];
+    for (args, code, needle) in cases {
+        let t0 = Instant::now();
+        let o = jostle(dir.path(), args);
+        assert_error(&o, *code, needle);
+        // Every one is caught before the simulation starts.
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{args:?} took {:?}",
+            t0.elapsed()
+        );
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert!(left.is_empty(), "a failed run left files behind: {left:?}");
+}
+
+#[test]
+fn without_an_adapter_auto_falls_back_and_gpu_brute_names_the_driver() {
+    let dir = tempfile::tempdir().unwrap();
+    let no_gpu = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_jostle"))
+            .args(args)
+            .current_dir(dir.path())
+            // No Vulkan driver manifest, and no other backend to fall to.
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("WGPU_BACKEND", "vulkan")
+            .output()
+            .unwrap()
+    };
+    let o = no_gpu(&["run", "-n", "64", "-s", "3"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        err.contains("no GPU adapter found") && err.contains("falling back to cpu-seq"),
+        "{err}"
+    );
+    assert!(out.contains("cpu-seq on CPU"), "{out}");
+    assert_error(
+        &no_gpu(&["run", "-e", "gpu-brute", "-n", "64"]),
+        3,
+        "mesa-vulkan-drivers",
+    );
+    assert_error(&no_gpu(&["verify", "-n", "64"]), 3, "no GPU adapter found");
+}
