@@ -197,3 +197,38 @@ fn two_dimensional_dispatch_covers_every_sphere() {
     assert!(c.agrees(), "{c:?}");
     assert!(c.colliding.0 > 50, "the scene should have contacts: {c:?}");
 }
+
+#[test]
+fn without_timestamp_queries_stages_are_timed_by_wall_clock_and_still_agree() {
+    use jostle::sim::TimerKind;
+    let _shared = common::gpu(); // fails with the usual message if there is no adapter
+    let ctx = Arc::new(GpuContext::with_timestamps(false).unwrap());
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("wall clock"));
+    let start = common::random_state(&mut rng, 400, 1.2, 0.03..0.06);
+    let params = SimParams {
+        workgroup_size: 64,
+        ..Default::default()
+    };
+    let mut gpu = GpuBruteEngine::new(ctx, params, &start).unwrap();
+    assert_eq!(gpu.timer(), TimerKind::WallClock);
+    let mut cpu = CpuSeqEngine::new(params, start).unwrap();
+    let gpu_stats = gpu.run(70).unwrap(); // more than one batch of 64
+    let cpu_stats = cpu.run(70).unwrap();
+    assert!(
+        gpu_stats.iter().all(
+            |s| s.integrate > std::time::Duration::ZERO && s.detect > std::time::Duration::ZERO
+        )
+    );
+    let c = compare_states(
+        cpu.state(),
+        &gpu.read_state().unwrap(),
+        Tolerance::after_steps(70),
+    );
+    assert!(c.agrees(), "{c:?}");
+    let same = cpu_stats
+        .iter()
+        .zip(&gpu_stats)
+        .filter(|(a, b)| a.colliding == b.colliding)
+        .count();
+    assert!(same >= 63, "counts equal in only {same} of 70 steps");
+}

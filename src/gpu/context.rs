@@ -68,6 +68,14 @@ impl GpuContext {
     /// gets the adapter's own limits (wgpu's defaults are tighter than most
     /// hardware) and timestamp queries when the adapter has them.
     pub fn new() -> Result<Self, Error> {
+        Self::with_timestamps(true)
+    }
+
+    /// As [`GpuContext::new`]; with `timestamps` false the device is opened
+    /// without timestamp queries even where the adapter has them, so the
+    /// engines fall back to wall-clock timing (for drivers whose timestamps
+    /// are broken, and to test that path).
+    pub fn with_timestamps(timestamps: bool) -> Result<Self, Error> {
         let adapters = list_adapters();
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(want) => {
@@ -94,7 +102,7 @@ impl GpuContext {
                 .ok_or_else(|| Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}")))?,
         };
         let info = adapter.get_info();
-        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let timestamps = timestamps && adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps {
             wgpu::Features::TIMESTAMP_QUERY
         } else {
