@@ -18,6 +18,7 @@ pub mod engines;
 pub mod error;
 pub mod gpu;
 pub mod io;
+pub mod render;
 pub mod sim;
 
 pub use error::Error;

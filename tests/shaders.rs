@@ -25,9 +25,14 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// Each `.wgsl` file under `src/` is either the common prelude or a shader
-/// that becomes valid once the prelude is prepended; the composed modules
-/// the engines compile are all listed in `gpu::SHADERS`.
+/// Every composed module any part of jostle hands the device.
+fn all_shaders() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
+    jostle::gpu::SHADERS.iter().chain(jostle::render::SHADERS)
+}
+
+/// Each `.wgsl` file under `src/` is either a prelude (compute or render),
+/// valid on its own, or a shader that some listed module ends with — so no
+/// file is left out of the check, and the composed module is validated.
 #[test]
 fn every_wgsl_file_validates() {
     let mut files = Vec::new();
@@ -35,21 +40,33 @@ fn every_wgsl_file_validates() {
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
         &mut files,
     );
-    assert!(files.len() >= 3, "found only {files:?}");
+    assert!(files.len() >= 8, "found only {files:?}");
+    let preludes = [jostle::gpu::COMMON_WGSL, jostle::render::common_wgsl()];
     for path in &files {
         let text = std::fs::read_to_string(path).unwrap();
         let name = path.display().to_string();
-        if text == jostle::gpu::COMMON_WGSL {
+        if preludes.contains(&text.as_str()) {
             validate(&name, &text);
-        } else {
-            validate(&name, &format!("{}\n{text}", jostle::gpu::COMMON_WGSL));
-            assert!(
-                jostle::gpu::SHADERS
-                    .iter()
-                    .any(|(_, src)| src.ends_with(&text)),
-                "{name} is not in gpu::SHADERS, so no engine compiles it"
-            );
+            continue;
         }
+        let (module_name, source) = all_shaders()
+            .find(|(_, src)| src.ends_with(&text))
+            .unwrap_or_else(|| panic!("{name} is in no shader list, so nothing compiles it"));
+        validate(module_name, source);
+    }
+}
+
+/// Render modules translate to SPIR-V, as the Vulkan backend needs.
+#[test]
+fn render_shaders_translate_to_spirv() {
+    for (name, source) in jostle::render::SHADERS {
+        let (module, info) = validate(name, source);
+        assert!(
+            module.entry_points.len() >= 2,
+            "{name}: a vertex and a fragment entry point"
+        );
+        naga::back::spv::write_vec(&module, &info, &Default::default(), None)
+            .unwrap_or_else(|e| panic!("{name} to SPIR-V: {e}"));
     }
 }
 
@@ -81,7 +98,13 @@ fn wgsl_structs_mirror_the_rust_ones() {
     use jostle::sim::SimParams;
     use std::mem::{offset_of, size_of};
     let (module, _) = validate("common.wgsl", jostle::gpu::COMMON_WGSL);
+    let (render_module, _) = validate("render/common.wgsl", jostle::render::common_wgsl());
     let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
+        let module = if name == "Frame" {
+            &render_module
+        } else {
+            &module
+        };
         let ty = module
             .types
             .iter()
@@ -117,9 +140,27 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("num_groups", offset_of!(Dispatch, num_groups)),
         ("_pad", offset_of!(Dispatch, _pad)),
     ];
+    use jostle::render::FrameUniform as F;
+    let frame = vec![
+        ("view", offset_of!(F, view)),
+        ("proj", offset_of!(F, proj)),
+        ("view_proj", offset_of!(F, view_proj)),
+        ("eye", offset_of!(F, eye)),
+        ("light", offset_of!(F, light)),
+        ("viewport", offset_of!(F, viewport)),
+        ("point_size", offset_of!(F, point_size)),
+        ("ground_height", offset_of!(F, ground_height)),
+        ("color_by", offset_of!(F, color_by)),
+        ("range_min", offset_of!(F, range_min)),
+        ("range_max", offset_of!(F, range_max)),
+        ("_pad0", offset_of!(F, _pad0)),
+        ("highlight", offset_of!(F, highlight)),
+        ("colormap", offset_of!(F, colormap)),
+    ];
     for (name, rust, size) in [
         ("SimParams", sim, size_of::<SimParams>()),
         ("Dispatch", dispatch, size_of::<Dispatch>()),
+        ("Frame", frame, size_of::<F>()),
     ] {
         let (members, span) = layout(name);
         let rust: Vec<(String, u32)> = rust

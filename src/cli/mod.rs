@@ -1,6 +1,8 @@
 //! Argument definitions and the subcommands.
 
+mod common;
 mod info;
+mod render;
 mod run;
 
 use std::path::PathBuf;
@@ -38,6 +40,9 @@ enum Command {
     /// List the GPU adapters wgpu finds, the one jostle would choose, and
     /// the limits that bound N and the workgroup size.
     Info,
+    /// Simulate a scene and draw it offscreen to a PNG (or an image
+    /// sequence, and an MP4 through ffmpeg). Works headless.
+    Render(render::RenderArgs),
 }
 
 /// Which engine `run` uses.
@@ -99,15 +104,6 @@ struct SimArgs {
     /// Seed of the scene generator: the same seed gives the same scene.
     #[arg(long, default_value_t = SimParams::default().seed)]
     seed: u32,
-
-    /// Where to write the final state (CSV: x,y,z,r,vx,vy,vz,collided).
-    /// Written atomically; the folder must exist.
-    #[arg(long, short, default_value = "jostle-final-state.csv")]
-    out: PathBuf,
-
-    /// No progress bar.
-    #[arg(long, short)]
-    quiet: bool,
 }
 
 impl SimArgs {
@@ -136,6 +132,19 @@ impl SimArgs {
     }
 }
 
+/// Where the final state goes.
+#[derive(Args, Debug, Clone)]
+struct OutArgs {
+    /// Where to write the final state (CSV: x,y,z,r,vx,vy,vz,collided).
+    /// Written atomically; the folder must exist.
+    #[arg(long, short, default_value = "jostle-final-state.csv")]
+    out: PathBuf,
+
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
 #[derive(Args, Debug)]
 struct RunArgs {
     /// Number of spheres N.
@@ -152,6 +161,9 @@ struct RunArgs {
 
     #[command(flatten)]
     sim: SimArgs,
+
+    #[command(flatten)]
+    out: OutArgs,
 }
 
 #[derive(Args, Debug)]
@@ -166,13 +178,19 @@ struct VerifyArgs {
 
     #[command(flatten)]
     sim: SimArgs,
+
+    #[command(flatten)]
+    out: OutArgs,
 }
 
 pub fn dispatch(cli: Cli) -> Result<(), Error> {
     match cli.command {
-        Command::Run(a) if a.engine == EngineChoice::All => run::verify(&a.sim, a.spheres, a.steps),
-        Command::Run(a) => run::run(&a.sim, a.spheres, a.steps, a.engine),
-        Command::Verify(a) => run::verify(&a.sim, a.spheres, a.steps),
+        Command::Run(a) if a.engine == EngineChoice::All => {
+            run::verify(&a.sim, &a.out, a.spheres, a.steps)
+        }
+        Command::Run(a) => run::run(&a.sim, &a.out, a.spheres, a.steps, a.engine),
+        Command::Verify(a) => run::verify(&a.sim, &a.out, a.spheres, a.steps),
+        Command::Render(a) => render::render(&a),
         Command::Info => info::info(),
     }
 }

@@ -7,8 +7,8 @@ use super::{Dispatch, GpuContext};
 use crate::Error;
 use crate::sim::{ParticleState, SimParams};
 
-/// GPU-resident state. `positions` is also usable as a vertex (instance)
-/// buffer, so a renderer can draw it without a copy to the CPU.
+/// GPU-resident state. The three state buffers are also vertex (instance)
+/// buffers, so a renderer draws them without a copy to the CPU.
 pub struct StateBuffers {
     pub positions: wgpu::Buffer,
     pub velocities: wgpu::Buffer,

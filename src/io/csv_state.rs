@@ -30,35 +30,7 @@ impl StateCsvWriter {
     /// not writable, or if `path` is a folder.
     pub fn create(path: impl Into<PathBuf>) -> Result<Self, Error> {
         let path: PathBuf = path.into();
-        if path.is_dir() {
-            return Err(Error::invalid(format!(
-                "output path {} is a folder: give a file name, e.g. {}/final.csv",
-                path.display(),
-                path.display()
-            )));
-        }
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if !dir.is_dir() {
-            return Err(Error::invalid(format!(
-                "cannot write {}: folder {} does not exist (create it, or choose another --out)",
-                path.display(),
-                dir.display()
-            )));
-        }
-        let temp = tempfile::Builder::new()
-            .prefix(".jostle-")
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(|source| Error::Io {
-                path: path.clone(),
-                source: std::io::Error::new(
-                    source.kind(),
-                    format!("cannot write in folder {}: {source}", dir.display()),
-                ),
-            })?;
+        let temp = super::temp_beside(&path)?;
         Ok(StateCsvWriter { path, temp })
     }
 
@@ -93,10 +65,7 @@ impl StateCsvWriter {
             }
             w.flush().map_err(io_err(&self.path))?;
         }
-        self.temp.as_file().sync_all().map_err(io_err(&self.path))?;
-        self.temp
-            .persist(&self.path)
-            .map_err(|e| io_err(&self.path)(e.error))?;
+        super::persist(self.temp, &self.path)?;
         Ok(self.path)
     }
 }

@@ -5,3 +5,56 @@
 mod csv_state;
 
 pub use csv_state::{StateCsvWriter, read_state_csv};
+
+use std::path::{Path, PathBuf};
+
+use crate::Error;
+
+/// A temporary file in `path`'s folder, to be renamed onto `path` when
+/// complete. Fails, naming the problem, when `path` is a folder, its folder
+/// does not exist, or the folder is not writable: so a command can check
+/// its outputs before doing any work.
+pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile, Error> {
+    if path.is_dir() {
+        return Err(Error::invalid(format!(
+            "output path {} is a folder: give a file name, e.g. {}",
+            path.display(),
+            path.join("out").display()
+        )));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::invalid(format!(
+            "cannot write {}: folder {} does not exist (create it, or choose another output)",
+            path.display(),
+            dir.display()
+        )));
+    }
+    tempfile::Builder::new()
+        .prefix(".jostle-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                source.kind(),
+                format!("cannot write in folder {}: {source}", dir.display()),
+            ),
+        })
+}
+
+/// Moves a finished temporary file onto `path` (atomic on one file system).
+pub fn persist(temp: tempfile::NamedTempFile, path: &Path) -> Result<(), Error> {
+    temp.as_file().sync_all().map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    temp.persist(path).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: e.error,
+    })?;
+    Ok(())
+}

@@ -67,4 +67,10 @@ pub trait Engine {
 
     /// Copies the current state back (for GPU engines, from the GPU).
     fn read_state(&mut self) -> Result<ParticleState, Error>;
+
+    /// The GPU buffers holding the state, for engines that keep it on the
+    /// GPU, so a renderer can draw them without a copy. CPU engines: `None`.
+    fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {
+        None
+    }
 }

@@ -1,8 +1,9 @@
 //! The simulation core: particle state, parameters, scenes, the per-sphere
 //! physics and the [`Engine`] trait.
 //!
-//! This module never touches the GPU and knows nothing of how spheres are
-//! drawn.
+//! This module runs no GPU work and knows nothing of how spheres are drawn;
+//! the [`Engine`] trait only lets an engine that keeps its state on the GPU
+//! hand out those buffers.
 
 mod compare;
 mod engine;

@@ -130,11 +130,6 @@ impl GpuBruteEngine {
         self.grid
     }
 
-    /// The GPU buffers, for a renderer that draws straight from them.
-    pub fn buffers(&self) -> &StateBuffers {
-        &self.state
-    }
-
     fn record_integrate(&self, encoder: &mut wgpu::CommandEncoder, timed_pass: Option<u32>) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("integrate"),
@@ -259,5 +254,9 @@ impl Engine for GpuBruteEngine {
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {
         self.state.download(&self.ctx)
+    }
+
+    fn gpu_state(&self) -> Option<&StateBuffers> {
+        Some(&self.state)
     }
 }

@@ -1,0 +1,356 @@
+//! `jostle render`: simulate, then draw offscreen to PNG files (and an MP4
+//! through ffmpeg when it is installed).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+
+use clap::Args;
+use glam::Vec3;
+use jostle::Error;
+use jostle::gpu::GpuContext;
+use jostle::render::{
+    ColorBy, Colormap, MeshResolution, OFFSCREEN_FORMAT, OVERLAY_FORMAT, OffscreenTarget,
+    OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres, legend,
+    save_png,
+};
+use jostle::sim::{Engine, ParticleState};
+
+use super::common::{choose_engine, drive, final_state};
+use super::{EngineChoice, SimArgs};
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Number of spheres N.
+    #[arg(long, short = 'n', default_value_t = 4096)]
+    spheres: u32,
+
+    /// Steps to simulate before the first frame (0 draws the start state).
+    #[arg(long, short = 's', default_value_t = 100)]
+    steps: u32,
+
+    /// Engine that simulates.
+    #[arg(long, short, value_enum, default_value_t = EngineChoice::Auto)]
+    engine: EngineChoice,
+
+    /// How spheres are drawn.
+    #[arg(long, short, value_enum, default_value_t = RenderMode::Impostor)]
+    mode: RenderMode,
+
+    /// Image width, pixels.
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+
+    /// Image height, pixels.
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+
+    /// What colours a sphere.
+    #[arg(long, value_enum, default_value_t = ColorBy::Own)]
+    color_by: ColorBy,
+
+    /// Colormap for --color-by speed, height or collisions.
+    #[arg(long, value_enum, default_value_t = Colormap::Viridis)]
+    colormap: Colormap,
+
+    /// Range mapped onto the colormap, as MIN,MAX. Default: the
+    /// attribute's range in the first frame, kept for the whole sequence.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 2,
+        value_name = "MIN,MAX",
+        allow_negative_numbers = true
+    )]
+    range: Option<Vec<f32>>,
+
+    /// Side of a sprite in `points` mode, pixels.
+    #[arg(long, default_value_t = 3.0)]
+    point_size: f32,
+
+    /// Sphere mesh slices (around) for `instanced` and `per-draw`; the
+    /// default 8 × 6 is the paper's 240-vertex, 80-triangle mesh.
+    #[arg(long, default_value_t = MeshResolution::default().slices)]
+    mesh_slices: u32,
+
+    /// Sphere mesh stacks (pole to pole).
+    #[arg(long, default_value_t = MeshResolution::default().stacks)]
+    mesh_stacks: u32,
+
+    /// Camera direction around the vertical axis, degrees. Default 34.
+    #[arg(long, allow_negative_numbers = true)]
+    yaw: Option<f32>,
+
+    /// Camera elevation above the horizon, degrees. Default 26.
+    #[arg(long, allow_negative_numbers = true)]
+    pitch: Option<f32>,
+
+    /// Number of frames. With more than one, `--out x.png` becomes
+    /// x_0000.png, x_0001.png, …
+    #[arg(long, default_value_t = 1)]
+    frames: u32,
+
+    /// Steps between frames.
+    #[arg(long, default_value_t = 10)]
+    every: u32,
+
+    /// Also encode the frames as this MP4 (needs ffmpeg; without it the
+    /// PNGs are still written and jostle says so).
+    #[arg(long, value_name = "FILE")]
+    mp4: Option<PathBuf>,
+
+    /// The PNG to write (atomically; the folder must exist).
+    #[arg(long, short, default_value = "jostle.png")]
+    out: PathBuf,
+
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+/// File name of frame `k` of `frames`.
+fn frame_path(out: &Path, k: u32, frames: u32) -> PathBuf {
+    if frames == 1 {
+        return out.to_path_buf();
+    }
+    let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = out
+        .extension()
+        .map_or("png".into(), |e| e.to_string_lossy());
+    out.with_file_name(format!("{stem}_{k:04}.{ext}"))
+}
+
+fn ffmpeg_available() -> bool {
+    Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// The camera that frames `state` (and the ground beneath it).
+fn framing(state: &ParticleState, ground: f32, args: &RenderArgs) -> OrbitCamera {
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for p in &state.positions {
+        lo = lo.min(p.truncate() - p.w);
+        hi = hi.max(p.truncate() + p.w);
+    }
+    lo.y = lo.y.min(ground);
+    let mut cam = OrbitCamera::framing(lo, hi);
+    if let Some(y) = args.yaw {
+        cam.yaw = y.to_radians();
+    }
+    if let Some(p) = args.pitch {
+        cam.pitch = p.to_radians().clamp(-1.5, 1.5);
+    }
+    cam
+}
+
+pub fn render(args: &RenderArgs) -> Result<(), Error> {
+    let params = args.sim.params()?;
+    let spec = args.sim.scene(args.spheres)?;
+    if args.frames == 0 {
+        return Err(Error::invalid("--frames 0: give at least one frame"));
+    }
+    if args.frames > 1 && args.every == 0 {
+        return Err(Error::invalid(
+            "--every 0 would draw the same state every frame: give 1 or more",
+        ));
+    }
+    if !(args.point_size.is_finite() && args.point_size > 0.0) {
+        return Err(Error::invalid(format!(
+            "--point-size {} must be positive",
+            args.point_size
+        )));
+    }
+    if args.engine == EngineChoice::All {
+        return Err(Error::invalid(
+            "render draws one engine's state: choose one --engine, not all",
+        ));
+    }
+    if let Some(r) = &args.range
+        && !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1])
+    {
+        return Err(Error::invalid(format!(
+            "--range {},{}: give finite MIN < MAX",
+            r[0], r[1]
+        )));
+    }
+    // Check every output before any work.
+    for k in 0..args.frames {
+        drop(jostle::io::temp_beside(&frame_path(
+            &args.out,
+            k,
+            args.frames,
+        ))?);
+    }
+    let mp4 = match &args.mp4 {
+        Some(path) => {
+            drop(jostle::io::temp_beside(path)?);
+            if ffmpeg_available() {
+                Some(path)
+            } else {
+                eprintln!(
+                    "jostle: note: ffmpeg is not installed, so no MP4 is made (the PNG frames \
+                     are still written); install it with `apt-get install ffmpeg`"
+                );
+                None
+            }
+        }
+        None => None,
+    };
+
+    let gpu = Arc::new(
+        GpuContext::new().map_err(|e| Error::NoGpu(format!("render needs a GPU adapter: {e}")))?,
+    );
+    let choice = choose_engine(args.engine, Some(gpu.clone()))?;
+    if let Some(note) = &choice.note {
+        eprintln!("jostle: note: {note}");
+    }
+    choice.kind.check(Some(&gpu), &params, args.spheres)?;
+    let mesh = MeshResolution {
+        slices: args.mesh_slices,
+        stacks: args.mesh_stacks,
+    };
+    let mut renderer = Renderer::new(&gpu, OFFSCREEN_FORMAT, mesh)?;
+    let target = OffscreenTarget::new(&gpu, args.width, args.height)?;
+    let mut overlay = Overlay::new(&gpu, OVERLAY_FORMAT);
+
+    let start = spec.build(&params)?;
+    let mut engine: Box<dyn Engine> = choice.kind.build(Some(&gpu), params, &start)?;
+    if args.steps > 0 {
+        drive(engine.as_mut(), args.steps, args.quiet)?;
+    }
+    let mut style = Style {
+        color_by: args.color_by,
+        colormap: args.colormap,
+        point_size: args.point_size,
+        ground_height: params.ground_height,
+        ..Style::default()
+    };
+    let mut camera = None;
+    let mut uploaded: Option<UploadedSpheres> = None;
+    let mut written = Vec::new();
+    for k in 0..args.frames {
+        if k > 0 {
+            drive(engine.as_mut(), args.every, true)?;
+        }
+        let state = final_state(engine.as_mut(), args.steps + k * args.every)?;
+        let camera = *camera.get_or_insert_with(|| framing(&state, params.ground_height, args));
+        if k == 0 {
+            style.range = match &args.range {
+                Some(r) => (r[0], r[1]),
+                None => args.color_by.range_of(&state),
+            };
+        }
+        let spheres = match engine.gpu_state() {
+            Some(buffers) => SphereBuffers::of(buffers),
+            None => {
+                match &mut uploaded {
+                    Some(u) => u.update(&gpu, &state),
+                    None => uploaded = Some(UploadedSpheres::new(&gpu, &state)),
+                }
+                uploaded.as_ref().expect("just set").buffers()
+            }
+        };
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let views = target.views();
+        renderer.draw(
+            &gpu,
+            &mut encoder,
+            &views,
+            &camera,
+            &style,
+            args.mode,
+            &spheres,
+            Some(&state),
+        )?;
+        overlay.draw(
+            &gpu,
+            &mut encoder,
+            target.overlay_view(),
+            views.size,
+            Overlay::headless_input(views.size, 1.0),
+            |c| legend(c, &style),
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let image = target.read_image(&gpu)?;
+        let path = frame_path(&args.out, k, args.frames);
+        save_png(&image, &path)?;
+        written.push(path);
+    }
+    println!(
+        "jostle render: {} spheres, {} mode, {}×{}, {} after {} steps on {}",
+        args.spheres,
+        args.mode.name(),
+        args.width,
+        args.height,
+        if args.frames == 1 {
+            "1 frame".to_string()
+        } else {
+            format!("{} frames every {} steps", args.frames, args.every)
+        },
+        args.steps,
+        engine.name()
+    );
+    if gpu.is_software() {
+        println!(
+            "  drawn on {} (a software adapter: on the CPU)",
+            gpu.describe()
+        );
+    }
+    match written.as_slice() {
+        [one] => println!("  wrote {}", one.display()),
+        [first, .., last] => println!("  wrote {} … {}", first.display(), last.display()),
+        [] => {}
+    }
+    if let Some(mp4) = mp4 {
+        encode_mp4(&args.out, args.frames, mp4)?;
+        println!("  wrote {}", mp4.display());
+    }
+    Ok(())
+}
+
+/// Encodes the frames with ffmpeg into a temporary file, renamed into place.
+fn encode_mp4(out: &Path, frames: u32, mp4: &Path) -> Result<(), Error> {
+    let temp = jostle::io::temp_beside(mp4)?;
+    let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = out
+        .extension()
+        .map_or("png".into(), |e| e.to_string_lossy());
+    let pattern = if frames == 1 {
+        out.to_path_buf()
+    } else {
+        out.with_file_name(format!("{stem}_%04d.{ext}"))
+    };
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-framerate", "30", "-i"])
+        .arg(&pattern)
+        .args([
+            "-c:v",
+            "libx264",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-f",
+            "mp4",
+        ])
+        .arg(temp.path())
+        .status()
+        .map_err(|source| Error::Io {
+            path: mp4.to_path_buf(),
+            source,
+        })?;
+    if !status.success() {
+        return Err(Error::Io {
+            path: mp4.to_path_buf(),
+            source: std::io::Error::other(format!(
+                "ffmpeg failed ({status}); the PNG frames are kept"
+            )),
+        });
+    }
+    jostle::io::persist(temp, mp4)
+}
