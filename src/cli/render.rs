@@ -11,8 +11,8 @@ use jostle::Error;
 use jostle::gpu::GpuContext;
 use jostle::render::{
     ColorBy, Colormap, MeshResolution, OFFSCREEN_FORMAT, OVERLAY_FORMAT, OffscreenTarget,
-    OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres, legend,
-    save_png,
+    OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres,
+    draw_to_image, save_png,
 };
 use jostle::sim::{Engine, ParticleState};
 
@@ -255,28 +255,17 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
                 uploaded.as_ref().expect("just set").buffers()
             }
         };
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        let views = target.views();
-        renderer.draw(
+        let image = draw_to_image(
             &gpu,
-            &mut encoder,
-            &views,
+            &mut renderer,
+            Some(&mut overlay),
+            &target,
             &camera,
             &style,
             args.mode,
             &spheres,
             Some(&state),
         )?;
-        overlay.draw(
-            &gpu,
-            &mut encoder,
-            target.overlay_view(),
-            views.size,
-            Overlay::headless_input(views.size, 1.0),
-            |c| legend(c, &style),
-        );
-        gpu.queue.submit([encoder.finish()]);
-        let image = target.read_image(&gpu)?;
         let path = frame_path(&args.out, k, args.frames);
         save_png(&image, &path)?;
         written.push(path);

@@ -653,3 +653,45 @@ impl Renderer {
         Ok(())
     }
 }
+
+/// Draws one frame into `target` (3D scene, then the legend when `overlay`
+/// is given), submits it and reads it back: the whole of an offscreen
+/// render, for `jostle render`, the tests and the benchmarks.
+#[allow(clippy::too_many_arguments)]
+pub fn draw_to_image(
+    ctx: &GpuContext,
+    renderer: &mut Renderer,
+    overlay: Option<&mut Overlay>,
+    target: &OffscreenTarget,
+    camera: &OrbitCamera,
+    style: &Style,
+    mode: RenderMode,
+    spheres: &SphereBuffers<'_>,
+    cpu_state: Option<&ParticleState>,
+) -> Result<image::RgbaImage, Error> {
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let views = target.views();
+    renderer.draw(
+        ctx,
+        &mut encoder,
+        &views,
+        camera,
+        style,
+        mode,
+        spheres,
+        cpu_state,
+    )?;
+    if let Some(overlay) = overlay {
+        let input = Overlay::headless_input(views.size, 1.0);
+        overlay.draw(
+            ctx,
+            &mut encoder,
+            target.overlay_view(),
+            views.size,
+            input,
+            |c| legend(c, style),
+        );
+    }
+    ctx.queue.submit([encoder.finish()]);
+    target.read_image(ctx)
+}
