@@ -7,7 +7,12 @@
 #    installed (no GPU, or a GPU without its driver), it installs Mesa's
 #    lavapipe (mesa-vulkan-drivers): a real Vulkan driver that runs on the
 #    CPU, so every shader runs, only slower.
+#  - with --test, also what the test suite drives the viewer with: Xvfb (a
+#    virtual X display), xdotool (scripted key presses) and ImageMagick
+#    (screenshots).
 set -euo pipefail
+want_test_tools=0
+[ "${1:-}" = "--test" ] && want_test_tools=1
 
 say() { printf 'setup: %s\n' "$*"; }
 
@@ -38,7 +43,7 @@ apt_install() {
     as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
 }
 
-have_loader() { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
+have_loader() { ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null; }
 # A driver counts when it can run here: lavapipe always can; a hardware
 # driver (NVIDIA, AMD, Intel) only when a GPU device node exists.
 have_driver() {
@@ -67,5 +72,17 @@ if have_driver; then
 else
     say "Vulkan driver: none found; installing Mesa's lavapipe (Vulkan on the CPU)"
     apt_install mesa-vulkan-drivers
+fi
+if [ "$want_test_tools" -eq 1 ]; then
+    missing=()
+    command -v Xvfb >/dev/null 2>&1 || missing+=(xvfb xauth)
+    command -v xdotool >/dev/null 2>&1 || missing+=(xdotool)
+    command -v import >/dev/null 2>&1 || missing+=(imagemagick)
+    if [ ${#missing[@]} -gt 0 ]; then
+        say "test tools missing: ${missing[*]}"
+        apt_install "${missing[@]}"
+    else
+        say "test tools (Xvfb, xdotool, ImageMagick): present"
+    fi
 fi
 say "done"

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it: sets up what is missing (the Vulkan
-# software driver where there is no GPU driver), checks formatting, runs
+# software driver where there is no GPU driver, and Xvfb, xdotool and
+# ImageMagick for the viewer test), checks formatting, runs
 # every test (GPU tests fail, never skip, when no adapter is found), then
 # clippy with warnings as errors.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh --test
 echo "test: cargo fmt --check"
 cargo fmt --all -- --check
 echo "test: cargo test (dependencies optimised; see Cargo.toml [profile.dev])"

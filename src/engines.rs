@@ -32,6 +32,26 @@ impl EngineKind {
         }
     }
 
+    /// The best engine for this machine, and why when that needs saying:
+    /// `gpu-brute` on a hardware GPU; `cpu-seq` with no adapter, or with only
+    /// a software one (lavapipe runs compute shaders on the CPU, slower
+    /// than the native loop).
+    pub fn auto(gpu: Option<&GpuContext>) -> (EngineKind, Option<String>) {
+        match gpu {
+            Some(ctx) if !ctx.is_software() => (EngineKind::GpuBrute, None),
+            Some(ctx) => (
+                EngineKind::CpuSeq,
+                Some(format!(
+                    "the only adapter, {}, is a software rasterizer: compute shaders run on the \
+                     CPU there, slower than cpu-seq, so auto chose cpu-seq (--engine gpu-brute \
+                     runs it anyway)",
+                    ctx.info.name
+                )),
+            ),
+            None => (EngineKind::CpuSeq, None),
+        }
+    }
+
     /// Whether the engine needs a GPU adapter.
     pub fn needs_gpu(self) -> bool {
         matches!(self, EngineKind::GpuBrute)

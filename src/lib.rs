@@ -16,9 +16,11 @@
 pub mod cpu;
 pub mod engines;
 pub mod error;
+pub mod experiments;
 pub mod gpu;
 pub mod io;
 pub mod render;
 pub mod sim;
+pub mod viewer;
 
 pub use error::Error;

@@ -160,7 +160,8 @@ fn each_bad_input_gets_its_error_and_exit_code() {
         (&["run", "--dt", "-1"], 2, "dt = -1"),
         (&["run", "--dt", "NaN"], 2, "dt = NaN"),
         (&["run", "--dt", "inf"], 2, "dt = inf"),
-        (&["run", "--gravity", "0,nan,0"], 2, "gravity"),
+        (&["run", "--gravity", "0,nan,0"], 2, "is not finite"),
+        (&["run", "--gravity", "1,2"], 2, "three numbers"),
         (&["run", "--restitution", "2"], 2, "restitution = 2"),
         (&["run", "--box", "0"], 2, "box size = 0"),
         (&["run", "--steps", "0"], 2, "steps = 0"),
@@ -230,10 +231,114 @@ fn without_an_adapter_auto_falls_back_and_gpu_brute_names_the_driver() {
         "{err}"
     );
     assert!(out.contains("cpu-seq on CPU"), "{out}");
+    // A valid gravity vector parses (negative components included).
+    let o = no_gpu(&[
+        "run",
+        "-n",
+        "8",
+        "-s",
+        "2",
+        "--gravity",
+        "0,-1.5,0.25",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
     assert_error(
         &no_gpu(&["run", "-e", "gpu-brute", "-n", "64"]),
         3,
         "mesa-vulkan-drivers",
     );
     assert_error(&no_gpu(&["verify", "-n", "64"]), 3, "no GPU adapter found");
+}
+
+#[test]
+fn render_writes_pngs_and_rejects_bad_sizes_and_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(
+        dir.path(),
+        &[
+            "render", "-n", "300", "-s", "5", "--width", "160", "--height", "120", "-q",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let img = image::open(dir.path().join("jostle.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (160, 120));
+
+    // A sequence, and an MP4 asked for where ffmpeg cannot be found.
+    let o = Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args([
+            "render", "-n", "100", "-s", "0", "--frames", "3", "--every", "2", "--width", "64",
+            "--height", "48",
+        ])
+        .args(["-m", "points", "-o", "seq.png", "--mp4", "seq.mp4", "-q"])
+        .current_dir(dir.path())
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(err.contains("ffmpeg is not installed"), "{err}");
+    for k in 0..3 {
+        assert!(
+            dir.path().join(format!("seq_{k:04}.png")).exists(),
+            "frame {k}"
+        );
+    }
+    assert!(!dir.path().join("seq.mp4").exists());
+
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&["render", "--width", "0"], 2, "image size 0×720"),
+        (
+            &["render", "--height", "100000"],
+            2,
+            "pixels on this adapter",
+        ),
+        (&["render", "--mode", "voxels"], 2, "voxels"),
+        (&["render", "--colormap", "rainbow"], 2, "rainbow"),
+        (&["render", "--frames", "0"], 2, "--frames 0"),
+        (
+            &["render", "--range", "5,1", "--color-by", "speed"],
+            2,
+            "MIN < MAX",
+        ),
+        (
+            &["render", "--mesh-slices", "2", "-m", "instanced"],
+            2,
+            "mesh resolution",
+        ),
+        (&["render", "-o", "no/such/dir/x.png"], 2, "does not exist"),
+    ];
+    let before: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    for (args, code, needle) in cases {
+        assert_error(&jostle(dir.path(), args), *code, needle);
+    }
+    let after: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(before, after, "a failed render left files behind");
+}
+
+#[test]
+fn bench_render_quick_measures_every_case() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(dir.path(), &["bench", "render", "--quick", "-o", "r.csv"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("per-draw / instanced"), "{out}");
+    let r = rows(&dir.path().join("r.csv"));
+    assert_eq!(
+        r[0][..6],
+        ["mode", "n", "width", "height", "frames", "median_ms"]
+    );
+    // 4 modes × 2 small N, plus instanced and impostor at the large N.
+    assert_eq!(r.len() - 1, 4 * 2 + 2);
+    for row in &r[1..] {
+        let ms: f64 = row[5].parse().unwrap();
+        assert!(ms.is_finite() && ms > 0.0, "{row:?}");
+    }
 }

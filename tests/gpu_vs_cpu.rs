@@ -232,3 +232,34 @@ fn without_timestamp_queries_stages_are_timed_by_wall_clock_and_still_agree() {
         .count();
     assert!(same >= 63, "counts equal in only {same} of 70 steps");
 }
+
+#[test]
+fn steps_recorded_into_a_callers_encoder_match_run() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("record"));
+    let start = common::random_state(&mut rng, 600, 1.0, 0.03..0.06);
+    let params = SimParams {
+        workgroup_size: 32,
+        ..Default::default()
+    };
+    let mut by_run = GpuBruteEngine::new(ctx.clone(), params, &start).unwrap();
+    let mut by_record = GpuBruteEngine::new(ctx.clone(), params, &start).unwrap();
+    let ran = by_run.run(5).unwrap();
+    let mut recorded = Vec::new();
+    for _ in 0..5 {
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        assert!(by_record.record_steps(&mut encoder, 1));
+        ctx.queue.submit([encoder.finish()]);
+        recorded.extend(by_record.recorded_stats().unwrap());
+    }
+    let counts = |s: &[jostle::sim::StepStats]| s.iter().map(|s| s.colliding).collect::<Vec<_>>();
+    assert_eq!(counts(&ran), counts(&recorded));
+    assert_eq!(
+        by_run.read_state().unwrap(),
+        by_record.read_state().unwrap()
+    );
+    // A CPU engine cannot record; it says so and records nothing.
+    let mut cpu = CpuSeqEngine::new(params, start).unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    assert!(!cpu.record_steps(&mut encoder, 1));
+}

@@ -43,13 +43,10 @@ pub fn choose_engine(choice: EngineChoice, have: Option<Arc<GpuContext>>) -> Res
             .map(gpu)
             .map_err(|e| Error::NoGpu(format!("engine gpu-brute needs a GPU adapter: {e}"))),
         EngineChoice::Auto => Ok(match open() {
-            Ok(ctx) if !ctx.is_software() => gpu(ctx),
-            Ok(ctx) => cpu(Some(format!(
-                "the only adapter, {}, is a software rasterizer: compute shaders run on the \
-                 CPU there, slower than cpu-seq, so auto chose cpu-seq (--engine gpu-brute \
-                 runs it anyway)",
-                ctx.info.name
-            ))),
+            Ok(ctx) => match EngineKind::auto(Some(&ctx)) {
+                (EngineKind::CpuSeq, note) => cpu(note),
+                (_, _) => gpu(ctx),
+            },
             Err(e) => cpu(Some(format!("{e}; falling back to cpu-seq"))),
         }),
     }

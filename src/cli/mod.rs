@@ -1,9 +1,11 @@
 //! Argument definitions and the subcommands.
 
+mod bench;
 mod common;
 mod info;
 mod render;
 mod run;
+mod view;
 
 use std::path::PathBuf;
 
@@ -43,6 +45,13 @@ enum Command {
     /// Simulate a scene and draw it offscreen to a PNG (or an image
     /// sequence, and an MP4 through ffmpeg). Works headless.
     Render(render::RenderArgs),
+    /// Open a window that simulates and draws live: orbit, zoom and pan with
+    /// the mouse; Space pause, S step, R reset, M render mode, V vsync, Esc
+    /// quit; a panel with fps, stage times and colliding spheres.
+    View(view::ViewArgs),
+    /// Benchmarks: print a table, write a CSV.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 /// Which engine `run` uses.
@@ -86,9 +95,9 @@ struct SimArgs {
     restitution: f32,
 
     /// Gravity vector in m/s², as X,Y,Z.
-    #[arg(long, value_delimiter = ',', num_args = 3, value_name = "X,Y,Z",
-          default_values_t = SimParams::default().gravity, allow_negative_numbers = true)]
-    gravity: Vec<f32>,
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,-9.81,0", value_parser = parse_vec3,
+          allow_hyphen_values = true)]
+    gravity: [f32; 3],
 
     /// Height of the ground plane y = h, in metres.
     #[arg(long = "ground", default_value_t = SimParams::default().ground_height,
@@ -109,7 +118,7 @@ struct SimArgs {
 impl SimArgs {
     fn params(&self) -> Result<SimParams, Error> {
         let params = SimParams {
-            gravity: [self.gravity[0], self.gravity[1], self.gravity[2]],
+            gravity: self.gravity,
             dt: self.dt,
             ground_height: self.ground_height,
             restitution: self.restitution,
@@ -191,6 +200,30 @@ pub fn dispatch(cli: Cli) -> Result<(), Error> {
         Command::Run(a) => run::run(&a.sim, &a.out, a.spheres, a.steps, a.engine),
         Command::Verify(a) => run::verify(&a.sim, &a.out, a.spheres, a.steps),
         Command::Render(a) => render::render(&a),
+        Command::Bench(b) => bench::bench(&b),
+        Command::View(a) => view::view(&a),
         Command::Info => info::info(),
+    }
+}
+
+/// Parses `X,Y,Z` (three numbers; non-finite ones are caught later by
+/// `SimParams::validate`, which names the field).
+fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("{x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    <[f32; 3]>::try_from(v.as_slice())
+        .map_err(|_| format!("give three numbers X,Y,Z, not {}", v.len()))
+}
+
+/// Parses `MIN,MAX`.
+fn parse_range(s: &str) -> Result<(f32, f32), String> {
+    match parse_vec3(&format!("{s},0"))? {
+        [lo, hi, _] => Ok((lo, hi)),
     }
 }

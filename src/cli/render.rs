@@ -55,14 +55,8 @@ pub struct RenderArgs {
 
     /// Range mapped onto the colormap, as MIN,MAX. Default: the
     /// attribute's range in the first frame, kept for the whole sequence.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        num_args = 2,
-        value_name = "MIN,MAX",
-        allow_negative_numbers = true
-    )]
-    range: Option<Vec<f32>>,
+    #[arg(long, value_name = "MIN,MAX", value_parser = super::parse_range, allow_hyphen_values = true)]
+    range: Option<(f32, f32)>,
 
     /// Side of a sprite in `points` mode, pixels.
     #[arg(long, default_value_t = 3.0)]
@@ -170,12 +164,11 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
             "render draws one engine's state: choose one --engine, not all",
         ));
     }
-    if let Some(r) = &args.range
-        && !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1])
+    if let Some((lo, hi)) = args.range
+        && !(lo.is_finite() && hi.is_finite() && lo < hi)
     {
         return Err(Error::invalid(format!(
-            "--range {},{}: give finite MIN < MAX",
-            r[0], r[1]
+            "--range {lo},{hi}: give finite MIN < MAX"
         )));
     }
     // Check every output before any work.
@@ -240,10 +233,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         let state = final_state(engine.as_mut(), args.steps + k * args.every)?;
         let camera = *camera.get_or_insert_with(|| framing(&state, params.ground_height, args));
         if k == 0 {
-            style.range = match &args.range {
-                Some(r) => (r[0], r[1]),
-                None => args.color_by.range_of(&state),
-            };
+            style.range = args.range.unwrap_or_else(|| args.color_by.range_of(&state));
         }
         let spheres = match engine.gpu_state() {
             Some(buffers) => SphereBuffers::of(buffers),

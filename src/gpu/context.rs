@@ -12,6 +12,9 @@ pub const NO_ADAPTER_HELP: &str = "install a Vulkan driver: on Debian or Ubuntu 
 
 /// An adapter and the device opened on it.
 pub struct GpuContext {
+    /// The instance the adapter came from: a window's surface must be made
+    /// from it.
+    pub instance: wgpu::Instance,
     pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
@@ -24,12 +27,13 @@ pub struct GpuContext {
     errors: Arc<Mutex<Vec<String>>>,
 }
 
-fn adapters_on(backends: wgpu::Backends) -> Vec<wgpu::Adapter> {
+fn adapters_on(backends: wgpu::Backends) -> (wgpu::Instance, Vec<wgpu::Adapter>) {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
     desc.backends = backends;
     // `with_env` lets WGPU_BACKEND (vulkan, gl, …) override the backends.
     let instance = wgpu::Instance::new(desc.with_env());
-    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    (instance, adapters)
 }
 
 /// Every adapter wgpu can see, in the order [`GpuContext::new`] prefers
@@ -38,12 +42,16 @@ fn adapters_on(backends: wgpu::Backends) -> Vec<wgpu::Adapter> {
 /// adapter: on Linux, probing EGL without a display prints warnings and
 /// adds nothing Vulkan does not have. `WGPU_BACKEND` overrides both.
 pub fn list_adapters() -> Vec<wgpu::Adapter> {
-    let mut adapters = adapters_on(wgpu::Backends::PRIMARY);
+    instance_and_adapters().1
+}
+
+fn instance_and_adapters() -> (wgpu::Instance, Vec<wgpu::Adapter>) {
+    let (mut instance, mut adapters) = adapters_on(wgpu::Backends::PRIMARY);
     if adapters.is_empty() {
-        adapters = adapters_on(wgpu::Backends::SECONDARY);
+        (instance, adapters) = adapters_on(wgpu::Backends::SECONDARY);
     }
     adapters.sort_by_key(|a| preference(&a.get_info()));
-    adapters
+    (instance, adapters)
 }
 
 /// Lower is better.
@@ -76,7 +84,7 @@ impl GpuContext {
     /// engines fall back to wall-clock timing (for drivers whose timestamps
     /// are broken, and to test that path).
     pub fn with_timestamps(timestamps: bool) -> Result<Self, Error> {
-        let adapters = list_adapters();
+        let (instance, adapters) = instance_and_adapters();
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(want) => {
                 let want = want.to_lowercase();
@@ -130,6 +138,7 @@ impl GpuContext {
                 .push(e.to_string());
         }));
         Ok(GpuContext {
+            instance,
             adapter,
             device,
             queue,

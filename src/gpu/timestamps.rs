@@ -4,7 +4,6 @@
 use std::time::Duration;
 
 use super::GpuContext;
-use crate::Error;
 
 /// A query set and the buffer its results are resolved into.
 pub struct PassTimer {
@@ -56,16 +55,26 @@ impl PassTimer {
         encoder.resolve_query_set(&self.query_set, 0..passes * 2, &self.resolve, 0);
     }
 
-    /// Reads back the durations of the first `passes` passes (after the
-    /// encoder holding [`PassTimer::resolve`] was submitted).
-    pub fn read(&self, ctx: &GpuContext, passes: u32) -> Result<Vec<Duration>, Error> {
-        let bytes = ctx.read_buffer(&self.resolve, u64::from(passes) * 16)?;
-        let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
-        Ok(ticks
+    /// Records a copy of the first `passes` passes' resolved timestamps
+    /// into `dst` at `offset` (after [`PassTimer::resolve`]).
+    pub fn copy_to(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        passes: u32,
+        dst: &wgpu::Buffer,
+        offset: u64,
+    ) {
+        encoder.copy_buffer_to_buffer(&self.resolve, 0, dst, offset, u64::from(passes) * 16);
+    }
+
+    /// Durations of the passes whose (start, end) ticks are in `bytes`.
+    pub fn durations(&self, bytes: &[u8]) -> Vec<Duration> {
+        let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(bytes);
+        ticks
             .chunks_exact(2)
             .map(|t| {
                 Duration::from_nanos((t[1].saturating_sub(t[0]) as f64 * self.period_ns) as u64)
             })
-            .collect())
+            .collect()
     }
 }

@@ -73,4 +73,20 @@ pub trait Engine {
     fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {
         None
     }
+
+    /// For engines that keep their state on the GPU: records `steps` ≤ 64
+    /// steps into `encoder` instead of submitting them, so a viewer can
+    /// simulate and draw in one submission. Returns false (recording
+    /// nothing) where the engine cannot; then use [`Engine::run`]. After the
+    /// encoder is submitted, [`Engine::recorded_stats`] gives the steps'
+    /// statistics (stage times only where the device has timestamps).
+    fn record_steps(&mut self, _encoder: &mut wgpu::CommandEncoder, _steps: u32) -> bool {
+        false
+    }
+
+    /// Statistics of the steps last recorded by [`Engine::record_steps`],
+    /// once their submission has been made.
+    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
+        Ok(Vec::new())
+    }
 }

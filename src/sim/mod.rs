@@ -11,7 +11,7 @@ mod params;
 pub mod physics;
 mod scene;
 mod state;
-mod summary;
+pub mod summary;
 
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use engine::{Engine, StepStats, TimerKind};

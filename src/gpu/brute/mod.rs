@@ -39,6 +39,12 @@ pub struct GpuBruteEngine {
     counts: wgpu::Buffer,
     count_stride: u32,
     timer: Option<PassTimer>,
+    /// Where a batch's counts (at 0) and timestamps (at
+    /// `timestamps_offset`) are copied for mapping.
+    staging: wgpu::Buffer,
+    timestamps_offset: u64,
+    /// Steps recorded by `record_steps` whose stats are not yet read.
+    recorded: u32,
 }
 
 impl GpuBruteEngine {
@@ -111,6 +117,13 @@ impl GpuBruteEngine {
             ],
         );
         let timer = PassTimer::new(&ctx, 2 * BATCH);
+        let timestamps_offset = (u64::from(count_stride) * u64::from(BATCH)).next_multiple_of(8);
+        let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("brute stats staging"),
+            size: timestamps_offset + u64::from(2 * BATCH) * 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         ctx.check()?;
         Ok(GpuBruteEngine {
             grid: dispatch.grid(),
@@ -122,6 +135,9 @@ impl GpuBruteEngine {
             counts,
             count_stride,
             timer,
+            staging,
+            timestamps_offset,
+            recorded: 0,
         })
     }
 
@@ -172,51 +188,103 @@ impl GpuBruteEngine {
         self.ctx.device.create_command_encoder(&Default::default())
     }
 
-    /// Runs `steps` ≤ [`BATCH`] steps.
-    fn run_batch(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
-        let mut encoder = self.encoder();
+    /// Records `steps` ≤ [`BATCH`] steps, timed by timestamps where the
+    /// device has them, and the copy of their counts and timestamps into
+    /// the staging buffer that [`GpuBruteEngine::read_stats`] maps.
+    fn record_batch(&self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+        debug_assert!(steps <= BATCH);
         encoder.clear_buffer(&self.counts, 0, None);
-        let mut wall = Vec::new();
-        if let Some(timer) = &self.timer {
-            // Everything in one submission; the timestamps time each pass.
-            for s in 0..steps {
-                self.record_integrate(&mut encoder, Some(2 * s));
-                self.record_detect(&mut encoder, s, Some(2 * s + 1));
-            }
-            timer.resolve(&mut encoder, 2 * steps);
-            self.submit_and_wait(encoder)?;
-        } else {
-            // No timestamps: submit each pass on its own and time the wait.
-            self.submit_and_wait(encoder)?;
-            for s in 0..steps {
-                let mut e = self.encoder();
-                self.record_integrate(&mut e, None);
-                let integrate = self.submit_and_wait(e)?;
-                let mut e = self.encoder();
-                self.record_detect(&mut e, s, None);
-                wall.push((integrate, self.submit_and_wait(e)?));
-            }
+        for s in 0..steps {
+            let timed = self.timer.is_some();
+            self.record_integrate(encoder, timed.then_some(2 * s));
+            self.record_detect(encoder, s, timed.then_some(2 * s + 1));
         }
-        let stride = self.count_stride as usize / 4;
-        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&self.ctx.read_buffer(
-            &self.counts,
-            u64::from(self.count_stride) * u64::from(steps),
-        )?);
+        self.record_stats_copy(encoder, steps);
+    }
+
+    fn record_stats_copy(&self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+        let counts_bytes = u64::from(self.count_stride) * u64::from(steps);
+        encoder.copy_buffer_to_buffer(&self.counts, 0, &self.staging, 0, counts_bytes);
+        if let Some(timer) = &self.timer {
+            timer.resolve(encoder, 2 * steps);
+            timer.copy_to(encoder, 2 * steps, &self.staging, self.timestamps_offset);
+        }
+    }
+
+    /// Maps the staging buffer (after the batch's submission) and returns
+    /// the counts, with times from the timestamps or `wall` (one pair per
+    /// step) or zero.
+    fn read_stats(
+        &self,
+        steps: u32,
+        wall: &[(Duration, Duration)],
+    ) -> Result<Vec<StepStats>, Error> {
+        let slice = self.staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.ctx.wait()?;
+        rx.recv()
+            .map_err(|_| Error::Gpu("stats mapping was dropped".into()))?
+            .map_err(|e| Error::Gpu(format!("mapping the stats buffer failed: {e}")))?;
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("reading the stats buffer failed: {e}")))?
+            .to_vec();
+        self.staging.unmap();
+        let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
-            Some(timer) => timer
-                .read(&self.ctx, 2 * steps)?
-                .chunks_exact(2)
-                .map(|p| (p[0], p[1]))
-                .collect(),
-            None => wall,
+            Some(timer) => {
+                let start = self.timestamps_offset as usize;
+                timer
+                    .durations(&bytes[start..start + steps as usize * 32])
+                    .chunks_exact(2)
+                    .map(|p| (p[0], p[1]))
+                    .collect()
+            }
+            None if !wall.is_empty() => wall.to_vec(),
+            None => vec![(Duration::ZERO, Duration::ZERO); steps as usize],
         };
         Ok((0..steps as usize)
             .map(|s| StepStats {
-                colliding: words[s * stride],
+                colliding: u32::from_le_bytes(
+                    bytes[s * stride..s * stride + 4]
+                        .try_into()
+                        .expect("4 bytes"),
+                ),
                 integrate: times[s].0,
                 detect: times[s].1,
             })
             .collect())
+    }
+
+    /// Runs `steps` ≤ [`BATCH`] steps.
+    fn run_batch(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        if self.timer.is_some() {
+            // Everything in one submission; the timestamps time each pass.
+            let mut encoder = self.encoder();
+            self.record_batch(&mut encoder, steps);
+            self.submit_and_wait(encoder)?;
+            return self.read_stats(steps, &[]);
+        }
+        // No timestamps: submit each pass on its own and time the wait.
+        let mut encoder = self.encoder();
+        encoder.clear_buffer(&self.counts, 0, None);
+        self.submit_and_wait(encoder)?;
+        let mut wall = Vec::new();
+        for s in 0..steps {
+            let mut e = self.encoder();
+            self.record_integrate(&mut e, None);
+            let integrate = self.submit_and_wait(e)?;
+            let mut e = self.encoder();
+            self.record_detect(&mut e, s, None);
+            wall.push((integrate, self.submit_and_wait(e)?));
+        }
+        let mut encoder = self.encoder();
+        self.record_stats_copy(&mut encoder, steps);
+        self.submit_and_wait(encoder)?;
+        self.read_stats(steps, &wall)
     }
 }
 
@@ -258,5 +326,20 @@ impl Engine for GpuBruteEngine {
 
     fn gpu_state(&self) -> Option<&StateBuffers> {
         Some(&self.state)
+    }
+
+    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
+        let steps = steps.min(BATCH);
+        self.record_batch(encoder, steps);
+        self.recorded = steps;
+        true
+    }
+
+    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
+        let steps = std::mem::take(&mut self.recorded);
+        if steps == 0 {
+            return Ok(Vec::new());
+        }
+        self.read_stats(steps, &[])
     }
 }

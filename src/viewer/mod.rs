@@ -1,0 +1,688 @@
+//! `jostle view`: a window (winit) that simulates and draws every frame,
+//! with an egui panel. Simulation and drawing share the GPU buffers and go
+//! out in one submission per frame (GPU engines record their steps into
+//! the frame's encoder; CPU engines step on the CPU and their state is
+//! uploaded into the same submission).
+//!
+//! Mouse: left-drag orbits, right- or middle-drag pans, the wheel zooms.
+//! Keys: Space pause, S single step, R reset, M next render mode, V vsync,
+//! Esc or Q quit.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use crate::Error;
+use crate::engines::EngineKind;
+use crate::gpu::GpuContext;
+use crate::render::{
+    ColorBy, DEPTH_FORMAT, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style,
+    TargetViews, UploadedSpheres, legend,
+};
+use crate::sim::{Engine, ParticleState, SceneSpec, SimParams, StepStats};
+
+/// What the viewer starts with; everything but the adapter can be changed
+/// from its panel.
+#[derive(Clone, Debug)]
+pub struct ViewerOptions {
+    pub params: SimParams,
+    pub scene: SceneSpec,
+    /// `None` chooses as [`EngineKind::auto`] does.
+    pub engine: Option<EngineKind>,
+    pub mode: RenderMode,
+    pub style: Style,
+    pub vsync: bool,
+    /// Simulation steps per drawn frame.
+    pub steps_per_frame: u32,
+    /// Window size, logical pixels.
+    pub size: (u32, u32),
+    /// Print `jostle view: frame N drawn` to stdout after the first frame
+    /// and then every 60 (for scripts and tests that wait for the window).
+    pub announce_frames: bool,
+}
+
+/// Fails with a clear message when there is no display to open a window on.
+pub fn check_display() -> Result<(), Error> {
+    #[cfg(target_os = "linux")]
+    {
+        let set = |v| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+        if !set("DISPLAY") && !set("WAYLAND_DISPLAY") {
+            return Err(Error::NoGpu(
+                "no display: neither DISPLAY nor WAYLAND_DISPLAY is set, so `jostle view` cannot \
+                 open a window; use `jostle render` to draw images headless (or run under \
+                 `xvfb-run`)"
+                    .into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Opens the window and runs until it is closed.
+pub fn run(options: ViewerOptions) -> Result<(), Error> {
+    check_display()?;
+    options.params.validate()?;
+    options.scene.validate()?;
+    let gpu = Arc::new(
+        GpuContext::new().map_err(|e| Error::NoGpu(format!("view needs a GPU adapter: {e}")))?,
+    );
+    let engine = options.engine.unwrap_or_else(|| {
+        let (kind, note) = EngineKind::auto(Some(&gpu));
+        if let Some(note) = note {
+            eprintln!("jostle: note: {note}");
+        }
+        kind
+    });
+    engine.check(Some(&gpu), &options.params, options.scene.count)?;
+    let event_loop = EventLoop::new().map_err(|e| {
+        Error::NoGpu(format!(
+            "cannot open a window ({e}); use `jostle render` to draw headless"
+        ))
+    })?;
+    let mut app = App {
+        gpu,
+        engine,
+        options,
+        view: None,
+        error: None,
+    };
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| Error::Gpu(format!("the window's event loop failed: {e}")))?;
+    match app.error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+struct App {
+    gpu: Arc<GpuContext>,
+    engine: EngineKind,
+    options: ViewerOptions,
+    view: Option<View>,
+    /// The first error; the loop exits and `run` returns it.
+    error: Option<Error>,
+}
+
+/// Everything that exists while the window does.
+struct View {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    /// The sRGB view format the 3D pass draws in.
+    scene_format: wgpu::TextureFormat,
+    depth: wgpu::TextureView,
+    renderer: Renderer,
+    overlay: Overlay,
+    egui_state: egui_winit::State,
+    sim: Sim,
+    camera: OrbitCamera,
+    paused: bool,
+    step_once: bool,
+    drag: Option<(MouseButton, (f64, f64))>,
+    cursor: (f64, f64),
+    held: Vec<MouseButton>,
+    frames: u64,
+    fps: Smoothed,
+    frame_ms: Smoothed,
+    sim_ms: Smoothed,
+    last_frame: Instant,
+    last_stats: Option<StepStats>,
+    /// Panel edits applied at the end of the frame.
+    pending_n: u32,
+    pending_engine: EngineKind,
+    /// Why the last reset was refused, shown on the panel.
+    notice: Option<String>,
+}
+
+/// A simulation and, for CPU engines, the buffers its state is uploaded to.
+struct Sim {
+    engine: Box<dyn Engine>,
+    uploaded: Option<UploadedSpheres>,
+    state: Option<ParticleState>,
+}
+
+impl Sim {
+    fn new(
+        gpu: &Arc<GpuContext>,
+        kind: EngineKind,
+        params: SimParams,
+        scene: &SceneSpec,
+    ) -> Result<Self, Error> {
+        kind.check(Some(gpu), &params, scene.count)?;
+        let start = scene.build(&params)?;
+        let engine = kind.build(Some(gpu), params, &start)?;
+        let uploaded = engine
+            .gpu_state()
+            .is_none()
+            .then(|| UploadedSpheres::new(gpu, &start));
+        Ok(Sim {
+            engine,
+            uploaded,
+            state: Some(start),
+        })
+    }
+}
+
+/// An exponential moving average, for readable numbers on the panel.
+#[derive(Default)]
+struct Smoothed(Option<f64>);
+
+impl Smoothed {
+    fn add(&mut self, x: f64) {
+        self.0 = Some(self.0.map_or(x, |s| s * 0.9 + x * 0.1));
+    }
+    fn get(&self) -> f64 {
+        self.0.unwrap_or(0.0)
+    }
+}
+
+fn srgb_pair(formats: &[wgpu::TextureFormat]) -> (wgpu::TextureFormat, wgpu::TextureFormat) {
+    // Prefer a plain format with an sRGB view: egui wants the plain one,
+    // the 3D pass the sRGB one.
+    for f in formats {
+        if !f.is_srgb() && f.add_srgb_suffix() != *f {
+            return (*f, f.add_srgb_suffix());
+        }
+    }
+    let f = formats[0];
+    (f, f)
+}
+
+fn depth_view(gpu: &GpuContext, w: u32, h: u32) -> wgpu::TextureView {
+    gpu.device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("viewer depth"),
+            size: wgpu::Extent3d {
+                width: w.max(1),
+                height: h.max(1),
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+fn camera_for(state: &ParticleState, ground: f32) -> OrbitCamera {
+    let (mut lo, mut hi) = (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY);
+    for p in &state.positions {
+        lo = lo.min(p.truncate() - p.w);
+        hi = hi.max(p.truncate() + p.w);
+    }
+    lo.y = lo.y.min(ground);
+    OrbitCamera::framing(lo, hi)
+}
+
+impl App {
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<View, Error> {
+        let (w, h) = self.options.size;
+        let attrs = Window::default_attributes()
+            .with_title("jostle")
+            .with_inner_size(winit::dpi::LogicalSize::new(w, h));
+        let window = Arc::new(event_loop.create_window(attrs).map_err(|e| {
+            Error::NoGpu(format!("cannot open a window ({e}); use `jostle render`"))
+        })?);
+        let surface = self
+            .gpu
+            .instance
+            .create_surface(window.clone())
+            .map_err(|e| Error::Gpu(format!("cannot draw into the window: {e}")))?;
+        if !self.gpu.adapter.is_surface_supported(&surface) {
+            return Err(Error::NoGpu(format!(
+                "the adapter {} cannot present to this window; use `jostle render`",
+                self.gpu.describe()
+            )));
+        }
+        let caps = surface.get_capabilities(&self.gpu.adapter);
+        let (format, scene_format) = srgb_pair(&caps.formats);
+        let size = window.inner_size();
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width: size.width.max(1),
+            height: size.height.max(1),
+            present_mode: if self.options.vsync {
+                wgpu::PresentMode::AutoVsync
+            } else {
+                wgpu::PresentMode::AutoNoVsync
+            },
+            desired_maximum_frame_latency: 2,
+            alpha_mode: caps.alpha_modes[0],
+            color_space: Default::default(),
+            view_formats: if scene_format != format {
+                vec![scene_format]
+            } else {
+                vec![]
+            },
+        };
+        surface.configure(&self.gpu.device, &config);
+        let renderer = Renderer::new(&self.gpu, scene_format, Default::default())?;
+        let overlay = Overlay::new(&self.gpu, format);
+        let egui_state = egui_winit::State::new(
+            overlay.egui.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(self.gpu.limits().max_texture_dimension_2d as usize),
+        );
+        let sim = Sim::new(
+            &self.gpu,
+            self.engine,
+            self.options.params,
+            &self.options.scene,
+        )?;
+        let camera = camera_for(
+            sim.state.as_ref().expect("start state"),
+            self.options.params.ground_height,
+        );
+        if self.options.style.color_by.uses_colormap() {
+            self.options.style.range = self
+                .options
+                .style
+                .color_by
+                .range_of(sim.state.as_ref().expect("start"));
+        }
+        Ok(View {
+            depth: depth_view(&self.gpu, config.width, config.height),
+            window,
+            surface,
+            config,
+            scene_format,
+            renderer,
+            overlay,
+            egui_state,
+            sim,
+            camera,
+            paused: false,
+            step_once: false,
+            drag: None,
+            cursor: (0.0, 0.0),
+            held: Vec::new(),
+            frames: 0,
+            fps: Smoothed::default(),
+            frame_ms: Smoothed::default(),
+            sim_ms: Smoothed::default(),
+            last_frame: Instant::now(),
+            last_stats: None,
+            pending_n: self.options.scene.count,
+            pending_engine: self.engine,
+            notice: None,
+        })
+    }
+
+    /// Rebuilds the simulation with the panel's engine and N. A choice the
+    /// device cannot take (N over its limits, say) keeps the running
+    /// simulation and shows why on the panel.
+    fn reset(&mut self) {
+        let view = self.view.as_mut().expect("open");
+        let scene = SceneSpec {
+            count: view.pending_n,
+            ..self.options.scene
+        };
+        match Sim::new(&self.gpu, view.pending_engine, self.options.params, &scene) {
+            Ok(sim) => {
+                view.sim = sim;
+                self.options.scene = scene;
+                self.engine = view.pending_engine;
+                view.last_stats = None;
+                view.notice = None;
+            }
+            Err(e) => view.notice = Some(e.to_string()),
+        }
+    }
+
+    /// One frame: simulate (unless paused), draw, overlay, one submit.
+    fn frame(&mut self) -> Result<bool, Error> {
+        let gpu = self.gpu.clone();
+        let view = self.view.as_mut().expect("open");
+        let frame = match view.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(f)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                view.surface.configure(&gpu.device, &view.config);
+                return Ok(false);
+            }
+            _ => return Ok(false),
+        };
+        let t0 = Instant::now();
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let simulate = !view.paused || std::mem::take(&mut view.step_once);
+        let steps = self.options.steps_per_frame.max(1);
+        let mut recorded = false;
+        let mut cpu_sim_time = None;
+        if simulate {
+            recorded = view.sim.engine.record_steps(&mut encoder, steps);
+            if !recorded {
+                let t = Instant::now();
+                let stats = view.sim.engine.run(steps)?;
+                let state = view.sim.engine.read_state()?;
+                if let Some(u) = &mut view.sim.uploaded {
+                    u.update(&gpu, &state);
+                }
+                view.sim.state = Some(state);
+                view.last_stats = stats.last().copied();
+                cpu_sim_time = Some(t.elapsed());
+            }
+        }
+        let mode = self.options.mode;
+        if mode == RenderMode::PerDraw && view.sim.engine.gpu_state().is_some() {
+            // per-draw is the CPU baseline: it needs the state on the CPU.
+            view.sim.state = Some(view.sim.engine.read_state()?);
+        }
+        let spheres = match (view.sim.engine.gpu_state(), &view.sim.uploaded) {
+            (Some(b), _) => SphereBuffers::of(b),
+            (None, Some(u)) => u.buffers(),
+            (None, None) => unreachable!("CPU engines always upload"),
+        };
+        let colour_view = frame.texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(view.scene_format),
+            ..Default::default()
+        });
+        let plain_view = frame.texture.create_view(&Default::default());
+        let size = (view.config.width, view.config.height);
+        let style = self.options.style;
+        view.renderer.draw(
+            &gpu,
+            &mut encoder,
+            &TargetViews {
+                colour: &colour_view,
+                depth: &view.depth,
+                size,
+            },
+            &view.camera,
+            &style,
+            mode,
+            &spheres,
+            view.sim.state.as_ref(),
+        )?;
+        let input = view.egui_state.take_egui_input(&view.window);
+        let mut panel = Panel {
+            paused: view.paused,
+            step: false,
+            reset: false,
+            vsync: self.options.vsync,
+            mode,
+            color_by: style.color_by,
+            n: view.pending_n,
+            engine: view.pending_engine,
+        };
+        let info = PanelInfo {
+            adapter: gpu.describe(),
+            engine: view.sim.engine.name(),
+            n: view.sim.engine.len(),
+            fps: view.fps.get(),
+            frame_ms: view.frame_ms.get(),
+            sim_ms: view.sim_ms.get(),
+            stats: view.last_stats,
+            timer: view.sim.engine.timer().describe(),
+            notice: view.notice.clone(),
+        };
+        let output = view
+            .overlay
+            .draw(&gpu, &mut encoder, &plain_view, size, input, |c| {
+                panel.show(c, &info);
+                legend(c, &style);
+            });
+        view.egui_state.handle_platform_output(&view.window, output);
+        gpu.queue.submit([encoder.finish()]);
+        if recorded {
+            let stats = view.sim.engine.recorded_stats()?;
+            view.last_stats = stats.last().copied();
+            if let Some(s) = view.last_stats {
+                view.sim_ms
+                    .add((s.integrate + s.detect).as_secs_f64() * 1e3 * f64::from(steps));
+            }
+        } else if let Some(t) = cpu_sim_time {
+            view.sim_ms.add(t.as_secs_f64() * 1e3);
+        }
+        view.window.pre_present_notify();
+        gpu.queue.present(frame);
+        gpu.check()?;
+        view.frame_ms.add(t0.elapsed().as_secs_f64() * 1e3);
+        let dt = view.last_frame.elapsed().max(Duration::from_micros(1));
+        view.last_frame = Instant::now();
+        view.fps.add(1.0 / dt.as_secs_f64());
+        view.frames += 1;
+        if self.options.announce_frames && (view.frames == 1 || view.frames.is_multiple_of(60)) {
+            println!("jostle view: frame {} drawn", view.frames);
+        }
+
+        // Apply what the panel changed.
+        view.paused = panel.paused;
+        view.step_once |= panel.step;
+        self.options.style.color_by = panel.color_by;
+        if panel.color_by != style.color_by && panel.color_by.uses_colormap() {
+            let state = view.sim.engine.read_state()?;
+            self.options.style.range = panel.color_by.range_of(&state);
+        }
+        self.options.mode = panel.mode;
+        view.pending_n = panel.n;
+        view.pending_engine = panel.engine;
+        if panel.vsync != self.options.vsync {
+            self.set_vsync(panel.vsync);
+        }
+        Ok(panel.reset)
+    }
+
+    fn set_vsync(&mut self, on: bool) {
+        self.options.vsync = on;
+        let view = self.view.as_mut().expect("open");
+        view.config.present_mode = if on {
+            wgpu::PresentMode::AutoVsync
+        } else {
+            wgpu::PresentMode::AutoNoVsync
+        };
+        view.surface.configure(&self.gpu.device, &view.config);
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: Error) {
+        if self.error.is_none() {
+            self.error = Some(e);
+        }
+        event_loop.exit();
+    }
+}
+
+/// The panel's controls, as edited this frame.
+struct Panel {
+    paused: bool,
+    step: bool,
+    reset: bool,
+    vsync: bool,
+    mode: RenderMode,
+    color_by: ColorBy,
+    n: u32,
+    engine: EngineKind,
+}
+
+/// What the panel shows.
+struct PanelInfo {
+    adapter: String,
+    engine: &'static str,
+    n: usize,
+    fps: f64,
+    frame_ms: f64,
+    sim_ms: f64,
+    stats: Option<StepStats>,
+    timer: &'static str,
+    notice: Option<String>,
+}
+
+impl Panel {
+    fn show(&mut self, c: &egui::Context, info: &PanelInfo) {
+        egui::Window::new("jostle")
+            .default_pos([10.0, 10.0])
+            .resizable(false)
+            .show(c, |ui| {
+                ui.label(format!(
+                    "{:.1} fps   frame {:.2} ms",
+                    info.fps, info.frame_ms
+                ));
+                ui.label(format!(
+                    "simulation {:.2} ms/frame   drawing ~{:.2} ms",
+                    info.sim_ms,
+                    (info.frame_ms - info.sim_ms).max(0.0)
+                ));
+                if let Some(s) = info.stats {
+                    ui.label(format!(
+                        "step: integrate {:.3} ms, sphere–sphere {:.3} ms",
+                        s.integrate.as_secs_f64() * 1e3,
+                        s.detect.as_secs_f64() * 1e3
+                    ));
+                    ui.label(format!("colliding spheres: {}", s.colliding));
+                }
+                ui.label(format!("N = {}   engine {}", info.n, info.engine));
+                ui.label(egui::RichText::new(&info.adapter).small());
+                ui.label(egui::RichText::new(format!("timing: {}", info.timer)).small());
+                ui.separator();
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut self.paused, "pause (Space)");
+                    self.step |= ui.button("step (S)").clicked();
+                    self.reset |= ui.button("reset (R)").clicked();
+                });
+                egui::ComboBox::from_label("mode (M)")
+                    .selected_text(self.mode.name())
+                    .show_ui(ui, |ui| {
+                        for m in RenderMode::ALL {
+                            ui.selectable_value(&mut self.mode, m, m.name());
+                        }
+                    });
+                egui::ComboBox::from_label("colour")
+                    .selected_text(self.color_by.label())
+                    .show_ui(ui, |ui| {
+                        for c in [
+                            ColorBy::Own,
+                            ColorBy::Collided,
+                            ColorBy::Speed,
+                            ColorBy::Height,
+                            ColorBy::Collisions,
+                        ] {
+                            ui.selectable_value(&mut self.color_by, c, c.label());
+                        }
+                    });
+                ui.checkbox(&mut self.vsync, "vsync (V)");
+                ui.separator();
+                egui::ComboBox::from_label("engine")
+                    .selected_text(self.engine.name())
+                    .show_ui(ui, |ui| {
+                        for e in EngineKind::ALL {
+                            ui.selectable_value(&mut self.engine, e, e.name());
+                        }
+                    });
+                ui.add(
+                    egui::Slider::new(&mut self.n, 1..=1 << 20)
+                        .logarithmic(true)
+                        .text("N"),
+                );
+                ui.label(egui::RichText::new("engine and N take effect on reset").small());
+                if let Some(n) = &info.notice {
+                    ui.colored_label(egui::Color32::from_rgb(255, 120, 100), n);
+                }
+            });
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.view.is_some() {
+            return;
+        }
+        match self.open(event_loop) {
+            Ok(v) => self.view = Some(v),
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(view) = self.view.as_mut() else {
+            return;
+        };
+        let egui_took = view
+            .egui_state
+            .on_window_event(&view.window, &event)
+            .consumed;
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                view.config.width = size.width.max(1);
+                view.config.height = size.height.max(1);
+                view.surface.configure(&self.gpu.device, &view.config);
+                view.depth = depth_view(&self.gpu, view.config.width, view.config.height);
+            }
+            WindowEvent::RedrawRequested => match self.frame() {
+                Ok(true) => self.reset(),
+                Ok(false) => {}
+                Err(e) => self.fail(event_loop, e),
+            },
+            WindowEvent::KeyboardInput { event, .. }
+                if !egui_took && event.state == ElementState::Pressed =>
+            {
+                match event.logical_key.as_ref() {
+                    Key::Named(NamedKey::Escape) | Key::Character("q") => event_loop.exit(),
+                    Key::Named(NamedKey::Space) => view.paused = !view.paused,
+                    Key::Character("s") => view.step_once = true,
+                    Key::Character("m") => {
+                        let i = RenderMode::ALL
+                            .iter()
+                            .position(|m| *m == self.options.mode)
+                            .unwrap_or(0);
+                        self.options.mode = RenderMode::ALL[(i + 1) % RenderMode::ALL.len()];
+                    }
+                    Key::Character("v") => {
+                        let on = !self.options.vsync;
+                        self.set_vsync(on);
+                    }
+                    Key::Character("r") => self.reset(),
+                    _ => {}
+                }
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                if state == ElementState::Pressed && !egui_took {
+                    view.held.push(button);
+                    view.drag = Some((button, view.cursor));
+                } else if state == ElementState::Released {
+                    view.held.retain(|b| *b != button);
+                    view.drag = None;
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let (x, y) = (position.x, position.y);
+                if let Some((button, (px, py))) = view.drag {
+                    let h = f64::from(view.config.height.max(1));
+                    let (dx, dy) = (((x - px) / h) as f32, ((y - py) / h) as f32);
+                    match button {
+                        MouseButton::Left => view.camera.orbit(dx * 3.0, dy * 3.0),
+                        _ => view.camera.pan(dx, dy),
+                    }
+                    view.drag = Some((button, (x, y)));
+                }
+                view.cursor = (x, y);
+            }
+            WindowEvent::MouseWheel { delta, .. } if !egui_took => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => (p.y / 40.0) as f32,
+                };
+                view.camera.zoom(0.9f32.powf(lines));
+            }
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(view) = &self.view {
+            view.window.request_redraw();
+        }
+    }
+}
