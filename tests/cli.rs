@@ -46,10 +46,14 @@ fn assert_error(o: &Output, code: i32, needle: &str) {
     );
 }
 
+/// Every line of a CSV file (header included), parsed by the csv crate.
 fn rows(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .map(|l| l.split(',').map(str::to_string).collect())
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_path(path)
+        .unwrap()
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_string).collect())
         .collect()
 }
 
@@ -340,5 +344,156 @@ fn bench_render_quick_measures_every_case() {
     for row in &r[1..] {
         let ms: f64 = row[5].parse().unwrap();
         assert!(ms.is_finite() && ms > 0.0, "{row:?}");
+    }
+}
+
+#[test]
+fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(
+        dir.path(),
+        &["bench", "paper", "--quick", "--out-dir", "bp"],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let bp = dir.path().join("bp");
+    let r = rows(&bp.join("paper.csv"));
+    let header = &r[0];
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
+    let (exp, scene, n, engine, status) = (
+        col("experiment"),
+        col("scene"),
+        col("n"),
+        col("engine"),
+        col("status"),
+    );
+    // Every configuration of the quick grid has its row: 2 scenes × (3 N ×
+    // 2 engines + 1 GPU-only N), 8 paper shapes, 4 N × 4 workgroup sizes,
+    // 2 N × 4 render modes.
+    assert_eq!(
+        r.len() - 1,
+        2 * (3 * 2 + 1) + 8 + 4 * 4 + 2 * 4,
+        "{:?}",
+        r.iter().map(|r| r[..4].join(" ")).collect::<Vec<_>>()
+    );
+    for row in &r[1..] {
+        assert_eq!(row[status], "ok", "{row:?}");
+        let times: &[&str] = if row[exp] == "draw" {
+            &["frame_median_ms"]
+        } else {
+            &[
+                "integrate_median_ms",
+                "detect_median_ms",
+                "step_wall_median_ms",
+            ]
+        };
+        for t in times {
+            let v: f64 = row[col(t)]
+                .parse()
+                .unwrap_or_else(|_| panic!("{t} in {row:?}"));
+            assert!(v.is_finite() && v > 0.0, "{t} = {v} in {row:?}");
+        }
+    }
+    // The engines saw the same colliding spheres on the same scene and N.
+    for row in r[1..]
+        .iter()
+        .filter(|row| row[exp] == "simulate" && row[engine] == "cpu-seq")
+    {
+        let gpu = r[1..]
+            .iter()
+            .find(|g| {
+                g[exp] == "simulate"
+                    && g[engine] == "gpu-brute"
+                    && g[scene] == row[scene]
+                    && g[n] == row[n]
+            })
+            .expect("a gpu-brute row for every cpu-seq row");
+        for c in ["colliding_min", "colliding_max"] {
+            assert_eq!(
+                row[col(c)],
+                gpu[col(c)],
+                "{c} differs at {} N = {}",
+                row[scene],
+                row[n]
+            );
+        }
+    }
+    let report = std::fs::read_to_string(bp.join("report.md")).unwrap();
+    assert!(
+        report.contains("| N | paper seq ms | cpu-seq ms |") && report.contains("| 1024 | 23 |"),
+        "{report}"
+    );
+    assert!(report.contains("CPU figures") || !out.contains("software adapter"));
+    for f in [
+        "paper.json",
+        "fig5-detection.png",
+        "fig5-detection.svg",
+        "fig-drawing.png",
+    ] {
+        assert!(std::fs::metadata(bp.join(f)).unwrap().len() > 100, "{f}");
+    }
+    assert!(
+        !bp.join("paper.partial.csv").exists(),
+        "the partial file is removed once the run completes"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bp.join("paper.json")).unwrap()).unwrap();
+    assert_eq!(json["rows"].as_array().unwrap().len(), r.len() - 1);
+
+    // A configuration the device cannot take gets a row that says why, and
+    // the rest of the run completes.
+    let o = jostle(
+        dir.path(),
+        &[
+            "bench",
+            "paper",
+            "--quick",
+            "--scenes",
+            "random",
+            "--counts",
+            "64",
+            "--gpu-counts",
+            "10000000",
+            "--no-draw",
+            "--out-dir",
+            "bp2",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let r = rows(&dir.path().join("bp2/paper.csv"));
+    let failed: Vec<_> = r[1..]
+        .iter()
+        .filter(|row| row[status].contains("storage-buffer limit"))
+        .collect();
+    assert_eq!(
+        failed.len(),
+        1 + 4,
+        "the GPU-only N and its 4 workgroup sizes: {r:?}"
+    );
+    assert!(r[1..].iter().filter(|row| row[status] == "ok").count() >= 2 + 8 + 4);
+    assert!(
+        std::fs::read_to_string(dir.path().join("bp2/report.md"))
+            .unwrap()
+            .contains("could not be measured")
+    );
+
+    // Bad grids are refused before any work.
+    for (args, needle) in [
+        (&["bench", "paper", "--counts", "64,0"][..], "N = 0"),
+        (&["bench", "paper", "--counts", "64,x"][..], "'x'"),
+        (&["bench", "paper", "--scenes", "spiral"][..], "spiral"),
+        (&["bench", "paper", "-w", "96"][..], "not a power of two"),
+        (
+            &["bench", "paper", "--shape-sizes", "4096"][..],
+            "exceeds this adapter's limit",
+        ),
+    ] {
+        assert_error(&jostle(dir.path(), args), 2, needle);
     }
 }

@@ -17,6 +17,57 @@ pub enum BenchCommand {
     /// to 1,048,576 for `instanced` and `impostor`; reports the ratio
     /// per-draw / instanced at N = 16384 (the paper: 120 ms vs under 1 ms).
     Render(RenderBenchArgs),
+    /// The paper's experiments: detection and sphere–plane times of cpu-seq
+    /// and gpu-brute for both start scenes and N = 64 … 16384 (32768 on the
+    /// GPU), colliding counts, workgroup shapes, drawing times; writes a
+    /// CSV, a JSON, a Markdown report beside the paper's Table 1 and plots
+    /// like its Figure 5 (PNG and SVG).
+    Paper(PaperBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct PaperBenchArgs {
+    /// A reduced grid (N ≤ 2048, 3 timed steps) that runs in under a minute.
+    #[arg(long)]
+    quick: bool,
+
+    /// Folder for paper.csv, paper.json, report.md and the plots (made if
+    /// missing). Rows are also appended to paper.partial.csv as they
+    /// finish, so an interrupted run keeps what it measured.
+    #[arg(long, default_value = "bench-paper")]
+    out_dir: PathBuf,
+
+    /// Start scenes, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    scenes: Option<Vec<jostle::sim::SceneKind>>,
+
+    /// N measured on every engine, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    counts: Option<Vec<u32>>,
+
+    /// N measured on gpu-brute only, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    gpu_counts: Option<Vec<u32>>,
+
+    /// Workgroup size of the main comparison.
+    #[arg(long, short = 'w')]
+    workgroup_size: Option<u32>,
+
+    /// Workgroup sizes timed at every N, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    shape_sizes: Option<Vec<u32>>,
+
+    /// Steps before timing.
+    #[arg(long)]
+    warmup: Option<u32>,
+
+    /// Steps timed (median, min, max reported).
+    #[arg(long)]
+    steps: Option<u32>,
+
+    /// Skip the drawing measurements.
+    #[arg(long)]
+    no_draw: bool,
 }
 
 #[derive(Args, Debug)]
@@ -41,6 +92,7 @@ pub struct RenderBenchArgs {
 pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
     match cmd {
         BenchCommand::Render(a) => render(a),
+        BenchCommand::Paper(a) => paper(a),
     }
 }
 
@@ -165,5 +217,161 @@ fn render(args: &RenderBenchArgs) -> Result<(), Error> {
     }
     jostle::io::persist(temp, &args.out)?;
     println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
+    use jostle::experiments::{
+        Meta, PaperConfig, csv_header, csv_line, markdown_report, plot_detection, plot_drawing,
+        run_paper,
+    };
+    let mut cfg = if args.quick {
+        PaperConfig::quick()
+    } else {
+        PaperConfig::full()
+    };
+    if let Some(s) = &args.scenes {
+        cfg.scenes = s.clone();
+    }
+    if let Some(c) = &args.counts {
+        cfg.counts = c.clone();
+        cfg.draw_counts.retain(|n| c.contains(n));
+    }
+    if let Some(c) = &args.gpu_counts {
+        cfg.gpu_only_counts = c.clone();
+    }
+    if let Some(w) = args.workgroup_size {
+        cfg.workgroup_size = w;
+    }
+    if let Some(s) = &args.shape_sizes {
+        cfg.shape_sizes = s.clone();
+    }
+    if let Some(w) = args.warmup {
+        cfg.warmup = w;
+    }
+    if let Some(s) = args.steps {
+        cfg.steps = s;
+    }
+    if args.no_draw {
+        cfg.draw_counts.clear();
+    }
+    let ctx = std::sync::Arc::new(GpuContext::new().map_err(|e| {
+        Error::NoGpu(format!(
+            "bench paper compares CPU and GPU and needs a GPU adapter: {e}"
+        ))
+    })?);
+    cfg.validate(&ctx)?;
+    if args.out_dir.exists() && !args.out_dir.is_dir() {
+        return Err(Error::invalid(format!(
+            "--out-dir {} is a file, not a folder",
+            args.out_dir.display()
+        )));
+    }
+    std::fs::create_dir_all(&args.out_dir).map_err(|source| Error::Io {
+        path: args.out_dir.clone(),
+        source,
+    })?;
+    let path = |name: &str| args.out_dir.join(name);
+    // Every output is checked writable before the first measurement.
+    for name in [
+        "paper.csv",
+        "paper.json",
+        "report.md",
+        "fig5-detection.png",
+        "fig-drawing.png",
+    ] {
+        drop(jostle::io::temp_beside(&path(name))?);
+    }
+    let meta = Meta {
+        adapter: ctx.info.name.clone(),
+        backend: format!("{:?}", ctx.info.backend),
+        device_type: format!("{:?}", ctx.info.device_type),
+        cpu_figures: ctx.is_software(),
+        cpu: Meta::cpu_model(),
+        date: jiff::Timestamp::now().to_string(),
+        commit: current_commit(),
+    };
+    println!(
+        "jostle bench paper on {} ({}), commit {}",
+        ctx.describe(),
+        meta.cpu,
+        meta.commit
+    );
+    if meta.cpu_figures {
+        println!("  (a software adapter: the GPU figures are CPU figures)");
+    }
+    let partial_path = path("paper.partial.csv");
+    let io = |p: &std::path::Path| {
+        let p = p.to_path_buf();
+        move |source| Error::Io {
+            path: p.clone(),
+            source,
+        }
+    };
+    let mut partial =
+        std::io::BufWriter::new(std::fs::File::create(&partial_path).map_err(io(&partial_path))?);
+    writeln!(partial, "{}", csv_header()).map_err(io(&partial_path))?;
+    let jobs = cfg.jobs();
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("[{bar:40}] {pos}/{len} {elapsed} {msg}")
+            .expect("static")
+            .progress_chars("=> "),
+    );
+    let rows = run_paper(&ctx, &cfg, &jobs, |row| {
+        bar.set_message(format!(
+            "{} {} N={} {}",
+            row.experiment, row.scene, row.n, row.engine
+        ));
+        bar.inc(1);
+        writeln!(partial, "{}", csv_line(row, &meta))
+            .and_then(|_| partial.flush())
+            .map_err(io(&partial_path))
+    })?;
+    bar.finish_and_clear();
+    drop(partial);
+
+    let write = |name: &str, text: &str| -> Result<(), Error> {
+        let p = path(name);
+        let mut temp = jostle::io::temp_beside(&p)?;
+        temp.as_file_mut()
+            .write_all(text.as_bytes())
+            .map_err(io(&p))?;
+        jostle::io::persist(temp, &p)
+    };
+    let csv: String = std::iter::once(csv_header())
+        .chain(rows.iter().map(|r| csv_line(r, &meta)))
+        .map(|l| l + "\n")
+        .collect();
+    write("paper.csv", &csv)?;
+    let json = serde_json::to_string_pretty(&serde_json::json!({ "meta": meta, "rows": rows }))
+        .map_err(|e| Error::Io {
+            path: path("paper.json"),
+            source: std::io::Error::other(e),
+        })?;
+    write("paper.json", &json)?;
+    let scenes: Vec<&str> = cfg.scenes.iter().map(|s| s.name()).collect();
+    let report = markdown_report(&rows, &meta, &scenes);
+    write("report.md", &report)?;
+    plot_detection(&rows, &meta, &path("fig5-detection"))?;
+    if rows
+        .iter()
+        .any(|r| r.experiment == "draw" && r.status == "ok")
+    {
+        plot_drawing(&rows, &meta, &path("fig-drawing"))?;
+    }
+    let _ = std::fs::remove_file(&partial_path);
+    let failed = rows.iter().filter(|r| r.status != "ok").count();
+    println!("{report}");
+    println!(
+        "measured {} configurations ({failed} could not be); wrote {}/{{paper.csv, paper.json, report.md, fig5-detection.png/.svg{}}}",
+        rows.len(),
+        args.out_dir.display(),
+        if cfg.draw_counts.is_empty() {
+            ""
+        } else {
+            ", fig-drawing.png/.svg"
+        }
+    );
     Ok(())
 }

@@ -4,13 +4,23 @@
 //! Figures from a software adapter (lavapipe) are CPU figures and every
 //! report says so.
 
+mod paper;
+mod reference;
 mod render_bench;
+mod report;
 
+pub use paper::{Job, Millis, PaperConfig, PaperRow, run_paper};
+pub use reference::PAPER;
 pub use render_bench::{RenderBenchConfig, RenderBenchRow, bench_render};
+pub use report::{Meta, csv_header, csv_line, markdown_report, plot_detection, plot_drawing};
 
-/// The commit the figures come from: `git rev-parse --short HEAD` in the
-/// current folder, or "unknown" outside a checkout.
+/// The commit the figures come from: the one the binary was built from
+/// (recorded by `build.rs`), else `git rev-parse --short HEAD` in the
+/// current folder, else "unknown".
 pub fn current_commit() -> String {
+    if let Some(c) = option_env!("JOSTLE_COMMIT").filter(|c| !c.is_empty()) {
+        return c.to_string();
+    }
     std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
         .output()

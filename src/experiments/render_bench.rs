@@ -111,26 +111,17 @@ pub fn bench_render(
             scene = Some((n, state, uploaded, camera));
         }
         let (_, state, uploaded, camera) = scene.as_ref().expect("just built");
-        let mut times = Vec::new();
-        for i in 0..cfg.warmup + cfg.frames {
-            let t0 = Instant::now();
-            let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            renderer.draw(
-                ctx,
-                &mut encoder,
-                &target.views(),
-                camera,
-                &Style::default(),
-                mode,
-                &uploaded.buffers(),
-                Some(state),
-            )?;
-            ctx.queue.submit([encoder.finish()]);
-            ctx.wait()?;
-            if i >= cfg.warmup {
-                times.push(t0.elapsed());
-            }
-        }
+        let times = time_frames(
+            ctx,
+            &mut renderer,
+            &target,
+            camera,
+            mode,
+            &uploaded.buffers(),
+            state,
+            cfg.warmup,
+            cfg.frames,
+        )?;
         let row = RenderBenchRow {
             mode,
             count: n,
@@ -142,4 +133,41 @@ pub fn bench_render(
         rows.push(row);
     }
     Ok(rows)
+}
+
+/// Draws `warmup` frames, then times `frames` more, each from the start of
+/// recording until the GPU is idle.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn time_frames(
+    ctx: &GpuContext,
+    renderer: &mut Renderer,
+    target: &OffscreenTarget,
+    camera: &OrbitCamera,
+    mode: RenderMode,
+    spheres: &crate::render::SphereBuffers<'_>,
+    state: &crate::sim::ParticleState,
+    warmup: u32,
+    frames: u32,
+) -> Result<Vec<Duration>, Error> {
+    let mut times = Vec::new();
+    for i in 0..warmup + frames {
+        let t0 = Instant::now();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        renderer.draw(
+            ctx,
+            &mut encoder,
+            &target.views(),
+            camera,
+            &Style::default(),
+            mode,
+            spheres,
+            Some(state),
+        )?;
+        ctx.queue.submit([encoder.finish()]);
+        ctx.wait()?;
+        if i >= warmup {
+            times.push(t0.elapsed());
+        }
+    }
+    Ok(times)
 }
