@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use crate::Error;
-use crate::cpu::CpuSeqEngine;
+use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext};
 use crate::sim::{Engine, ParticleState, SimParams};
 
@@ -18,37 +18,44 @@ pub enum EngineKind {
     /// The paper's parallel version: compute shaders, brute-force detection
     /// tiled through workgroup shared memory.
     GpuBrute,
+    /// A uniform grid on every CPU core (rayon): cost grows with N, not N².
+    CpuGrid,
 }
 
 impl EngineKind {
     /// Every engine, the reference first.
-    pub const ALL: [EngineKind; 2] = [EngineKind::CpuSeq, EngineKind::GpuBrute];
+    pub const ALL: [EngineKind; 3] = [
+        EngineKind::CpuSeq,
+        EngineKind::GpuBrute,
+        EngineKind::CpuGrid,
+    ];
 
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
         match self {
             EngineKind::CpuSeq => "cpu-seq",
             EngineKind::GpuBrute => "gpu-brute",
+            EngineKind::CpuGrid => "cpu-grid",
         }
     }
 
     /// The best engine for this machine, and why when that needs saying:
-    /// `gpu-brute` on a hardware GPU; `cpu-seq` with no adapter, or with only
-    /// a software one (lavapipe runs compute shaders on the CPU, slower
-    /// than the native loop).
+    /// `gpu-brute` on a hardware GPU; `cpu-grid` with no adapter, or with
+    /// only a software one (lavapipe runs compute shaders on the CPU,
+    /// slower than native code).
     pub fn auto(gpu: Option<&GpuContext>) -> (EngineKind, Option<String>) {
         match gpu {
             Some(ctx) if !ctx.is_software() => (EngineKind::GpuBrute, None),
             Some(ctx) => (
-                EngineKind::CpuSeq,
+                EngineKind::CpuGrid,
                 Some(format!(
                     "the only adapter, {}, is a software rasterizer: compute shaders run on the \
-                     CPU there, slower than cpu-seq, so auto chose cpu-seq (--engine gpu-brute \
-                     runs it anyway)",
+                     CPU there, slower than native code, so auto chose cpu-grid (--engine \
+                     gpu-brute runs it anyway)",
                     ctx.info.name
                 )),
             ),
-            None => (EngineKind::CpuSeq, None),
+            None => (EngineKind::CpuGrid, None),
         }
     }
 
@@ -82,6 +89,7 @@ impl EngineKind {
     ) -> Result<Box<dyn Engine>, Error> {
         Ok(match self {
             EngineKind::CpuSeq => Box::new(CpuSeqEngine::new(params, state.clone())?),
+            EngineKind::CpuGrid => Box::new(CpuGridEngine::new(params, state.clone())?),
             EngineKind::GpuBrute => {
                 let ctx = gpu.ok_or_else(|| no_gpu(self))?;
                 Box::new(GpuBruteEngine::new(ctx.clone(), params, state)?)

@@ -231,10 +231,10 @@ fn without_an_adapter_auto_falls_back_and_gpu_brute_names_the_driver() {
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
     assert!(
-        err.contains("no GPU adapter found") && err.contains("falling back to cpu-seq"),
+        err.contains("no GPU adapter found") && err.contains("falling back to cpu-grid"),
         "{err}"
     );
-    assert!(out.contains("cpu-seq on CPU"), "{out}");
+    assert!(out.contains("cpu-grid on CPU"), "{out}");
     // A valid gravity vector parses (negative components included).
     let o = no_gpu(&[
         "run",
@@ -373,11 +373,11 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
         col("status"),
     );
     // Every configuration of the quick grid has its row: 2 scenes × (3 N ×
-    // 2 engines + 1 GPU-only N), 8 paper shapes, 4 N × 4 workgroup sizes,
+    // 3 engines + 1 GPU-only N), 8 paper shapes, 4 N × 4 workgroup sizes,
     // 2 N × 4 render modes.
     assert_eq!(
         r.len() - 1,
-        2 * (3 * 2 + 1) + 8 + 4 * 4 + 2 * 4,
+        2 * (3 * 3 + 1) + 8 + 4 * 4 + 2 * 4,
         "{:?}",
         r.iter().map(|r| r[..4].join(" ")).collect::<Vec<_>>()
     );
@@ -404,23 +404,25 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
         .iter()
         .filter(|row| row[exp] == "simulate" && row[engine] == "cpu-seq")
     {
-        let gpu = r[1..]
-            .iter()
-            .find(|g| {
-                g[exp] == "simulate"
-                    && g[engine] == "gpu-brute"
-                    && g[scene] == row[scene]
-                    && g[n] == row[n]
-            })
-            .expect("a gpu-brute row for every cpu-seq row");
-        for c in ["colliding_min", "colliding_max"] {
-            assert_eq!(
-                row[col(c)],
-                gpu[col(c)],
-                "{c} differs at {} N = {}",
-                row[scene],
-                row[n]
-            );
+        for other in ["gpu-brute", "cpu-grid"] {
+            let o = r[1..]
+                .iter()
+                .find(|g| {
+                    g[exp] == "simulate"
+                        && g[engine] == other
+                        && g[scene] == row[scene]
+                        && g[n] == row[n]
+                })
+                .unwrap_or_else(|| panic!("a {other} row for every cpu-seq row"));
+            for c in ["colliding_min", "colliding_max"] {
+                assert_eq!(
+                    row[col(c)],
+                    o[col(c)],
+                    "{c} of {other} differs at {} N = {}",
+                    row[scene],
+                    row[n]
+                );
+            }
         }
     }
     let report = std::fs::read_to_string(bp.join("report.md")).unwrap();
@@ -495,5 +497,69 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
         ),
     ] {
         assert_error(&jostle(dir.path(), args), 2, needle);
+    }
+}
+
+#[test]
+fn dem_response_runs_and_guards_its_time_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(
+        dir.path(),
+        &[
+            "run",
+            "--response",
+            "dem",
+            "--scene",
+            "lattice",
+            "-n",
+            "500",
+            "-s",
+            "200",
+            "--radius",
+            "0.1",
+            "-q",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("response     dem") && out.contains("dt 0.0001"),
+        "{out}"
+    );
+    assert!(
+        !err.contains("warning"),
+        "the default dem dt is stable: {err}"
+    );
+    // Too large a dt: a warning naming the bound, an error with --strict.
+    let args = [
+        "run",
+        "--response",
+        "dem",
+        "-n",
+        "64",
+        "-s",
+        "2",
+        "--dt",
+        "0.01",
+        "-q",
+    ];
+    let o = jostle(dir.path(), &args);
+    let (_, err) = text(&o);
+    assert!(
+        o.status.success() && err.contains("stability bound"),
+        "{err}"
+    );
+    let strict: Vec<&str> = args.iter().copied().chain(["--strict"]).collect();
+    assert_error(&jostle(dir.path(), &strict), 2, "stability bound");
+    for (arg, value, needle) in [
+        ("--stiffness", "0", "stiffness = 0"),
+        ("--friction", "-1", "friction = -1"),
+        ("--density", "nan", "density = NaN"),
+    ] {
+        assert_error(
+            &jostle(dir.path(), &["run", "--response", "dem", arg, value]),
+            2,
+            needle,
+        );
     }
 }

@@ -29,6 +29,10 @@ fn run(kind: SceneKind, steps: u32) -> (ParticleState, u32) {
         workgroup_size: 32,
         ..Default::default()
     };
+    run_with(kind, steps, params)
+}
+
+fn run_with(kind: SceneKind, steps: u32, params: SimParams) -> (ParticleState, u32) {
     let start = SceneSpec::new(kind, 600).build(&params).unwrap();
     let mut engine = CpuSeqEngine::new(params, start).unwrap();
     let colliding: u32 = engine.run(steps).unwrap().iter().map(|s| s.colliding).sum();
@@ -40,15 +44,15 @@ fn cpu_state_after_200_steps_matches_the_committed_digest() {
     let expected = [
         (
             SceneKind::Random,
-            "a8f7aa070c874f3295dabd21d654e7eba201e58051d37a12271df377c2e647fe",
+            "a775488b541db9a3dcd553904c5e262fefd2e6341cbc160e8631b3973ded0c97",
         ),
         (
             SceneKind::Aligned,
-            "b8ccb8b285dcfd48f180e6eb80f3617146214bb141e0305f4e11e5c067787d11",
+            "08c2d73b32a231cf55100864c68ead12f11dc1bb50f41992a2c0a7b96ea48796",
         ),
         (
             SceneKind::Lattice,
-            "276c5073ebc755c1a105e22a1218092d6e87dd3e076347532559876df159e37f",
+            "b1b42da2028643623983bc500f09272fbf22d98ad0066df08bf8708d893adc25",
         ),
     ];
     for (kind, want) in expected {
@@ -59,6 +63,25 @@ fn cpu_state_after_200_steps_matches_the_committed_digest() {
         );
         assert_eq!(digest(&state), want, "{kind:?}: the CPU state drifted");
     }
+}
+
+/// The `dem` response on a lattice that falls into contact with the ground.
+#[test]
+fn dem_state_after_300_steps_matches_the_committed_digest() {
+    let params = SimParams {
+        seed: 7,
+        response: 1,
+        dt: 1e-4,
+        radius: 0.1,
+        ..Default::default()
+    };
+    let (state, colliding) = run_with(SceneKind::Lattice, 300, params);
+    assert!(colliding > 0, "no contacts, a poor digest scene");
+    assert_eq!(
+        digest(&state),
+        "0fd9c76e821616722fb5c88a5c7af2e16d8eea71a2b341bf36ed32bab4882d8a",
+        "the dem CPU state drifted"
+    );
 }
 
 #[test]

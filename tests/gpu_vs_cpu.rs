@@ -23,13 +23,17 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// Workgroup sizes to test: every power of two from 8 to 256 (the range
-/// the issue names) and beyond, up to what the adapter allows.
+/// the issue names) and beyond, as far as the adapter's limits allow.
 fn workgroup_sizes(ctx: &GpuContext) -> Vec<u32> {
-    let l = ctx.limits();
-    let max = l
-        .max_compute_invocations_per_workgroup
-        .min(l.max_compute_workgroup_size_x);
-    (3..=10).map(|k| 1u32 << k).filter(|&w| w <= max).collect()
+    let sizes: Vec<u32> = (3..=10)
+        .map(|k| 1u32 << k)
+        .filter(|&w| jostle::gpu::check_limits(ctx, 1, w).is_ok())
+        .collect();
+    assert!(
+        sizes.contains(&256),
+        "the adapter takes no workgroup of 256: {sizes:?}"
+    );
+    sizes
 }
 
 /// Steps both engines from the same state in lockstep: before each step

@@ -130,9 +130,16 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("radius", offset_of!(SimParams, radius)),
         ("workgroup_size", offset_of!(SimParams, workgroup_size)),
         ("seed", offset_of!(SimParams, seed)),
-        ("_pad0", offset_of!(SimParams, _pad0)),
-        ("_pad1", offset_of!(SimParams, _pad1)),
-        ("_pad2", offset_of!(SimParams, _pad2)),
+        ("response", offset_of!(SimParams, response)),
+        ("stiffness", offset_of!(SimParams, stiffness)),
+        ("damping", offset_of!(SimParams, damping)),
+        (
+            "tangential_damping",
+            offset_of!(SimParams, tangential_damping),
+        ),
+        ("friction", offset_of!(SimParams, friction)),
+        ("density", offset_of!(SimParams, density)),
+        ("wall_half_extent", offset_of!(SimParams, wall_half_extent)),
     ];
     let dispatch = vec![
         ("num_spheres", offset_of!(Dispatch, num_spheres)),

@@ -23,31 +23,38 @@ pub struct Choice {
 /// Picks the engine for `choice`, opening a GPU context when one is needed
 /// or worth trying, unless the caller already has one (`have`).
 pub fn choose_engine(choice: EngineChoice, have: Option<Arc<GpuContext>>) -> Result<Choice, Error> {
-    let cpu = |note| Choice {
-        kind: EngineKind::CpuSeq,
+    let cpu = |kind, note| Choice {
+        kind,
         gpu: None,
         note,
-    };
-    let gpu = |ctx| Choice {
-        kind: EngineKind::GpuBrute,
-        gpu: Some(ctx),
-        note: None,
     };
     let open = || match have.clone() {
         Some(ctx) => Ok(ctx),
         None => GpuContext::new().map(Arc::new),
     };
     match choice {
-        EngineChoice::CpuSeq => Ok(cpu(None)),
+        EngineChoice::CpuSeq => Ok(cpu(EngineKind::CpuSeq, None)),
+        EngineChoice::CpuGrid => Ok(cpu(EngineKind::CpuGrid, None)),
         EngineChoice::GpuBrute | EngineChoice::All => open()
-            .map(gpu)
+            .map(|ctx| Choice {
+                kind: EngineKind::GpuBrute,
+                gpu: Some(ctx),
+                note: None,
+            })
             .map_err(|e| Error::NoGpu(format!("engine gpu-brute needs a GPU adapter: {e}"))),
         EngineChoice::Auto => Ok(match open() {
             Ok(ctx) => match EngineKind::auto(Some(&ctx)) {
-                (EngineKind::CpuSeq, note) => cpu(note),
-                (_, _) => gpu(ctx),
+                (kind, note) if !kind.needs_gpu() => cpu(kind, note),
+                (kind, note) => Choice {
+                    kind,
+                    gpu: Some(ctx),
+                    note,
+                },
             },
-            Err(e) => cpu(Some(format!("{e}; falling back to cpu-seq"))),
+            Err(e) => {
+                let (kind, _) = EngineKind::auto(None);
+                cpu(kind, Some(format!("{e}; falling back to {}", kind.name())))
+            }
         }),
     }
 }

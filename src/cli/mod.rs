@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use jostle::Error;
-use jostle::sim::{SceneKind, SceneSpec, SimParams};
+use jostle::sim::{Response, SceneKind, SceneSpec, SimParams};
 
 /// jostle: spheres under gravity, bouncing on the ground and colliding,
 /// simulated on the CPU and on the GPU (wgpu compute shaders).
@@ -57,12 +57,14 @@ enum Command {
 /// Which engine `run` uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EngineChoice {
-    /// gpu-brute on a hardware GPU; cpu-seq when there is no adapter or
+    /// gpu-brute on a hardware GPU; cpu-grid when there is no adapter or
     /// only a software one (lavapipe runs compute shaders on the CPU,
-    /// slower than the native loop).
+    /// slower than native code).
     Auto,
-    /// The sequential CPU reference.
+    /// The sequential CPU reference (O(N²), one thread).
     CpuSeq,
+    /// A uniform grid on every CPU core.
+    CpuGrid,
     /// Brute force in compute shaders, tiled through workgroup memory.
     GpuBrute,
     /// Every engine on the same scene, checked against each other.
@@ -82,9 +84,50 @@ struct SimArgs {
     #[arg(long = "box", value_name = "METRES", allow_negative_numbers = true)]
     box_size: Option<f32>,
 
-    /// Time step in seconds.
-    #[arg(long, default_value_t = SimParams::default().dt, allow_negative_numbers = true)]
-    dt: f32,
+    /// Time step in seconds. Default 0.005 with `--response none`, 1e-4
+    /// with `dem` (see --help of SimParams' dt rule: a tenth of the contact
+    /// time; jostle warns above it).
+    #[arg(long, allow_negative_numbers = true)]
+    dt: Option<f32>,
+
+    /// Sphere–sphere response: `none` (the paper: detection only, ground
+    /// bounce by restitution) or `dem` (spring–dashpot contact forces, so
+    /// piles form).
+    #[arg(long, value_enum, default_value_t = Response::None)]
+    response: Response,
+
+    /// `dem`: normal stiffness, N/m.
+    #[arg(long, default_value_t = SimParams::default().stiffness, allow_negative_numbers = true)]
+    stiffness: f32,
+
+    /// `dem`: normal damping while a contact closes, N·s/m.
+    #[arg(long, default_value_t = SimParams::default().damping, allow_negative_numbers = true)]
+    damping: f32,
+
+    /// `dem`: tangential viscous damping, N·s/m (capped by friction).
+    #[arg(long, default_value_t = SimParams::default().tangential_damping, allow_negative_numbers = true)]
+    tangential_damping: f32,
+
+    /// `dem`: Coulomb friction coefficient.
+    #[arg(long, default_value_t = SimParams::default().friction, allow_negative_numbers = true)]
+    friction: f32,
+
+    /// Density giving the spheres their mass, kg/m³.
+    #[arg(long, default_value_t = SimParams::default().density, allow_negative_numbers = true)]
+    density: f32,
+
+    /// `dem`: box walls at |x| = |z| = L metres (0: open sides).
+    #[arg(
+        long = "walls",
+        value_name = "L",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    wall_half_extent: f32,
+
+    /// Make a `dem` dt above the stability bound an error, not a warning.
+    #[arg(long)]
+    strict: bool,
 
     /// Radius of every sphere in metres.
     #[arg(long, default_value_t = SimParams::default().radius, allow_negative_numbers = true)]
@@ -117,18 +160,54 @@ struct SimArgs {
 
 impl SimArgs {
     fn params(&self) -> Result<SimParams, Error> {
+        let dt = self.dt.unwrap_or(match self.response {
+            Response::None => SimParams::default().dt,
+            Response::Dem => 1e-4,
+        });
         let params = SimParams {
             gravity: self.gravity,
-            dt: self.dt,
+            dt,
+            response: self.response.code(),
+            stiffness: self.stiffness,
+            damping: self.damping,
+            tangential_damping: self.tangential_damping,
+            friction: self.friction,
+            density: self.density,
+            wall_half_extent: self.wall_half_extent,
             ground_height: self.ground_height,
             restitution: self.restitution,
             radius: self.radius,
             workgroup_size: self.workgroup_size,
             seed: self.seed,
-            ..SimParams::default()
         };
         params.validate()?;
         Ok(params)
+    }
+
+    /// Under `dem`, compares dt with the stability bound for `state`'s
+    /// lightest sphere: a warning above it, an error with --strict.
+    fn check_dt(
+        &self,
+        params: &SimParams,
+        state: &jostle::sim::ParticleState,
+    ) -> Result<(), Error> {
+        if params.response() != Response::Dem {
+            return Ok(());
+        }
+        let bound = params.dem_dt_bound(state.min_mass());
+        if params.dt > bound {
+            let msg = format!(
+                "dt = {} s is above the dem stability bound {bound:.3e} s for these spheres \
+                 (a tenth of the contact time π·√(m/2k), and under m/(24·γ) for the dashpots): \
+                 use --dt {bound:.1e} or less, a softer --stiffness or heavier spheres",
+                params.dt
+            );
+            if self.strict {
+                return Err(Error::invalid(msg));
+            }
+            eprintln!("jostle: warning: {msg}");
+        }
+        Ok(())
     }
 
     fn scene(&self, count: u32) -> Result<SceneSpec, Error> {

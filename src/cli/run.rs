@@ -29,6 +29,7 @@ pub fn run(
     }
     kind.check(gpu.as_deref(), &params, count)?;
     let state = spec.build(&params)?;
+    sim.check_dt(&params, &state)?;
     let mut engine = kind.build(gpu.as_ref(), params, &state)?;
 
     let t0 = Instant::now();
@@ -51,6 +52,7 @@ pub fn run(
             params.workgroup_size
         );
     }
+    println!("  response     {}", params.response().name());
     println!(
         "  steps        {steps} × dt {} s = {:.3} s simulated",
         params.dt,
@@ -87,6 +89,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
         kind.check(gpu.as_deref(), &params, count)?;
     }
     let start = spec.build(&params)?;
+    sim.check_dt(&params, &start)?;
 
     println!("jostle verify");
     println!("  scene        {}", scene_line(&spec, &params));
@@ -94,7 +97,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
         "  steps        {steps}, workgroup size {}",
         params.workgroup_size
     );
-    let tol = Tolerance::after_steps(steps);
+    let tol = Tolerance::for_response(steps, params.response());
     println!(
         "  tolerance    |Δ| ≤ {:.1e} + {:.1e}·|x| per component; contacts within {:.1e} of touching are ambiguous",
         tol.abs, tol.rel, tol.contact_epsilon

@@ -67,6 +67,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
     let engine = match args.engine {
         EngineChoice::Auto => None,
         EngineChoice::CpuSeq => Some(EngineKind::CpuSeq),
+        EngineChoice::CpuGrid => Some(EngineKind::CpuGrid),
         EngineChoice::GpuBrute => Some(EngineKind::GpuBrute),
         EngineChoice::All => {
             return Err(Error::invalid(

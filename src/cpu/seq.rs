@@ -1,10 +1,13 @@
-//! `cpu-seq`: the paper's sequential version (its Code 1 and Code 2).
+//! `cpu-seq`: the paper's sequential version (its Code 1 and Code 2), and
+//! the reference `dem` response.
 
 use std::time::Instant;
 
 use crate::Error;
-use crate::sim::physics::{integrate_sphere, spheres_overlap};
-use crate::sim::{Engine, ParticleState, SimParams, StepStats, TimerKind};
+use crate::sim::physics::{
+    boundary_force, integrate_dem, integrate_sphere, pair_force, spheres_overlap,
+};
+use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// One thread; an O(N) loop for motion and the ground plane, then the O(N²)
 /// double loop over pairs for sphere–sphere detection.
@@ -18,6 +21,9 @@ impl CpuSeqEngine {
     pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
         params.validate()?;
         state.validate()?;
+        if params.response() == Response::Dem {
+            state.validate_masses()?;
+        }
         Ok(CpuSeqEngine { params, state })
     }
 
@@ -28,6 +34,9 @@ impl CpuSeqEngine {
 
     /// One step; returns its statistics.
     pub fn step(&mut self) -> StepStats {
+        if self.params.response() == Response::Dem {
+            return self.step_dem();
+        }
         let t0 = Instant::now();
         for (p, v) in self
             .state
@@ -48,6 +57,58 @@ impl CpuSeqEngine {
     }
 }
 
+impl CpuSeqEngine {
+    /// A `dem` step: contact forces from the current positions (the O(N²)
+    /// loop over unordered pairs, each force added to one sphere and
+    /// subtracted from the other), ground and walls, then semi-implicit
+    /// Euler.
+    fn step_dem(&mut self) -> StepStats {
+        let t0 = Instant::now();
+        let n = self.state.len();
+        let (p, v) = (&self.state.positions, &self.state.velocities);
+        let mut force = vec![glam::Vec3::ZERO; n];
+        let mut hit = vec![false; n];
+        for i in 0..n {
+            for j in i + 1..n {
+                if spheres_overlap(p[i], p[j]) {
+                    let f = pair_force(p[i], v[i], p[j], v[j], &self.params);
+                    force[i] += f;
+                    force[j] -= f;
+                    hit[i] = true;
+                    hit[j] = true;
+                }
+            }
+        }
+        for (i, f) in force.iter_mut().enumerate() {
+            *f += boundary_force(p[i], v[i], &self.params);
+        }
+        let colliding = mark(&mut self.state, &hit);
+        let t1 = Instant::now();
+        let state = &mut self.state;
+        for ((p, v), f) in state
+            .positions
+            .iter_mut()
+            .zip(&mut state.velocities)
+            .zip(&force)
+        {
+            integrate_dem(p, v, *f, &self.params);
+        }
+        StepStats {
+            colliding,
+            integrate: t1.elapsed(),
+            detect: t1 - t0,
+        }
+    }
+}
+
+/// Sets `colour.w` from `hit` and returns how many are set.
+fn mark(state: &mut ParticleState, hit: &[bool]) -> u32 {
+    for (c, &h) in state.colours.iter_mut().zip(hit) {
+        c.w = if h { 1.0 } else { 0.0 };
+    }
+    hit.iter().filter(|&&h| h).count() as u32
+}
+
 /// Marks `colours[i].w` for every sphere that overlaps another and returns
 /// how many do. Each unordered pair is tested once and marks both spheres.
 pub fn detect(state: &mut ParticleState) -> u32 {
@@ -61,10 +122,7 @@ pub fn detect(state: &mut ParticleState) -> u32 {
             }
         }
     }
-    for (c, &h) in state.colours.iter_mut().zip(&hit) {
-        c.w = if h { 1.0 } else { 0.0 };
-    }
-    hit.iter().filter(|&&h| h).count() as u32
+    mark(state, &hit)
 }
 
 impl Engine for CpuSeqEngine {

@@ -8,7 +8,7 @@ use crate::Error;
 /// What to tell a user who has no adapter.
 pub const NO_ADAPTER_HELP: &str = "install a Vulkan driver: on Debian or Ubuntu without a GPU, \
      `apt-get install mesa-vulkan-drivers libvulkan1` gives Mesa's lavapipe software driver \
-     (scripts/setup.sh does this), or run on the CPU with --engine cpu-seq";
+     (scripts/setup.sh does this), or run on the CPU with --engine cpu-grid";
 
 /// An adapter and the device opened on it.
 pub struct GpuContext {

@@ -10,7 +10,8 @@ pub const SHADER: &str = concat!(
     include_str!("integrate.wgsl")
 );
 
-/// One invocation per sphere: Euler step and ground bounce, in place.
+/// One invocation per sphere, in place: Euler step and ground bounce
+/// (`none`), or semi-implicit Euler under the stored contact forces (`dem`).
 pub struct IntegrateStage {
     pipeline: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
@@ -27,6 +28,7 @@ impl IntegrateStage {
                     uniform_entry(1),
                     storage_entry(2, false),
                     storage_entry(3, false),
+                    storage_entry(4, true),
                 ],
             });
         let pipeline = compute_pipeline(
@@ -46,6 +48,7 @@ impl IntegrateStage {
                 state.dispatch.as_entire_binding(),
                 state.positions.as_entire_binding(),
                 state.velocities.as_entire_binding(),
+                state.forces.as_entire_binding(),
             ],
         );
         Ok(IntegrateStage {

@@ -1,10 +1,15 @@
-// Stage 1 of a step: explicit Euler under gravity and the ground plane,
-// one invocation per sphere. Shared by every GPU engine.
+// The integration stage, one invocation per sphere, shared by every GPU
+// engine: `none` — explicit Euler under gravity and the ground bounce (the
+// first stage of a step); `dem` — semi-implicit Euler under the contact
+// forces the detection stage computed (the second stage).
 
 @group(0) @binding(0) var<uniform> params: SimParams;
 @group(0) @binding(1) var<uniform> dispatch: Dispatch;
 @group(0) @binding(2) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> velocities: array<vec4<f32>>;
+// `dem` only: the contact force on each sphere (xyz), from the detection
+// stage that runs first in that mode.
+@group(0) @binding(4) var<storage, read> forces: array<vec4<f32>>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn integrate(
@@ -17,7 +22,11 @@ fn integrate(
     }
     var p = positions[i];
     var v = velocities[i];
-    integrate_sphere(&p, &v, params);
+    if (params.response == 1u) {
+        integrate_dem(&p, &v, forces[i].xyz, params);
+    } else {
+        integrate_sphere(&p, &v, params);
+    }
     positions[i] = p;
     velocities[i] = v;
 }

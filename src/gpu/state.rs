@@ -13,6 +13,9 @@ pub struct StateBuffers {
     pub positions: wgpu::Buffer,
     pub velocities: wgpu::Buffer,
     pub colours: wgpu::Buffer,
+    /// `dem`: the contact force on each sphere (xyz), written by the
+    /// detection stage and read by the integration stage.
+    pub forces: wgpu::Buffer,
     /// `SimParams` uniform.
     pub params: wgpu::Buffer,
     /// `Dispatch` uniform.
@@ -56,6 +59,12 @@ impl StateBuffers {
                 bytemuck::cast_slice(&state.colours),
                 storage | wgpu::BufferUsages::VERTEX,
             ),
+            forces: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("forces"),
+                size: (state.len() as u64 * super::BYTES_PER_SPHERE_BUFFER).max(16),
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            }),
             params: init(
                 "params",
                 bytemuck::bytes_of(params),

@@ -17,6 +17,12 @@ pub struct Tolerance {
     /// few ulps may decide them either way. A sphere whose only contacts
     /// are ambiguous is left out of the flag comparison.
     pub contact_epsilon: f32,
+    /// Whether the flags describe the positions being compared (the `none`
+    /// response, which detects after integrating), so they can be checked
+    /// against what those positions say. Under `dem` detection comes first,
+    /// so the flags describe the step's start: they are then compared
+    /// between the engines (ambiguous spheres still left out).
+    pub flags_match_positions: bool,
 }
 
 impl Tolerance {
@@ -30,6 +36,22 @@ impl Tolerance {
             abs: 1e-6 + drift,
             rel: drift,
             contact_epsilon: 1e-5 + 200.0 * drift,
+            flags_match_positions: true,
+        }
+    }
+
+    /// As [`Tolerance::after_steps`], for states of `params`' response
+    /// (under `dem` the flags describe the positions one step earlier, so
+    /// contacts moved by one step's travel are ambiguous too).
+    pub fn for_response(steps: u32, response: super::Response) -> Self {
+        let t = Tolerance::after_steps(steps);
+        match response {
+            super::Response::None => t,
+            super::Response::Dem => Tolerance {
+                contact_epsilon: t.contact_epsilon.max(1e-2),
+                flags_match_positions: false,
+                ..t
+            },
         }
     }
 }
@@ -105,7 +127,12 @@ pub fn compare_states(
     for i in 0..n {
         match clear_answer(reference, i, tol.contact_epsilon) {
             Some(expected) => {
-                if reference.collided(i) != expected || candidate.collided(i) != expected {
+                let wrong = if tol.flags_match_positions {
+                    reference.collided(i) != expected || candidate.collided(i) != expected
+                } else {
+                    reference.collided(i) != candidate.collided(i)
+                };
+                if wrong {
                     out.flag_mismatches.push(i);
                 }
             }

@@ -15,7 +15,7 @@ pub mod summary;
 
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use engine::{Engine, StepStats, TimerKind};
-pub use params::SimParams;
+pub use params::{Response, SimParams};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneKind, SceneSpec};
 pub use state::ParticleState;
 pub use summary::{RunSummary, Spread};

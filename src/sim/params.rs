@@ -19,6 +19,24 @@ use crate::Error;
 /// | `radius` | 0.05 m |
 /// | `workgroup_size` | 128 |
 /// | `seed` | 1 |
+/// | `response` | 0 (`none`: detection only, as in the paper) |
+/// | `stiffness` | 8000 N/m |
+/// | `damping` | 2 N·s/m |
+/// | `tangential_damping` | 1 N·s/m |
+/// | `friction` | 0.5 |
+/// | `density` | 3.7302 kg/m³ (a 0.1 m sphere weighs 1/64 kg, as in `bench fall`) |
+/// | `wall_half_extent` | 0 (no walls) |
+///
+/// ## Choosing dt for `dem`
+///
+/// A contact between spheres of mass m lasts about t_c = π·√(m_eff/k), with
+/// m_eff = m/2 for two equal spheres (m for a sphere on the ground).
+/// Symplectic Euler needs many steps per contact to be accurate and blows
+/// up beyond dt ≈ t_c/1.6; jostle asks for dt ≤ t_c/10
+/// ([`SimParams::dem_dt_bound`]) and warns above it. The bench-fall spheres
+/// (r = 0.1 m, m = 1/64 kg, k = 8000 N/m) have t_c ≈ 3.1 ms, so dt = 1e-4 s.
+/// The dashpots are explicit too: with γ N·s/m per contact and a dozen
+/// contacts, dt must stay under m_eff/(12·γ) (3.3e-4 s there).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct SimParams {
@@ -43,11 +61,52 @@ pub struct SimParams {
     /// Seed of the scene generator: the same seed gives the same scene on
     /// every engine. Default 1.
     pub seed: u32,
-    /// Padding to a multiple of 16 bytes, as uniform buffers need (WGSL
-    /// cannot pad with an array in a uniform, hence three fields).
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// Sphere–sphere response: [`Response::None`] (0, the paper's
+    /// detection only, ground bounce by restitution) or [`Response::Dem`]
+    /// (1, spring–dashpot contact forces for spheres, ground and walls).
+    pub response: u32,
+    /// `dem`: normal spring stiffness k, N/m. Default 8000.
+    pub stiffness: f32,
+    /// `dem`: normal dashpot γn, N·s/m, acting while the contact closes
+    /// (so a contact never pulls). Default 2.
+    pub damping: f32,
+    /// `dem`: tangential viscous coefficient γt, N·s/m, the tangential
+    /// force capped by Coulomb friction μ·|Fn|. Default 1.
+    pub tangential_damping: f32,
+    /// `dem`: Coulomb friction coefficient μ. Default 0.5.
+    pub friction: f32,
+    /// Density the scenes give spheres their mass from (velocity.w =
+    /// ρ·4/3·π·r³), kg/m³. Default 3.7302.
+    pub density: f32,
+    /// `dem`: half-width of optional box walls at |x| = |z| = L around the
+    /// origin, m; 0 means open sides. Default 0.
+    pub wall_half_extent: f32,
+}
+
+/// Sphere–sphere response.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Response {
+    /// Detection only, as in the paper; the ground bounces by restitution.
+    None,
+    /// Linear spring–dashpot contact forces (sphere–sphere, ground, walls),
+    /// semi-implicit Euler.
+    Dem,
+}
+
+impl Response {
+    pub fn code(self) -> u32 {
+        match self {
+            Response::None => 0,
+            Response::Dem => 1,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Response::None => "none",
+            Response::Dem => "dem",
+        }
+    }
 }
 
 impl Default for SimParams {
@@ -60,9 +119,13 @@ impl Default for SimParams {
             radius: 0.05,
             workgroup_size: 128,
             seed: 1,
-            _pad0: 0,
-            _pad1: 0,
-            _pad2: 0,
+            response: 0,
+            stiffness: 8000.0,
+            damping: 2.0,
+            tangential_damping: 1.0,
+            friction: 0.5,
+            density: 3.7302,
+            wall_half_extent: 0.0,
         }
     }
 }
@@ -108,7 +171,71 @@ impl SimParams {
                 self.workgroup_size
             )));
         }
+        if self.response > 1 {
+            return Err(Error::invalid(format!(
+                "response code {} is not none (0) or dem (1)",
+                self.response
+            )));
+        }
+        let positive = [
+            ("stiffness", self.stiffness, "--stiffness"),
+            ("density", self.density, "--density"),
+        ];
+        for (name, v, flag) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(format!(
+                    "{name} = {v} must be positive and finite ({flag})"
+                )));
+            }
+        }
+        let non_negative = [
+            ("damping", self.damping, "--damping"),
+            (
+                "tangential damping",
+                self.tangential_damping,
+                "--tangential-damping",
+            ),
+            ("friction", self.friction, "--friction"),
+            ("wall half-extent", self.wall_half_extent, "--walls"),
+        ];
+        for (name, v, flag) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(format!(
+                    "{name} = {v} must be zero or positive and finite ({flag})"
+                )));
+            }
+        }
         Ok(())
+    }
+
+    /// The response mode.
+    pub fn response(&self) -> Response {
+        if self.response == 1 {
+            Response::Dem
+        } else {
+            Response::None
+        }
+    }
+
+    /// Mass of a sphere of radius `r` at this density, kg.
+    pub fn mass_of(&self, r: f32) -> f32 {
+        self.density * 4.0 / 3.0 * std::f32::consts::PI * r * r * r
+    }
+
+    /// The largest dt `dem` accepts without a warning for spheres whose
+    /// smallest mass is `min_mass`: a tenth of the shortest contact time
+    /// π·√(m_eff/k), m_eff = m/2 for two equal spheres, and small enough
+    /// that the explicit dashpots stay stable for a sphere with a dozen
+    /// contacts (12·γ·dt ≤ m_eff, γ the larger of γn and γt).
+    pub fn dem_dt_bound(&self, min_mass: f32) -> f32 {
+        let m_eff = 0.5 * min_mass;
+        let contact = std::f32::consts::PI * (m_eff / self.stiffness).sqrt() / 10.0;
+        let gamma = self.damping.max(self.tangential_damping);
+        if gamma > 0.0 {
+            contact.min(m_eff / (12.0 * gamma))
+        } else {
+            contact
+        }
     }
 
     /// Gravity as a vector.

@@ -98,6 +98,7 @@ impl SceneSpec {
         let n = self.count as usize;
         let r = params.radius;
         let h = params.ground_height;
+        let mass = params.mass_of(r);
         let mut state = ParticleState::default();
         for v in [
             &mut state.positions,
@@ -122,7 +123,7 @@ impl SceneSpec {
                         rng.random_range(-0.5..0.5) * side,
                     );
                     let vy = rng.random_range(-1.0..1.0);
-                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                    state.push(c, r, mass, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
                 }
             }
             SceneKind::Aligned => {
@@ -144,7 +145,13 @@ impl SceneSpec {
                         origin + bz as f32 * block_pitch + lz as f32 * spacing,
                     );
                     let vy = rng.random_range(-1.0..1.0);
-                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(group as f32 * GOLDEN));
+                    state.push(
+                        c,
+                        r,
+                        mass,
+                        Vec3::new(0.0, vy, 0.0),
+                        hue(group as f32 * GOLDEN),
+                    );
                 }
             }
             SceneKind::Lattice => {
@@ -165,7 +172,7 @@ impl SceneSpec {
                         rng.random_range(-jitter..=jitter),
                     );
                     let vy = rng.random_range(-1.0..=0.0);
-                    state.push(c, r, Vec3::new(0.0, vy, 0.0), hue(ly as f32 * GOLDEN));
+                    state.push(c, r, mass, Vec3::new(0.0, vy, 0.0), hue(ly as f32 * GOLDEN));
                 }
             }
         }
@@ -174,9 +181,9 @@ impl SceneSpec {
 }
 
 impl ParticleState {
-    fn push(&mut self, centre: Vec3, radius: f32, velocity: Vec3, rgb: Vec3) {
+    fn push(&mut self, centre: Vec3, radius: f32, mass: f32, velocity: Vec3, rgb: Vec3) {
         self.positions.push(centre.extend(radius));
-        self.velocities.push(velocity.extend(0.0));
+        self.velocities.push(velocity.extend(mass));
         self.colours.push(rgb.extend(0.0));
     }
 }

@@ -10,7 +10,8 @@ use crate::Error;
 ///
 /// - `positions[i]` = (x, y, z, r): centre in metres and radius in metres.
 ///   On the GPU this same buffer is the instance buffer that is drawn.
-/// - `velocities[i]` = (vx, vy, vz, 0), m/s. `w` is unused and kept 0.
+/// - `velocities[i]` = (vx, vy, vz, m): velocity in m/s and mass in kg (the
+///   mass matters only to the `dem` response).
 /// - `colours[i]` = (r, g, b, collided): the sphere's colour in [0, 1], and
 ///   `collided` = 1 when the sphere overlapped another in the last step,
 ///   else 0.
@@ -78,6 +79,29 @@ impl ParticleState {
             )));
         }
         Ok(())
+    }
+
+    /// Checks every mass is positive, as the `dem` response divides by it.
+    pub fn validate_masses(&self) -> Result<(), Error> {
+        match self
+            .velocities
+            .iter()
+            .position(|v| !(v.w > 0.0 && v.w.is_finite()))
+        {
+            Some(i) => Err(Error::invalid(format!(
+                "sphere {i} has mass {} (velocity.w): the dem response needs positive masses",
+                self.velocities[i].w
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// The smallest mass.
+    pub fn min_mass(&self) -> f32 {
+        self.velocities
+            .iter()
+            .map(|v| v.w)
+            .fold(f32::INFINITY, f32::min)
     }
 
     /// Index of the first sphere with a non-finite position or velocity.

@@ -1,5 +1,7 @@
-// Stage 2 of a step for `gpu-brute`: every sphere against every other,
-// tiled through workgroup memory (the paper's Code 4/5).
+// The detection stage of `gpu-brute`: every sphere against every other,
+// tiled through workgroup memory (the paper's Code 4/5). With the `dem`
+// response it also sums each sphere's contact forces (and the ground's and
+// walls') for the integration stage, which then runs after it.
 //
 // Invocation i owns sphere i. The spheres are walked one workgroup-sized
 // tile at a time: each invocation copies one sphere of the tile into
@@ -17,8 +19,14 @@
 // This step's colliding-sphere counter: one slot of a per-step array,
 // chosen with a dynamic offset, cleared before the batch.
 @group(0) @binding(3) var<storage, read_write> colliding: atomic<u32>;
+@group(0) @binding(4) var<uniform> params: SimParams;
+@group(0) @binding(5) var<storage, read> velocities: array<vec4<f32>>;
+// `dem`: the contact force on each sphere, for the integration stage.
+@group(0) @binding(6) var<storage, read_write> forces: array<vec4<f32>>;
 
 var<workgroup> tile: array<vec4<f32>, WORKGROUP_SIZE>;
+// `dem`: the tile's velocities (and masses) beside its positions.
+var<workgroup> tile_v: array<vec4<f32>, WORKGROUP_SIZE>;
 var<workgroup> group_hits: atomic<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -29,10 +37,14 @@ fn detect(
     let n = dispatch.num_spheres;
     let i = group_index(wid, dispatch) * WORKGROUP_SIZE + lid;
     let owns_sphere = i < n;
+    let dem = params.response == 1u;
     var me = vec4<f32>(0.0);
+    var my_v = vec4<f32>(0.0);
     if (owns_sphere) {
         me = positions[i];
+        my_v = velocities[i];
     }
+    var force = vec3<f32>(0.0);
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
     }
@@ -41,6 +53,9 @@ fn detect(
         let first = t * WORKGROUP_SIZE;
         if (first + lid < n) {
             tile[lid] = positions[first + lid];
+            if (dem) {
+                tile_v[lid] = velocities[first + lid];
+            }
         }
         workgroupBarrier();
         let count = min(WORKGROUP_SIZE, n - first);
@@ -50,11 +65,17 @@ fn detect(
             let reach = me.w + other.w;
             if (dot(d, d) <= reach * reach && first + k != i) {
                 hit = true;
+                if (dem) {
+                    force = force + pair_force(me, my_v, other, tile_v[k], params);
+                }
             }
         }
         workgroupBarrier();
     }
     if (owns_sphere) {
+        if (dem) {
+            forces[i] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
+        }
         colours[i].w = select(0.0, 1.0, hit);
         if (hit) {
             atomicAdd(&group_hits, 1u);

@@ -45,6 +45,8 @@ pub struct GpuBruteEngine {
     timestamps_offset: u64,
     /// Steps recorded by `record_steps` whose stats are not yet read.
     recorded: u32,
+    /// `dem` response: detection (forces) runs before integration.
+    dem: bool,
 }
 
 impl GpuBruteEngine {
@@ -71,6 +73,9 @@ impl GpuBruteEngine {
     ) -> Result<Self, Error> {
         params.validate()?;
         state.validate()?;
+        if params.response() == crate::sim::Response::Dem {
+            state.validate_masses()?;
+        }
         let n = u32::try_from(state.len())
             .map_err(|_| Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
         let wg = params.workgroup_size;
@@ -98,6 +103,9 @@ impl GpuBruteEngine {
                     storage_entry(1, true),
                     storage_entry(2, false),
                     dynamic_storage_entry(3, 4),
+                    uniform_entry(4),
+                    storage_entry(5, true),
+                    storage_entry(6, false),
                 ],
             });
         let detect = compute_pipeline(&ctx, "brute detect", DETECT_SHADER, "detect", &layout, wg)?;
@@ -114,6 +122,9 @@ impl GpuBruteEngine {
                     offset: 0,
                     size: wgpu::BufferSize::new(4),
                 }),
+                buffers.params.as_entire_binding(),
+                buffers.velocities.as_entire_binding(),
+                buffers.forces.as_entire_binding(),
             ],
         );
         let timer = PassTimer::new(&ctx, 2 * BATCH);
@@ -138,6 +149,7 @@ impl GpuBruteEngine {
             staging,
             timestamps_offset,
             recorded: 0,
+            dem: params.response() == crate::sim::Response::Dem,
         })
     }
 
@@ -177,6 +189,24 @@ impl GpuBruteEngine {
         pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
     }
 
+    /// One step: integrate then detect (`none`), or detect (forces) then
+    /// integrate (`dem`), each pass with its timestamp slot if given.
+    fn record_step(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        slot: u32,
+        t_integrate: Option<u32>,
+        t_detect: Option<u32>,
+    ) {
+        if self.dem {
+            self.record_detect(encoder, slot, t_detect);
+            self.record_integrate(encoder, t_integrate);
+        } else {
+            self.record_integrate(encoder, t_integrate);
+            self.record_detect(encoder, slot, t_detect);
+        }
+    }
+
     fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> Result<Duration, Error> {
         let t0 = Instant::now();
         self.ctx.queue.submit([encoder.finish()]);
@@ -196,8 +226,12 @@ impl GpuBruteEngine {
         encoder.clear_buffer(&self.counts, 0, None);
         for s in 0..steps {
             let timed = self.timer.is_some();
-            self.record_integrate(encoder, timed.then_some(2 * s));
-            self.record_detect(encoder, s, timed.then_some(2 * s + 1));
+            self.record_step(
+                encoder,
+                s,
+                timed.then_some(2 * s),
+                timed.then_some(2 * s + 1),
+            );
         }
         self.record_stats_copy(encoder, steps);
     }
@@ -274,12 +308,18 @@ impl GpuBruteEngine {
         self.submit_and_wait(encoder)?;
         let mut wall = Vec::new();
         for s in 0..steps {
-            let mut e = self.encoder();
-            self.record_integrate(&mut e, None);
-            let integrate = self.submit_and_wait(e)?;
-            let mut e = self.encoder();
-            self.record_detect(&mut e, s, None);
-            wall.push((integrate, self.submit_and_wait(e)?));
+            let (mut a, mut b) = (self.encoder(), self.encoder());
+            self.record_integrate(&mut a, None);
+            self.record_detect(&mut b, s, None);
+            // Each stage alone, in the step's order, timed by its wait.
+            let (integrate, detect) = if self.dem {
+                let d = self.submit_and_wait(b)?;
+                (self.submit_and_wait(a)?, d)
+            } else {
+                let i = self.submit_and_wait(a)?;
+                (i, self.submit_and_wait(b)?)
+            };
+            wall.push((integrate, detect));
         }
         let mut encoder = self.encoder();
         self.record_stats_copy(&mut encoder, steps);
