@@ -563,3 +563,48 @@ fn dem_response_runs_and_guards_its_time_step() {
         );
     }
 }
+
+#[test]
+fn bench_fall_and_scale_quick_run_and_report_a_sane_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = jostle(
+        dir.path(),
+        &[
+            "bench",
+            "fall",
+            "--quick",
+            "--engines",
+            "cpu-grid,cpu-seq",
+            "-o",
+            "f.csv",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let r = rows(&dir.path().join("f.csv"));
+    let col = |name: &str| r[0].iter().position(|h| h == name).unwrap();
+    assert_eq!(r.len(), 3, "{r:?}");
+    for row in &r[1..] {
+        assert_eq!(row[col("status")], "ok");
+        assert_eq!(row[col("finite")], "true");
+        let pss: f64 = row[col("particle_steps_per_s")].parse().unwrap();
+        assert!(pss.is_finite() && pss > 0.0);
+        let min_y: f32 = row[col("min_y")].parse().unwrap();
+        assert!(min_y > 0.09, "a sphere went through the ground: {min_y}");
+    }
+    // Both engines computed the same physics (the state check agrees).
+    assert_eq!(r[1][col("mean_y")], r[2][col("mean_y")]);
+
+    let o = jostle(dir.path(), &["bench", "scale", "--quick", "-o", "s.csv"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let r = rows(&dir.path().join("s.csv"));
+    assert_eq!(r.len() - 1, 2 * 3, "two N for each of three engines: {r:?}");
+    assert!(std::fs::metadata(dir.path().join("s.png")).unwrap().len() > 1000);
+    assert!(std::fs::metadata(dir.path().join("s.svg")).unwrap().len() > 1000);
+    assert_error(
+        &jostle(dir.path(), &["bench", "fall", "--sizes", "1000"]),
+        2,
+        "powers of two",
+    );
+}

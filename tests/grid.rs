@@ -145,6 +145,12 @@ fn grid_trajectories_match_the_reference_under_both_responses() {
         );
         assert!(c.agrees(), "{}: {c:?}", response.name());
         assert!(c.colliding.0 > 200, "{c:?}");
+        // The Verlet lists were reused between rebuilds, and rebuilt too.
+        assert!(
+            grid.rebuilds() > 1 && grid.rebuilds() < u64::from(steps) / 2,
+            "{} rebuilds",
+            grid.rebuilds()
+        );
     }
 }
 

@@ -23,6 +23,54 @@ pub enum BenchCommand {
     /// CSV, a JSON, a Markdown report beside the paper's Table 1 and plots
     /// like its Figure 5 (PNG and SVG).
     Paper(PaperBenchArgs),
+    /// The standard DEM workload: a jittered lattice of r = 0.1 m, 1/64 kg
+    /// spheres falling onto the ground (dt 1e-4 s, k 8000 N/m), N = 16384,
+    /// 131072, 1048576; 64 warm-up steps, then 1024 / 512 / 256 timed.
+    /// Reports steps/s, particle-steps/s, threads, peak memory, a state check.
+    Fall(FallArgs),
+    /// Particle-steps/s against N (16 K … 1 M, doubling) for every engine on
+    /// the fall workload; CSV and a log–log plot (PNG, SVG).
+    Scale(ScaleArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct FallArgs {
+    /// N = 4096 only, 8 warm-up and 32 timed steps (for CI).
+    #[arg(long)]
+    quick: bool,
+
+    /// Engines to time, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu-grid")]
+    engines: Vec<jostle::engines::EngineKind>,
+
+    /// Sphere counts (powers of two), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    sizes: Option<Vec<u32>>,
+
+    /// Where to write the CSV (atomically).
+    #[arg(long, short, default_value = "bench-fall.csv")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ScaleArgs {
+    /// N = 4096 and 8192, 16 timed steps (for CI).
+    #[arg(long)]
+    quick: bool,
+
+    /// Largest N for the O(N²) engines (cpu-seq, gpu-brute): beyond it their
+    /// rows say they were skipped.
+    #[arg(long, default_value_t = 32768)]
+    brute_max_n: u32,
+
+    /// Largest N (default 1048576).
+    #[arg(long, default_value_t = 1 << 20)]
+    max_n: u32,
+
+    /// Where to write the CSV (atomically); the plot goes beside it as
+    /// <stem>.png and <stem>.svg.
+    #[arg(long, short, default_value = "bench-scale.csv")]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -93,6 +141,8 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
     match cmd {
         BenchCommand::Render(a) => render(a),
         BenchCommand::Paper(a) => paper(a),
+        BenchCommand::Fall(a) => fall(a),
+        BenchCommand::Scale(a) => scale(a),
     }
 }
 
@@ -374,4 +424,251 @@ fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
         }
     );
     Ok(())
+}
+
+/// Timed steps for N in the fall workload: 1024 / 512 / 256 for the three
+/// standard sizes, the same bands between them.
+fn fall_steps(n: u32) -> u32 {
+    match n {
+        0..=16384 => 1024,
+        16385..=131072 => 512,
+        _ => 256,
+    }
+}
+
+fn fall_csv(rows: &[jostle::experiments::FallRow], meta: &jostle::experiments::Meta) -> String {
+    let mut s = String::from(
+        "engine,n,lattice,warmup,steps,seconds,steps_per_s,particle_steps_per_s,threads,peak_mb,finite,min_y,mean_y,status,device,cpu,date,commit\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{},{},{}x{}x{},{},{},{:.4},{:.3},{:.4e},{},{},{},{:.5},{:.5},\"{}\",\"{}\",\"{}\",{},{}\n",
+            r.engine,
+            r.n,
+            r.lattice[0],
+            r.lattice[1],
+            r.lattice[2],
+            r.warmup,
+            r.steps,
+            r.seconds,
+            r.steps_per_s,
+            r.particle_steps_per_s,
+            r.threads,
+            r.peak_mb.map(|m| format!("{m:.1}")).unwrap_or_default(),
+            r.finite,
+            r.min_y,
+            r.mean_y,
+            r.status.replace('"', "'"),
+            meta.adapter.replace('"', "'"),
+            meta.cpu.replace('"', "'"),
+            meta.date,
+            meta.commit
+        );
+    }
+    s
+}
+
+fn bench_meta(gpu: Option<&GpuContext>) -> jostle::experiments::Meta {
+    jostle::experiments::Meta {
+        adapter: gpu.map_or("no GPU used".into(), |g| g.info.name.clone()),
+        backend: gpu.map_or("none".into(), |g| format!("{:?}", g.info.backend)),
+        device_type: gpu.map_or("none".into(), |g| format!("{:?}", g.info.device_type)),
+        cpu_figures: gpu.is_none_or(GpuContext::is_software),
+        cpu: jostle::experiments::Meta::cpu_model(),
+        date: jiff::Timestamp::now().to_string(),
+        commit: current_commit(),
+    }
+}
+
+fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
+    let mut temp = jostle::io::temp_beside(path)?;
+    temp.as_file_mut()
+        .write_all(text.as_bytes())
+        .map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    jostle::io::persist(temp, path)
+}
+
+fn print_fall_row(r: &jostle::experiments::FallRow) {
+    println!(
+        "{:>10} {:>8} {:>12} {:>6} {:>10.1} {:>12.3e} {:>7} {:>9} {:>6} {:>8.4} {:>8.4}  {}",
+        r.engine,
+        r.n,
+        format!("{}x{}x{}", r.lattice[0], r.lattice[1], r.lattice[2]),
+        r.steps,
+        r.steps_per_s,
+        r.particle_steps_per_s,
+        r.threads,
+        r.peak_mb
+            .map(|m| format!("{m:.0} MB"))
+            .unwrap_or("?".into()),
+        r.finite,
+        r.min_y,
+        r.mean_y,
+        r.status
+    );
+}
+
+const FALL_HEADER: &str = "    engine        N      lattice  steps    steps/s  particle-st/s threads      peak finite    min y   mean y";
+
+fn open_gpu_if(
+    engines: &[jostle::engines::EngineKind],
+) -> Result<Option<std::sync::Arc<GpuContext>>, Error> {
+    if engines.iter().any(|e| e.needs_gpu()) {
+        Ok(Some(std::sync::Arc::new(GpuContext::new().map_err(
+            |e| Error::NoGpu(format!("a GPU engine was asked for: {e}")),
+        )?)))
+    } else {
+        // CPU engines only: no device (it would add ~70 MB to peak memory).
+        Ok(None)
+    }
+}
+
+fn fall(args: &FallArgs) -> Result<(), Error> {
+    use jostle::experiments::{fall_lattice, run_fall};
+    let sizes = match (&args.sizes, args.quick) {
+        (Some(s), _) => s.clone(),
+        (None, true) => vec![4096],
+        (None, false) => vec![16384, 131072, 1048576],
+    };
+    for &n in &sizes {
+        if fall_lattice(n).is_none() {
+            return Err(Error::invalid(format!(
+                "--sizes {n}: the fall workload takes powers of two ≥ 8"
+            )));
+        }
+    }
+    if args.engines.is_empty() {
+        return Err(Error::invalid("--engines is empty"));
+    }
+    drop(jostle::io::temp_beside(&args.out)?);
+    let gpu = open_gpu_if(&args.engines)?;
+    let meta = bench_meta(gpu.as_deref());
+    println!(
+        "jostle bench fall on {} ({}), commit {}",
+        meta.cpu, meta.adapter, meta.commit
+    );
+    if meta.cpu_figures && args.engines.iter().any(|e| e.needs_gpu()) {
+        println!("  (a software adapter: GPU engine figures are CPU figures)");
+    }
+    println!("{FALL_HEADER}");
+    let mut rows = Vec::new();
+    for &n in &sizes {
+        for &engine in &args.engines {
+            let (warmup, steps) = if args.quick {
+                (8, 32)
+            } else {
+                (64, fall_steps(n))
+            };
+            let row = run_fall(gpu.as_ref(), engine, n, warmup, steps)?;
+            print_fall_row(&row);
+            rows.push(row);
+        }
+    }
+    write_atomic(&args.out, &fall_csv(&rows, &meta))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+fn scale(args: &ScaleArgs) -> Result<(), Error> {
+    use jostle::engines::EngineKind;
+    use jostle::experiments::{plot_scale, run_fall};
+    let sizes: Vec<u32> = if args.quick {
+        vec![4096, 8192]
+    } else {
+        (14..=30)
+            .map(|k| 1u32 << k)
+            .filter(|&n| n <= args.max_n)
+            .collect()
+    };
+    if sizes.is_empty() {
+        return Err(Error::invalid(format!(
+            "--max-n {} is under the smallest N, 16384",
+            args.max_n
+        )));
+    }
+    let stem = args.out.with_extension("");
+    drop(jostle::io::temp_beside(&args.out)?);
+    let gpu = GpuContext::new().ok().map(std::sync::Arc::new);
+    let meta = bench_meta(gpu.as_deref());
+    println!(
+        "jostle bench scale on {} ({}), commit {}",
+        meta.cpu, meta.adapter, meta.commit
+    );
+    if meta.cpu_figures {
+        println!("  (no hardware GPU: gpu-brute figures, if any, are CPU figures)");
+    }
+    println!("{FALL_HEADER}");
+    let mut rows = Vec::new();
+    for &n in &sizes {
+        for engine in EngineKind::ALL {
+            let brute = matches!(engine, EngineKind::CpuSeq | EngineKind::GpuBrute);
+            // The O(N²) engines, and everything in --quick, get a short run.
+            let (warmup, steps) = if args.quick || brute {
+                (4, 16)
+            } else {
+                (16, fall_steps(n) / 4)
+            };
+            let row = if brute && n > args.brute_max_n {
+                skipped(
+                    engine,
+                    n,
+                    format!(
+                        "skipped: O(N²) engine beyond --brute-max-n {}",
+                        args.brute_max_n
+                    ),
+                )
+            } else if engine.needs_gpu() && gpu.is_none() {
+                skipped(engine, n, "skipped: no GPU adapter".into())
+            } else {
+                run_fall(gpu.as_ref(), engine, n, warmup, steps)
+                    .unwrap_or_else(|e| skipped(engine, n, format!("failed: {e}")))
+            };
+            print_fall_row(&row);
+            rows.push(row);
+        }
+    }
+    write_atomic(&args.out, &fall_csv(&rows, &meta))?;
+    let suffix = format!(
+        " — {}{}",
+        meta.cpu,
+        if meta.cpu_figures {
+            " (CPU figures)"
+        } else {
+            ""
+        }
+    );
+    plot_scale(&rows, &suffix, &stem)?;
+    println!(
+        "wrote {}, {}.png, {}.svg",
+        args.out.display(),
+        stem.display(),
+        stem.display()
+    );
+    Ok(())
+}
+
+fn skipped(
+    engine: jostle::engines::EngineKind,
+    n: u32,
+    status: String,
+) -> jostle::experiments::FallRow {
+    jostle::experiments::FallRow {
+        engine: engine.name(),
+        n,
+        lattice: jostle::experiments::fall_lattice(n).unwrap_or([0; 3]),
+        warmup: 0,
+        steps: 0,
+        seconds: 0.0,
+        steps_per_s: 0.0,
+        particle_steps_per_s: 0.0,
+        threads: 0,
+        peak_mb: None,
+        finite: true,
+        min_y: 0.0,
+        mean_y: 0.0,
+        status,
+    }
 }

@@ -1,13 +1,16 @@
 //! `cpu-grid`: uniform-grid collision detection on all CPU cores (rayon).
 //!
-//! Every step the spheres are binned into cubic cells at least one largest
-//! diameter wide, over the bounding box of their current positions (so no
-//! sphere is ever outside the grid, however far it flies), by a counting
-//! sort that also reorders the particle data by cell: spheres that are
-//! neighbours in space are neighbours in memory. Each sphere then tests the
-//! spheres of the 27 cells around its own (as 9 runs of 3 cells adjacent
-//! in memory), writing only its own flag and force, so the parallel loop
-//! needs no atomics and its result does not depend on the thread count.
+//! The spheres are binned into cubic cells one largest diameter plus a
+//! skin wide, over the bounding box of their positions (so no sphere is ever
+//! outside the grid, however far it flies), by a counting sort that also
+//! reorders the particle data by cell: spheres that are neighbours in space
+//! are neighbours in memory. From the 27 cells around its own (9 runs of 3
+//! cells adjacent in memory) each sphere then gets a Verlet list: every
+//! sphere within r_i + r_j + skin. The lists stay valid while no sphere has
+//! moved more than half the skin since they were built, so most steps only
+//! walk the lists; the first step after a sphere moves further rebuilds
+//! them. Each sphere writes only its own flag and force, so the parallel
+//! loops need no atomics and the result does not depend on the thread count.
 //!
 //! The state is kept in cell order; `ids` maps each slot back to the
 //! sphere's original index, and `read_state` returns the original order.
@@ -99,10 +102,20 @@ pub struct CpuGridEngine {
     /// Smallest cell edge: the largest diameter.
     min_cell: f32,
     forces: Vec<Vec3>,
-    hit: Vec<bool>,
     // Scratch for the counting sort, kept between steps.
     cell_of: Vec<u32>,
     order: Vec<u32>,
+    /// Verlet skin, m: lists hold pairs within r_i + r_j + skin.
+    skin: f32,
+    /// Positions when the lists were built, by slot.
+    anchor: Vec<Vec3>,
+    /// Sphere i's neighbours are `neighbours[list_start[i]..list_start[i + 1]]`.
+    list_start: Vec<u32>,
+    neighbour_list: Vec<u32>,
+    /// Whether the lists must be rebuilt before the next use.
+    stale: bool,
+    /// How many times the lists were rebuilt.
+    rebuilds: u64,
 }
 
 impl CpuGridEngine {
@@ -114,12 +127,18 @@ impl CpuGridEngine {
         }
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let n = state.len();
+        let skin = 0.1 * r_max;
         Ok(CpuGridEngine {
             params,
             ids: (0..n as u32).collect(),
-            min_cell: 2.0 * r_max,
+            min_cell: 2.0 * r_max + skin,
+            skin,
+            anchor: Vec::new(),
+            list_start: Vec::new(),
+            neighbour_list: Vec::new(),
+            stale: true,
+            rebuilds: 0,
             forces: vec![Vec3::ZERO; n],
-            hit: vec![false; n],
             cell_of: vec![0; n],
             order: vec![0; n],
             grid: CellGrid::default(),
@@ -132,9 +151,64 @@ impl CpuGridEngine {
         rayon::current_num_threads()
     }
 
-    /// The grid of the last step.
+    /// The grid of the last rebuild.
     pub fn grid(&self) -> &CellGrid {
         &self.grid
+    }
+
+    /// How many times the neighbour lists have been rebuilt.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Rebuilds the lists if they are stale: some sphere moved more than
+    /// half the skin since they were built (the integration pass checks),
+    /// so two spheres may have closed by more than the skin.
+    fn refresh(&mut self) {
+        if self.stale {
+            self.rebuild();
+            self.build_lists();
+            self.stale = false;
+            self.rebuilds += 1;
+        }
+    }
+
+    /// Every pair within r_i + r_j + skin, found through the 27 cells.
+    fn build_lists(&mut self) {
+        let (g, skin) = (&self.grid, self.skin);
+        let pos = &self.state.positions;
+        let lists: Vec<Vec<u32>> = (0..pos.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let p = pos[i];
+                let c = g.coords(p.xyz());
+                let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(g.dims[0] - 1));
+                let mut list = Vec::new();
+                for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(g.dims[1] - 1) {
+                    for cz in c[2].saturating_sub(1)..=(c[2] + 1).min(g.dims[2] - 1) {
+                        // Cells x0..=x1 of this row are adjacent in memory.
+                        let a = g.start[g.index([x0, cy, cz])] as usize;
+                        let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
+                        for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                            let reach = p.w + q.w + skin;
+                            if j != i && (p.xyz() - q.xyz()).length_squared() <= reach * reach {
+                                list.push(j as u32);
+                            }
+                        }
+                    }
+                }
+                list
+            })
+            .collect();
+        let mut start = Vec::with_capacity(lists.len() + 1);
+        start.push(0u32);
+        for l in &lists {
+            start.push(start.last().expect("pushed") + l.len() as u32);
+        }
+        self.neighbour_list = lists.concat();
+        self.list_start = start;
+        self.anchor = pos.par_iter().map(|p| p.xyz()).collect();
     }
 
     /// Bins the spheres and reorders the state by cell (counting sort).
@@ -174,78 +248,77 @@ impl CpuGridEngine {
         self.grid = grid;
     }
 
-    /// For every sphere: whether it overlaps another, and (under `dem`) the
-    /// total contact force on it, from the 27 cells around its own.
+    /// For every sphere: whether it overlaps another (into `colour.w`), and
+    /// under `dem` the total contact force on it, walking its Verlet list.
+    /// Returns how many collide.
     fn neighbours(&mut self) -> u32 {
+        self.refresh();
         let dem = self.params.response() == Response::Dem;
-        let (g, params) = (&self.grid, &self.params);
+        let params = &self.params;
         let (pos, vel) = (&self.state.positions, &self.state.velocities);
-        self.hit
+        let (start, list) = (&self.list_start, &self.neighbour_list);
+        self.state
+            .colours
             .par_iter_mut()
             .zip(self.forces.par_iter_mut())
             .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, (hit, force))| {
+            .with_min_len(512)
+            .map(|(i, (colour, force))| {
                 let (p, v) = (pos[i], vel[i]);
-                let c = g.coords(p.xyz());
-                let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(g.dims[0] - 1));
                 let mut h = false;
                 let mut f = Vec3::ZERO;
-                for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(g.dims[1] - 1) {
-                    for cz in c[2].saturating_sub(1)..=(c[2] + 1).min(g.dims[2] - 1) {
-                        // Cells x0..=x1 of this row are adjacent in memory.
-                        let a = g.start[g.index([x0, cy, cz])] as usize;
-                        let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
-                        for j in a..b {
-                            if j != i && spheres_overlap(p, pos[j]) {
-                                h = true;
-                                if dem {
-                                    f += pair_force(p, v, pos[j], vel[j], params);
-                                }
-                            }
+                for &j in &list[start[i] as usize..start[i + 1] as usize] {
+                    let j = j as usize;
+                    if spheres_overlap(p, pos[j]) {
+                        h = true;
+                        if dem {
+                            f += pair_force(p, v, pos[j], vel[j], params);
                         }
                     }
                 }
                 if dem {
                     f += boundary_force(p, v, params);
                 }
-                *hit = h;
+                colour.w = if h { 1.0 } else { 0.0 };
                 *force = f;
-            });
-        let colliding = self.hit.par_iter().filter(|&&h| h).count() as u32;
-        let hit = &self.hit;
-        self.state
-            .colours
-            .par_iter_mut()
-            .zip(hit)
-            .for_each(|(c, &h)| c.w = if h { 1.0 } else { 0.0 });
-        colliding
+                u32::from(h)
+            })
+            .sum()
     }
 
+    /// Moves every sphere and marks the lists stale when one has moved more
+    /// than half the skin since they were built.
     fn integrate(&mut self) {
         let params = &self.params;
         let forces = &self.forces;
         let dem = params.response() == Response::Dem;
-        self.state
+        let limit = 0.25 * self.skin * self.skin;
+        let anchor = &self.anchor;
+        let have_anchor = !anchor.is_empty();
+        let moved_far = self
+            .state
             .positions
             .par_iter_mut()
             .zip(self.state.velocities.par_iter_mut())
             .enumerate()
             .with_min_len(1024)
-            .for_each(|(i, (p, v))| {
+            .map(|(i, (p, v))| {
                 if dem {
                     integrate_dem(p, v, forces[i], params);
                 } else {
                     integrate_sphere(p, v, params);
                 }
-            });
+                have_anchor && (p.xyz() - anchor[i]).length_squared() > limit
+            })
+            .reduce(|| false, |a, b| a || b);
+        self.stale |= moved_far;
     }
 
-    /// One step; the detection time includes binning the spheres.
+    /// One step; the detection time includes rebuilding the grid and
+    /// lists when they are due.
     pub fn step(&mut self) -> StepStats {
         if self.params.response() == Response::Dem {
             let t0 = Instant::now();
-            self.rebuild();
             let colliding = self.neighbours();
             let t1 = Instant::now();
             self.integrate();

@@ -4,11 +4,13 @@
 //! Figures from a software adapter (lavapipe) are CPU figures and every
 //! report says so.
 
+mod fall;
 mod paper;
 mod reference;
 mod render_bench;
 mod report;
 
+pub use fall::{FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall};
 pub use paper::{Job, Millis, PaperConfig, PaperRow, run_paper};
 pub use reference::PAPER;
 pub use render_bench::{RenderBenchConfig, RenderBenchRow, bench_render};

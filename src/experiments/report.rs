@@ -357,7 +357,7 @@ pub fn markdown_report(rows: &[PaperRow], m: &Meta, scenes: &[&str]) -> String {
 }
 
 /// A series of (N, ms) points.
-type Series = (String, Vec<(f64, f64)>, RGBColor, bool);
+pub(crate) type Series = (String, Vec<(f64, f64)>, RGBColor, bool);
 
 fn register_font() {
     // The bitmap backend needs a font; egui's bundled one saves depending
@@ -372,7 +372,12 @@ fn register_font() {
     });
 }
 
-fn log_plot(path_stem: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<(), Error> {
+pub(crate) fn log_plot(
+    path_stem: &Path,
+    title: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), Error> {
     register_font();
     let pts = || series.iter().flat_map(|s| s.1.iter().copied());
     let (xmin, xmax) = pts().fold((f64::INFINITY, 0f64), |(a, b), (x, _)| (a.min(x), b.max(x)));

@@ -54,6 +54,10 @@ pub struct SceneSpec {
     /// change with N. The paper kept the box fixed, so its colliding count
     /// grows with N; give a side to do the same. Ignored by other scenes.
     pub box_size: Option<f32>,
+    /// Spheres along x, y (layers) and z for the `lattice` scene; `None`
+    /// makes it as near a cube as N allows. When set, N must be at most
+    /// their product (the lattice fills layer by layer from the ground).
+    pub lattice: Option<[u32; 3]>,
 }
 
 impl SceneSpec {
@@ -62,6 +66,7 @@ impl SceneSpec {
             kind,
             count,
             box_size: None,
+            lattice: None,
         }
     }
 
@@ -71,6 +76,15 @@ impl SceneSpec {
             return Err(Error::invalid(
                 "N = 0 spheres: give at least one sphere (-n 1 or more)",
             ));
+        }
+        if let Some(d) = self.lattice
+            && (d.contains(&0)
+                || u64::from(d[0]) * u64::from(d[1]) * u64::from(d[2]) < u64::from(self.count))
+        {
+            return Err(Error::invalid(format!(
+                "a {}×{}×{} lattice holds fewer than N = {} spheres",
+                d[0], d[1], d[2], self.count
+            )));
         }
         if let Some(side) = self.box_size
             && !(side.is_finite() && side > 0.0)
@@ -156,15 +170,19 @@ impl SceneSpec {
             }
             SceneKind::Lattice => {
                 let side = cube_side(n);
+                let [nx, _, nz] = self.lattice.map_or([side; 3], |d| d.map(|v| v as usize));
                 let spacing = 2.2 * r;
-                let origin = -0.5 * (side - 1) as f32 * spacing;
+                let (ox, oz) = (
+                    -0.5 * (nx - 1) as f32 * spacing,
+                    -0.5 * (nz - 1) as f32 * spacing,
+                );
                 let jitter = 0.05 * r;
                 for i in 0..n {
-                    let (lx, ly, lz) = lattice_coords(i, side, side);
+                    let (lx, ly, lz) = lattice_coords(i, nx, nz);
                     let mut c = Vec3::new(
-                        origin + lx as f32 * spacing,
+                        ox + lx as f32 * spacing,
                         h + 2.0 * r + ly as f32 * spacing,
-                        origin + lz as f32 * spacing,
+                        oz + lz as f32 * spacing,
                     );
                     c += Vec3::new(
                         rng.random_range(-jitter..=jitter),
