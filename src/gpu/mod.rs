@@ -5,6 +5,7 @@
 //! prepended to every one (WGSL has no includes); [`SHADERS`] lists each
 //! composed module so a test can validate them all without an adapter.
 
+mod batch;
 pub mod brute;
 mod context;
 mod dispatch;

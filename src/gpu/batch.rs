@@ -1,0 +1,253 @@
+//! What every GPU engine shares about running steps: batches of up to 64
+//! steps in one submission, a colliding-sphere counter per step (a slot of
+//! one buffer, chosen by dynamic offset), timestamps per stage, and one
+//! staging buffer through which a batch's counts and timestamps come back.
+//! An engine supplies its two stages through [`GpuStages`].
+
+use std::time::{Duration, Instant};
+
+use super::GpuContext;
+use super::timestamps::PassTimer;
+use crate::Error;
+use crate::sim::{StepStats, TimerKind};
+
+/// Steps recorded into one submission before the per-step colliding counts
+/// and timestamps are read back.
+pub const BATCH: u32 = 64;
+
+/// Per-step counters, timestamps and their staging buffer.
+pub struct BatchStats {
+    /// One counter slot per step of a batch, `count_stride` bytes apart
+    /// (the device's storage offset alignment).
+    counts: wgpu::Buffer,
+    count_stride: u32,
+    timer: Option<PassTimer>,
+    /// Where a batch's counts (at 0) and timestamps (at
+    /// `timestamps_offset`) are copied for mapping.
+    staging: wgpu::Buffer,
+    timestamps_offset: u64,
+    /// Steps recorded by `GpuStages::record_steps` not yet read back.
+    pub recorded: u32,
+}
+
+impl BatchStats {
+    pub fn new(ctx: &GpuContext) -> Self {
+        let count_stride = ctx.limits().min_storage_buffer_offset_alignment.max(4);
+        let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("colliding counts"),
+            size: u64::from(count_stride) * u64::from(BATCH),
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let timestamps_offset = (u64::from(count_stride) * u64::from(BATCH)).next_multiple_of(8);
+        let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("stats staging"),
+            size: timestamps_offset + u64::from(2 * BATCH) * 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        BatchStats {
+            counts,
+            count_stride,
+            timer: PassTimer::new(ctx, 2 * BATCH),
+            staging,
+            timestamps_offset,
+            recorded: 0,
+        }
+    }
+
+    /// The counter binding (4 bytes at a dynamic offset).
+    pub fn counter_binding(&self) -> wgpu::BindingResource<'_> {
+        wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: &self.counts,
+            offset: 0,
+            size: wgpu::BufferSize::new(4),
+        })
+    }
+
+    /// The dynamic offset of step `slot`'s counter.
+    pub fn offset(&self, slot: u32) -> u32 {
+        slot * self.count_stride
+    }
+
+    pub fn timer_kind(&self) -> TimerKind {
+        if self.timer.is_some() {
+            TimerKind::GpuTimestamps
+        } else {
+            TimerKind::WallClock
+        }
+    }
+
+    /// Timestamp writes for timed pass `pass`, when timing by timestamps.
+    pub fn writes(&self, pass: Option<u32>) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        self.timer.as_ref().zip(pass).map(|(t, i)| t.writes(i))
+    }
+
+    fn record_copy(&self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+        let bytes = u64::from(self.count_stride) * u64::from(steps);
+        encoder.copy_buffer_to_buffer(&self.counts, 0, &self.staging, 0, bytes);
+        if let Some(timer) = &self.timer {
+            timer.resolve(encoder, 2 * steps);
+            timer.copy_to(encoder, 2 * steps, &self.staging, self.timestamps_offset);
+        }
+    }
+
+    /// Maps the staging buffer (after the batch's submission): the counts,
+    /// with times from the timestamps, or `wall` (one pair per step), or 0.
+    fn read(
+        &self,
+        ctx: &GpuContext,
+        steps: u32,
+        wall: &[(Duration, Duration)],
+    ) -> Result<Vec<StepStats>, Error> {
+        let slice = self.staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        ctx.wait()?;
+        rx.recv()
+            .map_err(|_| Error::Gpu("stats mapping was dropped".into()))?
+            .map_err(|e| Error::Gpu(format!("mapping the stats buffer failed: {e}")))?;
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("reading the stats buffer failed: {e}")))?
+            .to_vec();
+        self.staging.unmap();
+        let stride = self.count_stride as usize;
+        let times: Vec<(Duration, Duration)> = match &self.timer {
+            Some(timer) => {
+                let start = self.timestamps_offset as usize;
+                timer
+                    .durations(&bytes[start..start + steps as usize * 32])
+                    .chunks_exact(2)
+                    .map(|p| (p[0], p[1]))
+                    .collect()
+            }
+            None if !wall.is_empty() => wall.to_vec(),
+            None => vec![(Duration::ZERO, Duration::ZERO); steps as usize],
+        };
+        Ok((0..steps as usize)
+            .map(|s| StepStats {
+                colliding: u32::from_le_bytes(
+                    bytes[s * stride..s * stride + 4]
+                        .try_into()
+                        .expect("4 bytes"),
+                ),
+                integrate: times[s].0,
+                detect: times[s].1,
+            })
+            .collect())
+    }
+}
+
+/// A GPU engine's two stages, for the shared batch driver below.
+pub trait GpuStages {
+    fn ctx(&self) -> &GpuContext;
+    fn stats(&self) -> &BatchStats;
+    fn stats_mut(&mut self) -> &mut BatchStats;
+    /// Records integration + ground (`none`) or semi-implicit Euler (`dem`).
+    fn record_integrate(&self, encoder: &mut wgpu::CommandEncoder, timed_pass: Option<u32>);
+    /// Records detection (and `dem` forces), counting into step `slot`.
+    fn record_detect(&self, encoder: &mut wgpu::CommandEncoder, slot: u32, timed_pass: Option<u32>);
+    /// `dem`: detection (forces) comes before integration.
+    fn detect_first(&self) -> bool;
+    /// Called after each recorded step (engines that ping-pong buffers
+    /// switch here).
+    fn after_step(&mut self) {}
+}
+
+fn record_step<E: GpuStages>(
+    e: &mut E,
+    encoder: &mut wgpu::CommandEncoder,
+    slot: u32,
+    timed: bool,
+) {
+    let (ti, td) = (timed.then_some(2 * slot), timed.then_some(2 * slot + 1));
+    if e.detect_first() {
+        e.record_detect(encoder, slot, td);
+        e.record_integrate(encoder, ti);
+    } else {
+        e.record_integrate(encoder, ti);
+        e.record_detect(encoder, slot, td);
+    }
+    e.after_step();
+}
+
+/// Records `steps` ≤ [`BATCH`] steps and the copy of their statistics.
+pub fn record_batch<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+    let steps = steps.min(BATCH);
+    encoder.clear_buffer(&e.stats().counts, 0, None);
+    let timed = e.stats().timer.is_some();
+    for s in 0..steps {
+        record_step(e, encoder, s, timed);
+    }
+    e.stats().record_copy(encoder, steps);
+}
+
+fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Duration, Error> {
+    let t0 = Instant::now();
+    ctx.queue.submit([encoder.finish()]);
+    ctx.wait()?;
+    Ok(t0.elapsed())
+}
+
+/// Runs `steps` steps in batches. With timestamps, one submission a batch;
+/// without, each stage on its own, timed by its wait.
+pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
+    let mut out = Vec::with_capacity(steps as usize);
+    let mut left = steps;
+    while left > 0 {
+        let b = left.min(BATCH);
+        left -= b;
+        let encoder = |e: &E| e.ctx().device.create_command_encoder(&Default::default());
+        if e.stats().timer.is_some() {
+            let mut enc = encoder(e);
+            record_batch(e, &mut enc, b);
+            submit_and_wait(e.ctx(), enc)?;
+            out.extend(e.stats().read(e.ctx(), b, &[])?);
+            continue;
+        }
+        let mut enc = encoder(e);
+        enc.clear_buffer(&e.stats().counts, 0, None);
+        submit_and_wait(e.ctx(), enc)?;
+        let mut wall = Vec::new();
+        for s in 0..b {
+            let (mut a, mut d) = (encoder(e), encoder(e));
+            e.record_integrate(&mut a, None);
+            e.record_detect(&mut d, s, None);
+            let (ti, td) = if e.detect_first() {
+                let td = submit_and_wait(e.ctx(), d)?;
+                (submit_and_wait(e.ctx(), a)?, td)
+            } else {
+                let ti = submit_and_wait(e.ctx(), a)?;
+                (ti, submit_and_wait(e.ctx(), d)?)
+            };
+            e.after_step();
+            wall.push((ti, td));
+        }
+        let mut enc = encoder(e);
+        e.stats().record_copy(&mut enc, b);
+        submit_and_wait(e.ctx(), enc)?;
+        out.extend(e.stats().read(e.ctx(), b, &wall)?);
+    }
+    Ok(out)
+}
+
+/// For `Engine::record_steps`: records into the caller's encoder.
+pub fn record_into<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+    let steps = steps.min(BATCH);
+    record_batch(e, encoder, steps);
+    e.stats_mut().recorded = steps;
+}
+
+/// For `Engine::recorded_stats`.
+pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
+    let steps = std::mem::take(&mut e.stats_mut().recorded);
+    if steps == 0 {
+        return Ok(Vec::new());
+    }
+    e.stats().read(e.ctx(), steps, &[])
+}
