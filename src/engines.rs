@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
-use crate::gpu::{GpuBruteEngine, GpuContext};
+use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine};
 use crate::sim::{Engine, ParticleState, SimParams};
 
 /// The engines jostle has.
@@ -20,14 +20,18 @@ pub enum EngineKind {
     GpuBrute,
     /// A uniform grid on every CPU core (rayon): cost grows with N, not N².
     CpuGrid,
+    /// A hashed uniform grid in compute shaders: counting sort by cell
+    /// through a parallel prefix scan, particle data reordered by cell.
+    GpuGrid,
 }
 
 impl EngineKind {
     /// Every engine, the reference first.
-    pub const ALL: [EngineKind; 3] = [
+    pub const ALL: [EngineKind; 4] = [
         EngineKind::CpuSeq,
         EngineKind::GpuBrute,
         EngineKind::CpuGrid,
+        EngineKind::GpuGrid,
     ];
 
     /// The name used on the command line.
@@ -36,16 +40,17 @@ impl EngineKind {
             EngineKind::CpuSeq => "cpu-seq",
             EngineKind::GpuBrute => "gpu-brute",
             EngineKind::CpuGrid => "cpu-grid",
+            EngineKind::GpuGrid => "gpu-grid",
         }
     }
 
     /// The best engine for this machine, and why when that needs saying:
-    /// `gpu-brute` on a hardware GPU; `cpu-grid` with no adapter, or with
+    /// `gpu-grid` on a hardware GPU; `cpu-grid` with no adapter, or with
     /// only a software one (lavapipe runs compute shaders on the CPU,
     /// slower than native code).
     pub fn auto(gpu: Option<&GpuContext>) -> (EngineKind, Option<String>) {
         match gpu {
-            Some(ctx) if !ctx.is_software() => (EngineKind::GpuBrute, None),
+            Some(ctx) if !ctx.is_software() => (EngineKind::GpuGrid, None),
             Some(ctx) => (
                 EngineKind::CpuGrid,
                 Some(format!(
@@ -61,7 +66,7 @@ impl EngineKind {
 
     /// Whether the engine needs a GPU adapter.
     pub fn needs_gpu(self) -> bool {
-        matches!(self, EngineKind::GpuBrute)
+        matches!(self, EngineKind::GpuBrute | EngineKind::GpuGrid)
     }
 
     /// Checks, before any state is built, that the engine can take N
@@ -93,6 +98,10 @@ impl EngineKind {
             EngineKind::GpuBrute => {
                 let ctx = gpu.ok_or_else(|| no_gpu(self))?;
                 Box::new(GpuBruteEngine::new(ctx.clone(), params, state)?)
+            }
+            EngineKind::GpuGrid => {
+                let ctx = gpu.ok_or_else(|| no_gpu(self))?;
+                Box::new(GpuGridEngine::new(ctx.clone(), params, state)?)
             }
         })
     }

@@ -373,11 +373,11 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
         col("status"),
     );
     // Every configuration of the quick grid has its row: 2 scenes × (3 N ×
-    // 3 engines + 1 GPU-only N), 8 paper shapes, 4 N × 4 workgroup sizes,
+    // 4 engines + 1 GPU-only N), 8 paper shapes, 4 N × 4 workgroup sizes,
     // 2 N × 4 render modes.
     assert_eq!(
         r.len() - 1,
-        2 * (3 * 3 + 1) + 8 + 4 * 4 + 2 * 4,
+        2 * (3 * 4 + 1) + 8 + 4 * 4 + 2 * 4,
         "{:?}",
         r.iter().map(|r| r[..4].join(" ")).collect::<Vec<_>>()
     );
@@ -404,7 +404,7 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
         .iter()
         .filter(|row| row[exp] == "simulate" && row[engine] == "cpu-seq")
     {
-        for other in ["gpu-brute", "cpu-grid"] {
+        for other in ["gpu-brute", "cpu-grid", "gpu-grid"] {
             let o = r[1..]
                 .iter()
                 .find(|g| {
@@ -599,7 +599,7 @@ fn bench_fall_and_scale_quick_run_and_report_a_sane_state() {
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
     let r = rows(&dir.path().join("s.csv"));
-    assert_eq!(r.len() - 1, 2 * 3, "two N for each of three engines: {r:?}");
+    assert_eq!(r.len() - 1, 2 * 4, "two N for each of four engines: {r:?}");
     assert!(std::fs::metadata(dir.path().join("s.png")).unwrap().len() > 1000);
     assert!(std::fs::metadata(dir.path().join("s.svg")).unwrap().len() > 1000);
     assert_error(

@@ -214,3 +214,145 @@ fn a_pile_of_two_thousand_spheres_comes_to_rest() {
     let top = s.positions.iter().map(|p| p.y).fold(0.0, f32::max);
     assert!(top > 0.5, "a pile, not a carpet: the top is at {top} m");
 }
+
+mod gpu_grid {
+    use super::*;
+    use jostle::gpu::GpuGridEngine;
+
+    /// Lockstep against cpu-seq, as for cpu-grid.
+    fn lockstep_gpu(params: SimParams, start: &ParticleState, steps: u32) -> usize {
+        let ctx = common::gpu();
+        let mut gpu = GpuGridEngine::new(ctx, params, start).unwrap();
+        let mut state = start.clone();
+        let mut checked = 0;
+        for step in 0..steps {
+            let mut seq = CpuSeqEngine::new(params, state).unwrap();
+            let s = seq.run(1).unwrap()[0];
+            let g = gpu.run(1).unwrap()[0];
+            state = gpu.read_state().unwrap();
+            let c = compare_states(
+                seq.state(),
+                &state,
+                Tolerance::for_response(1, params.response()),
+            );
+            assert!(
+                c.agrees(),
+                "N = {}, workgroup {}, step {step}: {c:?}",
+                start.len(),
+                params.workgroup_size
+            );
+            if c.ambiguous == 0 {
+                assert_eq!(s.colliding, g.colliding, "step {step}");
+            }
+            checked += c.len - c.ambiguous;
+        }
+        checked
+    }
+
+    #[test]
+    fn gpu_grid_finds_the_same_contacts_as_brute_force() {
+        let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("gpu grid contacts"));
+        let mut checked = 0;
+        for (n, wg) in [(1, 64), (2, 8), (300, 32), (1000, 64), (2500, 256)] {
+            let params = SimParams {
+                workgroup_size: wg,
+                ..Default::default()
+            };
+            let side = (n as f32).cbrt() * 0.15;
+            let s = common::random_state(&mut rng, n, side, 0.02..0.09);
+            checked += lockstep_gpu(params, &s, 3);
+        }
+        let dense = common::random_state(&mut rng, 1500, 0.6, 0.03..0.06);
+        checked += lockstep_gpu(SimParams::default(), &dense, 2);
+        assert!(checked > 10_000);
+    }
+
+    #[test]
+    fn gpu_grid_handles_spheres_far_outside_any_domain() {
+        let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("gpu grid far"));
+        let mut s = common::random_state(&mut rng, 800, 1.2, 0.03..0.06);
+        // Clusters thousands of km apart and at negative coordinates: the
+        // hash maps them somewhere; nothing is dropped.
+        for (k, far) in [Vec3::new(3e6, 10.0, -2e6), Vec3::new(-5e5, 4e5, 1e6)]
+            .into_iter()
+            .enumerate()
+        {
+            for i in 0..6 {
+                s.positions
+                    .push((far + Vec3::X * (i as f32 * 0.06)).extend(0.04));
+                s.velocities.push(Vec4::ZERO);
+                s.colours.push(Vec4::splat(k as f32));
+            }
+        }
+        let params = SimParams {
+            gravity: [0.0; 3],
+            ..Default::default()
+        };
+        lockstep_gpu(params, &s, 2);
+    }
+
+    #[test]
+    fn colliding_hash_buckets_are_visited_once() {
+        // With 4 buckets the 27 cells around a sphere share them many times
+        // over; each must still be walked once, or dem forces would count
+        // twice.
+        let ctx = common::gpu();
+        let params = SimParams {
+            response: 1,
+            dt: 1e-4,
+            density: 1000.0,
+            ..Default::default()
+        };
+        let start = jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Lattice, 300)
+            .build(&params)
+            .unwrap();
+        let mut start = start;
+        for p in &mut start.positions {
+            *p = (p.truncate() / 1.1).extend(p.w);
+        }
+        let mut seq = CpuSeqEngine::new(params, start.clone()).unwrap();
+        let mut gpu = GpuGridEngine::with_buckets(ctx, params, &start, 4).unwrap();
+        seq.run(20).unwrap();
+        gpu.run(20).unwrap();
+        let c = compare_states(
+            seq.state(),
+            &gpu.read_state().unwrap(),
+            Tolerance::for_response(20, Response::Dem),
+        );
+        assert!(c.agrees() && c.colliding.0 > 100, "{c:?}");
+    }
+
+    #[test]
+    fn gpu_grid_trajectories_match_the_reference_under_dem() {
+        let ctx = common::gpu();
+        let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("gpu grid dem"));
+        let params = SimParams {
+            response: 1,
+            dt: 1e-4,
+            density: 1000.0,
+            wall_half_extent: 0.6,
+            seed: rng.random(),
+            workgroup_size: 64,
+            ..Default::default()
+        };
+        let mut start = jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Lattice, 1000)
+            .build(&params)
+            .unwrap();
+        for p in &mut start.positions {
+            let c = p.truncate() * Vec3::new(1.0 / 1.1, 1.0, 1.0 / 1.1);
+            *p = Vec3::new(c.x, (c.y - 2.0 * p.w) / 1.1 + p.w, c.z).extend(p.w);
+        }
+        let steps = 120;
+        let mut seq = CpuSeqEngine::new(params, start.clone()).unwrap();
+        let mut gpu = GpuGridEngine::new(ctx, params, &start).unwrap();
+        seq.run(steps).unwrap();
+        gpu.run(steps).unwrap();
+        let c = compare_states(
+            seq.state(),
+            &gpu.read_state().unwrap(),
+            Tolerance::for_response(steps, Response::Dem),
+        );
+        assert!(c.agrees(), "{c:?}");
+        assert!(c.colliding.0 > 200, "{c:?}");
+    }
+}

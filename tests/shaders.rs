@@ -83,7 +83,12 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
             let (m, i) =
                 naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
                     .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg}: {e}"));
-            assert_eq!(m.entry_points[0].workgroup_size, [wg, 1, 1], "{name}");
+            // The scan works on fixed 256-wide blocks; every other entry
+            // point takes the engine's workgroup size.
+            let want = if *name == "grid/scan" { 256 } else { wg };
+            for e in &m.entry_points {
+                assert_eq!(e.workgroup_size, [want, 1, 1], "{name}::{}", e.name);
+            }
             naga::back::spv::write_vec(&m, &i, &Default::default(), None)
                 .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg} to SPIR-V: {e}"));
         }

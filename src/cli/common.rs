@@ -35,13 +35,22 @@ pub fn choose_engine(choice: EngineChoice, have: Option<Arc<GpuContext>>) -> Res
     match choice {
         EngineChoice::CpuSeq => Ok(cpu(EngineKind::CpuSeq, None)),
         EngineChoice::CpuGrid => Ok(cpu(EngineKind::CpuGrid, None)),
-        EngineChoice::GpuBrute | EngineChoice::All => open()
-            .map(|ctx| Choice {
-                kind: EngineKind::GpuBrute,
-                gpu: Some(ctx),
-                note: None,
-            })
-            .map_err(|e| Error::NoGpu(format!("engine gpu-brute needs a GPU adapter: {e}"))),
+        EngineChoice::GpuBrute | EngineChoice::GpuGrid | EngineChoice::All => {
+            let kind = if choice == EngineChoice::GpuGrid {
+                EngineKind::GpuGrid
+            } else {
+                EngineKind::GpuBrute
+            };
+            open()
+                .map(|ctx| Choice {
+                    kind,
+                    gpu: Some(ctx),
+                    note: None,
+                })
+                .map_err(|e| {
+                    Error::NoGpu(format!("engine {} needs a GPU adapter: {e}", kind.name()))
+                })
+        }
         EngineChoice::Auto => Ok(match open() {
             Ok(ctx) => match EngineKind::auto(Some(&ctx)) {
                 (kind, note) if !kind.needs_gpu() => cpu(kind, note),

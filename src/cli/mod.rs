@@ -57,7 +57,7 @@ enum Command {
 /// Which engine `run` uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EngineChoice {
-    /// gpu-brute on a hardware GPU; cpu-grid when there is no adapter or
+    /// gpu-grid on a hardware GPU; cpu-grid when there is no adapter or
     /// only a software one (lavapipe runs compute shaders on the CPU,
     /// slower than native code).
     Auto,
@@ -67,6 +67,8 @@ pub enum EngineChoice {
     CpuGrid,
     /// Brute force in compute shaders, tiled through workgroup memory.
     GpuBrute,
+    /// A hashed uniform grid in compute shaders.
+    GpuGrid,
     /// Every engine on the same scene, checked against each other.
     All,
 }

@@ -69,6 +69,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
         EngineChoice::CpuSeq => Some(EngineKind::CpuSeq),
         EngineChoice::CpuGrid => Some(EngineKind::CpuGrid),
         EngineChoice::GpuBrute => Some(EngineKind::GpuBrute),
+        EngineChoice::GpuGrid => Some(EngineKind::GpuGrid),
         EngineChoice::All => {
             return Err(Error::invalid(
                 "view runs one engine: choose one --engine, not all",

@@ -9,6 +9,7 @@ mod batch;
 pub mod brute;
 mod context;
 mod dispatch;
+pub mod grid;
 mod integrate;
 mod pipeline;
 mod state;
@@ -17,6 +18,7 @@ mod timestamps;
 pub use brute::GpuBruteEngine;
 pub use context::{GpuContext, NO_ADAPTER_HELP, describe_adapter, list_adapters};
 pub use dispatch::Dispatch;
+pub use grid::GpuGridEngine;
 pub use state::StateBuffers;
 
 /// Declarations shared by every shader: `SimParams`, `Dispatch`,
@@ -28,6 +30,8 @@ pub const COMMON_WGSL: &str = include_str!("common.wgsl");
 pub const SHADERS: &[(&str, &str)] = &[
     ("integrate", integrate::SHADER),
     ("brute/detect", brute::DETECT_SHADER),
+    ("grid/grid", grid::GRID_SHADER),
+    ("grid/scan", grid::SCAN_SHADER),
 ];
 
 /// Size in bytes of one `vec4<f32>` per sphere: every state buffer is N of

@@ -61,6 +61,18 @@ pub fn compute_pipeline(
     layout: &wgpu::BindGroupLayout,
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
+    compute_pipeline_with(ctx, label, source, entry_point, &[layout], workgroup_size)
+}
+
+/// As [`compute_pipeline`], with bind groups 0, 1, … of `layouts`.
+pub fn compute_pipeline_with(
+    ctx: &GpuContext,
+    label: &str,
+    source: &'static str,
+    entry_point: &str,
+    layouts: &[&wgpu::BindGroupLayout],
+    workgroup_size: u32,
+) -> Result<wgpu::ComputePipeline, Error> {
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -71,7 +83,7 @@ pub fn compute_pipeline(
         .device
         .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(label),
-            bind_group_layouts: &[Some(layout)],
+            bind_group_layouts: &layouts.iter().map(|l| Some(*l)).collect::<Vec<_>>(),
             immediate_size: 0,
         });
     let pipeline = ctx

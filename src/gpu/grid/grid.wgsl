@@ -1,0 +1,139 @@
+// `gpu-grid`: a hashed uniform grid. Cells are cubes of `cell` metres (at
+// least the largest diameter); cell (x, y, z), however far from the
+// origin, hashes into one of `buckets` (a power of two) lists, so no sphere
+// is ever outside the grid. A step: `bin` counts spheres per bucket; the
+// counts are prefix-summed into bucket starts (scan.wgsl); `scatter`
+// writes every sphere, sorted by bucket, into the other state set (so
+// neighbours in space become neighbours in memory); `detect` tests each
+// sphere against the buckets of the 27 cells around its own, visiting each
+// distinct bucket once (hash collisions only add candidates, which the
+// distance test rejects), and under `dem` sums the contact forces.
+
+struct GridParams {
+    cell: f32,
+    buckets: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> dispatch: Dispatch;
+@group(0) @binding(1) var<uniform> params: SimParams;
+@group(0) @binding(2) var<uniform> grid: GridParams;
+// The current state and the set its sorted copy goes to.
+@group(0) @binding(3) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> velocities: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> colours: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> ids: array<u32>;
+@group(0) @binding(7) var<storage, read_write> sorted_positions: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> sorted_velocities: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> sorted_colours: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> sorted_ids: array<u32>;
+// Per sphere: its bucket. Per bucket: count, start, scatter cursor.
+@group(0) @binding(11) var<storage, read_write> bucket_of: array<u32>;
+@group(0) @binding(12) var<storage, read_write> counts: array<atomic<u32>>;
+@group(0) @binding(13) var<storage, read> starts: array<u32>;
+@group(0) @binding(14) var<storage, read_write> cursor: array<atomic<u32>>;
+@group(1) @binding(0) var<storage, read_write> forces: array<vec4<f32>>;
+@group(1) @binding(1) var<storage, read_write> colliding: atomic<u32>;
+
+fn cell_of(p: vec3<f32>) -> vec3<i32> {
+    // Clamped so a sphere flung very far still has a cell.
+    return vec3<i32>(floor(clamp(p / grid.cell, vec3<f32>(-1e9), vec3<f32>(1e9))));
+}
+
+fn bucket(c: vec3<i32>) -> u32 {
+    let u = bitcast<vec3<u32>>(c);
+    return ((u.x * 73856093u) ^ (u.y * 19349663u) ^ (u.z * 83492791u)) & (grid.buckets - 1u);
+}
+
+fn sphere_index(wid: vec3<u32>, lid: u32) -> u32 {
+    return group_index(wid, dispatch) * WORKGROUP_SIZE + lid;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn bin(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = sphere_index(wid, lid);
+    if (i >= dispatch.num_spheres) {
+        return;
+    }
+    let b = bucket(cell_of(positions[i].xyz));
+    bucket_of[i] = b;
+    atomicAdd(&counts[b], 1u);
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn scatter(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = sphere_index(wid, lid);
+    if (i >= dispatch.num_spheres) {
+        return;
+    }
+    let b = bucket_of[i];
+    let slot = starts[b] + atomicAdd(&cursor[b], 1u);
+    sorted_positions[slot] = positions[i];
+    sorted_velocities[slot] = velocities[i];
+    sorted_colours[slot] = colours[i];
+    sorted_ids[slot] = ids[i];
+}
+
+var<workgroup> group_hits: atomic<u32>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let s = sphere_index(wid, lid);
+    if (lid == 0u) {
+        atomicStore(&group_hits, 0u);
+    }
+    workgroupBarrier();
+    if (s < dispatch.num_spheres) {
+        let me = sorted_positions[s];
+        let my_v = sorted_velocities[s];
+        let dem = params.response == 1u;
+        let c = cell_of(me.xyz);
+        var seen: array<u32, 27>;
+        var n_seen = 0u;
+        var hit = false;
+        var force = vec3<f32>(0.0);
+        for (var dz = -1; dz <= 1; dz++) {
+            for (var dy = -1; dy <= 1; dy++) {
+                for (var dx = -1; dx <= 1; dx++) {
+                    let b = bucket(c + vec3<i32>(dx, dy, dz));
+                    var dup = false;
+                    for (var k = 0u; k < n_seen; k++) {
+                        dup = dup || seen[k] == b;
+                    }
+                    if (dup) {
+                        continue;
+                    }
+                    seen[n_seen] = b;
+                    n_seen++;
+                    let end = starts[b] + atomicLoad(&counts[b]);
+                    for (var j = starts[b]; j < end; j++) {
+                        let other = sorted_positions[j];
+                        let d = me.xyz - other.xyz;
+                        let reach = me.w + other.w;
+                        if (j != s && dot(d, d) <= reach * reach) {
+                            hit = true;
+                            if (dem) {
+                                force = force + pair_force(me, my_v, other, sorted_velocities[j], params);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if (dem) {
+            forces[s] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
+        }
+        sorted_colours[s].w = select(0.0, 1.0, hit);
+        if (hit) {
+            atomicAdd(&group_hits, 1u);
+        }
+    }
+    workgroupBarrier();
+    if (lid == 0u) {
+        let h = atomicLoad(&group_hits);
+        if (h > 0u) {
+            atomicAdd(&colliding, h);
+        }
+    }
+}
