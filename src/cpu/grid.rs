@@ -364,12 +364,7 @@ impl Engine for CpuGridEngine {
         for _ in 0..steps {
             stats.push(self.step());
         }
-        if let Some(i) = self.state.first_non_finite() {
-            return Err(Error::NonFinite(format!(
-                "sphere {} became non-finite (position {}, velocity {})",
-                self.ids[i], self.state.positions[i], self.state.velocities[i]
-            )));
-        }
+        self.state.ensure_finite(|i| self.ids[i] as usize)?;
         Ok(stats)
     }
 

@@ -147,12 +147,7 @@ impl Engine for CpuSeqEngine {
         for _ in 0..steps {
             stats.push(self.step());
         }
-        if let Some(i) = self.state.first_non_finite() {
-            return Err(Error::NonFinite(format!(
-                "sphere {i} became non-finite (position {}, velocity {})",
-                self.state.positions[i], self.state.velocities[i]
-            )));
-        }
+        self.state.ensure_finite(|i| i)?;
         Ok(stats)
     }
 

@@ -102,20 +102,7 @@ impl BatchStats {
         steps: u32,
         wall: &[(Duration, Duration)],
     ) -> Result<Vec<StepStats>, Error> {
-        let slice = self.staging.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        ctx.wait()?;
-        rx.recv()
-            .map_err(|_| Error::Gpu("stats mapping was dropped".into()))?
-            .map_err(|e| Error::Gpu(format!("mapping the stats buffer failed: {e}")))?;
-        let bytes = slice
-            .get_mapped_range()
-            .map_err(|e| Error::Gpu(format!("reading the stats buffer failed: {e}")))?
-            .to_vec();
-        self.staging.unmap();
+        let bytes = ctx.map_read(&self.staging)?;
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
             Some(timer) => {

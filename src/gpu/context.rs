@@ -201,7 +201,13 @@ impl GpuContext {
         let mut encoder = self.device.create_command_encoder(&Default::default());
         encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
         self.queue.submit([encoder.finish()]);
-        let slice = staging.slice(..);
+        self.map_read(&staging)
+    }
+
+    /// Waits for the GPU, maps all of `buffer` (which needs `MAP_READ`),
+    /// copies it out and unmaps it.
+    pub fn map_read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, Error> {
+        let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
@@ -214,7 +220,7 @@ impl GpuContext {
             .get_mapped_range()
             .map_err(|e| Error::Gpu(format!("reading a mapped buffer failed: {e}")))?
             .to_vec();
-        staging.unmap();
+        buffer.unmap();
         Ok(bytes)
     }
 }

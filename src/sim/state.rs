@@ -104,6 +104,20 @@ impl ParticleState {
             .fold(f32::INFINITY, f32::min)
     }
 
+    /// Fails, naming the sphere (as `id_of` maps its slot) and its values,
+    /// if any position or velocity is not finite.
+    pub fn ensure_finite(&self, id_of: impl Fn(usize) -> usize) -> Result<(), Error> {
+        match self.first_non_finite() {
+            Some(i) => Err(Error::NonFinite(format!(
+                "sphere {} became non-finite (position {}, velocity {}): try a smaller --dt",
+                id_of(i),
+                self.positions[i],
+                self.velocities[i]
+            ))),
+            None => Ok(()),
+        }
+    }
+
     /// Index of the first sphere with a non-finite position or velocity.
     pub fn first_non_finite(&self) -> Option<usize> {
         self.positions
