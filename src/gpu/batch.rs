@@ -130,8 +130,16 @@ impl BatchStats {
     }
 }
 
-/// A GPU engine's two stages, for the shared batch driver below.
+/// A GPU engine's two stages, for the shared batch driver below. Every
+/// `GpuStages` is an [`Engine`](crate::sim::Engine) through the blanket
+/// impl at the end of this file.
 pub trait GpuStages {
+    /// The engine's command-line name.
+    fn engine_name(&self) -> &'static str;
+    /// The buffers holding the current state.
+    fn current(&self) -> &super::StateBuffers;
+    /// Copies the current state back, in the spheres' original order.
+    fn download(&mut self) -> Result<crate::sim::ParticleState, Error>;
     fn ctx(&self) -> &GpuContext;
     fn stats(&self) -> &BatchStats;
     fn stats_mut(&mut self) -> &mut BatchStats;
@@ -237,4 +245,43 @@ pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> 
         return Ok(Vec::new());
     }
     e.stats().read(e.ctx(), steps, &[])
+}
+
+impl<E: GpuStages> crate::sim::Engine for E {
+    fn name(&self) -> &'static str {
+        self.engine_name()
+    }
+
+    fn device(&self) -> String {
+        super::describe_adapter(&self.ctx().info)
+    }
+
+    fn timer(&self) -> TimerKind {
+        self.stats().timer_kind()
+    }
+
+    fn len(&self) -> usize {
+        self.current().len as usize
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        run(self, steps)
+    }
+
+    fn read_state(&mut self) -> Result<crate::sim::ParticleState, Error> {
+        self.download()
+    }
+
+    fn gpu_state(&self) -> Option<&super::StateBuffers> {
+        Some(self.current())
+    }
+
+    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
+        record_into(self, encoder, steps);
+        true
+    }
+
+    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
+        recorded_stats(self)
+    }
 }

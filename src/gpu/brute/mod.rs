@@ -4,14 +4,14 @@
 
 use std::sync::Arc;
 
-use super::batch::{self, BatchStats, GpuStages};
+use super::batch::{BatchStats, GpuStages};
 use super::integrate::IntegrateStage;
 use super::pipeline::{
     bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry,
 };
-use super::{Dispatch, GpuContext, StateBuffers, check_limits, describe_adapter};
+use super::{Dispatch, GpuContext, StateBuffers, check_limits};
 use crate::Error;
-use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
+use crate::sim::{ParticleState, Response, SimParams};
 
 pub const DETECT_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
@@ -119,6 +119,18 @@ impl GpuBruteEngine {
 }
 
 impl GpuStages for GpuBruteEngine {
+    fn engine_name(&self) -> &'static str {
+        "gpu-brute"
+    }
+
+    fn current(&self) -> &StateBuffers {
+        &self.state
+    }
+
+    fn download(&mut self) -> Result<ParticleState, Error> {
+        self.state.download(&self.ctx)
+    }
+
     fn ctx(&self) -> &GpuContext {
         &self.ctx
     }
@@ -156,44 +168,5 @@ impl GpuStages for GpuBruteEngine {
 
     fn detect_first(&self) -> bool {
         self.dem
-    }
-}
-
-impl Engine for GpuBruteEngine {
-    fn name(&self) -> &'static str {
-        "gpu-brute"
-    }
-
-    fn device(&self) -> String {
-        describe_adapter(&self.ctx.info)
-    }
-
-    fn timer(&self) -> TimerKind {
-        self.stats.timer_kind()
-    }
-
-    fn len(&self) -> usize {
-        self.state.len as usize
-    }
-
-    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
-        batch::run(self, steps)
-    }
-
-    fn read_state(&mut self) -> Result<ParticleState, Error> {
-        self.state.download(&self.ctx)
-    }
-
-    fn gpu_state(&self) -> Option<&StateBuffers> {
-        Some(&self.state)
-    }
-
-    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
-        batch::record_into(self, encoder, steps);
-        true
-    }
-
-    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
-        batch::recorded_stats(self)
     }
 }

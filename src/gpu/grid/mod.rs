@@ -10,12 +10,12 @@ use std::sync::Arc;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::batch::{self, BatchStats, GpuStages};
+use super::batch::{BatchStats, GpuStages};
 use super::integrate::IntegrateStage;
 use super::pipeline::{compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry};
-use super::{Dispatch, GpuContext, StateBuffers, check_limits, describe_adapter};
+use super::{Dispatch, GpuContext, StateBuffers, check_limits};
 use crate::Error;
-use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
+use crate::sim::{ParticleState, Response, SimParams};
 
 pub const GRID_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
@@ -385,6 +385,32 @@ impl GpuGridEngine {
 }
 
 impl GpuStages for GpuGridEngine {
+    fn engine_name(&self) -> &'static str {
+        "gpu-grid"
+    }
+
+    fn current(&self) -> &StateBuffers {
+        &self.sets[self.current].state
+    }
+
+    fn download(&mut self) -> Result<ParticleState, Error> {
+        let set = &self.sets[self.current];
+        let sorted = set.state.download(&self.ctx)?;
+        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(
+            &self
+                .ctx
+                .read_buffer(&set.ids, u64::from(set.state.len) * 4)?,
+        );
+        let mut out = sorted.clone();
+        for (slot, &id) in ids.iter().enumerate() {
+            let id = id as usize;
+            out.positions[id] = sorted.positions[slot];
+            out.velocities[id] = sorted.velocities[slot];
+            out.colours[id] = sorted.colours[slot];
+        }
+        Ok(out)
+    }
+
     fn ctx(&self) -> &GpuContext {
         &self.ctx
     }
@@ -457,58 +483,5 @@ impl GpuStages for GpuGridEngine {
 
     fn after_step(&mut self) {
         self.current = 1 - self.current;
-    }
-}
-
-impl Engine for GpuGridEngine {
-    fn name(&self) -> &'static str {
-        "gpu-grid"
-    }
-
-    fn device(&self) -> String {
-        describe_adapter(&self.ctx.info)
-    }
-
-    fn timer(&self) -> TimerKind {
-        self.stats.timer_kind()
-    }
-
-    fn len(&self) -> usize {
-        self.sets[0].state.len as usize
-    }
-
-    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
-        batch::run(self, steps)
-    }
-
-    fn read_state(&mut self) -> Result<ParticleState, Error> {
-        let set = &self.sets[self.current];
-        let sorted = set.state.download(&self.ctx)?;
-        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(
-            &self
-                .ctx
-                .read_buffer(&set.ids, u64::from(set.state.len) * 4)?,
-        );
-        let mut out = sorted.clone();
-        for (slot, &id) in ids.iter().enumerate() {
-            let id = id as usize;
-            out.positions[id] = sorted.positions[slot];
-            out.velocities[id] = sorted.velocities[slot];
-            out.colours[id] = sorted.colours[slot];
-        }
-        Ok(out)
-    }
-
-    fn gpu_state(&self) -> Option<&StateBuffers> {
-        Some(&self.sets[self.current].state)
-    }
-
-    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
-        batch::record_into(self, encoder, steps);
-        true
-    }
-
-    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
-        batch::recorded_stats(self)
     }
 }
