@@ -460,6 +460,12 @@ where
         .configure_mesh()
         .x_desc("N (spheres)")
         .y_desc(y_label)
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| match *y {
+            y if y >= 1e5 => format!("{y:.0e}"),
+            y if y >= 1.0 => format!("{y:.0}"),
+            y => format!("{y}"),
+        })
         .label_style(("sans-serif", 14))
         .draw()?;
     for (name, data, colour, is_paper) in series {
