@@ -187,7 +187,7 @@ pub fn markdown_report(rows: &[PaperRow], m: &Meta, scenes: &[&str]) -> String {
             .map(|r| r.n)
             .collect();
         ns.dedup();
-        for n in ns {
+        for &n in &ns {
             let cpu = find(rows, "simulate", scene, n, "cpu-seq");
             let gpu = find(rows, "simulate", scene, n, "gpu-brute");
             let p = paper_at(n);
@@ -215,13 +215,7 @@ pub fn markdown_report(rows: &[PaperRow], m: &Meta, scenes: &[&str]) -> String {
             "| N | paper seq ms | cpu-seq ms | paper par ms | gpu-brute ms |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|");
-        let mut ns: Vec<u32> = rows
-            .iter()
-            .filter(|r| r.experiment == "simulate" && r.scene == *scene)
-            .map(|r| r.n)
-            .collect();
-        ns.dedup();
-        for n in ns {
+        for &n in &ns {
             let p = paper_at(n);
             let _ = writeln!(
                 s,
