@@ -56,7 +56,7 @@ impl EngineKind {
                 Some(format!(
                     "the only adapter, {}, is a software rasterizer: compute shaders run on the \
                      CPU there, slower than native code, so auto chose cpu-grid (--engine \
-                     gpu-brute runs it anyway)",
+                     gpu-grid or gpu-brute runs them anyway)",
                     ctx.info.name
                 )),
             ),
