@@ -25,6 +25,21 @@ pub enum Error {
     #[error("{0}")]
     NonFinite(String),
 
+    /// A sphere became non-finite during a run: the step and sphere that
+    /// did, and the last state known good (kept when the engine was asked
+    /// to, see [`Engine::keep_last_good`](crate::sim::Engine::keep_last_good)).
+    #[error(
+        "sphere {sphere} became non-finite at step {step} (position {position}, velocity {velocity}): \
+         try a smaller --dt"
+    )]
+    Diverged {
+        step: u64,
+        sphere: usize,
+        position: glam::Vec4,
+        velocity: glam::Vec4,
+        last_good: Option<Box<(u64, crate::sim::ParticleState)>>,
+    },
+
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {

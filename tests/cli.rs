@@ -608,3 +608,44 @@ fn bench_fall_and_scale_quick_run_and_report_a_sane_state() {
         "powers of two",
     );
 }
+
+#[test]
+fn a_run_that_goes_non_finite_stops_at_that_step_and_keeps_the_last_good_state() {
+    let dir = tempfile::tempdir().unwrap();
+    // Gravity of 3e38 m/s² along x with dt = 1 s overflows f32 in step 2.
+    // Both responses: under `dem` the GPU engines see it in the next
+    // step's detection pass and must still name step 2.
+    for (engine, response) in ["cpu-seq", "cpu-grid", "gpu-brute", "gpu-grid"]
+        .iter()
+        .flat_map(|e| [(*e, "none"), (*e, "dem")])
+    {
+        let out = format!("{engine}-{response}.csv");
+        let args = [
+            "run",
+            "-e",
+            engine,
+            "--response",
+            response,
+            "-n",
+            "300",
+            "-s",
+            "10",
+        ];
+        let args: Vec<&str> = args
+            .iter()
+            .copied()
+            .chain(["--dt", "1", "--gravity", "3e38,0,0", "-o", &out, "-q"])
+            .collect();
+        let o = jostle(dir.path(), &args);
+        assert_error(&o, 1, "became non-finite at step 2");
+        let (_, err) = text(&o);
+        assert!(
+            err.contains("sphere 0 ") && err.contains("last good state (after step 1)"),
+            "{engine}: {err}"
+        );
+        let kept = jostle::io::read_state_csv(&dir.path().join(&out)).unwrap();
+        assert_eq!(kept.len(), 300);
+        kept.validate()
+            .unwrap_or_else(|e| panic!("{engine}: the kept state is not good: {e}"));
+    }
+}

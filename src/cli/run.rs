@@ -32,8 +32,35 @@ pub fn run(
     sim.check_dt(&params, &state)?;
     let mut engine = kind.build(gpu.as_ref(), params, &state)?;
 
+    engine.keep_last_good(true);
     let t0 = Instant::now();
-    let stats = drive(engine.as_mut(), steps, out.quiet)?;
+    let stats = match drive(engine.as_mut(), steps, out.quiet) {
+        Err(Error::Diverged {
+            step,
+            sphere,
+            position,
+            velocity,
+            last_good,
+        }) => {
+            // Stop at that step, keeping the last good state on disk.
+            let kept = match last_good {
+                Some(b) => {
+                    let (good_step, state) = *b;
+                    let path = writer.write(&state)?;
+                    format!(
+                        "; the last good state (after step {good_step}) is in {}",
+                        path.display()
+                    )
+                }
+                None => String::new(),
+            };
+            return Err(Error::NonFinite(format!(
+                "sphere {sphere} became non-finite at step {step} (position {position}, velocity \
+                 {velocity}): try a smaller --dt{kept}"
+            )));
+        }
+        other => other?,
+    };
     let wall = t0.elapsed();
     let state = final_state(engine.as_mut(), steps)?;
     let path = writer.write(&state)?;

@@ -116,6 +116,12 @@ pub struct CpuGridEngine {
     stale: bool,
     /// How many times the lists were rebuilt.
     rebuilds: u64,
+    /// Whether every sphere was finite after the last integration.
+    finite: bool,
+    /// Steps run so far.
+    steps_done: u64,
+    /// Keep a copy of the state at the start of each `run`.
+    keep: bool,
 }
 
 impl CpuGridEngine {
@@ -138,6 +144,9 @@ impl CpuGridEngine {
             neighbour_list: Vec::new(),
             stale: true,
             rebuilds: 0,
+            finite: true,
+            steps_done: 0,
+            keep: false,
             forces: vec![Vec3::ZERO; n],
             cell_of: vec![0; n],
             order: vec![0; n],
@@ -295,7 +304,7 @@ impl CpuGridEngine {
         let limit = 0.25 * self.skin * self.skin;
         let anchor = &self.anchor;
         let have_anchor = !anchor.is_empty();
-        let moved_far = self
+        let (moved_far, finite) = self
             .state
             .positions
             .par_iter_mut()
@@ -308,10 +317,12 @@ impl CpuGridEngine {
                 } else {
                     integrate_sphere(p, v, params);
                 }
-                have_anchor && (p.xyz() - anchor[i]).length_squared() > limit
+                let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
+                (far, p.is_finite() && v.is_finite())
             })
-            .reduce(|| false, |a, b| a || b);
+            .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
         self.stale |= moved_far;
+        self.finite = finite;
     }
 
     /// One step; the detection time includes rebuilding the grid and
@@ -360,12 +371,27 @@ impl Engine for CpuGridEngine {
     }
 
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let last_good = if self.keep {
+            Some((self.steps_done, self.read_state()?))
+        } else {
+            None
+        };
         let mut stats = Vec::with_capacity(steps as usize);
         for _ in 0..steps {
             stats.push(self.step());
+            self.steps_done += 1;
+            if !self.finite {
+                // Name the first non-finite sphere in the original order.
+                let state = self.read_state()?;
+                let i = state.first_non_finite().expect("integrate saw one");
+                return Err(state.diverged(i, self.steps_done, last_good));
+            }
         }
-        self.state.ensure_finite(|i| self.ids[i] as usize)?;
         Ok(stats)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.keep = keep;
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {

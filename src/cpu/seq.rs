@@ -14,6 +14,10 @@ use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKin
 pub struct CpuSeqEngine {
     params: SimParams,
     state: ParticleState,
+    /// Steps run so far.
+    steps_done: u64,
+    /// Keep a copy of the state at the start of each `run`.
+    keep: bool,
 }
 
 impl CpuSeqEngine {
@@ -24,7 +28,12 @@ impl CpuSeqEngine {
         if params.response() == Response::Dem {
             state.validate_masses()?;
         }
-        Ok(CpuSeqEngine { params, state })
+        Ok(CpuSeqEngine {
+            params,
+            state,
+            steps_done: 0,
+            keep: false,
+        })
     }
 
     /// The state, without copying.
@@ -143,12 +152,20 @@ impl Engine for CpuSeqEngine {
     }
 
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let last_good = self.keep.then(|| (self.steps_done, self.state.clone()));
         let mut stats = Vec::with_capacity(steps as usize);
         for _ in 0..steps {
             stats.push(self.step());
+            self.steps_done += 1;
+            if let Some(i) = self.state.first_non_finite() {
+                return Err(self.state.diverged(i, self.steps_done, last_good));
+            }
         }
-        self.state.ensure_finite(|i| i)?;
         Ok(stats)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.keep = keep;
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {

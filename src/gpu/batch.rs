@@ -28,6 +28,12 @@ pub struct BatchStats {
     timestamps_offset: u64,
     /// Steps recorded by `GpuStages::record_steps` not yet read back.
     pub recorded: u32,
+    /// Steps run so far.
+    pub steps_done: u64,
+    /// Keep a copy of the state at the start of each `run`.
+    pub keep: bool,
+    /// That copy, with the number of steps it had run.
+    pub last_good: Option<(u64, crate::sim::ParticleState)>,
 }
 
 impl BatchStats {
@@ -35,13 +41,15 @@ impl BatchStats {
         let count_stride = ctx.limits().min_storage_buffer_offset_alignment.max(4);
         let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("colliding counts"),
-            size: u64::from(count_stride) * u64::from(BATCH),
+            // A colliding counter, then a status word, per step.
+            size: u64::from(count_stride) * u64::from(2 * BATCH),
             usage: wgpu::BufferUsages::STORAGE
                 | wgpu::BufferUsages::COPY_SRC
                 | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let timestamps_offset = (u64::from(count_stride) * u64::from(BATCH)).next_multiple_of(8);
+        let timestamps_offset =
+            (u64::from(count_stride) * u64::from(2 * BATCH)).next_multiple_of(8);
         let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("stats staging"),
             size: timestamps_offset + u64::from(2 * BATCH) * 16,
@@ -55,6 +63,9 @@ impl BatchStats {
             staging,
             timestamps_offset,
             recorded: 0,
+            steps_done: 0,
+            keep: false,
+            last_good: None,
         }
     }
 
@@ -72,6 +83,12 @@ impl BatchStats {
         slot * self.count_stride
     }
 
+    /// The dynamic offset of step `slot`'s status word (the same binding
+    /// as the counters, past them).
+    pub fn status_offset(&self, slot: u32) -> u32 {
+        (BATCH + slot) * self.count_stride
+    }
+
     pub fn timer_kind(&self) -> TimerKind {
         if self.timer.is_some() {
             TimerKind::GpuTimestamps
@@ -85,23 +102,24 @@ impl BatchStats {
         self.timer.as_ref().zip(pass).map(|(t, i)| t.writes(i))
     }
 
-    fn record_copy(&self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
-        let bytes = u64::from(self.count_stride) * u64::from(steps);
+    fn record_copy(&self, encoder: &mut wgpu::CommandEncoder, _steps: u32) {
+        let bytes = u64::from(self.count_stride) * u64::from(2 * BATCH);
         encoder.copy_buffer_to_buffer(&self.counts, 0, &self.staging, 0, bytes);
         if let Some(timer) = &self.timer {
-            timer.resolve(encoder, 2 * steps);
-            timer.copy_to(encoder, 2 * steps, &self.staging, self.timestamps_offset);
+            timer.resolve(encoder, 2 * _steps);
+            timer.copy_to(encoder, 2 * _steps, &self.staging, self.timestamps_offset);
         }
     }
 
     /// Maps the staging buffer (after the batch's submission): the counts,
-    /// with times from the timestamps, or `wall` (one pair per step), or 0.
+    /// with times from the timestamps, or `wall` (one pair per step), or 0;
+    /// and the first step (0-based) whose status word is set, if any.
     fn read(
         &self,
         ctx: &GpuContext,
         steps: u32,
         wall: &[(Duration, Duration)],
-    ) -> Result<Vec<StepStats>, Error> {
+    ) -> Result<(Vec<StepStats>, Option<u32>), Error> {
         let bytes = ctx.map_read(&self.staging)?;
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
@@ -116,17 +134,22 @@ impl BatchStats {
             None if !wall.is_empty() => wall.to_vec(),
             None => vec![(Duration::ZERO, Duration::ZERO); steps as usize],
         };
-        Ok((0..steps as usize)
+        let word = |slot: usize| {
+            u32::from_le_bytes(
+                bytes[slot * stride..slot * stride + 4]
+                    .try_into()
+                    .expect("4 bytes"),
+            )
+        };
+        let stats = (0..steps as usize)
             .map(|s| StepStats {
-                colliding: u32::from_le_bytes(
-                    bytes[s * stride..s * stride + 4]
-                        .try_into()
-                        .expect("4 bytes"),
-                ),
+                colliding: word(s),
                 integrate: times[s].0,
                 detect: times[s].1,
             })
-            .collect())
+            .collect();
+        let bad = (0..steps).find(|&s| word((BATCH + s) as usize) != 0);
+        Ok((stats, bad))
     }
 }
 
@@ -145,7 +168,8 @@ pub trait GpuStages {
     fn stats_mut(&mut self) -> &mut BatchStats;
     /// Records integration + ground (`none`) or semi-implicit Euler (`dem`).
     fn record_integrate(&self, encoder: &mut wgpu::CommandEncoder, timed_pass: Option<u32>);
-    /// Records detection (and `dem` forces), counting into step `slot`.
+    /// Records detection (and `dem` forces), counting into step `slot` and
+    /// flagging a non-finite sphere in its status word.
     fn record_detect(&self, encoder: &mut wgpu::CommandEncoder, slot: u32, timed_pass: Option<u32>);
     /// `dem`: detection (forces) comes before integration.
     fn detect_first(&self) -> bool;
@@ -192,6 +216,19 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Du
 /// Runs `steps` steps in batches. With timestamps, one submission a batch;
 /// without, each stage on its own, timed by its wait.
 pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
+    if e.stats().keep {
+        // Keep this state as the last good one, unless it is not good: under
+        // `dem` a step's non-finite result is only seen by the next step's
+        // detection, so it can surface here, at the start of a run.
+        let now = e.download()?;
+        let done = e.stats().steps_done;
+        if let Some(i) = now.first_non_finite() {
+            let kept = e.stats_mut().last_good.take();
+            return Err(now.diverged(i, done, kept));
+        }
+        e.stats_mut().last_good = Some((done, now));
+    }
+    let last_good = e.stats_mut().last_good.take();
     let mut out = Vec::with_capacity(steps as usize);
     let mut left = steps;
     while left > 0 {
@@ -202,7 +239,8 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
             let mut enc = encoder(e);
             record_batch(e, &mut enc, b);
             submit_and_wait(e.ctx(), enc)?;
-            out.extend(e.stats().read(e.ctx(), b, &[])?);
+            let (stats, bad) = e.stats().read(e.ctx(), b, &[])?;
+            finish_batch(e, &mut out, stats, bad, b, &last_good)?;
             continue;
         }
         let mut enc = encoder(e);
@@ -226,9 +264,43 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         let mut enc = encoder(e);
         e.stats().record_copy(&mut enc, b);
         submit_and_wait(e.ctx(), enc)?;
-        out.extend(e.stats().read(e.ctx(), b, &wall)?);
+        let (stats, bad) = e.stats().read(e.ctx(), b, &wall)?;
+        finish_batch(e, &mut out, stats, bad, b, &last_good)?;
     }
+    e.stats_mut().last_good = last_good;
     Ok(out)
+}
+
+/// Adds a batch's statistics; stops with [`Error::Diverged`] at its first
+/// step that left a sphere non-finite (the sphere named is the first
+/// non-finite one, in the original order, at the end of the batch). The
+/// detection pass does the check: a per-sphere global atomic in the
+/// integration pass cost lavapipe 0.6 ms a pass even when never taken.
+fn finish_batch<E: GpuStages>(
+    e: &mut E,
+    out: &mut Vec<StepStats>,
+    stats: Vec<StepStats>,
+    bad: Option<u32>,
+    steps: u32,
+    last_good: &Option<(u64, crate::sim::ParticleState)>,
+) -> Result<(), Error> {
+    let first = e.stats().steps_done;
+    e.stats_mut().steps_done += u64::from(steps);
+    match bad {
+        None => {
+            out.extend(stats);
+            Ok(())
+        }
+        Some(s) => {
+            // Detection checks the state it reads: after this step's
+            // integration (`none`), or after the previous step's (`dem`,
+            // where detection comes first).
+            let step = first + u64::from(s) + u64::from(!e.detect_first());
+            let state = e.download()?;
+            let i = state.first_non_finite().unwrap_or(0);
+            Err(state.diverged(i, step, last_good.clone()))
+        }
+    }
 }
 
 /// For `Engine::record_steps`: records into the caller's encoder.
@@ -244,7 +316,8 @@ pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> 
     if steps == 0 {
         return Ok(Vec::new());
     }
-    e.stats().read(e.ctx(), steps, &[])
+    e.stats_mut().steps_done += u64::from(steps);
+    Ok(e.stats().read(e.ctx(), steps, &[])?.0)
 }
 
 impl<E: GpuStages> crate::sim::Engine for E {
@@ -283,5 +356,9 @@ impl<E: GpuStages> crate::sim::Engine for E {
 
     fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
         recorded_stats(self)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.stats_mut().keep = keep;
     }
 }

@@ -36,6 +36,11 @@ struct Dispatch {
 // Invocations per workgroup; set per pipeline from `SimParams::workgroup_size`.
 override WORKGROUP_SIZE: u32 = 64u;
 
+// False for NaN and ±inf (every comparison with NaN is false).
+fn finite4(x: vec4<f32>) -> bool {
+    return all(abs(x) <= vec4<f32>(3.4028235e38));
+}
+
 // Linear index of a workgroup in a 2D dispatch grid of `groups_x` columns.
 fn group_index(wid: vec3<u32>, d: Dispatch) -> u32 {
     return wid.x + wid.y * d.groups_x;

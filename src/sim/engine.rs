@@ -62,8 +62,17 @@ pub trait Engine {
         self.len() == 0
     }
 
-    /// Advances `steps` steps and returns one [`StepStats`] per step.
+    /// Advances `steps` steps and returns one [`StepStats`] per step. When
+    /// a sphere becomes non-finite the run stops at that step (GPU engines:
+    /// at the end of its batch of up to 64 steps) with [`Error::Diverged`]
+    /// naming the step and the sphere.
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error>;
+
+    /// With `true`, every [`Engine::run`] call first keeps a copy of the
+    /// state, which [`Error::Diverged`] then carries as the last good
+    /// state. Off by default: it costs a copy (a read-back, on the GPU) per
+    /// call.
+    fn keep_last_good(&mut self, keep: bool);
 
     /// Copies the current state back (for GPU engines, from the GPU).
     fn read_state(&mut self) -> Result<ParticleState, Error>;

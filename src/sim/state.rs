@@ -104,17 +104,14 @@ impl ParticleState {
             .fold(f32::INFINITY, f32::min)
     }
 
-    /// Fails, naming the sphere (as `id_of` maps its slot) and its values,
-    /// if any position or velocity is not finite.
-    pub fn ensure_finite(&self, id_of: impl Fn(usize) -> usize) -> Result<(), Error> {
-        match self.first_non_finite() {
-            Some(i) => Err(Error::NonFinite(format!(
-                "sphere {} became non-finite (position {}, velocity {}): try a smaller --dt",
-                id_of(i),
-                self.positions[i],
-                self.velocities[i]
-            ))),
-            None => Ok(()),
+    /// [`Error::Diverged`] for sphere `i` at `step`.
+    pub fn diverged(&self, i: usize, step: u64, last_good: Option<(u64, ParticleState)>) -> Error {
+        Error::Diverged {
+            step,
+            sphere: i,
+            position: self.positions[i],
+            velocity: self.velocities[i],
+            last_good: last_good.map(Box::new),
         }
     }
 

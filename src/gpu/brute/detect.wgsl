@@ -24,10 +24,15 @@
 // `dem`: the contact force on each sphere, for the integration stage.
 @group(0) @binding(6) var<storage, read_write> forces: array<vec4<f32>>;
 
+// This step's status word (a slot past the counters, by dynamic offset):
+// set when a sphere's state is not finite.
+@group(0) @binding(7) var<storage, read_write> status: atomic<u32>;
+
 var<workgroup> tile: array<vec4<f32>, WORKGROUP_SIZE>;
 // `dem`: the tile's velocities (and masses) beside its positions.
 var<workgroup> tile_v: array<vec4<f32>, WORKGROUP_SIZE>;
 var<workgroup> group_hits: atomic<u32>;
+var<workgroup> group_bad: atomic<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn detect(
@@ -47,6 +52,7 @@ fn detect(
     var force = vec3<f32>(0.0);
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
+        atomicStore(&group_bad, 0u);
     }
     var hit = false;
     for (var t = 0u; t < dispatch.num_groups; t++) {
@@ -77,6 +83,9 @@ fn detect(
             forces[i] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
         }
         colours[i].w = select(0.0, 1.0, hit);
+        if (!(finite4(me) && finite4(my_v))) {
+            atomicStore(&group_bad, 1u);
+        }
         if (hit) {
             atomicAdd(&group_hits, 1u);
         }
@@ -87,6 +96,9 @@ fn detect(
         let hits = atomicLoad(&group_hits);
         if (hits > 0u) {
             atomicAdd(&colliding, hits);
+        }
+        if (atomicLoad(&group_bad) != 0u) {
+            atomicMax(&status, 1u);
         }
     }
 }

@@ -68,8 +68,8 @@ impl GpuBruteEngine {
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;
         let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
-        let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
         let stats = BatchStats::new(&ctx);
+        let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -82,6 +82,7 @@ impl GpuBruteEngine {
                     uniform_entry(4),
                     storage_entry(5, true),
                     storage_entry(6, false),
+                    dynamic_storage_entry(7, 4),
                 ],
             });
         let detect = compute_pipeline(&ctx, "brute detect", DETECT_SHADER, "detect", &layout, wg)?;
@@ -97,6 +98,7 @@ impl GpuBruteEngine {
                 buffers.params.as_entire_binding(),
                 buffers.velocities.as_entire_binding(),
                 buffers.forces.as_entire_binding(),
+                stats.counter_binding(),
             ],
         );
         ctx.check()?;
@@ -162,7 +164,8 @@ impl GpuStages for GpuBruteEngine {
             timestamp_writes: self.stats.writes(timed_pass),
         });
         pass.set_pipeline(&self.detect);
-        pass.set_bind_group(0, &self.detect_bind_group, &[self.stats.offset(slot)]);
+        let offsets = [self.stats.offset(slot), self.stats.status_offset(slot)];
+        pass.set_bind_group(0, &self.detect_bind_group, &offsets);
         pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
     }
 

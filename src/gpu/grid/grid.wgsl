@@ -35,6 +35,8 @@ struct GridParams {
 @group(0) @binding(14) var<storage, read_write> cursor: array<atomic<u32>>;
 @group(1) @binding(0) var<storage, read_write> forces: array<vec4<f32>>;
 @group(1) @binding(1) var<storage, read_write> colliding: atomic<u32>;
+// This step's status word: set when a sphere's state is not finite.
+@group(1) @binding(2) var<storage, read_write> status: atomic<u32>;
 
 fn cell_of(p: vec3<f32>) -> vec3<i32> {
     // Clamped so a sphere flung very far still has a cell.
@@ -76,12 +78,14 @@ fn scatter(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_inde
 }
 
 var<workgroup> group_hits: atomic<u32>;
+var<workgroup> group_bad: atomic<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let s = sphere_index(wid, lid);
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
+        atomicStore(&group_bad, 0u);
     }
     workgroupBarrier();
     if (s < dispatch.num_spheres) {
@@ -125,6 +129,9 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             forces[s] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
         }
         sorted_colours[s].w = select(0.0, 1.0, hit);
+        if (!(finite4(me) && finite4(my_v))) {
+            atomicStore(&group_bad, 1u);
+        }
         if (hit) {
             atomicAdd(&group_hits, 1u);
         }
@@ -134,6 +141,9 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         let h = atomicLoad(&group_hits);
         if (h > 0u) {
             atomicAdd(&colliding, h);
+        }
+        if (atomicLoad(&group_bad) != 0u) {
+            atomicMax(&status, 1u);
         }
     }
 }

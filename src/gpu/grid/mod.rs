@@ -29,7 +29,7 @@ pub const SCAN_SHADER: &str = concat!(
 );
 
 /// Storage buffers the grid's passes bind at once.
-const STORAGE_BUFFERS: u32 = 14;
+const STORAGE_BUFFERS: u32 = 15;
 
 /// Mirrors `GridParams` in `grid.wgsl`.
 #[repr(C)]
@@ -144,6 +144,7 @@ impl GpuGridEngine {
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();
+        let stats = BatchStats::new(&ctx);
         let make_set = |label: &str| -> Result<Set, Error> {
             let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
             let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
@@ -192,7 +193,6 @@ impl GpuGridEngine {
             u64::from(buckets),
             wgpu::BufferUsages::COPY_DST,
         );
-        let stats = BatchStats::new(&ctx);
 
         let mut g0: Vec<wgpu::BindGroupLayoutEntry> =
             vec![uniform_entry(0), uniform_entry(1), uniform_entry(2)];
@@ -210,7 +210,11 @@ impl GpuGridEngine {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("grid forces"),
-                entries: &[storage_entry(0, false), dynamic_storage_entry(1, 4)],
+                entries: &[
+                    storage_entry(0, false),
+                    dynamic_storage_entry(1, 4),
+                    dynamic_storage_entry(2, 4),
+                ],
             });
         let layouts = [&layout0, &layout1];
         let pipeline =
@@ -255,7 +259,11 @@ impl GpuGridEngine {
             );
             let g1 = bind(
                 &layout1,
-                vec![to.state.forces.as_entire_binding(), stats.counter_binding()],
+                vec![
+                    to.state.forces.as_entire_binding(),
+                    stats.counter_binding(),
+                    stats.counter_binding(),
+                ],
             );
             (g0, g1)
         });
@@ -451,7 +459,7 @@ impl GpuStages for GpuGridEngine {
             timestamp_writes: self.stats.writes(timed_pass),
         });
         let (g0, g1) = &self.groups[self.current];
-        let offset = [self.stats.offset(slot)];
+        let offset = [self.stats.offset(slot), self.stats.status_offset(slot)];
         let (x, y) = self.grid;
         pass.set_pipeline(&self.bin);
         pass.set_bind_group(0, g0, &[]);
