@@ -126,11 +126,7 @@ pub struct CpuGridEngine {
 
 impl CpuGridEngine {
     pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
-        params.validate()?;
-        state.validate()?;
-        if params.response() == Response::Dem {
-            state.validate_masses()?;
-        }
+        state.validate_for(&params)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let n = state.len();
         let skin = 0.1 * r_max;

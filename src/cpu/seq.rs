@@ -23,11 +23,7 @@ pub struct CpuSeqEngine {
 impl CpuSeqEngine {
     /// Takes ownership of a validated start state.
     pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
-        params.validate()?;
-        state.validate()?;
-        if params.response() == Response::Dem {
-            state.validate_masses()?;
-        }
+        state.validate_for(&params)?;
         Ok(CpuSeqEngine {
             params,
             state,

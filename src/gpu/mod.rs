@@ -78,3 +78,18 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
     )
     .map(|_| ())
 }
+
+/// What every GPU engine checks before it allocates: parameters and state
+/// (`ParticleState::validate_for`), N within u32, and the device's limits
+/// ([`check_limits`]). Returns N.
+pub(crate) fn check_engine(
+    ctx: &GpuContext,
+    params: &crate::sim::SimParams,
+    state: &crate::sim::ParticleState,
+) -> Result<u32, crate::Error> {
+    state.validate_for(params)?;
+    let n = u32::try_from(state.len())
+        .map_err(|_| crate::Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
+    check_limits(ctx, n, params.workgroup_size)?;
+    Ok(n)
+}

@@ -81,6 +81,18 @@ impl ParticleState {
         Ok(())
     }
 
+    /// Checks `params` and this state together, as every engine does before
+    /// it starts: valid parameters, a valid state, and under `dem` positive
+    /// masses.
+    pub fn validate_for(&self, params: &super::SimParams) -> Result<(), Error> {
+        params.validate()?;
+        self.validate()?;
+        if params.response() == super::Response::Dem {
+            self.validate_masses()?;
+        }
+        Ok(())
+    }
+
     /// Checks every mass is positive, as the `dem` response divides by it.
     pub fn validate_masses(&self) -> Result<(), Error> {
         match self

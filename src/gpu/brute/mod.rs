@@ -9,7 +9,7 @@ use super::integrate::IntegrateStage;
 use super::pipeline::{
     bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry,
 };
-use super::{Dispatch, GpuContext, StateBuffers, check_limits};
+use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::{ParticleState, Response, SimParams};
 
@@ -56,15 +56,8 @@ impl GpuBruteEngine {
         state: &ParticleState,
         max_per_dim: u32,
     ) -> Result<Self, Error> {
-        params.validate()?;
-        state.validate()?;
-        if params.response() == Response::Dem {
-            state.validate_masses()?;
-        }
-        let n = u32::try_from(state.len())
-            .map_err(|_| Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
+        let n = super::check_engine(&ctx, &params, state)?;
         let wg = params.workgroup_size;
-        check_limits(&ctx, n, wg)?;
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;
         let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;

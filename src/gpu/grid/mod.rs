@@ -13,7 +13,7 @@ use wgpu::util::DeviceExt;
 use super::batch::{BatchStats, GpuStages};
 use super::integrate::IntegrateStage;
 use super::pipeline::{compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry};
-use super::{Dispatch, GpuContext, StateBuffers, check_limits};
+use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::{ParticleState, Response, SimParams};
 
@@ -124,15 +124,8 @@ impl GpuGridEngine {
                 "{buckets} buckets: a power of two is needed"
             )));
         }
-        params.validate()?;
-        state.validate()?;
-        if params.response() == Response::Dem {
-            state.validate_masses()?;
-        }
-        let n = u32::try_from(state.len())
-            .map_err(|_| Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
+        let n = super::check_engine(&ctx, &params, state)?;
         let wg = params.workgroup_size;
-        check_limits(&ctx, n, wg)?;
         let limits = ctx.limits();
         if limits.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS {
             return Err(Error::NoGpu(format!(
