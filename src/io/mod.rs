@@ -1,10 +1,27 @@
-//! Writing state to disk. Every output is written to a temporary file in
-//! the destination's folder and renamed into place, so a reader never sees
-//! a half-written file and a failed run leaves nothing behind.
+//! Particle files in and out: LAMMPS dumps, (extended) XYZ, PLY, VTK
+//! (legacy, XML, `.pvd` series) and CSV, as [`Frame`]s; trajectories
+//! indexed once and read frame by frame ([`Trajectory`]); frames written
+//! one at a time ([`TrajectoryWriter`]).
+//!
+//! Every single-frame output is written to a temporary file in the
+//! destination's folder and renamed into place, so a reader never sees a
+//! half-written file and a failed run leaves nothing behind.
 
+pub mod csv_frame;
 mod csv_state;
+pub mod format;
+pub mod frame;
+pub mod lammps;
+pub mod ply;
+pub mod text;
+pub mod trajectory;
+pub mod vtk;
+pub mod xyz;
 
 pub use csv_state::{StateCsvWriter, read_state_csv};
+pub use format::Format;
+pub use frame::{Attribute, Frame, SimBox, Values};
+pub use trajectory::{Commit, Trajectory, TrajectoryWriter, WriteOptions, read_frame};
 
 use std::path::{Path, PathBuf};
 

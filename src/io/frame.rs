@@ -1,0 +1,668 @@
+//! One frame of particle data as every reader produces and every writer
+//! takes: positions (required), optional radii and velocities, a simulation
+//! box, and any other per-particle columns as named attributes.
+//!
+//! Values are kept in `f64` (positions included) so that converting a
+//! file between formats loses nothing; [`Frame::to_state`] narrows them to
+//! the `f32` the engines and the renderer use.
+
+use glam::Vec4;
+
+use crate::Error;
+use crate::sim::{ParticleState, SimParams};
+
+/// The values of one per-particle column.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    Float(Vec<f64>),
+    Int(Vec<i64>),
+    /// Words without white space (species names, say).
+    Text(Vec<String>),
+}
+
+impl Values {
+    pub fn len(&self) -> usize {
+        match self {
+            Values::Float(v) => v.len(),
+            Values::Int(v) => v.len(),
+            Values::Text(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The value at `i` as a number (`None` for text).
+    pub fn number(&self, i: usize) -> Option<f64> {
+        match self {
+            Values::Float(v) => Some(v[i]),
+            Values::Int(v) => Some(v[i] as f64),
+            Values::Text(_) => None,
+        }
+    }
+
+    /// The value at `i` as written in a text format.
+    pub fn text(&self, i: usize) -> String {
+        match self {
+            Values::Float(v) => fmt_f64(v[i]),
+            Values::Int(v) => v[i].to_string(),
+            Values::Text(v) => v[i].clone(),
+        }
+    }
+
+    /// Whether the column holds numbers.
+    pub fn is_numeric(&self) -> bool {
+        !matches!(self, Values::Text(_))
+    }
+}
+
+/// Shortest text that reads back as the same `f64`: plain notation for
+/// ordinary magnitudes, scientific beyond them (Rust's float formatting
+/// is shortest-round-trip in both).
+pub fn fmt_f64(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A named per-particle column that is not one of the frame's own fields.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Attribute {
+    pub name: String,
+    pub values: Values,
+}
+
+/// A simulation cell: `origin` plus the three edge vectors `cell[0..3]`
+/// (a, b, c), and whether each direction is periodic. An orthogonal box
+/// has diagonal edge vectors; LAMMPS' triclinic boxes have
+/// a = (lx, 0, 0), b = (xy, ly, 0), c = (xz, yz, lz).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimBox {
+    pub origin: [f64; 3],
+    pub cell: [[f64; 3]; 3],
+    pub pbc: [bool; 3],
+}
+
+impl SimBox {
+    /// The orthogonal box from `lo` to `hi`.
+    pub fn orthogonal(lo: [f64; 3], hi: [f64; 3], pbc: [bool; 3]) -> Self {
+        SimBox {
+            origin: lo,
+            cell: [
+                [hi[0] - lo[0], 0.0, 0.0],
+                [0.0, hi[1] - lo[1], 0.0],
+                [0.0, 0.0, hi[2] - lo[2]],
+            ],
+            pbc,
+        }
+    }
+
+    /// Whether the edges lie along the axes.
+    pub fn is_orthogonal(&self) -> bool {
+        let c = &self.cell;
+        [c[0][1], c[0][2], c[1][0], c[1][2], c[2][0], c[2][1]]
+            .iter()
+            .all(|v| *v == 0.0)
+    }
+
+    /// Whether the cell has LAMMPS' restricted triclinic form (a along x,
+    /// b in the xy plane).
+    pub fn is_lammps_form(&self) -> bool {
+        let c = &self.cell;
+        c[0][1] == 0.0 && c[0][2] == 0.0 && c[1][2] == 0.0
+    }
+
+    /// The eight corners.
+    pub fn corners(&self) -> [[f64; 3]; 8] {
+        std::array::from_fn(|k| {
+            let mut p = self.origin;
+            for (axis, edge) in self.cell.iter().enumerate() {
+                if k >> axis & 1 == 1 {
+                    for d in 0..3 {
+                        p[d] += edge[d];
+                    }
+                }
+            }
+            p
+        })
+    }
+
+    /// The axis-aligned bounds of the cell.
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for c in self.corners() {
+            for d in 0..3 {
+                lo[d] = lo[d].min(c[d]);
+                hi[d] = hi[d].max(c[d]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The twelve edges as pairs of corners, for drawing.
+    pub fn edges(&self) -> [[[f64; 3]; 2]; 12] {
+        let c = self.corners();
+        let mut out = [[[0.0; 3]; 2]; 12];
+        let mut k = 0;
+        for i in 0..8usize {
+            for axis in 0..3 {
+                if i >> axis & 1 == 0 {
+                    out[k] = [c[i], c[i | 1 << axis]];
+                    k += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// Checks every number is finite and the cell has volume.
+    pub fn validate(&self) -> Result<(), String> {
+        let all = self.origin.iter().chain(self.cell.iter().flatten());
+        if let Some(v) = all.clone().find(|v| !v.is_finite()) {
+            return Err(format!("the box holds a non-finite number ({v})"));
+        }
+        Ok(())
+    }
+}
+
+/// One frame: `positions` always; everything else optional.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frame {
+    /// The simulation step this frame was written at, where the file says.
+    pub timestep: Option<i64>,
+    /// Simulated time, where the file says.
+    pub time: Option<f64>,
+    pub bbox: Option<SimBox>,
+    pub positions: Vec<[f64; 3]>,
+    pub radii: Option<Vec<f64>>,
+    pub velocities: Option<Vec<[f64; 3]>>,
+    /// Every other column, in file order: `id`, `type` and `species` are
+    /// stored here too, under those names.
+    pub attributes: Vec<Attribute>,
+}
+
+impl Frame {
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    pub fn attribute(&self, name: &str) -> Option<&Values> {
+        self.attributes
+            .iter()
+            .find(|a| a.name == name)
+            .map(|a| &a.values)
+    }
+
+    /// Adds or replaces an attribute.
+    pub fn set_attribute(&mut self, name: &str, values: Values) {
+        match self.attributes.iter_mut().find(|a| a.name == name) {
+            Some(a) => a.values = values,
+            None => self.attributes.push(Attribute {
+                name: name.into(),
+                values,
+            }),
+        }
+    }
+
+    /// Every column's name and length agree, no value is NaN or infinite,
+    /// radii are positive, names are unique. `what` names the frame in the
+    /// error ("traj.dump frame 3").
+    pub fn validate(&self, what: &str) -> Result<(), Error> {
+        let n = self.len();
+        let bad = |msg: String| Error::invalid(format!("{what}: {msg}"));
+        if let Some(b) = &self.bbox {
+            b.validate().map_err(bad)?;
+        }
+        let non_finite = |name: &str, i: usize, v: f64| {
+            bad(format!(
+                "particle {i} has a non-finite {name} ({v}); fix or drop it in the source file"
+            ))
+        };
+        for (i, p) in self.positions.iter().enumerate() {
+            for (d, v) in p.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(non_finite(["x", "y", "z"][d], i, *v));
+                }
+            }
+        }
+        if let Some(r) = &self.radii {
+            if r.len() != n {
+                return Err(bad(format!("{} radii for {n} particles", r.len())));
+            }
+            for (i, v) in r.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(non_finite("radius", i, *v));
+                }
+                if *v <= 0.0 {
+                    return Err(bad(format!(
+                        "particle {i} has radius {v}: radii must be > 0"
+                    )));
+                }
+            }
+        }
+        if let Some(vel) = &self.velocities {
+            if vel.len() != n {
+                return Err(bad(format!("{} velocities for {n} particles", vel.len())));
+            }
+            for (i, p) in vel.iter().enumerate() {
+                for (d, v) in p.iter().enumerate() {
+                    if !v.is_finite() {
+                        return Err(non_finite(["vx", "vy", "vz"][d], i, *v));
+                    }
+                }
+            }
+        }
+        for (k, a) in self.attributes.iter().enumerate() {
+            if a.values.len() != n {
+                return Err(bad(format!(
+                    "attribute {} has {} values for {n} particles",
+                    a.name,
+                    a.values.len()
+                )));
+            }
+            let reserved = names::POSITION
+                .iter()
+                .chain(&names::VELOCITY)
+                .any(|r| *r == a.name)
+                || a.name == names::RADIUS;
+            if reserved {
+                return Err(bad(format!(
+                    "attribute {} has the name of one of the frame's own columns",
+                    a.name
+                )));
+            }
+            if self.attributes[..k].iter().any(|b| b.name == a.name) {
+                return Err(bad(format!("attribute {} appears twice", a.name)));
+            }
+            if let Values::Float(v) = &a.values
+                && let Some(i) = v.iter().position(|x| !x.is_finite())
+            {
+                return Err(non_finite(&a.name, i, v[i]));
+            }
+        }
+        Ok(())
+    }
+
+    /// The frame as simulation state: radii from the file or `params.radius`,
+    /// velocities from the file or zero, masses from `params.density`,
+    /// colours from `red`/`green`/`blue` attributes (0–1 or 0–255) or grey.
+    pub fn to_state(&self, params: &SimParams) -> ParticleState {
+        let n = self.len();
+        let mut state = ParticleState {
+            positions: Vec::with_capacity(n),
+            velocities: Vec::with_capacity(n),
+            colours: Vec::with_capacity(n),
+        };
+        let rgb = ["red", "green", "blue"].map(|c| self.attribute(c).filter(|v| v.is_numeric()));
+        let scale = if rgb
+            .iter()
+            .flatten()
+            .any(|v| (0..n).any(|i| v.number(i).unwrap_or(0.0) > 1.0))
+        {
+            1.0 / 255.0
+        } else {
+            1.0
+        };
+        for i in 0..n {
+            let p = self.positions[i];
+            let r = self.radii.as_ref().map_or(params.radius, |r| r[i] as f32);
+            state
+                .positions
+                .push(Vec4::new(p[0] as f32, p[1] as f32, p[2] as f32, r));
+            let v = self.velocities.as_ref().map_or([0.0; 3], |v| v[i]);
+            state.velocities.push(Vec4::new(
+                v[0] as f32,
+                v[1] as f32,
+                v[2] as f32,
+                params.mass_of(r),
+            ));
+            let c = match rgb {
+                [Some(r), Some(g), Some(b)] => [r, g, b].map(|v| {
+                    super::super::render::srgb_to_linear(
+                        (v.number(i).unwrap_or(0.0) * scale).clamp(0.0, 1.0) as f32,
+                    )
+                }),
+                _ => [0.55, 0.6, 0.7],
+            };
+            state.colours.push(Vec4::new(c[0], c[1], c[2], 0.0));
+        }
+        state
+    }
+
+    /// A frame of `state`: radius and velocity columns, and `collided`
+    /// (0/1) as an attribute; the box when one is given.
+    pub fn from_state(state: &ParticleState, timestep: Option<i64>, time: Option<f64>) -> Self {
+        let f = |x: f32| f64::from(x);
+        Frame {
+            timestep,
+            time,
+            bbox: None,
+            positions: state
+                .positions
+                .iter()
+                .map(|p| [f(p.x), f(p.y), f(p.z)])
+                .collect(),
+            radii: Some(state.positions.iter().map(|p| f(p.w)).collect()),
+            velocities: Some(
+                state
+                    .velocities
+                    .iter()
+                    .map(|v| [f(v.x), f(v.y), f(v.z)])
+                    .collect(),
+            ),
+            attributes: vec![
+                Attribute {
+                    name: "id".into(),
+                    values: Values::Int((1..=state.len() as i64).collect()),
+                },
+                Attribute {
+                    name: "collided".into(),
+                    values: Values::Int(
+                        (0..state.len())
+                            .map(|i| i64::from(state.collided(i)))
+                            .collect(),
+                    ),
+                },
+            ],
+        }
+    }
+
+    /// The box from the file, or else the bounds of the spheres (radius
+    /// included), with open boundaries.
+    pub fn box_or_bounds(&self) -> SimBox {
+        if let Some(b) = self.bbox {
+            return b;
+        }
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for (i, p) in self.positions.iter().enumerate() {
+            let r = self.radii.as_ref().map_or(0.0, |r| r[i]);
+            for d in 0..3 {
+                lo[d] = lo[d].min(p[d] - r);
+                hi[d] = hi[d].max(p[d] + r);
+            }
+        }
+        if self.is_empty() {
+            (lo, hi) = ([0.0; 3], [1.0; 3]);
+        }
+        SimBox::orthogonal(lo, hi, [false; 3])
+    }
+
+    /// The names of every numeric column a viewer can colour by: the
+    /// built-in ones first, then the attributes.
+    pub fn numeric_columns(&self) -> Vec<String> {
+        let mut names: Vec<String> = ["x", "y", "z"].map(String::from).to_vec();
+        if self.radii.is_some() {
+            names.push("radius".into());
+        }
+        if self.velocities.is_some() {
+            names.extend(["vx", "vy", "vz", "speed"].map(String::from));
+        }
+        names.extend(
+            self.attributes
+                .iter()
+                .filter(|a| a.values.is_numeric())
+                .map(|a| a.name.clone()),
+        );
+        names
+    }
+
+    /// The values of a numeric column by name (see [`numeric_columns`]).
+    ///
+    /// [`numeric_columns`]: Frame::numeric_columns
+    pub fn column_values(&self, name: &str) -> Option<Vec<f64>> {
+        let axis = |d: usize| Some(self.positions.iter().map(|p| p[d]).collect());
+        let vaxis = |d: usize| {
+            self.velocities
+                .as_ref()
+                .map(|v| v.iter().map(|p| p[d]).collect())
+        };
+        match name {
+            "x" => axis(0),
+            "y" => axis(1),
+            "z" => axis(2),
+            "radius" => self.radii.clone(),
+            "vx" => vaxis(0),
+            "vy" => vaxis(1),
+            "vz" => vaxis(2),
+            "speed" => self.velocities.as_ref().map(|v| {
+                v.iter()
+                    .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
+                    .collect()
+            }),
+            _ => {
+                let v = self.attribute(name)?;
+                if !v.is_numeric() {
+                    return None;
+                }
+                Some((0..v.len()).map(|i| v.number(i).unwrap_or(0.0)).collect())
+            }
+        }
+    }
+}
+
+/// Canonical column names, as [`Frame::to_columns`] writes them and
+/// [`Frame::from_columns`] takes them.
+pub mod names {
+    pub const POSITION: [&str; 3] = ["x", "y", "z"];
+    pub const VELOCITY: [&str; 3] = ["vx", "vy", "vz"];
+    pub const RADIUS: &str = "radius";
+    /// Other spellings of the radius column that readers accept.
+    pub const RADIUS_ALIASES: [&str; 3] = ["radius", "r", "radii"];
+    /// A diameter column, halved into the radius.
+    pub const DIAMETER: &str = "diameter";
+}
+
+impl Frame {
+    /// The frame as named scalar columns: `id`, `type`, `species` first
+    /// where present, then `x y z`, `radius`, `vx vy vz`, then the other
+    /// attributes in order.
+    pub fn to_columns(&self) -> Vec<Attribute> {
+        let mut out = Vec::new();
+        let col = |name: &str, values: Values| Attribute {
+            name: name.into(),
+            values,
+        };
+        for lead in ["id", "type", "species"] {
+            if let Some(v) = self.attribute(lead) {
+                out.push(col(lead, v.clone()));
+            }
+        }
+        for d in 0..3 {
+            out.push(col(
+                names::POSITION[d],
+                Values::Float(self.positions.iter().map(|p| p[d]).collect()),
+            ));
+        }
+        if let Some(r) = &self.radii {
+            out.push(col(names::RADIUS, Values::Float(r.clone())));
+        }
+        if let Some(v) = &self.velocities {
+            for d in 0..3 {
+                out.push(col(
+                    names::VELOCITY[d],
+                    Values::Float(v.iter().map(|p| p[d]).collect()),
+                ));
+            }
+        }
+        for a in &self.attributes {
+            if !["id", "type", "species"].contains(&a.name.as_str()) {
+                out.push(a.clone());
+            }
+        }
+        out
+    }
+
+    /// A frame from named columns: `x y z` required and numeric; the
+    /// radius from `radius`/`r`/`radii` (or half a `diameter`); velocities
+    /// when all of `vx vy vz` are there; everything else kept as
+    /// attributes. Errors say which column is missing or not numeric, and
+    /// which were found.
+    pub fn from_columns(columns: Vec<Attribute>) -> Result<Frame, String> {
+        let names_found = || {
+            columns
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let find = |name: &str| columns.iter().position(|c| c.name == name);
+        let numeric = |k: usize| -> Result<Vec<f64>, String> {
+            let c = &columns[k];
+            match &c.values {
+                Values::Float(v) => Ok(v.clone()),
+                Values::Int(v) => Ok(v.iter().map(|x| *x as f64).collect()),
+                Values::Text(v) => Err(format!(
+                    "column {} holds text ({:?}), not numbers",
+                    c.name,
+                    v.first().map(String::as_str).unwrap_or("")
+                )),
+            }
+        };
+        let mut taken = vec![false; columns.len()];
+        let mut pos = Vec::new();
+        for name in names::POSITION {
+            let k = find(name).ok_or_else(|| {
+                format!(
+                    "no {name} column (x, y and z are required); columns found: {}",
+                    names_found()
+                )
+            })?;
+            pos.push(numeric(k)?);
+            taken[k] = true;
+        }
+        let n = pos[0].len();
+        let positions = (0..n).map(|i| [pos[0][i], pos[1][i], pos[2][i]]).collect();
+        let mut radii = None;
+        if let Some(k) = names::RADIUS_ALIASES.iter().find_map(|a| find(a)) {
+            radii = Some(numeric(k)?);
+            taken[k] = true;
+        } else if let Some(k) = find(names::DIAMETER) {
+            radii = Some(numeric(k)?.into_iter().map(|d| d * 0.5).collect());
+            taken[k] = true;
+        }
+        let mut velocities = None;
+        let vk: Vec<_> = names::VELOCITY.iter().filter_map(|v| find(v)).collect();
+        if vk.len() == 3 {
+            let v: Vec<Vec<f64>> = vk.iter().map(|k| numeric(*k)).collect::<Result<_, _>>()?;
+            velocities = Some((0..n).map(|i| [v[0][i], v[1][i], v[2][i]]).collect());
+            for k in vk {
+                taken[k] = true;
+            }
+        }
+        let attributes = columns
+            .into_iter()
+            .zip(taken)
+            .filter(|(_, t)| !t)
+            .map(|(c, _)| c)
+            .collect();
+        Ok(Frame {
+            positions,
+            radii,
+            velocities,
+            attributes,
+            ..Default::default()
+        })
+    }
+}
+
+/// Parses text fields into a column. The kind follows the first value:
+/// text if it is not a number, else integers, promoted to floats at the
+/// first value that is not an integer (so a float column whose first
+/// value happens to be `0` still reads). Positions, velocities and radii
+/// are always floats.
+pub struct ColumnBuilder {
+    pub name: String,
+    pub values: Values,
+}
+
+impl ColumnBuilder {
+    /// A column whose kind follows `first`, its first value.
+    pub fn new(name: &str, first: &str, capacity: usize) -> Self {
+        const COORDINATES: [&str; 9] = ["xu", "yu", "zu", "xs", "ys", "zs", "xsu", "ysu", "zsu"];
+        let spatial = names::POSITION.contains(&name)
+            || names::VELOCITY.contains(&name)
+            || names::RADIUS_ALIASES.contains(&name)
+            || COORDINATES.contains(&name)
+            || name == names::DIAMETER;
+        let values = if spatial {
+            Values::Float(Vec::with_capacity(capacity))
+        } else if first.parse::<i64>().is_ok() {
+            Values::Int(Vec::with_capacity(capacity))
+        } else if first.parse::<f64>().is_ok() {
+            Values::Float(Vec::with_capacity(capacity))
+        } else {
+            Values::Text(Vec::with_capacity(capacity))
+        };
+        ColumnBuilder {
+            name: name.into(),
+            values,
+        }
+    }
+
+    /// Appends one field; an error says what was expected.
+    pub fn push(&mut self, field: &str) -> Result<(), String> {
+        let not_number = || format!("column {} is {field:?}, not a number", self.name);
+        match &mut self.values {
+            Values::Float(v) => v.push(field.parse().map_err(|_| not_number())?),
+            Values::Int(v) => match field.parse::<i64>() {
+                Ok(x) => v.push(x),
+                Err(_) => {
+                    let x: f64 = field.parse().map_err(|_| not_number())?;
+                    let mut f: Vec<f64> = v.iter().map(|i| *i as f64).collect();
+                    f.push(x);
+                    self.values = Values::Float(f);
+                }
+            },
+            Values::Text(v) => v.push(field.to_string()),
+        }
+        Ok(())
+    }
+
+    pub fn finish(self) -> Attribute {
+        Attribute {
+            name: self.name,
+            values: self.values,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_corners_and_edges() {
+        let b = SimBox::orthogonal([0.0; 3], [1.0, 2.0, 3.0], [true; 3]);
+        assert!(b.is_orthogonal());
+        assert_eq!(b.bounds(), ([0.0; 3], [1.0, 2.0, 3.0]));
+        let edges = b.edges();
+        for [p, q] in edges {
+            let diff = (0..3).filter(|d| p[*d] != q[*d]).count();
+            assert_eq!(diff, 1, "an edge runs along one axis");
+        }
+    }
+
+    #[test]
+    fn validate_names_the_bad_particle() {
+        let mut f = Frame {
+            positions: vec![[0.0; 3], [1.0, f64::NAN, 0.0]],
+            ..Default::default()
+        };
+        let e = f.validate("t.xyz frame 0").unwrap_err().to_string();
+        assert!(e.contains("particle 1") && e.contains("y"), "{e}");
+        f.positions[1][1] = 0.0;
+        f.radii = Some(vec![0.1, -1.0]);
+        let e = f.validate("t").unwrap_err().to_string();
+        assert!(e.contains("radius -1"), "{e}");
+    }
+}

@@ -1,0 +1,547 @@
+//! Trajectories: any supported file opened as a sequence of frames, and
+//! frames written out one at a time.
+//!
+//! Text trajectories (LAMMPS dumps, XYZ) are indexed once — the byte
+//! offset and line of every frame — by a background thread that skips
+//! atom lines without parsing them, so a file of tens of GB opens as soon
+//! as its first frame is found; frames are then read on demand. A `.pvd`
+//! series is a list of files; the other formats hold one frame.
+
+use std::fs::File;
+use std::io::{BufReader, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Duration;
+
+use super::format::Format;
+use super::frame::Frame;
+use super::lammps::Scan;
+use super::text::{Lines, io_error};
+use super::{csv_frame, lammps, ply, vtk, xyz};
+use crate::Error;
+
+/// Where a frame starts in a text trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameStart {
+    pub offset: u64,
+    /// Lines before the frame (its first line is `line + 1`).
+    pub line: u64,
+}
+
+#[derive(Debug, Default)]
+struct IndexState {
+    frames: Vec<FrameStart>,
+    done: bool,
+    /// Why indexing stopped early: a truncated last frame (a warning) or a
+    /// malformed header (the frames before it still load).
+    problem: Option<String>,
+}
+
+/// The frame index of a text trajectory, filled by a background thread.
+#[derive(Debug)]
+pub struct Index {
+    state: Mutex<IndexState>,
+    changed: Condvar,
+    /// Bytes indexed so far, and the file's size.
+    pub scanned: AtomicU64,
+    pub total: u64,
+    cancel: AtomicBool,
+}
+
+impl Index {
+    fn lock(&self) -> std::sync::MutexGuard<'_, IndexState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+fn build_index(path: PathBuf, format: Format, index: Arc<Index>) {
+    let result = (|| -> Result<(), Error> {
+        let file = File::open(&path).map_err(|e| io_error(&path, e))?;
+        let mut lines = Lines::new(BufReader::with_capacity(1 << 20, file), 0, 0);
+        loop {
+            if index.cancel.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let start = FrameStart {
+                offset: lines.offset,
+                line: lines.line,
+            };
+            let frame = index.lock().frames.len();
+            let scan = match format {
+                Format::Lammps => lammps::skip_frame(&mut lines, &path, frame)?,
+                _ => xyz::skip_frame(&mut lines, &path, frame)?,
+            };
+            index.scanned.store(lines.offset, Ordering::Relaxed);
+            match scan {
+                Scan::Frame => {
+                    index.lock().frames.push(start);
+                    index.changed.notify_all();
+                }
+                Scan::End => return Ok(()),
+                Scan::Truncated(msg) => {
+                    index.lock().problem = Some(msg);
+                    return Ok(());
+                }
+            }
+        }
+    })();
+    let mut s = index.lock();
+    if let Err(e) = result {
+        s.problem = Some(e.to_string());
+    }
+    s.done = true;
+    drop(s);
+    index.changed.notify_all();
+}
+
+enum Source {
+    Indexed(Arc<Index>),
+    Series(Vec<vtk::SeriesEntry>),
+    Single,
+}
+
+/// A particle file opened for reading, one frame at a time.
+pub struct Trajectory {
+    path: PathBuf,
+    format: Format,
+    source: Source,
+    len: u64,
+}
+
+impl Drop for Trajectory {
+    fn drop(&mut self) {
+        if let Source::Indexed(i) = &self.source {
+            i.cancel.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+impl Trajectory {
+    /// Opens `path` (format from `format`, the extension, or the content)
+    /// and returns once its first frame is known.
+    pub fn open(path: &Path, format: Option<Format>) -> Result<Self, Error> {
+        let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+        if meta.is_dir() {
+            return Err(Error::invalid(format!(
+                "{} is a folder, not a particle file",
+                path.display()
+            )));
+        }
+        let format = Format::for_input(path, format)?;
+        let source = match format {
+            Format::Lammps | Format::Xyz => {
+                let index = Arc::new(Index {
+                    state: Mutex::default(),
+                    changed: Condvar::new(),
+                    scanned: AtomicU64::new(0),
+                    total: meta.len(),
+                    cancel: AtomicBool::new(false),
+                });
+                let (p, i) = (path.to_path_buf(), index.clone());
+                std::thread::Builder::new()
+                    .name("jostle index".into())
+                    .spawn(move || build_index(p, format, i))
+                    .map_err(|e| Error::Io {
+                        path: path.to_path_buf(),
+                        source: e,
+                    })?;
+                Source::Indexed(index)
+            }
+            Format::Pvd => Source::Series(vtk::read_pvd(path)?),
+            _ => Source::Single,
+        };
+        let t = Trajectory {
+            path: path.to_path_buf(),
+            format,
+            source,
+            len: meta.len(),
+        };
+        if let Source::Indexed(index) = &t.source {
+            let mut s = index.lock();
+            while s.frames.is_empty() && !s.done {
+                s = index.changed.wait(s).unwrap_or_else(|p| p.into_inner());
+            }
+            if s.frames.is_empty() {
+                return Err(Error::invalid(s.problem.clone().unwrap_or_else(|| {
+                    format!("{}: no frames (the file is empty)", path.display())
+                })));
+            }
+        }
+        Ok(t)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    /// Frames known so far (all of them once [`is_indexed`](Self::is_indexed)).
+    pub fn frames_known(&self) -> usize {
+        match &self.source {
+            Source::Indexed(i) => i.lock().frames.len(),
+            Source::Series(s) => s.len(),
+            Source::Single => 1,
+        }
+    }
+
+    /// Whether every frame has been found.
+    pub fn is_indexed(&self) -> bool {
+        match &self.source {
+            Source::Indexed(i) => i.lock().done,
+            _ => true,
+        }
+    }
+
+    /// Indexing progress: bytes scanned and file size.
+    pub fn index_progress(&self) -> (u64, u64) {
+        match &self.source {
+            Source::Indexed(i) => (i.scanned.load(Ordering::Relaxed), i.total),
+            _ => (self.len, self.len),
+        }
+    }
+
+    /// Why the index stopped before the end of the file, if it did: a
+    /// truncated final frame or a malformed frame header. The frames
+    /// before it load.
+    pub fn problem(&self) -> Option<String> {
+        match &self.source {
+            Source::Indexed(i) => i.lock().problem.clone(),
+            _ => None,
+        }
+    }
+
+    /// Waits for the whole index, with a progress bar on stderr after a
+    /// moment (unless `quiet`); returns the frame count.
+    pub fn wait_indexed(&self, quiet: bool) -> usize {
+        let Source::Indexed(index) = &self.source else {
+            return self.frames_known();
+        };
+        let mut bar: Option<indicatif::ProgressBar> = None;
+        let started = std::time::Instant::now();
+        let mut s = index.lock();
+        while !s.done {
+            let (g, _) = index
+                .changed
+                .wait_timeout(s, Duration::from_millis(100))
+                .unwrap_or_else(|p| p.into_inner());
+            s = g;
+            if !quiet && bar.is_none() && started.elapsed() > Duration::from_millis(500) {
+                let b = indicatif::ProgressBar::new(index.total);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "indexing {msg} [{bar:30}] {bytes}/{total_bytes} {bytes_per_sec} eta {eta}",
+                    )
+                    .expect("valid template")
+                    .progress_chars("=> "),
+                );
+                b.set_message(self.path.display().to_string());
+                bar = Some(b);
+            }
+            if let Some(b) = &bar {
+                b.set_position(index.scanned.load(Ordering::Relaxed));
+            }
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        s.frames.len()
+    }
+
+    /// Reads frame `k` (waiting for the index to reach it).
+    pub fn read(&self, k: usize) -> Result<Frame, Error> {
+        let out_of_range = |n: usize| {
+            Error::invalid(format!(
+                "{} has {n} frame{}: frame {k} does not exist (frames count from 0)",
+                self.path.display(),
+                if n == 1 { "" } else { "s" }
+            ))
+        };
+        match &self.source {
+            Source::Single => {
+                if k != 0 {
+                    return Err(out_of_range(1));
+                }
+                read_single(&self.path, self.format)
+            }
+            Source::Series(entries) => {
+                let e = entries.get(k).ok_or_else(|| out_of_range(entries.len()))?;
+                let format = match Format::from_extension(&e.file) {
+                    Some(Format::Vtk) => Format::Vtk,
+                    _ => Format::Vtu,
+                };
+                let mut f = read_single(&e.file, format).map_err(|err| {
+                    Error::invalid(format!(
+                        "{}: frame {k} ({}): {err}",
+                        self.path.display(),
+                        e.file.display()
+                    ))
+                })?;
+                f.time = f.time.or(Some(e.time));
+                Ok(f)
+            }
+            Source::Indexed(index) => {
+                let start = {
+                    let mut s = index.lock();
+                    while s.frames.len() <= k && !s.done {
+                        s = index.changed.wait(s).unwrap_or_else(|p| p.into_inner());
+                    }
+                    match s.frames.get(k) {
+                        Some(st) => *st,
+                        None => {
+                            let mut e = out_of_range(s.frames.len()).to_string();
+                            if let Some(p) = &s.problem {
+                                e += &format!(" ({p})");
+                            }
+                            return Err(Error::invalid(e));
+                        }
+                    }
+                };
+                let mut file = File::open(&self.path).map_err(|e| io_error(&self.path, e))?;
+                file.seek(SeekFrom::Start(start.offset))
+                    .map_err(|e| io_error(&self.path, e))?;
+                let budget = self.len.saturating_sub(start.offset);
+                let mut lines = Lines::new(
+                    BufReader::with_capacity(1 << 20, file),
+                    start.offset,
+                    start.line,
+                );
+                match self.format {
+                    Format::Lammps => lammps::read_frame(&mut lines, &self.path, k, budget),
+                    _ => xyz::read_frame(&mut lines, &self.path, k, budget),
+                }
+            }
+        }
+    }
+}
+
+fn read_single(path: &Path, format: Format) -> Result<Frame, Error> {
+    match format {
+        Format::Ply => ply::read(path),
+        Format::Vtk => vtk::read_legacy(path),
+        Format::Vtu => vtk::read_xml(path),
+        Format::Csv => csv_frame::read(path),
+        Format::Lammps | Format::Xyz | Format::Pvd => {
+            let t = Trajectory::open(path, Some(format))?;
+            t.read(0)
+        }
+    }
+}
+
+/// Reads frame `k` of any file (for `run --init`, say).
+pub fn read_frame(path: &Path, format: Option<Format>, k: usize) -> Result<Frame, Error> {
+    Trajectory::open(path, format)?.read(k)
+}
+
+/// How [`TrajectoryWriter`] commits frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Commit {
+    /// Each frame is flushed to the destination as it is written, so an
+    /// interrupted run keeps every finished frame (`run --save-every`).
+    PerFrame,
+    /// Nothing appears at the destination until [`TrajectoryWriter::finish`]
+    /// (`convert`).
+    AtEnd,
+}
+
+/// Options for writing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriteOptions {
+    /// ASCII rather than binary, for formats with both (PLY, VTK, VTU).
+    pub ascii: bool,
+}
+
+/// Frames written to a file one at a time.
+pub struct TrajectoryWriter {
+    path: PathBuf,
+    format: Format,
+    commit: Commit,
+    options: WriteOptions,
+    frames: usize,
+    /// Text trajectories: the open file (a temporary one under `AtEnd`).
+    file: Option<FileOut>,
+    /// `.pvd`: the folder of frame files and the entries so far.
+    series: Vec<(f64, String)>,
+    /// Text columns a format could not hold, reported once.
+    dropped: Vec<String>,
+}
+
+enum FileOut {
+    Direct(File),
+    Temp(tempfile::NamedTempFile),
+}
+
+impl FileOut {
+    fn file(&mut self) -> &mut File {
+        match self {
+            FileOut::Direct(f) => f,
+            FileOut::Temp(t) => t.as_file_mut(),
+        }
+    }
+}
+
+impl TrajectoryWriter {
+    /// Prepares to write `path`; fails now if its folder is missing or not
+    /// writable, or the format cannot be told.
+    pub fn create(
+        path: &Path,
+        format: Option<Format>,
+        commit: Commit,
+        options: WriteOptions,
+    ) -> Result<Self, Error> {
+        let format = Format::for_output(path, format)?;
+        drop(super::temp_beside(path)?);
+        Ok(TrajectoryWriter {
+            path: path.to_path_buf(),
+            format,
+            commit,
+            options,
+            frames: 0,
+            file: None,
+            series: Vec::new(),
+            dropped: Vec::new(),
+        })
+    }
+
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Frames written so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The folder a `.pvd` keeps its frame files in: `NAME/` beside
+    /// `NAME.pvd`.
+    pub fn series_dir(path: &Path) -> PathBuf {
+        path.with_extension("")
+    }
+
+    /// Writes one frame.
+    pub fn write(&mut self, frame: &Frame) -> Result<(), Error> {
+        frame.validate("the frame to write")?;
+        let io = |e: std::io::Error| io_error(&self.path, e);
+        match self.format {
+            Format::Lammps | Format::Xyz => {
+                let mut bytes = Vec::new();
+                if self.format == Format::Lammps {
+                    lammps::write_frame(frame, self.frames, &mut bytes)?;
+                } else {
+                    xyz::write_frame(frame, &mut bytes)?;
+                }
+                if self.file.is_none() {
+                    self.file = Some(match self.commit {
+                        Commit::PerFrame => FileOut::Direct(File::create(&self.path).map_err(io)?),
+                        Commit::AtEnd => FileOut::Temp(super::temp_beside(&self.path)?),
+                    });
+                }
+                let f = self.file.as_mut().expect("just opened").file();
+                f.write_all(&bytes).map_err(io)?;
+                if self.commit == Commit::PerFrame {
+                    f.flush().map_err(io)?;
+                }
+            }
+            Format::Pvd => {
+                let dir = Self::series_dir(&self.path);
+                std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
+                let stem = dir
+                    .file_name()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_else(|| "frame".into());
+                let name = format!("{stem}_{:06}.vtu", self.frames);
+                let file = dir.join(&name);
+                self.write_single(&file, Format::Vtu, frame)?;
+                let time = frame
+                    .time
+                    .or(frame.timestep.map(|t| t as f64))
+                    .unwrap_or(self.frames as f64);
+                self.series.push((time, format!("{stem}/{name}")));
+                if self.commit == Commit::PerFrame {
+                    self.write_pvd()?;
+                }
+            }
+            single => {
+                if self.frames > 0 {
+                    return Err(Error::invalid(format!(
+                        "{} is a {} file, which holds one frame: write trajectories as .dump, \
+                         .xyz or .pvd",
+                        self.path.display(),
+                        single.name()
+                    )));
+                }
+                let path = self.path.clone();
+                self.write_single(&path, single, frame)?;
+            }
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn write_single(&mut self, path: &Path, format: Format, frame: &Frame) -> Result<(), Error> {
+        let mut temp = super::temp_beside(path)?;
+        let io = |e: std::io::Error| io_error(path, e);
+        let dropped = {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, temp.as_file_mut());
+            let ascii = self.options.ascii;
+            let dropped = match format {
+                Format::Ply => ply::write(frame, ascii, &mut w).map_err(io)?,
+                Format::Vtk => vtk::write_legacy(frame, ascii, &mut w).map_err(io)?,
+                Format::Vtu => vtk::write_vtu(frame, ascii, &mut w).map_err(io)?,
+                Format::Csv => {
+                    csv_frame::write(frame, &mut w).map_err(io)?;
+                    Vec::new()
+                }
+                _ => unreachable!("text trajectories are written by write()"),
+            };
+            w.flush().map_err(io)?;
+            dropped
+        };
+        super::persist(temp, path)?;
+        for d in dropped {
+            if !self.dropped.contains(&d) {
+                eprintln!(
+                    "jostle: warning: {} holds numbers only: text column {d} is left out of {}",
+                    format.name(),
+                    path.display()
+                );
+                self.dropped.push(d);
+            }
+        }
+        Ok(())
+    }
+
+    fn write_pvd(&self) -> Result<(), Error> {
+        let temp = super::temp_beside(&self.path)?;
+        std::fs::write(temp.path(), vtk::pvd_text(&self.series))
+            .map_err(|e| io_error(&self.path, e))?;
+        super::persist(temp, &self.path)
+    }
+
+    /// Finishes the file (renaming it into place under [`Commit::AtEnd`]);
+    /// returns where it is.
+    pub fn finish(mut self) -> Result<PathBuf, Error> {
+        if self.frames == 0 {
+            return Err(Error::invalid(format!(
+                "no frames were written to {}",
+                self.path.display()
+            )));
+        }
+        match self.file.take() {
+            Some(FileOut::Temp(t)) => super::persist(t, &self.path)?,
+            Some(FileOut::Direct(f)) => f.sync_all().map_err(|e| io_error(&self.path, e))?,
+            None => {}
+        }
+        if self.format == Format::Pvd {
+            self.write_pvd()?;
+        }
+        Ok(self.path.clone())
+    }
+}

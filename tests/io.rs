@@ -1,0 +1,343 @@
+//! Particle files: every format round-trips random frames (attributes,
+//! boxes and times included where the format holds them); trajectories
+//! index and read frame by frame; bad input gets an error naming the file,
+//! frame and line.
+
+use std::path::{Path, PathBuf};
+
+use jostle::io::{
+    Attribute, Commit, Format, Frame, SimBox, Trajectory, TrajectoryWriter, Values, WriteOptions,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+mod common;
+
+/// A random frame with every kind of column.
+fn random_frame(rng: &mut ChaCha8Rng, n: usize, step: i64) -> Frame {
+    let f = |rng: &mut ChaCha8Rng| rng.random_range(-1e3..1e3f64);
+    let species = ["Ar", "He", "C"];
+    let tilted = rng.random_bool(0.5);
+    let (xy, xz, yz) = if tilted {
+        (f(rng) * 1e-3, f(rng) * 1e-3, f(rng) * 1e-3)
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    Frame {
+        timestep: Some(step),
+        time: Some(step as f64 * 0.25 + 1.0 / 3.0),
+        bbox: Some(SimBox {
+            origin: [f(rng), f(rng), f(rng)],
+            cell: [[5.5, 0.0, 0.0], [xy, 6.25, 0.0], [xz, yz, 7.0 + 1.0 / 7.0]],
+            pbc: [true, rng.random_bool(0.5), false],
+        }),
+        positions: (0..n).map(|_| [f(rng), f(rng), f(rng)]).collect(),
+        radii: Some((0..n).map(|_| rng.random_range(0.01..2.0)).collect()),
+        velocities: Some((0..n).map(|_| [f(rng), f(rng), f(rng)]).collect()),
+        attributes: vec![
+            Attribute {
+                name: "id".into(),
+                values: Values::Int((1..=n as i64).map(|i| i * 7).collect()),
+            },
+            Attribute {
+                name: "type".into(),
+                values: Values::Int((0..n).map(|_| rng.random_range(1..4)).collect()),
+            },
+            Attribute {
+                name: "species".into(),
+                values: Values::Text(
+                    (0..n)
+                        .map(|_| species[rng.random_range(0..3)].to_string())
+                        .collect(),
+                ),
+            },
+            Attribute {
+                name: "c_pe".into(),
+                values: Values::Float((0..n).map(|_| f(rng) * 1e-7).collect()),
+            },
+            Attribute {
+                name: "force[1]".into(),
+                values: Values::Float((0..n).map(|_| f(rng)).collect()),
+            },
+            Attribute {
+                name: "force[2]".into(),
+                values: Values::Float((0..n).map(|_| f(rng)).collect()),
+            },
+            Attribute {
+                name: "force[3]".into(),
+                values: Values::Float((0..n).map(|_| f(rng)).collect()),
+            },
+        ],
+    }
+}
+
+/// What `format` is expected to keep of `f`.
+fn expected(f: &Frame, format: Format) -> Frame {
+    let mut e = f.clone();
+    if !format.keeps_text() {
+        e.attributes.retain(|a| a.values.is_numeric());
+    }
+    if !format.keeps_box() {
+        e.bbox = None;
+    }
+    if format == Format::Csv {
+        e.time = None;
+        e.timestep = None;
+    }
+    e
+}
+
+/// Compares frames: attributes in any order, boxes to rounding.
+fn assert_same(got: &Frame, want: &Frame, what: &str) {
+    let sorted = |f: &Frame| {
+        let mut a = f.attributes.clone();
+        a.sort_by(|x, y| x.name.cmp(&y.name));
+        a
+    };
+    assert_eq!(got.len(), want.len(), "{what}: count");
+    assert_eq!(got.positions, want.positions, "{what}: positions");
+    assert_eq!(got.radii, want.radii, "{what}: radii");
+    assert_eq!(got.velocities, want.velocities, "{what}: velocities");
+    assert_eq!(got.timestep, want.timestep, "{what}: timestep");
+    assert_eq!(got.time, want.time, "{what}: time");
+    let (ga, wa) = (sorted(got), sorted(want));
+    let names = |a: &[Attribute]| a.iter().map(|x| x.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&ga), names(&wa), "{what}: attribute names");
+    for (g, w) in ga.iter().zip(&wa) {
+        assert_eq!(g.values, w.values, "{what}: attribute {}", g.name);
+    }
+    match (&got.bbox, &want.bbox) {
+        (None, None) => {}
+        (Some(g), Some(w)) => {
+            assert_eq!(g.pbc, w.pbc, "{what}: periodic flags");
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+            for d in 0..3 {
+                assert!(
+                    close(g.origin[d], w.origin[d]),
+                    "{what}: box origin {g:?} vs {w:?}"
+                );
+                for e in 0..3 {
+                    assert!(
+                        close(g.cell[d][e], w.cell[d][e]),
+                        "{what}: box cell {g:?} vs {w:?}"
+                    );
+                }
+            }
+        }
+        (g, w) => panic!("{what}: box {g:?}, expected {w:?}"),
+    }
+}
+
+fn write_frames(path: &Path, frames: &[Frame], commit: Commit, ascii: bool) -> PathBuf {
+    let mut w =
+        TrajectoryWriter::create(path, None, commit, WriteOptions { ascii }).expect("create");
+    for f in frames {
+        w.write(f).expect("write");
+    }
+    w.finish().expect("finish")
+}
+
+#[test]
+fn every_format_round_trips_random_frames() {
+    let seed = common::fresh_seed("every_format_round_trips_random_frames");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let dir = tempfile::tempdir().unwrap();
+    for format in Format::ALL {
+        for ascii in [false, true] {
+            for n in [0, 1, 57] {
+                if n == 0 && matches!(format, Format::Ply) {
+                    // An empty PLY is valid but carries no columns to compare.
+                    continue;
+                }
+                let frames: Vec<Frame> = if format.is_trajectory() {
+                    (0..3).map(|k| random_frame(&mut rng, n, 10 * k)).collect()
+                } else {
+                    vec![random_frame(&mut rng, n, 5)]
+                };
+                let path = dir
+                    .path()
+                    .join(format!("t{n}{ascii}.{}", format.extension()));
+                write_frames(&path, &frames, Commit::AtEnd, ascii);
+                let t = Trajectory::open(&path, None).expect("open");
+                assert_eq!(t.format(), format);
+                assert_eq!(t.wait_indexed(true), frames.len(), "{format:?} frame count");
+                assert!(t.problem().is_none(), "{:?}", t.problem());
+                for (k, f) in frames.iter().enumerate() {
+                    let got = t.read(k).expect("read");
+                    let what = format!("{format:?} ascii={ascii} n={n} frame {k} (seed {seed})");
+                    let mut want = expected(f, format);
+                    if n == 0 {
+                        // Columns of an empty frame read back empty; compare the rest.
+                        want.radii = got.radii.clone();
+                        want.velocities = got.velocities.clone();
+                        want.attributes = got.attributes.clone();
+                    }
+                    assert_same(&got, &want, &what);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn per_frame_commit_keeps_finished_frames_and_pvd_lists_them() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("per_frame_commit"));
+    let dir = tempfile::tempdir().unwrap();
+    for ext in ["dump", "xyz", "pvd"] {
+        let path = dir.path().join(format!("run.{ext}"));
+        let mut w =
+            TrajectoryWriter::create(&path, None, Commit::PerFrame, Default::default()).unwrap();
+        for k in 0..2 {
+            w.write(&random_frame(&mut rng, 10, k)).unwrap();
+            // Without finish (an interrupted run), the frames so far load.
+            let t = Trajectory::open(&path, None).unwrap();
+            assert_eq!(t.wait_indexed(true), k as usize + 1, "{ext}");
+        }
+        drop(w);
+        assert_eq!(Trajectory::open(&path, None).unwrap().wait_indexed(true), 2);
+    }
+    assert!(dir.path().join("run").join("run_000001.vtu").is_file());
+}
+
+#[test]
+fn single_frame_formats_refuse_a_second_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let path = dir.path().join("a.ply");
+    let mut w = TrajectoryWriter::create(&path, None, Commit::AtEnd, Default::default()).unwrap();
+    w.write(&random_frame(&mut rng, 3, 0)).unwrap();
+    let e = w
+        .write(&random_frame(&mut rng, 3, 1))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("holds one frame"), "{e}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const DUMP: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id type x y z\n1 1 1 2 3\n2 1 4 5 6\n";
+
+#[test]
+fn a_truncated_last_frame_is_reported_and_earlier_frames_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        "{DUMP}{DUMP}ITEM: TIMESTEP\n2\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id type x y z\n1 1 1 2 3\n"
+    );
+    let p = write(dir.path(), "t.dump", &text);
+    let t = Trajectory::open(&p, None).unwrap();
+    assert_eq!(t.wait_indexed(true), 2);
+    let problem = t.problem().expect("reported");
+    assert!(
+        problem.contains("frame 2") && problem.contains("truncated"),
+        "{problem}"
+    );
+    assert_eq!(t.read(1).unwrap().positions[1], [4.0, 5.0, 6.0]);
+    let e = t.read(2).unwrap_err().to_string();
+    assert!(e.contains("2 frames"), "{e}");
+
+    let xyz = "2\n\nAr 0 0 0\nAr 1 1 1\n2\n\nAr 0 0 0\n";
+    let p = write(dir.path(), "t.xyz", xyz);
+    let t = Trajectory::open(&p, None).unwrap();
+    assert_eq!(t.wait_indexed(true), 1);
+    assert!(t.problem().unwrap().contains("truncated"));
+}
+
+#[test]
+fn bad_input_names_file_frame_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let err = |name: &str, text: &str| -> String {
+        let p = write(d, name, text);
+        match Trajectory::open(&p, None).and_then(|t| t.read(t.wait_indexed(true).max(1) - 1)) {
+            Ok(f) => panic!("{name} read as {f:?}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let e = err("bad.dump", &DUMP.replace("4 5 6", "4 five 6"));
+    assert!(
+        e.contains("bad.dump: frame 0, line 11") && e.contains("\"five\""),
+        "{e}"
+    );
+    let e = err("cols.dump", &DUMP.replace("4 5 6", "4 5"));
+    assert!(
+        e.contains("line 11") && e.contains("expected 5 values"),
+        "{e}"
+    );
+    let e = err("count.dump", &(DUMP.replace("ATOMS\n2", "ATOMS\n3") + DUMP));
+    assert!(
+        e.contains("atom count is wrong") || e.contains("NUMBER OF ATOMS"),
+        "{e}"
+    );
+    let e = err("nan.dump", &DUMP.replace("4 5 6", "4 nan 6"));
+    assert!(e.contains("non-finite") && e.contains("particle 1"), "{e}");
+    let e = err("nox.dump", &DUMP.replace("id type x y z", "id type q y z"));
+    assert!(e.contains("no x column"), "{e}");
+    let e = err("huge.xyz", "99999999999999\ncomment\nAr 0 0 0\n");
+    assert!(e.contains("truncated") || e.contains("remain"), "{e}");
+    let e = err("count.xyz", "x\n\nAr 0 0 0\n");
+    assert!(e.contains("line 1") && e.contains("atom count"), "{e}");
+    let e = err("bad.csv", "x,y,z\n1,2,3\n4,,6\n");
+    assert!(e.contains("line 3") && e.contains("column y"), "{e}");
+    let e = err("short.csv", "x,y,z\n1,2,3\n4,5\n");
+    assert!(e.contains("line 3"), "{e}");
+    let e = err(
+        "bad.ply",
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n",
+    );
+    assert!(e.contains("bad.ply"), "{e}");
+    let e = err(
+        "bad.vtk",
+        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 1000000000 float\n0 0 0\n",
+    );
+    assert!(e.contains("bytes") && e.contains("truncated"), "{e}");
+    let e = err(
+        "bad.vtu",
+        "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece NumberOfPoints=\"2\"><Points><DataArray NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 1</DataArray></Points></Piece></UnstructuredGrid></VTKFile>",
+    );
+    assert!(e.contains("5 values, expected 6"), "{e}");
+    let e = err("what.bin", "hello\n");
+    assert!(e.contains("cannot tell the format"), "{e}");
+    let e = err("r.csv", "x,y,z,radius\n0,0,0,-1\n");
+    assert!(e.contains("radius -1"), "{e}");
+}
+
+#[test]
+fn lammps_columns_scaled_unwrapped_diameter_and_triclinic() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS xy xz yz pp pp ff\n0 11 1\n0 10 0\n0 10 0\nITEM: ATOMS type xs ys zs diameter id c_x\n2 0.5 0.5 0.5 0.4 9 3.5\n";
+    let f = jostle::io::read_frame(&write(dir.path(), "s.lammpstrj", text), None, 0).unwrap();
+    let b = f.bbox.unwrap();
+    assert_eq!(b.cell[1][0], 1.0, "xy tilt");
+    assert_eq!(b.cell[0][0], 10.0, "lx is the bound minus the tilt");
+    assert_eq!(b.pbc, [true, true, false]);
+    assert_eq!(f.positions[0], [5.5, 5.0, 5.0]);
+    assert_eq!(f.radii.as_deref(), Some(&[0.2][..]));
+    assert_eq!(f.timestep, Some(7));
+    assert_eq!(f.attribute("c_x"), Some(&Values::Float(vec![3.5])));
+    assert_eq!(f.attribute("id"), Some(&Values::Int(vec![9])));
+
+    let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id xu yu zu x y z\n1 5 6 7 0.1 0.2 0.3\n";
+    let f = jostle::io::read_frame(&write(dir.path(), "u.dump", text), None, 0).unwrap();
+    assert_eq!(f.positions[0], [0.1, 0.2, 0.3], "x y z win over xu yu zu");
+    assert_eq!(f.attribute("xu"), Some(&Values::Float(vec![5.0])));
+}
+
+#[test]
+fn an_indexed_trajectory_reads_any_frame_on_demand() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("indexed_trajectory"));
+    let dir = tempfile::tempdir().unwrap();
+    let frames: Vec<Frame> = (0..40)
+        .map(|k| random_frame(&mut rng, 20 + k as usize, k))
+        .collect();
+    let p = dir.path().join("long.xyz");
+    write_frames(&p, &frames, Commit::AtEnd, false);
+    let t = Trajectory::open(&p, None).unwrap();
+    assert_eq!(t.wait_indexed(true), 40);
+    for k in [39, 0, 17] {
+        assert_eq!(t.read(k).unwrap().len(), 20 + k);
+    }
+}
