@@ -39,6 +39,7 @@ fn render(
         mode,
         &uploaded.buffers(),
         Some(state),
+        None,
     )
     .unwrap()
 }

@@ -77,23 +77,26 @@ pub fn check_steps(steps: u32) -> Result<(), Error> {
     Ok(())
 }
 
+/// A progress bar over `steps` steps on stderr (hidden when `quiet`).
+pub fn progress(steps: u32, quiet: bool, prefix: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(u64::from(steps)), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>10} [{bar:40}] {pos}/{len} steps, {elapsed} elapsed, ~{eta} left",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix.to_string());
+    bar
+}
+
 /// Runs `steps` steps in chunks, with a progress bar on a terminal.
 pub fn drive(engine: &mut dyn Engine, steps: u32, quiet: bool) -> Result<Vec<StepStats>, Error> {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        let bar =
-            ProgressBar::with_draw_target(Some(u64::from(steps)), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix:>10} [{bar:40}] {pos}/{len} steps, {elapsed} elapsed, ~{eta} left",
-            )
-            .expect("static template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(engine.name());
-        bar
-    };
+    let bar = progress(steps, quiet, engine.name());
     // About a hundred progress updates, at most 64 steps per call.
     let chunk = steps.div_ceil(100).clamp(1, 64);
     let mut stats = Vec::with_capacity(steps as usize);

@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod data;
 mod info;
 mod render;
 mod run;
@@ -11,6 +12,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use jostle::Error;
+use jostle::io::Format;
 use jostle::sim::{Response, SceneKind, SceneSpec, SimParams};
 
 /// jostle: spheres under gravity, bouncing on the ground and colliding,
@@ -52,6 +54,12 @@ enum Command {
     /// Benchmarks: print a table, write a CSV.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Convert a particle file between formats: LAMMPS dump, (extended)
+    /// XYZ, PLY, VTK (.vtk, .vtu, .pvd series) and CSV, chosen by
+    /// extension (or --from / --to). Trajectories keep every frame when
+    /// the output format holds many (.dump, .xyz, .pvd); pick one with
+    /// --frame otherwise. Written atomically.
+    Convert(data::ConvertArgs),
 }
 
 /// Which engine `run` uses.
@@ -225,14 +233,45 @@ impl SimArgs {
 /// Where the final state goes.
 #[derive(Args, Debug, Clone)]
 struct OutArgs {
-    /// Where to write the final state (CSV: x,y,z,r,vx,vy,vz,collided).
-    /// Written atomically; the folder must exist.
+    /// Where to write the final state. `.csv`: x,y,z,r,vx,vy,vz,collided,
+    /// written atomically. Any other format by its extension (.dump,
+    /// .xyz, .ply, .vtk, .vtu, .pvd): the final frame, or with
+    /// --save-every the whole trajectory. The folder must exist.
     #[arg(long, short, default_value = "jostle-final-state.csv")]
     out: PathBuf,
+
+    /// Format of --out when its extension does not say.
+    #[arg(long = "out-format", value_enum, value_name = "FORMAT")]
+    format: Option<Format>,
+
+    /// Write a frame every K steps (and the start and the end) to --out,
+    /// which must be a trajectory (.dump, .xyz or .pvd). Each frame is
+    /// flushed as it is written, so an interrupted run keeps every
+    /// finished frame.
+    #[arg(long, value_name = "K")]
+    save_every: Option<u32>,
 
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+}
+
+/// A start state read from a file.
+#[derive(Args, Debug, Clone)]
+struct InitArgs {
+    /// Start from a frame of this file (any format jostle reads) instead of
+    /// a generated scene: positions, and radii and velocities where the
+    /// file has them (else --radius and rest). -n and --scene are ignored.
+    #[arg(long, value_name = "FILE")]
+    init: Option<PathBuf>,
+
+    /// Which frame of --init (frames count from 0).
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    init_frame: usize,
+
+    /// Format of --init when its extension does not say.
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    init_format: Option<Format>,
 }
 
 #[derive(Args, Debug)]
@@ -251,6 +290,9 @@ struct RunArgs {
 
     #[command(flatten)]
     sim: SimArgs,
+
+    #[command(flatten)]
+    init: InitArgs,
 
     #[command(flatten)]
     out: OutArgs,
@@ -276,9 +318,15 @@ struct VerifyArgs {
 pub fn dispatch(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Run(a) if a.engine == EngineChoice::All => {
+            if a.init.init.is_some() {
+                return Err(Error::invalid(
+                    "--engine all compares engines on a generated scene: --init needs one engine",
+                ));
+            }
             run::verify(&a.sim, &a.out, a.spheres, a.steps)
         }
-        Command::Run(a) => run::run(&a.sim, &a.out, a.spheres, a.steps, a.engine),
+        Command::Run(a) => run::run(&a.sim, &a.out, &a.init, a.spheres, a.steps, a.engine),
+        Command::Convert(a) => data::convert(&a),
         Command::Verify(a) => run::verify(&a.sim, &a.out, a.spheres, a.steps),
         Command::Render(a) => render::render(&a),
         Command::Bench(b) => bench::bench(&b),

@@ -17,10 +17,20 @@ use jostle::render::{
 use jostle::sim::{Engine, ParticleState};
 
 use super::common::{choose_engine, drive, final_state};
+use super::data::DataArgs;
 use super::{EngineChoice, SimArgs};
+use clap::ValueEnum;
+use jostle::io::Trajectory;
+use jostle::render::data;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
+    /// Draw this particle file (LAMMPS dump, XYZ, PLY, VTK, VTU, PVD, CSV)
+    /// instead of simulating: frame --frame, or --frames / --all-frames of
+    /// a trajectory as an image sequence.
+    #[arg(value_name = "FILE")]
+    file: Option<PathBuf>,
+
     /// Number of spheres N.
     #[arg(long, short = 'n', default_value_t = 4096)]
     spheres: u32,
@@ -45,9 +55,11 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 720)]
     height: u32,
 
-    /// What colours a sphere.
-    #[arg(long, value_enum, default_value_t = ColorBy::Own)]
-    color_by: ColorBy,
+    /// What colours a sphere. Simulations: own, collided, speed, height or
+    /// collisions. Files: own (the file's colours, else one per type or
+    /// species) or any numeric column (x, speed, c_pe, …).
+    #[arg(long, default_value = "own", value_name = "WHAT")]
+    color_by: String,
 
     /// Colormap for --color-by speed, height or collisions.
     #[arg(long, value_enum, default_value_t = Colormap::Viridis)]
@@ -84,9 +96,14 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 1)]
     frames: u32,
 
-    /// Steps between frames.
-    #[arg(long, default_value_t = 10)]
-    every: u32,
+    /// Steps between frames (default 10); for FILE, frames between images
+    /// (default 1).
+    #[arg(long)]
+    every: Option<u32>,
+
+    /// FILE: one image for every frame from --frame on (every --every).
+    #[arg(long)]
+    all_frames: bool,
 
     /// Also encode the frames as this MP4 (needs ffmpeg; without it the
     /// PNGs are still written and jostle says so).
@@ -100,6 +117,9 @@ pub struct RenderArgs {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+
+    #[command(flatten)]
+    data: DataArgs,
 
     #[command(flatten)]
     sim: SimArgs,
@@ -132,23 +152,19 @@ fn framing(state: &ParticleState, ground: f32, args: &RenderArgs) -> OrbitCamera
         hi = hi.max(p.truncate() + p.w);
     }
     lo.y = lo.y.min(ground);
-    let mut cam = OrbitCamera::framing(lo, hi);
-    if let Some(y) = args.yaw {
-        cam.yaw = y.to_radians();
-    }
-    if let Some(p) = args.pitch {
-        cam.pitch = p.to_radians().clamp(-1.5, 1.5);
-    }
-    cam
+    aim(OrbitCamera::framing(lo, hi), args)
 }
 
 pub fn render(args: &RenderArgs) -> Result<(), Error> {
     let params = args.sim.params()?;
     let spec = args.sim.scene(args.spheres)?;
+    let every = args
+        .every
+        .unwrap_or(if args.file.is_some() { 1 } else { 10 });
     if args.frames == 0 {
         return Err(Error::invalid("--frames 0: give at least one frame"));
     }
-    if args.frames > 1 && args.every == 0 {
+    if args.frames > 1 && every == 0 {
         return Err(Error::invalid(
             "--every 0 would draw the same state every frame: give 1 or more",
         ));
@@ -171,30 +187,22 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
             "--range {lo},{hi}: give finite MIN < MAX"
         )));
     }
-    // Check every output before any work.
-    for k in 0..args.frames {
-        drop(jostle::io::temp_beside(&frame_path(
-            &args.out,
-            k,
-            args.frames,
-        ))?);
+    if let Some(file) = &args.file {
+        return render_file(args, file, every);
     }
-    let mp4 = match &args.mp4 {
-        Some(path) => {
-            drop(jostle::io::temp_beside(path)?);
-            if ffmpeg_available() {
-                Some(path)
-            } else {
-                eprintln!(
-                    "jostle: note: ffmpeg is not installed, so no MP4 is made (the PNG frames \
-                     are still written); install it with `apt-get install ffmpeg`"
-                );
-                None
-            }
-        }
-        None => None,
-    };
-
+    if args.all_frames {
+        return Err(Error::invalid(
+            "--all-frames draws the frames of a FILE: give one",
+        ));
+    }
+    let color_by = ColorBy::from_str(&args.color_by, true).map_err(|_| {
+        Error::invalid(format!(
+            "--color-by {:?}: a simulation is coloured by own, collided, speed, height or \
+             collisions (columns are for files)",
+            args.color_by
+        ))
+    })?;
+    let mp4 = check_outputs(args, args.frames)?;
     let gpu = Arc::new(
         GpuContext::new().map_err(|e| Error::NoGpu(format!("render needs a GPU adapter: {e}")))?,
     );
@@ -217,7 +225,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         drive(engine.as_mut(), args.steps, args.quiet)?;
     }
     let mut style = Style {
-        color_by: args.color_by,
+        color_by,
         colormap: args.colormap,
         point_size: args.point_size,
         ground_height: params.ground_height,
@@ -228,12 +236,12 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
     let mut written = Vec::new();
     for k in 0..args.frames {
         if k > 0 {
-            drive(engine.as_mut(), args.every, true)?;
+            drive(engine.as_mut(), every, true)?;
         }
-        let state = final_state(engine.as_mut(), args.steps + k * args.every)?;
+        let state = final_state(engine.as_mut(), args.steps + k * every)?;
         let camera = *camera.get_or_insert_with(|| framing(&state, params.ground_height, args));
         if k == 0 {
-            style.range = args.range.unwrap_or_else(|| args.color_by.range_of(&state));
+            style.range = args.range.unwrap_or_else(|| color_by.range_of(&state));
         }
         let spheres = match engine.gpu_state() {
             Some(buffers) => SphereBuffers::of(buffers),
@@ -255,6 +263,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
             args.mode,
             &spheres,
             Some(&state),
+            None,
         )?;
         let path = frame_path(&args.out, k, args.frames);
         save_png(&image, &path)?;
@@ -269,7 +278,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         if args.frames == 1 {
             "1 frame".to_string()
         } else {
-            format!("{} frames every {} steps", args.frames, args.every)
+            format!("{} frames every {every} steps", args.frames)
         },
         args.steps,
         engine.name()
@@ -290,6 +299,161 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         println!("  wrote {}", mp4.display());
     }
     Ok(())
+}
+
+/// Checks every output can be written before any work; returns the MP4
+/// to encode, if ffmpeg is there to make it.
+fn check_outputs(args: &RenderArgs, frames: u32) -> Result<Option<&PathBuf>, Error> {
+    for k in 0..frames {
+        drop(jostle::io::temp_beside(&frame_path(&args.out, k, frames))?);
+    }
+    let mp4 = match &args.mp4 {
+        Some(path) => {
+            drop(jostle::io::temp_beside(path)?);
+            if ffmpeg_available() {
+                Some(path)
+            } else {
+                eprintln!(
+                    "jostle: note: ffmpeg is not installed, so no MP4 is made (the PNG frames \
+                     are still written); install it with `apt-get install ffmpeg`"
+                );
+                None
+            }
+        }
+        None => None,
+    };
+
+    Ok(mp4)
+}
+
+/// `render FILE`: frames of a particle file, drawn as they are.
+fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> {
+    let style_in = args.data.style(&args.color_by, args.range)?;
+    let trajectory = Trajectory::open(file, args.data.format)?;
+    let first = args.data.frame;
+    let indices: Vec<usize> = if args.all_frames {
+        let total = trajectory.wait_indexed(args.quiet);
+        if first >= total {
+            return Err(Error::invalid(format!(
+                "{} has {total} frames: --frame {first} does not exist (frames count from 0)",
+                file.display()
+            )));
+        }
+        (first..total).step_by(every.max(1) as usize).collect()
+    } else {
+        (0..args.frames as usize)
+            .map(|i| first + i * every as usize)
+            .collect()
+    };
+    if let Some(p) = trajectory.problem() {
+        eprintln!("jostle: warning: {p}");
+    }
+    let count = indices.len() as u32;
+    let mp4 = check_outputs(args, count)?;
+    let gpu =
+        GpuContext::new().map_err(|e| Error::NoGpu(format!("render needs a GPU adapter: {e}")))?;
+    let mesh = MeshResolution {
+        slices: args.mesh_slices,
+        stacks: args.mesh_stacks,
+    };
+    let mut renderer = Renderer::new(&gpu, OFFSCREEN_FORMAT, mesh)?;
+    let target = OffscreenTarget::new(&gpu, args.width, args.height)?;
+    let mut overlay = Overlay::new(&gpu, OVERLAY_FORMAT);
+    let base = Style {
+        colormap: args.colormap,
+        point_size: args.point_size,
+        ..Style::default()
+    };
+    let mut data_style = style_in;
+    let mut camera = None;
+    let mut uploaded: Option<UploadedSpheres> = None;
+    let mut written = Vec::new();
+    let bar = if args.quiet || count < 2 {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(u64::from(count));
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "drawing [{bar:40}] {pos}/{len} frames, ~{eta} left",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let mut particles = 0;
+    for (i, &k) in indices.iter().enumerate() {
+        let frame = trajectory.read(k)?;
+        let (state, style) = data::spheres(&frame, &data_style, &base)?;
+        particles = particles.max(state.len());
+        // The colour range of the first frame holds for the whole sequence.
+        data_style.range = data_style.range.or(Some(style.range));
+        UploadedSpheres::check_fits(&gpu, state.len())?;
+        match &mut uploaded {
+            Some(u) if u.capacity() >= state.len() => u.update(&gpu, &state),
+            _ => uploaded = Some(UploadedSpheres::new(&gpu, &state)),
+        }
+        renderer.set_lines(
+            &gpu,
+            data_style
+                .draw_box
+                .then(|| data::box_edges(&frame))
+                .as_deref(),
+        );
+        let camera = *camera.get_or_insert_with(|| {
+            let (lo, hi) = data::bounds(&frame, &state);
+            aim(OrbitCamera::framing(lo, hi), args)
+        });
+        let title = data_style.color_by.clone().unwrap_or_default();
+        let image = draw_to_image(
+            &gpu,
+            &mut renderer,
+            Some(&mut overlay),
+            &target,
+            &camera,
+            &style,
+            args.mode,
+            &uploaded.as_ref().expect("just set").buffers(),
+            Some(&state),
+            Some(&title),
+        )?;
+        let path = frame_path(&args.out, i as u32, count);
+        save_png(&image, &path)?;
+        written.push(path);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    println!(
+        "jostle render: {} ({}), {} frame{} from {first}, up to {particles} particles, {} mode, {}×{}",
+        file.display(),
+        trajectory.format().name(),
+        count,
+        if count == 1 { "" } else { "s" },
+        args.mode.name(),
+        args.width,
+        args.height
+    );
+    match written.as_slice() {
+        [one] => println!("  wrote {}", one.display()),
+        [first, .., last] => println!("  wrote {} … {}", first.display(), last.display()),
+        [] => {}
+    }
+    if let Some(mp4) = mp4 {
+        encode_mp4(&args.out, count, mp4)?;
+        println!("  wrote {}", mp4.display());
+    }
+    Ok(())
+}
+
+/// `cam` turned to --yaw / --pitch.
+fn aim(mut cam: OrbitCamera, args: &RenderArgs) -> OrbitCamera {
+    if let Some(y) = args.yaw {
+        cam.yaw = y.to_radians();
+    }
+    if let Some(p) = args.pitch {
+        cam.pitch = p.to_radians().clamp(-1.5, 1.5);
+    }
+    cam
 }
 
 /// Encodes the frames with ffmpeg into a temporary file, renamed into place.

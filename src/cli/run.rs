@@ -4,17 +4,115 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::engines::EngineKind;
-use jostle::io::StateCsvWriter;
+use std::path::PathBuf;
+
+use jostle::io::{
+    Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
+};
+use jostle::sim::SimParams;
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
 
 use super::common::{
-    Choice, check_steps, choose_engine, device_line, drive, final_state, ms, scene_line,
+    Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress, scene_line,
 };
-use super::{EngineChoice, OutArgs, SimArgs};
+use super::{EngineChoice, InitArgs, OutArgs, SimArgs};
+
+/// Where `run` writes: the final state as CSV (`.csv`), or frames in any
+/// other format (the final one, or every `--save-every` steps).
+enum Output {
+    Csv(StateCsvWriter),
+    Frames {
+        writer: TrajectoryWriter,
+        every: Option<u32>,
+        /// The step of the last frame written.
+        last: Option<u64>,
+    },
+}
+
+impl Output {
+    fn create(out: &OutArgs) -> Result<Self, Error> {
+        let format = Format::for_output(&out.out, out.format)?;
+        if let Some(0) = out.save_every {
+            return Err(Error::invalid(
+                "--save-every 0: give a number of steps, 1 or more",
+            ));
+        }
+        if out.save_every.is_some() && !format.is_trajectory() {
+            return Err(Error::invalid(format!(
+                "--save-every writes a trajectory, but {} is a {} file, which holds one frame: \
+                 name it .dump, .xyz or .pvd",
+                out.out.display(),
+                format.name()
+            )));
+        }
+        if format == Format::Csv && out.format.is_none() {
+            return Ok(Output::Csv(StateCsvWriter::create(&out.out)?));
+        }
+        let writer = TrajectoryWriter::create(
+            &out.out,
+            Some(format),
+            Commit::PerFrame,
+            WriteOptions::default(),
+        )?;
+        Ok(Output::Frames {
+            writer,
+            every: out.save_every,
+            last: None,
+        })
+    }
+
+    /// The steps between saved frames, if frames are saved as the run goes.
+    fn every(&self) -> Option<u32> {
+        match self {
+            Output::Frames { every, .. } => *every,
+            Output::Csv(_) => None,
+        }
+    }
+
+    /// Writes `state` after `step` steps as a trajectory frame.
+    fn frame(&mut self, state: &ParticleState, step: u64, dt: f32) -> Result<(), Error> {
+        if let Output::Frames { writer, last, .. } = self
+            && *last != Some(step)
+        {
+            let frame =
+                Frame::from_state(state, Some(step as i64), Some(step as f64 * f64::from(dt)));
+            writer.write(&frame)?;
+            *last = Some(step);
+        }
+        Ok(())
+    }
+
+    /// Writes the final `state` (after `step` steps) and closes the file.
+    fn finish(mut self, state: &ParticleState, step: u64, dt: f32) -> Result<PathBuf, Error> {
+        self.frame(state, step, dt)?;
+        match self {
+            Output::Csv(w) => w.write(state),
+            Output::Frames { writer, .. } => writer.finish(),
+        }
+    }
+}
+
+/// The start state from `--init`: a frame of a file, radii and velocities
+/// from it where it has them.
+fn initial_state(init: &InitArgs, params: &SimParams) -> Result<Option<ParticleState>, Error> {
+    let Some(path) = &init.init else {
+        return Ok(None);
+    };
+    let frame = read_frame(path, init.init_format, init.init_frame)?;
+    if frame.is_empty() {
+        return Err(Error::invalid(format!(
+            "{} frame {} has no particles: nothing to simulate",
+            path.display(),
+            init.init_frame
+        )));
+    }
+    Ok(Some(frame.to_state(params)))
+}
 
 pub fn run(
     sim: &SimArgs,
     out: &OutArgs,
+    init: &InitArgs,
     count: u32,
     steps: u32,
     choice: EngineChoice,
@@ -22,19 +120,54 @@ pub fn run(
     let params = sim.params()?;
     let spec = sim.scene(count)?;
     check_steps(steps)?;
-    let writer = StateCsvWriter::create(&out.out)?;
+    let mut output = Output::create(out)?;
+    let from_file = initial_state(init, &params)?;
+    let count = from_file.as_ref().map_or(count, |s| s.len() as u32);
     let Choice { kind, gpu, note } = choose_engine(choice, None)?;
     if let Some(note) = &note {
         eprintln!("jostle: note: {note}");
     }
     kind.check(gpu.as_deref(), &params, count)?;
-    let state = spec.build(&params)?;
+    let state = match from_file {
+        Some(s) => s,
+        None => spec.build(&params)?,
+    };
     sim.check_dt(&params, &state)?;
     let mut engine = kind.build(gpu.as_ref(), params, &state)?;
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
-    let stats = match drive(engine.as_mut(), steps, out.quiet) {
+    let result = match output.every() {
+        None => drive(engine.as_mut(), steps, out.quiet),
+        Some(every) => {
+            // Frame 0 is the start; then one every `every` steps.
+            output.frame(&state, 0, params.dt)?;
+            let mut stats = Vec::with_capacity(steps as usize);
+            let bar = progress(steps, out.quiet, engine.name());
+            let mut done = 0;
+            let mut failed = None;
+            while done < steps {
+                let k = every.min(steps - done);
+                match drive(engine.as_mut(), k, true) {
+                    Ok(s) => stats.extend(s),
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
+                }
+                done += k;
+                bar.set_position(u64::from(done));
+                let state = final_state(engine.as_mut(), done)?;
+                output.frame(&state, u64::from(done), params.dt)?;
+            }
+            bar.finish_and_clear();
+            match failed {
+                Some(e) => Err(e),
+                None => Ok(stats),
+            }
+        }
+    };
+    let stats = match result {
         Err(Error::Diverged {
             step,
             sphere,
@@ -46,7 +179,7 @@ pub fn run(
             let kept = match last_good {
                 Some(b) => {
                     let (good_step, state) = *b;
-                    let path = writer.write(&state)?;
+                    let path = output.finish(&state, good_step, params.dt)?;
                     format!(
                         "; the last good state (after step {good_step}) is in {}",
                         path.display()
@@ -63,11 +196,19 @@ pub fn run(
     };
     let wall = t0.elapsed();
     let state = final_state(engine.as_mut(), steps)?;
-    let path = writer.write(&state)?;
+    let saved = output.every().map(|_| ());
+    let path = output.finish(&state, u64::from(steps), params.dt)?;
 
     let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
-    println!("  scene        {}", scene_line(&spec, &params));
+    match &init.init {
+        Some(f) => println!(
+            "  start        {} frame {}, N = {count}",
+            f.display(),
+            init.init_frame
+        ),
+        None => println!("  scene        {}", scene_line(&spec, &params)),
+    }
     println!(
         "  engine       {}",
         device_line(engine.as_ref(), gpu.as_deref())
@@ -102,7 +243,14 @@ pub fn run(
         ms(summary.median_detect)
     );
     println!("  wall time    {:.2} s", wall.as_secs_f64());
-    println!("  final state  {}", path.display());
+    match saved {
+        Some(()) => println!(
+            "  trajectory   {} (every {} steps, flushed frame by frame)",
+            path.display(),
+            out.save_every.unwrap_or(0)
+        ),
+        None => println!("  final state  {}", path.display()),
+    }
     Ok(())
 }
 
@@ -110,7 +258,12 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
     let params = sim.params()?;
     let spec = sim.scene(count)?;
     check_steps(steps)?;
-    let writer = StateCsvWriter::create(&out.out)?;
+    if out.save_every.is_some() {
+        return Err(Error::invalid(
+            "verify compares engines on their final states: --save-every belongs to `run`",
+        ));
+    }
+    let output = Output::create(out)?;
     let gpu = choose_engine(EngineChoice::All, None)?.gpu;
     for kind in EngineKind::ALL {
         kind.check(gpu.as_deref(), &params, count)?;
@@ -177,7 +330,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
         }
     }
     let (ref_state, _) = reference.expect("at least one engine");
-    let path = writer.write(&ref_state)?;
+    let path = output.finish(&ref_state, u64::from(steps), params.dt)?;
     println!(
         "  final state  {} (from {})",
         path.display(),

@@ -5,11 +5,20 @@ use jostle::Error;
 use jostle::render::{ColorBy, Colormap, RenderMode, Style};
 use jostle::viewer::{ViewerOptions, run};
 
+use super::data::DataArgs;
 use super::{EngineChoice, SimArgs};
+use clap::ValueEnum;
 use jostle::engines::EngineKind;
+use jostle::viewer::FileSource;
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
+    /// Play back this particle file (LAMMPS dump, XYZ, PLY, VTK, VTU, PVD,
+    /// CSV) instead of simulating: impostor spheres, a timeline (Space
+    /// plays, ← → step), colour by any column, the box drawn.
+    #[arg(value_name = "FILE")]
+    file: Option<std::path::PathBuf>,
+
     /// Number of spheres N (changeable in the window).
     #[arg(long, short = 'n', default_value_t = 4096)]
     spheres: u32,
@@ -22,9 +31,20 @@ pub struct ViewArgs {
     #[arg(long, short, value_enum, default_value_t = RenderMode::Impostor)]
     mode: RenderMode,
 
-    /// What colours a sphere.
-    #[arg(long, value_enum, default_value_t = ColorBy::Own)]
-    color_by: ColorBy,
+    /// What colours a sphere. Simulations: own, collided, speed, height or
+    /// collisions. Files: own (the file's colours, else one per type or
+    /// species) or any numeric column (changeable in the window).
+    #[arg(long, default_value = "own", value_name = "WHAT")]
+    color_by: String,
+
+    /// FILE: range mapped onto the colormap, as MIN,MAX (default: the
+    /// column's range in the first frame).
+    #[arg(long, value_name = "MIN,MAX", value_parser = super::parse_range, allow_hyphen_values = true)]
+    range: Option<(f32, f32)>,
+
+    /// FILE: playback speed, frames per second.
+    #[arg(long, default_value_t = 10.0)]
+    fps: f32,
 
     /// Colormap for --color-by speed, height or collisions.
     #[arg(long, value_enum, default_value_t = Colormap::Viridis)]
@@ -52,6 +72,9 @@ pub struct ViewArgs {
     announce_frames: bool,
 
     #[command(flatten)]
+    data: DataArgs,
+
+    #[command(flatten)]
     sim: SimArgs,
 }
 
@@ -64,6 +87,34 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
             args.width, args.height
         )));
     }
+    if !(args.fps.is_finite() && args.fps > 0.0) {
+        return Err(Error::invalid(format!(
+            "--fps {}: give a positive rate",
+            args.fps
+        )));
+    }
+    let (file, color_by) = match &args.file {
+        Some(path) => (
+            Some(FileSource {
+                path: path.clone(),
+                format: args.data.format,
+                style: args.data.style(&args.color_by, args.range)?,
+                frame: args.data.frame,
+                fps: args.fps,
+            }),
+            ColorBy::Own,
+        ),
+        None => (
+            None,
+            ColorBy::from_str(&args.color_by, true).map_err(|_| {
+                Error::invalid(format!(
+                    "--color-by {:?}: a simulation is coloured by own, collided, speed, height \
+                     or collisions (columns are for files)",
+                    args.color_by
+                ))
+            })?,
+        ),
+    };
     let engine = match args.engine {
         EngineChoice::Auto => None,
         EngineChoice::CpuSeq => Some(EngineKind::CpuSeq),
@@ -82,7 +133,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
         engine,
         mode: args.mode,
         style: Style {
-            color_by: args.color_by,
+            color_by,
             colormap: args.colormap,
             ground_height: params.ground_height,
             ..Style::default()
@@ -91,5 +142,6 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
         steps_per_frame: args.steps_per_frame,
         size: (args.width, args.height),
         announce_frames: args.announce_frames,
+        file,
     })
 }

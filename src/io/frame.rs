@@ -294,23 +294,14 @@ impl Frame {
 
     /// The frame as simulation state: radii from the file or `params.radius`,
     /// velocities from the file or zero, masses from `params.density`,
-    /// colours from `red`/`green`/`blue` attributes (0–1 or 0–255) or grey.
+    /// colours as [`own_colours`](Frame::own_colours) gives them.
     pub fn to_state(&self, params: &SimParams) -> ParticleState {
         let n = self.len();
+        let own = self.own_colours();
         let mut state = ParticleState {
             positions: Vec::with_capacity(n),
             velocities: Vec::with_capacity(n),
             colours: Vec::with_capacity(n),
-        };
-        let rgb = ["red", "green", "blue"].map(|c| self.attribute(c).filter(|v| v.is_numeric()));
-        let scale = if rgb
-            .iter()
-            .flatten()
-            .any(|v| (0..n).any(|i| v.number(i).unwrap_or(0.0) > 1.0))
-        {
-            1.0 / 255.0
-        } else {
-            1.0
         };
         for i in 0..n {
             let p = self.positions[i];
@@ -325,17 +316,67 @@ impl Frame {
                 v[2] as f32,
                 params.mass_of(r),
             ));
-            let c = match rgb {
-                [Some(r), Some(g), Some(b)] => [r, g, b].map(|v| {
-                    super::super::render::srgb_to_linear(
-                        (v.number(i).unwrap_or(0.0) * scale).clamp(0.0, 1.0) as f32,
-                    )
-                }),
-                _ => [0.55, 0.6, 0.7],
-            };
+            let c = own(i);
             state.colours.push(Vec4::new(c[0], c[1], c[2], 0.0));
         }
         state
+    }
+
+    /// A sphere's own colour: the file's `red green blue` (0–1 or 0–255),
+    /// else one per `type` / `species`, else steel blue.
+    pub fn own_colours(&self) -> impl Fn(usize) -> [f32; 3] + '_ {
+        let frame = self;
+        let rgb = ["red", "green", "blue"].map(|c| frame.attribute(c).filter(|v| v.is_numeric()));
+        let rgb = match rgb {
+            [Some(r), Some(g), Some(b)] => Some([r, g, b]),
+            _ => None,
+        };
+        let scale = match &rgb {
+            Some(cols)
+                if cols
+                    .iter()
+                    .any(|v| (0..v.len()).any(|i| v.number(i).unwrap_or(0.0) > 1.0)) =>
+            {
+                1.0 / 255.0
+            }
+            _ => 1.0,
+        };
+        // Categories: distinct values of type or species, in order of first
+        // appearance (types sorted, so type 1 is always the first colour).
+        let cat = frame.attribute("type").or(frame.attribute("species"));
+        let mut keys: Vec<String> = Vec::new();
+        if rgb.is_none()
+            && let Some(v) = cat
+        {
+            let mut seen = std::collections::BTreeSet::new();
+            for i in 0..v.len() {
+                if seen.len() > 64 {
+                    break;
+                }
+                seen.insert(v.text(i));
+            }
+            keys = seen.into_iter().collect();
+            keys.sort_by(|a, b| match (a.parse::<f64>(), b.parse::<f64>()) {
+                (Ok(x), Ok(y)) => x.total_cmp(&y),
+                _ => a.cmp(b),
+            });
+        }
+        move |i| {
+            if let Some([r, g, b]) = &rgb {
+                return [r, g, b].map(|v| {
+                    crate::render::srgb_to_linear(
+                        (v.number(i).unwrap_or(0.0) * scale).clamp(0.0, 1.0) as f32,
+                    )
+                });
+            }
+            if let Some(v) = cat
+                && !keys.is_empty()
+            {
+                let t = v.text(i);
+                return category(keys.iter().position(|k| *k == t).unwrap_or(keys.len()));
+            }
+            [0.28, 0.45, 0.70]
+        }
     }
 
     /// A frame of `state`: radius and velocity columns, and `collided`
@@ -448,6 +489,12 @@ impl Frame {
             }
         }
     }
+}
+
+/// Ten distinct colours (Tableau 10) for types and species, linear RGB.
+fn category(k: usize) -> [f32; 3] {
+    let c = colorous::TABLEAU10[k % 10].as_array();
+    c.map(|u| crate::render::srgb_to_linear(f32::from(u) / 255.0))
 }
 
 /// Canonical column names, as [`Frame::to_columns`] writes them and

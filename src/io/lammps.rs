@@ -393,8 +393,8 @@ fn choose_coordinates(
         let b = bbox.ok_or("scaled coordinates (xs ys zs) need a BOX BOUNDS item")?;
         for i in 0..xyz[0].len() {
             let s = [xyz[0][i], xyz[1][i], xyz[2][i]];
-            for d in 0..3 {
-                xyz[d][i] =
+            for (d, column) in xyz.iter_mut().enumerate() {
+                column[i] =
                     b.origin[d] + s[0] * b.cell[0][d] + s[1] * b.cell[1][d] + s[2] * b.cell[2][d];
             }
         }
@@ -429,25 +429,18 @@ fn word(s: &str) -> String {
 pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(), Error> {
     use std::fmt::Write;
     let n = frame.len();
-    let mut cols = frame.to_columns();
-    if frame.attribute("type").is_none() {
-        cols.insert(
-            0,
-            Attribute {
-                name: "type".into(),
-                values: Values::Int(vec![1; n]),
-            },
-        );
-    }
-    if frame.attribute("id").is_none() {
-        cols.insert(
-            0,
-            Attribute {
-                name: "id".into(),
-                values: Values::Int((1..=n as i64).collect()),
-            },
-        );
-    }
+    // id and type lead, as LAMMPS writes them; made up when missing.
+    let mut cols: Vec<Attribute> = frame
+        .to_columns()
+        .into_iter()
+        .filter(|c| c.name != "id" && c.name != "type")
+        .collect();
+    let lead = |name: &str, made: Values| Attribute {
+        name: name.into(),
+        values: frame.attribute(name).cloned().unwrap_or(made),
+    };
+    cols.insert(0, lead("type", Values::Int(vec![1; n])));
+    cols.insert(0, lead("id", Values::Int((1..=n as i64).collect())));
     let mut s = String::with_capacity(256 + n * 16 * cols.len());
     if let Some(t) = frame.time {
         let _ = writeln!(s, "ITEM: TIME\n{}", fmt_f64(t));

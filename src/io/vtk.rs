@@ -559,7 +559,7 @@ pub fn write_legacy(
         }
     };
     doubles(out, &mut frame.positions.iter().flatten().copied())?;
-    write!(out, "VERTICES {n} {}\n", 2 * n)?;
+    writeln!(out, "VERTICES {n} {}", 2 * n)?;
     if ascii {
         let mut s = String::new();
         for i in 0..n {
@@ -580,7 +580,7 @@ pub fn write_legacy(
         for a in &arrays {
             let fits = a.int && a.values.iter().all(|v| i32::try_from(*v as i64).is_ok());
             let t = if fits { "int" } else { "double" };
-            write!(out, "{} {} {n} {t}\n", a.name, a.components)?;
+            writeln!(out, "{} {} {n} {t}", a.name, a.components)?;
             if fits && !ascii {
                 let b: Vec<u8> = a
                     .values
@@ -660,7 +660,7 @@ impl Framing {
             return Ok(b.get(h..h + size).ok_or_else(short)?.to_vec());
         }
         let blocks = self.read_header(b).ok_or_else(short)? as usize;
-        if blocks > max / 1 + 1 || blocks > 1 << 24 {
+        if blocks > max + 1 || blocks > 1 << 24 {
             return Err(format!("a compressed array claims {blocks} blocks"));
         }
         let sizes: Vec<usize> = (0..blocks + 3)

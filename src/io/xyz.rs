@@ -105,7 +105,7 @@ pub struct Property {
 /// Parses `species:S:1:pos:R:3:...`.
 pub fn parse_properties(s: &str) -> Result<Vec<Property>, String> {
     let parts: Vec<&str> = s.split(':').collect();
-    if parts.len() % 3 != 0 || parts.is_empty() {
+    if !parts.len().is_multiple_of(3) || parts.is_empty() {
         return Err(format!(
             "Properties={s:?} is not name:type:count triples (e.g. species:S:1:pos:R:3)"
         ));

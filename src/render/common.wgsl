@@ -15,7 +15,8 @@ struct Frame {
     point_size: f32,
     ground_height: f32,
     // 0 own colour, 1 own colour with collided spheres highlighted,
-    // 2 speed, 3 height, 4 collided flag (2–4 through the colormap).
+    // 2 speed, 3 height, 4 collided flag, 5 a file's attribute in colour.w
+    // (2–5 through the colormap).
     color_by: u32,
     range_min: f32,
     range_max: f32,
@@ -38,6 +39,7 @@ fn sphere_colour(position: vec4<f32>, velocity: vec4<f32>, colour: vec4<f32>) ->
         case 2u: { return colormap(length(velocity.xyz)); }
         case 3u: { return colormap(position.y); }
         case 4u: { return colormap(mix(frame.range_min, frame.range_max, colour.w)); }
+        case 5u: { return colormap(colour.w); }
         default: { return colour.rgb; }
     }
 }

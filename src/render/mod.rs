@@ -20,10 +20,12 @@ use std::num::NonZeroU64;
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec4};
 
+pub mod data;
+
 pub use camera::OrbitCamera;
 pub use mesh::{MeshResolution, uv_sphere};
 pub use offscreen::{OffscreenTarget, save_png};
-pub use overlay::{Overlay, legend};
+pub use overlay::{Overlay, legend, legend_titled};
 pub use style::{COLORMAP_ENTRIES, ColorBy, Colormap, Style, linear_to_srgb, srgb_to_linear};
 
 use crate::Error;
@@ -105,6 +107,14 @@ pub const SHADERS: &[(&str, &str)] = &[
             include_str!("common.wgsl"),
             "\n",
             include_str!("ground.wgsl")
+        ),
+    ),
+    (
+        "render/lines",
+        concat!(
+            include_str!("common.wgsl"),
+            "\n",
+            include_str!("lines.wgsl")
         ),
     ),
 ];
@@ -219,6 +229,24 @@ impl UploadedSpheres {
         s
     }
 
+    /// Fails, naming the limit, when `n` spheres need buffers larger than
+    /// the device allows.
+    pub fn check_fits(ctx: &GpuContext, n: usize) -> Result<(), Error> {
+        let bytes = n as u64 * 16;
+        let max = ctx.limits().max_buffer_size;
+        if bytes > max {
+            return Err(Error::invalid(format!(
+                "{n} spheres need {bytes}-byte vertex buffers, over this device's {max}-byte                  limit (see `jostle info`)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Spheres the buffers hold.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
     /// Copies `state` in; it must not hold more spheres than the first.
     pub fn update(&mut self, ctx: &GpuContext, state: &ParticleState) {
         assert!(
@@ -260,6 +288,9 @@ pub struct Renderer {
     per_draw: wgpu::RenderPipeline,
     impostor: wgpu::RenderPipeline,
     ground: wgpu::RenderPipeline,
+    lines: wgpu::RenderPipeline,
+    /// Box edges to draw (two vertices a segment), when set.
+    box_lines: Option<(wgpu::Buffer, u32)>,
     mesh: wgpu::Buffer,
     mesh_vertices: u32,
     slot_layout: wgpu::BindGroupLayout,
@@ -356,7 +387,8 @@ impl Renderer {
                 source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(SHADERS[i].1)),
             })
         };
-        let (points_m, mesh_m, impostor_m, ground_m) = (module(0), module(1), module(2), module(3));
+        let (points_m, mesh_m, impostor_m, ground_m, lines_m) =
+            (module(0), module(1), module(2), module(3), module(4));
 
         let per_instance_0 = instance_layouts(0);
         let per_instance_1 = instance_layouts(1);
@@ -449,7 +481,7 @@ impl Renderer {
                 &mesh_m,
                 "vs_per_draw",
                 "fs_mesh",
-                &[Some(mesh_layout)],
+                &[Some(mesh_layout.clone())],
                 list,
                 back,
             ),
@@ -473,6 +505,17 @@ impl Renderer {
                 strip,
                 None,
             ),
+            lines: pipeline(
+                "box lines",
+                &frame_only,
+                &lines_m,
+                "vs_lines",
+                "fs_lines",
+                &[Some(mesh_layout.clone())],
+                wgpu::PrimitiveTopology::LineList,
+                None,
+            ),
+            box_lines: None,
             mesh: {
                 use wgpu::util::DeviceExt;
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -492,6 +535,22 @@ impl Renderer {
         ctx.check()
             .map_err(|e| Error::Gpu(format!("building the render pipelines: {e}")))?;
         Ok(renderer)
+    }
+
+    /// Sets the line segments drawn with the spheres (a simulation box's
+    /// twelve edges, say); `None` draws none.
+    pub fn set_lines(&mut self, ctx: &GpuContext, segments: Option<&[[glam::Vec3; 2]]>) {
+        self.box_lines = segments.filter(|s| !s.is_empty()).map(|s| {
+            use wgpu::util::DeviceExt;
+            let buffer = ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("box lines"),
+                    contents: bytemuck::cast_slice(s),
+                    usage: wgpu::BufferUsages::VERTEX,
+                });
+            (buffer, 2 * s.len() as u32)
+        });
     }
 
     /// Most spheres `per-draw` can take on this device (its uniform slots
@@ -613,8 +672,15 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.frame_group, &[]);
-        pass.set_pipeline(&self.ground);
-        pass.draw(0..4, 0..1);
+        if style.ground {
+            pass.set_pipeline(&self.ground);
+            pass.draw(0..4, 0..1);
+        }
+        if let Some((buffer, vertices)) = &self.box_lines {
+            pass.set_pipeline(&self.lines);
+            pass.set_vertex_buffer(0, buffer.slice(..));
+            pass.draw(0..*vertices, 0..1);
+        }
         let n = spheres.count;
         if n == 0 {
             return Ok(());
@@ -668,6 +734,7 @@ pub fn draw_to_image(
     mode: RenderMode,
     spheres: &SphereBuffers<'_>,
     cpu_state: Option<&ParticleState>,
+    legend_title: Option<&str>,
 ) -> Result<image::RgbaImage, Error> {
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     let views = target.views();
@@ -689,7 +756,7 @@ pub fn draw_to_image(
             target.overlay_view(),
             views.size,
             input,
-            |c| legend(c, style),
+            |c| legend_titled(c, style, legend_title.unwrap_or(style.color_by.label())),
         );
     }
     ctx.queue.submit([encoder.finish()]);

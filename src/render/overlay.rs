@@ -109,6 +109,11 @@ impl Overlay {
 /// The colormap legend, bottom left: title, colour bar, range. Nothing for
 /// styles that use no colormap; a two-swatch key for the highlight mode.
 pub fn legend(c: &egui::Context, style: &Style) {
+    legend_titled(c, style, style.color_by.label());
+}
+
+/// [`legend`] with its own title (a file attribute's name, say).
+pub fn legend_titled(c: &egui::Context, style: &Style, title: &str) {
     if style.color_by == ColorBy::Own {
         return;
     }
@@ -118,7 +123,7 @@ pub fn legend(c: &egui::Context, style: &Style) {
         .interactable(false)
         .show(c, |ui| {
             egui::Frame::popup(ui.style()).show(ui, |ui| {
-                ui.label(egui::RichText::new(style.color_by.label()).strong());
+                ui.label(egui::RichText::new(title).strong());
                 if style.color_by == ColorBy::Collided {
                     let [r, g, b] = style
                         .highlight

@@ -19,6 +19,10 @@ pub enum ColorBy {
     Height,
     /// The collided flag (0 or 1) through the colormap.
     Collisions,
+    /// A file's attribute, carried in colour.w, through the colormap (set
+    /// by the file viewer and `render FILE --color-by NAME`).
+    #[value(skip)]
+    Attribute,
 }
 
 impl ColorBy {
@@ -30,12 +34,16 @@ impl ColorBy {
             ColorBy::Speed => 2,
             ColorBy::Height => 3,
             ColorBy::Collisions => 4,
+            ColorBy::Attribute => 5,
         }
     }
 
     /// Whether a colormap (and a legend) is involved.
     pub fn uses_colormap(self) -> bool {
-        matches!(self, ColorBy::Speed | ColorBy::Height | ColorBy::Collisions)
+        matches!(
+            self,
+            ColorBy::Speed | ColorBy::Height | ColorBy::Collisions | ColorBy::Attribute
+        )
     }
 
     /// The legend's title.
@@ -46,6 +54,7 @@ impl ColorBy {
             ColorBy::Speed => "speed (m/s)",
             ColorBy::Height => "height y (m)",
             ColorBy::Collisions => "collided (0/1)",
+            ColorBy::Attribute => "attribute",
         }
     }
 
@@ -155,6 +164,8 @@ pub struct Style {
     pub highlight: Vec3,
     /// Height of the ground plane drawn, m.
     pub ground_height: f32,
+    /// Whether the ground plane is drawn. Default true.
+    pub ground: bool,
 }
 
 impl Default for Style {
@@ -166,6 +177,7 @@ impl Default for Style {
             point_size: 3.0,
             highlight: Vec3::new(0.9, 0.08, 0.05),
             ground_height: 0.0,
+            ground: true,
         }
     }
 }

@@ -8,8 +8,13 @@
 //! Keys: Space pause, S single step, R reset, M next render mode, V vsync,
 //! Esc or Q quit.
 
+mod playback;
+
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+pub use playback::FileSource;
+use playback::{PanelChange, Playback};
 
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
@@ -20,9 +25,10 @@ use winit::window::{Window, WindowId};
 use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
+use crate::io::Trajectory;
 use crate::render::{
     ColorBy, DEPTH_FORMAT, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style,
-    TargetViews, UploadedSpheres, legend,
+    TargetViews, UploadedSpheres, legend, legend_titled,
 };
 use crate::sim::{Engine, ParticleState, SceneSpec, SimParams, StepStats};
 
@@ -44,6 +50,8 @@ pub struct ViewerOptions {
     /// Print `jostle view: frame N drawn` to stdout after the first frame
     /// and then every 60 (for scripts and tests that wait for the window).
     pub announce_frames: bool,
+    /// A file to play back instead of a simulation.
+    pub file: Option<FileSource>,
 }
 
 /// Fails with a clear message when there is no display to open a window on.
@@ -68,17 +76,25 @@ pub fn run(options: ViewerOptions) -> Result<(), Error> {
     check_display()?;
     options.params.validate()?;
     options.scene.validate()?;
+    if let Some(f) = &options.file {
+        // Fail before opening a window when the file cannot be read.
+        Trajectory::open(&f.path, f.format)?.read(f.frame)?;
+    }
     let gpu = Arc::new(
         GpuContext::new().map_err(|e| Error::NoGpu(format!("view needs a GPU adapter: {e}")))?,
     );
     let engine = options.engine.unwrap_or_else(|| {
         let (kind, note) = EngineKind::auto(Some(&gpu));
-        if let Some(note) = note {
+        if let Some(note) = note
+            && options.file.is_none()
+        {
             eprintln!("jostle: note: {note}");
         }
         kind
     });
-    engine.check(Some(&gpu), &options.params, options.scene.count)?;
+    if options.file.is_none() {
+        engine.check(Some(&gpu), &options.params, options.scene.count)?;
+    }
     let event_loop = EventLoop::new().map_err(|e| {
         Error::NoGpu(format!(
             "cannot open a window ({e}); use `jostle render` to draw headless"
@@ -120,7 +136,7 @@ struct View {
     renderer: Renderer,
     overlay: Overlay,
     egui_state: egui_winit::State,
-    sim: Sim,
+    source: Source,
     camera: OrbitCamera,
     paused: bool,
     step_once: bool,
@@ -138,6 +154,12 @@ struct View {
     pending_engine: EngineKind,
     /// Why the last reset was refused, shown on the panel.
     notice: Option<String>,
+}
+
+/// What the window shows: a live simulation or a file played back.
+enum Source {
+    Sim(Sim),
+    File(Box<Playback>),
 }
 
 /// A simulation and, for CPU engines, the buffers its state is uploaded to.
@@ -276,23 +298,36 @@ impl App {
             None,
             Some(self.gpu.limits().max_texture_dimension_2d as usize),
         );
-        let sim = Sim::new(
-            &self.gpu,
-            self.engine,
-            self.options.params,
-            &self.options.scene,
-        )?;
-        let camera = camera_for(
-            sim.state.as_ref().expect("start state"),
-            self.options.params.ground_height,
-        );
-        if self.options.style.color_by.uses_colormap() {
-            self.options.style.range = self
-                .options
-                .style
-                .color_by
-                .range_of(sim.state.as_ref().expect("start"));
-        }
+        let mut renderer = renderer;
+        let (source, camera) = match &self.options.file {
+            Some(file) => {
+                let pb =
+                    Playback::open(&self.gpu, &mut renderer, file.clone(), &self.options.style)?;
+                let (lo, hi) = crate::render::data::bounds(&pb.frame, &pb.state);
+                window.set_title(&format!("jostle — {}", file.path.display()));
+                (Source::File(Box::new(pb)), OrbitCamera::framing(lo, hi))
+            }
+            None => {
+                let sim = Sim::new(
+                    &self.gpu,
+                    self.engine,
+                    self.options.params,
+                    &self.options.scene,
+                )?;
+                let camera = camera_for(
+                    sim.state.as_ref().expect("start state"),
+                    self.options.params.ground_height,
+                );
+                if self.options.style.color_by.uses_colormap() {
+                    self.options.style.range = self
+                        .options
+                        .style
+                        .color_by
+                        .range_of(sim.state.as_ref().expect("start"));
+                }
+                (Source::Sim(sim), camera)
+            }
+        };
         Ok(View {
             depth: depth_view(&self.gpu, config.width, config.height),
             window,
@@ -302,7 +337,7 @@ impl App {
             renderer,
             overlay,
             egui_state,
-            sim,
+            source,
             camera,
             paused: false,
             step_once: false,
@@ -326,13 +361,18 @@ impl App {
     /// simulation and shows why on the panel.
     fn reset(&mut self) {
         let view = self.view.as_mut().expect("open");
+        if let Source::File(pb) = &mut view.source {
+            pb.index = 0;
+            pb.show(&self.gpu, &mut view.renderer, 0);
+            return;
+        }
         let scene = SceneSpec {
             count: view.pending_n,
             ..self.options.scene
         };
         match Sim::new(&self.gpu, view.pending_engine, self.options.params, &scene) {
             Ok(sim) => {
-                view.sim = sim;
+                view.source = Source::Sim(sim);
                 self.options.scene = scene;
                 self.engine = view.pending_engine;
                 view.last_stats = None;
@@ -356,34 +396,56 @@ impl App {
             _ => return Ok(false),
         };
         let t0 = Instant::now();
+        let dt = view.last_frame.elapsed().max(Duration::from_micros(1));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        let simulate = !view.paused || std::mem::take(&mut view.step_once);
-        let steps = self.options.steps_per_frame.max(1);
+        let mode = self.options.mode;
         let mut recorded = false;
         let mut cpu_sim_time = None;
-        if simulate {
-            recorded = view.sim.engine.record_steps(&mut encoder, steps);
-            if !recorded {
-                let t = Instant::now();
-                let stats = view.sim.engine.run(steps)?;
-                let state = view.sim.engine.read_state()?;
-                if let Some(u) = &mut view.sim.uploaded {
-                    u.update(&gpu, &state);
+        let steps = self.options.steps_per_frame.max(1);
+        let mut style = self.options.style;
+        let mut legend_title = None;
+        match &mut view.source {
+            Source::File(pb) => {
+                pb.tick(&gpu, &mut view.renderer, dt);
+                style = Style {
+                    colormap: pb.style.colormap,
+                    point_size: style.point_size,
+                    ..pb.style
+                };
+                legend_title = Some(pb.legend_title());
+            }
+            Source::Sim(sim) => {
+                let simulate = !view.paused || std::mem::take(&mut view.step_once);
+                if simulate {
+                    recorded = sim.engine.record_steps(&mut encoder, steps);
+                    if !recorded {
+                        let t = Instant::now();
+                        let stats = sim.engine.run(steps)?;
+                        let state = sim.engine.read_state()?;
+                        if let Some(u) = &mut sim.uploaded {
+                            u.update(&gpu, &state);
+                        }
+                        sim.state = Some(state);
+                        view.last_stats = stats.last().copied();
+                        cpu_sim_time = Some(t.elapsed());
+                    }
                 }
-                view.sim.state = Some(state);
-                view.last_stats = stats.last().copied();
-                cpu_sim_time = Some(t.elapsed());
+                if mode == RenderMode::PerDraw && sim.engine.gpu_state().is_some() {
+                    // per-draw is the CPU baseline: it needs the state on the CPU.
+                    sim.state = Some(sim.engine.read_state()?);
+                }
             }
         }
-        let mode = self.options.mode;
-        if mode == RenderMode::PerDraw && view.sim.engine.gpu_state().is_some() {
-            // per-draw is the CPU baseline: it needs the state on the CPU.
-            view.sim.state = Some(view.sim.engine.read_state()?);
-        }
-        let spheres = match (view.sim.engine.gpu_state(), &view.sim.uploaded) {
-            (Some(b), _) => SphereBuffers::of(b),
-            (None, Some(u)) => u.buffers(),
-            (None, None) => unreachable!("CPU engines always upload"),
+        let (spheres, cpu_state) = match &view.source {
+            Source::File(pb) => (pb.uploaded.buffers(), Some(&pb.state)),
+            Source::Sim(sim) => (
+                match (sim.engine.gpu_state(), &sim.uploaded) {
+                    (Some(b), _) => SphereBuffers::of(b),
+                    (None, Some(u)) => u.buffers(),
+                    (None, None) => unreachable!("CPU engines always upload"),
+                },
+                sim.state.as_ref(),
+            ),
         };
         let colour_view = frame.texture.create_view(&wgpu::TextureViewDescriptor {
             format: Some(view.scene_format),
@@ -391,7 +453,6 @@ impl App {
         });
         let plain_view = frame.texture.create_view(&Default::default());
         let size = (view.config.width, view.config.height);
-        let style = self.options.style;
         view.renderer.draw(
             &gpu,
             &mut encoder,
@@ -404,7 +465,7 @@ impl App {
             &style,
             mode,
             &spheres,
-            view.sim.state.as_ref(),
+            cpu_state,
         )?;
         let input = view.egui_state.take_egui_input(&view.window);
         let mut panel = Panel {
@@ -417,27 +478,51 @@ impl App {
             n: view.pending_n,
             engine: view.pending_engine,
         };
-        let info = PanelInfo {
-            adapter: gpu.describe(),
-            engine: view.sim.engine.name(),
-            n: view.sim.engine.len(),
-            fps: view.fps.get(),
-            frame_ms: view.frame_ms.get(),
-            sim_ms: view.sim_ms.get(),
-            stats: view.last_stats,
-            timer: view.sim.engine.timer().describe(),
-            notice: view.notice.clone(),
+        let mut change = PanelChange::default();
+        let output = match &mut view.source {
+            Source::Sim(sim) => {
+                let info = PanelInfo {
+                    adapter: gpu.describe(),
+                    engine: sim.engine.name(),
+                    n: sim.engine.len(),
+                    fps: view.fps.get(),
+                    frame_ms: view.frame_ms.get(),
+                    sim_ms: view.sim_ms.get(),
+                    stats: view.last_stats,
+                    timer: sim.engine.timer().describe(),
+                    notice: view.notice.clone(),
+                };
+                view.overlay
+                    .draw(&gpu, &mut encoder, &plain_view, size, input, |c| {
+                        panel.show(c, &info);
+                        legend(c, &style);
+                    })
+            }
+            Source::File(pb) => {
+                let (fps, frame_ms) = (view.fps.get(), view.frame_ms.get());
+                let adapter = gpu.describe();
+                let title = legend_title.unwrap_or_default();
+                view.overlay
+                    .draw(&gpu, &mut encoder, &plain_view, size, input, |c| {
+                        egui::Window::new("jostle")
+                            .default_pos([10.0, 10.0])
+                            .resizable(false)
+                            .show(c, |ui| {
+                                ui.label(format!("{fps:.1} fps   frame {frame_ms:.2} ms"));
+                                ui.label(egui::RichText::new(&adapter).small());
+                                ui.separator();
+                                pb.panel(ui, &mut change);
+                                ui.separator();
+                                panel.view_controls(ui);
+                            });
+                        legend_titled(c, &style, &title);
+                    })
+            }
         };
-        let output = view
-            .overlay
-            .draw(&gpu, &mut encoder, &plain_view, size, input, |c| {
-                panel.show(c, &info);
-                legend(c, &style);
-            });
         view.egui_state.handle_platform_output(&view.window, output);
         gpu.queue.submit([encoder.finish()]);
-        if recorded {
-            let stats = view.sim.engine.recorded_stats()?;
+        if recorded && let Source::Sim(sim) = &mut view.source {
+            let stats = sim.engine.recorded_stats()?;
             view.last_stats = stats.last().copied();
             if let Some(s) = view.last_stats {
                 view.sim_ms
@@ -450,7 +535,6 @@ impl App {
         gpu.queue.present(frame);
         gpu.check()?;
         view.frame_ms.add(t0.elapsed().as_secs_f64() * 1e3);
-        let dt = view.last_frame.elapsed().max(Duration::from_micros(1));
         view.last_frame = Instant::now();
         view.fps.add(1.0 / dt.as_secs_f64());
         view.frames += 1;
@@ -459,19 +543,32 @@ impl App {
         }
 
         // Apply what the panel changed.
-        view.paused = panel.paused;
-        view.step_once |= panel.step;
-        self.options.style.color_by = panel.color_by;
-        if panel.color_by != style.color_by && panel.color_by.uses_colormap() {
-            let state = view.sim.engine.read_state()?;
-            self.options.style.range = panel.color_by.range_of(&state);
-        }
         self.options.mode = panel.mode;
-        view.pending_n = panel.n;
-        view.pending_engine = panel.engine;
         if panel.vsync != self.options.vsync {
             self.set_vsync(panel.vsync);
         }
+        let view = self.view.as_mut().expect("open");
+        if let Source::File(pb) = &mut view.source {
+            if let Some(k) = change.seek {
+                pb.show(&gpu, &mut view.renderer, k);
+            }
+            if change.restyle {
+                pb.restyle(&gpu, &mut view.renderer, change.reset_range);
+            }
+            return Ok(false);
+        }
+        view.paused = panel.paused;
+        view.step_once |= panel.step;
+        self.options.style.color_by = panel.color_by;
+        if panel.color_by != style.color_by
+            && panel.color_by.uses_colormap()
+            && let Source::Sim(sim) = &mut view.source
+        {
+            let state = sim.engine.read_state()?;
+            self.options.style.range = panel.color_by.range_of(&state);
+        }
+        view.pending_n = panel.n;
+        view.pending_engine = panel.engine;
         Ok(panel.reset)
     }
 
@@ -520,6 +617,22 @@ struct PanelInfo {
 }
 
 impl Panel {
+    fn mode_control(&mut self, ui: &mut egui::Ui) {
+        egui::ComboBox::from_label("mode (M)")
+            .selected_text(self.mode.name())
+            .show_ui(ui, |ui| {
+                for m in RenderMode::ALL {
+                    ui.selectable_value(&mut self.mode, m, m.name());
+                }
+            });
+    }
+
+    /// The controls the file viewer shares: render mode and vsync.
+    fn view_controls(&mut self, ui: &mut egui::Ui) {
+        self.mode_control(ui);
+        ui.checkbox(&mut self.vsync, "vsync (V)");
+    }
+
     fn show(&mut self, c: &egui::Context, info: &PanelInfo) {
         egui::Window::new("jostle")
             .default_pos([10.0, 10.0])
@@ -551,13 +664,7 @@ impl Panel {
                     self.step |= ui.button("step (S)").clicked();
                     self.reset |= ui.button("reset (R)").clicked();
                 });
-                egui::ComboBox::from_label("mode (M)")
-                    .selected_text(self.mode.name())
-                    .show_ui(ui, |ui| {
-                        for m in RenderMode::ALL {
-                            ui.selectable_value(&mut self.mode, m, m.name());
-                        }
-                    });
+                self.mode_control(ui);
                 egui::ComboBox::from_label("colour")
                     .selected_text(self.color_by.label())
                     .show_ui(ui, |ui| {
@@ -630,7 +737,21 @@ impl ApplicationHandler for App {
             {
                 match event.logical_key.as_ref() {
                     Key::Named(NamedKey::Escape) | Key::Character("q") => event_loop.exit(),
-                    Key::Named(NamedKey::Space) => view.paused = !view.paused,
+                    Key::Named(NamedKey::Space) => match &mut view.source {
+                        Source::File(pb) => pb.playing = !pb.playing,
+                        Source::Sim(_) => view.paused = !view.paused,
+                    },
+                    Key::Named(NamedKey::ArrowRight) | Key::Named(NamedKey::ArrowLeft) => {
+                        if let Source::File(pb) = &mut view.source {
+                            let right = event.logical_key == Key::Named(NamedKey::ArrowRight);
+                            let k = if right {
+                                (pb.index + 1).min(pb.frames().saturating_sub(1))
+                            } else {
+                                pb.index.saturating_sub(1)
+                            };
+                            pb.show(&self.gpu, &mut view.renderer, k);
+                        }
+                    }
                     Key::Character("s") => view.step_once = true,
                     Key::Character("m") => {
                         let i = RenderMode::ALL

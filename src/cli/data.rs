@@ -1,0 +1,163 @@
+//! Particle files on the command line: `jostle convert`, and the options
+//! `render FILE` and `view FILE` share.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use jostle::Error;
+use jostle::io::{Commit, Format, Trajectory, TrajectoryWriter, WriteOptions};
+use jostle::render::data::{DataStyle, RadiusFrom};
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// The file to read.
+    input: PathBuf,
+
+    /// The file to write (its extension picks the format).
+    output: PathBuf,
+
+    /// Format of the input when its extension does not say.
+    #[arg(long, value_enum)]
+    from: Option<Format>,
+
+    /// Format of the output when its extension does not say.
+    #[arg(long, value_enum)]
+    to: Option<Format>,
+
+    /// Convert only this frame (frames count from 0). Needed when a
+    /// trajectory goes to a one-frame format (PLY, VTK, VTU, CSV).
+    #[arg(long, value_name = "K")]
+    frame: Option<usize>,
+
+    /// Write PLY, VTK and VTU as ASCII text (default: binary).
+    #[arg(long)]
+    ascii: bool,
+
+    /// No progress bars.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn convert(args: &ConvertArgs) -> Result<(), Error> {
+    let to = Format::for_output(&args.output, args.to)?;
+    let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
+    if same(&args.input, &args.output) {
+        return Err(Error::invalid(format!(
+            "{} is both input and output: write to another file",
+            args.input.display()
+        )));
+    }
+    let input = Trajectory::open(&args.input, args.from)?;
+    let total = input.wait_indexed(args.quiet);
+    if let Some(p) = input.problem() {
+        eprintln!("jostle: warning: {p}");
+    }
+    let frames: Vec<usize> = match args.frame {
+        Some(k) if k >= total => {
+            return Err(Error::invalid(format!(
+                "{} has {total} frames: frame {k} does not exist (frames count from 0)",
+                args.input.display()
+            )));
+        }
+        Some(k) => vec![k],
+        None => (0..total).collect(),
+    };
+    if frames.len() > 1 && !to.is_trajectory() {
+        return Err(Error::invalid(format!(
+            "{} has {} frames but a {} file holds one: choose one with --frame K, or write a \
+             trajectory (.dump, .xyz or .pvd)",
+            args.input.display(),
+            frames.len(),
+            to.name()
+        )));
+    }
+    let mut writer = TrajectoryWriter::create(
+        &args.output,
+        Some(to),
+        Commit::AtEnd,
+        WriteOptions { ascii: args.ascii },
+    )?;
+    let bar = if args.quiet || frames.len() < 2 {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(frames.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("converting [{bar:40}] {pos}/{len} frames, ~{eta} left")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        b
+    };
+    let mut particles = 0;
+    for &k in &frames {
+        let frame = input.read(k)?;
+        particles = particles.max(frame.len());
+        writer.write(&frame)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let path = writer.finish()?;
+    println!(
+        "jostle convert: {} frame{} (up to {particles} particles) from {} to {}: {}",
+        frames.len(),
+        if frames.len() == 1 { "" } else { "s" },
+        input.format().name(),
+        to.name(),
+        path.display()
+    );
+    if to == Format::Pvd {
+        println!(
+            "  frame files in {}",
+            TrajectoryWriter::series_dir(&path).display()
+        );
+    }
+    Ok(())
+}
+
+/// How `render FILE` and `view FILE` read and draw a file.
+#[derive(Args, Debug, Clone)]
+pub struct DataArgs {
+    /// Format of FILE when its extension does not say.
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub format: Option<Format>,
+
+    /// The frame of FILE to draw first (frames count from 0).
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    pub frame: usize,
+
+    /// Sphere radii for FILE: a column's name, or a radius in the file's
+    /// length unit. Default: the file's radius (or half its diameter)
+    /// column, else a third of the mean particle spacing.
+    #[arg(long, value_name = "COLUMN|R")]
+    pub radius_from: Option<String>,
+
+    /// Do not draw FILE's box (the box from the file, else the data's
+    /// bounds).
+    #[arg(long)]
+    pub no_box: bool,
+}
+
+impl DataArgs {
+    /// The draw style: colour column (`own` for none), range, radius, box.
+    pub fn style(&self, color_by: &str, range: Option<(f32, f32)>) -> Result<DataStyle, Error> {
+        let radius = match &self.radius_from {
+            None => RadiusFrom::Auto,
+            Some(s) => match s.parse::<f32>() {
+                Ok(r) if r.is_finite() && r > 0.0 => RadiusFrom::Fixed(r),
+                Ok(r) => {
+                    return Err(Error::invalid(format!(
+                        "--radius-from {r}: a radius must be positive"
+                    )));
+                }
+                Err(_) => RadiusFrom::Column(s.clone()),
+            },
+        };
+        Ok(DataStyle {
+            color_by: (color_by != "own").then(|| color_by.to_string()),
+            range,
+            radius,
+            draw_box: !self.no_box,
+        })
+    }
+}

@@ -1,0 +1,170 @@
+//! How a frame read from a file is drawn: which column colours it, what
+//! radius its spheres get, and the box around it. Shared by
+//! `jostle render FILE` and the file viewer.
+
+use glam::{Vec3, Vec4};
+
+use super::{ColorBy, Style};
+use crate::Error;
+use crate::io::Frame;
+use crate::sim::ParticleState;
+
+/// Where sphere radii come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RadiusFrom {
+    /// The file's radius column if it has one, else [`auto_radius`].
+    Auto,
+    /// Every sphere this radius.
+    Fixed(f32),
+    /// A numeric column, by name.
+    Column(String),
+}
+
+/// How a data set is drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DataStyle {
+    /// The numeric column that colours the spheres through the colormap;
+    /// `None`: the file's own `red green blue`, else a colour per `type` or
+    /// `species`, else one colour.
+    pub color_by: Option<String>,
+    /// Range mapped onto the colormap; `None`: the column's range in the
+    /// frame first drawn.
+    pub range: Option<(f32, f32)>,
+    pub radius: RadiusFrom,
+    /// Draw the box's edges (the file's box, or the data's bounds).
+    pub draw_box: bool,
+}
+
+impl Default for DataStyle {
+    fn default() -> Self {
+        DataStyle {
+            color_by: None,
+            range: None,
+            radius: RadiusFrom::Auto,
+            draw_box: true,
+        }
+    }
+}
+
+/// A radius for point data without one: a third of the mean spacing
+/// (the cube root of the box volume per particle).
+pub fn auto_radius(frame: &Frame) -> f32 {
+    let (lo, hi) = frame.box_or_bounds().bounds();
+    let side: Vec<f64> = (0..3).map(|d| (hi[d] - lo[d]).max(1e-9)).collect();
+    let spacing = (side[0] * side[1] * side[2] / frame.len().max(1) as f64).cbrt();
+    let r = (spacing / 3.0) as f32;
+    if r.is_finite() && r > 0.0 { r } else { 1.0 }
+}
+
+/// The range of `values`, never empty.
+fn range_of(values: &[f64]) -> (f32, f32) {
+    let (lo, hi) = values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let (lo, hi) = (lo as f32, hi as f32);
+    if hi - lo < 1e-6 * lo.abs().max(1e-6) {
+        (lo, lo + 1e-6_f32.max(lo.abs() * 1e-6))
+    } else {
+        (lo, hi)
+    }
+}
+
+/// The spheres of `frame` as `style` draws them, and the style the
+/// renderer needs (`Attribute` colouring with its range, no ground); the
+/// colour column's values ride in `colour.w`. Fails naming the columns
+/// there are when `style` names one that is missing or not numeric.
+pub fn spheres(
+    frame: &Frame,
+    style: &DataStyle,
+    base: &Style,
+) -> Result<(ParticleState, Style), Error> {
+    let n = frame.len();
+    let missing = |name: &str, what: &str| {
+        Error::invalid(format!(
+            "there is no numeric column {name:?} to {what}; columns: {}",
+            frame.numeric_columns().join(", ")
+        ))
+    };
+    let radii: Vec<f32> = match &style.radius {
+        RadiusFrom::Fixed(r) => vec![*r; n],
+        RadiusFrom::Column(c) => frame
+            .column_values(c)
+            .ok_or_else(|| missing(c, "take radii from"))?
+            .into_iter()
+            .map(|r| r as f32)
+            .collect(),
+        RadiusFrom::Auto => match &frame.radii {
+            Some(r) => r.iter().map(|r| *r as f32).collect(),
+            None => vec![auto_radius(frame); n],
+        },
+    };
+    if let Some(bad) = radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+        return Err(Error::invalid(format!(
+            "a radius of {bad}: radii must be positive (choose another --radius)"
+        )));
+    }
+    let mut out = *base;
+    out.ground = false;
+    let values = match &style.color_by {
+        Some(c) => {
+            let v = frame
+                .column_values(c)
+                .ok_or_else(|| missing(c, "colour by"))?;
+            out.color_by = ColorBy::Attribute;
+            out.range = style.range.unwrap_or_else(|| range_of(&v));
+            Some(v)
+        }
+        None => {
+            out.color_by = ColorBy::Own;
+            None
+        }
+    };
+    let own = frame.own_colours();
+    let mut state = ParticleState {
+        positions: Vec::with_capacity(n),
+        velocities: Vec::with_capacity(n),
+        colours: Vec::with_capacity(n),
+    };
+    for i in 0..n {
+        let p = frame.positions[i];
+        state
+            .positions
+            .push(Vec4::new(p[0] as f32, p[1] as f32, p[2] as f32, radii[i]));
+        let v = frame.velocities.as_ref().map_or([0.0; 3], |v| v[i]);
+        state
+            .velocities
+            .push(Vec4::new(v[0] as f32, v[1] as f32, v[2] as f32, 0.0));
+        let c = own(i);
+        let w = values.as_ref().map_or(0.0, |v| v[i] as f32);
+        state.colours.push(Vec4::new(c[0], c[1], c[2], w));
+    }
+    Ok((state, out))
+}
+
+/// The box's twelve edges, for [`Renderer::set_lines`](super::Renderer::set_lines).
+pub fn box_edges(frame: &Frame) -> Vec<[Vec3; 2]> {
+    let v = |p: [f64; 3]| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+    frame
+        .box_or_bounds()
+        .edges()
+        .iter()
+        .map(|[a, b]| [v(*a), v(*b)])
+        .collect()
+}
+
+/// The bounds the camera frames: the box and every sphere.
+pub fn bounds(frame: &Frame, state: &ParticleState) -> (Vec3, Vec3) {
+    let (blo, bhi) = frame.box_or_bounds().bounds();
+    let mut lo = Vec3::new(blo[0] as f32, blo[1] as f32, blo[2] as f32);
+    let mut hi = Vec3::new(bhi[0] as f32, bhi[1] as f32, bhi[2] as f32);
+    for p in &state.positions {
+        lo = lo.min(p.truncate() - p.w);
+        hi = hi.max(p.truncate() + p.w);
+    }
+    (lo, hi)
+}
