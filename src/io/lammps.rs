@@ -15,8 +15,9 @@
 //! ...
 //! ```
 //!
-//! Any column order; coordinates from `x y z`, else unwrapped `xu yu zu`,
-//! else scaled `xs ys zs` / `xsu ysu zsu` (mapped through the box); the
+//! Any column order; coordinates from `x y z`, else scaled `xs ys zs`
+//! (mapped through the box), else unwrapped `xu yu zu`, else `xsu ysu zsu`
+//! (so a periodic system stays in its box where the dump allows); the
 //! radius from `radius` or half a `diameter`; every other column kept as
 //! an attribute. Frames may also carry `ITEM: TIME` and `ITEM: UNITS`.
 
@@ -352,8 +353,8 @@ pub fn read_frame<R: BufRead>(
 }
 
 /// Renames the coordinate columns the frame takes its positions from to
-/// `x y z`: plain, else unwrapped, else scaled (mapped through the box),
-/// else scaled unwrapped.
+/// `x y z`: plain, else scaled (mapped through the box), else unwrapped,
+/// else scaled unwrapped. The others stay as attributes.
 fn choose_coordinates(
     mut columns: Vec<Attribute>,
     bbox: Option<&SimBox>,
@@ -361,8 +362,8 @@ fn choose_coordinates(
     let find = |cols: &[Attribute], n: &str| cols.iter().position(|c| c.name == n);
     let sets: [([&str; 3], bool); 4] = [
         (["x", "y", "z"], false),
-        (["xu", "yu", "zu"], false),
         (["xs", "ys", "zs"], true),
+        (["xu", "yu", "zu"], false),
         (["xsu", "ysu", "zsu"], true),
     ];
     for (set, scaled) in sets {
