@@ -1,0 +1,208 @@
+//! Every parser on mutated fixtures (proptest): bytes flipped, lines cut,
+//! duplicated or dropped, numbers swapped for huge, negative or non-finite
+//! ones, files truncated. Each must return a frame or an error — never
+//! panic, and never take long (an allocation sized by a header number
+//! would show up as a slow or aborted case). Failing inputs proptest finds
+//! are kept in `proptest-regressions/fuzz.txt` and replayed first.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use jostle::io::Trajectory;
+use proptest::prelude::*;
+
+const FIXTURES: [&str; 12] = [
+    "granular.dump",
+    "triclinic.lammpstrj",
+    "atom.dump",
+    "ase.extxyz",
+    "ase_plain.xyz",
+    "plyfile.ply",
+    "plyfile_ascii.ply",
+    "meshio.vtu",
+    "meshio_ascii.vtu",
+    "meshio.vtk",
+    "meshio42.vtk",
+    "small.csv",
+];
+
+fn fixture(name: &str) -> Vec<u8> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name);
+    std::fs::read(p).unwrap()
+}
+
+/// One edit to a file.
+#[derive(Clone, Debug)]
+enum Edit {
+    Byte(usize, u8),
+    Truncate(usize),
+    DropLine(usize),
+    DupLine(usize),
+    Number(usize, &'static str),
+}
+
+fn edit() -> impl Strategy<Value = Edit> {
+    let numbers = prop::sample::select(vec![
+        "99999999999999999999",
+        "4294967297",
+        "-1",
+        "0",
+        "nan",
+        "inf",
+        "1e308",
+        "-0",
+        "18446744073709551615",
+        "abc",
+        "",
+    ]);
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Byte(i, b)),
+        any::<usize>().prop_map(Edit::Truncate),
+        any::<usize>().prop_map(Edit::DropLine),
+        any::<usize>().prop_map(Edit::DupLine),
+        (any::<usize>(), numbers).prop_map(|(i, n)| Edit::Number(i, n)),
+    ]
+}
+
+fn apply(mut bytes: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
+    for e in edits {
+        if bytes.is_empty() {
+            break;
+        }
+        let lines: Vec<(usize, usize)> = {
+            let mut v = Vec::new();
+            let mut start = 0;
+            for (i, b) in bytes.iter().enumerate() {
+                if *b == b'\n' {
+                    v.push((start, i + 1));
+                    start = i + 1;
+                }
+            }
+            if start < bytes.len() {
+                v.push((start, bytes.len()));
+            }
+            v
+        };
+        match e {
+            Edit::Byte(i, b) => {
+                let n = bytes.len();
+                bytes[i % n] = *b;
+            }
+            Edit::Truncate(i) => {
+                let n = bytes.len();
+                bytes.truncate(i % n);
+            }
+            Edit::DropLine(i) => {
+                let (a, b) = lines[i % lines.len()];
+                bytes.drain(a..b);
+            }
+            Edit::DupLine(i) => {
+                let (a, b) = lines[i % lines.len()];
+                let line = bytes[a..b].to_vec();
+                bytes.splice(a..a, line);
+            }
+            Edit::Number(i, n) => {
+                // Replace the k-th run of digits.
+                let runs: Vec<(usize, usize)> = {
+                    let mut v = Vec::new();
+                    let mut k = 0;
+                    while k < bytes.len() {
+                        if bytes[k].is_ascii_digit() {
+                            let s = k;
+                            while k < bytes.len() && bytes[k].is_ascii_digit() {
+                                k += 1;
+                            }
+                            v.push((s, k));
+                        } else {
+                            k += 1;
+                        }
+                    }
+                    v
+                };
+                if !runs.is_empty() {
+                    let (a, b) = runs[i % runs.len()];
+                    bytes.splice(a..b, n.bytes());
+                }
+            }
+        }
+    }
+    bytes
+}
+
+/// Opens and reads every frame of `bytes` saved as `name`; only errors
+/// may come back, and quickly.
+fn read_all(dir: &Path, name: &str, bytes: &[u8]) {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    let t0 = Instant::now();
+    if let Ok(t) = Trajectory::open(&path, None) {
+        let n = t.wait_indexed(true);
+        for k in 0..n.min(8) {
+            let r = t.read(k);
+            if std::env::var_os("FUZZ_DEBUG").is_some() {
+                eprintln!("{name} frame {k}: {:?}", r.map(|f| f.len()));
+            }
+        }
+    }
+    assert!(
+        t0.elapsed() < Duration::from_secs(10),
+        "{name}: reading a mutated file took {:?}",
+        t0.elapsed()
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        failure_persistence: Some(Box::new(
+            proptest::test_runner::FileFailurePersistence::WithSource("regressions"),
+        )),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn mutated_fixtures_never_panic(
+        which in 0..FIXTURES.len(),
+        edits in prop::collection::vec(edit(), 1..6),
+    ) {
+        let name = FIXTURES[which];
+        let bytes = apply(fixture(name), &edits);
+        let dir = tempfile::tempdir().unwrap();
+        read_all(dir.path(), name, &bytes);
+    }
+}
+
+/// Header numbers far beyond the file are refused without allocating.
+#[test]
+fn huge_header_counts_are_refused_quickly() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str); 5] = [
+        (
+            "h.dump",
+            "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n999999999999\nITEM: ATOMS id x y z\n1 0 0 0\n",
+        ),
+        ("h.xyz", "999999999999\n\nAr 0 0 0\n"),
+        (
+            "h.ply",
+            "ply\nformat binary_little_endian 1.0\nelement vertex 999999999999\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+        ),
+        (
+            "h.vtk",
+            "# vtk DataFile Version 3.0\nt\nBINARY\nDATASET POLYDATA\nPOINTS 999999999999 double\n",
+        ),
+        (
+            "h.vtu",
+            "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece NumberOfPoints=\"999999999999\"><Points><DataArray NumberOfComponents=\"3\" format=\"ascii\">0 0 0</DataArray></Points></Piece></UnstructuredGrid></VTKFile>",
+        ),
+    ];
+    for (name, text) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let t0 = Instant::now();
+        let r = Trajectory::open(&path, None).and_then(|t| t.read(0));
+        assert!(r.is_err(), "{name} read");
+        assert!(t0.elapsed() < Duration::from_secs(2), "{name} was slow");
+    }
+}
