@@ -84,7 +84,10 @@ fn lammps_triclinic_scaled_and_atom_style_dumps() {
     assert_eq!(frames, 3);
     let a = t.read(frames - 1).unwrap();
     for d in 0..3 {
-        assert!(close(a.positions[0][d], p[d], 1e-5), "dump atom: scaled xs ys zs");
+        assert!(
+            close(a.positions[0][d], p[d], 1e-5),
+            "dump atom: scaled xs ys zs"
+        );
     }
 }
 
@@ -103,7 +106,10 @@ fn ase_extended_and_plain_xyz() {
     }
     let last = f.positions[f.len() - 1];
     for d in 0..3 {
-        assert!(close(last[d], num(&e["x_last"][d]), 1e-7), "{last:?} vs {e}");
+        assert!(
+            close(last[d], num(&e["x_last"][d]), 1e-7),
+            "{last:?} vs {e}"
+        );
     }
     for d in 0..3 {
         let m = f.attribute(&format!("momenta[{}]", d + 1)).unwrap();
@@ -137,7 +143,11 @@ fn plyfile_binary_and_ascii() {
         Some(num(&e["red5"])),
         "uchar colours"
     );
-    let i = f.attribute("intensity").unwrap().number(f.len() - 1).unwrap();
+    let i = f
+        .attribute("intensity")
+        .unwrap()
+        .number(f.len() - 1)
+        .unwrap();
     assert!(close(i, num(&e["intensity_last"]), 1e-15));
     let (t, _) = open("plyfile_ascii.ply");
     let a = t.read(0).unwrap();
@@ -163,6 +173,9 @@ fn meshio_vtu_and_vtk() {
             assert!(close(p[d], num(&e["p_last"][d]), 1e-12), "{name}: {p:?}");
             assert!(close(v[d], num(&e["v0"][d]), 1e-12), "{name}: {v:?}");
         }
-        assert!(close(f.radii.as_ref().unwrap()[3], num(&e["r3"]), 1e-12), "{name}");
+        assert!(
+            close(f.radii.as_ref().unwrap()[3], num(&e["r3"]), 1e-12),
+            "{name}"
+        );
     }
 }

@@ -30,24 +30,36 @@ struct Xvfb {
 impl Xvfb {
     fn start() -> Self {
         need("Xvfb");
-        let n = (100..200)
-            .find(|n| {
-                !Path::new(&format!("/tmp/.X{n}-lock")).exists()
-                    && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-            })
-            .expect("a free X display number");
-        let display = format!(":{n}");
-        let child = Command::new("Xvfb")
-            .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+        // -displayfd: Xvfb picks a free display itself and prints its
+        // number, so tests running side by side never share one.
+        let mut child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1024x768x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .expect("start Xvfb");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .expect("Xvfb prints its display");
+        let n: u32 = line.trim().parse().expect("a display number from Xvfb");
         let t0 = Instant::now();
         while !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
             assert!(t0.elapsed() < Duration::from_secs(20), "Xvfb did not start");
             std::thread::sleep(Duration::from_millis(100));
         }
-        Xvfb { child, display }
+        Xvfb {
+            child,
+            display: format!(":{n}"),
+        }
     }
 }
 
@@ -66,59 +78,104 @@ fn x(display: &str, tool: &str, args: &[&str]) -> std::process::Output {
         .unwrap_or_else(|e| panic!("{tool}: {e}"))
 }
 
-#[test]
-fn viewer_draws_into_its_window_and_closes_on_escape() {
-    need("xdotool");
-    need("import");
-    let xvfb = Xvfb::start();
-    let dir = tempfile::tempdir().unwrap();
-    let mut viewer = Command::new(env!("CARGO_BIN_EXE_jostle"))
-        .args([
-            "view",
-            "-n",
-            "400",
-            "--scene",
-            "lattice",
-            "--announce-frames",
-            "--width",
-            "640",
-            "--height",
-            "480",
-        ])
-        .env("DISPLAY", &xvfb.display)
-        .env_remove("WAYLAND_DISPLAY")
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait until it says 60 frames were drawn.
-    let (tx, rx) = mpsc::channel();
-    let stdout = viewer.stdout.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let t0 = Instant::now();
-    loop {
-        match rx.recv_timeout(Duration::from_secs(90).saturating_sub(t0.elapsed())) {
-            Ok(line) if line.contains("frame 60 drawn") => break,
-            Ok(_) => {}
-            Err(_) => {
-                let _ = viewer.kill();
-                let out = viewer.wait_with_output().unwrap();
-                panic!(
-                    "the viewer drew no 60 frames in 90 s: {}",
-                    String::from_utf8_lossy(&out.stderr)
-                );
+/// A viewer process whose stdout lines arrive on a channel.
+struct Viewer {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Viewer {
+    fn spawn(display: &str, dir: &Path, args: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_jostle"))
+            .arg("view")
+            .args(args)
+            .args(["--announce-frames", "--width", "640", "--height", "480"])
+            .env("DISPLAY", display)
+            .env_remove("WAYLAND_DISPLAY")
+            .current_dir(dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (tx, rx) = mpsc::channel();
+        let stdout = child.stdout.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        Viewer { child, lines: rx }
+    }
+
+    /// Whether a stdout line containing `needle` comes within `limit`.
+    fn saw(&mut self, needle: &str, limit: Duration) -> bool {
+        let t0 = Instant::now();
+        loop {
+            match self.lines.recv_timeout(limit.saturating_sub(t0.elapsed())) {
+                Ok(line) if line.contains(needle) => return true,
+                Ok(_) => {}
+                Err(_) => return false,
             }
         }
     }
 
-    let shot = dir.path().join("screen.png");
+    /// Waits for a stdout line containing `needle`.
+    fn wait_for(&mut self, needle: &str, limit: Duration) {
+        let t0 = Instant::now();
+        loop {
+            match self.lines.recv_timeout(limit.saturating_sub(t0.elapsed())) {
+                Ok(line) if line.contains(needle) => return,
+                Ok(_) => {}
+                Err(_) => {
+                    let _ = self.child.kill();
+                    let mut err = String::new();
+                    let _ = std::io::Read::read_to_string(
+                        &mut self.child.stderr.take().unwrap(),
+                        &mut err,
+                    );
+                    panic!("the viewer never said {needle:?} in {limit:?}: {err}");
+                }
+            }
+        }
+    }
+
+    /// Presses `key` in the window whose title matches `title`.
+    fn key(&self, display: &str, title: &str, key: &str) {
+        let ids = x(display, "xdotool", &["search", "--name", title]);
+        let id = String::from_utf8_lossy(&ids.stdout)
+            .lines()
+            .next()
+            .unwrap_or_else(|| panic!("a window named {title}"))
+            .to_string();
+        x(display, "xdotool", &["windowfocus", "--sync", &id]);
+        x(display, "xdotool", &["key", key]);
+    }
+
+    /// Waits for a clean exit.
+    fn exits(mut self) {
+        let t0 = Instant::now();
+        let status = loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                break status;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "the viewer did not exit on Esc"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut self.child.stderr.take().unwrap(), &mut err).unwrap();
+        assert!(status.success(), "viewer exited with {status}: {err}");
+    }
+}
+
+/// A screenshot of the window (640×480 at the top left): it must be drawn,
+/// with many colours, far from the black of an empty X screen.
+fn assert_window_drawn(display: &str, dir: &Path) {
+    let shot = dir.join("screen.png");
     let out = x(
-        &xvfb.display,
+        display,
         "import",
         &["-window", "root", shot.to_str().unwrap()],
     );
@@ -128,8 +185,6 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
         String::from_utf8_lossy(&out.stderr)
     );
     let img = image::open(&shot).unwrap().to_rgba8();
-    // The window (640×480 at the top left) is drawn: many colours, and far
-    // from the black of an empty X screen.
     let mut colours = std::collections::HashSet::new();
     let mut lit = 0;
     for y in 0..480 {
@@ -147,30 +202,65 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
         colours.len()
     );
     assert!(lit > 640 * 480 / 2, "only {lit} lit pixels in the window");
+}
 
+#[test]
+fn viewer_draws_into_its_window_and_closes_on_escape() {
+    need("xdotool");
+    need("import");
+    let xvfb = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let mut viewer = Viewer::spawn(
+        &xvfb.display,
+        dir.path(),
+        &["-n", "400", "--scene", "lattice"],
+    );
+    viewer.wait_for("frame 60 drawn", Duration::from_secs(90));
+    assert_window_drawn(&xvfb.display, dir.path());
     // Scripted close: focus the window and press Esc.
-    let ids = x(&xvfb.display, "xdotool", &["search", "--name", "^jostle$"]);
-    let id = String::from_utf8_lossy(&ids.stdout)
-        .lines()
-        .next()
-        .expect("a window named jostle")
-        .to_string();
-    x(&xvfb.display, "xdotool", &["windowfocus", "--sync", &id]);
-    x(&xvfb.display, "xdotool", &["key", "Escape"]);
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(status) = viewer.try_wait().unwrap() {
-            break status;
+    viewer.key(&xvfb.display, "^jostle$", "Escape");
+    viewer.exits();
+}
+
+#[test]
+fn viewer_plays_a_trajectory_file_on_space() {
+    need("xdotool");
+    need("import");
+    let xvfb = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    // A trajectory to view: a short run saved every 5 steps.
+    let run = Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(["run", "-n", "300", "-s", "20", "--save-every", "5", "-q"])
+        .args(["--out", "t.dump"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut viewer = Viewer::spawn(
+        &xvfb.display,
+        dir.path(),
+        &["t.dump", "--color-by", "vy", "--fps", "30"],
+    );
+    viewer.wait_for("file frame 0 shown", Duration::from_secs(90));
+    viewer.wait_for("frame 60 drawn", Duration::from_secs(90));
+    assert_window_drawn(&xvfb.display, dir.path());
+    // Space plays: later frames are shown. (A key press can be lost while
+    // a loaded machine focuses the window: press again if nothing moved.)
+    let mut played = false;
+    for _ in 0..3 {
+        viewer.key(&xvfb.display, "^jostle", "space");
+        if viewer.saw("file frame 2 shown", Duration::from_secs(8)) {
+            played = true;
+            break;
         }
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "the viewer did not exit on Esc"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut viewer.stderr.take().unwrap(), &mut err).unwrap();
-    assert!(status.success(), "viewer exited with {status}: {err}");
+    }
+    assert!(played, "Space did not start playback");
+    viewer.key(&xvfb.display, "^jostle", "Escape");
+    viewer.exits();
 }
 
 #[test]

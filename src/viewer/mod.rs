@@ -396,7 +396,9 @@ impl App {
             _ => return Ok(false),
         };
         let t0 = Instant::now();
+        // Frame start to frame start: what playback and the fps count.
         let dt = view.last_frame.elapsed().max(Duration::from_micros(1));
+        view.last_frame = t0;
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let mode = self.options.mode;
         let mut recorded = false;
@@ -535,11 +537,17 @@ impl App {
         gpu.queue.present(frame);
         gpu.check()?;
         view.frame_ms.add(t0.elapsed().as_secs_f64() * 1e3);
-        view.last_frame = Instant::now();
         view.fps.add(1.0 / dt.as_secs_f64());
         view.frames += 1;
         if self.options.announce_frames && (view.frames == 1 || view.frames.is_multiple_of(60)) {
             println!("jostle view: frame {} drawn", view.frames);
+        }
+        if self.options.announce_frames
+            && let Source::File(pb) = &mut view.source
+            && pb.announced != Some(pb.index)
+        {
+            println!("jostle view: file frame {} shown", pb.index);
+            pb.announced = Some(pb.index);
         }
 
         // Apply what the panel changed.

@@ -43,6 +43,8 @@ pub struct Playback {
     pub notice: Option<String>,
     /// Time the last frame took to read and upload.
     pub load_time: Duration,
+    /// The frame last announced on stdout (`--announce-frames`).
+    pub announced: Option<usize>,
 }
 
 impl Playback {
@@ -79,6 +81,7 @@ impl Playback {
             carry: 0.0,
             notice: None,
             load_time: Duration::ZERO,
+            announced: None,
         })
     }
 
