@@ -121,7 +121,12 @@ impl Trajectory {
     /// Opens `path` (format from `format`, the extension, or the content)
     /// and returns once its first frame is known.
     pub fn open(path: &Path, format: Option<Format>) -> Result<Self, Error> {
-        let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+        let meta = std::fs::metadata(path).map_err(|e| {
+            Error::invalid(format!(
+                "cannot open {}: {e} (check the path)",
+                path.display()
+            ))
+        })?;
         if meta.is_dir() {
             return Err(Error::invalid(format!(
                 "{} is a folder, not a particle file",

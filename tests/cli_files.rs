@@ -1,0 +1,332 @@
+//! The binary with particle files: `convert`, `run --init`, `run
+//! --save-every` (an interrupted run keeps its finished frames), `render
+//! FILE` (a frame, a sequence, and a 1,000,000-particle file drawn
+//! offscreen), and the errors for bad files and impossible requests.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use jostle::io::{Commit, Frame, Trajectory, TrajectoryWriter, WriteOptions};
+
+fn jostle(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run jostle")
+}
+
+fn ok(o: &Output) -> String {
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "stdout: {out}\nstderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// Exit code 2 and one `jostle: error:` line naming `needle`.
+fn input_error(o: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("jostle: error:"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].contains(needle),
+        "{:?} should say {needle:?}",
+        lines[0]
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn frames(path: &Path) -> usize {
+    Trajectory::open(path, None).unwrap().wait_indexed(true)
+}
+
+#[test]
+fn save_every_then_convert_between_every_format_and_init_from_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&jostle(
+        d,
+        &[
+            "run",
+            "-n",
+            "300",
+            "-s",
+            "25",
+            "--save-every",
+            "10",
+            "--out",
+            "t.dump",
+            "-q",
+        ],
+    ));
+    // Start, steps 10 and 20, and the end (25).
+    assert_eq!(frames(&d.join("t.dump")), 4);
+    let first = Trajectory::open(&d.join("t.dump"), None).unwrap();
+    let last = first.read(3).unwrap();
+    assert_eq!(last.timestep, Some(25));
+    assert_eq!(last.len(), 300);
+
+    for out in ["t.xyz", "t.pvd"] {
+        let o = ok(&jostle(d, &["convert", "t.dump", out, "-q"]));
+        assert!(o.contains("4 frames"), "{o}");
+        assert_eq!(frames(&d.join(out)), 4, "{out}");
+    }
+    for out in ["f.ply", "f.vtk", "f.vtu", "f.csv"] {
+        ok(&jostle(d, &["convert", "t.xyz", out, "--frame", "3", "-q"]));
+        let f = Trajectory::open(&d.join(out), None)
+            .unwrap()
+            .read(0)
+            .unwrap();
+        assert_eq!(f.positions, last.positions, "{out}: same positions");
+        assert_eq!(f.radii, last.radii, "{out}: same radii");
+    }
+    ok(&jostle(
+        d,
+        &["convert", "f.ply", "back.dump", "-q", "--ascii"],
+    ));
+
+    // A run from the file's last frame continues from its positions.
+    let o = ok(&jostle(
+        d,
+        &[
+            "run",
+            "--init",
+            "t.pvd",
+            "--init-frame",
+            "3",
+            "-s",
+            "1",
+            "--out",
+            "next.xyz",
+            "-q",
+        ],
+    ));
+    assert!(o.contains("t.pvd frame 3, N = 300"), "{o}");
+    let next = Trajectory::open(&d.join("next.xyz"), None)
+        .unwrap()
+        .read(0)
+        .unwrap();
+    let moved = next
+        .positions
+        .iter()
+        .zip(&last.positions)
+        .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 0.0 && moved < 0.1,
+        "one step from the file's state moved {moved}"
+    );
+}
+
+#[test]
+fn convert_and_run_refuse_what_cannot_be_done() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&jostle(
+        d,
+        &[
+            "run",
+            "-n",
+            "50",
+            "-s",
+            "4",
+            "--save-every",
+            "2",
+            "--out",
+            "t.xyz",
+            "-q",
+        ],
+    ));
+    input_error(&jostle(d, &["convert", "t.xyz", "one.ply"]), "--frame K");
+    input_error(
+        &jostle(d, &["convert", "t.xyz", "t.xyz"]),
+        "both input and output",
+    );
+    input_error(
+        &jostle(d, &["convert", "t.xyz", "x.bin"]),
+        "cannot tell the format",
+    );
+    input_error(
+        &jostle(d, &["convert", "t.xyz", "o.dump", "--frame", "9"]),
+        "frame 9 does not exist",
+    );
+    input_error(&jostle(d, &["convert", "missing.xyz", "o.dump"]), "");
+    input_error(
+        &jostle(
+            d,
+            &["run", "-s", "4", "--save-every", "2", "--out", "t.ply"],
+        ),
+        "holds one frame",
+    );
+    input_error(
+        &jostle(
+            d,
+            &["run", "-s", "4", "--save-every", "0", "--out", "t.dump"],
+        ),
+        "--save-every 0",
+    );
+    std::fs::write(d.join("bad.dump"), "ITEM: TIMESTEP\nzero\n").unwrap();
+    input_error(
+        &jostle(d, &["run", "--init", "bad.dump", "-s", "1"]),
+        "bad.dump: frame 0, line 2",
+    );
+    input_error(
+        &jostle(d, &["render", "t.xyz", "--color-by", "nope"]),
+        "no numeric column \"nope\"",
+    );
+    input_error(
+        &jostle(d, &["render", "t.xyz", "--frame", "7"]),
+        "frame 7 does not exist",
+    );
+    assert!(
+        !d.join("o.dump").exists() && !d.join("one.ply").exists(),
+        "no output left"
+    );
+}
+
+#[test]
+fn an_interrupted_run_keeps_every_finished_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(["run", "-n", "2000", "-s", "1000000", "--save-every", "5"])
+        .args(["--out", "long.xyz", "-q", "--engine", "cpu-grid"])
+        .current_dir(d)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let path = d.join("long.xyz");
+    let t0 = Instant::now();
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 400_000 {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no frames written");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let t = Trajectory::open(&path, None).unwrap();
+    let n = t.wait_indexed(true);
+    assert!(n >= 3, "{n} frames kept");
+    // Every indexed frame reads whole; a partial last one is reported.
+    for k in 0..n {
+        assert_eq!(t.read(k).unwrap().len(), 2000);
+    }
+    if let Some(p) = t.problem() {
+        assert!(p.contains("truncated"), "{p}");
+    }
+}
+
+fn non_background_pixels(png: &Path) -> usize {
+    let img = image::open(png).unwrap().to_rgba8();
+    let bg = img.get_pixel(img.width() - 1, 0).0;
+    img.pixels()
+        .filter(|p| p.0.iter().zip(bg).any(|(a, b)| a.abs_diff(b) > 24))
+        .count()
+}
+
+#[test]
+fn render_draws_a_frame_a_sequence_and_a_million_particles() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&jostle(
+        d,
+        &[
+            "run",
+            "-n",
+            "400",
+            "-s",
+            "6",
+            "--save-every",
+            "3",
+            "--out",
+            "t.dump",
+            "-q",
+        ],
+    ));
+    let o = ok(&jostle(
+        d,
+        &[
+            "render",
+            "t.dump",
+            "--frame",
+            "1",
+            "--color-by",
+            "vy",
+            "-o",
+            "one.png",
+            "--width",
+            "320",
+            "--height",
+            "240",
+        ],
+    ));
+    assert!(o.contains("1 frame from 1"), "{o}");
+    assert!(non_background_pixels(&d.join("one.png")) > 2000);
+    let o = ok(&jostle(
+        d,
+        &[
+            "render",
+            "t.dump",
+            "--all-frames",
+            "-o",
+            "seq.png",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "-q",
+        ],
+    ));
+    assert!(o.contains("3 frames"), "{o}");
+    for k in 0..3 {
+        assert!(d.join(format!("seq_{k:04}.png")).is_file());
+    }
+
+    // A million particles on a jittered lattice, written as binary VTU.
+    let n = 1_000_000usize;
+    let side = 100;
+    let frame = Frame {
+        positions: (0..n)
+            .map(|i| {
+                let (x, y, z) = (i % side, i / side % side, i / (side * side));
+                let j = ((i * 2_654_435_761) % 1000) as f64 * 1e-4;
+                [x as f64 + j, y as f64, z as f64 - j]
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let big = d.join("big.vtu");
+    let mut w =
+        TrajectoryWriter::create(&big, None, Commit::AtEnd, WriteOptions::default()).unwrap();
+    w.write(&frame).unwrap();
+    w.finish().unwrap();
+    let o = ok(&jostle(
+        d,
+        &[
+            "render",
+            "big.vtu",
+            "--color-by",
+            "z",
+            "-o",
+            "big.png",
+            "--width",
+            "320",
+            "--height",
+            "240",
+        ],
+    ));
+    assert!(o.contains("1000000 particles"), "{o}");
+    let lit = non_background_pixels(&d.join("big.png"));
+    assert!(
+        lit > 320 * 240 / 4,
+        "a million spheres cover the view: {lit} lit pixels"
+    );
+}
