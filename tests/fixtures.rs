@@ -83,11 +83,8 @@ fn lammps_triclinic_scaled_and_atom_style_dumps() {
     let (t, frames) = open("atom.dump");
     assert_eq!(frames, 3);
     let a = t.read(frames - 1).unwrap();
-    for d in 0..3 {
-        assert!(
-            close(a.positions[0][d], p[d], 1e-5),
-            "dump atom: scaled xs ys zs"
-        );
+    for (got, want) in a.positions[0].iter().zip(p) {
+        assert!(close(*got, want, 1e-5), "dump atom: scaled xs ys zs");
     }
 }
 
