@@ -330,3 +330,61 @@ fn render_draws_a_frame_a_sequence_and_a_million_particles() {
         "a million spheres cover the view: {lit} lit pixels"
     );
 }
+
+#[test]
+fn info_describes_a_file_and_bench_io_quick_measures_every_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/granular.dump");
+    let o = ok(&jostle(d, &["info", fixture.to_str().unwrap()]));
+    for want in [
+        "format      lammps",
+        "frames      6",
+        "particles   245",
+        "c_ke",
+        "periodic [true, true, false]",
+    ] {
+        assert!(o.contains(want), "{want:?} in {o}");
+    }
+
+    let o = ok(&jostle(
+        d,
+        &[
+            "bench",
+            "io",
+            "--quick",
+            "--scratch",
+            d.to_str().unwrap(),
+            "-o",
+            "io.csv",
+        ],
+    ));
+    assert!(o.contains("CPU figures"), "lavapipe rows are labelled: {o}");
+    let csv = std::fs::read_to_string(d.join("io.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    for format in ["lammps", "xyz", "ply", "vtk", "vtu", "pvd", "csv"] {
+        for what in ["write", "read"] {
+            let row = rows
+                .iter()
+                .find(|r| r[0] == what && r[1] == format)
+                .unwrap_or_else(|| panic!("no {what} row for {format}: {csv}"));
+            assert_eq!(row[2], "20000");
+            let seconds: f64 = row[5].parse().unwrap();
+            let bytes: u64 = row[4].parse().unwrap();
+            assert!(seconds > 0.0 && bytes > 20000 * 12, "{row:?}");
+        }
+    }
+    let index = rows.iter().find(|r| r[0] == "index").expect("index row");
+    assert!(index[3].parse::<usize>().unwrap() >= 2, "{index:?}");
+    assert!(rows.iter().any(|r| r[0] == "view"), "{csv}");
+    // Nothing left in the scratch folder but the CSV.
+    let left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("io.csv")], "{left:?}");
+}

@@ -31,6 +31,44 @@ pub enum BenchCommand {
     /// Particle-steps/s against N (16 K … 1 M, doubling) for every engine on
     /// the fall workload; CSV and a log–log plot (PNG, SVG).
     Scale(ScaleArgs),
+    /// File I/O: write and read throughput (particles/s, MB/s) of 1 M
+    /// particles in every format; the time to open a multi-GB LAMMPS
+    /// trajectory and show its first frame, and to index all of it; the
+    /// viewer's frame time for 1 M and 10 M impostor spheres.
+    Io(IoArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct IoArgs {
+    /// 20 000 particles, a 24 MB trajectory, the viewer at 20 000 (for CI).
+    #[arg(long)]
+    quick: bool,
+
+    /// Particles per file (default 1000000).
+    #[arg(long)]
+    particles: Option<usize>,
+
+    /// Size of the trajectory made for the index rows, GB (default 2).
+    #[arg(long, value_name = "GB")]
+    index_gb: Option<f64>,
+
+    /// Sphere counts for the viewer rows, comma-separated (default
+    /// 1000000,10000000).
+    #[arg(long, value_delimiter = ',')]
+    view_counts: Option<Vec<usize>>,
+
+    /// Skip the viewer rows (no GPU adapter needed).
+    #[arg(long)]
+    no_view: bool,
+
+    /// Folder for the benchmark's files (removed as it goes). Default:
+    /// the system's temporary folder.
+    #[arg(long)]
+    scratch: Option<PathBuf>,
+
+    /// Where to write the CSV (atomically).
+    #[arg(long, short, default_value = "bench-io.csv")]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -137,12 +175,108 @@ pub struct RenderBenchArgs {
     out: PathBuf,
 }
 
+fn io(args: &IoArgs) -> Result<(), Error> {
+    use jostle::experiments::{IoBenchConfig, bench_io};
+    let mut cfg = if args.quick {
+        IoBenchConfig::quick()
+    } else {
+        IoBenchConfig::standard()
+    };
+    if let Some(p) = args.particles {
+        cfg.particles = p;
+    }
+    if let Some(gb) = args.index_gb {
+        if !(gb.is_finite() && gb >= 0.0) {
+            return Err(Error::invalid(format!("--index-gb {gb}: give 0 or more")));
+        }
+        cfg.index_bytes = (gb * 1e9) as u64;
+    }
+    if let Some(v) = &args.view_counts {
+        cfg.view_counts = v.clone();
+    }
+    if args.no_view {
+        cfg.view_counts.clear();
+    }
+    drop(jostle::io::temp_beside(&args.out)?);
+    let scratch_root = args.scratch.clone().unwrap_or_else(std::env::temp_dir);
+    let scratch = tempfile::Builder::new()
+        .prefix("jostle-bench-io-")
+        .tempdir_in(&scratch_root)
+        .map_err(|source| Error::Io {
+            path: scratch_root.clone(),
+            source,
+        })?;
+    let gpu = if cfg.view_counts.is_empty() {
+        None
+    } else {
+        Some(GpuContext::new().map_err(|e| {
+            Error::NoGpu(format!(
+                "the viewer rows need a GPU adapter ({e}); --no-view skips them"
+            ))
+        })?)
+    };
+    let meta = bench_meta(gpu.as_ref());
+    println!(
+        "jostle bench io: {} particles, {:.2} GB trajectory, viewer at {:?}",
+        cfg.particles,
+        cfg.index_bytes as f64 / 1e9,
+        cfg.view_counts
+    );
+    println!(
+        "  CPU: {}   (figures on this machine; page cache warm)",
+        meta.cpu
+    );
+    println!(
+        "{:>12} {:>10} {:>10} {:>7} {:>10} {:>10} {:>14} {:>10}  note",
+        "what", "format", "particles", "frames", "MB", "seconds", "particles/s", "MB/s"
+    );
+    let rows = bench_io(&cfg, scratch.path(), gpu.as_ref(), |r| {
+        println!(
+            "{:>12} {:>10} {:>10} {:>7} {:>10.1} {:>10.4} {:>14.3e} {:>10.1}  {}",
+            r.what,
+            r.format,
+            r.particles,
+            r.frames,
+            r.bytes as f64 / 1e6,
+            r.seconds,
+            r.particles_per_s(),
+            r.mb_per_s(),
+            r.note
+        );
+    })?;
+    let mut csv = String::from(
+        "what,format,particles,frames,bytes,seconds,particles_per_s,mb_per_s,note,cpu,device,date,commit\n",
+    );
+    for r in &rows {
+        csv += &format!(
+            "{},{},{},{},{},{:.6},{:.4e},{:.2},\"{}\",\"{}\",\"{}\",{},{}\n",
+            r.what,
+            r.format,
+            r.particles,
+            r.frames,
+            r.bytes,
+            r.seconds,
+            r.particles_per_s(),
+            r.mb_per_s(),
+            r.note.replace('"', "'"),
+            meta.cpu.replace('"', "'"),
+            meta.adapter.replace('"', "'"),
+            meta.date,
+            meta.commit
+        );
+    }
+    write_atomic(&args.out, &csv)?;
+    println!("  wrote {}", args.out.display());
+    Ok(())
+}
+
 pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
     match cmd {
         BenchCommand::Render(a) => render(a),
         BenchCommand::Paper(a) => paper(a),
         BenchCommand::Fall(a) => fall(a),
         BenchCommand::Scale(a) => scale(a),
+        BenchCommand::Io(a) => io(a),
     }
 }
 

@@ -1,4 +1,5 @@
-//! `jostle info`: adapters, the chosen one, and its relevant limits.
+//! `jostle info`: adapters, the chosen one, and its relevant limits; or,
+//! given a file, what it holds.
 
 use jostle::Error;
 use jostle::gpu::{
@@ -68,5 +69,75 @@ pub fn info() -> Result<(), Error> {
         "  storage offset alignment:          {} bytes",
         l.min_storage_buffer_offset_alignment
     );
+    Ok(())
+}
+
+/// `jostle info FILE`: format, frames, particles, columns, box.
+pub fn file_info(path: &std::path::Path, format: Option<jostle::io::Format>) -> Result<(), Error> {
+    use jostle::io::{Trajectory, Values};
+    let t = Trajectory::open(path, format)?;
+    let frames = t.wait_indexed(false);
+    let first = t.read(0)?;
+    println!("{}", path.display());
+    println!("  format      {}", t.format().name());
+    println!("  frames      {frames}");
+    if let Some(p) = t.problem() {
+        println!("  warning     {p}");
+    }
+    println!("  particles   {} in frame 0", first.len());
+    if let Some(s) = first.timestep {
+        println!("  timestep    {s} in frame 0");
+    }
+    if let Some(s) = first.time {
+        println!("  time        {s} in frame 0");
+    }
+    match &first.bbox {
+        Some(b) => {
+            let (lo, hi) = b.bounds();
+            println!(
+                "  box         {:?} to {:?}{}, periodic {:?}",
+                lo,
+                hi,
+                if b.is_orthogonal() { "" } else { " (tilted)" },
+                b.pbc
+            );
+        }
+        None => println!("  box         none in the file (the data's bounds are drawn)"),
+    }
+    println!(
+        "  radius      {}",
+        if first.radii.is_some() {
+            "from the file"
+        } else {
+            "none in the file (render and view pick one; --radius-from sets it)"
+        }
+    );
+    println!("  columns (--color-by any numeric one):");
+    for name in first.numeric_columns() {
+        let v = first.column_values(&name).unwrap_or_default();
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        println!("    {name:<16} {lo:.6e} … {hi:.6e}");
+    }
+    for a in &first.attributes {
+        if let Values::Text(v) = &a.values {
+            let mut kinds: Vec<&String> = v.iter().collect();
+            kinds.sort();
+            kinds.dedup();
+            println!(
+                "    {:<16} text: {}",
+                a.name,
+                kinds
+                    .iter()
+                    .take(8)
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        }
+    }
     Ok(())
 }

@@ -42,8 +42,9 @@ enum Command {
     /// since the sequential reference is O(N²).
     Verify(VerifyArgs),
     /// List the GPU adapters wgpu finds, the one jostle would choose, and
-    /// the limits that bound N and the workgroup size.
-    Info,
+    /// the limits that bound N and the workgroup size. With a FILE: its
+    /// format, frames, particles, box and columns.
+    Info(InfoArgs),
     /// Simulate a scene and draw it offscreen to a PNG (or an image
     /// sequence, and an MP4 through ffmpeg). Works headless.
     Render(render::RenderArgs),
@@ -256,6 +257,17 @@ struct OutArgs {
     quiet: bool,
 }
 
+#[derive(Args, Debug)]
+struct InfoArgs {
+    /// A particle file to describe instead of the adapters.
+    #[arg(value_name = "FILE")]
+    file: Option<PathBuf>,
+
+    /// Format of FILE when its extension does not say.
+    #[arg(long, value_enum)]
+    format: Option<Format>,
+}
+
 /// A start state read from a file.
 #[derive(Args, Debug, Clone)]
 struct InitArgs {
@@ -331,7 +343,10 @@ pub fn dispatch(cli: Cli) -> Result<(), Error> {
         Command::Render(a) => render::render(&a),
         Command::Bench(b) => bench::bench(&b),
         Command::View(a) => view::view(&a),
-        Command::Info => info::info(),
+        Command::Info(a) => match &a.file {
+            Some(f) => info::file_info(f, a.format),
+            None => info::info(),
+        },
     }
 }
 

@@ -5,12 +5,14 @@
 //! report says so.
 
 mod fall;
+mod io_bench;
 mod paper;
 mod reference;
 mod render_bench;
 mod report;
 
 pub use fall::{FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall};
+pub use io_bench::{IoBenchConfig, IoRow, bench_frame, bench_io};
 pub use paper::{Job, Millis, PaperConfig, PaperRow, run_paper};
 pub use reference::PAPER;
 pub use render_bench::{RenderBenchConfig, RenderBenchRow, bench_render};
