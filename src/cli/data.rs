@@ -7,7 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use jostle::Error;
 use jostle::io::{Commit, Format, Trajectory, TrajectoryWriter, WriteOptions};
-use jostle::render::data::{DataStyle, RadiusFrom};
+use jostle::render::data::{DataStyle, RadiusFrom, UpAxis};
 
 #[derive(Args, Debug)]
 pub struct ConvertArgs {
@@ -136,6 +136,11 @@ pub struct DataArgs {
     /// bounds).
     #[arg(long)]
     pub no_box: bool,
+
+    /// Which of FILE's axes points up on screen (z for most DEM and MD
+    /// codes, whose gravity is along −z).
+    #[arg(long, value_enum, default_value_t = UpAxis::Y)]
+    pub up: UpAxis,
 }
 
 impl DataArgs {
@@ -158,6 +163,7 @@ impl DataArgs {
             range,
             radius,
             draw_box: !self.no_box,
+            up: self.up,
         })
     }
 }

@@ -397,11 +397,11 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
             &gpu,
             data_style
                 .draw_box
-                .then(|| data::box_edges(&frame))
+                .then(|| data::box_edges(&frame, data_style.up))
                 .as_deref(),
         );
         let camera = *camera.get_or_insert_with(|| {
-            let (lo, hi) = data::bounds(&frame, &state);
+            let (lo, hi) = data::bounds(&frame, &state, data_style.up);
             aim(OrbitCamera::framing(lo, hi), args)
         });
         let title = data_style.color_by.clone().unwrap_or_default();

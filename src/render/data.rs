@@ -20,6 +20,30 @@ pub enum RadiusFrom {
     Column(String),
 }
 
+/// Which of the file's axes points up on screen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum UpAxis {
+    X,
+    /// jostle's own convention (gravity along −y).
+    #[default]
+    Y,
+    /// Most DEM and MD codes (LAMMPS' `fix gravity … vector 0 0 -1`).
+    Z,
+}
+
+impl UpAxis {
+    /// A file point in jostle's y-up world (a rotation, so shapes and
+    /// handedness are kept).
+    pub fn to_world(self, p: [f64; 3]) -> Vec3 {
+        let [x, y, z] = p.map(|v| v as f32);
+        match self {
+            UpAxis::X => Vec3::new(-y, x, z),
+            UpAxis::Y => Vec3::new(x, y, z),
+            UpAxis::Z => Vec3::new(x, z, -y),
+        }
+    }
+}
+
 /// How a data set is drawn.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DataStyle {
@@ -33,6 +57,8 @@ pub struct DataStyle {
     pub radius: RadiusFrom,
     /// Draw the box's edges (the file's box, or the data's bounds).
     pub draw_box: bool,
+    /// The file's up axis. Default y.
+    pub up: UpAxis,
 }
 
 impl Default for DataStyle {
@@ -42,6 +68,7 @@ impl Default for DataStyle {
             range: None,
             radius: RadiusFrom::Auto,
             draw_box: true,
+            up: UpAxis::Y,
         }
     }
 }
@@ -131,14 +158,12 @@ pub fn spheres(
         colours: Vec::with_capacity(n),
     };
     for i in 0..n {
-        let p = frame.positions[i];
-        state
-            .positions
-            .push(Vec4::new(p[0] as f32, p[1] as f32, p[2] as f32, radii[i]));
-        let v = frame.velocities.as_ref().map_or([0.0; 3], |v| v[i]);
-        state
-            .velocities
-            .push(Vec4::new(v[0] as f32, v[1] as f32, v[2] as f32, 0.0));
+        let p = style.up.to_world(frame.positions[i]);
+        state.positions.push(p.extend(radii[i]));
+        let v = style
+            .up
+            .to_world(frame.velocities.as_ref().map_or([0.0; 3], |v| v[i]));
+        state.velocities.push(v.extend(0.0));
         let c = own(i);
         let w = values.as_ref().map_or(0.0, |v| v[i] as f32);
         state.colours.push(Vec4::new(c[0], c[1], c[2], w));
@@ -146,22 +171,26 @@ pub fn spheres(
     Ok((state, out))
 }
 
-/// The box's twelve edges, for [`Renderer::set_lines`](super::Renderer::set_lines).
-pub fn box_edges(frame: &Frame) -> Vec<[Vec3; 2]> {
-    let v = |p: [f64; 3]| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+/// The box's twelve edges in the world `up` makes, for
+/// [`Renderer::set_lines`](super::Renderer::set_lines).
+pub fn box_edges(frame: &Frame, up: UpAxis) -> Vec<[Vec3; 2]> {
     frame
         .box_or_bounds()
         .edges()
         .iter()
-        .map(|[a, b]| [v(*a), v(*b)])
+        .map(|[a, b]| [up.to_world(*a), up.to_world(*b)])
         .collect()
 }
 
-/// The bounds the camera frames: the box and every sphere.
-pub fn bounds(frame: &Frame, state: &ParticleState) -> (Vec3, Vec3) {
-    let (blo, bhi) = frame.box_or_bounds().bounds();
-    let mut lo = Vec3::new(blo[0] as f32, blo[1] as f32, blo[2] as f32);
-    let mut hi = Vec3::new(bhi[0] as f32, bhi[1] as f32, bhi[2] as f32);
+/// The bounds the camera frames: the box and every sphere of `state`
+/// (already in world axes).
+pub fn bounds(frame: &Frame, state: &ParticleState, up: UpAxis) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for c in frame.box_or_bounds().corners() {
+        let w = up.to_world(c);
+        lo = lo.min(w);
+        hi = hi.max(w);
+    }
     for p in &state.positions {
         lo = lo.min(p.truncate() - p.w);
         hi = hi.max(p.truncate() + p.w);

@@ -303,7 +303,7 @@ impl App {
             Some(file) => {
                 let pb =
                     Playback::open(&self.gpu, &mut renderer, file.clone(), &self.options.style)?;
-                let (lo, hi) = crate::render::data::bounds(&pb.frame, &pb.state);
+                let (lo, hi) = crate::render::data::bounds(&pb.frame, &pb.state, file.style.up);
                 window.set_title(&format!("jostle — {}", file.path.display()));
                 (Source::File(Box::new(pb)), OrbitCamera::framing(lo, hi))
             }

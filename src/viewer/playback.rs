@@ -55,6 +55,7 @@ impl Playback {
         source: FileSource,
         base: &Style,
     ) -> Result<Self, Error> {
+        let t0 = std::time::Instant::now();
         let trajectory = Trajectory::open(&source.path, source.format)?;
         let index = source.frame;
         let frame = trajectory.read(index)?;
@@ -66,7 +67,7 @@ impl Playback {
             source
                 .style
                 .draw_box
-                .then(|| data::box_edges(&frame))
+                .then(|| data::box_edges(&frame, source.style.up))
                 .as_deref(),
         );
         Ok(Playback {
@@ -80,7 +81,7 @@ impl Playback {
             playing: false,
             carry: 0.0,
             notice: None,
-            load_time: Duration::ZERO,
+            load_time: t0.elapsed(),
             announced: None,
         })
     }
@@ -119,7 +120,10 @@ impl Playback {
         }
         renderer.set_lines(
             gpu,
-            style.draw_box.then(|| data::box_edges(&frame)).as_deref(),
+            style
+                .draw_box
+                .then(|| data::box_edges(&frame, style.up))
+                .as_deref(),
         );
         self.style = out;
         self.index = k;
@@ -217,10 +221,10 @@ impl Playback {
             if ui.button(label).clicked() {
                 self.playing = !self.playing;
             }
-            if ui.button("◀").clicked() && self.index > 0 {
+            if ui.button("< prev").clicked() && self.index > 0 {
                 changed.seek = Some(self.index - 1);
             }
-            if ui.button("▶").clicked() && self.index + 1 < n {
+            if ui.button("next >").clicked() && self.index + 1 < n {
                 changed.seek = Some(self.index + 1);
             }
         });
