@@ -11,7 +11,8 @@
 //! - [`cpu`]: CPU engines (`cpu-seq`, the reference).
 //! - [`gpu`]: adapter/device set-up and the GPU engines (`gpu-brute`).
 //! - [`engines`]: every engine by name, and how to build one.
-//! - [`io`]: writing state to disk, atomically.
+//! - [`io`]: particle files (LAMMPS, XYZ, PLY, VTK, CSV) in and out,
+//!   trajectories indexed and read frame by frame; atomic writes.
 
 pub mod cpu;
 pub mod engines;

@@ -3,7 +3,7 @@
 //! ones, files truncated. Each must return a frame or an error — never
 //! panic, and never take long (an allocation sized by a header number
 //! would show up as a slow or aborted case). Failing inputs proptest finds
-//! are kept in `proptest-regressions/fuzz.txt` and replayed first.
+//! are kept in `tests/regressions/fuzz.txt` and replayed first.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
