@@ -10,7 +10,7 @@ bash scripts/setup.sh --test
 echo "test: cargo fmt --check"
 cargo fmt --all -- --check
 echo "test: cargo test (dependencies optimised; see Cargo.toml [profile.dev])"
-cargo test --locked --all-targets
+cargo test --locked --all-targets --no-fail-fast
 echo "test: cargo clippy -D warnings"
 cargo clippy --locked --all-targets -- -D warnings
 echo "test: all passed"

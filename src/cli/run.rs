@@ -31,6 +31,8 @@ enum Output {
 
 impl Output {
     fn create(out: &OutArgs) -> Result<Self, Error> {
+        // The folder first: its error says more than the format's.
+        drop(jostle::io::temp_beside(&out.out)?);
         let format = Format::for_output(&out.out, out.format)?;
         if let Some(0) = out.save_every {
             return Err(Error::invalid(

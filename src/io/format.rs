@@ -145,7 +145,8 @@ impl Format {
 fn unknown(path: &Path) -> Error {
     Error::invalid(format!(
         "cannot tell the format of {}: name it .dump/.lammpstrj (LAMMPS), .xyz/.extxyz, .ply, \
-         .vtk, .vtu/.vtp, .pvd or .csv, or say which with --format",
+         .vtk, .vtu/.vtp, .pvd or .csv, or name the format (--format; for `convert` --from / \
+         --to, for `run --out` --out-format)",
         path.display()
     ))
 }
