@@ -206,7 +206,8 @@ fn an_interrupted_run_keeps_every_finished_frame() {
         .unwrap();
     let path = d.join("long.xyz");
     let t0 = Instant::now();
-    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 400_000 {
+    // Frames are about 260 kB: kill it once at least three are written.
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 1_000_000 {
         assert!(t0.elapsed() < Duration::from_secs(120), "no frames written");
         std::thread::sleep(Duration::from_millis(50));
     }

@@ -24,7 +24,7 @@
 use std::io::BufRead;
 use std::path::Path;
 
-use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64};
+use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, parse_rows};
 use super::text::{Lines, fields, parse_error};
 use crate::Error;
 
@@ -284,62 +284,56 @@ pub fn read_frame<R: BufRead>(
             ),
         )));
     }
-    let n = h.count as usize;
-    let mut builders: Vec<Option<ColumnBuilder>> = (0..h.columns.len()).map(|_| None).collect();
-    let expected = || format!("{} values ({})", h.columns.len(), h.columns.join(" "));
-    for atom in 0..n {
-        let (line_no, line) = match lines.next_line().map_err(|e| e.at(path, Some(frame)))? {
-            Some(l) => l,
-            None => {
-                return Err(Error::invalid(truncated_msg(
-                    path,
-                    frame,
-                    start,
-                    &format!("NUMBER OF ATOMS is {n} but the file ends after {atom}"),
-                )));
-            }
-        };
+    let n = h.count;
+    let first_atom_line = lines.line + 1;
+    let (block, got) = lines.take_lines(n).map_err(|e| e.at(path, Some(frame)))?;
+    if got < n {
+        return Err(Error::invalid(truncated_msg(
+            path,
+            frame,
+            start,
+            &format!("NUMBER OF ATOMS is {n} but the file ends after {got}"),
+        )));
+    }
+    // Each column's kind follows its value on the first atom line.
+    let first = block
+        .split(|c| *c == b'\n')
+        .next()
+        .map(|l| String::from_utf8_lossy(l).into_owned())
+        .unwrap_or_default();
+    let mut template: Vec<ColumnBuilder> = h
+        .columns
+        .iter()
+        .map(|c| ColumnBuilder::new(c, "0", 0))
+        .collect();
+    for (k, f) in fields(&first).enumerate().take(template.len()) {
+        template[k] = ColumnBuilder::new(&h.columns[k], f, 0);
+    }
+    let ncols = h.columns.len();
+    let expected = format!("{ncols} values ({})", h.columns.join(" "));
+    let row = |line: &str, cols: &mut [ColumnBuilder]| -> Result<(), String> {
         if line.starts_with("ITEM:") {
-            return Err(parse_error(
-                path,
-                Some(frame),
-                Some(line_no),
-                &format!(
-                    "found {line:?} after {atom} atoms, but NUMBER OF ATOMS says {n}: the atom \
-                     count is wrong"
-                ),
+            return Err(format!(
+                "found {line:?} where an atom line was expected: NUMBER OF ATOMS says {n}, more \
+                 than the frame has, so the atom count is wrong"
             ));
         }
         let mut k = 0;
         for f in fields(line) {
-            if k >= builders.len() {
-                k += 1;
-                continue;
+            if k < ncols {
+                cols[k].push(f)?;
             }
-            let b = builders[k].get_or_insert_with(|| ColumnBuilder::new(&h.columns[k], f, n));
-            b.push(f)
-                .map_err(|m| parse_error(path, Some(frame), Some(line_no), &m))?;
             k += 1;
         }
-        if k != builders.len() {
-            return Err(parse_error(
-                path,
-                Some(frame),
-                Some(line_no),
-                &format!("expected {}, found {k}", expected()),
-            ));
+        if k != ncols {
+            return Err(format!("expected {expected}, found {k}"));
         }
-    }
-    let columns: Vec<Attribute> = builders
+        Ok(())
+    };
+    let columns: Vec<Attribute> = parse_rows(&block, first_atom_line, &template, row)
+        .map_err(|(line, m)| parse_error(path, Some(frame), Some(line), &m))?
         .into_iter()
-        .zip(&h.columns)
-        .map(|(b, name)| match b {
-            Some(b) => b.finish(),
-            None => Attribute {
-                name: name.clone(),
-                values: Values::Float(Vec::new()),
-            },
-        })
+        .map(ColumnBuilder::finish)
         .collect();
     let columns = choose_coordinates(columns, h.bbox.as_ref())
         .map_err(|m| parse_error(path, Some(frame), Some(start), &m))?;

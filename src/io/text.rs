@@ -185,6 +185,54 @@ impl<R: BufRead> Lines<R> {
         Ok(skipped)
     }
 
+    /// Reads `n` whole lines as raw bytes, newlines included; returns them
+    /// and how many lines there were (fewer at the end of the input). The
+    /// buffer grows with what is read, never with `n`, and no line may pass
+    /// [`MAX_LINE`].
+    pub fn take_lines(&mut self, n: u64) -> Result<(Vec<u8>, u64), LineError> {
+        let mut out = Vec::new();
+        let mut got = 0u64;
+        let mut since_newline = 0usize;
+        while got < n {
+            let chunk = match self.inner.fill_buf() {
+                Ok(c) => c,
+                Err(e) => return Err(self.fail(LineErrorKind::Io(e))),
+            };
+            if chunk.is_empty() {
+                if since_newline > 0 {
+                    got += 1;
+                    self.line += 1;
+                }
+                break;
+            }
+            let want = (n - got) as usize;
+            let mut used = chunk.len();
+            let mut found = 0;
+            let mut last_newline = None;
+            for i in memchr::memchr_iter(b'\n', chunk) {
+                found += 1;
+                last_newline = Some(i);
+                if found == want {
+                    used = i + 1;
+                    break;
+                }
+            }
+            since_newline = match last_newline {
+                Some(i) => used - (i + 1),
+                None => since_newline + used,
+            };
+            if since_newline > MAX_LINE + 2 {
+                return Err(self.fail(LineErrorKind::TooLong));
+            }
+            out.extend_from_slice(&chunk[..used]);
+            self.inner.consume(used);
+            self.offset += used as u64;
+            got += found as u64;
+            self.line += found as u64;
+        }
+        Ok((out, got))
+    }
+
     /// The wrapped reader.
     pub fn into_inner(self) -> R {
         self.inner
@@ -254,6 +302,24 @@ mod tests {
             2,
             "a last line without newline counts"
         );
+    }
+
+    #[test]
+    fn take_lines_returns_whole_lines_across_buffer_edges() {
+        let text: Vec<u8> = (0..100)
+            .flat_map(|i| format!("{i} x\n").into_bytes())
+            .collect();
+        let reader = std::io::BufReader::with_capacity(5, &text[..]);
+        let mut l = Lines::new(reader, 0, 0);
+        let (block, n) = l.take_lines(10).unwrap();
+        assert_eq!(n, 10);
+        assert_eq!(block, text[..block.len()].to_vec());
+        assert!(block.ends_with(b"9 x\n"));
+        assert_eq!(l.next_line().unwrap(), Some((11, "10 x")));
+        let (_, n) = l.take_lines(1000).unwrap();
+        assert_eq!(n, 89);
+        let mut l = Lines::new(&b"a\nb"[..], 0, 0);
+        assert_eq!(l.take_lines(5).unwrap(), (b"a\nb".to_vec(), 2));
     }
 
     #[test]

@@ -101,15 +101,23 @@ enum Source {
     Single,
 }
 
-/// A particle file opened for reading, one frame at a time.
+/// A particle file opened for reading, one frame at a time. Cheap to
+/// clone and `Send`, so frames can be read on other threads (the viewer
+/// reads the next frame while it shows this one); the index stops when
+/// the last clone is dropped.
+#[derive(Clone)]
 pub struct Trajectory {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
     path: PathBuf,
     format: Format,
     source: Source,
     len: u64,
 }
 
-impl Drop for Trajectory {
+impl Drop for Inner {
     fn drop(&mut self) {
         if let Source::Indexed(i) = &self.source {
             i.cancel.store(true, Ordering::Relaxed);
@@ -157,12 +165,14 @@ impl Trajectory {
             _ => Source::Single,
         };
         let t = Trajectory {
-            path: path.to_path_buf(),
-            format,
-            source,
-            len: meta.len(),
+            inner: Arc::new(Inner {
+                path: path.to_path_buf(),
+                format,
+                source,
+                len: meta.len(),
+            }),
         };
-        if let Source::Indexed(index) = &t.source {
+        if let Source::Indexed(index) = &t.inner.source {
             let mut s = index.lock();
             while s.frames.is_empty() && !s.done {
                 s = index.changed.wait(s).unwrap_or_else(|p| p.into_inner());
@@ -177,16 +187,16 @@ impl Trajectory {
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.inner.path
     }
 
     pub fn format(&self) -> Format {
-        self.format
+        self.inner.format
     }
 
     /// Frames known so far (all of them once [`is_indexed`](Self::is_indexed)).
     pub fn frames_known(&self) -> usize {
-        match &self.source {
+        match &self.inner.source {
             Source::Indexed(i) => i.lock().frames.len(),
             Source::Series(s) => s.len(),
             Source::Single => 1,
@@ -195,7 +205,7 @@ impl Trajectory {
 
     /// Whether every frame has been found.
     pub fn is_indexed(&self) -> bool {
-        match &self.source {
+        match &self.inner.source {
             Source::Indexed(i) => i.lock().done,
             _ => true,
         }
@@ -203,9 +213,9 @@ impl Trajectory {
 
     /// Indexing progress: bytes scanned and file size.
     pub fn index_progress(&self) -> (u64, u64) {
-        match &self.source {
+        match &self.inner.source {
             Source::Indexed(i) => (i.scanned.load(Ordering::Relaxed), i.total),
-            _ => (self.len, self.len),
+            _ => (self.inner.len, self.inner.len),
         }
     }
 
@@ -213,7 +223,7 @@ impl Trajectory {
     /// truncated final frame or a malformed frame header. The frames
     /// before it load.
     pub fn problem(&self) -> Option<String> {
-        match &self.source {
+        match &self.inner.source {
             Source::Indexed(i) => i.lock().problem.clone(),
             _ => None,
         }
@@ -222,7 +232,7 @@ impl Trajectory {
     /// Waits for the whole index, with a progress bar on stderr after a
     /// moment (unless `quiet`); returns the frame count.
     pub fn wait_indexed(&self, quiet: bool) -> usize {
-        let Source::Indexed(index) = &self.source else {
+        let Source::Indexed(index) = &self.inner.source else {
             return self.frames_known();
         };
         let mut bar: Option<indicatif::ProgressBar> = None;
@@ -243,7 +253,7 @@ impl Trajectory {
                     .expect("valid template")
                     .progress_chars("=> "),
                 );
-                b.set_message(self.path.display().to_string());
+                b.set_message(self.inner.path.display().to_string());
                 bar = Some(b);
             }
             if let Some(b) = &bar {
@@ -261,16 +271,16 @@ impl Trajectory {
         let out_of_range = |n: usize| {
             Error::invalid(format!(
                 "{} has {n} frame{}: frame {k} does not exist (frames count from 0)",
-                self.path.display(),
+                self.inner.path.display(),
                 if n == 1 { "" } else { "s" }
             ))
         };
-        match &self.source {
+        match &self.inner.source {
             Source::Single => {
                 if k != 0 {
                     return Err(out_of_range(1));
                 }
-                read_single(&self.path, self.format)
+                read_single(&self.inner.path, self.inner.format)
             }
             Source::Series(entries) => {
                 let e = entries.get(k).ok_or_else(|| out_of_range(entries.len()))?;
@@ -281,7 +291,7 @@ impl Trajectory {
                 let mut f = read_single(&e.file, format).map_err(|err| {
                     Error::invalid(format!(
                         "{}: frame {k} ({}): {err}",
-                        self.path.display(),
+                        self.inner.path.display(),
                         e.file.display()
                     ))
                 })?;
@@ -305,18 +315,19 @@ impl Trajectory {
                         }
                     }
                 };
-                let mut file = File::open(&self.path).map_err(|e| io_error(&self.path, e))?;
+                let mut file =
+                    File::open(&self.inner.path).map_err(|e| io_error(&self.inner.path, e))?;
                 file.seek(SeekFrom::Start(start.offset))
-                    .map_err(|e| io_error(&self.path, e))?;
-                let budget = self.len.saturating_sub(start.offset);
+                    .map_err(|e| io_error(&self.inner.path, e))?;
+                let budget = self.inner.len.saturating_sub(start.offset);
                 let mut lines = Lines::new(
                     BufReader::with_capacity(1 << 20, file),
                     start.offset,
                     start.line,
                 );
-                match self.format {
-                    Format::Lammps => lammps::read_frame(&mut lines, &self.path, k, budget),
-                    _ => xyz::read_frame(&mut lines, &self.path, k, budget),
+                match self.inner.format {
+                    Format::Lammps => lammps::read_frame(&mut lines, &self.inner.path, k, budget),
+                    _ => xyz::read_frame(&mut lines, &self.inner.path, k, budget),
                 }
             }
         }

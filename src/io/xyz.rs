@@ -16,7 +16,7 @@
 use std::io::BufRead;
 use std::path::Path;
 
-use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64};
+use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, parse_rows};
 use super::lammps::Scan;
 use super::text::{Lines, fields, parse_error};
 use crate::Error;
@@ -287,96 +287,81 @@ pub fn read_frame<R: BufRead>(
         .iter()
         .flat_map(|p| column_names(p).into_iter().map(move |n| (n, p.kind)))
         .collect();
-    let mut builders: Vec<ColumnBuilder> = names
+    let mut template: Vec<ColumnBuilder> = names
         .iter()
         .map(|(name, kind)| ColumnBuilder {
             name: name.clone(),
             values: match kind {
-                'S' => Values::Text(Vec::with_capacity(n)),
-                'I' | 'L' => Values::Int(Vec::with_capacity(n)),
-                _ => Values::Float(Vec::with_capacity(n)),
+                'S' => Values::Text(Vec::new()),
+                'I' | 'L' => Values::Int(Vec::new()),
+                _ => Values::Float(Vec::new()),
             },
         })
         .collect();
-    let mut extra: Vec<ColumnBuilder> = Vec::new();
-    for atom in 0..n {
-        let Some((line_no, line)) = lines.next_line().map_err(|e| e.at(path, Some(frame)))? else {
-            return Err(Error::invalid(truncated_msg(
-                path,
-                frame,
-                start,
-                &format!("its count line says {n} atoms but the file ends after {atom}"),
-            )));
-        };
+    let declared = template.len();
+    let first_atom_line = lines.line + 1;
+    let (block, got) = lines
+        .take_lines(count)
+        .map_err(|e| e.at(path, Some(frame)))?;
+    if got < count {
+        return Err(Error::invalid(truncated_msg(
+            path,
+            frame,
+            start,
+            &format!("its count line says {n} atoms but the file ends after {got}"),
+        )));
+    }
+    // Plain XYZ: columns past `species x y z` are named by position, their
+    // kind set by the first atom line.
+    if !extended {
+        let first = block
+            .split(|c| *c == b'\n')
+            .next()
+            .map(|l| String::from_utf8_lossy(l).into_owned())
+            .unwrap_or_default();
+        for (k, f) in fields(&first).enumerate().skip(declared) {
+            template.push(ColumnBuilder::new(&format!("col{}", k + 1), f, 0));
+        }
+    }
+    let logical: Vec<bool> = names.iter().map(|(_, kind)| *kind == 'L').collect();
+    let all_names = template
+        .iter()
+        .map(|b| b.name.as_str())
+        .collect::<Vec<_>>()
+        .join(" ");
+    let ncols = template.len();
+    let row = |line: &str, cols: &mut [ColumnBuilder]| -> Result<(), String> {
         let mut k = 0;
         for f in fields(line) {
-            if k < builders.len() {
-                let b = &mut builders[k];
-                if names[k].1 == 'L' {
-                    let v = match f {
-                        "T" | "True" | "true" | "1" => 1,
-                        "F" | "False" | "false" | "0" => 0,
-                        _ => {
-                            return Err(err(
-                                line_no,
-                                &format!("column {} is {f:?}, not T or F", b.name),
-                            ));
-                        }
-                    };
-                    if let Values::Int(vals) = &mut b.values {
-                        vals.push(v);
-                    }
+            if k >= ncols {
+                return Err(if extended {
+                    format!("more values than Properties= declares ({ncols} columns)")
                 } else {
-                    b.push(f).map_err(|m| err(line_no, &m))?;
-                }
-            } else if !extended {
-                let e = k - builders.len();
-                if atom == 0 {
-                    extra.push(ColumnBuilder::new(&format!("col{}", k + 1), f, n));
-                }
-                match extra.get_mut(e) {
-                    Some(b) => b.push(f).map_err(|m| err(line_no, &m))?,
-                    None => {
-                        return Err(err(
-                            line_no,
-                            &format!(
-                                "{} columns here but {} on the frame's first atom line",
-                                k + 1,
-                                builders.len() + extra.len()
-                            ),
-                        ));
-                    }
+                    format!("more than the {ncols} columns of the frame's first atom line")
+                });
+            }
+            if logical.get(k) == Some(&true) {
+                let v = match f {
+                    "T" | "True" | "true" | "1" => 1,
+                    "F" | "False" | "false" | "0" => 0,
+                    _ => return Err(format!("column {} is {f:?}, not T or F", cols[k].name)),
+                };
+                if let Values::Int(vals) = &mut cols[k].values {
+                    vals.push(v);
                 }
             } else {
-                return Err(err(
-                    line_no,
-                    &format!(
-                        "more values than Properties= declares ({} columns)",
-                        builders.len()
-                    ),
-                ));
+                cols[k].push(f)?;
             }
             k += 1;
         }
-        if k < builders.len() + extra.len() {
-            return Err(err(
-                line_no,
-                &format!(
-                    "expected {} values ({}), found {k}",
-                    builders.len() + extra.len(),
-                    names
-                        .iter()
-                        .map(|(n, _)| n.as_str())
-                        .chain(extra.iter().map(|b| b.name.as_str()))
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                ),
-            ));
+        if k < ncols {
+            return Err(format!("expected {ncols} values ({all_names}), found {k}"));
         }
-    }
-    let columns: Vec<Attribute> = builders
+        Ok(())
+    };
+    let columns: Vec<Attribute> = parse_rows(&block, first_atom_line, &template, row)
+        .map_err(|(line, m)| err(line, &m))?
         .into_iter()
-        .chain(extra)
         .map(ColumnBuilder::finish)
         .collect();
     let mut f = Frame::from_columns(columns).map_err(|m| err(comment_line, &m))?;

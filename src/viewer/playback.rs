@@ -45,7 +45,12 @@ pub struct Playback {
     pub load_time: Duration,
     /// The frame last announced on stdout (`--announce-frames`).
     pub announced: Option<usize>,
+    /// The frame being read ahead, on its own thread.
+    pending: Option<(usize, ReadAhead)>,
 }
+
+/// A frame read on another thread, and how long the read took.
+type ReadAhead = std::thread::JoinHandle<Result<(Frame, Duration), Error>>;
 
 impl Playback {
     /// Opens the file and loads its first frame.
@@ -83,6 +88,7 @@ impl Playback {
             notice: None,
             load_time: t0.elapsed(),
             announced: None,
+            pending: None,
         })
     }
 
@@ -91,29 +97,43 @@ impl Playback {
         self.trajectory.frames_known()
     }
 
-    /// Shows frame `k`, keeping the colour range of the first frame drawn
-    /// unless the range is unset.
+    /// Shows frame `k` now (read on this thread), keeping the colour range
+    /// of the first frame drawn unless the range is unset.
     pub fn show(&mut self, gpu: &GpuContext, renderer: &mut Renderer, k: usize) {
         let t = std::time::Instant::now();
-        match self.load(gpu, renderer, k) {
+        let result = self
+            .trajectory
+            .read(k)
+            .and_then(|frame| self.apply(gpu, renderer, frame, k));
+        self.load_time = t.elapsed();
+        self.report(result);
+    }
+
+    fn report(&mut self, result: Result<(), Error>) {
+        match result {
             Ok(()) => self.notice = None,
             Err(e) => {
                 self.playing = false;
                 self.notice = Some(e.to_string());
             }
         }
-        self.load_time = t.elapsed();
     }
 
-    fn load(&mut self, gpu: &GpuContext, renderer: &mut Renderer, k: usize) -> Result<(), Error> {
-        let frame = self.trajectory.read(k)?;
+    /// Puts `frame` (frame `k`) on screen.
+    fn apply(
+        &mut self,
+        gpu: &GpuContext,
+        renderer: &mut Renderer,
+        frame: Frame,
+        k: usize,
+    ) -> Result<(), Error> {
         let mut style = self.source.style.clone();
         if style.color_by.is_some() && style.range.is_none() {
             style.range = Some(self.style.range);
         }
         let (state, out) = data::spheres(&frame, &style, &self.style)?;
         UploadedSpheres::check_fits(gpu, state.len())?;
-        if state.len() > self.uploaded_capacity() {
+        if state.len() > self.uploaded.capacity() {
             self.uploaded = UploadedSpheres::new(gpu, &state);
         } else {
             self.uploaded.update(gpu, &state);
@@ -132,10 +152,6 @@ impl Playback {
         Ok(())
     }
 
-    fn uploaded_capacity(&self) -> usize {
-        self.uploaded.capacity()
-    }
-
     /// Re-applies the data style to the frame on screen (after the panel
     /// changed it); `reset_range` takes the colour range afresh.
     pub fn restyle(&mut self, gpu: &GpuContext, renderer: &mut Renderer, reset_range: bool) {
@@ -150,10 +166,43 @@ impl Playback {
             };
             self.style.range = out.range;
         }
-        self.show(gpu, renderer, self.index);
+        let frame = std::mem::take(&mut self.frame);
+        let result = self.apply(gpu, renderer, frame, self.index);
+        self.report(result);
     }
 
-    /// Advances playback by `dt` of wall time.
+    /// The frame after `k` in playback order: the next one, back to 0 after
+    /// the last once the index is complete.
+    fn following(&self, k: usize) -> usize {
+        let n = self.frames();
+        if k + 1 < n {
+            k + 1
+        } else if self.trajectory.is_indexed() {
+            0
+        } else {
+            k
+        }
+    }
+
+    /// Starts reading frame `k` on another thread, unless it is under way.
+    fn prefetch(&mut self, k: usize) {
+        if self.pending.as_ref().is_some_and(|(p, _)| *p == k) {
+            return;
+        }
+        let t = self.trajectory.clone();
+        self.pending = Some((
+            k,
+            std::thread::spawn(move || {
+                let t0 = std::time::Instant::now();
+                t.read(k).map(|f| (f, t0.elapsed()))
+            }),
+        ));
+    }
+
+    /// Advances playback by `dt` of wall time: one frame each 1/fps, read
+    /// ahead on another thread so drawing never waits for the disk. When
+    /// reading is slower than the rate, playback slows to it (no frame is
+    /// skipped).
     pub fn tick(&mut self, gpu: &GpuContext, renderer: &mut Renderer, dt: Duration) {
         if !self.playing {
             return;
@@ -162,16 +211,31 @@ impl Playback {
         if self.carry < 1.0 {
             return;
         }
-        let step = self.carry.floor() as usize;
-        self.carry -= step as f32;
-        let n = self.frames();
-        let next = if self.trajectory.is_indexed() {
-            (self.index + step) % n.max(1)
-        } else {
-            (self.index + step).min(n.saturating_sub(1))
+        let next = self.following(self.index);
+        if next == self.index {
+            self.carry = 0.0;
+            return;
+        }
+        self.prefetch(next);
+        if !self.pending.as_ref().is_some_and(|(_, h)| h.is_finished()) {
+            self.carry = self.carry.min(1.0);
+            return;
+        }
+        let (_, handle) = self.pending.take().expect("checked above");
+        let result = match handle.join() {
+            Ok(Ok((frame, took))) => {
+                self.load_time = took;
+                self.apply(gpu, renderer, frame, next)
+            }
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(Error::Gpu("the frame reader thread failed".into())),
         };
-        if next != self.index {
-            self.show(gpu, renderer, next);
+        let ok = result.is_ok();
+        self.report(result);
+        self.carry = (self.carry - 1.0).min(1.0);
+        if ok {
+            let after = self.following(next);
+            self.prefetch(after);
         }
     }
 
