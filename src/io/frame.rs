@@ -61,12 +61,42 @@ impl Values {
 /// ordinary magnitudes, scientific beyond them (Rust's float formatting
 /// is shortest-round-trip in both).
 pub fn fmt_f64(x: f64) -> String {
+    let mut s = String::new();
+    push_f64(&mut s, x);
+    s
+}
+
+/// Appends `x` as [`fmt_f64`] writes it, without allocating.
+pub fn push_f64(s: &mut String, x: f64) {
+    use std::fmt::Write;
     let a = x.abs();
-    if a == 0.0 || (1e-5..1e16).contains(&a) {
-        format!("{x}")
+    let _ = if a == 0.0 || (1e-5..1e16).contains(&a) {
+        write!(s, "{x}")
     } else {
-        format!("{x:e}")
+        write!(s, "{x:e}")
+    };
+}
+
+/// Formats rows `0..n` as text, chunks of rows in parallel (rayon): `row`
+/// appends row `i`, newline included.
+pub fn format_rows(n: usize, row: impl Fn(usize, &mut String) + Sync) -> Vec<u8> {
+    use rayon::prelude::*;
+    const CHUNK: usize = 8192;
+    let parts: Vec<String> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut s = String::with_capacity(CHUNK * 64);
+            for i in c * CHUNK..n.min((c + 1) * CHUNK) {
+                row(i, &mut s);
+            }
+            s
+        })
+        .collect();
+    let mut out = Vec::with_capacity(parts.iter().map(String::len).sum());
+    for p in parts {
+        out.extend_from_slice(p.as_bytes());
     }
+    out
 }
 
 /// A named per-particle column that is not one of the frame's own fields.

@@ -24,7 +24,9 @@
 use std::io::BufRead;
 use std::path::Path;
 
-use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, parse_rows};
+use super::frame::{
+    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_f64,
+};
 use super::text::{Lines, fields, parse_error};
 use crate::Error;
 
@@ -436,7 +438,7 @@ pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(),
     };
     cols.insert(0, lead("type", Values::Int(vec![1; n])));
     cols.insert(0, lead("id", Values::Int((1..=n as i64).collect())));
-    let mut s = String::with_capacity(256 + n * 16 * cols.len());
+    let mut s = String::with_capacity(1024);
     if let Some(t) = frame.time {
         let _ = writeln!(s, "ITEM: TIME\n{}", fmt_f64(t));
     }
@@ -487,13 +489,15 @@ pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(),
     }
     let names: Vec<String> = cols.iter().map(|c| word(&c.name)).collect();
     let _ = writeln!(s, "ITEM: ATOMS {}", names.join(" "));
-    for i in 0..n {
+    out.extend_from_slice(s.as_bytes());
+    let rows = format_rows(n, |i, s| {
+        use std::fmt::Write;
         for (k, col) in cols.iter().enumerate() {
             if k > 0 {
                 s.push(' ');
             }
             match &col.values {
-                Values::Float(v) => s.push_str(&fmt_f64(v[i])),
+                Values::Float(v) => push_f64(s, v[i]),
                 Values::Int(v) => {
                     let _ = write!(s, "{}", v[i]);
                 }
@@ -501,7 +505,7 @@ pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(),
             }
         }
         s.push('\n');
-    }
-    out.extend_from_slice(s.as_bytes());
+    });
+    out.extend_from_slice(&rows);
     Ok(())
 }

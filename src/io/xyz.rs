@@ -16,7 +16,9 @@
 use std::io::BufRead;
 use std::path::Path;
 
-use super::frame::{Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, parse_rows};
+use super::frame::{
+    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_f64,
+};
 use super::lammps::Scan;
 use super::text::{Lines, fields, parse_error};
 use crate::Error;
@@ -516,7 +518,7 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
         });
         k += 1;
     }
-    let mut s = String::with_capacity(256 + n * 16 * cols.len());
+    let mut s = String::with_capacity(1024);
     let _ = writeln!(s, "{n}");
     let mut comment = Vec::new();
     if let Some(b) = &frame.bbox {
@@ -550,7 +552,9 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
             .collect();
         if w.is_empty() { "_".into() } else { w }
     };
-    for i in 0..n {
+    out.extend_from_slice(s.as_bytes());
+    let rows = format_rows(n, |i, s| {
+        use std::fmt::Write;
         match (species, species_from_type) {
             (Some(v), _) => s.push_str(&word(&v.text(i))),
             (None, Some(t)) => s.push_str(&word(&t.text(i))),
@@ -560,7 +564,7 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
             for c in &g.cols {
                 s.push(' ');
                 match &c.values {
-                    Values::Float(v) => s.push_str(&fmt_f64(v[i])),
+                    Values::Float(v) => push_f64(s, v[i]),
                     Values::Int(v) => {
                         let _ = write!(s, "{}", v[i]);
                     }
@@ -569,8 +573,8 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
             }
         }
         s.push('\n');
-    }
-    out.extend_from_slice(s.as_bytes());
+    });
+    out.extend_from_slice(&rows);
     Ok(())
 }
 
