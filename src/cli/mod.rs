@@ -29,7 +29,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Simulate a scene and print a summary; writes the final state as CSV.
+    /// Simulate a scene (or a file's frame, --init) and print a summary;
+    /// writes the final state (CSV, or any format by --out's extension),
+    /// or a trajectory with --save-every.
     ///
     /// With no options: the `random` scene, 16384 spheres, 200 steps, on
     /// the best engine available. `--engine all` runs every engine on the
@@ -46,11 +48,15 @@ enum Command {
     /// format, frames, particles, box and columns.
     Info(InfoArgs),
     /// Simulate a scene and draw it offscreen to a PNG (or an image
-    /// sequence, and an MP4 through ffmpeg). Works headless.
+    /// sequence, and an MP4 through ffmpeg); or, given a FILE, draw its
+    /// frames (`render traj.dump --frame 10`, `--all-frames`). Works
+    /// headless.
     Render(render::RenderArgs),
     /// Open a window that simulates and draws live: orbit, zoom and pan with
     /// the mouse; Space pause, S step, R reset, M render mode, V vsync, Esc
-    /// quit; a panel with fps, stage times and colliding spheres.
+    /// quit; a panel with fps, stage times and colliding spheres. Given a
+    /// FILE, plays it back instead: a timeline (Space play/pause, ← → step,
+    /// a slider), colour by any column, the box drawn.
     View(view::ViewArgs),
     /// Benchmarks: print a table, write a CSV.
     #[command(subcommand)]
