@@ -77,6 +77,28 @@ pub fn push_f64(s: &mut String, x: f64) {
     };
 }
 
+/// A field white-space separated formats can hold: white space becomes
+/// `_`, and an empty value `_`.
+pub fn word(s: &str) -> String {
+    let w: String = s
+        .chars()
+        .map(|c| if c.is_whitespace() { '_' } else { c })
+        .collect();
+    if w.is_empty() { "_".into() } else { w }
+}
+
+/// Appends value `i` of `v` to a white-space separated row.
+pub fn push_field(s: &mut String, v: &Values, i: usize) {
+    use std::fmt::Write;
+    match v {
+        Values::Float(v) => push_f64(s, v[i]),
+        Values::Int(v) => {
+            let _ = write!(s, "{}", v[i]);
+        }
+        Values::Text(v) => s.push_str(&word(&v[i])),
+    }
+}
+
 /// Formats rows `0..n` as text, chunks of rows in parallel (rayon): `row`
 /// appends row `i`, newline included.
 pub fn format_rows(n: usize, row: impl Fn(usize, &mut String) + Sync) -> Vec<u8> {
@@ -444,6 +466,33 @@ impl Frame {
                     ),
                 },
             ],
+        }
+    }
+
+    /// `timestep=… time=…`, for formats that keep them in a comment or
+    /// title line (PLY, legacy VTK); empty when the frame has neither.
+    pub fn meta_words(&self) -> String {
+        let mut w = Vec::new();
+        if let Some(t) = self.timestep {
+            w.push(format!("timestep={t}"));
+        }
+        if let Some(t) = self.time {
+            w.push(format!("time={}", fmt_f64(t)));
+        }
+        w.join(" ")
+    }
+
+    /// Takes `timestep=` and `time=` from words [`meta_words`] wrote
+    /// (anything else in `text` is ignored).
+    ///
+    /// [`meta_words`]: Frame::meta_words
+    pub fn read_meta_words(&mut self, text: &str) {
+        for kv in text.split_ascii_whitespace() {
+            match kv.split_once('=') {
+                Some(("timestep", v)) => self.timestep = v.parse().ok(),
+                Some(("time", v)) => self.time = v.parse().ok(),
+                _ => {}
+            }
         }
     }
 

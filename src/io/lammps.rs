@@ -25,9 +25,10 @@ use std::io::BufRead;
 use std::path::Path;
 
 use super::frame::{
-    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_f64,
+    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_field,
+    word,
 };
-use super::text::{Lines, fields, parse_error};
+use super::text::{Lines, Scan, fields, parse_error, truncated as truncated_msg};
 use crate::Error;
 
 /// What a frame's header says.
@@ -37,23 +38,6 @@ struct Header {
     count: u64,
     bbox: Option<SimBox>,
     columns: Vec<String>,
-}
-
-/// The outcome of reading past one frame.
-pub enum Scan {
-    /// A whole frame.
-    Frame,
-    /// No more frames (only blank lines were left).
-    End,
-    /// The input ends part way through a frame: why.
-    Truncated(String),
-}
-
-fn truncated_msg(path: &Path, frame: usize, line: u64, what: &str) -> String {
-    format!(
-        "{}: frame {frame} (from line {line}) is truncated: {what}; the frames before it are complete",
-        path.display()
-    )
 }
 
 /// Reads a frame's header; `Ok(Err(scan))` when the input ends first.
@@ -411,15 +395,6 @@ fn choose_coordinates(
     Ok(columns)
 }
 
-/// A column name LAMMPS tools can read back: no white space.
-fn word(s: &str) -> String {
-    let w: String = s
-        .chars()
-        .map(|c| if c.is_whitespace() { '_' } else { c })
-        .collect();
-    if w.is_empty() { "_".into() } else { w }
-}
-
 /// Appends one frame in dump format to `out`. Frames without `id` and
 /// `type` get 1…N and 1; frames without a box get their spheres' bounds;
 /// `index` is the timestep used when the frame has none.
@@ -491,18 +466,11 @@ pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(),
     let _ = writeln!(s, "ITEM: ATOMS {}", names.join(" "));
     out.extend_from_slice(s.as_bytes());
     let rows = format_rows(n, |i, s| {
-        use std::fmt::Write;
         for (k, col) in cols.iter().enumerate() {
             if k > 0 {
                 s.push(' ');
             }
-            match &col.values {
-                Values::Float(v) => push_f64(s, v[i]),
-                Values::Int(v) => {
-                    let _ = write!(s, "{}", v[i]);
-                }
-                Values::Text(v) => s.push_str(&word(&v[i])),
-            }
+            push_field(s, &col.values, i);
         }
         s.push('\n');
     });

@@ -115,13 +115,7 @@ pub fn read_from(path: &Path, input: impl std::io::BufRead) -> Result<Frame, Err
     let mut f = Frame::from_columns(columns).map_err(|m| parse_error(path, None, None, &m))?;
     for c in &header.comments {
         if let Some(rest) = c.strip_prefix("jostle ") {
-            for kv in rest.split_ascii_whitespace() {
-                match kv.split_once('=') {
-                    Some(("timestep", v)) => f.timestep = v.parse().ok(),
-                    Some(("time", v)) => f.time = v.parse().ok(),
-                    _ => {}
-                }
-            }
+            f.read_meta_words(rest);
         }
     }
     f.validate(&path.display().to_string())?;
@@ -205,17 +199,9 @@ pub fn write(
     } else {
         Encoding::BinaryLittleEndian
     };
-    let mut meta = Vec::new();
-    if let Some(t) = frame.timestep {
-        meta.push(format!("timestep={t}"));
-    }
-    if let Some(t) = frame.time {
-        meta.push(format!("time={t}"));
-    }
+    let meta = frame.meta_words();
     if !meta.is_empty() {
-        ply.header
-            .comments
-            .push(format!("jostle {}", meta.join(" ")));
+        ply.header.comments.push(format!("jostle {meta}"));
     }
     let mut vertex = ElementDef::new("vertex".to_string());
     vertex.count = frame.len();

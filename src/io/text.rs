@@ -23,6 +23,25 @@ pub fn parse_error(path: &Path, frame: Option<usize>, line: Option<u64>, msg: &s
     Error::invalid(format!("{at}: {msg}"))
 }
 
+/// The outcome of reading past one frame.
+pub enum Scan {
+    /// A whole frame.
+    Frame,
+    /// No more frames (only blank lines were left).
+    End,
+    /// The input ends part way through a frame: why.
+    Truncated(String),
+}
+
+/// The message for a frame the file ends inside: which, where it starts,
+/// what is missing, and that the frames before it are whole.
+pub fn truncated(path: &Path, frame: usize, line: u64, what: &str) -> String {
+    format!(
+        "{}: frame {frame} (from line {line}) is truncated: {what}; the frames before it are complete",
+        path.display()
+    )
+}
+
 /// An I/O error reading `path`.
 pub fn io_error(path: &Path, source: std::io::Error) -> Error {
     Error::Io {

@@ -16,8 +16,7 @@ use std::time::Duration;
 
 use super::format::Format;
 use super::frame::Frame;
-use super::lammps::Scan;
-use super::text::{Lines, io_error};
+use super::text::{Lines, Scan, io_error};
 use super::{csv_frame, lammps, ply, vtk, xyz};
 use crate::Error;
 

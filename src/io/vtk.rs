@@ -415,13 +415,7 @@ pub fn read_legacy_bytes(path: &Path, bytes: &[u8]) -> Result<Frame, Error> {
     }
     let points = points.ok_or_else(|| parse_error(path, None, None, "no POINTS section"))?;
     let mut f = arrays_to_frame(points, arrays).map_err(|m| parse_error(path, None, None, &m))?;
-    for kv in title.split_ascii_whitespace() {
-        match kv.split_once('=') {
-            Some(("timestep", v)) => f.timestep = v.parse().ok(),
-            Some(("time", v)) => f.time = v.parse().ok(),
-            _ => {}
-        }
-    }
+    f.read_meta_words(&title);
     f.validate(&path.display().to_string())?;
     Ok(f)
 }
@@ -531,13 +525,7 @@ pub fn write_legacy(
     out: &mut impl std::io::Write,
 ) -> Result<Vec<String>, std::io::Error> {
     let n = frame.len();
-    let mut title = "jostle".to_string();
-    if let Some(t) = frame.timestep {
-        title += &format!(" timestep={t}");
-    }
-    if let Some(t) = frame.time {
-        title += &format!(" time={t}");
-    }
+    let title = format!("jostle {}", frame.meta_words());
     let mode = if ascii { "ASCII" } else { "BINARY" };
     write!(
         out,

@@ -17,10 +17,10 @@ use std::io::BufRead;
 use std::path::Path;
 
 use super::frame::{
-    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_f64,
+    Attribute, ColumnBuilder, Frame, SimBox, Values, fmt_f64, format_rows, parse_rows, push_field,
+    word,
 };
-use super::lammps::Scan;
-use super::text::{Lines, fields, parse_error};
+use super::text::{Lines, Scan, fields, parse_error, truncated as truncated_msg};
 use crate::Error;
 
 /// Splits an extended XYZ comment line into `key=value` pairs; values may
@@ -185,13 +185,6 @@ fn count_line<R: BufRead>(
             )
         });
     }
-}
-
-fn truncated_msg(path: &Path, frame: usize, line: u64, what: &str) -> String {
-    format!(
-        "{}: frame {frame} (from line {line}) is truncated: {what}; the frames before it are complete",
-        path.display()
-    )
 }
 
 /// Reads past one frame (for the index).
@@ -545,16 +538,8 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
         comment.push(format!("Timestep={t}"));
     }
     let _ = writeln!(s, "{}", comment.join(" "));
-    let word = |t: &str| -> String {
-        let w: String = t
-            .chars()
-            .map(|c| if c.is_whitespace() { '_' } else { c })
-            .collect();
-        if w.is_empty() { "_".into() } else { w }
-    };
     out.extend_from_slice(s.as_bytes());
     let rows = format_rows(n, |i, s| {
-        use std::fmt::Write;
         match (species, species_from_type) {
             (Some(v), _) => s.push_str(&word(&v.text(i))),
             (None, Some(t)) => s.push_str(&word(&t.text(i))),
@@ -563,13 +548,7 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
         for g in &groups {
             for c in &g.cols {
                 s.push(' ');
-                match &c.values {
-                    Values::Float(v) => push_f64(s, v[i]),
-                    Values::Int(v) => {
-                        let _ = write!(s, "{}", v[i]);
-                    }
-                    Values::Text(v) => s.push_str(&word(&v[i])),
-                }
+                push_field(s, &c.values, i);
             }
         }
         s.push('\n');
