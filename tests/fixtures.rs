@@ -1,4 +1,4 @@
-//! Files written by other tools (LAMMPS, ASE, plyfile, meshio; see
+//! Files written by other tools (LAMMPS, ASE, plyfile, meshio, VTK; see
 //! tests/fixtures/make.sh) read by jostle, checked against the values
 //! those tools report for themselves (the `*.expected.json` files).
 
@@ -173,6 +173,32 @@ fn meshio_vtu_and_vtk() {
         assert!(
             close(f.radii.as_ref().unwrap()[3], num(&e["r3"]), 1e-12),
             "{name}"
+        );
+    }
+}
+
+#[test]
+fn vtk_library_writers_in_every_mode() {
+    let e = expected("vtk.expected.json");
+    for name in e["files"].as_array().unwrap() {
+        let name = name.as_str().unwrap();
+        let (t, _) = open(name);
+        let f = t.read(0).unwrap_or_else(|err| panic!("{name}: {err}"));
+        assert_eq!(f.len() as u64, e["points"].as_u64().unwrap(), "{name}");
+        let p = f.positions[7];
+        let v = f.velocities.as_ref().expect("velocity")[f.len() - 1];
+        for d in 0..3 {
+            assert!(close(p[d], num(&e["p7"][d]), 1e-12), "{name}: {p:?}");
+            assert!(close(v[d], num(&e["v_last"][d]), 1e-12), "{name}: {v:?}");
+        }
+        assert!(
+            close(f.radii.as_ref().unwrap()[0], num(&e["r0"]), 1e-12),
+            "{name}"
+        );
+        assert_eq!(
+            f.attribute("kind").and_then(|k| k.number(3)),
+            Some(num(&e["kind3"])),
+            "{name}: an Int32 array"
         );
     }
 }

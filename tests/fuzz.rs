@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use jostle::io::Trajectory;
 use proptest::prelude::*;
 
-const FIXTURES: [&str; 12] = [
+const FIXTURES: [&str; 15] = [
     "granular.dump",
     "triclinic.lammpstrj",
     "atom.dump",
@@ -24,6 +24,9 @@ const FIXTURES: [&str; 12] = [
     "meshio.vtk",
     "meshio42.vtk",
     "small.csv",
+    "vtk_appended_raw_zlib.vtu",
+    "vtk_appended_b64.vtu",
+    "vtk_legacy_binary.vtk",
 ];
 
 fn fixture(name: &str) -> Vec<u8> {

@@ -282,6 +282,24 @@ impl Legacy<'_> {
         Ok(out)
     }
 
+    /// Skips a `METADATA` block (its keyword already read): up to the
+    /// blank line that ends it.
+    fn skip_metadata(&mut self) {
+        self.rest_of_line();
+        while self.pos < self.bytes.len() && !self.rest_of_line().is_empty() {}
+    }
+
+    /// Skips a `METADATA` block if one comes next (VTK 5.1 writes one after
+    /// some arrays).
+    fn skip_metadata_if_any(&mut self) {
+        let save = self.pos;
+        if self.token() == Some("METADATA") {
+            self.skip_metadata();
+        } else {
+            self.pos = save;
+        }
+    }
+
     /// Skips a cell section: `n size` then `size` integers (legacy ≤ 4.2)
     /// or `OFFSETS`/`CONNECTIVITY` arrays (5.1).
     fn skip_cells(&mut self) -> Result<(), Error> {
@@ -370,15 +388,7 @@ pub fn read_legacy_bytes(path: &Path, bytes: &[u8]) -> Result<Frame, Error> {
                 let n = r.count("the cell count")?;
                 r.values(n, "int")?;
             }
-            "METADATA" => {
-                // Skip to the blank line that ends the block.
-                while r.pos < r.bytes.len() {
-                    let l = r.rest_of_line();
-                    if l.is_empty() && r.pos > 0 {
-                        break;
-                    }
-                }
-            }
+            "METADATA" => r.skip_metadata(),
             "POINT_DATA" => {
                 point_count = r.count("the point-data count")?;
                 in_cell_data = false;
@@ -500,6 +510,7 @@ fn legacy_attribute(r: &mut Legacy<'_>, kw: &str, n: usize) -> Result<Vec<Array>
             let k = r.count("the array count")?;
             let mut out = Vec::new();
             for _ in 0..k {
+                r.skip_metadata_if_any();
                 let name = r.need("an array name")?;
                 let comps = r.count("the component count")?;
                 let tuples = r.count("the tuple count")?;
@@ -676,47 +687,33 @@ impl Framing {
         }
         Ok(out)
     }
-
-    /// Bytes of the header of a block starting at `b` (for base64 blocks
-    /// whose header is encoded separately when compressed).
-    fn compressed_header_len(&self, first: &[u8]) -> Option<usize> {
-        Some((3 + self.read_header(first)? as usize) * self.header_size)
-    }
 }
 
+/// Decodes base64 that may be several encodings back to back (VTK encodes
+/// a block's header and its data separately, so padding can stand in the
+/// middle): each run ending in padding is decoded on its own.
 fn b64(s: &str) -> Result<Vec<u8>, String> {
-    let clean: String = s.chars().filter(|c| !c.is_whitespace()).collect();
-    base64::engine::general_purpose::STANDARD
-        .decode(clean.as_bytes())
-        .map_err(|e| format!("base64 data does not decode: {e}"))
+    let clean: Vec<u8> = s.bytes().filter(|c| !c.is_ascii_whitespace()).collect();
+    let mut out = Vec::with_capacity(clean.len() / 4 * 3);
+    let mut start = 0;
+    let mut i = 0;
+    while i < clean.len() {
+        let end = (i + 4).min(clean.len());
+        if clean[i..end].contains(&b'=') || end == clean.len() {
+            base64::engine::general_purpose::STANDARD
+                .decode_vec(&clean[start..end], &mut out)
+                .map_err(|e| format!("base64 data does not decode: {e}"))?;
+            start = end;
+        }
+        i = end;
+    }
+    Ok(out)
 }
 
-/// Chars of base64 that encode `n` bytes.
-fn b64_len(n: usize) -> usize {
-    n.div_ceil(3) * 4
-}
-
-/// Decodes an inline base64 block (header and data encoded together when
-/// uncompressed, separately when compressed).
+/// Decodes an inline or appended base64 block: header and data, encoded
+/// together or apart.
 fn inline_block(framing: &Framing, text: &str, max: usize) -> Result<Vec<u8>, String> {
-    let clean: String = text.chars().filter(|c| !c.is_whitespace()).collect();
-    if !framing.zlib {
-        return framing.block(&b64(&clean)?, max);
-    }
-    let first = b64(clean
-        .get(..b64_len(framing.header_size))
-        .ok_or("short data")?)?;
-    let hlen = framing
-        .compressed_header_len(&first)
-        .ok_or("short header")?;
-    if hlen > clean.len() {
-        return Err("compressed header longer than the data".into());
-    }
-    let hchars = b64_len(hlen);
-    let mut raw = b64(clean.get(..hchars).ok_or("short header")?)?;
-    raw.truncate(hlen);
-    raw.extend(b64(clean.get(hchars..).unwrap_or(""))?);
-    framing.block(&raw, max)
+    framing.block(&b64(text)?, max)
 }
 
 /// Reads a `.vtu` / `.vtp` file.
