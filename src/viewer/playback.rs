@@ -349,27 +349,36 @@ impl Playback {
                 }
             });
         }
-        let mut fixed = matches!(self.source.style.radius, RadiusFrom::Fixed(_));
-        let mut r = match &self.source.style.radius {
-            RadiusFrom::Fixed(r) => *r,
-            _ => self.state.positions.first().map_or(1.0, |p| p.w),
+        // Radius: the file's (or a guess), a column, or one fixed value.
+        let mut radius = self.source.style.radius.clone();
+        let label = match &radius {
+            RadiusFrom::Auto => "file / auto".to_string(),
+            RadiusFrom::Fixed(_) => "fixed".to_string(),
+            RadiusFrom::Column(c) => c.clone(),
         };
-        ui.horizontal(|ui| {
-            let c = ui.checkbox(&mut fixed, "fixed radius");
+        let shown = self.state.positions.first().map_or(1.0, |p| p.w);
+        egui::ComboBox::from_label("radius")
+            .selected_text(label)
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut radius, RadiusFrom::Auto, "file / auto");
+                ui.selectable_value(&mut radius, RadiusFrom::Fixed(shown), "fixed");
+                for c in self.frame.numeric_columns() {
+                    ui.selectable_value(&mut radius, RadiusFrom::Column(c.clone()), c);
+                }
+            });
+        if let RadiusFrom::Fixed(r) = &mut radius {
             let speed = r.max(1e-6) * 0.01;
-            let s = ui.add_enabled(
-                fixed,
-                egui::DragValue::new(&mut r).speed(speed).range(1e-6..=1e6),
+            ui.add(
+                egui::DragValue::new(r)
+                    .speed(speed)
+                    .range(1e-6..=1e6)
+                    .prefix("r = "),
             );
-            if c.changed() || s.changed() {
-                self.source.style.radius = if fixed {
-                    RadiusFrom::Fixed(r)
-                } else {
-                    RadiusFrom::Auto
-                };
-                changed.restyle = true;
-            }
-        });
+        }
+        if radius != self.source.style.radius {
+            self.source.style.radius = radius;
+            changed.restyle = true;
+        }
         if ui
             .checkbox(&mut self.source.style.draw_box, "box")
             .changed()
