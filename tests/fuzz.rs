@@ -1,8 +1,9 @@
 //! Every parser on mutated fixtures (proptest): bytes flipped, lines cut,
 //! duplicated or dropped, numbers swapped for huge, negative or non-finite
 //! ones, files truncated. Each must return a frame or an error — never
-//! panic, and never take long (an allocation sized by a header number
-//! would show up as a slow or aborted case). Failing inputs proptest finds
+//! panic, never take long, and never grow the process's peak memory past
+//! a bound (an allocation sized by a header number would break one of
+//! these). Failing inputs proptest finds
 //! are kept in `tests/regressions/fuzz.txt` and replayed first.
 
 use std::path::Path;
@@ -154,6 +155,11 @@ fn read_all(dir: &Path, name: &str, bytes: &[u8]) {
         "{name}: reading a mutated file took {:?}",
         t0.elapsed()
     );
+    // Bounded memory: the fixtures are at most 100 kB, so no reader may
+    // have grown this process to a large fraction of a GB.
+    if let Some(mb) = jostle::experiments::peak_memory_mb() {
+        assert!(mb < 768.0, "{name}: peak memory reached {mb:.0} MB");
+    }
 }
 
 proptest! {
