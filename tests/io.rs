@@ -200,6 +200,24 @@ fn per_frame_commit_keeps_finished_frames_and_pvd_lists_them() {
 }
 
 #[test]
+fn an_unfinished_convert_to_pvd_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let path = dir.path().join("s.pvd");
+    let mut w = TrajectoryWriter::create(&path, None, Commit::AtEnd, Default::default()).unwrap();
+    for k in 0..3 {
+        w.write(&random_frame(&mut rng, 4, k)).unwrap();
+    }
+    assert!(dir.path().join("s").join("s_000002.vtu").is_file());
+    drop(w);
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no .pvd, no frame files"
+    );
+}
+
+#[test]
 fn single_frame_formats_refuse_a_second_frame() {
     let dir = tempfile::tempdir().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);

@@ -382,6 +382,25 @@ pub struct TrajectoryWriter {
     series: Vec<(f64, String)>,
     /// Text columns a format could not hold, reported once.
     dropped: Vec<String>,
+    /// Set by [`finish`](Self::finish); a writer dropped before it under
+    /// [`Commit::AtEnd`] removes the `.pvd` frame files it wrote.
+    finished: bool,
+}
+
+impl Drop for TrajectoryWriter {
+    fn drop(&mut self) {
+        if self.finished || self.commit != Commit::AtEnd || self.format != Format::Pvd {
+            return;
+        }
+        let dir = Self::series_dir(&self.path);
+        for (_, name) in &self.series {
+            if let Some(file) = Path::new(name).file_name() {
+                let _ = std::fs::remove_file(dir.join(file));
+            }
+        }
+        // Only if empty: never a folder that held anything else.
+        let _ = std::fs::remove_dir(&dir);
+    }
 }
 
 enum FileOut {
@@ -418,6 +437,7 @@ impl TrajectoryWriter {
             file: None,
             series: Vec::new(),
             dropped: Vec::new(),
+            finished: false,
         })
     }
 
@@ -557,6 +577,7 @@ impl TrajectoryWriter {
         if self.format == Format::Pvd {
             self.write_pvd()?;
         }
+        self.finished = true;
         Ok(self.path.clone())
     }
 }
