@@ -2,49 +2,11 @@
 //! and one clear error with the documented exit code for each bad input.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn jostle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jostle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run jostle")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
-/// Checks the run failed with `code`, one `jostle: error:` line naming
-/// `needle`, no panic and no wgpu dump.
-fn assert_error(o: &Output, code: i32, needle: &str) {
-    let (out, err) = text(o);
-    assert_eq!(o.status.code(), Some(code), "stdout: {out}\nstderr: {err}");
-    // Our errors say `jostle: error:`, clap's `error:`. (Mesa may add an
-    // unrelated `error: XDG_RUNTIME_DIR …` line on machines with no session.)
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| {
-            l.starts_with("jostle: error:")
-                || (l.starts_with("error:") && !l.contains("XDG_RUNTIME_DIR"))
-        })
-        .collect();
-    assert_eq!(lines.len(), 1, "want one error line: {err}");
-    assert!(
-        lines[0].contains(needle),
-        "{:?} should mention {needle:?}",
-        lines[0]
-    );
-    assert!(
-        !err.contains("panicked") && !err.contains("Validation Error"),
-        "{err}"
-    );
-}
+mod common;
+use common::{assert_error, jostle, text};
 
 /// Every line of a CSV file (header included), parsed by the csv crate.
 fn rows(path: &Path) -> Vec<Vec<String>> {

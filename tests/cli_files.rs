@@ -9,13 +9,8 @@ use std::time::{Duration, Instant};
 
 use jostle::io::{Commit, Frame, Trajectory, TrajectoryWriter, WriteOptions};
 
-fn jostle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jostle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run jostle")
-}
+mod common;
+use common::{assert_error, jostle};
 
 fn ok(o: &Output) -> String {
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -27,21 +22,9 @@ fn ok(o: &Output) -> String {
     out
 }
 
-/// Exit code 2 and one `jostle: error:` line naming `needle`.
+/// Exit code 2 (bad input) and one error line naming `needle`.
 fn input_error(o: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| l.starts_with("jostle: error:"))
-        .collect();
-    assert_eq!(lines.len(), 1, "{err}");
-    assert!(
-        lines[0].contains(needle),
-        "{:?} should say {needle:?}",
-        lines[0]
-    );
-    assert!(!err.contains("panicked"), "{err}");
+    assert_error(o, 2, needle);
 }
 
 fn frames(path: &Path) -> usize {

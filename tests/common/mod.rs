@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use std::path::Path;
+use std::process::{Command, Output};
 use std::sync::{Arc, OnceLock};
 
 use jostle::gpu::GpuContext;
@@ -61,4 +63,46 @@ pub fn random_state(
         s.colours.push(Vec4::new(0.5, 0.5, 0.5, 0.0));
     }
     s
+}
+
+/// Runs the `jostle` binary in `dir`.
+pub fn jostle(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run jostle")
+}
+
+pub fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Checks the run failed with `code`, one `jostle: error:` line naming
+/// `needle`, no panic and no wgpu dump.
+pub fn assert_error(o: &Output, code: i32, needle: &str) {
+    let (out, err) = text(o);
+    assert_eq!(o.status.code(), Some(code), "stdout: {out}\nstderr: {err}");
+    // Our errors say `jostle: error:`, clap's `error:`. (Mesa may add an
+    // unrelated `error: XDG_RUNTIME_DIR …` line on machines with no session.)
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| {
+            l.starts_with("jostle: error:")
+                || (l.starts_with("error:") && !l.contains("XDG_RUNTIME_DIR"))
+        })
+        .collect();
+    assert_eq!(lines.len(), 1, "want one error line: {err}");
+    assert!(
+        lines[0].contains(needle),
+        "{:?} should mention {needle:?}",
+        lines[0]
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("Validation Error"),
+        "{err}"
+    );
 }
