@@ -296,6 +296,14 @@ fn bad_input_names_file_frame_and_line() {
     assert!(e.contains("no x column"), "{e}");
     let e = err("huge.xyz", "99999999999999\ncomment\nAr 0 0 0\n");
     assert!(e.contains("truncated") || e.contains("remain"), "{e}");
+    let e = err(
+        "quote.xyz",
+        "1\nProperties=species:S:1:pos:R:3 Lattice=\"1 0 0\nAr 0 0 0\n",
+    );
+    assert!(
+        e.contains("line 2") && e.contains("unterminated quote"),
+        "{e}"
+    );
     let e = err("count.xyz", "x\n\nAr 0 0 0\n");
     assert!(e.contains("line 1") && e.contains("atom count"), "{e}");
     let e = err("bad.csv", "x,y,z\n1,2,3\n4,,6\n");

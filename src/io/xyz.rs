@@ -255,7 +255,17 @@ pub fn read_frame<R: BufRead>(
         .1
         .to_string();
     let comment_line = lines.line;
-    let pairs = comment_pairs(&comment).unwrap_or_default();
+    // A plain XYZ comment is free text; an extended one must parse.
+    let pairs = match comment_pairs(&comment) {
+        Ok(p) => p,
+        Err(m) if comment.contains("Properties=") => {
+            return Err(err(
+                comment_line,
+                &format!("extended XYZ comment line: {m}"),
+            ));
+        }
+        Err(_) => Vec::new(),
+    };
     let get = |k: &str| {
         pairs
             .iter()
