@@ -7,6 +7,10 @@
 //! Mouse: left-drag orbits, right- or middle-drag pans, the wheel zooms.
 //! Keys: Space pause, S single step, R reset, M next render mode, V vsync,
 //! Esc or Q quit.
+//!
+//! With a file (`ViewerOptions::file`) the window plays it back instead
+//! (`playback.rs`): Space plays and pauses, ← → step a frame, R goes back
+//! to frame 0, and the panel holds the timeline and the data style.
 
 mod playback;
 
@@ -288,7 +292,7 @@ impl App {
             },
         };
         surface.configure(&self.gpu.device, &config);
-        let renderer = Renderer::new(&self.gpu, scene_format, Default::default())?;
+        let mut renderer = Renderer::new(&self.gpu, scene_format, Default::default())?;
         let overlay = Overlay::new(&self.gpu, format);
         let egui_state = egui_winit::State::new(
             overlay.egui.clone(),
@@ -298,7 +302,6 @@ impl App {
             None,
             Some(self.gpu.limits().max_texture_dimension_2d as usize),
         );
-        let mut renderer = renderer;
         let (source, camera) = match &self.options.file {
             Some(file) => {
                 let pb =
