@@ -540,7 +540,10 @@ impl App {
         gpu.queue.present(frame);
         gpu.check()?;
         view.frame_ms.add(t0.elapsed().as_secs_f64() * 1e3);
-        view.fps.add(1.0 / dt.as_secs_f64());
+        if view.frames > 0 {
+            // The first frame has no frame before it to measure from.
+            view.fps.add(1.0 / dt.as_secs_f64());
+        }
         view.frames += 1;
         if self.options.announce_frames && (view.frames == 1 || view.frames.is_multiple_of(60)) {
             println!("jostle view: frame {} drawn", view.frames);
