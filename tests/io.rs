@@ -200,6 +200,65 @@ fn per_frame_commit_keeps_finished_frames_and_pvd_lists_them() {
 }
 
 #[test]
+fn a_followed_trajectory_finds_frames_appended_later() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("followed"));
+    let dir = tempfile::tempdir().unwrap();
+    for ext in ["dump", "xyz"] {
+        let path = dir.path().join(format!("live.{ext}"));
+        let mut w =
+            TrajectoryWriter::create(&path, None, Commit::PerFrame, Default::default()).unwrap();
+        w.write(&random_frame(&mut rng, 30, 0)).unwrap();
+        drop(w);
+        let t = Trajectory::open_following(&path, None).unwrap();
+        assert_eq!(
+            t.wait_indexed(true),
+            1,
+            "returns at once with the frames so far"
+        );
+        // Half a frame first (a writer mid-frame), then the rest, then one
+        // more, all appended as a simulation would.
+        let mut bytes = Vec::new();
+        let mut more = Vec::new();
+        if ext == "dump" {
+            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 1), 1, &mut bytes).unwrap();
+            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 2), 2, &mut more).unwrap();
+        } else {
+            jostle::io::xyz::write_frame(&random_frame(&mut rng, 30, 1), &mut bytes).unwrap();
+            jostle::io::xyz::write_frame(&random_frame(&mut rng, 30, 2), &mut more).unwrap();
+        }
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        f.write_all(&bytes[..bytes.len() / 2]).unwrap();
+        f.flush().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        assert_eq!(
+            t.frames_known(),
+            1,
+            "{ext}: a half-written frame is not a frame"
+        );
+        f.write_all(&bytes[bytes.len() / 2..]).unwrap();
+        f.write_all(&more).unwrap();
+        f.flush().unwrap();
+        let t0 = std::time::Instant::now();
+        while t.frames_known() < 3 {
+            assert!(
+                t0.elapsed().as_secs() < 20,
+                "{ext}: new frames not found ({} known, {:?})",
+                t.frames_known(),
+                t.problem()
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        assert!(!t.is_indexed() && t.problem().is_none());
+        assert_eq!(t.read(1).unwrap().timestep, Some(1));
+        assert_eq!(t.read(2).unwrap().len(), 30);
+    }
+}
+
+#[test]
 fn an_unfinished_convert_to_pvd_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);

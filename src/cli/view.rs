@@ -46,6 +46,12 @@ pub struct ViewArgs {
     #[arg(long, default_value_t = 10.0)]
     fps: f32,
 
+    /// FILE: keep watching it for frames still being appended (a running
+    /// LAMMPS job's dump, or `jostle run --save-every`); playing reaches
+    /// each new frame as it is written.
+    #[arg(long)]
+    follow: bool,
+
     /// Colormap for --color-by speed, height or collisions.
     #[arg(long, value_enum, default_value_t = Colormap::Viridis)]
     colormap: Colormap,
@@ -101,6 +107,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
                 style: args.data.style(&args.color_by, args.range)?,
                 frame: args.data.frame,
                 fps: args.fps,
+                follow: args.follow,
             }),
             ColorBy::Own,
         ),

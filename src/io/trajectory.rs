@@ -42,10 +42,13 @@ struct IndexState {
 pub struct Index {
     state: Mutex<IndexState>,
     changed: Condvar,
-    /// Bytes indexed so far, and the file's size.
+    /// Bytes indexed so far, and the file's size (which grows while a
+    /// followed file is written).
     pub scanned: AtomicU64,
-    pub total: u64,
+    pub total: AtomicU64,
     cancel: AtomicBool,
+    /// Keep watching the file for new frames at its end.
+    follow: bool,
 }
 
 impl Index {
@@ -76,6 +79,30 @@ fn build_index(path: PathBuf, format: Format, index: Arc<Index>) {
                 Scan::Frame => {
                     index.lock().frames.push(start);
                     index.changed.notify_all();
+                }
+                Scan::End | Scan::Truncated(_) if index.follow => {
+                    // The end, or a frame still being written: wait for the
+                    // file to grow, then read this frame again from its start.
+                    let seen = lines.offset;
+                    loop {
+                        if index.cancel.load(Ordering::Relaxed) {
+                            return Ok(());
+                        }
+                        std::thread::sleep(Duration::from_millis(200));
+                        let len = std::fs::metadata(&path).map_or(0, |m| m.len());
+                        index.total.store(len, Ordering::Relaxed);
+                        if len > seen {
+                            break;
+                        }
+                    }
+                    let mut file = File::open(&path).map_err(|e| io_error(&path, e))?;
+                    file.seek(SeekFrom::Start(start.offset))
+                        .map_err(|e| io_error(&path, e))?;
+                    lines = Lines::new(
+                        BufReader::with_capacity(1 << 20, file),
+                        start.offset,
+                        start.line,
+                    );
                 }
                 Scan::End => return Ok(()),
                 Scan::Truncated(msg) => {
@@ -128,6 +155,17 @@ impl Trajectory {
     /// Opens `path` (format from `format`, the extension, or the content)
     /// and returns once its first frame is known.
     pub fn open(path: &Path, format: Option<Format>) -> Result<Self, Error> {
+        Self::open_with(path, format, false)
+    }
+
+    /// [`open`](Self::open), then keep watching a text trajectory for
+    /// frames appended to it (a simulation still writing): the index never
+    /// completes while the trajectory is open. Other formats open as usual.
+    pub fn open_following(path: &Path, format: Option<Format>) -> Result<Self, Error> {
+        Self::open_with(path, format, true)
+    }
+
+    fn open_with(path: &Path, format: Option<Format>, follow: bool) -> Result<Self, Error> {
         let meta = std::fs::metadata(path).map_err(|e| {
             Error::invalid(format!(
                 "cannot open {}: {e} (check the path)",
@@ -147,8 +185,9 @@ impl Trajectory {
                     state: Mutex::default(),
                     changed: Condvar::new(),
                     scanned: AtomicU64::new(0),
-                    total: meta.len(),
+                    total: AtomicU64::new(meta.len()),
                     cancel: AtomicBool::new(false),
+                    follow,
                 });
                 let (p, i) = (path.to_path_buf(), index.clone());
                 std::thread::Builder::new()
@@ -213,7 +252,10 @@ impl Trajectory {
     /// Indexing progress: bytes scanned and file size.
     pub fn index_progress(&self) -> (u64, u64) {
         match &self.inner.source {
-            Source::Indexed(i) => (i.scanned.load(Ordering::Relaxed), i.total),
+            Source::Indexed(i) => (
+                i.scanned.load(Ordering::Relaxed),
+                i.total.load(Ordering::Relaxed),
+            ),
             _ => (self.inner.len, self.inner.len),
         }
     }
@@ -229,11 +271,16 @@ impl Trajectory {
     }
 
     /// Waits for the whole index, with a progress bar on stderr after a
-    /// moment (unless `quiet`); returns the frame count.
+    /// moment (unless `quiet`); returns the frame count (at once, with the
+    /// frames so far, for a followed file).
     pub fn wait_indexed(&self, quiet: bool) -> usize {
         let Source::Indexed(index) = &self.inner.source else {
             return self.frames_known();
         };
+        if index.follow {
+            // A followed file has no end to wait for.
+            return self.frames_known();
+        }
         let mut bar: Option<indicatif::ProgressBar> = None;
         let started = std::time::Instant::now();
         let mut s = index.lock();
@@ -244,7 +291,7 @@ impl Trajectory {
                 .unwrap_or_else(|p| p.into_inner());
             s = g;
             if !quiet && bar.is_none() && started.elapsed() > Duration::from_millis(500) {
-                let b = indicatif::ProgressBar::new(index.total);
+                let b = indicatif::ProgressBar::new(index.total.load(Ordering::Relaxed));
                 b.set_style(
                     indicatif::ProgressStyle::with_template(
                         "indexing {msg} [{bar:30}] {bytes}/{total_bytes} {bytes_per_sec} eta {eta}",
@@ -318,7 +365,9 @@ impl Trajectory {
                     File::open(&self.inner.path).map_err(|e| io_error(&self.inner.path, e))?;
                 file.seek(SeekFrom::Start(start.offset))
                     .map_err(|e| io_error(&self.inner.path, e))?;
-                let budget = self.inner.len.saturating_sub(start.offset);
+                // The size now: a followed file grows.
+                let size = file.metadata().map_or(self.inner.len, |m| m.len());
+                let budget = size.saturating_sub(start.offset);
                 let mut lines = Lines::new(
                     BufReader::with_capacity(1 << 20, file),
                     start.offset,

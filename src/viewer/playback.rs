@@ -23,6 +23,9 @@ pub struct FileSource {
     pub frame: usize,
     /// Playback speed, frames per second. Default 10.
     pub fps: f32,
+    /// Watch the file for frames still being appended (a running
+    /// simulation's trajectory).
+    pub follow: bool,
 }
 
 /// A trajectory being shown.
@@ -61,7 +64,11 @@ impl Playback {
         base: &Style,
     ) -> Result<Self, Error> {
         let t0 = std::time::Instant::now();
-        let trajectory = Trajectory::open(&source.path, source.format)?;
+        let trajectory = if source.follow {
+            Trajectory::open_following(&source.path, source.format)?
+        } else {
+            Trajectory::open(&source.path, source.format)?
+        };
         let index = source.frame;
         let frame = trajectory.read(index)?;
         let (state, style) = data::spheres(&frame, &source.style, base)?;
@@ -257,7 +264,7 @@ impl Playback {
                 ", indexing…"
             }
         ));
-        if !self.trajectory.is_indexed() {
+        if !self.trajectory.is_indexed() && !self.source.follow {
             let (done, total) = self.trajectory.index_progress();
             ui.add(egui::ProgressBar::new(done as f32 / total.max(1) as f32).desired_width(220.0));
         }
