@@ -258,10 +258,10 @@ impl Playback {
                 .unwrap_or_default(),
             n,
             if n == 1 { "" } else { "s" },
-            if self.trajectory.is_indexed() {
-                ""
-            } else {
-                ", indexing…"
+            match (self.trajectory.is_indexed(), self.source.follow) {
+                (true, _) => "",
+                (false, true) => ", following",
+                (false, false) => ", indexing…",
             }
         ));
         if !self.trajectory.is_indexed() && !self.source.follow {
