@@ -184,12 +184,15 @@ pub fn bench_io(
         let back = Trajectory::open(&path, Some(format))?.read(0)?;
         let read = t0.elapsed();
         if back.len() != frame.len() {
-            return Err(Error::Gpu(format!(
-                "{} read back {} particles of {}",
-                format.name(),
-                back.len(),
-                frame.len()
-            )));
+            return Err(Error::Io {
+                path: path.clone(),
+                source: std::io::Error::other(format!(
+                    "{} read back {} particles of the {} written",
+                    format.name(),
+                    back.len(),
+                    frame.len()
+                )),
+            });
         }
         push(
             IoRow {

@@ -235,7 +235,12 @@ impl Playback {
                 self.apply(gpu, renderer, frame, next)
             }
             Ok(Err(e)) => Err(e),
-            Err(_) => Err(Error::Gpu("the frame reader thread failed".into())),
+            Err(_) => Err(Error::Io {
+                path: self.trajectory.path().to_path_buf(),
+                source: std::io::Error::other(format!(
+                    "reading frame {next} failed (the reader thread stopped)"
+                )),
+            }),
         };
         let ok = result.is_ok();
         self.report(result);
