@@ -388,9 +388,10 @@ fn read_single(path: &Path, format: Format) -> Result<Frame, Error> {
         Format::Vtk => vtk::read_legacy(path),
         Format::Vtu => vtk::read_xml(path),
         Format::Csv => csv_frame::read(path),
+        // Multi-frame formats are indexed (`Source::Indexed`, `Series`);
+        // series entries are VTK files.
         Format::Lammps | Format::Xyz | Format::Pvd => {
-            let t = Trajectory::open(path, Some(format))?;
-            t.read(0)
+            unreachable!("{} is never read as one frame", format.name())
         }
     }
 }
