@@ -40,6 +40,22 @@ pub enum Error {
         last_good: Option<Box<(u64, crate::sim::ParticleState)>>,
     },
 
+    /// A sphere touched more bodies than its contact table holds, so some
+    /// contact history would have been lost.
+    #[error(
+        "sphere {sphere} touches {contacts} bodies, over its contact table's {slots} slots: \
+         contact history would be lost; raise --contact-slots to {contacts} or more"
+    )]
+    ContactOverflow {
+        sphere: usize,
+        contacts: u32,
+        slots: u32,
+    },
+
+    /// A verification found results outside their tolerance.
+    #[error("{0}")]
+    Verification(String),
+
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
@@ -53,6 +69,15 @@ impl Error {
     /// Shorthand for [`Error::InvalidInput`].
     pub fn invalid(msg: impl Into<String>) -> Self {
         Error::InvalidInput(msg.into())
+    }
+
+    /// [`Error::ContactOverflow`] for sphere `sphere` (original index).
+    pub fn contact_overflow(sphere: usize, contacts: u32, slots: u32) -> Self {
+        Error::ContactOverflow {
+            sphere,
+            contacts,
+            slots,
+        }
     }
 
     /// Exit code for the binary: 2 for bad input (as clap uses for bad

@@ -12,6 +12,7 @@ fn one_sphere(y: f32, r: f32) -> ParticleState {
         positions: vec![Vec4::new(0.3, y, -0.2, r)],
         velocities: vec![Vec4::new(0.5, 0.0, 0.0, 0.0)],
         colours: vec![Vec4::new(1.0, 1.0, 1.0, 0.0)],
+        omegas: vec![Vec4::ZERO],
     }
 }
 

@@ -25,6 +25,7 @@ fn state(spheres: &[(Vec3, f32, Vec3)]) -> ParticleState {
         positions: spheres.iter().map(|(c, r, _)| c.extend(*r)).collect(),
         velocities: spheres.iter().map(|(_, _, v)| v.extend(MASS)).collect(),
         colours: vec![Vec4::ONE; spheres.len()],
+        omegas: vec![Vec4::ZERO; spheres.len()],
     }
 }
 

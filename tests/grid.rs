@@ -168,7 +168,7 @@ fn a_pile_of_two_thousand_spheres_comes_to_rest() {
         wall_half_extent: 1.6,
         ..Default::default()
     };
-    assert!(params.dt <= params.dem_dt_bound(1.0 / 64.0));
+    assert!(params.dt <= params.dem_dt_bound(1.0 / 64.0, 0.1));
     let start = jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Lattice, 2000)
         .build(&params)
         .unwrap();

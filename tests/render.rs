@@ -257,6 +257,7 @@ fn impostor_depth_is_exact_where_two_spheres_intersect() {
         positions: spheres.iter().map(|(c, r)| c.extend(*r)).collect(),
         velocities: vec![Vec4::ZERO; 2],
         colours: vec![Vec4::new(1.0, 0.0, 0.0, 0.0), Vec4::new(0.0, 1.0, 0.0, 0.0)],
+        omegas: vec![Vec4::ZERO; 2],
     };
     let camera = OrbitCamera::framing(Vec3::new(-0.5, 0.5, -0.5), Vec3::new(0.9, 1.55, 0.75));
     let size = (256, 192);

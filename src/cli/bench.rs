@@ -614,7 +614,7 @@ fn bench_meta(gpu: Option<&GpuContext>) -> jostle::experiments::Meta {
     }
 }
 
-fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
+pub(super) fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
     let mut temp = jostle::io::temp_beside(path)?;
     temp.as_file_mut()
         .write_all(text.as_bytes())

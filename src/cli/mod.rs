@@ -4,6 +4,7 @@ mod bench;
 mod common;
 mod data;
 mod info;
+mod physics;
 mod render;
 mod run;
 mod view;
@@ -13,7 +14,10 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use jostle::Error;
 use jostle::io::Format;
-use jostle::sim::{Response, SceneKind, SceneSpec, SimParams};
+use jostle::sim::{
+    DampingForm, DampingMode, NormalModel, Response, SceneKind, SceneSpec, SimParams,
+    TangentialModel,
+};
 
 /// jostle: spheres under gravity, bouncing on the ground and colliding,
 /// simulated on the CPU and on the GPU (wgpu compute shaders).
@@ -113,17 +117,85 @@ struct SimArgs {
     #[arg(long, value_enum, default_value_t = Response::None)]
     response: Response,
 
-    /// `dem`: normal stiffness, N/m.
+    /// `dem`: normal force model: `hooke` (linear spring --stiffness) or
+    /// `hertz` (from --youngs and --poisson, LAMMPS `hertz/material`).
+    #[arg(long = "normal", value_enum, default_value_t = NormalModel::Hooke)]
+    normal_model: NormalModel,
+
+    /// `dem`: tangential model: `viscous` (−γt·vt capped by friction,
+    /// LAMMPS `linear_nohistory`) or `history` (a spring on the tangential
+    /// displacement kept per contact: Cundall–Strack for hooke, Mindlin
+    /// 8G*a for hertz; rescaled to the Coulomb limit on slip).
+    #[arg(long = "tangential", value_enum, default_value_t = TangentialModel::Viscous)]
+    tangential_model: TangentialModel,
+
+    /// `dem`: normal stiffness k, N/m (hooke).
     #[arg(long, default_value_t = SimParams::default().stiffness, allow_negative_numbers = true)]
     stiffness: f32,
 
-    /// `dem`: normal damping while a contact closes, N·s/m.
-    #[arg(long, default_value_t = SimParams::default().damping, allow_negative_numbers = true)]
-    damping: f32,
+    /// `dem` + hooke + history: tangential stiffness kt, N/m. Default
+    /// 2/7 of --stiffness (LAMMPS `gran/hooke/history` with kt NULL).
+    #[arg(long, allow_negative_numbers = true)]
+    tangential_stiffness: Option<f32>,
 
-    /// `dem`: tangential viscous damping, N·s/m (capped by friction).
-    #[arg(long, default_value_t = SimParams::default().tangential_damping, allow_negative_numbers = true)]
-    tangential_damping: f32,
+    /// `dem` + hertz: Young's modulus E, Pa (walls are rigid).
+    #[arg(long, default_value_t = SimParams::default().youngs, allow_negative_numbers = true)]
+    youngs: f32,
+
+    /// `dem` + hertz: Poisson's ratio ν, in (−1, 0.5).
+    #[arg(long, default_value_t = SimParams::default().poisson, allow_negative_numbers = true)]
+    poisson: f32,
+
+    /// `dem`: normal damping γn, in the --damping-form's unit (default
+    /// N·s/m). Default 2.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "restitution_coeff")]
+    damping: Option<f32>,
+
+    /// `dem`: tangential damping γt, in the --damping-form's unit (default
+    /// N·s/m). Default 1.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "restitution_coeff")]
+    tangential_damping: Option<f32>,
+
+    /// `dem`: what --damping and --tangential-damping hold: `absolute`
+    /// (N·s/m), `per-mass` (1/s, times the contact's effective mass:
+    /// LAMMPS' gamma_n and gamma_t), or `ratio` (ζ: γ = 2ζ√(k·m*)).
+    #[arg(long, value_enum, default_value_t = DampingForm::Absolute)]
+    damping_form: DampingForm,
+
+    /// `dem`: when the normal dashpot acts: `closing` (only while the
+    /// contact closes, so it never pulls), `always` (LAMMPS' default; may
+    /// pull as the spheres part), `no-tension` (always, the normal force
+    /// clamped at ≥ 0: LAMMPS `limit_damping`).
+    #[arg(long, value_enum, default_value_t = DampingMode::Closing)]
+    damping_mode: DampingMode,
+
+    /// `dem`: coefficient of restitution e ∈ [0, 1] of a normal impact,
+    /// instead of --damping: jostle finds the dashpot ratio ζ whose contact
+    /// rebounds with exactly e for the chosen --normal model and
+    /// --damping-mode (by integrating the contact, so it also holds for
+    /// Hertz, where the usual ln e formula misses), and uses the same ζ
+    /// tangentially.
+    #[arg(long, allow_negative_numbers = true)]
+    restitution_coeff: Option<f32>,
+
+    /// `dem`: rolling friction μr ≥ 0: a torque opposing relative rolling,
+    /// capped at μr·R*·|Fn| (spring–dashpot–slider, EPSD stiffness).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rolling_friction: f32,
+
+    /// `dem`: rolling spring stiffness, N/m; 0 takes the EPSD value
+    /// 2.25·μr²·kn.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rolling_stiffness: f32,
+
+    /// `dem`: rolling dashpot, N·s/m.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rolling_damping: f32,
+
+    /// `dem` with history: contacts each sphere's table holds (a sphere
+    /// touching more stops the run with an error naming it).
+    #[arg(long, default_value_t = SimParams::default().contact_slots)]
+    contact_slots: u32,
 
     /// `dem`: Coulomb friction coefficient.
     #[arg(long, default_value_t = SimParams::default().friction, allow_negative_numbers = true)]
@@ -181,13 +253,28 @@ impl SimArgs {
             Response::None => SimParams::default().dt,
             Response::Dem => 1e-4,
         });
-        let params = SimParams {
+        let defaults = SimParams::default();
+        let mut params = SimParams {
             gravity: self.gravity,
             dt,
             response: self.response.code(),
             stiffness: self.stiffness,
-            damping: self.damping,
-            tangential_damping: self.tangential_damping,
+            damping: self.damping.unwrap_or(defaults.damping),
+            tangential_damping: self.tangential_damping.unwrap_or(defaults.tangential_damping),
+            normal_model: self.normal_model.code(),
+            tangential_model: self.tangential_model.code(),
+            damping_mode: self.damping_mode.code(),
+            damping_form: self.damping_form.code(),
+            tangential_stiffness: self
+                .tangential_stiffness
+                .unwrap_or(self.stiffness * 2.0 / 7.0),
+            youngs: self.youngs,
+            poisson: self.poisson,
+            rolling_friction: self.rolling_friction,
+            rolling_stiffness: self.rolling_stiffness,
+            rolling_damping: self.rolling_damping,
+            contact_slots: self.contact_slots,
+            _pad: 0,
             friction: self.friction,
             density: self.density,
             wall_half_extent: self.wall_half_extent,
@@ -197,6 +284,9 @@ impl SimArgs {
             workgroup_size: self.workgroup_size,
             seed: self.seed,
         };
+        if let Some(e) = self.restitution_coeff {
+            params.set_restitution_coeff(e)?;
+        }
         params.validate()?;
         Ok(params)
     }
@@ -211,7 +301,7 @@ impl SimArgs {
         if params.response() != Response::Dem {
             return Ok(());
         }
-        let bound = params.dem_dt_bound(state.min_mass());
+        let bound = params.dem_dt_bound(state.min_mass(), state.min_radius());
         if params.dt > bound {
             let msg = format!(
                 "dt = {} s is above the dem stability bound {bound:.3e} s for these spheres \
@@ -240,7 +330,7 @@ impl SimArgs {
 /// Where the final state goes.
 #[derive(Args, Debug, Clone)]
 struct OutArgs {
-    /// Where to write the final state. `.csv`: x,y,z,r,vx,vy,vz,collided,
+    /// Where to write the final state. `.csv`: x,y,z,r,vx,vy,vz,collided,omegax,omegay,omegaz,
     /// written atomically. Any other format by its extension (.dump,
     /// .xyz, .ply, .vtk, .vtu, .pvd): the final frame, or with
     /// --save-every the whole trajectory. The folder must exist.
@@ -317,7 +407,12 @@ struct RunArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 struct VerifyArgs {
+    /// What to verify instead of cross-engine agreement on a scene.
+    #[command(subcommand)]
+    what: Option<VerifyWhat>,
+
     /// Number of spheres N.
     #[arg(long, short = 'n', default_value_t = 4096)]
     spheres: u32,
@@ -333,6 +428,15 @@ struct VerifyArgs {
     out: OutArgs,
 }
 
+#[derive(Subcommand, Debug)]
+enum VerifyWhat {
+    /// The analytic DEM verification suite on every engine: Hertz impacts
+    /// (Chung & Ooi 2011 tests 1–4), restitution, sliding to rolling,
+    /// rolling resistance, the linear spring–dashpot. Writes physics.csv
+    /// and physics.md; exits 1 if any quantity is outside its tolerance.
+    Physics(physics::PhysicsArgs),
+}
+
 pub fn dispatch(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Run(a) if a.engine == EngineChoice::All => {
@@ -345,6 +449,10 @@ pub fn dispatch(cli: Cli) -> Result<(), Error> {
         }
         Command::Run(a) => run::run(&a.sim, &a.out, &a.init, a.spheres, a.steps, a.engine),
         Command::Convert(a) => data::convert(&a),
+        Command::Verify(VerifyArgs {
+            what: Some(VerifyWhat::Physics(p)),
+            ..
+        }) => physics::verify_physics(&p),
         Command::Verify(a) => run::verify(&a.sim, &a.out, a.spheres, a.steps),
         Command::Render(a) => render::render(&a),
         Command::Bench(b) => bench::bench(&b),

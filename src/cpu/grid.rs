@@ -21,9 +21,8 @@ use glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::Error;
-use crate::sim::physics::{
-    boundary_force, integrate_dem, integrate_sphere, pair_force, spheres_overlap,
-};
+use crate::sim::contact::{ContactTables, SphereContacts, TableWrite, integrate_dem, no_table};
+use crate::sim::physics::{integrate_sphere, spheres_overlap};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// The cells of one step.
@@ -102,6 +101,9 @@ pub struct CpuGridEngine {
     /// Smallest cell edge: the largest diameter.
     min_cell: f32,
     forces: Vec<Vec3>,
+    torques: Vec<Vec3>,
+    /// `dem` with history: each slot's contacts, reordered with the state.
+    tables: ContactTables,
     // Scratch for the counting sort, kept between steps.
     cell_of: Vec<u32>,
     order: Vec<u32>,
@@ -144,6 +146,8 @@ impl CpuGridEngine {
             steps_done: 0,
             keep: false,
             forces: vec![Vec3::ZERO; n],
+            torques: vec![Vec3::ZERO; n],
+            tables: ContactTables::new(n, &params),
             cell_of: vec![0; n],
             order: vec![0; n],
             grid: CellGrid::default(),
@@ -248,54 +252,91 @@ impl CpuGridEngine {
         self.state.positions = gather(&self.state.positions);
         self.state.velocities = gather(&self.state.velocities);
         self.state.colours = gather(&self.state.colours);
+        self.state.omegas = gather(&self.state.omegas);
         self.ids = order.par_iter().map(|&i| self.ids[i as usize]).collect();
+        self.tables.gather(order);
         grid.start = start;
         self.grid = grid;
     }
 
     /// For every sphere: whether it overlaps another (into `colour.w`), and
-    /// under `dem` the total contact force on it, walking its Verlet list.
-    /// Returns how many collide.
-    fn neighbours(&mut self) -> u32 {
+    /// under `dem` the total contact force and torque on it, walking its
+    /// Verlet list (partners named by original id in the contact tables).
+    /// Returns how many collide, and the first sphere (original index)
+    /// whose contacts overflow its table.
+    fn neighbours(&mut self) -> (u32, Option<(usize, u32)>) {
         self.refresh();
         let dem = self.params.response() == Response::Dem;
         let params = &self.params;
-        let (pos, vel) = (&self.state.positions, &self.state.velocities);
-        let (start, list) = (&self.list_start, &self.neighbour_list);
-        self.state
+        let (pos, vel, omg) = (
+            &self.state.positions,
+            &self.state.velocities,
+            &self.state.omegas,
+        );
+        let (start, list, ids) = (&self.list_start, &self.neighbour_list, &self.ids);
+        let (old, new) = self.tables.split();
+        let slots = old.slots;
+        let body = |i: usize,
+                    colour: &mut Vec4,
+                    force: &mut Vec3,
+                    torque: &mut Vec3,
+                    table: TableWrite<'_>|
+         -> (u32, Option<(usize, u32)>) {
+            let neighbours = &list[start[i] as usize..start[i + 1] as usize];
+            if !dem {
+                let h = neighbours
+                    .iter()
+                    .any(|&j| spheres_overlap(pos[i], pos[j as usize]));
+                colour.w = if h { 1.0 } else { 0.0 };
+                return (u32::from(h), None);
+            }
+            let mut c = SphereContacts::new(pos[i], vel[i], omg[i], old.get(i), table);
+            for &j in neighbours {
+                let j = j as usize;
+                c.add_sphere(ids[j], pos[j], vel[j], omg[j], params);
+            }
+            c.add_boundaries(params);
+            let (f, t, h, count) = c.finish();
+            *force = f;
+            *torque = t;
+            colour.w = if h { 1.0 } else { 0.0 };
+            let overflow = (slots > 0 && count as usize > slots).then_some((ids[i] as usize, count));
+            (u32::from(h), overflow)
+        };
+        let out = self
+            .state
             .colours
             .par_iter_mut()
             .zip(self.forces.par_iter_mut())
+            .zip(self.torques.par_iter_mut())
             .enumerate()
-            .with_min_len(512)
-            .map(|(i, (colour, force))| {
-                let (p, v) = (pos[i], vel[i]);
-                let mut h = false;
-                let mut f = Vec3::ZERO;
-                for &j in &list[start[i] as usize..start[i + 1] as usize] {
-                    let j = j as usize;
-                    if spheres_overlap(p, pos[j]) {
-                        h = true;
-                        if dem {
-                            f += pair_force(p, v, pos[j], vel[j], params);
-                        }
-                    }
-                }
-                if dem {
-                    f += boundary_force(p, v, params);
-                }
-                colour.w = if h { 1.0 } else { 0.0 };
-                *force = f;
-                u32::from(h)
-            })
-            .sum()
+            .with_min_len(512);
+        let first = |a: Option<(usize, u32)>, b: Option<(usize, u32)>| match (a, b) {
+            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
+            (x, y) => x.or(y),
+        };
+        let reduce = |a: (u32, Option<(usize, u32)>), b: (u32, Option<(usize, u32)>)| {
+            (a.0 + b.0, first(a.1, b.1))
+        };
+        let result = if slots > 0 {
+            out.zip(new.par_writers())
+                .map(|((i, ((c, f), t)), w)| body(i, c, f, t, w))
+                .reduce(|| (0, None), reduce)
+        } else {
+            out.map(|(i, ((c, f), t))| body(i, c, f, t, no_table()))
+                .reduce(|| (0, None), reduce)
+        };
+        if dem {
+            self.tables.swap();
+        }
+        result
     }
 
     /// Moves every sphere and marks the lists stale when one has moved more
     /// than half the skin since they were built.
     fn integrate(&mut self) {
         let params = &self.params;
-        let forces = &self.forces;
+        let (forces, torques) = (&self.forces, &self.torques);
         let dem = params.response() == Response::Dem;
         let limit = 0.25 * self.skin * self.skin;
         let anchor = &self.anchor;
@@ -305,16 +346,17 @@ impl CpuGridEngine {
             .positions
             .par_iter_mut()
             .zip(self.state.velocities.par_iter_mut())
+            .zip(self.state.omegas.par_iter_mut())
             .enumerate()
             .with_min_len(1024)
-            .map(|(i, (p, v))| {
+            .map(|(i, ((p, v), w))| {
                 if dem {
-                    integrate_dem(p, v, forces[i], params);
+                    integrate_dem(p, v, w, forces[i], torques[i], params);
                 } else {
                     integrate_sphere(p, v, params);
                 }
                 let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
-                (far, p.is_finite() && v.is_finite())
+                (far, p.is_finite() && v.is_finite() && w.is_finite())
             })
             .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
         self.stale |= moved_far;
@@ -322,29 +364,35 @@ impl CpuGridEngine {
     }
 
     /// One step; the detection time includes rebuilding the grid and
-    /// lists when they are due.
-    pub fn step(&mut self) -> StepStats {
+    /// lists when they are due. Fails only when a sphere's contacts
+    /// overflow its contact table.
+    pub fn step(&mut self) -> Result<StepStats, Error> {
+        let overflow = |o: Option<(usize, u32)>, slots| match o {
+            Some((i, count)) => Err(Error::contact_overflow(i, count, slots)),
+            None => Ok(()),
+        };
         if self.params.response() == Response::Dem {
             let t0 = Instant::now();
-            let colliding = self.neighbours();
+            let (colliding, over) = self.neighbours();
+            overflow(over, self.params.contact_slots)?;
             let t1 = Instant::now();
             self.integrate();
-            StepStats {
+            Ok(StepStats {
                 colliding,
                 integrate: t1.elapsed(),
                 detect: t1 - t0,
-            }
+            })
         } else {
             let t0 = Instant::now();
             self.integrate();
             let t1 = Instant::now();
             self.rebuild();
-            let colliding = self.neighbours();
-            StepStats {
+            let (colliding, _) = self.neighbours();
+            Ok(StepStats {
                 colliding,
                 integrate: t1 - t0,
                 detect: t1.elapsed(),
-            }
+            })
         }
     }
 }
@@ -374,7 +422,7 @@ impl Engine for CpuGridEngine {
         };
         let mut stats = Vec::with_capacity(steps as usize);
         for _ in 0..steps {
-            stats.push(self.step());
+            stats.push(self.step()?);
             self.steps_done += 1;
             if !self.finite {
                 // Name the first non-finite sphere in the original order.
@@ -391,18 +439,6 @@ impl Engine for CpuGridEngine {
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {
-        let n = self.state.len();
-        let mut out = ParticleState {
-            positions: vec![Vec4::ZERO; n],
-            velocities: vec![Vec4::ZERO; n],
-            colours: vec![Vec4::ZERO; n],
-        };
-        for (slot, &id) in self.ids.iter().enumerate() {
-            let id = id as usize;
-            out.positions[id] = self.state.positions[slot];
-            out.velocities[id] = self.state.velocities[slot];
-            out.colours[id] = self.state.colours[slot];
-        }
-        Ok(out)
+        Ok(self.state.scattered(&self.ids))
     }
 }

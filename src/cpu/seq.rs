@@ -4,9 +4,8 @@
 use std::time::Instant;
 
 use crate::Error;
-use crate::sim::physics::{
-    boundary_force, integrate_dem, integrate_sphere, pair_force, spheres_overlap,
-};
+use crate::sim::contact::{ContactTables, SphereContacts, integrate_dem, no_table};
+use crate::sim::physics::{integrate_sphere, spheres_overlap};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// One thread; an O(N) loop for motion and the ground plane, then the O(N²)
@@ -14,6 +13,8 @@ use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKin
 pub struct CpuSeqEngine {
     params: SimParams,
     state: ParticleState,
+    /// `dem` with history: each sphere's contacts.
+    tables: ContactTables,
     /// Steps run so far.
     steps_done: u64,
     /// Keep a copy of the state at the start of each `run`.
@@ -25,6 +26,7 @@ impl CpuSeqEngine {
     pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
         state.validate_for(&params)?;
         Ok(CpuSeqEngine {
+            tables: ContactTables::new(state.len(), &params),
             params,
             state,
             steps_done: 0,
@@ -37,8 +39,9 @@ impl CpuSeqEngine {
         &self.state
     }
 
-    /// One step; returns its statistics.
-    pub fn step(&mut self) -> StepStats {
+    /// One step; returns its statistics. Fails only when a sphere's
+    /// contacts overflow its contact table.
+    pub fn step(&mut self) -> Result<StepStats, Error> {
         if self.params.response() == Response::Dem {
             return self.step_dem();
         }
@@ -54,55 +57,73 @@ impl CpuSeqEngine {
         let t1 = Instant::now();
         let colliding = detect(&mut self.state);
         let t2 = Instant::now();
-        StepStats {
+        Ok(StepStats {
             colliding,
             integrate: t1 - t0,
             detect: t2 - t1,
-        }
+        })
     }
 }
 
 impl CpuSeqEngine {
-    /// A `dem` step: contact forces from the current positions (the O(N²)
-    /// loop over unordered pairs, each force added to one sphere and
-    /// subtracted from the other), ground and walls, then semi-implicit
-    /// Euler.
-    fn step_dem(&mut self) -> StepStats {
+    /// A `dem` step: every sphere sums its own contacts (every other
+    /// sphere, O(N²), then ground and walls) through its contact table,
+    /// then semi-implicit Euler. Each sphere computes its side of each
+    /// contact; the two sides are exact mirrors (see `sim::contact`).
+    fn step_dem(&mut self) -> Result<StepStats, Error> {
         let t0 = Instant::now();
         let n = self.state.len();
-        let (p, v) = (&self.state.positions, &self.state.velocities);
-        let mut force = vec![glam::Vec3::ZERO; n];
-        let mut hit = vec![false; n];
-        for i in 0..n {
-            for j in i + 1..n {
-                if spheres_overlap(p[i], p[j]) {
-                    let f = pair_force(p[i], v[i], p[j], v[j], &self.params);
-                    force[i] += f;
-                    force[j] -= f;
-                    hit[i] = true;
-                    hit[j] = true;
+        let s = &self.state;
+        let (force, hit) = {
+            let (old, new) = self.tables.split();
+            let mut writers = new.writers();
+            let mut force = vec![(glam::Vec3::ZERO, glam::Vec3::ZERO); n];
+            let mut hit = vec![false; n];
+            let mut overflow = None;
+            for i in 0..n {
+                let table = writers.next().unwrap_or_else(no_table);
+                let mut c = SphereContacts::new(s.positions[i], s.velocities[i], s.omegas[i], old.get(i), table);
+                for j in 0..n {
+                    if j != i {
+                        c.add_sphere(j as u32, s.positions[j], s.velocities[j], s.omegas[j], &self.params);
+                    }
                 }
+                c.add_boundaries(&self.params);
+                let (f, t, h, count) = c.finish();
+                if old.slots > 0 && count as usize > old.slots && overflow.is_none() {
+                    overflow = Some((i, count));
+                }
+                force[i] = (f, t);
+                hit[i] = h;
             }
-        }
-        for (i, f) in force.iter_mut().enumerate() {
-            *f += boundary_force(p[i], v[i], &self.params);
-        }
+            if let Some((i, count)) = overflow {
+                return Err(Error::contact_overflow(i, count, self.params.contact_slots));
+            }
+            (force, hit)
+        };
+        self.tables.swap();
         let colliding = mark(&mut self.state, &hit);
         let t1 = Instant::now();
         let state = &mut self.state;
-        for ((p, v), f) in state
+        for (((p, v), w), (f, t)) in state
             .positions
             .iter_mut()
             .zip(&mut state.velocities)
+            .zip(&mut state.omegas)
             .zip(&force)
         {
-            integrate_dem(p, v, *f, &self.params);
+            integrate_dem(p, v, w, *f, *t, &self.params);
         }
-        StepStats {
+        Ok(StepStats {
             colliding,
             integrate: t1.elapsed(),
             detect: t1 - t0,
-        }
+        })
+    }
+
+    /// The contact tables (empty without history).
+    pub fn tables(&self) -> &ContactTables {
+        &self.tables
     }
 }
 
@@ -151,7 +172,7 @@ impl Engine for CpuSeqEngine {
         let last_good = self.keep.then(|| (self.steps_done, self.state.clone()));
         let mut stats = Vec::with_capacity(steps as usize);
         for _ in 0..steps {
-            stats.push(self.step());
+            stats.push(self.step()?);
             self.steps_done += 1;
             if let Some(i) = self.state.first_non_finite() {
                 return Err(self.state.diverged(i, self.steps_done, last_good));

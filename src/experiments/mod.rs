@@ -7,6 +7,7 @@
 mod fall;
 mod io_bench;
 mod paper;
+pub mod physics;
 mod reference;
 mod render_bench;
 mod report;

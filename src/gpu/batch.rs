@@ -34,6 +34,8 @@ pub struct BatchStats {
     pub keep: bool,
     /// That copy, with the number of steps it had run.
     pub last_good: Option<(u64, crate::sim::ParticleState)>,
+    /// Slots of each contact table, for the overflow message.
+    pub contact_slots: u32,
 }
 
 impl BatchStats {
@@ -66,6 +68,7 @@ impl BatchStats {
             steps_done: 0,
             keep: false,
             last_good: None,
+            contact_slots: 0,
         }
     }
 
@@ -113,13 +116,13 @@ impl BatchStats {
 
     /// Maps the staging buffer (after the batch's submission): the counts,
     /// with times from the timestamps, or `wall` (one pair per step), or 0;
-    /// and the first step (0-based) whose status word is set, if any.
+    /// and the first step (0-based) whose status word is set, with the word.
     fn read(
         &self,
         ctx: &GpuContext,
         steps: u32,
         wall: &[(Duration, Duration)],
-    ) -> Result<(Vec<StepStats>, Option<u32>), Error> {
+    ) -> Result<(Vec<StepStats>, Option<(u32, u32)>), Error> {
         let bytes = ctx.map_read(&self.staging)?;
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
@@ -148,7 +151,9 @@ impl BatchStats {
                 detect: times[s].1,
             })
             .collect();
-        let bad = (0..steps).find(|&s| word((BATCH + s) as usize) != 0);
+        let bad = (0..steps)
+            .map(|s| (s, word((BATCH + s) as usize)))
+            .find(|&(_, w)| w != 0);
         Ok((stats, bad))
     }
 }
@@ -273,14 +278,17 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
 
 /// Adds a batch's statistics; stops with [`Error::Diverged`] at its first
 /// step that left a sphere non-finite (the sphere named is the first
-/// non-finite one, in the original order, at the end of the batch). The
+/// non-finite one, in the original order, at the end of the batch), or
+/// with [`Error::ContactOverflow`] at its first step where a sphere's
+/// contacts overflowed its table (bit 31 of the status word; the sphere's
+/// id in bits 8–30, its contact count, up to 255, in bits 0–7). The
 /// detection pass does the check: a per-sphere global atomic in the
 /// integration pass cost lavapipe 0.6 ms a pass even when never taken.
 fn finish_batch<E: GpuStages>(
     e: &mut E,
     out: &mut Vec<StepStats>,
     stats: Vec<StepStats>,
-    bad: Option<u32>,
+    bad: Option<(u32, u32)>,
     steps: u32,
     last_good: &Option<(u64, crate::sim::ParticleState)>,
 ) -> Result<(), Error> {
@@ -291,7 +299,12 @@ fn finish_batch<E: GpuStages>(
             out.extend(stats);
             Ok(())
         }
-        Some(s) => {
+        Some((_, word)) if word & 0x8000_0000 != 0 => Err(Error::contact_overflow(
+            ((word >> 8) & 0x7f_ffff) as usize,
+            word & 0xff,
+            e.stats().contact_slots,
+        )),
+        Some((s, _)) => {
             // Detection checks the state it reads: after this step's
             // integration (`none`), or after the previous step's (`dem`,
             // where detection comes first).

@@ -18,6 +18,22 @@ struct SimParams {
     friction: f32,
     density: f32,
     wall_half_extent: f32,
+    // 0 hooke, 1 hertz.
+    normal_model: u32,
+    // 0 viscous, 1 history.
+    tangential_model: u32,
+    // 0 closing, 1 always, 2 no-tension.
+    damping_mode: u32,
+    // 0 absolute (N·s/m), 1 per unit effective mass, 2 ratio ζ.
+    damping_form: u32,
+    tangential_stiffness: f32,
+    youngs: f32,
+    poisson: f32,
+    rolling_friction: f32,
+    rolling_stiffness: f32,
+    rolling_damping: f32,
+    contact_slots: u32,
+    _pad: u32,
 }
 
 // Mirrors `gpu::Dispatch`: how the spheres map onto a (possibly 2D) grid of
@@ -61,71 +77,235 @@ fn integrate_sphere(position: ptr<function, vec4<f32>>, velocity: ptr<function, 
     *velocity = vec4<f32>(v, (*velocity).w);
 }
 
-// The rest mirrors the `dem` functions of `sim::physics`, same order of
-// operations.
+// The rest mirrors `sim::contact`, function by function, same names,
+// same order of operations (see that module for the formulas and signs).
 
-// Spring–dashpot force along unit `n` into the receiving body; damping only
-// while the contact closes, tangential force capped by friction.
-fn contact_force(n: vec3<f32>, overlap: f32, v_rel: vec3<f32>, p: SimParams) -> vec3<f32> {
-    let vn = dot(v_rel, n);
-    var damping = 0.0;
-    if (vn < 0.0) {
-        damping = p.damping * vn;
-    }
-    let normal = p.stiffness * overlap - damping;
-    let vt = v_rel - n * vn;
-    var tangential = vt * -p.tangential_damping;
-    let cap = p.friction * normal;
-    let t2 = dot(tangential, tangential);
-    if (t2 > cap * cap) {
-        tangential = tangential * (cap / sqrt(t2));
-    }
-    return n * normal + tangential;
+struct Contact {
+    n: vec3<f32>,
+    overlap: f32,
+    r_eff: f32,
+    m_eff: f32,
+    lever: f32,
+    v_rel: vec3<f32>,
+    w_rel: vec3<f32>,
+    rel_rot: vec3<f32>,
+    wall: bool,
+    // `sphere_contact` only: false when the spheres do not overlap.
+    touching: bool,
 }
 
-// Force on sphere a from sphere b; zero unless they overlap.
-fn pair_force(pa: vec4<f32>, va: vec4<f32>, pb: vec4<f32>, vb: vec4<f32>, p: SimParams) -> vec3<f32> {
+struct History {
+    tangential: vec3<f32>,
+    rolling: vec3<f32>,
+}
+
+struct Normal {
+    force: f32,
+    stiffness: f32,
+    radius: f32,
+}
+
+fn needs_history(p: SimParams) -> bool {
+    return p.response == 1u && (p.tangential_model == 1u || p.rolling_friction > 0.0);
+}
+
+fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) -> Contact {
+    var c: Contact;
     let d = pa.xyz - pb.xyz;
     let reach = pa.w + pb.w;
     let d2 = dot(d, d);
-    if (d2 > reach * reach) {
-        return vec3<f32>(0.0);
+    c.touching = d2 <= reach * reach;
+    if (!c.touching) {
+        return c;
     }
     let dist = sqrt(d2);
-    var n = vec3<f32>(0.0, 1.0, 0.0);
+    c.n = vec3<f32>(0.0, 1.0, 0.0);
     if (dist > 0.0) {
-        n = d / dist;
+        c.n = d / dist;
     }
-    return contact_force(n, reach - dist, va.xyz - vb.xyz, p);
+    c.overlap = reach - dist;
+    let la = pa.w - 0.5 * c.overlap;
+    let lb = pb.w - 0.5 * c.overlap;
+    c.r_eff = pa.w * pb.w / reach;
+    c.m_eff = va.w * vb.w / (va.w + vb.w);
+    c.lever = la;
+    c.v_rel = va.xyz - vb.xyz;
+    c.w_rel = wa.xyz * la + wb.xyz * lb;
+    c.rel_rot = wa.xyz - wb.xyz;
+    c.wall = false;
+    return c;
 }
 
-// Ground plane and optional walls at |x| = |z| = wall_half_extent.
-fn boundary_force(pos: vec4<f32>, vel: vec4<f32>, p: SimParams) -> vec3<f32> {
-    let r = pos.w;
-    var f = vec3<f32>(0.0);
-    let ground = r - (pos.y - p.ground_height);
-    if (ground > 0.0) {
-        f = f + contact_force(vec3<f32>(0.0, 1.0, 0.0), ground, vel.xyz, p);
-    }
-    let l = p.wall_half_extent;
-    if (l > 0.0) {
-        let hx = r - (l - pos.x);
-        if (hx > 0.0) { f = f + contact_force(vec3<f32>(-1.0, 0.0, 0.0), hx, vel.xyz, p); }
-        let lx = r - (pos.x + l);
-        if (lx > 0.0) { f = f + contact_force(vec3<f32>(1.0, 0.0, 0.0), lx, vel.xyz, p); }
-        let hz = r - (l - pos.z);
-        if (hz > 0.0) { f = f + contact_force(vec3<f32>(0.0, 0.0, -1.0), hz, vel.xyz, p); }
-        let lz = r - (pos.z + l);
-        if (lz > 0.0) { f = f + contact_force(vec3<f32>(0.0, 0.0, 1.0), lz, vel.xyz, p); }
-    }
-    return f;
+fn wall_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, n: vec3<f32>, overlap: f32) -> Contact {
+    var c: Contact;
+    let la = pa.w - overlap;
+    c.n = n;
+    c.overlap = overlap;
+    c.r_eff = pa.w;
+    c.m_eff = va.w;
+    c.lever = la;
+    c.v_rel = va.xyz;
+    c.w_rel = wa.xyz * la;
+    c.rel_rot = wa.xyz;
+    c.wall = true;
+    c.touching = true;
+    return c;
 }
 
-// Semi-implicit Euler under `force` and gravity; the mass is velocity.w.
-fn integrate_dem(position: ptr<function, vec4<f32>>, velocity: ptr<function, vec4<f32>>, force: vec3<f32>, p: SimParams) {
+// (E*, G*) of a sphere–sphere or sphere–wall contact.
+fn effective_moduli(p: SimParams, wall: bool) -> vec2<f32> {
+    let nu = p.poisson;
+    let shear = p.youngs / (2.0 * (1.0 + nu));
+    let e_star = p.youngs / (1.0 - nu * nu);
+    let g_star = shear / (2.0 - nu);
+    if (wall) {
+        return vec2<f32>(e_star, g_star);
+    }
+    return vec2<f32>(0.5 * e_star, 0.5 * g_star);
+}
+
+fn damping_coefficient(value: f32, p: SimParams, k: f32, m_eff: f32) -> f32 {
+    if (p.damping_form == 1u) {
+        return value * m_eff;
+    }
+    if (p.damping_form == 2u) {
+        return 2.0 * value * sqrt(k * m_eff);
+    }
+    return value;
+}
+
+// (elastic force, secant stiffness, dashpot stiffness).
+fn normal_elastic(c: Contact, p: SimParams) -> vec3<f32> {
+    if (p.normal_model == 1u) {
+        let e_star = effective_moduli(p, c.wall).x;
+        let a = sqrt(c.r_eff * c.overlap);
+        let k = 4.0 / 3.0 * e_star * a;
+        return vec3<f32>(k * c.overlap, k, 5.0 / 3.0 * e_star * a);
+    }
+    return vec3<f32>(p.stiffness * c.overlap, p.stiffness, p.stiffness);
+}
+
+fn normal_force(c: Contact, p: SimParams) -> Normal {
+    let e = normal_elastic(c, p);
+    let elastic = e.x;
+    let gamma = damping_coefficient(p.damping, p, e.z, c.m_eff);
+    let vn = dot(c.v_rel, c.n);
+    var force = elastic - gamma * vn;
+    if (p.damping_mode == 0u && !(vn < 0.0)) {
+        force = elastic;
+    }
+    if (p.damping_mode == 2u) {
+        force = max(force, 0.0);
+    }
+    return Normal(force, e.y, sqrt(c.r_eff * c.overlap));
+}
+
+fn rotate_into_plane(h: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    let hn = dot(h, n);
+    if (hn == 0.0) {
+        return h;
+    }
+    let old2 = dot(h, h);
+    let projected = h - n * hn;
+    let new2 = dot(projected, projected);
+    if (new2 > 0.0) {
+        return projected * sqrt(old2 / new2);
+    }
+    return vec3<f32>(0.0);
+}
+
+// The force scaled down to `cap` when longer; w = 1 when it was.
+fn cap_force(f: vec3<f32>, cap: f32) -> vec4<f32> {
+    let f2 = dot(f, f);
+    if (f2 > cap * cap) {
+        return vec4<f32>(f * (cap / sqrt(f2)), 1.0);
+    }
+    return vec4<f32>(f, 0.0);
+}
+
+// (kt, γt).
+fn tangential_coefficients(c: Contact, p: SimParams, a: f32) -> vec2<f32> {
+    var kt = p.tangential_stiffness;
+    var kd = p.tangential_stiffness;
+    if (p.normal_model == 1u) {
+        let g_star = effective_moduli(p, c.wall).y;
+        kt = 8.0 * g_star * a;
+        kd = 5.0 / 6.0 * kt;
+    }
+    return vec2<f32>(kt, damping_coefficient(p.tangential_damping, p, kd, c.m_eff));
+}
+
+fn tangential_viscous(vt: vec3<f32>, fn_abs: f32, gamma_t: f32, p: SimParams) -> vec3<f32> {
+    return cap_force(vt * -gamma_t, p.friction * fn_abs).xyz;
+}
+
+fn tangential_history(n: vec3<f32>, vt: vec3<f32>, fn_abs: f32, kt: f32, gamma_t: f32, p: SimParams, h: ptr<function, vec3<f32>>) -> vec3<f32> {
+    let spring = rotate_into_plane(*h, n) + vt * p.dt;
+    let trial = spring * -kt - vt * gamma_t;
+    let capped = cap_force(trial, p.friction * fn_abs);
+    if (capped.w != 0.0) {
+        *h = (capped.xyz + vt * gamma_t) * (-1.0 / kt);
+    } else {
+        *h = spring;
+    }
+    return capped.xyz;
+}
+
+fn rolling_resistance(c: Contact, normal: Normal, p: SimParams, hr: ptr<function, vec3<f32>>) -> vec3<f32> {
+    let v_roll = cross(c.rel_rot, c.n) * c.r_eff;
+    var kr = p.rolling_stiffness;
+    if (!(kr > 0.0)) {
+        kr = 2.25 * p.rolling_friction * p.rolling_friction * normal.stiffness;
+    }
+    let spring = rotate_into_plane(*hr, c.n) + v_roll * p.dt;
+    let trial = spring * -kr - v_roll * p.rolling_damping;
+    let capped = cap_force(trial, p.rolling_friction * abs(normal.force));
+    if (capped.w != 0.0) {
+        *hr = (capped.xyz + v_roll * p.rolling_damping) * (-1.0 / kr);
+    } else {
+        *hr = spring;
+    }
+    return cross(c.n, capped.xyz) * c.r_eff;
+}
+
+// Force on the receiver (.force) and torque (.torque); history updated.
+struct ForceTorque {
+    force: vec3<f32>,
+    torque: vec3<f32>,
+}
+
+fn contact_force(c: Contact, p: SimParams, h: ptr<function, History>) -> ForceTorque {
+    let normal = normal_force(c, p);
+    let vn = dot(c.v_rel, c.n);
+    let vt = c.v_rel - c.n * vn - cross(c.w_rel, c.n);
+    let fn_abs = abs(normal.force);
+    let coeff = tangential_coefficients(c, p, normal.radius);
+    var ft: vec3<f32>;
+    if (p.tangential_model == 1u) {
+        var ht = (*h).tangential;
+        ft = tangential_history(c.n, vt, fn_abs, coeff.x, coeff.y, p, &ht);
+        (*h).tangential = ht;
+    } else {
+        ft = tangential_viscous(vt, fn_abs, coeff.y, p);
+    }
+    var torque = cross(c.n, ft) * -c.lever;
+    if (p.rolling_friction > 0.0) {
+        var hr = (*h).rolling;
+        torque = torque + rolling_resistance(c, normal, p, &hr);
+        (*h).rolling = hr;
+    }
+    return ForceTorque(c.n * normal.force + ft, torque);
+}
+
+// Semi-implicit Euler under force, torque and gravity; I = 2/5·m·r².
+fn integrate_dem(position: ptr<function, vec4<f32>>, velocity: ptr<function, vec4<f32>>, omega: ptr<function, vec4<f32>>, force: vec3<f32>, torque: vec3<f32>, p: SimParams) {
     let m = (*velocity).w;
+    let r = (*position).w;
     let v = (*velocity).xyz + (force / m + p.gravity) * p.dt;
     let c = (*position).xyz + v * p.dt;
-    *position = vec4<f32>(c, (*position).w);
+    let inertia = 0.4 * m * r * r;
+    let w = (*omega).xyz + torque / inertia * p.dt;
+    *position = vec4<f32>(c, r);
     *velocity = vec4<f32>(v, m);
+    *omega = vec4<f32>(w, (*omega).w);
 }

@@ -29,6 +29,8 @@ impl IntegrateStage {
                     storage_entry(2, false),
                     storage_entry(3, false),
                     storage_entry(4, true),
+                    storage_entry(5, false),
+                    storage_entry(6, true),
                 ],
             });
         let pipeline = compute_pipeline(
@@ -49,6 +51,8 @@ impl IntegrateStage {
                 state.positions.as_entire_binding(),
                 state.velocities.as_entire_binding(),
                 state.forces.as_entire_binding(),
+                state.omegas.as_entire_binding(),
+                state.torques.as_entire_binding(),
             ],
         );
         Ok(IntegrateStage {

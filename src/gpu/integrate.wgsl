@@ -10,6 +10,9 @@
 // `dem` only: the contact force on each sphere (xyz), from the detection
 // stage that runs first in that mode.
 @group(0) @binding(4) var<storage, read> forces: array<vec4<f32>>;
+// `dem` only: spins, and the contact torques from the detection stage.
+@group(0) @binding(5) var<storage, read_write> omegas: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> torques: array<vec4<f32>>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn integrate(
@@ -23,7 +26,9 @@ fn integrate(
     var p = positions[i];
     var v = velocities[i];
     if (params.response == 1u) {
-        integrate_dem(&p, &v, forces[i].xyz, params);
+        var w = omegas[i];
+        integrate_dem(&p, &v, &w, forces[i].xyz, torques[i].xyz, params);
+        omegas[i] = w;
     } else {
         integrate_sphere(&p, &v, params);
     }

@@ -7,6 +7,7 @@
 
 mod batch;
 pub mod brute;
+mod contact;
 mod context;
 mod dispatch;
 pub mod grid;
@@ -53,8 +54,9 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
             ctx.info.name, max_wg
         )));
     }
-    // The brute-force tiles: two vec4s per invocation, plus a counter.
-    let shared = u64::from(workgroup_size) * 32 + 4;
+    // The brute-force tiles: three vec4s per invocation (position,
+    // velocity, spin), plus two counters.
+    let shared = u64::from(workgroup_size) * 48 + 8;
     if shared > u64::from(limits.max_compute_workgroup_storage_size) {
         return Err(crate::Error::invalid(format!(
             "workgroup size {workgroup_size} needs {shared} bytes of workgroup memory, over this \

@@ -61,16 +61,17 @@ pub fn compute_pipeline(
     layout: &wgpu::BindGroupLayout,
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
-    compute_pipeline_with(ctx, label, source, entry_point, &[layout], workgroup_size)
+    compute_pipeline_with(ctx, label, source, entry_point, &[Some(layout)], workgroup_size)
 }
 
-/// As [`compute_pipeline`], with bind groups 0, 1, … of `layouts`.
+/// As [`compute_pipeline`], with bind groups 0, 1, … of `layouts` (`None`
+/// for a group the shader does not use).
 pub fn compute_pipeline_with(
     ctx: &GpuContext,
     label: &str,
-    source: &'static str,
+    source: &str,
     entry_point: &str,
-    layouts: &[&wgpu::BindGroupLayout],
+    layouts: &[Option<&wgpu::BindGroupLayout>],
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
     let module = ctx
@@ -83,7 +84,7 @@ pub fn compute_pipeline_with(
         .device
         .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(label),
-            bind_group_layouts: &layouts.iter().map(|l| Some(*l)).collect::<Vec<_>>(),
+            bind_group_layouts: layouts,
             immediate_size: 0,
         });
     let pipeline = ctx

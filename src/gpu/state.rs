@@ -1,5 +1,6 @@
-//! The particle state on the GPU: three linear `vec4<f32>` buffers and the
-//! two uniforms every stage reads.
+//! The particle state on the GPU: four linear `vec4<f32>` buffers (and two
+//! scratch ones for forces and torques) and the two uniforms every stage
+//! reads.
 
 use wgpu::util::DeviceExt;
 
@@ -13,9 +14,13 @@ pub struct StateBuffers {
     pub positions: wgpu::Buffer,
     pub velocities: wgpu::Buffer,
     pub colours: wgpu::Buffer,
+    /// Angular velocities (ωx, ωy, ωz, 0).
+    pub omegas: wgpu::Buffer,
     /// `dem`: the contact force on each sphere (xyz), written by the
     /// detection stage and read by the integration stage.
     pub forces: wgpu::Buffer,
+    /// `dem`: the contact torque on each sphere (xyz), likewise.
+    pub torques: wgpu::Buffer,
     /// `SimParams` uniform.
     pub params: wgpu::Buffer,
     /// `Dispatch` uniform.
@@ -43,6 +48,14 @@ impl StateBuffers {
                     usage,
                 })
         };
+        let scratch = |label| {
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: (state.len() as u64 * super::BYTES_PER_SPHERE_BUFFER).max(16),
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            })
+        };
         let buffers = StateBuffers {
             positions: init(
                 "positions",
@@ -59,12 +72,9 @@ impl StateBuffers {
                 bytemuck::cast_slice(&state.colours),
                 storage | wgpu::BufferUsages::VERTEX,
             ),
-            forces: ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("forces"),
-                size: (state.len() as u64 * super::BYTES_PER_SPHERE_BUFFER).max(16),
-                usage: wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            }),
+            omegas: init("omegas", bytemuck::cast_slice(&state.omegas), storage),
+            forces: scratch("forces"),
+            torques: scratch("torques"),
             params: init(
                 "params",
                 bytemuck::bytes_of(params),
@@ -92,6 +102,7 @@ impl StateBuffers {
             positions: read(&self.positions)?,
             velocities: read(&self.velocities)?,
             colours: read(&self.colours)?,
+            omegas: read(&self.omegas)?,
         })
     }
 }

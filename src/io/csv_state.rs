@@ -1,4 +1,6 @@
-//! The final state as CSV: `x,y,z,r,vx,vy,vz,collided`, one sphere a row.
+//! The final state as CSV: `x,y,z,r,vx,vy,vz,collided,omegax,omegay,omegaz`,
+//! one sphere a row. Files from before rotation (without the three ω
+//! columns) still read, with ω = 0.
 
 use std::path::{Path, PathBuf};
 
@@ -8,7 +10,12 @@ use crate::Error;
 use crate::sim::ParticleState;
 
 /// The CSV header, in column order.
-pub const HEADER: [&str; 8] = ["x", "y", "z", "r", "vx", "vy", "vz", "collided"];
+pub const HEADER: [&str; 11] = [
+    "x", "y", "z", "r", "vx", "vy", "vz", "collided", "omegax", "omegay", "omegaz",
+];
+
+/// The columns before rotation was kept, still read.
+const OLD_COLUMNS: usize = 8;
 
 /// A CSV destination opened before the run: creating the temporary file up
 /// front proves the folder is writable, so a bad path fails before any
@@ -60,6 +67,9 @@ impl StateCsvWriter {
                     v.y.to_string(),
                     v.z.to_string(),
                     collided.to_string(),
+                    state.omegas[i].x.to_string(),
+                    state.omegas[i].y.to_string(),
+                    state.omegas[i].z.to_string(),
                 ])
                 .map_err(csv_err)?;
             }
@@ -78,7 +88,10 @@ pub fn read_state_csv(path: &Path) -> Result<ParticleState, Error> {
         source: std::io::Error::other(e),
     })?;
     let headers = reader.headers().map_err(|e| bad_csv(path, 1, e))?.clone();
-    if headers.iter().ne(HEADER) {
+    let columns = headers.len();
+    if headers.iter().ne(HEADER.iter().copied().take(columns))
+        || (columns != HEADER.len() && columns != OLD_COLUMNS)
+    {
         return Err(Error::invalid(format!(
             "{}: header is {:?}, expected {:?}",
             path.display(),
@@ -90,7 +103,14 @@ pub fn read_state_csv(path: &Path) -> Result<ParticleState, Error> {
     for (row, record) in reader.records().enumerate() {
         let line = row + 2;
         let record = record.map_err(|e| bad_csv(path, line, e))?;
-        let mut values = [0f32; 8];
+        let mut values = [0f32; 11];
+        if record.len() != columns {
+            return Err(Error::invalid(format!(
+                "{}:{line}: {} fields, the header has {columns}",
+                path.display(),
+                record.len()
+            )));
+        }
         for (k, field) in record.iter().enumerate() {
             values[k] = field.trim().parse().map_err(|_| {
                 Error::invalid(format!(
@@ -100,7 +120,8 @@ pub fn read_state_csv(path: &Path) -> Result<ParticleState, Error> {
                 ))
             })?;
         }
-        let [x, y, z, r, vx, vy, vz, c] = values;
+        let [x, y, z, r, vx, vy, vz, c, wx, wy, wz] = values;
+        state.omegas.push(Vec4::new(wx, wy, wz, 0.0));
         state.positions.push(Vec4::new(x, y, z, r));
         state.velocities.push(Vec4::new(vx, vy, vz, 0.0));
         state.colours.push(Vec4::new(0.8, 0.8, 0.8, c));
@@ -130,6 +151,7 @@ mod tests {
                 Vec4::new(1.0, 2.0, 3.0, 0.0),
             ],
             colours: vec![Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, 0.0)],
+            omegas: vec![Vec4::ZERO; 2],
         };
         let writer = StateCsvWriter::create(&path).unwrap();
         assert!(

@@ -345,15 +345,26 @@ impl Frame {
     }
 
     /// The frame as simulation state: radii from the file or `params.radius`,
-    /// velocities from the file or zero, masses from `params.density`,
-    /// colours as [`own_colours`](Frame::own_colours) gives them.
+    /// velocities from the file or zero, angular velocities from `omegax
+    /// omegay omegaz` (any of them; the rest zero), masses from
+    /// `params.density`, colours as [`own_colours`](Frame::own_colours)
+    /// gives them.
     pub fn to_state(&self, params: &SimParams) -> ParticleState {
         let n = self.len();
         let own = self.own_colours();
+        let omega = names::OMEGA.map(|c| self.attribute(c).filter(|v| v.is_numeric()));
         let mut state = ParticleState {
             positions: Vec::with_capacity(n),
             velocities: Vec::with_capacity(n),
             colours: Vec::with_capacity(n),
+            omegas: (0..n)
+                .map(|i| {
+                    let w = omega
+                        .each_ref()
+                        .map(|c| c.map_or(0.0, |v| v.number(i).unwrap_or(0.0) as f32));
+                    Vec4::new(w[0], w[1], w[2], 0.0)
+                })
+                .collect(),
         };
         for i in 0..n {
             let p = self.positions[i];
@@ -431,8 +442,8 @@ impl Frame {
         }
     }
 
-    /// A frame of `state`: radius and velocity columns, and `collided`
-    /// (0/1) as an attribute; the box when one is given.
+    /// A frame of `state`: radius and velocity columns, and `id`,
+    /// `collided` (0/1) and `omegax omegay omegaz` as attributes.
     pub fn from_state(state: &ParticleState, timestep: Option<i64>, time: Option<f64>) -> Self {
         let f = |x: f32| f64::from(x);
         Frame {
@@ -465,7 +476,13 @@ impl Frame {
                             .collect(),
                     ),
                 },
-            ],
+            ]
+            .into_iter()
+            .chain((0..3).map(|d| Attribute {
+                name: names::OMEGA[d].into(),
+                values: Values::Float(state.omegas.iter().map(|w| f(w[d])).collect()),
+            }))
+            .collect(),
         }
     }
 
@@ -581,6 +598,8 @@ fn category(k: usize) -> [f32; 3] {
 pub mod names {
     pub const POSITION: [&str; 3] = ["x", "y", "z"];
     pub const VELOCITY: [&str; 3] = ["vx", "vy", "vz"];
+    /// Angular velocity, as LAMMPS names it (kept as attributes).
+    pub const OMEGA: [&str; 3] = ["omegax", "omegay", "omegaz"];
     pub const RADIUS: &str = "radius";
     /// Other spellings of the radius column that readers accept.
     pub const RADIUS_ALIASES: [&str; 3] = ["radius", "r", "radii"];
@@ -677,13 +696,18 @@ impl Frame {
             taken[k] = true;
         }
         let mut velocities = None;
-        let vk: Vec<_> = names::VELOCITY.iter().filter_map(|v| find(v)).collect();
-        if vk.len() == 3 {
-            let v: Vec<Vec<f64>> = vk.iter().map(|k| numeric(*k)).collect::<Result<_, _>>()?;
-            velocities = Some((0..n).map(|i| [v[0][i], v[1][i], v[2][i]]).collect());
-            for k in vk {
-                taken[k] = true;
+        // Any subset of vx vy vz makes velocities (as `dump custom … vz`
+        // users write): the missing components are zero.
+        let vk = names::VELOCITY.map(|v| find(v));
+        if vk.iter().any(Option::is_some) {
+            let mut v = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            for (d, k) in vk.iter().enumerate() {
+                if let Some(k) = *k {
+                    v[d] = numeric(k)?;
+                    taken[k] = true;
+                }
             }
+            velocities = Some((0..n).map(|i| [v[0][i], v[1][i], v[2][i]]).collect());
         }
         let attributes = columns
             .into_iter()

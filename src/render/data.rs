@@ -156,6 +156,7 @@ pub fn spheres(
         positions: Vec::with_capacity(n),
         velocities: Vec::with_capacity(n),
         colours: Vec::with_capacity(n),
+        omegas: vec![Vec4::ZERO; n],
     };
     for i in 0..n {
         let p = style.up.to_world(frame.positions[i]);

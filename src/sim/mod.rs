@@ -5,7 +5,9 @@
 //! the [`Engine`] trait only lets an engine that keeps its state on the GPU
 //! hand out those buffers.
 
+pub mod analytic;
 mod compare;
+pub mod contact;
 mod engine;
 mod params;
 pub mod physics;
@@ -15,7 +17,9 @@ pub mod summary;
 
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use engine::{Engine, StepStats, TimerKind};
-pub use params::{Response, SimParams};
+pub use params::{
+    DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, Response, SimParams, TangentialModel,
+};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneKind, SceneSpec};
 pub use state::ParticleState;
 pub use summary::{RunSummary, Spread};

@@ -4,6 +4,9 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::Error;
 
+/// The largest `contact_slots` accepted.
+pub const MAX_CONTACT_SLOTS: u32 = 128;
+
 /// Physical parameters of a step, and the few settings that shape a run.
 ///
 /// This struct is `#[repr(C)]` and [`Pod`]: the GPU engines upload it as is,
@@ -26,6 +29,20 @@ use crate::Error;
 /// | `friction` | 0.5 |
 /// | `density` | 3.7302 kg/m³ (a 0.1 m sphere weighs 1/64 kg, as in `bench fall`) |
 /// | `wall_half_extent` | 0 (no walls) |
+/// | `normal_model` | 0 (`hooke`) |
+/// | `tangential_model` | 0 (`viscous`) |
+/// | `damping_mode` | 0 (`closing`: dashpot while the contact closes) |
+/// | `damping_form` | 0 (`absolute`: γ in N·s/m) |
+/// | `tangential_stiffness` | 2/7 of the default k: 2285.714 N/m |
+/// | `youngs` | 1e7 Pa |
+/// | `poisson` | 0.3 |
+/// | `rolling_friction` | 0 (no rolling resistance) |
+/// | `rolling_stiffness` | 0 (EPSD: 2.25·μr²·kn) |
+/// | `rolling_damping` | 0 N·s/m |
+/// | `contact_slots` | 16 contacts per sphere |
+///
+/// The contact law itself (how these combine, every formula and sign) is
+/// documented in [`super::contact`].
 ///
 /// ## Choosing dt for `dem`
 ///
@@ -81,6 +98,134 @@ pub struct SimParams {
     /// `dem`: half-width of optional box walls at |x| = |z| = L around the
     /// origin, m; 0 means open sides. Default 0.
     pub wall_half_extent: f32,
+    /// `dem`: normal force model, [`NormalModel`] code: 0 `hooke` (linear
+    /// spring k = `stiffness`), 1 `hertz` (from `youngs` and `poisson`).
+    /// Default 0.
+    pub normal_model: u32,
+    /// `dem`: tangential model, [`TangentialModel`] code: 0 `viscous`
+    /// (−γt·vt capped by μ·|Fn|, LAMMPS `linear_nohistory`), 1 `history`
+    /// (a spring on the accumulated tangential displacement, kept per
+    /// contact: Cundall–Strack for hooke, Mindlin for hertz). Default 0.
+    pub tangential_model: u32,
+    /// `dem`: when the normal dashpot acts, [`DampingMode`] code: 0
+    /// `closing` (only while the contact closes), 1 `always` (the force may
+    /// pull at the end of a contact, LAMMPS' default), 2 `no-tension`
+    /// (always, but the total normal force is clamped at ≥ 0, LAMMPS
+    /// `limit_damping`). Default 0.
+    pub damping_mode: u32,
+    /// `dem`: what `damping` and `tangential_damping` hold, [`DampingForm`]
+    /// code: 0 `absolute` (N·s/m), 1 `per-mass` (1/s, multiplied by the
+    /// contact's effective mass m*, LAMMPS' γ form), 2 `ratio` (a
+    /// dimensionless ζ: γ = 2ζ·√(k·m*), the form `--restitution-coeff`
+    /// sets). Default 0.
+    pub damping_form: u32,
+    /// `dem` + hooke + `history`: tangential spring stiffness kt, N/m.
+    /// Default 2/7 of the default normal stiffness (2285.714), as LAMMPS
+    /// `gran/hooke/history` with `kt NULL`.
+    pub tangential_stiffness: f32,
+    /// `dem` + hertz: Young's modulus E of the spheres (and walls), Pa.
+    /// Default 1e7.
+    pub youngs: f32,
+    /// `dem` + hertz: Poisson's ratio ν, in (−1, 0.5). Default 0.3.
+    pub poisson: f32,
+    /// `dem`: rolling friction coefficient μr (a torque opposing relative
+    /// rolling, capped at μr·R*·|Fn|); 0 turns rolling resistance off.
+    /// Default 0.
+    pub rolling_friction: f32,
+    /// `dem`: rolling spring stiffness kr, N/m; 0 takes the EPSD value
+    /// 2.25·μr²·kn (Wensrich & Katterfeld 2012), kn the normal secant
+    /// stiffness of the contact. Default 0.
+    pub rolling_stiffness: f32,
+    /// `dem`: rolling dashpot γr, N·s/m. Default 0.
+    pub rolling_damping: f32,
+    /// `dem`: capacity of each sphere's contact table (contacts with
+    /// history, walls included). A sphere that touches more is reported as
+    /// an error naming it. Default 16 (12 equal neighbours, the kissing
+    /// number, plus a corner of ground and two walls).
+    pub contact_slots: u32,
+    /// Keeps the struct a multiple of 16 bytes, as the uniform needs.
+    pub _pad: u32,
+}
+
+/// A model choice stored as a `u32` code in [`SimParams`].
+macro_rules! model_enum {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $code:literal, $label:literal;)+ }) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+        pub enum $name {
+            $($(#[$vdoc])* #[value(name = $label)] $variant,)+
+        }
+
+        impl $name {
+            /// The code stored in [`SimParams`].
+            pub fn code(self) -> u32 {
+                match self {
+                    $($name::$variant => $code,)+
+                }
+            }
+
+            /// The value for `code`, if it is one.
+            pub fn from_code(code: u32) -> Option<Self> {
+                match code {
+                    $($code => Some($name::$variant),)+
+                    _ => None,
+                }
+            }
+
+            /// The name used on the command line.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $label,)+
+                }
+            }
+        }
+    };
+}
+
+model_enum! {
+    /// Normal force model of `dem` contacts.
+    NormalModel {
+        /// Linear spring k·δ (N/m).
+        Hooke = 0, "hooke";
+        /// Hertz: 4/3·E*·√R*·δ^{3/2}, from Young's modulus and Poisson's ratio.
+        Hertz = 1, "hertz";
+    }
+}
+
+model_enum! {
+    /// Tangential force model of `dem` contacts.
+    TangentialModel {
+        /// −γt·vt capped by Coulomb friction (LAMMPS `linear_nohistory`).
+        Viscous = 0, "viscous";
+        /// A spring on the tangential displacement kept per contact
+        /// (Cundall–Strack for hooke, Mindlin kt = 8G*a for hertz), plus
+        /// the dashpot, rescaled to the Coulomb limit on slip.
+        History = 1, "history";
+    }
+}
+
+model_enum! {
+    /// When the normal dashpot acts.
+    DampingMode {
+        /// Only while the contact closes: the force never pulls.
+        Closing = 0, "closing";
+        /// Always: the force may pull as the spheres separate.
+        Always = 1, "always";
+        /// Always, the total normal force clamped at ≥ 0.
+        NoTension = 2, "no-tension";
+    }
+}
+
+model_enum! {
+    /// What the damping coefficients hold.
+    DampingForm {
+        /// γ in N·s/m.
+        Absolute = 0, "absolute";
+        /// γ per unit effective mass, 1/s (LAMMPS' gamma_n, gamma_t).
+        PerMass = 1, "per-mass";
+        /// A dimensionless ratio ζ: γ = 2ζ·√(k·m*).
+        Ratio = 2, "ratio";
+    }
 }
 
 /// Sphere–sphere response.
@@ -126,6 +271,18 @@ impl Default for SimParams {
             friction: 0.5,
             density: 3.7302,
             wall_half_extent: 0.0,
+            normal_model: 0,
+            tangential_model: 0,
+            damping_mode: 0,
+            damping_form: 0,
+            tangential_stiffness: 8000.0 * 2.0 / 7.0,
+            youngs: 1e7,
+            poisson: 0.3,
+            rolling_friction: 0.0,
+            rolling_stiffness: 0.0,
+            rolling_damping: 0.0,
+            contact_slots: 16,
+            _pad: 0,
         }
     }
 }
@@ -177,9 +334,60 @@ impl SimParams {
                 self.response
             )));
         }
+        let models = [
+            ("normal model", self.normal_model, 1, "--normal hooke|hertz"),
+            (
+                "tangential model",
+                self.tangential_model,
+                1,
+                "--tangential viscous|history",
+            ),
+            (
+                "damping mode",
+                self.damping_mode,
+                2,
+                "--damping-mode closing|always|no-tension",
+            ),
+            (
+                "damping form",
+                self.damping_form,
+                2,
+                "--damping-form absolute|per-mass|ratio",
+            ),
+        ];
+        for (name, code, max, flag) in models {
+            if code > max {
+                return Err(Error::invalid(format!(
+                    "{name} code {code} is not one of 0..={max} ({flag})"
+                )));
+            }
+        }
+        if !(self.youngs.is_finite() && self.youngs > 0.0) {
+            return Err(Error::invalid(format!(
+                "Young's modulus E = {} must be positive and finite, in Pa (--youngs, e.g. 7e10)",
+                self.youngs
+            )));
+        }
+        if !(self.poisson.is_finite() && self.poisson > -1.0 && self.poisson < 0.5) {
+            return Err(Error::invalid(format!(
+                "Poisson's ratio ν = {} must lie in (−1, 0.5) (--poisson, e.g. 0.3)",
+                self.poisson
+            )));
+        }
+        if !(1..=MAX_CONTACT_SLOTS).contains(&self.contact_slots) {
+            return Err(Error::invalid(format!(
+                "contact slots = {} must lie in 1..={MAX_CONTACT_SLOTS} (--contact-slots)",
+                self.contact_slots
+            )));
+        }
         let positive = [
             ("stiffness", self.stiffness, "--stiffness"),
             ("density", self.density, "--density"),
+            (
+                "tangential stiffness",
+                self.tangential_stiffness,
+                "--tangential-stiffness",
+            ),
         ];
         for (name, v, flag) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -197,6 +405,17 @@ impl SimParams {
             ),
             ("friction", self.friction, "--friction"),
             ("wall half-extent", self.wall_half_extent, "--walls"),
+            (
+                "rolling friction μr",
+                self.rolling_friction,
+                "--rolling-friction",
+            ),
+            (
+                "rolling stiffness",
+                self.rolling_stiffness,
+                "--rolling-stiffness",
+            ),
+            ("rolling damping", self.rolling_damping, "--rolling-damping"),
         ];
         for (name, v, flag) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -217,25 +436,96 @@ impl SimParams {
         }
     }
 
+    /// Sets the damping from a coefficient of restitution e ∈ [0, 1]: the
+    /// `ratio` form with the ζ whose normal impact rebounds with e under
+    /// this normal model and damping mode
+    /// ([`analytic::damping_ratio_for`](super::analytic::damping_ratio_for)),
+    /// the same ζ tangentially.
+    pub fn set_restitution_coeff(&mut self, e: f32) -> Result<(), Error> {
+        if !(e.is_finite() && (0.0..=1.0).contains(&e)) {
+            return Err(Error::invalid(format!(
+                "coefficient of restitution e = {e} is outside [0, 1] (--restitution-coeff)"
+            )));
+        }
+        let zeta = super::analytic::damping_ratio_for(
+            self.normal_model(),
+            self.damping_mode(),
+            f64::from(e),
+        ) as f32;
+        self.damping_form = DampingForm::Ratio.code();
+        self.damping = zeta;
+        self.tangential_damping = zeta;
+        Ok(())
+    }
+
+    /// The normal model.
+    pub fn normal_model(&self) -> NormalModel {
+        NormalModel::from_code(self.normal_model).unwrap_or(NormalModel::Hooke)
+    }
+
+    /// The tangential model.
+    pub fn tangential_model(&self) -> TangentialModel {
+        TangentialModel::from_code(self.tangential_model).unwrap_or(TangentialModel::Viscous)
+    }
+
+    /// When the normal dashpot acts.
+    pub fn damping_mode(&self) -> DampingMode {
+        DampingMode::from_code(self.damping_mode).unwrap_or(DampingMode::Closing)
+    }
+
+    /// What the damping coefficients hold.
+    pub fn damping_form(&self) -> DampingForm {
+        DampingForm::from_code(self.damping_form).unwrap_or(DampingForm::Absolute)
+    }
+
+    /// Whether contacts keep history (a tangential spring, or rolling
+    /// resistance), so the engines keep a contact table per sphere.
+    pub fn needs_history(&self) -> bool {
+        self.response() == Response::Dem
+            && (self.tangential_model() == TangentialModel::History || self.rolling_friction > 0.0)
+    }
+
     /// Mass of a sphere of radius `r` at this density, kg.
     pub fn mass_of(&self, r: f32) -> f32 {
         self.density * 4.0 / 3.0 * std::f32::consts::PI * r * r * r
     }
 
     /// The largest dt `dem` accepts without a warning for spheres whose
-    /// smallest mass is `min_mass`: a tenth of the shortest contact time
-    /// π·√(m_eff/k), m_eff = m/2 for two equal spheres, and small enough
-    /// that the explicit dashpots stay stable for a sphere with a dozen
-    /// contacts (12·γ·dt ≤ m_eff, γ the larger of γn and γt).
-    pub fn dem_dt_bound(&self, min_mass: f32) -> f32 {
+    /// smallest mass is `min_mass` and smallest radius `min_radius`.
+    ///
+    /// - hooke: a tenth of the shortest contact time π·√(m_eff/k), m_eff =
+    ///   m/2 for two equal spheres;
+    /// - hertz (whose contact time depends on the impact speed): a fifth of
+    ///   the Rayleigh time π·r·√(ρ/G)/(0.1631·ν + 0.8766), the usual DEM
+    ///   rule;
+    ///
+    /// and small enough that the explicit dashpots stay stable for a sphere
+    /// with a dozen contacts (12·γ·dt ≤ m_eff, γ the larger of γn and γt;
+    /// with `ratio` damping the contact-time rule already covers them).
+    pub fn dem_dt_bound(&self, min_mass: f32, min_radius: f32) -> f32 {
         let m_eff = 0.5 * min_mass;
-        let contact = std::f32::consts::PI * (m_eff / self.stiffness).sqrt() / 10.0;
+        let contact = match self.normal_model() {
+            NormalModel::Hooke => std::f32::consts::PI * (m_eff / self.stiffness).sqrt() / 10.0,
+            NormalModel::Hertz => 0.2 * self.rayleigh_time(min_radius),
+        };
         let gamma = self.damping.max(self.tangential_damping);
-        if gamma > 0.0 {
-            contact.min(m_eff / (12.0 * gamma))
+        let rate = match self.damping_form() {
+            DampingForm::Absolute => gamma / m_eff,
+            DampingForm::PerMass => gamma,
+            DampingForm::Ratio => 0.0,
+        };
+        if rate > 0.0 {
+            contact.min(1.0 / (12.0 * rate))
         } else {
             contact
         }
+    }
+
+    /// Rayleigh time of a sphere of radius `r`: π·r·√(ρ/G)/(0.1631·ν +
+    /// 0.8766), G = E/(2(1+ν)), s.
+    pub fn rayleigh_time(&self, r: f32) -> f32 {
+        let g = self.youngs / (2.0 * (1.0 + self.poisson));
+        std::f32::consts::PI * r * (self.density / g).sqrt() / (0.1631 * self.poisson + 0.8766)
     }
 
     /// Gravity as a vector.

@@ -203,6 +203,7 @@ impl ParticleState {
         self.positions.push(centre.extend(radius));
         self.velocities.push(velocity.extend(mass));
         self.colours.push(rgb.extend(0.0));
+        self.omegas.push(glam::Vec4::ZERO);
     }
 }
 

@@ -1,4 +1,4 @@
-//! Particle state: three linear arrays of `vec4<f32>`, laid out exactly as
+//! Particle state: four linear arrays of `vec4<f32>`, laid out exactly as
 //! the GPU buffers are.
 
 use glam::Vec4;
@@ -7,6 +7,9 @@ use crate::Error;
 
 /// The state of N spheres, structure of arrays, one `Vec4` per sphere in
 /// each array:
+///
+/// - `omegas[i]` = (ωx, ωy, ωz, 0): angular velocity in rad/s (`dem`
+///   turns spheres through their contacts' torques; w is unused, 0).
 ///
 /// - `positions[i]` = (x, y, z, r): centre in metres and radius in metres.
 ///   On the GPU this same buffer is the instance buffer that is drawn.
@@ -20,6 +23,7 @@ pub struct ParticleState {
     pub positions: Vec<Vec4>,
     pub velocities: Vec<Vec4>,
     pub colours: Vec<Vec4>,
+    pub omegas: Vec<Vec4>,
 }
 
 impl ParticleState {
@@ -58,18 +62,19 @@ impl ParticleState {
                 "the state has no spheres (N = 0): give at least one sphere (-n 1 or more)",
             ));
         }
-        if self.velocities.len() != n || self.colours.len() != n {
+        if self.velocities.len() != n || self.colours.len() != n || self.omegas.len() != n {
             return Err(Error::invalid(format!(
-                "state arrays differ in length: {} positions, {} velocities, {} colours",
+                "state arrays differ in length: {} positions, {} velocities, {} colours, {} angular velocities",
                 n,
                 self.velocities.len(),
-                self.colours.len()
+                self.colours.len(),
+                self.omegas.len()
             )));
         }
         if let Some(i) = self.first_non_finite() {
             return Err(Error::NonFinite(format!(
-                "sphere {i} has a non-finite value (position {}, velocity {})",
-                self.positions[i], self.velocities[i]
+                "sphere {i} has a non-finite value (position {}, velocity {}, angular velocity {})",
+                self.positions[i], self.velocities[i], self.omegas[i]
             )));
         }
         if let Some(i) = (0..n).find(|&i| self.positions[i].w <= 0.0) {
@@ -108,6 +113,50 @@ impl ParticleState {
         }
     }
 
+    /// A state of `n` spheres with every array zero.
+    pub fn zeroed(n: usize) -> Self {
+        ParticleState {
+            positions: vec![Vec4::ZERO; n],
+            velocities: vec![Vec4::ZERO; n],
+            colours: vec![Vec4::ZERO; n],
+            omegas: vec![Vec4::ZERO; n],
+        }
+    }
+
+    /// The state with its spheres in another order: sphere `k` of the
+    /// result is sphere `order[k]` of this one.
+    pub fn gathered(&self, order: &[u32]) -> Self {
+        let g = |v: &[Vec4]| -> Vec<Vec4> { order.iter().map(|&i| v[i as usize]).collect() };
+        ParticleState {
+            positions: g(&self.positions),
+            velocities: g(&self.velocities),
+            colours: g(&self.colours),
+            omegas: g(&self.omegas),
+        }
+    }
+
+    /// The inverse of [`gathered`](Self::gathered): slot `k` of this state
+    /// holds sphere `ids[k]` of the result.
+    pub fn scattered(&self, ids: &[u32]) -> Self {
+        let mut out = ParticleState::zeroed(self.len());
+        for (slot, &id) in ids.iter().enumerate() {
+            let id = id as usize;
+            out.positions[id] = self.positions[slot];
+            out.velocities[id] = self.velocities[slot];
+            out.colours[id] = self.colours[slot];
+            out.omegas[id] = self.omegas[slot];
+        }
+        out
+    }
+
+    /// The smallest radius.
+    pub fn min_radius(&self) -> f32 {
+        self.positions
+            .iter()
+            .map(|p| p.w)
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// The smallest mass.
     pub fn min_mass(&self) -> f32 {
         self.velocities
@@ -127,11 +176,13 @@ impl ParticleState {
         }
     }
 
-    /// Index of the first sphere with a non-finite position or velocity.
+    /// Index of the first sphere with a non-finite position, velocity or
+    /// angular velocity.
     pub fn first_non_finite(&self) -> Option<usize> {
-        self.positions
-            .iter()
-            .zip(&self.velocities)
-            .position(|(p, v)| !p.is_finite() || !v.is_finite())
+        (0..self.len()).find(|&i| {
+            !self.positions[i].is_finite()
+                || !self.velocities[i].is_finite()
+                || !self.omegas[i].is_finite()
+        })
     }
 }

@@ -61,6 +61,7 @@ pub fn random_state(
             0.0,
         ));
         s.colours.push(Vec4::new(0.5, 0.5, 0.5, 0.0));
+        s.omegas.push(Vec4::ZERO);
     }
     s
 }

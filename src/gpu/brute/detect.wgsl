@@ -23,14 +23,19 @@
 @group(0) @binding(5) var<storage, read> velocities: array<vec4<f32>>;
 // `dem`: the contact force on each sphere, for the integration stage.
 @group(0) @binding(6) var<storage, read_write> forces: array<vec4<f32>>;
+// `dem`: spins, and the contact torque on each sphere.
+@group(0) @binding(8) var<storage, read> omegas: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> torques: array<vec4<f32>>;
 
 // This step's status word (a slot past the counters, by dynamic offset):
-// set when a sphere's state is not finite.
+// 1 when a sphere's state is not finite, bit 31 (with sphere and count)
+// when a sphere's contacts overflow its table.
 @group(0) @binding(7) var<storage, read_write> status: atomic<u32>;
 
 var<workgroup> tile: array<vec4<f32>, WORKGROUP_SIZE>;
-// `dem`: the tile's velocities (and masses) beside its positions.
+// `dem`: the tile's velocities (and masses) and spins beside its positions.
 var<workgroup> tile_v: array<vec4<f32>, WORKGROUP_SIZE>;
+var<workgroup> tile_w: array<vec4<f32>, WORKGROUP_SIZE>;
 var<workgroup> group_hits: atomic<u32>;
 var<workgroup> group_bad: atomic<u32>;
 
@@ -45,11 +50,15 @@ fn detect(
     let dem = params.response == 1u;
     var me = vec4<f32>(0.0);
     var my_v = vec4<f32>(0.0);
+    var my_w = vec4<f32>(0.0);
     if (owns_sphere) {
         me = positions[i];
         my_v = velocities[i];
+        my_w = omegas[i];
     }
-    var force = vec3<f32>(0.0);
+    // Contacts in partner order 0, 1, …, N−1, then ground and walls (as
+    // cpu-seq sums them).
+    var acc = sphere_contacts(i, me, my_v, my_w);
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
         atomicStore(&group_bad, 0u);
@@ -61,6 +70,7 @@ fn detect(
             tile[lid] = positions[first + lid];
             if (dem) {
                 tile_v[lid] = velocities[first + lid];
+                tile_w[lid] = omegas[first + lid];
             }
         }
         workgroupBarrier();
@@ -71,8 +81,8 @@ fn detect(
             let reach = me.w + other.w;
             if (dot(d, d) <= reach * reach && first + k != i) {
                 hit = true;
-                if (dem) {
-                    force = force + pair_force(me, my_v, other, tile_v[k], params);
+                if (dem && owns_sphere) {
+                    add_sphere(&acc, first + k, other, tile_v[k], tile_w[k]);
                 }
             }
         }
@@ -80,11 +90,17 @@ fn detect(
     }
     if (owns_sphere) {
         if (dem) {
-            forces[i] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
+            add_boundaries(&acc);
+            forces[i] = vec4<f32>(acc.force, 0.0);
+            torques[i] = vec4<f32>(acc.torque, 0.0);
+            let overflow = finish_table(&acc, i);
+            if (overflow != 0u) {
+                atomicMax(&group_bad, overflow);
+            }
         }
         colours[i].w = select(0.0, 1.0, hit);
-        if (!(finite4(me) && finite4(my_v))) {
-            atomicStore(&group_bad, 1u);
+        if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
+            atomicMax(&group_bad, 1u);
         }
         if (hit) {
             atomicAdd(&group_hits, 1u);
@@ -97,8 +113,9 @@ fn detect(
         if (hits > 0u) {
             atomicAdd(&colliding, hits);
         }
-        if (atomicLoad(&group_bad) != 0u) {
-            atomicMax(&status, 1u);
+        let bad = atomicLoad(&group_bad);
+        if (bad != 0u) {
+            atomicMax(&status, bad);
         }
     }
 }

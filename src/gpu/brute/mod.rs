@@ -5,9 +5,10 @@
 use std::sync::Arc;
 
 use super::batch::{BatchStats, GpuStages};
+use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
 use super::pipeline::{
-    bind_buffers, compute_pipeline, dynamic_storage_entry, storage_entry, uniform_entry,
+    bind_buffers, compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry,
 };
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
@@ -15,6 +16,8 @@ use crate::sim::{ParticleState, Response, SimParams};
 
 pub const DETECT_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
+    "\n",
+    include_str!("../contact.wgsl"),
     "\n",
     include_str!("detect.wgsl")
 );
@@ -32,6 +35,9 @@ pub struct GpuBruteEngine {
     stats: BatchStats,
     /// `dem` response: detection (forces) runs before integration.
     dem: bool,
+    /// Contact tables (stubs without history) and which copy is current.
+    tables: GpuContactTables,
+    current: usize,
 }
 
 impl GpuBruteEngine {
@@ -57,11 +63,13 @@ impl GpuBruteEngine {
         max_per_dim: u32,
     ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
+        super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;
         let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
-        let stats = BatchStats::new(&ctx);
+        let mut stats = BatchStats::new(&ctx);
+        stats.contact_slots = params.contact_slots;
         let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
         let layout = ctx
             .device
@@ -76,9 +84,19 @@ impl GpuBruteEngine {
                     storage_entry(5, true),
                     storage_entry(6, false),
                     dynamic_storage_entry(7, 4),
+                    storage_entry(8, true),
+                    storage_entry(9, false),
                 ],
             });
-        let detect = compute_pipeline(&ctx, "brute detect", DETECT_SHADER, "detect", &layout, wg)?;
+        let tables = GpuContactTables::new(&ctx, n, &params)?;
+        let detect = compute_pipeline_with(
+            &ctx,
+            "brute detect",
+            DETECT_SHADER,
+            "detect",
+            &[Some(&layout), None, Some(&tables.layout)],
+            wg,
+        )?;
         let detect_bind_group = bind_buffers(
             &ctx,
             "brute detect",
@@ -92,6 +110,8 @@ impl GpuBruteEngine {
                 buffers.velocities.as_entire_binding(),
                 buffers.forces.as_entire_binding(),
                 stats.counter_binding(),
+                buffers.omegas.as_entire_binding(),
+                buffers.torques.as_entire_binding(),
             ],
         );
         ctx.check()?;
@@ -104,6 +124,8 @@ impl GpuBruteEngine {
             detect_bind_group,
             stats,
             dem: params.response() == Response::Dem,
+            tables,
+            current: 0,
         })
     }
 
@@ -159,10 +181,17 @@ impl GpuStages for GpuBruteEngine {
         pass.set_pipeline(&self.detect);
         let offsets = [self.stats.offset(slot), self.stats.status_offset(slot)];
         pass.set_bind_group(0, &self.detect_bind_group, &offsets);
+        pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
         pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
     }
 
     fn detect_first(&self) -> bool {
         self.dem
+    }
+
+    fn after_step(&mut self) {
+        if self.dem {
+            self.current = 1 - self.current;
+        }
     }
 }

@@ -33,9 +33,13 @@ struct GridParams {
 @group(0) @binding(12) var<storage, read_write> counts: array<atomic<u32>>;
 @group(0) @binding(13) var<storage, read> starts: array<u32>;
 @group(0) @binding(14) var<storage, read_write> cursor: array<atomic<u32>>;
+@group(0) @binding(15) var<storage, read> omegas: array<vec4<f32>>;
+@group(0) @binding(16) var<storage, read_write> sorted_omegas: array<vec4<f32>>;
 @group(1) @binding(0) var<storage, read_write> forces: array<vec4<f32>>;
+@group(1) @binding(3) var<storage, read_write> torques: array<vec4<f32>>;
 @group(1) @binding(1) var<storage, read_write> colliding: atomic<u32>;
-// This step's status word: set when a sphere's state is not finite.
+// This step's status word: 1 when a sphere's state is not finite, bit 31
+// (with sphere and count) when a sphere's contacts overflow its table.
 @group(1) @binding(2) var<storage, read_write> status: atomic<u32>;
 
 fn cell_of(p: vec3<f32>) -> vec3<i32> {
@@ -75,6 +79,9 @@ fn scatter(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_inde
     sorted_velocities[slot] = velocities[i];
     sorted_colours[slot] = colours[i];
     sorted_ids[slot] = ids[i];
+    if (params.response == 1u) {
+        sorted_omegas[slot] = omegas[i];
+    }
 }
 
 var<workgroup> group_hits: atomic<u32>;
@@ -92,11 +99,16 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         let me = sorted_positions[s];
         let my_v = sorted_velocities[s];
         let dem = params.response == 1u;
+        var my_w = vec4<f32>(0.0);
+        if (dem) {
+            my_w = sorted_omegas[s];
+        }
+        let my_id = sorted_ids[s];
+        var acc = sphere_contacts(my_id, me, my_v, my_w);
         let c = cell_of(me.xyz);
         var seen: array<u32, 27>;
         var n_seen = 0u;
         var hit = false;
-        var force = vec3<f32>(0.0);
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
                 for (var dx = -1; dx <= 1; dx++) {
@@ -118,7 +130,7 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
                         if (j != s && dot(d, d) <= reach * reach) {
                             hit = true;
                             if (dem) {
-                                force = force + pair_force(me, my_v, other, sorted_velocities[j], params);
+                                add_sphere(&acc, sorted_ids[j], other, sorted_velocities[j], sorted_omegas[j]);
                             }
                         }
                     }
@@ -126,11 +138,17 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             }
         }
         if (dem) {
-            forces[s] = vec4<f32>(force + boundary_force(me, my_v, params), 0.0);
+            add_boundaries(&acc);
+            forces[s] = vec4<f32>(acc.force, 0.0);
+            torques[s] = vec4<f32>(acc.torque, 0.0);
+            let overflow = finish_table(&acc, my_id);
+            if (overflow != 0u) {
+                atomicMax(&group_bad, overflow);
+            }
         }
         sorted_colours[s].w = select(0.0, 1.0, hit);
-        if (!(finite4(me) && finite4(my_v))) {
-            atomicStore(&group_bad, 1u);
+        if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
+            atomicMax(&group_bad, 1u);
         }
         if (hit) {
             atomicAdd(&group_hits, 1u);
@@ -142,8 +160,9 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         if (h > 0u) {
             atomicAdd(&colliding, h);
         }
-        if (atomicLoad(&group_bad) != 0u) {
-            atomicMax(&status, 1u);
+        let bad = atomicLoad(&group_bad);
+        if (bad != 0u) {
+            atomicMax(&status, bad);
         }
     }
 }

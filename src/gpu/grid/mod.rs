@@ -11,6 +11,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::batch::{BatchStats, GpuStages};
+use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
 use super::pipeline::{compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry};
 use super::{Dispatch, GpuContext, StateBuffers};
@@ -20,6 +21,8 @@ use crate::sim::{ParticleState, Response, SimParams};
 pub const GRID_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
     "\n",
+    include_str!("../contact.wgsl"),
+    "\n",
     include_str!("grid.wgsl")
 );
 pub const SCAN_SHADER: &str = concat!(
@@ -28,8 +31,9 @@ pub const SCAN_SHADER: &str = concat!(
     include_str!("scan.wgsl")
 );
 
-/// Storage buffers the grid's passes bind at once.
-const STORAGE_BUFFERS: u32 = 15;
+/// Storage buffers the grid's passes bind at once: 14 in group 0, 4 in
+/// group 1 (forces, counter, status, torques), 4 contact tables.
+const STORAGE_BUFFERS: u32 = 22;
 
 /// Mirrors `GridParams` in `grid.wgsl`.
 #[repr(C)]
@@ -89,6 +93,9 @@ pub struct GpuGridEngine {
     _scan_buffers: Vec<wgpu::Buffer>,
     stats: BatchStats,
     dem: bool,
+    /// Contact tables, indexed by original id; copy `current` is the latest
+    /// (they ping-pong with the sets).
+    tables: GpuContactTables,
 }
 
 fn u32_buffer(ctx: &GpuContext, label: &str, len: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
@@ -125,6 +132,7 @@ impl GpuGridEngine {
             )));
         }
         let n = super::check_engine(&ctx, &params, state)?;
+        super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
         let limits = ctx.limits();
         if limits.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS {
@@ -137,7 +145,8 @@ impl GpuGridEngine {
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();
-        let stats = BatchStats::new(&ctx);
+        let mut stats = BatchStats::new(&ctx);
+        stats.contact_slots = params.contact_slots;
         let make_set = |label: &str| -> Result<Set, Error> {
             let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
             let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
@@ -193,6 +202,8 @@ impl GpuGridEngine {
         g0.extend((7..13).map(|b| storage_entry(b, false)));
         g0.push(storage_entry(13, true));
         g0.push(storage_entry(14, false));
+        g0.push(storage_entry(15, true));
+        g0.push(storage_entry(16, false));
         let layout0 = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -207,9 +218,11 @@ impl GpuGridEngine {
                     storage_entry(0, false),
                     dynamic_storage_entry(1, 4),
                     dynamic_storage_entry(2, 4),
+                    storage_entry(3, false),
                 ],
             });
-        let layouts = [&layout0, &layout1];
+        let tables = GpuContactTables::new(&ctx, n, &params)?;
+        let layouts = [Some(&layout0), Some(&layout1), Some(&tables.layout)];
         let pipeline =
             |entry: &str| compute_pipeline_with(&ctx, "grid", GRID_SHADER, entry, &layouts, wg);
         let (bin, scatter, detect) = (pipeline("bin")?, pipeline("scatter")?, pipeline("detect")?);
@@ -248,6 +261,8 @@ impl GpuGridEngine {
                     counts.as_entire_binding(),
                     starts.as_entire_binding(),
                     cursor.as_entire_binding(),
+                    from.state.omegas.as_entire_binding(),
+                    to.state.omegas.as_entire_binding(),
                 ],
             );
             let g1 = bind(
@@ -256,6 +271,7 @@ impl GpuGridEngine {
                     to.state.forces.as_entire_binding(),
                     stats.counter_binding(),
                     stats.counter_binding(),
+                    to.state.torques.as_entire_binding(),
                 ],
             );
             (g0, g1)
@@ -279,11 +295,17 @@ impl GpuGridEngine {
             "scan",
             SCAN_SHADER,
             "scan_blocks",
-            &[&scan_layout],
+            &[Some(&scan_layout)],
             256,
         )?;
-        let add_sums =
-            compute_pipeline_with(&ctx, "scan", SCAN_SHADER, "add_sums", &[&scan_layout], 256)?;
+        let add_sums = compute_pipeline_with(
+            &ctx,
+            "scan",
+            SCAN_SHADER,
+            "add_sums",
+            &[Some(&scan_layout)],
+            256,
+        )?;
         let max_dim = limits.max_compute_workgroups_per_dimension;
         let mut spec: Vec<(u32, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer)> =
             Vec::new(); // n, params, in, out, sums
@@ -376,6 +398,7 @@ impl GpuGridEngine {
             _scan_buffers: keep,
             stats,
             dem: params.response() == Response::Dem,
+            tables,
         })
     }
 
@@ -402,14 +425,7 @@ impl GpuStages for GpuGridEngine {
                 .ctx
                 .read_buffer(&set.ids, u64::from(set.state.len) * 4)?,
         );
-        let mut out = sorted.clone();
-        for (slot, &id) in ids.iter().enumerate() {
-            let id = id as usize;
-            out.positions[id] = sorted.positions[slot];
-            out.velocities[id] = sorted.velocities[slot];
-            out.colours[id] = sorted.colours[slot];
-        }
-        Ok(out)
+        Ok(sorted.scattered(&ids))
     }
 
     fn ctx(&self) -> &GpuContext {
@@ -457,6 +473,7 @@ impl GpuStages for GpuGridEngine {
         pass.set_pipeline(&self.bin);
         pass.set_bind_group(0, g0, &[]);
         pass.set_bind_group(1, g1, &offset);
+        pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
         pass.dispatch_workgroups(x, y, 1);
         for level in &self.levels {
             pass.set_pipeline(&self.scan_blocks);
@@ -474,6 +491,7 @@ impl GpuStages for GpuGridEngine {
             pass.set_pipeline(p);
             pass.set_bind_group(0, g0, &[]);
             pass.set_bind_group(1, g1, &offset);
+            pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
     }

@@ -1,0 +1,95 @@
+//! `jostle verify physics`: the analytic verification suite.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::engines::EngineKind;
+use jostle::experiments::physics::{Runner, physics_csv, physics_markdown, run_all};
+use jostle::experiments::{Meta, current_commit};
+
+use super::common::choose_engine;
+use super::EngineChoice;
+
+#[derive(Args, Debug)]
+pub struct PhysicsArgs {
+    /// Folder for physics.csv and physics.md (made if missing).
+    #[arg(long, short, default_value = "results/physics")]
+    out: PathBuf,
+
+    /// Only the CPU engines (no GPU adapter needed).
+    #[arg(long)]
+    cpu_only: bool,
+}
+
+pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
+    let gpu = if args.cpu_only {
+        None
+    } else {
+        choose_engine(EngineChoice::All, None)?.gpu
+    };
+    let engines: Vec<EngineKind> = EngineKind::ALL
+        .into_iter()
+        .filter(|k| !(args.cpu_only && k.needs_gpu()))
+        .collect();
+    std::fs::create_dir_all(&args.out).map_err(|source| Error::Io {
+        path: args.out.clone(),
+        source,
+    })?;
+    let adapter = gpu
+        .as_ref()
+        .map(|g| jostle::gpu::describe_adapter(&g.info))
+        .unwrap_or_else(|| "none".into());
+    println!("jostle verify physics: engines {}", names(&engines).join(", "));
+    let run = Runner {
+        engines: engines.clone(),
+        gpu: gpu.as_ref(),
+    };
+    let (rows, naive) = run_all(&run)?;
+    let names = names(&engines);
+    let meta = format!(
+        "Engines: {}. GPU adapter: {adapter}. CPU: {}. Commit {}, {}.",
+        names.join(", "),
+        Meta::cpu_model(),
+        current_commit(),
+        jiff::Timestamp::now(),
+    );
+    super::bench::write_atomic(&args.out.join("physics.csv"), &physics_csv(&rows, &names))?;
+    super::bench::write_atomic(
+        &args.out.join("physics.md"),
+        &physics_markdown(&rows, &naive, &names, &meta),
+    )?;
+    let failed: Vec<_> = rows.iter().filter(|r| !r.passes()).collect();
+    for r in &rows {
+        let worst = r
+            .values
+            .iter()
+            .map(|(_, v)| r.error(*v))
+            .fold(0.0, f64::max);
+        println!(
+            "  {:4} {:>7.3} %  {} — {}",
+            if r.passes() { "ok" } else { "FAIL" },
+            100.0 * worst,
+            r.test,
+            r.quantity
+        );
+    }
+    println!(
+        "wrote {}/physics.csv and physics.md: {} of {} quantities within tolerance",
+        args.out.display(),
+        rows.len() - failed.len(),
+        rows.len()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Verification(format!(
+            "{} quantities outside their tolerance (see physics.md)",
+            failed.len()
+        )))
+    }
+}
+
+fn names(engines: &[EngineKind]) -> Vec<String> {
+    engines.iter().map(|k| k.name().to_string()).collect()
+}

@@ -1,0 +1,121 @@
+// Contact tables and the per-sphere contact sum, shared by the detection
+// shaders of both GPU engines (prepended after `common.wgsl`). Mirrors
+// `sim::contact::{TableRead, TableWrite, SphereContacts}`: each sphere
+// reads its table of the previous step from `old_*`, finds each current
+// contact's history by partner id (zero for a new one) and writes the
+// updated entries, packed, into `new_*`; contacts that opened are not
+// written. Tables are indexed by the sphere's original id, so they need no
+// reordering when the grid sorts the state. The detecting shader declares
+// `params: SimParams`.
+
+@group(2) @binding(0) var<storage, read> old_ids: array<u32>;
+@group(2) @binding(1) var<storage, read> old_hist: array<vec4<f32>>;
+@group(2) @binding(2) var<storage, read_write> new_ids: array<u32>;
+@group(2) @binding(3) var<storage, read_write> new_hist: array<vec4<f32>>;
+
+const EMPTY: u32 = 0xffffffffu;
+const GROUND: u32 = 0xfffffffeu;
+// Walls at x = +L, x = −L, z = +L, z = −L.
+const WALL_X_HIGH: u32 = 0xfffffffdu;
+const WALL_X_LOW: u32 = 0xfffffffcu;
+const WALL_Z_HIGH: u32 = 0xfffffffbu;
+const WALL_Z_LOW: u32 = 0xfffffffau;
+
+struct SphereContacts {
+    position: vec4<f32>,
+    velocity: vec4<f32>,
+    omega: vec4<f32>,
+    force: vec3<f32>,
+    torque: vec3<f32>,
+    hit: bool,
+    count: u32,
+    // First slot of this sphere's table, and its length (0 without history).
+    base: u32,
+    slots: u32,
+}
+
+fn sphere_contacts(id: u32, position: vec4<f32>, velocity: vec4<f32>, omega: vec4<f32>) -> SphereContacts {
+    var acc: SphereContacts;
+    acc.position = position;
+    acc.velocity = velocity;
+    acc.omega = omega;
+    acc.slots = select(0u, params.contact_slots, needs_history(params));
+    acc.base = id * acc.slots;
+    return acc;
+}
+
+fn table_find(acc: ptr<function, SphereContacts>, partner: u32) -> History {
+    var h: History;
+    for (var k = 0u; k < (*acc).slots; k++) {
+        let id = old_ids[(*acc).base + k];
+        if (id == EMPTY) {
+            break;
+        }
+        if (id == partner) {
+            let s = 2u * ((*acc).base + k);
+            h.tangential = old_hist[s].xyz;
+            h.rolling = old_hist[s + 1u].xyz;
+            break;
+        }
+    }
+    return h;
+}
+
+fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
+    let k = (*acc).count;
+    if (k < (*acc).slots) {
+        new_ids[(*acc).base + k] = partner;
+        let s = 2u * ((*acc).base + k);
+        new_hist[s] = vec4<f32>(h.tangential, 0.0);
+        new_hist[s + 1u] = vec4<f32>(h.rolling, 0.0);
+    }
+    (*acc).count = k + 1u;
+}
+
+fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact) {
+    var h = table_find(acc, partner);
+    let ft = contact_force(c, params, &h);
+    (*acc).force = (*acc).force + ft.force;
+    (*acc).torque = (*acc).torque + ft.torque;
+    table_push(acc, partner, h);
+}
+
+fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) {
+    let c = sphere_contact((*acc).position, (*acc).velocity, (*acc).omega, pb, vb, wb);
+    if (c.touching) {
+        (*acc).hit = true;
+        add_contact(acc, id, c);
+    }
+}
+
+fn add_boundaries(acc: ptr<function, SphereContacts>) {
+    let pos = (*acc).position;
+    let r = pos.w;
+    let ground = r - (pos.y - params.ground_height);
+    if (ground > 0.0) {
+        add_contact(acc, GROUND, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 1.0, 0.0), ground));
+    }
+    let l = params.wall_half_extent;
+    if (l > 0.0) {
+        let hx = r - (l - pos.x);
+        if (hx > 0.0) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx)); }
+        let lx = r - (pos.x + l);
+        if (lx > 0.0) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx)); }
+        let hz = r - (l - pos.z);
+        if (hz > 0.0) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz)); }
+        let lz = r - (pos.z + l);
+        if (lz > 0.0) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz)); }
+    }
+}
+
+// Frees the slots past the last contact. Returns 0, or the status word that
+// reports an overflow: bit 31, the sphere id (23 bits), the count (8 bits).
+fn finish_table(acc: ptr<function, SphereContacts>, id: u32) -> u32 {
+    for (var k = (*acc).count; k < (*acc).slots; k++) {
+        new_ids[(*acc).base + k] = EMPTY;
+    }
+    if ((*acc).slots > 0u && (*acc).count > (*acc).slots) {
+        return 0x80000000u | (min(id, 0x7fffffu) << 8u) | min((*acc).count, 255u);
+    }
+    return 0u;
+}

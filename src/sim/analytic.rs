@@ -1,0 +1,233 @@
+//! Closed forms of single contacts, for the verification suite, and the
+//! mapping from a coefficient of restitution to a dashpot ratio.
+//!
+//! Sources: Hertz impact and the gross-sliding oblique impact as in Chung &
+//! Ooi, Granular Matter 13:643–656 (2011); the linear spring–dashpot
+//! variants as in Schwager & Pöschel, Phys. Rev. E 75, 051304 (2007) (the
+//! no-tension case) and the elementary damped oscillator (the others).
+//!
+//! ## Restitution → damping
+//!
+//! Both normal models have a dashpot γ = 2ζ·√(kd·m*) (hooke kd = k; hertz
+//! kd = 5/3·E*·a, the Tsuji form whose restitution does not depend on the
+//! impact speed). In units where the spring and the impact speed are 1 the
+//! contact obeys
+//!
+//! - hooke: u″ = −(u + 2ζ·u′),
+//! - hertz: u″ = −(u^{3/2} + √5·ζ·u^{1/4}·u′),
+//!
+//! with the dashpot term switched as the [`DampingMode`] says, so e depends
+//! on ζ and the mode alone. [`restitution_of`] integrates that equation
+//! (RK4, f64); [`damping_ratio_for`] inverts it by bisection, so the e a
+//! user asks for is the e the contact gives (to the integrator's accuracy,
+//! checked against the closed forms of the linear cases). The linear-theory
+//! mapping ζ = −ln e/√(π² + ln² e) that DEM-Engine and LAMMPS'
+//! `coeff_restitution` use for Hertz too ([`linear_theory_ratio`]) is exact
+//! only for hooke with the dashpot always on; the verification report shows
+//! what it gives for Hertz.
+
+use super::{DampingMode, NormalModel};
+
+/// Restitution of the hooke contact with dashpot ratio ζ < 1, closed form.
+pub fn linear_restitution(mode: DampingMode, zeta: f64) -> f64 {
+    let s = (1.0 - zeta * zeta).sqrt();
+    match mode {
+        DampingMode::Always => (-std::f64::consts::PI * zeta / s).exp(),
+        DampingMode::NoTension => (-zeta * linear_contact_time(mode, zeta, 1.0)).exp(),
+        DampingMode::Closing => (-(zeta / s) * (s / zeta).atan()).exp(),
+    }
+}
+
+/// Contact time of the hooke contact with dashpot ratio ζ < 1 and
+/// undamped angular frequency ω₀ = √(k/m*), closed form.
+pub fn linear_contact_time(mode: DampingMode, zeta: f64, omega0: f64) -> f64 {
+    let beta = zeta * omega0;
+    let omega = omega0 * (1.0 - zeta * zeta).sqrt();
+    let pi = std::f64::consts::PI;
+    match mode {
+        DampingMode::Always => pi / omega,
+        DampingMode::NoTension => {
+            (pi - (2.0 * beta * omega).atan2(omega * omega - beta * beta)) / omega
+        }
+        DampingMode::Closing => (omega / beta).atan() / omega + pi / (2.0 * omega0),
+    }
+}
+
+/// The linear-theory ratio ζ = −ln e/√(π² + ln² e) (exact for hooke with
+/// the dashpot always on).
+pub fn linear_theory_ratio(e: f64) -> f64 {
+    if e <= 0.0 {
+        return 1.0;
+    }
+    let l = e.ln();
+    -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+}
+
+/// Restitution and contact time (in the scaled units of the module docs)
+/// of one contact, by RK4 on the scaled equation.
+pub fn restitution_of(model: NormalModel, mode: DampingMode, zeta: f64) -> (f64, f64) {
+    let force = |u: f64, du: f64| -> f64 {
+        let u = u.max(0.0);
+        let (elastic, damp) = match model {
+            NormalModel::Hooke => (u, 2.0 * zeta * du),
+            NormalModel::Hertz => (u * u.sqrt(), 5f64.sqrt() * zeta * u.sqrt().sqrt() * du),
+        };
+        match mode {
+            DampingMode::Closing if du > 0.0 => elastic + damp,
+            DampingMode::Closing => elastic,
+            DampingMode::Always => elastic + damp,
+            DampingMode::NoTension => (elastic + damp).max(0.0),
+        }
+    };
+    let h = 2e-5;
+    let (mut u, mut du, mut t) = (0.0f64, 1.0f64, 0.0f64);
+    while t < 200.0 {
+        let a = |u: f64, du: f64| -force(u, du);
+        let (k1u, k1v) = (du, a(u, du));
+        let (k2u, k2v) = (du + 0.5 * h * k1v, a(u + 0.5 * h * k1u, du + 0.5 * h * k1v));
+        let (k3u, k3v) = (du + 0.5 * h * k2v, a(u + 0.5 * h * k2u, du + 0.5 * h * k2v));
+        let (k4u, k4v) = (du + h * k3v, a(u + h * k3u, du + h * k3v));
+        let un = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
+        let dun = du + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        if un < 0.0 && t > 0.0 {
+            let f = u / (u - un);
+            return (-(du + f * (dun - du)), t + f * h);
+        }
+        (u, du, t) = (un, dun, t + h);
+    }
+    (0.0, f64::INFINITY)
+}
+
+/// The dashpot ratio ζ for which the contact's restitution is `e` ∈ [0, 1]
+/// (bisection on [`restitution_of`]; e = 1 gives 0, e = 0 the smallest ζ
+/// that stops the rebound, at most 20).
+pub fn damping_ratio_for(model: NormalModel, mode: DampingMode, e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 20.0f64);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if restitution_of(model, mode, mid).0 > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Elastic Hertz impact of effective mass m*, radius R*, modulus E* at
+/// normal speed v: (δmax, Fmax, contact time).
+pub fn hertz_impact(m_eff: f64, r_eff: f64, e_star: f64, v: f64) -> (f64, f64, f64) {
+    let d = (15.0 * m_eff * v * v / (16.0 * e_star * r_eff.sqrt())).powf(0.4);
+    let f = 4.0 / 3.0 * e_star * r_eff.sqrt() * d.powf(1.5);
+    (d, f, 2.9433 * d / v)
+}
+
+/// E* of two spheres of one material (or a sphere on a rigid wall).
+pub fn e_star(youngs: f64, poisson: f64, wall: bool) -> f64 {
+    let e = youngs / (1.0 - poisson * poisson);
+    if wall { e } else { 0.5 * e }
+}
+
+/// Gross-sliding oblique impact of a solid sphere on a plane, incidence θ
+/// from the normal: (tangential restitution v_t'/v_t, spin ω·R/v_n, rebound
+/// angle tan θ'), valid while the contact slides throughout.
+pub fn oblique_sliding(mu: f64, e: f64, theta: f64) -> (f64, f64, f64) {
+    let t = theta.tan();
+    (
+        1.0 - mu * (1.0 + e) / t,
+        2.5 * mu * (1.0 + e),
+        (t - 3.5 * mu * (1.0 + e)) / e,
+    )
+}
+
+/// Smallest incidence angle (from the normal) with gross sliding: tan θ >
+/// 3.5·μ·(1 + e).
+pub fn oblique_sliding_limit(mu: f64, e: f64) -> f64 {
+    (3.5 * mu * (1.0 + e)).atan()
+}
+
+/// A solid sphere launched along a plane at v₀ with spin ω₀ (rolling
+/// sense), friction μ: (final speed, time to pure rolling).
+pub fn slide_to_roll(v0: f64, omega0_r: f64, mu: f64, g: f64) -> (f64, f64) {
+    (
+        (5.0 * v0 + 2.0 * omega0_r) / 7.0,
+        2.0 * (v0 - omega0_r).abs() / (7.0 * mu * g),
+    )
+}
+
+/// Angular deceleration of a solid sphere of radius r on a plane under a
+/// constant rolling-resistance torque μr·R*·m·g: 5μr·g/(7r) while it rolls
+/// without slipping, 5μr·g/(2r) on a frictionless plane (spin alone).
+pub fn rolling_deceleration(mu_r: f64, g: f64, r: f64, rolls: bool) -> f64 {
+    if rolls {
+        5.0 * mu_r * g / (7.0 * r)
+    } else {
+        5.0 * mu_r * g / (2.0 * r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_integrator_matches_the_linear_closed_forms() {
+        for mode in [
+            DampingMode::Always,
+            DampingMode::NoTension,
+            DampingMode::Closing,
+        ] {
+            for zeta in [0.0, 0.05, 0.2, 0.5, 0.8] {
+                let (e, t) = restitution_of(NormalModel::Hooke, mode, zeta);
+                let want = if zeta == 0.0 {
+                    1.0
+                } else {
+                    linear_restitution(mode, zeta)
+                };
+                let tw = if zeta == 0.0 {
+                    std::f64::consts::PI
+                } else {
+                    linear_contact_time(mode, zeta, 1.0)
+                };
+                assert!((e - want).abs() < 1e-5, "{mode:?} ζ {zeta}: e {e} vs {want}");
+                assert!((t - tw).abs() < 1e-4, "{mode:?} ζ {zeta}: t {t} vs {tw}");
+            }
+        }
+    }
+
+    #[test]
+    fn elastic_hertz_contact_time_matches_the_closed_form() {
+        // Scaled units: m* = 1, K = 4/3 E*√R* = 1, v = 1.
+        let (_, t) = restitution_of(NormalModel::Hertz, DampingMode::Always, 0.0);
+        let d = (15.0f64 / 16.0 * 4.0 / 3.0).powf(0.4);
+        assert!((t - 2.9433 * d).abs() < 1e-3, "{t}");
+    }
+
+    #[test]
+    fn the_mapping_inverts_and_the_linear_theory_misses_hertz() {
+        for e in [0.05, 0.3, 0.5, 0.9, 0.99] {
+            for model in [NormalModel::Hooke, NormalModel::Hertz] {
+                let zeta = damping_ratio_for(model, DampingMode::NoTension, e);
+                let got = restitution_of(model, DampingMode::NoTension, zeta).0;
+                assert!((got - e).abs() < 1e-6, "{model:?} e {e}: {got}");
+            }
+        }
+        let naive = linear_theory_ratio(0.5);
+        let got = restitution_of(NormalModel::Hertz, DampingMode::NoTension, naive).0;
+        assert!((got - 0.5).abs() > 0.02, "the naive mapping should miss: {got}");
+        assert_eq!(damping_ratio_for(NormalModel::Hertz, DampingMode::Closing, 1.0), 0.0);
+    }
+
+    #[test]
+    fn chung_ooi_test_one_values() {
+        // Glass, R 10 mm, ±10 m/s: δmax ≈ 274.1 µm, Fmax ≈ 10.70 kN, 40.3 µs.
+        let m = 2800.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.01f64.powi(3);
+        let (d, f, t) = hertz_impact(0.5 * m, 0.005, e_star(48e9, 0.2, false), 20.0);
+        assert!((d - 274.1e-6).abs() < 0.5e-6, "{d}");
+        assert!((f - 10.70e3).abs() < 20.0, "{f}");
+        assert!((t - 40.3e-6).abs() < 0.1e-6, "{t}");
+    }
+}
