@@ -75,7 +75,12 @@ fn gpu_run_writes_the_state_it_simulated() {
     );
     assert!(out.contains("10 of 32 invocations"), "{out}");
     let r = rows(&dir.path().join("g.csv"));
-    assert_eq!(r[0], ["x", "y", "z", "r", "vx", "vy", "vz", "collided"]);
+    assert_eq!(
+        r[0],
+        [
+            "x", "y", "z", "r", "vx", "vy", "vz", "collided", "omegax", "omegay", "omegaz"
+        ]
+    );
     assert_eq!(r.len(), 301);
 }
 

@@ -6,7 +6,8 @@ mod common;
 
 use glam::{Vec3, Vec4};
 use jostle::engines::EngineKind;
-use jostle::sim::physics::dem_restitution;
+use jostle::sim::DampingMode;
+use jostle::sim::analytic::linear_restitution;
 use jostle::sim::{ParticleState, SimParams, Tolerance, compare_states};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -39,7 +40,9 @@ fn head_on_collision_restitution_matches_the_spring_dashpot_formula() {
         ground_height: -10.0,
         ..Default::default()
     });
-    let predicted = dem_restitution(f64::from(MASS) / 2.0, &params);
+    let zeta = f64::from(params.damping)
+        / (2.0 * (f64::from(params.stiffness) * f64::from(MASS) / 2.0).sqrt());
+    let predicted = linear_restitution(DampingMode::Closing, zeta);
     assert!(predicted > 0.5 && predicted < 0.95, "{predicted}");
     for kind in EngineKind::ALL {
         let start = state(&[

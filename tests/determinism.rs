@@ -8,13 +8,17 @@ use jostle::cpu::CpuSeqEngine;
 use jostle::sim::{Engine, ParticleState, SceneKind, SceneSpec, SimParams};
 use sha2::{Digest, Sha256};
 
-fn digest(state: &ParticleState) -> String {
+/// SHA-256 of positions, velocities and colours (and, for `dem`, which
+/// turns the spheres, the angular velocities).
+fn digest(state: &ParticleState, with_spin: bool) -> String {
     let mut h = Sha256::new();
+    let spin: &[glam::Vec4] = if with_spin { &state.omegas } else { &[] };
     for v in state
         .positions
         .iter()
         .chain(&state.velocities)
         .chain(&state.colours)
+        .chain(spin)
     {
         for x in v.to_array() {
             h.update(x.to_bits().to_le_bytes());
@@ -61,11 +65,17 @@ fn cpu_state_after_200_steps_matches_the_committed_digest() {
             colliding > 0,
             "{kind:?}: no collisions, a poor digest scene"
         );
-        assert_eq!(digest(&state), want, "{kind:?}: the CPU state drifted");
+        assert_eq!(
+            digest(&state, false),
+            want,
+            "{kind:?}: the CPU state drifted"
+        );
     }
 }
 
 /// The `dem` response on a lattice that falls into contact with the ground.
+/// (Digest changed when spheres began to turn: rotation and the spin in the
+/// slip velocity.)
 #[test]
 fn dem_state_after_300_steps_matches_the_committed_digest() {
     let params = SimParams {
@@ -78,9 +88,37 @@ fn dem_state_after_300_steps_matches_the_committed_digest() {
     let (state, colliding) = run_with(SceneKind::Lattice, 300, params);
     assert!(colliding > 0, "no contacts, a poor digest scene");
     assert_eq!(
-        digest(&state),
-        "0fd9c76e821616722fb5c88a5c7af2e16d8eea71a2b341bf36ed32bab4882d8a",
+        digest(&state, true),
+        "48be0c0851a3d966c253916008e1e3b46811ee68afd8f539e86e4eea17d0c425",
         "the dem CPU state drifted"
+    );
+}
+
+/// The full model (Hertz, Mindlin history, rolling resistance) on the same
+/// lattice: the contact tables' path.
+#[test]
+fn full_dem_model_state_matches_the_committed_digest() {
+    let params = SimParams {
+        seed: 7,
+        response: 1,
+        dt: 1e-4,
+        radius: 0.1,
+        normal_model: 1,
+        youngs: 1e5,
+        tangential_model: 1,
+        rolling_friction: 0.1,
+        ..Default::default()
+    };
+    let (state, colliding) = run_with(SceneKind::Lattice, 300, params);
+    assert!(colliding > 0, "no contacts, a poor digest scene");
+    assert!(
+        state.omegas.iter().any(|w| w.length() > 0.0),
+        "nothing turned"
+    );
+    assert_eq!(
+        digest(&state, true),
+        "1b7c5514f4cc0e38fd948cd0971fb5137646138014212aeab059d9cbe4556538",
+        "the full-model dem CPU state drifted"
     );
 }
 

@@ -77,6 +77,7 @@ fn spheres_on_cell_boundaries_and_far_outside_are_found() {
             s.positions.push(c.extend(r));
             s.velocities.push(Vec4::ZERO);
             s.colours.push(Vec4::ONE);
+            s.omegas.push(Vec4::ZERO);
         }
     }
     // And a few clusters far from everything else (the grid's box grows to
@@ -87,6 +88,7 @@ fn spheres_on_cell_boundaries_and_far_outside_are_found() {
                 .push((far + Vec3::X * (k as f32 * 1.5 * r)).extend(r));
             s.velocities.push(Vec4::ZERO);
             s.colours.push(Vec4::ONE);
+            s.omegas.push(Vec4::ZERO);
         }
     }
     let params = SimParams {
@@ -282,6 +284,7 @@ mod gpu_grid {
                     .push((far + Vec3::X * (i as f32 * 0.06)).extend(0.04));
                 s.velocities.push(Vec4::ZERO);
                 s.colours.push(Vec4::splat(k as f32));
+                s.omegas.push(Vec4::ZERO);
             }
         }
         let params = SimParams {

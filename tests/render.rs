@@ -188,6 +188,7 @@ fn every_mode_lights_up_every_sphere_centre() {
             );
         state.positions.push(c.extend(0.12));
         state.velocities.push(Vec4::ZERO);
+        state.omegas.push(Vec4::ZERO);
         state.colours.push(Vec4::new(
             rand::Rng::random_range(&mut rng, 0.5..1.0),
             rand::Rng::random_range(&mut rng, 0.5..1.0),

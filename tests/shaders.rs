@@ -31,8 +31,9 @@ fn all_shaders() -> impl Iterator<Item = &'static (&'static str, &'static str)> 
 }
 
 /// Each `.wgsl` file under `src/` is either a prelude (compute or render),
-/// valid on its own, or a shader that some listed module ends with — so no
-/// file is left out of the check, and the composed module is validated.
+/// valid on its own, or a part of some listed module (a shader, or the
+/// contact-table prelude the detection shaders share) — so no file is left
+/// out of the check, and every composed module holding it is validated.
 #[test]
 fn every_wgsl_file_validates() {
     let mut files = Vec::new();
@@ -49,10 +50,16 @@ fn every_wgsl_file_validates() {
             validate(&name, &text);
             continue;
         }
-        let (module_name, source) = all_shaders()
-            .find(|(_, src)| src.ends_with(&text))
-            .unwrap_or_else(|| panic!("{name} is in no shader list, so nothing compiles it"));
-        validate(module_name, source);
+        let holders: Vec<_> = all_shaders()
+            .filter(|(_, src)| src.contains(&text))
+            .collect();
+        assert!(
+            !holders.is_empty(),
+            "{name} is in no shader list, so nothing compiles it"
+        );
+        for (module_name, source) in holders {
+            validate(module_name, source);
+        }
     }
 }
 
@@ -145,6 +152,24 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("friction", offset_of!(SimParams, friction)),
         ("density", offset_of!(SimParams, density)),
         ("wall_half_extent", offset_of!(SimParams, wall_half_extent)),
+        ("normal_model", offset_of!(SimParams, normal_model)),
+        ("tangential_model", offset_of!(SimParams, tangential_model)),
+        ("damping_mode", offset_of!(SimParams, damping_mode)),
+        ("damping_form", offset_of!(SimParams, damping_form)),
+        (
+            "tangential_stiffness",
+            offset_of!(SimParams, tangential_stiffness),
+        ),
+        ("youngs", offset_of!(SimParams, youngs)),
+        ("poisson", offset_of!(SimParams, poisson)),
+        ("rolling_friction", offset_of!(SimParams, rolling_friction)),
+        (
+            "rolling_stiffness",
+            offset_of!(SimParams, rolling_stiffness),
+        ),
+        ("rolling_damping", offset_of!(SimParams, rolling_damping)),
+        ("contact_slots", offset_of!(SimParams, contact_slots)),
+        ("_pad", offset_of!(SimParams, _pad)),
     ];
     let dispatch = vec![
         ("num_spheres", offset_of!(Dispatch, num_spheres)),

@@ -115,6 +115,11 @@ pub fn file_info(path: &std::path::Path, format: Option<jostle::io::Format>) -> 
     println!("  columns (--color-by any numeric one):");
     for name in first.numeric_columns() {
         let v = first.column_values(&name).unwrap_or_default();
+        if v.is_empty() {
+            // LAMMPS `fix pour` trajectories start with no atoms.
+            println!("    {name:<16} no particles in frame 0");
+            continue;
+        }
         let (lo, hi) = v
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {

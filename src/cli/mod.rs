@@ -148,12 +148,20 @@ struct SimArgs {
 
     /// `dem`: normal damping γn, in the --damping-form's unit (default
     /// N·s/m). Default 2.
-    #[arg(long, allow_negative_numbers = true, conflicts_with = "restitution_coeff")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        conflicts_with = "restitution_coeff"
+    )]
     damping: Option<f32>,
 
     /// `dem`: tangential damping γt, in the --damping-form's unit (default
     /// N·s/m). Default 1.
-    #[arg(long, allow_negative_numbers = true, conflicts_with = "restitution_coeff")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        conflicts_with = "restitution_coeff"
+    )]
     tangential_damping: Option<f32>,
 
     /// `dem`: what --damping and --tangential-damping hold: `absolute`
@@ -260,7 +268,9 @@ impl SimArgs {
             response: self.response.code(),
             stiffness: self.stiffness,
             damping: self.damping.unwrap_or(defaults.damping),
-            tangential_damping: self.tangential_damping.unwrap_or(defaults.tangential_damping),
+            tangential_damping: self
+                .tangential_damping
+                .unwrap_or(defaults.tangential_damping),
             normal_model: self.normal_model.code(),
             tangential_model: self.tangential_model.code(),
             damping_mode: self.damping_mode.code(),

@@ -8,8 +8,8 @@ use jostle::engines::EngineKind;
 use jostle::experiments::physics::{Runner, physics_csv, physics_markdown, run_all};
 use jostle::experiments::{Meta, current_commit};
 
-use super::common::choose_engine;
 use super::EngineChoice;
+use super::common::choose_engine;
 
 #[derive(Args, Debug)]
 pub struct PhysicsArgs {
@@ -40,7 +40,10 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         .as_ref()
         .map(|g| jostle::gpu::describe_adapter(&g.info))
         .unwrap_or_else(|| "none".into());
-    println!("jostle verify physics: engines {}", names(&engines).join(", "));
+    println!(
+        "jostle verify physics: engines {}",
+        names(&engines).join(", ")
+    );
     let run = Runner {
         engines: engines.clone(),
         gpu: gpu.as_ref(),

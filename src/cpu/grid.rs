@@ -300,7 +300,8 @@ impl CpuGridEngine {
             *force = f;
             *torque = t;
             colour.w = if h { 1.0 } else { 0.0 };
-            let overflow = (slots > 0 && count as usize > slots).then_some((ids[i] as usize, count));
+            let overflow =
+                (slots > 0 && count as usize > slots).then_some((ids[i] as usize, count));
             (u32::from(h), overflow)
         };
         let out = self

@@ -82,10 +82,22 @@ impl CpuSeqEngine {
             let mut overflow = None;
             for i in 0..n {
                 let table = writers.next().unwrap_or_else(no_table);
-                let mut c = SphereContacts::new(s.positions[i], s.velocities[i], s.omegas[i], old.get(i), table);
+                let mut c = SphereContacts::new(
+                    s.positions[i],
+                    s.velocities[i],
+                    s.omegas[i],
+                    old.get(i),
+                    table,
+                );
                 for j in 0..n {
                     if j != i {
-                        c.add_sphere(j as u32, s.positions[j], s.velocities[j], s.omegas[j], &self.params);
+                        c.add_sphere(
+                            j as u32,
+                            s.positions[j],
+                            s.velocities[j],
+                            s.omegas[j],
+                            &self.params,
+                        );
                     }
                 }
                 c.add_boundaries(&self.params);

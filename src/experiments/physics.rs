@@ -46,7 +46,11 @@ impl PhysicsRow {
 
     /// Whether every engine is within tolerance.
     pub fn passes(&self) -> bool {
-        !self.values.is_empty() && self.values.iter().all(|(_, v)| self.error(*v) <= self.tolerance)
+        !self.values.is_empty()
+            && self
+                .values
+                .iter()
+                .all(|(_, v)| self.error(*v) <= self.tolerance)
     }
 }
 
@@ -153,13 +157,19 @@ pub fn hertz_sphere_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
             (Vec3::new(r + gap, 0.0, 0.0), r, -Vec3::X * v, Vec3::ZERO),
         ],
     );
-    let measured = run.each(p, &start, |e| impact_probe(e, 1200, p.dt, |s| {
-        let dist = (s.positions[1] - s.positions[0]).truncate().length();
-        (f64::from(2.0 * r - dist), f64::from(s.velocities[0].x), m)
-    }))?;
+    let measured = run.each(p, &start, |e| {
+        impact_probe(e, 1200, p.dt, |s| {
+            let dist = (s.positions[1] - s.positions[0]).truncate().length();
+            (f64::from(2.0 * r - dist), f64::from(s.velocities[0].x), m)
+        })
+    })?;
     Ok(rows(
         "Hertz sphere–sphere (Chung & Ooi 1, glass, ±10 m/s)",
-        &[("δmax (m)", d, 0.01), ("Fmax (N)", f, 0.01), ("contact time (s)", t, 0.01)],
+        &[
+            ("δmax (m)", d, 0.01),
+            ("Fmax (N)", f, 0.01),
+            ("contact time (s)", t, 0.01),
+        ],
         &measured,
     ))
 }
@@ -172,15 +182,32 @@ pub fn hertz_sphere_wall(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         ..hertz(70e9, 0.3, 2699.0, 2e-6)
     };
     let m = f64::from(p.mass_of(r));
-    let (d, f, t) =
-        analytic::hertz_impact(m, f64::from(r), analytic::e_star(70e9, 0.3, true), f64::from(v));
-    let start = spheres(&p, &[(Vec3::new(0.0, r + 1e-6, 0.0), r, -Vec3::Y * v, Vec3::ZERO)]);
-    let measured = run.each(p, &start, |e| impact_probe(e, 1000, p.dt, |s| {
-        (f64::from(r - s.positions[0].y), f64::from(s.velocities[0].y), m)
-    }))?;
+    let (d, f, t) = analytic::hertz_impact(
+        m,
+        f64::from(r),
+        analytic::e_star(70e9, 0.3, true),
+        f64::from(v),
+    );
+    let start = spheres(
+        &p,
+        &[(Vec3::new(0.0, r + 1e-6, 0.0), r, -Vec3::Y * v, Vec3::ZERO)],
+    );
+    let measured = run.each(p, &start, |e| {
+        impact_probe(e, 1000, p.dt, |s| {
+            (
+                f64::from(r - s.positions[0].y),
+                f64::from(s.velocities[0].y),
+                m,
+            )
+        })
+    })?;
     Ok(rows(
         "Hertz sphere–wall (Chung & Ooi 2, Al alloy, 0.2 m/s)",
-        &[("δmax (m)", d, 0.01), ("Fmax (N)", f, 0.01), ("contact time (s)", t, 0.01)],
+        &[
+            ("δmax (m)", d, 0.01),
+            ("Fmax (N)", f, 0.01),
+            ("contact time (s)", t, 0.01),
+        ],
         &measured,
     ))
 }
@@ -228,7 +255,15 @@ fn rebound(
     speed: f32,
     steps: u32,
 ) -> Result<Vec<(String, Vec<f64>)>, Error> {
-    let start = spheres(&p, &[(Vec3::new(0.0, r + 1e-7, 0.0), r, -Vec3::Y * speed, Vec3::ZERO)]);
+    let start = spheres(
+        &p,
+        &[(
+            Vec3::new(0.0, r + 1e-7, 0.0),
+            r,
+            -Vec3::Y * speed,
+            Vec3::ZERO,
+        )],
+    );
     run.each(p, &start, |e| {
         e.run(steps)?;
         let s = e.read_state()?;
@@ -247,7 +282,9 @@ pub fn restitution_sweep(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRo
         ..hertz(380e9, 0.23, 4000.0, 1e-8)
     };
     let (mut ours, mut naive) = (Vec::new(), Vec::new());
-    for e in [0.05f32, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0] {
+    for e in [
+        0.05f32, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0,
+    ] {
         let mut p = base;
         p.set_restitution_coeff(e)?;
         // 6.1 µs of contact at e = 1 (600 steps): 4000 cover it with room.
@@ -294,7 +331,12 @@ pub fn oblique_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         let (vn, vt) = (speed * th.cos(), speed * th.sin());
         let start = spheres(
             &p,
-            &[(Vec3::new(0.0, r + 1e-7, 0.0), r, Vec3::new(vt, -vn, 0.0), Vec3::ZERO)],
+            &[(
+                Vec3::new(0.0, r + 1e-7, 0.0),
+                r,
+                Vec3::new(vt, -vn, 0.0),
+                Vec3::ZERO,
+            )],
         );
         let measured = run.each(p, &start, |eng| {
             eng.run(2000)?;
@@ -309,7 +351,8 @@ pub fn oblique_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
                 cp / f64::from(v.y),
             ])
         })?;
-        let (tr, spin, tan_out) = analytic::oblique_sliding(f64::from(mu), f64::from(e), f64::from(th));
+        let (tr, spin, tan_out) =
+            analytic::oblique_sliding(f64::from(mu), f64::from(e), f64::from(th));
         out.extend(rows(
             &format!("oblique impact (Chung & Ooi 4, Al2O3), θ = {deg}°"),
             &[
@@ -337,7 +380,10 @@ pub fn slide_to_roll(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     };
     let m = p.mass_of(r);
     let rest = m * g / p.stiffness;
-    let start = spheres(&p, &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::X * v0, Vec3::ZERO)]);
+    let start = spheres(
+        &p,
+        &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::X * v0, Vec3::ZERO)],
+    );
     let measured = run.each(p, &start, |e| {
         let mut t_roll = f64::NAN;
         trace(e, 1000, |k, s| {
@@ -352,7 +398,10 @@ pub fn slide_to_roll(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let (v_end, t_end) = analytic::slide_to_roll(f64::from(v0), 0.0, f64::from(mu), f64::from(g));
     Ok(rows(
         "sliding → rolling on the ground (hooke + history, μ = 0.5, v0 = 1 m/s)",
-        &[("final speed (m/s)", v_end, 0.01), ("time to roll (s)", t_end, 0.01)],
+        &[
+            ("final speed (m/s)", v_end, 0.01),
+            ("time to roll (s)", t_end, 0.01),
+        ],
         &measured,
     ))
 }
@@ -374,7 +423,11 @@ pub fn rolling_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         };
         let m = p.mass_of(r);
         let rest = m * g / p.stiffness;
-        let (v, w) = if rolls { (1.0f32, -10.0f32) } else { (0.0, -10.0) };
+        let (v, w) = if rolls {
+            (1.0f32, -10.0f32)
+        } else {
+            (0.0, -10.0)
+        };
         let start = spheres(
             &p,
             &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::X * v, Vec3::Z * w)],
@@ -409,7 +462,11 @@ pub fn rolling_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
 pub fn linear_spring_dashpot(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let (r, v, zeta) = (0.1f32, 0.5f32, 0.3f64);
     let mut out = Vec::new();
-    for mode in [DampingMode::Closing, DampingMode::Always, DampingMode::NoTension] {
+    for mode in [
+        DampingMode::Closing,
+        DampingMode::Always,
+        DampingMode::NoTension,
+    ] {
         let p = SimParams {
             response: 1,
             gravity: [0.0; 3],
@@ -442,7 +499,11 @@ pub fn linear_spring_dashpot(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         out.extend(rows(
             &format!("linear spring–dashpot, ζ = 0.3, dashpot {}", mode.name()),
             &[
-                ("restitution", analytic::linear_restitution(mode, zeta), 0.01),
+                (
+                    "restitution",
+                    analytic::linear_restitution(mode, zeta),
+                    0.01,
+                ),
                 (
                     "contact time (s)",
                     analytic::linear_contact_time(mode, zeta, omega0),
@@ -488,13 +549,23 @@ pub fn physics_csv(rows: &[PhysicsRow], engines: &[String]) -> String {
                 None => s.push_str(",,"),
             }
         }
-        let _ = writeln!(s, ",{},{}", r.tolerance, if r.passes() { "pass" } else { "FAIL" });
+        let _ = writeln!(
+            s,
+            ",{},{}",
+            r.tolerance,
+            if r.passes() { "pass" } else { "FAIL" }
+        );
     }
     s
 }
 
 /// The rows as a Markdown table per test.
-pub fn physics_markdown(rows: &[PhysicsRow], naive: &[PhysicsRow], engines: &[String], meta: &str) -> String {
+pub fn physics_markdown(
+    rows: &[PhysicsRow],
+    naive: &[PhysicsRow],
+    engines: &[String],
+    meta: &str,
+) -> String {
     let mut s = String::from("# jostle physics verification\n\n");
     let _ = writeln!(s, "{meta}\n");
     let table = |s: &mut String, rows: &[PhysicsRow], held: bool| {
@@ -505,7 +576,11 @@ pub fn physics_markdown(rows: &[PhysicsRow], naive: &[PhysicsRow], engines: &[St
                 for e in engines {
                     let _ = write!(s, " {e} | error |");
                 }
-                s.push_str(if held { " tolerance | |\n|---|---|" } else { "\n|---|---|" });
+                s.push_str(if held {
+                    " tolerance | |\n|---|---|"
+                } else {
+                    "\n|---|---|"
+                });
                 for _ in engines {
                     s.push_str("---|---|");
                 }

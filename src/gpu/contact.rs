@@ -48,7 +48,8 @@ impl GpuContactTables {
     pub fn new(ctx: &GpuContext, count: u32, params: &SimParams) -> Result<Self, Error> {
         check_table_limits(ctx, count, params)?;
         let entries = u64::from(count) * u64::from(slots_for(params).max(1));
-        let make = |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
+        let make =
+            |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
         let ids = [
             make("contact ids a", entries * 4, 0xff),
             make("contact ids b", entries * 4, 0xff),
@@ -81,8 +82,11 @@ impl GpuContactTables {
                 ],
             )
         });
-        ctx.check()
-            .map_err(|e| Error::Gpu(format!("allocating contact tables for {count} spheres: {e}")))?;
+        ctx.check().map_err(|e| {
+            Error::Gpu(format!(
+                "allocating contact tables for {count} spheres: {e}"
+            ))
+        })?;
         let mut buffers: Vec<wgpu::Buffer> = ids.into_iter().collect();
         buffers.extend(hist);
         Ok(GpuContactTables {

@@ -61,7 +61,14 @@ pub fn compute_pipeline(
     layout: &wgpu::BindGroupLayout,
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
-    compute_pipeline_with(ctx, label, source, entry_point, &[Some(layout)], workgroup_size)
+    compute_pipeline_with(
+        ctx,
+        label,
+        source,
+        entry_point,
+        &[Some(layout)],
+        workgroup_size,
+    )
 }
 
 /// As [`compute_pipeline`], with bind groups 0, 1, … of `layouts` (`None`

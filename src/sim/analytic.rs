@@ -81,6 +81,9 @@ pub fn restitution_of(model: NormalModel, mode: DampingMode, zeta: f64) -> (f64,
     };
     let h = 2e-5;
     let (mut u, mut du, mut t) = (0.0f64, 1.0f64, 0.0f64);
+    // Under no-tension damping the force ends before the overlap does: the
+    // contact time is the force's.
+    let mut force_end = None;
     while t < 200.0 {
         let a = |u: f64, du: f64| -force(u, du);
         let (k1u, k1v) = (du, a(u, du));
@@ -91,7 +94,10 @@ pub fn restitution_of(model: NormalModel, mode: DampingMode, zeta: f64) -> (f64,
         let dun = du + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
         if un < 0.0 && t > 0.0 {
             let f = u / (u - un);
-            return (-(du + f * (dun - du)), t + f * h);
+            return (-(du + f * (dun - du)), force_end.unwrap_or(t + f * h));
+        }
+        if force_end.is_none() && t > 0.0 && force(un, dun) == 0.0 {
+            force_end = Some(t + h);
         }
         (u, du, t) = (un, dun, t + h);
     }
@@ -192,7 +198,10 @@ mod tests {
                 } else {
                     linear_contact_time(mode, zeta, 1.0)
                 };
-                assert!((e - want).abs() < 1e-5, "{mode:?} ζ {zeta}: e {e} vs {want}");
+                assert!(
+                    (e - want).abs() < 1e-5,
+                    "{mode:?} ζ {zeta}: e {e} vs {want}"
+                );
                 assert!((t - tw).abs() < 1e-4, "{mode:?} ζ {zeta}: t {t} vs {tw}");
             }
         }
@@ -217,8 +226,14 @@ mod tests {
         }
         let naive = linear_theory_ratio(0.5);
         let got = restitution_of(NormalModel::Hertz, DampingMode::NoTension, naive).0;
-        assert!((got - 0.5).abs() > 0.02, "the naive mapping should miss: {got}");
-        assert_eq!(damping_ratio_for(NormalModel::Hertz, DampingMode::Closing, 1.0), 0.0);
+        assert!(
+            (got - 0.5).abs() > 0.02,
+            "the naive mapping should miss: {got}"
+        );
+        assert_eq!(
+            damping_ratio_for(NormalModel::Hertz, DampingMode::Closing, 1.0),
+            0.0
+        );
     }
 
     #[test]

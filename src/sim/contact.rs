@@ -282,7 +282,10 @@ pub fn tangential_coefficients(c: &Contact, p: &SimParams, a: f32) -> (f32, f32)
             (kt, 5.0 / 6.0 * kt)
         }
     };
-    (kt, damping_coefficient(p.tangential_damping, p, kd, c.m_eff))
+    (
+        kt,
+        damping_coefficient(p.tangential_damping, p, kd, c.m_eff),
+    )
 }
 
 /// Viscous tangential force −γt·vt, capped at μ·|Fn|.
@@ -614,7 +617,11 @@ impl ContactTables {
         let c = self.current;
         let ids: Vec<u32> = order
             .iter()
-            .flat_map(|&i| self.ids[c][i as usize * k..(i as usize + 1) * k].iter().copied())
+            .flat_map(|&i| {
+                self.ids[c][i as usize * k..(i as usize + 1) * k]
+                    .iter()
+                    .copied()
+            })
             .collect();
         let hist: Vec<Vec4> = order
             .iter()
@@ -762,8 +769,14 @@ mod tests {
         };
         let pa = Vec4::new(0.0, 0.0, 0.0, 0.1);
         let pb = Vec4::new(0.15, 0.05, -0.02, 0.08);
-        let (va, vb) = (Vec4::new(0.3, -0.1, 0.2, 1.0), Vec4::new(-0.2, 0.4, 0.1, 0.7));
-        let (wa, wb) = (Vec4::new(1.0, -2.0, 0.5, 0.0), Vec4::new(0.3, 0.1, -1.0, 0.0));
+        let (va, vb) = (
+            Vec4::new(0.3, -0.1, 0.2, 1.0),
+            Vec4::new(-0.2, 0.4, 0.1, 0.7),
+        );
+        let (wa, wb) = (
+            Vec4::new(1.0, -2.0, 0.5, 0.0),
+            Vec4::new(0.3, 0.1, -1.0, 0.0),
+        );
         let ca = sphere_contact(pa, va, wa, pb, vb, wb).unwrap();
         let cb = sphere_contact(pb, vb, wb, pa, va, wa).unwrap();
         let mut ha = History {
