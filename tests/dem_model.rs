@@ -1,0 +1,240 @@
+//! The full DEM model (Hertz, Mindlin history, rolling resistance) across
+//! engines on fresh random input, its conservation laws, and its errors:
+//! history tables that overflow are reported, never cut.
+
+mod common;
+
+use glam::{Vec3, Vec4};
+use jostle::engines::EngineKind;
+use jostle::sim::{Engine, ParticleState, Response, SimParams, Tolerance, compare_states};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn full_model(seed: u32) -> SimParams {
+    SimParams {
+        response: 1,
+        normal_model: 1,
+        youngs: 2e5,
+        poisson: 0.3,
+        tangential_model: 1,
+        rolling_friction: 0.1,
+        friction: 0.5,
+        dt: 1e-4,
+        density: 1000.0,
+        seed,
+        ..Default::default()
+    }
+}
+
+/// A dense polydisperse block: a cubic lattice of `spacing` radii (under
+/// 2: every sphere pressed into its neighbours; over 2.1: none touching),
+/// random radii within ±5 %, velocities and spins.
+fn dense_heap(rng: &mut ChaCha8Rng, n: usize, p: &SimParams, spacing: f32) -> ParticleState {
+    let side = (n as f64).cbrt().ceil() as usize;
+    let r0 = 0.04f32;
+    let mut s = ParticleState::default();
+    for i in 0..n {
+        let (x, y, z) = (i % side, i / (side * side), (i / side) % side);
+        let c = Vec3::new(x as f32, y as f32 + 1.2, z as f32) * (spacing * r0);
+        let r = r0 * rng.random_range(0.95..1.05);
+        let rand3 = |rng: &mut ChaCha8Rng, a: f32| {
+            Vec3::new(
+                rng.random_range(-a..a),
+                rng.random_range(-a..a),
+                rng.random_range(-a..a),
+            )
+        };
+        s.positions.push(c.extend(r));
+        s.velocities.push(rand3(rng, 0.1).extend(p.mass_of(r)));
+        s.omegas.push(rand3(rng, 2.0).extend(0.0));
+        s.colours.push(Vec4::ZERO);
+    }
+    s
+}
+
+#[test]
+fn every_engine_agrees_with_the_reference_under_the_full_model() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("full model"));
+    let params = full_model(rng.random());
+    let start = dense_heap(&mut rng, 700, &params, 1.95);
+    let steps = 100;
+    let mut reference = None;
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), params, &start).unwrap();
+        let stats = e.run(steps).unwrap();
+        let s = e.read_state().unwrap();
+        let contacts: u32 = stats.iter().map(|s| s.colliding).sum();
+        assert!(
+            contacts > 1000,
+            "{}: a poor contact-heavy case ({contacts})",
+            kind.name()
+        );
+        match &reference {
+            None => reference = Some(s),
+            Some(r) => {
+                let c = compare_states(r, &s, Tolerance::for_response(steps, Response::Dem));
+                assert!(c.agrees(), "{}: {c:?}", kind.name());
+                let dw = r
+                    .omegas
+                    .iter()
+                    .zip(&s.omegas)
+                    .map(|(a, b)| (*a - *b).abs().max_element() / (1.0 + a.abs().max_element()))
+                    .fold(0.0, f32::max);
+                assert!(dw < 1e-3, "{}: spins differ by {dw}", kind.name());
+            }
+        }
+    }
+}
+
+/// Total linear momentum, angular momentum about the origin (orbital plus
+/// spin, I = 2/5·m·r²) and kinetic energy.
+fn invariants(s: &ParticleState) -> (glam::DVec3, glam::DVec3, f64) {
+    let (mut p, mut l, mut k) = (glam::DVec3::ZERO, glam::DVec3::ZERO, 0.0);
+    for i in 0..s.len() {
+        let m = f64::from(s.velocities[i].w);
+        let r = f64::from(s.positions[i].w);
+        let x = s.positions[i].truncate().as_dvec3();
+        let v = s.velocities[i].truncate().as_dvec3();
+        let w = s.omegas[i].truncate().as_dvec3();
+        let inertia = 0.4 * m * r * r;
+        p += v * m;
+        l += x.cross(v) * m + w * inertia;
+        k += 0.5 * m * v.length_squared() + 0.5 * inertia * w.length_squared();
+    }
+    (p, l, k)
+}
+
+#[test]
+fn momentum_and_angular_momentum_are_conserved_and_damping_only_takes_energy() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("conservation"));
+    // No gravity, ground far below, no walls; a dense cloud of spheres.
+    let free = SimParams {
+        gravity: [0.0; 3],
+        ground_height: -100.0,
+        ..full_model(rng.random())
+    };
+    // Nothing touches at the start, so no elastic energy is stored: the
+    // kinetic energy can never exceed its start value when damping is on.
+    let start = dense_heap(&mut rng, 343, &free, 2.12);
+    for damped in [false, true] {
+        let p = SimParams {
+            damping_form: 2,
+            damping: if damped { 0.3 } else { 0.0 },
+            tangential_damping: if damped { 0.3 } else { 0.0 },
+            ..free
+        };
+        for kind in [EngineKind::CpuSeq, EngineKind::CpuGrid] {
+            let mut e = kind.build(None, p, &start).unwrap();
+            let (p0, l0, k0) = invariants(&start);
+            let mut k_prev = k0;
+            let scale_p = start
+                .velocities
+                .iter()
+                .map(|v| f64::from(v.w) * f64::from(v.truncate().length()))
+                .sum::<f64>();
+            let mut contacts = 0;
+            for _ in 0..100 {
+                contacts += e.run(100).unwrap().iter().map(|s| s.colliding).sum::<u32>();
+                let s = e.read_state().unwrap();
+                let (p1, l1, k1) = invariants(&s);
+                assert!(
+                    (p1 - p0).length() < 1e-5 * scale_p,
+                    "{}: momentum {p0} → {p1}",
+                    kind.name()
+                );
+                assert!(
+                    (l1 - l0).length() < 1e-4 * (l0.length() + scale_p),
+                    "{}: angular momentum {l0} → {l1}",
+                    kind.name()
+                );
+                if damped {
+                    assert!(
+                        k1 <= k0 * (1.0 + 1e-4),
+                        "{}: energy rose {k0} → {k1}",
+                        kind.name()
+                    );
+                }
+                k_prev = k1;
+            }
+            assert!(contacts > 1000, "a poor contact-heavy case ({contacts})");
+            if damped {
+                assert!(
+                    k_prev < 0.9 * k0,
+                    "{}: damping took nothing ({k0} → {k_prev})",
+                    kind.name()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_table_that_overflows_is_reported_with_sphere_and_count_on_every_engine() {
+    let ctx = common::gpu();
+    // One big sphere among 20 small ones all touching it; 8 slots.
+    let params = SimParams {
+        contact_slots: 8,
+        gravity: [0.0; 3],
+        ground_height: -10.0,
+        ..full_model(1)
+    };
+    let mut s = ParticleState::default();
+    let mut push = |c: Vec3, r: f32| {
+        s.positions.push(c.extend(r));
+        s.velocities
+            .push(Vec4::new(0.0, 0.0, 0.0, params.mass_of(r)));
+        s.colours.push(Vec4::ZERO);
+        s.omegas.push(Vec4::ZERO);
+    };
+    push(Vec3::ZERO, 0.5);
+    for k in 0..20 {
+        // Points spread over the sphere (golden spiral), just overlapping.
+        let y = 1.0 - 2.0 * (k as f32 + 0.5) / 20.0;
+        let rho = (1.0 - y * y).sqrt();
+        let phi = k as f32 * 2.399_963;
+        let dir = Vec3::new(rho * phi.cos(), y, rho * phi.sin());
+        push(dir * 0.59, 0.1);
+    }
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), params, &s).unwrap();
+        let err = e.run(2).unwrap_err().to_string();
+        assert!(
+            err.contains("sphere 0 touches 20 bodies")
+                && err.contains("8 slots")
+                && err.contains("--contact-slots"),
+            "{}: {err}",
+            kind.name()
+        );
+    }
+}
+
+#[test]
+fn history_starts_at_zero_and_is_dropped_when_a_contact_opens() {
+    // Two spheres graze past each other: history builds while they touch
+    // and is gone once they part.
+    let params = SimParams {
+        gravity: [0.0; 3],
+        ground_height: -10.0,
+        ..full_model(1)
+    };
+    let mut s = ParticleState::default();
+    for (c, v) in [
+        (Vec3::new(-0.1, 0.0, 0.0), Vec3::X),
+        (Vec3::new(0.1, 0.095, 0.0), -Vec3::X),
+    ] {
+        s.positions.push(c.extend(0.05));
+        s.velocities.push(v.extend(params.mass_of(0.05)));
+        s.colours.push(Vec4::ZERO);
+        s.omegas.push(Vec4::ZERO);
+    }
+    let mut e = jostle::cpu::CpuSeqEngine::new(params, s).unwrap();
+    assert_eq!(e.tables().held(), 0);
+    let mut touched = false;
+    for _ in 0..3000 {
+        e.run(1).unwrap();
+        touched |= e.tables().held() == 2;
+    }
+    assert!(touched, "the two sides of the contact were never held");
+    assert_eq!(e.tables().held(), 0, "history outlived the contact");
+}
