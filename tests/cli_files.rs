@@ -330,6 +330,18 @@ fn info_describes_a_file_and_bench_io_quick_measures_every_format() {
     ] {
         assert!(o.contains(want), "{want:?} in {o}");
     }
+    // A fix pour trajectory starts with no atoms; a dump with vz alone
+    // converts (regression: both were refused or printed inf ranges).
+    let pour = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pour_partial.dump");
+    let o = ok(&jostle(d, &["info", pour.to_str().unwrap()]));
+    assert!(o.contains("no particles") && !o.contains("inf"), "{o}");
+    let other = tempfile::tempdir().unwrap();
+    let out = other.path().join("pour.xyz");
+    ok(&jostle(
+        d,
+        &["convert", pour.to_str().unwrap(), out.to_str().unwrap()],
+    ));
+    assert!(std::fs::read_to_string(&out).unwrap().contains("omegax"));
 
     let o = ok(&jostle(
         d,

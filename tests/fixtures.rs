@@ -59,6 +59,30 @@ fn lammps_granular_dump() {
     assert!(matches!(last.attribute("c_ke"), Some(Values::Float(_))));
 }
 
+/// A `fix pour` trajectory written by LAMMPS: frame 0 holds no atoms, and
+/// the dump has `vz` alone of the velocities, plus the angular velocities
+/// (`dump custom … radius xs ys zs id type vz omegax omegay omegaz`).
+/// Regression: such a dump was refused ("attribute vz has the name of one
+/// of the frame's own columns") and `info` printed `inf … -inf`.
+#[test]
+fn lammps_pour_with_partial_velocities_and_an_empty_first_frame() {
+    let e = expected("pour_partial.expected.json");
+    let (t, frames) = open("pour_partial.dump");
+    assert_eq!(frames as u64, e["frames"].as_u64().unwrap());
+    assert_eq!(t.read(0).unwrap().len(), 0, "fix pour starts empty");
+    let last = t.read(frames - 1).unwrap();
+    assert_eq!(last.len() as u64, e["atoms"].as_u64().unwrap());
+    assert_eq!(last.attribute("id").unwrap().number(0), Some(1.0));
+    let v = last.velocities.as_ref().expect("vz alone makes velocities")[0];
+    assert!(close(v[2], num(&e["vz1"]), 1e-4), "{v:?} vs {e}");
+    assert_eq!((v[0], v[1]), (0.0, 0.0), "missing components are zero");
+    assert!(close(last.positions[0][2], num(&e["z1"]), 1e-5));
+    // The spins reach the simulation state.
+    let state = last.to_state(&jostle::sim::SimParams::default());
+    let wx = last.attribute("omegax").unwrap().number(0).unwrap();
+    assert!(wx != 0.0 && (f64::from(state.omegas[0].x) - wx).abs() <= 1e-6 * wx.abs().max(1.0));
+}
+
 #[test]
 fn lammps_triclinic_scaled_and_atom_style_dumps() {
     let e = expected("triclinic.expected.json");

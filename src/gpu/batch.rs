@@ -15,6 +15,10 @@ use crate::sim::{StepStats, TimerKind};
 /// and timestamps are read back.
 pub const BATCH: u32 = 64;
 
+/// The first step of a batch (0-based) whose status word is set, and the
+/// word.
+type StatusWord = (u32, u32);
+
 /// Per-step counters, timestamps and their staging buffer.
 pub struct BatchStats {
     /// One counter slot per step of a batch, `count_stride` bytes apart
@@ -122,7 +126,7 @@ impl BatchStats {
         ctx: &GpuContext,
         steps: u32,
         wall: &[(Duration, Duration)],
-    ) -> Result<(Vec<StepStats>, Option<(u32, u32)>), Error> {
+    ) -> Result<(Vec<StepStats>, Option<StatusWord>), Error> {
         let bytes = ctx.map_read(&self.staging)?;
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
@@ -288,7 +292,7 @@ fn finish_batch<E: GpuStages>(
     e: &mut E,
     out: &mut Vec<StepStats>,
     stats: Vec<StepStats>,
-    bad: Option<(u32, u32)>,
+    bad: Option<StatusWord>,
     steps: u32,
     last_good: &Option<(u64, crate::sim::ParticleState)>,
 ) -> Result<(), Error> {

@@ -698,7 +698,7 @@ impl Frame {
         let mut velocities = None;
         // Any subset of vx vy vz makes velocities (as `dump custom … vz`
         // users write): the missing components are zero.
-        let vk = names::VELOCITY.map(|v| find(v));
+        let vk = names::VELOCITY.map(find);
         if vk.iter().any(Option::is_some) {
             let mut v = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
             for (d, k) in vk.iter().enumerate() {

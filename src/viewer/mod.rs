@@ -162,7 +162,7 @@ struct View {
 
 /// What the window shows: a live simulation or a file played back.
 enum Source {
-    Sim(Sim),
+    Sim(Box<Sim>),
     File(Box<Playback>),
 }
 
@@ -328,7 +328,7 @@ impl App {
                         .color_by
                         .range_of(sim.state.as_ref().expect("start"));
                 }
-                (Source::Sim(sim), camera)
+                (Source::Sim(Box::new(sim)), camera)
             }
         };
         Ok(View {
@@ -375,7 +375,7 @@ impl App {
         };
         match Sim::new(&self.gpu, view.pending_engine, self.options.params, &scene) {
             Ok(sim) => {
-                view.source = Source::Sim(sim);
+                view.source = Source::Sim(Box::new(sim));
                 self.options.scene = scene;
                 self.engine = view.pending_engine;
                 view.last_stats = None;
