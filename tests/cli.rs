@@ -522,6 +522,18 @@ fn dem_response_runs_and_guards_its_time_step() {
         ("--stiffness", "0", "stiffness = 0"),
         ("--friction", "-1", "friction = -1"),
         ("--density", "nan", "density = NaN"),
+        ("--youngs", "0", "Young's modulus E = 0"),
+        ("--youngs", "-5e9", "Young's modulus E = -5000000000"),
+        (
+            "--poisson",
+            "0.5",
+            "Poisson's ratio ν = 0.5 must lie in (−1, 0.5)",
+        ),
+        ("--poisson", "-1", "Poisson's ratio ν = -1"),
+        ("--restitution-coeff", "1.2", "e = 1.2 is outside [0, 1]"),
+        ("--restitution-coeff", "-0.1", "e = -0.1 is outside [0, 1]"),
+        ("--rolling-friction", "-0.1", "rolling friction μr = -0.1"),
+        ("--contact-slots", "0", "contact slots = 0"),
     ] {
         assert_error(
             &jostle(dir.path(), &["run", "--response", "dem", arg, value]),
