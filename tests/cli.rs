@@ -534,6 +534,7 @@ fn dem_response_runs_and_guards_its_time_step() {
         ("--restitution-coeff", "-0.1", "e = -0.1 is outside [0, 1]"),
         ("--rolling-friction", "-0.1", "rolling friction μr = -0.1"),
         ("--contact-slots", "0", "contact slots = 0"),
+        ("--periodic", "x", "required arguments were not provided"),
     ] {
         assert_error(
             &jostle(dir.path(), &["run", "--response", "dem", arg, value]),
@@ -541,6 +542,32 @@ fn dem_response_runs_and_guards_its_time_step() {
             needle,
         );
     }
+    let periodic = [
+        "run",
+        "-n",
+        "8",
+        "-s",
+        "1",
+        "--periodic",
+        "x",
+        "--domain",
+        "0.15",
+    ];
+    let dem: Vec<&str> = periodic
+        .iter()
+        .copied()
+        .chain(["--response", "dem"])
+        .collect();
+    assert_error(
+        &jostle(dir.path(), &dem),
+        2,
+        "Lx = 0.15 m is under two diameters",
+    );
+    assert_error(
+        &jostle(dir.path(), &periodic),
+        2,
+        "use them with --response dem",
+    );
 }
 
 #[test]

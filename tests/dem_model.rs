@@ -238,3 +238,94 @@ fn history_starts_at_zero_and_is_dropped_when_a_contact_opens() {
     assert!(touched, "the two sides of the contact were never held");
     assert_eq!(e.tables().held(), 0, "history outlived the contact");
 }
+
+/// A dense block that tiles a periodic domain in x and z (its far faces
+/// press into the near ones through the boundary): every engine agrees
+/// with the reference, spheres wrap, and nothing leaves the domain.
+#[test]
+fn periodic_domain_every_engine_agrees_and_positions_wrap() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("periodic"));
+    let side = 8usize;
+    let l = side as f32 * 1.95 * 0.04;
+    let params = SimParams {
+        periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
+        period: [l, l],
+        wall_half_extent: 0.1, // ignored along periodic axes
+        ..full_model(rng.random())
+    };
+    let mut start = dense_heap(&mut rng, side * side * 4, &params, 1.95);
+    // Drift the whole block along +x so spheres cross the boundary.
+    for v in &mut start.velocities {
+        v.x += 1.0;
+    }
+    let steps = 150;
+    let tol = Tolerance::for_response(steps, Response::Dem).with_period(&params);
+    let mut reference = None;
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), params, &start).unwrap();
+        e.run(steps).unwrap();
+        let s = e.read_state().unwrap();
+        for p in &s.positions {
+            assert!(
+                p.x >= -0.5 * l && p.x <= 0.5 * l && p.z >= -0.5 * l && p.z <= 0.5 * l,
+                "{}: {p} outside the domain",
+                kind.name()
+            );
+        }
+        match &reference {
+            None => reference = Some(s),
+            Some(r) => {
+                let c = compare_states(r, &s, tol);
+                assert!(c.agrees(), "{}: {c:?}", kind.name());
+            }
+        }
+    }
+    // Spheres that touch only through the boundary (the block's first and
+    // last columns) are in contact: the start was pressed everywhere.
+    let r = reference.unwrap();
+    assert!(
+        r.colliding_count() as usize > r.len() * 9 / 10,
+        "{}",
+        r.colliding_count()
+    );
+}
+
+#[test]
+fn two_spheres_touching_through_the_boundary_repel() {
+    let ctx = common::gpu();
+    let params = SimParams {
+        periodic: jostle::sim::PERIODIC_X,
+        period: [1.0, 0.0],
+        gravity: [0.0; 3],
+        ground_height: -10.0,
+        ..full_model(1)
+    };
+    let mut s = ParticleState::default();
+    for x in [-0.46f32, 0.46] {
+        s.positions.push(Vec4::new(x, 0.0, 0.0, 0.05));
+        s.velocities
+            .push(Vec4::new(0.0, 0.0, 0.0, params.mass_of(0.05)));
+        s.colours.push(Vec4::ZERO);
+        s.omegas.push(Vec4::ZERO);
+    }
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), params, &s).unwrap();
+        let stats = e.run(10).unwrap();
+        assert_eq!(
+            stats[0].colliding,
+            2,
+            "{}: the contact through x = ±0.5",
+            kind.name()
+        );
+        let out = e.read_state().unwrap();
+        // Pushed apart through the boundary: the image of the right one
+        // sits left of the left one, so the left one moves +x.
+        assert!(
+            out.velocities[0].x > 0.0 && out.velocities[1].x < 0.0,
+            "{}: {:?}",
+            kind.name(),
+            out.velocities
+        );
+    }
+}

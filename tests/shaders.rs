@@ -102,8 +102,9 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
     }
 }
 
-/// `struct SimParams` and `struct Dispatch` in `common.wgsl` have the same
-/// fields at the same offsets as the Rust structs uploaded into them.
+/// `struct SimParams` and `struct Dispatch` in `common.wgsl` (and
+/// `GridParams`, `Frame`) have the same fields at the same offsets as the
+/// Rust structs uploaded into them.
 #[test]
 fn wgsl_structs_mirror_the_rust_ones() {
     use jostle::gpu::Dispatch;
@@ -111,11 +112,12 @@ fn wgsl_structs_mirror_the_rust_ones() {
     use std::mem::{offset_of, size_of};
     let (module, _) = validate("common.wgsl", jostle::gpu::COMMON_WGSL);
     let (render_module, _) = validate("render/common.wgsl", jostle::render::common_wgsl());
+    let (grid_module, _) = validate("grid/grid", jostle::gpu::grid::GRID_SHADER);
     let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
-        let module = if name == "Frame" {
-            &render_module
-        } else {
-            &module
+        let module = match name {
+            "Frame" => &render_module,
+            "GridParams" => &grid_module,
+            _ => &module,
         };
         let ty = module
             .types
@@ -169,7 +171,11 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ),
         ("rolling_damping", offset_of!(SimParams, rolling_damping)),
         ("contact_slots", offset_of!(SimParams, contact_slots)),
-        ("_pad", offset_of!(SimParams, _pad)),
+        ("periodic", offset_of!(SimParams, periodic)),
+        ("period_x", offset_of!(SimParams, period)),
+        ("period_z", offset_of!(SimParams, period) + 4),
+        ("_pad0", offset_of!(SimParams, _pad)),
+        ("_pad1", offset_of!(SimParams, _pad) + 4),
     ];
     let dispatch = vec![
         ("num_spheres", offset_of!(Dispatch, num_spheres)),
@@ -194,7 +200,17 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("highlight", offset_of!(F, highlight)),
         ("colormap", offset_of!(F, colormap)),
     ];
+    use jostle::gpu::grid::GridParams as G;
+    let grid = vec![
+        ("cell", offset_of!(G, cell)),
+        ("buckets", offset_of!(G, buckets)),
+        ("wrap_x", offset_of!(G, wrap_x)),
+        ("wrap_z", offset_of!(G, wrap_z)),
+        ("_pad0", offset_of!(G, _pad0)),
+        ("_pad1", offset_of!(G, _pad1)),
+    ];
     for (name, rust, size) in [
+        ("GridParams", grid, size_of::<G>()),
         ("SimParams", sim, size_of::<SimParams>()),
         ("Dispatch", dispatch, size_of::<Dispatch>()),
         ("Frame", frame, size_of::<F>()),

@@ -200,6 +200,17 @@ struct SimArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     rolling_damping: f32,
 
+    /// `dem`: periodic horizontal axes, `x`, `z` or `x,z`: positions wrap
+    /// into the --domain, contacts use the minimum image, walls along
+    /// those axes are off.
+    #[arg(long, value_enum, value_delimiter = ',', requires = "domain")]
+    periodic: Vec<Axis>,
+
+    /// Lengths of the periodic domain, `L` (both axes) or `Lx,Lz`, metres,
+    /// centred on the origin; each at least two diameters.
+    #[arg(long, value_name = "LX,LZ", value_parser = parse_domain, requires = "periodic")]
+    domain: Option<[f32; 2]>,
+
     /// `dem` with history: contacts each sphere's table holds (a sphere
     /// touching more stops the run with an error naming it).
     #[arg(long, default_value_t = SimParams::default().contact_slots)]
@@ -284,7 +295,9 @@ impl SimArgs {
             rolling_stiffness: self.rolling_stiffness,
             rolling_damping: self.rolling_damping,
             contact_slots: self.contact_slots,
-            _pad: 0,
+            periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
+            period: self.domain.unwrap_or([0.0; 2]),
+            _pad: [0; 2],
             friction: self.friction,
             density: self.density,
             wall_half_extent: self.wall_half_extent,
@@ -487,6 +500,39 @@ fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
         .collect::<Result<_, _>>()?;
     <[f32; 3]>::try_from(v.as_slice())
         .map_err(|_| format!("give three numbers X,Y,Z, not {}", v.len()))
+}
+
+/// A horizontal axis that can be periodic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Axis {
+    X,
+    Z,
+}
+
+impl Axis {
+    fn bit(self) -> u32 {
+        match self {
+            Axis::X => jostle::sim::PERIODIC_X,
+            Axis::Z => jostle::sim::PERIODIC_Z,
+        }
+    }
+}
+
+/// Parses `L` or `LX,LZ`.
+fn parse_domain(s: &str) -> Result<[f32; 2], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("{x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [l] => Ok([*l, *l]),
+        [lx, lz] => Ok([*lx, *lz]),
+        _ => Err(format!("give L or LX,LZ, not {} numbers", v.len())),
+    }
 }
 
 /// Parses `MIN,MAX`.

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 
 use crate::Error;
 use crate::sim::contact::{ContactTables, SphereContacts, TableWrite, integrate_dem, no_table};
-use crate::sim::physics::{integrate_sphere, spheres_overlap};
+use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// The cells of one step.
@@ -30,8 +30,11 @@ use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKin
 pub struct CellGrid {
     /// Lower corner of cell (0, 0, 0).
     pub origin: Vec3,
-    /// Edge of a cell, ≥ the largest diameter.
-    pub cell: f32,
+    /// Edges of a cell along x, y, z, each ≥ the largest diameter plus the
+    /// skin (along a periodic axis the period divided into whole cells).
+    pub cell: Vec3,
+    /// Whether x and z wrap (periodic axes).
+    pub wraps: [bool; 2],
     /// Cells along x, y, z.
     pub dims: [u32; 3],
     /// Spheres of cell c are slots `start[c] .. start[c + 1]`.
@@ -58,8 +61,9 @@ impl CellGrid {
 
     /// The grid for these positions: cell edge at least `min_cell`, and at
     /// most `max_cells` cells (the edge grows when the box is large
-    /// compared with the spheres, which keeps memory bounded).
-    fn cover(positions: &[Vec4], min_cell: f32, max_cells: usize) -> Self {
+    /// compared with the spheres, which keeps memory bounded). Periodic
+    /// axes span their period exactly, in whole cells.
+    fn cover(positions: &[Vec4], min_cell: f32, max_cells: usize, params: &SimParams) -> Self {
         let (lo, hi) = positions
             .par_iter()
             .fold(
@@ -70,23 +74,79 @@ impl CellGrid {
                 || (Vec3::INFINITY, Vec3::NEG_INFINITY),
                 |a, b| (a.0.min(b.0), a.1.max(b.1)),
             );
+        let mut origin = lo;
         let extent = (hi - lo).max(Vec3::splat(0.0));
-        let mut cell = min_cell;
-        let dims_for = |cell: f32| -> [u32; 3] {
-            let d = (extent / cell).floor() + Vec3::ONE;
-            [d.x as u32, d.y as u32, d.z as u32].map(|v| v.clamp(1, 1 << 20))
+        let periods = [params.period_of(0), None, params.period_of(2)];
+        for (axis, l) in periods.iter().enumerate() {
+            if let Some(l) = l {
+                origin[axis] = -0.5 * l;
+            }
+        }
+        let layout = |edge: f32| -> (Vec3, [u32; 3]) {
+            let mut cell = Vec3::splat(edge);
+            let mut dims = [0u32; 3];
+            for axis in 0..3 {
+                dims[axis] = match periods[axis] {
+                    Some(l) => ((l / edge).floor() as u32).clamp(1, 1 << 20),
+                    None => ((extent[axis] / edge).floor() as u32 + 1).clamp(1, 1 << 20),
+                };
+                if let Some(l) = periods[axis] {
+                    cell[axis] = l / dims[axis] as f32;
+                }
+            }
+            (cell, dims)
         };
-        let mut dims = dims_for(cell);
+        let mut edge = min_cell;
+        let (mut cell, mut dims) = layout(edge);
         while dims.iter().map(|&d| d as usize).product::<usize>() > max_cells {
-            cell *= 1.25;
-            dims = dims_for(cell);
+            edge *= 1.25;
+            (cell, dims) = layout(edge);
         }
         CellGrid {
-            origin: lo,
+            origin,
             cell,
+            wraps: [periods[0].is_some(), periods[2].is_some()],
             dims,
             start: Vec::new(),
         }
+    }
+
+    /// The runs of neighbouring cells along x around cell `c` (each run
+    /// adjacent in memory) and the distinct neighbouring z cells; periodic
+    /// axes wrap, and a period of one or two cells lists each cell once.
+    fn neighbour_runs(&self, c: [u32; 3]) -> ([(u32, u32); 2], usize, [u32; 3], usize) {
+        let (dx, dz) = (self.dims[0], self.dims[2]);
+        let (runs, n_runs) = if !self.wraps[0] {
+            (
+                [(c[0].saturating_sub(1), (c[0] + 1).min(dx - 1)), (0, 0)],
+                1,
+            )
+        } else if dx <= 3 {
+            ([(0, dx - 1), (0, 0)], 1)
+        } else if c[0] == 0 {
+            ([(0, 1), (dx - 1, dx - 1)], 2)
+        } else if c[0] == dx - 1 {
+            ([(dx - 2, dx - 1), (0, 0)], 2)
+        } else {
+            ([(c[0] - 1, c[0] + 1), (0, 0)], 1)
+        };
+        let mut zs = [0u32; 3];
+        let mut n_z = 0;
+        if !self.wraps[1] {
+            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dz - 1) {
+                zs[n_z] = z;
+                n_z += 1;
+            }
+        } else if dz <= 3 {
+            for z in 0..dz {
+                zs[n_z] = z;
+                n_z += 1;
+            }
+        } else {
+            zs = [(c[2] + dz - 1) % dz, c[2], (c[2] + 1) % dz];
+            n_z = 3;
+        }
+        (runs, n_runs, zs, n_z)
     }
 }
 
@@ -127,8 +187,9 @@ pub struct CpuGridEngine {
 }
 
 impl CpuGridEngine {
-    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: SimParams, mut state: ParticleState) -> Result<Self, Error> {
         state.validate_for(&params)?;
+        state.wrap_into(&params);
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let n = state.len();
         let skin = 0.1 * r_max;
@@ -182,9 +243,10 @@ impl CpuGridEngine {
         }
     }
 
-    /// Every pair within r_i + r_j + skin, found through the 27 cells.
+    /// Every pair within r_i + r_j + skin (minimum image along periodic
+    /// axes), found through the 27 cells.
     fn build_lists(&mut self) {
-        let (g, skin) = (&self.grid, self.skin);
+        let (g, skin, params) = (&self.grid, self.skin, &self.params);
         let pos = &self.state.positions;
         let lists: Vec<Vec<u32>> = (0..pos.len())
             .into_par_iter()
@@ -192,17 +254,20 @@ impl CpuGridEngine {
             .map(|i| {
                 let p = pos[i];
                 let c = g.coords(p.xyz());
-                let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(g.dims[0] - 1));
+                let (runs, n_runs, zs, n_z) = g.neighbour_runs(c);
                 let mut list = Vec::new();
                 for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(g.dims[1] - 1) {
-                    for cz in c[2].saturating_sub(1)..=(c[2] + 1).min(g.dims[2] - 1) {
-                        // Cells x0..=x1 of this row are adjacent in memory.
-                        let a = g.start[g.index([x0, cy, cz])] as usize;
-                        let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
-                        for (j, q) in pos.iter().enumerate().take(b).skip(a) {
-                            let reach = p.w + q.w + skin;
-                            if j != i && (p.xyz() - q.xyz()).length_squared() <= reach * reach {
-                                list.push(j as u32);
+                    for &cz in &zs[..n_z] {
+                        for &(x0, x1) in &runs[..n_runs] {
+                            // Cells x0..=x1 of this row are adjacent in memory.
+                            let a = g.start[g.index([x0, cy, cz])] as usize;
+                            let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
+                            for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                                let reach = p.w + q.w + skin;
+                                let d = min_image(p.xyz() - q.xyz(), params);
+                                if j != i && d.length_squared() <= reach * reach {
+                                    list.push(j as u32);
+                                }
                             }
                         }
                     }
@@ -224,7 +289,12 @@ impl CpuGridEngine {
     fn rebuild(&mut self) {
         let n = self.state.len();
         let max_cells = (2 * n).max(64);
-        let mut grid = CellGrid::cover(&self.state.positions, self.min_cell, max_cells);
+        let mut grid = CellGrid::cover(
+            &self.state.positions,
+            self.min_cell,
+            max_cells,
+            &self.params,
+        );
         let cells = grid.dims.iter().map(|&d| d as usize).product::<usize>();
         {
             let g = &grid;

@@ -23,8 +23,9 @@ pub struct CpuSeqEngine {
 
 impl CpuSeqEngine {
     /// Takes ownership of a validated start state.
-    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: SimParams, mut state: ParticleState) -> Result<Self, Error> {
         state.validate_for(&params)?;
+        state.wrap_into(&params);
         Ok(CpuSeqEngine {
             tables: ContactTables::new(state.len(), &params),
             params,

@@ -33,7 +33,25 @@ struct SimParams {
     rolling_stiffness: f32,
     rolling_damping: f32,
     contact_slots: u32,
-    _pad: u32,
+    // Bit 1 x, bit 2 z; `period` in Rust.
+    periodic: u32,
+    period_x: f32,
+    period_z: f32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Mirrors `sim::physics::min_image`: floor(x + 0.5), not round (which
+// rounds half to even here and half away from zero in Rust).
+fn min_image(d: vec3<f32>, p: SimParams) -> vec3<f32> {
+    var m = d;
+    if ((p.periodic & 1u) != 0u) {
+        m.x = m.x - p.period_x * floor(m.x / p.period_x + 0.5);
+    }
+    if ((p.periodic & 2u) != 0u) {
+        m.z = m.z - p.period_z * floor(m.z / p.period_z + 0.5);
+    }
+    return m;
 }
 
 // Mirrors `gpu::Dispatch`: how the spheres map onto a (possibly 2D) grid of
@@ -109,9 +127,9 @@ fn needs_history(p: SimParams) -> bool {
     return p.response == 1u && (p.tangential_model == 1u || p.rolling_friction > 0.0);
 }
 
-fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) -> Contact {
+fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>, p: SimParams) -> Contact {
     var c: Contact;
-    let d = pa.xyz - pb.xyz;
+    let d = min_image(pa.xyz - pb.xyz, p);
     let reach = pa.w + pb.w;
     let d2 = dot(d, d);
     c.touching = d2 <= reach * reach;
@@ -302,7 +320,7 @@ fn integrate_dem(position: ptr<function, vec4<f32>>, velocity: ptr<function, vec
     let m = (*velocity).w;
     let r = (*position).w;
     let v = (*velocity).xyz + (force / m + p.gravity) * p.dt;
-    let c = (*position).xyz + v * p.dt;
+    let c = min_image((*position).xyz + v * p.dt, p);
     let inertia = 0.4 * m * r * r;
     let w = (*omega).xyz + torque / inertia * p.dt;
     *position = vec4<f32>(c, r);

@@ -81,7 +81,7 @@ fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact) {
 }
 
 fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) {
-    let c = sphere_contact((*acc).position, (*acc).velocity, (*acc).omega, pb, vb, wb);
+    let c = sphere_contact((*acc).position, (*acc).velocity, (*acc).omega, pb, vb, wb, params);
     if (c.touching) {
         (*acc).hit = true;
         add_contact(acc, id, c);
@@ -96,15 +96,18 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
         add_contact(acc, GROUND, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 1.0, 0.0), ground));
     }
     let l = params.wall_half_extent;
+    // No walls along a periodic axis.
+    let x_walls = (params.periodic & 1u) == 0u;
+    let z_walls = (params.periodic & 2u) == 0u;
     if (l > 0.0) {
         let hx = r - (l - pos.x);
-        if (hx > 0.0) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx)); }
+        if (hx > 0.0 && x_walls) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx)); }
         let lx = r - (pos.x + l);
-        if (lx > 0.0) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx)); }
+        if (lx > 0.0 && x_walls) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx)); }
         let hz = r - (l - pos.z);
-        if (hz > 0.0) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz)); }
+        if (hz > 0.0 && z_walls) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz)); }
         let lz = r - (pos.z + l);
-        if (lz > 0.0) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz)); }
+        if (lz > 0.0 && z_walls) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz)); }
     }
 }
 

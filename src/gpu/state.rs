@@ -37,6 +37,15 @@ impl StateBuffers {
         dispatch: &Dispatch,
         state: &ParticleState,
     ) -> Result<Self, Error> {
+        let wrapped;
+        let state = if params.periodic != 0 {
+            let mut s = state.clone();
+            s.wrap_into(params);
+            wrapped = s;
+            &wrapped
+        } else {
+            state
+        };
         let storage = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC
             | wgpu::BufferUsages::COPY_DST;

@@ -1,6 +1,8 @@
 //! Comparing two engines' states: same colliding spheres, positions and
 //! velocities within a stated tolerance.
 
+use glam::Vec4;
+
 use super::ParticleState;
 use super::physics::{contact_margin, spheres_overlap};
 
@@ -23,6 +25,9 @@ pub struct Tolerance {
     /// so the flags describe the step's start: they are then compared
     /// between the engines (ambiguous spheres still left out).
     pub flags_match_positions: bool,
+    /// Periods along x, y, z (0: not periodic): positions are compared,
+    /// and contacts found, through the minimum image.
+    pub period: [f32; 3],
 }
 
 impl Tolerance {
@@ -37,7 +42,32 @@ impl Tolerance {
             rel: drift,
             contact_epsilon: 1e-5 + 200.0 * drift,
             flags_match_positions: true,
+            period: [0.0; 3],
         }
+    }
+
+    /// The same tolerance for states in `params`' periodic domain.
+    pub fn with_period(self, params: &super::SimParams) -> Self {
+        Tolerance {
+            period: [
+                params.period_of(0).unwrap_or(0.0),
+                0.0,
+                params.period_of(2).unwrap_or(0.0),
+            ],
+            ..self
+        }
+    }
+
+    /// `a − b` through the minimum image along the periodic axes.
+    fn diff(&self, a: Vec4, b: Vec4) -> Vec4 {
+        let mut d = a - b;
+        for axis in 0..3 {
+            let l = self.period[axis];
+            if l > 0.0 {
+                d[axis] -= l * (d[axis] / l + 0.5).floor();
+            }
+        }
+        d
     }
 
     /// As [`Tolerance::after_steps`], for states of `params`' response
@@ -108,8 +138,11 @@ pub fn compare_states(
     for i in 0..n {
         let (pa, pb) = (reference.positions[i], candidate.positions[i]);
         let (va, vb) = (reference.velocities[i], candidate.velocities[i]);
-        out.max_position_diff = out.max_position_diff.max((pa - pb).abs().max_element());
+        let dp = tol.diff(pa, pb);
+        out.max_position_diff = out.max_position_diff.max(dp.abs().max_element());
         out.max_velocity_diff = out.max_velocity_diff.max((va - vb).abs().max_element());
+        // The candidate's position as the image nearest the reference's.
+        let pb = pa - dp;
         let ok = pa
             .to_array()
             .iter()
@@ -125,7 +158,7 @@ pub fn compare_states(
         }
     }
     for i in 0..n {
-        match clear_answer(reference, i, tol.contact_epsilon) {
+        match clear_answer(reference, i, &tol) {
             Some(expected) => {
                 let wrong = if tol.flags_match_positions {
                     reference.collided(i) != expected || candidate.collided(i) != expected
@@ -145,13 +178,16 @@ pub fn compare_states(
 /// Whether sphere `i` clearly collides (`Some(true)`: a contact with margin
 /// above `eps`), clearly does not (`Some(false)`: no pair within margin
 /// `eps` of touching, none overlapping), or is ambiguous (`None`).
-fn clear_answer(state: &ParticleState, i: usize, eps: f32) -> Option<bool> {
+fn clear_answer(state: &ParticleState, i: usize, tol: &Tolerance) -> Option<bool> {
+    let eps = tol.contact_epsilon;
     let a = state.positions[i];
     let mut near = false;
     for (j, &b) in state.positions.iter().enumerate() {
         if j == i {
             continue;
         }
+        // The image of b nearest a.
+        let b = a - tol.diff(a, b);
         let clear = contact_margin(a, b) > eps;
         if spheres_overlap(a, b) && clear {
             return Some(true);

@@ -110,8 +110,9 @@ pub struct Contact {
 }
 
 /// The contact between sphere a and sphere b, from a's side, if they
-/// overlap (touching counts, as detection does). Positions (x, y, z, r),
-/// velocities (vx, vy, vz, m), spins (ωx, ωy, ωz, ·).
+/// overlap (touching counts, as detection does), through the minimum image
+/// along periodic axes. Positions (x, y, z, r), velocities (vx, vy, vz, m),
+/// spins (ωx, ωy, ωz, ·).
 #[inline]
 pub fn sphere_contact(
     pa: Vec4,
@@ -120,8 +121,9 @@ pub fn sphere_contact(
     pb: Vec4,
     vb: Vec4,
     wb: Vec4,
+    p: &SimParams,
 ) -> Option<Contact> {
-    let d = pa.xyz() - pb.xyz();
+    let d = super::physics::min_image(pa.xyz() - pb.xyz(), p);
     let reach = pa.w + pb.w;
     let d2 = d.dot(d);
     if d2 > reach * reach {
@@ -468,13 +470,14 @@ impl<'a> SphereContacts<'a> {
     /// Adds sphere `id` (not this sphere) if it overlaps.
     #[inline]
     pub fn add_sphere(&mut self, id: u32, pb: Vec4, vb: Vec4, wb: Vec4, p: &SimParams) {
-        if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb) {
+        if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb, p) {
             self.hit = true;
             self.add(id, &c, p);
         }
     }
 
-    /// Adds the ground and, when set, the walls at |x| = |z| = L.
+    /// Adds the ground and, when set, the walls at |x| = |z| = L (not along
+    /// a periodic axis).
     #[inline]
     pub fn add_boundaries(&mut self, p: &SimParams) {
         let (pos, r) = (self.position, self.position.w);
@@ -492,7 +495,8 @@ impl<'a> SphereContacts<'a> {
                 (Vec3::Z, r - (pos.z + l)),
             ];
             for (k, (n, overlap)) in walls.into_iter().enumerate() {
-                if overlap > 0.0 {
+                let axis = if k < 2 { 0 } else { 2 };
+                if overlap > 0.0 && p.period_of(axis).is_none() {
                     let c = wall_contact(pos, self.velocity, self.omega, n, overlap);
                     self.add(WALLS[k], &c, p);
                 }
@@ -509,8 +513,9 @@ impl<'a> SphereContacts<'a> {
 }
 
 /// Semi-implicit (symplectic) Euler under `force`, `torque` and gravity:
-/// `v += (F/m + g)·dt`, `p += v·dt`, `ω += τ/I·dt` with I = 2/5·m·r² (a
-/// solid sphere). The mass is `velocity.w`, the radius `position.w`.
+/// `v += (F/m + g)·dt`, `p += v·dt` (wrapped along periodic axes), `ω +=
+/// τ/I·dt` with I = 2/5·m·r² (a solid sphere). The mass is `velocity.w`,
+/// the radius `position.w`.
 #[inline]
 pub fn integrate_dem(
     position: &mut Vec4,
@@ -524,7 +529,7 @@ pub fn integrate_dem(
     let m = velocity.w;
     let r = position.w;
     let v = velocity.xyz() + (force / m + params.gravity()) * dt;
-    let p = position.xyz() + v * dt;
+    let p = super::physics::wrap(position.xyz() + v * dt, params);
     let inertia = 0.4 * m * r * r;
     let w = omega.xyz() + torque / inertia * dt;
     *position = p.extend(r);
@@ -777,8 +782,8 @@ mod tests {
             Vec4::new(1.0, -2.0, 0.5, 0.0),
             Vec4::new(0.3, 0.1, -1.0, 0.0),
         );
-        let ca = sphere_contact(pa, va, wa, pb, vb, wb).unwrap();
-        let cb = sphere_contact(pb, vb, wb, pa, va, wa).unwrap();
+        let ca = sphere_contact(pa, va, wa, pb, vb, wb, &p).unwrap();
+        let cb = sphere_contact(pb, vb, wb, pa, va, wa, &p).unwrap();
         let mut ha = History {
             tangential: Vec3::new(1e-4, 2e-4, -1e-4),
             rolling: Vec3::new(1e-5, 0.0, 2e-5),

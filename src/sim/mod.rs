@@ -18,7 +18,8 @@ pub mod summary;
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use engine::{Engine, StepStats, TimerKind};
 pub use params::{
-    DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, Response, SimParams, TangentialModel,
+    DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, PERIODIC_X, PERIODIC_Z, Response,
+    SimParams, TangentialModel,
 };
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneKind, SceneSpec};
 pub use state::ParticleState;

@@ -40,6 +40,8 @@ pub const MAX_CONTACT_SLOTS: u32 = 128;
 /// | `rolling_stiffness` | 0 (EPSD: 2.25·μr²·kn) |
 /// | `rolling_damping` | 0 N·s/m |
 /// | `contact_slots` | 16 contacts per sphere |
+/// | `periodic` | 0 (no periodic axis) |
+/// | `period` | (0, 0) m |
 ///
 /// The contact law itself (how these combine, every formula and sign) is
 /// documented in [`super::contact`].
@@ -143,9 +145,22 @@ pub struct SimParams {
     /// an error naming it. Default 16 (12 equal neighbours, the kissing
     /// number, plus a corner of ground and two walls).
     pub contact_slots: u32,
+    /// Periodic horizontal axes, a bit mask: 1 = x, 2 = z. Along a
+    /// periodic axis positions wrap into [−L/2, L/2) (L from `period`),
+    /// contacts use the minimum image, and the walls of that axis are
+    /// off. Default 0.
+    pub periodic: u32,
+    /// Lengths (Lx, Lz) of the periodic domain, m, centred on the origin;
+    /// each at least two largest diameters. Default (0, 0).
+    pub period: [f32; 2],
     /// Keeps the struct a multiple of 16 bytes, as the uniform needs.
-    pub _pad: u32,
+    pub _pad: [u32; 2],
 }
+
+/// Bit of [`SimParams::periodic`] for x.
+pub const PERIODIC_X: u32 = 1;
+/// Bit of [`SimParams::periodic`] for z.
+pub const PERIODIC_Z: u32 = 2;
 
 /// A model choice stored as a `u32` code in [`SimParams`].
 macro_rules! model_enum {
@@ -282,7 +297,9 @@ impl Default for SimParams {
             rolling_stiffness: 0.0,
             rolling_damping: 0.0,
             contact_slots: 16,
-            _pad: 0,
+            periodic: 0,
+            period: [0.0; 2],
+            _pad: [0; 2],
         }
     }
 }
@@ -373,6 +390,22 @@ impl SimParams {
                 "Poisson's ratio ν = {} must lie in (−1, 0.5) (--poisson, e.g. 0.3)",
                 self.poisson
             )));
+        }
+        if self.periodic > (PERIODIC_X | PERIODIC_Z) {
+            return Err(Error::invalid(format!(
+                "periodic mask {} names axes other than x (1) and z (2) (--periodic x,z)",
+                self.periodic
+            )));
+        }
+        for (bit, axis, l) in [
+            (PERIODIC_X, "x", self.period[0]),
+            (PERIODIC_Z, "z", self.period[1]),
+        ] {
+            if self.periodic & bit != 0 && !(l.is_finite() && l > 0.0) {
+                return Err(Error::invalid(format!(
+                    "periodic along {axis} needs a positive domain length, not {l} (--domain Lx,Lz)"
+                )));
+            }
         }
         if !(1..=MAX_CONTACT_SLOTS).contains(&self.contact_slots) {
             return Err(Error::invalid(format!(
@@ -483,6 +516,33 @@ impl SimParams {
     pub fn needs_history(&self) -> bool {
         self.response() == Response::Dem
             && (self.tangential_model() == TangentialModel::History || self.rolling_friction > 0.0)
+    }
+
+    /// Whether `axis` (0 x, 2 z) is periodic, and its length.
+    pub fn period_of(&self, axis: usize) -> Option<f32> {
+        match axis {
+            0 if self.periodic & PERIODIC_X != 0 => Some(self.period[0]),
+            2 if self.periodic & PERIODIC_Z != 0 => Some(self.period[1]),
+            _ => None,
+        }
+    }
+
+    /// Checks the periodic lengths against the largest radius: each at
+    /// least two diameters, so a sphere never meets two images of another.
+    pub fn validate_period(&self, r_max: f32) -> Result<(), Error> {
+        for (axis, name) in [(0, "x"), (2, "z")] {
+            if let Some(l) = self.period_of(axis)
+                && l < 4.0 * r_max
+            {
+                return Err(Error::invalid(format!(
+                    "periodic length L{name} = {l} m is under two diameters of the largest sphere \
+                     ({} m): use --domain with at least {} m along {name}",
+                    4.0 * r_max,
+                    4.0 * r_max
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Mass of a sphere of radius `r` at this density, kg.

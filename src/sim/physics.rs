@@ -33,6 +33,31 @@ pub fn integrate_sphere(position: &mut Vec4, velocity: &mut Vec4, params: &SimPa
     *velocity = v.extend(velocity.w);
 }
 
+/// `d` less whole periods along the periodic axes, so each of those
+/// components lies in [−L/2, L/2] (the minimum image). `floor(x + 0.5)`
+/// rather than `round` so Rust and WGSL agree (WGSL rounds half to even).
+/// Antisymmetric, `min_image(−d) = −min_image(d)`, except at exactly half a
+/// period, where no contact can be (periods are at least two diameters).
+#[inline]
+pub fn min_image(d: Vec3, params: &SimParams) -> Vec3 {
+    let mut d = d;
+    if params.periodic & super::params::PERIODIC_X != 0 {
+        let l = params.period[0];
+        d.x -= l * (d.x / l + 0.5).floor();
+    }
+    if params.periodic & super::params::PERIODIC_Z != 0 {
+        let l = params.period[1];
+        d.z -= l * (d.z / l + 0.5).floor();
+    }
+    d
+}
+
+/// A position wrapped into [−L/2, L/2) along the periodic axes.
+#[inline]
+pub fn wrap(c: Vec3, params: &SimParams) -> Vec3 {
+    min_image(c, params)
+}
+
 /// The paper's eq. 2: spheres (Cᵢ, rᵢ) and (Cⱼ, rⱼ), packed as
 /// (x, y, z, r), overlap when ‖Cᵢ − Cⱼ‖² ≤ (rᵢ + rⱼ)². Touching counts.
 #[inline]

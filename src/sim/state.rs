@@ -94,6 +94,11 @@ impl ParticleState {
         self.validate()?;
         if params.response() == super::Response::Dem {
             self.validate_masses()?;
+            params.validate_period(self.positions.iter().map(|p| p.w).fold(0.0, f32::max))?;
+        } else if params.periodic != 0 {
+            return Err(Error::invalid(
+                "periodic boundaries act on contacts: use them with --response dem",
+            ));
         }
         Ok(())
     }
@@ -147,6 +152,16 @@ impl ParticleState {
             out.omegas[id] = self.omegas[slot];
         }
         out
+    }
+
+    /// Wraps every position into the periodic domain of `params` (a no-op
+    /// without periodic axes); engines do this to their start state.
+    pub fn wrap_into(&mut self, params: &super::SimParams) {
+        if params.periodic != 0 {
+            for p in &mut self.positions {
+                *p = super::physics::wrap(p.truncate(), params).extend(p.w);
+            }
+        }
     }
 
     /// The smallest radius.

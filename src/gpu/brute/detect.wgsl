@@ -77,7 +77,7 @@ fn detect(
         let count = min(WORKGROUP_SIZE, n - first);
         for (var k = 0u; k < count; k++) {
             let other = tile[k];
-            let d = me.xyz - other.xyz;
+            let d = min_image(me.xyz - other.xyz, params);
             let reach = me.w + other.w;
             if (dot(d, d) <= reach * reach && first + k != i) {
                 hit = true;

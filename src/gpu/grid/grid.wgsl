@@ -10,8 +10,13 @@
 // distance test rejects), and under `dem` sums the contact forces.
 
 struct GridParams {
-    cell: f32,
+    // Cell edges along x, y, z (along a periodic axis the period divided
+    // into whole cells).
+    cell: vec3<f32>,
     buckets: u32,
+    // Cells along x and z when that axis is periodic, else 0 (unbounded).
+    wrap_x: u32,
+    wrap_z: u32,
     _pad0: u32,
     _pad1: u32,
 }
@@ -44,7 +49,29 @@ struct GridParams {
 
 fn cell_of(p: vec3<f32>) -> vec3<i32> {
     // Clamped so a sphere flung very far still has a cell.
-    return vec3<i32>(floor(clamp(p / grid.cell, vec3<f32>(-1e9), vec3<f32>(1e9))));
+    var c = vec3<i32>(floor(clamp(p / grid.cell, vec3<f32>(-1e9), vec3<f32>(1e9))));
+    // Periodic axes: positions lie in [−L/2, L/2); cells count from −L/2.
+    if (grid.wrap_x != 0u) {
+        c.x = clamp(i32(floor((p.x + 0.5 * params.period_x) / grid.cell.x)), 0, i32(grid.wrap_x) - 1);
+    }
+    if (grid.wrap_z != 0u) {
+        c.z = clamp(i32(floor((p.z + 0.5 * params.period_z) / grid.cell.z)), 0, i32(grid.wrap_z) - 1);
+    }
+    return c;
+}
+
+// The neighbour of cell `c` at offset `d`, wrapped along periodic axes.
+fn neighbour_cell(c: vec3<i32>, d: vec3<i32>) -> vec3<i32> {
+    var n = c + d;
+    if (grid.wrap_x != 0u) {
+        let w = i32(grid.wrap_x);
+        n.x = (n.x + w) % w;
+    }
+    if (grid.wrap_z != 0u) {
+        let w = i32(grid.wrap_z);
+        n.z = (n.z + w) % w;
+    }
+    return n;
 }
 
 fn bucket(c: vec3<i32>) -> u32 {
@@ -112,7 +139,7 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
                 for (var dx = -1; dx <= 1; dx++) {
-                    let b = bucket(c + vec3<i32>(dx, dy, dz));
+                    let b = bucket(neighbour_cell(c, vec3<i32>(dx, dy, dz)));
                     var dup = false;
                     for (var k = 0u; k < n_seen; k++) {
                         dup = dup || seen[k] == b;
@@ -125,7 +152,7 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
                     let end = starts[b] + atomicLoad(&counts[b]);
                     for (var j = starts[b]; j < end; j++) {
                         let other = sorted_positions[j];
-                        let d = me.xyz - other.xyz;
+                        let d = min_image(me.xyz - other.xyz, params);
                         let reach = me.w + other.w;
                         if (j != s && dot(d, d) <= reach * reach) {
                             hit = true;

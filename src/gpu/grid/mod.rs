@@ -38,11 +38,40 @@ const STORAGE_BUFFERS: u32 = 22;
 /// Mirrors `GridParams` in `grid.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct GridParams {
-    cell: f32,
-    buckets: u32,
-    _pad0: u32,
-    _pad1: u32,
+pub struct GridParams {
+    /// Cell edges along x, y, z: the largest diameter, or along a periodic
+    /// axis the period divided into whole cells of at least that.
+    pub cell: [f32; 3],
+    pub buckets: u32,
+    /// Cells along x and z when that axis is periodic, else 0.
+    pub wrap_x: u32,
+    pub wrap_z: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+impl GridParams {
+    /// The grid for spheres of largest radius `r_max` under `params`.
+    pub fn new(r_max: f32, buckets: u32, params: &SimParams) -> Self {
+        let edge = 2.0 * r_max;
+        let mut cell = [edge; 3];
+        let mut wraps = [0u32; 2];
+        for (k, axis) in [0usize, 2].into_iter().enumerate() {
+            if let Some(l) = params.period_of(axis) {
+                let cells = ((l / edge).floor() as u32).max(1);
+                cell[axis] = l / cells as f32;
+                wraps[k] = cells;
+            }
+        }
+        GridParams {
+            cell,
+            buckets,
+            wrap_x: wraps[0],
+            wrap_z: wraps[1],
+            _pad0: 0,
+            _pad1: 0,
+        }
+    }
 }
 
 /// Mirrors `ScanParams` in `scan.wgsl`.
@@ -168,12 +197,7 @@ impl GpuGridEngine {
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("grid params"),
-                contents: bytemuck::bytes_of(&GridParams {
-                    cell: 2.0 * r_max,
-                    buckets,
-                    _pad0: 0,
-                    _pad1: 0,
-                }),
+                contents: bytemuck::bytes_of(&GridParams::new(r_max, buckets, &params)),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
         let bucket_of = u32_buffer(&ctx, "bucket of", u64::from(n), wgpu::BufferUsages::empty());
