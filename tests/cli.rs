@@ -222,6 +222,46 @@ fn without_an_adapter_auto_falls_back_and_gpu_brute_names_the_driver() {
     assert_error(&no_gpu(&["verify", "-n", "64"]), 3, "no GPU adapter found");
 }
 
+/// A periodic domain is drawn as its box: the render differs from the same
+/// scene without it, in pixels beyond the spheres (the box is wider).
+#[test]
+fn render_draws_the_periodic_domain() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "render",
+        "--response",
+        "dem",
+        "--scene",
+        "lattice",
+        "-n",
+        "27",
+        "-s",
+        "0",
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "-q",
+        "--radius",
+        "0.1",
+    ];
+    let plain: Vec<&str> = base.iter().copied().chain(["-o", "plain.png"]).collect();
+    let boxed: Vec<&str> = base
+        .iter()
+        .copied()
+        .chain(["-o", "box.png", "--periodic", "x,z", "--domain", "2"])
+        .collect();
+    for args in [&plain, &boxed] {
+        let o = jostle(dir.path(), args);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}\n{err}");
+    }
+    let a = image::open(dir.path().join("plain.png")).unwrap().to_rgb8();
+    let b = image::open(dir.path().join("box.png")).unwrap().to_rgb8();
+    let differ = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+    assert!(differ > 200, "the domain's box changed {differ} pixels");
+}
+
 #[test]
 fn render_writes_pngs_and_rejects_bad_sizes_and_names() {
     let dir = tempfile::tempdir().unwrap();

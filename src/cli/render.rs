@@ -6,7 +6,6 @@ use std::process::Command;
 use std::sync::Arc;
 
 use clap::Args;
-use glam::Vec3;
 use jostle::Error;
 use jostle::gpu::GpuContext;
 use jostle::render::{
@@ -14,7 +13,7 @@ use jostle::render::{
     OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres,
     draw_to_image, save_png,
 };
-use jostle::sim::{Engine, ParticleState};
+use jostle::sim::{Engine, ParticleState, SimParams};
 
 use super::common::{choose_engine, drive, final_state};
 use super::data::DataArgs;
@@ -145,13 +144,8 @@ fn ffmpeg_available() -> bool {
 }
 
 /// The camera that frames `state` (and the ground beneath it).
-fn framing(state: &ParticleState, ground: f32, args: &RenderArgs) -> OrbitCamera {
-    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for p in &state.positions {
-        lo = lo.min(p.truncate() - p.w);
-        hi = hi.max(p.truncate() + p.w);
-    }
-    lo.y = lo.y.min(ground);
+fn framing(state: &ParticleState, params: &SimParams, args: &RenderArgs) -> OrbitCamera {
+    let (lo, hi) = data::sim_bounds(params, state);
     aim(OrbitCamera::framing(lo, hi), args)
 }
 
@@ -239,9 +233,11 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
             drive(engine.as_mut(), every, true)?;
         }
         let state = final_state(engine.as_mut(), args.steps + k * every)?;
-        let camera = *camera.get_or_insert_with(|| framing(&state, params.ground_height, args));
+        let camera = *camera.get_or_insert_with(|| framing(&state, &params, args));
         if k == 0 {
             style.range = args.range.unwrap_or_else(|| color_by.range_of(&state));
+            // A periodic domain is drawn as its box.
+            renderer.set_lines(&gpu, data::domain_edges(&params, &state).as_deref());
         }
         let spheres = match engine.gpu_state() {
             Some(buffers) => SphereBuffers::of(buffers),

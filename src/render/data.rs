@@ -183,6 +183,51 @@ pub fn box_edges(frame: &Frame, up: UpAxis) -> Vec<[Vec3; 2]> {
         .collect()
 }
 
+/// The edges of a simulation's periodic domain, for
+/// [`Renderer::set_lines`](super::Renderer::set_lines): [−L/2, L/2] along
+/// each periodic axis, the spheres' extent along the others, from the
+/// ground to the top sphere. `None` without periodic axes.
+pub fn domain_edges(
+    params: &crate::sim::SimParams,
+    state: &ParticleState,
+) -> Option<Vec<[Vec3; 2]>> {
+    if params.periodic == 0 || state.is_empty() {
+        return None;
+    }
+    let (mut lo, hi) = sim_bounds(params, state);
+    lo.y = params.ground_height;
+    let f = |v: Vec3| v.as_dvec3().to_array();
+    let b = crate::io::SimBox::orthogonal(f(lo), f(hi), [false; 3]);
+    Some(
+        b.edges()
+            .iter()
+            .map(|[a, b]| {
+                [
+                    glam::DVec3::from(*a).as_vec3(),
+                    glam::DVec3::from(*b).as_vec3(),
+                ]
+            })
+            .collect(),
+    )
+}
+
+/// What a camera frames for a simulation: every sphere of `state`, down to
+/// the ground, and the whole periodic domain along periodic axes.
+pub fn sim_bounds(params: &crate::sim::SimParams, state: &ParticleState) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for p in &state.positions {
+        lo = lo.min(p.truncate() - p.w);
+        hi = hi.max(p.truncate() + p.w);
+    }
+    lo.y = lo.y.min(params.ground_height);
+    for axis in [0, 2] {
+        if let Some(l) = params.period_of(axis) {
+            (lo[axis], hi[axis]) = (-0.5 * l, 0.5 * l);
+        }
+    }
+    (lo, hi)
+}
+
 /// The bounds the camera frames: the box and every sphere of `state`
 /// (already in world axes).
 pub fn bounds(frame: &Frame, state: &ParticleState, up: UpAxis) -> (Vec3, Vec3) {

@@ -239,13 +239,8 @@ fn depth_view(gpu: &GpuContext, w: u32, h: u32) -> wgpu::TextureView {
         .create_view(&Default::default())
 }
 
-fn camera_for(state: &ParticleState, ground: f32) -> OrbitCamera {
-    let (mut lo, mut hi) = (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY);
-    for p in &state.positions {
-        lo = lo.min(p.truncate() - p.w);
-        hi = hi.max(p.truncate() + p.w);
-    }
-    lo.y = lo.y.min(ground);
+fn camera_for(state: &ParticleState, params: &SimParams) -> OrbitCamera {
+    let (lo, hi) = crate::render::data::sim_bounds(params, state);
     OrbitCamera::framing(lo, hi)
 }
 
@@ -319,7 +314,15 @@ impl App {
                 )?;
                 let camera = camera_for(
                     sim.state.as_ref().expect("start state"),
-                    self.options.params.ground_height,
+                    &self.options.params,
+                );
+                renderer.set_lines(
+                    &self.gpu,
+                    crate::render::data::domain_edges(
+                        &self.options.params,
+                        sim.state.as_ref().expect("start state"),
+                    )
+                    .as_deref(),
                 );
                 if self.options.style.color_by.uses_colormap() {
                     self.options.style.range = self
