@@ -329,3 +329,42 @@ fn two_spheres_touching_through_the_boundary_repel() {
         );
     }
 }
+
+/// Radii differing fourfold (0.01–0.04 m): both grids (cells sized by the
+/// largest sphere) find the same contacts as the reference, and the
+/// contact tables sized for that ratio hold every contact.
+#[test]
+fn polydisperse_size_ratio_four_every_engine_agrees() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("polydisperse"));
+    let params = SimParams {
+        contact_slots: SimParams::contact_slots_for(4.0),
+        youngs: 1e6,
+        ..full_model(rng.random())
+    };
+    let spec = jostle::sim::SceneSpec {
+        radius_range: Some((0.01, 0.04)),
+        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Random, 1000)
+    };
+    let start = spec.build(&params).unwrap();
+    let (lo, hi) = start
+        .positions
+        .iter()
+        .fold((f32::MAX, 0f32), |(a, b), p| (a.min(p.w), b.max(p.w)));
+    assert!(lo < 0.012 && hi > 0.038, "radii {lo}..{hi}");
+    let steps = 300;
+    let mut reference = None;
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), params, &start).unwrap();
+        let contacts: u32 = e.run(steps).unwrap().iter().map(|s| s.colliding).sum();
+        assert!(contacts > 2000, "{}: {contacts} contacts", kind.name());
+        let s = e.read_state().unwrap();
+        match &reference {
+            None => reference = Some(s),
+            Some(r) => {
+                let c = compare_states(r, &s, Tolerance::for_response(steps, Response::Dem));
+                assert!(c.agrees(), "{}: {c:?}", kind.name());
+            }
+        }
+    }
+}

@@ -212,9 +212,15 @@ struct SimArgs {
     domain: Option<[f32; 2]>,
 
     /// `dem` with history: contacts each sphere's table holds (a sphere
-    /// touching more stops the run with an error naming it).
-    #[arg(long, default_value_t = SimParams::default().contact_slots)]
-    contact_slots: u32,
+    /// touching more stops the run with an error naming it). Default 16,
+    /// or with --radius-range enough for the size ratio (12·((q+1)/2)² + 4).
+    #[arg(long)]
+    contact_slots: Option<u32>,
+
+    /// Polydisperse built-in scenes: radii uniform in [MIN, MAX] metres
+    /// (instead of --radius); masses follow from --density.
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_range)]
+    radius_range: Option<(f32, f32)>,
 
     /// `dem`: Coulomb friction coefficient.
     #[arg(long, default_value_t = SimParams::default().friction, allow_negative_numbers = true)]
@@ -294,7 +300,10 @@ impl SimArgs {
             rolling_friction: self.rolling_friction,
             rolling_stiffness: self.rolling_stiffness,
             rolling_damping: self.rolling_damping,
-            contact_slots: self.contact_slots,
+            contact_slots: self.contact_slots.unwrap_or(match self.radius_range {
+                Some((lo, hi)) if lo > 0.0 && hi >= lo => SimParams::contact_slots_for(hi / lo),
+                _ => defaults.contact_slots,
+            }),
             periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
             period: self.domain.unwrap_or([0.0; 2]),
             _pad: [0; 2],
@@ -343,6 +352,7 @@ impl SimArgs {
     fn scene(&self, count: u32) -> Result<SceneSpec, Error> {
         let spec = SceneSpec {
             box_size: self.box_size,
+            radius_range: self.radius_range,
             ..SceneSpec::new(self.scene, count)
         };
         spec.validate()?;

@@ -518,6 +518,16 @@ impl SimParams {
             && (self.tangential_model() == TangentialModel::History || self.rolling_friction > 0.0)
     }
 
+    /// Contact slots enough for spheres whose radii differ by `ratio` (the
+    /// largest over the smallest): 12·((q + 1)/2)² small neighbours around
+    /// a large one (the kissing number 12 at q = 1, growing with the
+    /// surface of the large sphere), plus 4 for ground and walls, at most
+    /// [`MAX_CONTACT_SLOTS`].
+    pub fn contact_slots_for(ratio: f32) -> u32 {
+        let q = ratio.max(1.0);
+        ((12.0 * ((q + 1.0) / 2.0).powi(2)).ceil() as u32 + 4).min(MAX_CONTACT_SLOTS)
+    }
+
     /// Whether `axis` (0 x, 2 z) is periodic, and its length.
     pub fn period_of(&self, axis: usize) -> Option<f32> {
         match axis {

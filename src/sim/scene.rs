@@ -58,6 +58,10 @@ pub struct SceneSpec {
     /// makes it as near a cube as N allows. When set, N must be at most
     /// their product (the lattice fills layer by layer from the ground).
     pub lattice: Option<[u32; 3]>,
+    /// Radii drawn uniformly from [min, max] (a polydisperse scene);
+    /// `None`: every sphere has `SimParams::radius`. Spacings and heights
+    /// use the largest radius.
+    pub radius_range: Option<(f32, f32)>,
 }
 
 impl SceneSpec {
@@ -67,6 +71,7 @@ impl SceneSpec {
             count,
             box_size: None,
             lattice: None,
+            radius_range: None,
         }
     }
 
@@ -84,6 +89,14 @@ impl SceneSpec {
             return Err(Error::invalid(format!(
                 "a {}×{}×{} lattice holds fewer than N = {} spheres",
                 d[0], d[1], d[2], self.count
+            )));
+        }
+        if let Some((lo, hi)) = self.radius_range
+            && !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi)
+        {
+            return Err(Error::invalid(format!(
+                "radius range {lo},{hi} must be two positive lengths, the first no larger \
+                 (--radius-range MIN,MAX)"
             )));
         }
         if let Some(side) = self.box_size
@@ -110,34 +123,48 @@ impl SceneSpec {
         self.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
         let n = self.count as usize;
-        let r = params.radius;
+        // Spacings and heights use the largest radius; each sphere draws
+        // its own when the scene is polydisperse (only then, so the
+        // monodisperse scenes keep their random sequence).
+        let r = self.radius_range.map_or(params.radius, |(_, hi)| hi);
         let h = params.ground_height;
-        let mass = params.mass_of(r);
+        let range = self.radius_range;
+        let radius = |rng: &mut ChaCha8Rng| match range {
+            Some((lo, hi)) if hi > lo => rng.random_range(lo..=hi),
+            Some((lo, _)) => lo,
+            None => r,
+        };
         let mut state = ParticleState::default();
         for v in [
             &mut state.positions,
             &mut state.velocities,
             &mut state.colours,
+            &mut state.omegas,
         ] {
             v.try_reserve_exact(n).map_err(|_| {
                 Error::invalid(format!(
                     "N = {n} spheres needs {} MB for its state, more memory than this machine \
                      can give: use a smaller -n",
-                    n as u64 * 48 / 1_000_000
+                    n as u64 * 64 / 1_000_000
                 ))
             })?;
         }
         match self.kind {
             SceneKind::Random => {
                 let side = self.random_box_side(params);
+                // Along a periodic axis the scene fills the domain.
+                let width = |axis| params.period_of(axis).unwrap_or(side);
+                let (wx, wz) = (width(0), width(2));
                 for i in 0..n {
                     let c = Vec3::new(
-                        rng.random_range(-0.5..0.5) * side,
+                        rng.random_range(-0.5..0.5) * wx,
                         h + r + rng.random::<f32>() * side,
-                        rng.random_range(-0.5..0.5) * side,
+                        rng.random_range(-0.5..0.5) * wz,
                     );
                     let vy = rng.random_range(-1.0..1.0);
-                    state.push(c, r, mass, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                    let ri = radius(&mut rng);
+                    let m = params.mass_of(ri);
+                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
                 }
             }
             SceneKind::Aligned => {
@@ -159,10 +186,11 @@ impl SceneSpec {
                         origin + bz as f32 * block_pitch + lz as f32 * spacing,
                     );
                     let vy = rng.random_range(-1.0..1.0);
+                    let ri = radius(&mut rng);
                     state.push(
                         c,
-                        r,
-                        mass,
+                        ri,
+                        params.mass_of(ri),
                         Vec3::new(0.0, vy, 0.0),
                         hue(group as f32 * GOLDEN),
                     );
@@ -170,19 +198,29 @@ impl SceneSpec {
             }
             SceneKind::Lattice => {
                 let side = cube_side(n);
-                let [nx, _, nz] = self.lattice.map_or([side; 3], |d| d.map(|v| v as usize));
-                let spacing = 2.2 * r;
+                let [mut nx, _, mut nz] = self.lattice.map_or([side; 3], |d| d.map(|v| v as usize));
+                let mut spacing = Vec3::splat(2.2 * r);
+                // Along a periodic axis the lattice tiles the domain: whole
+                // columns, spaced evenly (at least 2.2 r) across it.
+                for (axis, count) in [(0, &mut nx), (2, &mut nz)] {
+                    if self.lattice.is_none()
+                        && let Some(l) = params.period_of(axis)
+                    {
+                        *count = ((l / (2.2 * r)).floor() as usize).max(1);
+                        spacing[axis] = l / *count as f32;
+                    }
+                }
                 let (ox, oz) = (
-                    -0.5 * (nx - 1) as f32 * spacing,
-                    -0.5 * (nz - 1) as f32 * spacing,
+                    -0.5 * (nx - 1) as f32 * spacing.x,
+                    -0.5 * (nz - 1) as f32 * spacing.z,
                 );
                 let jitter = 0.05 * r;
                 for i in 0..n {
                     let (lx, ly, lz) = lattice_coords(i, nx, nz);
                     let mut c = Vec3::new(
-                        ox + lx as f32 * spacing,
-                        h + 2.0 * r + ly as f32 * spacing,
-                        oz + lz as f32 * spacing,
+                        ox + lx as f32 * spacing.x,
+                        h + 2.0 * r + ly as f32 * spacing.y,
+                        oz + lz as f32 * spacing.z,
                     );
                     c += Vec3::new(
                         rng.random_range(-jitter..=jitter),
@@ -190,7 +228,14 @@ impl SceneSpec {
                         rng.random_range(-jitter..=jitter),
                     );
                     let vy = rng.random_range(-1.0..=0.0);
-                    state.push(c, r, mass, Vec3::new(0.0, vy, 0.0), hue(ly as f32 * GOLDEN));
+                    let ri = radius(&mut rng);
+                    state.push(
+                        c,
+                        ri,
+                        params.mass_of(ri),
+                        Vec3::new(0.0, vy, 0.0),
+                        hue(ly as f32 * GOLDEN),
+                    );
                 }
             }
         }
