@@ -7,6 +7,7 @@ use std::sync::Arc;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine};
+use crate::sim::contact::ContactHistory;
 use crate::sim::{Engine, ParticleState, SimParams};
 
 /// The engines jostle has.
@@ -92,16 +93,42 @@ impl EngineKind {
         params: SimParams,
         state: &ParticleState,
     ) -> Result<Box<dyn Engine>, Error> {
+        self.build_with_history(gpu, params, state, None)
+    }
+
+    /// As [`EngineKind::build`], going on from `history` (what another
+    /// engine's [`Engine::read_history`] gave, for the same spheres).
+    pub fn build_with_history(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Box<dyn Engine>, Error> {
         Ok(match self {
-            EngineKind::CpuSeq => Box::new(CpuSeqEngine::new(params, state.clone())?),
-            EngineKind::CpuGrid => Box::new(CpuGridEngine::new(params, state.clone())?),
+            EngineKind::CpuSeq => {
+                Box::new(CpuSeqEngine::with_history(params, state.clone(), history)?)
+            }
+            EngineKind::CpuGrid => {
+                Box::new(CpuGridEngine::with_history(params, state.clone(), history)?)
+            }
             EngineKind::GpuBrute => {
                 let ctx = gpu.ok_or_else(|| no_gpu(self))?;
-                Box::new(GpuBruteEngine::new(ctx.clone(), params, state)?)
+                Box::new(GpuBruteEngine::with_history(
+                    ctx.clone(),
+                    params,
+                    state,
+                    history,
+                )?)
             }
             EngineKind::GpuGrid => {
                 let ctx = gpu.ok_or_else(|| no_gpu(self))?;
-                Box::new(GpuGridEngine::new(ctx.clone(), params, state)?)
+                Box::new(GpuGridEngine::with_history(
+                    ctx.clone(),
+                    params,
+                    state,
+                    history,
+                )?)
             }
         })
     }

@@ -368,3 +368,49 @@ fn polydisperse_size_ratio_four_every_engine_agrees() {
         }
     }
 }
+
+/// An engine rebuilt from another's state and contact history goes on as
+/// if nothing happened: bit for bit on cpu-seq, within tolerance across
+/// engines (what insertion does, and what checkpoints will).
+#[test]
+fn history_hands_over_between_engines() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("handover"));
+    let params = full_model(rng.random());
+    let start = dense_heap(&mut rng, 343, &params, 1.95);
+    let mut straight = jostle::cpu::CpuSeqEngine::new(params, start.clone()).unwrap();
+    straight.run(120).unwrap();
+    let want = straight.read_state().unwrap();
+    for kind in EngineKind::ALL {
+        let mut first = EngineKind::CpuSeq.build(None, params, &start).unwrap();
+        first.run(60).unwrap();
+        let (mid, history) = (first.read_state().unwrap(), first.read_history().unwrap());
+        assert!(
+            history.ids.iter().any(|&id| id != u32::MAX),
+            "no history to hand over"
+        );
+        let mut second = kind
+            .build_with_history(Some(&ctx), params, &mid, Some(&history))
+            .unwrap();
+        // The history comes back out as it went in (original order).
+        assert_eq!(second.read_history().unwrap(), history, "{}", kind.name());
+        second.run(60).unwrap();
+        let got = second.read_state().unwrap();
+        if kind == EngineKind::CpuSeq {
+            assert_eq!(got, want, "cpu-seq: not bit-identical after the handover");
+        } else {
+            let c = compare_states(&want, &got, Tolerance::for_response(120, Response::Dem));
+            assert!(c.agrees(), "{}: {c:?}", kind.name());
+        }
+        // Without the history the handover is not the same run.
+        if kind == EngineKind::CpuSeq {
+            let mut amnesic = kind.build(None, params, &mid).unwrap();
+            amnesic.run(60).unwrap();
+            assert_ne!(
+                amnesic.read_state().unwrap(),
+                want,
+                "history made no difference"
+            );
+        }
+    }
+}

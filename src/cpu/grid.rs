@@ -21,7 +21,9 @@ use glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::Error;
-use crate::sim::contact::{ContactTables, SphereContacts, TableWrite, integrate_dem, no_table};
+use crate::sim::contact::{
+    ContactHistory, ContactTables, SphereContacts, TableWrite, integrate_dem, no_table,
+};
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
@@ -187,7 +189,17 @@ pub struct CpuGridEngine {
 }
 
 impl CpuGridEngine {
-    pub fn new(params: SimParams, mut state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+        Self::with_history(params, state, None)
+    }
+
+    /// As [`CpuGridEngine::new`], going on from `history` (original order,
+    /// which is the slot order until the first sort).
+    pub fn with_history(
+        params: SimParams,
+        mut state: ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
         state.validate_for(&params)?;
         state.wrap_into(&params);
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
@@ -208,7 +220,7 @@ impl CpuGridEngine {
             keep: false,
             forces: vec![Vec3::ZERO; n],
             torques: vec![Vec3::ZERO; n],
-            tables: ContactTables::new(n, &params),
+            tables: ContactTables::with_history(n, &params, history)?,
             cell_of: vec![0; n],
             order: vec![0; n],
             grid: CellGrid::default(),
@@ -511,5 +523,15 @@ impl Engine for CpuGridEngine {
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {
         Ok(self.state.scattered(&self.ids))
+    }
+
+    fn read_history(&mut self) -> Result<ContactHistory, Error> {
+        // Slot k holds sphere ids[k]: the inverse permutation gathers them
+        // back into original order.
+        let mut slot_of = vec![0u32; self.ids.len()];
+        for (slot, &id) in self.ids.iter().enumerate() {
+            slot_of[id as usize] = slot as u32;
+        }
+        Ok(self.tables.history().gathered(&slot_of))
     }
 }

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::Error;
-use crate::sim::contact::{ContactTables, SphereContacts, integrate_dem, no_table};
+use crate::sim::contact::{ContactHistory, ContactTables, SphereContacts, integrate_dem, no_table};
 use crate::sim::physics::{integrate_sphere, spheres_overlap};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
@@ -23,11 +23,20 @@ pub struct CpuSeqEngine {
 
 impl CpuSeqEngine {
     /// Takes ownership of a validated start state.
-    pub fn new(params: SimParams, mut state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+        Self::with_history(params, state, None)
+    }
+
+    /// As [`CpuSeqEngine::new`], going on from `history` (original order).
+    pub fn with_history(
+        params: SimParams,
+        mut state: ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
         state.validate_for(&params)?;
         state.wrap_into(&params);
         Ok(CpuSeqEngine {
-            tables: ContactTables::new(state.len(), &params),
+            tables: ContactTables::with_history(state.len(), &params, history)?,
             params,
             state,
             steps_done: 0,
@@ -200,5 +209,9 @@ impl Engine for CpuSeqEngine {
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {
         Ok(self.state.clone())
+    }
+
+    fn read_history(&mut self) -> Result<ContactHistory, Error> {
+        Ok(self.tables.history())
     }
 }

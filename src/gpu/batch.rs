@@ -172,6 +172,8 @@ pub trait GpuStages {
     fn current(&self) -> &super::StateBuffers;
     /// Copies the current state back, in the spheres' original order.
     fn download(&mut self) -> Result<crate::sim::ParticleState, Error>;
+    /// Copies the latest contact tables back (original order).
+    fn download_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error>;
     fn ctx(&self) -> &GpuContext;
     fn stats(&self) -> &BatchStats;
     fn stats_mut(&mut self) -> &mut BatchStats;
@@ -360,6 +362,10 @@ impl<E: GpuStages> crate::sim::Engine for E {
 
     fn read_state(&mut self) -> Result<crate::sim::ParticleState, Error> {
         self.download()
+    }
+
+    fn read_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error> {
+        self.download_history()
     }
 
     fn gpu_state(&self) -> Option<&super::StateBuffers> {

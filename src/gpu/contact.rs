@@ -9,13 +9,17 @@ use super::GpuContext;
 use super::pipeline::storage_entry;
 use crate::Error;
 use crate::sim::SimParams;
+use crate::sim::contact::ContactHistory;
 
 /// The tables' buffers and the two bind groups (group 2 of the detection
 /// shaders): `groups[k]` reads copy k and writes copy 1 − k.
 pub struct GpuContactTables {
     pub layout: wgpu::BindGroupLayout,
     pub groups: [wgpu::BindGroup; 2],
-    _buffers: Vec<wgpu::Buffer>,
+    ids: [wgpu::Buffer; 2],
+    hist: [wgpu::Buffer; 2],
+    slots: u32,
+    count: u32,
 }
 
 /// Slots per sphere a run with `params` keeps (0 without history).
@@ -45,19 +49,46 @@ pub fn check_table_limits(ctx: &GpuContext, count: u32, params: &SimParams) -> R
 }
 
 impl GpuContactTables {
-    pub fn new(ctx: &GpuContext, count: u32, params: &SimParams) -> Result<Self, Error> {
+    /// Tables for `count` spheres, copy 0 starting from `history` (original
+    /// order, checked to fit) or empty.
+    pub fn new(
+        ctx: &GpuContext,
+        count: u32,
+        params: &SimParams,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
         check_table_limits(ctx, count, params)?;
-        let entries = u64::from(count) * u64::from(slots_for(params).max(1));
+        let slots = slots_for(params);
+        let entries = u64::from(count) * u64::from(slots.max(1));
         let make =
             |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
-        let ids = [
-            make("contact ids a", entries * 4, 0xff),
-            make("contact ids b", entries * 4, 0xff),
-        ];
-        let hist = [
-            make("contact history a", entries * 32, 0),
-            make("contact history b", entries * 32, 0),
-        ];
+        let upload = |label: &str, bytes: &[u8]| {
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                })
+        };
+        let given = match history {
+            Some(h) => {
+                h.check_for(count as usize, params)?;
+                (slots > 0).then_some(h)
+            }
+            None => None,
+        };
+        let (ids0, hist0) = match given {
+            Some(h) => (
+                upload("contact ids a", bytemuck::cast_slice(&h.ids)),
+                upload("contact history a", bytemuck::cast_slice(&h.hist)),
+            ),
+            None => (
+                make("contact ids a", entries * 4, 0xff),
+                make("contact history a", entries * 32, 0),
+            ),
+        };
+        let ids = [ids0, make("contact ids b", entries * 4, 0xff)];
+        let hist = [hist0, make("contact history b", entries * 32, 0)];
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -87,12 +118,28 @@ impl GpuContactTables {
                 "allocating contact tables for {count} spheres: {e}"
             ))
         })?;
-        let mut buffers: Vec<wgpu::Buffer> = ids.into_iter().collect();
-        buffers.extend(hist);
         Ok(GpuContactTables {
             layout,
             groups,
-            _buffers: buffers,
+            ids,
+            hist,
+            slots,
+            count,
+        })
+    }
+
+    /// Copies copy `current` back (the tables the last step wrote).
+    pub fn download(&self, ctx: &GpuContext, current: usize) -> Result<ContactHistory, Error> {
+        if self.slots == 0 {
+            return Ok(ContactHistory::default());
+        }
+        let entries = u64::from(self.count) * u64::from(self.slots);
+        Ok(ContactHistory {
+            slots: self.slots as usize,
+            ids: bytemuck::pod_collect_to_vec(&ctx.read_buffer(&self.ids[current], entries * 4)?),
+            hist: bytemuck::pod_collect_to_vec(
+                &ctx.read_buffer(&self.hist[current], entries * 32)?,
+            ),
         })
     }
 }

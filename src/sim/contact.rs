@@ -537,6 +537,77 @@ pub fn integrate_dem(
     *omega = w.extend(omega.w);
 }
 
+/// The contact history of N spheres in their original order, K slots a
+/// sphere laid out as one buffer of [`ContactTables`]: what moves between
+/// engines (insertion rebuilds an engine; checkpoints keep it). Empty
+/// (K = 0) for runs without history.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactHistory {
+    pub slots: usize,
+    pub ids: Vec<u32>,
+    pub hist: Vec<Vec4>,
+}
+
+impl ContactHistory {
+    /// Spheres it holds tables for (0 without history).
+    pub fn spheres(&self) -> usize {
+        self.ids.len().checked_div(self.slots).unwrap_or(0)
+    }
+
+    /// Adds empty tables for `n` more spheres.
+    pub fn extend_empty(&mut self, n: usize) {
+        self.ids.extend(std::iter::repeat_n(EMPTY, n * self.slots));
+        self.hist
+            .extend(std::iter::repeat_n(Vec4::ZERO, 2 * n * self.slots));
+    }
+
+    /// Checks it fits `n` spheres under `params` (same slots, same count).
+    pub fn check_for(&self, n: usize, params: &SimParams) -> Result<(), crate::Error> {
+        let slots = if params.needs_history() {
+            params.contact_slots as usize
+        } else {
+            0
+        };
+        if self.slots != slots
+            || (slots > 0 && self.spheres() != n)
+            || self.hist.len() != 2 * self.ids.len()
+        {
+            return Err(crate::Error::invalid(format!(
+                "contact history for {} spheres of {} slots does not fit {n} spheres of {slots} \
+                 slots (the run's --contact-slots or model changed)",
+                self.spheres(),
+                self.slots
+            )));
+        }
+        Ok(())
+    }
+
+    /// The history with its spheres in another order: sphere k of the
+    /// result is sphere `order[k]` (partner ids are left as they are).
+    pub fn gathered(&self, order: &[u32]) -> Self {
+        let k = self.slots;
+        ContactHistory {
+            slots: k,
+            ids: order
+                .iter()
+                .flat_map(|&i| {
+                    self.ids[i as usize * k..(i as usize + 1) * k]
+                        .iter()
+                        .copied()
+                })
+                .collect(),
+            hist: order
+                .iter()
+                .flat_map(|&i| {
+                    self.hist[2 * i as usize * k..2 * (i as usize + 1) * k]
+                        .iter()
+                        .copied()
+                })
+                .collect(),
+        }
+    }
+}
+
 /// The contact tables of N spheres, double-buffered (see the module docs).
 /// Slot k of sphere i is `ids[i·K + k]`, `hist[2(i·K + k)]` and `+1`.
 /// Empty (K = 0) when the run keeps no history.
@@ -551,6 +622,32 @@ pub struct ContactTables {
 }
 
 impl ContactTables {
+    /// Tables for `n` spheres starting from `history` (checked to fit).
+    pub fn with_history(
+        n: usize,
+        params: &SimParams,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, crate::Error> {
+        let mut t = ContactTables::new(n, params);
+        if let Some(h) = history {
+            h.check_for(n, params)?;
+            if t.slots > 0 {
+                t.ids[0].clone_from(&h.ids);
+                t.hist[0].clone_from(&h.hist);
+            }
+        }
+        Ok(t)
+    }
+
+    /// The latest tables, in the engine's own slot order.
+    pub fn history(&self) -> ContactHistory {
+        ContactHistory {
+            slots: self.slots,
+            ids: self.ids[self.current].clone(),
+            hist: self.hist[self.current].clone(),
+        }
+    }
+
     /// Tables for `n` spheres under `params` (none without history).
     pub fn new(n: usize, params: &SimParams) -> Self {
         let slots = if params.needs_history() {
@@ -615,29 +712,12 @@ impl ContactTables {
     /// Reorders the latest tables: slot k gets the table of slot
     /// `order[k]` (the grid engines' sort).
     pub fn gather(&mut self, order: &[u32]) {
-        let k = self.slots;
-        if k == 0 {
+        if self.slots == 0 {
             return;
         }
-        let c = self.current;
-        let ids: Vec<u32> = order
-            .iter()
-            .flat_map(|&i| {
-                self.ids[c][i as usize * k..(i as usize + 1) * k]
-                    .iter()
-                    .copied()
-            })
-            .collect();
-        let hist: Vec<Vec4> = order
-            .iter()
-            .flat_map(|&i| {
-                self.hist[c][2 * i as usize * k..2 * (i as usize + 1) * k]
-                    .iter()
-                    .copied()
-            })
-            .collect();
-        self.ids[c] = ids;
-        self.hist[c] = hist;
+        let g = self.history().gathered(order);
+        self.ids[self.current] = g.ids;
+        self.hist[self.current] = g.hist;
     }
 
     /// Contacts held in the latest tables (each sphere–sphere contact is

@@ -77,6 +77,11 @@ pub trait Engine {
     /// Copies the current state back (for GPU engines, from the GPU).
     fn read_state(&mut self) -> Result<ParticleState, Error>;
 
+    /// Copies the contact history back, spheres in their original order
+    /// (empty for runs without history), so another engine can go on from
+    /// it (`EngineKind::build_with_history`).
+    fn read_history(&mut self) -> Result<super::contact::ContactHistory, Error>;
+
     /// The GPU buffers holding the state, for engines that keep it on the
     /// GPU, so a renderer can draw them without a copy. CPU engines: `None`.
     fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {

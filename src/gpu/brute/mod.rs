@@ -12,6 +12,7 @@ use super::pipeline::{
 };
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
+use crate::sim::contact::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
 pub const DETECT_SHADER: &str = concat!(
@@ -62,6 +63,27 @@ impl GpuBruteEngine {
         state: &ParticleState,
         max_per_dim: u32,
     ) -> Result<Self, Error> {
+        Self::build(ctx, params, state, max_per_dim, None)
+    }
+
+    /// As [`GpuBruteEngine::new`], going on from `history` (original order).
+    pub fn with_history(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
+        let limit = ctx.limits().max_compute_workgroups_per_dimension;
+        Self::build(ctx, params, state, limit, history)
+    }
+
+    fn build(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+        max_per_dim: u32,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
@@ -88,7 +110,7 @@ impl GpuBruteEngine {
                     storage_entry(9, false),
                 ],
             });
-        let tables = GpuContactTables::new(&ctx, n, &params)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
         let detect = compute_pipeline_with(
             &ctx,
             "brute detect",
@@ -146,6 +168,10 @@ impl GpuStages for GpuBruteEngine {
 
     fn download(&mut self) -> Result<ParticleState, Error> {
         self.state.download(&self.ctx)
+    }
+
+    fn download_history(&mut self) -> Result<ContactHistory, Error> {
+        self.tables.download(&self.ctx, self.current)
     }
 
     fn ctx(&self) -> &GpuContext {

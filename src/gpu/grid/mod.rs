@@ -16,6 +16,7 @@ use super::integrate::IntegrateStage;
 use super::pipeline::{compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
+use crate::sim::contact::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
 pub const GRID_SHADER: &str = concat!(
@@ -155,6 +156,27 @@ impl GpuGridEngine {
         state: &ParticleState,
         buckets: u32,
     ) -> Result<Self, Error> {
+        Self::build(ctx, params, state, buckets, None)
+    }
+
+    /// As [`GpuGridEngine::new`], going on from `history` (original order).
+    pub fn with_history(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
+        let buckets = (state.len() as u32).next_power_of_two().max(256);
+        Self::build(ctx, params, state, buckets, history)
+    }
+
+    fn build(
+        ctx: Arc<GpuContext>,
+        params: SimParams,
+        state: &ParticleState,
+        buckets: u32,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
         if !buckets.is_power_of_two() {
             return Err(Error::invalid(format!(
                 "{buckets} buckets: a power of two is needed"
@@ -245,7 +267,7 @@ impl GpuGridEngine {
                     storage_entry(3, false),
                 ],
             });
-        let tables = GpuContactTables::new(&ctx, n, &params)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
         let layouts = [Some(&layout0), Some(&layout1), Some(&tables.layout)];
         let pipeline =
             |entry: &str| compute_pipeline_with(&ctx, "grid", GRID_SHADER, entry, &layouts, wg);
@@ -450,6 +472,10 @@ impl GpuStages for GpuGridEngine {
                 .read_buffer(&set.ids, u64::from(set.state.len) * 4)?,
         );
         Ok(sorted.scattered(&ids))
+    }
+
+    fn download_history(&mut self) -> Result<ContactHistory, Error> {
+        self.tables.download(&self.ctx, self.current)
     }
 
     fn ctx(&self) -> &GpuContext {
