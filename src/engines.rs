@@ -134,10 +134,182 @@ impl EngineKind {
     }
 }
 
+impl EngineKind {
+    /// The engine for a built-in scene, and its start state: a
+    /// [`PouringEngine`] for `pour` (the start is its first batch), else
+    /// the engine on the scene's state.
+    pub fn build_scene(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        spec: &crate::sim::SceneSpec,
+    ) -> Result<(Box<dyn Engine>, ParticleState), Error> {
+        if spec.kind == crate::sim::SceneKind::Pour {
+            if params.response() != crate::sim::Response::Dem {
+                return Err(Error::invalid(
+                    "the pour scene piles spheres up: use it with --response dem",
+                ));
+            }
+            let mut engine = PouringEngine::new(self, gpu, params, spec.pour(&params))?;
+            let start = engine.read_state()?;
+            return Ok((Box::new(engine), start));
+        }
+        let start = spec.build(&params)?;
+        Ok((self.build(gpu, params, &start)?, start))
+    }
+}
+
 fn no_gpu(kind: EngineKind) -> Error {
     Error::NoGpu(format!(
         "engine {} needs a GPU adapter and none was found: {}",
         kind.name(),
         crate::gpu::NO_ADAPTER_HELP
     ))
+}
+
+/// An engine that grows: spheres are inserted by [`crate::sim::pour`] every
+/// [`PourSpec::every`] steps, until the spec's total, and the inner engine
+/// is rebuilt around the larger state with its contact history carried
+/// over (read back once per insertion, never per step). Drives like any
+/// engine; `len` grows.
+pub struct PouringEngine {
+    kind: EngineKind,
+    gpu: Option<Arc<GpuContext>>,
+    params: SimParams,
+    spec: crate::sim::pour::PourSpec,
+    inner: Box<dyn Engine>,
+    rng: rand_chacha::ChaCha8Rng,
+    every: u32,
+    steps_done: u64,
+    keep: bool,
+}
+
+impl PouringEngine {
+    /// Places the first batch and builds the inner engine on it.
+    pub fn new(
+        kind: EngineKind,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        spec: crate::sim::pour::PourSpec,
+    ) -> Result<Self, Error> {
+        use rand::SeedableRng;
+        spec.validate()?;
+        spec.check_capacity(&params)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params.seed));
+        let every = spec.every(&params);
+        let mut state = ParticleState::default();
+        let first = spec.due(u64::from(every), &params).max(1);
+        crate::sim::pour::insert(&mut state, &spec, &params, first, &mut rng);
+        if state.is_empty() {
+            return Err(Error::invalid(format!(
+                "no sphere fits the pour region {} to {}: widen it (--pour-width)",
+                spec.region.0, spec.region.1
+            )));
+        }
+        kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
+        let inner = kind.build(gpu, params, &state)?;
+        Ok(PouringEngine {
+            kind,
+            gpu: gpu.cloned(),
+            params,
+            spec,
+            inner,
+            rng,
+            every,
+            steps_done: 0,
+            keep: false,
+        })
+    }
+
+    /// Spheres inserted so far.
+    pub fn inserted(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Steps between insertions.
+    pub fn every(&self) -> u32 {
+        self.every
+    }
+
+    /// The next batch, if one is due: read state and history back, place,
+    /// rebuild.
+    fn insert_due(&mut self) -> Result<(), Error> {
+        let have = self.inner.len() as u32;
+        let due = self
+            .spec
+            .due(self.steps_done + u64::from(self.every), &self.params);
+        if due <= have {
+            return Ok(());
+        }
+        let mut state = self.inner.read_state()?;
+        let mut history = self.inner.read_history()?;
+        let added = crate::sim::pour::insert(
+            &mut state,
+            &self.spec,
+            &self.params,
+            due - have,
+            &mut self.rng,
+        );
+        if added == 0 {
+            return Ok(());
+        }
+        history.extend_empty(added as usize);
+        let mut inner =
+            self.kind
+                .build_with_history(self.gpu.as_ref(), self.params, &state, Some(&history))?;
+        inner.keep_last_good(self.keep);
+        self.inner = inner;
+        Ok(())
+    }
+}
+
+impl Engine for PouringEngine {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn device(&self) -> String {
+        self.inner.device()
+    }
+
+    fn timer(&self) -> crate::sim::TimerKind {
+        self.inner.timer()
+    }
+
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<crate::sim::StepStats>, Error> {
+        let mut out = Vec::with_capacity(steps as usize);
+        let mut left = steps;
+        while left > 0 {
+            let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
+            let chunk = left.min(to_next);
+            out.extend(self.inner.run(chunk)?);
+            self.steps_done += u64::from(chunk);
+            left -= chunk;
+            if self.steps_done.is_multiple_of(u64::from(self.every)) {
+                self.insert_due()?;
+            }
+        }
+        Ok(out)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.keep = keep;
+        self.inner.keep_last_good(keep);
+    }
+
+    fn read_state(&mut self) -> Result<ParticleState, Error> {
+        self.inner.read_state()
+    }
+
+    fn read_history(&mut self) -> Result<ContactHistory, Error> {
+        self.inner.read_history()
+    }
+
+    fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {
+        self.inner.gpu_state()
+    }
 }

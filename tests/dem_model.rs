@@ -414,3 +414,58 @@ fn history_hands_over_between_engines() {
         }
     }
 }
+
+/// The pour scene inserts batches without overlaps until it holds N, on
+/// every engine, its contact history carried across each insertion.
+#[test]
+fn pour_inserts_every_sphere_without_overlaps_on_every_engine() {
+    let ctx = common::gpu();
+    // Soft Hertz spheres allow a long step (a fifth of the Rayleigh time
+    // is 3.9 ms): insertions every 640 steps.
+    let params = SimParams {
+        radius: 0.05,
+        dt: 5e-4,
+        ..full_model(3)
+    };
+    let spec = jostle::sim::SceneSpec {
+        pour_rate: Some(300.0),
+        pour_width: Some(1.0),
+        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Pour, 240)
+    };
+    for kind in EngineKind::ALL {
+        let (mut e, start) = kind.build_scene(Some(&ctx), params, &spec).unwrap();
+        assert!(
+            !start.is_empty() && start.len() < 240,
+            "{}: first batch {}",
+            kind.name(),
+            start.len()
+        );
+        let mut seen = start.len();
+        let mut grew = 0;
+        let mut contacts = 0;
+        for _ in 0..12 {
+            contacts += e.run(250).unwrap().iter().map(|s| s.colliding).sum::<u32>();
+            if e.len() > seen {
+                grew += 1;
+                // The newest spheres (the last added) overlap nothing.
+                let s = e.read_state().unwrap();
+                for i in seen..s.len() {
+                    for j in 0..s.len() {
+                        if j != i {
+                            let d = (s.positions[i] - s.positions[j]).truncate().length();
+                            assert!(
+                                d > s.positions[i].w + s.positions[j].w - 1e-3,
+                                "{}: new sphere {i} overlaps {j}",
+                                kind.name()
+                            );
+                        }
+                    }
+                }
+                seen = s.len();
+            }
+        }
+        assert!(grew >= 2, "{}: grew {grew} times", kind.name());
+        assert_eq!(e.len(), 240, "{}: all inserted", kind.name());
+        assert!(contacts > 0, "{}: the pour never landed", kind.name());
+    }
+}

@@ -217,6 +217,16 @@ struct SimArgs {
     #[arg(long)]
     contact_slots: Option<u32>,
 
+    /// `--scene pour`: spheres inserted per second (default: N a second).
+    #[arg(long, allow_negative_numbers = true)]
+    pour_rate: Option<f32>,
+
+    /// `--scene pour`: width (x and z) of the insertion region, metres
+    /// (default 10 largest diameters; the whole domain along periodic
+    /// axes). It sits 20 radii above the ground, 10 radii deep.
+    #[arg(long, allow_negative_numbers = true)]
+    pour_width: Option<f32>,
+
     /// Polydisperse built-in scenes: radii uniform in [MIN, MAX] metres
     /// (instead of --radius); masses follow from --density.
     #[arg(long, value_name = "MIN,MAX", value_parser = parse_range)]
@@ -353,6 +363,8 @@ impl SimArgs {
         let spec = SceneSpec {
             box_size: self.box_size,
             radius_range: self.radius_range,
+            pour_rate: self.pour_rate,
+            pour_width: self.pour_width,
             ..SceneSpec::new(self.scene, count)
         };
         spec.validate()?;

@@ -13,7 +13,7 @@ use jostle::render::{
     OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres,
     draw_to_image, save_png,
 };
-use jostle::sim::{Engine, ParticleState, SimParams};
+use jostle::sim::{ParticleState, SimParams};
 
 use super::common::{choose_engine, drive, final_state};
 use super::data::DataArgs;
@@ -213,8 +213,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
     let target = OffscreenTarget::new(&gpu, args.width, args.height)?;
     let mut overlay = Overlay::new(&gpu, OVERLAY_FORMAT);
 
-    let start = spec.build(&params)?;
-    let mut engine: Box<dyn Engine> = choice.kind.build(Some(&gpu), params, &start)?;
+    let (mut engine, _start) = choice.kind.build_scene(Some(&gpu), params, &spec)?;
     if args.steps > 0 {
         drive(engine.as_mut(), args.steps, args.quiet)?;
     }

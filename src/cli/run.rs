@@ -130,12 +130,11 @@ pub fn run(
         eprintln!("jostle: note: {note}");
     }
     kind.check(gpu.as_deref(), &params, count)?;
-    let state = match from_file {
-        Some(s) => s,
-        None => spec.build(&params)?,
+    let (mut engine, state) = match from_file {
+        Some(s) => (kind.build(gpu.as_ref(), params, &s)?, s),
+        None => kind.build_scene(gpu.as_ref(), params, &spec)?,
     };
     sim.check_dt(&params, &state)?;
-    let mut engine = kind.build(gpu.as_ref(), params, &state)?;
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
@@ -269,6 +268,12 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
     let gpu = choose_engine(EngineChoice::All, None)?.gpu;
     for kind in EngineKind::ALL {
         kind.check(gpu.as_deref(), &params, count)?;
+    }
+    if spec.kind == jostle::sim::SceneKind::Pour {
+        return Err(Error::invalid(
+            "verify compares engines on one fixed scene; pour inserts spheres where each engine's \
+             own state leaves room: use --scene lattice or random",
+        ));
     }
     let start = spec.build(&params)?;
     sim.check_dt(&params, &start)?;

@@ -11,6 +11,7 @@ pub mod contact;
 mod engine;
 mod params;
 pub mod physics;
+pub mod pour;
 mod scene;
 mod state;
 pub mod summary;

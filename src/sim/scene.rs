@@ -24,6 +24,12 @@ pub enum SceneKind {
     /// jitter U[−0.05 r, 0.05 r] per axis, lowest layer centred at
     /// y = h + 2 r, velocity (0, U[−1, 0], 0) m/s.
     Lattice,
+    /// Spheres poured onto the ground over time, as LAMMPS `fix pour`:
+    /// batches placed without overlaps in a region `pour_width` wide (the
+    /// whole domain along periodic axes) 20 radii up, `pour_rate` a second.
+    /// Built by `EngineKind::build_scene` (the engine grows), not by
+    /// [`SceneSpec::build`].
+    Pour,
 }
 
 impl SceneKind {
@@ -33,6 +39,7 @@ impl SceneKind {
             SceneKind::Random => "random",
             SceneKind::Aligned => "aligned",
             SceneKind::Lattice => "lattice",
+            SceneKind::Pour => "pour",
         }
     }
 }
@@ -62,6 +69,11 @@ pub struct SceneSpec {
     /// `None`: every sphere has `SimParams::radius`. Spacings and heights
     /// use the largest radius.
     pub radius_range: Option<(f32, f32)>,
+    /// `pour`: spheres inserted per second. Default N per second.
+    pub pour_rate: Option<f32>,
+    /// `pour`: width (x and z) of the insertion region, m. Default 10
+    /// largest diameters.
+    pub pour_width: Option<f32>,
 }
 
 impl SceneSpec {
@@ -72,6 +84,8 @@ impl SceneSpec {
             box_size: None,
             lattice: None,
             radius_range: None,
+            pour_rate: None,
+            pour_width: None,
         }
     }
 
@@ -118,9 +132,27 @@ impl SceneSpec {
     }
 
     /// Builds the start state. Fails only on invalid input.
+    /// The `pour` scene's insertion.
+    pub fn pour(&self, params: &SimParams) -> super::pour::PourSpec {
+        let range = self.radius_range.unwrap_or((params.radius, params.radius));
+        super::pour::PourSpec::centred(
+            self.count,
+            self.pour_rate.unwrap_or(self.count as f32),
+            self.pour_width.unwrap_or(20.0 * range.1),
+            range,
+            params,
+        )
+    }
+
     pub fn build(&self, params: &SimParams) -> Result<ParticleState, Error> {
         params.validate()?;
         self.validate()?;
+        if self.kind == SceneKind::Pour {
+            return Err(Error::invalid(
+                "the pour scene inserts its spheres while it runs: build its engine with \
+                 EngineKind::build_scene",
+            ));
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
         let n = self.count as usize;
         // Spacings and heights use the largest radius; each sphere draws
@@ -196,6 +228,7 @@ impl SceneSpec {
                     );
                 }
             }
+            SceneKind::Pour => unreachable!("returned above"),
             SceneKind::Lattice => {
                 let side = cube_side(n);
                 let [mut nx, _, mut nz] = self.lattice.map_or([side; 3], |d| d.map(|v| v as usize));

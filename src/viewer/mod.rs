@@ -181,8 +181,7 @@ impl Sim {
         scene: &SceneSpec,
     ) -> Result<Self, Error> {
         kind.check(Some(gpu), &params, scene.count)?;
-        let start = scene.build(&params)?;
-        let engine = kind.build(Some(gpu), params, &start)?;
+        let (engine, start) = kind.build_scene(Some(gpu), params, scene)?;
         let uploaded = engine
             .gpu_state()
             .is_none()
@@ -430,8 +429,11 @@ impl App {
                         let t = Instant::now();
                         let stats = sim.engine.run(steps)?;
                         let state = sim.engine.read_state()?;
-                        if let Some(u) = &mut sim.uploaded {
-                            u.update(&gpu, &state);
+                        match &mut sim.uploaded {
+                            // A pour grows: the buffers grow with it.
+                            Some(u) if u.capacity() >= state.len() => u.update(&gpu, &state),
+                            Some(u) => *u = UploadedSpheres::new(&gpu, &state),
+                            None => {}
                         }
                         sim.state = Some(state);
                         view.last_stats = stats.last().copied();
