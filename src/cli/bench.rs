@@ -28,6 +28,10 @@ pub enum BenchCommand {
     /// 131072, 1048576; 64 warm-up steps, then 1024 / 512 / 256 timed.
     /// Reports steps/s, particle-steps/s, threads, peak memory, a state check.
     Fall(FallArgs),
+    /// A dense flowing bed (LAMMPS bench/in.chute-like: periodic in x and
+    /// z, gravity tilted 26°, six contacts per sphere) under the full
+    /// model (hooke + history + rolling), per engine; CSV.
+    Chute(ChuteArgs),
     /// Particle-steps/s against N (16 K … 1 M, doubling) for every engine on
     /// the fall workload; CSV and a log–log plot (PNG, SVG).
     Scale(ScaleArgs),
@@ -85,8 +89,38 @@ pub struct FallArgs {
     #[arg(long, value_delimiter = ',')]
     sizes: Option<Vec<u32>>,
 
+    /// The contact model: `current` (what the workload has always timed)
+    /// or `full` (hertz + Mindlin history + rolling resistance + rotation).
+    #[arg(long, value_enum, default_value_t = jostle::experiments::FallModel::Current)]
+    model: jostle::experiments::FallModel,
+
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-fall.csv")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ChuteArgs {
+    /// About 4096 spheres, 8 warm-up and 32 timed steps (for CI).
+    #[arg(long)]
+    quick: bool,
+
+    /// Engines to time, comma-separated. cpu-seq (O(N²)) only runs up to
+    /// 8192 spheres; other rows say it was skipped.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu-grid")]
+    engines: Vec<jostle::engines::EngineKind>,
+
+    /// Sphere counts (about; the bed rounds to whole columns),
+    /// comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    sizes: Option<Vec<u32>>,
+
+    /// Timed steps per run (after 32 warm-up steps).
+    #[arg(long, default_value_t = 256)]
+    steps: u32,
+
+    /// Where to write the CSV (atomically).
+    #[arg(long, short, default_value = "bench-chute.csv")]
     out: PathBuf,
 }
 
@@ -275,6 +309,7 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
         BenchCommand::Render(a) => render(a),
         BenchCommand::Paper(a) => paper(a),
         BenchCommand::Fall(a) => fall(a),
+        BenchCommand::Chute(a) => chute(a),
         BenchCommand::Scale(a) => scale(a),
         BenchCommand::Io(a) => io(a),
     }
@@ -572,12 +607,13 @@ fn fall_steps(n: u32) -> u32 {
 
 fn fall_csv(rows: &[jostle::experiments::FallRow], meta: &jostle::experiments::Meta) -> String {
     let mut s = String::from(
-        "engine,n,lattice,warmup,steps,seconds,steps_per_s,particle_steps_per_s,threads,peak_mb,finite,min_y,mean_y,status,device,cpu,date,commit\n",
+        "engine,model,n,lattice,warmup,steps,seconds,steps_per_s,particle_steps_per_s,threads,peak_mb,finite,min_y,mean_y,status,device,cpu,date,commit\n",
     );
     for r in rows {
         s += &format!(
-            "{},{},{}x{}x{},{},{},{:.4},{:.3},{:.4e},{},{},{},{:.5},{:.5},\"{}\",\"{}\",\"{}\",{},{}\n",
+            "{},{},{},{}x{}x{},{},{},{:.4},{:.3},{:.4e},{},{},{},{:.5},{:.5},\"{}\",\"{}\",\"{}\",{},{}\n",
             r.engine,
+            r.model.name(),
             r.n,
             r.lattice[0],
             r.lattice[1],
@@ -660,6 +696,96 @@ fn open_gpu_if(
     }
 }
 
+fn chute(args: &ChuteArgs) -> Result<(), Error> {
+    use jostle::experiments::chute::run_chute;
+    let sizes = match (&args.sizes, args.quick) {
+        (Some(s), _) => s.clone(),
+        (None, true) => vec![4096],
+        (None, false) => vec![32768, 131072, 1048576],
+    };
+    if sizes.contains(&0) || args.engines.is_empty() || args.steps == 0 {
+        return Err(Error::invalid(
+            "bench chute needs sizes > 0, at least one engine and --steps > 0",
+        ));
+    }
+    drop(jostle::io::temp_beside(&args.out)?);
+    let gpu = open_gpu_if(&args.engines)?;
+    let meta = bench_meta(gpu.as_deref());
+    println!(
+        "jostle bench chute on {} ({}), commit {}",
+        meta.cpu, meta.adapter, meta.commit
+    );
+    if meta.cpu_figures && args.engines.iter().any(|e| e.needs_gpu()) {
+        println!("  (a software adapter: GPU engine figures are CPU figures)");
+    }
+    let (warmup, steps) = if args.quick {
+        (8, 32)
+    } else {
+        (32, args.steps)
+    };
+    let mut csv = String::from(
+        "engine,n,warmup,steps,seconds,particle_steps_per_s,colliding_fraction,contacts_per_sphere,mean_vx,status,device,cpu,date,commit\n",
+    );
+    println!(
+        "{:>10} {:>9} {:>7} {:>14} {:>9} {:>9} {:>8}  status",
+        "engine", "N", "steps", "particle-st/s", "touching", "contacts", "mean vx"
+    );
+    for &n in &sizes {
+        for &engine in &args.engines {
+            let row = if engine == jostle::engines::EngineKind::CpuSeq && n > 8192 {
+                Err(Error::invalid(
+                    "skipped: O(N²) above 8192 spheres".to_string(),
+                ))
+            } else {
+                run_chute(gpu.as_ref(), engine, n, warmup, steps)
+            };
+            let line = match row {
+                Ok(r) => {
+                    println!(
+                        "{:>10} {:>9} {:>7} {:>14.4e} {:>9.3} {:>9.2} {:>8.4}  {}",
+                        r.engine,
+                        r.n,
+                        r.steps,
+                        r.particle_steps_per_s,
+                        r.colliding_fraction,
+                        r.contacts_per_sphere,
+                        r.mean_vx,
+                        r.status
+                    );
+                    format!(
+                        "{},{},{},{},{:.4},{:.4e},{:.4},{:.3},{:.5},\"{}\"",
+                        r.engine,
+                        r.n,
+                        r.warmup,
+                        r.steps,
+                        r.seconds,
+                        r.particle_steps_per_s,
+                        r.colliding_fraction,
+                        r.contacts_per_sphere,
+                        r.mean_vx,
+                        r.status
+                    )
+                }
+                Err(e) => {
+                    let why = e.to_string().replace('"', "'");
+                    println!("{:>10} {:>9}  could not run: {why}", engine.name(), n);
+                    format!("{},{n},,,,,,,,\"{why}\"", engine.name())
+                }
+            };
+            csv += &format!(
+                "{line},\"{}\",\"{}\",{},{}\n",
+                meta.adapter.replace('"', "'"),
+                meta.cpu.replace('"', "'"),
+                meta.date,
+                meta.commit
+            );
+        }
+    }
+    write_atomic(&args.out, &csv)?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
 fn fall(args: &FallArgs) -> Result<(), Error> {
     use jostle::experiments::{fall_lattice, run_fall};
     let sizes = match (&args.sizes, args.quick) {
@@ -696,7 +822,7 @@ fn fall(args: &FallArgs) -> Result<(), Error> {
             } else {
                 (64, fall_steps(n))
             };
-            let row = run_fall(gpu.as_ref(), engine, n, warmup, steps)?;
+            let row = run_fall(gpu.as_ref(), engine, n, warmup, steps, args.model)?;
             print_fall_row(&row);
             rows.push(row);
         }
@@ -757,8 +883,15 @@ fn scale(args: &ScaleArgs) -> Result<(), Error> {
             } else if engine.needs_gpu() && gpu.is_none() {
                 skipped(engine, n, "skipped: no GPU adapter".into())
             } else {
-                run_fall(gpu.as_ref(), engine, n, warmup, steps)
-                    .unwrap_or_else(|e| skipped(engine, n, format!("failed: {e}")))
+                run_fall(
+                    gpu.as_ref(),
+                    engine,
+                    n,
+                    warmup,
+                    steps,
+                    jostle::experiments::FallModel::Current,
+                )
+                .unwrap_or_else(|e| skipped(engine, n, format!("failed: {e}")))
             };
             print_fall_row(&row);
             rows.push(row);
@@ -791,6 +924,7 @@ fn skipped(
 ) -> jostle::experiments::FallRow {
     jostle::experiments::FallRow {
         engine: engine.name(),
+        model: jostle::experiments::FallModel::Current,
         n,
         lattice: jostle::experiments::fall_lattice(n).unwrap_or([0; 3]),
         warmup: 0,

@@ -20,6 +20,10 @@ pub struct PhysicsArgs {
     /// Only the CPU engines (no GPU adapter needed).
     #[arg(long)]
     cpu_only: bool,
+
+    /// Leave out the poured heap (the bulk check, about a minute).
+    #[arg(long)]
+    no_heap: bool,
 }
 
 pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
@@ -49,6 +53,24 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         gpu: gpu.as_ref(),
     };
     let (rows, naive) = run_all(&run)?;
+    let mut heaps = Vec::new();
+    if !args.no_heap {
+        for full in [true, false] {
+            let h = jostle::experiments::heap::pour_heap(
+                EngineKind::CpuGrid,
+                None,
+                full,
+                1500,
+                2.0,
+                2.0,
+            )?;
+            println!(
+                "  heap ({}): {:.1}° (after 2 s more {:.1}°)",
+                h.model, h.angle, h.angle_later
+            );
+            heaps.push(h);
+        }
+    }
     let names = names(&engines);
     let meta = format!(
         "Engines: {}. GPU adapter: {adapter}. CPU: {}. Commit {}, {}.",
@@ -60,7 +82,7 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
     super::bench::write_atomic(&args.out.join("physics.csv"), &physics_csv(&rows, &names))?;
     super::bench::write_atomic(
         &args.out.join("physics.md"),
-        &physics_markdown(&rows, &naive, &names, &meta),
+        &physics_markdown(&rows, &naive, &heaps, &names, &meta),
     )?;
     let failed: Vec<_> = rows.iter().filter(|r| !r.passes()).collect();
     for r in &rows {

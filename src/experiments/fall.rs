@@ -33,6 +33,49 @@ pub fn fall_params() -> SimParams {
     }
 }
 
+/// The contact model `bench fall` times.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum FallModel {
+    /// What the workload has always measured: hooke, viscous tangential,
+    /// dashpot while closing (with rotation since spheres turn).
+    Current,
+    /// Hertz (E = 5 MPa, ν = 0.3, so dt = 1e-4 s stays under a fifth of the
+    /// Rayleigh time) + Mindlin history + rolling resistance μr = 0.1 +
+    /// rotation, restitution 0.5.
+    Full,
+}
+
+impl FallModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            FallModel::Current => "current",
+            FallModel::Full => "full",
+        }
+    }
+
+    /// The workload's parameters under this model.
+    pub fn params(self) -> SimParams {
+        let p = fall_params();
+        match self {
+            FallModel::Current => p,
+            FallModel::Full => {
+                let mut p = SimParams {
+                    normal_model: crate::sim::NormalModel::Hertz.code(),
+                    youngs: 5e6,
+                    poisson: 0.3,
+                    tangential_model: crate::sim::TangentialModel::History.code(),
+                    rolling_friction: 0.1,
+                    damping_mode: crate::sim::DampingMode::NoTension.code(),
+                    ..p
+                };
+                p.set_restitution_coeff(0.5).expect("0.5 is a restitution");
+                p
+            }
+        }
+    }
+}
+
 /// The lattice for N spheres: the workload's (32,16,32) for 16384,
 /// (64,32,64) for 131072, (128,64,128) for 1048576; other powers of two
 /// double x, then z, then y from (32,16,32) (or halve them below).
@@ -57,6 +100,7 @@ pub fn fall_lattice(n: u32) -> Option<[u32; 3]> {
 #[derive(Clone, Debug, Serialize)]
 pub struct FallRow {
     pub engine: &'static str,
+    pub model: FallModel,
     pub n: u32,
     pub lattice: [u32; 3],
     pub warmup: u32,
@@ -95,13 +139,14 @@ pub fn run_fall(
     n: u32,
     warmup: u32,
     steps: u32,
+    model: FallModel,
 ) -> Result<FallRow, Error> {
     let lattice = fall_lattice(n).ok_or_else(|| {
         Error::invalid(format!(
             "N = {n}: the fall workload takes a power of two ≥ 8 (16384, 131072, 1048576, …)"
         ))
     })?;
-    let params = fall_params();
+    let params = model.params();
     engine.check(gpu.map(|g| g.as_ref()), &params, n)?;
     let spec = SceneSpec {
         lattice: Some(lattice),
@@ -127,6 +172,7 @@ pub fn run_fall(
     let steps_per_s = f64::from(steps) / seconds;
     Ok(FallRow {
         engine: engine.name(),
+        model,
         n,
         lattice,
         warmup,

@@ -4,7 +4,9 @@
 //! Figures from a software adapter (lavapipe) are CPU figures and every
 //! report says so.
 
+pub mod chute;
 mod fall;
+pub mod heap;
 mod io_bench;
 mod paper;
 pub mod physics;
@@ -12,7 +14,9 @@ mod reference;
 mod render_bench;
 mod report;
 
-pub use fall::{FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall};
+pub use fall::{
+    FallModel, FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall,
+};
 pub use io_bench::{IoBenchConfig, IoRow, bench_frame, bench_io};
 pub use paper::{Job, Millis, PaperConfig, PaperRow, run_paper};
 pub use reference::PAPER;

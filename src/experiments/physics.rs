@@ -67,17 +67,41 @@ pub fn spheres(params: &SimParams, s: &[(Vec3, f32, Vec3, Vec3)]) -> ParticleSta
     out
 }
 
-/// Runs `steps` steps one at a time, calling `probe` with each state.
+/// Runs up to `steps` steps one at a time, calling `probe` with each
+/// state until it returns false; returns the steps run.
 fn trace(
     engine: &mut dyn Engine,
     steps: u32,
-    mut probe: impl FnMut(u32, &ParticleState),
-) -> Result<(), Error> {
+    mut probe: impl FnMut(u32, &ParticleState) -> bool,
+) -> Result<u32, Error> {
     for k in 0..steps {
         engine.run(1)?;
-        probe(k + 1, &engine.read_state()?);
+        if !probe(k + 1, &engine.read_state()?) {
+            return Ok(k + 1);
+        }
     }
-    Ok(())
+    Ok(steps)
+}
+
+/// Runs chunks of `chunk` steps (at most `max` in all) until sphere 0 has
+/// left the ground's contact (its bottom above the ground and moving
+/// up), and returns the state then: a rebound is read without running the
+/// whole flight after it.
+fn run_until_rebound(
+    engine: &mut dyn Engine,
+    chunk: u32,
+    max: u32,
+) -> Result<ParticleState, Error> {
+    let mut done = 0;
+    loop {
+        engine.run(chunk)?;
+        done += chunk;
+        let s = engine.read_state()?;
+        let (p, v) = (s.positions[0], s.velocities[0]);
+        if (p.y > p.w && v.y > 0.0) || done >= max {
+            return Ok(s);
+        }
+    }
 }
 
 /// Who runs the cases: the engines and the GPU context they need.
@@ -224,11 +248,7 @@ fn impact_probe(
 ) -> Result<Vec<f64>, Error> {
     let (mut dmax, mut fmax, mut steps_in, mut was_in) = (0f64, 0f64, 0u32, false);
     let mut v_prev = probe(&e.read_state()?).1;
-    let mut done = false;
     trace(e, max_steps, |_, s| {
-        if done {
-            return;
-        }
         let (overlap, v, m) = probe(s);
         // Nothing but the contact acts (no gravity): the velocity changes
         // exactly in the steps with a contact force.
@@ -239,9 +259,9 @@ fn impact_probe(
         if force > 0.0 {
             steps_in += 1;
             was_in = true;
-        } else if was_in && overlap <= 0.0 {
-            done = true;
         }
+        // Done once the contact has opened.
+        !(was_in && force == 0.0 && overlap <= 0.0)
     })?;
     Ok(vec![dmax, fmax, f64::from(steps_in) * f64::from(dt)])
 }
@@ -265,8 +285,7 @@ fn rebound(
         )],
     );
     run.each(p, &start, |e| {
-        e.run(steps)?;
-        let s = e.read_state()?;
+        let s = run_until_rebound(e, 200, steps)?;
         Ok(vec![f64::from(s.velocities[0].y / speed)])
     })
 }
@@ -339,8 +358,7 @@ pub fn oblique_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
             )],
         );
         let measured = run.each(p, &start, |eng| {
-            eng.run(2000)?;
-            let s = eng.read_state()?;
+            let s = run_until_rebound(eng, 100, 2000)?;
             let (v, w) = (s.velocities[0], s.omegas[0]);
             // Spin about −z rolls the sphere towards +x; the contact
             // point moves at vx + ωz·r.
@@ -386,12 +404,16 @@ pub fn slide_to_roll(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     );
     let measured = run.each(p, &start, |e| {
         let mut t_roll = f64::NAN;
-        trace(e, 1000, |k, s| {
+        let traced = trace(e, 1000, |k, s| {
             let slip = s.velocities[0].x + s.omegas[0].z * r;
-            if t_roll.is_nan() && slip.abs() < 1e-3 * v0 {
+            if slip.abs() < 1e-3 * v0 {
                 t_roll = f64::from(k) * f64::from(p.dt);
+                return false;
             }
+            true
         })?;
+        // Rolling on to 0.1 s, where the speed is read.
+        e.run(1000 - traced)?;
         let s = e.read_state()?;
         Ok(vec![f64::from(s.velocities[0].x), t_roll])
     })?;
@@ -559,10 +581,11 @@ pub fn physics_csv(rows: &[PhysicsRow], engines: &[String]) -> String {
     s
 }
 
-/// The rows as a Markdown table per test.
+/// The rows as a Markdown table per test, then the heaps.
 pub fn physics_markdown(
     rows: &[PhysicsRow],
     naive: &[PhysicsRow],
+    heaps: &[super::heap::Heap],
     engines: &[String],
     meta: &str,
 ) -> String {
@@ -615,5 +638,21 @@ pub fn physics_markdown(
          sweep:\n",
     );
     table(&mut s, naive, false);
+    if !heaps.is_empty() {
+        s.push_str(
+            "\n# Bulk: a poured heap\n\nSpheres r = 5 cm poured onto the ground (see \
+             `src/experiments/heap.rs`); angle of repose fitted on the flank. Reference range \
+             for μ = 0.5 with rolling resistance: 20°–40° (Zhou et al., Phys. Rev. E 64, 021301, \
+             2001).\n\n| model | engine | spheres | angle | angle later | height (m) | base \
+             radius (m) |\n|---|---|---|---|---|---|---|\n",
+        );
+        for h in heaps {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.1}° | {:.1}° (+{} s) | {:.3} | {:.3} |",
+                h.model, h.engine, h.spheres, h.angle, h.angle_later, h.extra_s, h.height, h.radius
+            );
+        }
+    }
     s
 }

@@ -192,16 +192,36 @@ impl GpuContext {
     /// Copies `size` bytes from the start of `buffer` (which needs
     /// `COPY_SRC`) into host memory, through a staging buffer.
     pub fn read_buffer(&self, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>, Error> {
+        Ok(self.read_buffers(&[(buffer, size)])?.remove(0))
+    }
+
+    /// As [`read_buffer`](Self::read_buffer) for several buffers at once:
+    /// one staging buffer, one submission, one wait (each wait costs a
+    /// round trip, which dominates small read-backs).
+    pub fn read_buffers(&self, parts: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>, Error> {
+        let mut offsets = Vec::with_capacity(parts.len());
+        let mut total = 0u64;
+        for (_, size) in parts {
+            offsets.push(total);
+            total += size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        }
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
-            size,
+            size: total.max(4),
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+        for ((buffer, size), &at) in parts.iter().zip(&offsets) {
+            encoder.copy_buffer_to_buffer(buffer, 0, &staging, at, *size);
+        }
         self.queue.submit([encoder.finish()]);
-        self.map_read(&staging)
+        let bytes = self.map_read(&staging)?;
+        Ok(parts
+            .iter()
+            .zip(&offsets)
+            .map(|((_, size), &at)| bytes[at as usize..(at + size) as usize].to_vec())
+            .collect())
     }
 
     /// Waits for the GPU, maps all of `buffer` (which needs `MAP_READ`),

@@ -103,15 +103,34 @@ impl StateBuffers {
 
     /// Copies the whole state back to the CPU.
     pub fn download(&self, ctx: &GpuContext) -> Result<ParticleState, Error> {
+        self.download_with(ctx, &[]).map(|(s, _)| s)
+    }
+
+    /// As [`download`](Self::download), with `extra` buffers (and their
+    /// sizes) read back in the same submission.
+    pub fn download_with(
+        &self,
+        ctx: &GpuContext,
+        extra: &[(&wgpu::Buffer, u64)],
+    ) -> Result<(ParticleState, Vec<Vec<u8>>), Error> {
         let size = u64::from(self.len) * super::BYTES_PER_SPHERE_BUFFER;
-        let read = |b: &wgpu::Buffer| -> Result<Vec<glam::Vec4>, Error> {
-            Ok(bytemuck::pod_collect_to_vec(&ctx.read_buffer(b, size)?))
+        let mut parts = vec![
+            (&self.positions, size),
+            (&self.velocities, size),
+            (&self.colours, size),
+            (&self.omegas, size),
+        ];
+        parts.extend_from_slice(extra);
+        let mut bytes = ctx.read_buffers(&parts)?.into_iter();
+        let mut next = || -> Vec<glam::Vec4> {
+            bytemuck::pod_collect_to_vec(&bytes.next().expect("one per part"))
         };
-        Ok(ParticleState {
-            positions: read(&self.positions)?,
-            velocities: read(&self.velocities)?,
-            colours: read(&self.colours)?,
-            omegas: read(&self.omegas)?,
-        })
+        let state = ParticleState {
+            positions: next(),
+            velocities: next(),
+            colours: next(),
+            omegas: next(),
+        };
+        Ok((state, bytes.collect()))
     }
 }

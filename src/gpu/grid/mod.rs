@@ -465,12 +465,10 @@ impl GpuStages for GpuGridEngine {
 
     fn download(&mut self) -> Result<ParticleState, Error> {
         let set = &self.sets[self.current];
-        let sorted = set.state.download(&self.ctx)?;
-        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(
-            &self
-                .ctx
-                .read_buffer(&set.ids, u64::from(set.state.len) * 4)?,
-        );
+        let (sorted, extra) = set
+            .state
+            .download_with(&self.ctx, &[(&set.ids, u64::from(set.state.len) * 4)])?;
+        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(&extra[0]);
         Ok(sorted.scattered(&ids))
     }
 

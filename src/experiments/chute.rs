@@ -1,0 +1,144 @@
+//! `jostle bench chute`: the dense, contact-heavy workload a granular code
+//! is judged on, after LAMMPS' `bench/in.chute`: a bed of spheres, periodic
+//! in x and z, on the ground, under gravity tilted 26° towards +x, so it
+//! flows down the chute.
+//!
+//! The bed is a simple cubic packing pressed 1 % into its neighbours
+//! (spacing 1.98 r: six contacts per sphere from the first step, as a
+//! settled bed has), 2 % jitter, `layers` deep; the domain is a square of
+//! side `columns · 1.98 r`. Spheres r = 0.05 m, 2500 kg/m³, the full
+//! model: hooke k = 2·10⁵ N/m with tangential history (μ = 0.5), rolling
+//! resistance μr = 0.1, e = 0.3, dt = 2.5·10⁻⁴ s.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{Vec3, Vec4};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+use crate::Error;
+use crate::engines::EngineKind;
+use crate::gpu::GpuContext;
+use crate::sim::{PERIODIC_X, PERIODIC_Z, ParticleState, SimParams};
+
+/// The chute's parameters (periodic domain of side `side`).
+pub fn chute_params(side: f32) -> SimParams {
+    let tilt = 26f32.to_radians();
+    SimParams {
+        gravity: [9.81 * tilt.sin(), -9.81 * tilt.cos(), 0.0],
+        periodic: PERIODIC_X | PERIODIC_Z,
+        period: [side, side],
+        seed: 2026,
+        ..super::heap::heap_params(true)
+    }
+}
+
+/// The bed for about `n` spheres: `layers` = 16 deep (fewer for small
+/// N), columns² per layer; returns the state and its domain side.
+pub fn chute_bed(n: u32, params_seed: u32) -> (ParticleState, f32) {
+    let r = 0.05f32;
+    let spacing = 1.98 * r;
+    let layers = 16u32.min(n.max(1));
+    let columns = ((f64::from(n) / f64::from(layers)).sqrt().round() as u32).max(2);
+    let side = columns as f32 * spacing;
+    let params = chute_params(side);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params_seed));
+    let mut s = ParticleState::default();
+    for y in 0..layers {
+        for z in 0..columns {
+            for x in 0..columns {
+                let c = Vec3::new(
+                    -0.5 * side + (x as f32 + 0.5) * spacing,
+                    0.99 * r + y as f32 * spacing,
+                    -0.5 * side + (z as f32 + 0.5) * spacing,
+                ) + Vec3::new(
+                    rng.random_range(-0.02..0.02),
+                    rng.random_range(-0.02..0.0),
+                    rng.random_range(-0.02..0.02),
+                ) * r;
+                s.positions.push(c.extend(r));
+                s.velocities
+                    .push(Vec4::new(0.0, 0.0, 0.0, params.mass_of(r)));
+                s.colours.push(Vec4::new(0.4, 0.55, 0.8, 0.0));
+                s.omegas.push(Vec4::ZERO);
+            }
+        }
+    }
+    (s, side)
+}
+
+/// One timed chute run.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChuteRow {
+    pub engine: &'static str,
+    pub n: u32,
+    pub warmup: u32,
+    pub steps: u32,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    /// Spheres touching another, as a fraction, averaged over the timed
+    /// steps.
+    pub colliding_fraction: f64,
+    /// Contacts per sphere at the end (ground included), from the
+    /// contact tables: how contact-heavy the run was.
+    pub contacts_per_sphere: f64,
+    /// Mean flow speed along x at the end, m/s.
+    pub mean_vx: f64,
+    pub status: String,
+}
+
+/// Runs the chute for about `n` spheres on `engine`.
+pub fn run_chute(
+    gpu: Option<&Arc<GpuContext>>,
+    engine: EngineKind,
+    n: u32,
+    warmup: u32,
+    steps: u32,
+) -> Result<ChuteRow, Error> {
+    let (start, side) = chute_bed(n, 2026);
+    let n = start.len() as u32;
+    let params = chute_params(side);
+    engine.check(gpu.map(|g| g.as_ref()), &params, n)?;
+    let mut e = engine.build(gpu, params, &start)?;
+    drop(start);
+    e.run(warmup)?;
+    let t0 = Instant::now();
+    let mut colliding = 0u64;
+    let mut left = steps;
+    while left > 0 {
+        let k = left.min(64);
+        colliding += e
+            .run(k)?
+            .iter()
+            .map(|s| u64::from(s.colliding))
+            .sum::<u64>();
+        left -= k;
+    }
+    let seconds = t0.elapsed().as_secs_f64();
+    let history = e.read_history()?;
+    let held = history
+        .ids
+        .iter()
+        .filter(|&&id| id != crate::sim::contact::EMPTY)
+        .count();
+    let state = e.read_state()?;
+    let finite = state.first_non_finite().is_none();
+    let mean_vx = state.velocities.iter().map(|v| f64::from(v.x)).sum::<f64>() / f64::from(n);
+    Ok(ChuteRow {
+        engine: engine.name(),
+        n,
+        warmup,
+        steps,
+        seconds,
+        particle_steps_per_s: f64::from(steps) * f64::from(n) / seconds,
+        colliding_fraction: colliding as f64 / (f64::from(steps) * f64::from(n)),
+        contacts_per_sphere: held as f64 / f64::from(n),
+        mean_vx,
+        status: if finite {
+            "ok".into()
+        } else {
+            "non-finite state".into()
+        },
+    })
+}
