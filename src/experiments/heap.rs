@@ -85,14 +85,17 @@ pub fn angle_of_repose(state: &ParticleState, ground: f32) -> Option<(f64, f64, 
         }
     }
     let base = (0..rings).rev().find(|&k| top[k] > f64::from(2.0 * d))?;
-    let (a, b) = (
-        (base as f64 * 0.25).floor() as usize,
-        (base as f64 * 0.75).ceil() as usize,
-    );
-    let pts: Vec<(f64, f64)> = (a..=b)
-        .filter(|&k| top[k].is_finite())
+    let height = top.iter().copied().fold(0.0, f64::max);
+    // The flank: rings whose top lies between 20 % and 80 % of the
+    // height, inside the base (a skirt of spheres that bounced off is
+    // lower than that and left out).
+    let pts: Vec<(f64, f64)> = (0..=base)
+        .filter(|&k| top[k] >= 0.2 * height && top[k] <= 0.8 * height)
         .map(|k| ((k as f64 + 0.5) * f64::from(d), top[k]))
         .collect();
+    if std::env::var_os("JOSTLE_HEAP_PROFILE").is_some() {
+        eprintln!("heap profile (ring, top): {:?}", &top[..=base]);
+    }
     if pts.len() < 3 {
         return None;
     }
@@ -103,7 +106,6 @@ pub fn angle_of_repose(state: &ParticleState, ground: f32) -> Option<(f64, f64, 
         (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
     });
     let slope = sxy / sxx;
-    let height = top.iter().copied().fold(0.0, f64::max);
     Some((
         (-slope).atan().to_degrees(),
         height,
@@ -134,13 +136,22 @@ pub fn pour_heap(
     engine.run(steps(pour_s + settle_s))?;
     let ground = params.ground_height;
     let first = engine.read_state()?;
+    // Spheres that spread into a layer under two diameters high stand at
+    // no angle: 0°, their height, and the layer's radius.
     let measure = |s: &ParticleState| {
-        angle_of_repose(s, ground)
-            .ok_or_else(|| Error::Verification(format!("no heap to measure ({} spheres)", s.len())))
+        angle_of_repose(s, ground).unwrap_or_else(|| {
+            let centre = s.positions.iter().map(|p| p.truncate()).sum::<Vec3>() / s.len() as f32;
+            let (mut h, mut r) = (0f64, 0f64);
+            for p in &s.positions {
+                h = h.max(f64::from(p.y + p.w - ground));
+                r = r.max(f64::from((p.truncate() - centre).with_y(0.0).length()));
+            }
+            (0.0, h, r)
+        })
     };
-    let (angle, height, radius) = measure(&first)?;
+    let (angle, height, radius) = measure(&first);
     engine.run(steps(extra_s))?;
-    let (angle_later, _, _) = measure(&engine.read_state()?)?;
+    let (angle_later, _, _) = measure(&engine.read_state()?);
     Ok(Heap {
         model: if full {
             "hooke + history + rolling μr = 0.1".into()
