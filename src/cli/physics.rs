@@ -84,6 +84,8 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         &args.out.join("physics.md"),
         &physics_markdown(&rows, &naive, &heaps, &names, &meta),
     )?;
+    jostle::experiments::physics::plot_report(&rows, &naive, &names, &args.out)?;
+    jostle::experiments::physics::plot_slide_to_roll(&args.out)?;
     let failed: Vec<_> = rows.iter().filter(|r| !r.passes()).collect();
     for r in &rows {
         let worst = r
@@ -100,7 +102,8 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         );
     }
     println!(
-        "wrote {}/physics.csv and physics.md: {} of {} quantities within tolerance",
+        "wrote {}/physics.csv, physics.md and the plots (restitution, oblique-*; PNG and SVG): \
+         {} of {} quantities within tolerance",
         args.out.display(),
         rows.len() - failed.len(),
         rows.len()

@@ -86,6 +86,11 @@ pub struct RenderArgs {
     #[arg(long, allow_negative_numbers = true)]
     yaw: Option<f32>,
 
+    /// Zoom in by this factor from the framing of everything (e.g. 3 to
+    /// look at a heap when a few spheres bounced far off).
+    #[arg(long)]
+    zoom: Option<f32>,
+
     /// Camera elevation above the horizon, degrees. Default 26.
     #[arg(long, allow_negative_numbers = true)]
     pitch: Option<f32>,
@@ -447,6 +452,9 @@ fn aim(mut cam: OrbitCamera, args: &RenderArgs) -> OrbitCamera {
     }
     if let Some(p) = args.pitch {
         cam.pitch = p.to_radians().clamp(-1.5, 1.5);
+    }
+    if let Some(z) = args.zoom.filter(|z| z.is_finite() && *z > 0.0) {
+        cam.distance /= z;
     }
     cam
 }

@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use serde::Serialize;
 
@@ -366,18 +367,51 @@ fn register_font() {
     });
 }
 
+/// Axes of a [`plot`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Axes<'a> {
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    /// Log–log (benchmarks against N) or linear (physics against time).
+    pub log: bool,
+}
+
+/// A log–log plot of `series` against N, as PNG and SVG.
 pub(crate) fn log_plot(
     path_stem: &Path,
     title: &str,
     y_label: &str,
     series: &[Series],
 ) -> Result<(), Error> {
+    let axes = Axes {
+        x_label: "N (spheres)",
+        y_label,
+        log: true,
+    };
+    plot(path_stem, title, axes, series)
+}
+
+/// Writes `path_stem.png` and `.svg` (atomically): one line per series
+/// (points only where the series' flag is set).
+pub(crate) fn plot(
+    path_stem: &Path,
+    title: &str,
+    axes: Axes<'_>,
+    series: &[Series],
+) -> Result<(), Error> {
     register_font();
     let pts = || series.iter().flat_map(|s| s.1.iter().copied());
-    let (xmin, xmax) = pts().fold((f64::INFINITY, 0f64), |(a, b), (x, _)| (a.min(x), b.max(x)));
+    let keep = |p: &(f64, f64)| !axes.log || (p.0 > 0.0 && p.1 > 0.0);
+    let (xmin, xmax) = pts()
+        .filter(keep)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (x, _)| {
+            (a.min(x), b.max(x))
+        });
     let (ymin, ymax) = pts()
-        .filter(|p| p.1 > 0.0)
-        .fold((f64::INFINITY, 0f64), |(a, b), (_, y)| (a.min(y), b.max(y)));
+        .filter(keep)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| {
+            (a.min(y), b.max(y))
+        });
     if !xmin.is_finite() || !ymin.is_finite() {
         return Err(Error::invalid(format!("nothing to plot for {title}")));
     }
@@ -393,7 +427,7 @@ pub(crate) fn log_plot(
     draw_chart(
         SVGBackend::with_string(&mut svg_text, (w, h)).into_drawing_area(),
         title,
-        y_label,
+        axes,
         series,
         ranges,
     )
@@ -402,7 +436,7 @@ pub(crate) fn log_plot(
     draw_chart(
         BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
         title,
-        y_label,
+        axes,
         series,
         ranges,
     )
@@ -433,7 +467,7 @@ type Ranges = ((f64, f64), (f64, f64));
 fn draw_chart<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
-    y_label: &str,
+    axes: Axes<'_>,
     series: &[Series],
     ((xmin, xmax), (ymin, ymax)): Ranges,
 ) -> Result<(), Box<dyn std::error::Error>>
@@ -441,31 +475,60 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
+    let mut builder = ChartBuilder::on(&root);
+    builder
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(
+        .y_label_area_size(60);
+    if axes.log {
+        let chart = builder.build_cartesian_2d(
             (xmin / 1.3..xmax * 1.3).log_scale(),
             (ymin / 2.0..ymax * 2.0).log_scale(),
         )?;
-    chart
-        .configure_mesh()
-        .x_desc("N (spheres)")
-        .y_desc(y_label)
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| match *y {
-            y if y >= 1e5 => format!("{y:.0e}"),
-            y if y >= 1.0 => format!("{y:.0}"),
-            y => format!("{y}"),
-        })
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    for (name, data, colour, is_paper) in series {
-        let data: Vec<(f64, f64)> = data.iter().copied().filter(|p| p.1 > 0.0).collect();
+        fill_chart(chart, axes, series, true)?;
+    } else {
+        let pad = |a: f64, b: f64| 0.05 * (b - a).abs().max(1e-12);
+        let chart = builder.build_cartesian_2d(
+            xmin - pad(xmin, xmax)..xmax + pad(xmin, xmax),
+            ymin - pad(ymin, ymax)..ymax + pad(ymin, ymax),
+        )?;
+        fill_chart(chart, axes, series, false)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Mesh, series and legend of a chart, whatever its coordinates.
+fn fill_chart<'a, DB: 'a, X, Y>(
+    mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    axes: Axes<'_>,
+    series: &[Series],
+    log: bool,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(axes.x_label)
+        .y_desc(axes.y_label)
+        .label_style(("sans-serif", 14));
+    if log {
+        mesh.x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| match *y {
+                y if y >= 1e5 => format!("{y:.0e}"),
+                y if y >= 1.0 => format!("{y:.0}"),
+                y => format!("{y}"),
+            });
+    }
+    mesh.draw()?;
+    for (name, data, colour, is_points) in series {
+        let data: Vec<(f64, f64)> = data.iter().copied().filter(|p| !log || p.1 > 0.0).collect();
         let style = ShapeStyle::from(colour).stroke_width(2);
-        if *is_paper {
+        if *is_points {
             chart
                 .draw_series(data.iter().map(|&p| Circle::new(p, 5, style)))?
                 .label(name.clone())
@@ -475,7 +538,9 @@ where
                 .draw_series(LineSeries::new(data.clone(), style))?
                 .label(name.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-            chart.draw_series(data.iter().map(|&p| Circle::new(p, 3, style.filled())))?;
+            if log {
+                chart.draw_series(data.iter().map(|&p| Circle::new(p, 3, style.filled())))?;
+            }
         }
     }
     chart
@@ -484,7 +549,6 @@ where
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()?;
-    root.present()?;
     Ok(())
 }
 
