@@ -712,12 +712,25 @@ impl ContactTables {
     /// Reorders the latest tables: slot k gets the table of slot
     /// `order[k]` (the grid engines' sort).
     pub fn gather(&mut self, order: &[u32]) {
-        if self.slots == 0 {
+        use rayon::prelude::*;
+        let k = self.slots;
+        if k == 0 {
             return;
         }
-        let g = self.history().gathered(order);
-        self.ids[self.current] = g.ids;
-        self.hist[self.current] = g.hist;
+        // Into the other buffer (the next step overwrites it anyway), in
+        // parallel, without allocating; then that one is the latest.
+        let (old, new) = self.split();
+        new.ids
+            .par_chunks_mut(k)
+            .zip(order.par_iter())
+            .for_each(|(d, &i)| d.copy_from_slice(&old.ids[i as usize * k..(i as usize + 1) * k]));
+        new.hist
+            .par_chunks_mut(2 * k)
+            .zip(order.par_iter())
+            .for_each(|(d, &i)| {
+                d.copy_from_slice(&old.hist[2 * i as usize * k..2 * (i as usize + 1) * k])
+            });
+        self.swap();
     }
 
     /// Contacts held in the latest tables (each sphere–sphere contact is
