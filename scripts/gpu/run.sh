@@ -28,6 +28,12 @@ echo "bench render: exit $?"
 $J bench fall --engines gpu-grid,cpu-grid -o "$R/bench-fall.csv" 2>&1 | tee "$R/bench-fall.txt"
 $J bench fall --engines gpu-grid --sizes 4194304 -o "$R/bench-fall-4m.csv" 2>&1 | tee "$R/bench-fall-4m.txt"
 $J bench fall --engines gpu-grid,gpu-brute --sizes 16384 -o "$R/bench-fall-grid-vs-brute.csv" 2>&1 | tee "$R/bench-fall-gvb.txt"
+# The full DEM model: its cost against the current one, the dense chute,
+# and the analytic verification suite on the real GPU.
+$J bench fall --engines gpu-grid,cpu-grid --sizes 131072,1048576 --model full -o "$R/bench-fall-full.csv" 2>&1 | tee "$R/bench-fall-full.txt"
+$J bench chute --engines gpu-grid,cpu-grid -o "$R/bench-chute.csv" 2>&1 | tee "$R/bench-chute.txt"
+$J verify physics --no-heap -o "$R/physics" > "$R/verify-physics.txt" 2>&1
+echo "verify physics: exit $?"
 $J bench scale --brute-max-n 65536 -o "$R/bench-scale.csv" > "$R/bench-scale.txt" 2>&1
 echo "bench scale: exit $?"
 # File I/O and the viewer's frame time at 1 M and 10 M impostor spheres.
