@@ -11,9 +11,11 @@
 //! - [`cpu`]: CPU engines (`cpu-seq`, the reference).
 //! - [`gpu`]: adapter/device set-up and the GPU engines (`gpu-brute`).
 //! - [`engines`]: every engine by name, and how to build one.
+//! - [`colour`]: sRGB transfer functions, below both `io` and `render`.
 //! - [`io`]: particle files (LAMMPS, XYZ, PLY, VTK, CSV) in and out,
 //!   trajectories indexed and read frame by frame; atomic writes.
 
+pub mod colour;
 pub mod cpu;
 pub mod engines;
 pub mod error;

@@ -500,14 +500,14 @@ where
 }
 
 /// Mesh, series and legend of a chart, whatever its coordinates.
-fn fill_chart<'a, DB: 'a, X, Y>(
+fn fill_chart<'a, DB, X, Y>(
     mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
     axes: Axes<'_>,
     series: &[Series],
     log: bool,
 ) -> Result<(), Box<dyn std::error::Error>>
 where
-    DB: DrawingBackend,
+    DB: DrawingBackend + 'a,
     DB::ErrorType: 'static,
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,

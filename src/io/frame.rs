@@ -427,7 +427,7 @@ impl Frame {
         move |i| {
             if let Some([r, g, b]) = &rgb {
                 return [r, g, b].map(|v| {
-                    crate::render::srgb_to_linear(
+                    crate::colour::srgb_to_linear(
                         (v.number(i).unwrap_or(0.0) * scale).clamp(0.0, 1.0) as f32,
                     )
                 });
@@ -590,7 +590,7 @@ impl Frame {
 /// Ten distinct colours (Tableau 10) for types and species, linear RGB.
 fn category(k: usize) -> [f32; 3] {
     let c = colorous::TABLEAU10[k % 10].as_array();
-    c.map(|u| crate::render::srgb_to_linear(f32::from(u) / 255.0))
+    c.map(|u| crate::colour::srgb_to_linear(f32::from(u) / 255.0))
 }
 
 /// Canonical column names, as [`Frame::to_columns`] writes them and

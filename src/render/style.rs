@@ -132,24 +132,7 @@ impl Colormap {
     }
 }
 
-/// sRGB transfer function, inverse.
-pub fn srgb_to_linear(u: f32) -> f32 {
-    if u <= 0.04045 {
-        u / 12.92
-    } else {
-        ((u + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// sRGB transfer function.
-pub fn linear_to_srgb(l: f32) -> f32 {
-    let l = l.clamp(0.0, 1.0);
-    if l <= 0.003_130_8 {
-        l * 12.92
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    }
-}
+pub use crate::colour::{linear_to_srgb, srgb_to_linear};
 
 /// Everything about how a frame looks, apart from the camera and mode.
 #[derive(Clone, Copy, Debug, PartialEq)]
