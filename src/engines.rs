@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
-use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine};
+use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine, GpuResident};
 use crate::sim::contact::ContactHistory;
 use crate::sim::{Engine, ParticleState, SimParams};
 
@@ -92,7 +92,7 @@ impl EngineKind {
         gpu: Option<&Arc<GpuContext>>,
         params: SimParams,
         state: &ParticleState,
-    ) -> Result<Box<dyn Engine>, Error> {
+    ) -> Result<Box<dyn AnyEngine>, Error> {
         self.build_with_history(gpu, params, state, None)
     }
 
@@ -104,7 +104,7 @@ impl EngineKind {
         params: SimParams,
         state: &ParticleState,
         history: Option<&ContactHistory>,
-    ) -> Result<Box<dyn Engine>, Error> {
+    ) -> Result<Box<dyn AnyEngine>, Error> {
         Ok(match self {
             EngineKind::CpuSeq => {
                 Box::new(CpuSeqEngine::with_history(params, state.clone(), history)?)
@@ -143,7 +143,7 @@ impl EngineKind {
         gpu: Option<&Arc<GpuContext>>,
         params: SimParams,
         spec: &crate::sim::SceneSpec,
-    ) -> Result<(Box<dyn Engine>, ParticleState), Error> {
+    ) -> Result<(Box<dyn AnyEngine>, ParticleState), Error> {
         if spec.kind == crate::sim::SceneKind::Pour {
             if params.response() != crate::sim::Response::Dem {
                 return Err(Error::invalid(
@@ -177,7 +177,7 @@ pub struct PouringEngine {
     gpu: Option<Arc<GpuContext>>,
     params: SimParams,
     spec: crate::sim::pour::PourSpec,
-    inner: Box<dyn Engine>,
+    inner: Box<dyn AnyEngine>,
     rng: rand_chacha::ChaCha8Rng,
     every: u32,
     steps_done: u64,
@@ -308,8 +308,50 @@ impl Engine for PouringEngine {
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         self.inner.read_history()
     }
+}
 
-    fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {
-        self.inner.gpu_state()
+/// An engine as the app shell (CLI, viewer, benchmarks) holds it: the
+/// simulation ([`Engine`], which never names the GPU) and, for engines
+/// whose state lives on the GPU, that side ([`GpuResident`]). This is
+/// where the two meet, so `sim` stays free of GPU types.
+pub trait AnyEngine: Engine {
+    /// The GPU side to draw from, for engines whose state is on the GPU.
+    fn gpu(&self) -> Option<&dyn GpuResident> {
+        None
+    }
+
+    /// The GPU side to record steps through; `None` where the engine must
+    /// step through [`Engine::run`] (CPU engines, and a pour that grows).
+    fn gpu_mut(&mut self) -> Option<&mut dyn GpuResident> {
+        None
+    }
+}
+
+impl AnyEngine for CpuSeqEngine {}
+impl AnyEngine for CpuGridEngine {}
+
+impl AnyEngine for GpuBruteEngine {
+    fn gpu(&self) -> Option<&dyn GpuResident> {
+        Some(self)
+    }
+
+    fn gpu_mut(&mut self) -> Option<&mut dyn GpuResident> {
+        Some(self)
+    }
+}
+
+impl AnyEngine for GpuGridEngine {
+    fn gpu(&self) -> Option<&dyn GpuResident> {
+        Some(self)
+    }
+
+    fn gpu_mut(&mut self) -> Option<&mut dyn GpuResident> {
+        Some(self)
+    }
+}
+
+impl AnyEngine for PouringEngine {
+    fn gpu(&self) -> Option<&dyn GpuResident> {
+        self.inner.gpu()
     }
 }

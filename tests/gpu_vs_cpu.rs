@@ -252,9 +252,9 @@ fn steps_recorded_into_a_callers_encoder_match_run() {
     let mut recorded = Vec::new();
     for _ in 0..5 {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        assert!(by_record.record_steps(&mut encoder, 1));
+        jostle::gpu::GpuResident::record_steps(&mut by_record, &mut encoder, 1);
         ctx.queue.submit([encoder.finish()]);
-        recorded.extend(by_record.recorded_stats().unwrap());
+        recorded.extend(jostle::gpu::GpuResident::recorded_stats(&mut by_record).unwrap());
     }
     let counts = |s: &[jostle::sim::StepStats]| s.iter().map(|s| s.colliding).collect::<Vec<_>>();
     assert_eq!(counts(&ran), counts(&recorded));
@@ -262,8 +262,13 @@ fn steps_recorded_into_a_callers_encoder_match_run() {
         by_run.read_state().unwrap(),
         by_record.read_state().unwrap()
     );
-    // A CPU engine cannot record; it says so and records nothing.
-    let mut cpu = CpuSeqEngine::new(params, start).unwrap();
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    assert!(!cpu.record_steps(&mut encoder, 1));
+    // A CPU engine has no GPU side to record through; a GPU one has.
+    let mut cpu = jostle::engines::EngineKind::CpuSeq
+        .build(None, params, &start)
+        .unwrap();
+    assert!(cpu.gpu_mut().is_none() && cpu.gpu().is_none());
+    let mut gpu = jostle::engines::EngineKind::GpuBrute
+        .build(Some(&ctx), params, &start)
+        .unwrap();
+    assert!(gpu.gpu_mut().is_some());
 }

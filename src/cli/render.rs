@@ -243,7 +243,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
             // A periodic domain is drawn as its box.
             renderer.set_lines(&gpu, data::domain_edges(&params, &state).as_deref());
         }
-        let spheres = match engine.gpu_state() {
+        let spheres = match engine.gpu().map(|g| g.state_buffers()) {
             Some(buffers) => SphereBuffers::of(buffers),
             None => {
                 match &mut uploaded {

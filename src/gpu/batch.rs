@@ -364,24 +364,42 @@ impl<E: GpuStages> crate::sim::Engine for E {
         self.download()
     }
 
+    fn keep_last_good(&mut self, keep: bool) {
+        self.stats_mut().keep = keep;
+    }
+
     fn read_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error> {
         self.download_history()
     }
+}
 
-    fn gpu_state(&self) -> Option<&super::StateBuffers> {
-        Some(self.current())
+/// What an engine that keeps its state on the GPU offers beyond
+/// [`Engine`](crate::sim::Engine): its buffers, so a renderer draws them
+/// without a copy, and recording steps into a caller's encoder, so a viewer
+/// simulates and draws in one submission.
+pub trait GpuResident {
+    /// The buffers holding the current state.
+    fn state_buffers(&self) -> &super::StateBuffers;
+    /// Records `steps` ≤ [`BATCH`] steps into `encoder` instead of
+    /// submitting them; after the encoder is submitted,
+    /// [`GpuResident::recorded_stats`] gives their statistics (stage times
+    /// only where the device has timestamps).
+    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32);
+    /// Statistics of the steps last recorded, once their submission has
+    /// been made.
+    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error>;
+}
+
+impl<E: GpuStages> GpuResident for E {
+    fn state_buffers(&self) -> &super::StateBuffers {
+        self.current()
     }
 
-    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
+    fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
         record_into(self, encoder, steps);
-        true
     }
 
     fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
         recorded_stats(self)
-    }
-
-    fn keep_last_good(&mut self, keep: bool) {
-        self.stats_mut().keep = keep;
     }
 }

@@ -16,6 +16,7 @@ mod pipeline;
 mod state;
 mod timestamps;
 
+pub use batch::GpuResident;
 pub use brute::GpuBruteEngine;
 pub use context::{GpuContext, NO_ADAPTER_HELP, describe_adapter, list_adapters};
 pub use dispatch::Dispatch;

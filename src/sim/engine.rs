@@ -43,7 +43,9 @@ pub struct StepStats {
 ///
 /// Engines never read their state back unless asked: a GPU engine keeps it
 /// in GPU buffers between steps, and [`Engine::read_state`] is the one
-/// explicit copy back.
+/// explicit copy back. Nothing here names the GPU: what a GPU engine offers
+/// beyond this (its buffers, recording into a caller's encoder) is
+/// `gpu::GpuResident`, reached through `engines::AnyEngine`.
 pub trait Engine {
     /// The name used on the command line, e.g. `cpu-seq`.
     fn name(&self) -> &'static str;
@@ -81,26 +83,4 @@ pub trait Engine {
     /// (empty for runs without history), so another engine can go on from
     /// it (`EngineKind::build_with_history`).
     fn read_history(&mut self) -> Result<super::contact::ContactHistory, Error>;
-
-    /// The GPU buffers holding the state, for engines that keep it on the
-    /// GPU, so a renderer can draw them without a copy. CPU engines: `None`.
-    fn gpu_state(&self) -> Option<&crate::gpu::StateBuffers> {
-        None
-    }
-
-    /// For engines that keep their state on the GPU: records `steps` ≤ 64
-    /// steps into `encoder` instead of submitting them, so a viewer can
-    /// simulate and draw in one submission. Returns false (recording
-    /// nothing) where the engine cannot; then use [`Engine::run`]. After the
-    /// encoder is submitted, [`Engine::recorded_stats`] gives the steps'
-    /// statistics (stage times only where the device has timestamps).
-    fn record_steps(&mut self, _encoder: &mut wgpu::CommandEncoder, _steps: u32) -> bool {
-        false
-    }
-
-    /// Statistics of the steps last recorded by [`Engine::record_steps`],
-    /// once their submission has been made.
-    fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
-        Ok(Vec::new())
-    }
 }

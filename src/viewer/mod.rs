@@ -27,14 +27,14 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::Error;
-use crate::engines::EngineKind;
+use crate::engines::{AnyEngine, EngineKind};
 use crate::gpu::GpuContext;
 use crate::io::Trajectory;
 use crate::render::{
     ColorBy, DEPTH_FORMAT, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style,
     TargetViews, UploadedSpheres, legend, legend_titled,
 };
-use crate::sim::{Engine, ParticleState, SceneSpec, SimParams, StepStats};
+use crate::sim::{ParticleState, SceneSpec, SimParams, StepStats};
 
 /// What the viewer starts with; everything but the adapter can be changed
 /// from its panel.
@@ -168,7 +168,7 @@ enum Source {
 
 /// A simulation and, for CPU engines, the buffers its state is uploaded to.
 struct Sim {
-    engine: Box<dyn Engine>,
+    engine: Box<dyn AnyEngine>,
     uploaded: Option<UploadedSpheres>,
     state: Option<ParticleState>,
 }
@@ -183,7 +183,7 @@ impl Sim {
         kind.check(Some(gpu), &params, scene.count)?;
         let (engine, start) = kind.build_scene(Some(gpu), params, scene)?;
         let uploaded = engine
-            .gpu_state()
+            .gpu()
             .is_none()
             .then(|| UploadedSpheres::new(gpu, &start));
         Ok(Sim {
@@ -424,7 +424,13 @@ impl App {
             Source::Sim(sim) => {
                 let simulate = !view.paused || std::mem::take(&mut view.step_once);
                 if simulate {
-                    recorded = sim.engine.record_steps(&mut encoder, steps);
+                    recorded = match sim.engine.gpu_mut() {
+                        Some(g) => {
+                            g.record_steps(&mut encoder, steps);
+                            true
+                        }
+                        None => false,
+                    };
                     if !recorded {
                         let t = Instant::now();
                         let stats = sim.engine.run(steps)?;
@@ -440,7 +446,7 @@ impl App {
                         cpu_sim_time = Some(t.elapsed());
                     }
                 }
-                if mode == RenderMode::PerDraw && sim.engine.gpu_state().is_some() {
+                if mode == RenderMode::PerDraw && sim.engine.gpu().is_some() {
                     // per-draw is the CPU baseline: it needs the state on the CPU.
                     sim.state = Some(sim.engine.read_state()?);
                 }
@@ -449,7 +455,7 @@ impl App {
         let (spheres, cpu_state) = match &view.source {
             Source::File(pb) => (pb.uploaded.buffers(), Some(&pb.state)),
             Source::Sim(sim) => (
-                match (sim.engine.gpu_state(), &sim.uploaded) {
+                match (sim.engine.gpu().map(|g| g.state_buffers()), &sim.uploaded) {
                     (Some(b), _) => SphereBuffers::of(b),
                     (None, Some(u)) => u.buffers(),
                     (None, None) => unreachable!("CPU engines always upload"),
@@ -532,7 +538,10 @@ impl App {
         view.egui_state.handle_platform_output(&view.window, output);
         gpu.queue.submit([encoder.finish()]);
         if recorded && let Source::Sim(sim) = &mut view.source {
-            let stats = sim.engine.recorded_stats()?;
+            let stats = match sim.engine.gpu_mut() {
+                Some(g) => g.recorded_stats()?,
+                None => Vec::new(),
+            };
             view.last_stats = stats.last().copied();
             if let Some(s) = view.last_stats {
                 view.sim_ms
