@@ -509,17 +509,21 @@ pub fn dispatch(cli: Cli) -> Result<(), Error> {
     }
 }
 
-/// Parses `X,Y,Z` (three numbers; non-finite ones are caught later by
-/// `SimParams::validate`, which names the field).
-fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
-    let v: Vec<f32> = s
-        .split(',')
+/// Parses comma-separated numbers.
+fn parse_numbers(s: &str) -> Result<Vec<f32>, String> {
+    s.split(',')
         .map(|x| {
             x.trim()
                 .parse::<f32>()
                 .map_err(|_| format!("{x:?} is not a number"))
         })
-        .collect::<Result<_, _>>()?;
+        .collect()
+}
+
+/// Parses `X,Y,Z` (three numbers; non-finite ones are caught later by
+/// `SimParams::validate`, which names the field).
+fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let v = parse_numbers(s)?;
     <[f32; 3]>::try_from(v.as_slice())
         .map_err(|_| format!("give three numbers X,Y,Z, not {}", v.len()))
 }
@@ -542,14 +546,7 @@ impl Axis {
 
 /// Parses `L` or `LX,LZ`.
 fn parse_domain(s: &str) -> Result<[f32; 2], String> {
-    let v: Vec<f32> = s
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f32>()
-                .map_err(|_| format!("{x:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
+    let v = parse_numbers(s)?;
     match v.as_slice() {
         [l] => Ok([*l, *l]),
         [lx, lz] => Ok([*lx, *lz]),

@@ -206,13 +206,7 @@ pub fn plot_scale(
     title_suffix: &str,
     stem: &std::path::Path,
 ) -> Result<(), Error> {
-    use plotters::style::RGBColor;
-    let palette = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-    ];
+    let palette = super::report::PALETTE;
     let mut series: Vec<super::report::Series> = Vec::new();
     for (k, engine) in EngineKind::ALL.iter().enumerate() {
         let data: Vec<(f64, f64)> = rows

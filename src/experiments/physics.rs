@@ -673,12 +673,7 @@ pub fn plot_report(
 ) -> Result<(), Error> {
     use super::report::{Axes, Series, plot};
     use plotters::style::RGBColor;
-    let palette = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-    ];
+    let palette = super::report::PALETTE;
     let per_engine = |rows: &[&PhysicsRow], x: &dyn Fn(&PhysicsRow) -> f64, label: &str| {
         engines
             .iter()

@@ -351,6 +351,14 @@ pub fn markdown_report(rows: &[PaperRow], m: &Meta, scenes: &[&str]) -> String {
     s
 }
 
+/// The colours series are drawn in, in order.
+pub(crate) const PALETTE: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
 /// A series of (N, ms) points.
 pub(crate) type Series = (String, Vec<(f64, f64)>, RGBColor, bool);
 
@@ -557,12 +565,7 @@ where
 /// `stem.svg`.
 pub fn plot_detection(rows: &[PaperRow], m: &Meta, stem: &Path) -> Result<(), Error> {
     let mut series: Vec<Series> = Vec::new();
-    let palette = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-    ];
+    let palette = PALETTE;
     let mut k = 0;
     for scene in ["random", "aligned"] {
         for engine in ["cpu-seq", "gpu-brute"] {
@@ -619,12 +622,7 @@ pub fn plot_detection(rows: &[PaperRow], m: &Meta, stem: &Path) -> Result<(), Er
 /// Drawing time per frame against N for every mode, the paper's CPU
 /// rendering pass beside it.
 pub fn plot_drawing(rows: &[PaperRow], m: &Meta, stem: &Path) -> Result<(), Error> {
-    let palette = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-    ];
+    let palette = PALETTE;
     let mut series: Vec<Series> = Vec::new();
     for (k, mode) in ["points", "per-draw", "instanced", "impostor"]
         .iter()
