@@ -9,7 +9,9 @@
 #    CPU, so every shader runs, only slower.
 #  - with --test, also what the test suite drives the viewer with: Xvfb (a
 #    virtual X display), xdotool (scripted key presses) and ImageMagick
-#    (screenshots).
+#    (screenshots); and for the interop suite (scripts/interop.sh), LAMMPS
+#    (Debian's lammps, whose read_dump and rerun must read jostle's dumps) and
+#    Python's venv module (the suite's pinned tools come from PyPI).
 set -euo pipefail
 want_test_tools=0
 [ "${1:-}" = "--test" ] && want_test_tools=1
@@ -78,11 +80,14 @@ if [ "$want_test_tools" -eq 1 ]; then
     command -v Xvfb >/dev/null 2>&1 || missing+=(xvfb xauth)
     command -v xdotool >/dev/null 2>&1 || missing+=(xdotool)
     command -v import >/dev/null 2>&1 || missing+=(imagemagick)
+    command -v lmp >/dev/null 2>&1 || missing+=(lammps)
+    command -v python3 >/dev/null 2>&1 || missing+=(python3)
+    if ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then missing+=(python3-venv); fi
     if [ ${#missing[@]} -gt 0 ]; then
         say "test tools missing: ${missing[*]}"
         apt_install "${missing[@]}"
     else
-        say "test tools (Xvfb, xdotool, ImageMagick): present"
+        say "test tools (Xvfb, xdotool, ImageMagick, LAMMPS, python3 venv): present"
     fi
 fi
 say "done"

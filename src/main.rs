@@ -6,6 +6,7 @@ mod cli;
 use clap::Parser;
 
 fn main() {
+    restore_sigpipe();
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let args = cli::Cli::parse();
     if let Err(e) = cli::dispatch(args) {
@@ -13,3 +14,19 @@ fn main() {
         std::process::exit(e.exit_code());
     }
 }
+
+/// Rust ignores SIGPIPE, so a closed pipe (`jostle info F | head`) turns the
+/// next `println!` into a panic with a backtrace; a command-line tool
+/// should end quietly instead, as `cat` does.
+#[cfg(unix)]
+fn restore_sigpipe() {
+    // SAFETY: `signal` with the valid constants SIGPIPE and SIG_DFL only sets
+    // the signal's disposition; it runs first thing in `main`, before any
+    // thread exists that could race on it, and no handler is installed.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn restore_sigpipe() {}

@@ -71,9 +71,13 @@ fn random_frame(rng: &mut ChaCha8Rng, n: usize, step: i64) -> Frame {
     }
 }
 
-/// What `format` is expected to keep of `f`.
-fn expected(f: &Frame, format: Format) -> Frame {
+/// What `format` is expected to keep of `f` (`dump_time`: LAMMPS dumps
+/// written with `ITEM: TIME`).
+fn expected(f: &Frame, format: Format, dump_time: bool) -> Frame {
     let mut e = f.clone();
+    if format == Format::Lammps && !dump_time {
+        e.time = None;
+    }
     if !format.keeps_text() {
         e.attributes.retain(|a| a.values.is_numeric());
     }
@@ -128,9 +132,8 @@ fn assert_same(got: &Frame, want: &Frame, what: &str) {
     }
 }
 
-fn write_frames(path: &Path, frames: &[Frame], commit: Commit, ascii: bool) -> PathBuf {
-    let mut w =
-        TrajectoryWriter::create(path, None, commit, WriteOptions { ascii }).expect("create");
+fn write_frames(path: &Path, frames: &[Frame], commit: Commit, options: WriteOptions) -> PathBuf {
+    let mut w = TrajectoryWriter::create(path, None, commit, options).expect("create");
     for f in frames {
         w.write(f).expect("write");
     }
@@ -143,7 +146,10 @@ fn every_format_round_trips_random_frames() {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let dir = tempfile::tempdir().unwrap();
     for format in Format::ALL {
-        for ascii in [false, true] {
+        for (ascii, dump_time) in [(false, false), (true, true), (true, false)] {
+            if dump_time != ascii && format != Format::Lammps {
+                continue;
+            }
             for n in [0, 1, 57] {
                 if n == 0 && matches!(format, Format::Ply) {
                     // An empty PLY is valid but carries no columns to compare.
@@ -156,16 +162,19 @@ fn every_format_round_trips_random_frames() {
                 };
                 let path = dir
                     .path()
-                    .join(format!("t{n}{ascii}.{}", format.extension()));
-                write_frames(&path, &frames, Commit::AtEnd, ascii);
+                    .join(format!("t{n}{ascii}{dump_time}.{}", format.extension()));
+                let options = WriteOptions { ascii, dump_time };
+                write_frames(&path, &frames, Commit::AtEnd, options);
                 let t = Trajectory::open(&path, None).expect("open");
                 assert_eq!(t.format(), format);
                 assert_eq!(t.wait_indexed(true), frames.len(), "{format:?} frame count");
                 assert!(t.problem().is_none(), "{:?}", t.problem());
                 for (k, f) in frames.iter().enumerate() {
                     let got = t.read(k).expect("read");
-                    let what = format!("{format:?} ascii={ascii} n={n} frame {k} (seed {seed})");
-                    let mut want = expected(f, format);
+                    let what = format!(
+                        "{format:?} ascii={ascii} dump_time={dump_time} n={n} frame {k} (seed {seed})"
+                    );
+                    let mut want = expected(f, format, dump_time);
                     if n == 0 {
                         // Columns of an empty frame read back empty; compare the rest.
                         want.radii = got.radii.clone();
@@ -196,7 +205,7 @@ fn per_frame_commit_keeps_finished_frames_and_pvd_lists_them() {
         drop(w);
         assert_eq!(Trajectory::open(&path, None).unwrap().wait_indexed(true), 2);
     }
-    assert!(dir.path().join("run").join("run_000001.vtu").is_file());
+    assert!(dir.path().join("run").join("run_000001.vtp").is_file());
 }
 
 #[test]
@@ -220,8 +229,10 @@ fn a_followed_trajectory_finds_frames_appended_later() {
         let mut bytes = Vec::new();
         let mut more = Vec::new();
         if ext == "dump" {
-            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 1), 1, &mut bytes).unwrap();
-            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 2), 2, &mut more).unwrap();
+            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 1), 1, true, &mut bytes)
+                .unwrap();
+            jostle::io::lammps::write_frame(&random_frame(&mut rng, 30, 2), 2, true, &mut more)
+                .unwrap();
         } else {
             jostle::io::xyz::write_frame(&random_frame(&mut rng, 30, 1), &mut bytes).unwrap();
             jostle::io::xyz::write_frame(&random_frame(&mut rng, 30, 2), &mut more).unwrap();
@@ -267,7 +278,7 @@ fn an_unfinished_convert_to_pvd_leaves_nothing() {
     for k in 0..3 {
         w.write(&random_frame(&mut rng, 4, k)).unwrap();
     }
-    assert!(dir.path().join("s").join("s_000002.vtu").is_file());
+    assert!(dir.path().join("s").join("s_000002.vtp").is_file());
     drop(w);
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
@@ -419,10 +430,94 @@ fn an_indexed_trajectory_reads_any_frame_on_demand() {
         .map(|k| random_frame(&mut rng, 20 + k as usize, k))
         .collect();
     let p = dir.path().join("long.xyz");
-    write_frames(&p, &frames, Commit::AtEnd, false);
+    write_frames(&p, &frames, Commit::AtEnd, WriteOptions::default());
     let t = Trajectory::open(&p, None).unwrap();
     assert_eq!(t.wait_indexed(true), 40);
     for k in [39, 0, 17] {
         assert_eq!(t.read(k).unwrap().len(), 20 + k);
+    }
+}
+
+/// The three defects the users' own tools found (#15), pinned here as well
+/// as in the interop suite (tests/interop), which runs the tools themselves.
+#[test]
+fn outputs_are_what_the_formats_reference_readers_expect() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("reference_readers"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut frame = random_frame(&mut rng, 5, 3);
+    frame.attributes.retain(|a| a.name != "species");
+    assert!(matches!(frame.attribute("type"), Some(Values::Int(_))));
+    let write = |name: &str, options: WriteOptions| {
+        let path = dir.path().join(name);
+        write_frames(&path, std::slice::from_ref(&frame), Commit::AtEnd, options);
+        std::fs::read_to_string(&path).unwrap()
+    };
+
+    // ASE takes extended XYZ species as chemical symbols: never the type
+    // number (ASE raised KeyError('1')); the type keeps a column of its own.
+    let xyz = write("a.xyz", WriteOptions::default());
+    let rows: Vec<&str> = xyz.lines().skip(2).collect();
+    assert!(rows.iter().all(|r| r.starts_with("X ")), "{xyz}");
+    assert!(xyz.lines().nth(1).unwrap().contains(":type:I:1"), "{xyz}");
+    assert!(xyz.lines().nth(1).unwrap().contains(":velo:R:3"), "{xyz}");
+    let back = Trajectory::open(&dir.path().join("a.xyz"), None)
+        .unwrap()
+        .read(0)
+        .unwrap();
+    assert_eq!(back.attribute("type"), frame.attribute("type"));
+    assert_eq!(back.velocities, frame.velocities);
+
+    // MDAnalysis wants each frame to start with ITEM: TIMESTEP: ITEM: TIME
+    // only when asked, before the TIMESTEP as LAMMPS writes it.
+    let dump = write("a.dump", WriteOptions::default());
+    assert!(dump.starts_with("ITEM: TIMESTEP\n3\n"), "{dump}");
+    assert!(!dump.contains("ITEM: TIME\n"), "{dump}");
+    let timed = write(
+        "t.dump",
+        WriteOptions {
+            dump_time: true,
+            ..Default::default()
+        },
+    );
+    assert!(
+        timed.starts_with("ITEM: TIME\n1.0833333333333333\nITEM: TIMESTEP\n3\n"),
+        "{timed}"
+    );
+
+    // .vtp is PolyData with one vertex per particle (VTK's
+    // vtkXMLPolyDataReader read jostle's UnstructuredGrid as 0 points).
+    let vtp = write("a.vtp", WriteOptions::default());
+    assert!(vtp.contains("<VTKFile type=\"PolyData\""), "{vtp}");
+    assert!(
+        vtp.contains("NumberOfPoints=\"5\" NumberOfVerts=\"5\""),
+        "{vtp}"
+    );
+    assert!(vtp.contains("<Verts>") && !vtp.contains("<Cells>"), "{vtp}");
+    let vtu = write("a.vtu", WriteOptions::default());
+    assert!(vtu.contains("<VTKFile type=\"UnstructuredGrid\""), "{vtu}");
+    assert!(
+        vtu.contains("NumberOfCells=\"5\"") && vtu.contains("<Cells>"),
+        "{vtu}"
+    );
+    // Legacy VTK: an unstructured grid of vertex cells (meshio refuses
+    // POLYDATA).
+    let vtk = write(
+        "a.vtk",
+        WriteOptions {
+            ascii: true,
+            ..Default::default()
+        },
+    );
+    assert!(vtk.contains("DATASET UNSTRUCTURED_GRID\n"), "{vtk}");
+    assert!(
+        vtk.contains("CELLS 5 10\n") && vtk.contains("CELL_TYPES 5\n1\n1\n1\n1\n1\n"),
+        "{vtk}"
+    );
+    for name in ["a.vtp", "a.vtu", "a.vtk"] {
+        let back = Trajectory::open(&dir.path().join(name), None)
+            .unwrap()
+            .read(0)
+            .unwrap();
+        assert_eq!(back.positions, frame.positions, "{name}");
     }
 }

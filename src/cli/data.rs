@@ -30,9 +30,15 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "K")]
     frame: Option<usize>,
 
-    /// Write PLY, VTK and VTU as ASCII text (default: binary).
+    /// Write PLY, VTK, VTU and VTP as ASCII text (default: binary).
     #[arg(long)]
     ascii: bool,
+
+    /// LAMMPS dumps: start each frame with `ITEM: TIME` (its simulated
+    /// time), as LAMMPS' `dump_modify time yes` does. Off by default:
+    /// MDAnalysis cannot read dumps with that item.
+    #[arg(long)]
+    dump_time: bool,
 
     /// No progress bars.
     #[arg(long, short)]
@@ -76,7 +82,10 @@ pub fn convert(args: &ConvertArgs) -> Result<(), Error> {
         &args.output,
         Some(to),
         Commit::AtEnd,
-        WriteOptions { ascii: args.ascii },
+        WriteOptions {
+            ascii: args.ascii,
+            dump_time: args.dump_time,
+        },
     )?;
     let bar = if args.quiet || frames.len() < 2 {
         ProgressBar::hidden()

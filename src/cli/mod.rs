@@ -66,7 +66,7 @@ enum Command {
     #[command(subcommand)]
     Bench(bench::BenchCommand),
     /// Convert a particle file between formats: LAMMPS dump, (extended)
-    /// XYZ, PLY, VTK (.vtk, .vtu, .pvd series) and CSV, chosen by
+    /// XYZ, PLY, VTK (.vtk, .vtu, .vtp, .pvd series) and CSV, chosen by
     /// extension (or --from / --to). Trajectories keep every frame when
     /// the output format holds many (.dump, .xyz, .pvd); pick one with
     /// --frame otherwise. Written atomically.
@@ -377,7 +377,7 @@ impl SimArgs {
 struct OutArgs {
     /// Where to write the final state. `.csv`: x,y,z,r,vx,vy,vz,collided,omegax,omegay,omegaz,
     /// written atomically. Any other format by its extension (.dump,
-    /// .xyz, .ply, .vtk, .vtu, .pvd): the final frame, or with
+    /// .xyz, .ply, .vtk, .vtu, .vtp, .pvd): the final frame, or with
     /// --save-every the whole trajectory. The folder must exist.
     #[arg(long, short, default_value = "jostle-final-state.csv")]
     out: PathBuf,
@@ -392,6 +392,13 @@ struct OutArgs {
     /// finished frame.
     #[arg(long, value_name = "K")]
     save_every: Option<u32>,
+
+    /// LAMMPS dumps: start each frame with `ITEM: TIME` (the simulated
+    /// time), as LAMMPS' `dump_modify time yes` does. Off by default:
+    /// MDAnalysis cannot read dumps with that item; the timestep is always
+    /// written.
+    #[arg(long)]
+    dump_time: bool,
 
     /// No progress bar.
     #[arg(long, short)]

@@ -54,7 +54,10 @@ impl Output {
             &out.out,
             Some(format),
             Commit::PerFrame,
-            WriteOptions::default(),
+            WriteOptions {
+                dump_time: out.dump_time,
+                ..WriteOptions::default()
+            },
         )?;
         Ok(Output::Frames {
             writer,

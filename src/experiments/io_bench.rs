@@ -214,7 +214,7 @@ pub fn bench_io(
     if cfg.index_bytes > 0 {
         let path = scratch.join("index-bench.dump");
         let mut one = Vec::new();
-        crate::io::lammps::write_frame(&frame, 0, &mut one)?;
+        crate::io::lammps::write_frame(&frame, 0, true, &mut one)?;
         let copies = cfg.index_bytes.div_ceil(one.len() as u64).max(2);
         {
             use std::io::Write;

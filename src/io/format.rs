@@ -16,21 +16,25 @@ pub enum Format {
     Ply,
     /// Legacy VTK (`.vtk`), one frame.
     Vtk,
-    /// VTK XML unstructured grid (`.vtu`; `.vtp` poly data is read too), one frame.
+    /// VTK XML unstructured grid (`.vtu`) of vertex cells, one frame.
     Vtu,
-    /// ParaView series (`.pvd`) of `.vtu` files, multi-frame.
+    /// VTK XML poly data (`.vtp`) with one vertex per particle, one frame:
+    /// what VTK's `vtkXMLPolyDataReader` (ParaView's `.vtp` reader) expects.
+    Vtp,
+    /// ParaView series (`.pvd`) of `.vtp` files (one per frame; `.vtu` and `.vtk` pieces are read too), multi-frame.
     Pvd,
     /// CSV with a header row (`.csv`), one frame.
     Csv,
 }
 
 impl Format {
-    pub const ALL: [Format; 7] = [
+    pub const ALL: [Format; 8] = [
         Format::Lammps,
         Format::Xyz,
         Format::Ply,
         Format::Vtk,
         Format::Vtu,
+        Format::Vtp,
         Format::Pvd,
         Format::Csv,
     ];
@@ -42,6 +46,7 @@ impl Format {
             Format::Ply => "ply",
             Format::Vtk => "vtk",
             Format::Vtu => "vtu",
+            Format::Vtp => "vtp",
             Format::Pvd => "pvd",
             Format::Csv => "csv",
         }
@@ -78,7 +83,8 @@ impl Format {
             "xyz" | "extxyz" => Format::Xyz,
             "ply" => Format::Ply,
             "vtk" => Format::Vtk,
-            "vtu" | "vtp" => Format::Vtu,
+            "vtu" => Format::Vtu,
+            "vtp" => Format::Vtp,
             "pvd" => Format::Pvd,
             "csv" => Format::Csv,
             _ => return None,
@@ -98,6 +104,8 @@ impl Format {
         } else if t.starts_with("<?xml") || t.starts_with("<VTKFile") {
             if t.contains("\"Collection\"") {
                 Some(Format::Pvd)
+            } else if t.contains("\"PolyData\"") {
+                Some(Format::Vtp)
             } else {
                 Some(Format::Vtu)
             }
@@ -163,7 +171,11 @@ mod tests {
         );
         assert_eq!(
             Format::from_extension(Path::new("a.vtp")),
-            Some(Format::Vtu)
+            Some(Format::Vtp)
+        );
+        assert_eq!(
+            Format::sniff(b"<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\">"),
+            Some(Format::Vtp)
         );
         assert_eq!(Format::from_extension(Path::new("a.txt")), None);
         assert_eq!(Format::sniff(b"ITEM: TIMESTEP\n0\n"), Some(Format::Lammps));

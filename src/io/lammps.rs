@@ -397,8 +397,17 @@ fn choose_coordinates(
 
 /// Appends one frame in dump format to `out`. Frames without `id` and
 /// `type` get 1…N and 1; frames without a box get their spheres' bounds;
-/// `index` is the timestep used when the frame has none.
-pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(), Error> {
+/// `index` is the timestep used when the frame has none. With `time`, a
+/// frame that has a time starts with `ITEM: TIME`, where LAMMPS puts it
+/// under `dump_modify time yes`; off by default
+/// ([`WriteOptions::dump_time`](super::WriteOptions::dump_time)) because
+/// MDAnalysis cannot read dumps with that item.
+pub fn write_frame(
+    frame: &Frame,
+    index: usize,
+    time: bool,
+    out: &mut Vec<u8>,
+) -> Result<(), Error> {
     use std::fmt::Write;
     let n = frame.len();
     // id and type lead, as LAMMPS writes them; made up when missing.
@@ -414,7 +423,7 @@ pub fn write_frame(frame: &Frame, index: usize, out: &mut Vec<u8>) -> Result<(),
     cols.insert(0, lead("type", Values::Int(vec![1; n])));
     cols.insert(0, lead("id", Values::Int((1..=n as i64).collect())));
     let mut s = String::with_capacity(1024);
-    if let Some(t) = frame.time {
+    if let Some(t) = frame.time.filter(|_| time) {
         let _ = writeln!(s, "ITEM: TIME\n{}", fmt_f64(t));
     }
     let b = frame.box_or_bounds();

@@ -331,7 +331,7 @@ impl Trajectory {
             Source::Series(entries) => {
                 let e = entries.get(k).ok_or_else(|| out_of_range(entries.len()))?;
                 let format = match Format::from_extension(&e.file) {
-                    Some(Format::Vtk) => Format::Vtk,
+                    Some(f @ (Format::Vtk | Format::Vtp)) => f,
                     _ => Format::Vtu,
                 };
                 let mut f = read_single(&e.file, format).map_err(|err| {
@@ -386,7 +386,7 @@ fn read_single(path: &Path, format: Format) -> Result<Frame, Error> {
     match format {
         Format::Ply => ply::read(path),
         Format::Vtk => vtk::read_legacy(path),
-        Format::Vtu => vtk::read_xml(path),
+        Format::Vtu | Format::Vtp => vtk::read_xml(path),
         Format::Csv => csv_frame::read(path),
         // Multi-frame formats are indexed (`Source::Indexed`, `Series`);
         // series entries are VTK files.
@@ -415,8 +415,12 @@ pub enum Commit {
 /// Options for writing.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WriteOptions {
-    /// ASCII rather than binary, for formats with both (PLY, VTK, VTU).
+    /// ASCII rather than binary, for formats with both (PLY, VTK, VTU, VTP).
     pub ascii: bool,
+    /// LAMMPS dumps: write each frame's simulated time as `ITEM: TIME`
+    /// (LAMMPS' `dump_modify time yes`). Off by default: MDAnalysis 2.11
+    /// refuses such dumps, and OVITO, LAMMPS and jostle read them either way.
+    pub dump_time: bool,
 }
 
 /// Frames written to a file one at a time.
@@ -518,7 +522,7 @@ impl TrajectoryWriter {
             Format::Lammps | Format::Xyz => {
                 let mut bytes = Vec::new();
                 if self.format == Format::Lammps {
-                    lammps::write_frame(frame, self.frames, &mut bytes)?;
+                    lammps::write_frame(frame, self.frames, self.options.dump_time, &mut bytes)?;
                 } else {
                     xyz::write_frame(frame, &mut bytes)?;
                 }
@@ -541,9 +545,11 @@ impl TrajectoryWriter {
                     .file_name()
                     .map(|s| s.to_string_lossy().to_string())
                     .unwrap_or_else(|| "frame".into());
-                let name = format!("{stem}_{:06}.vtu", self.frames);
+                // PolyData pieces: ParaView reads either kind, OVITO reads
+                // particles only from PolyData (its VTU reader makes meshes).
+                let name = format!("{stem}_{:06}.vtp", self.frames);
                 let file = dir.join(&name);
-                self.write_single(&file, Format::Vtu, frame)?;
+                self.write_single(&file, Format::Vtp, frame)?;
                 let time = frame
                     .time
                     .or(frame.timestep.map(|t| t as f64))
@@ -580,6 +586,7 @@ impl TrajectoryWriter {
                 Format::Ply => ply::write(frame, ascii, &mut w).map_err(io)?,
                 Format::Vtk => vtk::write_legacy(frame, ascii, &mut w).map_err(io)?,
                 Format::Vtu => vtk::write_vtu(frame, ascii, &mut w).map_err(io)?,
+                Format::Vtp => vtk::write_vtp(frame, ascii, &mut w).map_err(io)?,
                 Format::Csv => {
                     csv_frame::write(frame, &mut w).map_err(io)?;
                     Vec::new()

@@ -528,8 +528,10 @@ fn legacy_attribute(r: &mut Legacy<'_>, kw: &str, n: usize) -> Result<Vec<Array>
     })
 }
 
-/// Writes `frame` as a legacy `.vtk` POLYDATA file (one vertex cell per
-/// point) into `out`; returns the text columns left out.
+/// Writes `frame` as a legacy `.vtk` UNSTRUCTURED_GRID of vertex cells
+/// (one per point) into `out`; returns the text columns left out.
+/// UNSTRUCTURED_GRID rather than POLYDATA because meshio reads only the
+/// former, and VTK and ParaView read both.
 pub fn write_legacy(
     frame: &Frame,
     ascii: bool,
@@ -540,7 +542,7 @@ pub fn write_legacy(
     let mode = if ascii { "ASCII" } else { "BINARY" };
     write!(
         out,
-        "# vtk DataFile Version 3.0\n{title}\n{mode}\nDATASET POLYDATA\nPOINTS {n} double\n"
+        "# vtk DataFile Version 3.0\n{title}\n{mode}\nDATASET UNSTRUCTURED_GRID\nPOINTS {n} double\n"
     )?;
     let doubles = |out: &mut dyn std::io::Write, v: &mut dyn Iterator<Item = f64>| {
         if ascii {
@@ -558,7 +560,7 @@ pub fn write_legacy(
         }
     };
     doubles(out, &mut frame.positions.iter().flatten().copied())?;
-    writeln!(out, "VERTICES {n} {}", 2 * n)?;
+    writeln!(out, "CELLS {n} {}", 2 * n)?;
     if ascii {
         let mut s = String::new();
         for i in 0..n {
@@ -571,6 +573,14 @@ pub fn write_legacy(
             .flatten()
             .collect();
         out.write_all(&b)?;
+        out.write_all(b"\n")?;
+    }
+    // VTK_VERTEX = 1 for every cell.
+    writeln!(out, "CELL_TYPES {n}")?;
+    if ascii {
+        out.write_all("1\n".repeat(n).as_bytes())?;
+    } else {
+        out.write_all(&1i32.to_be_bytes().repeat(n))?;
         out.write_all(b"\n")?;
     }
     let (arrays, dropped) = frame_to_arrays(frame);
@@ -916,7 +926,37 @@ pub fn write_vtu(
     ascii: bool,
     out: &mut impl std::io::Write,
 ) -> Result<Vec<String>, std::io::Error> {
+    write_xml(frame, ascii, XmlKind::UnstructuredGrid, out)
+}
+
+/// Writes `frame` as a `.vtp` PolyData with one vertex (`Verts`) per
+/// particle, as [`write_vtu`] does otherwise.
+pub fn write_vtp(
+    frame: &Frame,
+    ascii: bool,
+    out: &mut impl std::io::Write,
+) -> Result<Vec<String>, std::io::Error> {
+    write_xml(frame, ascii, XmlKind::PolyData, out)
+}
+
+/// The two XML dataset types jostle writes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum XmlKind {
+    UnstructuredGrid,
+    PolyData,
+}
+
+fn write_xml(
+    frame: &Frame,
+    ascii: bool,
+    kind: XmlKind,
+    out: &mut impl std::io::Write,
+) -> Result<Vec<String>, std::io::Error> {
     let n = frame.len();
+    let dataset = match kind {
+        XmlKind::UnstructuredGrid => "UnstructuredGrid",
+        XmlKind::PolyData => "PolyData",
+    };
     let format = if ascii { "ascii" } else { "binary" };
     let block = |values: &mut dyn Iterator<Item = [u8; 8]>, count: usize| -> String {
         let mut raw = Vec::with_capacity(8 + count * 8);
@@ -944,28 +984,35 @@ pub fn write_vtu(
         }
     };
     let mut s = String::new();
-    s.push_str(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" \
-         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n",
-    );
+    s.push_str(&format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{dataset}\" version=\"1.0\" \
+         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<{dataset}>\n",
+    ));
+    let mut field = String::new();
     if frame.time.is_some() || frame.timestep.is_some() {
-        s.push_str("<FieldData>\n");
+        field.push_str("<FieldData>\n");
         if let Some(t) = frame.time {
-            s.push_str(&format!(
+            field.push_str(&format!(
                 "<DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"{format}\">{}</DataArray>\n",
                 floats(&[t])
             ));
         }
         if let Some(t) = frame.timestep {
-            s.push_str(&format!(
+            field.push_str(&format!(
                 "<DataArray type=\"Int64\" Name=\"TimeStep\" NumberOfTuples=\"1\" format=\"{format}\">{}</DataArray>\n",
                 ints(&mut std::iter::once(t), 1)
             ));
         }
-        s.push_str("</FieldData>\n");
+        field.push_str("</FieldData>\n");
     }
+    let counts = match kind {
+        XmlKind::UnstructuredGrid => format!("NumberOfCells=\"{n}\""),
+        XmlKind::PolyData => format!(
+            "NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\""
+        ),
+    };
     s.push_str(&format!(
-        "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">\n<PointData>\n"
+        "<Piece NumberOfPoints=\"{n}\" {counts}>\n<PointData>\n"
     ));
     let (arrays, dropped) = frame_to_arrays(frame);
     for a in &arrays {
@@ -985,26 +1032,39 @@ pub fn write_vtu(
     }
     let pts: Vec<f64> = frame.positions.iter().flatten().copied().collect();
     s.push_str(&format!(
-        "</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"{format}\">{}</DataArray>\n</Points>\n",
+        "</PointData>\n<Points>\n<DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"{format}\">{}</DataArray>\n</Points>\n",
         floats(&pts)
     ));
+    let cells = match kind {
+        XmlKind::UnstructuredGrid => "Cells",
+        XmlKind::PolyData => "Verts",
+    };
     s.push_str(&format!(
-        "<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"{format}\">{}</DataArray>\n",
+        "<{cells}>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"{format}\">{}</DataArray>\n",
         ints(&mut (0..n as i64), n)
     ));
     s.push_str(&format!(
         "<DataArray type=\"Int64\" Name=\"offsets\" format=\"{format}\">{}</DataArray>\n",
         ints(&mut (1..=n as i64), n)
     ));
-    let types = if ascii {
-        vec!["1"; n].join(" ")
-    } else {
-        let mut raw = (n as u64).to_le_bytes().to_vec();
-        raw.extend(std::iter::repeat_n(1u8, n));
-        base64::engine::general_purpose::STANDARD.encode(raw)
-    };
+    if kind == XmlKind::UnstructuredGrid {
+        // VTK_VERTEX = 1 for every cell.
+        let types = if ascii {
+            vec!["1"; n].join(" ")
+        } else {
+            let mut raw = (n as u64).to_le_bytes().to_vec();
+            raw.extend(std::iter::repeat_n(1u8, n));
+            base64::engine::general_purpose::STANDARD.encode(raw)
+        };
+        s.push_str(&format!(
+            "<DataArray type=\"UInt8\" Name=\"types\" format=\"{format}\">{types}</DataArray>\n"
+        ));
+    }
+    // The time goes after the piece, still in the dataset element where VTK
+    // looks for it: OVITO recognises a `.vtp` of particles only when its
+    // first element is the `<Piece>`.
     s.push_str(&format!(
-        "<DataArray type=\"UInt8\" Name=\"types\" format=\"{format}\">{types}</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n"
+        "</{cells}>\n</Piece>\n{field}</{dataset}>\n</VTKFile>\n"
     ));
     out.write_all(s.as_bytes())?;
     Ok(dropped)

@@ -449,8 +449,10 @@ fn ident(s: &str) -> String {
 }
 
 /// Appends one frame in extended XYZ to `out`. The first column is always
-/// `species` (from the frame's `species`, else its `type`, else `X`), so
-/// plain XYZ readers see `species x y z`.
+/// `species`, so plain XYZ readers see `species x y z`: the frame's own
+/// `species` where it has one, else `X`, the placeholder symbol ASE and
+/// OVITO take for "no element" (ASE refuses a number there). A `type`
+/// column is written as a column of its own (`type:I:1`).
 pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
     use std::fmt::Write;
     let n = frame.len();
@@ -464,7 +466,6 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
     }
     let mut groups: Vec<Group> = Vec::new();
     let species = frame.attribute("species");
-    let species_from_type = species.is_none().then(|| frame.attribute("type")).flatten();
     let kind_of = |v: &Values| match v {
         Values::Float(_) => 'R',
         Values::Int(_) => 'I',
@@ -484,7 +485,7 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
         };
         let special = match name {
             "x" if follows("y", "z") => Some("pos"),
-            "vx" if follows("vy", "vz") => Some("vel"),
+            "vx" if follows("vy", "vz") => Some("velo"),
             _ => None,
         };
         if let Some(p) = special {
@@ -550,10 +551,9 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
     let _ = writeln!(s, "{}", comment.join(" "));
     out.extend_from_slice(s.as_bytes());
     let rows = format_rows(n, |i, s| {
-        match (species, species_from_type) {
-            (Some(v), _) => s.push_str(&word(&v.text(i))),
-            (None, Some(t)) => s.push_str(&word(&t.text(i))),
-            _ => s.push('X'),
+        match species {
+            Some(v) => s.push_str(&word(&v.text(i))),
+            None => s.push('X'),
         }
         for g in &groups {
             for c in &g.cols {
