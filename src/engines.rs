@@ -8,7 +8,7 @@ use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine, GpuResident};
 use crate::sim::contact::ContactHistory;
-use crate::sim::{Engine, ParticleState, SimParams};
+use crate::sim::{Engine, ParticleState, PourResume, Resume, SimParams};
 
 /// The engines jostle has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -159,6 +159,47 @@ impl EngineKind {
     }
 }
 
+impl EngineKind {
+    /// Builds the engine from a checkpoint: `state` and `history` in
+    /// original order, and what the engine that wrote it kept beyond them
+    /// ([`Resume`]: `cpu-grid`'s lists, a pour's schedule). Bit for bit when
+    /// `self` wrote it and its arithmetic is deterministic; another engine
+    /// goes on from the same state and history.
+    pub fn resume(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+        resume: &Resume,
+    ) -> Result<Box<dyn AnyEngine>, Error> {
+        if let Some(pour) = &resume.pour {
+            let engine = PouringEngine::resume(self, gpu, params, state, history, resume, pour)?;
+            return Ok(Box::new(engine));
+        }
+        self.resume_inner(gpu, params, state, history, resume)
+    }
+
+    fn resume_inner(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+        resume: &Resume,
+    ) -> Result<Box<dyn AnyEngine>, Error> {
+        match (self, &resume.lists) {
+            (EngineKind::CpuGrid, Some(lists)) => Ok(Box::new(CpuGridEngine::resume(
+                params,
+                state.clone(),
+                history,
+                lists,
+            )?)),
+            _ => self.build_with_history(gpu, params, state, history),
+        }
+    }
+}
+
 fn no_gpu(kind: EngineKind) -> Error {
     Error::NoGpu(format!(
         "engine {} needs a GPU adapter and none was found: {}",
@@ -217,6 +258,44 @@ impl PouringEngine {
             rng,
             every,
             steps_done: 0,
+            keep: false,
+        })
+    }
+
+    /// Goes on from a checkpoint (see [`EngineKind::resume`]).
+    fn resume(
+        kind: EngineKind,
+        gpu: Option<&Arc<GpuContext>>,
+        params: SimParams,
+        state: &ParticleState,
+        history: Option<&ContactHistory>,
+        resume: &Resume,
+        pour: &PourResume,
+    ) -> Result<Self, Error> {
+        use rand::SeedableRng;
+        pour.spec.validate()?;
+        pour.spec.check_capacity(&params)?;
+        if state.len() > pour.spec.total as usize {
+            return Err(Error::invalid(format!(
+                "the checkpoint holds {} spheres, more than its pour's total of {}",
+                state.len(),
+                pour.spec.total
+            )));
+        }
+        kind.check(gpu.map(|g| g.as_ref()), &params, pour.spec.total)?;
+        let mut rng = rand_chacha::ChaCha8Rng::from_seed(pour.rng_seed);
+        rng.set_stream(pour.rng_stream);
+        rng.set_word_pos(pour.rng_word_pos);
+        let inner = kind.resume_inner(gpu, params, state, history, resume)?;
+        Ok(PouringEngine {
+            kind,
+            gpu: gpu.cloned(),
+            params,
+            spec: pour.spec,
+            inner,
+            rng,
+            every: pour.spec.every(&params),
+            steps_done: pour.steps_done,
             keep: false,
         })
     }
@@ -307,6 +386,19 @@ impl Engine for PouringEngine {
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         self.inner.read_history()
+    }
+
+    fn resume_data(&mut self) -> Result<Resume, Error> {
+        Ok(Resume {
+            pour: Some(PourResume {
+                spec: self.spec,
+                steps_done: self.steps_done,
+                rng_seed: self.rng.get_seed(),
+                rng_stream: self.rng.get_stream(),
+                rng_word_pos: self.rng.get_word_pos(),
+            }),
+            ..self.inner.resume_data()?
+        })
     }
 }
 

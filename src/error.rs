@@ -56,6 +56,11 @@ pub enum Error {
     #[error("{0}")]
     Verification(String),
 
+    /// A run stopped on a signal (SIGINT, SIGTERM) after finishing its
+    /// current step or GPU batch; the message says what was written.
+    #[error("{message}")]
+    Interrupted { signal: i32, message: String },
+
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
@@ -81,11 +86,14 @@ impl Error {
     }
 
     /// Exit code for the binary: 2 for bad input (as clap uses for bad
-    /// arguments), 3 when no usable GPU was found, 1 for anything else.
+    /// arguments), 3 when no usable GPU was found, 128 + the signal for an
+    /// interrupted run (130 SIGINT, 143 SIGTERM, as shells report), 1 for
+    /// anything else.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::InvalidInput(_) => 2,
             Error::NoGpu(_) => 3,
+            Error::Interrupted { signal, .. } => 128 + signal,
             _ => 1,
         }
     }

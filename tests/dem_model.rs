@@ -10,54 +10,12 @@ use jostle::sim::{Engine, ParticleState, Response, SimParams, Tolerance, compare
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn full_model(seed: u32) -> SimParams {
-    SimParams {
-        response: 1,
-        normal_model: 1,
-        youngs: 2e5,
-        poisson: 0.3,
-        tangential_model: 1,
-        rolling_friction: 0.1,
-        friction: 0.5,
-        dt: 1e-4,
-        density: 1000.0,
-        seed,
-        ..Default::default()
-    }
-}
-
-/// A dense polydisperse block: a cubic lattice of `spacing` radii (under
-/// 2: every sphere pressed into its neighbours; over 2.1: none touching),
-/// random radii within ±5 %, velocities and spins.
-fn dense_heap(rng: &mut ChaCha8Rng, n: usize, p: &SimParams, spacing: f32) -> ParticleState {
-    let side = (n as f64).cbrt().ceil() as usize;
-    let r0 = 0.04f32;
-    let mut s = ParticleState::default();
-    for i in 0..n {
-        let (x, y, z) = (i % side, i / (side * side), (i / side) % side);
-        let c = Vec3::new(x as f32, y as f32 + 1.2, z as f32) * (spacing * r0);
-        let r = r0 * rng.random_range(0.95..1.05);
-        let rand3 = |rng: &mut ChaCha8Rng, a: f32| {
-            Vec3::new(
-                rng.random_range(-a..a),
-                rng.random_range(-a..a),
-                rng.random_range(-a..a),
-            )
-        };
-        s.positions.push(c.extend(r));
-        s.velocities.push(rand3(rng, 0.1).extend(p.mass_of(r)));
-        s.omegas.push(rand3(rng, 2.0).extend(0.0));
-        s.colours.push(Vec4::ZERO);
-    }
-    s
-}
-
 #[test]
 fn every_engine_agrees_with_the_reference_under_the_full_model() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("full model"));
-    let params = full_model(rng.random());
-    let start = dense_heap(&mut rng, 700, &params, 1.95);
+    let params = common::full_model(rng.random());
+    let start = common::dense_heap(&mut rng, 700, &params, 1.95);
     let steps = 100;
     let mut reference = None;
     for kind in EngineKind::ALL {
@@ -112,11 +70,11 @@ fn momentum_and_angular_momentum_are_conserved_and_damping_only_takes_energy() {
     let free = SimParams {
         gravity: [0.0; 3],
         ground_height: -100.0,
-        ..full_model(rng.random())
+        ..common::full_model(rng.random())
     };
     // Nothing touches at the start, so no elastic energy is stored: the
     // kinetic energy can never exceed its start value when damping is on.
-    let start = dense_heap(&mut rng, 343, &free, 2.12);
+    let start = common::dense_heap(&mut rng, 343, &free, 2.12);
     for damped in [false, true] {
         let p = SimParams {
             damping_form: 2,
@@ -177,7 +135,7 @@ fn a_table_that_overflows_is_reported_with_sphere_and_count_on_every_engine() {
         contact_slots: 8,
         gravity: [0.0; 3],
         ground_height: -10.0,
-        ..full_model(1)
+        ..common::full_model(1)
     };
     let mut s = ParticleState::default();
     let mut push = |c: Vec3, r: f32| {
@@ -216,7 +174,7 @@ fn history_starts_at_zero_and_is_dropped_when_a_contact_opens() {
     let params = SimParams {
         gravity: [0.0; 3],
         ground_height: -10.0,
-        ..full_model(1)
+        ..common::full_model(1)
     };
     let mut s = ParticleState::default();
     for (c, v) in [
@@ -252,9 +210,9 @@ fn periodic_domain_every_engine_agrees_and_positions_wrap() {
         periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
         period: [l, l],
         wall_half_extent: 0.1, // ignored along periodic axes
-        ..full_model(rng.random())
+        ..common::full_model(rng.random())
     };
-    let mut start = dense_heap(&mut rng, side * side * 4, &params, 1.95);
+    let mut start = common::dense_heap(&mut rng, side * side * 4, &params, 1.95);
     // Drift the whole block along +x so spheres cross the boundary.
     for v in &mut start.velocities {
         v.x += 1.0;
@@ -299,7 +257,7 @@ fn two_spheres_touching_through_the_boundary_repel() {
         period: [1.0, 0.0],
         gravity: [0.0; 3],
         ground_height: -10.0,
-        ..full_model(1)
+        ..common::full_model(1)
     };
     let mut s = ParticleState::default();
     for x in [-0.46f32, 0.46] {
@@ -340,7 +298,7 @@ fn polydisperse_size_ratio_four_every_engine_agrees() {
     let params = SimParams {
         contact_slots: SimParams::contact_slots_for(4.0),
         youngs: 1e6,
-        ..full_model(rng.random())
+        ..common::full_model(rng.random())
     };
     let spec = jostle::sim::SceneSpec {
         radius_range: Some((0.01, 0.04)),
@@ -376,8 +334,8 @@ fn polydisperse_size_ratio_four_every_engine_agrees() {
 fn history_hands_over_between_engines() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("handover"));
-    let params = full_model(rng.random());
-    let start = dense_heap(&mut rng, 343, &params, 1.95);
+    let params = common::full_model(rng.random());
+    let start = common::dense_heap(&mut rng, 343, &params, 1.95);
     let mut straight = jostle::cpu::CpuSeqEngine::new(params, start.clone()).unwrap();
     straight.run(120).unwrap();
     let want = straight.read_state().unwrap();
@@ -425,7 +383,7 @@ fn pour_inserts_every_sphere_without_overlaps_on_every_engine() {
     let params = SimParams {
         radius: 0.05,
         dt: 5e-4,
-        ..full_model(3)
+        ..common::full_model(3)
     };
     let spec = jostle::sim::SceneSpec {
         pour_rate: Some(300.0),

@@ -112,7 +112,7 @@ pub fn drive(engine: &mut dyn Engine, steps: u32, quiet: bool) -> Result<Vec<Ste
 }
 
 /// Reads the final state back and stops with the first non-finite sphere.
-pub fn final_state(engine: &mut dyn Engine, steps: u32) -> Result<ParticleState, Error> {
+pub fn final_state(engine: &mut dyn Engine, steps: u64) -> Result<ParticleState, Error> {
     let state = engine.read_state()?;
     if let Some(i) = state.first_non_finite() {
         return Err(Error::NonFinite(format!(

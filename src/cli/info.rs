@@ -74,7 +74,15 @@ pub fn info() -> Result<(), Error> {
 
 /// `jostle info FILE`: format, frames, particles, columns, box.
 pub fn file_info(path: &std::path::Path, format: Option<jostle::io::Format>) -> Result<(), Error> {
-    use jostle::io::{Trajectory, Values};
+    use jostle::io::{Checkpoint, Trajectory, Values};
+    if format.is_none() && Checkpoint::is_checkpoint(path) {
+        let c = Checkpoint::read(path)?;
+        println!("{}", path.display());
+        for (k, v) in c.describe() {
+            println!("  {k:<20} {v}");
+        }
+        return Ok(());
+    }
     let t = Trajectory::open(path, format)?;
     let frames = t.wait_indexed(false);
     let first = t.read(0)?;

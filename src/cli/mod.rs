@@ -4,6 +4,7 @@ mod bench;
 mod common;
 mod data;
 mod info;
+mod interrupt;
 mod physics;
 mod render;
 mod run;
@@ -22,8 +23,11 @@ use jostle::sim::{
 /// jostle: spheres under gravity, bouncing on the ground and colliding,
 /// simulated on the CPU and on the GPU (wgpu compute shaders).
 ///
-/// Exit codes: 0 success, 1 run-time failure (or engines that disagree),
-/// 2 invalid input, 3 no usable GPU adapter.
+/// Exit codes: 0 success, 1 run-time failure (or engines that disagree,
+/// or a write that failed: a full disk, a read-only folder), 2 invalid
+/// input (including a corrupted checkpoint), 3 no usable GPU adapter,
+/// 130 / 143 a run stopped by Ctrl-C / SIGTERM (after writing its
+/// checkpoint and state).
 #[derive(Parser, Debug)]
 #[command(version, propagate_version = true)]
 pub struct Cli {
@@ -40,6 +44,20 @@ enum Command {
     /// With no options: the `random` scene, 16384 spheres, 200 steps, on
     /// the best engine available. `--engine all` runs every engine on the
     /// same scene and checks that they agree (as `jostle verify` does).
+    ///
+    /// Long runs: `--checkpoint FILE --checkpoint-every K` keeps a
+    /// checkpoint of everything the next step depends on; `--restart FILE
+    /// -s MORE` goes on from it, bit for bit on the CPU engines and
+    /// gpu-brute. Ctrl-C or SIGTERM stops after the current step (or GPU
+    /// batch of up to 64), writes the checkpoint and --out, and exits 130 /
+    /// 143; a second Ctrl-C exits at once, every file still valid (each is
+    /// written atomically, or frame by frame).
+    ///
+    /// Exit codes: 0 done; 1 a failure while running (a non-finite state,
+    /// a contact table overflow, a GPU error, a write that failed: the
+    /// message names the file, and the previous checkpoint stays); 2 invalid
+    /// input (options, files, a checkpoint that is corrupted or cut short);
+    /// 3 no GPU for a GPU engine; 130 Ctrl-C; 143 SIGTERM.
     Run(RunArgs),
     /// Run every engine on the same scene and check that they agree: the
     /// same colliding spheres each step, positions within tolerance.
@@ -90,6 +108,19 @@ pub enum EngineChoice {
     GpuGrid,
     /// Every engine on the same scene, checked against each other.
     All,
+}
+
+impl EngineChoice {
+    /// The choice that names `kind`.
+    pub fn of_kind(kind: jostle::engines::EngineKind) -> Self {
+        use jostle::engines::EngineKind;
+        match kind {
+            EngineKind::CpuSeq => EngineChoice::CpuSeq,
+            EngineKind::CpuGrid => EngineChoice::CpuGrid,
+            EngineKind::GpuBrute => EngineChoice::GpuBrute,
+            EngineKind::GpuGrid => EngineChoice::GpuGrid,
+        }
+    }
 }
 
 /// The scene and physics, shared by `run` and `verify`.
@@ -456,6 +487,37 @@ struct RunArgs {
 
     #[command(flatten)]
     out: OutArgs,
+
+    #[command(flatten)]
+    checkpoint: CheckpointArgs,
+}
+
+/// Checkpoints and restarts.
+#[derive(Args, Debug, Clone)]
+struct CheckpointArgs {
+    /// Keep a checkpoint in FILE (e.g. run.ckpt): at the end, every
+    /// --checkpoint-every steps, and when interrupted. It holds everything
+    /// the next step depends on (positions, velocities, angular
+    /// velocities, contact history, the step count, every parameter,
+    /// cpu-grid's neighbour lists, a pour's schedule), with a checksum;
+    /// each is written beside FILE and renamed over it, so the previous one
+    /// stays valid until the new one is complete. `jostle info FILE`
+    /// describes one.
+    #[arg(long, value_name = "FILE")]
+    checkpoint: Option<PathBuf>,
+
+    /// Steps between checkpoints (with --checkpoint).
+    #[arg(long, value_name = "K", requires = "checkpoint")]
+    checkpoint_every: Option<u32>,
+
+    /// Go on from a checkpoint for -s more steps, with its state, history,
+    /// parameters and engine (bit for bit on cpu-seq, cpu-grid and
+    /// gpu-brute; gpu-grid's sort order is not deterministic). --engine
+    /// picks another engine, which goes on from the same state and history.
+    /// Scene and physics options cannot be given with it. Timesteps in the
+    /// new --out continue the run's count.
+    #[arg(long, value_name = "FILE", conflicts_with = "init")]
+    restart: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -489,7 +551,38 @@ enum VerifyWhat {
     Physics(physics::PhysicsArgs),
 }
 
-pub fn dispatch(cli: Cli) -> Result<(), Error> {
+/// The scene and physics options given on `run`'s command line (not left
+/// at their defaults), by long name: a restart refuses them.
+fn given_scene_options(matches: &clap::ArgMatches) -> Vec<String> {
+    use clap::CommandFactory;
+    let Some(("run", m)) = matches.subcommand() else {
+        return Vec::new();
+    };
+    let ids: Vec<String> = [
+        SimArgs::augment_args(clap::Command::new("sim")),
+        InitArgs::augment_args(clap::Command::new("init")),
+    ]
+    .iter()
+    .flat_map(|c| {
+        c.get_arguments()
+            .map(|a| a.get_id().to_string())
+            .collect::<Vec<_>>()
+    })
+    .chain(["spheres".to_string()])
+    .collect();
+    let cli = Cli::command();
+    let run = cli.find_subcommand("run").expect("run is a subcommand");
+    run.get_arguments()
+        .filter(|a| {
+            ids.iter().any(|id| a.get_id() == id.as_str())
+                && m.value_source(a.get_id().as_str())
+                    == Some(clap::parser::ValueSource::CommandLine)
+        })
+        .map(|a| a.get_long().unwrap_or(a.get_id().as_str()).to_string())
+        .collect()
+}
+
+pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
     match cli.command {
         Command::Run(a) if a.engine == EngineChoice::All => {
             if a.init.init.is_some() {
@@ -499,7 +592,20 @@ pub fn dispatch(cli: Cli) -> Result<(), Error> {
             }
             run::verify(&a.sim, &a.out, a.spheres, a.steps)
         }
-        Command::Run(a) => run::run(&a.sim, &a.out, &a.init, a.spheres, a.steps, a.engine),
+        Command::Run(a) => {
+            let ckpt = run::Checkpointing {
+                path: a.checkpoint.checkpoint.as_deref(),
+                every: a.checkpoint.checkpoint_every,
+                restart: a.checkpoint.restart.as_deref(),
+                given: given_scene_options(matches),
+            };
+            if ckpt.restart.is_some() && a.engine == EngineChoice::All {
+                return Err(Error::invalid(
+                    "--restart goes on with one engine: --engine all compares engines on a new scene",
+                ));
+            }
+            run::run(&a.sim, &a.out, &a.init, &ckpt, a.spheres, a.steps, a.engine)
+        }
         Command::Convert(a) => data::convert(&a),
         Command::Verify(VerifyArgs {
             what: Some(VerifyWhat::Physics(p)),

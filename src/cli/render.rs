@@ -236,7 +236,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         if k > 0 {
             drive(engine.as_mut(), every, true)?;
         }
-        let state = final_state(engine.as_mut(), args.steps + k * every)?;
+        let state = final_state(engine.as_mut(), u64::from(args.steps + k * every))?;
         let camera = *camera.get_or_insert_with(|| framing(&state, &params, args));
         if k == 0 {
             style.range = args.range.unwrap_or_else(|| color_by.range_of(&state));

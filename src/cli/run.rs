@@ -6,8 +6,9 @@ use jostle::Error;
 use jostle::engines::EngineKind;
 use std::path::PathBuf;
 
+use jostle::engines::AnyEngine;
 use jostle::io::{
-    Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
+    Checkpoint, Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
 };
 use jostle::sim::SimParams;
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
@@ -15,6 +16,7 @@ use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_state
 use super::common::{
     Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress, scene_line,
 };
+use super::interrupt::{Interrupt, signal_name};
 use super::{EngineChoice, InitArgs, OutArgs, SimArgs};
 
 /// Where `run` writes: the final state as CSV (`.csv`), or frames in any
@@ -114,65 +116,186 @@ fn initial_state(init: &InitArgs, params: &SimParams) -> Result<Option<ParticleS
     Ok(Some(frame.to_state(params)))
 }
 
+/// `run`'s checkpoint options, as parsed.
+pub struct Checkpointing<'a> {
+    /// `--checkpoint FILE`.
+    pub path: Option<&'a std::path::Path>,
+    /// `--checkpoint-every K`.
+    pub every: Option<u32>,
+    /// `--restart FILE`.
+    pub restart: Option<&'a std::path::Path>,
+    /// Scene and physics options given on the command line (which a
+    /// restart refuses: it takes them from the checkpoint).
+    pub given: Vec<String>,
+}
+
+/// Writes a checkpoint of `engine` after `step` steps of the run; refuses
+/// (keeping the previous one) when the state is not finite.
+fn write_checkpoint(
+    path: &std::path::Path,
+    engine: &mut dyn AnyEngine,
+    params: &SimParams,
+    step: u64,
+    origin: &str,
+) -> Result<u64, Error> {
+    let state = final_state(engine, step)?;
+    let checkpoint = Checkpoint {
+        engine: engine.name().into(),
+        device: engine.device(),
+        steps: step,
+        time: step as f64 * f64::from(params.dt),
+        origin: origin.into(),
+        params: *params,
+        state,
+        history: engine.read_history()?,
+        resume: engine.resume_data()?,
+    };
+    checkpoint.write(path)
+}
+
 pub fn run(
     sim: &SimArgs,
     out: &OutArgs,
     init: &InitArgs,
+    ckpt: &Checkpointing,
     count: u32,
     steps: u32,
     choice: EngineChoice,
 ) -> Result<(), Error> {
-    let params = sim.params()?;
-    let spec = sim.scene(count)?;
+    let interrupt = Interrupt::install()?;
+    let restart = match ckpt.restart {
+        Some(path) => {
+            if !ckpt.given.is_empty() {
+                let given: Vec<String> = ckpt.given.iter().map(|g| format!("--{g}")).collect();
+                return Err(Error::invalid(format!(
+                    "--restart goes on with the checkpoint's scene and parameters, so {} cannot \
+                     be given with it (to change them, start a new run from a frame of this \
+                     one with --init)",
+                    given.join(", ")
+                )));
+            }
+            Some((path, Checkpoint::read(path)?))
+        }
+        None => None,
+    };
+    let params = match &restart {
+        Some((_, c)) => c.params,
+        None => sim.params()?,
+    };
     check_steps(steps)?;
+    if ckpt.every == Some(0) {
+        return Err(Error::invalid(
+            "--checkpoint-every 0: give the steps between checkpoints, at least 1",
+        ));
+    }
+    if let Some(p) = ckpt.path {
+        // Its folder must exist and be writable before any work is done.
+        drop(jostle::io::temp_beside(p)?);
+    }
     let mut output = Output::create(out)?;
-    let from_file = initial_state(init, &params)?;
-    let count = from_file.as_ref().map_or(count, |s| s.len() as u32);
+    let choice = match (&restart, choice) {
+        (Some((_, c)), EngineChoice::Auto) => EngineChoice::of_kind(engine_named(&c.engine)?),
+        _ => choice,
+    };
     let Choice { kind, gpu, note } = choose_engine(choice, None)?;
     if let Some(note) = &note {
         eprintln!("jostle: note: {note}");
     }
-    kind.check(gpu.as_deref(), &params, count)?;
-    let (mut engine, state) = match from_file {
-        Some(s) => (kind.build(gpu.as_ref(), params, &s)?, s),
-        None => kind.build_scene(gpu.as_ref(), params, &spec)?,
+    let (mut engine, state, origin, base, start_line) = match &restart {
+        Some((path, c)) => {
+            let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
+            kind.check(gpu.as_deref(), &params, total)?;
+            let history = (c.history.slots > 0).then_some(&c.history);
+            let engine = kind.resume(gpu.as_ref(), params, &c.state, history, &c.resume)?;
+            let how = if kind.name() == c.engine {
+                "the same engine".to_string()
+            } else {
+                format!(
+                    "written by {}: same state and history, not bit for bit",
+                    c.engine
+                )
+            };
+            let line = format!(
+                "{} after step {} ({how}), N = {}; first started from {}",
+                path.display(),
+                c.steps,
+                c.state.len(),
+                c.origin
+            );
+            (engine, c.state.clone(), c.origin.clone(), c.steps, line)
+        }
+        None => {
+            let spec = sim.scene(count)?;
+            let from_file = initial_state(init, &params)?;
+            let count = from_file.as_ref().map_or(count, |s| s.len() as u32);
+            kind.check(gpu.as_deref(), &params, count)?;
+            let origin = match &init.init {
+                Some(f) => format!("{} frame {}", f.display(), init.init_frame),
+                None => scene_line(&spec, &params),
+            };
+            let (engine, state) = match from_file {
+                Some(s) => (kind.build(gpu.as_ref(), params, &s)?, s),
+                None => kind.build_scene(gpu.as_ref(), params, &spec)?,
+            };
+            let line = match &init.init {
+                Some(_) => format!("{origin}, N = {}", state.len()),
+                None => origin.clone(),
+            };
+            (engine, state, origin, 0, line)
+        }
     };
     sim.check_dt(&params, &state)?;
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
-    let result = match output.every() {
-        None => drive(engine.as_mut(), steps, out.quiet),
-        Some(every) => {
-            // Frame 0 is the start; then one every `every` steps.
-            output.frame(&state, 0, params.dt)?;
-            let mut stats = Vec::with_capacity(steps as usize);
-            let bar = progress(steps, out.quiet, engine.name());
-            let mut done = 0;
-            let mut failed = None;
-            while done < steps {
-                let k = every.min(steps - done);
-                match drive(engine.as_mut(), k, true) {
-                    Ok(s) => stats.extend(s),
-                    Err(e) => {
-                        failed = Some(e);
-                        break;
-                    }
-                }
-                done += k;
-                bar.set_position(u64::from(done));
-                let state = final_state(engine.as_mut(), done)?;
-                output.frame(&state, u64::from(done), params.dt)?;
-            }
-            bar.finish_and_clear();
-            match failed {
-                Some(e) => Err(e),
-                None => Ok(stats),
+    let every = output.every();
+    if every.is_some() {
+        // Frame 0 is the start; then one every `every` steps.
+        output.frame(&state, base, params.dt)?;
+    }
+    let bar = progress(steps, out.quiet, engine.name());
+    // About a hundred progress updates, at most 64 steps (one GPU batch)
+    // between looks at the interrupt flag.
+    let chunk = steps.div_ceil(100).clamp(1, 64);
+    let mut stats = Vec::with_capacity(steps as usize);
+    let mut done = 0u32;
+    let mut failed = None;
+    let mut stopped = None;
+    let mut checkpoints = 0u32;
+    while done < steps {
+        let mut k = chunk.min(steps - done);
+        for e in [every, ckpt.every].into_iter().flatten() {
+            k = k.min(e - done % e);
+        }
+        match engine.run(k) {
+            Ok(s) => stats.extend(s),
+            Err(e) => {
+                failed = Some(e);
+                break;
             }
         }
-    };
-    let stats = match result {
-        Err(Error::Diverged {
+        done += k;
+        bar.set_position(u64::from(done));
+        let step = base + u64::from(done);
+        if every.is_some_and(|e| done.is_multiple_of(e)) {
+            let state = final_state(engine.as_mut(), step)?;
+            output.frame(&state, step, params.dt)?;
+        }
+        if let (Some(p), Some(c)) = (ckpt.path, ckpt.every)
+            && done.is_multiple_of(c)
+            && done < steps
+        {
+            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?;
+            checkpoints += 1;
+        }
+        if let Some(sig) = interrupt.signal() {
+            stopped = Some(sig);
+            break;
+        }
+    }
+    bar.finish_and_clear();
+    match failed {
+        Some(Error::Diverged {
             step,
             sphere,
             position,
@@ -183,35 +306,73 @@ pub fn run(
             let kept = match last_good {
                 Some(b) => {
                     let (good_step, state) = *b;
-                    let path = output.finish(&state, good_step, params.dt)?;
+                    let path = output.finish(&state, base + good_step, params.dt)?;
                     format!(
-                        "; the last good state (after step {good_step}) is in {}",
+                        "; the last good state (after step {}) is in {}",
+                        base + good_step,
                         path.display()
                     )
                 }
                 None => String::new(),
             };
+            let ckpt_note = match (ckpt.path, checkpoints) {
+                (Some(p), n) if n > 0 => format!("; the last checkpoint is {}", p.display()),
+                _ => String::new(),
+            };
             return Err(Error::NonFinite(format!(
-                "sphere {sphere} became non-finite at step {step} (position {position}, velocity \
-                 {velocity}): try a smaller --dt{kept}"
+                "sphere {sphere} became non-finite at step {} (position {position}, velocity \
+                 {velocity}): try a smaller --dt{kept}{ckpt_note}",
+                base + step
             )));
         }
-        other => other?,
-    };
+        Some(e) => return Err(e),
+        None => {}
+    }
+    let step = base + u64::from(done);
+    if let Some(sig) = stopped {
+        let state = final_state(engine.as_mut(), step)?;
+        let mut wrote = Vec::new();
+        if let Some(p) = ckpt.path {
+            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?;
+            wrote.push(format!(
+                "checkpoint {} (go on with --restart {})",
+                p.display(),
+                p.display()
+            ));
+        }
+        let path = output.finish(&state, step, params.dt)?;
+        wrote.push(format!("state in {}", path.display()));
+        if ckpt.path.is_none() {
+            wrote.push("no checkpoint: run with --checkpoint FILE to go on exactly".into());
+        }
+        return Err(Error::Interrupted {
+            signal: sig,
+            message: format!(
+                "interrupted by {} after {done} of {steps} steps (step {step} of the run): {}",
+                signal_name(sig),
+                wrote.join("; ")
+            ),
+        });
+    }
     let wall = t0.elapsed();
-    let state = final_state(engine.as_mut(), steps)?;
-    let saved = output.every().map(|_| ());
-    let path = output.finish(&state, u64::from(steps), params.dt)?;
+    let state = final_state(engine.as_mut(), step)?;
+    let written = match ckpt.path {
+        Some(p) => Some((
+            p,
+            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?,
+        )),
+        None => None,
+    };
+    let path = output.finish(&state, step, params.dt)?;
 
     let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
-    match &init.init {
-        Some(f) => println!(
-            "  start        {} frame {}, N = {count}",
-            f.display(),
-            init.init_frame
-        ),
-        None => println!("  scene        {}", scene_line(&spec, &params)),
+    if restart.is_some() {
+        println!("  restart      {start_line}");
+    } else if init.init.is_some() {
+        println!("  start        {start_line}");
+    } else {
+        println!("  scene        {start_line}");
     }
     println!(
         "  engine       {}",
@@ -220,13 +381,18 @@ pub fn run(
     if kind.needs_gpu() {
         println!(
             "  workgroups   {} of {} invocations",
-            count.div_ceil(params.workgroup_size),
+            (engine.len() as u32).div_ceil(params.workgroup_size),
             params.workgroup_size
         );
     }
     println!("  response     {}", params.response().name());
+    let of_run = if base > 0 {
+        format!(" (steps {}…{step} of the run)", base + 1)
+    } else {
+        String::new()
+    };
     println!(
-        "  steps        {steps} × dt {} s = {:.3} s simulated",
+        "  steps        {steps} × dt {} s = {:.3} s simulated{of_run}",
         params.dt,
         f64::from(steps) * f64::from(params.dt)
     );
@@ -247,15 +413,33 @@ pub fn run(
         ms(summary.median_detect)
     );
     println!("  wall time    {:.2} s", wall.as_secs_f64());
-    match saved {
-        Some(()) => println!(
-            "  trajectory   {} (every {} steps, flushed frame by frame)",
+    match every {
+        Some(e) => println!(
+            "  trajectory   {} (every {e} steps, flushed frame by frame)",
             path.display(),
-            out.save_every.unwrap_or(0)
         ),
         None => println!("  final state  {}", path.display()),
     }
+    if let Some((p, bytes)) = written {
+        let cadence = match ckpt.every {
+            Some(k) => format!("every {k} steps and at the end"),
+            None => "at the end".into(),
+        };
+        println!(
+            "  checkpoint   {} ({cadence}; {:.1} MB, after step {step})",
+            p.display(),
+            bytes as f64 / 1e6
+        );
+    }
     Ok(())
+}
+
+/// The engine a checkpoint names.
+fn engine_named(name: &str) -> Result<EngineKind, Error> {
+    EngineKind::ALL
+        .into_iter()
+        .find(|k| k.name() == name)
+        .ok_or_else(|| Error::invalid(format!("the checkpoint names an unknown engine {name:?}")))
 }
 
 pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<(), Error> {
@@ -297,7 +481,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
     for kind in EngineKind::ALL {
         let mut engine = kind.build(gpu.as_ref(), params, &start)?;
         let stats = drive(engine.as_mut(), steps, out.quiet)?;
-        let state = final_state(engine.as_mut(), steps)?;
+        let state = final_state(engine.as_mut(), u64::from(steps))?;
         let s = RunSummary::of(&stats).expect("at least one step");
         println!(
             "  {:<10}  colliding {:.0} / {:.1} / {:.0} (min / mean / max), detection median {}, on {}",

@@ -25,7 +25,9 @@ use crate::sim::contact::{
     ContactHistory, ContactTables, SphereContacts, TableWrite, integrate_dem, no_table,
 };
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
-use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
+use crate::sim::{
+    Engine, ListResume, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
+};
 
 /// The cells of one step.
 #[derive(Clone, Debug, Default)]
@@ -228,6 +230,55 @@ impl CpuGridEngine {
         })
     }
 
+    /// As [`CpuGridEngine::with_history`], going on from a checkpoint's
+    /// [`ListResume`] bit for bit: the state and history (original order)
+    /// are put back in the saved slot order, and the grid and lists are
+    /// rebuilt from the saved anchors, so they hold the same pairs in the
+    /// same order as when the checkpoint was taken.
+    pub fn resume(
+        params: SimParams,
+        state: ParticleState,
+        history: Option<&ContactHistory>,
+        lists: &ListResume,
+    ) -> Result<Self, Error> {
+        let n = state.len();
+        let mut seen = vec![false; n];
+        let permutation = lists.ids.len() == n
+            && lists
+                .ids
+                .iter()
+                .all(|&i| (i as usize) < n && !std::mem::replace(&mut seen[i as usize], true));
+        if !permutation || !(lists.anchor.is_empty() || lists.anchor.len() == n) {
+            return Err(Error::invalid(format!(
+                "the checkpoint's cpu-grid lists do not fit its {n} spheres (slot order of {},                  {} anchors)",
+                lists.ids.len(),
+                lists.anchor.len()
+            )));
+        }
+        let mut e = Self::with_history(params, state, history)?;
+        e.state = e.state.gathered(&lists.ids);
+        e.tables.gather(&lists.ids);
+        e.ids = lists.ids.clone();
+        if !lists.anchor.is_empty() {
+            // Bin and list the anchors (the positions the lists were built
+            // from, already in cell order), then put the current ones back.
+            let anchors = e
+                .state
+                .positions
+                .iter()
+                .zip(&lists.anchor)
+                .map(|(p, a)| a.extend(p.w))
+                .collect();
+            let current = std::mem::replace(&mut e.state.positions, anchors);
+            e.grid = e.bin();
+            e.build_lists();
+            e.state.positions = current;
+        }
+        e.stale = lists.stale || lists.anchor.is_empty();
+        e.rebuilds = lists.rebuilds;
+        Ok(e)
+    }
+
     /// Threads the engine runs on.
     pub fn threads() -> usize {
         rayon::current_num_threads()
@@ -297,8 +348,9 @@ impl CpuGridEngine {
         self.anchor = pos.par_iter().map(|p| p.xyz()).collect();
     }
 
-    /// Bins the spheres and reorders the state by cell (counting sort).
-    fn rebuild(&mut self) {
+    /// The grid over the current positions, and each slot's cell (into
+    /// `cell_of`); `start` counts spheres per cell.
+    fn bin(&mut self) -> CellGrid {
         let n = self.state.len();
         let max_cells = (2 * n).max(64);
         let mut grid = CellGrid::cover(
@@ -322,6 +374,14 @@ impl CpuGridEngine {
         for c in 0..cells {
             start[c + 1] += start[c];
         }
+        grid.start = start;
+        grid
+    }
+
+    /// Bins the spheres and reorders the state by cell (counting sort).
+    fn rebuild(&mut self) {
+        let grid = self.bin();
+        let start = grid.start.clone();
         let mut next = start.clone();
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = &mut next[c as usize];
@@ -337,7 +397,6 @@ impl CpuGridEngine {
         self.state.omegas = gather(&self.state.omegas);
         self.ids = order.par_iter().map(|&i| self.ids[i as usize]).collect();
         self.tables.gather(order);
-        grid.start = start;
         self.grid = grid;
     }
 
@@ -533,5 +592,17 @@ impl Engine for CpuGridEngine {
             slot_of[id as usize] = slot as u32;
         }
         Ok(self.tables.history().gathered(&slot_of))
+    }
+
+    fn resume_data(&mut self) -> Result<Resume, Error> {
+        Ok(Resume {
+            lists: Some(ListResume {
+                ids: self.ids.clone(),
+                anchor: self.anchor.clone(),
+                stale: self.stale,
+                rebuilds: self.rebuilds,
+            }),
+            pour: None,
+        })
     }
 }

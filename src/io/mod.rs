@@ -7,6 +7,7 @@
 //! destination's folder and renamed into place, so a reader never sees a
 //! half-written file and a failed run leaves nothing behind.
 
+pub mod checkpoint;
 pub mod csv_frame;
 mod csv_state;
 pub mod format;
@@ -18,6 +19,7 @@ pub mod trajectory;
 pub mod vtk;
 pub mod xyz;
 
+pub use checkpoint::Checkpoint;
 pub use csv_state::{StateCsvWriter, read_state_csv};
 pub use format::Format;
 pub use frame::{Attribute, Frame, SimBox, Values};

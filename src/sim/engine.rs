@@ -83,4 +83,49 @@ pub trait Engine {
     /// (empty for runs without history), so another engine can go on from
     /// it (`EngineKind::build_with_history`).
     fn read_history(&mut self) -> Result<super::contact::ContactHistory, Error>;
+
+    /// What a checkpoint must keep beyond state and history ([`Resume`]);
+    /// nothing by default.
+    fn resume_data(&mut self) -> Result<Resume, Error> {
+        Ok(Resume::default())
+    }
+}
+
+/// What an engine's next step depends on beyond its state and contact
+/// history: its own order and bookkeeping. A checkpoint keeps it so that a
+/// restart (`EngineKind::resume`) goes on bit for bit where the engine's
+/// arithmetic is deterministic. Engines with nothing of the kind (`cpu-seq`,
+/// the GPU engines, which sort from scratch every step) leave it empty.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Resume {
+    /// `cpu-grid`'s Verlet lists as they were last built.
+    pub lists: Option<ListResume>,
+    /// A pour's schedule and random stream.
+    pub pour: Option<PourResume>,
+}
+
+/// `cpu-grid`'s lists: rebuilt from these positions in this slot order they
+/// come out exactly as they were, and so does every force sum.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ListResume {
+    /// Each slot's original sphere index.
+    pub ids: Vec<u32>,
+    /// Each slot's position when the lists were built.
+    pub anchor: Vec<glam::Vec3>,
+    /// Whether the lists are due for a rebuild before the next step.
+    pub stale: bool,
+    /// Rebuilds so far.
+    pub rebuilds: u64,
+}
+
+/// A pour: what it inserts, and where its schedule and its random stream
+/// (ChaCha8) stand.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PourResume {
+    pub spec: super::pour::PourSpec,
+    /// Steps run (insertions are due by step count).
+    pub steps_done: u64,
+    pub rng_seed: [u8; 32],
+    pub rng_stream: u64,
+    pub rng_word_pos: u128,
 }

@@ -308,6 +308,74 @@ impl SimParams {
     /// Checks every field, so that no engine ever sees a value it cannot
     /// handle. The message names the value, the allowed range and the flag
     /// that sets it.
+    /// Every setting as (name, value) in field order, models by name: what
+    /// `info` shows of a checkpoint.
+    pub fn settings(&self) -> Vec<(String, String)> {
+        let name = |code: u32, of: Option<&'static str>| {
+            of.map_or_else(|| format!("code {code}"), str::to_string)
+        };
+        let v3 = |v: [f32; 3]| format!("{} {} {}", v[0], v[1], v[2]);
+        vec![
+            ("gravity", v3(self.gravity)),
+            ("dt", self.dt.to_string()),
+            ("ground_height", self.ground_height.to_string()),
+            ("restitution", self.restitution.to_string()),
+            ("radius", self.radius.to_string()),
+            ("workgroup_size", self.workgroup_size.to_string()),
+            ("seed", self.seed.to_string()),
+            ("response", self.response().name().to_string()),
+            ("stiffness", self.stiffness.to_string()),
+            ("damping", self.damping.to_string()),
+            ("tangential_damping", self.tangential_damping.to_string()),
+            ("friction", self.friction.to_string()),
+            ("density", self.density.to_string()),
+            ("wall_half_extent", self.wall_half_extent.to_string()),
+            (
+                "normal_model",
+                name(
+                    self.normal_model,
+                    NormalModel::from_code(self.normal_model).map(NormalModel::name),
+                ),
+            ),
+            (
+                "tangential_model",
+                name(
+                    self.tangential_model,
+                    TangentialModel::from_code(self.tangential_model).map(TangentialModel::name),
+                ),
+            ),
+            (
+                "damping_mode",
+                name(
+                    self.damping_mode,
+                    DampingMode::from_code(self.damping_mode).map(DampingMode::name),
+                ),
+            ),
+            (
+                "damping_form",
+                name(
+                    self.damping_form,
+                    DampingForm::from_code(self.damping_form).map(DampingForm::name),
+                ),
+            ),
+            (
+                "tangential_stiffness",
+                self.tangential_stiffness.to_string(),
+            ),
+            ("youngs", self.youngs.to_string()),
+            ("poisson", self.poisson.to_string()),
+            ("rolling_friction", self.rolling_friction.to_string()),
+            ("rolling_stiffness", self.rolling_stiffness.to_string()),
+            ("rolling_damping", self.rolling_damping.to_string()),
+            ("contact_slots", self.contact_slots.to_string()),
+            ("periodic", self.periodic.to_string()),
+            ("period", format!("{} {}", self.period[0], self.period[1])),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+
     pub fn validate(&self) -> Result<(), Error> {
         if self.gravity.iter().any(|g| !g.is_finite()) {
             return Err(Error::invalid(format!(

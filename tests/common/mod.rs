@@ -107,3 +107,56 @@ pub fn assert_error(o: &Output, code: i32, needle: &str) {
         "{err}"
     );
 }
+
+/// The full DEM model: Hertz, Mindlin history, rolling resistance.
+pub fn full_model(seed: u32) -> jostle::sim::SimParams {
+    use jostle::sim::SimParams;
+    SimParams {
+        response: 1,
+        normal_model: 1,
+        youngs: 2e5,
+        poisson: 0.3,
+        tangential_model: 1,
+        rolling_friction: 0.1,
+        friction: 0.5,
+        dt: 1e-4,
+        density: 1000.0,
+        seed,
+        ..Default::default()
+    }
+}
+
+/// A dense polydisperse block: a cubic lattice of `spacing` radii (under
+/// 2: every sphere pressed into its neighbours; over 2.1: none touching),
+/// random radii within ±5 %, velocities and spins.
+pub fn dense_heap(
+    rng: &mut rand_chacha::ChaCha8Rng,
+    n: usize,
+    p: &jostle::sim::SimParams,
+    spacing: f32,
+) -> jostle::sim::ParticleState {
+    use glam::{Vec3, Vec4};
+    use jostle::sim::ParticleState;
+    use rand::Rng;
+    use rand_chacha::ChaCha8Rng;
+    let side = (n as f64).cbrt().ceil() as usize;
+    let r0 = 0.04f32;
+    let mut s = ParticleState::default();
+    for i in 0..n {
+        let (x, y, z) = (i % side, i / (side * side), (i / side) % side);
+        let c = Vec3::new(x as f32, y as f32 + 1.2, z as f32) * (spacing * r0);
+        let r = r0 * rng.random_range(0.95..1.05);
+        let rand3 = |rng: &mut ChaCha8Rng, a: f32| {
+            Vec3::new(
+                rng.random_range(-a..a),
+                rng.random_range(-a..a),
+                rng.random_range(-a..a),
+            )
+        };
+        s.positions.push(c.extend(r));
+        s.velocities.push(rand3(rng, 0.1).extend(p.mass_of(r)));
+        s.omegas.push(rand3(rng, 2.0).extend(0.0));
+        s.colours.push(Vec4::ZERO);
+    }
+    s
+}

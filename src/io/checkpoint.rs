@@ -1,0 +1,535 @@
+//! Checkpoints (`run --checkpoint`, `run --restart`, `info FILE`):
+//! everything a run's next step depends on, in one versioned binary file
+//! with a SHA-256 checksum, written atomically (a temporary file beside it,
+//! synced, then renamed: the previous checkpoint stays valid until the new
+//! one is complete).
+//!
+//! Layout, little-endian:
+//!
+//! ```text
+//! "JOSTLE-CHECKPOINT\n"   magic, 18 bytes
+//! u32                     format version (FORMAT_VERSION)
+//! u64, then that many     the header: JSON (`Header`): what `info` prints,
+//!   bytes                 run bookkeeping, and the section table
+//! sections                one after another, each exactly as long as the
+//!                         header says
+//! 32 bytes                SHA-256 of everything before them
+//! ```
+//!
+//! Sections: `params` (the `SimParams` uniform as it is, whose layout the
+//! version pins), `positions` `velocities` `colours` `omegas` (N × 4 f32),
+//! `history` (the occupied contact slots only: sphere, slot, partner id,
+//! two vec4 each), and for `cpu-grid` `list_ids` (N × u32) and
+//! `list_anchor` (N × 3 f32). The checksum is checked before anything
+//! else is read, so a flipped bit or a cut file is refused, never loaded.
+
+use std::io::Write;
+use std::path::Path;
+
+use glam::{Vec3, Vec4};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::text::io_error;
+use crate::Error;
+use crate::sim::contact::{ContactHistory, EMPTY};
+use crate::sim::{ListResume, ParticleState, PourResume, Resume, SimParams};
+
+const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";
+/// Bumped whenever the layout or `SimParams` changes.
+pub const FORMAT_VERSION: u32 = 1;
+const DIGEST: usize = 32;
+
+/// Everything a restart needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// The engine that wrote it (`cpu-grid`, …).
+    pub engine: String,
+    /// What that engine ran on.
+    pub device: String,
+    /// Steps done since the run's start (the first run, through restarts).
+    pub steps: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// How the run started (the scene, or the `--init` file), for `info`.
+    pub origin: String,
+    pub params: SimParams,
+    /// Original order.
+    pub state: ParticleState,
+    /// Original order; no slots for runs without history.
+    pub history: ContactHistory,
+    pub resume: Resume,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    jostle: String,
+    engine: String,
+    device: String,
+    steps: u64,
+    time: f64,
+    spheres: u64,
+    origin: String,
+    written: String,
+    params_bytes: u64,
+    /// Human-readable parameters for `info` (the `params` section is what
+    /// a restart uses).
+    settings: Vec<(String, String)>,
+    history_slots: u64,
+    history_entries: u64,
+    lists: Option<ListsHeader>,
+    pour: Option<PourHeader>,
+    sections: Vec<Section>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ListsHeader {
+    stale: bool,
+    rebuilds: u64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct PourHeader {
+    total: u32,
+    rate: f32,
+    region: [f32; 6],
+    radius_range: [f32; 2],
+    velocity: [f32; 3],
+    steps_done: u64,
+    rng_seed: String,
+    rng_stream: u64,
+    rng_word_pos: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Section {
+    name: String,
+    len: u64,
+}
+
+/// One history entry on disk: sphere, slot, partner, two vec4.
+const ENTRY: usize = 12 + 32;
+
+impl Checkpoint {
+    /// Writes it to `path` atomically; returns the bytes written.
+    pub fn write(&self, path: &Path) -> Result<u64, Error> {
+        let temp = super::temp_beside(path)?;
+        let io = |e: std::io::Error| io_error(path, e);
+        let mut out = Hashing {
+            inner: std::io::BufWriter::with_capacity(1 << 20, temp.as_file()),
+            hash: Sha256::new(),
+            len: 0,
+        };
+        self.write_to(&mut out).map_err(io)?;
+        let digest = out.hash.finalize_reset();
+        out.inner.write_all(&digest).map_err(io)?;
+        out.inner.flush().map_err(io)?;
+        let len = out.len + DIGEST as u64;
+        drop(out);
+        super::persist(temp, path)?;
+        Ok(len)
+    }
+
+    fn write_to(&self, out: &mut impl Write) -> std::io::Result<()> {
+        let n = self.state.len();
+        let h = &self.history;
+        let entries: Vec<(u32, u32, u32, Vec4, Vec4)> = (0..h.spheres())
+            .flat_map(|i| (0..h.slots).map(move |s| (i, s)))
+            .filter_map(|(i, s)| {
+                let k = i * h.slots + s;
+                (h.ids[k] != EMPTY).then(|| {
+                    (
+                        i as u32,
+                        s as u32,
+                        h.ids[k],
+                        h.hist[2 * k],
+                        h.hist[2 * k + 1],
+                    )
+                })
+            })
+            .collect();
+        let mut sections: Vec<(&str, Vec<u8>)> = vec![
+            ("params", bytemuck::bytes_of(&self.params).to_vec()),
+            ("positions", vec4s(&self.state.positions)),
+            ("velocities", vec4s(&self.state.velocities)),
+            ("colours", vec4s(&self.state.colours)),
+            ("omegas", vec4s(&self.state.omegas)),
+        ];
+        let mut hist = Vec::with_capacity(entries.len() * ENTRY);
+        for (i, s, id, a, b) in &entries {
+            for w in [i, s, id] {
+                hist.extend_from_slice(&w.to_le_bytes());
+            }
+            hist.extend_from_slice(&vec4s(&[*a, *b]));
+        }
+        sections.push(("history", hist));
+        if let Some(l) = &self.resume.lists {
+            sections.push((
+                "list_ids",
+                l.ids.iter().flat_map(|i| i.to_le_bytes()).collect(),
+            ));
+            sections.push((
+                "list_anchor",
+                l.anchor
+                    .iter()
+                    .flat_map(|a| a.to_array())
+                    .flat_map(f32::to_le_bytes)
+                    .collect(),
+            ));
+        }
+        let header = Header {
+            jostle: env!("CARGO_PKG_VERSION").into(),
+            engine: self.engine.clone(),
+            device: self.device.clone(),
+            steps: self.steps,
+            time: self.time,
+            spheres: n as u64,
+            origin: self.origin.clone(),
+            written: jiff::Timestamp::now().to_string(),
+            params_bytes: std::mem::size_of::<SimParams>() as u64,
+            settings: self.params.settings(),
+            history_slots: h.slots as u64,
+            history_entries: entries.len() as u64,
+            lists: self.resume.lists.as_ref().map(|l| ListsHeader {
+                stale: l.stale,
+                rebuilds: l.rebuilds,
+            }),
+            pour: self.resume.pour.as_ref().map(|p| PourHeader {
+                total: p.spec.total,
+                rate: p.spec.rate,
+                region: [
+                    p.spec.region.0.x,
+                    p.spec.region.0.y,
+                    p.spec.region.0.z,
+                    p.spec.region.1.x,
+                    p.spec.region.1.y,
+                    p.spec.region.1.z,
+                ],
+                radius_range: [p.spec.radius_range.0, p.spec.radius_range.1],
+                velocity: p.spec.velocity.to_array(),
+                steps_done: p.steps_done,
+                rng_seed: p.rng_seed.iter().map(|b| format!("{b:02x}")).collect(),
+                rng_stream: p.rng_stream,
+                rng_word_pos: p.rng_word_pos.to_string(),
+            }),
+            sections: sections
+                .iter()
+                .map(|(name, b)| Section {
+                    name: (*name).into(),
+                    len: b.len() as u64,
+                })
+                .collect(),
+        };
+        let json = serde_json::to_vec_pretty(&header).map_err(std::io::Error::other)?;
+        out.write_all(MAGIC)?;
+        out.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        out.write_all(&(json.len() as u64).to_le_bytes())?;
+        out.write_all(&json)?;
+        for (_, b) in &sections {
+            out.write_all(b)?;
+        }
+        Ok(())
+    }
+
+    /// Whether `path` starts like a checkpoint (or is named `.ckpt`), so
+    /// `info` and `--init` can tell one from a particle file.
+    pub fn is_checkpoint(path: &Path) -> bool {
+        use std::io::Read;
+        let mut head = [0u8; 18];
+        let named = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ckpt"));
+        named
+            || std::fs::File::open(path)
+                .and_then(|mut f| f.read_exact(&mut head))
+                .is_ok_and(|()| &head == MAGIC)
+    }
+
+    /// Reads a checkpoint, refusing (with the reason) one that is not a
+    /// jostle checkpoint, of another version, cut short or corrupted.
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+        Self::from_bytes(path, &bytes)
+    }
+
+    /// [`Checkpoint::read`] on bytes in memory (`path` names them in errors).
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, Error> {
+        let bad = |m: &str| {
+            Error::invalid(format!(
+                "{} is not a usable checkpoint: {m}",
+                path.display()
+            ))
+        };
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(bad("it does not start like a jostle checkpoint"));
+        }
+        let min = MAGIC.len() + 12 + DIGEST;
+        if bytes.len() < min {
+            return Err(bad(&format!(
+                "{} bytes is shorter than any checkpoint: the file was cut short",
+                bytes.len()
+            )));
+        }
+        let version = u32::from_le_bytes(bytes[18..22].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return Err(bad(&format!(
+                "format version {version}; this jostle ({}) reads version {FORMAT_VERSION}: \
+                 restart it with the jostle that wrote it",
+                env!("CARGO_PKG_VERSION")
+            )));
+        }
+        let (body, digest) = bytes.split_at(bytes.len() - DIGEST);
+        if Sha256::digest(body).as_slice() != digest {
+            return Err(bad(
+                "its checksum does not match (the file is cut short or corrupted); use an \
+                 earlier checkpoint",
+            ));
+        }
+        let header_len = u64::from_le_bytes(bytes[22..30].try_into().expect("8 bytes"));
+        let rest = &body[30..];
+        if header_len > rest.len() as u64 {
+            return Err(bad("its header runs past the end"));
+        }
+        let (json, mut data) = rest.split_at(header_len as usize);
+        let h: Header = serde_json::from_slice(json)
+            .map_err(|e| bad(&format!("its header is not valid: {e}")))?;
+        let total: u64 = h.sections.iter().map(|s| s.len).sum();
+        if total != data.len() as u64 {
+            return Err(bad(&format!(
+                "its sections add up to {total} bytes but {} follow the header",
+                data.len()
+            )));
+        }
+        let mut section = |name: &str| -> Result<&[u8], Error> {
+            let s = h
+                .sections
+                .iter()
+                .find(|s| s.name == name)
+                .ok_or_else(|| bad(&format!("it has no {name} section")))?;
+            let at: u64 = h
+                .sections
+                .iter()
+                .take_while(|x| x.name != name)
+                .map(|x| x.len)
+                .sum();
+            let _ = &mut data;
+            Ok(&data[at as usize..(at + s.len) as usize])
+        };
+        let n = usize::try_from(h.spheres).map_err(|_| bad("its sphere count is too large"))?;
+        let params_bytes = section("params")?;
+        if h.params_bytes != std::mem::size_of::<SimParams>() as u64
+            || params_bytes.len() != std::mem::size_of::<SimParams>()
+        {
+            return Err(bad("its parameters have another layout than this jostle's"));
+        }
+        let params: SimParams = bytemuck::pod_read_unaligned(params_bytes);
+        params
+            .validate()
+            .map_err(|e| bad(&format!("its parameters are invalid: {e}")))?;
+        let mut arrays = Vec::new();
+        for name in ["positions", "velocities", "colours", "omegas"] {
+            let b = section(name)?;
+            if b.len() != n * 16 {
+                return Err(bad(&format!(
+                    "section {name} holds {} bytes, not {n} spheres × 16",
+                    b.len()
+                )));
+            }
+            arrays.push(read_vec4s(b));
+        }
+        let omegas = arrays.pop().expect("four");
+        let colours = arrays.pop().expect("four");
+        let velocities = arrays.pop().expect("four");
+        let positions = arrays.pop().expect("four");
+        let state = ParticleState {
+            positions,
+            velocities,
+            colours,
+            omegas,
+        };
+        state
+            .validate()
+            .map_err(|e| bad(&format!("its state is invalid: {e}")))?;
+        let slots = usize::try_from(h.history_slots).unwrap_or(usize::MAX);
+        if slots != params.contact_slots as usize && slots != 0 {
+            return Err(bad(&format!(
+                "its history has {slots} slots per sphere but its parameters say {}",
+                params.contact_slots
+            )));
+        }
+        let mut history = ContactHistory {
+            slots,
+            ids: Vec::new(),
+            hist: Vec::new(),
+        };
+        let hb = section("history")?;
+        if hb.len() as u64 != h.history_entries.saturating_mul(ENTRY as u64) {
+            return Err(bad("its history section does not hold its entry count"));
+        }
+        if slots > 0 {
+            history.extend_empty(n);
+            for e in hb.chunks_exact(ENTRY) {
+                let w = |k: usize| u32::from_le_bytes(e[4 * k..4 * k + 4].try_into().expect("4"));
+                let (i, s, id) = (w(0) as usize, w(1) as usize, w(2));
+                if i >= n || s >= slots || id == EMPTY {
+                    return Err(bad(&format!(
+                        "history entry for sphere {i} slot {s} is out of range"
+                    )));
+                }
+                let v = read_vec4s(&e[12..]);
+                let k = i * slots + s;
+                history.ids[k] = id;
+                history.hist[2 * k] = v[0];
+                history.hist[2 * k + 1] = v[1];
+            }
+        } else if !hb.is_empty() {
+            return Err(bad("it has history entries but no slots"));
+        }
+        let lists = match &h.lists {
+            None => None,
+            Some(l) => {
+                let ids: Vec<u32> = section("list_ids")?
+                    .chunks_exact(4)
+                    .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
+                    .collect();
+                let anchor: Vec<Vec3> = section("list_anchor")?
+                    .chunks_exact(12)
+                    .map(|c| {
+                        let f = |k: usize| {
+                            f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4"))
+                        };
+                        Vec3::new(f(0), f(1), f(2))
+                    })
+                    .collect();
+                Some(ListResume {
+                    ids,
+                    anchor,
+                    stale: l.stale,
+                    rebuilds: l.rebuilds,
+                })
+            }
+        };
+        let pour = match &h.pour {
+            None => None,
+            Some(p) => {
+                let seed: Vec<u8> = (0..p.rng_seed.len() / 2)
+                    .map(|k| u8::from_str_radix(&p.rng_seed[2 * k..2 * k + 2], 16))
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad("its pour's random seed is not hex"))?;
+                let r = p.region;
+                Some(PourResume {
+                    spec: crate::sim::pour::PourSpec {
+                        total: p.total,
+                        rate: p.rate,
+                        region: (Vec3::new(r[0], r[1], r[2]), Vec3::new(r[3], r[4], r[5])),
+                        radius_range: (p.radius_range[0], p.radius_range[1]),
+                        velocity: Vec3::from_array(p.velocity),
+                    },
+                    steps_done: p.steps_done,
+                    rng_seed: seed
+                        .try_into()
+                        .map_err(|_| bad("its pour's random seed is not 32 bytes"))?,
+                    rng_stream: p.rng_stream,
+                    rng_word_pos: p
+                        .rng_word_pos
+                        .parse()
+                        .map_err(|_| bad("its pour's random position is not a number"))?,
+                })
+            }
+        };
+        Ok(Checkpoint {
+            engine: h.engine,
+            device: h.device,
+            steps: h.steps,
+            time: h.time,
+            origin: h.origin,
+            params,
+            state,
+            history,
+            resume: Resume { lists, pour },
+        })
+    }
+
+    /// `info FILE` lines: (label, value).
+    pub fn describe(&self) -> Vec<(String, String)> {
+        let mut out = vec![
+            (
+                "format".into(),
+                format!("jostle checkpoint, version {FORMAT_VERSION}"),
+            ),
+            ("spheres".into(), self.state.len().to_string()),
+            (
+                "steps".into(),
+                format!("{} (t = {} s)", self.steps, self.time),
+            ),
+            (
+                "engine".into(),
+                format!("{} on {}", self.engine, self.device),
+            ),
+            ("started".into(), self.origin.clone()),
+        ];
+        let contacts = self.history.ids.iter().filter(|&&i| i != EMPTY).count();
+        out.push((
+            "history".into(),
+            if self.history.slots == 0 {
+                "none (this model keeps no contact history)".into()
+            } else {
+                format!(
+                    "{contacts} contacts in {} slots per sphere",
+                    self.history.slots
+                )
+            },
+        ));
+        if let Some(p) = &self.resume.pour {
+            out.push((
+                "pour".into(),
+                format!(
+                    "{} of {} spheres inserted, {} per second",
+                    self.state.len(),
+                    p.spec.total,
+                    p.spec.rate
+                ),
+            ));
+        }
+        for (k, v) in self.params.settings() {
+            out.push((k, v));
+        }
+        out
+    }
+}
+
+fn vec4s(v: &[Vec4]) -> Vec<u8> {
+    v.iter()
+        .flat_map(|x| x.to_array())
+        .flat_map(f32::to_le_bytes)
+        .collect()
+}
+
+fn read_vec4s(b: &[u8]) -> Vec<Vec4> {
+    b.chunks_exact(16)
+        .map(|c| {
+            let f = |k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4"));
+            Vec4::new(f(0), f(1), f(2), f(3))
+        })
+        .collect()
+}
+
+/// A writer that hashes what passes through it.
+struct Hashing<W: Write> {
+    inner: W,
+    hash: Sha256,
+    len: u64,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let k = self.inner.write(buf)?;
+        self.hash.update(&buf[..k]);
+        self.len += k as u64;
+        Ok(k)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}

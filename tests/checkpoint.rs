@@ -1,0 +1,491 @@
+//! Checkpoints: a restart goes on bit for bit (every engine whose
+//! arithmetic is deterministic; gpu-grid within tolerance), damaged files
+//! are refused, and `run` keeps its files valid through --restart, Ctrl-C,
+//! SIGTERM and kill -9.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use jostle::engines::{AnyEngine, EngineKind};
+use jostle::io::{Checkpoint, Trajectory};
+use jostle::sim::{
+    ParticleState, Response, SceneKind, SceneSpec, SimParams, Tolerance, compare_states,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The state's bits, so -0.0 ≠ 0.0 and NaNs compare.
+fn bits(s: &ParticleState) -> Vec<u32> {
+    [&s.positions, &s.velocities, &s.colours, &s.omegas]
+        .iter()
+        .flat_map(|v| bytemuck::cast_slice::<_, u32>(v).to_vec())
+        .collect()
+}
+
+fn checkpoint_of(e: &mut dyn AnyEngine, params: SimParams, steps: u64) -> Checkpoint {
+    Checkpoint {
+        engine: e.name().into(),
+        device: e.device(),
+        steps,
+        time: steps as f64 * f64::from(params.dt),
+        origin: "a test".into(),
+        params,
+        state: e.read_state().unwrap(),
+        history: e.read_history().unwrap(),
+        resume: e.resume_data().unwrap(),
+    }
+}
+
+/// A checkpoint read back holds what was written: the state to the bit,
+/// the occupied history slots (empty slots' stale values are not kept:
+/// a new contact starts from zero), the rest equal.
+fn assert_same_checkpoint(got: &Checkpoint, want: &Checkpoint, what: &str) {
+    assert!(bits(&got.state) == bits(&want.state), "{what}: state");
+    assert_eq!(got.history.slots, want.history.slots, "{what}: slots");
+    assert_eq!(got.history.ids, want.history.ids, "{what}: partners");
+    for (k, &id) in want.history.ids.iter().enumerate() {
+        if id != u32::MAX {
+            for h in [2 * k, 2 * k + 1] {
+                assert_eq!(
+                    got.history.hist[h].to_array().map(f32::to_bits),
+                    want.history.hist[h].to_array().map(f32::to_bits),
+                    "{what}: history slot {k}"
+                );
+            }
+        }
+    }
+    assert_eq!(got.resume, want.resume, "{what}: resume data");
+    assert_eq!(
+        (got.steps, got.time, &got.engine, &got.origin, got.params),
+        (
+            want.steps,
+            want.time,
+            &want.engine,
+            &want.origin,
+            want.params
+        ),
+        "{what}: bookkeeping"
+    );
+}
+
+/// An end state and its contact partners.
+type End = (ParticleState, Vec<u32>);
+
+/// Runs `first` steps, checkpoints through a file, resumes with the same
+/// engine and runs `second` more; returns (straight, resumed) end states.
+fn straight_and_resumed(
+    kind: EngineKind,
+    build: &dyn Fn() -> Box<dyn AnyEngine>,
+    params: SimParams,
+    first: u32,
+    second: u32,
+    dir: &Path,
+) -> (End, End, Checkpoint) {
+    let ctx = common::gpu();
+    let mut straight = build();
+    straight.run(first + second).unwrap();
+    let a = straight.read_state().unwrap();
+    let ha = straight.read_history().unwrap().ids;
+
+    let mut e = build();
+    e.run(first).unwrap();
+    let c = checkpoint_of(e.as_mut(), params, u64::from(first));
+    let path = dir.join(format!("{}.ckpt", kind.name()));
+    c.write(&path).unwrap();
+    let back = Checkpoint::read(&path).unwrap();
+    assert_same_checkpoint(&back, &c, kind.name());
+    let history = (back.history.slots > 0).then_some(&back.history);
+    let mut resumed = kind
+        .resume(Some(&ctx), back.params, &back.state, history, &back.resume)
+        .unwrap();
+    resumed.run(second).unwrap();
+    let b = resumed.read_state().unwrap();
+    let hb = resumed.read_history().unwrap().ids;
+    ((a, ha), (b, hb), back)
+}
+
+#[test]
+fn a_restart_goes_on_bit_for_bit_on_every_deterministic_engine() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("exact restart"));
+    let params = common::full_model(rng.random());
+    // Pressed together (spacing 1.9 radii), so contacts, history and
+    // cpu-grid's list rebuilds all cross the checkpoint.
+    let start = common::dense_heap(&mut rng, 600, &params, 1.9);
+    let dir = tempfile::tempdir().unwrap();
+    for kind in EngineKind::ALL {
+        let build = || kind.build(Some(&ctx), params, &start).unwrap();
+        let ((a, ha), (b, hb), c) =
+            straight_and_resumed(kind, &build, params, 150, 150, dir.path());
+        let contacts = c.history.ids.iter().filter(|&&i| i != u32::MAX).count();
+        assert!(
+            contacts > 1000,
+            "{}: only {contacts} contacts at the checkpoint",
+            kind.name()
+        );
+        if kind == EngineKind::CpuGrid {
+            let lists = c.resume.lists.as_ref().expect("cpu-grid keeps its lists");
+            assert!(lists.rebuilds >= 1 && !lists.anchor.is_empty(), "{lists:?}");
+        }
+        if kind == EngineKind::GpuGrid {
+            // Its counting sort places spheres within a cell with atomics, so
+            // the order of each force sum (and so the last bits) may differ
+            // from run to run: the restart agrees within the cross-engine
+            // tolerance, not bit for bit.
+            let cmp = compare_states(&a, &b, Tolerance::for_response(300, Response::Dem));
+            assert!(cmp.agrees(), "gpu-grid restart: {cmp:?}");
+        } else {
+            assert!(
+                bits(&a) == bits(&b),
+                "{}: the restart is not bit for bit",
+                kind.name()
+            );
+            assert_eq!(ha, hb, "{}: contact partners differ", kind.name());
+        }
+    }
+}
+
+#[test]
+fn a_pour_restarts_bit_for_bit_across_insertions() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("pour restart"));
+    let params = SimParams {
+        seed: rng.random(),
+        ..common::full_model(0)
+    };
+    let spec = SceneSpec {
+        pour_rate: Some(700.0),
+        ..SceneSpec::new(SceneKind::Pour, 2000)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let kind = EngineKind::CpuGrid;
+    let build = || kind.build_scene(None, params, &spec).unwrap().0;
+    let ((a, ha), (b, hb), c) = straight_and_resumed(kind, &build, params, 3000, 3000, dir.path());
+    let pour = c.resume.pour.expect("a pour keeps its schedule");
+    assert!(
+        c.state.len() < a.len() && a.len() as u32 <= pour.spec.total,
+        "spheres were inserted after the checkpoint ({} then {})",
+        c.state.len(),
+        a.len()
+    );
+    assert!(
+        bits(&a) == bits(&b),
+        "the pour's restart is not bit for bit"
+    );
+    assert_eq!(ha, hb);
+}
+
+/// A small real checkpoint's bytes.
+fn sample_bytes(dir: &Path) -> Vec<u8> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let params = common::full_model(3);
+    let start = common::dense_heap(&mut rng, 64, &params, 1.9);
+    let mut e = EngineKind::CpuGrid.build(None, params, &start).unwrap();
+    e.run(20).unwrap();
+    let path = dir.join("s.ckpt");
+    checkpoint_of(e.as_mut(), params, 20).write(&path).unwrap();
+    std::fs::read(&path).unwrap()
+}
+
+#[test]
+fn a_damaged_checkpoint_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = sample_bytes(dir.path());
+    let p = Path::new("x.ckpt");
+    assert!(Checkpoint::from_bytes(p, &bytes).is_ok());
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("damaged checkpoint"));
+    for _ in 0..300 {
+        let mut b = bytes.clone();
+        let i = rng.random_range(0..b.len());
+        b[i] ^= 1 << rng.random_range(0..8);
+        let e = Checkpoint::from_bytes(p, &b).expect_err("a flipped bit must be refused");
+        assert!(
+            e.to_string().contains("x.ckpt is not a usable checkpoint"),
+            "{e}"
+        );
+    }
+    for _ in 0..100 {
+        let cut = rng.random_range(0..bytes.len());
+        let e = Checkpoint::from_bytes(p, &bytes[..cut]).expect_err("a cut file must be refused");
+        assert!(e.to_string().contains("not a usable checkpoint"), "{e}");
+    }
+    let mut other = bytes.clone();
+    other[18] = 9;
+    let e = Checkpoint::from_bytes(p, &other).unwrap_err().to_string();
+    assert!(e.contains("format version 9"), "{e}");
+    let e = Checkpoint::from_bytes(p, b"ITEM: TIMESTEP\n0\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("does not start like a jostle checkpoint"), "{e}");
+}
+
+// --- the command line ---------------------------------------------------------
+
+const DEM: &[&str] = &[
+    "--response",
+    "dem",
+    "--normal",
+    "hertz",
+    "--youngs",
+    "2e5",
+    "--tangential",
+    "history",
+    "--rolling-friction",
+    "0.1",
+    "--dt",
+    "2e-5",
+    "--scene",
+    "lattice",
+];
+
+fn run(dir: &Path, args: &[&str]) -> std::process::Output {
+    common::jostle(dir, &[&["run"], args].concat())
+}
+
+#[test]
+fn run_then_restart_equals_one_run_and_refuses_new_physics() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for engine in ["cpu-seq", "cpu-grid"] {
+        let base = [&["-n", "400", "-e", engine, "-q"], DEM].concat();
+        let straight = run(
+            d,
+            &[&base[..], &["-s", "300", "--out", "straight.csv"]].concat(),
+        );
+        assert!(straight.status.success(), "{:?}", common::text(&straight));
+        let half = run(
+            d,
+            &[
+                &base[..],
+                &["-s", "150", "--out", "half.csv", "--checkpoint", "h.ckpt"],
+            ]
+            .concat(),
+        );
+        assert!(half.status.success(), "{:?}", common::text(&half));
+        let resumed = run(
+            d,
+            &[
+                "--restart",
+                "h.ckpt",
+                "-s",
+                "150",
+                "-q",
+                "--out",
+                "resumed.dump",
+                "--save-every",
+                "50",
+            ],
+        );
+        let (out, err) = common::text(&resumed);
+        assert!(resumed.status.success(), "{out}{err}");
+        assert!(out.contains("steps 151…300 of the run"), "{out}");
+        let t = Trajectory::open(&d.join("resumed.dump"), None).unwrap();
+        assert_eq!(t.wait_indexed(true), 4);
+        assert_eq!(t.read(0).unwrap().timestep, Some(150));
+        assert_eq!(t.read(3).unwrap().timestep, Some(300));
+        // The same state as one run of 300 steps, to the bit.
+        let again = run(
+            d,
+            &[
+                "--restart",
+                "h.ckpt",
+                "-s",
+                "150",
+                "-q",
+                "--out",
+                "resumed.csv",
+            ],
+        );
+        assert!(again.status.success());
+        assert_eq!(
+            std::fs::read(d.join("straight.csv")).unwrap(),
+            std::fs::read(d.join("resumed.csv")).unwrap(),
+            "{engine}: restart differs from one run"
+        );
+        let info = common::jostle(d, &["info", "h.ckpt"]);
+        let (out, _) = common::text(&info);
+        assert!(
+            out.contains("jostle checkpoint") && out.contains(engine),
+            "{out}"
+        );
+    }
+    let o = run(
+        d,
+        &["--restart", "h.ckpt", "--stiffness", "9000", "-s", "5"],
+    );
+    common::assert_error(&o, 2, "--stiffness cannot be given");
+    std::fs::write(d.join("bad.ckpt"), b"JOSTLE-CHECKPOINT\nnot really").unwrap();
+    let o = run(d, &["--restart", "bad.ckpt", "-s", "5"]);
+    common::assert_error(&o, 2, "not a usable checkpoint");
+}
+
+/// Starts a long `run` writing a trajectory and checkpoints.
+fn long_run(dir: &Path, tag: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args([
+            "run",
+            "-n",
+            "3000",
+            "-e",
+            "cpu-grid",
+            "-s",
+            "100000000",
+            "--response",
+            "dem",
+            "--save-every",
+            "20",
+            "--checkpoint-every",
+            "30",
+            "-q",
+        ])
+        .args([
+            "--out",
+            &format!("{tag}.dump"),
+            "--checkpoint",
+            &format!("{tag}.ckpt"),
+        ])
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start jostle")
+}
+
+/// Waits until `path` holds at least `frames` frames.
+fn wait_for_frames(path: &Path, frames: usize) {
+    let t0 = Instant::now();
+    loop {
+        if let Ok(t) = Trajectory::open(path, None)
+            && t.wait_indexed(true) >= frames
+        {
+            return;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no frames in {}",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+/// Every file a stopped run left must load: the trajectory up to its last
+/// complete frame, and the checkpoint, which is one of the periodic ones
+/// (every 30 steps) unless the run wrote one as it stopped.
+fn files_still_valid(dir: &Path, tag: &str, periodic: bool) {
+    let traj = dir.join(format!("{tag}.dump"));
+    if traj.exists() {
+        let t = Trajectory::open(&traj, None).unwrap();
+        let n = t.wait_indexed(true);
+        for k in 0..n {
+            assert_eq!(t.read(k).unwrap().len(), 3000, "{tag}: frame {k}");
+        }
+    }
+    let ckpt = dir.join(format!("{tag}.ckpt"));
+    if ckpt.exists() {
+        let c = Checkpoint::read(&ckpt).unwrap_or_else(|e| panic!("{tag}: {e}"));
+        assert_eq!(c.state.len(), 3000);
+        if periodic {
+            assert!(
+                c.steps > 0 && c.steps.is_multiple_of(30),
+                "{tag}: step {}",
+                c.steps
+            );
+        }
+    }
+}
+
+#[test]
+fn ctrl_c_and_sigterm_write_the_checkpoint_and_exit_130_and_143() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (sig, code) in [("INT", 130), ("TERM", 143)] {
+        let tag = format!("sig{sig}");
+        let child = long_run(d, &tag);
+        wait_for_frames(&d.join(format!("{tag}.dump")), 3);
+        signal(&child, sig);
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{err}");
+        assert!(err.contains(&format!("interrupted by SIG{sig}")), "{err}");
+        assert!(err.contains("go on with --restart"), "{err}");
+        files_still_valid(d, &tag, false);
+        let c = Checkpoint::read(&d.join(format!("{tag}.ckpt"))).unwrap();
+        // The checkpoint is the state at the interrupt: the dump's last frame.
+        let t = Trajectory::open(&d.join(format!("{tag}.dump")), None).unwrap();
+        let last = t.read(t.wait_indexed(true) - 1).unwrap();
+        assert_eq!(last.timestep, Some(c.steps as i64));
+        let o = run(
+            d,
+            &[
+                "--restart",
+                &format!("{tag}.ckpt"),
+                "-s",
+                "3",
+                "-q",
+                "--out",
+                "more.csv",
+            ],
+        );
+        assert!(o.status.success(), "{:?}", common::text(&o));
+    }
+    // A second Ctrl-C exits at once, with 130, leaving every file valid.
+    let child = long_run(d, "twice");
+    wait_for_frames(&d.join("twice.dump"), 2);
+    signal(&child, "INT");
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    files_still_valid(d, "twice", false);
+}
+
+#[test]
+fn kill_9_at_any_moment_leaves_a_loadable_checkpoint_and_a_readable_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("kill -9"));
+    let mut restarted = 0;
+    for k in 0..20 {
+        let tag = format!("k{k}");
+        let mut child = long_run(d, &tag);
+        std::thread::sleep(Duration::from_millis(rng.random_range(100..2500)));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        files_still_valid(d, &tag, true);
+        if d.join(format!("{tag}.ckpt")).exists() {
+            let o = run(
+                d,
+                &[
+                    "--restart",
+                    &format!("{tag}.ckpt"),
+                    "-s",
+                    "2",
+                    "-q",
+                    "--out",
+                    "r.csv",
+                ],
+            );
+            assert!(o.status.success(), "{:?}", common::text(&o));
+            restarted += 1;
+        }
+    }
+    assert!(
+        restarted >= 5,
+        "only {restarted} of 20 kills came after a checkpoint"
+    );
+}
