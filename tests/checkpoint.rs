@@ -489,3 +489,121 @@ fn kill_9_at_any_moment_leaves_a_loadable_checkpoint_and_a_readable_trajectory()
         "only {restarted} of 20 kills came after a checkpoint"
     );
 }
+
+/// Runs jostle under bash with a file size limit (bash counts KiB; sh may
+/// count 512-byte blocks).
+fn run_limited(dir: &Path, kib: u32, args: &[&str]) -> std::process::Output {
+    let cmd = format!(
+        "ulimit -f {kib}; exec \"$0\" run {}",
+        args.iter()
+            .map(|a| format!("'{a}'"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    Command::new("bash")
+        .args(["-c", &cmd, env!("CARGO_BIN_EXE_jostle")])
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+/// A run whose write failed (`what` in its one error line, naming the
+/// file: `t.dump`, or `c.ckpt` when its next checkpoint was the one that
+/// did not fit) left a readable trajectory and a loadable checkpoint.
+fn check_stopped_by_write(d: &Path, o: &std::process::Output, what: &str) {
+    common::assert_error(o, 1, what);
+    let (_, err) = common::text(o);
+    assert!(err.contains("t.dump") || err.contains("c.ckpt"), "{err}");
+    let t = Trajectory::open(&d.join("t.dump"), None).unwrap();
+    let frames = t.wait_indexed(true);
+    assert!(frames >= 2, "{frames} frames");
+    for k in 0..frames {
+        assert_eq!(t.read(k).unwrap().len(), 300);
+    }
+    let c = Checkpoint::read(&d.join("c.ckpt")).unwrap();
+    assert!(c.steps.is_multiple_of(2) && c.steps > 0, "{}", c.steps);
+}
+
+#[test]
+fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let frames = [
+        "-n",
+        "300",
+        "-e",
+        "cpu-grid",
+        "--response",
+        "dem",
+        "-s",
+        "100000",
+        "-q",
+        "--save-every",
+        "1",
+        "--out",
+        "t.dump",
+        "--checkpoint",
+        "c.ckpt",
+        "--checkpoint-every",
+        "2",
+    ];
+    // EFBIG: frames of ~45 kB under a 200 KiB limit.
+    let o = run_limited(d, 200, &frames);
+    check_stopped_by_write(d, &o, "size limit");
+    // The checkpoint's own write fails (6000 spheres do not fit the
+    // limit): the error names it, and the last good one is still there.
+    let before = std::fs::read(d.join("c.ckpt")).unwrap();
+    let o = run_limited(
+        d,
+        200,
+        &[
+            "-n",
+            "6000",
+            "-e",
+            "cpu-grid",
+            "-s",
+            "10",
+            "-q",
+            "--out",
+            "x.csv",
+            "--checkpoint",
+            "c.ckpt",
+            "--checkpoint-every",
+            "2",
+        ],
+    );
+    common::assert_error(&o, 1, "c.ckpt");
+    assert_eq!(
+        std::fs::read(d.join("c.ckpt")).unwrap(),
+        before,
+        "the previous checkpoint was kept"
+    );
+    // Outputs are ordinary files (0666 less the umask, as File::create
+    // makes them), not tempfile's private 0600.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::File::create(d.join("plain")).unwrap();
+        let mode = |f: &str| std::fs::metadata(d.join(f)).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode("c.ckpt"), mode("plain"));
+    }
+    // ENOSPC: the same run on a full tmpfs, where one can be mounted here
+    // (as root); otherwise say so (the size limit above still ran).
+    let mnt = tempfile::tempdir().unwrap();
+    let m = mnt.path();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .arg(m)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !mounted {
+        eprintln!("ENOSPC case skipped: cannot mount a small tmpfs here (needs root); EFBIG ran");
+        return;
+    }
+    let o = run(m, &frames[..]);
+    let result = std::panic::catch_unwind(|| check_stopped_by_write(m, &o, "disk is full"));
+    let _ = Command::new("umount").arg(m).status();
+    if let Err(e) = result {
+        std::panic::resume_unwind(e);
+    }
+}

@@ -215,3 +215,78 @@ fn huge_header_counts_are_refused_quickly() {
         assert!(t0.elapsed() < Duration::from_secs(2), "{name} was slow");
     }
 }
+
+/// A small real checkpoint (cpu-grid, full model: history and lists),
+/// without its trailing checksum.
+fn checkpoint_body() -> Vec<u8> {
+    use jostle::engines::EngineKind;
+    use jostle::sim::SimParams;
+    let params = SimParams {
+        response: 1,
+        tangential_model: 1,
+        rolling_friction: 0.1,
+        dt: 1e-4,
+        ..Default::default()
+    };
+    let mut state = jostle::sim::ParticleState::default();
+    for i in 0..27 {
+        let c = glam::Vec3::new((i % 3) as f32, (i / 9) as f32 + 0.6, ((i / 3) % 3) as f32) * 0.095;
+        state.positions.push(c.extend(0.05));
+        state
+            .velocities
+            .push(glam::Vec4::new(0.0, 0.0, 0.0, params.mass_of(0.05)));
+        state.colours.push(glam::Vec4::ZERO);
+        state.omegas.push(glam::Vec4::ZERO);
+    }
+    let mut e = EngineKind::CpuGrid.build(None, params, &state).unwrap();
+    e.run(30).unwrap();
+    let c = jostle::io::Checkpoint {
+        engine: e.name().into(),
+        device: e.device(),
+        steps: 30,
+        time: 30.0 * 1e-4,
+        origin: "fuzz".into(),
+        params,
+        state: e.read_state().unwrap(),
+        history: e.read_history().unwrap(),
+        resume: e.resume_data().unwrap(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("f.ckpt");
+    c.write(&p).unwrap();
+    let mut bytes = std::fs::read(&p).unwrap();
+    bytes.truncate(bytes.len() - 32);
+    bytes
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 512,
+        failure_persistence: Some(Box::new(
+            proptest::test_runner::FileFailurePersistence::WithSource("regressions"),
+        )),
+        ..ProptestConfig::default()
+    })]
+
+    /// Mutated checkpoints, re-sealed with a valid checksum so the parser
+    /// behind it sees them: a checkpoint or an error, never a panic; one
+    /// that loads must restart (or be refused) without a panic too.
+    #[test]
+    fn mutated_checkpoints_never_panic(edits in prop::collection::vec(edit(), 1..6)) {
+        use sha2::Digest;
+        static BODY: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+        let mut bytes = apply(BODY.get_or_init(checkpoint_body).clone(), &edits);
+        let digest = sha2::Sha256::digest(&bytes);
+        bytes.extend_from_slice(&digest);
+        let t0 = Instant::now();
+        if let Ok(c) = jostle::io::Checkpoint::from_bytes(Path::new("m.ckpt"), &bytes) {
+            let history = (c.history.slots > 0).then_some(&c.history);
+            if let Ok(mut e) = jostle::engines::EngineKind::CpuGrid
+                .resume(None, c.params, &c.state, history, &c.resume)
+            {
+                let _ = e.run(3);
+            }
+        }
+        prop_assert!(t0.elapsed() < Duration::from_secs(10));
+    }
+}

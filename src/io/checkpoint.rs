@@ -329,7 +329,7 @@ impl Checkpoint {
         let mut arrays = Vec::new();
         for name in ["positions", "velocities", "colours", "omegas"] {
             let b = section(name)?;
-            if b.len() != n * 16 {
+            if Some(b.len()) != n.checked_mul(16) {
                 return Err(bad(&format!(
                     "section {name} holds {} bytes, not {n} spheres × 16",
                     b.len()
@@ -412,10 +412,17 @@ impl Checkpoint {
         let pour = match &h.pour {
             None => None,
             Some(p) => {
-                let seed: Vec<u8> = (0..p.rng_seed.len() / 2)
-                    .map(|k| u8::from_str_radix(&p.rng_seed[2 * k..2 * k + 2], 16))
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| bad("its pour's random seed is not hex"))?;
+                let hex = p.rng_seed.as_bytes();
+                if hex.len() != 64 || !hex.iter().all(u8::is_ascii_hexdigit) {
+                    return Err(bad("its pour's random seed is not 64 hex digits"));
+                }
+                let seed: Vec<u8> = hex
+                    .chunks(2)
+                    .map(|d| {
+                        let digit = |c: u8| (c as char).to_digit(16).expect("checked hex") as u8;
+                        digit(d[0]) << 4 | digit(d[1])
+                    })
+                    .collect();
                 let r = p.region;
                 Some(PourResume {
                     spec: crate::sim::pour::PourSpec {

@@ -52,28 +52,30 @@ pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile, Error> {
             dir.display()
         )));
     }
-    tempfile::Builder::new()
-        .prefix(".jostle-")
-        .suffix(".tmp")
-        .tempfile_in(&dir)
-        .map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::new(
-                source.kind(),
-                format!("cannot write in folder {}: {source}", dir.display()),
-            ),
-        })
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".jostle-").suffix(".tmp");
+    // Created as `File::create` would (0666 less the umask), not tempfile's
+    // private 0600: the renamed output is an ordinary file others may read.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder.tempfile_in(&dir).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            source.kind(),
+            format!("cannot write in folder {}: {source}", dir.display()),
+        ),
+    })
 }
 
 /// Moves a finished temporary file onto `path` (atomic on one file system).
 pub fn persist(temp: tempfile::NamedTempFile, path: &Path) -> Result<(), Error> {
-    temp.as_file().sync_all().map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    temp.persist(path).map_err(|e| Error::Io {
-        path: path.to_path_buf(),
-        source: e.error,
-    })?;
+    temp.as_file()
+        .sync_all()
+        .map_err(|e| text::io_error(path, e))?;
+    temp.persist(path)
+        .map_err(|e| text::io_error(path, e.error))?;
     Ok(())
 }

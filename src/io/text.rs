@@ -44,6 +44,25 @@ pub fn truncated(path: &Path, frame: usize, line: u64, what: &str) -> String {
 
 /// An I/O error reading `path`.
 pub fn io_error(path: &Path, source: std::io::Error) -> Error {
+    use std::io::ErrorKind;
+    // What to do, for the failures a long run meets.
+    let advice = match (source.kind(), source.raw_os_error()) {
+        (ErrorKind::StorageFull, _) | (_, Some(28)) => Some(
+            "the disk is full: free space or write elsewhere (files finished before this one \
+             are kept; a checkpoint is replaced only once its successor is complete)",
+        ),
+        (ErrorKind::FileTooLarge, _) | (_, Some(27)) => Some(
+            "the file is over the size limit (ulimit -f, or the file system's): raise it, or \
+             write less (a larger --save-every)",
+        ),
+        (_, Some(5)) => Some("the device reported an I/O error: check the disk"),
+        (_, Some(122)) => Some("the disk quota is exceeded: free space or write elsewhere"),
+        _ => None,
+    };
+    let source = match advice {
+        Some(a) => std::io::Error::new(source.kind(), format!("{source}; {a}")),
+        None => source,
+    };
     Error::Io {
         path: path.to_path_buf(),
         source,
