@@ -159,7 +159,106 @@ impl EngineKind {
     }
 }
 
+/// Memory a run needs, estimated before anything is allocated
+/// ([`EngineKind::memory_estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// Host bytes: the engine's arrays, its contact history, the copies
+    /// the command keeps, and on a software adapter its GPU buffers too.
+    pub host: u64,
+    /// GPU buffer bytes.
+    pub gpu: u64,
+}
+
 impl EngineKind {
+    /// What a run of `n` spheres with `params` needs; `software`: the GPU
+    /// is a software adapter (lavapipe), whose buffers are host memory.
+    /// Per sphere: the state is four vec4 arrays (64 B); contact history
+    /// 2 copies × K slots × 36 B (a partner id, two vec4); `cpu-grid` adds
+    /// its sort scratch and Verlet lists (about 6 partners within the skin
+    /// on average in the built-in scenes, built as one vector per sphere,
+    /// then joined); the GPU engines their force and scratch buffers,
+    /// `gpu-grid` two state sets, ids and bucket arrays, and both an upload
+    /// and a read-back staging copy; the command keeps the start state and
+    /// a read-back. Plus 32 MiB for the program and its threads. On a
+    /// software adapter GPU buffers cost about 1.5× their size in host
+    /// memory, plus 100 MiB for its compiler (measured on lavapipe).
+    /// Checked against the peak resident memory of real runs
+    /// (`tests/resources.rs`).
+    pub fn memory_estimate(self, params: &SimParams, n: u64, software: bool) -> MemoryEstimate {
+        const STATE: u64 = 64;
+        const COMMAND: u64 = 2 * STATE;
+        const LISTS: u64 = 6 * 4 * 2 + 24;
+        const BASE: u64 = 32 << 20;
+        const SOFTWARE_BASE: u64 = 100 << 20;
+        let slots = if params.needs_history() {
+            u64::from(params.contact_slots)
+        } else {
+            0
+        };
+        let tables = 2 * slots * 36;
+        // (host, GPU buffers other than the tables)
+        let (host, gpu) = match self {
+            EngineKind::CpuSeq => (STATE + 32 + tables, 0),
+            // State, its gathered copy at a rebuild, forces and torques,
+            // ids / cells / order, anchors, cell starts, lists, tables.
+            EngineKind::CpuGrid => (2 * STATE + 24 + 12 + 12 + 8 + LISTS + tables, 0),
+            // Upload and read-back copies on the host; on the GPU the
+            // state, forces and torques, a read-back staging buffer.
+            EngineKind::GpuBrute => (3 * STATE, STATE + 32 + STATE),
+            // Two state sets with their scratch and ids, bucket arrays.
+            EngineKind::GpuGrid => (3 * STATE, 2 * (STATE + 36) + 28 + STATE),
+        };
+        let gpu_bytes = n.saturating_mul(gpu + if self.needs_gpu() { tables } else { 0 });
+        let on_host = if software && self.needs_gpu() {
+            SOFTWARE_BASE + n.saturating_mul(gpu * 3 / 2 + tables)
+        } else {
+            0
+        };
+        MemoryEstimate {
+            host: BASE + n.saturating_mul(COMMAND + host) + on_host,
+            gpu: gpu_bytes,
+        }
+    }
+
+    /// Refuses, before anything is allocated, a run whose estimate
+    /// ([`EngineKind::memory_estimate`]) is over the memory available here
+    /// (with a software adapter, GPU buffers are host memory too).
+    pub fn check_memory(
+        self,
+        gpu: Option<&GpuContext>,
+        params: &SimParams,
+        n: u64,
+    ) -> Result<MemoryEstimate, Error> {
+        let software = gpu.is_some_and(|g| g.is_software());
+        let e = self.memory_estimate(params, n, software);
+        let need = e.host;
+        let human = crate::resources::human_bytes;
+        if let Some(avail) = crate::resources::available_memory()
+            && need > avail
+        {
+            let per = (need - (32 << 20)) / n.max(1);
+            let fits = (avail.saturating_sub(32 << 20)) / per.max(1);
+            let history = if params.needs_history() {
+                format!(
+                    ", {} of it contact history ({} slots each: fewer --contact-slots is less)",
+                    human(n * 2 * u64::from(params.contact_slots) * 36),
+                    params.contact_slots
+                )
+            } else {
+                String::new()
+            };
+            return Err(Error::invalid(format!(
+                "N = {n} spheres on {} needs about {} of memory ({per} B per sphere{history}), \
+                 and {} is available here: use -n {fits} or less",
+                self.name(),
+                human(need),
+                human(avail)
+            )));
+        }
+        Ok(e)
+    }
+
     /// Builds the engine from a checkpoint: `state` and `history` in
     /// original order, and what the engine that wrote it kept beyond them
     /// ([`Resume`]: `cpu-grid`'s lists, a pour's schedule). Bit for bit when

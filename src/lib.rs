@@ -13,7 +13,9 @@
 //! - [`engines`]: every engine by name, and how to build one.
 //! - [`colour`]: sRGB transfer functions, below both `io` and `render`.
 //! - [`io`]: particle files (LAMMPS, XYZ, PLY, VTK, CSV) in and out,
-//!   trajectories indexed and read frame by frame; atomic writes.
+//!   trajectories indexed and read frame by frame; checkpoints; atomic
+//!   writes.
+//! - [`resources`]: the memory this machine can give a run.
 
 pub mod colour;
 pub mod cpu;
@@ -23,6 +25,7 @@ pub mod experiments;
 pub mod gpu;
 pub mod io;
 pub mod render;
+pub mod resources;
 pub mod sim;
 pub mod viewer;
 

@@ -201,10 +201,11 @@ pub fn run(
     if let Some(note) = &note {
         eprintln!("jostle: note: {note}");
     }
-    let (mut engine, state, origin, base, start_line) = match &restart {
+    let (mut engine, state, origin, base, start_line, estimate) = match &restart {
         Some((path, c)) => {
             let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
             kind.check(gpu.as_deref(), &params, total)?;
+            let estimate = kind.check_memory(gpu.as_deref(), &params, u64::from(total))?;
             let history = (c.history.slots > 0).then_some(&c.history);
             let engine = kind.resume(gpu.as_ref(), params, &c.state, history, &c.resume)?;
             let how = if kind.name() == c.engine {
@@ -222,13 +223,30 @@ pub fn run(
                 c.state.len(),
                 c.origin
             );
-            (engine, c.state.clone(), c.origin.clone(), c.steps, line)
+            (
+                engine,
+                c.state.clone(),
+                c.origin.clone(),
+                c.steps,
+                line,
+                estimate,
+            )
         }
         None => {
             let spec = sim.scene(count)?;
+            // The estimate first: a scene too large is refused before it is made.
+            let estimate = if init.init.is_none() {
+                Some(kind.check_memory(gpu.as_deref(), &params, u64::from(count))?)
+            } else {
+                None
+            };
             let from_file = initial_state(init, &params)?;
             let count = from_file.as_ref().map_or(count, |s| s.len() as u32);
             kind.check(gpu.as_deref(), &params, count)?;
+            let estimate = match estimate {
+                Some(e) => e,
+                None => kind.check_memory(gpu.as_deref(), &params, u64::from(count))?,
+            };
             let origin = match &init.init {
                 Some(f) => format!("{} frame {}", f.display(), init.init_frame),
                 None => scene_line(&spec, &params),
@@ -241,10 +259,11 @@ pub fn run(
                 Some(_) => format!("{origin}, N = {}", state.len()),
                 None => origin.clone(),
             };
-            (engine, state, origin, 0, line)
+            (engine, state, origin, 0, line, estimate)
         }
     };
     sim.check_dt(&params, &state)?;
+    check_disk(out, ckpt, &params, engine.len() as u64, steps)?;
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
@@ -413,6 +432,13 @@ pub fn run(
         ms(summary.median_detect)
     );
     println!("  wall time    {:.2} s", wall.as_secs_f64());
+    if let Some(peak) = jostle::resources::peak_rss() {
+        println!(
+            "  memory       {} peak resident (estimated {} before the run)",
+            jostle::resources::human_bytes(peak),
+            jostle::resources::human_bytes(estimate.host)
+        );
+    }
     match every {
         Some(e) => println!(
             "  trajectory   {} (every {e} steps, flushed frame by frame)",
@@ -430,6 +456,62 @@ pub fn run(
             p.display(),
             bytes as f64 / 1e6
         );
+    }
+    Ok(())
+}
+
+/// Refuses, before the run, a trajectory or checkpoint that cannot fit on
+/// its disk: `--save-every 1` of a large N fills disks fast. Frames are
+/// taken at about 130 B per sphere (every format jostle writes takes at
+/// least that for its 12 numbers), a checkpoint at 64 B per sphere plus its
+/// history, twice (the new one is complete before the old one goes).
+fn check_disk(
+    out: &OutArgs,
+    ckpt: &Checkpointing,
+    params: &SimParams,
+    n: u64,
+    steps: u32,
+) -> Result<(), Error> {
+    use jostle::resources::{free_disk, human_bytes};
+    let dir_of = |p: &std::path::Path| match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let frames = match out.save_every {
+        Some(k) => u64::from(steps / k) + 2,
+        None => 1,
+    };
+    let frame = n * 130;
+    let traj = frames.saturating_mul(frame);
+    let ck = ckpt.path.map_or(0, |_| {
+        let history = if params.needs_history() { 6 * 44 } else { 0 };
+        2 * n * (64 + history)
+    });
+    let mut needs: Vec<(PathBuf, u64, String)> = vec![(
+        dir_of(&out.out),
+        traj,
+        format!("{frames} frames of about {}", human_bytes(frame)),
+    )];
+    if let Some(p) = ckpt.path {
+        let d = dir_of(p);
+        match needs.iter_mut().find(|(x, ..)| *x == d) {
+            Some(e) => e.1 += ck,
+            None => needs.push((d, ck, "the checkpoint, twice".into())),
+        }
+    }
+    for (dir, bytes, what) in needs {
+        if let Some(free) = free_disk(&dir)
+            && bytes > free
+        {
+            return Err(Error::invalid(format!(
+                "the output would take about {} ({what}), and the disk holding {} has {} free: \
+                 save less often (--save-every), run fewer steps or fewer spheres, or write \
+                 elsewhere",
+                human_bytes(bytes),
+                dir.display(),
+                human_bytes(free)
+            )));
+        }
     }
     Ok(())
 }

@@ -271,6 +271,7 @@ impl CpuGridEngine {
                 .collect();
             let current = std::mem::replace(&mut e.state.positions, anchors);
             e.grid = e.bin();
+            e.check_list_size()?;
             e.build_lists();
             e.state.positions = current;
         }
@@ -297,13 +298,100 @@ impl CpuGridEngine {
     /// Rebuilds the lists if they are stale: some sphere moved more than
     /// half the skin since they were built (the integration pass checks),
     /// so two spheres may have closed by more than the skin.
-    fn refresh(&mut self) {
+    fn refresh(&mut self) -> Result<(), Error> {
         if self.stale {
             self.rebuild();
+            self.check_list_size()?;
             self.build_lists();
             self.stale = false;
             self.rebuilds += 1;
         }
+        Ok(())
+    }
+
+    /// Calls `f` with the slot ranges of the cells around sphere `i`'s
+    /// (the 27, fewer at the edges; each x run adjacent in memory).
+    fn around(g: &CellGrid, p: Vec4, mut f: impl FnMut(usize, usize)) {
+        let c = g.coords(p.xyz());
+        let (runs, n_runs, zs, n_z) = g.neighbour_runs(c);
+        for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(g.dims[1] - 1) {
+            for &cz in &zs[..n_z] {
+                for &(x0, x1) in &runs[..n_runs] {
+                    let a = g.start[g.index([x0, cy, cz])] as usize;
+                    let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
+                    f(a, b);
+                }
+            }
+        }
+    }
+
+    /// Refuses lists that would not fit in memory: spheres piled on each
+    /// other (a box far too small, a file with every sphere at one point)
+    /// make them grow with the square of the overlap. Nothing is allocated
+    /// first: the cells give an upper bound at once; past the budget, the
+    /// pairs of an evenly spaced sample of 1024 spheres estimate the total
+    /// (a pile too small to show in it holds too few pairs to matter), and
+    /// only a close call is counted exactly (stopping once it passes).
+    fn check_list_size(&self) -> Result<(), Error> {
+        let (g, skin, params) = (&self.grid, self.skin, &self.params);
+        let pos = &self.state.positions;
+        let n = pos.len();
+        let bound: u64 = pos
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&p| {
+                let mut k = 0u64;
+                Self::around(g, p, |a, b| k += (b - a) as u64);
+                k
+            })
+            .sum();
+        let budget = crate::resources::allocation_budget();
+        let limit = budget / 4;
+        if bound <= limit {
+            return Ok(());
+        }
+        let pairs_of = |i: usize| {
+            let p = pos[i];
+            let mut k = 0u64;
+            Self::around(g, p, |a, b| {
+                for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                    let reach = p.w + q.w + skin;
+                    let d = min_image(p.xyz() - q.xyz(), params);
+                    k += u64::from(j != i && d.length_squared() <= reach * reach);
+                }
+            });
+            k
+        };
+        let stride = n.div_ceil(1024);
+        let sample: Vec<usize> = (0..n).step_by(stride).collect();
+        let sampled: u64 = sample.par_iter().map(|&i| pairs_of(i)).sum();
+        let estimate = sampled as f64 * n as f64 / sample.len() as f64;
+        let pairs = if estimate < 0.8 * limit as f64 {
+            return Ok(());
+        } else if estimate > 1.25 * limit as f64 {
+            estimate as u64
+        } else {
+            let counted = std::sync::atomic::AtomicU64::new(0);
+            let over = (0..n).into_par_iter().with_min_len(64).any(|i| {
+                let k = pairs_of(i);
+                counted.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k > limit
+            });
+            if !over {
+                return Ok(());
+            }
+            counted.into_inner()
+        };
+        let human = crate::resources::human_bytes;
+        Err(Error::invalid(format!(
+            "the {n} spheres are piled on each other: each has about {:.0} others within \
+             contact reach on average, so cpu-grid's neighbour lists would need about {}, more \
+             than the {} this run may take (half the memory available): spread them out (a \
+             larger --box, positions that do not overlap), or use --engine cpu-seq or gpu-grid, \
+             which keep no lists",
+            pairs as f64 / n as f64,
+            human(pairs.saturating_mul(4)),
+            human(budget),
+        )))
     }
 
     /// Every pair within r_i + r_j + skin (minimum image along periodic
@@ -316,25 +404,16 @@ impl CpuGridEngine {
             .with_min_len(256)
             .map(|i| {
                 let p = pos[i];
-                let c = g.coords(p.xyz());
-                let (runs, n_runs, zs, n_z) = g.neighbour_runs(c);
                 let mut list = Vec::new();
-                for cy in c[1].saturating_sub(1)..=(c[1] + 1).min(g.dims[1] - 1) {
-                    for &cz in &zs[..n_z] {
-                        for &(x0, x1) in &runs[..n_runs] {
-                            // Cells x0..=x1 of this row are adjacent in memory.
-                            let a = g.start[g.index([x0, cy, cz])] as usize;
-                            let b = g.start[g.index([x1, cy, cz]) + 1] as usize;
-                            for (j, q) in pos.iter().enumerate().take(b).skip(a) {
-                                let reach = p.w + q.w + skin;
-                                let d = min_image(p.xyz() - q.xyz(), params);
-                                if j != i && d.length_squared() <= reach * reach {
-                                    list.push(j as u32);
-                                }
-                            }
+                Self::around(g, p, |a, b| {
+                    for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                        let reach = p.w + q.w + skin;
+                        let d = min_image(p.xyz() - q.xyz(), params);
+                        if j != i && d.length_squared() <= reach * reach {
+                            list.push(j as u32);
                         }
                     }
-                }
+                });
                 list
             })
             .collect();
@@ -405,8 +484,8 @@ impl CpuGridEngine {
     /// Verlet list (partners named by original id in the contact tables).
     /// Returns how many collide, and the first sphere (original index)
     /// whose contacts overflow its table.
-    fn neighbours(&mut self) -> (u32, Option<(usize, u32)>) {
-        self.refresh();
+    fn neighbours(&mut self) -> Result<(u32, Option<(usize, u32)>), Error> {
+        self.refresh()?;
         let dem = self.params.response() == Response::Dem;
         let params = &self.params;
         let (pos, vel, omg) = (
@@ -471,7 +550,7 @@ impl CpuGridEngine {
         if dem {
             self.tables.swap();
         }
-        result
+        Ok(result)
     }
 
     /// Moves every sphere and marks the lists stale when one has moved more
@@ -515,7 +594,7 @@ impl CpuGridEngine {
         };
         if self.params.response() == Response::Dem {
             let t0 = Instant::now();
-            let (colliding, over) = self.neighbours();
+            let (colliding, over) = self.neighbours()?;
             overflow(over, self.params.contact_slots)?;
             let t1 = Instant::now();
             self.integrate();
@@ -529,7 +608,7 @@ impl CpuGridEngine {
             self.integrate();
             let t1 = Instant::now();
             self.rebuild();
-            let (colliding, _) = self.neighbours();
+            let (colliding, _) = self.neighbours()?;
             Ok(StepStats {
                 colliding,
                 integrate: t1 - t0,
