@@ -21,6 +21,15 @@ pub enum Error {
     #[error("GPU error: {0}")]
     Gpu(String),
 
+    /// The GPU failed during a run (device lost, out of memory): wgpu's
+    /// message, and the last state known good (from the start of the
+    /// `run` call, kept when the engine was asked to).
+    #[error("GPU error: {message}")]
+    GpuFault {
+        message: String,
+        last_good: Option<Box<(u64, crate::sim::ParticleState)>>,
+    },
+
     /// The simulation produced a non-finite value.
     #[error("{0}")]
     NonFinite(String),

@@ -607,3 +607,36 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
         std::panic::resume_unwind(e);
     }
 }
+
+#[test]
+fn a_lost_gpu_stops_the_run_with_the_last_good_state() {
+    use jostle::Error;
+    use jostle::gpu::GpuContext;
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("lost device"));
+    let params = common::full_model(rng.random());
+    let start = common::dense_heap(&mut rng, 200, &params, 1.95);
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        // A device of its own (the other tests share theirs), lost on purpose.
+        let ctx = std::sync::Arc::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"));
+        let mut e = kind.build(Some(&ctx), params, &start).unwrap();
+        e.keep_last_good(true);
+        e.run(20).unwrap();
+        let good = e.read_state().unwrap();
+        // This call keeps the state after step 20 as its last good one.
+        e.run(1).unwrap();
+        ctx.device.destroy();
+        match e.run(20) {
+            Err(Error::GpuFault { message, last_good }) => {
+                assert!(!message.is_empty());
+                let (step, state) = *last_good.expect("the state at the start of the run");
+                assert_eq!(step, 20, "{}", kind.name());
+                assert!(
+                    bits(&state) == bits(&good),
+                    "{}: not the last good state",
+                    kind.name()
+                );
+            }
+            other => panic!("{}: {:?}", kind.name(), other.map(|s| s.len())),
+        }
+    }
+}

@@ -344,6 +344,28 @@ pub fn run(
                 base + step
             )));
         }
+        Some(Error::GpuFault { message, last_good }) => {
+            let kept = match last_good {
+                Some(b) => {
+                    let (good_step, state) = *b;
+                    let path = output.finish(&state, base + good_step, params.dt)?;
+                    format!(
+                        "; the last good state (after step {}) is in {}",
+                        base + good_step,
+                        path.display()
+                    )
+                }
+                None => String::new(),
+            };
+            let ckpt_note = match (ckpt.path, checkpoints) {
+                (Some(p), n) if n > 0 => format!("; the last checkpoint is {}", p.display()),
+                _ => String::new(),
+            };
+            return Err(Error::Gpu(format!(
+                "{message} (the run stopped after step {}){kept}{ckpt_note}",
+                base + u64::from(done)
+            )));
+        }
         Some(e) => return Err(e),
         None => {}
     }

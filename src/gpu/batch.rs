@@ -226,7 +226,20 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Du
 
 /// Runs `steps` steps in batches. With timestamps, one submission a batch;
 /// without, each stage on its own, timed by its wait.
+/// Runs `steps` steps in batches of up to [`BATCH`]. A GPU failure on the
+/// way (device lost, out of memory) comes back as [`Error::GpuFault`] with
+/// the last good state, when the engine keeps one.
 pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
+    match run_batches(e, steps) {
+        Err(Error::Gpu(message)) => Err(Error::GpuFault {
+            message,
+            last_good: e.stats_mut().last_good.take().map(Box::new),
+        }),
+        other => other,
+    }
+}
+
+fn run_batches<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
     if e.stats().keep {
         // Keep this state as the last good one, unless it is not good: under
         // `dem` a step's non-finite result is only seen by the next step's
@@ -240,6 +253,16 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         e.stats_mut().last_good = Some((done, now));
     }
     let last_good = e.stats_mut().last_good.take();
+    let result = batches(e, steps, &last_good);
+    e.stats_mut().last_good = last_good;
+    result
+}
+
+fn batches<E: GpuStages>(
+    e: &mut E,
+    steps: u32,
+    last_good: &Option<(u64, crate::sim::ParticleState)>,
+) -> Result<Vec<StepStats>, Error> {
     let mut out = Vec::with_capacity(steps as usize);
     let mut left = steps;
     while left > 0 {
@@ -251,7 +274,7 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
             record_batch(e, &mut enc, b);
             submit_and_wait(e.ctx(), enc)?;
             let (stats, bad) = e.stats().read(e.ctx(), b, &[])?;
-            finish_batch(e, &mut out, stats, bad, b, &last_good)?;
+            finish_batch(e, &mut out, stats, bad, b, last_good)?;
             continue;
         }
         let mut enc = encoder(e);
@@ -276,9 +299,8 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         e.stats().record_copy(&mut enc, b);
         submit_and_wait(e.ctx(), enc)?;
         let (stats, bad) = e.stats().read(e.ctx(), b, &wall)?;
-        finish_batch(e, &mut out, stats, bad, b, &last_good)?;
+        finish_batch(e, &mut out, stats, bad, b, last_good)?;
     }
-    e.stats_mut().last_good = last_good;
     Ok(out)
 }
 
