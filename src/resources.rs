@@ -46,7 +46,10 @@ pub fn free_disk(dir: &std::path::Path) -> Option<u64> {
     // lives until the end of this function.
     let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
     let rc = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
-    (rc == 0).then(|| u64::from(st.f_bavail).saturating_mul(st.f_frsize))
+    // fsblkcnt_t and c_ulong are 32 bits on some targets, 64 here.
+    #[allow(clippy::useless_conversion)]
+    let (blocks, size) = (u64::from(st.f_bavail), u64::from(st.f_frsize));
+    (rc == 0).then(|| blocks.saturating_mul(size))
 }
 
 #[cfg(not(unix))]
