@@ -57,14 +57,24 @@ pub fn free_disk(_dir: &std::path::Path) -> Option<u64> {
     None
 }
 
-/// This process's peak resident memory so far (`VmHWM`), in bytes.
-pub fn peak_rss() -> Option<u64> {
+/// A `kB` field of `/proc/self/status`, in bytes.
+fn status_kb(field: &str) -> Option<u64> {
     std::fs::read_to_string("/proc/self/status")
         .ok()?
         .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .find_map(|l| l.strip_prefix(field))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
         .map(|kb| kb * 1024)
+}
+
+/// This process's peak resident memory so far (`VmHWM`), in bytes.
+pub fn peak_rss() -> Option<u64> {
+    status_kb("VmHWM:")
+}
+
+/// This process's resident memory now (`VmRSS`), in bytes.
+pub fn current_rss() -> Option<u64> {
+    status_kb("VmRSS:")
 }
 
 /// The most bytes one growing structure (a neighbour list, a contact

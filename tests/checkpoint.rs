@@ -331,7 +331,7 @@ fn long_run(dir: &Path, tag: &str) -> Child {
             "-e",
             "cpu-grid",
             "-s",
-            "100000000",
+            "20000",
             "--response",
             "dem",
             "--save-every",
@@ -536,7 +536,7 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
         "--response",
         "dem",
         "-s",
-        "100000",
+        "5000",
         "-q",
         "--save-every",
         "1",
@@ -547,7 +547,7 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
         "--checkpoint-every",
         "2",
     ];
-    // EFBIG: frames of ~45 kB under a 200 KiB limit.
+    // EFBIG: frames of ~50 kB under a 200 KiB limit.
     let o = run_limited(d, 200, &frames);
     check_stopped_by_write(d, &o, "size limit");
     // The checkpoint's own write fails (6000 spheres do not fit the
@@ -592,7 +592,7 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
     let mnt = tempfile::tempdir().unwrap();
     let m = mnt.path();
     let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .args(["-t", "tmpfs", "-o", "size=256m", "tmpfs"])
         .arg(m)
         .output()
         .is_ok_and(|o| o.status.success());
@@ -600,7 +600,19 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
         eprintln!("ENOSPC case skipped: cannot mount a small tmpfs here (needs root); EFBIG ran");
         return;
     }
-    let o = run(m, &frames[..]);
+    // The run passes the up-front disk check (its trajectory would fit),
+    // then another writer fills the disk under it.
+    let child = Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .arg("run")
+        .args(&frames[..])
+        .current_dir(m)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_frames(&m.join("t.dump"), 3);
+    let _ = std::fs::write(m.join("filler"), vec![0u8; 256 << 20]);
+    let o = child.wait_with_output().unwrap();
     let result = std::panic::catch_unwind(|| check_stopped_by_write(m, &o, "disk is full"));
     let _ = Command::new("umount").arg(m).status();
     if let Err(e) = result {

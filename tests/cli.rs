@@ -154,7 +154,7 @@ fn each_bad_input_gets_its_error_and_exit_code() {
         (
             &["run", "-e", "cpu-seq", "-n", "4000000000"],
             2,
-            "more memory than this machine",
+            "is available here: use -n",
         ),
         (&["run", "--scene", "spiral"], 2, "spiral"),
         (

@@ -35,6 +35,12 @@ pub enum BenchCommand {
     /// Particle-steps/s against N (16 K … 1 M, doubling) for every engine on
     /// the fall workload; CSV and a log–log plot (PNG, SVG).
     Scale(ScaleArgs),
+    /// A long run that must lose nothing and leak nothing: the chute bed
+    /// (full model, 1 M spheres by default) for 10⁵ steps with periodic
+    /// checkpoints and trajectory frames; resident memory sampled as it
+    /// goes must stay flat after the first minute (≤ 2 % growth). Minutes
+    /// to hours; not run in CI. CSV of the samples.
+    Soak(SoakArgs),
     /// File I/O: write and read throughput (particles/s, MB/s) of 1 M
     /// particles in every format; the time to open a multi-GB LAMMPS
     /// trajectory and show its first frame, and to index all of it; the
@@ -121,6 +127,46 @@ pub struct ChuteArgs {
 
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-chute.csv")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct SoakArgs {
+    /// Engine to run.
+    #[arg(long, value_enum, default_value = "cpu-grid")]
+    engine: jostle::engines::EngineKind,
+
+    /// About this many spheres (the bed rounds to whole columns).
+    #[arg(long, short = 'n', default_value_t = 1 << 20)]
+    spheres: u32,
+
+    /// Steps to run.
+    #[arg(long, short = 's', default_value_t = 100_000)]
+    steps: u64,
+
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 10_000)]
+    checkpoint_every: u64,
+
+    /// Steps between trajectory frames.
+    #[arg(long, default_value_t = 10_000)]
+    save_every: u64,
+
+    /// Stop after this many minutes of wall time even if steps remain.
+    #[arg(long)]
+    minutes: Option<f64>,
+
+    /// Seconds between memory samples.
+    #[arg(long, default_value_t = 5.0)]
+    sample_seconds: f64,
+
+    /// Where the checkpoint and trajectory go (default: a temporary folder
+    /// beside --out, removed at the end).
+    #[arg(long)]
+    dir: Option<PathBuf>,
+
+    /// Where to write the CSV of memory samples (atomically).
+    #[arg(long, short, default_value = "bench-soak.csv")]
     out: PathBuf,
 }
 
@@ -312,7 +358,100 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
         BenchCommand::Chute(a) => chute(a),
         BenchCommand::Scale(a) => scale(a),
         BenchCommand::Io(a) => io(a),
+        BenchCommand::Soak(a) => soak(a),
     }
+}
+
+fn soak(args: &SoakArgs) -> Result<(), Error> {
+    use jostle::experiments::soak::{SoakConfig, run_soak};
+    use jostle::resources::human_bytes;
+    drop(jostle::io::temp_beside(&args.out)?);
+    if args.sample_seconds <= 0.0 || !args.sample_seconds.is_finite() {
+        return Err(Error::invalid("--sample-seconds must be a positive number"));
+    }
+    let gpu = open_gpu_if(&[args.engine])?;
+    let meta = bench_meta(gpu.as_deref());
+    let scratch;
+    let dir = match &args.dir {
+        Some(d) => d.clone(),
+        None => {
+            let parent = match args.out.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            scratch = tempfile::Builder::new()
+                .prefix(".jostle-soak-")
+                .tempdir_in(parent)
+                .map_err(|e| jostle::io::text::io_error(&args.out, e))?;
+            scratch.path().to_path_buf()
+        }
+    };
+    println!(
+        "jostle bench soak on {} ({}), commit {}: {} spheres, {} steps, {}",
+        meta.cpu,
+        meta.adapter,
+        meta.commit,
+        args.spheres,
+        args.steps,
+        args.engine.name()
+    );
+    let cfg = SoakConfig {
+        engine: args.engine,
+        spheres: args.spheres,
+        steps: args.steps,
+        checkpoint_every: args.checkpoint_every,
+        save_every: args.save_every,
+        max_seconds: args.minutes.map(|m| m * 60.0),
+        sample_seconds: args.sample_seconds,
+        dir,
+    };
+    let r = run_soak(&cfg, gpu.as_ref())?;
+    let mut csv = format!(
+        "# bench soak: {} spheres (chute bed, full model), {} of {} steps in {:.0} s on {}, {} \
+         checkpoints, {} frames; {} ({}), commit {}\n",
+        r.spheres,
+        r.steps,
+        args.steps,
+        r.seconds,
+        args.engine.name(),
+        r.checkpoints,
+        r.frames,
+        meta.cpu,
+        meta.adapter,
+        meta.commit
+    );
+    csv.push_str(&r.csv());
+    let temp = jostle::io::temp_beside(&args.out)?;
+    std::fs::write(temp.path(), csv).map_err(|e| jostle::io::text::io_error(&args.out, e))?;
+    jostle::io::persist(temp, &args.out)?;
+    let peak = r.samples.iter().map(|s| s.rss).max().unwrap_or(0);
+    println!(
+        "  ran {} steps in {:.0} s ({:.2e} particle-steps/s), {} checkpoints, {} frames",
+        r.steps,
+        r.seconds,
+        r.spheres as f64 * r.steps as f64 / r.seconds,
+        r.checkpoints,
+        r.frames
+    );
+    println!("  resident memory peak {}", human_bytes(peak));
+    match (r.after_first_minute, r.growth_percent()) {
+        (Some((at, max)), Some(g)) => {
+            println!(
+                "  after the first minute: {} then at most {} ({g:+.2} %): {}",
+                human_bytes(at),
+                human_bytes(max),
+                if g <= 2.0 { "flat" } else { "GROWS" }
+            );
+            println!("  samples      {}", args.out.display());
+            if g > 2.0 {
+                return Err(Error::Verification(format!(
+                    "resident memory grew {g:.2} % after the first minute (limit 2 %)"
+                )));
+            }
+        }
+        _ => println!("  (shorter than a minute: no growth figure)"),
+    }
+    Ok(())
 }
 
 fn render(args: &RenderBenchArgs) -> Result<(), Error> {

@@ -234,8 +234,9 @@ pub fn run(
         }
         None => {
             let spec = sim.scene(count)?;
-            // The estimate first: a scene too large is refused before it is made.
+            // The checks first: a scene too large is refused before it is made.
             let estimate = if init.init.is_none() {
+                kind.check(gpu.as_deref(), &params, count)?;
                 Some(kind.check_memory(gpu.as_deref(), &params, u64::from(count))?)
             } else {
                 None

@@ -13,6 +13,7 @@ pub mod physics;
 mod reference;
 mod render_bench;
 mod report;
+pub mod soak;
 
 pub use fall::{
     FallModel, FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall,
