@@ -490,21 +490,9 @@ fn kill_9_at_any_moment_leaves_a_loadable_checkpoint_and_a_readable_trajectory()
     );
 }
 
-/// Runs jostle under bash with a file size limit (bash counts KiB; sh may
-/// count 512-byte blocks).
+/// Runs `jostle run ARGS` under a file size limit (KiB).
 fn run_limited(dir: &Path, kib: u32, args: &[&str]) -> std::process::Output {
-    let cmd = format!(
-        "ulimit -f {kib}; exec \"$0\" run {}",
-        args.iter()
-            .map(|a| format!("'{a}'"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    Command::new("bash")
-        .args(["-c", &cmd, env!("CARGO_BIN_EXE_jostle")])
-        .current_dir(dir)
-        .output()
-        .unwrap()
+    common::jostle_limited(dir, &format!("ulimit -f {kib}"), &[&["run"], args].concat())
 }
 
 /// A run whose write failed (`what` in its one error line, naming the
@@ -589,17 +577,10 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
     }
     // ENOSPC: the same run on a full tmpfs, where one can be mounted here
     // (as root); otherwise say so (the size limit above still ran).
-    let mnt = tempfile::tempdir().unwrap();
-    let m = mnt.path();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=256m", "tmpfs"])
-        .arg(m)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !mounted {
-        eprintln!("ENOSPC case skipped: cannot mount a small tmpfs here (needs root); EFBIG ran");
+    let Some(mnt) = common::Tmpfs::mount("256m") else {
         return;
-    }
+    };
+    let m = mnt.path();
     // The run passes the up-front disk check (its trajectory would fit),
     // then another writer fills the disk under it.
     let child = Command::new(env!("CARGO_BIN_EXE_jostle"))
@@ -613,11 +594,7 @@ fn a_full_disk_or_a_size_limit_stops_the_run_naming_the_file_and_keeps_the_old_c
     wait_for_frames(&m.join("t.dump"), 3);
     let _ = std::fs::write(m.join("filler"), vec![0u8; 256 << 20]);
     let o = child.wait_with_output().unwrap();
-    let result = std::panic::catch_unwind(|| check_stopped_by_write(m, &o, "disk is full"));
-    let _ = Command::new("umount").arg(m).status();
-    if let Err(e) = result {
-        std::panic::resume_unwind(e);
-    }
+    check_stopped_by_write(m, &o, "disk is full");
 }
 
 #[test]

@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 /// "369.2 MB" → bytes.
 fn bytes(s: &str) -> f64 {
@@ -95,14 +94,8 @@ fn sizes_that_do_not_fit_are_refused_up_front_with_the_figures() {
     common::assert_error(&o, 2, "of it contact history (64 slots each");
     // A small tmpfs, where one can be mounted here (as root), is too small
     // for a --save-every 1 trajectory: refused before the run starts.
-    let mnt = tempfile::tempdir().unwrap();
-    let m = mnt.path();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
-        .arg(m)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if mounted {
+    if let Some(mnt) = common::Tmpfs::mount("1m") {
+        let m = mnt.path();
         let o = common::jostle(
             m,
             &[
@@ -119,28 +112,14 @@ fn sizes_that_do_not_fit_are_refused_up_front_with_the_figures() {
                 "t.dump",
             ],
         );
-        let _ = Command::new("umount").arg(m).status();
         common::assert_error(&o, 2, "has 1.0 MB free: save less often");
-    } else {
-        eprintln!("tiny-disk case skipped: cannot mount a small tmpfs here (needs root)");
     }
 }
 
 /// Runs `run ARGS` under a 4 GB address-space limit: an allocation the
 /// size of the overlap would abort (exit 134), not return exit 2.
 fn run_capped(dir: &Path, args: &[&str]) -> std::process::Output {
-    let cmd = format!(
-        "ulimit -v 4000000; exec \"$0\" run {}",
-        args.iter()
-            .map(|a| format!("'{a}'"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    Command::new("bash")
-        .args(["-c", &cmd, env!("CARGO_BIN_EXE_jostle")])
-        .current_dir(dir)
-        .output()
-        .unwrap()
+    common::jostle_limited(dir, "ulimit -v 4000000", &[&["run"], args].concat())
 }
 
 #[test]

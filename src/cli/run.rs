@@ -314,6 +314,7 @@ pub fn run(
         }
     }
     bar.finish_and_clear();
+    let last_ckpt = ckpt.path.filter(|_| checkpoints > 0);
     match failed {
         Some(Error::Diverged {
             step,
@@ -322,48 +323,17 @@ pub fn run(
             velocity,
             last_good,
         }) => {
-            // Stop at that step, keeping the last good state on disk.
-            let kept = match last_good {
-                Some(b) => {
-                    let (good_step, state) = *b;
-                    let path = output.finish(&state, base + good_step, params.dt)?;
-                    format!(
-                        "; the last good state (after step {}) is in {}",
-                        base + good_step,
-                        path.display()
-                    )
-                }
-                None => String::new(),
-            };
-            let ckpt_note = match (ckpt.path, checkpoints) {
-                (Some(p), n) if n > 0 => format!("; the last checkpoint is {}", p.display()),
-                _ => String::new(),
-            };
+            let kept = keep_last_good(output, last_good, base, params.dt, last_ckpt)?;
             return Err(Error::NonFinite(format!(
                 "sphere {sphere} became non-finite at step {} (position {position}, velocity \
-                 {velocity}): try a smaller --dt{kept}{ckpt_note}",
+                 {velocity}): try a smaller --dt{kept}",
                 base + step
             )));
         }
         Some(Error::GpuFault { message, last_good }) => {
-            let kept = match last_good {
-                Some(b) => {
-                    let (good_step, state) = *b;
-                    let path = output.finish(&state, base + good_step, params.dt)?;
-                    format!(
-                        "; the last good state (after step {}) is in {}",
-                        base + good_step,
-                        path.display()
-                    )
-                }
-                None => String::new(),
-            };
-            let ckpt_note = match (ckpt.path, checkpoints) {
-                (Some(p), n) if n > 0 => format!("; the last checkpoint is {}", p.display()),
-                _ => String::new(),
-            };
+            let kept = keep_last_good(output, last_good, base, params.dt, last_ckpt)?;
             return Err(Error::Gpu(format!(
-                "{message} (the run stopped after step {}){kept}{ckpt_note}",
+                "{message} (the run stopped after step {}){kept}",
                 base + u64::from(done)
             )));
         }
@@ -481,6 +451,32 @@ pub fn run(
         );
     }
     Ok(())
+}
+
+/// A run that failed writes its last good state (if it kept one) to
+/// --out; returns what to add to its error: where that state is, and its
+/// last checkpoint.
+fn keep_last_good(
+    output: Output,
+    last_good: Option<Box<(u64, ParticleState)>>,
+    base: u64,
+    dt: f32,
+    last_checkpoint: Option<&std::path::Path>,
+) -> Result<String, Error> {
+    let mut note = String::new();
+    if let Some(b) = last_good {
+        let (good_step, state) = *b;
+        let path = output.finish(&state, base + good_step, dt)?;
+        note = format!(
+            "; the last good state (after step {}) is in {}",
+            base + good_step,
+            path.display()
+        );
+    }
+    if let Some(p) = last_checkpoint {
+        note += &format!("; the last checkpoint is {}", p.display());
+    }
+    Ok(note)
 }
 
 /// Refuses, before the run, a trajectory or checkpoint that cannot fit on

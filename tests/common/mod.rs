@@ -75,6 +75,52 @@ pub fn jostle(dir: &Path, args: &[&str]) -> Output {
         .expect("run jostle")
 }
 
+/// Runs the `jostle` binary in `dir` under bash after `limit` (a `ulimit`
+/// command: bash counts `-f` and `-v` in KiB, where sh may count 512-byte
+/// blocks).
+pub fn jostle_limited(dir: &Path, limit: &str, args: &[&str]) -> Output {
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let cmd = format!("{limit}; exec \"$0\" {}", quoted.join(" "));
+    Command::new("bash")
+        .args(["-c", &cmd, env!("CARGO_BIN_EXE_jostle")])
+        .current_dir(dir)
+        .output()
+        .expect("run jostle under bash")
+}
+
+/// A small tmpfs on a fresh folder, for the tests of a full disk; only
+/// where this process may mount one (as root, as CI runs). Unmounted when
+/// dropped, a failing test included.
+pub struct Tmpfs {
+    dir: tempfile::TempDir,
+}
+
+impl Tmpfs {
+    /// Mounts one of `size` (e.g. "1m"), or says why not and gives `None`.
+    pub fn mount(size: &str) -> Option<Self> {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir.path())
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if !ok {
+            eprintln!("cannot mount a tmpfs here (needs root): the full-disk case is skipped");
+        }
+        ok.then_some(Tmpfs { dir })
+    }
+
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(self.dir.path()).status();
+    }
+}
+
 pub fn text(o: &Output) -> (String, String) {
     (
         String::from_utf8_lossy(&o.stdout).into_owned(),

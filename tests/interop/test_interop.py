@@ -393,6 +393,14 @@ def lammps():
     return exe
 
 
+def run_lammps(script, *options):
+    """Runs LAMMPS on `script` in its folder; returns what it printed."""
+    r = subprocess.run([lammps(), "-in", str(script), *options], cwd=script.parent,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r.stdout
+
+
 def test_lammps_read_dump_reads_the_frame(truth, single, tmp_path):
     lo = truth["pos"].min(axis=0) - 1.0
     hi = truth["pos"].max(axis=0) + 1.0
@@ -407,9 +415,7 @@ read_dump {single['dump']} 0 x y z vx vy vz box no add keep
 write_dump all custom {out} id x y z vx vy vz modify format float %.17g
 """
     )
-    r = subprocess.run([lammps(), "-in", str(script), "-log", "none", "-echo", "none", "-screen", "none"],
-                       cwd=tmp_path, capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
+    run_lammps(script, "-log", "none", "-echo", "none", "-screen", "none")
     rows = np.loadtxt(out, skiprows=9)
     check_frame(truth, rows[:, 0].astype(int), rows[:, 1:4], vel=rows[:, 4:7])
 
@@ -427,9 +433,7 @@ thermo 1
 rerun {run['dump']} dump x y z box yes add yes
 """
     )
-    r = subprocess.run([lammps(), "-in", str(script), "-log", str(log), "-screen", "none"],
-                       cwd=tmp_path, capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
+    run_lammps(script, "-log", str(log), "-screen", "none")
     text = log.read_text()
     lines = text.splitlines()
     head = next(i for i, l in enumerate(lines) if l.split() == ["Step", "Atoms"])
@@ -468,7 +472,5 @@ read_dump {p} {STEPS} x y z box no add keep
 print "ATOMS $(atoms)"
 """
     )
-    r = subprocess.run([lammps(), "-in", str(script), "-log", "none"], cwd=tmp_path,
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert f"ATOMS {N}" in r.stdout, r.stdout
+    out = run_lammps(script, "-log", "none")
+    assert f"ATOMS {N}" in out, out
