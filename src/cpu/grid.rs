@@ -90,10 +90,13 @@ impl CellGrid {
             let mut cell = Vec3::splat(edge);
             let mut dims = [0u32; 3];
             for axis in 0..3 {
-                dims[axis] = match periods[axis] {
-                    Some(l) => ((l / edge).floor() as u32).clamp(1, 1 << 20),
-                    None => ((extent[axis] / edge).floor() as u32 + 1).clamp(1, 1 << 20),
+                // In floats, clamped before the cast: a far-flung sphere
+                // must not overflow the count.
+                let cells = match periods[axis] {
+                    Some(l) => (l / edge).floor(),
+                    None => (extent[axis] / edge).floor() + 1.0,
                 };
+                dims[axis] = cells.clamp(1.0, (1u32 << 20) as f32) as u32;
                 if let Some(l) = periods[axis] {
                     cell[axis] = l / dims[axis] as f32;
                 }
