@@ -573,6 +573,11 @@ fn dem_response_runs_and_guards_its_time_step() {
         ("--restitution-coeff", "1.2", "e = 1.2 is outside [0, 1]"),
         ("--restitution-coeff", "-0.1", "e = -0.1 is outside [0, 1]"),
         ("--rolling-friction", "-0.1", "rolling friction μr = -0.1"),
+        (
+            "--twisting-friction",
+            "-0.2",
+            "twisting friction μtw = -0.2",
+        ),
         ("--contact-slots", "0", "contact slots = 0"),
         ("--periodic", "x", "required arguments were not provided"),
     ] {

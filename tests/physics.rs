@@ -78,6 +78,12 @@ fn rolling_resistance_decelerates_the_spin_linearly() {
 }
 
 #[test]
+fn twisting_resistance_decelerates_the_spin_about_the_normal_linearly() {
+    let ctx = common::gpu();
+    check(physics::twisting_resistance(&runner(&ctx)).unwrap());
+}
+
+#[test]
 fn linear_spring_dashpot_matches_its_closed_forms() {
     let ctx = common::gpu();
     check(physics::linear_spring_dashpot(&runner(&ctx)).unwrap());

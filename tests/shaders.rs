@@ -174,8 +174,18 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("periodic", offset_of!(SimParams, periodic)),
         ("period_x", offset_of!(SimParams, period)),
         ("period_z", offset_of!(SimParams, period) + 4),
+        (
+            "twisting_friction",
+            offset_of!(SimParams, twisting_friction),
+        ),
+        (
+            "twisting_stiffness",
+            offset_of!(SimParams, twisting_stiffness),
+        ),
+        ("twisting_damping", offset_of!(SimParams, twisting_damping)),
         ("_pad0", offset_of!(SimParams, _pad)),
         ("_pad1", offset_of!(SimParams, _pad) + 4),
+        ("_pad2", offset_of!(SimParams, _pad) + 8),
     ];
     let dispatch = vec![
         ("num_spheres", offset_of!(Dispatch, num_spheres)),

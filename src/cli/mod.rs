@@ -231,6 +231,22 @@ struct SimArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     rolling_damping: f32,
 
+    /// `dem`: twisting friction μtw ≥ 0: a torque about the contact normal
+    /// opposing relative spin about it, capped at μtw·a·|Fn| (a the contact
+    /// radius; spring–dashpot–slider, LAMMPS `twisting sds`; Marshall's
+    /// model is μtw = 2/3·μ with the default stiffness and damping).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    twisting_friction: f32,
+
+    /// `dem`: twisting spring stiffness, N·m/rad; 0 takes Marshall's
+    /// 0.5·kt·a².
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    twisting_stiffness: f32,
+
+    /// `dem`: twisting dashpot, N·m·s/rad; 0 takes Marshall's 0.5·γt·a².
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    twisting_damping: f32,
+
     /// `dem`: periodic horizontal axes, `x`, `z` or `x,z`: positions wrap
     /// into the --domain, contacts use the minimum image, walls along
     /// those axes are off.
@@ -347,7 +363,10 @@ impl SimArgs {
             }),
             periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
             period: self.domain.unwrap_or([0.0; 2]),
-            _pad: [0; 2],
+            twisting_friction: self.twisting_friction,
+            twisting_stiffness: self.twisting_stiffness,
+            twisting_damping: self.twisting_damping,
+            _pad: [0; 3],
             friction: self.friction,
             density: self.density,
             wall_half_extent: self.wall_half_extent,

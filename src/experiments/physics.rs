@@ -10,6 +10,7 @@
 //!   linear-theory mapping beside it;
 //! - their test 4: oblique impact with friction in gross sliding;
 //! - sliding → rolling on the ground: final speed and time to roll;
+//! - twisting resistance: the spin about the normal decays linearly;
 //! - rolling resistance: the spin's linear decay, rolling and spinning in
 //!   place;
 //! - the linear spring–dashpot's restitution and contact time for each
@@ -479,6 +480,49 @@ pub fn rolling_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     Ok(out)
 }
 
+/// Twisting resistance μtw = 0.5 (Marshall's stiffness and damping) on a
+/// sphere of r = 0.1 m resting on the ground and spinning about the
+/// vertical at 10 rad/s: its spin decays at μtw·a·g/(2/5·r²), a the contact
+/// radius of the resting overlap; the slope of ω between two times.
+pub fn twisting_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
+    let (r, g, mu_tw) = (0.1f32, 9.81f32, 0.5f32);
+    let p = SimParams {
+        response: 1,
+        tangential_model: crate::sim::TangentialModel::History.code(),
+        twisting_friction: mu_tw,
+        dt: 1e-4,
+        ..Default::default()
+    };
+    let m = p.mass_of(r);
+    let rest = m * g / p.stiffness;
+    let start = spheres(
+        &p,
+        &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::ZERO, Vec3::Y * 10.0)],
+    );
+    let measured = run.each(p, &start, |e| {
+        e.run(500)?;
+        let w1 = e.read_state()?.omegas[0].y;
+        e.run(2000)?;
+        let w2 = e.read_state()?.omegas[0].y;
+        Ok(vec![f64::from(w1 - w2) / (2000.0 * f64::from(p.dt))])
+    })?;
+    Ok(rows(
+        "twisting resistance μtw = 0.5 (Marshall), spinning about the normal",
+        &[(
+            "−dω/dt (rad/s²)",
+            analytic::twisting_deceleration(
+                f64::from(mu_tw),
+                f64::from(g),
+                f64::from(r),
+                f64::from(m),
+                f64::from(p.stiffness),
+            ),
+            0.01,
+        )],
+        &measured,
+    ))
+}
+
 /// The linear spring–dashpot, head on, ζ = 0.3, each damping mode:
 /// restitution and contact time against the closed forms.
 pub fn linear_spring_dashpot(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
@@ -549,6 +593,7 @@ pub fn run_all(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error
     rows.extend(oblique_impact(run)?);
     rows.extend(slide_to_roll(run)?);
     rows.extend(rolling_resistance(run)?);
+    rows.extend(twisting_resistance(run)?);
     rows.extend(linear_spring_dashpot(run)?);
     Ok((rows, naive))
 }

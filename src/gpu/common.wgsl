@@ -37,8 +37,12 @@ struct SimParams {
     periodic: u32,
     period_x: f32,
     period_z: f32,
+    twisting_friction: f32,
+    twisting_stiffness: f32,
+    twisting_damping: f32,
     _pad0: u32,
     _pad1: u32,
+    _pad2: u32,
 }
 
 // Mirrors `sim::physics::min_image`: floor(x + 0.5), not round (which
@@ -115,6 +119,8 @@ struct Contact {
 struct History {
     tangential: vec3<f32>,
     rolling: vec3<f32>,
+    // Relative twist about the normal, rad; in the tangential entry's w.
+    twist: f32,
 }
 
 struct Normal {
@@ -286,6 +292,35 @@ fn rolling_resistance(c: Contact, normal: Normal, p: SimParams, hr: ptr<function
     return cross(c.n, capped.xyz) * c.r_eff;
 }
 
+// Mirrors `sim::contact::twisting_resistance`.
+fn twisting_resistance(c: Contact, normal: Normal, kt: f32, gamma_t: f32, p: SimParams, twist: ptr<function, f32>) -> vec3<f32> {
+    let a2 = normal.radius * normal.radius;
+    var k = p.twisting_stiffness;
+    if (!(k > 0.0)) {
+        k = 0.5 * kt * a2;
+    }
+    var gamma = p.twisting_damping;
+    if (!(gamma > 0.0)) {
+        gamma = 0.5 * gamma_t * a2;
+    }
+    let rate = dot(c.rel_rot, c.n);
+    let spring = *twist + rate * p.dt;
+    let trial = -k * spring - gamma * rate;
+    let limit = p.twisting_friction * normal.radius * abs(normal.force);
+    var torque = trial;
+    if (abs(trial) > limit) {
+        torque = select(-limit, limit, trial >= 0.0);
+        if (k > 0.0) {
+            *twist = -(torque + gamma * rate) / k;
+        } else {
+            *twist = 0.0;
+        }
+    } else {
+        *twist = spring;
+    }
+    return c.n * torque;
+}
+
 // Force on the receiver (.force) and torque (.torque); history updated.
 struct ForceTorque {
     force: vec3<f32>,
@@ -311,6 +346,11 @@ fn contact_force(c: Contact, p: SimParams, h: ptr<function, History>) -> ForceTo
         var hr = (*h).rolling;
         torque = torque + rolling_resistance(c, normal, p, &hr);
         (*h).rolling = hr;
+    }
+    if (p.twisting_friction > 0.0) {
+        var tw = (*h).twist;
+        torque = torque + twisting_resistance(c, normal, coeff.x, coeff.y, p, &tw);
+        (*h).twist = tw;
     }
     return ForceTorque(c.n * normal.force + ft, torque);
 }

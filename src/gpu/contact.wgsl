@@ -55,6 +55,7 @@ fn table_find(acc: ptr<function, SphereContacts>, partner: u32) -> History {
             let s = 2u * ((*acc).base + k);
             h.tangential = old_hist[s].xyz;
             h.rolling = old_hist[s + 1u].xyz;
+            h.twist = old_hist[s].w;
             break;
         }
     }
@@ -66,7 +67,7 @@ fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
     if (k < (*acc).slots) {
         new_ids[(*acc).base + k] = partner;
         let s = 2u * ((*acc).base + k);
-        new_hist[s] = vec4<f32>(h.tangential, 0.0);
+        new_hist[s] = vec4<f32>(h.tangential, h.twist);
         new_hist[s + 1u] = vec4<f32>(h.rolling, 0.0);
     }
     (*acc).count = k + 1u;

@@ -175,6 +175,15 @@ pub fn rolling_deceleration(mu_r: f64, g: f64, r: f64, rolls: bool) -> f64 {
     }
 }
 
+/// Angular deceleration of a sphere spinning about the normal of its
+/// resting contact with the ground, under twisting friction μtw in slip:
+/// the torque μtw·a·m·g over I = 2/5·m·r², with the contact radius
+/// a = √(r·δ) of the resting hooke overlap δ = m·g/k.
+pub fn twisting_deceleration(mu_tw: f64, g: f64, r: f64, m: f64, k: f64) -> f64 {
+    let a = (r * m * g / k).sqrt();
+    mu_tw * a * g / (0.4 * r * r)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

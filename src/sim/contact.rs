@@ -84,6 +84,10 @@ pub struct History {
     pub tangential: Vec3,
     /// Accumulated rolling displacement, m (the same for i and j).
     pub rolling: Vec3,
+    /// Accumulated relative twist about the normal, rad (the same for i
+    /// and j: both the spin difference and the normal flip); kept in the
+    /// tangential entry's fourth component.
+    pub twist: f32,
 }
 
 /// One contact from the receiving sphere's side (see the module docs).
@@ -341,6 +345,51 @@ pub fn rolling_resistance(c: &Contact, normal: &Normal, p: &SimParams, hr: &mut 
     c.n.cross(force) * c.r_eff
 }
 
+/// Twisting resistance (spring–dashpot–slider about the contact normal,
+/// LAMMPS `twisting sds`; Marshall's stiffness 0.5·kt·a² and damping
+/// 0.5·γt·a² where not given), relative twist `twist` updated in place;
+/// returns the torque on the receiver. The twist rate is (ωᵢ − ωⱼ)·n; the
+/// torque is capped at μtw·a·|Fn|, and on slip the spring is set back to
+/// what the capped torque holds, as the tangential and rolling springs do.
+#[inline]
+pub fn twisting_resistance(
+    c: &Contact,
+    normal: &Normal,
+    kt: f32,
+    gamma_t: f32,
+    p: &SimParams,
+    twist: &mut f32,
+) -> Vec3 {
+    let a2 = normal.radius * normal.radius;
+    let k = if p.twisting_stiffness > 0.0 {
+        p.twisting_stiffness
+    } else {
+        0.5 * kt * a2
+    };
+    let gamma = if p.twisting_damping > 0.0 {
+        p.twisting_damping
+    } else {
+        0.5 * gamma_t * a2
+    };
+    let rate = c.rel_rot.dot(c.n);
+    let spring = *twist + rate * p.dt;
+    let trial = -k * spring - gamma * rate;
+    let limit = p.twisting_friction * normal.radius * normal.force.abs();
+    let torque = if trial.abs() > limit {
+        let capped = limit.copysign(trial);
+        *twist = if k > 0.0 {
+            -(capped + gamma * rate) / k
+        } else {
+            0.0
+        };
+        capped
+    } else {
+        *twist = spring;
+        trial
+    };
+    c.n * torque
+}
+
 /// Force and torque on the receiver of contact `c`, history `h` updated.
 #[inline]
 pub fn contact_force(c: &Contact, p: &SimParams, h: &mut History) -> (Vec3, Vec3) {
@@ -358,6 +407,9 @@ pub fn contact_force(c: &Contact, p: &SimParams, h: &mut History) -> (Vec3, Vec3
     let mut torque = c.n.cross(ft) * -c.lever;
     if p.rolling_friction > 0.0 {
         torque += rolling_resistance(c, &normal, p, &mut h.rolling);
+    }
+    if p.twisting_friction > 0.0 {
+        torque += twisting_resistance(c, &normal, kt, gamma_t, p, &mut h.twist);
     }
     (c.n * normal.force + ft, torque)
 }
@@ -382,6 +434,7 @@ impl TableRead<'_> {
                 return History {
                     tangential: self.hist[2 * k].xyz(),
                     rolling: self.hist[2 * k + 1].xyz(),
+                    twist: self.hist[2 * k].w,
                 };
             }
         }
@@ -405,7 +458,7 @@ impl TableWrite<'_> {
         let k = self.count as usize;
         if k < self.ids.len() {
             self.ids[k] = partner;
-            self.hist[2 * k] = h.tangential.extend(0.0);
+            self.hist[2 * k] = h.tangential.extend(h.twist);
             self.hist[2 * k + 1] = h.rolling.extend(0.0);
         }
         self.count += 1;
@@ -861,6 +914,7 @@ mod tests {
     fn the_two_sides_of_a_contact_are_exact_mirrors() {
         let p = SimParams {
             rolling_friction: 0.2,
+            twisting_friction: 0.3,
             normal_model: 1,
             youngs: 1e6,
             ..history_params()
@@ -880,10 +934,12 @@ mod tests {
         let mut ha = History {
             tangential: Vec3::new(1e-4, 2e-4, -1e-4),
             rolling: Vec3::new(1e-5, 0.0, 2e-5),
+            twist: 0.01,
         };
         let mut hb = History {
             tangential: -ha.tangential,
             rolling: ha.rolling,
+            twist: ha.twist,
         };
         for _ in 0..5 {
             let (fa, ta) = contact_force(&ca, &p, &mut ha);
@@ -891,7 +947,9 @@ mod tests {
             assert_eq!(fa, -fb, "forces");
             assert_eq!(ha.tangential, -hb.tangential);
             assert_eq!(ha.rolling, hb.rolling);
-            // Rolling torques are opposite; tangential torques are
+            assert_eq!(ha.twist, hb.twist);
+            assert!(ha.twist != 0.01, "the twist spring moved");
+            // Rolling and twisting torques are opposite; tangential torques are
             // aᵢ(n × F) on both, which with the force's lever balance.
             let moment = pa.xyz().cross(fa) + pb.xyz().cross(fb) + ta + tb;
             assert!(moment.length() < 1e-5 * fa.length(), "{moment}");
@@ -910,6 +968,7 @@ mod tests {
         let h = History {
             tangential: Vec3::X,
             rolling: Vec3::Z,
+            twist: 0.25,
         };
         w.push(7, &h);
         w.push(GROUND, &History::default());

@@ -42,6 +42,9 @@ pub const MAX_CONTACT_SLOTS: u32 = 128;
 /// | `contact_slots` | 16 contacts per sphere |
 /// | `periodic` | 0 (no periodic axis) |
 /// | `period` | (0, 0) m |
+/// | `twisting_friction` | 0 (no twisting resistance) |
+/// | `twisting_stiffness` | 0 (Marshall: 0.5·kt·a²) |
+/// | `twisting_damping` | 0 (Marshall: 0.5·γt·a²) |
 ///
 /// The contact law itself (how these combine, every formula and sign) is
 /// documented in [`super::contact`].
@@ -153,8 +156,19 @@ pub struct SimParams {
     /// Lengths (Lx, Lz) of the periodic domain, m, centred on the origin;
     /// each at least two largest diameters. Default (0, 0).
     pub period: [f32; 2],
+    /// `dem`: twisting friction coefficient μtw: the torque about the
+    /// contact normal that resists relative spin about it is capped at
+    /// μtw·a·|Fn| (a the contact radius; Marshall's model takes
+    /// μtw = 2/3·μ). 0 turns twisting resistance off. Default 0.
+    pub twisting_friction: f32,
+    /// `dem`: twisting spring stiffness ktw, N·m/rad; 0 takes Marshall's
+    /// 0.5·kt·a² (kt the tangential stiffness of the contact). Default 0.
+    pub twisting_stiffness: f32,
+    /// `dem`: twisting dashpot γtw, N·m·s/rad; 0 takes Marshall's
+    /// 0.5·γt·a². Default 0.
+    pub twisting_damping: f32,
     /// Keeps the struct a multiple of 16 bytes, as the uniform needs.
-    pub _pad: [u32; 2],
+    pub _pad: [u32; 3],
 }
 
 /// Bit of [`SimParams::periodic`] for x.
@@ -299,7 +313,10 @@ impl Default for SimParams {
             contact_slots: 16,
             periodic: 0,
             period: [0.0; 2],
-            _pad: [0; 2],
+            twisting_friction: 0.0,
+            twisting_stiffness: 0.0,
+            twisting_damping: 0.0,
+            _pad: [0; 3],
         }
     }
 }
@@ -370,6 +387,9 @@ impl SimParams {
             ("contact_slots", self.contact_slots.to_string()),
             ("periodic", self.periodic.to_string()),
             ("period", format!("{} {}", self.period[0], self.period[1])),
+            ("twisting_friction", self.twisting_friction.to_string()),
+            ("twisting_stiffness", self.twisting_stiffness.to_string()),
+            ("twisting_damping", self.twisting_damping.to_string()),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -517,6 +537,21 @@ impl SimParams {
                 "--rolling-stiffness",
             ),
             ("rolling damping", self.rolling_damping, "--rolling-damping"),
+            (
+                "twisting friction μtw",
+                self.twisting_friction,
+                "--twisting-friction",
+            ),
+            (
+                "twisting stiffness",
+                self.twisting_stiffness,
+                "--twisting-stiffness",
+            ),
+            (
+                "twisting damping",
+                self.twisting_damping,
+                "--twisting-damping",
+            ),
         ];
         for (name, v, flag) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -583,7 +618,9 @@ impl SimParams {
     /// resistance), so the engines keep a contact table per sphere.
     pub fn needs_history(&self) -> bool {
         self.response() == Response::Dem
-            && (self.tangential_model() == TangentialModel::History || self.rolling_friction > 0.0)
+            && (self.tangential_model() == TangentialModel::History
+                || self.rolling_friction > 0.0
+                || self.twisting_friction > 0.0)
     }
 
     /// Contact slots enough for spheres whose radii differ by `ratio` (the
