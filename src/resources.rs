@@ -87,7 +87,9 @@ pub fn allocation_budget() -> u64 {
 /// A byte count for people: "9.3 GB", "512 kB".
 pub fn human_bytes(b: u64) -> String {
     let b = b as f64;
-    if b >= 1e9 {
+    if b >= 1e12 {
+        format!("{:.1} TB", b / 1e12)
+    } else if b >= 1e9 {
         format!("{:.1} GB", b / 1e9)
     } else if b >= 1e6 {
         format!("{:.1} MB", b / 1e6)

@@ -92,6 +92,13 @@ fn sizes_that_do_not_fit_are_refused_up_front_with_the_figures() {
         ],
     );
     common::assert_error(&o, 2, "of it contact history (64 slots each");
+    // An image sequence no disk holds is refused before a frame is drawn.
+    let o = common::jostle(d, &["render", "--frames", "1000000000", "-o", "f.png"]);
+    common::assert_error(
+        &o,
+        2,
+        "1000000000 frames of 1280×720 would take at least 92.2 TB",
+    );
     // A small tmpfs, where one can be mounted here (as root), is too small
     // for a --save-every 1 trajectory: refused before the run starts.
     if let Some(mnt) = common::Tmpfs::mount("1m") {

@@ -304,8 +304,30 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
 /// Checks every output can be written before any work; returns the MP4
 /// to encode, if ffmpeg is there to make it.
 fn check_outputs(args: &RenderArgs, frames: u32) -> Result<Option<&PathBuf>, Error> {
-    for k in 0..frames {
+    // Every frame goes in the same folder: the first and the last name
+    // say whether it is writable.
+    for k in [0, frames - 1] {
         drop(jostle::io::temp_beside(&frame_path(&args.out, k, frames))?);
+    }
+    // A PNG of these scenes takes at least about a tenth of a byte per
+    // pixel: refuse a sequence that cannot fit the disk before drawing it.
+    let need = u64::from(frames) * u64::from(args.width) * u64::from(args.height) / 10;
+    let dir = match args.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if let Some(free) = jostle::resources::free_disk(&dir)
+        && need > free
+    {
+        return Err(Error::invalid(format!(
+            "{frames} frames of {}×{} would take at least {}, and the disk holding {} has {} \
+             free: draw fewer frames (--frames, --every) or smaller ones, or write elsewhere",
+            args.width,
+            args.height,
+            jostle::resources::human_bytes(need),
+            dir.display(),
+            jostle::resources::human_bytes(free)
+        )));
     }
     let mp4 = match &args.mp4 {
         Some(path) => {
