@@ -38,8 +38,9 @@ pub enum BenchCommand {
     /// A long run that must lose nothing and leak nothing: the chute bed
     /// (full model, 1 M spheres by default) for 10⁵ steps with periodic
     /// checkpoints and trajectory frames; resident memory sampled as it
-    /// goes must stay flat after the first minute (≤ 2 % growth). Minutes
-    /// to hours; not run in CI. CSV of the samples.
+    /// goes must stay flat (≤ 2 % growth) after the first minute and the
+    /// first two checkpoint and frame cycles. Minutes to hours; not run in
+    /// CI. CSV of the samples.
     Soak(SoakArgs),
     /// File I/O: write and read throughput (particles/s, MB/s) of 1 M
     /// particles in every format; the time to open a multi-GB LAMMPS
@@ -434,10 +435,11 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
         r.frames
     );
     println!("  resident memory peak {}", human_bytes(peak));
-    match (r.after_first_minute, r.growth_percent()) {
+    match (r.after_warmup, r.growth_percent()) {
         (Some((at, max)), Some(g)) => {
             println!(
-                "  after the first minute: {} then at most {} ({g:+.2} %): {}",
+                "  after the first minute and two checkpoint and frame cycles: {} then at \
+                 most {} ({g:+.2} %): {}",
                 human_bytes(at),
                 human_bytes(max),
                 if g <= 2.0 { "flat" } else { "GROWS" }
@@ -445,11 +447,13 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
             println!("  samples      {}", args.out.display());
             if g > 2.0 {
                 return Err(Error::Verification(format!(
-                    "resident memory grew {g:.2} % after the first minute (limit 2 %)"
+                    "resident memory grew {g:.2} % once warmed up (limit 2 %)"
                 )));
             }
         }
-        _ => println!("  (shorter than a minute: no growth figure)"),
+        _ => println!(
+            "  (ended before a minute and two checkpoint and frame cycles: no growth figure)"
+        ),
     }
     Ok(())
 }

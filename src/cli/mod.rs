@@ -565,8 +565,9 @@ struct VerifyArgs {
 enum VerifyWhat {
     /// The analytic DEM verification suite on every engine: Hertz impacts
     /// (Chung & Ooi 2011 tests 1–4), restitution, sliding to rolling,
-    /// rolling resistance, the linear spring–dashpot. Writes physics.csv
-    /// and physics.md; exits 1 if any quantity is outside its tolerance.
+    /// rolling and twisting resistance, the linear spring–dashpot. Writes
+    /// physics.csv and physics.md; exits 1 if any quantity is outside its
+    /// tolerance.
     Physics(physics::PhysicsArgs),
 }
 

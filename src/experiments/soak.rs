@@ -2,8 +2,11 @@
 //! nothing. The chute bed (dense, contact-heavy, the full model) runs for
 //! many steps with periodic checkpoints and trajectory frames, as a
 //! production run does; the resident memory is sampled as it goes and must
-//! stay flat after the first minute (growth ≤ 2 %). Minutes to hours: a
-//! benchmark, not a test.
+//! stay flat once warmed up (growth ≤ 2 %): after the first minute *and*
+//! the first two checkpoint and frame cycles, since the first checkpoints
+//! and frames set the buffers' high-water marks (with the default cadence
+//! of 10⁴ steps, the first checkpoint comes long after the first minute).
+//! Minutes to hours: a benchmark, not a test.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -49,15 +52,16 @@ pub struct SoakReport {
     pub checkpoints: u32,
     pub frames: usize,
     pub samples: Vec<SoakSample>,
-    /// Resident memory at the first sample after one minute, and the
-    /// largest after it (None when the run was shorter than a minute).
-    pub after_first_minute: Option<(u64, u64)>,
+    /// Resident memory at the first sample once warmed up (after a minute
+    /// and two checkpoint and frame cycles), and the largest after it
+    /// (None when the run ended before).
+    pub after_warmup: Option<(u64, u64)>,
 }
 
 impl SoakReport {
-    /// Growth after the first minute, in %.
+    /// Growth once warmed up, in %.
     pub fn growth_percent(&self) -> Option<f64> {
-        self.after_first_minute
+        self.after_warmup
             .map(|(at, max)| 100.0 * (max as f64 - at as f64) / at as f64)
     }
 
@@ -150,8 +154,12 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
         step: done,
         rss: rss(),
     });
-    let after: Vec<&SoakSample> = samples.iter().filter(|s| s.seconds >= 60.0).collect();
-    let after_first_minute = after.first().map(|first| {
+    let warm_step = 2 * cfg.checkpoint_every.max(cfg.save_every);
+    let after: Vec<&SoakSample> = samples
+        .iter()
+        .filter(|s| s.seconds >= 60.0 && s.step >= warm_step)
+        .collect();
+    let after_warmup = after.first().map(|first| {
         (
             first.rss,
             after.iter().map(|s| s.rss).max().unwrap_or(first.rss),
@@ -164,7 +172,7 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
         checkpoints,
         frames,
         samples,
-        after_first_minute,
+        after_warmup,
     })
 }
 
