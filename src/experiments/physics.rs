@@ -385,24 +385,34 @@ pub fn oblique_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     Ok(out)
 }
 
+/// The ground cases' model: hooke with tangential history, dt = 1e-4 s,
+/// and `extra` on top (friction, rolling or twisting).
+fn ground_params(extra: SimParams) -> SimParams {
+    SimParams {
+        response: 1,
+        tangential_model: crate::sim::TangentialModel::History.code(),
+        dt: 1e-4,
+        ..extra
+    }
+}
+
+/// One sphere of radius `r` resting on the ground at its equilibrium
+/// overlap m·g/k, with velocity `v` and spin `w`.
+fn resting_sphere(p: &SimParams, r: f32, v: Vec3, w: Vec3) -> ParticleState {
+    let rest = p.mass_of(r) * 9.81 / p.stiffness;
+    spheres(p, &[(Vec3::new(0.0, r - rest, 0.0), r, v, w)])
+}
+
 /// A sphere of r = 0.1 m resting on the ground (hooke, its equilibrium
 /// overlap), launched at v0 = 1 m/s along x with no spin, μ = 0.5: final
 /// speed 5/7·v0 and the time until it rolls, 2v0/(7μg).
 pub fn slide_to_roll(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let (r, v0, mu, g) = (0.1f32, 1.0f32, 0.5f32, 9.81f32);
-    let p = SimParams {
-        response: 1,
-        tangential_model: crate::sim::TangentialModel::History.code(),
+    let p = ground_params(SimParams {
         friction: mu,
-        dt: 1e-4,
         ..Default::default()
-    };
-    let m = p.mass_of(r);
-    let rest = m * g / p.stiffness;
-    let start = spheres(
-        &p,
-        &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::X * v0, Vec3::ZERO)],
-    );
+    });
+    let start = resting_sphere(&p, r, Vec3::X * v0, Vec3::ZERO);
     let measured = run.each(p, &start, |e| {
         let mut t_roll = f64::NAN;
         let traced = trace(e, 1000, |k, s| {
@@ -436,25 +446,13 @@ pub fn rolling_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let (r, g, mu_r) = (0.1f32, 9.81f32, 0.1f32);
     let mut out = Vec::new();
     for (rolls, mu) in [(false, 0.0f32), (true, 0.5)] {
-        let p = SimParams {
-            response: 1,
-            tangential_model: crate::sim::TangentialModel::History.code(),
+        let p = ground_params(SimParams {
             friction: mu,
             rolling_friction: mu_r,
-            dt: 1e-4,
             ..Default::default()
-        };
-        let m = p.mass_of(r);
-        let rest = m * g / p.stiffness;
-        let (v, w) = if rolls {
-            (1.0f32, -10.0f32)
-        } else {
-            (0.0, -10.0)
-        };
-        let start = spheres(
-            &p,
-            &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::X * v, Vec3::Z * w)],
-        );
+        });
+        let v = if rolls { 1.0f32 } else { 0.0 };
+        let start = resting_sphere(&p, r, Vec3::X * v, Vec3::Z * -10.0);
         let measured = run.each(p, &start, |e| {
             e.run(500)?;
             let w1 = e.read_state()?.omegas[0].z;
@@ -486,19 +484,12 @@ pub fn rolling_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
 /// radius of the resting overlap; the slope of ω between two times.
 pub fn twisting_resistance(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let (r, g, mu_tw) = (0.1f32, 9.81f32, 0.5f32);
-    let p = SimParams {
-        response: 1,
-        tangential_model: crate::sim::TangentialModel::History.code(),
+    let p = ground_params(SimParams {
         twisting_friction: mu_tw,
-        dt: 1e-4,
         ..Default::default()
-    };
+    });
     let m = p.mass_of(r);
-    let rest = m * g / p.stiffness;
-    let start = spheres(
-        &p,
-        &[(Vec3::new(0.0, r - rest, 0.0), r, Vec3::ZERO, Vec3::Y * 10.0)],
-    );
+    let start = resting_sphere(&p, r, Vec3::ZERO, Vec3::Y * 10.0);
     let measured = run.each(p, &start, |e| {
         e.run(500)?;
         let w1 = e.read_state()?.omegas[0].y;
