@@ -213,13 +213,43 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     let mut viewer = Viewer::spawn(
         &xvfb.display,
         dir.path(),
-        &["-n", "400", "--scene", "lattice"],
+        &["-n", "400", "--scene", "lattice", "--stats", "stats.csv"],
     );
     viewer.wait_for("frame 60 drawn", Duration::from_secs(90));
     assert_window_drawn(&xvfb.display, dir.path());
+    // ] doubles N (the simulation resets with 800 spheres): wait until the
+    // stats say so.
+    viewer.key(&xvfb.display, "^jostle$", "bracketright");
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(dir.path().join("stats.csv"))
+        .unwrap_or_default()
+        .lines()
+        .last()
+        .is_some_and(|l| l.split(',').nth(4) == Some("800"))
+    {
+        assert!(t0.elapsed() < Duration::from_secs(60), "N never became 800");
+        std::thread::sleep(Duration::from_millis(100));
+    }
     // Scripted close: focus the window and press Esc.
     viewer.key(&xvfb.display, "^jostle$", "Escape");
     viewer.exits();
+    // --stats: a header, then lines with the window, N and the GPU memory
+    // wgpu holds (buffers and textures, never zero while drawing).
+    let stats = std::fs::read_to_string(dir.path().join("stats.csv")).unwrap();
+    let mut lines = stats.lines();
+    assert_eq!(
+        lines.next(),
+        Some("seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert!(rows.len() >= 2, "{stats}");
+    for r in &rows {
+        assert_eq!(r.len(), 9, "{stats}");
+        let gpu: u64 = r[6].parse::<u64>().unwrap() + r[7].parse::<u64>().unwrap();
+        assert!(gpu > 100_000, "GPU memory {gpu} in {stats}");
+    }
+    assert_eq!(rows[0][4], "400", "{stats}");
+    assert_eq!(rows.last().unwrap()[4], "800", "] doubles N: {stats}");
 }
 
 #[test]

@@ -75,8 +75,9 @@ enum Command {
     /// headless.
     Render(render::RenderArgs),
     /// Open a window that simulates and draws live: orbit, zoom and pan with
-    /// the mouse; Space pause, S step, R reset, M render mode, V vsync, Esc
-    /// quit; a panel with fps, stage times and colliding spheres. Given a
+    /// the mouse; Space pause, S step, R reset, M render mode, V vsync, ] and
+    /// [ double and halve N, Esc quit; a panel with fps, stage times and
+    /// colliding spheres. Given a
     /// FILE, plays it back instead: a timeline (Space play/pause, ← → step,
     /// a slider), colour by any column, the box drawn.
     View(view::ViewArgs),

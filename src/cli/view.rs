@@ -77,6 +77,13 @@ pub struct ViewArgs {
     #[arg(long)]
     announce_frames: bool,
 
+    /// Write a CSV line twice a second to FILE: time, frame, window size,
+    /// N, mode, the GPU memory in use (buffers and textures, from wgpu's
+    /// counters) and the resident host memory, for watching a long session
+    /// (or the viewer soak, scripts/viewer-soak.sh).
+    #[arg(long, value_name = "FILE")]
+    stats: Option<std::path::PathBuf>,
+
     #[command(flatten)]
     data: DataArgs,
 
@@ -150,5 +157,6 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
         size: (args.width, args.height),
         announce_frames: args.announce_frames,
         file,
+        stats: args.stats.clone(),
     })
 }

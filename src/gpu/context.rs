@@ -164,6 +164,18 @@ impl GpuContext {
         self.device.limits()
     }
 
+    /// GPU memory this device has allocated now, (buffers, textures), in
+    /// bytes, as wgpu's internal counters keep it (the `counters` feature;
+    /// zero where a backend does not count).
+    pub fn memory_in_use(&self) -> (u64, u64) {
+        let c = self.device.get_internal_counters();
+        let read = |x: isize| x.max(0) as u64;
+        (
+            read(c.hal.buffer_memory.read()),
+            read(c.hal.texture_memory.read()),
+        )
+    }
+
     /// Largest buffer a shader may bind as storage, in bytes.
     pub fn max_storage_bytes(&self) -> u64 {
         let l = self.limits();

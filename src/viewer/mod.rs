@@ -56,6 +56,66 @@ pub struct ViewerOptions {
     pub announce_frames: bool,
     /// A file to play back instead of a simulation.
     pub file: Option<FileSource>,
+    /// Write a CSV line of GPU and host memory twice a second to this file
+    /// (`view --stats`), flushed line by line.
+    pub stats: Option<std::path::PathBuf>,
+}
+
+/// `view --stats`: time, frame, window size, N, mode, the GPU memory
+/// wgpu's counters hold (buffers, textures) and the resident memory.
+struct StatsLog {
+    out: std::io::BufWriter<std::fs::File>,
+    path: std::path::PathBuf,
+    start: Instant,
+    next: f64,
+}
+
+impl StatsLog {
+    fn create(path: &std::path::Path) -> Result<Self, Error> {
+        use std::io::Write;
+        let io = |e| crate::io::text::io_error(path, e);
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+        writeln!(
+            out,
+            "seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes"
+        )
+        .and_then(|()| out.flush())
+        .map_err(io)?;
+        Ok(StatsLog {
+            out,
+            path: path.to_path_buf(),
+            start: Instant::now(),
+            next: 0.0,
+        })
+    }
+
+    /// A line, when half a second has passed since the last.
+    fn sample(
+        &mut self,
+        gpu: &GpuContext,
+        view: &View,
+        n: usize,
+        mode: RenderMode,
+    ) -> Result<(), Error> {
+        use std::io::Write;
+        let t = self.start.elapsed().as_secs_f64();
+        if t < self.next {
+            return Ok(());
+        }
+        self.next = t + 0.5;
+        let (buffers, textures) = gpu.memory_in_use();
+        writeln!(
+            self.out,
+            "{t:.2},{},{},{},{n},{},{buffers},{textures},{}",
+            view.frames,
+            view.config.width,
+            view.config.height,
+            mode.name(),
+            crate::resources::current_rss().unwrap_or(0)
+        )
+        .and_then(|()| self.out.flush())
+        .map_err(|e| crate::io::text::io_error(&self.path, e))
+    }
 }
 
 /// Fails with a clear message when there is no display to open a window on.
@@ -104,12 +164,14 @@ pub fn run(options: ViewerOptions) -> Result<(), Error> {
             "cannot open a window ({e}); use `jostle render` to draw headless"
         ))
     })?;
+    let stats = options.stats.as_deref().map(StatsLog::create).transpose()?;
     let mut app = App {
         gpu,
         engine,
         options,
         view: None,
         error: None,
+        stats,
     };
     event_loop
         .run_app(&mut app)
@@ -127,6 +189,7 @@ struct App {
     view: Option<View>,
     /// The first error; the loop exits and `run` returns it.
     error: Option<Error>,
+    stats: Option<StatsLog>,
 }
 
 /// Everything that exists while the window does.
@@ -559,6 +622,13 @@ impl App {
             view.fps.add(1.0 / dt.as_secs_f64());
         }
         view.frames += 1;
+        if let Some(log) = &mut self.stats {
+            let n = match &view.source {
+                Source::Sim(sim) => sim.engine.len(),
+                Source::File(pb) => pb.frame.len(),
+            };
+            log.sample(&gpu, view, n, self.options.mode)?;
+        }
         if self.options.announce_frames && (view.frames == 1 || view.frames.is_multiple_of(60)) {
             println!("jostle view: frame {} drawn", view.frames);
         }
@@ -793,6 +863,19 @@ impl ApplicationHandler for App {
                         self.set_vsync(on);
                     }
                     Key::Character("r") => self.reset(),
+                    // N doubled or halved, and the simulation reset.
+                    Key::Character(c @ ("]" | "[")) => {
+                        if matches!(view.source, Source::Sim(_)) {
+                            let up = c == "]";
+                            let n = view.pending_n;
+                            view.pending_n = if up {
+                                n.saturating_mul(2).min(1 << 20)
+                            } else {
+                                (n / 2).max(1)
+                            };
+                            self.reset();
+                        }
+                    }
                     _ => {}
                 }
             }
