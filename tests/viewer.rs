@@ -221,11 +221,11 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     // stats say so.
     viewer.key(&xvfb.display, "^jostle$", "bracketright");
     let t0 = Instant::now();
-    while !std::fs::read_to_string(dir.path().join("stats.csv"))
+    while std::fs::read_to_string(dir.path().join("stats.csv"))
         .unwrap_or_default()
         .lines()
         .last()
-        .is_some_and(|l| l.split(',').nth(4) == Some("800"))
+        .is_none_or(|l| l.split(',').nth(4) != Some("800"))
     {
         assert!(t0.elapsed() < Duration::from_secs(60), "N never became 800");
         std::thread::sleep(Duration::from_millis(100));
