@@ -159,6 +159,20 @@ impl EngineKind {
     }
 }
 
+/// What the program and its threads take before any sphere
+/// ([`EngineKind::memory_estimate`]).
+const PROGRAM_BYTES: u64 = 32 << 20;
+
+/// Contact history per sphere: two copies of K slots of 36 B (a partner
+/// id, two vec4); nothing for runs without history.
+fn history_bytes_per_sphere(params: &SimParams) -> u64 {
+    if params.needs_history() {
+        2 * u64::from(params.contact_slots) * 36
+    } else {
+        0
+    }
+}
+
 /// Memory a run needs, estimated before anything is allocated
 /// ([`EngineKind::memory_estimate`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -189,14 +203,8 @@ impl EngineKind {
         const STATE: u64 = 64;
         const COMMAND: u64 = 2 * STATE;
         const LISTS: u64 = 6 * 4 * 2 + 24;
-        const BASE: u64 = 32 << 20;
         const SOFTWARE_BASE: u64 = 100 << 20;
-        let slots = if params.needs_history() {
-            u64::from(params.contact_slots)
-        } else {
-            0
-        };
-        let tables = 2 * slots * 36;
+        let tables = history_bytes_per_sphere(params);
         // (host, GPU buffers other than the tables)
         let (host, gpu) = match self {
             EngineKind::CpuSeq => (STATE + 32 + tables, 0),
@@ -216,7 +224,7 @@ impl EngineKind {
             0
         };
         MemoryEstimate {
-            host: BASE + n.saturating_mul(COMMAND + host) + on_host,
+            host: PROGRAM_BYTES + n.saturating_mul(COMMAND + host) + on_host,
             gpu: gpu_bytes,
         }
     }
@@ -237,12 +245,12 @@ impl EngineKind {
         if let Some(avail) = crate::resources::available_memory()
             && need > avail
         {
-            let per = (need - (32 << 20)) / n.max(1);
-            let fits = (avail.saturating_sub(32 << 20)) / per.max(1);
+            let per = (need - PROGRAM_BYTES) / n.max(1);
+            let fits = avail.saturating_sub(PROGRAM_BYTES) / per.max(1);
             let history = if params.needs_history() {
                 format!(
                     ", {} of it contact history ({} slots each: fewer --contact-slots is less)",
-                    human(n * 2 * u64::from(params.contact_slots) * 36),
+                    human(n.saturating_mul(history_bytes_per_sphere(params))),
                     params.contact_slots
                 )
             } else {

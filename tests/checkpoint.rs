@@ -26,17 +26,7 @@ fn bits(s: &ParticleState) -> Vec<u32> {
 }
 
 fn checkpoint_of(e: &mut dyn AnyEngine, params: SimParams, steps: u64) -> Checkpoint {
-    Checkpoint {
-        engine: e.name().into(),
-        device: e.device(),
-        steps,
-        time: steps as f64 * f64::from(params.dt),
-        origin: "a test".into(),
-        params,
-        state: e.read_state().unwrap(),
-        history: e.read_history().unwrap(),
-        resume: e.resume_data().unwrap(),
-    }
+    Checkpoint::of(e, params, steps, "a test").unwrap()
 }
 
 /// A checkpoint read back holds what was written: the state to the bit,

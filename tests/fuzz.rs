@@ -240,17 +240,7 @@ fn checkpoint_body() -> Vec<u8> {
     }
     let mut e = EngineKind::CpuGrid.build(None, params, &state).unwrap();
     e.run(30).unwrap();
-    let c = jostle::io::Checkpoint {
-        engine: e.name().into(),
-        device: e.device(),
-        steps: 30,
-        time: 30.0 * 1e-4,
-        origin: "fuzz".into(),
-        params,
-        state: e.read_state().unwrap(),
-        history: e.read_history().unwrap(),
-        resume: e.resume_data().unwrap(),
-    };
+    let c = jostle::io::Checkpoint::of(e.as_mut(), params, 30, "fuzz").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("f.ckpt");
     c.write(&p).unwrap();

@@ -376,13 +376,9 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
     let dir = match &args.dir {
         Some(d) => d.clone(),
         None => {
-            let parent = match args.out.parent() {
-                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-                _ => PathBuf::from("."),
-            };
             scratch = tempfile::Builder::new()
                 .prefix(".jostle-soak-")
-                .tempdir_in(parent)
+                .tempdir_in(jostle::io::folder_of(&args.out))
                 .map_err(|e| jostle::io::text::io_error(&args.out, e))?;
             scratch.path().to_path_buf()
         }

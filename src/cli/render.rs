@@ -312,10 +312,7 @@ fn check_outputs(args: &RenderArgs, frames: u32) -> Result<Option<&PathBuf>, Err
     // A PNG of these scenes takes at least about a tenth of a byte per
     // pixel: refuse a sequence that cannot fit the disk before drawing it.
     let need = u64::from(frames) * u64::from(args.width) * u64::from(args.height) / 10;
-    let dir = match args.out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = jostle::io::folder_of(&args.out);
     if let Some(free) = jostle::resources::free_disk(&dir)
         && need > free
     {

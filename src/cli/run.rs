@@ -6,7 +6,6 @@ use jostle::Error;
 use jostle::engines::EngineKind;
 use std::path::PathBuf;
 
-use jostle::engines::AnyEngine;
 use jostle::io::{
     Checkpoint, Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
 };
@@ -127,30 +126,6 @@ pub struct Checkpointing<'a> {
     /// Scene and physics options given on the command line (which a
     /// restart refuses: it takes them from the checkpoint).
     pub given: Vec<String>,
-}
-
-/// Writes a checkpoint of `engine` after `step` steps of the run; refuses
-/// (keeping the previous one) when the state is not finite.
-fn write_checkpoint(
-    path: &std::path::Path,
-    engine: &mut dyn AnyEngine,
-    params: &SimParams,
-    step: u64,
-    origin: &str,
-) -> Result<u64, Error> {
-    let state = final_state(engine, step)?;
-    let checkpoint = Checkpoint {
-        engine: engine.name().into(),
-        device: engine.device(),
-        steps: step,
-        time: step as f64 * f64::from(params.dt),
-        origin: origin.into(),
-        params: *params,
-        state,
-        history: engine.read_history()?,
-        resume: engine.resume_data()?,
-    };
-    checkpoint.write(path)
 }
 
 pub fn run(
@@ -305,7 +280,7 @@ pub fn run(
             && done.is_multiple_of(c)
             && done < steps
         {
-            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?;
+            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?;
             checkpoints += 1;
         }
         if let Some(sig) = interrupt.signal() {
@@ -345,7 +320,7 @@ pub fn run(
         let state = final_state(engine.as_mut(), step)?;
         let mut wrote = Vec::new();
         if let Some(p) = ckpt.path {
-            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?;
+            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?;
             wrote.push(format!(
                 "checkpoint {} (go on with --restart {})",
                 p.display(),
@@ -371,7 +346,7 @@ pub fn run(
     let written = match ckpt.path {
         Some(p) => Some((
             p,
-            write_checkpoint(p, engine.as_mut(), &params, step, &origin)?,
+            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?,
         )),
         None => None,
     };
@@ -492,10 +467,6 @@ fn check_disk(
     steps: u32,
 ) -> Result<(), Error> {
     use jostle::resources::{free_disk, human_bytes};
-    let dir_of = |p: &std::path::Path| match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
     let frames = match out.save_every {
         Some(k) => u64::from(steps / k) + 2,
         None => 1,
@@ -507,12 +478,12 @@ fn check_disk(
         2 * n * (64 + history)
     });
     let mut needs: Vec<(PathBuf, u64, String)> = vec![(
-        dir_of(&out.out),
+        jostle::io::folder_of(&out.out),
         traj,
         format!("{frames} frames of about {}", human_bytes(frame)),
     )];
     if let Some(p) = ckpt.path {
-        let d = dir_of(p);
+        let d = jostle::io::folder_of(p);
         match needs.iter_mut().find(|(x, ..)| *x == d) {
             Some(e) => e.1 += ck,
             None => needs.push((d, ck, "the checkpoint, twice".into())),

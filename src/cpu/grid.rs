@@ -253,7 +253,8 @@ impl CpuGridEngine {
                 .all(|&i| (i as usize) < n && !std::mem::replace(&mut seen[i as usize], true));
         if !permutation || !(lists.anchor.is_empty() || lists.anchor.len() == n) {
             return Err(Error::invalid(format!(
-                "the checkpoint's cpu-grid lists do not fit its {n} spheres (slot order of {},                  {} anchors)",
+                "the checkpoint's cpu-grid lists do not fit its {n} spheres (slot order of {}, \
+                 {} anchors)",
                 lists.ids.len(),
                 lists.anchor.len()
             )));
@@ -463,8 +464,7 @@ impl CpuGridEngine {
     /// Bins the spheres and reorders the state by cell (counting sort).
     fn rebuild(&mut self) {
         let grid = self.bin();
-        let start = grid.start.clone();
-        let mut next = start.clone();
+        let mut next = grid.start.clone();
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = &mut next[c as usize];
             self.order[*slot as usize] = i as u32;

@@ -8,7 +8,7 @@
 //! of 10⁴ steps, the first checkpoint comes long after the first minute).
 //! Minutes to hours: a benchmark, not a test.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -133,7 +133,8 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
             traj.write(&frame(engine.as_mut(), done)?)?;
         }
         if done.is_multiple_of(cfg.checkpoint_every) {
-            write_checkpoint(&ckpt, engine.as_mut(), params, done)?;
+            Checkpoint::of(engine.as_mut(), params, done, "bench soak: the chute bed")?
+                .write(&ckpt)?;
             checkpoints += 1;
         }
         let now = t0.elapsed().as_secs_f64();
@@ -174,24 +175,4 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
         samples,
         after_warmup,
     })
-}
-
-fn write_checkpoint(
-    path: &Path,
-    e: &mut dyn crate::engines::AnyEngine,
-    params: crate::sim::SimParams,
-    step: u64,
-) -> Result<u64, Error> {
-    Checkpoint {
-        engine: e.name().into(),
-        device: e.device(),
-        steps: step,
-        time: step as f64 * f64::from(params.dt),
-        origin: "bench soak: the chute bed".into(),
-        params,
-        state: e.read_state()?,
-        history: e.read_history()?,
-        resume: e.resume_data()?,
-    }
-    .write(path)
 }

@@ -224,11 +224,10 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Du
     Ok(t0.elapsed())
 }
 
-/// Runs `steps` steps in batches. With timestamps, one submission a batch;
-/// without, each stage on its own, timed by its wait.
-/// Runs `steps` steps in batches of up to [`BATCH`]. A GPU failure on the
-/// way (device lost, out of memory) comes back as [`Error::GpuFault`] with
-/// the last good state, when the engine keeps one.
+/// Runs `steps` steps in batches of up to [`BATCH`]. With timestamps, one
+/// submission a batch; without, each stage on its own, timed by its wait.
+/// A GPU failure on the way (device lost, out of memory) comes back as
+/// [`Error::GpuFault`] with the last good state, when the engine keeps one.
 pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
     match run_batches(e, steps) {
         Err(Error::Gpu(message)) => Err(Error::GpuFault {

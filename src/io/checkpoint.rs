@@ -33,7 +33,7 @@ use sha2::{Digest, Sha256};
 use super::text::io_error;
 use crate::Error;
 use crate::sim::contact::{ContactHistory, EMPTY};
-use crate::sim::{ListResume, ParticleState, PourResume, Resume, SimParams};
+use crate::sim::{Engine, ListResume, ParticleState, PourResume, Resume, SimParams};
 
 const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";
 /// Bumped whenever the layout or `SimParams` changes.
@@ -111,6 +111,38 @@ struct Section {
 const ENTRY: usize = 12 + 32;
 
 impl Checkpoint {
+    /// The checkpoint of `engine` after `steps` steps of the run (`origin`:
+    /// how the run started). A state that is not finite is refused, so the
+    /// previous checkpoint is never replaced by a diverged one.
+    pub fn of(
+        engine: &mut dyn Engine,
+        params: SimParams,
+        steps: u64,
+        origin: &str,
+    ) -> Result<Self, Error> {
+        let state = engine.read_state()?;
+        if let Some(i) = state.first_non_finite() {
+            return Err(Error::NonFinite(format!(
+                "{}: sphere {i} is not finite after {steps} steps (position {}, velocity {}), so \
+                 no checkpoint is written: try a smaller --dt",
+                engine.name(),
+                state.positions[i],
+                state.velocities[i]
+            )));
+        }
+        Ok(Checkpoint {
+            engine: engine.name().into(),
+            device: engine.device(),
+            steps,
+            time: steps as f64 * f64::from(params.dt),
+            origin: origin.into(),
+            params,
+            state,
+            history: engine.read_history()?,
+            resume: engine.resume_data()?,
+        })
+    }
+
     /// Writes it to `path` atomically; returns the bytes written.
     pub fn write(&self, path: &Path) -> Result<u64, Error> {
         let temp = super::temp_beside(path)?;
@@ -290,7 +322,7 @@ impl Checkpoint {
         if header_len > rest.len() as u64 {
             return Err(bad("its header runs past the end"));
         }
-        let (json, mut data) = rest.split_at(header_len as usize);
+        let (json, data) = rest.split_at(header_len as usize);
         let h: Header = serde_json::from_slice(json)
             .map_err(|e| bad(&format!("its header is not valid: {e}")))?;
         let total: u64 = h.sections.iter().map(|s| s.len).sum();
@@ -300,7 +332,7 @@ impl Checkpoint {
                 data.len()
             )));
         }
-        let mut section = |name: &str| -> Result<&[u8], Error> {
+        let section = |name: &str| -> Result<&[u8], Error> {
             let s = h
                 .sections
                 .iter()
@@ -312,7 +344,6 @@ impl Checkpoint {
                 .take_while(|x| x.name != name)
                 .map(|x| x.len)
                 .sum();
-            let _ = &mut data;
             Ok(&data[at as usize..(at + s.len) as usize])
         };
         let n = usize::try_from(h.spheres).map_err(|_| bad("its sphere count is too large"))?;

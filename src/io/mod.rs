@@ -29,6 +29,14 @@ use std::path::{Path, PathBuf};
 
 use crate::Error;
 
+/// The folder `path` is in (`.` for a bare file name).
+pub fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// A temporary file in `path`'s folder, to be renamed onto `path` when
 /// complete. Fails, naming the problem, when `path` is a folder, its folder
 /// does not exist, or the folder is not writable: so a command can check
@@ -41,10 +49,7 @@ pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile, Error> {
             path.join("out").display()
         )));
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = folder_of(path);
     if !dir.is_dir() {
         return Err(Error::invalid(format!(
             "cannot write {}: folder {} does not exist (create it, or choose another output)",
