@@ -159,6 +159,68 @@ impl EngineKind {
     }
 }
 
+/// The engine a run settled on ([`EngineKind::choose`]).
+pub struct Chosen {
+    pub kind: EngineKind,
+    /// The context GPU engines run on (`None` for CPU engines).
+    pub gpu: Option<Arc<GpuContext>>,
+    /// Why `auto` chose what it chose, when that needs saying.
+    pub note: Option<String>,
+}
+
+impl EngineKind {
+    /// The engine `want`, or with `None` the best one here
+    /// ([`EngineKind::auto`]), opening a GPU context when one is needed or
+    /// worth trying unless the caller has one (`have`). A GPU engine with
+    /// no adapter is [`Error::NoGpu`]; `auto` falls back to the CPU and
+    /// says why in the note.
+    pub fn choose(
+        want: Option<EngineKind>,
+        have: Option<Arc<GpuContext>>,
+    ) -> Result<Chosen, Error> {
+        let open = || match have.clone() {
+            Some(ctx) => Ok(ctx),
+            None => GpuContext::new().map(Arc::new),
+        };
+        let cpu = |kind, note| Chosen {
+            kind,
+            gpu: None,
+            note,
+        };
+        match want {
+            Some(kind) if !kind.needs_gpu() => Ok(cpu(kind, None)),
+            Some(kind) => open()
+                .map(|ctx| Chosen {
+                    kind,
+                    gpu: Some(ctx),
+                    note: None,
+                })
+                .map_err(|e| {
+                    Error::NoGpu(format!("engine {} needs a GPU adapter: {e}", kind.name()))
+                }),
+            None => Ok(match open() {
+                Ok(ctx) => match EngineKind::auto(Some(&ctx)) {
+                    (kind, note) if !kind.needs_gpu() => cpu(kind, note),
+                    (kind, note) => Chosen {
+                        kind,
+                        gpu: Some(ctx),
+                        note,
+                    },
+                },
+                Err(e) => {
+                    let (kind, _) = EngineKind::auto(None);
+                    cpu(kind, Some(format!("{e}; falling back to {}", kind.name())))
+                }
+            }),
+        }
+    }
+
+    /// The engine named `name` as on the command line (`cpu-seq`, …).
+    pub fn from_name(name: &str) -> Option<EngineKind> {
+        EngineKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
 /// What the program and its threads take before any sphere
 /// ([`EngineKind::memory_estimate`]).
 const PROGRAM_BYTES: u64 = 32 << 20;
@@ -513,7 +575,7 @@ impl Engine for PouringEngine {
 /// simulation ([`Engine`], which never names the GPU) and, for engines
 /// whose state lives on the GPU, that side ([`GpuResident`]). This is
 /// where the two meet, so `sim` stays free of GPU types.
-pub trait AnyEngine: Engine {
+pub trait AnyEngine: Engine + Send {
     /// The GPU side to draw from, for engines whose state is on the GPU.
     fn gpu(&self) -> Option<&dyn GpuResident> {
         None

@@ -12,60 +12,20 @@ use jostle::sim::{Engine, ParticleState, SceneKind, SceneSpec, SimParams, StepSt
 
 use super::EngineChoice;
 
-/// The engine `run` settled on.
-pub struct Choice {
-    pub kind: EngineKind,
-    pub gpu: Option<Arc<GpuContext>>,
-    /// Why `auto` chose what it chose, when that needs saying.
-    pub note: Option<String>,
-}
+pub use jostle::engines::Chosen as Choice;
 
-/// Picks the engine for `choice`, opening a GPU context when one is needed
-/// or worth trying, unless the caller already has one (`have`).
+/// Picks the engine for `choice` ([`EngineKind::choose`]; `all` opens the
+/// GPU as gpu-brute does), unless the caller already has a context
+/// (`have`).
 pub fn choose_engine(choice: EngineChoice, have: Option<Arc<GpuContext>>) -> Result<Choice, Error> {
-    let cpu = |kind, note| Choice {
-        kind,
-        gpu: None,
-        note,
+    let want = match choice {
+        EngineChoice::Auto => None,
+        EngineChoice::CpuSeq => Some(EngineKind::CpuSeq),
+        EngineChoice::CpuGrid => Some(EngineKind::CpuGrid),
+        EngineChoice::GpuBrute | EngineChoice::All => Some(EngineKind::GpuBrute),
+        EngineChoice::GpuGrid => Some(EngineKind::GpuGrid),
     };
-    let open = || match have.clone() {
-        Some(ctx) => Ok(ctx),
-        None => GpuContext::new().map(Arc::new),
-    };
-    match choice {
-        EngineChoice::CpuSeq => Ok(cpu(EngineKind::CpuSeq, None)),
-        EngineChoice::CpuGrid => Ok(cpu(EngineKind::CpuGrid, None)),
-        EngineChoice::GpuBrute | EngineChoice::GpuGrid | EngineChoice::All => {
-            let kind = if choice == EngineChoice::GpuGrid {
-                EngineKind::GpuGrid
-            } else {
-                EngineKind::GpuBrute
-            };
-            open()
-                .map(|ctx| Choice {
-                    kind,
-                    gpu: Some(ctx),
-                    note: None,
-                })
-                .map_err(|e| {
-                    Error::NoGpu(format!("engine {} needs a GPU adapter: {e}", kind.name()))
-                })
-        }
-        EngineChoice::Auto => Ok(match open() {
-            Ok(ctx) => match EngineKind::auto(Some(&ctx)) {
-                (kind, note) if !kind.needs_gpu() => cpu(kind, note),
-                (kind, note) => Choice {
-                    kind,
-                    gpu: Some(ctx),
-                    note,
-                },
-            },
-            Err(e) => {
-                let (kind, _) = EngineKind::auto(None);
-                cpu(kind, Some(format!("{e}; falling back to {}", kind.name())))
-            }
-        }),
-    }
+    EngineKind::choose(want, have)
 }
 
 pub fn check_steps(steps: u32) -> Result<(), Error> {

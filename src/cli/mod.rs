@@ -16,7 +16,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use jostle::Error;
 use jostle::io::Format;
 use jostle::sim::{
-    DampingForm, DampingMode, NormalModel, Response, SceneKind, SceneSpec, SimParams,
+    DampingForm, DampingMode, NormalModel, Response, SceneKind, SceneSpec, Settings, SimParams,
     TangentialModel,
 };
 
@@ -331,57 +331,52 @@ struct SimArgs {
 }
 
 impl SimArgs {
-    fn params(&self) -> Result<SimParams, Error> {
-        let dt = self.dt.unwrap_or(match self.response {
-            Response::None => SimParams::default().dt,
-            Response::Dem => 1e-4,
-        });
-        let defaults = SimParams::default();
-        let mut params = SimParams {
-            gravity: self.gravity,
-            dt,
-            response: self.response.code(),
+    /// The options as the library's [`Settings`] (which fills in the
+    /// defaults and checks them, for the CLI and Python alike).
+    fn settings(&self) -> Settings {
+        Settings {
+            scene: self.scene,
+            box_size: self.box_size,
+            dt: self.dt,
+            response: self.response,
+            normal_model: self.normal_model,
+            tangential_model: self.tangential_model,
             stiffness: self.stiffness,
-            damping: self.damping.unwrap_or(defaults.damping),
-            tangential_damping: self
-                .tangential_damping
-                .unwrap_or(defaults.tangential_damping),
-            normal_model: self.normal_model.code(),
-            tangential_model: self.tangential_model.code(),
-            damping_mode: self.damping_mode.code(),
-            damping_form: self.damping_form.code(),
-            tangential_stiffness: self
-                .tangential_stiffness
-                .unwrap_or(self.stiffness * 2.0 / 7.0),
+            tangential_stiffness: self.tangential_stiffness,
             youngs: self.youngs,
             poisson: self.poisson,
+            damping: self.damping,
+            tangential_damping: self.tangential_damping,
+            damping_form: self.damping_form,
+            damping_mode: self.damping_mode,
+            restitution_coeff: self.restitution_coeff,
             rolling_friction: self.rolling_friction,
             rolling_stiffness: self.rolling_stiffness,
             rolling_damping: self.rolling_damping,
-            contact_slots: self.contact_slots.unwrap_or(match self.radius_range {
-                Some((lo, hi)) if lo > 0.0 && hi >= lo => SimParams::contact_slots_for(hi / lo),
-                _ => defaults.contact_slots,
-            }),
-            periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
-            period: self.domain.unwrap_or([0.0; 2]),
             twisting_friction: self.twisting_friction,
             twisting_stiffness: self.twisting_stiffness,
             twisting_damping: self.twisting_damping,
-            _pad: [0; 3],
+            periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
+            domain: self.domain,
+            contact_slots: self.contact_slots,
+            pour_rate: self.pour_rate,
+            pour_width: self.pour_width,
+            radius_range: self.radius_range,
             friction: self.friction,
             density: self.density,
             wall_half_extent: self.wall_half_extent,
-            ground_height: self.ground_height,
-            restitution: self.restitution,
+            strict: self.strict,
             radius: self.radius,
+            restitution: self.restitution,
+            gravity: self.gravity,
+            ground_height: self.ground_height,
             workgroup_size: self.workgroup_size,
             seed: self.seed,
-        };
-        if let Some(e) = self.restitution_coeff {
-            params.set_restitution_coeff(e)?;
         }
-        params.validate()?;
-        Ok(params)
+    }
+
+    fn params(&self) -> Result<SimParams, Error> {
+        self.settings().params()
     }
 
     /// Under `dem`, compares dt with the stability bound for `state`'s
@@ -391,35 +386,14 @@ impl SimArgs {
         params: &SimParams,
         state: &jostle::sim::ParticleState,
     ) -> Result<(), Error> {
-        if params.response() != Response::Dem {
-            return Ok(());
-        }
-        let bound = params.dem_dt_bound(state.min_mass(), state.min_radius());
-        if params.dt > bound {
-            let msg = format!(
-                "dt = {} s is above the dem stability bound {bound:.3e} s for these spheres \
-                 (a tenth of the contact time π·√(m/2k), and under m/(24·γ) for the dashpots): \
-                 use --dt {bound:.1e} or less, a softer --stiffness or heavier spheres",
-                params.dt
-            );
-            if self.strict {
-                return Err(Error::invalid(msg));
-            }
+        if let Some(msg) = self.settings().check_dt(params, state)? {
             eprintln!("jostle: warning: {msg}");
         }
         Ok(())
     }
 
     fn scene(&self, count: u32) -> Result<SceneSpec, Error> {
-        let spec = SceneSpec {
-            box_size: self.box_size,
-            radius_range: self.radius_range,
-            pour_rate: self.pour_rate,
-            pour_width: self.pour_width,
-            ..SceneSpec::new(self.scene, count)
-        };
-        spec.validate()?;
-        Ok(spec)
+        self.settings().scene(count)
     }
 }
 

@@ -10,10 +10,9 @@ use jostle::Error;
 use jostle::gpu::GpuContext;
 use jostle::render::{
     ColorBy, Colormap, MeshResolution, OFFSCREEN_FORMAT, OVERLAY_FORMAT, OffscreenTarget,
-    OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, UploadedSpheres,
-    draw_to_image, save_png,
+    OrbitCamera, Overlay, RenderMode, Renderer, Snapshot, SnapshotView, Style, UploadedSpheres,
+    aim, draw_to_image, framing, save_png,
 };
-use jostle::sim::{ParticleState, SimParams};
 
 use super::common::{choose_engine, drive, final_state};
 use super::data::DataArgs;
@@ -148,12 +147,6 @@ fn ffmpeg_available() -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
-/// The camera that frames `state` (and the ground beneath it).
-fn framing(state: &ParticleState, params: &SimParams, args: &RenderArgs) -> OrbitCamera {
-    let (lo, hi) = data::sim_bounds(params, state);
-    aim(OrbitCamera::framing(lo, hi), args)
-}
-
 pub fn render(args: &RenderArgs) -> Result<(), Error> {
     let params = args.sim.params()?;
     let spec = args.sim.scene(args.spheres)?;
@@ -214,57 +207,36 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
         slices: args.mesh_slices,
         stacks: args.mesh_stacks,
     };
-    let mut renderer = Renderer::new(&gpu, OFFSCREEN_FORMAT, mesh)?;
-    let target = OffscreenTarget::new(&gpu, args.width, args.height)?;
-    let mut overlay = Overlay::new(&gpu, OVERLAY_FORMAT);
+    let mut snapshot = Snapshot::new(&gpu, mesh)?;
 
     let (mut engine, _start) = choice.kind.build_scene(Some(&gpu), params, &spec)?;
     if args.steps > 0 {
         drive(engine.as_mut(), args.steps, args.quiet)?;
     }
-    let mut style = Style {
-        color_by,
-        colormap: args.colormap,
-        point_size: args.point_size,
-        ground_height: params.ground_height,
-        ..Style::default()
-    };
-    let mut camera = None;
-    let mut uploaded: Option<UploadedSpheres> = None;
+    let mut view: Option<SnapshotView> = None;
     let mut written = Vec::new();
     for k in 0..args.frames {
         if k > 0 {
             drive(engine.as_mut(), every, true)?;
         }
         let state = final_state(engine.as_mut(), u64::from(args.steps + k * every))?;
-        let camera = *camera.get_or_insert_with(|| framing(&state, &params, args));
-        if k == 0 {
-            style.range = args.range.unwrap_or_else(|| color_by.range_of(&state));
-            // A periodic domain is drawn as its box.
-            renderer.set_lines(&gpu, data::domain_edges(&params, &state).as_deref());
-        }
-        let spheres = match engine.gpu().map(|g| g.state_buffers()) {
-            Some(buffers) => SphereBuffers::of(buffers),
-            None => {
-                match &mut uploaded {
-                    Some(u) => u.update(&gpu, &state),
-                    None => uploaded = Some(UploadedSpheres::new(&gpu, &state)),
-                }
-                uploaded.as_ref().expect("just set").buffers()
-            }
-        };
-        let image = draw_to_image(
-            &gpu,
-            &mut renderer,
-            Some(&mut overlay),
-            &target,
-            &camera,
-            &style,
-            args.mode,
-            &spheres,
-            Some(&state),
-            None,
-        )?;
+        // The camera and colour range of the first frame hold for all.
+        let view = *view.get_or_insert_with(|| SnapshotView {
+            mode: args.mode,
+            style: Style {
+                color_by,
+                colormap: args.colormap,
+                point_size: args.point_size,
+                ground_height: params.ground_height,
+                range: args.range.unwrap_or_else(|| color_by.range_of(&state)),
+                ..Style::default()
+            },
+            camera: framing(&params, &state, args.yaw, args.pitch, args.zoom),
+            size: (args.width, args.height),
+            legend: true,
+        });
+        let on_gpu = engine.gpu().map(|g| g.state_buffers());
+        let image = snapshot.draw(&gpu, &params, &state, on_gpu, &view)?;
         let path = frame_path(&args.out, k, args.frames);
         save_png(&image, &path)?;
         written.push(path);
@@ -421,7 +393,12 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
         );
         let camera = *camera.get_or_insert_with(|| {
             let (lo, hi) = data::bounds(&frame, &state, data_style.up);
-            aim(OrbitCamera::framing(lo, hi), args)
+            aim(
+                OrbitCamera::framing(lo, hi),
+                args.yaw,
+                args.pitch,
+                args.zoom,
+            )
         });
         let title = data_style.color_by.clone().unwrap_or_default();
         let image = draw_to_image(
@@ -465,19 +442,6 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
 }
 
 /// `cam` turned to --yaw / --pitch.
-fn aim(mut cam: OrbitCamera, args: &RenderArgs) -> OrbitCamera {
-    if let Some(y) = args.yaw {
-        cam.yaw = y.to_radians();
-    }
-    if let Some(p) = args.pitch {
-        cam.pitch = p.to_radians().clamp(-1.5, 1.5);
-    }
-    if let Some(z) = args.zoom.filter(|z| z.is_finite() && *z > 0.0) {
-        cam.distance /= z;
-    }
-    cam
-}
-
 /// Encodes the frames with ffmpeg into a temporary file, renamed into place.
 fn encode_mp4(out: &Path, frames: u32, mp4: &Path) -> Result<(), Error> {
     let temp = jostle::io::temp_beside(mp4)?;

@@ -508,9 +508,7 @@ fn check_disk(
 
 /// The engine a checkpoint names.
 fn engine_named(name: &str) -> Result<EngineKind, Error> {
-    EngineKind::ALL
-        .into_iter()
-        .find(|k| k.name() == name)
+    EngineKind::from_name(name)
         .ok_or_else(|| Error::invalid(format!("the checkpoint names an unknown engine {name:?}")))
 }
 

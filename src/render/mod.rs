@@ -12,6 +12,7 @@ mod camera;
 mod mesh;
 mod offscreen;
 mod overlay;
+mod snapshot;
 mod style;
 
 use std::borrow::Cow;
@@ -26,6 +27,7 @@ pub use camera::OrbitCamera;
 pub use mesh::{MeshResolution, uv_sphere};
 pub use offscreen::{OffscreenTarget, save_png};
 pub use overlay::{Overlay, legend, legend_titled};
+pub use snapshot::{Snapshot, SnapshotView, aim, framing};
 pub use style::{COLORMAP_ENTRIES, ColorBy, Colormap, Style, linear_to_srgb, srgb_to_linear};
 
 use crate::Error;
@@ -236,7 +238,7 @@ impl UploadedSpheres {
         let max = ctx.limits().max_buffer_size;
         if bytes > max {
             return Err(Error::invalid(format!(
-                "{n} spheres need {bytes}-byte vertex buffers, over this device's {max}-byte                  limit (see `jostle info`)"
+                "{n} spheres need {bytes}-byte vertex buffers, over this device's {max}-byte limit (see `jostle info`)"
             )));
         }
         Ok(())

@@ -13,6 +13,7 @@ mod params;
 pub mod physics;
 pub mod pour;
 mod scene;
+mod settings;
 mod state;
 pub mod summary;
 
@@ -23,5 +24,6 @@ pub use params::{
     SimParams, TangentialModel,
 };
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneKind, SceneSpec};
+pub use settings::Settings;
 pub use state::ParticleState;
 pub use summary::{RunSummary, Spread};

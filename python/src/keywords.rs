@@ -1,0 +1,290 @@
+//! Python keywords → [`Settings`]: one keyword per CLI option, named as the
+//! option with `_` for `-` (`--tangential-stiffness` is
+//! `tangential_stiffness=`), the [`SimParams`](jostle::sim::SimParams)
+//! field names accepted where they differ (`ground_height=` for `ground=`).
+//! The values are checked by the library, with the CLI's messages.
+
+use clap::ValueEnum;
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use jostle::sim::{PERIODIC_X, PERIODIC_Z, Settings};
+
+use crate::InvalidInputError;
+
+/// Every keyword, in the order of `jostle run --help`.
+pub const NAMES: &[&str] = &[
+    "scene",
+    "box",
+    "dt",
+    "response",
+    "normal",
+    "tangential",
+    "stiffness",
+    "tangential_stiffness",
+    "youngs",
+    "poisson",
+    "damping",
+    "tangential_damping",
+    "damping_form",
+    "damping_mode",
+    "restitution_coeff",
+    "rolling_friction",
+    "rolling_stiffness",
+    "rolling_damping",
+    "twisting_friction",
+    "twisting_stiffness",
+    "twisting_damping",
+    "periodic",
+    "domain",
+    "contact_slots",
+    "pour_rate",
+    "pour_width",
+    "radius_range",
+    "friction",
+    "density",
+    "walls",
+    "strict",
+    "radius",
+    "restitution",
+    "gravity",
+    "ground",
+    "workgroup_size",
+    "seed",
+];
+
+/// `SimParams` field names (and one `SceneSpec` field) accepted for the
+/// keyword of the same setting.
+const ALIASES: &[(&str, &str)] = &[
+    ("box_size", "box"),
+    ("normal_model", "normal"),
+    ("tangential_model", "tangential"),
+    ("period", "domain"),
+    ("wall_half_extent", "walls"),
+    ("ground_height", "ground"),
+];
+
+/// The keyword `name` stands for, if any.
+pub fn canonical(name: &str) -> Option<&'static str> {
+    NAMES.iter().copied().find(|n| *n == name).or_else(|| {
+        ALIASES
+            .iter()
+            .find(|(alias, _)| *alias == name)
+            .map(|(_, n)| *n)
+    })
+}
+
+/// The keyword nearest an unknown one, for "did you mean".
+fn nearest(name: &str) -> Option<&'static str> {
+    NAMES
+        .iter()
+        .chain(ALIASES.iter().map(|(a, _)| a))
+        .map(|n| (strsim::jaro_winkler(name, n), *n))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n)| canonical(n).unwrap_or(n))
+}
+
+fn bad(key: &str, what: &str, value: &Bound<'_, PyAny>) -> PyErr {
+    let shown = value
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "?".into());
+    InvalidInputError::new_err(format!("{key}={shown}: {what}"))
+}
+
+fn number(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f32> {
+    if v.is_instance_of::<PyString>() || v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(bad(key, "give a number", v));
+    }
+    v.extract::<f64>()
+        .map(|x| x as f32)
+        .map_err(|_| bad(key, "give a number", v))
+}
+
+fn optional_number(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<f32>> {
+    if v.is_none() {
+        Ok(None)
+    } else {
+        number(key, v).map(Some)
+    }
+}
+
+fn whole(key: &str, v: &Bound<'_, PyAny>) -> PyResult<u32> {
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(bad(key, "give a whole number ≥ 0", v));
+    }
+    v.extract::<u32>()
+        .map_err(|_| bad(key, "give a whole number ≥ 0 (below 2³²)", v))
+}
+
+fn numbers<const N: usize>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<[f32; N]> {
+    if v.is_instance_of::<PyString>() {
+        return Err(bad(key, &format!("give {N} numbers"), v));
+    }
+    let items: Vec<f64> = v
+        .extract()
+        .map_err(|_| bad(key, &format!("give {N} numbers"), v))?;
+    let items: Vec<f32> = items.into_iter().map(|x| x as f32).collect();
+    <[f32; N]>::try_from(items.as_slice())
+        .map_err(|_| bad(key, &format!("give {N} numbers, not {}", items.len()), v))
+}
+
+fn choice<T: ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
+    let names: Vec<String> = T::value_variants()
+        .iter()
+        .filter_map(|c| c.to_possible_value())
+        .map(|p| p.get_name().to_string())
+        .collect();
+    let what = format!("give one of {}", names.join(", "));
+    let s: String = v.extract().map_err(|_| bad(key, &what, v))?;
+    T::from_str(&s, true).map_err(|_| bad(key, &what, v))
+}
+
+/// `periodic=`: "x", "z", "x,z", a sequence of those, or the bit mask.
+fn periodic(v: &Bound<'_, PyAny>) -> PyResult<u32> {
+    const WHAT: &str = "give the periodic axes as \"x\", \"z\" or \"x,z\" (or a list of them)";
+    if v.is_none() {
+        return Ok(0);
+    }
+    let axes: Vec<String> = if let Ok(s) = v.extract::<String>() {
+        s.split(',').map(|a| a.trim().to_string()).collect()
+    } else if let Ok(list) = v.extract::<Vec<String>>() {
+        list
+    } else {
+        return Err(bad("periodic", WHAT, v));
+    };
+    let mut mask = 0;
+    for a in axes {
+        mask |= match a.to_ascii_lowercase().as_str() {
+            "x" => PERIODIC_X,
+            "z" => PERIODIC_Z,
+            "" => 0,
+            _ => return Err(bad("periodic", WHAT, v)),
+        };
+    }
+    Ok(mask)
+}
+
+/// `domain=`: L (both axes) or (Lx, Lz).
+fn domain(v: &Bound<'_, PyAny>) -> PyResult<Option<[f32; 2]>> {
+    if v.is_none() {
+        return Ok(None);
+    }
+    if let Ok(l) = number("domain", v) {
+        return Ok(Some([l, l]));
+    }
+    numbers::<2>("domain", v).map(Some)
+}
+
+/// Applies one keyword (already canonical) to `s`.
+fn apply(s: &mut Settings, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    match key {
+        "scene" => s.scene = choice(key, v)?,
+        "box" => s.box_size = optional_number(key, v)?,
+        "dt" => s.dt = optional_number(key, v)?,
+        "response" => s.response = choice(key, v)?,
+        "normal" => s.normal_model = choice(key, v)?,
+        "tangential" => s.tangential_model = choice(key, v)?,
+        "stiffness" => s.stiffness = number(key, v)?,
+        "tangential_stiffness" => s.tangential_stiffness = optional_number(key, v)?,
+        "youngs" => s.youngs = number(key, v)?,
+        "poisson" => s.poisson = number(key, v)?,
+        "damping" => s.damping = optional_number(key, v)?,
+        "tangential_damping" => s.tangential_damping = optional_number(key, v)?,
+        "damping_form" => s.damping_form = choice(key, v)?,
+        "damping_mode" => s.damping_mode = choice(key, v)?,
+        "restitution_coeff" => s.restitution_coeff = optional_number(key, v)?,
+        "rolling_friction" => s.rolling_friction = number(key, v)?,
+        "rolling_stiffness" => s.rolling_stiffness = number(key, v)?,
+        "rolling_damping" => s.rolling_damping = number(key, v)?,
+        "twisting_friction" => s.twisting_friction = number(key, v)?,
+        "twisting_stiffness" => s.twisting_stiffness = number(key, v)?,
+        "twisting_damping" => s.twisting_damping = number(key, v)?,
+        "periodic" => s.periodic = periodic(v)?,
+        "domain" => s.domain = domain(v)?,
+        "contact_slots" => {
+            s.contact_slots = if v.is_none() {
+                None
+            } else {
+                Some(whole(key, v)?)
+            }
+        }
+        "pour_rate" => s.pour_rate = optional_number(key, v)?,
+        "pour_width" => s.pour_width = optional_number(key, v)?,
+        "radius_range" => {
+            s.radius_range = if v.is_none() {
+                None
+            } else {
+                let [lo, hi] = numbers::<2>(key, v)?;
+                Some((lo, hi))
+            }
+        }
+        "friction" => s.friction = number(key, v)?,
+        "density" => s.density = number(key, v)?,
+        "walls" => s.wall_half_extent = number(key, v)?,
+        "strict" => {
+            s.strict = v
+                .extract::<bool>()
+                .map_err(|_| bad(key, "give True or False", v))?
+        }
+        "radius" => s.radius = number(key, v)?,
+        "restitution" => s.restitution = number(key, v)?,
+        "gravity" => s.gravity = numbers::<3>(key, v)?,
+        "ground" => s.ground_height = number(key, v)?,
+        "workgroup_size" => s.workgroup_size = whole(key, v)?,
+        "seed" => s.seed = whole(key, v)?,
+        other => unreachable!("keyword {other} is in NAMES but not applied"),
+    }
+    Ok(())
+}
+
+/// The settings the keywords give (every other one at its default). An
+/// unknown keyword is a `TypeError` naming the nearest known one; a keyword
+/// given twice (as itself and as its alias) too.
+pub fn settings(kwargs: Option<&Bound<'_, PyDict>>, caller: &str) -> PyResult<Settings> {
+    let mut s = Settings::default();
+    let Some(kwargs) = kwargs else {
+        return Ok(s);
+    };
+    let mut seen: Vec<&'static str> = Vec::new();
+    for (k, v) in kwargs.iter() {
+        let name: String = k.extract()?;
+        let Some(key) = canonical(&name) else {
+            let hint = nearest(&name)
+                .map(|n| format!(" (did you mean {n}=?)"))
+                .unwrap_or_default();
+            return Err(PyTypeError::new_err(format!(
+                "{caller}() got an unexpected keyword argument '{name}'{hint}; \
+                 jostle.KEYWORDS lists them all"
+            )));
+        };
+        if seen.contains(&key) {
+            return Err(PyTypeError::new_err(format!(
+                "{caller}() got the setting {key} twice ({name}= is the same setting)"
+            )));
+        }
+        seen.push(key);
+        apply(&mut s, key, &v)?;
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_and_alias_is_known() {
+        for n in NAMES {
+            assert_eq!(canonical(n), Some(*n));
+        }
+        for (a, n) in ALIASES {
+            assert_eq!(canonical(a), Some(*n));
+        }
+        assert_eq!(nearest("stifness"), Some("stiffness"));
+        assert_eq!(nearest("ground_heigth"), Some("ground"));
+        assert_eq!(canonical("nonsense"), None);
+    }
+}

@@ -1,0 +1,779 @@
+//! The `Simulation` class: an engine, its parameters and the run so far.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use glam::Vec4;
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::exceptions::PyRuntimeWarning;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyTuple};
+
+use jostle::engines::{AnyEngine, EngineKind};
+use jostle::gpu::GpuContext;
+use jostle::io::{Checkpoint, Frame};
+use jostle::render::{
+    ColorBy, Colormap, MeshResolution, RenderMode, Snapshot, SnapshotView, Style,
+};
+use jostle::sim::{ParticleState, Settings, SimParams};
+
+use crate::keywords;
+use crate::{InvalidInputError, invalid, to_py};
+
+/// Most steps one call into the engine runs before the binding looks for
+/// Ctrl-C (a GPU engine's batch).
+const MAX_CHUNK: u32 = 64;
+/// Wall time a chunk aims at: long enough that the calls cost nothing,
+/// short enough that Ctrl-C answers at once.
+const CHUNK_TIME: Duration = Duration::from_millis(50);
+
+/// What the engine holds, read back once and kept until the next step or
+/// write (every getter copies from it).
+struct Cached {
+    state: Option<ParticleState>,
+}
+
+/// A simulation: N spheres on one engine (``cpu-seq``, ``cpu-grid``,
+/// ``gpu-brute`` or ``gpu-grid``), stepped with :meth:`step`.
+///
+/// ``Simulation(n=16384, engine="auto", **settings)`` builds a scene
+/// (``scene="random"``, ``"lattice"``, ``"aligned"`` or ``"pour"``) as
+/// ``jostle run`` does; ``Simulation.from_arrays`` and
+/// ``Simulation.from_file`` start from your own spheres. Every setting of
+/// ``jostle run`` is a keyword, named as its option with ``_`` for ``-``
+/// (``jostle.KEYWORDS`` lists them) and checked with the same messages
+/// (``ValueError``). ``engine="auto"`` takes ``gpu-grid`` on a hardware GPU,
+/// else ``cpu-grid``, as the CLI does.
+#[pyclass(module = "jostle")]
+pub struct Simulation {
+    engine: Mutex<Box<dyn AnyEngine>>,
+    kind: EngineKind,
+    gpu: Option<Arc<GpuContext>>,
+    params: SimParams,
+    steps_done: u64,
+    origin: String,
+    note: Option<String>,
+    cache: Mutex<Cached>,
+    snapshot: Mutex<Option<(Arc<GpuContext>, Snapshot)>>,
+}
+
+/// How a new simulation starts.
+enum Start {
+    Scene(u32),
+    State(ParticleState, String),
+}
+
+fn engine_choice(engine: &str) -> PyResult<Option<EngineKind>> {
+    if engine == "auto" {
+        return Ok(None);
+    }
+    EngineKind::from_name(engine).map(Some).ok_or_else(|| {
+        InvalidInputError::new_err(format!(
+            "engine={engine:?}: give one of auto, cpu-seq, cpu-grid, gpu-brute, gpu-grid"
+        ))
+    })
+}
+
+fn warn(py: Python<'_>, msg: &str) -> PyResult<()> {
+    let cmsg = std::ffi::CString::new(msg).unwrap_or_default();
+    PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &cmsg, 1)
+}
+
+/// A float array of `shape` (`None` for any length) from any array-like,
+/// as f32 (float64 is rounded to float32, the engines' precision); other
+/// dtypes and shapes are a `ValueError` naming `what`.
+fn float_array<'py>(
+    py: Python<'py>,
+    what: &str,
+    value: &Bound<'py, PyAny>,
+    n: Option<usize>,
+    columns: Option<usize>,
+) -> PyResult<Vec<f32>> {
+    let np = py.import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (value,))
+        .map_err(|_| InvalidInputError::new_err(format!("{what}: not an array of numbers")))?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    let want = match (n, columns) {
+        (Some(n), Some(c)) => format!("({n}, {c})"),
+        (None, Some(c)) => format!("(N, {c})"),
+        (Some(n), None) => format!("({n},)"),
+        (None, None) => "(N,)".to_string(),
+    };
+    let shape_ok = match columns {
+        Some(c) => shape.len() == 2 && shape[1] == c,
+        None => shape.len() == 1,
+    } && n.is_none_or(|n| shape.first() == Some(&n));
+    if !shape_ok {
+        return Err(InvalidInputError::new_err(format!(
+            "{what} has shape {shape:?}: it must be {want}"
+        )));
+    }
+    if kind != "f" && kind != "i" && kind != "u" {
+        return Err(InvalidInputError::new_err(format!(
+            "{what} has dtype {}: give float32 (or float64, rounded to float32)",
+            dtype.str()?
+        )));
+    }
+    let f32s = arr.call_method1("astype", ("float32",))?;
+    let f32s = f32s.cast_into::<numpy::PyArrayDyn<f32>>()?;
+    let ro = f32s.readonly();
+    Ok(ro.as_array().iter().copied().collect())
+}
+
+fn vec3_rows(values: &[f32]) -> impl Iterator<Item = [f32; 3]> + '_ {
+    values.chunks_exact(3).map(|c| [c[0], c[1], c[2]])
+}
+
+impl Simulation {
+    fn build(
+        py: Python<'_>,
+        start: Start,
+        engine: &str,
+        settings: Settings,
+        adjust: impl FnOnce(&SimParams, &mut ParticleState) -> PyResult<()>,
+    ) -> PyResult<Self> {
+        let params = settings.params().map_err(to_py)?;
+        let want = engine_choice(engine)?;
+        let chosen = py
+            .detach(|| EngineKind::choose(want, None))
+            .map_err(to_py)?;
+        let kind = chosen.kind;
+        let gpu = chosen.gpu;
+        let (engine, state, origin) = match start {
+            Start::Scene(n) => {
+                let spec = settings.scene(n).map_err(to_py)?;
+                kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
+                kind.check_memory(gpu.as_deref(), &params, u64::from(n))
+                    .map_err(to_py)?;
+                let origin = format!(
+                    "{}, N = {n}, seed {}, radius {} m",
+                    spec.kind.name(),
+                    params.seed,
+                    params.radius
+                );
+                let (engine, state) = py
+                    .detach(|| kind.build_scene(gpu.as_ref(), params, &spec))
+                    .map_err(to_py)?;
+                (engine, state, origin)
+            }
+            Start::State(mut state, origin) => {
+                adjust(&params, &mut state)?;
+                state.validate_for(&params).map_err(invalid)?;
+                let n = state.len() as u32;
+                kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
+                kind.check_memory(gpu.as_deref(), &params, u64::from(n))
+                    .map_err(to_py)?;
+                let engine = py
+                    .detach(|| kind.build(gpu.as_ref(), params, &state))
+                    .map_err(to_py)?;
+                (engine, state, origin)
+            }
+        };
+        if let Some(msg) = settings.check_dt(&params, &state).map_err(to_py)? {
+            warn(py, &msg)?;
+        }
+        Ok(Simulation {
+            engine: Mutex::new(engine),
+            kind,
+            gpu,
+            params,
+            steps_done: 0,
+            origin,
+            note: chosen.note,
+            cache: Mutex::new(Cached { state: Some(state) }),
+            snapshot: Mutex::new(None),
+        })
+    }
+
+    fn engine(&mut self) -> &mut Box<dyn AnyEngine> {
+        self.engine.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The current state, read back from the engine once per step.
+    fn state(&mut self, py: Python<'_>) -> PyResult<&ParticleState> {
+        let cache = self.cache.get_mut().unwrap_or_else(|p| p.into_inner());
+        if cache.state.is_none() {
+            let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
+            cache.state = Some(py.detach(|| engine.read_state()).map_err(to_py)?);
+        }
+        Ok(cache.state.as_ref().expect("just read"))
+    }
+
+    fn forget_state(&mut self) {
+        self.cache
+            .get_mut()
+            .unwrap_or_else(|p| p.into_inner())
+            .state = None;
+    }
+
+    /// Writes a changed state: checked first (nothing changes when it
+    /// fails), then the engine is rebuilt on it, keeping its contact
+    /// history and a pour's schedule.
+    fn replace_state(
+        &mut self,
+        py: Python<'_>,
+        change: impl FnOnce(&SimParams, &mut ParticleState) -> PyResult<()>,
+    ) -> PyResult<()> {
+        let mut state = self.state(py)?.clone();
+        change(&self.params, &mut state)?;
+        state.validate_for(&self.params).map_err(invalid)?;
+        let (kind, params, gpu) = (self.kind, self.params, self.gpu.clone());
+        let engine = self.engine();
+        let rebuilt = py
+            .detach(|| {
+                let history = engine.read_history()?;
+                let mut resume = engine.resume_data()?;
+                // The positions changed: cpu-grid's lists are rebuilt.
+                resume.lists = None;
+                let history = (history.slots > 0).then_some(&history);
+                kind.resume(gpu.as_ref(), params, &state, history, &resume)
+            })
+            .map_err(to_py)?;
+        *self.engine() = rebuilt;
+        self.forget_state();
+        Ok(())
+    }
+}
+
+/// Copies `rows` (one `Vec4` per sphere) out as an N×3 float32 array of
+/// `xyz`.
+fn xyz<'py>(py: Python<'py>, rows: &[Vec4]) -> Bound<'py, PyArray2<f32>> {
+    let mut flat = Vec::with_capacity(rows.len() * 3);
+    for v in rows {
+        flat.extend_from_slice(&[v.x, v.y, v.z]);
+    }
+    Array2::from_shape_vec((rows.len(), 3), flat)
+        .expect("3 per row")
+        .into_pyarray(py)
+}
+
+/// Copies the `w` of `rows` out as an N float32 array.
+fn w<'py>(py: Python<'py>, rows: &[Vec4]) -> Bound<'py, PyArray1<f32>> {
+    Array1::from_iter(rows.iter().map(|v| v.w)).into_pyarray(py)
+}
+
+#[pymethods]
+impl Simulation {
+    /// A built-in scene of ``n`` spheres, as ``jostle run -n N --scene …``.
+    #[new]
+    #[pyo3(signature = (n = 16384, *, engine = "auto", **settings))]
+    fn new(
+        py: Python<'_>,
+        n: u32,
+        engine: &str,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let s = keywords::settings(settings, "Simulation")?;
+        Self::build(py, Start::Scene(n), engine, s, |_, _| Ok(()))
+    }
+
+    /// Your own spheres: ``positions`` (N×3), and optionally ``radii`` (N;
+    /// default the ``radius`` setting), ``velocities`` (N×3, m/s), ``omega``
+    /// (N×3 angular velocities, rad/s) and ``masses`` (N, kg; default from
+    /// ``density``). Arrays of float32, or float64 rounded to float32.
+    #[staticmethod]
+    #[pyo3(signature = (positions, radii = None, velocities = None, omega = None, masses = None, *, engine = "auto", **settings))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_arrays(
+        py: Python<'_>,
+        positions: &Bound<'_, PyAny>,
+        radii: Option<&Bound<'_, PyAny>>,
+        velocities: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        masses: Option<&Bound<'_, PyAny>>,
+        engine: &str,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let s = keywords::settings(settings, "from_arrays")?;
+        let p = float_array(py, "positions", positions, None, Some(3))?;
+        let n = p.len() / 3;
+        if n == 0 {
+            return Err(InvalidInputError::new_err(
+                "positions has no rows (N = 0): give at least one sphere",
+            ));
+        }
+        let r = radii
+            .map(|a| float_array(py, "radii", a, Some(n), None))
+            .transpose()?;
+        let v = velocities
+            .map(|a| float_array(py, "velocities", a, Some(n), Some(3)))
+            .transpose()?;
+        let o = omega
+            .map(|a| float_array(py, "omega", a, Some(n), Some(3)))
+            .transpose()?;
+        let m = masses
+            .map(|a| float_array(py, "masses", a, Some(n), None))
+            .transpose()?;
+        let mut frame = Frame {
+            positions: vec3_rows(&p)
+                .map(|[x, y, z]| [f64::from(x), f64::from(y), f64::from(z)])
+                .collect(),
+            radii: r.map(|r| r.into_iter().map(f64::from).collect()),
+            velocities: v.map(|v| {
+                vec3_rows(&v)
+                    .map(|[x, y, z]| [f64::from(x), f64::from(y), f64::from(z)])
+                    .collect()
+            }),
+            ..Frame::default()
+        };
+        if let Some(o) = o {
+            for (k, name) in ["omegax", "omegay", "omegaz"].into_iter().enumerate() {
+                let col = o.chunks_exact(3).map(|c| f64::from(c[k])).collect();
+                frame.set_attribute(name, jostle::io::Values::Float(col));
+            }
+        }
+        let origin = format!("arrays, N = {n}");
+        Self::build(
+            py,
+            Start::State(frame.to_state(&s.params().map_err(to_py)?), origin),
+            engine,
+            s,
+            move |_, state| {
+                if let Some(m) = m {
+                    for (v, m) in state.velocities.iter_mut().zip(m) {
+                        v.w = m;
+                    }
+                }
+                Ok(())
+            },
+        )
+    }
+
+    /// Frame ``frame`` (from 0) of a particle file (LAMMPS dump, XYZ, PLY,
+    /// VTK, CSV), as ``jostle run --init FILE --init-frame K``: radii and
+    /// velocities from the file where it has them.
+    #[staticmethod]
+    #[pyo3(signature = (path, frame = 0, *, format = None, engine = "auto", **settings))]
+    fn from_file(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        frame: usize,
+        format: Option<&str>,
+        engine: &str,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let s = keywords::settings(settings, "from_file")?;
+        let params = s.params().map_err(to_py)?;
+        let format = crate::frames::format_named(format)?;
+        let f = py
+            .detach(|| jostle::io::read_frame(&path, format, frame))
+            .map_err(to_py)?;
+        if f.is_empty() {
+            return Err(InvalidInputError::new_err(format!(
+                "{} frame {frame} has no particles: nothing to simulate",
+                path.display()
+            )));
+        }
+        let origin = format!("{} frame {frame}", path.display());
+        Self::build(
+            py,
+            Start::State(f.to_state(&params), origin),
+            engine,
+            s,
+            |_, _| Ok(()),
+        )
+    }
+
+    /// Goes on from a checkpoint (``jostle run --checkpoint``): its state,
+    /// contact history, parameters and step count, on its engine or
+    /// ``engine``. Bit for bit on the CPU engines and gpu-brute.
+    #[staticmethod]
+    #[pyo3(signature = (path, *, engine = None))]
+    fn restart(py: Python<'_>, path: std::path::PathBuf, engine: Option<&str>) -> PyResult<Self> {
+        let c = py.detach(|| Checkpoint::read(&path)).map_err(to_py)?;
+        let want = match engine {
+            Some(e) => engine_choice(e)?,
+            None => EngineKind::from_name(&c.engine),
+        };
+        let chosen = py
+            .detach(|| EngineKind::choose(want, None))
+            .map_err(to_py)?;
+        let kind = chosen.kind;
+        let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
+        kind.check(chosen.gpu.as_deref(), &c.params, total)
+            .map_err(to_py)?;
+        kind.check_memory(chosen.gpu.as_deref(), &c.params, u64::from(total))
+            .map_err(to_py)?;
+        let history = (c.history.slots > 0).then_some(&c.history);
+        let engine = py
+            .detach(|| kind.resume(chosen.gpu.as_ref(), c.params, &c.state, history, &c.resume))
+            .map_err(to_py)?;
+        Ok(Simulation {
+            engine: Mutex::new(engine),
+            kind,
+            gpu: chosen.gpu,
+            params: c.params,
+            steps_done: c.steps,
+            origin: c.origin.clone(),
+            note: chosen.note,
+            cache: Mutex::new(Cached { state: None }),
+            snapshot: Mutex::new(None),
+        })
+    }
+
+    /// Writes a checkpoint of everything the next step depends on (as
+    /// ``jostle run --checkpoint``), atomically; returns its size in bytes.
+    fn checkpoint(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<u64> {
+        let (params, steps, origin) = (self.params, self.steps_done, self.origin.clone());
+        let engine = self.engine();
+        py.detach(|| Checkpoint::of(engine.as_mut(), params, steps, &origin)?.write(&path))
+            .map_err(to_py)
+    }
+
+    /// Advances ``steps`` steps. Returns per-step stats as NumPy arrays:
+    /// ``colliding`` (uint32, spheres touching another), ``integrate`` and
+    /// ``detect`` (float64 seconds, the two stages' times; GPU timestamps
+    /// where the adapter has them). The GIL is released while the engine
+    /// runs; Ctrl-C stops at the next batch boundary (at most 64 steps)
+    /// with ``KeyboardInterrupt``, the state valid and ``steps_done``
+    /// counting the steps that ran.
+    #[pyo3(signature = (steps = 1))]
+    fn step<'py>(&mut self, py: Python<'py>, steps: u64) -> PyResult<Bound<'py, PyDict>> {
+        let mut colliding = Vec::with_capacity(steps.min(1 << 24) as usize);
+        let mut integrate = Vec::with_capacity(colliding.capacity());
+        let mut detect = Vec::with_capacity(colliding.capacity());
+        let mut done = 0u64;
+        let mut chunk = 1u32;
+        while done < steps {
+            let k = (u64::from(chunk).min(steps - done)) as u32;
+            let started = Instant::now();
+            let engine = self.engine();
+            let result = py.detach(|| engine.run(k));
+            self.forget_state();
+            let stats = match result {
+                Ok(s) => s,
+                Err(e) => return Err(to_py(e)),
+            };
+            for s in &stats {
+                colliding.push(s.colliding);
+                integrate.push(s.integrate.as_secs_f64());
+                detect.push(s.detect.as_secs_f64());
+            }
+            done += u64::from(k);
+            self.steps_done += u64::from(k);
+            py.check_signals()?;
+            let took = started.elapsed();
+            if took < CHUNK_TIME / 2 && chunk < MAX_CHUNK {
+                chunk *= 2;
+            } else if took > CHUNK_TIME * 4 && chunk > 1 {
+                chunk /= 2;
+            }
+        }
+        let d = PyDict::new(py);
+        d.set_item("colliding", colliding.into_pyarray(py))?;
+        d.set_item("integrate", integrate.into_pyarray(py))?;
+        d.set_item("detect", detect.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Number of spheres N.
+    #[getter]
+    fn n(&mut self) -> usize {
+        self.engine().len()
+    }
+
+    fn __len__(&mut self) -> usize {
+        self.engine().len()
+    }
+
+    /// Steps run so far (a restart goes on counting from its checkpoint).
+    #[getter]
+    fn steps_done(&self) -> u64 {
+        self.steps_done
+    }
+
+    /// Simulated time, s: ``steps_done · dt``.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.steps_done as f64 * f64::from(self.params.dt)
+    }
+
+    /// The engine's name (``cpu-grid``, …).
+    #[getter(engine)]
+    fn engine_name(&self) -> &'static str {
+        self.kind.name()
+    }
+
+    /// What the engine runs on: the CPU, or the adapter and its backend.
+    #[getter]
+    fn device(&mut self) -> String {
+        self.engine().device()
+    }
+
+    /// Why ``engine="auto"`` chose what it chose, when that needs saying.
+    #[getter]
+    fn note(&self) -> Option<String> {
+        self.note.clone()
+    }
+
+    /// Where the run started (the scene and seed, the file and frame).
+    #[getter]
+    fn origin(&self) -> String {
+        self.origin.clone()
+    }
+
+    /// Every parameter of the run as the engines see it (defaults filled
+    /// in), by ``SimParams`` field name.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in self.params.settings() {
+            let words: Vec<&str> = v.split(' ').collect();
+            let numbers: Option<Vec<f64>> = words.iter().map(|w| w.parse().ok()).collect();
+            match (numbers, words.len()) {
+                (Some(_), 1) if v.parse::<i64>().is_ok() => d.set_item(k, v.parse::<i64>().ok())?,
+                (Some(n), 1) => d.set_item(k, n[0])?,
+                (Some(n), _) => d.set_item(k, PyTuple::new(py, n)?)?,
+                (None, _) => d.set_item(k, v)?,
+            }
+        }
+        Ok(d)
+    }
+
+    /// Sphere centres, N×3 float32, m. A copy; assign an N×3 array to move
+    /// the spheres (the whole array: ``sim.positions = p``).
+    #[getter]
+    fn get_positions<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        Ok(xyz(py, &self.state(py)?.positions))
+    }
+
+    #[setter]
+    fn set_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.engine().len();
+        let p = float_array(py, "positions", value, Some(n), Some(3))?;
+        self.replace_state(py, |_, s| {
+            for (row, q) in s.positions.iter_mut().zip(vec3_rows(&p)) {
+                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
+            }
+            Ok(())
+        })
+    }
+
+    /// Velocities, N×3 float32, m/s.
+    #[getter]
+    fn get_velocities<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        Ok(xyz(py, &self.state(py)?.velocities))
+    }
+
+    #[setter]
+    fn set_velocities(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.engine().len();
+        let v = float_array(py, "velocities", value, Some(n), Some(3))?;
+        self.replace_state(py, |_, s| {
+            for (row, q) in s.velocities.iter_mut().zip(vec3_rows(&v)) {
+                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
+            }
+            Ok(())
+        })
+    }
+
+    /// Angular velocities, N×3 float32, rad/s (non-zero under
+    /// ``response="dem"``, where spheres rotate).
+    #[getter]
+    fn get_omega<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        Ok(xyz(py, &self.state(py)?.omegas))
+    }
+
+    #[setter]
+    fn set_omega(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.engine().len();
+        let o = float_array(py, "omega", value, Some(n), Some(3))?;
+        self.replace_state(py, |_, s| {
+            for (row, q) in s.omegas.iter_mut().zip(vec3_rows(&o)) {
+                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
+            }
+            Ok(())
+        })
+    }
+
+    /// Radii, N float32, m. Assigning radii keeps the masses; assign
+    /// ``masses`` too for spheres of the same density.
+    #[getter]
+    fn get_radii<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        Ok(w(py, &self.state(py)?.positions))
+    }
+
+    #[setter]
+    fn set_radii(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.engine().len();
+        let r = float_array(py, "radii", value, Some(n), None)?;
+        self.replace_state(py, |_, s| {
+            for (row, r) in s.positions.iter_mut().zip(r) {
+                row.w = r;
+            }
+            Ok(())
+        })
+    }
+
+    /// Masses, N float32, kg.
+    #[getter]
+    fn get_masses<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        Ok(w(py, &self.state(py)?.velocities))
+    }
+
+    #[setter]
+    fn set_masses(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.engine().len();
+        let m = float_array(py, "masses", value, Some(n), None)?;
+        self.replace_state(py, |_, s| {
+            for (row, m) in s.velocities.iter_mut().zip(m) {
+                row.w = m;
+            }
+            Ok(())
+        })
+    }
+
+    /// Whether each sphere touched another in the last step, N bool.
+    #[getter]
+    fn collided<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let state = self.state(py)?;
+        Ok(Array1::from_iter(state.colours.iter().map(|c| c.w != 0.0)).into_pyarray(py))
+    }
+
+    /// The current state as a frame dict (what :func:`jostle.write` takes
+    /// and :func:`jostle.read` gives), timestep and time set.
+    fn frame<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (steps, t) = (self.steps_done, self.time());
+        let frame = Frame::from_state(self.state(py)?, Some(steps as i64), Some(t));
+        crate::frames::frame_to_dict(py, &frame)
+    }
+
+    /// Draws the spheres offscreen, as ``jostle render``: an H×W×4 uint8
+    /// RGBA array. ``mode``: impostor, instanced, per-draw or points;
+    /// ``color_by``: own, collided, speed, height or collisions;
+    /// ``colormap``: viridis, …; ``yaw``/``pitch`` in degrees, ``zoom`` a
+    /// factor. Needs a GPU adapter (lavapipe will do).
+    #[pyo3(signature = (mode = "impostor", width = 640, height = 480, color_by = "own", colormap = "viridis", yaw = None, pitch = None, zoom = None, legend = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn render<'py>(
+        &mut self,
+        py: Python<'py>,
+        mode: &str,
+        width: u32,
+        height: u32,
+        color_by: &str,
+        colormap: &str,
+        yaw: Option<f32>,
+        pitch: Option<f32>,
+        zoom: Option<f32>,
+        legend: bool,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let img = self.draw(
+            py, mode, width, height, color_by, colormap, yaw, pitch, zoom, legend,
+        )?;
+        let (w, h) = img.dimensions();
+        Ok(
+            numpy::ndarray::Array3::from_shape_vec((h as usize, w as usize, 4), img.into_raw())
+                .expect("RGBA rows")
+                .into_pyarray(py),
+        )
+    }
+
+    /// A PNG of :meth:`render`'s default view, so a notebook shows the
+    /// simulation.
+    fn _repr_png_<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let img = self.draw(
+            py, "impostor", 640, 480, "own", "viridis", None, None, None, true,
+        )?;
+        let mut png = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut png, image::ImageFormat::Png)
+            .map_err(|e| crate::SimulationError::new_err(format!("encoding the PNG: {e}")))?;
+        Ok(PyBytes::new(py, png.get_ref()))
+    }
+
+    fn __repr__(&mut self) -> String {
+        format!(
+            "Simulation(n={}, engine={:?}, steps_done={}, time={:.6} s, origin={:?})",
+            self.engine().len(),
+            self.kind.name(),
+            self.steps_done,
+            self.time(),
+            self.origin
+        )
+    }
+}
+
+impl Simulation {
+    #[allow(clippy::too_many_arguments)]
+    fn draw(
+        &mut self,
+        py: Python<'_>,
+        mode: &str,
+        width: u32,
+        height: u32,
+        color_by: &str,
+        colormap: &str,
+        yaw: Option<f32>,
+        pitch: Option<f32>,
+        zoom: Option<f32>,
+        legend: bool,
+    ) -> PyResult<image::RgbaImage> {
+        use clap::ValueEnum;
+        let pick = |what: &str, v: &str, names: &[&str]| {
+            InvalidInputError::new_err(format!("{what}={v:?}: give one of {}", names.join(", ")))
+        };
+        let mode = RenderMode::from_str(mode, true).map_err(|_| {
+            pick(
+                "mode",
+                mode,
+                &["impostor", "instanced", "per-draw", "points"],
+            )
+        })?;
+        let color_by = ColorBy::from_str(color_by, true).map_err(|_| {
+            pick(
+                "color_by",
+                color_by,
+                &["own", "collided", "speed", "height", "collisions"],
+            )
+        })?;
+        let colormap = Colormap::from_str(colormap, true).map_err(|_| {
+            let names: Vec<String> = Colormap::value_variants()
+                .iter()
+                .filter_map(|c| c.to_possible_value())
+                .map(|p| p.get_name().to_string())
+                .collect();
+            let names: Vec<&str> = names.iter().map(String::as_str).collect();
+            pick("colormap", colormap, &names)
+        })?;
+        let state = self.state(py)?.clone();
+        let params = self.params;
+        let ctx = match (
+            &self.gpu,
+            self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner()),
+        ) {
+            (Some(g), _) => g.clone(),
+            (None, Some((g, _))) => g.clone(),
+            (None, None) => Arc::new(py.detach(GpuContext::new).map_err(|e| {
+                crate::NoAdapterError::new_err(format!("render needs a GPU adapter: {e}"))
+            })?),
+        };
+        let view = SnapshotView {
+            mode,
+            style: Style {
+                color_by,
+                colormap,
+                ground_height: params.ground_height,
+                range: color_by.range_of(&state),
+                ..Style::default()
+            },
+            camera: jostle::render::framing(&params, &state, yaw, pitch, zoom),
+            size: (width, height),
+            legend: legend && color_by.uses_colormap(),
+        };
+        let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
+        let slot = self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner());
+        py.detach(move || {
+            if slot.is_none() {
+                *slot = Some((ctx.clone(), Snapshot::new(&ctx, MeshResolution::default())?));
+            }
+            let (ctx, snapshot) = slot.as_mut().expect("just set");
+            let on_gpu = engine.gpu().map(|g| g.state_buffers());
+            snapshot.draw(ctx, &params, &state, on_gpu, &view)
+        })
+        .map_err(to_py)
+    }
+}
