@@ -262,6 +262,40 @@ fn render_draws_the_periodic_domain() {
     assert!(differ > 200, "the domain's box changed {differ} pixels");
 }
 
+/// Every engine's state draws in every colouring: the GPU engines hand the
+/// renderer their own buffers (as vertex buffers), the CPU ones upload.
+#[test]
+fn render_draws_every_engine_in_every_colouring() {
+    let dir = tempfile::tempdir().unwrap();
+    for engine in ["cpu-seq", "cpu-grid", "gpu-brute", "gpu-grid"] {
+        for color_by in ["own", "speed", "collided"] {
+            let o = jostle(
+                dir.path(),
+                &[
+                    "render",
+                    "-n",
+                    "200",
+                    "-s",
+                    "2",
+                    "--width",
+                    "64",
+                    "--height",
+                    "48",
+                    "-q",
+                    "-e",
+                    engine,
+                    "--color-by",
+                    color_by,
+                    "-o",
+                    "e.png",
+                ],
+            );
+            let (out, err) = text(&o);
+            assert!(o.status.success(), "{engine} {color_by}: {out}\n{err}");
+        }
+    }
+}
+
 #[test]
 fn render_writes_pngs_and_rejects_bad_sizes_and_names() {
     let dir = tempfile::tempdir().unwrap();

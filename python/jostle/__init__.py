@@ -16,6 +16,7 @@ The Rust library does the work; this package is a thin binding over it
 from ._jostle import (
     ENGINES,
     KEYWORDS,
+    Frames,
     InvalidInputError,
     NoAdapterError,
     Simulation,
@@ -30,6 +31,7 @@ from ._jostle import (
 __all__ = [
     "ENGINES",
     "KEYWORDS",
+    "Frames",
     "InvalidInputError",
     "NoAdapterError",
     "Simulation",

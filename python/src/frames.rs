@@ -14,7 +14,7 @@ use std::sync::Mutex;
 use clap::ValueEnum;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::PyIndexError;
+use pyo3::exceptions::{PyFileNotFoundError, PyIndexError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -47,6 +47,31 @@ pub fn format_named(name: Option<&str>) -> PyResult<Option<Format>> {
         })
     })
     .transpose()
+}
+
+/// A missing file is Python's `FileNotFoundError` (the library calls it
+/// invalid input, as the CLI's exit code 2 does).
+pub fn must_exist(path: &std::path::Path) -> PyResult<()> {
+    if path.exists() {
+        return Ok(());
+    }
+    Err(PyFileNotFoundError::new_err(format!(
+        "{}: no such file (check the path)",
+        path.display()
+    )))
+}
+
+/// A missing output folder is `FileNotFoundError` too.
+pub fn folder_must_exist(path: &std::path::Path) -> PyResult<()> {
+    let folder = jostle::io::folder_of(path);
+    if folder.is_dir() {
+        return Ok(());
+    }
+    Err(PyFileNotFoundError::new_err(format!(
+        "cannot write {}: folder {} does not exist (create it, or choose another output)",
+        path.display(),
+        folder.display()
+    )))
 }
 
 fn rows<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyAny> {
@@ -270,6 +295,7 @@ pub fn write(
     dump_time: bool,
 ) -> PyResult<String> {
     let format = format_named(format)?;
+    folder_must_exist(&path)?;
     let mut writer = TrajectoryWriter::create(
         &path,
         format,
@@ -322,6 +348,7 @@ impl Trajectory {
     #[pyo3(signature = (path, *, format = None))]
     fn open(py: Python<'_>, path: PathBuf, format: Option<&str>) -> PyResult<Self> {
         let format = format_named(format)?;
+        must_exist(&path)?;
         let t = py
             .detach(|| jostle::io::Trajectory::open(&path, format))
             .map_err(to_py)?;
@@ -363,6 +390,14 @@ impl Trajectory {
         }
     }
 
+    fn __iter__(&self) -> Frames {
+        Frames {
+            trajectory: self.handle(),
+            path: self.path.clone(),
+            next: 0,
+        }
+    }
+
     /// The file.
     #[getter]
     fn path(&self) -> String {
@@ -383,6 +418,35 @@ impl Trajectory {
             t.format().name(),
             t.frames_known()
         )
+    }
+}
+
+/// Iterates a trajectory's frames in order (`iter(Trajectory(...))`).
+#[pyclass(module = "jostle")]
+pub struct Frames {
+    trajectory: jostle::io::Trajectory,
+    path: PathBuf,
+    next: usize,
+}
+
+#[pymethods]
+impl Frames {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let t = Trajectory {
+            inner: Mutex::new(self.trajectory.clone()),
+            path: self.path.clone(),
+        };
+        let count = t.__len__(py);
+        if self.next >= count {
+            return Ok(None);
+        }
+        let frame = t.__getitem__(py, self.next as isize)?;
+        self.next += 1;
+        Ok(Some(frame))
     }
 }
 

@@ -140,6 +140,7 @@ fn _jostle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("KEYWORDS", keywords::NAMES.to_vec())?;
     m.add_class::<simulation::Simulation>()?;
     m.add_class::<frames::Trajectory>()?;
+    m.add_class::<frames::Frames>()?;
     m.add_function(wrap_pyfunction!(frames::read, m)?)?;
     m.add_function(wrap_pyfunction!(frames::write, m)?)?;
     m.add_function(wrap_pyfunction!(adapters, m)?)?;

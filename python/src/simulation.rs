@@ -107,15 +107,15 @@ fn float_array<'py>(
         Some(c) => shape.len() == 2 && shape[1] == c,
         None => shape.len() == 1,
     } && n.is_none_or(|n| shape.first() == Some(&n));
-    if !shape_ok {
-        return Err(InvalidInputError::new_err(format!(
-            "{what} has shape {shape:?}: it must be {want}"
-        )));
-    }
     if kind != "f" && kind != "i" && kind != "u" {
         return Err(InvalidInputError::new_err(format!(
             "{what} has dtype {}: give float32 (or float64, rounded to float32)",
             dtype.str()?
+        )));
+    }
+    if !shape_ok {
+        return Err(InvalidInputError::new_err(format!(
+            "{what} has shape {shape:?}: it must be {want}"
         )));
     }
     let f32s = arr.call_method1("astype", ("float32",))?;
@@ -359,6 +359,7 @@ impl Simulation {
         let s = keywords::settings(settings, "from_file")?;
         let params = s.params().map_err(to_py)?;
         let format = crate::frames::format_named(format)?;
+        crate::frames::must_exist(&path)?;
         let f = py
             .detach(|| jostle::io::read_frame(&path, format, frame))
             .map_err(to_py)?;
@@ -384,6 +385,7 @@ impl Simulation {
     #[staticmethod]
     #[pyo3(signature = (path, *, engine = None))]
     fn restart(py: Python<'_>, path: std::path::PathBuf, engine: Option<&str>) -> PyResult<Self> {
+        crate::frames::must_exist(&path)?;
         let c = py.detach(|| Checkpoint::read(&path)).map_err(to_py)?;
         let want = match engine {
             Some(e) => engine_choice(e)?,
@@ -419,6 +421,7 @@ impl Simulation {
     /// ``jostle run --checkpoint``), atomically; returns its size in bytes.
     fn checkpoint(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<u64> {
         let (params, steps, origin) = (self.params, self.steps_done, self.origin.clone());
+        crate::frames::folder_must_exist(&path)?;
         let engine = self.engine();
         py.detach(|| Checkpoint::of(engine.as_mut(), params, steps, &origin)?.write(&path))
             .map_err(to_py)

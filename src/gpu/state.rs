@@ -71,10 +71,11 @@ impl StateBuffers {
                 bytemuck::cast_slice(&state.positions),
                 storage | wgpu::BufferUsages::VERTEX,
             ),
+            // Vertex too: the renderer reads speeds from it (`--color-by speed`).
             velocities: init(
                 "velocities",
                 bytemuck::cast_slice(&state.velocities),
-                storage,
+                storage | wgpu::BufferUsages::VERTEX,
             ),
             colours: init(
                 "colours",

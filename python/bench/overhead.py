@@ -1,0 +1,61 @@
+"""Overhead of the Python binding, measured side by side (not a test).
+
+1. Stepping: N spheres (default 131072, the dem lattice, dt 2e-5) for 100
+   steps through `Simulation.step` against the same run through the Rust
+   API (`cargo run --release --example step`), interleaved, REPEATS each;
+   prints the median seconds of each and their ratio.
+2. Reading `positions` of 1 M spheres against one plain copy of the same
+   bytes (`np.copy` of an N×3 float32 array): how many copies a read costs.
+
+Build both in release first (the README's Python section says how):
+    cargo build --release --example step
+    pip install ./python
+    python python/bench/overhead.py [N] [REPEATS] [ENGINE]
+"""
+
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import jostle
+
+root = Path(__file__).resolve().parents[2]
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 131072
+repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 5
+engine = sys.argv[3] if len(sys.argv) > 3 else "cpu-grid"
+steps = 100
+example = root / "target" / "release" / "examples" / "step"
+assert example.exists(), f"{example} missing: cargo build --release --example step"
+
+rust, python = [], []
+for _ in range(repeats):
+    out = subprocess.run([str(example), str(n), str(steps), engine, "1"], check=True,
+                         capture_output=True, text=True).stdout
+    rust.append(float(out.split("seconds=")[1].split()[0]))
+    sim = jostle.Simulation(n=n, scene="lattice", response="dem", dt=2e-5, engine=engine)
+    t = time.perf_counter()
+    sim.step(steps)
+    python.append(time.perf_counter() - t)
+r, p = statistics.median(rust), statistics.median(python)
+print(f"step: {engine}, N = {n}, {steps} steps, median of {repeats}: "
+      f"Rust API {r:.4f} s, Python {p:.4f} s, ratio {p / r:.4f}")
+
+m = 1_000_000
+sim = jostle.Simulation(n=m, scene="lattice", engine=engine)
+sim.step(1)
+reads, copies = [], []
+for _ in range(repeats):
+    sim.step(1)  # a fresh state: the read-back is part of the cost
+    t = time.perf_counter()
+    p = sim.positions
+    reads.append(time.perf_counter() - t)
+    t = time.perf_counter()
+    np.copy(p)
+    copies.append(time.perf_counter() - t)
+rd, cp = statistics.median(reads), statistics.median(copies)
+print(f"positions: N = {m}, median of {repeats}: read {rd * 1e3:.2f} ms, "
+      f"one copy of the N×3 float32 array {cp * 1e3:.2f} ms, ratio {rd / cp:.2f}")
