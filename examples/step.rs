@@ -2,10 +2,11 @@
 //! Also the baseline of the Python binding's overhead benchmark
 //! (python/bench/overhead.py), which times the same runs through Python.
 //!
-//!     cargo run --release --example step -- [N] [STEPS] [ENGINE] [REPEATS]
+//!     cargo run --release --example step -- [N] [STEPS] [ENGINE] [REPEATS] [SCENE] [RESPONSE]
 //!
-//! Defaults: 131072 spheres, 100 steps, cpu-grid, 1 repeat, the `dem`
-//! lattice; prints one line per repeat with the seconds `run` took.
+//! Defaults: 131072 spheres, 100 steps, cpu-grid, 1 repeat, the `lattice`
+//! scene under `dem` (dt 2e-5); prints one line per repeat with the seconds
+//! `run` took.
 
 use jostle::engines::EngineKind;
 use jostle::sim::{Response, SceneKind, Settings};
@@ -17,12 +18,21 @@ fn main() -> Result<(), jostle::Error> {
     let steps: u32 = arg(1, "100").parse().expect("STEPS is a number");
     let engine = EngineKind::from_name(&arg(2, "cpu-grid")).expect("an engine name");
     let repeats: u32 = arg(3, "1").parse().expect("REPEATS is a number");
+    let scene = match arg(4, "lattice").as_str() {
+        "random" => SceneKind::Random,
+        "aligned" => SceneKind::Aligned,
+        _ => SceneKind::Lattice,
+    };
+    let response = match arg(5, "dem").as_str() {
+        "none" => Response::None,
+        _ => Response::Dem,
+    };
 
     // The settings the CLI and Python share; defaults stated on each field.
     let settings = Settings {
-        scene: SceneKind::Lattice,
-        response: Response::Dem,
-        dt: Some(2e-5),
+        scene,
+        response,
+        dt: (response == Response::Dem).then_some(2e-5),
         ..Settings::default()
     };
     let params = settings.params()?;

@@ -553,6 +553,10 @@ impl Engine for PouringEngine {
         self.inner.read_state()
     }
 
+    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        self.inner.view_state(f)
+    }
+
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         self.inner.read_history()
     }

@@ -31,18 +31,24 @@ steps = 100
 example = root / "target" / "release" / "examples" / "step"
 assert example.exists(), f"{example} missing: cargo build --release --example step"
 
-rust, python = [], []
-for _ in range(repeats):
-    out = subprocess.run([str(example), str(n), str(steps), engine, "1"], check=True,
-                         capture_output=True, text=True).stdout
-    rust.append(float(out.split("seconds=")[1].split()[0]))
-    sim = jostle.Simulation(n=n, scene="lattice", response="dem", dt=2e-5, engine=engine)
-    t = time.perf_counter()
-    sim.step(steps)
-    python.append(time.perf_counter() - t)
-r, p = statistics.median(rust), statistics.median(python)
-print(f"step: {engine}, N = {n}, {steps} steps, median of {repeats}: "
-      f"Rust API {r:.4f} s, Python {p:.4f} s, ratio {p / r:.4f}")
+# The falling dem lattice (few contacts: cheap steps, so the per-call cost
+# shows most) and the paper's random scene (a third of the spheres colliding).
+for scene, response in [("lattice", "dem"), ("random", "none")]:
+    # Both in one process each, REPEATS runs, so both reuse warm memory.
+    out = subprocess.run([str(example), str(n), str(steps), engine, str(repeats), scene, response],
+                         check=True, capture_output=True, text=True).stdout
+    rust = [float(line.split("seconds=")[1].split()[0]) for line in out.splitlines()]
+    python = []
+    for _ in range(repeats):
+        kw = {"dt": 2e-5} if response == "dem" else {}
+        sim = jostle.Simulation(n=n, scene=scene, response=response, engine=engine, **kw)
+        t = time.perf_counter()
+        stats = sim.step(steps)
+        python.append(time.perf_counter() - t)
+    r, p = statistics.median(rust), statistics.median(python)
+    print(f"step: {engine}, {scene}/{response}, N = {n}, {steps} steps, "
+          f"{stats['colliding'].mean():.0f} colliding, median of {repeats}: "
+          f"Rust API {r:.4f} s, Python {p:.4f} s, ratio {p / r:.4f}")
 
 m = 1_000_000
 sim = jostle.Simulation(n=m, scene="lattice", engine=engine)

@@ -239,21 +239,59 @@ impl Simulation {
     }
 }
 
-/// Copies `rows` (one `Vec4` per sphere) out as an N×3 float32 array of
-/// `xyz`.
-fn xyz<'py>(py: Python<'py>, rows: &[Vec4]) -> Bound<'py, PyArray2<f32>> {
-    let mut flat = Vec::with_capacity(rows.len() * 3);
-    for v in rows {
-        flat.extend_from_slice(&[v.x, v.y, v.z]);
+impl Simulation {
+    /// `C` numbers per sphere of one of the state's arrays (`pick`), in
+    /// original order: one copy, straight from the engine's memory on the
+    /// CPU engines ([`Engine::view_state`](jostle::sim::Engine::view_state));
+    /// GPU engines read their state back first.
+    fn column<const C: usize>(
+        &mut self,
+        py: Python<'_>,
+        pick: fn(&ParticleState) -> &[Vec4],
+        take: fn(&Vec4) -> [f32; C],
+    ) -> PyResult<Vec<f32>> {
+        let engine = self.engine();
+        let mut out = vec![0f32; engine.len() * C];
+        let fill = &mut out;
+        py.detach(move || {
+            engine.view_state(&mut |v| {
+                let rows = pick(v.state);
+                match v.ids {
+                    None => {
+                        for (o, r) in fill.chunks_exact_mut(C).zip(rows) {
+                            o.copy_from_slice(&take(r));
+                        }
+                    }
+                    Some(ids) => {
+                        for (r, &id) in rows.iter().zip(ids) {
+                            fill[id as usize * C..][..C].copy_from_slice(&take(r));
+                        }
+                    }
+                }
+            })
+        })
+        .map_err(to_py)?;
+        Ok(out)
     }
-    Array2::from_shape_vec((rows.len(), 3), flat)
-        .expect("3 per row")
-        .into_pyarray(py)
-}
 
-/// Copies the `w` of `rows` out as an N float32 array.
-fn w<'py>(py: Python<'py>, rows: &[Vec4]) -> Bound<'py, PyArray1<f32>> {
-    Array1::from_iter(rows.iter().map(|v| v.w)).into_pyarray(py)
+    fn rows3<'py>(
+        &mut self,
+        py: Python<'py>,
+        pick: fn(&ParticleState) -> &[Vec4],
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let flat = self.column::<3>(py, pick, |v| [v.x, v.y, v.z])?;
+        Ok(Array2::from_shape_vec((flat.len() / 3, 3), flat)
+            .expect("3 per row")
+            .into_pyarray(py))
+    }
+
+    fn ws<'py>(
+        &mut self,
+        py: Python<'py>,
+        pick: fn(&ParticleState) -> &[Vec4],
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        Ok(self.column::<1>(py, pick, |v| [v.w])?.into_pyarray(py))
+    }
 }
 
 #[pymethods]
@@ -541,7 +579,7 @@ impl Simulation {
     /// the spheres (the whole array: ``sim.positions = p``).
     #[getter]
     fn get_positions<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        Ok(xyz(py, &self.state(py)?.positions))
+        self.rows3(py, |s| &s.positions)
     }
 
     #[setter]
@@ -559,7 +597,7 @@ impl Simulation {
     /// Velocities, N×3 float32, m/s.
     #[getter]
     fn get_velocities<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        Ok(xyz(py, &self.state(py)?.velocities))
+        self.rows3(py, |s| &s.velocities)
     }
 
     #[setter]
@@ -578,7 +616,7 @@ impl Simulation {
     /// ``response="dem"``, where spheres rotate).
     #[getter]
     fn get_omega<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        Ok(xyz(py, &self.state(py)?.omegas))
+        self.rows3(py, |s| &s.omegas)
     }
 
     #[setter]
@@ -597,7 +635,7 @@ impl Simulation {
     /// ``masses`` too for spheres of the same density.
     #[getter]
     fn get_radii<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        Ok(w(py, &self.state(py)?.positions))
+        self.ws(py, |s| &s.positions)
     }
 
     #[setter]
@@ -615,7 +653,7 @@ impl Simulation {
     /// Masses, N float32, kg.
     #[getter]
     fn get_masses<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        Ok(w(py, &self.state(py)?.velocities))
+        self.ws(py, |s| &s.velocities)
     }
 
     #[setter]
@@ -633,8 +671,8 @@ impl Simulation {
     /// Whether each sphere touched another in the last step, N bool.
     #[getter]
     fn collided<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let state = self.state(py)?;
-        Ok(Array1::from_iter(state.colours.iter().map(|c| c.w != 0.0)).into_pyarray(py))
+        let flags = self.column::<1>(py, |s| &s.colours, |v| [v.w])?;
+        Ok(Array1::from_iter(flags.into_iter().map(|w| w != 0.0)).into_pyarray(py))
     }
 
     /// The current state as a frame dict (what :func:`jostle.write` takes

@@ -666,6 +666,14 @@ impl Engine for CpuGridEngine {
         Ok(self.state.scattered(&self.ids))
     }
 
+    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        f(crate::sim::StateView {
+            state: &self.state,
+            ids: Some(&self.ids),
+        });
+        Ok(())
+    }
+
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         // Slot k holds sphere ids[k]: the inverse permutation gathers them
         // back into original order.

@@ -211,6 +211,14 @@ impl Engine for CpuSeqEngine {
         Ok(self.state.clone())
     }
 
+    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        f(crate::sim::StateView {
+            state: &self.state,
+            ids: None,
+        });
+        Ok(())
+    }
+
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         Ok(self.tables.history())
     }

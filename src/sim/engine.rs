@@ -79,6 +79,20 @@ pub trait Engine {
     /// Copies the current state back (for GPU engines, from the GPU).
     fn read_state(&mut self) -> Result<ParticleState, Error>;
 
+    /// Calls `f` with the state as the engine holds it, without a copy
+    /// where it is on the CPU ([`StateView`]: `cpu-grid` keeps its spheres
+    /// in cell order and says each row's original index). The default
+    /// reads the state back first ([`Engine::read_state`]). For callers
+    /// that want one array out in one copy (the Python binding).
+    fn view_state(&mut self, f: &mut dyn FnMut(StateView<'_>)) -> Result<(), Error> {
+        let state = self.read_state()?;
+        f(StateView {
+            state: &state,
+            ids: None,
+        });
+        Ok(())
+    }
+
     /// Copies the contact history back, spheres in their original order
     /// (empty for runs without history), so another engine can go on from
     /// it (`EngineKind::build_with_history`).
@@ -89,6 +103,15 @@ pub trait Engine {
     fn resume_data(&mut self) -> Result<Resume, Error> {
         Ok(Resume::default())
     }
+}
+
+/// An engine's state as it holds it ([`Engine::view_state`]).
+#[derive(Clone, Copy)]
+pub struct StateView<'a> {
+    pub state: &'a ParticleState,
+    /// Row k is sphere `ids[k]` of the original order; `None`: row k is
+    /// sphere k.
+    pub ids: Option<&'a [u32]>,
 }
 
 /// What an engine's next step depends on beyond its state and contact

@@ -18,7 +18,7 @@ mod state;
 pub mod summary;
 
 pub use compare::{Comparison, Tolerance, compare_states};
-pub use engine::{Engine, ListResume, PourResume, Resume, StepStats, TimerKind};
+pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
 pub use params::{
     DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, PERIODIC_X, PERIODIC_Z, Response,
     SimParams, TangentialModel,
