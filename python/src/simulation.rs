@@ -292,6 +292,42 @@ impl Simulation {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         Ok(self.column::<1>(py, pick, |v| [v.w])?.into_pyarray(py))
     }
+
+    /// Writes `value` (N×3) into the xyz of one array (`pick`).
+    fn set_rows3(
+        &mut self,
+        py: Python<'_>,
+        what: &str,
+        value: &Bound<'_, PyAny>,
+        pick: fn(&mut ParticleState) -> &mut [Vec4],
+    ) -> PyResult<()> {
+        let n = self.engine().len();
+        let v = float_array(py, what, value, Some(n), Some(3))?;
+        self.replace_state(py, |_, s| {
+            for (row, q) in pick(s).iter_mut().zip(vec3_rows(&v)) {
+                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
+            }
+            Ok(())
+        })
+    }
+
+    /// Writes `value` (N) into the w of one array (`pick`).
+    fn set_ws(
+        &mut self,
+        py: Python<'_>,
+        what: &str,
+        value: &Bound<'_, PyAny>,
+        pick: fn(&mut ParticleState) -> &mut [Vec4],
+    ) -> PyResult<()> {
+        let n = self.engine().len();
+        let v = float_array(py, what, value, Some(n), None)?;
+        self.replace_state(py, |_, s| {
+            for (row, w) in pick(s).iter_mut().zip(v) {
+                row.w = w;
+            }
+            Ok(())
+        })
+    }
 }
 
 #[pymethods]
@@ -584,14 +620,7 @@ impl Simulation {
 
     #[setter]
     fn set_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.engine().len();
-        let p = float_array(py, "positions", value, Some(n), Some(3))?;
-        self.replace_state(py, |_, s| {
-            for (row, q) in s.positions.iter_mut().zip(vec3_rows(&p)) {
-                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
-            }
-            Ok(())
-        })
+        self.set_rows3(py, "positions", value, |s| &mut s.positions)
     }
 
     /// Velocities, N×3 float32, m/s.
@@ -602,14 +631,7 @@ impl Simulation {
 
     #[setter]
     fn set_velocities(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.engine().len();
-        let v = float_array(py, "velocities", value, Some(n), Some(3))?;
-        self.replace_state(py, |_, s| {
-            for (row, q) in s.velocities.iter_mut().zip(vec3_rows(&v)) {
-                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
-            }
-            Ok(())
-        })
+        self.set_rows3(py, "velocities", value, |s| &mut s.velocities)
     }
 
     /// Angular velocities, N×3 float32, rad/s (non-zero under
@@ -621,14 +643,7 @@ impl Simulation {
 
     #[setter]
     fn set_omega(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.engine().len();
-        let o = float_array(py, "omega", value, Some(n), Some(3))?;
-        self.replace_state(py, |_, s| {
-            for (row, q) in s.omegas.iter_mut().zip(vec3_rows(&o)) {
-                (row.x, row.y, row.z) = (q[0], q[1], q[2]);
-            }
-            Ok(())
-        })
+        self.set_rows3(py, "omega", value, |s| &mut s.omegas)
     }
 
     /// Radii, N float32, m. Assigning radii keeps the masses; assign
@@ -640,14 +655,7 @@ impl Simulation {
 
     #[setter]
     fn set_radii(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.engine().len();
-        let r = float_array(py, "radii", value, Some(n), None)?;
-        self.replace_state(py, |_, s| {
-            for (row, r) in s.positions.iter_mut().zip(r) {
-                row.w = r;
-            }
-            Ok(())
-        })
+        self.set_ws(py, "radii", value, |s| &mut s.positions)
     }
 
     /// Masses, N float32, kg.
@@ -658,14 +666,7 @@ impl Simulation {
 
     #[setter]
     fn set_masses(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.engine().len();
-        let m = float_array(py, "masses", value, Some(n), None)?;
-        self.replace_state(py, |_, s| {
-            for (row, m) in s.velocities.iter_mut().zip(m) {
-                row.w = m;
-            }
-            Ok(())
-        })
+        self.set_ws(py, "masses", value, |s| &mut s.velocities)
     }
 
     /// Whether each sphere touched another in the last step, N bool.
