@@ -16,29 +16,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 say() { printf 'python: %s\n' "$*"; }
 
-req=python/requirements-test.txt
-hash=$(sha256sum "$req" | cut -c1-16)
-venv=${JOSTLE_PYTHON_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/jostle/python-venv-$hash}
-export JOSTLE_BIN=${JOSTLE_BIN:-$PWD/target/debug/jostle}
-
-if [ ! -x "$JOSTLE_BIN" ]; then
-    say "$JOSTLE_BIN is not built: run cargo build (or cargo test) first, or set JOSTLE_BIN"
-    exit 1
-fi
-if ! command -v python3 >/dev/null 2>&1; then
-    say "python3 not found: install it (Debian: apt-get install python3 python3-venv)"
-    exit 1
-fi
-if [ -f "$venv/.complete" ]; then
-    say "Python environment: cached at $venv"
-else
-    say "Python environment: making it at $venv (pinned tools from PyPI, once)"
-    rm -rf "$venv"
-    mkdir -p "$(dirname "$venv")"
-    python3 -m venv "$venv"
-    "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$req"
-    touch "$venv/.complete"
-fi
+. scripts/venv.sh
+pinned_venv python-venv python/requirements-test.txt "${JOSTLE_PYTHON_VENV:-}"
 
 say "pip install ./python (maturin, dev profile, target/ shared with cargo)"
 PATH="$venv/bin:$PATH" MATURIN_PEP517_ARGS="--profile dev" \

@@ -13,7 +13,7 @@ bash scripts/setup.sh --test
 echo "test: cargo fmt --check"
 cargo fmt --all -- --check
 echo "test: cargo test (dependencies optimised; see Cargo.toml [profile.dev])"
-cargo test --locked --all-targets --no-fail-fast
+cargo test --locked --workspace --all-targets --no-fail-fast
 echo "test: interop (OVITO, VTK, ASE, MDAnalysis, meshio, plyfile, pandas, LAMMPS read jostle's files)"
 bash scripts/interop.sh
 echo "test: Python package (pip install ./python, stubtest, pytest, examples)"

@@ -349,6 +349,23 @@ impl EngineKind {
         self.resume_inner(gpu, params, state, history, resume)
     }
 
+    /// The engine going on from checkpoint `c` (its state, history,
+    /// parameters and [`Resume`] data), after the up-front checks for the
+    /// spheres it will hold (a pour's whole N): `jostle run --restart` and
+    /// Python's `Simulation.restart`. Also the memory estimate.
+    pub fn restart(
+        self,
+        gpu: Option<&Arc<GpuContext>>,
+        c: &crate::io::Checkpoint,
+    ) -> Result<(Box<dyn AnyEngine>, MemoryEstimate), Error> {
+        let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
+        self.check(gpu.map(|g| &**g), &c.params, total)?;
+        let estimate = self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total))?;
+        let history = (c.history.slots > 0).then_some(&c.history);
+        let engine = self.resume(gpu, c.params, &c.state, history, &c.resume)?;
+        Ok((engine, estimate))
+    }
+
     fn resume_inner(
         self,
         gpu: Option<&Arc<GpuContext>>,

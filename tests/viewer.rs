@@ -219,15 +219,30 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     assert_window_drawn(&xvfb.display, dir.path());
     // ] doubles N (the simulation resets with 800 spheres): wait until the
     // stats say so.
+    // A press X loses (seen once: the stats, written by the same event loop,
+    // said 400 for a whole minute) is sent again, but only while N is still
+    // 400 long after the viewer answers (within 4 s here), so N never
+    // doubles twice.
     viewer.key(&xvfb.display, "^jostle$", "bracketright");
     let t0 = Instant::now();
-    while std::fs::read_to_string(dir.path().join("stats.csv"))
-        .unwrap_or_default()
-        .lines()
-        .last()
-        .is_none_or(|l| l.split(',').nth(4) != Some("800"))
-    {
-        assert!(t0.elapsed() < Duration::from_secs(60), "N never became 800");
+    let mut sent = Instant::now();
+    loop {
+        let stats = std::fs::read_to_string(dir.path().join("stats.csv")).unwrap_or_default();
+        let n = stats
+            .lines()
+            .last()
+            .and_then(|l| l.split(',').nth(4).map(str::to_string));
+        if n.as_deref() == Some("800") {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "N never became 800 (N = {n:?})"
+        );
+        if n.as_deref() == Some("400") && sent.elapsed() > Duration::from_secs(15) {
+            viewer.key(&xvfb.display, "^jostle$", "bracketright");
+            sent = Instant::now();
+        }
         std::thread::sleep(Duration::from_millis(100));
     }
     // Scripted close: focus the window and press Esc.

@@ -9,9 +9,7 @@
 //! float64 arrays, or lists of str for text columns (`species`).
 
 use std::path::PathBuf;
-use std::sync::Mutex;
 
-use clap::ValueEnum;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyIndexError};
@@ -22,6 +20,7 @@ use jostle::io::{
     Attribute, Commit, Format, Frame, SimBox, TrajectoryWriter, Values, WriteOptions,
 };
 
+use crate::arrays::{numbers, triples};
 use crate::{InvalidInputError, to_py};
 
 /// Keys of a frame dict that are not columns.
@@ -37,16 +36,8 @@ const RESERVED: [&str; 6] = [
 /// `format=` by name (`lammps`, `xyz`, `ply`, `vtk`, `vtu`, `vtp`, `pvd`,
 /// `csv`); `None` tells it by extension or content.
 pub fn format_named(name: Option<&str>) -> PyResult<Option<Format>> {
-    name.map(|n| {
-        Format::from_str(n, true).map_err(|_| {
-            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
-            InvalidInputError::new_err(format!(
-                "format={n:?}: give one of {} (or None: by extension)",
-                names.join(", ")
-            ))
-        })
-    })
-    .transpose()
+    name.map(|n| crate::keywords::named("format", n))
+        .transpose()
 }
 
 /// A missing file is Python's `FileNotFoundError` (the library calls it
@@ -122,42 +113,18 @@ fn bad(what: &str, msg: impl std::fmt::Display) -> PyErr {
     InvalidInputError::new_err(format!("{what}: {msg}"))
 }
 
-/// A float64 array of `shape`'s rank from any array-like.
+/// Float64 numbers of shape (N, `columns`) or (N,), and N.
 fn floats(
     py: Python<'_>,
     what: &str,
     v: &Bound<'_, PyAny>,
     columns: Option<usize>,
 ) -> PyResult<(Vec<f64>, usize)> {
-    let arr = py
-        .import("numpy")?
-        .call_method1("asarray", (v,))
-        .map_err(|_| bad(what, "not an array of numbers"))?;
-    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-    if !matches!(kind.as_str(), "f" | "i" | "u") {
-        return Err(bad(
-            what,
-            format!("dtype {} is not numeric", arr.getattr("dtype")?.str()?),
-        ));
-    }
-    let arr = arr
-        .call_method1("astype", ("float64",))?
-        .cast_into::<numpy::PyArrayDyn<f64>>()?;
-    let shape = arr.shape().to_vec();
-    let ok = match columns {
-        Some(c) => shape.len() == 2 && shape[1] == c,
-        None => shape.len() == 1,
-    };
-    if !ok {
-        let want = columns.map_or("(N,)".to_string(), |c| format!("(N, {c})"));
-        return Err(bad(what, format!("shape {shape:?} is not {want}")));
-    }
-    let ro = arr.readonly();
-    Ok((ro.as_array().iter().copied().collect(), shape[0]))
+    numbers(py, what, v, None, columns)
 }
 
-fn triples(v: &[f64]) -> Vec<[f64; 3]> {
-    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+fn rows_of(v: &[f64]) -> Vec<[f64; 3]> {
+    triples(v).collect()
 }
 
 /// The frame a dict describes (see the module's docs), checked as every
@@ -171,14 +138,14 @@ pub fn dict_to_frame(py: Python<'_>, d: &Bound<'_, PyAny>, what: &str) -> PyResu
         .ok_or_else(|| bad(what, "a frame needs \"positions\" (N×3)"))?;
     let (p, _) = floats(py, &format!("{what} positions"), &positions, Some(3))?;
     let mut frame = Frame {
-        positions: triples(&p),
+        positions: rows_of(&p),
         ..Frame::default()
     };
     if let Some(r) = d.get_item("radii")?.filter(|r| !r.is_none()) {
         frame.radii = Some(floats(py, &format!("{what} radii"), &r, None)?.0);
     }
     if let Some(v) = d.get_item("velocities")?.filter(|v| !v.is_none()) {
-        frame.velocities = Some(triples(
+        frame.velocities = Some(rows_of(
             &floats(py, &format!("{what} velocities"), &v, Some(3))?.0,
         ));
     }
@@ -212,7 +179,7 @@ pub fn dict_to_frame(py: Python<'_>, d: &Bound<'_, PyAny>, what: &str) -> PyResu
         if origin.len() != 3 || rows != 3 || pbc.len() != 3 {
             return Err(bad(what, "box origin is 3 numbers, cell 3×3, pbc 3 bools"));
         }
-        let c = triples(&cell);
+        let c = rows_of(&cell);
         frame.bbox = Some(SimBox {
             origin: [origin[0], origin[1], origin[2]],
             cell: [c[0], c[1], c[2]],
@@ -338,8 +305,41 @@ pub fn write(
 /// trajectories are indexed in the background as they open.
 #[pyclass(module = "jostle")]
 pub struct Trajectory {
-    inner: Mutex<jostle::io::Trajectory>,
+    inner: jostle::io::Trajectory,
     path: PathBuf,
+}
+
+/// The frame count, once the index is complete (waiting for it).
+fn count(py: Python<'_>, t: &jostle::io::Trajectory) -> usize {
+    py.detach(|| t.wait_indexed(true))
+}
+
+/// Frame `k` of `t` as a dict; past the end (or before the start, for
+/// negative `k`, counted from the end) an `IndexError`, which also ends an
+/// iteration. A frame is read as soon as the index reaches it.
+fn frame_at<'py>(
+    py: Python<'py>,
+    t: &jostle::io::Trajectory,
+    path: &std::path::Path,
+    k: isize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let k = if k < 0 {
+        let n = count(py, t) as isize;
+        if k + n < 0 {
+            return Err(PyIndexError::new_err(format!(
+                "{} has {n} frames: frame {k} does not exist",
+                path.display()
+            )));
+        }
+        (k + n) as usize
+    } else {
+        k as usize
+    };
+    match py.detach(|| t.read(k)) {
+        Ok(f) => frame_to_dict(py, &f),
+        Err(e) if k >= count(py, t) => Err(PyIndexError::new_err(e.to_string())),
+        Err(e) => Err(to_py(e)),
+    }
 }
 
 #[pymethods]
@@ -349,50 +349,23 @@ impl Trajectory {
     fn open(py: Python<'_>, path: PathBuf, format: Option<&str>) -> PyResult<Self> {
         let format = format_named(format)?;
         must_exist(&path)?;
-        let t = py
+        let inner = py
             .detach(|| jostle::io::Trajectory::open(&path, format))
             .map_err(to_py)?;
-        Ok(Trajectory {
-            inner: Mutex::new(t),
-            path,
-        })
+        Ok(Trajectory { inner, path })
     }
 
     fn __len__(&self, py: Python<'_>) -> usize {
-        let t = self.handle();
-        py.detach(move || t.wait_indexed(true))
+        count(py, &self.inner)
     }
 
     fn __getitem__<'py>(&self, py: Python<'py>, k: isize) -> PyResult<Bound<'py, PyDict>> {
-        let t = self.handle();
-        let count = || {
-            let t = t.clone();
-            py.detach(move || t.wait_indexed(true))
-        };
-        let k = if k < 0 {
-            let n = count() as isize;
-            if k + n < 0 {
-                return Err(PyIndexError::new_err(format!(
-                    "{} has {n} frames: frame {k} does not exist",
-                    self.path.display()
-                )));
-            }
-            (k + n) as usize
-        } else {
-            k as usize
-        };
-        let reader = t.clone();
-        match py.detach(move || reader.read(k)) {
-            Ok(f) => frame_to_dict(py, &f),
-            // Past the end: IndexError, which also ends iteration.
-            Err(e) if k >= count() => Err(PyIndexError::new_err(e.to_string())),
-            Err(e) => Err(to_py(e)),
-        }
+        frame_at(py, &self.inner, &self.path, k)
     }
 
     fn __iter__(&self) -> Frames {
         Frames {
-            trajectory: self.handle(),
+            trajectory: self.inner.clone(),
             path: self.path.clone(),
             next: 0,
         }
@@ -407,21 +380,21 @@ impl Trajectory {
     /// Its format's name (lammps, xyz, …).
     #[getter]
     fn format(&self) -> &'static str {
-        self.handle().format().name()
+        self.inner.format().name()
     }
 
     fn __repr__(&self) -> String {
-        let t = self.handle();
         format!(
             "Trajectory({:?}, format={:?}, frames known={})",
             self.path.display().to_string(),
-            t.format().name(),
-            t.frames_known()
+            self.inner.format().name(),
+            self.inner.frames_known()
         )
     }
 }
 
-/// Iterates a trajectory's frames in order (`iter(Trajectory(...))`).
+/// Iterates a trajectory's frames in order (`iter(Trajectory(...))`),
+/// each read as the index reaches it.
 #[pyclass(module = "jostle")]
 pub struct Frames {
     trajectory: jostle::io::Trajectory,
@@ -436,23 +409,13 @@ impl Frames {
     }
 
     fn __next__<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let t = Trajectory {
-            inner: Mutex::new(self.trajectory.clone()),
-            path: self.path.clone(),
-        };
-        let count = t.__len__(py);
-        if self.next >= count {
-            return Ok(None);
+        match frame_at(py, &self.trajectory, &self.path, self.next as isize) {
+            Ok(frame) => {
+                self.next += 1;
+                Ok(Some(frame))
+            }
+            Err(e) if e.is_instance_of::<PyIndexError>(py) => Ok(None),
+            Err(e) => Err(e),
         }
-        let frame = t.__getitem__(py, self.next as isize)?;
-        self.next += 1;
-        Ok(Some(frame))
-    }
-}
-
-impl Trajectory {
-    /// A clone of the handle (cheap: the index is shared).
-    fn handle(&self) -> jostle::io::Trajectory {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 }

@@ -131,15 +131,24 @@ fn numbers<const N: usize>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<[f32; N]
         .map_err(|_| bad(key, &format!("give {N} numbers, not {}", items.len()), v))
 }
 
+/// The value of enum `T` named `value` (case aside), as on the command
+/// line; otherwise an error listing the names.
+pub fn named<T: ValueEnum>(key: &str, value: &str) -> PyResult<T> {
+    T::from_str(value, true).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|c| c.to_possible_value())
+            .map(|p| p.get_name().to_string())
+            .collect();
+        InvalidInputError::new_err(format!("{key}={value:?}: give one of {}", names.join(", ")))
+    })
+}
+
 fn choice<T: ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
-    let names: Vec<String> = T::value_variants()
-        .iter()
-        .filter_map(|c| c.to_possible_value())
-        .map(|p| p.get_name().to_string())
-        .collect();
-    let what = format!("give one of {}", names.join(", "));
-    let s: String = v.extract().map_err(|_| bad(key, &what, v))?;
-    T::from_str(&s, true).map_err(|_| bad(key, &what, v))
+    let s: String = v
+        .extract()
+        .map_err(|_| bad(key, "give the name of one of the choices", v))?;
+    named(key, &s)
 }
 
 /// `periodic=`: "x", "z", "x,z", a sequence of those, or the bit mask.

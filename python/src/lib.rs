@@ -6,9 +6,11 @@
 //!
 //! - `keywords`: Python keywords → `Settings`.
 //! - `simulation`: the `Simulation` class.
+//! - `arrays`: array-likes in, dtype and shape checked.
 //! - `frames`: frames as dicts of NumPy arrays; `read`, `write`,
 //!   `Trajectory`.
 
+mod arrays;
 mod frames;
 mod keywords;
 mod simulation;
@@ -92,8 +94,7 @@ fn adapters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
         d.set_item("device_type", format!("{:?}", info.device_type))?;
         d.set_item("driver", &info.driver)?;
         d.set_item("driver_info", &info.driver_info)?;
-        // lavapipe and other CPU rasterizers (what `is_software` means).
-        d.set_item("software", format!("{:?}", info.device_type) == "Cpu")?;
+        d.set_item("software", jostle::gpu::is_software_adapter(&info))?;
         let is_chosen = chosen.as_ref().is_some_and(|c| {
             c.info.name == info.name
                 && c.info.backend == info.backend

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use glam::Vec4;
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
@@ -18,6 +18,7 @@ use jostle::render::{
 };
 use jostle::sim::{ParticleState, Settings, SimParams};
 
+use crate::arrays::{numbers, triples};
 use crate::keywords;
 use crate::{InvalidInputError, invalid, to_py};
 
@@ -27,12 +28,6 @@ const MAX_CHUNK: u32 = 64;
 /// Wall time a chunk aims at: long enough that the calls cost nothing,
 /// short enough that Ctrl-C answers at once.
 const CHUNK_TIME: Duration = Duration::from_millis(50);
-
-/// What the engine holds, read back once and kept until the next step or
-/// write (every getter copies from it).
-struct Cached {
-    state: Option<ParticleState>,
-}
 
 /// A simulation: N spheres on one engine (``cpu-seq``, ``cpu-grid``,
 /// ``gpu-brute`` or ``gpu-grid``), stepped with :meth:`step`.
@@ -54,13 +49,15 @@ pub struct Simulation {
     steps_done: u64,
     origin: String,
     note: Option<String>,
-    cache: Mutex<Cached>,
+    /// The state read back whole, for `frame`, `render` and the setters;
+    /// dropped at every step (the getters copy from the engine instead).
+    cache: Mutex<Option<ParticleState>>,
     snapshot: Mutex<Option<(Arc<GpuContext>, Snapshot)>>,
 }
 
 /// How a new simulation starts.
 enum Start {
-    Scene(u32),
+    Scene(jostle::sim::SceneSpec),
     State(ParticleState, String),
 }
 
@@ -80,93 +77,45 @@ fn warn(py: Python<'_>, msg: &str) -> PyResult<()> {
     PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &cmsg, 1)
 }
 
-/// A float array of `shape` (`None` for any length) from any array-like,
-/// as f32 (float64 is rounded to float32, the engines' precision); other
-/// dtypes and shapes are a `ValueError` naming `what`.
-fn float_array<'py>(
-    py: Python<'py>,
+/// Float32 numbers of shape (`n`, `columns`) or (`n`,)
+/// ([`numbers`]).
+fn float_array(
+    py: Python<'_>,
     what: &str,
-    value: &Bound<'py, PyAny>,
+    value: &Bound<'_, PyAny>,
     n: Option<usize>,
     columns: Option<usize>,
 ) -> PyResult<Vec<f32>> {
-    let np = py.import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (value,))
-        .map_err(|_| InvalidInputError::new_err(format!("{what}: not an array of numbers")))?;
-    let dtype = arr.getattr("dtype")?;
-    let kind: String = dtype.getattr("kind")?.extract()?;
-    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
-    let want = match (n, columns) {
-        (Some(n), Some(c)) => format!("({n}, {c})"),
-        (None, Some(c)) => format!("(N, {c})"),
-        (Some(n), None) => format!("({n},)"),
-        (None, None) => "(N,)".to_string(),
-    };
-    let shape_ok = match columns {
-        Some(c) => shape.len() == 2 && shape[1] == c,
-        None => shape.len() == 1,
-    } && n.is_none_or(|n| shape.first() == Some(&n));
-    if kind != "f" && kind != "i" && kind != "u" {
-        return Err(InvalidInputError::new_err(format!(
-            "{what} has dtype {}: give float32 (or float64, rounded to float32)",
-            dtype.str()?
-        )));
-    }
-    if !shape_ok {
-        return Err(InvalidInputError::new_err(format!(
-            "{what} has shape {shape:?}: it must be {want}"
-        )));
-    }
-    let f32s = arr.call_method1("astype", ("float32",))?;
-    let f32s = f32s.cast_into::<numpy::PyArrayDyn<f32>>()?;
-    let ro = f32s.readonly();
-    Ok(ro.as_array().iter().copied().collect())
-}
-
-fn vec3_rows(values: &[f32]) -> impl Iterator<Item = [f32; 3]> + '_ {
-    values.chunks_exact(3).map(|c| [c[0], c[1], c[2]])
+    numbers(py, what, value, n, columns).map(|(v, _)| v)
 }
 
 impl Simulation {
-    fn build(
-        py: Python<'_>,
-        start: Start,
-        engine: &str,
-        settings: Settings,
-        adjust: impl FnOnce(&SimParams, &mut ParticleState) -> PyResult<()>,
-    ) -> PyResult<Self> {
+    fn build(py: Python<'_>, start: Start, engine: &str, settings: Settings) -> PyResult<Self> {
         let params = settings.params().map_err(to_py)?;
         let want = engine_choice(engine)?;
         let chosen = py
             .detach(|| EngineKind::choose(want, None))
             .map_err(to_py)?;
-        let kind = chosen.kind;
-        let gpu = chosen.gpu;
+        let (kind, gpu) = (chosen.kind, chosen.gpu);
+        // The checks first: a scene too large is refused before it is made.
+        let n = match &start {
+            Start::Scene(spec) => spec.count,
+            Start::State(state, _) => {
+                state.validate_for(&params).map_err(invalid)?;
+                state.len() as u32
+            }
+        };
+        kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
+        kind.check_memory(gpu.as_deref(), &params, u64::from(n))
+            .map_err(to_py)?;
         let (engine, state, origin) = match start {
-            Start::Scene(n) => {
-                let spec = settings.scene(n).map_err(to_py)?;
-                kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
-                kind.check_memory(gpu.as_deref(), &params, u64::from(n))
-                    .map_err(to_py)?;
-                let origin = format!(
-                    "{}, N = {n}, seed {}, radius {} m",
-                    spec.kind.name(),
-                    params.seed,
-                    params.radius
-                );
+            Start::Scene(spec) => {
                 let (engine, state) = py
                     .detach(|| kind.build_scene(gpu.as_ref(), params, &spec))
                     .map_err(to_py)?;
-                (engine, state, origin)
+                (engine, state, spec.describe(&params))
             }
-            Start::State(mut state, origin) => {
-                adjust(&params, &mut state)?;
-                state.validate_for(&params).map_err(invalid)?;
-                let n = state.len() as u32;
-                kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
-                kind.check_memory(gpu.as_deref(), &params, u64::from(n))
-                    .map_err(to_py)?;
+            Start::State(state, origin) => {
                 let engine = py
                     .detach(|| kind.build(gpu.as_ref(), params, &state))
                     .map_err(to_py)?;
@@ -184,7 +133,7 @@ impl Simulation {
             steps_done: 0,
             origin,
             note: chosen.note,
-            cache: Mutex::new(Cached { state: Some(state) }),
+            cache: Mutex::new(Some(state)),
             snapshot: Mutex::new(None),
         })
     }
@@ -196,18 +145,15 @@ impl Simulation {
     /// The current state, read back from the engine once per step.
     fn state(&mut self, py: Python<'_>) -> PyResult<&ParticleState> {
         let cache = self.cache.get_mut().unwrap_or_else(|p| p.into_inner());
-        if cache.state.is_none() {
+        if cache.is_none() {
             let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
-            cache.state = Some(py.detach(|| engine.read_state()).map_err(to_py)?);
+            *cache = Some(py.detach(|| engine.read_state()).map_err(to_py)?);
         }
-        Ok(cache.state.as_ref().expect("just read"))
+        Ok(cache.as_ref().expect("just read"))
     }
 
     fn forget_state(&mut self) {
-        self.cache
-            .get_mut()
-            .unwrap_or_else(|p| p.into_inner())
-            .state = None;
+        *self.cache.get_mut().unwrap_or_else(|p| p.into_inner()) = None;
     }
 
     /// Writes a changed state: checked first (nothing changes when it
@@ -216,10 +162,10 @@ impl Simulation {
     fn replace_state(
         &mut self,
         py: Python<'_>,
-        change: impl FnOnce(&SimParams, &mut ParticleState) -> PyResult<()>,
+        change: impl FnOnce(&mut ParticleState),
     ) -> PyResult<()> {
         let mut state = self.state(py)?.clone();
-        change(&self.params, &mut state)?;
+        change(&mut state);
         state.validate_for(&self.params).map_err(invalid)?;
         let (kind, params, gpu) = (self.kind, self.params, self.gpu.clone());
         let engine = self.engine();
@@ -303,11 +249,10 @@ impl Simulation {
     ) -> PyResult<()> {
         let n = self.engine().len();
         let v = float_array(py, what, value, Some(n), Some(3))?;
-        self.replace_state(py, |_, s| {
-            for (row, q) in pick(s).iter_mut().zip(vec3_rows(&v)) {
+        self.replace_state(py, |s| {
+            for (row, q) in pick(s).iter_mut().zip(triples(&v)) {
                 (row.x, row.y, row.z) = (q[0], q[1], q[2]);
             }
-            Ok(())
         })
     }
 
@@ -321,11 +266,10 @@ impl Simulation {
     ) -> PyResult<()> {
         let n = self.engine().len();
         let v = float_array(py, what, value, Some(n), None)?;
-        self.replace_state(py, |_, s| {
+        self.replace_state(py, |s| {
             for (row, w) in pick(s).iter_mut().zip(v) {
                 row.w = w;
             }
-            Ok(())
         })
     }
 }
@@ -342,7 +286,8 @@ impl Simulation {
         settings: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let s = keywords::settings(settings, "Simulation")?;
-        Self::build(py, Start::Scene(n), engine, s, |_, _| Ok(()))
+        let spec = s.scene(n).map_err(to_py)?;
+        Self::build(py, Start::Scene(spec), engine, s)
     }
 
     /// Your own spheres: ``positions`` (N×3), and optionally ``radii`` (N;
@@ -383,12 +328,12 @@ impl Simulation {
             .map(|a| float_array(py, "masses", a, Some(n), None))
             .transpose()?;
         let mut frame = Frame {
-            positions: vec3_rows(&p)
+            positions: triples(&p)
                 .map(|[x, y, z]| [f64::from(x), f64::from(y), f64::from(z)])
                 .collect(),
             radii: r.map(|r| r.into_iter().map(f64::from).collect()),
             velocities: v.map(|v| {
-                vec3_rows(&v)
+                triples(&v)
                     .map(|[x, y, z]| [f64::from(x), f64::from(y), f64::from(z)])
                     .collect()
             }),
@@ -400,21 +345,14 @@ impl Simulation {
                 frame.set_attribute(name, jostle::io::Values::Float(col));
             }
         }
+        let mut state = frame.to_state(&s.params().map_err(to_py)?);
+        if let Some(m) = m {
+            for (v, m) in state.velocities.iter_mut().zip(m) {
+                v.w = m;
+            }
+        }
         let origin = format!("arrays, N = {n}");
-        Self::build(
-            py,
-            Start::State(frame.to_state(&s.params().map_err(to_py)?), origin),
-            engine,
-            s,
-            move |_, state| {
-                if let Some(m) = m {
-                    for (v, m) in state.velocities.iter_mut().zip(m) {
-                        v.w = m;
-                    }
-                }
-                Ok(())
-            },
-        )
+        Self::build(py, Start::State(state, origin), engine, s)
     }
 
     /// Frame ``frame`` (from 0) of a particle file (LAMMPS dump, XYZ, PLY,
@@ -444,13 +382,7 @@ impl Simulation {
             )));
         }
         let origin = format!("{} frame {frame}", path.display());
-        Self::build(
-            py,
-            Start::State(f.to_state(&params), origin),
-            engine,
-            s,
-            |_, _| Ok(()),
-        )
+        Self::build(py, Start::State(f.to_state(&params), origin), engine, s)
     }
 
     /// Goes on from a checkpoint (``jostle run --checkpoint``): its state,
@@ -469,14 +401,8 @@ impl Simulation {
             .detach(|| EngineKind::choose(want, None))
             .map_err(to_py)?;
         let kind = chosen.kind;
-        let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
-        kind.check(chosen.gpu.as_deref(), &c.params, total)
-            .map_err(to_py)?;
-        kind.check_memory(chosen.gpu.as_deref(), &c.params, u64::from(total))
-            .map_err(to_py)?;
-        let history = (c.history.slots > 0).then_some(&c.history);
-        let engine = py
-            .detach(|| kind.resume(chosen.gpu.as_ref(), c.params, &c.state, history, &c.resume))
+        let (engine, _) = py
+            .detach(|| kind.restart(chosen.gpu.as_ref(), &c))
             .map_err(to_py)?;
         Ok(Simulation {
             engine: Mutex::new(engine),
@@ -486,7 +412,7 @@ impl Simulation {
             steps_done: c.steps,
             origin: c.origin.clone(),
             note: chosen.note,
-            cache: Mutex::new(Cached { state: None }),
+            cache: Mutex::new(None),
             snapshot: Mutex::new(None),
         })
     }
@@ -521,11 +447,7 @@ impl Simulation {
             let engine = self.engine();
             let result = py.detach(|| engine.run(k));
             self.forget_state();
-            let stats = match result {
-                Ok(s) => s,
-                Err(e) => return Err(to_py(e)),
-            };
-            for s in &stats {
+            for s in &result.map_err(to_py)? {
                 colliding.push(s.colliding);
                 integrate.push(s.integrate.as_secs_f64());
                 detect.push(s.detect.as_secs_f64());
@@ -754,42 +676,24 @@ impl Simulation {
         zoom: Option<f32>,
         legend: bool,
     ) -> PyResult<image::RgbaImage> {
-        use clap::ValueEnum;
-        let pick = |what: &str, v: &str, names: &[&str]| {
-            InvalidInputError::new_err(format!("{what}={v:?}: give one of {}", names.join(", ")))
-        };
-        let mode = RenderMode::from_str(mode, true).map_err(|_| {
-            pick(
-                "mode",
-                mode,
-                &["impostor", "instanced", "per-draw", "points"],
-            )
-        })?;
-        let color_by = ColorBy::from_str(color_by, true).map_err(|_| {
-            pick(
-                "color_by",
-                color_by,
-                &["own", "collided", "speed", "height", "collisions"],
-            )
-        })?;
-        let colormap = Colormap::from_str(colormap, true).map_err(|_| {
-            let names: Vec<String> = Colormap::value_variants()
-                .iter()
-                .filter_map(|c| c.to_possible_value())
-                .map(|p| p.get_name().to_string())
-                .collect();
-            let names: Vec<&str> = names.iter().map(String::as_str).collect();
-            pick("colormap", colormap, &names)
-        })?;
-        let state = self.state(py)?.clone();
+        let mode: RenderMode = keywords::named("mode", mode)?;
+        let color_by: ColorBy = keywords::named("color_by", color_by)?;
+        let colormap: Colormap = keywords::named("colormap", colormap)?;
+        self.state(py)?;
+        // Field by field, so the cached state is lent, not copied.
+        let state = self.cache.get_mut().unwrap_or_else(|p| p.into_inner());
+        let state = state.as_ref().expect("just read");
+        let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
+        let slot = self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner());
         let params = self.params;
-        let ctx = match (
-            &self.gpu,
-            self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner()),
-        ) {
-            (Some(g), _) => g.clone(),
-            (None, Some((g, _))) => g.clone(),
-            (None, None) => Arc::new(py.detach(GpuContext::new).map_err(|e| {
+        // The engine's own device, else the one a first render opened.
+        let ctx = match self
+            .gpu
+            .clone()
+            .or_else(|| slot.as_ref().map(|(g, _)| g.clone()))
+        {
+            Some(ctx) => ctx,
+            None => Arc::new(py.detach(GpuContext::new).map_err(|e| {
                 crate::NoAdapterError::new_err(format!("render needs a GPU adapter: {e}"))
             })?),
         };
@@ -799,22 +703,20 @@ impl Simulation {
                 color_by,
                 colormap,
                 ground_height: params.ground_height,
-                range: color_by.range_of(&state),
+                range: color_by.range_of(state),
                 ..Style::default()
             },
-            camera: jostle::render::framing(&params, &state, yaw, pitch, zoom),
+            camera: jostle::render::framing(&params, state, yaw, pitch, zoom),
             size: (width, height),
             legend: legend && color_by.uses_colormap(),
         };
-        let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
-        let slot = self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner());
         py.detach(move || {
             if slot.is_none() {
                 *slot = Some((ctx.clone(), Snapshot::new(&ctx, MeshResolution::default())?));
             }
             let (ctx, snapshot) = slot.as_mut().expect("just set");
             let on_gpu = engine.gpu().map(|g| g.state_buffers());
-            snapshot.draw(ctx, &params, &state, on_gpu, &view)
+            snapshot.draw(ctx, &params, state, on_gpu, &view)
         })
         .map_err(to_py)
     }

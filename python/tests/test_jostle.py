@@ -320,8 +320,8 @@ def test_checkpoint_and_restart_are_exact(tmp_path):
     again.step(40)
     assert np.array_equal(again.positions, whole.positions)
     assert np.array_equal(again.omega, whole.omega)
+    (tmp_path / "bad.ckpt").write_bytes(b"JOSTLE-CHECKPOINT\n" + b"\0" * 64)
     with pytest.raises(ValueError):
-        (tmp_path / "bad.ckpt").write_bytes(b"JOSTLE-CHECKPOINT\n" + b"\0" * 64)
         jostle.Simulation.restart(tmp_path / "bad.ckpt")
 
 

@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use jostle::Error;
 use jostle::engines::EngineKind;
 use jostle::gpu::GpuContext;
-use jostle::sim::{Engine, ParticleState, SceneKind, SceneSpec, SimParams, StepStats};
+use jostle::sim::{Engine, ParticleState, StepStats};
 
 use super::EngineChoice;
 
@@ -95,20 +95,6 @@ pub fn ms(d: Duration) -> String {
     } else {
         format!("{ms:.4} ms")
     }
-}
-
-pub fn scene_line(spec: &SceneSpec, params: &SimParams) -> String {
-    let mut line = format!(
-        "{}, N = {}, seed {}, radius {} m",
-        spec.kind.name(),
-        spec.count,
-        params.seed,
-        params.radius
-    );
-    if spec.kind == SceneKind::Random {
-        line += &format!(", box {:.3} m", spec.random_box_side(params));
-    }
-    line
 }
 
 pub fn device_line(engine: &dyn Engine, gpu: Option<&GpuContext>) -> String {

@@ -13,7 +13,7 @@ use jostle::sim::SimParams;
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
 
 use super::common::{
-    Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress, scene_line,
+    Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress,
 };
 use super::interrupt::{Interrupt, signal_name};
 use super::{EngineChoice, InitArgs, OutArgs, SimArgs};
@@ -178,11 +178,7 @@ pub fn run(
     }
     let (mut engine, state, origin, base, start_line, estimate) = match &restart {
         Some((path, c)) => {
-            let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
-            kind.check(gpu.as_deref(), &params, total)?;
-            let estimate = kind.check_memory(gpu.as_deref(), &params, u64::from(total))?;
-            let history = (c.history.slots > 0).then_some(&c.history);
-            let engine = kind.resume(gpu.as_ref(), params, &c.state, history, &c.resume)?;
+            let (engine, estimate) = kind.restart(gpu.as_ref(), c)?;
             let how = if kind.name() == c.engine {
                 "the same engine".to_string()
             } else {
@@ -225,7 +221,7 @@ pub fn run(
             };
             let origin = match &init.init {
                 Some(f) => format!("{} frame {}", f.display(), init.init_frame),
-                None => scene_line(&spec, &params),
+                None => spec.describe(&params),
             };
             let (engine, state) = match from_file {
                 Some(s) => (kind.build(gpu.as_ref(), params, &s)?, s),
@@ -536,7 +532,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
     sim.check_dt(&params, &start)?;
 
     println!("jostle verify");
-    println!("  scene        {}", scene_line(&spec, &params));
+    println!("  scene        {}", spec.describe(&params));
     println!(
         "  steps        {steps}, workgroup size {}",
         params.workgroup_size

@@ -36,6 +36,12 @@ fn adapters_on(backends: wgpu::Backends) -> (wgpu::Instance, Vec<wgpu::Adapter>)
     (instance, adapters)
 }
 
+/// Whether an adapter is a software rasterizer (lavapipe, llvmpipe,
+/// SwiftShader): its "GPU" work runs on the CPU.
+pub fn is_software_adapter(info: &wgpu::AdapterInfo) -> bool {
+    info.device_type == wgpu::DeviceType::Cpu
+}
+
 /// Every adapter wgpu can see, in the order [`GpuContext::new`] prefers
 /// them (hardware GPUs before software ones). The primary backends
 /// (Vulkan, Metal, DX12) are asked first and GL only when they have no
@@ -156,7 +162,7 @@ impl GpuContext {
     /// True for a software adapter (lavapipe, llvmpipe, WARP): its timings
     /// are CPU timings, not GPU ones.
     pub fn is_software(&self) -> bool {
-        self.info.device_type == wgpu::DeviceType::Cpu
+        is_software_adapter(&self.info)
     }
 
     /// The device's limits.

@@ -18,7 +18,9 @@ mod timestamps;
 
 pub use batch::GpuResident;
 pub use brute::GpuBruteEngine;
-pub use context::{GpuContext, NO_ADAPTER_HELP, describe_adapter, list_adapters};
+pub use context::{
+    GpuContext, NO_ADAPTER_HELP, describe_adapter, is_software_adapter, list_adapters,
+};
 pub use dispatch::Dispatch;
 pub use grid::GpuGridEngine;
 pub use state::StateBuffers;

@@ -123,6 +123,22 @@ impl SceneSpec {
         Ok(())
     }
 
+    /// One line naming the scene: kind, N, seed, radius (and the `random`
+    /// cube's side), where a run says it started from.
+    pub fn describe(&self, params: &SimParams) -> String {
+        let mut line = format!(
+            "{}, N = {}, seed {}, radius {} m",
+            self.kind.name(),
+            self.count,
+            params.seed,
+            params.radius
+        );
+        if self.kind == SceneKind::Random {
+            line += &format!(", box {:.3} m", self.random_box_side(params));
+        }
+        line
+    }
+
     /// Side of the `random` scene's cube for these parameters.
     pub fn random_box_side(&self, params: &SimParams) -> f32 {
         self.box_size.unwrap_or_else(|| {
