@@ -359,3 +359,32 @@ mod gpu_grid {
         assert!(c.colliding.0 > 200, "{c:?}");
     }
 }
+
+#[test]
+fn flags_stay_right_when_spheres_change_cells_between_list_rebuilds() {
+    // A falling, spinning-free gas under `none`: the grid's box moves every
+    // step and spheres cross cell planes long before they move half the
+    // skin, so the slot order changes between list rebuilds.
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("grid cell changes"));
+    let params = SimParams {
+        dt: 1e-3,
+        ..Default::default()
+    };
+    let mut start = common::random_state(&mut rng, 2000, 1.2, 0.02..0.05);
+    for v in &mut start.velocities {
+        *v = Vec4::new(
+            rng.random_range(-0.5..0.5),
+            rng.random_range(-0.5..0.5),
+            rng.random_range(-0.5..0.5),
+            v.w,
+        );
+    }
+    let start = with_masses(start, &params);
+    let mut seq = CpuSeqEngine::new(params, start.clone()).unwrap();
+    let mut grid = CpuGridEngine::new(params, start).unwrap();
+    for step in 0..200 {
+        let (s, g) = (seq.run(1).unwrap()[0], grid.run(1).unwrap()[0]);
+        assert_eq!(s.colliding, g.colliding, "step {step}");
+    }
+    assert!(grid.rebuilds() < 200, "{} rebuilds", grid.rebuilds());
+}

@@ -610,7 +610,8 @@ impl CpuGridEngine {
             let t0 = Instant::now();
             self.integrate();
             let t1 = Instant::now();
-            self.rebuild();
+            // The lists (rebuilt when stale, with the sort) find the pairs;
+            // sorting again here would reorder the slots under them.
             let (colliding, _) = self.neighbours()?;
             Ok(StepStats {
                 colliding,
