@@ -19,6 +19,7 @@
 
 pub mod colour;
 pub mod cpu;
+pub mod dist;
 pub mod engines;
 pub mod error;
 pub mod experiments;

@@ -8,6 +8,8 @@ mod interrupt;
 mod physics;
 mod render;
 mod run;
+#[cfg(feature = "mpi")]
+mod run_mpi;
 mod view;
 
 use std::path::PathBuf;
@@ -484,6 +486,19 @@ struct RunArgs {
 
     #[command(flatten)]
     checkpoint: CheckpointArgs,
+
+    /// Over MPI (`mpirun -np P jostle run …`, a build with `--features
+    /// mpi`): cut the domain again, so every process keeps about N/P
+    /// spheres, at the first neighbour-list rebuild this many steps after
+    /// the last cut (as LAMMPS `fix balance`); 0 cuts only at the start.
+    #[arg(long, value_name = "K", default_value_t = 500)]
+    balance_every: u32,
+
+    /// Write one CSV row per step: step, colliding spheres, and the two
+    /// stage times in seconds (written atomically at the end, and on an
+    /// interrupt).
+    #[arg(long, value_name = "FILE")]
+    step_log: Option<PathBuf>,
 }
 
 /// Checkpoints and restarts.
@@ -599,7 +614,18 @@ pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
                     "--restart goes on with one engine: --engine all compares engines on a new scene",
                 ));
             }
-            run::run(&a.sim, &a.out, &a.init, &ckpt, a.spheres, a.steps, a.engine)
+            if jostle::dist::launched_by_mpi() {
+                #[cfg(feature = "mpi")]
+                return run_mpi::run(&a, &ckpt);
+                #[cfg(not(feature = "mpi"))]
+                return Err(Error::invalid(
+                    "started by an MPI launcher (mpirun, srun), but this jostle was built \
+                     without MPI, so every process would run the whole simulation alone: \
+                     build it with `cargo build --release --features mpi` (scripts/setup.sh \
+                     --mpi installs Open MPI)",
+                ));
+            }
+            run::run(&a, &ckpt)
         }
         Command::Convert(a) => data::convert(&a),
         Command::Verify(VerifyArgs {

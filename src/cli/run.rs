@@ -16,11 +16,11 @@ use super::common::{
     Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress,
 };
 use super::interrupt::{Interrupt, signal_name};
-use super::{EngineChoice, InitArgs, OutArgs, SimArgs};
+use super::{EngineChoice, InitArgs, OutArgs, RunArgs, SimArgs};
 
 /// Where `run` writes: the final state as CSV (`.csv`), or frames in any
 /// other format (the final one, or every `--save-every` steps).
-enum Output {
+pub(super) enum Output {
     Csv(StateCsvWriter),
     Frames {
         writer: TrajectoryWriter,
@@ -31,7 +31,7 @@ enum Output {
 }
 
 impl Output {
-    fn create(out: &OutArgs) -> Result<Self, Error> {
+    pub(super) fn create(out: &OutArgs) -> Result<Self, Error> {
         // The folder first: its error says more than the format's.
         drop(jostle::io::temp_beside(&out.out)?);
         let format = Format::for_output(&out.out, out.format)?;
@@ -68,7 +68,7 @@ impl Output {
     }
 
     /// The steps between saved frames, if frames are saved as the run goes.
-    fn every(&self) -> Option<u32> {
+    pub(super) fn every(&self) -> Option<u32> {
         match self {
             Output::Frames { every, .. } => *every,
             Output::Csv(_) => None,
@@ -76,7 +76,7 @@ impl Output {
     }
 
     /// Writes `state` after `step` steps as a trajectory frame.
-    fn frame(&mut self, state: &ParticleState, step: u64, dt: f32) -> Result<(), Error> {
+    pub(super) fn frame(&mut self, state: &ParticleState, step: u64, dt: f32) -> Result<(), Error> {
         if let Output::Frames { writer, last, .. } = self
             && *last != Some(step)
         {
@@ -89,7 +89,12 @@ impl Output {
     }
 
     /// Writes the final `state` (after `step` steps) and closes the file.
-    fn finish(mut self, state: &ParticleState, step: u64, dt: f32) -> Result<PathBuf, Error> {
+    pub(super) fn finish(
+        mut self,
+        state: &ParticleState,
+        step: u64,
+        dt: f32,
+    ) -> Result<PathBuf, Error> {
         self.frame(state, step, dt)?;
         match self {
             Output::Csv(w) => w.write(state),
@@ -100,7 +105,10 @@ impl Output {
 
 /// The start state from `--init`: a frame of a file, radii and velocities
 /// from it where it has them.
-fn initial_state(init: &InitArgs, params: &SimParams) -> Result<Option<ParticleState>, Error> {
+pub(super) fn initial_state(
+    init: &InitArgs,
+    params: &SimParams,
+) -> Result<Option<ParticleState>, Error> {
     let Some(path) = &init.init else {
         return Ok(None);
     };
@@ -128,16 +136,14 @@ pub struct Checkpointing<'a> {
     pub given: Vec<String>,
 }
 
-pub fn run(
-    sim: &SimArgs,
-    out: &OutArgs,
-    init: &InitArgs,
-    ckpt: &Checkpointing,
-    count: u32,
-    steps: u32,
-    choice: EngineChoice,
-) -> Result<(), Error> {
+pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
+    let (sim, out, init) = (&a.sim, &a.out, &a.init);
+    let (count, steps, choice) = (a.spheres, a.steps, a.engine);
+    let step_log = a.step_log.as_deref();
     let interrupt = Interrupt::install()?;
+    if let Some(p) = step_log {
+        drop(jostle::io::temp_beside(p)?);
+    }
     let restart = match ckpt.restart {
         Some(path) => {
             if !ckpt.given.is_empty() {
@@ -312,6 +318,9 @@ pub fn run(
         None => {}
     }
     let step = base + u64::from(done);
+    if let Some(p) = step_log {
+        write_step_log(p, &stats, base)?;
+    }
     if let Some(sig) = stopped {
         let state = final_state(engine.as_mut(), step)?;
         let mut wrote = Vec::new();
@@ -455,7 +464,7 @@ fn keep_last_good(
 /// taken at about 130 B per sphere (every format jostle writes takes at
 /// least that for its 12 numbers), a checkpoint at 64 B per sphere plus its
 /// history, twice (the new one is complete before the old one goes).
-fn check_disk(
+pub(super) fn check_disk(
     out: &OutArgs,
     ckpt: &Checkpointing,
     params: &SimParams,
@@ -500,6 +509,33 @@ fn check_disk(
         }
     }
     Ok(())
+}
+
+/// `--step-log`: one row per step after `base` (atomically).
+pub(super) fn write_step_log(
+    path: &std::path::Path,
+    stats: &[StepStats],
+    base: u64,
+) -> Result<(), Error> {
+    use std::io::Write;
+    let temp = jostle::io::temp_beside(path)?;
+    let mut w = std::io::BufWriter::new(temp.as_file());
+    let io = |e| jostle::io::text::io_error(path, e);
+    writeln!(w, "step,colliding,integrate_s,detect_s").map_err(io)?;
+    for (k, s) in stats.iter().enumerate() {
+        writeln!(
+            w,
+            "{},{},{:.9},{:.9}",
+            base + k as u64 + 1,
+            s.colliding,
+            s.integrate.as_secs_f64(),
+            s.detect.as_secs_f64()
+        )
+        .map_err(io)?;
+    }
+    w.flush().map_err(io)?;
+    drop(w);
+    jostle::io::persist(temp, path)
 }
 
 /// The engine a checkpoint names.

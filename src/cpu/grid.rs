@@ -191,6 +191,29 @@ pub struct CpuGridEngine {
     steps_done: u64,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
+    /// Spheres of original index `owned..` are ghosts: copies of another
+    /// process's spheres ([`Ghosted`]), neighbours of the others but never
+    /// moved or summed here. `len()` when there are none.
+    owned: usize,
+    /// Each original index's id in the contact tables (a distributed run's
+    /// global ids); `None`: the original index itself.
+    keys: Option<Vec<u32>>,
+    /// The slot of each original index (the inverse of `ids`).
+    slot_of: Vec<u32>,
+}
+
+/// What makes a [`CpuGridEngine`] one process's part of a distributed run
+/// (`dist::Distributed`): its first `owned` spheres (original order) are
+/// its own, the rest ghosts of its neighbours' spheres within contact
+/// reach; `keys` are every sphere's global id (partners in the contact
+/// tables are named by them, so tables mean the same on every process);
+/// `r_max` is the largest radius of the whole run, so the skin and the
+/// cells are those of the whole run.
+#[derive(Clone, Debug)]
+pub struct Ghosted {
+    pub owned: usize,
+    pub keys: Vec<u32>,
+    pub r_max: f32,
 }
 
 impl CpuGridEngine {
@@ -202,15 +225,51 @@ impl CpuGridEngine {
     /// which is the slot order until the first sort).
     pub fn with_history(
         params: SimParams,
+        state: ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
+        Self::build(params, state, history, None)
+    }
+
+    /// One process's part of a distributed run ([`Ghosted`]): `state` and
+    /// `history` (original order) hold its own spheres first, then the
+    /// ghosts (whose tables are never read).
+    pub fn ghosted(
+        params: SimParams,
+        state: ParticleState,
+        history: Option<&ContactHistory>,
+        ghosted: Ghosted,
+    ) -> Result<Self, Error> {
+        if ghosted.keys.len() != state.len() || ghosted.owned > state.len() {
+            return Err(Error::invalid(format!(
+                "{} spheres with {} ids, {} of them owned",
+                state.len(),
+                ghosted.keys.len(),
+                ghosted.owned
+            )));
+        }
+        Self::build(params, state, history, Some(ghosted))
+    }
+
+    fn build(
+        params: SimParams,
         mut state: ParticleState,
         history: Option<&ContactHistory>,
+        ghosted: Option<Ghosted>,
     ) -> Result<Self, Error> {
         state.validate_for(&params)?;
         state.wrap_into(&params);
-        let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let n = state.len();
+        let own_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
+        let (r_max, owned, keys) = match ghosted {
+            Some(g) => (g.r_max.max(own_max), g.owned, Some(g.keys)),
+            None => (own_max, n, None),
+        };
         let skin = 0.1 * r_max;
         Ok(CpuGridEngine {
+            owned,
+            keys,
+            slot_of: (0..n as u32).collect(),
             params,
             ids: (0..n as u32).collect(),
             min_cell: 2.0 * r_max + skin,
@@ -263,6 +322,9 @@ impl CpuGridEngine {
         e.state = e.state.gathered(&lists.ids);
         e.tables.gather(&lists.ids);
         e.ids = lists.ids.clone();
+        for (slot, &id) in e.ids.iter().enumerate() {
+            e.slot_of[id as usize] = slot as u32;
+        }
         if !lists.anchor.is_empty() {
             // Bin and list the anchors (the positions the lists were built
             // from, already in cell order), then put the current ones back.
@@ -478,6 +540,9 @@ impl CpuGridEngine {
         self.state.colours = gather(&self.state.colours);
         self.state.omegas = gather(&self.state.omegas);
         self.ids = order.par_iter().map(|&i| self.ids[i as usize]).collect();
+        for (slot, &id) in self.ids.iter().enumerate() {
+            self.slot_of[id as usize] = slot as u32;
+        }
         self.tables.gather(order);
         self.grid = grid;
     }
@@ -497,6 +562,8 @@ impl CpuGridEngine {
             &self.state.omegas,
         );
         let (start, list, ids) = (&self.list_start, &self.neighbour_list, &self.ids);
+        let (owned, keys) = (self.owned, self.keys.as_deref());
+        let key = |slot: usize| keys.map_or(ids[slot], |k| k[ids[slot] as usize]);
         let (old, new) = self.tables.split();
         let slots = old.slots;
         let body = |i: usize,
@@ -505,6 +572,12 @@ impl CpuGridEngine {
                     torque: &mut Vec3,
                     table: TableWrite<'_>|
          -> (u32, Option<(usize, u32)>) {
+            if ids[i] as usize >= owned {
+                // A ghost: its own process sums it.
+                colour.w = 0.0;
+                table.finish();
+                return (0, None);
+            }
             let neighbours = &list[start[i] as usize..start[i + 1] as usize];
             if !dem {
                 let h = neighbours
@@ -516,7 +589,7 @@ impl CpuGridEngine {
             let mut c = SphereContacts::new(pos[i], vel[i], omg[i], old.get(i), table);
             for &j in neighbours {
                 let j = j as usize;
-                c.add_sphere(ids[j], pos[j], vel[j], omg[j], params);
+                c.add_sphere(key(j), pos[j], vel[j], omg[j], params);
             }
             c.add_boundaries(params);
             let (f, t, h, count) = c.finish();
@@ -524,7 +597,7 @@ impl CpuGridEngine {
             *torque = t;
             colour.w = if h { 1.0 } else { 0.0 };
             let overflow =
-                (slots > 0 && count as usize > slots).then_some((ids[i] as usize, count));
+                (slots > 0 && count as usize > slots).then_some((key(i) as usize, count));
             (u32::from(h), overflow)
         };
         let out = self
@@ -556,10 +629,12 @@ impl CpuGridEngine {
         Ok(result)
     }
 
-    /// Moves every sphere and marks the lists stale when one has moved more
-    /// than half the skin since they were built.
-    fn integrate(&mut self) {
+    /// Moves every sphere (but ghosts) and marks the lists stale when one
+    /// has moved more than half the skin since they were built; returns
+    /// whether one has.
+    fn integrate(&mut self) -> bool {
         let params = &self.params;
+        let (ids, owned) = (&self.ids, self.owned);
         let (forces, torques) = (&self.forces, &self.torques);
         let dem = params.response() == Response::Dem;
         let limit = 0.25 * self.skin * self.skin;
@@ -574,6 +649,9 @@ impl CpuGridEngine {
             .enumerate()
             .with_min_len(1024)
             .map(|(i, ((p, v), w))| {
+                if ids[i] as usize >= owned {
+                    return (false, true);
+                }
                 if dem {
                     integrate_dem(p, v, w, forces[i], torques[i], params);
                 } else {
@@ -585,20 +663,60 @@ impl CpuGridEngine {
             .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
         self.stale |= moved_far;
         self.finite = finite;
+        moved_far
+    }
+
+    /// A distributed run's detection stage: [`CpuGridEngine::step`]'s
+    /// detection (flags; under `dem` forces and torques too) on its own
+    /// spheres, ghosts as neighbours. Returns how many of its own collide.
+    pub fn detect(&mut self) -> Result<u32, Error> {
+        let (colliding, over) = self.neighbours()?;
+        if let Some((i, count)) = over {
+            return Err(Error::contact_overflow(i, count, self.params.contact_slots));
+        }
+        Ok(colliding)
+    }
+
+    /// A distributed run's integration stage: moves its own spheres;
+    /// returns whether one has moved more than half the skin since the
+    /// lists were built (then the whole run must build them again).
+    pub fn advance(&mut self) -> bool {
+        self.integrate()
+    }
+
+    /// Whether every sphere was finite after the last integration.
+    pub fn all_finite(&self) -> bool {
+        self.finite
+    }
+
+    /// Appends position, velocity and angular velocity (three `vec4`s) of
+    /// each sphere named by original index.
+    pub fn pack(&self, originals: &[u32], out: &mut Vec<Vec4>) {
+        let s = &self.state;
+        for &i in originals {
+            let k = self.slot_of[i as usize] as usize;
+            out.extend([s.positions[k], s.velocities[k], s.omegas[k]]);
+        }
+    }
+
+    /// Overwrites spheres `first..` (original order) from rows laid out as
+    /// [`CpuGridEngine::pack`] writes them: a distributed run's ghosts,
+    /// updated by their own processes.
+    pub fn unpack(&mut self, first: usize, rows: &[Vec4]) {
+        let s = &mut self.state;
+        for (i, r) in rows.chunks_exact(3).enumerate() {
+            let k = self.slot_of[first + i] as usize;
+            (s.positions[k], s.velocities[k], s.omegas[k]) = (r[0], r[1], r[2]);
+        }
     }
 
     /// One step; the detection time includes rebuilding the grid and
     /// lists when they are due. Fails only when a sphere's contacts
     /// overflow its contact table.
     pub fn step(&mut self) -> Result<StepStats, Error> {
-        let overflow = |o: Option<(usize, u32)>, slots| match o {
-            Some((i, count)) => Err(Error::contact_overflow(i, count, slots)),
-            None => Ok(()),
-        };
         if self.params.response() == Response::Dem {
             let t0 = Instant::now();
-            let (colliding, over) = self.neighbours()?;
-            overflow(over, self.params.contact_slots)?;
+            let colliding = self.detect()?;
             let t1 = Instant::now();
             self.integrate();
             Ok(StepStats {
@@ -612,7 +730,7 @@ impl CpuGridEngine {
             let t1 = Instant::now();
             // The lists (rebuilt when stale, with the sort) find the pairs;
             // sorting again here would reorder the slots under them.
-            let (colliding, _) = self.neighbours()?;
+            let colliding = self.detect()?;
             Ok(StepStats {
                 colliding,
                 integrate: t1 - t0,

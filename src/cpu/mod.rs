@@ -7,5 +7,5 @@
 mod grid;
 mod seq;
 
-pub use grid::{CellGrid, CpuGridEngine};
+pub use grid::{CellGrid, CpuGridEngine, Ghosted};
 pub use seq::CpuSeqEngine;

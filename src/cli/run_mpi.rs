@@ -1,0 +1,246 @@
+//! `mpirun -np P jostle run …`: one run split over the P processes
+//! (`jostle::dist`), built with `--features mpi`.
+//!
+//! Every process builds the start (the scene from its seed, or `--init`'s
+//! frame) and keeps every P-th sphere; `Distributed::new` then sends each
+//! to the owner of its box. Rank 0 alone prints and writes: frames and the
+//! final state are gathered to it. An error on any process is printed by
+//! that process (with its rank) and ends the whole run through
+//! `MPI_Abort`, so no process is left waiting.
+
+use std::time::Instant;
+
+use jostle::Error;
+use jostle::dist::mpi::Mpi;
+use jostle::dist::{Comm, Distributed, Part, Traffic};
+use jostle::engines::EngineKind;
+use jostle::sim::contact::ContactHistory;
+use jostle::sim::{RunSummary, SceneKind};
+
+use super::common::{check_steps, ms, progress};
+use super::interrupt::{Interrupt, signal_name};
+use super::run::{Checkpointing, Output, check_disk, initial_state, write_step_log};
+use super::{EngineChoice, RunArgs};
+
+/// `run` over MPI; never returns on a failure of more than one process.
+pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
+    let Some((_universe, comm)) = jostle::dist::mpi::init() else {
+        return Err(Error::invalid("MPI was initialised twice"));
+    };
+    let (rank, size) = (comm.rank(), comm.size());
+    let result = run_ranks(&comm, a, ckpt);
+    match result {
+        Err(e) if size > 1 => {
+            eprintln!("jostle: error: rank {rank} of {size}: {e}");
+            comm.abort(e.exit_code())
+        }
+        r => r,
+    }
+}
+
+fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
+    let (sim, out, init) = (&a.sim, &a.out, &a.init);
+    let (count, steps, choice) = (a.spheres, a.steps, a.engine);
+    let (balance_every, step_log) = (a.balance_every, a.step_log.as_deref());
+    let (rank, size) = (comm.rank(), comm.size());
+    let root = rank == 0;
+    if ckpt.path.is_some() || ckpt.restart.is_some() || ckpt.every.is_some() {
+        return Err(Error::invalid(
+            "checkpoints are not written by runs over MPI yet: run without --checkpoint / \
+             --restart, or in one process",
+        ));
+    }
+    match choice {
+        EngineChoice::Auto | EngineChoice::CpuGrid => {}
+        other => {
+            let name = clap::ValueEnum::to_possible_value(&other)
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default();
+            return Err(Error::invalid(format!(
+                "over MPI each process runs cpu-grid on its part of the domain; --engine {name} \
+                 is not distributed yet (give --engine cpu-grid or leave it out)"
+            )));
+        }
+    }
+    let interrupt = Interrupt::install()?;
+    let params = sim.params()?;
+    check_steps(steps)?;
+    let spec = sim.scene(count)?;
+    if init.init.is_none() && spec.kind == SceneKind::Pour {
+        return Err(Error::invalid(
+            "the pour scene is not distributed over MPI yet: pour in one process, then go on \
+             over MPI from its last frame with --init",
+        ));
+    }
+    let mut output = if root {
+        Some(Output::create(out)?)
+    } else {
+        None
+    };
+    if let (true, Some(p)) = (root, step_log) {
+        drop(jostle::io::temp_beside(p)?);
+    }
+    let start = match initial_state(init, &params)? {
+        Some(s) => s,
+        None => {
+            EngineKind::CpuGrid.check(None, &params, count)?;
+            spec.build(&params)?
+        }
+    };
+    let origin = match &init.init {
+        Some(f) => format!(
+            "{} frame {}, N = {}",
+            f.display(),
+            init.init_frame,
+            start.len()
+        ),
+        None => spec.describe(&params),
+    };
+    sim.check_dt(&params, &start)?;
+    if root {
+        check_disk(out, ckpt, &params, start.len() as u64, steps)?;
+    }
+    let part = Part::strided(&start, &ContactHistory::default(), rank, size);
+    let n = start.len();
+    drop(start);
+    let t0 = Instant::now();
+    let mut engine = Distributed::new(comm, params, part, balance_every)?;
+    // The same on every process (rank 0's Output checked it).
+    let every = out.save_every;
+    let save = |engine: &mut Distributed<&Mpi>,
+                output: &mut Option<Output>,
+                step: u64|
+     -> Result<(), Error> {
+        let state = engine.gather()?;
+        if let (Some(o), Some(s)) = (output.as_mut(), state) {
+            o.frame(&s, step, params.dt)?;
+        }
+        Ok(())
+    };
+    if every.is_some() {
+        save(&mut engine, &mut output, 0)?;
+    }
+    let bar = progress(steps, out.quiet || !root, "cpu-grid");
+    let chunk = steps.div_ceil(100).clamp(1, 64);
+    let mut stats = Vec::with_capacity(steps as usize);
+    let mut done = 0u32;
+    let mut stopped = None;
+    while done < steps {
+        let mut k = chunk.min(steps - done);
+        if let Some(e) = every {
+            k = k.min(e - done % e);
+        }
+        stats.extend(engine.run(k)?);
+        done += k;
+        bar.set_position(u64::from(done));
+        if every.is_some_and(|e| done.is_multiple_of(e)) {
+            save(&mut engine, &mut output, u64::from(done))?;
+        }
+        // A signal reaches some processes (a terminal's Ctrl-C reaches
+        // mpirun, which passes it on): all stop at the same step.
+        let sig = interrupt.signal();
+        let mut seen = [SIGINT, SIGTERM].map(|s| u64::from(sig == Some(s)));
+        comm.sum_u64(&mut seen);
+        if seen != [0, 0] {
+            stopped = Some(if seen[1] > 0 { SIGTERM } else { SIGINT });
+            break;
+        }
+    }
+    bar.finish_and_clear();
+    let wall = t0.elapsed();
+    let state = engine.gather()?;
+    let traffic = engine.gather_traffic();
+    let step = u64::from(done);
+    let (Some(output), Some(state), Some(traffic)) = (output, state, traffic) else {
+        return Ok(());
+    };
+    if let Some(i) = state.first_non_finite() {
+        return Err(Error::NonFinite(format!(
+            "sphere {i} is not finite after {step} steps: try a smaller --dt"
+        )));
+    }
+    let path = output.finish(&state, step, params.dt)?;
+    if let Some(p) = step_log {
+        write_step_log(p, &stats, 0)?;
+    }
+    if let Some(sig) = stopped {
+        return Err(Error::Interrupted {
+            signal: sig,
+            message: format!(
+                "interrupted by {} after {done} of {steps} steps: state in {} (runs over MPI \
+                 write no checkpoint yet)",
+                signal_name(sig),
+                path.display()
+            ),
+        });
+    }
+    let summary = RunSummary::of(&stats).expect("at least one step");
+    println!("jostle run");
+    println!("  scene        {origin}");
+    println!(
+        "  engine       cpu-grid over MPI: {size} processes, {} threads each",
+        jostle::cpu::CpuGridEngine::threads()
+    );
+    println!("  response     {}", params.response().name());
+    println!(
+        "  steps        {steps} × dt {} s = {:.3} s simulated",
+        params.dt,
+        f64::from(steps) * f64::from(params.dt)
+    );
+    println!(
+        "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
+        summary.colliding.min, summary.colliding.mean, summary.colliding.max
+    );
+    println!(
+        "  stage times  median per step on rank 0, by {}",
+        jostle::sim::TimerKind::CpuClock.describe()
+    );
+    println!(
+        "    integration + ground plane  {}",
+        ms(summary.median_integrate)
+    );
+    println!(
+        "    sphere–sphere detection     {}",
+        ms(summary.median_detect)
+    );
+    print_traffic(&traffic, n, steps);
+    println!("  wall time    {:.2} s", wall.as_secs_f64());
+    match every {
+        Some(e) => println!(
+            "  trajectory   {} (every {e} steps, gathered on rank 0)",
+            path.display()
+        ),
+        None => println!("  final state  {}", path.display()),
+    }
+    Ok(())
+}
+
+/// The per-process table of the summary.
+fn print_traffic(traffic: &[Traffic], n: usize, steps: u32) {
+    let mean = n as f64 / traffic.len() as f64;
+    let max = traffic.iter().map(|t| t.owned).max().unwrap_or(0) as f64;
+    println!(
+        "  processes    spheres max/mean {:.3}; per step: bytes sent, messages; time in \
+         computation / communication",
+        max / mean.max(1.0)
+    );
+    for (r, t) in traffic.iter().enumerate() {
+        let per = |x: u64| x as f64 / f64::from(steps);
+        println!(
+            "    rank {r:<4} {:>10} spheres {:>9} ghosts {:>10.0} B {:>6.1} msgs  {:>8.2} s / \
+             {:>6.2} s  {} rebuilds, {} cuts, {} migrated",
+            t.owned,
+            t.ghosts,
+            per(t.bytes),
+            per(t.messages),
+            t.compute.as_secs_f64(),
+            t.comm.as_secs_f64(),
+            t.rebuilds,
+            t.balances,
+            t.migrated
+        );
+    }
+}
+
+const SIGINT: i32 = 2;
+const SIGTERM: i32 = 15;

@@ -1,0 +1,80 @@
+//! What a distributed run needs from its processes' transport: the few
+//! collective and neighbour operations of [`Comm`]. MPI gives them
+//! (`dist::mpi`, behind the `mpi` feature); [`Solo`] is a run of one
+//! process without MPI.
+
+/// The operations a distributed run uses. Every call is collective: each
+/// process of the run makes the same calls in the same order.
+pub trait Comm {
+    /// This process's rank, 0 ≤ rank < size.
+    fn rank(&self) -> usize;
+    /// Processes in the run.
+    fn size(&self) -> usize;
+    /// Element-wise sum over every process, in place.
+    fn sum_u64(&self, v: &mut [u64]);
+    /// Element-wise minimum over every process, in place.
+    fn min_f32(&self, v: &mut [f32]);
+    /// Element-wise maximum over every process, in place.
+    fn max_f32(&self, v: &mut [f32]);
+    /// Sends `sends[k].1` to rank `sends[k].0` and returns what each rank
+    /// of `from` sent this process, in that order. Every rank this process
+    /// sends to lists it in its own `from` (the pattern is symmetric), an
+    /// empty message included.
+    fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>>;
+    /// Every process's bytes on rank 0 (in rank order); `None` elsewhere.
+    fn gather(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>>;
+}
+
+/// One process, no MPI: every reduction is the identity.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Solo;
+
+impl Comm for Solo {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn size(&self) -> usize {
+        1
+    }
+    fn sum_u64(&self, _: &mut [u64]) {}
+    fn min_f32(&self, _: &mut [f32]) {}
+    fn max_f32(&self, _: &mut [f32]) {}
+    fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>> {
+        from.iter()
+            .map(|&r| {
+                sends
+                    .iter()
+                    .find(|(to, _)| *to == r)
+                    .map(|(_, b)| b.clone())
+                    .unwrap_or_default()
+            })
+            .collect()
+    }
+    fn gather(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>> {
+        Some(vec![bytes.to_vec()])
+    }
+}
+
+impl<C: Comm + ?Sized> Comm for &C {
+    fn rank(&self) -> usize {
+        (**self).rank()
+    }
+    fn size(&self) -> usize {
+        (**self).size()
+    }
+    fn sum_u64(&self, v: &mut [u64]) {
+        (**self).sum_u64(v)
+    }
+    fn min_f32(&self, v: &mut [f32]) {
+        (**self).min_f32(v)
+    }
+    fn max_f32(&self, v: &mut [f32]) {
+        (**self).max_f32(v)
+    }
+    fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>> {
+        (**self).exchange(sends, from)
+    }
+    fn gather(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>> {
+        (**self).gather(bytes)
+    }
+}

@@ -1,0 +1,641 @@
+//! `Distributed`: one run of `cpu-grid` split over the processes of a
+//! [`Comm`] by spatial domain decomposition.
+//!
+//! Each process owns the spheres whose centres are in its box
+//! ([`Decomposition`]) and holds, as ghosts, copies of the other
+//! processes' spheres within contact reach of its box plus the Verlet skin
+//! (r_i + r_max + skin). Its [`CpuGridEngine`] sums its own spheres'
+//! contacts with its own and ghost neighbours — each sphere computes its
+//! own side of every contact, so no force goes back to a ghost's owner —
+//! and moves only its own. After every integration the owners send their
+//! ghosts' new positions, velocities and spins to the processes holding
+//! them (the "forward communication" of LAMMPS). Lists and ghosts stay
+//! valid while no sphere has moved half the skin since they were made,
+//! exactly as in `cpu-grid`; when one has (a sum over every process each
+//! step), the processes rebuild together: spheres that left a box
+//! migrate to their new owner with their contact history (tables keyed by
+//! the spheres' global ids, so they mean the same everywhere), ghosts are
+//! chosen again, and every `balance_every` steps the boxes are cut again
+//! first, so each process keeps about N/P spheres.
+
+use std::time::{Duration, Instant};
+
+use glam::{Vec3, Vec4, Vec4Swizzles};
+
+use super::comm::Comm;
+use super::decomp::{Decomposition, depth_inside, point_distance};
+use crate::Error;
+use crate::cpu::{CpuGridEngine, Ghosted};
+use crate::sim::contact::ContactHistory;
+use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats};
+
+/// A process's own spheres, outside any engine: what migrates.
+#[derive(Clone, Debug, Default)]
+pub struct Part {
+    pub state: ParticleState,
+    /// Each sphere's global id (its index in the whole run's order).
+    pub ids: Vec<u32>,
+    /// Their contact tables (K = 0 without history).
+    pub history: ContactHistory,
+}
+
+impl Part {
+    /// The spheres of `state` (the whole run, as every process built it)
+    /// that process `rank` of `size` starts with: every `size`-th one. A
+    /// start, not a decomposition: [`Distributed::new`] sends each sphere
+    /// to its owner.
+    pub fn strided(
+        state: &ParticleState,
+        history: &ContactHistory,
+        rank: usize,
+        size: usize,
+    ) -> Self {
+        let ids: Vec<u32> = (rank..state.len())
+            .step_by(size.max(1))
+            .map(|i| i as u32)
+            .collect();
+        let history = if history.slots > 0 {
+            history.gathered(&ids)
+        } else {
+            history.clone()
+        };
+        Part {
+            state: state.gathered(&ids),
+            ids,
+            history,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// The spheres at `indices`, and their tables.
+    fn pick(&self, indices: &[u32]) -> Part {
+        Part {
+            state: self.state.gathered(indices),
+            ids: indices.iter().map(|&i| self.ids[i as usize]).collect(),
+            history: if self.history.slots > 0 {
+                self.history.gathered(indices)
+            } else {
+                ContactHistory::default()
+            },
+        }
+    }
+
+    /// Appends `other`'s spheres.
+    fn append(&mut self, other: Part) {
+        let s = &mut self.state;
+        s.positions.extend(other.state.positions);
+        s.velocities.extend(other.state.velocities);
+        s.colours.extend(other.state.colours);
+        s.omegas.extend(other.state.omegas);
+        self.ids.extend(other.ids);
+        self.history.slots = self.history.slots.max(other.history.slots);
+        self.history.ids.extend(other.history.ids);
+        self.history.hist.extend(other.history.hist);
+    }
+
+    /// The bytes that carry it to another process.
+    fn to_bytes(&self) -> Vec<u8> {
+        let s = &self.state;
+        let mut out = Vec::new();
+        out.extend_from_slice(&(self.len() as u64).to_le_bytes());
+        out.extend_from_slice(&(self.history.slots as u64).to_le_bytes());
+        out.extend_from_slice(bytemuck::cast_slice(&self.ids));
+        for v in [&s.positions, &s.velocities, &s.colours, &s.omegas] {
+            out.extend_from_slice(bytemuck::cast_slice(v));
+        }
+        out.extend_from_slice(bytemuck::cast_slice(&self.history.ids));
+        out.extend_from_slice(bytemuck::cast_slice(&self.history.hist));
+        out
+    }
+
+    fn from_bytes(bytes: &[u8]) -> Part {
+        let word =
+            |k: usize| u64::from_le_bytes(bytes[8 * k..8 * k + 8].try_into().expect("8")) as usize;
+        let (n, slots) = (word(0), word(1));
+        let mut at = 16;
+        let mut take = |len: usize| {
+            let b = &bytes[at..at + len];
+            at += len;
+            b
+        };
+        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(take(4 * n));
+        let mut rows = || -> Vec<Vec4> { bytemuck::pod_collect_to_vec(take(16 * n)) };
+        let state = ParticleState {
+            positions: rows(),
+            velocities: rows(),
+            colours: rows(),
+            omegas: rows(),
+        };
+        let history = ContactHistory {
+            slots,
+            ids: bytemuck::pod_collect_to_vec(take(4 * n * slots)),
+            hist: bytemuck::pod_collect_to_vec(take(32 * n * slots)),
+        };
+        Part {
+            state,
+            ids,
+            history,
+        }
+    }
+}
+
+/// What one process spent and sent, for the run's summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Traffic {
+    /// Own spheres now, and ghosts held now.
+    pub owned: u64,
+    pub ghosts: u64,
+    /// Bytes and messages sent to other processes, all kinds together.
+    pub bytes: u64,
+    pub messages: u64,
+    /// Time in the engine's stages, and in communication (ghost updates,
+    /// sums, rebuilds with their migration).
+    pub compute: Duration,
+    pub comm: Duration,
+    /// Rebuilds (lists, ghosts, migration) and re-cuts of the boxes.
+    pub rebuilds: u64,
+    pub balances: u64,
+    /// Spheres that left this process.
+    pub migrated: u64,
+}
+
+impl Traffic {
+    /// As plain numbers (for gathering on rank 0).
+    pub fn to_words(&self) -> [u64; 9] {
+        [
+            self.owned,
+            self.ghosts,
+            self.bytes,
+            self.messages,
+            self.compute.as_nanos() as u64,
+            self.comm.as_nanos() as u64,
+            self.rebuilds,
+            self.balances,
+            self.migrated,
+        ]
+    }
+
+    pub fn from_words(w: &[u64]) -> Self {
+        Traffic {
+            owned: w[0],
+            ghosts: w[1],
+            bytes: w[2],
+            messages: w[3],
+            compute: Duration::from_nanos(w[4]),
+            comm: Duration::from_nanos(w[5]),
+            rebuilds: w[6],
+            balances: w[7],
+            migrated: w[8],
+        }
+    }
+}
+
+/// One process's part of a distributed `cpu-grid` run (see the module
+/// docs).
+pub struct Distributed<C: Comm> {
+    comm: C,
+    params: SimParams,
+    decomp: Decomposition,
+    /// The engine over own spheres (original indices `0..owned`) and
+    /// ghosts (`owned..`); `None` while this process holds no sphere.
+    local: Option<CpuGridEngine>,
+    /// Global ids of own spheres then ghosts.
+    keys: Vec<u32>,
+    owned: usize,
+    /// Largest radius of the whole run, and the Verlet skin (0.1 r_max,
+    /// as `cpu-grid`).
+    r_max: f32,
+    skin: f32,
+    /// Spheres in the whole run.
+    total: u64,
+    /// Ranks within reach, and per rank: own spheres (original index) it
+    /// holds as ghosts, and the first of its ghosts here.
+    neighbours: Vec<usize>,
+    sends: Vec<Vec<u32>>,
+    ghost_start: Vec<usize>,
+    /// Re-cut the boxes at the first rebuild this many steps after the
+    /// last cut (0: only at the start).
+    balance_every: u64,
+    steps_done: u64,
+    last_balance: u64,
+    traffic: Traffic,
+    /// Sum over every process of the ids after each migration, checked
+    /// against the whole run (a lost or duplicated sphere changes it).
+    check_ids: bool,
+}
+
+impl<C: Comm> Distributed<C> {
+    /// Starts a run from each process's `part` (together, every sphere of
+    /// the run once; any split will do): cuts the boxes, sends every
+    /// sphere to its owner, chooses ghosts. Collective.
+    pub fn new(comm: C, params: SimParams, part: Part, balance_every: u32) -> Result<Self, Error> {
+        let mut r_max = [part.state.positions.iter().map(|p| p.w).fold(0.0, f32::max)];
+        comm.max_f32(&mut r_max);
+        let mut total = [part.len() as u64];
+        comm.sum_u64(&mut total);
+        let mut part = part;
+        if params.needs_history() && part.history.slots == 0 {
+            part.history = ContactHistory {
+                slots: params.contact_slots as usize,
+                ..ContactHistory::default()
+            };
+            part.history.extend_empty(part.len());
+        }
+        part.state.wrap_into(&params);
+        let mut d = Distributed {
+            decomp: Decomposition::bisect(&[], &params, &super::comm::Solo),
+            local: None,
+            keys: Vec::new(),
+            owned: 0,
+            r_max: r_max[0],
+            skin: 0.1 * r_max[0],
+            total: total[0],
+            neighbours: Vec::new(),
+            sends: Vec::new(),
+            ghost_start: Vec::new(),
+            balance_every: u64::from(balance_every),
+            steps_done: 0,
+            last_balance: 0,
+            traffic: Traffic::default(),
+            check_ids: cfg!(debug_assertions) || std::env::var_os("JOSTLE_CHECK_IDS").is_some(),
+            comm,
+            params,
+        };
+        d.rebuild(part, true)?;
+        Ok(d)
+    }
+
+    /// This process's rank and the number of processes.
+    pub fn rank(&self) -> usize {
+        self.comm.rank()
+    }
+
+    pub fn size(&self) -> usize {
+        self.comm.size()
+    }
+
+    /// Spheres in the whole run.
+    pub fn total(&self) -> u64 {
+        self.total
+    }
+
+    /// The boxes as last cut.
+    pub fn decomposition(&self) -> &Decomposition {
+        &self.decomp
+    }
+
+    /// What this process has spent and sent so far.
+    pub fn traffic(&self) -> Traffic {
+        Traffic {
+            owned: self.owned as u64,
+            ghosts: (self.keys.len() - self.owned) as u64,
+            ..self.traffic
+        }
+    }
+
+    fn reach(&self, r: f32) -> f32 {
+        r + self.r_max + self.skin
+    }
+
+    /// Own spheres out of the engine, in its original order.
+    fn take_part(&mut self) -> Result<Part, Error> {
+        let Some(local) = self.local.as_mut() else {
+            return Ok(Part {
+                history: ContactHistory {
+                    slots: if self.params.needs_history() {
+                        self.params.contact_slots as usize
+                    } else {
+                        0
+                    },
+                    ..ContactHistory::default()
+                },
+                ..Part::default()
+            });
+        };
+        let n = self.owned;
+        let all = local.read_state()?;
+        let order: Vec<u32> = (0..n as u32).collect();
+        let mut history = local.read_history()?;
+        let k = history.slots;
+        history.ids.truncate(n * k);
+        history.hist.truncate(2 * n * k);
+        Ok(Part {
+            state: all.gathered(&order),
+            ids: self.keys[..n].to_vec(),
+            history,
+        })
+    }
+
+    /// Sends each of `part`'s spheres to the process whose box holds it,
+    /// and returns what this process now owns. `to_all`: any process may
+    /// be the owner (a re-cut), else only a neighbour (a sphere moved at
+    /// most half the skin since the ghosts were chosen).
+    fn migrate(&mut self, part: Part, to_all: bool) -> Part {
+        let me = self.rank();
+        let peers: Vec<usize> = if to_all {
+            (0..self.size()).filter(|&r| r != me).collect()
+        } else {
+            self.neighbours.clone()
+        };
+        let mut slot = vec![usize::MAX; self.size()];
+        for (k, &r) in peers.iter().enumerate() {
+            slot[r] = k;
+        }
+        let mut keep = Vec::new();
+        let mut leave: Vec<Vec<u32>> = vec![Vec::new(); peers.len()];
+        for (i, p) in part.state.positions.iter().enumerate() {
+            let r = self.decomp.rank_of(p.xyz());
+            if r == me {
+                keep.push(i as u32);
+            } else {
+                // A neighbour by construction; a sphere that went further
+                // would be a bug in the skin logic.
+                let k = slot[r];
+                assert!(
+                    k != usize::MAX,
+                    "sphere {} moved past the neighbouring boxes",
+                    part.ids[i]
+                );
+                leave[k].push(i as u32);
+            }
+        }
+        let sends: Vec<(usize, Vec<u8>)> = peers
+            .iter()
+            .zip(&leave)
+            .map(|(&r, idx)| (r, part.pick(idx).to_bytes()))
+            .collect();
+        self.count(&sends);
+        self.traffic.migrated += leave.iter().map(|l| l.len() as u64).sum::<u64>();
+        let got = self.comm.exchange(&sends, &peers);
+        let mut own = part.pick(&keep);
+        for bytes in got {
+            own.append(Part::from_bytes(&bytes));
+        }
+        own
+    }
+
+    fn count(&mut self, sends: &[(usize, Vec<u8>)]) {
+        self.traffic.messages += sends.len() as u64;
+        self.traffic.bytes += sends.iter().map(|(_, b)| b.len() as u64).sum::<u64>();
+    }
+
+    /// Cuts the boxes again if asked, migrates, chooses the ghosts and
+    /// builds the engine over own spheres and ghosts. Collective.
+    fn rebuild(&mut self, part: Part, recut: bool) -> Result<(), Error> {
+        let params = self.params;
+        let me = self.rank();
+        let own = if recut {
+            let points: Vec<Vec3> = part.state.positions.iter().map(|p| p.xyz()).collect();
+            self.decomp = Decomposition::bisect(&points, &params, &self.comm);
+            self.last_balance = self.steps_done;
+            self.traffic.balances += 1;
+            self.migrate(part, true)
+        } else {
+            self.migrate(part, false)
+        };
+        self.traffic.rebuilds += 1;
+        if self.check_ids {
+            self.check_ids(&own.ids)?;
+        }
+        // Ghosts: own spheres within reach of a neighbour's box.
+        let reach_boxes = 2.0 * self.r_max + self.skin;
+        self.neighbours = self.decomp.neighbours(me, reach_boxes, &params);
+        let mine = self.decomp.boxes[me];
+        let mut sends: Vec<Vec<u32>> = vec![Vec::new(); self.neighbours.len()];
+        for (i, p) in own.state.positions.iter().enumerate() {
+            let reach = self.reach(p.w);
+            if depth_inside(p.xyz(), &mine, &params) > reach {
+                continue;
+            }
+            for (k, &r) in self.neighbours.iter().enumerate() {
+                if point_distance(p.xyz(), &self.decomp.boxes[r], &params) <= reach {
+                    sends[k].push(i as u32);
+                }
+            }
+        }
+        let messages: Vec<(usize, Vec<u8>)> = self
+            .neighbours
+            .iter()
+            .zip(&sends)
+            .map(|(&r, idx)| {
+                let g = own.pick(idx);
+                (
+                    r,
+                    Part {
+                        history: ContactHistory::default(),
+                        ..g
+                    }
+                    .to_bytes(),
+                )
+            })
+            .collect();
+        self.count(&messages);
+        let got = self.comm.exchange(&messages, &self.neighbours);
+        self.owned = own.len();
+        let mut all = own;
+        let slots = all.history.slots;
+        self.ghost_start.clear();
+        for bytes in got {
+            self.ghost_start.push(all.len());
+            let mut g = Part::from_bytes(&bytes);
+            g.history = ContactHistory {
+                slots,
+                ..ContactHistory::default()
+            };
+            g.history.extend_empty(g.len());
+            all.append(g);
+        }
+        self.sends = sends;
+        self.keys = all.ids.clone();
+        self.local = if all.len() == 0 {
+            None
+        } else {
+            let history = (slots > 0).then_some(&all.history);
+            Some(CpuGridEngine::ghosted(
+                params,
+                all.state,
+                history,
+                Ghosted {
+                    owned: self.owned,
+                    keys: all.ids,
+                    r_max: self.r_max,
+                },
+            )?)
+        };
+        Ok(())
+    }
+
+    /// Checks that every sphere of the run is owned exactly once: the
+    /// count, the sum and the sum of squares of the ids over every process
+    /// equal those of 0..N. Collective.
+    fn check_ids(&self, ids: &[u32]) -> Result<(), Error> {
+        let mut sums = [ids.len() as u64, 0, 0];
+        for &i in ids {
+            sums[1] = sums[1].wrapping_add(u64::from(i));
+            sums[2] = sums[2].wrapping_add(u64::from(i) * u64::from(i));
+        }
+        self.comm.sum_u64(&mut sums);
+        let n = self.total;
+        let expect = [
+            n,
+            n.wrapping_mul(n.wrapping_sub(1)) / 2,
+            (0..n).fold(0u64, |a, i| a.wrapping_add(i * i)),
+        ];
+        if sums != expect {
+            return Err(Error::invalid(format!(
+                "after a migration the processes own {} spheres (id sums {:?}), not the run's {n} \
+                 once each ({expect:?}): a sphere was lost or duplicated",
+                sums[0],
+                &sums[1..]
+            )));
+        }
+        Ok(())
+    }
+
+    /// Sends every ghost's new position, velocity and spin to the
+    /// processes that hold it.
+    fn forward(&mut self) {
+        let mut rows = Vec::new();
+        let messages: Vec<(usize, Vec<u8>)> = self
+            .neighbours
+            .iter()
+            .zip(&self.sends)
+            .map(|(&r, idx)| {
+                rows.clear();
+                if let Some(l) = &self.local {
+                    l.pack(idx, &mut rows);
+                }
+                (r, bytemuck::cast_slice(&rows).to_vec())
+            })
+            .collect();
+        self.count(&messages);
+        let got = self.comm.exchange(&messages, &self.neighbours);
+        if let Some(l) = self.local.as_mut() {
+            for (bytes, &first) in got.iter().zip(&self.ghost_start) {
+                let rows: Vec<Vec4> = bytemuck::pod_collect_to_vec(bytes);
+                l.unpack(first, &rows);
+            }
+        }
+    }
+
+    /// The first own sphere that is not finite, as the error `run` gives.
+    fn diverged(&mut self) -> Result<(), Error> {
+        let Some(l) = self.local.as_mut() else {
+            return Ok(());
+        };
+        if l.all_finite() {
+            return Ok(());
+        }
+        let state = l.read_state()?;
+        let i = (0..self.owned)
+            .find(|&i| {
+                !(state.positions[i].is_finite()
+                    && state.velocities[i].is_finite()
+                    && state.omegas[i].is_finite())
+            })
+            .expect("integration saw one");
+        Err(Error::Diverged {
+            step: self.steps_done,
+            sphere: self.keys[i] as usize,
+            position: state.positions[i],
+            velocity: state.velocities[i],
+            last_good: None,
+        })
+    }
+
+    /// Advances `steps` steps; the colliding counts are the whole run's.
+    /// Collective. An error on one process (a sphere gone non-finite, a
+    /// contact table overflowing) leaves the others waiting in the next
+    /// collective call: the caller must end the whole run (`MPI_Abort`).
+    pub fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        let dem = self.params.response() == Response::Dem;
+        let mut stats = Vec::with_capacity(steps as usize);
+        let mut colliding = Vec::with_capacity(steps as usize);
+        for _ in 0..steps {
+            let t0 = Instant::now();
+            let mut hits = 0;
+            let mut t_detect = Duration::ZERO;
+            if dem && let Some(l) = self.local.as_mut() {
+                hits = l.detect()?;
+                t_detect = t0.elapsed();
+            }
+            let t1 = Instant::now();
+            let moved = self.local.as_mut().is_some_and(|l| l.advance());
+            let t_integrate = t1.elapsed();
+            self.steps_done += 1;
+            self.diverged()?;
+            let t2 = Instant::now();
+            self.forward();
+            let mut stale = [u64::from(moved)];
+            self.comm.sum_u64(&mut stale);
+            if stale[0] > 0 {
+                let recut = self.balance_every > 0
+                    && self.steps_done - self.last_balance >= self.balance_every;
+                let part = self.take_part()?;
+                self.rebuild(part, recut)?;
+            }
+            let t3 = Instant::now();
+            self.traffic.comm += t3 - t2;
+            if !dem && let Some(l) = self.local.as_mut() {
+                hits = l.detect()?;
+                t_detect = t3.elapsed();
+            }
+            self.traffic.compute += t_detect + t_integrate;
+            colliding.push(u64::from(hits));
+            stats.push(StepStats {
+                colliding: 0,
+                integrate: t_integrate,
+                detect: t_detect,
+            });
+        }
+        let t = Instant::now();
+        self.comm.sum_u64(&mut colliding);
+        self.traffic.comm += t.elapsed();
+        for (s, c) in stats.iter_mut().zip(colliding) {
+            s.colliding = c as u32;
+        }
+        Ok(stats)
+    }
+
+    /// The whole run's state in global id order on rank 0 (`None` on the
+    /// others). Collective.
+    pub fn gather(&mut self) -> Result<Option<ParticleState>, Error> {
+        let mut part = self.take_part()?;
+        part.history = ContactHistory::default();
+        let parts = self.comm.gather(&part.to_bytes());
+        let Some(parts) = parts else {
+            return Ok(None);
+        };
+        let mut state = ParticleState::zeroed(self.total as usize);
+        for bytes in parts {
+            let p = Part::from_bytes(&bytes);
+            for (k, &id) in p.ids.iter().enumerate() {
+                let i = id as usize;
+                state.positions[i] = p.state.positions[k];
+                state.velocities[i] = p.state.velocities[k];
+                state.colours[i] = p.state.colours[k];
+                state.omegas[i] = p.state.omegas[k];
+            }
+        }
+        Ok(Some(state))
+    }
+
+    /// Every process's [`Traffic`] on rank 0, in rank order. Collective.
+    pub fn gather_traffic(&self) -> Option<Vec<Traffic>> {
+        let words = self.traffic().to_words();
+        let got = self.comm.gather(bytemuck::cast_slice(&words))?;
+        Some(
+            got.iter()
+                .map(|b| Traffic::from_words(&bytemuck::pod_collect_to_vec::<u8, u64>(b)))
+                .collect(),
+        )
+    }
+
+    /// The parameters of the run.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+}

@@ -1,0 +1,24 @@
+//! One run over many processes: spatial domain decomposition of
+//! `cpu-grid` (`engine.rs`), the boxes and how they are cut
+//! (`decomp.rs`), and the transport it needs (`comm.rs`; MPI in `mpi.rs`,
+//! behind the `mpi` cargo feature). Without the feature, [`Solo`] runs the
+//! same code as one process, which the tests use.
+
+pub mod comm;
+pub mod decomp;
+pub mod engine;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+
+pub use comm::{Comm, Solo};
+pub use decomp::{Aabb, Decomposition};
+pub use engine::{Distributed, Part, Traffic};
+
+/// Whether an MPI launcher (`mpirun`, `mpiexec`, `srun` with PMI/PMIx)
+/// started this process: the variables Open MPI, MPICH and Slurm set for
+/// every rank. Checked in builds without MPI too, to refuse such a start.
+pub fn launched_by_mpi() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some())
+}

@@ -1,0 +1,408 @@
+//! `mpirun -np P jostle run …` (the `mpi` feature) against the same run in
+//! one process: the same colliding count every step and positions within
+//! the cross-engine tolerance, for `none` and `dem`, with and without
+//! periodic boundaries and walls, for P = 1…4 (oversubscribed on small
+//! machines), in scenes whose spheres cross the boxes' planes many times.
+//! Debug builds check after every migration that each sphere is owned
+//! exactly once. Also: frames saved from 2 processes read back; an error
+//! on the processes ends the run with its message; a process killed
+//! mid-run ends the whole run, non-zero, naming the rank, and leaves the
+//! trajectory readable.
+#![cfg(feature = "mpi")]
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use glam::Vec4;
+use jostle::io::{StateCsvWriter, Trajectory, read_state_csv};
+use jostle::sim::{ParticleState, Response, SimParams, Tolerance, compare_states};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `mpirun -np P jostle ARGS` in `dir`.
+fn mpirun(dir: &Path, p: usize, args: &[&str]) -> Output {
+    mpirun_command(dir, p, args)
+        .output()
+        .expect("mpirun (Open MPI: scripts/setup.sh --mpi installs it)")
+}
+
+fn mpirun_command(dir: &Path, p: usize, args: &[&str]) -> Command {
+    let mut c = Command::new("mpirun");
+    c.args(["--oversubscribe", "-np", &p.to_string()])
+        .arg(env!("CARGO_BIN_EXE_jostle"))
+        .args(args)
+        .current_dir(dir)
+        // As root (CI), Open MPI wants to be told twice.
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        // One thread a process: the comparison is about the decomposition.
+        .env("RAYON_NUM_THREADS", "1");
+    c
+}
+
+fn ok(o: &Output, what: &str) {
+    assert!(
+        o.status.success(),
+        "{what}: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The per-step colliding counts of a `--step-log`.
+fn colliding(path: &Path) -> Vec<u32> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// Runs `args` in one process (`--engine cpu-grid`) and over P = 1…4
+/// processes from `start`, and checks every step's count and the final
+/// state. Returns the reference's mean colliding count.
+fn agree(dir: &Path, start: &ParticleState, args: &[&str], params: &SimParams, steps: u32) -> f64 {
+    let init = dir.join("start.csv");
+    StateCsvWriter::create(&init).unwrap().write(start).unwrap();
+    let steps_s = steps.to_string();
+    let common: Vec<&str> = [
+        "run",
+        "--init",
+        "start.csv",
+        "-s",
+        &steps_s,
+        "-q",
+        "--balance-every",
+        "40",
+    ]
+    .into_iter()
+    .chain(args.iter().copied())
+    .collect();
+    let mut one = common.clone();
+    one.extend([
+        "--engine",
+        "cpu-grid",
+        "-o",
+        "one.csv",
+        "--step-log",
+        "one.log",
+    ]);
+    ok(&common::jostle(dir, &one), "one process");
+    let reference = read_state_csv(&dir.join("one.csv")).unwrap();
+    let counts = colliding(&dir.join("one.log"));
+    assert_eq!(counts.len(), steps as usize);
+    let tol = Tolerance::for_response(steps, params.response()).with_period(params);
+    for p in 1..=4 {
+        let mut many = common.clone();
+        many.extend(["-o", "many.csv", "--step-log", "many.log"]);
+        let o = mpirun(dir, p, &many);
+        ok(&o, &format!("{p} processes"));
+        let log = String::from_utf8_lossy(&o.stdout);
+        assert!(log.contains(&format!("{p} processes")), "{log}");
+        assert_eq!(
+            colliding(&dir.join("many.log")),
+            counts,
+            "P = {p}: colliding per step"
+        );
+        let state = read_state_csv(&dir.join("many.csv")).unwrap();
+        let c = compare_states(&reference, &state, tol);
+        assert!(c.agrees(), "P = {p}: {c:?}");
+        // The spheres did cross between processes.
+        let migrated: u64 = log
+            .lines()
+            .filter(|l| l.trim_start().starts_with("rank "))
+            .map(|l| {
+                let w: Vec<&str> = l.split_whitespace().collect();
+                w[w.len() - 2].parse::<u64>().unwrap()
+            })
+            .sum();
+        assert!(
+            p == 1 || migrated > 100,
+            "P = {p}: {migrated} migrated\n{log}"
+        );
+    }
+    counts.iter().map(|&c| f64::from(c)).sum::<f64>() / counts.len() as f64
+}
+
+/// A gas: random positions, velocities of a few m/s in every direction.
+fn gas(rng: &mut ChaCha8Rng, n: usize, side: f32) -> ParticleState {
+    let mut s = common::random_state(rng, n, side, 0.02..0.05);
+    for v in &mut s.velocities {
+        *v = Vec4::new(
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-3.0..3.0),
+            0.0,
+        );
+    }
+    s
+}
+
+/// A bed of spheres pressed a little into each other (contacts
+/// everywhere, mild forces), sheared: vx grows with height, so layers
+/// slide across the boxes' planes. Heavy spheres and a few hundred steps
+/// stay far from the chaos where summation order alone parts two runs.
+fn sheared_bed(rng: &mut ChaCha8Rng, nx: usize, ny: usize, nz: usize, r: f32) -> ParticleState {
+    let mut s = ParticleState::default();
+    let d = 2.0 * r * 0.995;
+    for j in 0..ny {
+        for k in 0..nz {
+            for i in 0..nx {
+                let x = (i as f32 - 0.5 * nx as f32 + 0.5) * d;
+                let z = (k as f32 - 0.5 * nz as f32 + 0.5) * d;
+                let y = r + j as f32 * d;
+                s.positions.push(Vec4::new(x, y, z, r));
+                s.velocities.push(Vec4::new(
+                    4.0 * y + rng.random_range(-0.01..0.01),
+                    0.0,
+                    rng.random_range(-0.3..0.3),
+                    0.0,
+                ));
+                s.colours.push(Vec4::ZERO);
+                s.omegas.push(Vec4::ZERO);
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn a_gas_without_contact_forces_agrees_on_every_process_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gas"));
+    let start = gas(&mut rng, 2500, 1.2);
+    let params = SimParams::default();
+    let mean = agree(dir.path(), &start, &["--dt", "1e-3"], &params, 300);
+    assert!(mean > 50.0, "{mean} colliding per step");
+}
+
+#[test]
+fn a_periodic_sheared_bed_under_the_full_dem_model_agrees() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi periodic bed"));
+    let (nx, nz, r) = (24usize, 12usize, 0.02f32);
+    let start = sheared_bed(&mut rng, nx, 6, nz, r);
+    let (lx, lz) = (nx as f32 * 2.0 * r * 0.995, nz as f32 * 2.0 * r * 0.995);
+    let domain = format!("{lx},{lz}");
+    let args = [
+        "--response",
+        "dem",
+        "--normal",
+        "hertz",
+        "--youngs",
+        "5e6",
+        "--poisson",
+        "0.3",
+        "--tangential",
+        "history",
+        "--friction",
+        "0.5",
+        "--rolling-friction",
+        "0.1",
+        "--density",
+        "1000",
+        "--dt",
+        "2e-5",
+        "--periodic",
+        "x,z",
+        "--domain",
+        &domain,
+    ];
+    let params = SimParams {
+        response: Response::Dem.code(),
+        periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
+        period: [lx, lz],
+        ..SimParams::default()
+    };
+    let mean = agree(dir.path(), &start, &args, &params, 300);
+    assert!(mean > 1000.0, "{mean} colliding per step");
+}
+
+#[test]
+fn a_bed_between_walls_under_dem_agrees() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi walled bed"));
+    let start = sheared_bed(&mut rng, 20, 5, 14, 0.02);
+    let args = [
+        "--response",
+        "dem",
+        "--tangential",
+        "history",
+        "--friction",
+        "0.4",
+        "--density",
+        "1000",
+        "--dt",
+        "2e-5",
+        "--walls",
+        "0.4",
+    ];
+    let params = SimParams {
+        response: Response::Dem.code(),
+        ..SimParams::default()
+    };
+    let mean = agree(dir.path(), &start, &args, &params, 300);
+    assert!(mean > 500.0, "{mean} colliding per step");
+}
+
+#[test]
+fn frames_saved_from_two_processes_read_back_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = mpirun(
+        dir.path(),
+        2,
+        &[
+            "run",
+            "-n",
+            "3000",
+            "-s",
+            "60",
+            "-q",
+            "--save-every",
+            "20",
+            "-o",
+            "t.dump",
+        ],
+    );
+    ok(&o, "save-every");
+    let info = common::jostle(dir.path(), &["info", "t.dump"]);
+    ok(&info, "info");
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("frames      4") && text.contains("particles   3000"),
+        "{text}"
+    );
+    let t = Trajectory::open(&dir.path().join("t.dump"), None).unwrap();
+    assert_eq!(t.wait_indexed(true), 4);
+    for k in 0..4 {
+        let f = t.read(k).unwrap();
+        assert_eq!(f.len(), 3000);
+        assert_eq!(f.timestep, Some(20 * k as i64), "frame {k}");
+    }
+}
+
+#[test]
+fn an_error_on_the_processes_ends_the_run_with_its_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = mpirun(
+        dir.path(),
+        2,
+        &["run", "-n", "100", "-s", "5", "--engine", "gpu-grid"],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("is not distributed yet"), "{err}");
+    let o = mpirun(
+        dir.path(),
+        3,
+        &["run", "-n", "100", "-s", "5", "--radius", "-1"],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn a_killed_process_ends_the_whole_run_and_the_frames_stay_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = mpirun_command(
+        dir.path(),
+        3,
+        &[
+            "run",
+            "-n",
+            "5000",
+            "-s",
+            "40000",
+            "-q",
+            "--save-every",
+            "10",
+            "-o",
+            "t.xyz",
+        ],
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let traj = dir.path().join("t.xyz");
+    let t0 = Instant::now();
+    // Wait for a few frames.
+    while std::fs::metadata(&traj).map_or(0, |m| m.len()) < 3 * 5000 * 40 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no frames after 2 minutes"
+        );
+        if child.try_wait().unwrap().is_some() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            panic!("the run ended early: {err}");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let victim = rank_pid(child.id(), 1).expect("rank 1's process");
+    Command::new("kill")
+        .args(["-9", &victim.to_string()])
+        .status()
+        .unwrap();
+    let t1 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(60),
+            "the run hangs after a rank died"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(!status.success(), "{status}");
+    assert!(err.contains("rank 1"), "{err}");
+    let t = Trajectory::open(&traj, None).unwrap();
+    let frames = t.wait_indexed(true);
+    assert!(frames >= 2, "{frames} frames");
+    for k in 0..frames {
+        assert_eq!(t.read(k).unwrap().len(), 5000, "frame {k}");
+    }
+}
+
+/// The process of rank `rank` among `mpirun`'s descendants.
+fn rank_pid(mpirun: u32, rank: usize) -> Option<u32> {
+    let want = format!("OMPI_COMM_WORLD_RANK={rank}");
+    let parent = |pid: u32| -> Option<u32> {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        stat.rsplit(')')
+            .next()?
+            .split_whitespace()
+            .nth(1)?
+            .parse()
+            .ok()
+    };
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+        let env = std::fs::read(format!("/proc/{pid}/environ")).ok()?;
+        let has = env.split(|&b| b == 0).any(|v| v == want.as_bytes());
+        let mut p = pid;
+        let mut under = false;
+        for _ in 0..4 {
+            match parent(p) {
+                Some(q) if q == mpirun => {
+                    under = true;
+                    break;
+                }
+                Some(q) if q > 1 => p = q,
+                _ => break,
+            }
+        }
+        (has && under).then_some(pid)
+    })
+}
