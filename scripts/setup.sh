@@ -12,9 +12,20 @@
 #    (screenshots); and for the interop suite (scripts/interop.sh), LAMMPS
 #    (Debian's lammps, whose read_dump and rerun must read jostle's dumps) and
 #    Python's venv module (the suite's pinned tools come from PyPI).
+#  - with --mpi (and with --test, whose suite runs the MPI tests): Open MPI
+#    (openmpi-bin: mpirun; libopenmpi-dev: the headers and mpicc that the
+#    `mpi` crate builds against) and libclang-dev (its bindgen reads mpi.h),
+#    for `cargo build --release --features mpi`.
 set -euo pipefail
 want_test_tools=0
-[ "${1:-}" = "--test" ] && want_test_tools=1
+want_mpi=0
+for arg in "$@"; do
+    case "$arg" in
+        --test) want_test_tools=1; want_mpi=1 ;;
+        --mpi) want_mpi=1 ;;
+        *) printf 'setup: unknown option %s (use --test or --mpi)\n' "$arg"; exit 2 ;;
+    esac
+done
 
 say() { printf 'setup: %s\n' "$*"; }
 
@@ -88,6 +99,18 @@ if [ "$want_test_tools" -eq 1 ]; then
         apt_install "${missing[@]}"
     else
         say "test tools (Xvfb, xdotool, ImageMagick, LAMMPS, python3 venv): present"
+    fi
+fi
+if [ "$want_mpi" -eq 1 ]; then
+    missing=()
+    command -v mpirun >/dev/null 2>&1 || missing+=(openmpi-bin)
+    command -v mpicc >/dev/null 2>&1 || missing+=(libopenmpi-dev)
+    dpkg -s libclang-dev >/dev/null 2>&1 || missing+=(libclang-dev)
+    if [ ${#missing[@]} -gt 0 ]; then
+        say "MPI build tools missing: ${missing[*]}"
+        apt_install "${missing[@]}"
+    else
+        say "MPI (Open MPI, its headers, libclang for the mpi crate's bindgen): present"
     fi
 fi
 say "done"

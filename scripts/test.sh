@@ -7,17 +7,20 @@
 # jostle's files, in a cached Python environment), the Python package
 # (scripts/python.sh: `pip install ./python`, its stubs, pytest, the
 # examples), then clippy with warnings as errors on the whole workspace.
+# The tests build with the `mpi` feature (Open MPI, installed by setup.sh),
+# so the MPI tests (tests/mpi.rs: mpirun -np 1..4) run with the rest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh --test
 echo "test: cargo fmt --check"
 cargo fmt --all -- --check
-echo "test: cargo test (dependencies optimised; see Cargo.toml [profile.dev])"
-cargo test --locked --workspace --all-targets --no-fail-fast
+echo "test: cargo test --features jostle/mpi (dependencies optimised; see Cargo.toml [profile.dev])"
+cargo test --locked --workspace --all-targets --no-fail-fast --features jostle/mpi
 echo "test: interop (OVITO, VTK, ASE, MDAnalysis, meshio, plyfile, pandas, LAMMPS read jostle's files)"
 bash scripts/interop.sh
 echo "test: Python package (pip install ./python, stubtest, pytest, examples)"
 bash scripts/python.sh
 echo "test: cargo clippy -D warnings"
-cargo clippy --locked --workspace --all-targets -- -D warnings
+cargo clippy --locked --workspace --all-targets --features jostle/mpi -- -D warnings
+cargo clippy --locked -p jostle --lib --bins -- -D warnings
 echo "test: all passed"

@@ -734,3 +734,21 @@ fn a_run_that_goes_non_finite_stops_at_that_step_and_keeps_the_last_good_state()
             .unwrap_or_else(|e| panic!("{engine}: the kept state is not good: {e}"));
     }
 }
+
+/// A build without the `mpi` feature started by mpirun refuses, rather
+/// than run the whole simulation once per process.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn a_build_without_mpi_refuses_to_run_under_an_mpi_launcher() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(["run", "-n", "10", "-s", "1"])
+        .env("OMPI_COMM_WORLD_SIZE", "2")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--features mpi"), "{err}");
+    assert!(!dir.path().join("jostle-final-state.csv").exists());
+}

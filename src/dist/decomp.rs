@@ -212,18 +212,63 @@ impl Decomposition {
                         .expect("three axes")
                 })
                 .collect();
-            let mut counts = vec![0u64; m * BINS];
-            for (p, &k) in points.iter().zip(&region_of) {
-                let s = slot[k as usize];
-                if s != u32::MAX {
+            // The cut of each, from histograms of its points along its
+            // axis: the second over the first's bin that holds the
+            // quantile, so the cut is within 1/BINS² of the extent of it.
+            let mut window: Vec<(f32, f32)> = (0..m)
+                .map(|s| (lo[3 * s + axes[s]], hi[3 * s + axes[s]]))
+                .collect();
+            let mut total = vec![0u64; m];
+            let mut cut_at = vec![f32::NAN; m];
+            for round in 0..2 {
+                // Per region: BINS bins over its window, then the count
+                // below the window.
+                let mut counts = vec![0u64; m * (BINS + 1)];
+                for (p, &k) in points.iter().zip(&region_of) {
+                    let s = slot[k as usize];
+                    if s == u32::MAX {
+                        continue;
+                    }
                     let s = s as usize;
-                    let (a, l, h) = (axes[s], lo[3 * s + axes[s]], hi[3 * s + axes[s]]);
-                    let f = if h > l { (p[a] - l) / (h - l) } else { 0.0 };
-                    let bin = ((f * BINS as f32) as usize).min(BINS - 1);
-                    counts[s * BINS + bin] += 1;
+                    let (x, (wl, wh)) = (p[axes[s]], window[s]);
+                    let row = &mut counts[s * (BINS + 1)..(s + 1) * (BINS + 1)];
+                    if x < wl {
+                        row[BINS] += 1;
+                    } else if x <= wh {
+                        let f = if wh > wl { (x - wl) / (wh - wl) } else { 0.0 };
+                        row[((f * BINS as f32) as usize).min(BINS - 1)] += 1;
+                    }
+                }
+                comm.sum_u64(&mut counts);
+                for s in 0..m {
+                    let row = &counts[s * (BINS + 1)..(s + 1) * (BINS + 1)];
+                    if round == 0 {
+                        total[s] = row.iter().sum();
+                    }
+                    let k = open[s];
+                    let ranks = &regions[k].ranks;
+                    let target = total[s] as f64 * (ranks.len() / 2) as f64 / ranks.len() as f64;
+                    let (wl, wh) = window[s];
+                    let width = (wh - wl) / BINS as f32;
+                    let mut below = row[BINS] as f64;
+                    let mut chosen = (BINS - 1, 1.0);
+                    for (b, &c) in row[..BINS].iter().enumerate() {
+                        if below + c as f64 >= target {
+                            let within = if c > 0 {
+                                (target - below) / c as f64
+                            } else {
+                                0.0
+                            };
+                            chosen = (b, within as f32);
+                            break;
+                        }
+                        below += c as f64;
+                    }
+                    let (b, within) = chosen;
+                    window[s] = (wl + width * b as f32, wl + width * (b + 1) as f32);
+                    cut_at[s] = wl + width * (b as f32 + within);
                 }
             }
-            comm.sum_u64(&mut counts);
             let mut next = Vec::with_capacity(regions.len() + m);
             let mut child = vec![[0u32; 2]; regions.len()];
             let mut cuts: Vec<Option<(usize, f32)>> = vec![None; regions.len()];
@@ -238,9 +283,7 @@ impl Decomposition {
                 let a = axes[s];
                 let (l, h) = (lo[3 * s + a], hi[3 * s + a]);
                 let half = r.ranks.len() / 2;
-                let hist = &counts[s * BINS..(s + 1) * BINS];
-                let total: u64 = hist.iter().sum();
-                let cut = if total == 0 || h <= l {
+                let cut = if total[s] == 0 || h <= l {
                     // No points, or all at one coordinate: halve the box
                     // where it is finite, else cut at the points.
                     let (bl, bh) = (r.bounds.lo[a], r.bounds.hi[a]);
@@ -252,23 +295,7 @@ impl Decomposition {
                         0.0
                     }
                 } else {
-                    let target = total as f64 * half as f64 / r.ranks.len() as f64;
-                    let mut below = 0.0f64;
-                    let mut cut = h;
-                    for (b, &c) in hist.iter().enumerate() {
-                        if below + c as f64 >= target {
-                            let within = if c > 0 {
-                                (target - below) / c as f64
-                            } else {
-                                0.0
-                            };
-                            let width = (h - l) / BINS as f32;
-                            cut = l + width * (b as f32 + within as f32);
-                            break;
-                        }
-                        below += c as f64;
-                    }
-                    cut.clamp(r.bounds.lo[a], r.bounds.hi[a])
+                    cut_at[s].clamp(r.bounds.lo[a], r.bounds.hi[a])
                 };
                 cuts[k] = Some((a, cut));
                 let (below_node, above_node) = (nodes.len(), nodes.len() + 1);
@@ -306,5 +333,111 @@ impl Decomposition {
             regions = next;
         }
         Decomposition { nodes, boxes }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dist::Comm;
+    use rand::{Rng, SeedableRng};
+
+    /// P ranks, every point on this one: the sums are the points' own, so
+    /// the cuts are those of a real run of P processes.
+    struct AllHere(usize);
+
+    impl Comm for AllHere {
+        fn rank(&self) -> usize {
+            0
+        }
+        fn size(&self) -> usize {
+            self.0
+        }
+        fn sum_u64(&self, _: &mut [u64]) {}
+        fn min_f32(&self, _: &mut [f32]) {}
+        fn max_f32(&self, _: &mut [f32]) {}
+        fn exchange(&self, _: &[(usize, Vec<u8>)], _: &[usize]) -> Vec<Vec<u8>> {
+            unreachable!()
+        }
+        fn gather(&self, _: &[u8]) -> Option<Vec<Vec<u8>>> {
+            unreachable!()
+        }
+    }
+
+    fn heap(n: usize, seed: u64) -> Vec<Vec3> {
+        // Uneven: a cone, dense at the centre, as a poured heap.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| {
+                let r: f32 = rng.random::<f32>().powi(2);
+                let a: f32 = rng.random_range(0.0..std::f32::consts::TAU);
+                Vec3::new(r * a.cos(), rng.random::<f32>() * (1.0 - r), r * a.sin())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_rank_gets_its_share_of_an_uneven_scene() {
+        let points = heap(20_000, 7);
+        let params = SimParams::default();
+        for p in 1..=9 {
+            let d = Decomposition::bisect(&points, &params, &AllHere(p));
+            let mut counts = vec![0usize; p];
+            for &q in &points {
+                let r = d.rank_of(q);
+                assert!(
+                    d.boxes[r].contains(q),
+                    "P = {p}: {q} not in the box of rank {r}"
+                );
+                // No other box holds it: the boxes do not overlap.
+                let holders = d.boxes.iter().filter(|b| b.contains(q)).count();
+                assert_eq!(holders, 1, "P = {p}: {q}");
+                counts[r] += 1;
+            }
+            let mean = points.len() as f64 / p as f64;
+            let worst = counts
+                .iter()
+                .map(|&c| (c as f64 / mean - 1.0).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 0.01, "P = {p}: counts {counts:?}");
+        }
+    }
+
+    #[test]
+    fn neighbours_are_the_boxes_within_reach_both_ways() {
+        let points = heap(5000, 3);
+        let mut params = SimParams::default();
+        params.periodic = crate::sim::PERIODIC_X;
+        params.period = [2.0, 0.0];
+        let d = Decomposition::bisect(&points, &params, &AllHere(6));
+        for me in 0..6 {
+            for &r in &d.neighbours(me, 0.05, &params) {
+                assert!(d.neighbours(r, 0.05, &params).contains(&me));
+            }
+        }
+        // Across the period: x = −1 and x = +0.999 are 0.001 apart.
+        let b = |lo: Vec3, hi: Vec3| Aabb { lo, hi };
+        let left = b(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(-0.5, 1.0, 1.0));
+        let right = b(Vec3::new(0.5, 0.0, 0.0), Vec3::new(1.0, 1.0, 1.0));
+        assert!(box_distance(&left, &right, &params) < 1e-6);
+        assert!((point_distance(Vec3::new(0.0, 0.5, 0.5), &right, &params) - 0.5).abs() < 1e-6);
+        assert!((point_distance(Vec3::new(0.9, 3.0, 0.5), &right, &params) - 2.0).abs() < 1e-6);
+        params.periodic = 0;
+        assert!((box_distance(&left, &right, &params) - 1.0).abs() < 1e-6);
+        // A box spanning the whole period has no side along it.
+        params.periodic = crate::sim::PERIODIC_X;
+        let whole = b(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 1.0));
+        assert!((depth_inside(Vec3::new(-0.99, 0.5, 0.3), &whole, &params) - 0.3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn one_rank_owns_everything_and_points_at_one_spot_still_cut() {
+        let params = SimParams::default();
+        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(1));
+        assert_eq!(d.boxes, vec![Aabb::domain(&params)]);
+        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(4));
+        for q in [Vec3::ONE, Vec3::splat(-1e9), Vec3::splat(1e9)] {
+            assert!(d.rank_of(q) < 4);
+        }
     }
 }
