@@ -406,9 +406,11 @@ mod tests {
     #[test]
     fn neighbours_are_the_boxes_within_reach_both_ways() {
         let points = heap(5000, 3);
-        let mut params = SimParams::default();
-        params.periodic = crate::sim::PERIODIC_X;
-        params.period = [2.0, 0.0];
+        let mut params = SimParams {
+            periodic: crate::sim::PERIODIC_X,
+            period: [2.0, 0.0],
+            ..SimParams::default()
+        };
         let d = Decomposition::bisect(&points, &params, &AllHere(6));
         for me in 0..6 {
             for &r in &d.neighbours(me, 0.05, &params) {
