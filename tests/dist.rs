@@ -8,7 +8,7 @@ mod common;
 
 use glam::Vec4;
 use jostle::cpu::CpuGridEngine;
-use jostle::dist::{Distributed, Part, Solo};
+use jostle::dist::{Cuts, Distributed, Part, Solo};
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{Engine, Response, SimParams, Tolerance, compare_states};
 use rand::{Rng, SeedableRng};
@@ -48,7 +48,7 @@ fn one_process_steps_as_cpu_grid() {
         }
         let mut grid = CpuGridEngine::new(params, start.clone()).unwrap();
         let part = Part::strided(&start, &ContactHistory::default(), 0, 1);
-        let mut dist = Distributed::new(Solo, params, part, 50).unwrap();
+        let mut dist = Distributed::new(Solo, params, part, 50, Cuts::Count).unwrap();
         for step in 0..200 {
             let (a, b) = (grid.run(1).unwrap()[0], dist.run(1).unwrap()[0]);
             assert_eq!(a.colliding, b.colliding, "{}: step {step}", response.name());

@@ -47,6 +47,58 @@ pub enum BenchCommand {
     /// trajectory and show its first frame, and to index all of it; the
     /// viewer's frame time for 1 M and 10 M impostor spheres.
     Io(IoArgs),
+    /// MPI (a build with `--features mpi`, Open MPI's mpirun on PATH):
+    /// the chute bed (full model) on P processes of one thread against one
+    /// process of P threads; a heap (uneven) with the boxes cut by sphere
+    /// counts and by volume, the slowest process against the mean; halo
+    /// bytes and messages per step per process; a weak-scaling projection
+    /// to 1024 processes for two networks (a model, stated in the report).
+    /// Writes CSV, Markdown and a plot (PNG, SVG).
+    Mpi(MpiArgs),
+    /// One measured run of `bench mpi` (started by it: alone, or under
+    /// mpirun); prints one JSON line.
+    #[command(hide = true)]
+    MpiRank(MpiRankArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct MpiArgs {
+    /// Spheres in the chute bed (about; whole columns).
+    #[arg(long, default_value_t = 1_048_576)]
+    n: u32,
+    /// Spheres in the heap.
+    #[arg(long, default_value_t = 262_144)]
+    heap_n: u32,
+    /// Processes (and the single process's threads).
+    #[arg(long, default_value_t = 2)]
+    processes: usize,
+    /// Warm-up and timed steps of every run.
+    #[arg(long, default_value_t = 32)]
+    warmup: u32,
+    #[arg(long, default_value_t = 200)]
+    steps: u32,
+    /// 20 000 spheres, a few steps (for CI).
+    #[arg(long)]
+    quick: bool,
+    /// Where to write the CSV (atomically); the Markdown and the plot go
+    /// beside it (`.md`, `.png`, `.svg`).
+    #[arg(long, short, default_value = "bench-mpi.csv")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct MpiRankArgs {
+    #[arg(long, value_enum)]
+    workload: jostle::experiments::mpi_bench::MpiWorkload,
+    #[arg(long)]
+    n: u32,
+    #[arg(long)]
+    warmup: u32,
+    #[arg(long)]
+    steps: u32,
+    /// `count` or `volume`.
+    #[arg(long)]
+    cuts: String,
 }
 
 #[derive(Args, Debug)]
@@ -357,6 +409,8 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
         BenchCommand::Paper(a) => paper(a),
         BenchCommand::Fall(a) => fall(a),
         BenchCommand::Chute(a) => chute(a),
+        BenchCommand::Mpi(a) => mpi(a),
+        BenchCommand::MpiRank(a) => mpi_rank(a),
         BenchCommand::Scale(a) => scale(a),
         BenchCommand::Io(a) => io(a),
         BenchCommand::Soak(a) => soak(a),
@@ -1078,4 +1132,113 @@ fn skipped(
         mean_y: 0.0,
         status,
     }
+}
+
+/// `bench mpi-rank`: one measured run, alone or as one of mpirun's
+/// processes; rank 0 (or the lone process) prints its JSON line.
+fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
+    use jostle::experiments::mpi_bench::{run_ranks, run_single};
+    let cuts = match a.cuts.as_str() {
+        "count" => jostle::dist::Cuts::Count,
+        "volume" => jostle::dist::Cuts::Volume,
+        other => return Err(Error::invalid(format!("--cuts {other}: count or volume"))),
+    };
+    let run = if jostle::dist::launched_by_mpi() {
+        #[cfg(feature = "mpi")]
+        {
+            let Some((_universe, comm)) = jostle::dist::mpi::init() else {
+                return Err(Error::invalid("MPI was initialised twice"));
+            };
+            match run_ranks(&comm, a.workload, a.n, a.warmup, a.steps, cuts) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!(
+                        "jostle: error: rank {}: {e}",
+                        jostle::dist::Comm::rank(&comm)
+                    );
+                    comm.abort(e.exit_code())
+                }
+            }
+        }
+        #[cfg(not(feature = "mpi"))]
+        return Err(Error::invalid(
+            "bench mpi-rank under mpirun needs a build with --features mpi",
+        ));
+    } else {
+        Some(run_single(a.workload, a.n, a.warmup, a.steps)?)
+    };
+    if let Some(run) = run {
+        println!(
+            "{}",
+            serde_json::to_string(&run).map_err(|e| Error::invalid(e.to_string()))?
+        );
+    }
+    Ok(())
+}
+
+/// `bench mpi`: the runs (as child processes), the report and the plot.
+fn mpi(a: &MpiArgs) -> Result<(), Error> {
+    use jostle::experiments::mpi_bench::{BenchMpi, MpiRun, bench_mpi, plot_projection};
+    if !cfg!(feature = "mpi") {
+        return Err(Error::invalid(
+            "bench mpi starts runs over MPI: build jostle with --features mpi \
+             (scripts/setup.sh --mpi installs Open MPI)",
+        ));
+    }
+    let stem = a.out.with_extension("");
+    drop(jostle::io::temp_beside(&a.out)?);
+    let exe = std::env::current_exe().map_err(|e| Error::invalid(e.to_string()))?;
+    let (n, heap_n, warmup, steps) = if a.quick {
+        (20_000, 20_000, 4, 16)
+    } else {
+        (a.n, a.heap_n, a.warmup, a.steps)
+    };
+    let meta = bench_meta(None);
+    println!(
+        "jostle bench mpi on {}, commit {}: {} processes × 1 thread against 1 × {} threads",
+        meta.cpu, meta.commit, a.processes, a.processes
+    );
+    println!(
+        "{:<6} {:>8} {:>5} {:>7} {:>6} {:>14} {:>9} {:>9}",
+        "scene", "N", "procs", "threads", "cuts", "particle-st/s", "colliding", "imbalance"
+    );
+    let o = BenchMpi {
+        exe: &exe,
+        n,
+        heap_n,
+        warmup,
+        steps,
+        processes: a.processes,
+    };
+    let runs = bench_mpi(&o, |r: &MpiRun| {
+        println!(
+            "{:<6} {:>8} {:>5} {:>7} {:>6} {:>14.4e} {:>9.0} {:>9.3}",
+            format!("{:?}", r.workload).to_lowercase(),
+            r.n,
+            r.processes,
+            r.threads,
+            r.cuts,
+            r.particle_steps_per_s,
+            r.colliding_mean,
+            r.imbalance()
+        );
+    })?;
+    let png = stem
+        .file_name()
+        .map_or(String::new(), |f| f.to_string_lossy().into_owned());
+    let report = jostle::experiments::mpi_bench::Report::of(&runs, &meta, &png);
+    plot_projection(&runs[1], &stem)?;
+    let csv = report.csv;
+    let md = report.markdown;
+    write_atomic(&a.out, &csv)?;
+    write_atomic(&stem.with_extension("md"), &md)?;
+    println!("{}", report.headline);
+    println!(
+        "wrote {}, {}.md, {}.png, {}.svg",
+        a.out.display(),
+        stem.display(),
+        stem.display(),
+        stem.display()
+    );
+    Ok(())
 }

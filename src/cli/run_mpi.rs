@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::dist::mpi::Mpi;
-use jostle::dist::{Comm, Distributed, Part, Traffic};
+use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
 use jostle::engines::EngineKind;
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{RunSummary, SceneKind};
@@ -104,7 +104,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let n = start.len();
     drop(start);
     let t0 = Instant::now();
-    let mut engine = Distributed::new(comm, params, part, balance_every)?;
+    let mut engine = Distributed::new(comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
     let save = |engine: &mut Distributed<&Mpi>,
@@ -178,7 +178,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     println!("jostle run");
     println!("  scene        {origin}");
     println!(
-        "  engine       cpu-grid over MPI: {size} processes, {} threads each",
+        "  engine       cpu-grid over MPI: {size} processes, {} thread(s) each",
         jostle::cpu::CpuGridEngine::threads()
     );
     println!("  response     {}", params.response().name());

@@ -228,16 +228,17 @@ impl CpuGridEngine {
         state: ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
-        Self::build(params, state, history, None)
+        let tables = ContactTables::with_history(state.len(), &params, history)?;
+        Self::build(params, state, tables, None)
     }
 
     /// One process's part of a distributed run ([`Ghosted`]): `state` and
-    /// `history` (original order) hold its own spheres first, then the
-    /// ghosts (whose tables are never read).
+    /// `history` (original order, taken over) hold its own spheres first,
+    /// then the ghosts (whose tables are never read).
     pub fn ghosted(
         params: SimParams,
         state: ParticleState,
-        history: Option<&ContactHistory>,
+        history: ContactHistory,
         ghosted: Ghosted,
     ) -> Result<Self, Error> {
         if ghosted.keys.len() != state.len() || ghosted.owned > state.len() {
@@ -248,13 +249,53 @@ impl CpuGridEngine {
                 ghosted.owned
             )));
         }
-        Self::build(params, state, history, Some(ghosted))
+        let tables = ContactTables::from_history(state.len(), &params, history)?;
+        Self::build(params, state, tables, Some(ghosted))
+    }
+
+    /// A distributed run's rebuild ([`Ghosted`]): the engine taken apart
+    /// into its own spheres (ghosts dropped) in its slot order, each one's
+    /// original index, and their latest contact tables — compacted in
+    /// place, not copied.
+    pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
+        let k = self.tables.slots;
+        let mut history = self.tables.take_latest();
+        let (mut state, mut ids, owned) = (self.state, self.ids, self.owned);
+        let mut w = 0;
+        for r in 0..ids.len() {
+            if (ids[r] as usize) < owned {
+                if w != r {
+                    state.positions[w] = state.positions[r];
+                    state.velocities[w] = state.velocities[r];
+                    state.colours[w] = state.colours[r];
+                    state.omegas[w] = state.omegas[r];
+                    ids[w] = ids[r];
+                    history.ids.copy_within(r * k..(r + 1) * k, w * k);
+                    history
+                        .hist
+                        .copy_within(2 * r * k..2 * (r + 1) * k, 2 * w * k);
+                }
+                w += 1;
+            }
+        }
+        for v in [
+            &mut state.positions,
+            &mut state.velocities,
+            &mut state.colours,
+            &mut state.omegas,
+        ] {
+            v.truncate(w);
+        }
+        ids.truncate(w);
+        history.ids.truncate(w * k);
+        history.hist.truncate(2 * w * k);
+        (state, ids, history)
     }
 
     fn build(
         params: SimParams,
         mut state: ParticleState,
-        history: Option<&ContactHistory>,
+        tables: ContactTables,
         ghosted: Option<Ghosted>,
     ) -> Result<Self, Error> {
         state.validate_for(&params)?;
@@ -284,7 +325,7 @@ impl CpuGridEngine {
             keep: false,
             forces: vec![Vec3::ZERO; n],
             torques: vec![Vec3::ZERO; n],
-            tables: ContactTables::with_history(n, &params, history)?,
+            tables,
             cell_of: vec![0; n],
             order: vec![0; n],
             grid: CellGrid::default(),

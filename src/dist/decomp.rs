@@ -120,6 +120,18 @@ pub struct Decomposition {
     pub boxes: Vec<Aabb>,
 }
 
+/// Where [`Decomposition::bisect`] cuts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Cuts {
+    /// At the quantile that gives each half its share of the spheres: each
+    /// rank owns about N/P (RCB, as LAMMPS `balance rcb`).
+    #[default]
+    Count,
+    /// Halfway across the spheres' extent: equal volumes, whatever they
+    /// hold (the unbalanced baseline of `bench mpi`).
+    Volume,
+}
+
 /// A region still to be cut: its box, its ranks, its tree node.
 struct Region {
     bounds: Aabb,
@@ -153,10 +165,11 @@ impl Decomposition {
     }
 
     /// Cuts the domain for `comm.size()` ranks so each owns about as many
-    /// of the spheres as the others. `points` are this process's sphere
-    /// centres (wrapped); together the processes' points are the whole
-    /// run. Collective.
-    pub fn bisect(points: &[Vec3], params: &SimParams, comm: &dyn Comm) -> Self {
+    /// of the spheres as the others ([`Cuts::Count`]; [`Cuts::Volume`]
+    /// halves the spheres' extent instead, whatever it holds). `points`
+    /// are this process's sphere centres (wrapped); together the
+    /// processes' points are the whole run. Collective.
+    pub fn bisect(points: &[Vec3], params: &SimParams, comm: &dyn Comm, cuts_by: Cuts) -> Self {
         let size = comm.size();
         let mut nodes = vec![Node::Leaf(0)];
         let mut boxes = vec![Aabb::domain(params); size];
@@ -220,7 +233,17 @@ impl Decomposition {
                 .collect();
             let mut total = vec![0u64; m];
             let mut cut_at = vec![f32::NAN; m];
-            for round in 0..2 {
+            let rounds = match cuts_by {
+                Cuts::Count => 2,
+                Cuts::Volume => {
+                    for s in 0..m {
+                        let (l, h) = window[s];
+                        cut_at[s] = 0.5 * (l + h);
+                    }
+                    0
+                }
+            };
+            for round in 0..rounds {
                 // Per region: BINS bins over its window, then the count
                 // below the window.
                 let mut counts = vec![0u64; m * (BINS + 1)];
@@ -381,7 +404,7 @@ mod tests {
         let points = heap(20_000, 7);
         let params = SimParams::default();
         for p in 1..=9 {
-            let d = Decomposition::bisect(&points, &params, &AllHere(p));
+            let d = Decomposition::bisect(&points, &params, &AllHere(p), Cuts::Count);
             let mut counts = vec![0usize; p];
             for &q in &points {
                 let r = d.rank_of(q);
@@ -411,7 +434,7 @@ mod tests {
             period: [2.0, 0.0],
             ..SimParams::default()
         };
-        let d = Decomposition::bisect(&points, &params, &AllHere(6));
+        let d = Decomposition::bisect(&points, &params, &AllHere(6), Cuts::Count);
         for me in 0..6 {
             for &r in &d.neighbours(me, 0.05, &params) {
                 assert!(d.neighbours(r, 0.05, &params).contains(&me));
@@ -435,9 +458,9 @@ mod tests {
     #[test]
     fn one_rank_owns_everything_and_points_at_one_spot_still_cut() {
         let params = SimParams::default();
-        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(1));
+        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(1), Cuts::Count);
         assert_eq!(d.boxes, vec![Aabb::domain(&params)]);
-        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(4));
+        let d = Decomposition::bisect(&[Vec3::ONE; 10], &params, &AllHere(4), Cuts::Volume);
         for q in [Vec3::ONE, Vec3::splat(-1e9), Vec3::splat(1e9)] {
             assert!(d.rank_of(q) < 4);
         }

@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::comm::Comm;
-use super::decomp::{Decomposition, depth_inside, point_distance};
+use super::decomp::{Cuts, Decomposition, depth_inside, point_distance};
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::sim::contact::ContactHistory;
@@ -81,6 +81,38 @@ impl Part {
                 ContactHistory::default()
             },
         }
+    }
+
+    /// Keeps the spheres whose flag is set, in order, in place.
+    fn retain(&mut self, keep: &[bool]) {
+        let k = self.history.slots;
+        let (s, h) = (&mut self.state, &mut self.history);
+        let mut w = 0;
+        for r in 0..keep.len() {
+            if keep[r] {
+                if w != r {
+                    s.positions[w] = s.positions[r];
+                    s.velocities[w] = s.velocities[r];
+                    s.colours[w] = s.colours[r];
+                    s.omegas[w] = s.omegas[r];
+                    self.ids[w] = self.ids[r];
+                    h.ids.copy_within(r * k..(r + 1) * k, w * k);
+                    h.hist.copy_within(2 * r * k..2 * (r + 1) * k, 2 * w * k);
+                }
+                w += 1;
+            }
+        }
+        for v in [
+            &mut s.positions,
+            &mut s.velocities,
+            &mut s.colours,
+            &mut s.omegas,
+        ] {
+            v.truncate(w);
+        }
+        self.ids.truncate(w);
+        h.ids.truncate(w * k);
+        h.hist.truncate(2 * w * k);
     }
 
     /// Appends `other`'s spheres.
@@ -217,8 +249,9 @@ pub struct Distributed<C: Comm> {
     sends: Vec<Vec<u32>>,
     ghost_start: Vec<usize>,
     /// Re-cut the boxes at the first rebuild this many steps after the
-    /// last cut (0: only at the start).
+    /// last cut (0: only at the start), and how.
     balance_every: u64,
+    cuts: Cuts,
     steps_done: u64,
     last_balance: u64,
     traffic: Traffic,
@@ -230,8 +263,15 @@ pub struct Distributed<C: Comm> {
 impl<C: Comm> Distributed<C> {
     /// Starts a run from each process's `part` (together, every sphere of
     /// the run once; any split will do): cuts the boxes, sends every
-    /// sphere to its owner, chooses ghosts. Collective.
-    pub fn new(comm: C, params: SimParams, part: Part, balance_every: u32) -> Result<Self, Error> {
+    /// sphere to its owner, chooses ghosts; cuts again every
+    /// `balance_every` steps (0: never). Collective.
+    pub fn new(
+        comm: C,
+        params: SimParams,
+        part: Part,
+        balance_every: u32,
+        cuts: Cuts,
+    ) -> Result<Self, Error> {
         let mut r_max = [part.state.positions.iter().map(|p| p.w).fold(0.0, f32::max)];
         comm.max_f32(&mut r_max);
         let mut total = [part.len() as u64];
@@ -246,7 +286,7 @@ impl<C: Comm> Distributed<C> {
         }
         part.state.wrap_into(&params);
         let mut d = Distributed {
-            decomp: Decomposition::bisect(&[], &params, &super::comm::Solo),
+            decomp: Decomposition::bisect(&[], &params, &super::comm::Solo, cuts),
             local: None,
             keys: Vec::new(),
             owned: 0,
@@ -257,6 +297,7 @@ impl<C: Comm> Distributed<C> {
             sends: Vec::new(),
             ghost_start: Vec::new(),
             balance_every: u64::from(balance_every),
+            cuts,
             steps_done: 0,
             last_balance: 0,
             traffic: Traffic::default(),
@@ -275,6 +316,11 @@ impl<C: Comm> Distributed<C> {
 
     pub fn size(&self) -> usize {
         self.comm.size()
+    }
+
+    /// The transport.
+    pub fn comm(&self) -> &C {
+        &self.comm
     }
 
     /// Spheres in the whole run.
@@ -300,32 +346,44 @@ impl<C: Comm> Distributed<C> {
         r + self.r_max + self.skin
     }
 
-    /// Own spheres out of the engine, in its original order.
-    fn take_part(&mut self) -> Result<Part, Error> {
-        let Some(local) = self.local.as_mut() else {
-            return Ok(Part {
+    /// Own spheres out of the engine (which is taken apart: a rebuild
+    /// follows), with their contact tables, moved rather than copied.
+    fn take_part(&mut self) -> Part {
+        let Some(local) = self.local.take() else {
+            let slots = if self.params.needs_history() {
+                self.params.contact_slots as usize
+            } else {
+                0
+            };
+            return Part {
                 history: ContactHistory {
-                    slots: if self.params.needs_history() {
-                        self.params.contact_slots as usize
-                    } else {
-                        0
-                    },
+                    slots,
                     ..ContactHistory::default()
                 },
                 ..Part::default()
-            });
+            };
+        };
+        let (state, originals, history) = local.into_owned();
+        Part {
+            state,
+            ids: originals.iter().map(|&o| self.keys[o as usize]).collect(),
+            history,
+        }
+    }
+
+    /// A copy of the own spheres' state and ids (no history), the engine
+    /// left as it is.
+    fn copy_part(&mut self) -> Result<Part, Error> {
+        let Some(local) = self.local.as_mut() else {
+            return Ok(Part::default());
         };
         let n = self.owned;
         let all = local.read_state()?;
         let order: Vec<u32> = (0..n as u32).collect();
-        let mut history = local.read_history()?;
-        let k = history.slots;
-        history.ids.truncate(n * k);
-        history.hist.truncate(2 * n * k);
         Ok(Part {
             state: all.gathered(&order),
             ids: self.keys[..n].to_vec(),
-            history,
+            history: ContactHistory::default(),
         })
     }
 
@@ -344,13 +402,12 @@ impl<C: Comm> Distributed<C> {
         for (k, &r) in peers.iter().enumerate() {
             slot[r] = k;
         }
-        let mut keep = Vec::new();
+        let mut stay = vec![true; part.len()];
         let mut leave: Vec<Vec<u32>> = vec![Vec::new(); peers.len()];
         for (i, p) in part.state.positions.iter().enumerate() {
             let r = self.decomp.rank_of(p.xyz());
-            if r == me {
-                keep.push(i as u32);
-            } else {
+            if r != me {
+                stay[i] = false;
                 // A neighbour by construction; a sphere that went further
                 // would be a bug in the skin logic.
                 let k = slot[r];
@@ -370,7 +427,8 @@ impl<C: Comm> Distributed<C> {
         self.count(&sends);
         self.traffic.migrated += leave.iter().map(|l| l.len() as u64).sum::<u64>();
         let got = self.comm.exchange(&sends, &peers);
-        let mut own = part.pick(&keep);
+        let mut own = part;
+        own.retain(&stay);
         for bytes in got {
             own.append(Part::from_bytes(&bytes));
         }
@@ -389,7 +447,7 @@ impl<C: Comm> Distributed<C> {
         let me = self.rank();
         let own = if recut {
             let points: Vec<Vec3> = part.state.positions.iter().map(|p| p.xyz()).collect();
-            self.decomp = Decomposition::bisect(&points, &params, &self.comm);
+            self.decomp = Decomposition::bisect(&points, &params, &self.comm, self.cuts);
             self.last_balance = self.steps_done;
             self.traffic.balances += 1;
             self.migrate(part, true)
@@ -453,11 +511,10 @@ impl<C: Comm> Distributed<C> {
         self.local = if all.len() == 0 {
             None
         } else {
-            let history = (slots > 0).then_some(&all.history);
             Some(CpuGridEngine::ghosted(
                 params,
                 all.state,
-                history,
+                all.history,
                 Ghosted {
                     owned: self.owned,
                     keys: all.ids,
@@ -574,7 +631,7 @@ impl<C: Comm> Distributed<C> {
             if stale[0] > 0 {
                 let recut = self.balance_every > 0
                     && self.steps_done - self.last_balance >= self.balance_every;
-                let part = self.take_part()?;
+                let part = self.take_part();
                 self.rebuild(part, recut)?;
             }
             let t3 = Instant::now();
@@ -603,8 +660,7 @@ impl<C: Comm> Distributed<C> {
     /// The whole run's state in global id order on rank 0 (`None` on the
     /// others). Collective.
     pub fn gather(&mut self) -> Result<Option<ParticleState>, Error> {
-        let mut part = self.take_part()?;
-        part.history = ContactHistory::default();
+        let part = self.copy_part()?;
         let parts = self.comm.gather(&part.to_bytes());
         let Some(parts) = parts else {
             return Ok(None);

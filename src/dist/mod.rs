@@ -11,7 +11,7 @@ pub mod engine;
 pub mod mpi;
 
 pub use comm::{Comm, Solo};
-pub use decomp::{Aabb, Decomposition};
+pub use decomp::{Aabb, Cuts, Decomposition};
 pub use engine::{Distributed, Part, Traffic};
 
 /// Whether an MPI launcher (`mpirun`, `mpiexec`, `srun` with PMI/PMIx)

@@ -8,6 +8,7 @@ pub mod chute;
 mod fall;
 pub mod heap;
 mod io_bench;
+pub mod mpi_bench;
 mod paper;
 pub mod physics;
 mod reference;

@@ -692,6 +692,37 @@ impl ContactTables {
         Ok(t)
     }
 
+    /// Tables for `n` spheres that take `history` over (no copy; checked
+    /// to fit).
+    pub fn from_history(
+        n: usize,
+        params: &SimParams,
+        history: ContactHistory,
+    ) -> Result<Self, crate::Error> {
+        if !params.needs_history() {
+            return Ok(ContactTables::new(n, params));
+        }
+        history.check_for(n, params)?;
+        let slots = history.slots;
+        Ok(ContactTables {
+            slots,
+            ids: [history.ids, vec![EMPTY; n * slots]],
+            hist: [history.hist, bytemuck::zeroed_vec(2 * n * slots)],
+            current: 0,
+        })
+    }
+
+    /// The latest tables moved out (no copy); the engine must not step
+    /// with these tables again.
+    pub fn take_latest(&mut self) -> ContactHistory {
+        let c = self.current;
+        ContactHistory {
+            slots: self.slots,
+            ids: std::mem::take(&mut self.ids[c]),
+            hist: std::mem::take(&mut self.hist[c]),
+        }
+    }
+
     /// The latest tables, in the engine's own slot order.
     pub fn history(&self) -> ContactHistory {
         ContactHistory {
@@ -708,12 +739,14 @@ impl ContactTables {
         } else {
             0
         };
-        let ids = vec![EMPTY; n * slots];
-        let hist = vec![Vec4::ZERO; 2 * n * slots];
+        // Zeroed by the allocator: pages are touched when first written.
         ContactTables {
             slots,
-            ids: [ids.clone(), ids],
-            hist: [hist.clone(), hist],
+            ids: [vec![EMPTY; n * slots], vec![EMPTY; n * slots]],
+            hist: [
+                bytemuck::zeroed_vec(2 * n * slots),
+                bytemuck::zeroed_vec(2 * n * slots),
+            ],
             current: 0,
         }
     }
