@@ -23,6 +23,7 @@ use rayon::prelude::*;
 use crate::Error;
 use crate::sim::contact::{
     ContactHistory, ContactTables, SphereContacts, TableWrite, integrate_dem, no_table,
+    retain_spheres,
 };
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{
@@ -258,37 +259,10 @@ impl CpuGridEngine {
     /// original index, and their latest contact tables — compacted in
     /// place, not copied.
     pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
-        let k = self.tables.slots;
         let mut history = self.tables.take_latest();
         let (mut state, mut ids, owned) = (self.state, self.ids, self.owned);
-        let mut w = 0;
-        for r in 0..ids.len() {
-            if (ids[r] as usize) < owned {
-                if w != r {
-                    state.positions[w] = state.positions[r];
-                    state.velocities[w] = state.velocities[r];
-                    state.colours[w] = state.colours[r];
-                    state.omegas[w] = state.omegas[r];
-                    ids[w] = ids[r];
-                    history.ids.copy_within(r * k..(r + 1) * k, w * k);
-                    history
-                        .hist
-                        .copy_within(2 * r * k..2 * (r + 1) * k, 2 * w * k);
-                }
-                w += 1;
-            }
-        }
-        for v in [
-            &mut state.positions,
-            &mut state.velocities,
-            &mut state.colours,
-            &mut state.omegas,
-        ] {
-            v.truncate(w);
-        }
-        ids.truncate(w);
-        history.ids.truncate(w * k);
-        history.hist.truncate(2 * w * k);
+        let own: Vec<bool> = ids.iter().map(|&i| (i as usize) < owned).collect();
+        retain_spheres(&mut state, &mut ids, &mut history, |r| own[r]);
         (state, ids, history)
     }
 

@@ -26,7 +26,7 @@ use super::comm::Comm;
 use super::decomp::{Cuts, Decomposition, depth_inside, point_distance};
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
-use crate::sim::contact::ContactHistory;
+use crate::sim::contact::{ContactHistory, retain_spheres};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats};
 
 /// A process's own spheres, outside any engine: what migrates.
@@ -85,34 +85,9 @@ impl Part {
 
     /// Keeps the spheres whose flag is set, in order, in place.
     fn retain(&mut self, keep: &[bool]) {
-        let k = self.history.slots;
-        let (s, h) = (&mut self.state, &mut self.history);
-        let mut w = 0;
-        for r in 0..keep.len() {
-            if keep[r] {
-                if w != r {
-                    s.positions[w] = s.positions[r];
-                    s.velocities[w] = s.velocities[r];
-                    s.colours[w] = s.colours[r];
-                    s.omegas[w] = s.omegas[r];
-                    self.ids[w] = self.ids[r];
-                    h.ids.copy_within(r * k..(r + 1) * k, w * k);
-                    h.hist.copy_within(2 * r * k..2 * (r + 1) * k, 2 * w * k);
-                }
-                w += 1;
-            }
-        }
-        for v in [
-            &mut s.positions,
-            &mut s.velocities,
-            &mut s.colours,
-            &mut s.omegas,
-        ] {
-            v.truncate(w);
-        }
-        self.ids.truncate(w);
-        h.ids.truncate(w * k);
-        h.hist.truncate(2 * w * k);
+        retain_spheres(&mut self.state, &mut self.ids, &mut self.history, |r| {
+            keep[r]
+        });
     }
 
     /// Appends `other`'s spheres.

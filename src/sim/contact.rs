@@ -65,7 +65,7 @@
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
-use super::{DampingForm, DampingMode, NormalModel, SimParams, TangentialModel};
+use super::{DampingForm, DampingMode, NormalModel, ParticleState, SimParams, TangentialModel};
 
 /// A free slot of a contact table.
 pub const EMPTY: u32 = u32::MAX;
@@ -659,6 +659,47 @@ impl ContactHistory {
                 .collect(),
         }
     }
+}
+
+/// Keeps, in place and in order, the spheres `r` of `state` for which
+/// `keep(r)` holds, with their entries of `ids` (one per sphere) and their
+/// tables in `history` (if it has slots): a compaction without copies of
+/// what stays where it is.
+pub fn retain_spheres(
+    state: &mut ParticleState,
+    ids: &mut Vec<u32>,
+    history: &mut ContactHistory,
+    mut keep: impl FnMut(usize) -> bool,
+) {
+    let k = history.slots;
+    let mut w = 0;
+    for r in 0..ids.len() {
+        if keep(r) {
+            if w != r {
+                state.positions[w] = state.positions[r];
+                state.velocities[w] = state.velocities[r];
+                state.colours[w] = state.colours[r];
+                state.omegas[w] = state.omegas[r];
+                ids[w] = ids[r];
+                history.ids.copy_within(r * k..(r + 1) * k, w * k);
+                history
+                    .hist
+                    .copy_within(2 * r * k..2 * (r + 1) * k, 2 * w * k);
+            }
+            w += 1;
+        }
+    }
+    for v in [
+        &mut state.positions,
+        &mut state.velocities,
+        &mut state.colours,
+        &mut state.omegas,
+    ] {
+        v.truncate(w);
+    }
+    ids.truncate(w);
+    history.ids.truncate(w * k);
+    history.hist.truncate(2 * w * k);
 }
 
 /// The contact tables of N spheres, double-buffered (see the module docs).
