@@ -306,7 +306,7 @@ impl Decomposition {
                 let a = axes[s];
                 let (l, h) = (lo[3 * s + a], hi[3 * s + a]);
                 let half = r.ranks.len() / 2;
-                let cut = if total[s] == 0 || h <= l {
+                let cut = if h <= l {
                     // No points, or all at one coordinate: halve the box
                     // where it is finite, else cut at the points.
                     let (bl, bh) = (r.bounds.lo[a], r.bounds.hi[a]);
@@ -453,6 +453,29 @@ mod tests {
         params.periodic = crate::sim::PERIODIC_X;
         let whole = b(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 1.0));
         assert!((depth_inside(Vec3::new(-0.99, 0.5, 0.3), &whole, &params) - 0.3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn volume_cuts_halve_the_extent_and_count_cuts_the_spheres() {
+        // Nine in ten points at x < 0.1, the rest at x > 0.9.
+        let points: Vec<Vec3> = (0..1000)
+            .map(|i| {
+                let x = if i % 10 == 0 { 0.9 } else { 0.0 } + (i % 97) as f32 * 1e-3;
+                Vec3::new(x, 0.0, 0.0)
+            })
+            .collect();
+        let params = SimParams::default();
+        let count = |cuts| {
+            let d = Decomposition::bisect(&points, &params, &AllHere(2), cuts);
+            points.iter().filter(|&&p| d.rank_of(p) == 0).count()
+        };
+        // Points share coordinates (97 values a cluster): within one of them.
+        assert!(
+            count(Cuts::Count).abs_diff(500) <= 10,
+            "{}",
+            count(Cuts::Count)
+        );
+        assert_eq!(count(Cuts::Volume), 900);
     }
 
     #[test]

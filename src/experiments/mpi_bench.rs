@@ -29,8 +29,9 @@ use crate::sim::{Engine, ParticleState, SimParams};
 pub enum MpiWorkload {
     /// `bench chute`'s bed: dense, even, periodic in x and z, flowing.
     Chute,
-    /// A cone of spheres settling on the ground: most of them near the
-    /// axis, so boxes of equal volume hold very different counts.
+    /// Half a cone of spheres heaped against a wall, settling: most of
+    /// them near the wall, so boxes of equal volume hold very different
+    /// counts.
     Heap,
 }
 
@@ -42,24 +43,30 @@ pub fn workload(w: MpiWorkload, n: u32) -> (SimParams, ParticleState) {
             (super::chute::chute_params(side), state)
         }
         MpiWorkload::Heap => {
-            let params = super::heap::heap_params(true);
+            // Half a cone (height h, base radius 2h) against the wall at
+            // x = −2h: heaped against a silo's side, its spheres crowd the
+            // wall, so boxes of equal volume hold very different counts.
+            let mut params = super::heap::heap_params(true);
             let r = params.radius;
             let spacing = 1.99 * r;
-            // A cone of height h and base radius 2h holds (4π/3) h³.
-            let h = (3.0 * n as f32 * spacing.powi(3) / (4.0 * std::f32::consts::PI)).cbrt();
-            let k = (2.0 * h / spacing).ceil() as i32;
+            // Half a cone of height h and base radius 2h holds (2π/3) h³.
+            let h = (3.0 * n as f32 * spacing.powi(3) / (2.0 * std::f32::consts::PI)).cbrt();
+            let base = 2.0 * h;
+            params.wall_half_extent = base + r;
+            let k = (base / spacing).ceil() as i32;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
             let mut s = ParticleState::default();
             'fill: for j in 0..=(h / spacing) as i32 {
                 let y = r + j as f32 * spacing;
                 let reach = 2.0 * (h - y + r);
                 for z in -k..=k {
-                    for x in -k..=k {
-                        let c = Vec3::new(x as f32 * spacing, y, z as f32 * spacing);
-                        if c.x * c.x + c.z * c.z > reach * reach {
+                    for x in 0..=k {
+                        let c = Vec3::new(-base + x as f32 * spacing, y, z as f32 * spacing);
+                        let d = c.x + base;
+                        if d * d + c.z * c.z > reach * reach {
                             continue;
                         }
-                        let jitter = Vec3::new(rng.random_range(-0.01..0.01), 0.0, 0.0) * r;
+                        let jitter = Vec3::new(rng.random_range(0.0..0.01), 0.0, 0.0) * r;
                         s.positions.push((c + jitter).extend(r));
                         s.velocities
                             .push(Vec4::new(0.0, 0.0, 0.0, params.mass_of(r)));
