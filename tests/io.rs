@@ -521,3 +521,77 @@ fn outputs_are_what_the_formats_reference_readers_expect() {
         assert_eq!(back.positions, frame.positions, "{name}");
     }
 }
+
+/// A `.pvd` of frames in pieces (as runs over MPI write it: each process
+/// its `.vtp`, rank 0 a `.pvtp` over them) reads back as whole frames, and
+/// bad parallel files get errors naming the problem.
+#[test]
+fn a_series_of_frames_in_pieces_reads_back_whole() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("pvtp pieces"));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("par.pvd");
+    let mut w =
+        TrajectoryWriter::create(&path, None, Commit::PerFrame, WriteOptions::default()).unwrap();
+    let wanted: Vec<Frame> = (0..3).map(|k| random_frame(&mut rng, 40, 10 * k)).collect();
+    let numeric = |f: &Frame| expected(f, Format::Vtp, false);
+    for (k, f) in wanted.iter().enumerate() {
+        // Three pieces of uneven sizes, the last empty.
+        let cuts = [0, 25, 40, 40];
+        let pieces: Vec<Frame> = (0..3)
+            .map(|p| {
+                let mut piece = f.clone();
+                let r = cuts[p]..cuts[p + 1];
+                piece.positions = f.positions[r.clone()].to_vec();
+                piece.radii = f.radii.as_ref().map(|v| v[r.clone()].to_vec());
+                piece.velocities = f.velocities.as_ref().map(|v| v[r.clone()].to_vec());
+                for a in &mut piece.attributes {
+                    a.values = match &a.values {
+                        Values::Int(v) => Values::Int(v[r.clone()].to_vec()),
+                        Values::Float(v) => Values::Float(v[r.clone()].to_vec()),
+                        Values::Text(v) => Values::Text(v[r.clone()].to_vec()),
+                    };
+                }
+                piece
+            })
+            .collect();
+        for (p, piece) in pieces.iter().enumerate() {
+            TrajectoryWriter::write_piece(&path, k, p, piece).unwrap();
+        }
+        w.write_pieces(&pieces[0], 3).unwrap();
+    }
+    w.finish().unwrap();
+    let t = Trajectory::open(&path, None).unwrap();
+    assert_eq!(t.wait_indexed(true), 3);
+    for (k, want) in wanted.iter().enumerate() {
+        let mut got = t.read(k).unwrap();
+        got.bbox = None;
+        let mut want = numeric(want);
+        want.bbox = None;
+        assert_same(&got, &want, &format!("frame {k}"));
+    }
+    // One frame's .pvtp on its own is a frame too.
+    let one = jostle::io::read_frame(&dir.path().join("par/par_000001.pvtp"), None, 0).unwrap();
+    assert_eq!(one.len(), 40);
+    // A missing piece, and a piece that is itself parallel.
+    std::fs::remove_file(dir.path().join("par/par_000002_p1.vtp")).unwrap();
+    let e = t.read(2).unwrap_err().to_string();
+    assert!(e.contains("par_000002_p1.vtp"), "{e}");
+    std::fs::copy(
+        dir.path().join("par/par_000000.pvtp"),
+        dir.path().join("par/par_000000_p2.vtp"),
+    )
+    .unwrap();
+    let e = t.read(0).unwrap_err().to_string();
+    assert!(e.contains("itself a parallel file"), "{e}");
+    // jostle writes .pvtp only as pieces of a .pvd.
+    let e = TrajectoryWriter::create(
+        &dir.path().join("x.pvtp"),
+        None,
+        Commit::AtEnd,
+        WriteOptions::default(),
+    )
+    .err()
+    .expect("refused")
+    .to_string();
+    assert!(e.contains("inside a .pvd series"), "{e}");
+}

@@ -406,3 +406,77 @@ fn rank_pid(mpirun: u32, rank: usize) -> Option<u32> {
         (has && under).then_some(pid)
     })
 }
+
+#[test]
+fn a_pvd_from_three_processes_is_written_in_pieces_and_reads_back_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &str| {
+        let o = mpirun(
+            dir.path(),
+            3,
+            &[
+                "run",
+                "-n",
+                "3000",
+                "-s",
+                "40",
+                "-q",
+                "--save-every",
+                "20",
+                "-o",
+                out,
+            ],
+        );
+        ok(&o, out);
+    };
+    run("t.pvd");
+    run("t.dump");
+    // One .vtp a process and a .pvtp over them, per frame.
+    for k in 0..3 {
+        for p in 0..3 {
+            assert!(dir.path().join(format!("t/t_{k:06}_p{p}.vtp")).is_file());
+        }
+        assert!(dir.path().join(format!("t/t_{k:06}.pvtp")).is_file());
+    }
+    let info = common::jostle(dir.path(), &["info", "t.pvd"]);
+    ok(&info, "info");
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("frames      3") && text.contains("particles   3000"),
+        "{text}"
+    );
+    // The same frames as the gathered dump, sphere by sphere.
+    let (pieces, whole) = (
+        Trajectory::open(&dir.path().join("t.pvd"), None).unwrap(),
+        Trajectory::open(&dir.path().join("t.dump"), None).unwrap(),
+    );
+    assert_eq!(pieces.wait_indexed(true), 3);
+    for k in 0..3 {
+        let by_id = |f: jostle::io::Frame| {
+            let ids: Vec<i64> = match f.attribute("id") {
+                Some(jostle::io::Values::Int(v)) => v.clone(),
+                other => panic!("ids: {other:?}"),
+            };
+            let mut rows: Vec<(i64, [f64; 3])> = ids.into_iter().zip(f.positions).collect();
+            rows.sort_by_key(|r| r.0);
+            rows
+        };
+        let (a, b) = (
+            by_id(pieces.read(k).unwrap()),
+            by_id(whole.read(k).unwrap()),
+        );
+        assert_eq!(a.len(), 3000);
+        assert!(
+            a.iter().enumerate().all(|(i, r)| r.0 == i as i64 + 1),
+            "ids 1..N once each"
+        );
+        for (x, y) in a.iter().zip(&b) {
+            for d in 0..3 {
+                assert!(
+                    (x.1[d] - y.1[d]).abs() <= 1e-6 * (1.0 + y.1[d].abs()),
+                    "frame {k}: {x:?} {y:?}"
+                );
+            }
+        }
+    }
+}

@@ -96,9 +96,8 @@ pub struct MpiRankArgs {
     warmup: u32,
     #[arg(long)]
     steps: u32,
-    /// `count` or `volume`.
-    #[arg(long)]
-    cuts: String,
+    #[arg(long, value_enum)]
+    cuts: jostle::dist::Cuts,
 }
 
 #[derive(Args, Debug)]
@@ -1137,35 +1136,12 @@ fn skipped(
 /// `bench mpi-rank`: one measured run, alone or as one of mpirun's
 /// processes; rank 0 (or the lone process) prints its JSON line.
 fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
-    use jostle::experiments::mpi_bench::{run_ranks, run_single};
-    let cuts = match a.cuts.as_str() {
-        "count" => jostle::dist::Cuts::Count,
-        "volume" => jostle::dist::Cuts::Volume,
-        other => return Err(Error::invalid(format!("--cuts {other}: count or volume"))),
-    };
     let run = if jostle::dist::launched_by_mpi() {
-        #[cfg(feature = "mpi")]
-        {
-            let Some((_universe, comm)) = jostle::dist::mpi::init() else {
-                return Err(Error::invalid("MPI was initialised twice"));
-            };
-            match run_ranks(&comm, a.workload, a.n, a.warmup, a.steps, cuts) {
-                Ok(r) => r,
-                Err(e) => {
-                    eprintln!(
-                        "jostle: error: rank {}: {e}",
-                        jostle::dist::Comm::rank(&comm)
-                    );
-                    comm.abort(e.exit_code())
-                }
-            }
-        }
-        #[cfg(not(feature = "mpi"))]
-        return Err(Error::invalid(
-            "bench mpi-rank under mpirun needs a build with --features mpi",
-        ));
+        mpi_rank_over_mpi(a)?
     } else {
-        Some(run_single(a.workload, a.n, a.warmup, a.steps)?)
+        Some(jostle::experiments::mpi_bench::run_single(
+            a.workload, a.n, a.warmup, a.steps,
+        )?)
     };
     if let Some(run) = run {
         println!(
@@ -1174,6 +1150,37 @@ fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
         );
     }
     Ok(())
+}
+
+#[cfg(feature = "mpi")]
+fn mpi_rank_over_mpi(
+    a: &MpiRankArgs,
+) -> Result<Option<jostle::experiments::mpi_bench::MpiRun>, Error> {
+    let Some((_universe, comm)) = jostle::dist::mpi::init() else {
+        return Err(Error::invalid("MPI was initialised twice"));
+    };
+    let run = jostle::experiments::mpi_bench::run_ranks(
+        &comm, a.workload, a.n, a.warmup, a.steps, a.cuts,
+    );
+    match run {
+        Ok(r) => Ok(r),
+        Err(e) => {
+            eprintln!(
+                "jostle: error: rank {}: {e}",
+                jostle::dist::Comm::rank(&comm)
+            );
+            comm.abort(e.exit_code())
+        }
+    }
+}
+
+#[cfg(not(feature = "mpi"))]
+fn mpi_rank_over_mpi(
+    _: &MpiRankArgs,
+) -> Result<Option<jostle::experiments::mpi_bench::MpiRun>, Error> {
+    Err(Error::invalid(
+        "bench mpi-rank under mpirun needs a build with --features mpi",
+    ))
 }
 
 /// `bench mpi`: the runs (as child processes), the report and the plot.

@@ -88,6 +88,25 @@ impl Output {
         Ok(())
     }
 
+    /// Rank 0 of a run over `pieces` processes: the frame after `step`
+    /// steps, whose pieces the processes wrote, listed in the `.pvd`
+    /// (`template`: rank 0's piece).
+    #[cfg(feature = "mpi")]
+    pub(super) fn pieces(
+        &mut self,
+        template: &Frame,
+        pieces: usize,
+        step: u64,
+    ) -> Result<(), Error> {
+        if let Output::Frames { writer, last, .. } = self
+            && *last != Some(step)
+        {
+            writer.write_pieces(template, pieces)?;
+            *last = Some(step);
+        }
+        Ok(())
+    }
+
     /// Writes the final `state` (after `step` steps) and closes the file.
     pub(super) fn finish(
         mut self,

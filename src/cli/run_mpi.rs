@@ -14,13 +14,14 @@ use jostle::Error;
 use jostle::dist::mpi::Mpi;
 use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
 use jostle::engines::EngineKind;
+use jostle::io::{Format, Frame, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
-use jostle::sim::{RunSummary, SceneKind};
+use jostle::sim::{ParticleState, RunSummary, SceneKind};
 
 use super::common::{check_steps, ms, progress};
 use super::interrupt::{Interrupt, signal_name};
 use super::run::{Checkpointing, Output, check_disk, initial_state, write_step_log};
-use super::{EngineChoice, RunArgs};
+use super::{EngineChoice, OutArgs, RunArgs};
 
 /// `run` over MPI; never returns on a failure of more than one process.
 pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
@@ -107,18 +108,14 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let mut engine = Distributed::new(comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
-    let save = |engine: &mut Distributed<&Mpi>,
-                output: &mut Option<Output>,
-                step: u64|
-     -> Result<(), Error> {
-        let state = engine.gather()?;
-        if let (Some(o), Some(s)) = (output.as_mut(), state) {
-            o.frame(&s, step, params.dt)?;
-        }
-        Ok(())
+    let pieces = Format::for_output(&out.out, out.format)? == Format::Pvd;
+    let mut frames = Frames {
+        pieces,
+        written: 0,
+        last: None,
     };
     if every.is_some() {
-        save(&mut engine, &mut output, 0)?;
+        frames.save(&mut engine, &mut output, out, 0, params.dt)?;
     }
     let bar = progress(steps, out.quiet || !root, "cpu-grid");
     let chunk = steps.div_ceil(100).clamp(1, 64);
@@ -134,7 +131,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         done += k;
         bar.set_position(u64::from(done));
         if every.is_some_and(|e| done.is_multiple_of(e)) {
-            save(&mut engine, &mut output, u64::from(done))?;
+            frames.save(&mut engine, &mut output, out, u64::from(done), params.dt)?;
         }
         // A signal reaches some processes (a terminal's Ctrl-C reaches
         // mpirun, which passes it on): all stop at the same step.
@@ -148,17 +145,19 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     }
     bar.finish_and_clear();
     let wall = t0.elapsed();
-    let state = engine.gather()?;
-    let traffic = engine.gather_traffic();
     let step = u64::from(done);
+    // The last frame: in pieces, or gathered (every step already checked
+    // that each process's spheres are finite).
+    let state = if pieces {
+        frames.save(&mut engine, &mut output, out, step, params.dt)?;
+        Some(ParticleState::default())
+    } else {
+        engine.gather()?
+    };
+    let traffic = engine.gather_traffic();
     let (Some(output), Some(state), Some(traffic)) = (output, state, traffic) else {
         return Ok(());
     };
-    if let Some(i) = state.first_non_finite() {
-        return Err(Error::NonFinite(format!(
-            "sphere {i} is not finite after {step} steps: try a smaller --dt"
-        )));
-    }
     let path = output.finish(&state, step, params.dt)?;
     if let Some(p) = step_log {
         write_step_log(p, &stats, 0)?;
@@ -213,6 +212,66 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         None => println!("  final state  {}", path.display()),
     }
     Ok(())
+}
+
+/// How frames leave the processes: a `.pvd` in pieces, one a process
+/// (ParaView's convention for data written in parallel: each frame a
+/// `.pvtp` over the pieces); any other format gathered to rank 0, which
+/// writes it as one process would.
+struct Frames {
+    pieces: bool,
+    /// Frames written so far, and the step of the last.
+    written: usize,
+    last: Option<u64>,
+}
+
+impl Frames {
+    /// Writes the frame of `step` (once). Collective.
+    fn save(
+        &mut self,
+        engine: &mut Distributed<&Mpi>,
+        output: &mut Option<Output>,
+        out: &OutArgs,
+        step: u64,
+        dt: f32,
+    ) -> Result<(), Error> {
+        if self.last == Some(step) {
+            return Ok(());
+        }
+        let time = Some(step as f64 * f64::from(dt));
+        if self.pieces {
+            let (state, ids) = engine.own_spheres()?;
+            let mut piece = Frame::from_state(&state, Some(step as i64), time);
+            piece.set_attribute(
+                "id",
+                Values::Int(ids.iter().map(|&i| i64::from(i) + 1).collect()),
+            );
+            let (rank, size) = (engine.rank(), engine.size());
+            let wrote = TrajectoryWriter::write_piece(&out.out, self.written, rank, &piece);
+            // Every piece must exist before rank 0 lists them.
+            let mut failed = [u64::from(wrote.is_err())];
+            engine.comm().sum_u64(&mut failed);
+            wrote?;
+            if failed[0] > 0 {
+                return Err(Error::invalid(format!(
+                    "another process could not write its piece of frame {} of {}",
+                    self.written,
+                    out.out.display()
+                )));
+            }
+            if let Some(o) = output.as_mut() {
+                o.pieces(&piece, size, step)?;
+            }
+        } else {
+            let state = engine.gather()?;
+            if let (Some(o), Some(s)) = (output.as_mut(), state) {
+                o.frame(&s, step, dt)?;
+            }
+        }
+        self.written += 1;
+        self.last = Some(step);
+        Ok(())
+    }
 }
 
 /// The per-process table of the summary.

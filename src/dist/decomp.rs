@@ -121,7 +121,7 @@ pub struct Decomposition {
 }
 
 /// Where [`Decomposition::bisect`] cuts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Cuts {
     /// At the quantile that gives each half its share of the spheres: each
     /// rank owns about N/P (RCB, as LAMMPS `balance rcb`).

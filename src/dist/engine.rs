@@ -346,6 +346,12 @@ impl<C: Comm> Distributed<C> {
         }
     }
 
+    /// A copy of this process's own spheres and their global ids.
+    pub fn own_spheres(&mut self) -> Result<(ParticleState, Vec<u32>), Error> {
+        let p = self.copy_part()?;
+        Ok((p.state, p.ids))
+    }
+
     /// A copy of the own spheres' state and ids (no history), the engine
     /// left as it is.
     fn copy_part(&mut self) -> Result<Part, Error> {

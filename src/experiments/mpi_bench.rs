@@ -29,9 +29,9 @@ use crate::sim::{Engine, ParticleState, SimParams};
 pub enum MpiWorkload {
     /// `bench chute`'s bed: dense, even, periodic in x and z, flowing.
     Chute,
-    /// Half a cone of spheres heaped against a wall, settling: most of
-    /// them near the wall, so boxes of equal volume hold very different
-    /// counts.
+    /// A quarter of a cone of spheres heaped in a corner of walls,
+    /// settling: most of them near the walls, so boxes of equal volume
+    /// hold very different counts.
     Heap,
 }
 
@@ -43,14 +43,16 @@ pub fn workload(w: MpiWorkload, n: u32) -> (SimParams, ParticleState) {
             (super::chute::chute_params(side), state)
         }
         MpiWorkload::Heap => {
-            // Half a cone (height h, base radius 2h) against the wall at
-            // x = −2h: heaped against a silo's side, its spheres crowd the
-            // wall, so boxes of equal volume hold very different counts.
+            // A quarter of a cone (height h, base radius 2h) in the corner
+            // of the walls at x = −2h and z = −2h: heaped in a bin's
+            // corner, its spheres crowd the walls, so boxes of equal
+            // volume hold very different counts.
             let mut params = super::heap::heap_params(true);
             let r = params.radius;
             let spacing = 1.99 * r;
-            // Half a cone of height h and base radius 2h holds (2π/3) h³.
-            let h = (3.0 * n as f32 * spacing.powi(3) / (2.0 * std::f32::consts::PI)).cbrt();
+            // A quarter of a cone of height h and base radius 2h holds
+            // (π/3) h³.
+            let h = (3.0 * n as f32 * spacing.powi(3) / std::f32::consts::PI).cbrt();
             let base = 2.0 * h;
             params.wall_half_extent = base + r;
             let k = (base / spacing).ceil() as i32;
@@ -59,11 +61,12 @@ pub fn workload(w: MpiWorkload, n: u32) -> (SimParams, ParticleState) {
             'fill: for j in 0..=(h / spacing) as i32 {
                 let y = r + j as f32 * spacing;
                 let reach = 2.0 * (h - y + r);
-                for z in -k..=k {
+                for z in 0..=k {
                     for x in 0..=k {
-                        let c = Vec3::new(-base + x as f32 * spacing, y, z as f32 * spacing);
-                        let d = c.x + base;
-                        if d * d + c.z * c.z > reach * reach {
+                        let c = Vec3::new(x as f32, 0.0, z as f32) * spacing
+                            + Vec3::new(-base, y, -base);
+                        let (dx, dz) = (c.x + base, c.z + base);
+                        if dx * dx + dz * dz > reach * reach {
                             continue;
                         }
                         let jitter = Vec3::new(rng.random_range(0.0..0.01), 0.0, 0.0) * r;

@@ -83,8 +83,9 @@ impl Format {
             "xyz" | "extxyz" => Format::Xyz,
             "ply" => Format::Ply,
             "vtk" => Format::Vtk,
-            "vtu" => Format::Vtu,
-            "vtp" => Format::Vtp,
+            // The parallel forms are read through the same reader.
+            "vtu" | "pvtu" => Format::Vtu,
+            "vtp" | "pvtp" => Format::Vtp,
             "pvd" => Format::Pvd,
             "csv" => Format::Csv,
             _ => return None,
@@ -144,6 +145,18 @@ impl Format {
 
     /// The format to write `path` as: `given` if set, else by extension.
     pub fn for_output(path: &Path, given: Option<Format>) -> Result<Format, Error> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if given.is_none() && matches!(ext.as_deref(), Some("pvtp" | "pvtu")) {
+            return Err(Error::invalid(format!(
+                "{}: jostle writes parallel VTK files (one piece per process) only inside a \
+                 .pvd series, from runs over MPI: name the output .pvd (or .vtp/.vtu for one \
+                 file)",
+                path.display()
+            )));
+        }
         given
             .or_else(|| Format::from_extension(path))
             .ok_or_else(|| unknown(path))

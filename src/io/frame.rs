@@ -247,6 +247,68 @@ impl Frame {
         self.positions.is_empty()
     }
 
+    /// The frames one after the other, as one frame (the pieces of a
+    /// parallel `.pvtp`): the same columns in every piece, the first
+    /// piece's time, step and box.
+    pub fn concat(pieces: Vec<Frame>) -> Result<Frame, String> {
+        let mut it = pieces.into_iter();
+        let Some(mut all) = it.next() else {
+            return Err("no pieces".into());
+        };
+        for (k, p) in it.enumerate() {
+            let names = |f: &Frame| {
+                f.attributes
+                    .iter()
+                    .map(|a| a.name.clone())
+                    .collect::<Vec<_>>()
+            };
+            if names(&p) != names(&all)
+                || p.radii.is_some() != all.radii.is_some()
+                || p.velocities.is_some() != all.velocities.is_some()
+            {
+                return Err(format!(
+                    "piece {} has other columns than piece 0 ({:?} against {:?})",
+                    k + 1,
+                    names(&p),
+                    names(&all)
+                ));
+            }
+            all.positions.extend(p.positions);
+            if let (Some(a), Some(b)) = (all.radii.as_mut(), p.radii) {
+                a.extend(b);
+            }
+            if let (Some(a), Some(b)) = (all.velocities.as_mut(), p.velocities) {
+                a.extend(b);
+            }
+            for (a, b) in all.attributes.iter_mut().zip(p.attributes) {
+                a.values = match (
+                    std::mem::replace(&mut a.values, Values::Int(Vec::new())),
+                    b.values,
+                ) {
+                    (Values::Int(mut x), Values::Int(y)) => {
+                        x.extend(y);
+                        Values::Int(x)
+                    }
+                    (Values::Text(mut x), Values::Text(y)) => {
+                        x.extend(y);
+                        Values::Text(x)
+                    }
+                    (x, y) => {
+                        let f = |v: &Values| {
+                            (0..v.len())
+                                .map(|i| v.number(i).unwrap_or(f64::NAN))
+                                .collect::<Vec<_>>()
+                        };
+                        let mut x = f(&x);
+                        x.extend(f(&y));
+                        Values::Float(x)
+                    }
+                };
+            }
+        }
+        Ok(all)
+    }
+
     pub fn attribute(&self, name: &str) -> Option<&Values> {
         self.attributes
             .iter()

@@ -396,6 +396,36 @@ fn read_single(path: &Path, format: Format) -> Result<Frame, Error> {
     }
 }
 
+/// Writes one single-frame file atomically; returns the text columns the
+/// format could not hold.
+fn write_file(
+    path: &Path,
+    format: Format,
+    frame: &Frame,
+    ascii: bool,
+) -> Result<Vec<String>, Error> {
+    let mut temp = super::temp_beside(path)?;
+    let io = |e: std::io::Error| io_error(path, e);
+    let dropped = {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, temp.as_file_mut());
+        let dropped = match format {
+            Format::Ply => ply::write(frame, ascii, &mut w).map_err(io)?,
+            Format::Vtk => vtk::write_legacy(frame, ascii, &mut w).map_err(io)?,
+            Format::Vtu => vtk::write_vtu(frame, ascii, &mut w).map_err(io)?,
+            Format::Vtp => vtk::write_vtp(frame, ascii, &mut w).map_err(io)?,
+            Format::Csv => {
+                csv_frame::write(frame, &mut w).map_err(io)?;
+                Vec::new()
+            }
+            _ => unreachable!("text trajectories are written by TrajectoryWriter::write"),
+        };
+        w.flush().map_err(io)?;
+        dropped
+    };
+    super::persist(temp, path)?;
+    Ok(dropped)
+}
+
 /// Reads frame `k` of any file (for `run --init`, say).
 pub fn read_frame(path: &Path, format: Option<Format>, k: usize) -> Result<Frame, Error> {
     Trajectory::open(path, format)?.read(k)
@@ -541,10 +571,7 @@ impl TrajectoryWriter {
             Format::Pvd => {
                 let dir = Self::series_dir(&self.path);
                 std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
-                let stem = dir
-                    .file_name()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_else(|| "frame".into());
+                let stem = Self::series_stem(&dir);
                 // PolyData pieces: ParaView reads either kind, OVITO reads
                 // particles only from PolyData (its VTU reader makes meshes).
                 let name = format!("{stem}_{:06}.vtp", self.frames);
@@ -577,26 +604,7 @@ impl TrajectoryWriter {
     }
 
     fn write_single(&mut self, path: &Path, format: Format, frame: &Frame) -> Result<(), Error> {
-        let mut temp = super::temp_beside(path)?;
-        let io = |e: std::io::Error| io_error(path, e);
-        let dropped = {
-            let mut w = std::io::BufWriter::with_capacity(1 << 20, temp.as_file_mut());
-            let ascii = self.options.ascii;
-            let dropped = match format {
-                Format::Ply => ply::write(frame, ascii, &mut w).map_err(io)?,
-                Format::Vtk => vtk::write_legacy(frame, ascii, &mut w).map_err(io)?,
-                Format::Vtu => vtk::write_vtu(frame, ascii, &mut w).map_err(io)?,
-                Format::Vtp => vtk::write_vtp(frame, ascii, &mut w).map_err(io)?,
-                Format::Csv => {
-                    csv_frame::write(frame, &mut w).map_err(io)?;
-                    Vec::new()
-                }
-                _ => unreachable!("text trajectories are written by write()"),
-            };
-            w.flush().map_err(io)?;
-            dropped
-        };
-        super::persist(temp, path)?;
+        let dropped = write_file(path, format, frame, self.options.ascii)?;
         for d in dropped {
             if !self.dropped.contains(&d) {
                 eprintln!(
@@ -607,6 +615,70 @@ impl TrajectoryWriter {
                 self.dropped.push(d);
             }
         }
+        Ok(())
+    }
+
+    /// The file of piece `rank` of frame `k` of the `.pvd` at `path`: a
+    /// run over several processes writes one piece a process.
+    pub fn piece_path(path: &Path, k: usize, rank: usize) -> PathBuf {
+        let dir = Self::series_dir(path);
+        let stem = Self::series_stem(&dir);
+        dir.join(format!("{stem}_{k:06}_p{rank}.vtp"))
+    }
+
+    fn series_stem(dir: &Path) -> String {
+        dir.file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "frame".into())
+    }
+
+    /// Writes piece `rank` of frame `k` of the `.pvd` at `path`
+    /// (atomically); every process writes its own before rank 0 lists them
+    /// ([`TrajectoryWriter::write_pieces`]).
+    pub fn write_piece(path: &Path, k: usize, rank: usize, piece: &Frame) -> Result<(), Error> {
+        piece.validate("the piece to write")?;
+        let dir = Self::series_dir(path);
+        std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
+        write_file(&Self::piece_path(path, k, rank), Format::Vtp, piece, false).map(drop)
+    }
+
+    /// Rank 0 of a run over `pieces` processes: the next frame as a
+    /// `.pvtp` over the pieces the processes wrote
+    /// ([`TrajectoryWriter::write_piece`]), listed in the `.pvd` (ParaView's
+    /// convention for data written in parallel). `template` has the
+    /// pieces' columns and the frame's time.
+    pub fn write_pieces(&mut self, template: &Frame, pieces: usize) -> Result<(), Error> {
+        if self.format != Format::Pvd {
+            return Err(Error::invalid(format!(
+                "{}: only a .pvd series holds frames in pieces",
+                self.path.display()
+            )));
+        }
+        let dir = Self::series_dir(&self.path);
+        let stem = Self::series_stem(&dir);
+        let k = self.frames;
+        let sources: Vec<String> = (0..pieces)
+            .map(|r| {
+                Self::piece_path(&self.path, k, r)
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect();
+        let name = format!("{stem}_{k:06}.pvtp");
+        let file = dir.join(&name);
+        let mut temp = super::temp_beside(&file)?;
+        vtk::write_pvtp(template, &sources, temp.as_file_mut()).map_err(|e| io_error(&file, e))?;
+        super::persist(temp, &file)?;
+        let time = template
+            .time
+            .or(template.timestep.map(|t| t as f64))
+            .unwrap_or(k as f64);
+        self.series.push((time, format!("{stem}/{name}")));
+        if self.commit == Commit::PerFrame {
+            self.write_pvd()?;
+        }
+        self.frames += 1;
         Ok(())
     }
 

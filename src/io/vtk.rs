@@ -772,9 +772,13 @@ pub fn read_xml_bytes(path: &Path, bytes: &[u8]) -> Result<Frame, Error> {
         )));
     }
     let kind = root.attribute("type").unwrap_or("");
+    if ["PUnstructuredGrid", "PPolyData"].contains(&kind) {
+        return read_parallel(path, &root);
+    }
     if !["UnstructuredGrid", "PolyData"].contains(&kind) {
         return Err(bad(format!(
-            "VTKFile type {kind:?}: jostle reads UnstructuredGrid (.vtu) and PolyData (.vtp)"
+            "VTKFile type {kind:?}: jostle reads UnstructuredGrid (.vtu), PolyData (.vtp) and \
+             their parallel forms (.pvtu, .pvtp)"
         )));
     }
     if root.attribute("byte_order") == Some("BigEndian") {
@@ -1068,6 +1072,72 @@ fn write_xml(
     ));
     out.write_all(s.as_bytes())?;
     Ok(dropped)
+}
+
+// ---------------------------------------------------------------------------
+// .pvtp / .pvtu: one data set in pieces (ParaView's parallel XML files)
+
+/// A parallel file's pieces (`<Piece Source=…>`, relative to it), read and
+/// put one after the other. Pieces are serial files: a piece that is
+/// itself parallel is refused (no file can send the reader in circles).
+fn read_parallel(path: &Path, root: &roxmltree::Node) -> Result<Frame, Error> {
+    let bad = |m: String| parse_error(path, None, None, &m);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut pieces = Vec::new();
+    for (k, p) in root
+        .descendants()
+        .filter(|n| n.has_tag_name("Piece"))
+        .enumerate()
+    {
+        let source = p
+            .attribute("Source")
+            .ok_or_else(|| bad(format!("piece {k} has no Source attribute")))?;
+        let file = dir.join(source);
+        let bytes = read_all(&file)?;
+        let head = String::from_utf8_lossy(&bytes[..bytes.len().min(512)]);
+        if head.contains("\"PPolyData\"") || head.contains("\"PUnstructuredGrid\"") {
+            return Err(bad(format!(
+                "piece {k} ({source}) is itself a parallel file"
+            )));
+        }
+        pieces.push(read_xml_bytes(&file, &bytes)?);
+    }
+    if pieces.is_empty() {
+        return Err(bad("the parallel file lists no <Piece Source=…>".into()));
+    }
+    Frame::concat(pieces).map_err(bad)
+}
+
+/// The `.pvtp` over the pieces `sources` (file names relative to it), each
+/// written by [`write_vtp`] from a frame with the columns of `template`.
+pub fn write_pvtp(
+    template: &Frame,
+    sources: &[String],
+    out: &mut impl std::io::Write,
+) -> Result<(), std::io::Error> {
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"1.0\" \
+         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PPolyData GhostLevel=\"0\">\n\
+         <PPointData>\n",
+    );
+    let (arrays, _) = frame_to_arrays(template);
+    for a in &arrays {
+        s.push_str(&format!(
+            "<PDataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\"/>\n",
+            if a.int { "Int64" } else { "Float64" },
+            xml_escape(&a.name),
+            a.components
+        ));
+    }
+    s.push_str(
+        "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" Name=\"Points\" \
+         NumberOfComponents=\"3\"/>\n</PPoints>\n",
+    );
+    for src in sources {
+        s.push_str(&format!("<Piece Source=\"{}\"/>\n", xml_escape(src)));
+    }
+    s.push_str("</PPolyData>\n</VTKFile>\n");
+    out.write_all(s.as_bytes())
 }
 
 // ---------------------------------------------------------------------------

@@ -348,6 +348,43 @@ def test_pvd_series_opens_as_a_time_series_with_vtk(run):
     record_run("vtk-pvd", frames)
 
 
+def test_pvd_in_pieces_from_two_processes_opens_with_vtk(truth, run, tmp_path):
+    """A run over MPI writes its .pvd in pieces, ParaView's convention for
+    parallel output: each frame a .pvtp over one .vtp a process. VTK's own
+    parallel reader (ParaView's) must find every sphere of every frame."""
+    from vtkmodules.vtkIOXML import vtkXMLPPolyDataReader
+
+    par = tmp_path / "par.pvd"
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    r = subprocess.run(
+        ["mpirun", "--oversubscribe", "-np", "2", str(JOSTLE), "run", "--init", truth["csv"],
+         "--response", "dem", "-s", str(STEPS), "--save-every", str(EVERY), "--out", par,
+         "--quiet"],
+        capture_output=True, text=True, env=env,
+    )
+    assert r.returncode == 0, f"mpirun jostle: {r.stderr}"
+    times, files = pvd_datasets(par)
+    assert len(times) == FRAMES and times == sorted(times)
+    serial_times, serial_files = pvd_datasets(run["pvd"])
+    assert times == serial_times
+    frames = []
+    for f, g in zip(files, serial_files):
+        assert f.suffix == ".pvtp", f
+        ds = vtk_read(vtkXMLPPolyDataReader, f)
+        assert ds.GetNumberOfPoints() == N, f"{f}: {ds.GetNumberOfPoints()} points"
+        ids, pos, radius, vel = vtk_points(ds)
+        assert radius is not None and vel is not None
+        frames.append((ids, pos))
+        # The serial run (cpu-seq) agrees sphere by sphere, to rounding.
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+        sids, spos, _, _ = vtk_points(vtk_read(vtkXMLPolyDataReader, g))
+        a, b = by_id(ids, pos), by_id(sids, spos)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_allclose(a[1], b[1], rtol=1e-5, atol=1e-5)
+    check_run_start(frames)
+
+
 # --- meshio, plyfile, pandas --------------------------------------------------
 
 
