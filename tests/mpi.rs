@@ -53,6 +53,10 @@ fn ok(o: &Output, what: &str) {
 }
 
 /// The per-step colliding counts of a `--step-log`.
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 fn colliding(path: &Path) -> Vec<u32> {
     std::fs::read_to_string(path)
         .unwrap()
@@ -479,4 +483,123 @@ fn a_pvd_from_three_processes_is_written_in_pieces_and_reads_back_whole() {
             }
         }
     }
+}
+
+#[test]
+fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi checkpoint"));
+    let start = sheared_bed(&mut rng, 20, 5, 12, 0.02);
+    StateCsvWriter::create(d.join("start.csv"))
+        .unwrap()
+        .write(&start)
+        .unwrap();
+    let model = [
+        "--response",
+        "dem",
+        "--tangential",
+        "history",
+        "--friction",
+        "0.4",
+        "--rolling-friction",
+        "0.1",
+        "--density",
+        "1000",
+        "--dt",
+        "2e-5",
+        "--walls",
+        "0.4",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        extra.iter().chain(&model).map(|s| s.to_string()).collect()
+    };
+    // 300 steps straight through on 2 processes, checkpoints every 150.
+    let a = with(&[
+        "run",
+        "--init",
+        "start.csv",
+        "-s",
+        "300",
+        "-q",
+        "-o",
+        "a.csv",
+        "--checkpoint",
+        "a.ckpt",
+        "--checkpoint-every",
+        "150",
+    ]);
+    ok(&mpirun(d, 2, &strs(&a)), "straight");
+    // 150 steps, then the checkpoint restarted on 3 processes, and on one.
+    let half = with(&[
+        "run",
+        "--init",
+        "start.csv",
+        "-s",
+        "150",
+        "-q",
+        "-o",
+        "h.csv",
+        "--checkpoint",
+        "h.ckpt",
+    ]);
+    ok(&mpirun(d, 2, &strs(&half)), "first half");
+    let info = common::jostle(d, &["info", "h.ckpt"]);
+    ok(&info, "info");
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("processes over MPI") && text.contains("150"),
+        "{text}"
+    );
+    let o = mpirun(
+        d,
+        3,
+        &[
+            "run",
+            "--restart",
+            "h.ckpt",
+            "-s",
+            "150",
+            "-q",
+            "-o",
+            "b.csv",
+        ],
+    );
+    ok(&o, "restart over 3");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("after step 150"));
+    ok(
+        &common::jostle(
+            d,
+            &[
+                "run",
+                "--restart",
+                "h.ckpt",
+                "-s",
+                "150",
+                "-q",
+                "-o",
+                "c.csv",
+                "--engine",
+                "cpu-grid",
+            ],
+        ),
+        "restart in one process",
+    );
+    let params = SimParams {
+        response: Response::Dem.code(),
+        ..SimParams::default()
+    };
+    let tol = Tolerance::for_response(300, params.response());
+    let reference = read_state_csv(&d.join("a.csv")).unwrap();
+    for f in ["b.csv", "c.csv"] {
+        let c = compare_states(&reference, &read_state_csv(&d.join(f)).unwrap(), tol);
+        assert!(c.agrees(), "{f}: {c:?}");
+    }
+    // Scene options cannot be changed at a restart.
+    let o = mpirun(
+        d,
+        2,
+        &["run", "--restart", "h.ckpt", "-s", "5", "--dt", "1e-5"],
+    );
+    assert_eq!(o.status.code(), Some(2));
 }

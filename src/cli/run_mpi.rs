@@ -14,9 +14,9 @@ use jostle::Error;
 use jostle::dist::mpi::Mpi;
 use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
 use jostle::engines::EngineKind;
-use jostle::io::{Format, Frame, TrajectoryWriter, Values};
+use jostle::io::{Checkpoint, Format, Frame, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
-use jostle::sim::{ParticleState, RunSummary, SceneKind};
+use jostle::sim::{ParticleState, Resume, RunSummary, SceneKind};
 
 use super::common::{check_steps, ms, progress};
 use super::interrupt::{Interrupt, signal_name};
@@ -45,12 +45,6 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let (balance_every, step_log) = (a.balance_every, a.step_log.as_deref());
     let (rank, size) = (comm.rank(), comm.size());
     let root = rank == 0;
-    if ckpt.path.is_some() || ckpt.restart.is_some() || ckpt.every.is_some() {
-        return Err(Error::invalid(
-            "checkpoints are not written by runs over MPI yet: run without --checkpoint / \
-             --restart, or in one process",
-        ));
-    }
     match choice {
         EngineChoice::Auto | EngineChoice::CpuGrid => {}
         other => {
@@ -64,10 +58,35 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         }
     }
     let interrupt = Interrupt::install()?;
-    let params = sim.params()?;
+    let restart = match ckpt.restart {
+        Some(path) => {
+            if !ckpt.given.is_empty() {
+                let given: Vec<String> = ckpt.given.iter().map(|g| format!("--{g}")).collect();
+                return Err(Error::invalid(format!(
+                    "--restart goes on with the checkpoint's scene and parameters, so {} cannot \
+                     be given with it",
+                    given.join(", ")
+                )));
+            }
+            Some((path, Checkpoint::read(path)?))
+        }
+        None => None,
+    };
+    let params = match &restart {
+        Some((_, c)) => c.params,
+        None => sim.params()?,
+    };
     check_steps(steps)?;
+    if ckpt.every == Some(0) {
+        return Err(Error::invalid(
+            "--checkpoint-every 0: give the steps between checkpoints, at least 1",
+        ));
+    }
+    if let (true, Some(p)) = (root, ckpt.path) {
+        drop(jostle::io::temp_beside(p)?);
+    }
     let spec = sim.scene(count)?;
-    if init.init.is_none() && spec.kind == SceneKind::Pour {
+    if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
         return Err(Error::invalid(
             "the pour scene is not distributed over MPI yet: pour in one process, then go on \
              over MPI from its last frame with --init",
@@ -81,27 +100,44 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     if let (true, Some(p)) = (root, step_log) {
         drop(jostle::io::temp_beside(p)?);
     }
-    let start = match initial_state(init, &params)? {
-        Some(s) => s,
-        None => {
-            EngineKind::CpuGrid.check(None, &params, count)?;
-            spec.build(&params)?
+    let (start, history, base, origin, start_line) = match restart {
+        Some((path, c)) => {
+            let line = format!(
+                "{} after step {} (written by {}: same state and history, not bit for bit), \
+                 N = {}; first started from {}",
+                path.display(),
+                c.steps,
+                c.engine,
+                c.state.len(),
+                c.origin
+            );
+            (c.state, c.history, c.steps, c.origin, line)
         }
-    };
-    let origin = match &init.init {
-        Some(f) => format!(
-            "{} frame {}, N = {}",
-            f.display(),
-            init.init_frame,
-            start.len()
-        ),
-        None => spec.describe(&params),
+        None => {
+            let start = match initial_state(init, &params)? {
+                Some(s) => s,
+                None => {
+                    EngineKind::CpuGrid.check(None, &params, count)?;
+                    spec.build(&params)?
+                }
+            };
+            let origin = match &init.init {
+                Some(f) => format!("{} frame {}", f.display(), init.init_frame),
+                None => spec.describe(&params),
+            };
+            let line = match &init.init {
+                Some(_) => format!("{origin}, N = {}", start.len()),
+                None => origin.clone(),
+            };
+            (start, ContactHistory::default(), 0, origin, line)
+        }
     };
     sim.check_dt(&params, &start)?;
     if root {
         check_disk(out, ckpt, &params, start.len() as u64, steps)?;
     }
-    let part = Part::strided(&start, &ContactHistory::default(), rank, size);
+    let part = Part::strided(&start, &history, rank, size);
+    drop(history);
     let n = start.len();
     drop(start);
     let t0 = Instant::now();
@@ -115,8 +151,29 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         last: None,
     };
     if every.is_some() {
-        frames.save(&mut engine, &mut output, out, 0, params.dt)?;
+        frames.save(&mut engine, &mut output, out, base, params.dt)?;
     }
+    let write_checkpoint = |engine: &mut Distributed<&Mpi>, step: u64| -> Result<u64, Error> {
+        let Some(path) = ckpt.path else {
+            return Ok(0);
+        };
+        let Some((state, history)) = engine.gather_with_history()? else {
+            return Ok(0);
+        };
+        Checkpoint {
+            engine: "cpu-grid".into(),
+            device: format!("CPU, {size} processes over MPI"),
+            steps: step,
+            time: step as f64 * f64::from(params.dt),
+            origin: origin.clone(),
+            params,
+            state,
+            history,
+            resume: Resume::default(),
+        }
+        .write(path)
+    };
+    let mut checkpoints = 0u32;
     let bar = progress(steps, out.quiet || !root, "cpu-grid");
     let chunk = steps.div_ceil(100).clamp(1, 64);
     let mut stats = Vec::with_capacity(steps as usize);
@@ -124,14 +181,19 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let mut stopped = None;
     while done < steps {
         let mut k = chunk.min(steps - done);
-        if let Some(e) = every {
+        for e in [every, ckpt.every].into_iter().flatten() {
             k = k.min(e - done % e);
         }
         stats.extend(engine.run(k)?);
         done += k;
         bar.set_position(u64::from(done));
+        let step = base + u64::from(done);
         if every.is_some_and(|e| done.is_multiple_of(e)) {
-            frames.save(&mut engine, &mut output, out, u64::from(done), params.dt)?;
+            frames.save(&mut engine, &mut output, out, step, params.dt)?;
+        }
+        if ckpt.every.is_some_and(|c| done.is_multiple_of(c)) && done < steps {
+            write_checkpoint(&mut engine, step)?;
+            checkpoints += 1;
         }
         // A signal reaches some processes (a terminal's Ctrl-C reaches
         // mpirun, which passes it on): all stop at the same step.
@@ -145,7 +207,8 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     }
     bar.finish_and_clear();
     let wall = t0.elapsed();
-    let step = u64::from(done);
+    let step = base + u64::from(done);
+    let ckpt_bytes = write_checkpoint(&mut engine, step)?;
     // The last frame: in pieces, or gathered (every step already checked
     // that each process's spheres are finite).
     let state = if pieces {
@@ -160,14 +223,22 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     };
     let path = output.finish(&state, step, params.dt)?;
     if let Some(p) = step_log {
-        write_step_log(p, &stats, 0)?;
+        write_step_log(p, &stats, base)?;
     }
     if let Some(sig) = stopped {
+        let kept = match ckpt.path {
+            Some(p) => format!(
+                "; checkpoint {} (go on with mpirun … jostle run --restart {})",
+                p.display(),
+                p.display()
+            ),
+            None => "; no checkpoint: run with --checkpoint FILE to go on".into(),
+        };
         return Err(Error::Interrupted {
             signal: sig,
             message: format!(
-                "interrupted by {} after {done} of {steps} steps: state in {} (runs over MPI \
-                 write no checkpoint yet)",
+                "interrupted by {} after {done} of {steps} steps (step {step} of the run): \
+                 state in {}{kept}",
                 signal_name(sig),
                 path.display()
             ),
@@ -175,16 +246,27 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     }
     let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
-    println!("  scene        {origin}");
+    if ckpt.restart.is_some() {
+        println!("  restart      {start_line}");
+    } else if init.init.is_some() {
+        println!("  start        {start_line}");
+    } else {
+        println!("  scene        {start_line}");
+    }
     println!(
         "  engine       cpu-grid over MPI: {size} processes, {} thread(s) each",
         jostle::cpu::CpuGridEngine::threads()
     );
     println!("  response     {}", params.response().name());
     println!(
-        "  steps        {steps} × dt {} s = {:.3} s simulated",
+        "  steps        {steps} × dt {} s = {:.3} s simulated{}",
         params.dt,
-        f64::from(steps) * f64::from(params.dt)
+        f64::from(steps) * f64::from(params.dt),
+        if base > 0 {
+            format!(" (steps {}…{step} of the run)", base + 1)
+        } else {
+            String::new()
+        }
     );
     println!(
         "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
@@ -210,6 +292,17 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
             path.display()
         ),
         None => println!("  final state  {}", path.display()),
+    }
+    if let Some(p) = ckpt.path {
+        let cadence = match ckpt.every {
+            Some(k) => format!("every {k} steps ({checkpoints} so far) and at the end"),
+            None => "at the end".into(),
+        };
+        println!(
+            "  checkpoint   {} ({cadence}; {:.1} MB, after step {step}, gathered on rank 0)",
+            p.display(),
+            ckpt_bytes as f64 / 1e6
+        );
     }
     Ok(())
 }

@@ -641,23 +641,57 @@ impl<C: Comm> Distributed<C> {
     /// The whole run's state in global id order on rank 0 (`None` on the
     /// others). Collective.
     pub fn gather(&mut self) -> Result<Option<ParticleState>, Error> {
-        let part = self.copy_part()?;
+        Ok(self.gather_parts(false)?.map(|(s, _)| s))
+    }
+
+    /// The whole run's state and contact history in global id order on
+    /// rank 0 (a checkpoint's), `None` on the others. Collective.
+    pub fn gather_with_history(
+        &mut self,
+    ) -> Result<Option<(ParticleState, ContactHistory)>, Error> {
+        self.gather_parts(true)
+    }
+
+    fn gather_parts(
+        &mut self,
+        history: bool,
+    ) -> Result<Option<(ParticleState, ContactHistory)>, Error> {
+        let mut part = self.copy_part()?;
+        if history && let Some(l) = self.local.as_mut() {
+            let mut h = l.read_history()?;
+            let k = h.slots;
+            h.ids.truncate(self.owned * k);
+            h.hist.truncate(2 * self.owned * k);
+            part.history = h;
+        }
         let parts = self.comm.gather(&part.to_bytes());
         let Some(parts) = parts else {
             return Ok(None);
         };
-        let mut state = ParticleState::zeroed(self.total as usize);
+        let n = self.total as usize;
+        let mut state = ParticleState::zeroed(n);
+        let mut all = ContactHistory::default();
+        if history && self.params.needs_history() {
+            all.slots = self.params.contact_slots as usize;
+            all.extend_empty(n);
+        }
+        let k = all.slots;
         for bytes in parts {
             let p = Part::from_bytes(&bytes);
-            for (k, &id) in p.ids.iter().enumerate() {
+            for (r, &id) in p.ids.iter().enumerate() {
                 let i = id as usize;
-                state.positions[i] = p.state.positions[k];
-                state.velocities[i] = p.state.velocities[k];
-                state.colours[i] = p.state.colours[k];
-                state.omegas[i] = p.state.omegas[k];
+                state.positions[i] = p.state.positions[r];
+                state.velocities[i] = p.state.velocities[r];
+                state.colours[i] = p.state.colours[r];
+                state.omegas[i] = p.state.omegas[r];
+                if k > 0 && p.history.slots == k {
+                    all.ids[i * k..(i + 1) * k].copy_from_slice(&p.history.ids[r * k..(r + 1) * k]);
+                    all.hist[2 * i * k..2 * (i + 1) * k]
+                        .copy_from_slice(&p.history.hist[2 * r * k..2 * (r + 1) * k]);
+                }
             }
         }
-        Ok(Some(state))
+        Ok(Some((state, all)))
     }
 
     /// Every process's [`Traffic`] on rank 0, in rank order. Collective.
