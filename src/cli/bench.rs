@@ -1218,16 +1218,10 @@ fn mpi(a: &MpiArgs) -> Result<(), Error> {
         processes: a.processes,
     };
     let runs = bench_mpi(&o, |r: &MpiRun| {
+        let c = r.cells();
         println!(
-            "{:<6} {:>8} {:>5} {:>7} {:>6} {:>14.4e} {:>9.0} {:>9.3}",
-            format!("{:?}", r.workload).to_lowercase(),
-            r.n,
-            r.processes,
-            r.threads,
-            r.cuts,
-            r.particle_steps_per_s,
-            r.colliding_mean,
-            r.imbalance()
+            "{:<6} {:>8} {:>5} {:>7} {:>6} {:>14} {:>9} {:>9}",
+            c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
         );
     })?;
     let png = stem

@@ -155,6 +155,40 @@ pub struct Checkpointing<'a> {
     pub given: Vec<String>,
 }
 
+impl<'a> Checkpointing<'a> {
+    /// The checkpoint `--restart` names (refused with scene or physics
+    /// options, which it takes from the checkpoint), after checking
+    /// `--checkpoint-every` and, where this process writes the checkpoint
+    /// (`writes`), that `--checkpoint`'s folder is writable: before any work
+    /// is done.
+    pub fn restart_and_checks(
+        &self,
+        writes: bool,
+    ) -> Result<Option<(&'a std::path::Path, Checkpoint)>, Error> {
+        if self.every == Some(0) {
+            return Err(Error::invalid(
+                "--checkpoint-every 0: give the steps between checkpoints, at least 1",
+            ));
+        }
+        if let (true, Some(p)) = (writes, self.path) {
+            drop(jostle::io::temp_beside(p)?);
+        }
+        let Some(path) = self.restart else {
+            return Ok(None);
+        };
+        if !self.given.is_empty() {
+            let given: Vec<String> = self.given.iter().map(|g| format!("--{g}")).collect();
+            return Err(Error::invalid(format!(
+                "--restart goes on with the checkpoint's scene and parameters, so {} cannot be \
+                 given with it (to change them, start a new run from a frame of this one with \
+                 --init)",
+                given.join(", ")
+            )));
+        }
+        Ok(Some((path, Checkpoint::read(path)?)))
+    }
+}
+
 pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let (sim, out, init) = (&a.sim, &a.out, &a.init);
     let (count, steps, choice) = (a.spheres, a.steps, a.engine);
@@ -163,35 +197,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if let Some(p) = step_log {
         drop(jostle::io::temp_beside(p)?);
     }
-    let restart = match ckpt.restart {
-        Some(path) => {
-            if !ckpt.given.is_empty() {
-                let given: Vec<String> = ckpt.given.iter().map(|g| format!("--{g}")).collect();
-                return Err(Error::invalid(format!(
-                    "--restart goes on with the checkpoint's scene and parameters, so {} cannot \
-                     be given with it (to change them, start a new run from a frame of this \
-                     one with --init)",
-                    given.join(", ")
-                )));
-            }
-            Some((path, Checkpoint::read(path)?))
-        }
-        None => None,
-    };
+    let restart = ckpt.restart_and_checks(true)?;
     let params = match &restart {
         Some((_, c)) => c.params,
         None => sim.params()?,
     };
     check_steps(steps)?;
-    if ckpt.every == Some(0) {
-        return Err(Error::invalid(
-            "--checkpoint-every 0: give the steps between checkpoints, at least 1",
-        ));
-    }
-    if let Some(p) = ckpt.path {
-        // Its folder must exist and be writable before any work is done.
-        drop(jostle::io::temp_beside(p)?);
-    }
     let mut output = Output::create(out)?;
     let choice = match (&restart, choice) {
         (Some((_, c)), EngineChoice::Auto) => EngineChoice::of_kind(engine_named(&c.engine)?),

@@ -58,33 +58,12 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         }
     }
     let interrupt = Interrupt::install()?;
-    let restart = match ckpt.restart {
-        Some(path) => {
-            if !ckpt.given.is_empty() {
-                let given: Vec<String> = ckpt.given.iter().map(|g| format!("--{g}")).collect();
-                return Err(Error::invalid(format!(
-                    "--restart goes on with the checkpoint's scene and parameters, so {} cannot \
-                     be given with it",
-                    given.join(", ")
-                )));
-            }
-            Some((path, Checkpoint::read(path)?))
-        }
-        None => None,
-    };
+    let restart = ckpt.restart_and_checks(root)?;
     let params = match &restart {
         Some((_, c)) => c.params,
         None => sim.params()?,
     };
     check_steps(steps)?;
-    if ckpt.every == Some(0) {
-        return Err(Error::invalid(
-            "--checkpoint-every 0: give the steps between checkpoints, at least 1",
-        ));
-    }
-    if let (true, Some(p)) = (root, ckpt.path) {
-        drop(jostle::io::temp_beside(p)?);
-    }
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
         return Err(Error::invalid(

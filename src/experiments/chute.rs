@@ -11,7 +11,6 @@
 //! resistance μr = 0.1, e = 0.3, dt = 2.5·10⁻⁴ s.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use glam::{Vec3, Vec4};
 use rand::{Rng, SeedableRng};
@@ -103,19 +102,8 @@ pub fn run_chute(
     let mut e = engine.build(gpu, params, &start)?;
     drop(start);
     e.run(warmup)?;
-    let t0 = Instant::now();
-    let mut colliding = 0u64;
-    let mut left = steps;
-    while left > 0 {
-        let k = left.min(64);
-        colliding += e
-            .run(k)?
-            .iter()
-            .map(|s| u64::from(s.colliding))
-            .sum::<u64>();
-        left -= k;
-    }
-    let seconds = t0.elapsed().as_secs_f64();
+    let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
+    let colliding: u64 = stats.iter().map(|s| u64::from(s.colliding)).sum();
     let history = e.read_history()?;
     let held = history
         .ids

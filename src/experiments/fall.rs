@@ -2,7 +2,6 @@
 //! jittered lattice falling onto the ground, timed per engine.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use serde::Serialize;
 
@@ -156,14 +155,7 @@ pub fn run_fall(
     let mut e = engine.build(gpu, params, &start)?;
     drop(start);
     e.run(warmup)?;
-    let t0 = Instant::now();
-    let mut left = steps;
-    while left > 0 {
-        let k = left.min(64);
-        e.run(k)?;
-        left -= k;
-    }
-    let seconds = t0.elapsed().as_secs_f64();
+    let (seconds, _) = super::timed(steps, |k| e.run(k))?;
     let state = e.read_state()?;
     let finite = state.first_non_finite().is_none();
     let ys = state.positions.iter().map(|p| p.y);

@@ -25,6 +25,23 @@ pub use reference::PAPER;
 pub use render_bench::{RenderBenchConfig, RenderBenchRow, bench_render};
 pub use report::{Meta, csv_header, csv_line, markdown_report, plot_detection, plot_drawing};
 
+/// Runs `steps` timed steps through `run`, at most 64 a call (one GPU
+/// batch); returns the seconds they took and every step's statistics.
+pub(crate) fn timed(
+    steps: u32,
+    mut run: impl FnMut(u32) -> Result<Vec<crate::sim::StepStats>, crate::Error>,
+) -> Result<(f64, Vec<crate::sim::StepStats>), crate::Error> {
+    let t0 = std::time::Instant::now();
+    let mut stats = Vec::with_capacity(steps as usize);
+    let mut left = steps;
+    while left > 0 {
+        let k = left.min(64);
+        stats.extend(run(k)?);
+        left -= k;
+    }
+    Ok((t0.elapsed().as_secs_f64(), stats))
+}
+
 /// The commit the figures come from: the one the binary was built from
 /// (recorded by `build.rs`), else `git rev-parse --short HEAD` in the
 /// current folder, else "unknown".

@@ -11,7 +11,7 @@
 //! one machine.
 
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use glam::{Vec3, Vec4};
 use rand::{Rng, SeedableRng};
@@ -119,6 +119,22 @@ pub struct MpiRun {
 }
 
 impl MpiRun {
+    /// The row as the console and the report show it: scene, N,
+    /// processes, threads, cuts, particle-steps/s, colliding per step,
+    /// slowest / mean computation.
+    pub fn cells(&self) -> [String; 8] {
+        [
+            format!("{:?}", self.workload).to_lowercase(),
+            self.n.to_string(),
+            self.processes.to_string(),
+            self.threads.to_string(),
+            self.cuts.clone(),
+            format!("{:.4e}", self.particle_steps_per_s),
+            format!("{:.0}", self.colliding_mean),
+            format!("{:.3}", self.imbalance()),
+        ]
+    }
+
     /// The slowest process's computation time over the mean.
     pub fn imbalance(&self) -> f64 {
         let t: Vec<f64> = self.ranks.iter().map(|r| r.compute_s).collect();
@@ -158,19 +174,8 @@ pub fn run_ranks<C: Comm>(
     let mut e = Distributed::new(comm, params, part, every, cuts)?;
     e.run(warmup)?;
     let before = e.traffic();
-    let t0 = Instant::now();
-    let mut colliding = 0u64;
-    let mut left = steps;
-    while left > 0 {
-        let k = left.min(64);
-        colliding += e
-            .run(k)?
-            .iter()
-            .map(|s| u64::from(s.colliding))
-            .sum::<u64>();
-        left -= k;
-    }
-    let seconds = t0.elapsed().as_secs_f64();
+    let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
+    let colliding: u64 = stats.iter().map(|s| u64::from(s.colliding)).sum();
     let after = e.traffic();
     let words = since(after, before).to_words();
     // Gathered by hand: the timed traffic, not the whole run's.
@@ -220,19 +225,9 @@ pub fn run_single(w: MpiWorkload, n: u32, warmup: u32, steps: u32) -> Result<Mpi
     let total = start.len();
     let mut e = CpuGridEngine::new(params, start)?;
     e.run(warmup)?;
-    let t0 = Instant::now();
-    let mut colliding = 0u64;
-    let mut compute = Duration::ZERO;
-    let mut left = steps;
-    while left > 0 {
-        let k = left.min(64);
-        for s in e.run(k)? {
-            colliding += u64::from(s.colliding);
-            compute += s.integrate + s.detect;
-        }
-        left -= k;
-    }
-    let seconds = t0.elapsed().as_secs_f64();
+    let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
+    let colliding: u64 = stats.iter().map(|s| u64::from(s.colliding)).sum();
+    let compute: Duration = stats.iter().map(|s| s.integrate + s.detect).sum();
     Ok(MpiRun {
         workload: w,
         n: total,
@@ -476,16 +471,10 @@ impl Report {
             multi.processes
         );
         for r in runs {
+            let c = r.cells();
             md += &format!(
-                "| {:?} | {} | {} × {} | {} | {:.3e} | {:.0} | {:.3} |\n",
-                r.workload,
-                r.n,
-                r.processes,
-                r.threads,
-                r.cuts,
-                r.particle_steps_per_s,
-                r.colliding_mean,
-                r.imbalance()
+                "| {} | {} | {} × {} | {} | {} | {} | {} |\n",
+                c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
             );
         }
         md += &format!(
