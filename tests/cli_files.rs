@@ -180,11 +180,13 @@ fn an_interrupted_run_keeps_every_finished_frame() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut child = Command::new(env!("CARGO_BIN_EXE_jostle"))
-        .args(["run", "-n", "2000", "-s", "1000000", "--save-every", "5"])
+        // Steps enough to outlast the test, few enough that the disk check
+        // (every frame at 130 B a sphere) passes on a disk with 3 GB free.
+        .args(["run", "-n", "2000", "-s", "50000", "--save-every", "5"])
         .args(["--out", "long.xyz", "-q", "--engine", "cpu-grid"])
         .current_dir(d)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let path = d.join("long.xyz");
@@ -192,6 +194,11 @@ fn an_interrupted_run_keeps_every_finished_frame() {
     // Frames are about 260 kB: kill it once at least three are written.
     while std::fs::metadata(&path).map_or(0, |m| m.len()) < 1_000_000 {
         assert!(t0.elapsed() < Duration::from_secs(120), "no frames written");
+        if child.try_wait().unwrap().is_some() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            panic!("the run ended before it was killed: {err}");
+        }
         std::thread::sleep(Duration::from_millis(50));
     }
     child.kill().unwrap();
