@@ -253,39 +253,58 @@ fn a_bed_between_walls_under_dem_agrees() {
     assert!(mean > 500.0, "{mean} colliding per step");
 }
 
+/// A frame's rows by id: (id, position, radius).
+fn rows_by_id(f: &jostle::io::Frame) -> Vec<(i64, [f64; 3], f64)> {
+    let ids: Vec<i64> = match f.attribute("id") {
+        Some(jostle::io::Values::Int(v)) => v.clone(),
+        other => panic!("ids: {other:?}"),
+    };
+    let radii = f.radii.clone().unwrap_or_default();
+    let mut rows: Vec<(i64, [f64; 3], f64)> = ids
+        .into_iter()
+        .zip(f.positions.iter().copied())
+        .zip(radii)
+        .map(|((i, p), r)| (i, p, r))
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    rows
+}
+
 #[test]
-fn frames_saved_from_two_processes_read_back_whole() {
+fn dumps_and_xyz_from_processes_equal_one_process_frame_by_frame() {
+    // `none`: positions do not depend on the order of any sum, so the
+    // frames written in pieces by 3 processes must equal one process's.
     let dir = tempfile::tempdir().unwrap();
-    let o = mpirun(
-        dir.path(),
-        2,
-        &[
-            "run",
-            "-n",
-            "3000",
-            "-s",
-            "60",
-            "-q",
-            "--save-every",
-            "20",
-            "-o",
-            "t.dump",
-        ],
-    );
-    ok(&o, "save-every");
-    let info = common::jostle(dir.path(), &["info", "t.dump"]);
-    ok(&info, "info");
-    let text = String::from_utf8_lossy(&info.stdout);
-    assert!(
-        text.contains("frames      4") && text.contains("particles   3000"),
-        "{text}"
-    );
-    let t = Trajectory::open(&dir.path().join("t.dump"), None).unwrap();
-    assert_eq!(t.wait_indexed(true), 4);
-    for k in 0..4 {
-        let f = t.read(k).unwrap();
-        assert_eq!(f.len(), 3000);
-        assert_eq!(f.timestep, Some(20 * k as i64), "frame {k}");
+    let d = dir.path();
+    let args = ["run", "-n", "3000", "-s", "60", "-q", "--save-every", "20"];
+    for ext in ["dump", "xyz"] {
+        let many = format!("many.{ext}");
+        let one = format!("one.{ext}");
+        let mut a = args.to_vec();
+        a.extend(["-o", &many]);
+        ok(&mpirun(d, 3, &a), &many);
+        let mut b = args.to_vec();
+        b.extend(["-o", &one, "--engine", "cpu-grid"]);
+        ok(&common::jostle(d, &b), &one);
+        let info = common::jostle(d, &["info", &many]);
+        ok(&info, "info");
+        let text = String::from_utf8_lossy(&info.stdout);
+        assert!(
+            text.contains("frames      4") && text.contains("particles   3000"),
+            "{text}"
+        );
+        let (tm, to) = (
+            Trajectory::open(&d.join(&many), None).unwrap(),
+            Trajectory::open(&d.join(&one), None).unwrap(),
+        );
+        assert_eq!(tm.wait_indexed(true), 4);
+        for k in 0..4 {
+            let (fm, fo) = (tm.read(k).unwrap(), to.read(k).unwrap());
+            assert_eq!(fm.timestep, Some(20 * k as i64), "{ext} frame {k}");
+            assert_eq!(fm.timestep, fo.timestep);
+            assert_eq!(fm.bbox, fo.bbox, "{ext} frame {k}: the box");
+            assert_eq!(rows_by_id(&fm), rows_by_id(&fo), "{ext} frame {k}");
+        }
     }
 }
 
@@ -456,18 +475,9 @@ fn a_pvd_from_three_processes_is_written_in_pieces_and_reads_back_whole() {
     );
     assert_eq!(pieces.wait_indexed(true), 3);
     for k in 0..3 {
-        let by_id = |f: jostle::io::Frame| {
-            let ids: Vec<i64> = match f.attribute("id") {
-                Some(jostle::io::Values::Int(v)) => v.clone(),
-                other => panic!("ids: {other:?}"),
-            };
-            let mut rows: Vec<(i64, [f64; 3])> = ids.into_iter().zip(f.positions).collect();
-            rows.sort_by_key(|r| r.0);
-            rows
-        };
         let (a, b) = (
-            by_id(pieces.read(k).unwrap()),
-            by_id(whole.read(k).unwrap()),
+            rows_by_id(&pieces.read(k).unwrap()),
+            rows_by_id(&whole.read(k).unwrap()),
         );
         assert_eq!(a.len(), 3000);
         assert!(

@@ -107,6 +107,24 @@ impl Output {
         Ok(())
     }
 
+    /// Rank 0 of a run over several processes: the text trajectory frame
+    /// after `step` steps, written by `write` (begun with rank 0's piece,
+    /// the other pieces' rows appended).
+    #[cfg(feature = "mpi")]
+    pub(super) fn spread(
+        &mut self,
+        step: u64,
+        write: impl FnOnce(&mut TrajectoryWriter) -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        if let Output::Frames { writer, last, .. } = self
+            && *last != Some(step)
+        {
+            write(writer)?;
+            *last = Some(step);
+        }
+        Ok(())
+    }
+
     /// Writes the final `state` (after `step` steps) and closes the file.
     pub(super) fn finish(
         mut self,

@@ -14,7 +14,7 @@ use jostle::Error;
 use jostle::dist::mpi::Mpi;
 use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
 use jostle::engines::EngineKind;
-use jostle::io::{Checkpoint, Format, Frame, TrajectoryWriter, Values};
+use jostle::io::{Checkpoint, Format, Frame, SimBox, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{ParticleState, Resume, RunSummary, SceneKind};
 
@@ -123,9 +123,9 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let mut engine = Distributed::new(comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
-    let pieces = Format::for_output(&out.out, out.format)? == Format::Pvd;
+    let format = Format::for_output(&out.out, out.format)?;
     let mut frames = Frames {
-        pieces,
+        format,
         written: 0,
         last: None,
     };
@@ -190,7 +190,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     let ckpt_bytes = write_checkpoint(&mut engine, step)?;
     // The last frame: in pieces, or gathered (every step already checked
     // that each process's spheres are finite).
-    let state = if pieces {
+    let state = if format.is_trajectory() {
         frames.save(&mut engine, &mut output, out, step, params.dt)?;
         Some(ParticleState::default())
     } else {
@@ -288,10 +288,12 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
 
 /// How frames leave the processes: a `.pvd` in pieces, one a process
 /// (ParaView's convention for data written in parallel: each frame a
-/// `.pvtp` over the pieces); any other format gathered to rank 0, which
-/// writes it as one process would.
+/// `.pvtp` over the pieces); a LAMMPS dump or XYZ frame by frame as one
+/// file, rank 0 writing the header and its rows, then each other
+/// process's rows in turn (so rank 0 never holds more than its own part
+/// and one other's); a single-frame format gathered to rank 0.
 struct Frames {
-    pieces: bool,
+    format: Format,
     /// Frames written so far, and the step of the last.
     written: usize,
     last: Option<u64>,
@@ -311,13 +313,39 @@ impl Frames {
             return Ok(());
         }
         let time = Some(step as f64 * f64::from(dt));
-        if self.pieces {
-            let (state, ids) = engine.own_spheres()?;
-            let mut piece = Frame::from_state(&state, Some(step as i64), time);
-            piece.set_attribute(
-                "id",
-                Values::Int(ids.iter().map(|&i| i64::from(i) + 1).collect()),
-            );
+        if matches!(self.format, Format::Lammps | Format::Xyz) {
+            let piece = own_frame(engine, step, time)?;
+            // The box LAMMPS writes: the bounds of every piece.
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            if !piece.is_empty() {
+                let b = piece.box_or_bounds();
+                for d in 0..3 {
+                    (lo[d], hi[d]) = (b.origin[d], b.origin[d] + b.cell[d][d]);
+                }
+            }
+            engine.comm().min_f64(&mut lo);
+            engine.comm().max_f64(&mut hi);
+            let bounds = if lo[0].is_finite() {
+                SimBox::orthogonal(lo, hi, [false; 3])
+            } else {
+                SimBox::orthogonal([0.0; 3], [1.0; 3], [false; 3])
+            };
+            let total = engine.total() as usize;
+            let comm = engine.comm();
+            match output.as_mut() {
+                Some(o) => o.spread(step, |w| {
+                    w.begin_frame(&piece, total, bounds)?;
+                    comm.gather_each(&[], &mut |rows| w.append_rows(&rows))?;
+                    w.end_frame()
+                })?,
+                None => {
+                    let rows = TrajectoryWriter::piece_rows(self.format, &piece)?;
+                    comm.gather_each(&rows, &mut |_| Ok(()))?;
+                }
+            }
+        } else if self.format == Format::Pvd {
+            let piece = own_frame(engine, step, time)?;
             let (rank, size) = (engine.rank(), engine.size());
             let wrote = TrajectoryWriter::write_piece(&out.out, self.written, rank, &piece);
             // Every piece must exist before rank 0 lists them.
@@ -344,6 +372,17 @@ impl Frames {
         self.last = Some(step);
         Ok(())
     }
+}
+
+/// This process's spheres as a frame, with their ids (global, from 1).
+fn own_frame(engine: &mut Distributed<&Mpi>, step: u64, time: Option<f64>) -> Result<Frame, Error> {
+    let (state, ids) = engine.own_spheres()?;
+    let mut piece = Frame::from_state(&state, Some(step as i64), time);
+    piece.set_attribute(
+        "id",
+        Values::Int(ids.iter().map(|&i| i64::from(i) + 1).collect()),
+    );
+    Ok(piece)
 }
 
 /// The per-process table of the summary.

@@ -16,6 +16,9 @@ pub trait Comm {
     fn min_f32(&self, v: &mut [f32]);
     /// Element-wise maximum over every process, in place.
     fn max_f32(&self, v: &mut [f32]);
+    /// Element-wise minimum and maximum of f64s, in place.
+    fn min_f64(&self, v: &mut [f64]);
+    fn max_f64(&self, v: &mut [f64]);
     /// Sends `sends[k].1` to rank `sends[k].0` and returns what each rank
     /// of `from` sent this process, in that order. Every rank this process
     /// sends to lists it in its own `from` (the pattern is symmetric), an
@@ -23,6 +26,14 @@ pub trait Comm {
     fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>>;
     /// Every process's bytes on rank 0 (in rank order); `None` elsewhere.
     fn gather(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>>;
+    /// Every other process's bytes handed to `f` on rank 0, one process at
+    /// a time in rank order (rank 0 holds one message at a time, not all);
+    /// elsewhere `bytes` is sent and `f` not called.
+    fn gather_each(
+        &self,
+        bytes: &[u8],
+        f: &mut dyn FnMut(Vec<u8>) -> Result<(), crate::Error>,
+    ) -> Result<(), crate::Error>;
 }
 
 /// One process, no MPI: every reduction is the identity.
@@ -39,6 +50,15 @@ impl Comm for Solo {
     fn sum_u64(&self, _: &mut [u64]) {}
     fn min_f32(&self, _: &mut [f32]) {}
     fn max_f32(&self, _: &mut [f32]) {}
+    fn min_f64(&self, _: &mut [f64]) {}
+    fn max_f64(&self, _: &mut [f64]) {}
+    fn gather_each(
+        &self,
+        _: &[u8],
+        _: &mut dyn FnMut(Vec<u8>) -> Result<(), crate::Error>,
+    ) -> Result<(), crate::Error> {
+        Ok(())
+    }
     fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>> {
         from.iter()
             .map(|&r| {
@@ -70,6 +90,19 @@ impl<C: Comm + ?Sized> Comm for &C {
     }
     fn max_f32(&self, v: &mut [f32]) {
         (**self).max_f32(v)
+    }
+    fn min_f64(&self, v: &mut [f64]) {
+        (**self).min_f64(v)
+    }
+    fn max_f64(&self, v: &mut [f64]) {
+        (**self).max_f64(v)
+    }
+    fn gather_each(
+        &self,
+        bytes: &[u8],
+        f: &mut dyn FnMut(Vec<u8>) -> Result<(), crate::Error>,
+    ) -> Result<(), crate::Error> {
+        (**self).gather_each(bytes, f)
     }
     fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>> {
         (**self).exchange(sends, from)

@@ -379,6 +379,15 @@ mod tests {
         fn sum_u64(&self, _: &mut [u64]) {}
         fn min_f32(&self, _: &mut [f32]) {}
         fn max_f32(&self, _: &mut [f32]) {}
+        fn min_f64(&self, _: &mut [f64]) {}
+        fn max_f64(&self, _: &mut [f64]) {}
+        fn gather_each(
+            &self,
+            _: &[u8],
+            _: &mut dyn FnMut(Vec<u8>) -> Result<(), crate::Error>,
+        ) -> Result<(), crate::Error> {
+            unreachable!()
+        }
         fn exchange(&self, _: &[(usize, Vec<u8>)], _: &[usize]) -> Vec<Vec<u8>> {
             unreachable!()
         }

@@ -65,6 +65,37 @@ impl Comm for Mpi {
             .all_reduce_into(&send[..], v, SystemOperation::max());
     }
 
+    fn min_f64(&self, v: &mut [f64]) {
+        let send = v.to_vec();
+        self.world
+            .all_reduce_into(&send[..], v, SystemOperation::min());
+    }
+
+    fn max_f64(&self, v: &mut [f64]) {
+        let send = v.to_vec();
+        self.world
+            .all_reduce_into(&send[..], v, SystemOperation::max());
+    }
+
+    fn gather_each(
+        &self,
+        bytes: &[u8],
+        f: &mut dyn FnMut(Vec<u8>) -> Result<(), crate::Error>,
+    ) -> Result<(), crate::Error> {
+        if self.rank() == 0 {
+            for r in 1..self.size() {
+                let (got, _) = self
+                    .world
+                    .process_at_rank(r as i32)
+                    .receive_vec_with_tag::<u8>(GATHER);
+                f(got)?;
+            }
+        } else {
+            self.world.process_at_rank(0).send_with_tag(bytes, GATHER);
+        }
+        Ok(())
+    }
+
     fn exchange(&self, sends: &[(usize, Vec<u8>)], from: &[usize]) -> Vec<Vec<u8>> {
         mpi::request::scope(|scope| {
             let requests: Vec<_> = sends

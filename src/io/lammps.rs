@@ -408,6 +408,20 @@ pub fn write_frame(
     time: bool,
     out: &mut Vec<u8>,
 ) -> Result<(), Error> {
+    write_frame_as(frame, index, time, frame.len(), None, out)
+}
+
+/// [`write_frame`] with the header of a larger frame: `count` atoms in
+/// `bounds` (the data's own bounds when `None`), of which `frame` holds
+/// the first rows (a run over several processes writes one frame so).
+pub fn write_frame_as(
+    frame: &Frame,
+    index: usize,
+    time: bool,
+    count: usize,
+    bounds: Option<SimBox>,
+    out: &mut Vec<u8>,
+) -> Result<(), Error> {
     use std::fmt::Write;
     let n = frame.len();
     // id and type lead, as LAMMPS writes them; made up when missing.
@@ -426,11 +440,11 @@ pub fn write_frame(
     if let Some(t) = frame.time.filter(|_| time) {
         let _ = writeln!(s, "ITEM: TIME\n{}", fmt_f64(t));
     }
-    let b = frame.box_or_bounds();
+    let b = bounds.unwrap_or_else(|| frame.box_or_bounds());
     let pbc: Vec<&str> = b.pbc.iter().map(|p| if *p { "pp" } else { "ff" }).collect();
     let _ = writeln!(
         s,
-        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{n}",
+        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{count}",
         frame.timestep.unwrap_or(index as i64)
     );
     let o = b.origin;

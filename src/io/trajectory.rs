@@ -15,7 +15,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use super::format::Format;
-use super::frame::Frame;
+use super::frame::{Frame, SimBox};
 use super::text::{Lines, Scan, io_error};
 use super::{csv_frame, lammps, ply, vtk, xyz};
 use crate::Error;
@@ -547,7 +547,6 @@ impl TrajectoryWriter {
     /// Writes one frame.
     pub fn write(&mut self, frame: &Frame) -> Result<(), Error> {
         frame.validate("the frame to write")?;
-        let io = |e: std::io::Error| io_error(&self.path, e);
         match self.format {
             Format::Lammps | Format::Xyz => {
                 let mut bytes = Vec::new();
@@ -556,17 +555,8 @@ impl TrajectoryWriter {
                 } else {
                     xyz::write_frame(frame, &mut bytes)?;
                 }
-                if self.file.is_none() {
-                    self.file = Some(match self.commit {
-                        Commit::PerFrame => FileOut::Direct(File::create(&self.path).map_err(io)?),
-                        Commit::AtEnd => FileOut::Temp(super::temp_beside(&self.path)?),
-                    });
-                }
-                let f = self.file.as_mut().expect("just opened").file();
-                f.write_all(&bytes).map_err(io)?;
-                if self.commit == Commit::PerFrame {
-                    f.flush().map_err(io)?;
-                }
+                self.append(&bytes)?;
+                self.flush_frame()?;
             }
             Format::Pvd => {
                 let dir = Self::series_dir(&self.path);
@@ -616,6 +606,112 @@ impl TrajectoryWriter {
             }
         }
         Ok(())
+    }
+
+    /// Appends bytes to a text trajectory (opening it first).
+    fn append(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let io = |e: std::io::Error| io_error(&self.path, e);
+        if self.file.is_none() {
+            self.file = Some(match self.commit {
+                Commit::PerFrame => FileOut::Direct(File::create(&self.path).map_err(io)?),
+                Commit::AtEnd => FileOut::Temp(super::temp_beside(&self.path)?),
+            });
+        }
+        let f = self.file.as_mut().expect("just opened").file();
+        f.write_all(bytes).map_err(|e| io_error(&self.path, e))
+    }
+
+    fn flush_frame(&mut self) -> Result<(), Error> {
+        if self.commit == Commit::PerFrame
+            && let Some(f) = self.file.as_mut()
+        {
+            f.file().flush().map_err(|e| io_error(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// A text trajectory's frame written by several processes, begun by
+    /// rank 0: the header of the whole frame (`count` particles; for
+    /// LAMMPS, the box `bounds`) and rank 0's `piece`. Each other piece
+    /// follows as [`TrajectoryWriter::piece_rows`] made it
+    /// ([`TrajectoryWriter::append_rows`]), then
+    /// [`TrajectoryWriter::end_frame`].
+    pub fn begin_frame(
+        &mut self,
+        piece: &Frame,
+        count: usize,
+        bounds: SimBox,
+    ) -> Result<(), Error> {
+        piece.validate("the frame to write")?;
+        let mut bytes = Vec::new();
+        match self.format {
+            Format::Lammps => lammps::write_frame_as(
+                piece,
+                self.frames,
+                self.options.dump_time,
+                count,
+                Some(bounds),
+                &mut bytes,
+            )?,
+            Format::Xyz => xyz::write_frame_as(piece, count, &mut bytes)?,
+            f => {
+                return Err(Error::invalid(format!(
+                    "{}: a {} file is not written in pieces",
+                    self.path.display(),
+                    f.name()
+                )));
+            }
+        };
+        self.append(&bytes)
+    }
+
+    /// Another process's rows of the frame begun by
+    /// [`TrajectoryWriter::begin_frame`].
+    pub fn append_rows(&mut self, rows: &[u8]) -> Result<(), Error> {
+        self.append(rows)
+    }
+
+    /// Ends the frame begun by [`TrajectoryWriter::begin_frame`].
+    pub fn end_frame(&mut self) -> Result<(), Error> {
+        self.flush_frame()?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// The rows of `piece` as a `format` trajectory holds them, without
+    /// the frame's header: what a process other than rank 0 contributes
+    /// to a frame written in pieces.
+    pub fn piece_rows(format: Format, piece: &Frame) -> Result<Vec<u8>, Error> {
+        piece.validate("the frame to write")?;
+        let mut bytes = Vec::new();
+        let header_lines = match format {
+            Format::Lammps => {
+                lammps::write_frame(piece, 0, false, &mut bytes)?;
+                // Up to and including `ITEM: ATOMS …`.
+                let text = &bytes[..];
+                let at = memchr::memmem::find(text, b"ITEM: ATOMS").ok_or_else(|| {
+                    Error::invalid("a LAMMPS frame without ITEM: ATOMS".to_string())
+                })?;
+                let end =
+                    at + memchr::memchr(b'\n', &text[at..]).map_or(text.len() - at, |e| e + 1);
+                return Ok(bytes.split_off(end));
+            }
+            Format::Xyz => {
+                xyz::write_frame(piece, &mut bytes)?;
+                2
+            }
+            f => {
+                return Err(Error::invalid(format!(
+                    "a {} file is not written in pieces",
+                    f.name()
+                )));
+            }
+        };
+        let mut end = 0;
+        for _ in 0..header_lines {
+            end += memchr::memchr(b'\n', &bytes[end..]).map_or(bytes.len() - end, |e| e + 1);
+        }
+        Ok(bytes.split_off(end))
     }
 
     /// The file of piece `rank` of frame `k` of the `.pvd` at `path`: a

@@ -454,6 +454,13 @@ fn ident(s: &str) -> String {
 /// OVITO take for "no element" (ASE refuses a number there). A `type`
 /// column is written as a column of its own (`type:I:1`).
 pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
+    write_frame_as(frame, frame.len(), out)
+}
+
+/// [`write_frame`] with the count line of a larger frame of `count`
+/// particles, of which `frame` holds the first rows (a run over several
+/// processes writes one frame so).
+pub fn write_frame_as(frame: &Frame, count: usize, out: &mut Vec<u8>) -> Result<(), Error> {
     use std::fmt::Write;
     let n = frame.len();
     let cols = frame.to_columns();
@@ -523,7 +530,7 @@ pub fn write_frame(frame: &Frame, out: &mut Vec<u8>) -> Result<(), Error> {
         k += 1;
     }
     let mut s = String::with_capacity(1024);
-    let _ = writeln!(s, "{n}");
+    let _ = writeln!(s, "{count}");
     let mut comment = Vec::new();
     if let Some(b) = &frame.bbox {
         let v: Vec<String> = b.cell.iter().flatten().map(|x| fmt_f64(*x)).collect();
