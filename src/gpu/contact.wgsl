@@ -7,11 +7,32 @@
 // written. Tables are indexed by the sphere's original id, so they need no
 // reordering when the grid sorts the state. The detecting shader declares
 // `params: SimParams`.
+//
+// The tables may be larger than one storage binding may be: the spheres'
+// ids are then cut into windows, each bound (as ranges of the same
+// buffers) in its own bind group, and detection is dispatched once per
+// window; a sphere is summed only in the dispatch of its window
+// (`in_window`), and indexes its table from the window's first id.
 
 @group(2) @binding(0) var<storage, read> old_ids: array<u32>;
 @group(2) @binding(1) var<storage, read> old_hist: array<vec4<f32>>;
 @group(2) @binding(2) var<storage, read_write> new_ids: array<u32>;
 @group(2) @binding(3) var<storage, read_write> new_hist: array<vec4<f32>>;
+
+// Mirrors `gpu::contact::TableWindow`.
+struct TableWindow {
+    first: u32,
+    count: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+@group(2) @binding(4) var<uniform> window: TableWindow;
+
+// Whether sphere `id` is summed in this dispatch (unsigned wrap: ids
+// below the window's first are far above its count).
+fn in_window(id: u32) -> bool {
+    return id - window.first < window.count;
+}
 
 const EMPTY: u32 = 0xffffffffu;
 const GROUND: u32 = 0xfffffffeu;
@@ -40,7 +61,7 @@ fn sphere_contacts(id: u32, position: vec4<f32>, velocity: vec4<f32>, omega: vec
     acc.velocity = velocity;
     acc.omega = omega;
     acc.slots = select(0u, params.contact_slots, needs_history(params));
-    acc.base = id * acc.slots;
+    acc.base = (id - window.first) * acc.slots;
     return acc;
 }
 

@@ -45,8 +45,14 @@ fn detect(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let n = dispatch.num_spheres;
-    let i = group_index(wid, dispatch) * WORKGROUP_SIZE + lid;
-    let owns_sphere = i < n;
+    let group_first = group_index(wid, dispatch) * WORKGROUP_SIZE;
+    // A workgroup with no sphere of this window's tables has nothing to
+    // do (the same for every invocation of it, so before any barrier).
+    if (group_first >= window.first + window.count || group_first + WORKGROUP_SIZE <= window.first) {
+        return;
+    }
+    let i = group_first + lid;
+    let owns_sphere = i < n && in_window(i);
     let dem = params.response == 1u;
     var me = vec4<f32>(0.0);
     var my_v = vec4<f32>(0.0);

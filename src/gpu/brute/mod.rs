@@ -42,6 +42,12 @@ pub struct GpuBruteEngine {
 }
 
 impl GpuBruteEngine {
+    /// Windows its contact tables are bound in (1 unless they outgrow one
+    /// storage binding; see `gpu::contact`).
+    pub fn table_windows(&self) -> usize {
+        self.tables.windows.len()
+    }
+
     /// Checks the device's limits, uploads `state` and builds the
     /// pipelines.
     pub fn new(
@@ -207,8 +213,12 @@ impl GpuStages for GpuBruteEngine {
         pass.set_pipeline(&self.detect);
         let offsets = [self.stats.offset(slot), self.stats.status_offset(slot)];
         pass.set_bind_group(0, &self.detect_bind_group, &offsets);
-        pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
-        pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
+        // Once per window of contact tables (one, unless the tables outgrow
+        // a storage binding); workgroups outside the window return at once.
+        for group in &self.tables.groups[self.current] {
+            pass.set_bind_group(2, group, &[]);
+            pass.dispatch_workgroups(self.grid.0, self.grid.1, 1);
+        }
     }
 
     fn detect_first(&self) -> bool {

@@ -122,7 +122,7 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         atomicStore(&group_bad, 0u);
     }
     workgroupBarrier();
-    if (s < dispatch.num_spheres) {
+    if (s < dispatch.num_spheres && in_window(sorted_ids[s])) {
         let me = sorted_positions[s];
         let my_v = sorted_velocities[s];
         let dem = params.response == 1u;

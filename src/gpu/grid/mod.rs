@@ -138,6 +138,12 @@ fn u32_buffer(ctx: &GpuContext, label: &str, len: u64, extra: wgpu::BufferUsages
 }
 
 impl GpuGridEngine {
+    /// Windows its contact tables are bound in (1 unless they outgrow one
+    /// storage binding; see `gpu::contact`).
+    pub fn table_windows(&self) -> usize {
+        self.tables.windows.len()
+    }
+
     pub fn new(
         ctx: Arc<GpuContext>,
         params: SimParams,
@@ -521,7 +527,7 @@ impl GpuStages for GpuGridEngine {
         pass.set_pipeline(&self.bin);
         pass.set_bind_group(0, g0, &[]);
         pass.set_bind_group(1, g1, &offset);
-        pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
+        pass.set_bind_group(2, &self.tables.groups[self.current][0], &[]);
         pass.dispatch_workgroups(x, y, 1);
         for level in &self.levels {
             pass.set_pipeline(&self.scan_blocks);
@@ -535,11 +541,16 @@ impl GpuStages for GpuGridEngine {
                 pass.dispatch_workgroups(level.grid.0, level.grid.1, 1);
             }
         }
-        for p in [&self.scatter, &self.detect] {
-            pass.set_pipeline(p);
-            pass.set_bind_group(0, g0, &[]);
-            pass.set_bind_group(1, g1, &offset);
-            pass.set_bind_group(2, &self.tables.groups[self.current], &[]);
+        pass.set_pipeline(&self.scatter);
+        pass.set_bind_group(0, g0, &[]);
+        pass.set_bind_group(1, g1, &offset);
+        pass.set_bind_group(2, &self.tables.groups[self.current][0], &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        // Detection once per window of contact tables (one, unless the
+        // tables outgrow a storage binding).
+        pass.set_pipeline(&self.detect);
+        for group in &self.tables.groups[self.current] {
+            pass.set_bind_group(2, group, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
     }
