@@ -613,3 +613,90 @@ fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
     );
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn sigterm_to_the_processes_stops_them_at_one_step_with_state_and_checkpoint() {
+    // What Slurm's scancel does: SIGTERM to every process of the run.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut child = mpirun_command(
+        d,
+        2,
+        &[
+            "run",
+            "-n",
+            "5000",
+            "-s",
+            "40000",
+            "-q",
+            "--save-every",
+            "10",
+            "-o",
+            "t.dump",
+            "--checkpoint",
+            "t.ckpt",
+        ],
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let t0 = Instant::now();
+    while std::fs::metadata(d.join("t.dump")).map_or(0, |m| m.len()) < 2 * 5000 * 40 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no frames after 2 minutes"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    for rank in 0..2 {
+        let pid = rank_pid(child.id(), rank).expect("the rank's process");
+        Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .unwrap();
+    }
+    let t1 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(60),
+            "the run hangs after SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert_eq!(err.matches("interrupted by SIGTERM").count(), 1, "{err}");
+    // The checkpoint is of the step the frames end at, and goes on.
+    let info = common::jostle(d, &["info", "t.ckpt"]);
+    ok(&info, "info");
+    let t = Trajectory::open(&d.join("t.dump"), None).unwrap();
+    let frames = t.wait_indexed(true);
+    let last = t.read(frames - 1).unwrap();
+    assert_eq!(last.len(), 5000);
+    let step = last.timestep.unwrap();
+    assert!(
+        String::from_utf8_lossy(&info.stdout).contains(&step.to_string()),
+        "the checkpoint is not of step {step}"
+    );
+    let o = mpirun(
+        d,
+        2,
+        &[
+            "run",
+            "--restart",
+            "t.ckpt",
+            "-s",
+            "10",
+            "-q",
+            "-o",
+            "u.csv",
+        ],
+    );
+    ok(&o, "restart");
+}

@@ -23,98 +23,95 @@ use super::interrupt::{Interrupt, signal_name};
 use super::run::{Checkpointing, Output, check_disk, initial_state, write_step_log};
 use super::{EngineChoice, OutArgs, RunArgs};
 
-/// `run` over MPI; never returns on a failure of more than one process.
+/// `run` over MPI; never returns on a failure of one process alone.
 pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
-    let Some((_universe, comm)) = jostle::dist::mpi::init() else {
+    let Some((universe, comm)) = jostle::dist::mpi::init() else {
         return Err(Error::invalid("MPI was initialised twice"));
     };
     let (rank, size) = (comm.rank(), comm.size());
-    let result = run_ranks(&comm, a, ckpt);
-    match result {
-        Err(e) if size > 1 => {
+    match run_ranks(&comm, a, ckpt) {
+        Ok(()) => Ok(()),
+        // Every process refused the same input: rank 0 says why, once,
+        // before any process exits (mpirun ends the others at the first
+        // non-zero exit).
+        Err(Failure::Everywhere(e)) => {
+            if rank == 0 {
+                eprintln!("jostle: error: {e}");
+            }
+            comm.barrier();
+            let code = e.exit_code();
+            drop(comm);
+            drop(universe);
+            std::process::exit(code)
+        }
+        // Rank 0's report of the whole run (an interrupt).
+        Err(Failure::Root(e)) => Err(e),
+        Err(Failure::Here(e)) if size > 1 => {
             eprintln!("jostle: error: rank {rank} of {size}: {e}");
             comm.abort(e.exit_code())
         }
-        r => r,
+        Err(Failure::Here(e)) => Err(e),
     }
 }
 
-fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
-    let (sim, out, init) = (&a.sim, &a.out, &a.init);
-    let (count, steps, choice) = (a.spheres, a.steps, a.engine);
+/// How a run over MPI failed: on every process at set-up (the same input
+/// refused everywhere), on this one (the others must be ended), or as rank
+/// 0 reports for all (an interrupt every process stopped at).
+enum Failure {
+    Everywhere(Error),
+    Here(Error),
+    Root(Error),
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        Failure::Here(e)
+    }
+}
+
+/// What a process has once its options are checked and its start is
+/// built, before the first collective call.
+struct Setup {
+    interrupt: Interrupt,
+    params: jostle::sim::SimParams,
+    output: Option<Output>,
+    start: ParticleState,
+    history: ContactHistory,
+    base: u64,
+    origin: String,
+    start_line: String,
+}
+
+fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failure> {
+    let (out, init) = (&a.out, &a.init);
+    let steps = a.steps;
     let (balance_every, step_log) = (a.balance_every, a.step_log.as_deref());
     let (rank, size) = (comm.rank(), comm.size());
     let root = rank == 0;
-    match choice {
-        EngineChoice::Auto | EngineChoice::CpuGrid => {}
-        other => {
-            let name = clap::ValueEnum::to_possible_value(&other)
-                .map(|v| v.get_name().to_string())
-                .unwrap_or_default();
-            return Err(Error::invalid(format!(
-                "over MPI each process runs cpu-grid on its part of the domain; --engine {name} \
-                 is not distributed yet (give --engine cpu-grid or leave it out)"
+    let setup = setup(comm, a, ckpt);
+    let mut failed = [u64::from(setup.is_err())];
+    comm.sum_u64(&mut failed);
+    let Setup {
+        interrupt,
+        params,
+        mut output,
+        start,
+        history,
+        base,
+        origin,
+        start_line,
+    } = match setup {
+        Err(e) if failed[0] == size as u64 => return Err(Failure::Everywhere(e)),
+        Err(e) => return Err(Failure::Here(e)),
+        Ok(_) if failed[0] > 0 => {
+            // Another process failed alone: its MPI_Abort ends this one.
+            comm.barrier();
+            return Err(Failure::Here(Error::invalid(
+                "another process could not set up the run",
             )));
         }
-    }
-    let interrupt = Interrupt::install()?;
-    let restart = ckpt.restart_and_checks(root)?;
-    let params = match &restart {
-        Some((_, c)) => c.params,
-        None => sim.params()?,
+        Ok(s) => s,
     };
-    check_steps(steps)?;
-    let spec = sim.scene(count)?;
-    if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
-        return Err(Error::invalid(
-            "the pour scene is not distributed over MPI yet: pour in one process, then go on \
-             over MPI from its last frame with --init",
-        ));
-    }
-    let mut output = if root {
-        Some(Output::create(out)?)
-    } else {
-        None
-    };
-    if let (true, Some(p)) = (root, step_log) {
-        drop(jostle::io::temp_beside(p)?);
-    }
-    let (start, history, base, origin, start_line) = match restart {
-        Some((path, c)) => {
-            let line = format!(
-                "{} after step {} (written by {}: same state and history, not bit for bit), \
-                 N = {}; first started from {}",
-                path.display(),
-                c.steps,
-                c.engine,
-                c.state.len(),
-                c.origin
-            );
-            (c.state, c.history, c.steps, c.origin, line)
-        }
-        None => {
-            let start = match initial_state(init, &params)? {
-                Some(s) => s,
-                None => {
-                    EngineKind::CpuGrid.check(None, &params, count)?;
-                    spec.build(&params)?
-                }
-            };
-            let origin = match &init.init {
-                Some(f) => format!("{} frame {}", f.display(), init.init_frame),
-                None => spec.describe(&params),
-            };
-            let line = match &init.init {
-                Some(_) => format!("{origin}, N = {}", start.len()),
-                None => origin.clone(),
-            };
-            (start, ContactHistory::default(), 0, origin, line)
-        }
-    };
-    sim.check_dt(&params, &start)?;
-    if root {
-        check_disk(out, ckpt, &params, start.len() as u64, steps)?;
-    }
     let part = Part::strided(&start, &history, rank, size);
     drop(history);
     let n = start.len();
@@ -124,6 +121,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
     let format = Format::for_output(&out.out, out.format)?;
+
     let mut frames = Frames {
         format,
         written: 0,
@@ -213,7 +211,8 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
             ),
             None => "; no checkpoint: run with --checkpoint FILE to go on".into(),
         };
-        return Err(Error::Interrupted {
+        // Every process stopped at the same step; rank 0 reports it.
+        return Err(Failure::Root(Error::Interrupted {
             signal: sig,
             message: format!(
                 "interrupted by {} after {done} of {steps} steps (step {step} of the run): \
@@ -221,7 +220,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
                 signal_name(sig),
                 path.display()
             ),
-        });
+        }));
     }
     let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
@@ -284,6 +283,94 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error>
         );
     }
     Ok(())
+}
+
+/// Checks the options and builds this process's start; no collective call.
+fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> {
+    let (sim, out, init) = (&a.sim, &a.out, &a.init);
+    let (count, steps, choice) = (a.spheres, a.steps, a.engine);
+    let step_log = a.step_log.as_deref();
+    let root = comm.rank() == 0;
+    match choice {
+        EngineChoice::Auto | EngineChoice::CpuGrid => {}
+        other => {
+            let name = clap::ValueEnum::to_possible_value(&other)
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default();
+            return Err(Error::invalid(format!(
+                "over MPI each process runs cpu-grid on its part of the domain; --engine {name} \
+                 is not distributed yet (give --engine cpu-grid or leave it out)"
+            )));
+        }
+    }
+    let interrupt = Interrupt::install()?;
+    let restart = ckpt.restart_and_checks(root)?;
+    let params = match &restart {
+        Some((_, c)) => c.params,
+        None => sim.params()?,
+    };
+    check_steps(steps)?;
+    let spec = sim.scene(count)?;
+    if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
+        return Err(Error::invalid(
+            "the pour scene is not distributed over MPI yet: pour in one process, then go on \
+             over MPI from its last frame with --init",
+        ));
+    }
+    let output = if root {
+        Some(Output::create(out)?)
+    } else {
+        None
+    };
+    if let (true, Some(p)) = (root, step_log) {
+        drop(jostle::io::temp_beside(p)?);
+    }
+    let (start, history, base, origin, start_line) = match restart {
+        Some((path, c)) => {
+            let line = format!(
+                "{} after step {} (written by {}: same state and history, not bit for bit), \
+                 N = {}; first started from {}",
+                path.display(),
+                c.steps,
+                c.engine,
+                c.state.len(),
+                c.origin
+            );
+            (c.state, c.history, c.steps, c.origin, line)
+        }
+        None => {
+            let start = match initial_state(init, &params)? {
+                Some(s) => s,
+                None => {
+                    EngineKind::CpuGrid.check(None, &params, count)?;
+                    spec.build(&params)?
+                }
+            };
+            let origin = match &init.init {
+                Some(f) => format!("{} frame {}", f.display(), init.init_frame),
+                None => spec.describe(&params),
+            };
+            let line = match &init.init {
+                Some(_) => format!("{origin}, N = {}", start.len()),
+                None => origin.clone(),
+            };
+            (start, ContactHistory::default(), 0, origin, line)
+        }
+    };
+    sim.check_dt(&params, &start)?;
+    if root {
+        check_disk(out, ckpt, &params, start.len() as u64, steps)?;
+    }
+    Ok(Setup {
+        interrupt,
+        params,
+        output,
+        start,
+        history,
+        base,
+        origin,
+        start_line,
+    })
 }
 
 /// How frames leave the processes: a `.pvd` in pieces, one a process
