@@ -700,3 +700,35 @@ fn sigterm_to_the_processes_stops_them_at_one_step_with_state_and_checkpoint() {
     );
     ok(&o, "restart");
 }
+
+#[test]
+fn bench_mpi_quick_writes_its_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(["bench", "mpi", "--quick", "-o", "b.csv"])
+        .current_dir(dir.path())
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .unwrap();
+    ok(&o, "bench mpi --quick");
+    let csv = std::fs::read_to_string(dir.path().join("b.csv")).unwrap();
+    // Four runs: the chute on 1 and on 2 processes (one row a process),
+    // the heap cut two ways on 2.
+    assert_eq!(csv.lines().count(), 1 + 1 + 2 + 2 + 2, "{csv}");
+    let md = std::fs::read_to_string(dir.path().join("b.md")).unwrap();
+    assert!(
+        md.contains("Weak-scaling projection") && md.contains("| 1024 |"),
+        "{md}"
+    );
+    for ext in ["png", "svg"] {
+        assert!(
+            dir.path()
+                .join(format!("b.{ext}"))
+                .metadata()
+                .unwrap()
+                .len()
+                > 1000
+        );
+    }
+}
