@@ -356,38 +356,8 @@ fn a_killed_process_ends_the_whole_run_and_the_frames_stay_readable() {
     .spawn()
     .unwrap();
     let traj = dir.path().join("t.xyz");
-    let t0 = Instant::now();
-    // Wait for a few frames.
-    while std::fs::metadata(&traj).map_or(0, |m| m.len()) < 3 * 5000 * 40 {
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "no frames after 2 minutes"
-        );
-        if child.try_wait().unwrap().is_some() {
-            let mut err = String::new();
-            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
-            panic!("the run ended early: {err}");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let victim = rank_pid(child.id(), 1).expect("rank 1's process");
-    Command::new("kill")
-        .args(["-9", &victim.to_string()])
-        .status()
-        .unwrap();
-    let t1 = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            t1.elapsed() < Duration::from_secs(60),
-            "the run hangs after a rank died"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let mut err = String::new();
-    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    wait_for_bytes(&mut child, &traj, 3 * 5000 * 40);
+    let (status, err) = signal_ranks(&mut child, &[1], "-KILL");
     assert!(!status.success(), "{status}");
     assert!(err.contains("rank 1"), "{err}");
     let t = Trajectory::open(&traj, None).unwrap();
@@ -396,6 +366,56 @@ fn a_killed_process_ends_the_whole_run_and_the_frames_stay_readable() {
     for k in 0..frames {
         assert_eq!(t.read(k).unwrap().len(), 5000, "frame {k}");
     }
+}
+
+/// Waits (2 minutes at most) until `path` holds `bytes`; fails, with the
+/// run's errors, if the run ends first.
+fn wait_for_bytes(child: &mut std::process::Child, path: &Path, bytes: u64) {
+    let t0 = Instant::now();
+    while std::fs::metadata(path).map_or(0, |m| m.len()) < bytes {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "{} stays short",
+            path.display()
+        );
+        if child.try_wait().unwrap().is_some() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            panic!("the run ended early: {err}");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Sends `signal` (a `kill` option) to the processes of `ranks`, then
+/// waits (a minute at most: a hang fails) for mpirun: its status and
+/// stderr.
+fn signal_ranks(
+    child: &mut std::process::Child,
+    ranks: &[usize],
+    signal: &str,
+) -> (std::process::ExitStatus, String) {
+    for &rank in ranks {
+        let pid = rank_pid(child.id(), rank).expect("the rank's process");
+        Command::new("kill")
+            .args([signal, &pid.to_string()])
+            .status()
+            .unwrap();
+    }
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the run hangs after {signal}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    (status, err)
 }
 
 /// The process of rank `rank` among `mpirun`'s descendants.
@@ -641,35 +661,8 @@ fn sigterm_to_the_processes_stops_them_at_one_step_with_state_and_checkpoint() {
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    let t0 = Instant::now();
-    while std::fs::metadata(d.join("t.dump")).map_or(0, |m| m.len()) < 2 * 5000 * 40 {
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "no frames after 2 minutes"
-        );
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    for rank in 0..2 {
-        let pid = rank_pid(child.id(), rank).expect("the rank's process");
-        Command::new("kill")
-            .args(["-TERM", &pid.to_string()])
-            .status()
-            .unwrap();
-    }
-    let t1 = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            t1.elapsed() < Duration::from_secs(60),
-            "the run hangs after SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let mut err = String::new();
-    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    wait_for_bytes(&mut child, &d.join("t.dump"), 2 * 5000 * 40);
+    let (status, err) = signal_ranks(&mut child, &[0, 1], "-TERM");
     assert_eq!(status.code(), Some(143), "{err}");
     assert_eq!(err.matches("interrupted by SIGTERM").count(), 1, "{err}");
     // The checkpoint is of the step the frames end at, and goes on.
