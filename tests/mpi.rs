@@ -725,3 +725,19 @@ fn bench_mpi_quick_writes_its_report() {
         );
     }
 }
+
+#[test]
+fn a_sphere_that_flies_past_the_neighbouring_boxes_in_one_step_migrates() {
+    // A gas stretched along x, so the boxes are slabs; one sphere crosses
+    // every slab in a single step, to a box that is no neighbour of its own.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi far flight"));
+    let mut start = gas(&mut rng, 2000, 1.0);
+    for p in &mut start.positions {
+        p.x *= 8.0;
+    }
+    start.positions[0].x = -3.9;
+    start.velocities[0].x = 8000.0;
+    let params = SimParams::default();
+    agree(dir.path(), &start, &["--dt", "1e-3"], &params, 30);
+}

@@ -1159,9 +1159,17 @@ fn mpi_rank_over_mpi(
     let Some((_universe, comm)) = jostle::dist::mpi::init() else {
         return Err(Error::invalid("MPI was initialised twice"));
     };
-    let run = jostle::experiments::mpi_bench::run_ranks(
-        &comm, a.workload, a.n, a.warmup, a.steps, a.cuts,
-    );
+    // A panic must end every process (see `run_mpi::run`).
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        jostle::experiments::mpi_bench::run_ranks(&comm, a.workload, a.n, a.warmup, a.steps, a.cuts)
+    }));
+    let Ok(run) = run else {
+        eprintln!(
+            "jostle: error: rank {} panicked",
+            jostle::dist::Comm::rank(&comm)
+        );
+        comm.abort(101)
+    };
     match run {
         Ok(r) => Ok(r),
         Err(e) => {

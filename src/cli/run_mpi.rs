@@ -29,7 +29,15 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         return Err(Error::invalid("MPI was initialised twice"));
     };
     let (rank, size) = (comm.rank(), comm.size());
-    match run_ranks(&comm, a, ckpt) {
+    // A panic must end the whole run: unwinding would finalise MPI, which
+    // waits for the other processes, and they wait for this one.
+    let result =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_ranks(&comm, a, ckpt)));
+    let Ok(result) = result else {
+        eprintln!("jostle: error: rank {rank} of {size} panicked (a bug: please report it)");
+        comm.abort(101)
+    };
+    match result {
         Ok(()) => Ok(()),
         // Every process refused the same input: rank 0 says why, once,
         // before any process exits (mpirun ends the others at the first

@@ -370,10 +370,20 @@ impl<C: Comm> Distributed<C> {
 
     /// Sends each of `part`'s spheres to the process whose box holds it,
     /// and returns what this process now owns. `to_all`: any process may
-    /// be the owner (a re-cut), else only a neighbour (a sphere moved at
-    /// most half the skin since the ghosts were chosen).
+    /// be the owner (a re-cut); else messages go to the neighbours only,
+    /// unless some sphere, anywhere, flew past them in its last step (one
+    /// sum over the processes decides). Collective.
     fn migrate(&mut self, part: Part, to_all: bool) -> Part {
         let me = self.rank();
+        let to_all = to_all || {
+            let far = part.state.positions.iter().any(|p| {
+                let r = self.decomp.rank_of(p.xyz());
+                r != me && !self.neighbours.contains(&r)
+            });
+            let mut any = [u64::from(far)];
+            self.comm.sum_u64(&mut any);
+            any[0] > 0
+        };
         let peers: Vec<usize> = if to_all {
             (0..self.size()).filter(|&r| r != me).collect()
         } else {
@@ -389,15 +399,7 @@ impl<C: Comm> Distributed<C> {
             let r = self.decomp.rank_of(p.xyz());
             if r != me {
                 stay[i] = false;
-                // A neighbour by construction; a sphere that went further
-                // would be a bug in the skin logic.
-                let k = slot[r];
-                assert!(
-                    k != usize::MAX,
-                    "sphere {} moved past the neighbouring boxes",
-                    part.ids[i]
-                );
-                leave[k].push(i as u32);
+                leave[slot[r]].push(i as u32);
             }
         }
         let sends: Vec<(usize, Vec<u8>)> = peers
