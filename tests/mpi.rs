@@ -29,17 +29,26 @@ fn mpirun(dir: &Path, p: usize, args: &[&str]) -> Output {
         .expect("mpirun (Open MPI: scripts/setup.sh --mpi installs it)")
 }
 
+/// `mpirun` under `timeout`: a run that hangs fails the test (exit 124)
+/// instead of stalling the suite.
 fn mpirun_command(dir: &Path, p: usize, args: &[&str]) -> Command {
-    let mut c = Command::new("mpirun");
-    c.args(["--oversubscribe", "-np", &p.to_string()])
-        .arg(env!("CARGO_BIN_EXE_jostle"))
-        .args(args)
-        .current_dir(dir)
-        // As root (CI), Open MPI wants to be told twice.
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        // One thread a process: the comparison is about the decomposition.
-        .env("RAYON_NUM_THREADS", "1");
+    let mut c = Command::new("timeout");
+    c.args([
+        "--kill-after=10",
+        "300",
+        "mpirun",
+        "--oversubscribe",
+        "-np",
+        &p.to_string(),
+    ])
+    .arg(env!("CARGO_BIN_EXE_jostle"))
+    .args(args)
+    .current_dir(dir)
+    // As root (CI), Open MPI wants to be told twice.
+    .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    // One thread a process: the comparison is about the decomposition.
+    .env("RAYON_NUM_THREADS", "1");
     c
 }
 
@@ -418,7 +427,8 @@ fn signal_ranks(
     (status, err)
 }
 
-/// The process of rank `rank` among `mpirun`'s descendants.
+/// The process of rank `rank` among the descendants of `mpirun` (the
+/// `timeout` that runs it).
 fn rank_pid(mpirun: u32, rank: usize) -> Option<u32> {
     let want = format!("OMPI_COMM_WORLD_RANK={rank}");
     let parent = |pid: u32| -> Option<u32> {
