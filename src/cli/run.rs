@@ -405,15 +405,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     };
     let path = output.finish(&state, step, params.dt)?;
 
-    let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
-    if restart.is_some() {
-        println!("  restart      {start_line}");
-    } else if init.init.is_some() {
-        println!("  start        {start_line}");
-    } else {
-        println!("  scene        {start_line}");
-    }
+    print_start(ckpt, init, &start_line);
     println!(
         "  engine       {}",
         device_line(engine.as_ref(), gpu.as_deref())
@@ -425,33 +418,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             params.workgroup_size
         );
     }
-    println!("  response     {}", params.response().name());
-    let of_run = if base > 0 {
-        format!(" (steps {}…{step} of the run)", base + 1)
-    } else {
-        String::new()
-    };
-    println!(
-        "  steps        {steps} × dt {} s = {:.3} s simulated{of_run}",
-        params.dt,
-        f64::from(steps) * f64::from(params.dt)
-    );
-    println!(
-        "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
-        summary.colliding.min, summary.colliding.mean, summary.colliding.max
-    );
-    println!(
-        "  stage times  median per step, by {}",
-        engine.timer().describe()
-    );
-    println!(
-        "    integration + ground plane  {}",
-        ms(summary.median_integrate)
-    );
-    println!(
-        "    sphere–sphere detection     {}",
-        ms(summary.median_detect)
-    );
+    print_steps(&params, &stats, base, engine.timer().describe());
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     if let Some(peak) = jostle::resources::peak_rss() {
         println!(
@@ -479,6 +446,49 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         );
     }
     Ok(())
+}
+
+/// The summary's line on how the run started.
+pub(super) fn print_start(ckpt: &Checkpointing, init: &InitArgs, line: &str) {
+    if ckpt.restart.is_some() {
+        println!("  restart      {line}");
+    } else if init.init.is_some() {
+        println!("  start        {line}");
+    } else {
+        println!("  scene        {line}");
+    }
+}
+
+/// The summary's response, steps (numbered in the whole run after a
+/// restart from step `base`), colliding counts and stage times (measured
+/// by `timer`).
+pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, timer: &str) {
+    let summary = RunSummary::of(stats).expect("at least one step");
+    let steps = stats.len() as u64;
+    println!("  response     {}", params.response().name());
+    let of_run = if base > 0 {
+        format!(" (steps {}…{} of the run)", base + 1, base + steps)
+    } else {
+        String::new()
+    };
+    println!(
+        "  steps        {steps} × dt {} s = {:.3} s simulated{of_run}",
+        params.dt,
+        steps as f64 * f64::from(params.dt)
+    );
+    println!(
+        "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
+        summary.colliding.min, summary.colliding.mean, summary.colliding.max
+    );
+    println!("  stage times  median per step, by {timer}");
+    println!(
+        "    integration + ground plane  {}",
+        ms(summary.median_integrate)
+    );
+    println!(
+        "    sphere–sphere detection     {}",
+        ms(summary.median_detect)
+    );
 }
 
 /// A run that failed writes its last good state (if it kept one) to

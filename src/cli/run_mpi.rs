@@ -16,11 +16,13 @@ use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
 use jostle::engines::EngineKind;
 use jostle::io::{Checkpoint, Format, Frame, SimBox, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
-use jostle::sim::{ParticleState, Resume, RunSummary, SceneKind};
+use jostle::sim::{ParticleState, Resume, SceneKind};
 
-use super::common::{check_steps, ms, progress};
+use super::common::{check_steps, progress};
 use super::interrupt::{Interrupt, signal_name};
-use super::run::{Checkpointing, Output, check_disk, initial_state, write_step_log};
+use super::run::{
+    Checkpointing, Output, check_disk, initial_state, print_start, print_steps, write_step_log,
+};
 use super::{EngineChoice, OutArgs, RunArgs};
 
 /// `run` over MPI; never returns on a failure of one process alone.
@@ -202,7 +204,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     } else {
         engine.gather()?
     };
-    let traffic = engine.gather_traffic();
+    let traffic = engine.gather_traffic(&Traffic::default());
     let (Some(output), Some(state), Some(traffic)) = (output, state, traffic) else {
         return Ok(());
     };
@@ -230,52 +232,25 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             ),
         }));
     }
-    let summary = RunSummary::of(&stats).expect("at least one step");
     println!("jostle run");
-    if ckpt.restart.is_some() {
-        println!("  restart      {start_line}");
-    } else if init.init.is_some() {
-        println!("  start        {start_line}");
-    } else {
-        println!("  scene        {start_line}");
-    }
+    print_start(ckpt, init, &start_line);
     println!(
         "  engine       cpu-grid over MPI: {size} processes, {} thread(s) each",
         jostle::cpu::CpuGridEngine::threads()
     );
-    println!("  response     {}", params.response().name());
-    println!(
-        "  steps        {steps} × dt {} s = {:.3} s simulated{}",
-        params.dt,
-        f64::from(steps) * f64::from(params.dt),
-        if base > 0 {
-            format!(" (steps {}…{step} of the run)", base + 1)
-        } else {
-            String::new()
-        }
-    );
-    println!(
-        "  colliding    min {:.0} / mean {:.1} / max {:.0} spheres per step",
-        summary.colliding.min, summary.colliding.mean, summary.colliding.max
-    );
-    println!(
-        "  stage times  median per step on rank 0, by {}",
-        jostle::sim::TimerKind::CpuClock.describe()
-    );
-    println!(
-        "    integration + ground plane  {}",
-        ms(summary.median_integrate)
-    );
-    println!(
-        "    sphere–sphere detection     {}",
-        ms(summary.median_detect)
-    );
+    let timer = format!("{} on rank 0", jostle::sim::TimerKind::CpuClock.describe());
+    print_steps(&params, &stats, base, &timer);
     print_traffic(&traffic, n, steps);
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     match every {
         Some(e) => println!(
-            "  trajectory   {} (every {e} steps, gathered on rank 0)",
-            path.display()
+            "  trajectory   {} (every {e} steps, {})",
+            path.display(),
+            if format == Format::Pvd {
+                "each frame a .vtp a process"
+            } else {
+                "each frame's rows from every process in turn"
+            }
         ),
         None => println!("  final state  {}", path.display()),
     }

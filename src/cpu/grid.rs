@@ -646,8 +646,9 @@ impl CpuGridEngine {
 
     /// Moves every sphere (but ghosts) and marks the lists stale when one
     /// has moved more than half the skin since they were built; returns
-    /// whether one has.
-    fn integrate(&mut self) -> bool {
+    /// whether one has (a distributed run then builds them again on every
+    /// process). A distributed run's integration stage.
+    pub fn integrate(&mut self) -> bool {
         let params = &self.params;
         let (ids, owned) = (&self.ids, self.owned);
         let (forces, torques) = (&self.forces, &self.torques);
@@ -690,13 +691,6 @@ impl CpuGridEngine {
             return Err(Error::contact_overflow(i, count, self.params.contact_slots));
         }
         Ok(colliding)
-    }
-
-    /// A distributed run's integration stage: moves its own spheres;
-    /// returns whether one has moved more than half the skin since the
-    /// lists were built (then the whole run must build them again).
-    pub fn advance(&mut self) -> bool {
-        self.integrate()
     }
 
     /// Whether every sphere was finite after the last integration.
@@ -809,13 +803,8 @@ impl Engine for CpuGridEngine {
     }
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
-        // Slot k holds sphere ids[k]: the inverse permutation gathers them
-        // back into original order.
-        let mut slot_of = vec![0u32; self.ids.len()];
-        for (slot, &id) in self.ids.iter().enumerate() {
-            slot_of[id as usize] = slot as u32;
-        }
-        Ok(self.tables.history().gathered(&slot_of))
+        // Sphere i is in slot slot_of[i]: gathered back into original order.
+        Ok(self.tables.history().gathered(&self.slot_of))
     }
 
     fn resume_data(&mut self) -> Result<Resume, Error> {

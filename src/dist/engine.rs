@@ -70,12 +70,13 @@ impl Part {
         self.ids.len()
     }
 
-    /// The spheres at `indices`, and their tables.
-    fn pick(&self, indices: &[u32]) -> Part {
+    /// The spheres at `indices`, with their tables if `history` (ghosts
+    /// go without).
+    fn pick(&self, indices: &[u32], history: bool) -> Part {
         Part {
             state: self.state.gathered(indices),
             ids: indices.iter().map(|&i| self.ids[i as usize]).collect(),
-            history: if self.history.slots > 0 {
+            history: if history && self.history.slots > 0 {
                 self.history.gathered(indices)
             } else {
                 ContactHistory::default()
@@ -170,6 +171,21 @@ pub struct Traffic {
 }
 
 impl Traffic {
+    /// What was spent and sent after `earlier` (counts now held, owned and
+    /// ghosts, as they are now).
+    pub fn since(&self, earlier: &Traffic) -> Traffic {
+        Traffic {
+            bytes: self.bytes - earlier.bytes,
+            messages: self.messages - earlier.messages,
+            compute: self.compute.saturating_sub(earlier.compute),
+            comm: self.comm.saturating_sub(earlier.comm),
+            rebuilds: self.rebuilds - earlier.rebuilds,
+            balances: self.balances - earlier.balances,
+            migrated: self.migrated - earlier.migrated,
+            ..*self
+        }
+    }
+
     /// As plain numbers (for gathering on rank 0).
     pub fn to_words(&self) -> [u64; 9] {
         [
@@ -405,7 +421,7 @@ impl<C: Comm> Distributed<C> {
         let sends: Vec<(usize, Vec<u8>)> = peers
             .iter()
             .zip(&leave)
-            .map(|(&r, idx)| (r, part.pick(idx).to_bytes()))
+            .map(|(&r, idx)| (r, part.pick(idx, true).to_bytes()))
             .collect();
         self.count(&sends);
         self.traffic.migrated += leave.iter().map(|l| l.len() as u64).sum::<u64>();
@@ -461,17 +477,7 @@ impl<C: Comm> Distributed<C> {
             .neighbours
             .iter()
             .zip(&sends)
-            .map(|(&r, idx)| {
-                let g = own.pick(idx);
-                (
-                    r,
-                    Part {
-                        history: ContactHistory::default(),
-                        ..g
-                    }
-                    .to_bytes(),
-                )
-            })
+            .map(|(&r, idx)| (r, own.pick(idx, false).to_bytes()))
             .collect();
         self.count(&messages);
         let got = self.comm.exchange(&messages, &self.neighbours);
@@ -603,7 +609,7 @@ impl<C: Comm> Distributed<C> {
                 t_detect = t0.elapsed();
             }
             let t1 = Instant::now();
-            let moved = self.local.as_mut().is_some_and(|l| l.advance());
+            let moved = self.local.as_mut().is_some_and(|l| l.integrate());
             let t_integrate = t1.elapsed();
             self.steps_done += 1;
             self.diverged()?;
@@ -696,9 +702,11 @@ impl<C: Comm> Distributed<C> {
         Ok(Some((state, all)))
     }
 
-    /// Every process's [`Traffic`] on rank 0, in rank order. Collective.
-    pub fn gather_traffic(&self) -> Option<Vec<Traffic>> {
-        let words = self.traffic().to_words();
+    /// Every process's [`Traffic`] since `before` (what
+    /// [`Distributed::traffic`] gave then; `Traffic::default()` for the
+    /// whole run) on rank 0, in rank order. Collective.
+    pub fn gather_traffic(&self, before: &Traffic) -> Option<Vec<Traffic>> {
+        let words = self.traffic().since(before).to_words();
         let got = self.comm.gather(bytemuck::cast_slice(&words))?;
         Some(
             got.iter()

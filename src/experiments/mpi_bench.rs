@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Error;
 use crate::cpu::CpuGridEngine;
-use crate::dist::{Comm, Cuts, Distributed, Part, Traffic};
+use crate::dist::{Comm, Cuts, Distributed, Part};
 use crate::sim::contact::ContactHistory;
 use crate::sim::{Engine, ParticleState, SimParams};
 
@@ -143,19 +143,6 @@ impl MpiRun {
     }
 }
 
-fn since(now: Traffic, then: Traffic) -> Traffic {
-    Traffic {
-        bytes: now.bytes - then.bytes,
-        messages: now.messages - then.messages,
-        compute: now.compute.saturating_sub(then.compute),
-        comm: now.comm.saturating_sub(then.comm),
-        rebuilds: now.rebuilds - then.rebuilds,
-        balances: now.balances - then.balances,
-        migrated: now.migrated - then.migrated,
-        ..now
-    }
-}
-
 /// One process of a run over `comm` (collective); rank 0 returns the row.
 pub fn run_ranks<C: Comm>(
     comm: C,
@@ -176,29 +163,23 @@ pub fn run_ranks<C: Comm>(
     let before = e.traffic();
     let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
     let colliding: u64 = stats.iter().map(|s| u64::from(s.colliding)).sum();
-    let after = e.traffic();
-    let words = since(after, before).to_words();
-    // Gathered by hand: the timed traffic, not the whole run's.
-    let got = e.comm().gather(bytemuck::cast_slice(&words));
-    let Some(got) = got else {
+    // The timed steps' traffic, not the whole run's.
+    let Some(got) = e.gather_traffic(&before) else {
         return Ok(None);
     };
     let per = |x: u64| x as f64 / f64::from(steps.max(1));
     let ranks = got
         .iter()
         .enumerate()
-        .map(|(r, b)| {
-            let t = Traffic::from_words(&bytemuck::pod_collect_to_vec::<u8, u64>(b));
-            RankRow {
-                rank: r,
-                owned: t.owned,
-                ghosts: t.ghosts,
-                bytes_per_step: per(t.bytes),
-                messages_per_step: per(t.messages),
-                compute_s: t.compute.as_secs_f64(),
-                comm_s: t.comm.as_secs_f64(),
-                rebuilds: t.rebuilds,
-            }
+        .map(|(r, t)| RankRow {
+            rank: r,
+            owned: t.owned,
+            ghosts: t.ghosts,
+            bytes_per_step: per(t.bytes),
+            messages_per_step: per(t.messages),
+            compute_s: t.compute.as_secs_f64(),
+            comm_s: t.comm.as_secs_f64(),
+            rebuilds: t.rebuilds,
         })
         .collect();
     Ok(Some(MpiRun {
