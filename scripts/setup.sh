@@ -16,14 +16,20 @@
 #    (openmpi-bin: mpirun; libopenmpi-dev: the headers and mpicc that the
 #    `mpi` crate builds against) and libclang-dev (its bindgen reads mpi.h),
 #    for `cargo build --release --features mpi`.
+#  - with --web (and with --test, whose suite runs the browser test,
+#    scripts/web-test.sh): Debian's Chromium, the headless browser the page
+#    is tested in (WebGPU on its software adapter), and Node.js with npm,
+#    which run the test's driver (playwright-core, from the npm registry).
 set -euo pipefail
 want_test_tools=0
 want_mpi=0
+want_web=0
 for arg in "$@"; do
     case "$arg" in
-        --test) want_test_tools=1; want_mpi=1 ;;
+        --test) want_test_tools=1; want_mpi=1; want_web=1 ;;
         --mpi) want_mpi=1 ;;
-        *) printf 'setup: unknown option %s (use --test or --mpi)\n' "$arg"; exit 2 ;;
+        --web) want_web=1 ;;
+        *) printf 'setup: unknown option %s (use --test, --mpi or --web)\n' "$arg"; exit 2 ;;
     esac
 done
 
@@ -104,13 +110,26 @@ fi
 if [ "$want_mpi" -eq 1 ]; then
     missing=()
     command -v mpirun >/dev/null 2>&1 || missing+=(openmpi-bin)
-    command -v mpicc >/dev/null 2>&1 || missing+=(libopenmpi-dev)
+    # mpicc alone is no proof: openmpi-bin ships it without the headers.
+    dpkg -s libopenmpi-dev >/dev/null 2>&1 || missing+=(libopenmpi-dev)
     dpkg -s libclang-dev >/dev/null 2>&1 || missing+=(libclang-dev)
     if [ ${#missing[@]} -gt 0 ]; then
         say "MPI build tools missing: ${missing[*]}"
         apt_install "${missing[@]}"
     else
         say "MPI (Open MPI, its headers, libclang for the mpi crate's bindgen): present"
+    fi
+fi
+if [ "$want_web" -eq 1 ]; then
+    missing=()
+    command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+    command -v node >/dev/null 2>&1 || missing+=(nodejs)
+    command -v npm >/dev/null 2>&1 || missing+=(npm)
+    if [ ${#missing[@]} -gt 0 ]; then
+        say "browser test tools missing: ${missing[*]}"
+        apt_install "${missing[@]}"
+    else
+        say "browser test tools (Chromium, Node.js, npm): present"
     fi
 fi
 say "done"

@@ -6,7 +6,9 @@
 # found), the interop suite (scripts/interop.sh: the users' own tools read
 # jostle's files, in a cached Python environment), the Python package
 # (scripts/python.sh: `pip install ./python`, its stubs, pytest, the
-# examples), then clippy with warnings as errors on the whole workspace.
+# examples), the browser page (scripts/web-test.sh: built for wasm32 and
+# driven in headless Chromium), then clippy with warnings as errors on the
+# whole workspace and on the page's wasm32 build.
 # The tests build with the `mpi` feature (Open MPI, installed by setup.sh),
 # so the MPI tests (tests/mpi.rs: mpirun -np 1..4) run with the rest.
 set -euo pipefail
@@ -20,7 +22,10 @@ echo "test: interop (OVITO, VTK, ASE, MDAnalysis, meshio, plyfile, pandas, LAMMP
 bash scripts/interop.sh
 echo "test: Python package (pip install ./python, stubtest, pytest, examples)"
 bash scripts/python.sh
+echo "test: browser page (scripts/web-test.sh: wasm32 build, headless Chromium on WebGPU)"
+bash scripts/web-test.sh
 echo "test: cargo clippy -D warnings"
 cargo clippy --locked --workspace --all-targets --features jostle/mpi -- -D warnings
 cargo clippy --locked -p jostle --lib --bins -- -D warnings
+cargo clippy --locked -p jostle-web --target wasm32-unknown-unknown -- -D warnings
 echo "test: all passed"

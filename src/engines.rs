@@ -81,7 +81,14 @@ impl EngineKind {
         params.validate()?;
         match (self.needs_gpu(), gpu) {
             (false, _) => Ok(()),
-            (true, Some(ctx)) => crate::gpu::check_limits(ctx, count, params.workgroup_size),
+            (true, Some(ctx)) => {
+                crate::gpu::check_limits(ctx, count, params.workgroup_size)?;
+                let modules = match self {
+                    EngineKind::GpuGrid => crate::gpu::grid::SHADERS_USED,
+                    _ => crate::gpu::brute::SHADERS_USED,
+                };
+                crate::gpu::check_storage_buffers(ctx, self.name(), modules)
+            }
             (true, None) => Err(no_gpu(self)),
         }
     }
@@ -173,7 +180,9 @@ impl EngineKind {
     /// ([`EngineKind::auto`]), opening a GPU context when one is needed or
     /// worth trying unless the caller has one (`have`). A GPU engine with
     /// no adapter is [`Error::NoGpu`]; `auto` falls back to the CPU and
-    /// says why in the note.
+    /// says why in the note. Native only: a page awaits its device
+    /// ([`GpuContext::open`]).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn choose(
         want: Option<EngineKind>,
         have: Option<Arc<GpuContext>>,

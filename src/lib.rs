@@ -22,12 +22,16 @@ pub mod cpu;
 pub mod dist;
 pub mod engines;
 pub mod error;
+/// Benchmarks and reports: native only (plotters' fonts, threads, clocks).
+#[cfg(not(target_arch = "wasm32"))]
 pub mod experiments;
 pub mod gpu;
 pub mod io;
 pub mod render;
 pub mod resources;
 pub mod sim;
+/// The desktop window (winit); the browser has its own shell, `web/`.
+#[cfg(not(target_arch = "wasm32"))]
 pub mod viewer;
 
 pub use error::Error;

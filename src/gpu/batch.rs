@@ -6,8 +6,8 @@
 
 use std::time::{Duration, Instant};
 
-use super::GpuContext;
 use super::timestamps::PassTimer;
+use super::{GpuContext, MapInFlight};
 use crate::Error;
 use crate::sim::{StepStats, TimerKind};
 
@@ -40,6 +40,24 @@ pub struct BatchStats {
     pub last_good: Option<(u64, crate::sim::ParticleState)>,
     /// Slots of each contact table, for the overflow message.
     pub contact_slots: u32,
+    /// Staging buffers of the reads that never block
+    /// ([`GpuResident::record_steps_async`]), each free or holding one
+    /// batch's statistics; `in_flight` lists the busy ones in step order.
+    ring: Vec<AsyncRead>,
+    in_flight: std::collections::VecDeque<usize>,
+}
+
+/// Batches whose statistics may be on their way back at once, without
+/// blocking (a browser's map latency is a frame or more).
+pub const ASYNC_READS: usize = 8;
+
+/// One staging buffer of the non-blocking reads.
+struct AsyncRead {
+    buffer: wgpu::Buffer,
+    /// Steps whose statistics it was given (0: free).
+    steps: u32,
+    /// Set by `request_stats` once the batch is submitted.
+    mapping: Option<MapInFlight>,
 }
 
 impl BatchStats {
@@ -73,6 +91,8 @@ impl BatchStats {
             keep: false,
             last_good: None,
             contact_slots: 0,
+            ring: Vec::new(),
+            in_flight: Default::default(),
         }
     }
 
@@ -109,12 +129,22 @@ impl BatchStats {
         self.timer.as_ref().zip(pass).map(|(t, i)| t.writes(i))
     }
 
-    fn record_copy(&self, encoder: &mut wgpu::CommandEncoder, _steps: u32) {
+    fn record_copy(&self, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+        self.record_copy_to(encoder, steps, &self.staging);
+    }
+
+    /// Copies a batch's counters and timestamps into `staging`.
+    fn record_copy_to(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        steps: u32,
+        staging: &wgpu::Buffer,
+    ) {
         let bytes = u64::from(self.count_stride) * u64::from(2 * BATCH);
-        encoder.copy_buffer_to_buffer(&self.counts, 0, &self.staging, 0, bytes);
+        encoder.copy_buffer_to_buffer(&self.counts, 0, staging, 0, bytes);
         if let Some(timer) = &self.timer {
-            timer.resolve(encoder, 2 * _steps);
-            timer.copy_to(encoder, 2 * _steps, &self.staging, self.timestamps_offset);
+            timer.resolve(encoder, 2 * steps);
+            timer.copy_to(encoder, 2 * steps, staging, self.timestamps_offset);
         }
     }
 
@@ -128,6 +158,17 @@ impl BatchStats {
         wall: &[(Duration, Duration)],
     ) -> Result<(Vec<StepStats>, Option<StatusWord>), Error> {
         let bytes = ctx.map_read(&self.staging)?;
+        Ok(self.parse(&bytes, steps, wall))
+    }
+
+    /// The counts, times and first status word of `steps` steps, from the
+    /// staging buffer's bytes (see [`BatchStats::read`]).
+    fn parse(
+        &self,
+        bytes: &[u8],
+        steps: u32,
+        wall: &[(Duration, Duration)],
+    ) -> (Vec<StepStats>, Option<StatusWord>) {
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
             Some(timer) => {
@@ -158,7 +199,7 @@ impl BatchStats {
         let bad = (0..steps)
             .map(|s| (s, word((BATCH + s) as usize)))
             .find(|&(_, w)| w != 0);
-        Ok((stats, bad))
+        (stats, bad)
     }
 }
 
@@ -208,13 +249,23 @@ fn record_step<E: GpuStages>(
 
 /// Records `steps` ≤ [`BATCH`] steps and the copy of their statistics.
 pub fn record_batch<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, steps: u32) {
+    let steps = record_steps_only(e, encoder, steps);
+    e.stats().record_copy(encoder, steps);
+}
+
+/// Records up to [`BATCH`] steps (counters cleared first), not their copy.
+fn record_steps_only<E: GpuStages>(
+    e: &mut E,
+    encoder: &mut wgpu::CommandEncoder,
+    steps: u32,
+) -> u32 {
     let steps = steps.min(BATCH);
     encoder.clear_buffer(&e.stats().counts, 0, None);
     let timed = e.stats().timer.is_some();
     for s in 0..steps {
         record_step(e, encoder, s, timed);
     }
-    e.stats().record_copy(encoder, steps);
+    steps
 }
 
 fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Duration, Error> {
@@ -229,6 +280,14 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Du
 /// A GPU failure on the way (device lost, out of memory) comes back as
 /// [`Error::GpuFault`] with the last good state, when the engine keeps one.
 pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
+    if cfg!(target_arch = "wasm32") {
+        // `run` waits for every batch (and `Instant` panics there).
+        return Err(Error::Gpu(
+            "Engine::run blocks on the GPU, which a browser cannot: record steps \
+             (GpuResident::record_steps) and read them with request_stats"
+                .into(),
+        ));
+    }
     match run_batches(e, steps) {
         Err(Error::Gpu(message)) => Err(Error::GpuFault {
             message,
@@ -350,7 +409,7 @@ pub fn record_into<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, 
     e.stats_mut().recorded = steps;
 }
 
-/// For `Engine::recorded_stats`.
+/// For `GpuResident::recorded_stats`.
 pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
     let steps = std::mem::take(&mut e.stats_mut().recorded);
     if steps == 0 {
@@ -358,6 +417,83 @@ pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> 
     }
     e.stats_mut().steps_done += u64::from(steps);
     Ok(e.stats().read(e.ctx(), steps, &[])?.0)
+}
+
+/// For `GpuResident::record_steps_async`.
+fn record_async<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
+    let stats = e.stats_mut();
+    let slot = match stats.ring.iter().position(|r| r.steps == 0) {
+        Some(slot) => slot,
+        None if stats.ring.len() < ASYNC_READS => {
+            let buffer = e.ctx().device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("stats staging (async)"),
+                size: e.stats().staging.size(),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let stats = e.stats_mut();
+            stats.ring.push(AsyncRead {
+                buffer,
+                steps: 0,
+                mapping: None,
+            });
+            stats.ring.len() - 1
+        }
+        None => return false,
+    };
+    let steps = record_steps_only(e, encoder, steps);
+    let stats = e.stats_mut();
+    stats.record_copy_to(encoder, steps, &stats.ring[slot].buffer);
+    stats.ring[slot].steps = steps;
+    stats.in_flight.push_back(slot);
+    true
+}
+
+/// For `GpuResident::request_stats`.
+fn request_stats<E: GpuStages>(e: &mut E) {
+    for read in &mut e.stats_mut().ring {
+        if read.steps == 0 || read.mapping.is_some() {
+            continue;
+        }
+        read.mapping = Some(MapInFlight::start(&read.buffer));
+    }
+}
+
+/// For `GpuResident::take_stats`.
+fn take_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
+    let detect_first = e.detect_first();
+    let stats = e.stats_mut();
+    let mut out = Vec::new();
+    while let Some(&slot) = stats.in_flight.front() {
+        let read = &mut stats.ring[slot];
+        let Some(map) = &read.mapping else { break };
+        let Some(bytes) = map.try_read(&read.buffer)? else {
+            break;
+        };
+        stats.in_flight.pop_front();
+        read.mapping = None;
+        let steps = std::mem::take(&mut read.steps);
+        let first = stats.steps_done;
+        stats.steps_done += u64::from(steps);
+        let (batch, bad) = stats.parse(&bytes, steps, &[]);
+        match bad {
+            None => out.extend(batch),
+            Some((_, word)) if word & 0x8000_0000 != 0 => {
+                return Err(Error::contact_overflow(
+                    ((word >> 8) & 0x7f_ffff) as usize,
+                    word & 0xff,
+                    stats.contact_slots,
+                ));
+            }
+            Some((s, _)) => {
+                return Err(Error::NonFinite(format!(
+                    "a sphere became non-finite at step {}: try a smaller dt",
+                    first + u64::from(s) + u64::from(!detect_first)
+                )));
+            }
+        }
+    }
+    Ok(out)
 }
 
 impl<E: GpuStages> crate::sim::Engine for E {
@@ -407,8 +543,22 @@ pub trait GpuResident {
     /// only where the device has timestamps).
     fn record_steps(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32);
     /// Statistics of the steps last recorded, once their submission has
-    /// been made.
+    /// been made. Blocks until the GPU is done.
     fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error>;
+    /// As [`GpuResident::record_steps`], for a caller that must never wait
+    /// (a browser): the statistics go to a staging buffer of their own, up
+    /// to [`ASYNC_READS`] batches on their way back at once. Returns false,
+    /// recording nothing, when that many are still on their way.
+    fn record_steps_async(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool;
+    /// Starts reading back what `record_steps_async` recorded, once its
+    /// encoder is submitted; returns at once.
+    fn request_stats(&mut self);
+    /// The statistics of every batch read back so far, in step order (an
+    /// empty list while none is: natively `device.poll` moves the reads
+    /// on, in a browser the page's event loop does). A contact-table
+    /// overflow or a non-finite sphere in them is an error, as in
+    /// [`Engine::run`](crate::sim::Engine::run).
+    fn take_stats(&mut self) -> Result<Vec<StepStats>, Error>;
 }
 
 impl<E: GpuStages> GpuResident for E {
@@ -422,5 +572,17 @@ impl<E: GpuStages> GpuResident for E {
 
     fn recorded_stats(&mut self) -> Result<Vec<StepStats>, Error> {
         recorded_stats(self)
+    }
+
+    fn record_steps_async(&mut self, encoder: &mut wgpu::CommandEncoder, steps: u32) -> bool {
+        record_async(self, encoder, steps)
+    }
+
+    fn request_stats(&mut self) {
+        request_stats(self)
+    }
+
+    fn take_stats(&mut self) -> Result<Vec<StepStats>, Error> {
+        take_stats(self)
     }
 }

@@ -74,9 +74,11 @@ struct Dispatch {
 // Invocations per workgroup; set per pipeline from `SimParams::workgroup_size`.
 override WORKGROUP_SIZE: u32 = 64u;
 
-// False for NaN and ±inf (every comparison with NaN is false).
+// False for NaN and ±inf (every comparison with NaN is false). The largest
+// finite f32 as a hex literal: exact, where the decimal 3.4028235e38 is
+// just above it and Chrome's WGSL compiler (Tint) refuses it.
 fn finite4(x: vec4<f32>) -> bool {
-    return all(abs(x) <= vec4<f32>(3.4028235e38));
+    return all(abs(x) <= vec4<f32>(0x1.fffffep+127f));
 }
 
 // Linear index of a workgroup in a 2D dispatch grid of `groups_x` columns.

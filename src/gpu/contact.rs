@@ -3,6 +3,11 @@
 //! per step. Two copies ping-pong: a step's detection reads one and writes
 //! the other. Tables are indexed by the sphere's original id.
 //!
+//! A slot is 32 bytes, two `vec4<u32>`: (tangential.xyz, twist) and
+//! (rolling.xyz, partner id), the floats as bits. Keeping the partner ids
+//! inside the entries makes each copy one storage binding: browsers allow a
+//! shader stage 8 or 10 (`gpu-brute`'s detection needs 10 with them).
+//!
 //! One storage binding may hold less than the tables (lavapipe: 128 MiB, so
 //! 262,144 spheres of 16 slots): the ids are then cut into windows of
 //! whole tables, each bound as ranges of the same two buffers, and the
@@ -36,8 +41,7 @@ pub struct GpuContactTables {
     /// The windows, in order; one that spans every sphere when the tables
     /// fit one binding.
     pub windows: Vec<TableWindow>,
-    ids: [wgpu::Buffer; 2],
-    hist: [wgpu::Buffer; 2],
+    tables: [wgpu::Buffer; 2],
     slots: u32,
     count: u32,
 }
@@ -79,8 +83,7 @@ fn window_spheres(ctx: &GpuContext, slots: u32) -> Result<u32, Error> {
     }
     let l = ctx.limits();
     let align = u64::from(l.min_storage_buffer_offset_alignment.max(4));
-    let per = u64::from(slots) * 4;
-    // The ids' offsets are the stricter (4 bytes a slot against 32).
+    let per = u64::from(slots) * 32;
     let step = align / gcd(align, per);
     let mut fit = ctx.max_storage_bytes() / (u64::from(slots) * 32);
     if let Some(w) = std::env::var("JOSTLE_TABLE_WINDOW")
@@ -133,28 +136,21 @@ impl GpuContactTables {
             }
             None => None,
         };
-        let (ids0, hist0) = match given {
-            Some(h) => (
-                upload("contact ids a", bytemuck::cast_slice(&h.ids)),
-                upload("contact history a", bytemuck::cast_slice(&h.hist)),
-            ),
-            None => (
-                make("contact ids a", entries * 4, 0xff),
-                make("contact history a", entries * 32, 0),
-            ),
+        // Every byte 0xff: every slot's id is EMPTY (its floats are never
+        // read before a step writes them).
+        let table0 = match given {
+            Some(h) => upload("contact table a", bytemuck::cast_slice(&pack(h))),
+            None => make("contact table a", entries * 32, 0xff),
         };
-        let ids = [ids0, make("contact ids b", entries * 4, 0xff)];
-        let hist = [hist0, make("contact history b", entries * 32, 0)];
+        let tables = [table0, make("contact table b", entries * 32, 0xff)];
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("contact tables"),
                 entries: &[
                     storage_entry(0, true),
-                    storage_entry(1, true),
-                    storage_entry(2, false),
-                    storage_entry(3, false),
-                    super::pipeline::uniform_entry(4),
+                    storage_entry(1, false),
+                    super::pipeline::uniform_entry(2),
                 ],
             });
         let per = window_spheres(ctx, slots)?.min(count.max(1));
@@ -181,12 +177,11 @@ impl GpuContactTables {
             b: &'b wgpu::Buffer,
             w: &TableWindow,
             slots: u32,
-            bytes_per: u64,
         ) -> wgpu::BindingResource<'b> {
             if slots == 0 {
                 return b.as_entire_binding();
             }
-            let per = u64::from(slots) * bytes_per;
+            let per = u64::from(slots) * 32;
             wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                 buffer: b,
                 offset: u64::from(w.first) * per,
@@ -203,10 +198,8 @@ impl GpuContactTables {
                         "contact tables",
                         &layout,
                         &[
-                            range(&ids[k], w, slots, 4),
-                            range(&hist[k], w, slots, 32),
-                            range(&ids[1 - k], w, slots, 4),
-                            range(&hist[1 - k], w, slots, 32),
+                            range(&tables[k], w, slots),
+                            range(&tables[1 - k], w, slots),
                             u.as_entire_binding(),
                         ],
                     )
@@ -222,8 +215,7 @@ impl GpuContactTables {
             layout,
             groups,
             windows,
-            ids,
-            hist,
+            tables,
             slots,
             count,
         })
@@ -235,13 +227,70 @@ impl GpuContactTables {
             return Ok(ContactHistory::default());
         }
         let entries = u64::from(self.count) * u64::from(self.slots);
-        Ok(ContactHistory {
-            slots: self.slots as usize,
-            ids: bytemuck::pod_collect_to_vec(&ctx.read_buffer(&self.ids[current], entries * 4)?),
-            hist: bytemuck::pod_collect_to_vec(
-                &ctx.read_buffer(&self.hist[current], entries * 32)?,
-            ),
+        let words: Vec<[u32; 4]> =
+            bytemuck::pod_collect_to_vec(&ctx.read_buffer(&self.tables[current], entries * 32)?);
+        Ok(unpack(&words, self.slots as usize))
+    }
+}
+
+/// `history` in the GPU's slot layout: per slot (tangential.xyz, twist) and
+/// (rolling.xyz, partner id), as bits. The second word's w of `history`
+/// is always 0 (`TableWrite`), so nothing is lost.
+fn pack(history: &ContactHistory) -> Vec<[u32; 4]> {
+    history
+        .hist
+        .chunks_exact(2)
+        .zip(&history.ids)
+        .flat_map(|(pair, &id)| {
+            let [a, b] = [pair[0], pair[1]].map(|v| v.to_array().map(f32::to_bits));
+            [a, [b[0], b[1], b[2], id]]
         })
+        .collect()
+}
+
+/// The inverse of [`pack`].
+fn unpack(words: &[[u32; 4]], slots: usize) -> ContactHistory {
+    let float = |w: [u32; 4]| glam::Vec4::from_array(w.map(f32::from_bits));
+    let mut ids = Vec::with_capacity(words.len() / 2);
+    let mut hist = Vec::with_capacity(words.len());
+    for pair in words.chunks_exact(2) {
+        ids.push(pair[1][3]);
+        hist.push(float(pair[0]));
+        hist.push(float([pair[1][0], pair[1][1], pair[1][2], 0f32.to_bits()]));
+    }
+    ContactHistory { slots, ids, hist }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gpu_slot_layout_keeps_every_id_and_float_bit() {
+        let history = ContactHistory {
+            slots: 2,
+            ids: vec![7, u32::MAX, u32::MAX - 1, 0],
+            hist: (0..8)
+                .map(|i| {
+                    let f = i as f32;
+                    let w = if i % 2 == 0 { -f - 0.5 } else { 0.0 };
+                    glam::Vec4::new(f, -f * 1e-30, f32::MIN_POSITIVE * f, w)
+                })
+                .collect(),
+        };
+        let words = pack(&history);
+        assert_eq!(words.len(), 8);
+        assert_eq!(words[1][3], 7);
+        assert_eq!(words[3][3], u32::MAX);
+        let back = unpack(&words, 2);
+        assert_eq!(back.ids, history.ids);
+        let bits = |h: &ContactHistory| -> Vec<[u32; 4]> {
+            h.hist
+                .iter()
+                .map(|v| v.to_array().map(f32::to_bits))
+                .collect()
+        };
+        assert_eq!(bits(&back), bits(&history));
     }
 }
 

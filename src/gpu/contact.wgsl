@@ -14,10 +14,13 @@
 // window; a sphere is summed only in the dispatch of its window
 // (`in_window`), and indexes its table from the window's first id.
 
-@group(2) @binding(0) var<storage, read> old_ids: array<u32>;
-@group(2) @binding(1) var<storage, read> old_hist: array<vec4<f32>>;
-@group(2) @binding(2) var<storage, read_write> new_ids: array<u32>;
-@group(2) @binding(3) var<storage, read_write> new_hist: array<vec4<f32>>;
+// Slot k of a sphere's table is two vec4<u32>: (tangential.xyz, twist) and
+// (rolling.xyz, partner id), the floats as their bits (`bitcast`, exact).
+// The ids ride in the second word's w rather than in a buffer of their
+// own, so a table is one binding: browsers give a shader stage as few as
+// 8 or 10 storage buffers.
+@group(2) @binding(0) var<storage, read> old_table: array<vec4<u32>>;
+@group(2) @binding(1) var<storage, read_write> new_table: array<vec4<u32>>;
 
 // Mirrors `gpu::contact::TableWindow`.
 struct TableWindow {
@@ -26,7 +29,7 @@ struct TableWindow {
     _pad0: u32,
     _pad1: u32,
 }
-@group(2) @binding(4) var<uniform> window: TableWindow;
+@group(2) @binding(2) var<uniform> window: TableWindow;
 
 // Whether sphere `id` is summed in this dispatch (unsigned wrap: ids
 // below the window's first are far above its count).
@@ -68,15 +71,16 @@ fn sphere_contacts(id: u32, position: vec4<f32>, velocity: vec4<f32>, omega: vec
 fn table_find(acc: ptr<function, SphereContacts>, partner: u32) -> History {
     var h: History;
     for (var k = 0u; k < (*acc).slots; k++) {
-        let id = old_ids[(*acc).base + k];
-        if (id == EMPTY) {
+        let s = 2u * ((*acc).base + k);
+        let second = old_table[s + 1u];
+        if (second.w == EMPTY) {
             break;
         }
-        if (id == partner) {
-            let s = 2u * ((*acc).base + k);
-            h.tangential = old_hist[s].xyz;
-            h.rolling = old_hist[s + 1u].xyz;
-            h.twist = old_hist[s].w;
+        if (second.w == partner) {
+            let first = old_table[s];
+            h.tangential = bitcast<vec3<f32>>(first.xyz);
+            h.twist = bitcast<f32>(first.w);
+            h.rolling = bitcast<vec3<f32>>(second.xyz);
             break;
         }
     }
@@ -86,10 +90,9 @@ fn table_find(acc: ptr<function, SphereContacts>, partner: u32) -> History {
 fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
     let k = (*acc).count;
     if (k < (*acc).slots) {
-        new_ids[(*acc).base + k] = partner;
         let s = 2u * ((*acc).base + k);
-        new_hist[s] = vec4<f32>(h.tangential, h.twist);
-        new_hist[s + 1u] = vec4<f32>(h.rolling, 0.0);
+        new_table[s] = vec4<u32>(bitcast<vec3<u32>>(h.tangential), bitcast<u32>(h.twist));
+        new_table[s + 1u] = vec4<u32>(bitcast<vec3<u32>>(h.rolling), partner);
     }
     (*acc).count = k + 1u;
 }
@@ -137,7 +140,7 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
 // reports an overflow: bit 31, the sphere id (23 bits), the count (8 bits).
 fn finish_table(acc: ptr<function, SphereContacts>, id: u32) -> u32 {
     for (var k = (*acc).count; k < (*acc).slots; k++) {
-        new_ids[(*acc).base + k] = EMPTY;
+        new_table[2u * ((*acc).base + k) + 1u].w = EMPTY;
     }
     if ((*acc).slots > 0u && (*acc).count > (*acc).slots) {
         return 0x80000000u | (min(id, 0x7fffffu) << 8u) | min((*acc).count, 255u);

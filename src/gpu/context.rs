@@ -10,6 +10,19 @@ pub const NO_ADAPTER_HELP: &str = "install a Vulkan driver: on Debian or Ubuntu 
      `apt-get install mesa-vulkan-drivers libvulkan1` gives Mesa's lavapipe software driver \
      (scripts/setup.sh does this), or run on the CPU with --engine cpu-grid";
 
+/// Whether this thread may wait for the GPU: not in a browser (wasm32),
+/// where a wait would never end.
+fn may_block() -> Result<(), Error> {
+    if cfg!(target_arch = "wasm32") {
+        return Err(Error::Gpu(
+            "waiting for the GPU is not possible in a browser: read results \
+             asynchronously (GpuResident::request_stats)"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
 /// An adapter and the device opened on it.
 pub struct GpuContext {
     /// The instance the adapter came from: a window's surface must be made
@@ -27,6 +40,7 @@ pub struct GpuContext {
     errors: Arc<Mutex<Vec<String>>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn adapters_on(backends: wgpu::Backends) -> (wgpu::Instance, Vec<wgpu::Adapter>) {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
     desc.backends = backends;
@@ -47,10 +61,12 @@ pub fn is_software_adapter(info: &wgpu::AdapterInfo) -> bool {
 /// (Vulkan, Metal, DX12) are asked first and GL only when they have no
 /// adapter: on Linux, probing EGL without a display prints warnings and
 /// adds nothing Vulkan does not have. `WGPU_BACKEND` overrides both.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn list_adapters() -> Vec<wgpu::Adapter> {
     instance_and_adapters().1
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn instance_and_adapters() -> (wgpu::Instance, Vec<wgpu::Adapter>) {
     let (mut instance, mut adapters) = adapters_on(wgpu::Backends::PRIMARY);
     if adapters.is_empty() {
@@ -61,6 +77,7 @@ fn instance_and_adapters() -> (wgpu::Instance, Vec<wgpu::Adapter>) {
 }
 
 /// Lower is better.
+#[cfg(not(target_arch = "wasm32"))]
 fn preference(info: &wgpu::AdapterInfo) -> u8 {
     match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -73,7 +90,13 @@ fn preference(info: &wgpu::AdapterInfo) -> u8 {
 
 /// One line naming an adapter: name, backend, device type.
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
-    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+    // Browsers keep the name to themselves.
+    let name = if info.name.is_empty() {
+        "an unnamed adapter"
+    } else {
+        &info.name
+    };
+    format!("{name} ({:?}, {:?})", info.backend, info.device_type)
 }
 
 impl GpuContext {
@@ -81,6 +104,7 @@ impl GpuContext {
     /// `WGPU_ADAPTER_NAME` (case-insensitive) when that is set. The device
     /// gets the adapter's own limits (wgpu's defaults are tighter than most
     /// hardware) and timestamp queries when the adapter has them.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn new() -> Result<Self, Error> {
         Self::with_timestamps(true)
     }
@@ -89,6 +113,7 @@ impl GpuContext {
     /// without timestamp queries even where the adapter has them, so the
     /// engines fall back to wall-clock timing (for drivers whose timestamps
     /// are broken, and to test that path).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn with_timestamps(timestamps: bool) -> Result<Self, Error> {
         let (instance, adapters) = instance_and_adapters();
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
@@ -115,6 +140,19 @@ impl GpuContext {
                 .next()
                 .ok_or_else(|| Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}")))?,
         };
+        pollster::block_on(Self::open(instance, adapter, timestamps))
+    }
+
+    /// Opens a device on `adapter` (from `instance`) with the adapter's own
+    /// limits, and timestamp queries when `timestamps` is set and the
+    /// adapter has them. Async because a browser cannot block on it: the
+    /// web build (`web/`) awaits it, [`GpuContext::with_timestamps`] blocks
+    /// on it.
+    pub async fn open(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        timestamps: bool,
+    ) -> Result<Self, Error> {
         let info = adapter.get_info();
         let timestamps = timestamps && adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps {
@@ -122,20 +160,22 @@ impl GpuContext {
         } else {
             wgpu::Features::empty()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("jostle"),
-            required_features,
-            required_limits: adapter.limits(),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| {
-            Error::NoGpu(format!(
-                "could not open a device on {}: {e}",
-                describe_adapter(&info)
-            ))
-        })?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("jostle"),
+                required_features,
+                required_limits: adapter.limits(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| {
+                Error::NoGpu(format!(
+                    "could not open a device on {}: {e}",
+                    describe_adapter(&info)
+                ))
+            })?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -199,8 +239,11 @@ impl GpuContext {
         Err(Error::Gpu(msg))
     }
 
-    /// Blocks until all submitted work is done.
+    /// Blocks until all submitted work is done. In a browser (wasm32)
+    /// nothing may block on the GPU: there this is an error, and the page
+    /// reads results through [`GpuResident::request_stats`](super::GpuResident::request_stats).
     pub fn wait(&self) -> Result<(), Error> {
+        may_block()?;
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| Error::Gpu(format!("waiting for the device failed: {e}")))?;
@@ -245,6 +288,8 @@ impl GpuContext {
     /// Waits for the GPU, maps all of `buffer` (which needs `MAP_READ`),
     /// copies it out and unmaps it.
     pub fn map_read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, Error> {
+        // First, so that in a browser this fails before mapping anything.
+        may_block()?;
         let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -260,5 +305,39 @@ impl GpuContext {
             .to_vec();
         buffer.unmap();
         Ok(bytes)
+    }
+}
+
+/// A buffer being mapped for reading without anyone waiting (a browser
+/// cannot): [`MapInFlight::start`] after the submission that fills it,
+/// then [`MapInFlight::try_read`] until the bytes are there.
+pub struct MapInFlight(Arc<Mutex<Option<Result<(), String>>>>);
+
+impl MapInFlight {
+    /// Starts mapping all of `buffer` (which needs `MAP_READ`).
+    pub fn start(buffer: &wgpu::Buffer) -> Self {
+        let cell = Arc::new(Mutex::new(None));
+        let sink = cell.clone();
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            *sink.lock().unwrap_or_else(|p| p.into_inner()) = Some(r.map_err(|e| e.to_string()));
+        });
+        MapInFlight(cell)
+    }
+
+    /// `buffer`'s bytes once mapped (it is unmapped again), `None` before.
+    /// Natively `device.poll` moves the mapping on; in a browser its event
+    /// loop does.
+    pub fn try_read(&self, buffer: &wgpu::Buffer) -> Result<Option<Vec<u8>>, Error> {
+        let Some(outcome) = self.0.lock().unwrap_or_else(|p| p.into_inner()).take() else {
+            return Ok(None);
+        };
+        outcome.map_err(|m| Error::Gpu(format!("mapping a buffer for reading failed: {m}")))?;
+        let bytes = buffer
+            .slice(..)
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("reading a mapped buffer failed: {e}")))?
+            .to_vec();
+        buffer.unmap();
+        Ok(Some(bytes))
     }
 }

@@ -18,8 +18,10 @@ mod timestamps;
 
 pub use batch::GpuResident;
 pub use brute::GpuBruteEngine;
+#[cfg(not(target_arch = "wasm32"))]
+pub use context::list_adapters;
 pub use context::{
-    GpuContext, NO_ADAPTER_HELP, describe_adapter, is_software_adapter, list_adapters,
+    GpuContext, MapInFlight, NO_ADAPTER_HELP, describe_adapter, is_software_adapter,
 };
 pub use dispatch::Dispatch;
 pub use grid::GpuGridEngine;
@@ -84,6 +86,44 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
     .map(|_| ())
 }
 
+/// Storage buffers a module's pipeline binds: every module's pipeline
+/// layout holds exactly the bindings it declares.
+pub fn storage_buffers_declared(module: &str) -> u32 {
+    module
+        .lines()
+        .filter(|l| l.trim_start().starts_with("@group") && l.contains("var<storage"))
+        .count() as u32
+}
+
+/// Checks that the device lets one shader stage bind as many storage
+/// buffers as the engine's largest pipeline needs (WebGPU in a browser
+/// gives 8 or 10; native drivers far more).
+pub fn check_storage_buffers(
+    ctx: &GpuContext,
+    engine: &str,
+    modules: &[&str],
+) -> Result<(), crate::Error> {
+    let need = modules
+        .iter()
+        .map(|m| storage_buffers_declared(m))
+        .max()
+        .unwrap_or(0);
+    let have = ctx.limits().max_storage_buffers_per_shader_stage;
+    if need > have {
+        return Err(crate::Error::NoGpu(format!(
+            "{engine} binds {need} storage buffers in one shader stage and this adapter ({}) \
+             allows {have}: use {}",
+            ctx.describe(),
+            if engine == "gpu-grid" && storage_buffers_declared(brute::DETECT_SHADER) <= have {
+                "gpu-brute, or cpu-grid natively"
+            } else {
+                "cpu-grid natively"
+            }
+        )));
+    }
+    Ok(())
+}
+
 /// What every GPU engine checks before it allocates: parameters and state
 /// (`ParticleState::validate_for`), N within u32, and the device's limits
 /// ([`check_limits`]). Returns N.
@@ -97,4 +137,22 @@ pub(crate) fn check_engine(
         .map_err(|_| crate::Error::invalid(format!("N = {} is over 2^32 spheres", state.len())))?;
     check_limits(ctx, n, params.workgroup_size)?;
     Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// WebGPU in browsers gives a shader stage 10 storage buffers (8 on
+    /// some devices): `gpu-brute` must stay within 10 to run in the page.
+    #[test]
+    fn gpu_brute_fits_a_browsers_storage_buffers() {
+        let need = brute::SHADERS_USED
+            .iter()
+            .map(|m| storage_buffers_declared(m))
+            .max();
+        assert_eq!(need, Some(10));
+        assert_eq!(storage_buffers_declared(integrate::SHADER), 5);
+        assert!(storage_buffers_declared(grid::GRID_SHADER) > 10);
+    }
 }

@@ -1,13 +1,16 @@
 //! Particle files in and out: LAMMPS dumps, (extended) XYZ, PLY, VTK
 //! (legacy, XML, `.pvd` series) and CSV, as [`Frame`]s; trajectories
 //! indexed once and read frame by frame ([`Trajectory`]); frames written
-//! one at a time ([`TrajectoryWriter`]).
+//! one at a time ([`TrajectoryWriter`]); text trajectories also indexed
+//! and read from byte ranges, for sources that are not files (a browser's
+//! `File`: [`chunks`]).
 //!
 //! Every single-frame output is written to a temporary file in the
 //! destination's folder and renamed into place, so a reader never sees a
 //! half-written file and a failed run leaves nothing behind.
 
 pub mod checkpoint;
+pub mod chunks;
 pub mod csv_frame;
 mod csv_state;
 pub mod format;

@@ -25,7 +25,7 @@ pub mod data;
 
 pub use camera::OrbitCamera;
 pub use mesh::{MeshResolution, uv_sphere};
-pub use offscreen::{OffscreenTarget, save_png};
+pub use offscreen::{OffscreenTarget, PendingImage, save_png};
 pub use overlay::{Overlay, legend, legend_titled};
 pub use snapshot::{Snapshot, SnapshotView, aim, framing};
 pub use style::{COLORMAP_ENTRIES, ColorBy, Colormap, Style, linear_to_srgb, srgb_to_linear};
@@ -720,6 +720,39 @@ impl Renderer {
         }
         Ok(())
     }
+}
+
+/// A surface format and the format the 3D pass draws in: a plain format
+/// with an sRGB view where the surface offers one (egui wants the plain
+/// one, the 3D pass the sRGB one), else the first format for both.
+pub fn srgb_pair(formats: &[wgpu::TextureFormat]) -> (wgpu::TextureFormat, wgpu::TextureFormat) {
+    for f in formats {
+        if !f.is_srgb() && f.add_srgb_suffix() != *f {
+            return (*f, f.add_srgb_suffix());
+        }
+    }
+    (formats[0], formats[0])
+}
+
+/// A depth target of `width` × `height` (at least 1 × 1) for a window or a
+/// canvas.
+pub fn depth_view(ctx: &GpuContext, width: u32, height: u32) -> wgpu::TextureView {
+    ctx.device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: wgpu::Extent3d {
+                width: width.max(1),
+                height: height.max(1),
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
 }
 
 /// Draws one frame into `target` (3D scene, then the legend when `overlay`

@@ -91,17 +91,25 @@ impl OffscreenTarget {
 
     /// Records a copy of the colour texture into a new buffer and returns
     /// it with its padded row length.
+    /// Records the colour texture's copy into a new buffer, mappable when
+    /// `mappable` (else it is copied to a staging buffer by `read_buffer`).
     fn record_copy(
         &self,
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
+        mappable: bool,
     ) -> (wgpu::Buffer, u32) {
         let (w, h) = self.size;
         let row = (w * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("offscreen readback"),
             size: u64::from(row) * u64::from(h),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+            usage: wgpu::BufferUsages::COPY_DST
+                | if mappable {
+                    wgpu::BufferUsages::MAP_READ
+                } else {
+                    wgpu::BufferUsages::COPY_SRC
+                },
             mapped_at_creation: false,
         });
         encoder.copy_texture_to_buffer(
@@ -127,16 +135,58 @@ impl OffscreenTarget {
     /// submitted).
     pub fn read_image(&self, ctx: &GpuContext) -> Result<image::RgbaImage, Error> {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        let (buffer, row) = self.record_copy(ctx, &mut encoder);
+        let (buffer, row) = self.record_copy(ctx, &mut encoder, false);
         ctx.queue.submit([encoder.finish()]);
         let bytes = ctx.read_buffer(&buffer, buffer.size())?;
-        let (w, h) = self.size;
-        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
-        for y in 0..h as usize {
-            pixels.extend_from_slice(&bytes[y * row as usize..][..w as usize * 4]);
-        }
-        Ok(image::RgbaImage::from_raw(w, h, pixels).expect("size matches"))
+        Ok(image_from(&bytes, row, self.size))
     }
+
+    /// As [`read_image`](Self::read_image) for a caller that may not wait
+    /// (a browser): records the copy into `encoder`; after submitting it,
+    /// [`PendingImage::try_take`] gives the image once it is back.
+    pub fn record_read(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> PendingImage {
+        let (buffer, row) = self.record_copy(ctx, encoder, true);
+        PendingImage {
+            buffer,
+            row,
+            size: self.size,
+            map: None,
+        }
+    }
+}
+
+/// An image on its way back from the GPU ([`OffscreenTarget::record_read`]).
+pub struct PendingImage {
+    buffer: wgpu::Buffer,
+    row: u32,
+    size: (u32, u32),
+    map: Option<crate::gpu::MapInFlight>,
+}
+
+impl PendingImage {
+    /// The image once the GPU is done, `None` before; the first call (after
+    /// the copy's submission) starts the read.
+    pub fn try_take(&mut self) -> Result<Option<image::RgbaImage>, Error> {
+        let map = self
+            .map
+            .get_or_insert_with(|| crate::gpu::MapInFlight::start(&self.buffer));
+        Ok(map
+            .try_read(&self.buffer)?
+            .map(|bytes| image_from(&bytes, self.row, self.size)))
+    }
+}
+
+/// Rows of `row` bytes (copy-aligned) to an image of `size`.
+fn image_from(bytes: &[u8], row: u32, (w, h): (u32, u32)) -> image::RgbaImage {
+    let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+    for y in 0..h as usize {
+        pixels.extend_from_slice(&bytes[y * row as usize..][..w as usize * 4]);
+    }
+    image::RgbaImage::from_raw(w, h, pixels).expect("size matches")
 }
 
 /// Writes `img` as a PNG at `path` atomically: to a temporary file in the

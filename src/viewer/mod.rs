@@ -31,8 +31,8 @@ use crate::engines::{AnyEngine, EngineKind};
 use crate::gpu::GpuContext;
 use crate::io::Trajectory;
 use crate::render::{
-    ColorBy, DEPTH_FORMAT, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style,
-    TargetViews, UploadedSpheres, legend, legend_titled,
+    ColorBy, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, TargetViews,
+    UploadedSpheres, legend, legend_titled,
 };
 use crate::sim::{ParticleState, SceneSpec, SimParams, StepStats};
 
@@ -270,37 +270,6 @@ impl Smoothed {
     }
 }
 
-fn srgb_pair(formats: &[wgpu::TextureFormat]) -> (wgpu::TextureFormat, wgpu::TextureFormat) {
-    // Prefer a plain format with an sRGB view: egui wants the plain one,
-    // the 3D pass the sRGB one.
-    for f in formats {
-        if !f.is_srgb() && f.add_srgb_suffix() != *f {
-            return (*f, f.add_srgb_suffix());
-        }
-    }
-    let f = formats[0];
-    (f, f)
-}
-
-fn depth_view(gpu: &GpuContext, w: u32, h: u32) -> wgpu::TextureView {
-    gpu.device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some("viewer depth"),
-            size: wgpu::Extent3d {
-                width: w.max(1),
-                height: h.max(1),
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
-}
-
 fn camera_for(state: &ParticleState, params: &SimParams) -> OrbitCamera {
     let (lo, hi) = crate::render::data::sim_bounds(params, state);
     OrbitCamera::framing(lo, hi)
@@ -327,7 +296,7 @@ impl App {
             )));
         }
         let caps = surface.get_capabilities(&self.gpu.adapter);
-        let (format, scene_format) = srgb_pair(&caps.formats);
+        let (format, scene_format) = crate::render::srgb_pair(&caps.formats);
         let size = window.inner_size();
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -397,7 +366,7 @@ impl App {
             }
         };
         Ok(View {
-            depth: depth_view(&self.gpu, config.width, config.height),
+            depth: crate::render::depth_view(&self.gpu, config.width, config.height),
             window,
             surface,
             config,
@@ -823,7 +792,8 @@ impl ApplicationHandler for App {
                 view.config.width = size.width.max(1);
                 view.config.height = size.height.max(1);
                 view.surface.configure(&self.gpu.device, &view.config);
-                view.depth = depth_view(&self.gpu, view.config.width, view.config.height);
+                view.depth =
+                    crate::render::depth_view(&self.gpu, view.config.width, view.config.height);
             }
             WindowEvent::RedrawRequested => match self.frame() {
                 Ok(true) => self.reset(),

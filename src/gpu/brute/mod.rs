@@ -15,6 +15,10 @@ use crate::Error;
 use crate::sim::contact::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
+/// The modules whose pipelines the engine builds, for
+/// [`super::check_storage_buffers`].
+pub const SHADERS_USED: &[&str] = &[super::integrate::SHADER, DETECT_SHADER];
+
 pub const DETECT_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
     "\n",
@@ -92,6 +96,7 @@ impl GpuBruteEngine {
     ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, n, &params)?;
+        super::check_storage_buffers(&ctx, "gpu-brute", SHADERS_USED)?;
         let wg = params.workgroup_size;
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;

@@ -32,9 +32,9 @@ pub const SCAN_SHADER: &str = concat!(
     include_str!("scan.wgsl")
 );
 
-/// Storage buffers the grid's passes bind at once: 14 in group 0, 4 in
-/// group 1 (forces, counter, status, torques), 4 contact tables.
-const STORAGE_BUFFERS: u32 = 22;
+/// The modules whose pipelines the engine builds, for
+/// [`super::check_storage_buffers`].
+pub const SHADERS_USED: &[&str] = &[super::integrate::SHADER, GRID_SHADER, SCAN_SHADER];
 
 /// Mirrors `GridParams` in `grid.wgsl`.
 #[repr(C)]
@@ -192,13 +192,7 @@ impl GpuGridEngine {
         super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
         let limits = ctx.limits();
-        if limits.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS {
-            return Err(Error::NoGpu(format!(
-                "gpu-grid binds {STORAGE_BUFFERS} storage buffers per pass and this adapter allows {}: \
-                 use gpu-brute or cpu-grid",
-                limits.max_storage_buffers_per_shader_stage
-            )));
-        }
+        super::check_storage_buffers(&ctx, "gpu-grid", SHADERS_USED)?;
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();

@@ -1,0 +1,158 @@
+//! The GPU paths that never wait, as the browser page uses them:
+//! `GpuResident::record_steps_async` / `request_stats` / `take_stats`
+//! give the same per-step statistics and the same state as `Engine::run`,
+//! on both GPU engines, under `none` and `dem` (with contact history);
+//! and `OffscreenTarget::record_read` gives the image `read_image` does.
+
+mod common;
+
+use std::sync::Arc;
+
+use jostle::engines::EngineKind;
+use jostle::gpu::GpuContext;
+use jostle::sim::{Engine, ParticleState, Response, SimParams, StepStats};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Lets wgpu run the map callbacks (natively they run inside `poll`).
+fn pump(ctx: &GpuContext) {
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .expect("poll");
+}
+
+/// Runs `batches` through the non-blocking path, with as many reads in
+/// flight as the ring holds before any is taken; returns every step's
+/// statistics and the final state.
+fn run_async(
+    ctx: &Arc<GpuContext>,
+    kind: EngineKind,
+    params: SimParams,
+    start: &ParticleState,
+    batches: &[u32],
+) -> (Vec<StepStats>, ParticleState) {
+    let mut engine = kind.build(Some(ctx), params, start).unwrap();
+    let mut out = Vec::new();
+    let mut queued = 0;
+    for &steps in batches {
+        let g = engine.gpu_mut().expect("a GPU engine");
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        if !g.record_steps_async(&mut encoder, steps) {
+            // The ring is full: nothing was recorded; take what is back.
+            assert_eq!(
+                queued,
+                jostle::gpu::ASYNC_READS,
+                "refused before the ring was full"
+            );
+            drop(encoder);
+            pump(ctx);
+            let back = g.take_stats().unwrap();
+            assert!(
+                !back.is_empty(),
+                "a full ring gave nothing back after a wait"
+            );
+            out.extend(back);
+            queued = 0;
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            assert!(g.record_steps_async(&mut encoder, steps));
+            ctx.queue.submit([encoder.finish()]);
+        } else {
+            ctx.queue.submit([encoder.finish()]);
+        }
+        g.request_stats();
+        queued += 1;
+    }
+    while out.len() < batches.iter().sum::<u32>() as usize {
+        pump(ctx);
+        out.extend(engine.gpu_mut().unwrap().take_stats().unwrap());
+    }
+    (out, engine.read_state().unwrap())
+}
+
+#[test]
+fn steps_recorded_without_waiting_match_run_on_both_gpu_engines() {
+    let ctx = common::gpu();
+    let seed = common::fresh_seed("steps_recorded_without_waiting");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let gas = common::random_state(&mut rng, 700, 1.2, 0.02..0.06);
+    let full = common::full_model(seed as u32);
+    // A pressed lattice (spacing under two radii): every sphere in contact.
+    let pressed = common::dense_heap(&mut rng, 512, &full, 1.98);
+    // 11 batches: more than the ring's 8, of uneven sizes up to a whole one.
+    let batches = [3, 1, 64, 7, 2, 5, 9, 1, 4, 6, 2];
+    let total: u32 = batches.iter().sum();
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        for (response, params, start) in [
+            (Response::None, SimParams::default(), &gas),
+            (Response::Dem, full, &pressed),
+        ] {
+            let label = format!("{} {response:?}", kind.name());
+            let mut reference = kind.build(Some(&ctx), params, start).unwrap();
+            let want = reference.run(total).unwrap();
+            let want_state = reference.read_state().unwrap();
+            let (got, state) = run_async(&ctx, kind, params, start, &batches);
+            let counts = |s: &[StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+            assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
+            assert!(
+                want.iter().any(|s| s.colliding > 0),
+                "{label}: a test with no contacts proves nothing"
+            );
+            // The same kernels on the same device: the same bits.
+            assert_eq!(state.positions, want_state.positions, "{label}: positions");
+            assert_eq!(
+                state.velocities, want_state.velocities,
+                "{label}: velocities"
+            );
+            assert_eq!(state.omegas, want_state.omegas, "{label}: spins");
+        }
+    }
+}
+
+#[test]
+fn an_offscreen_image_read_without_waiting_is_the_blocking_one() {
+    use jostle::render::{OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, RenderMode, Renderer};
+    use jostle::render::{Style, UploadedSpheres};
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let state = common::random_state(&mut rng, 300, 1.0, 0.03..0.05);
+    let uploaded = UploadedSpheres::new(&ctx, &state);
+    let mut renderer = Renderer::new(&ctx, OFFSCREEN_FORMAT, Default::default()).unwrap();
+    let target = OffscreenTarget::new(&ctx, 96, 64).unwrap();
+    let camera = OrbitCamera::framing(glam::Vec3::splat(-0.6), glam::Vec3::splat(1.2));
+    let draw = |renderer: &mut Renderer, encoder: &mut wgpu::CommandEncoder| {
+        let style = Style::default();
+        let buffers = uploaded.buffers();
+        renderer
+            .draw(
+                &ctx,
+                encoder,
+                &target.views(),
+                &camera,
+                &style,
+                RenderMode::Impostor,
+                &buffers,
+                None,
+            )
+            .unwrap();
+    };
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    draw(&mut renderer, &mut encoder);
+    ctx.queue.submit([encoder.finish()]);
+    let blocking = target.read_image(&ctx).unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    draw(&mut renderer, &mut encoder);
+    let mut pending = target.record_read(&ctx, &mut encoder);
+    ctx.queue.submit([encoder.finish()]);
+    let image = loop {
+        if let Some(image) = pending.try_take().unwrap() {
+            break image;
+        }
+        pump(&ctx);
+    };
+    assert_eq!(image.dimensions(), (96, 64));
+    assert!(
+        image.pixels().any(|p| p.0 != blocking.get_pixel(0, 0).0),
+        "a flat image"
+    );
+    assert_eq!(image, blocking);
+}

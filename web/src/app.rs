@@ -1,0 +1,583 @@
+//! The page's simulation and drawing, driven by the page's
+//! `requestAnimationFrame` loop (`www/main.js`).
+//!
+//! The same engines and renderer as `jostle view`; what differs is at this
+//! edge: the device is awaited, nothing waits for the GPU (each frame's
+//! step statistics are read with [`GpuResident::request_stats`] and picked
+//! up by a later frame; no steps are recorded while a read is open), and
+//! the controls are the page's HTML rather than egui.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use jostle::engines::{AnyEngine, EngineKind};
+use jostle::gpu::GpuContext;
+use jostle::render::ColorBy;
+use jostle::render::data::{self, DataStyle, domain_edges, sim_bounds};
+use jostle::render::{
+    OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, PendingImage, Renderer, SphereBuffers, Style,
+    TargetViews, UploadedSpheres, depth_view, srgb_pair,
+};
+use jostle::sim::{ParticleState, SimParams, StepStats};
+use wasm_bindgen::prelude::*;
+use web_sys::HtmlCanvasElement;
+
+use crate::files::FileFrame;
+use crate::query::PageSettings;
+
+/// What to do where the browser gives no WebGPU adapter.
+pub const NO_WEBGPU_HELP: &str = "this browser gave the page no WebGPU adapter. WebGPU is in \
+     Chrome and Edge 113+, Safari 26 and Firefox 141+ (Windows); on Linux start Chromium with \
+     --enable-unsafe-webgpu --enable-features=Vulkan, or enable chrome://flags/#enable-unsafe-webgpu. \
+     Without a browser GPU, `jostle view` runs the same simulation natively";
+
+pub(crate) fn js(e: impl std::fmt::Display) -> JsValue {
+    JsValue::from_str(&e.to_string())
+}
+
+/// The running page: device, canvas surface, engine, renderer, camera.
+#[wasm_bindgen]
+pub struct App {
+    gpu: Arc<GpuContext>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    scene_format: wgpu::TextureFormat,
+    depth: wgpu::TextureView,
+    renderer: Renderer,
+    engine: Box<dyn AnyEngine>,
+    page: PageSettings,
+    params: SimParams,
+    camera: OrbitCamera,
+    style: Style,
+    paused: bool,
+    step_once: bool,
+    /// Steps recorded (those in flight included).
+    recorded: u64,
+    /// Steps whose statistics have come back.
+    steps: u64,
+    last: Option<StepStats>,
+    frames: u64,
+    last_frame_ms: Option<f64>,
+    fps: f64,
+    error: Option<String>,
+    /// The box or domain edges drawn, kept for the screenshot's renderer.
+    lines: Option<Vec<[glam::Vec3; 2]>>,
+    /// The screenshot's renderer (the offscreen format differs from the
+    /// canvas's), made at the first screenshot.
+    shot_renderer: Option<Renderer>,
+    /// A screenshot on its way back from the GPU.
+    shot: Option<PendingImage>,
+    /// Frames submitted whose GPU work is not done. The browser calls the
+    /// frame loop at the display's rate whatever the GPU keeps up with; a
+    /// frame is skipped while [`FRAMES_IN_FLIGHT`] are, or the queue (and
+    /// everything behind it: statistics, screenshots) would fall ever
+    /// further behind on a slow adapter.
+    in_flight: Arc<AtomicU32>,
+    /// A file's frame shown instead of the simulation (which waits).
+    file: Option<FileView>,
+    /// The colormap ranges of the start state, per colouring that uses
+    /// one (the state stays on the GPU after).
+    sim_ranges: Vec<(ColorBy, (f32, f32))>,
+}
+
+/// A frame of a particle file on screen.
+struct FileView {
+    name: String,
+    index: usize,
+    uploaded: UploadedSpheres,
+    particles: usize,
+    color_by: Option<String>,
+    /// The colour range, kept from the first frame drawn with this colour.
+    range: Option<(f32, f32)>,
+}
+
+/// Frames the page lets the GPU queue hold.
+const FRAMES_IN_FLIGHT: u32 = 2;
+
+#[wasm_bindgen]
+impl App {
+    /// Opens WebGPU on `canvas` and builds the scene that `query` (the
+    /// address's `?…`) describes. Rejects with a message a person can act
+    /// on: a bad setting, no WebGPU, a size over the adapter's limits.
+    pub async fn start(canvas: HtmlCanvasElement, query: String) -> Result<App, JsValue> {
+        let page = PageSettings::parse(&query).map_err(js)?;
+        let params = page.params().map_err(js)?;
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::BROWSER_WEBGPU;
+        let instance = wgpu::Instance::new(desc);
+        let (width, height) = (canvas.width().max(1), canvas.height().max(1));
+        let surface = instance
+            .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
+            .map_err(|e| js(format!("{NO_WEBGPU_HELP} ({e})")))?;
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: Some(&surface),
+                apply_limit_buckets: false,
+            })
+            .await
+            .map_err(|e| js(format!("{NO_WEBGPU_HELP} ({e})")))?;
+        let gpu = Arc::new(
+            GpuContext::open(instance, adapter, true)
+                .await
+                .map_err(js)?,
+        );
+        let caps = surface.get_capabilities(&gpu.adapter);
+        if caps.formats.is_empty() {
+            return Err(js("the WebGPU adapter cannot draw into this canvas"));
+        }
+        let (format, scene_format) = srgb_pair(&caps.formats);
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width,
+            height,
+            present_mode: wgpu::PresentMode::Fifo,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: caps.alpha_modes[0],
+            color_space: Default::default(),
+            view_formats: if scene_format != format {
+                vec![scene_format]
+            } else {
+                vec![]
+            },
+        };
+        surface.configure(&gpu.device, &config);
+        let renderer = Renderer::new(&gpu, scene_format, Default::default()).map_err(js)?;
+        let (engine, start) = build(&gpu, &page, params).map_err(js)?;
+        let mut app = App {
+            depth: depth_view(&gpu, width, height),
+            gpu,
+            surface,
+            config,
+            scene_format,
+            renderer,
+            engine,
+            paused: page.paused,
+            page,
+            params,
+            camera: OrbitCamera::default(),
+            style: Style::default(),
+            step_once: false,
+            recorded: 0,
+            steps: 0,
+            last: None,
+            frames: 0,
+            last_frame_ms: None,
+            fps: 0.0,
+            error: None,
+            lines: None,
+            shot_renderer: None,
+            shot: None,
+            in_flight: Arc::new(AtomicU32::new(0)),
+            file: None,
+            sim_ranges: Vec::new(),
+        };
+        app.frame_scene(&start);
+        app.gpu.check().map_err(js)?;
+        Ok(app)
+    }
+
+    /// One animation frame at `now_ms` (`performance.now()`): pick up the
+    /// statistics of earlier steps that are back, then, unless the GPU is
+    /// still busy with the frames before, record this frame's steps (unless
+    /// paused), draw, submit, present.
+    pub fn frame(&mut self, now_ms: f64) -> Result<(), JsValue> {
+        self.collect();
+        if self.in_flight.load(Ordering::Acquire) >= FRAMES_IN_FLIGHT {
+            return Ok(());
+        }
+        let frame = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(f)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.gpu.device, &self.config);
+                return Ok(());
+            }
+            _ => return Ok(()),
+        };
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        let (steps, once) = match self.file {
+            Some(_) => (0, false),
+            None => self.steps_to_record(),
+        };
+        let recorded = steps > 0
+            && self
+                .engine
+                .gpu_mut()
+                .is_some_and(|g| g.record_steps_async(&mut encoder, steps));
+        if recorded {
+            self.recorded += u64::from(steps);
+        } else if once {
+            // Every read is still on its way: step at the next frame.
+            self.step_once = true;
+        }
+        let colour = frame.texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(self.scene_format),
+            ..Default::default()
+        });
+        let buffers = spheres(self.engine.as_ref(), self.file.as_ref())?;
+        self.renderer
+            .draw(
+                &self.gpu,
+                &mut encoder,
+                &TargetViews {
+                    colour: &colour,
+                    depth: &self.depth,
+                    size: (self.config.width, self.config.height),
+                },
+                &self.camera,
+                &self.style,
+                self.page.mode,
+                &buffers,
+                None,
+            )
+            .map_err(js)?;
+        self.gpu.queue.submit([encoder.finish()]);
+        self.in_flight.fetch_add(1, Ordering::AcqRel);
+        let done = self.in_flight.clone();
+        self.gpu.queue.on_submitted_work_done(move || {
+            done.fetch_sub(1, Ordering::AcqRel);
+        });
+        if recorded && let Some(g) = self.engine.gpu_mut() {
+            g.request_stats();
+        }
+        self.gpu.queue.present(frame);
+        if let Err(e) = self.gpu.check() {
+            self.fail(e.to_string());
+        }
+        if let Some(prev) = self.last_frame_ms {
+            let fps = 1000.0 / (now_ms - prev).max(1e-3);
+            self.fps = if self.frames > 1 {
+                self.fps * 0.9 + fps * 0.1
+            } else {
+                fps
+            };
+        }
+        self.last_frame_ms = Some(now_ms);
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// The page's state as JSON, for `#status`: steps, colliding, n,
+    /// engine, fps and the rest.
+    pub fn status(&self) -> String {
+        let ms = |d: Option<std::time::Duration>| d.map(|d| d.as_secs_f64() * 1e3);
+        serde_json::json!({
+            "steps": self.steps,
+            "colliding": self.last.map(|s| s.colliding),
+            "n": self.engine.len(),
+            "engine": self.engine.name(),
+            "scene": crate::query::name(self.page.settings.scene),
+            "response": format!("{:?}", self.page.settings.response).to_lowercase(),
+            "mode": self.page.mode.name(),
+            "fps": (self.fps * 10.0).round() / 10.0,
+            "frames": self.frames,
+            "paused": self.paused,
+            "integrate_ms": ms(self.last.map(|s| s.integrate)),
+            "detect_ms": ms(self.last.map(|s| s.detect)),
+            "timer": self.engine.timer().describe(),
+            "adapter": self.gpu.describe(),
+            "done": self.page.steps.is_some_and(|s| self.steps >= s),
+            "error": self.error,
+            "color_by": match &self.file {
+                Some(f) => f.color_by.clone(),
+                None => Some(crate::query::name(self.style.color_by)),
+            },
+            "range": self.style.color_by.uses_colormap().then_some(self.style.range),
+            "file": self.file.as_ref().map(|f| serde_json::json!({
+                "name": f.name,
+                "frame": f.index,
+                "particles": f.particles,
+            })),
+        })
+        .to_string()
+    }
+
+    pub fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
+    }
+
+    /// Runs one frame's steps while paused.
+    pub fn step(&mut self) {
+        self.step_once = true;
+    }
+
+    /// Starts the scene again (with `n` spheres on `engine`, when given).
+    pub fn reset(&mut self, n: Option<u32>, engine: Option<String>) -> Result<(), JsValue> {
+        let mut page = self.page.clone();
+        if let Some(n) = n {
+            page.n = n;
+        }
+        if let Some(name) = engine {
+            page.engine = match EngineKind::from_name(&name) {
+                Some(k) if k.needs_gpu() => k,
+                _ => {
+                    return Err(js(format!(
+                        "engine {name:?}: the page runs gpu-grid or gpu-brute"
+                    )));
+                }
+            };
+        }
+        page.scene().map_err(js)?;
+        let (engine, start) = build(&self.gpu, &page, self.params).map_err(js)?;
+        self.engine = engine;
+        self.page = page;
+        self.recorded = 0;
+        self.steps = 0;
+        self.last = None;
+        self.error = None;
+        self.frame_scene(&start);
+        Ok(())
+    }
+
+    /// Starts a screenshot: the current view drawn offscreen at the
+    /// canvas's size and read back (a browser's canvas cannot always be
+    /// read: headless Chromium gives a blank one). `take_screenshot` gives
+    /// the PNG when it is back.
+    pub fn request_screenshot(&mut self) -> Result<(), JsValue> {
+        let (w, h) = (self.config.width, self.config.height);
+        let target = OffscreenTarget::new(&self.gpu, w, h).map_err(js)?;
+        if self.shot_renderer.is_none() {
+            let mut r =
+                Renderer::new(&self.gpu, OFFSCREEN_FORMAT, Default::default()).map_err(js)?;
+            r.set_lines(&self.gpu, self.lines.as_deref());
+            self.shot_renderer = Some(r);
+        }
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        let buffers = spheres(self.engine.as_ref(), self.file.as_ref())?;
+        let renderer = self.shot_renderer.as_mut().expect("made above");
+        renderer
+            .draw(
+                &self.gpu,
+                &mut encoder,
+                &target.views(),
+                &self.camera,
+                &self.style,
+                self.page.mode,
+                &buffers,
+                None,
+            )
+            .map_err(js)?;
+        let pending = target.record_read(&self.gpu, &mut encoder);
+        self.gpu.queue.submit([encoder.finish()]);
+        self.shot = Some(pending);
+        Ok(())
+    }
+
+    /// The screenshot `request_screenshot` asked for, as PNG bytes, once
+    /// it is back (`undefined` before, and when none was asked for).
+    pub fn take_screenshot(&mut self) -> Result<Option<Vec<u8>>, JsValue> {
+        let Some(pending) = &mut self.shot else {
+            return Ok(None);
+        };
+        let Some(image) = pending.try_take().map_err(js)? else {
+            return Ok(None);
+        };
+        self.shot = None;
+        let mut png = std::io::Cursor::new(Vec::new());
+        image
+            .write_to(&mut png, image::ImageFormat::Png)
+            .map_err(|e| js(format!("encoding the screenshot: {e}")))?;
+        Ok(Some(png.into_inner()))
+    }
+
+    /// Shows `frame` of the file `name` instead of the simulation, coloured
+    /// by the numeric column `color_by` (none: the file's own colours, or
+    /// one per type). The first frame of a file aims the camera at it.
+    pub fn show_frame(
+        &mut self,
+        frame: &FileFrame,
+        name: String,
+        color_by: Option<String>,
+    ) -> Result<(), JsValue> {
+        let same_file = self.file.as_ref().filter(|f| f.name == name);
+        let keep_range = same_file
+            .filter(|f| f.color_by == color_by)
+            .and_then(|f| f.range);
+        let look = DataStyle {
+            color_by: color_by.clone(),
+            range: keep_range,
+            up: self.page.up,
+            ..Default::default()
+        };
+        let (state, style) = data::spheres(&frame.frame, &look, &Style::default()).map_err(js)?;
+        UploadedSpheres::check_fits(&self.gpu, state.len()).map_err(js)?;
+        let aim = same_file.is_none();
+        let uploaded = match self.file.take() {
+            Some(mut f) if f.uploaded.capacity() >= state.len() => {
+                f.uploaded.update(&self.gpu, &state);
+                f.uploaded
+            }
+            _ => UploadedSpheres::new(&self.gpu, &state),
+        };
+        if aim {
+            let (lo, hi) = data::bounds(&frame.frame, &state, look.up);
+            self.camera = OrbitCamera::framing(lo, hi);
+        }
+        self.set_lines(Some(data::box_edges(&frame.frame, look.up)));
+        self.style = style;
+        self.file = Some(FileView {
+            name,
+            index: frame.index,
+            uploaded,
+            particles: state.len(),
+            range: color_by.is_some().then_some(style.range),
+            color_by,
+        });
+        Ok(())
+    }
+
+    /// Back from a file to the simulation.
+    pub fn close_file(&mut self) -> Result<(), JsValue> {
+        if self.file.take().is_some() {
+            self.reset(None, None)?;
+        }
+        Ok(())
+    }
+
+    /// Render mode by its CLI name (points, instanced, impostor).
+    pub fn set_mode(&mut self, name: &str) -> Result<(), JsValue> {
+        let query = format!("mode={name}");
+        self.page.mode = PageSettings::parse(&query).map_err(js)?.mode;
+        Ok(())
+    }
+
+    /// Colouring by its CLI name (own, collided, speed, height, collisions).
+    pub fn set_color_by(&mut self, name: &str) -> Result<(), JsValue> {
+        let query = format!("color-by={name}");
+        let by = PageSettings::parse(&query).map_err(js)?.color_by;
+        self.page.color_by = by;
+        if self.file.is_none() {
+            self.sim_style();
+        }
+        Ok(())
+    }
+
+    /// A drag of `dx`, `dy` in fractions of the canvas height: orbit
+    /// (as the desktop viewer's left button) or pan.
+    pub fn drag(&mut self, dx: f32, dy: f32, pan: bool) {
+        if pan {
+            self.camera.pan(dx, dy);
+        } else {
+            self.camera.orbit(dx * 3.0, dy * 3.0);
+        }
+    }
+
+    /// Wheel `lines` (positive: closer), as the desktop viewer.
+    pub fn zoom(&mut self, lines: f32) {
+        self.camera.zoom(0.9f32.powf(lines));
+    }
+
+    /// The canvas's drawing buffer changed size.
+    pub fn resize(&mut self, width: u32, height: u32) {
+        let limit = self.gpu.limits().max_texture_dimension_2d;
+        self.config.width = width.clamp(1, limit);
+        self.config.height = height.clamp(1, limit);
+        self.surface.configure(&self.gpu.device, &self.config);
+        self.depth = depth_view(&self.gpu, self.config.width, self.config.height);
+    }
+}
+
+impl App {
+    /// Steps to record this frame, and whether they are a paused step.
+    fn steps_to_record(&mut self) -> (u32, bool) {
+        if self.error.is_some() {
+            return (0, false);
+        }
+        let once = self.paused && std::mem::take(&mut self.step_once);
+        if self.paused && !once {
+            return (0, false);
+        }
+        let mut steps = u64::from(self.page.steps_per_frame);
+        if let Some(limit) = self.page.steps {
+            steps = steps.min(limit.saturating_sub(self.recorded));
+        }
+        (steps as u32, once)
+    }
+
+    /// The simulation's style: the page's colouring, with the start
+    /// state's range where it uses the colormap.
+    fn sim_style(&mut self) {
+        self.style = Style {
+            color_by: self.page.color_by,
+            ground_height: self.params.ground_height,
+            ..Style::default()
+        };
+        if let Some((_, range)) = self
+            .sim_ranges
+            .iter()
+            .find(|(by, _)| *by == self.style.color_by)
+        {
+            self.style.range = *range;
+        }
+    }
+
+    /// The edges drawn (a box, a domain), in both renderers.
+    fn set_lines(&mut self, lines: Option<Vec<[glam::Vec3; 2]>>) {
+        self.lines = lines;
+        self.renderer.set_lines(&self.gpu, self.lines.as_deref());
+        if let Some(r) = &mut self.shot_renderer {
+            r.set_lines(&self.gpu, self.lines.as_deref());
+        }
+    }
+
+    /// Takes the statistics that have come back.
+    fn collect(&mut self) {
+        let Some(g) = self.engine.gpu_mut() else {
+            return;
+        };
+        match g.take_stats() {
+            Ok(stats) => {
+                self.steps += stats.len() as u64;
+                if let Some(s) = stats.last() {
+                    self.last = Some(*s);
+                }
+            }
+            Err(e) => self.fail(e.to_string()),
+        }
+    }
+
+    fn fail(&mut self, message: String) {
+        web_sys::console::error_1(&JsValue::from_str(&message));
+        self.error = Some(message);
+        self.paused = true;
+    }
+
+    /// Aims the camera at the start state, draws its domain, sets the
+    /// colour range.
+    fn frame_scene(&mut self, start: &ParticleState) {
+        let (lo, hi) = sim_bounds(&self.params, start);
+        self.camera = OrbitCamera::framing(lo, hi);
+        self.set_lines(domain_edges(&self.params, start));
+        self.sim_ranges = [ColorBy::Speed, ColorBy::Height, ColorBy::Collisions]
+            .map(|by| (by, by.range_of(start)))
+            .to_vec();
+        self.sim_style();
+    }
+}
+
+/// The sphere buffers drawn: a file's frame, else the engine's own.
+fn spheres<'a>(
+    engine: &'a dyn AnyEngine,
+    file: Option<&'a FileView>,
+) -> Result<SphereBuffers<'a>, JsValue> {
+    if let Some(f) = file {
+        return Ok(f.uploaded.buffers());
+    }
+    engine
+        .gpu()
+        .map(|g| SphereBuffers::of(g.state_buffers()))
+        .ok_or_else(|| js("the page's engine has no GPU state"))
+}
+
+/// The engine and its start state for `page`.
+fn build(
+    gpu: &Arc<GpuContext>,
+    page: &PageSettings,
+    params: SimParams,
+) -> Result<(Box<dyn AnyEngine>, ParticleState), jostle::Error> {
+    let spec = page.scene()?;
+    page.engine.build_scene(Some(gpu), params, &spec)
+}
