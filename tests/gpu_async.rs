@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use jostle::engines::EngineKind;
 use jostle::gpu::GpuContext;
-use jostle::sim::{Engine, ParticleState, Response, SimParams, StepStats};
+use jostle::sim::{ParticleState, Response, SimParams, StepStats};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

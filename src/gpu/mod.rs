@@ -16,7 +16,7 @@ mod pipeline;
 mod state;
 mod timestamps;
 
-pub use batch::GpuResident;
+pub use batch::{ASYNC_READS, GpuResident};
 pub use brute::GpuBruteEngine;
 #[cfg(not(target_arch = "wasm32"))]
 pub use context::list_adapters;

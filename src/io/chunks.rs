@@ -256,7 +256,9 @@ mod tests {
     #[test]
     fn a_truncated_last_frame_is_reported_and_the_others_load() {
         let text = dump(3, 5);
-        let cut = &text.as_bytes()[..text.len() - 20];
+        // Whole lines missing (a cut inside the last line reads as a short
+        // line, found when the frame is parsed, as natively).
+        let cut = &text.as_bytes()[..text.len() - 60];
         let index = index_all(cut, Format::Lammps, 64).unwrap();
         assert_eq!(index.frames(), 2);
         assert!(

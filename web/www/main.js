@@ -233,6 +233,7 @@ async function main() {
     $('legend-hi').textContent = state.range[1].toPrecision(4);
   };
 
+  let firstFrameMs = null;
   const tick = (now) => {
     try {
       app.frame(now);
@@ -243,8 +244,10 @@ async function main() {
       return;
     }
     state = JSON.parse(app.status());
+    // Page load (navigation start) to the first frame drawn, ms.
+    if (firstFrameMs === null && state.frames > 0) firstFrameMs = Math.round(performance.now());
     // The file being indexed, beside the app's own state.
-    status.textContent = JSON.stringify({ ...state, opened: fileState() });
+    status.textContent = JSON.stringify({ ...state, first_frame_ms: firstFrameMs, opened: fileState() });
     const ms = (x) => (x == null ? '–' : x.toFixed(2));
     $('stats').textContent = `${state.fps} fps · step ${state.steps} · ${state.colliding ?? '–'} colliding · ` +
       `integrate ${ms(state.integrate_ms)} ms, detect ${ms(state.detect_ms)} ms (${state.timer}) · ${state.adapter}`;
