@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use jostle::engines::EngineKind;
 use jostle::gpu::GpuContext;
-use jostle::sim::{ParticleState, Response, SimParams, StepStats};
+use jostle::sim::{ParticleState, Response, SimParams, StepStats, Tolerance, compare_states};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -92,18 +92,40 @@ fn steps_recorded_without_waiting_match_run_on_both_gpu_engines() {
             let want_state = reference.read_state().unwrap();
             let (got, state) = run_async(&ctx, kind, params, start, &batches);
             let counts = |s: &[StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
-            assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
             assert!(
                 want.iter().any(|s| s.colliding > 0),
                 "{label}: a test with no contacts proves nothing"
             );
-            // The same kernels on the same device: the same bits.
-            assert_eq!(state.positions, want_state.positions, "{label}: positions");
-            assert_eq!(
-                state.velocities, want_state.velocities,
-                "{label}: velocities"
-            );
-            assert_eq!(state.omegas, want_state.omegas, "{label}: spins");
+            assert_eq!(got.len(), want.len(), "{label}: steps");
+            if kind == EngineKind::GpuGrid && response == Response::Dem {
+                // gpu-grid places spheres within a cell with atomics, so the
+                // order of each force sum, and the last bits, may differ from
+                // run to run (as tests/checkpoint.rs says): within the
+                // cross-engine tolerance, and the counts within a contact or
+                // two that is within rounding of touching.
+                let cmp = compare_states(
+                    &want_state,
+                    &state,
+                    Tolerance::for_response(total, response),
+                );
+                assert!(cmp.agrees(), "{label}: {cmp:?}");
+                for (k, (a, b)) in counts(&got).iter().zip(counts(&want)).enumerate() {
+                    assert!(
+                        a.abs_diff(b) <= 2,
+                        "{label}: step {k}: {a} vs {b} colliding"
+                    );
+                }
+            } else {
+                // The same kernels on the same device, in a fixed order: the
+                // same bits.
+                assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
+                assert_eq!(state.positions, want_state.positions, "{label}: positions");
+                assert_eq!(
+                    state.velocities, want_state.velocities,
+                    "{label}: velocities"
+                );
+                assert_eq!(state.omegas, want_state.omegas, "{label}: spins");
+            }
         }
     }
 }

@@ -5,13 +5,14 @@
 //! the frames' starts in it, and [`ChunkIndex::frame_range`] gives one
 //! frame's bytes to read and [`read_frame`] parses. The same scanners and
 //! parsers as [`Trajectory`](super::Trajectory), so a frame reads the same.
+//! Single-frame files are read whole from their bytes ([`read_single`]).
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use super::text::{Lines, Scan};
 use super::trajectory::FrameStart;
-use super::{Format, Frame, lammps, xyz};
+use super::{Format, Frame, csv_frame, lammps, ply, vtk, xyz};
 use crate::Error;
 
 /// Bytes asked for at a time while indexing; doubled while one frame does
@@ -205,6 +206,29 @@ pub fn read_frame(
     }
 }
 
+/// A single-frame file (PLY, legacy VTK, VTU/VTP, CSV) from its bytes, as
+/// [`Trajectory`](super::Trajectory) reads it from a path (`name` names it
+/// in messages). A parallel `.pvtu`/`.pvtp` names piece files, which bytes
+/// alone cannot reach: it fails saying so.
+pub fn read_single(name: &Path, format: Format, bytes: &[u8]) -> Result<Frame, Error> {
+    match format {
+        Format::Ply => ply::read_from(name, Cursor::new(bytes)),
+        Format::Vtk => vtk::read_legacy_bytes(name, bytes),
+        Format::Vtu | Format::Vtp => vtk::read_xml_bytes(name, bytes),
+        Format::Csv => csv_frame::read_from(name, bytes),
+        Format::Lammps | Format::Xyz | Format::Pvd => Err(Error::invalid(format!(
+            "{}: a {} file is not one frame{}",
+            name.display(),
+            format.name(),
+            if format == Format::Pvd {
+                " but a list of files, which a single file cannot reach: open its pieces"
+            } else {
+                ": index it (ChunkIndex)"
+            }
+        ))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -266,6 +290,37 @@ mod tests {
             "{:?}",
             index.problem()
         );
+    }
+
+    #[test]
+    fn single_frame_files_read_from_bytes_as_from_their_paths() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+        let mut read = 0;
+        for name in [
+            "plyfile.ply",
+            "plyfile_ascii.ply",
+            "vtk_ascii.vtu",
+            "vtk_binary_zlib.vtu",
+            "vtk_default.vtp",
+            "vtk_legacy_binary.vtk",
+            "meshio.vtk",
+            "small.csv",
+        ] {
+            let path = dir.join(name);
+            let format = Format::from_extension(&path).unwrap();
+            let from_path = super::super::Trajectory::open(&path, None)
+                .unwrap()
+                .read(0)
+                .unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            let from_bytes = read_single(&path, format, &bytes).unwrap();
+            assert_eq!(from_bytes, from_path, "{name}");
+            assert!(!from_bytes.is_empty(), "{name}");
+            read += 1;
+        }
+        assert_eq!(read, 8);
+        let e = read_single(Path::new("x.ply"), Format::Ply, b"not a ply").unwrap_err();
+        assert!(e.to_string().contains("x.ply"), "{e}");
     }
 
     #[test]

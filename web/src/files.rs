@@ -1,12 +1,13 @@
 //! Particle files opened in the page, from the browser's `File` (a file
-//! picker or a drop), never read whole: a text trajectory (LAMMPS dump,
-//! XYZ) is indexed range by range with `File.slice` and each frame read
-//! when shown, through `jostle::io::chunks` — the same scanners and
-//! parsers as `jostle info` and `jostle view`.
+//! picker or a drop): a text trajectory (LAMMPS dump, XYZ) is never read
+//! whole — it is indexed range by range with `File.slice` and each frame
+//! read when shown; a single-frame file (PLY, VTK, VTU/VTP, CSV) is read
+//! once. Both through `jostle::io::chunks`, the same scanners and parsers
+//! as `jostle info` and `jostle view`.
 
 use std::path::Path;
 
-use jostle::io::chunks::ChunkIndex;
+use jostle::io::chunks::{self, ChunkIndex};
 use jostle::io::{Format, Frame};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
@@ -16,13 +17,25 @@ use crate::app::js;
 /// Bytes read to guess a format from the content.
 const SNIFF: u64 = 4096;
 
+/// The largest single-frame file the page reads (whole): 1 GiB.
+const MAX_SINGLE: u64 = 1 << 30;
+
+/// How a file's frames are reached.
+enum Frames {
+    /// A text trajectory, indexed range by range.
+    Indexed(ChunkIndex),
+    /// A single-frame file, read whole at `open`.
+    Single(Frame),
+}
+
 /// A particle file the page has opened.
 #[wasm_bindgen]
 pub struct ParticleFile {
     file: web_sys::File,
     name: String,
     format: Format,
-    index: ChunkIndex,
+    size: u64,
+    frames: Frames,
 }
 
 /// One frame read from a [`ParticleFile`], for `App::show_frame`.
@@ -71,28 +84,43 @@ impl ParticleFile {
                 Format::sniff(&head).ok_or_else(|| {
                     js(format!(
                         "{name}: not a particle file jostle knows (by its name or its first \
-                         bytes): the page opens LAMMPS dumps and XYZ files"
+                         bytes): the page opens LAMMPS dumps, XYZ, PLY, VTK (.vtk, .vtu, .vtp) \
+                         and CSV"
                     ))
                 })?
             }
         };
-        if !matches!(format, Format::Lammps | Format::Xyz) {
-            return Err(js(format!(
-                "{name}: {} files do not open in the page yet, only LAMMPS dumps and XYZ \
-                 trajectories; `jostle view {name}` opens it, or `jostle convert {name} \
-                 out.dump` makes a dump of it",
-                format.name()
-            )));
-        }
-        let index = ChunkIndex::new(Path::new(&name), format, size).map_err(js)?;
+        let frames = match format {
+            Format::Lammps | Format::Xyz => {
+                Frames::Indexed(ChunkIndex::new(Path::new(&name), format, size).map_err(js)?)
+            }
+            Format::Pvd => {
+                return Err(js(format!(
+                    "{name}: a .pvd names other files, which a page given one file cannot \
+                     reach: open one of its .vtp/.vtu frames, or `jostle convert {name} \
+                     out.dump` and open the dump"
+                )));
+            }
+            _ if size > MAX_SINGLE => {
+                return Err(js(format!(
+                    "{name}: {size} bytes; the page reads a single-frame file whole and takes \
+                     up to {MAX_SINGLE}: `jostle view {name}` opens it"
+                )));
+            }
+            _ => {
+                let bytes = read_range(&file, 0, size).await?;
+                Frames::Single(chunks::read_single(Path::new(&name), format, &bytes).map_err(js)?)
+            }
+        };
         let mut opened = ParticleFile {
             file,
             name,
             format,
-            index,
+            size,
+            frames,
         };
-        while opened.index.frames() == 0 && opened.index_more().await? {}
-        if opened.index.frames() == 0 {
+        while opened.count() == 0 && opened.index_more().await? {}
+        if opened.count() == 0 {
             return Err(js(format!(
                 "{}: no frames (the file is empty)",
                 opened.name
@@ -104,25 +132,35 @@ impl ParticleFile {
     /// Indexes the next range of the file; resolves to whether there is
     /// more to index.
     pub async fn index_more(&mut self) -> Result<bool, JsValue> {
-        let Some((start, end)) = self.index.want() else {
+        let Frames::Indexed(index) = &mut self.frames else {
+            return Ok(false);
+        };
+        let Some((start, end)) = index.want() else {
             return Ok(false);
         };
         let bytes = read_range(&self.file, start, end).await?;
-        self.index.feed(&bytes).map_err(js)?;
-        Ok(!self.index.is_done())
+        index.feed(&bytes).map_err(js)?;
+        Ok(!index.is_done())
     }
 
     /// Reads frame `k` (counted from 0).
     pub async fn read(&self, k: usize) -> Result<FileFrame, JsValue> {
-        let (start, end, _) = self.index.frame_range(k).ok_or_else(|| {
+        let missing = || {
             js(format!(
                 "{} has {} frames known: frame {k} is not one of them",
                 self.name,
-                self.index.frames()
+                self.count()
             ))
-        })?;
-        let bytes = read_range(&self.file, start, end).await?;
-        let frame = self.index.read_frame(k, &bytes).map_err(js)?;
+        };
+        let frame = match &self.frames {
+            Frames::Single(frame) if k == 0 => frame.clone(),
+            Frames::Single(_) => return Err(missing()),
+            Frames::Indexed(index) => {
+                let (start, end, _) = index.frame_range(k).ok_or_else(missing)?;
+                let bytes = read_range(&self.file, start, end).await?;
+                index.read_frame(k, &bytes).map_err(js)?
+            }
+        };
         Ok(FileFrame { frame, index: k })
     }
 
@@ -130,15 +168,29 @@ impl ParticleFile {
     /// indexing is done, bytes scanned of the size, and a truncated last
     /// frame's message.
     pub fn describe(&self) -> String {
+        let (indexed, scanned, problem) = match &self.frames {
+            Frames::Indexed(i) => (i.is_done(), i.scanned(), i.problem()),
+            Frames::Single(_) => (true, self.size, None),
+        };
         serde_json::json!({
             "name": self.name,
             "format": self.format.name(),
-            "frames": self.index.frames(),
-            "indexed": self.index.is_done(),
-            "scanned": self.index.scanned(),
-            "size": self.index.size(),
-            "problem": self.index.problem(),
+            "frames": self.count(),
+            "indexed": indexed,
+            "scanned": scanned,
+            "size": self.size,
+            "problem": problem,
         })
         .to_string()
+    }
+}
+
+impl ParticleFile {
+    /// Frames known.
+    fn count(&self) -> usize {
+        match &self.frames {
+            Frames::Indexed(i) => i.frames(),
+            Frames::Single(_) => 1,
+        }
     }
 }

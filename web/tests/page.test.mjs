@@ -236,6 +236,20 @@ test('a dump of several chunks is indexed piece by piece to the frame count jost
   }
 });
 
+test('single-frame files (PLY, VTU, legacy VTK, CSV) open with the particle counts jostle info gives', async () => {
+  await withPage(WEBGPU, '?n=100&engine=gpu-brute&paused=1', async (page) => {
+    await waitFor(page, 'the first frames', (s) => s.frames >= 2);
+    for (const name of ['plyfile.ply', 'vtk_binary_zlib.vtu', 'vtk_legacy_binary.vtk', 'small.csv']) {
+      const file = path.resolve('tests/fixtures', name);
+      const info = nativeInfo(file);
+      await page.setInputFiles('#file', file);
+      const s = await waitFor(page, name, (t) => t.opened && t.opened.name === name && t.file);
+      assert.equal(s.opened.frames, 1, name);
+      assert.equal(s.file.particles, info.particles, name);
+    }
+  });
+});
+
 test('a malformed file is refused in the page with its name and the problem', async () => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-bad-'));
   const bad = path.join(dir, 'bad.dump');
