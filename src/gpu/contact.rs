@@ -261,6 +261,26 @@ fn unpack(words: &[[u32; 4]], slots: usize) -> ContactHistory {
     ContactHistory { slots, ids, hist }
 }
 
+/// A storage buffer of `bytes` (at least 16), every byte `fill` (wgpu
+/// zeroes new buffers, so zero needs no upload).
+fn filled_buffer(device: &wgpu::Device, label: &str, bytes: u64, fill: u8) -> wgpu::Buffer {
+    let size = bytes.max(16);
+    let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+    if fill == 0 {
+        return device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        });
+    }
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: &vec![fill; size as usize],
+        usage,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -292,24 +312,4 @@ mod tests {
         };
         assert_eq!(bits(&back), bits(&history));
     }
-}
-
-/// A storage buffer of `bytes` (at least 16), every byte `fill` (wgpu
-/// zeroes new buffers, so zero needs no upload).
-fn filled_buffer(device: &wgpu::Device, label: &str, bytes: u64, fill: u8) -> wgpu::Buffer {
-    let size = bytes.max(16);
-    let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-    if fill == 0 {
-        return device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size,
-            usage,
-            mapped_at_creation: false,
-        });
-    }
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: &vec![fill; size as usize],
-        usage,
-    })
 }

@@ -734,6 +734,34 @@ pub fn srgb_pair(formats: &[wgpu::TextureFormat]) -> (wgpu::TextureFormat, wgpu:
     (formats[0], formats[0])
 }
 
+/// The configuration of a window's or a canvas's surface of `width` ×
+/// `height` (at least 1 × 1) with `caps` (which must list a format), and
+/// the format the 3D pass draws in ([`srgb_pair`]).
+pub fn surface_config(
+    caps: &wgpu::SurfaceCapabilities,
+    width: u32,
+    height: u32,
+    present_mode: wgpu::PresentMode,
+) -> (wgpu::SurfaceConfiguration, wgpu::TextureFormat) {
+    let (format, scene_format) = srgb_pair(&caps.formats);
+    let config = wgpu::SurfaceConfiguration {
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        format,
+        width: width.max(1),
+        height: height.max(1),
+        present_mode,
+        desired_maximum_frame_latency: 2,
+        alpha_mode: caps.alpha_modes[0],
+        color_space: Default::default(),
+        view_formats: if scene_format != format {
+            vec![scene_format]
+        } else {
+            vec![]
+        },
+    };
+    (config, scene_format)
+}
+
 /// A depth target of `width` × `height` (at least 1 × 1) for a window or a
 /// canvas.
 pub fn depth_view(ctx: &GpuContext, width: u32, height: u32) -> wgpu::TextureView {

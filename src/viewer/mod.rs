@@ -296,27 +296,15 @@ impl App {
             )));
         }
         let caps = surface.get_capabilities(&self.gpu.adapter);
-        let (format, scene_format) = crate::render::srgb_pair(&caps.formats);
         let size = window.inner_size();
-        let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            format,
-            width: size.width.max(1),
-            height: size.height.max(1),
-            present_mode: if self.options.vsync {
-                wgpu::PresentMode::AutoVsync
-            } else {
-                wgpu::PresentMode::AutoNoVsync
-            },
-            desired_maximum_frame_latency: 2,
-            alpha_mode: caps.alpha_modes[0],
-            color_space: Default::default(),
-            view_formats: if scene_format != format {
-                vec![scene_format]
-            } else {
-                vec![]
-            },
+        let present = if self.options.vsync {
+            wgpu::PresentMode::AutoVsync
+        } else {
+            wgpu::PresentMode::AutoNoVsync
         };
+        let (config, scene_format) =
+            crate::render::surface_config(&caps, size.width, size.height, present);
+        let format = config.format;
         surface.configure(&self.gpu.device, &config);
         let mut renderer = Renderer::new(&self.gpu, scene_format, Default::default())?;
         let overlay = Overlay::new(&self.gpu, format);

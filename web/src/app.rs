@@ -16,7 +16,7 @@ use jostle::render::ColorBy;
 use jostle::render::data::{self, DataStyle, domain_edges, sim_bounds};
 use jostle::render::{
     OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, PendingImage, Renderer, SphereBuffers, Style,
-    TargetViews, UploadedSpheres, depth_view, srgb_pair,
+    TargetViews, UploadedSpheres, depth_view, surface_config,
 };
 use jostle::sim::{ParticleState, SimParams, StepStats};
 use wasm_bindgen::prelude::*;
@@ -127,22 +127,7 @@ impl App {
         if caps.formats.is_empty() {
             return Err(js("the WebGPU adapter cannot draw into this canvas"));
         }
-        let (format, scene_format) = srgb_pair(&caps.formats);
-        let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            format,
-            width,
-            height,
-            present_mode: wgpu::PresentMode::Fifo,
-            desired_maximum_frame_latency: 2,
-            alpha_mode: caps.alpha_modes[0],
-            color_space: Default::default(),
-            view_formats: if scene_format != format {
-                vec![scene_format]
-            } else {
-                vec![]
-            },
-        };
+        let (config, scene_format) = surface_config(&caps, width, height, wgpu::PresentMode::Fifo);
         surface.configure(&gpu.device, &config);
         let renderer = Renderer::new(&gpu, scene_format, Default::default()).map_err(js)?;
         let (engine, start) = build(&gpu, &page, params).map_err(js)?;
