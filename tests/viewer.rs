@@ -223,7 +223,10 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     // said 400 for a whole minute) is sent again, but only while N is still
     // 400 long after the viewer answers (within 4 s here), so N never
     // doubles twice.
+    // On a loaded machine the first press can also arrive late, after the
+    // second was sent: then N doubles twice, which is as right.
     viewer.key(&xvfb.display, "^jostle$", "bracketright");
+    let mut presses = 1u32;
     let t0 = Instant::now();
     let mut sent = Instant::now();
     loop {
@@ -231,19 +234,24 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
         let n = stats
             .lines()
             .last()
-            .and_then(|l| l.split(',').nth(4).map(str::to_string));
-        if n.as_deref() == Some("800") {
+            .and_then(|l| l.split(',').nth(4).and_then(|v| v.parse::<u32>().ok()));
+        if n.is_some_and(|n| n > 400) {
             break;
         }
         assert!(
             t0.elapsed() < Duration::from_secs(60),
             "N never became 800 (N = {n:?})"
         );
-        if n.as_deref() == Some("400") && sent.elapsed() > Duration::from_secs(15) {
+        if n == Some(400) && sent.elapsed() > Duration::from_secs(15) {
             viewer.key(&xvfb.display, "^jostle$", "bracketright");
+            presses += 1;
             sent = Instant::now();
         }
         std::thread::sleep(Duration::from_millis(100));
+    }
+    if presses > 1 {
+        // A press still on its way: let it land before closing.
+        std::thread::sleep(Duration::from_secs(5));
     }
     // Scripted close: focus the window and press Esc.
     viewer.key(&xvfb.display, "^jostle$", "Escape");
@@ -264,7 +272,17 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
         assert!(gpu > 100_000, "GPU memory {gpu} in {stats}");
     }
     assert_eq!(rows[0][4], "400", "{stats}");
-    assert_eq!(rows.last().unwrap()[4], "800", "] doubles N: {stats}");
+    // Each press doubles N: every change between samples is a doubling, and
+    // the last N is 400 doubled once per press that landed (one at least).
+    let ns: Vec<u32> = rows.iter().map(|r| r[4].parse().unwrap()).collect();
+    for w in ns.windows(2) {
+        assert!(w[1] == w[0] || w[1] == 2 * w[0], "] doubles N: {stats}");
+    }
+    let last = *ns.last().unwrap();
+    assert!(
+        (1..=presses).any(|k| last == 400 << k),
+        "] doubles N: {presses} presses, N ended at {last}: {stats}"
+    );
 }
 
 #[test]

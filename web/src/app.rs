@@ -3,9 +3,10 @@
 //!
 //! The same engines and renderer as `jostle view`; what differs is at this
 //! edge: the device is awaited, nothing waits for the GPU (each frame's
-//! step statistics are read with [`GpuResident::request_stats`] and picked
-//! up by a later frame; no steps are recorded while a read is open), and
-//! the controls are the page's HTML rather than egui.
+//! steps are recorded with `GpuResident::record_steps_async`, their
+//! statistics picked up by a later frame, and a frame is skipped while two
+//! are still on the GPU), screenshots are drawn offscreen and read back,
+//! and the controls are the page's HTML rather than egui.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
