@@ -4,7 +4,7 @@
 # frame time at 1,048,576 impostor spheres, then web/bench/page.mjs in
 # headless Chromium (shipped sizes, load to first frame, the page's frame
 # time at the same N). Writes results/web-swiftshader.md. Takes about ten
-# minutes on 2 cores. These are CPU figures: Chromium here has SwiftShader,
+# minutes on 2 cores (REUSE_NATIVE=1 keeps the last native CSV). These are CPU figures: Chromium here has SwiftShader,
 # the native renderer lavapipe.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,8 +13,12 @@ bash scripts/web.sh target/web-dist
 cargo build --locked --release --bin jostle
 (cd web && npm ci --no-audit --no-fund --silent)
 native_csv=target/web-bench-native.csv
-echo "web-bench: jostle bench render (native, offscreen; every mode, impostor up to 1,048,576)"
-target/release/jostle bench render --frames 3 -o "$native_csv"
+if [ "${REUSE_NATIVE:-0}" = 1 ] && [ -f "$native_csv" ]; then
+    echo "web-bench: reusing $native_csv (REUSE_NATIVE=1)"
+else
+    echo "web-bench: jostle bench render (native, offscreen; every mode, impostor up to 1,048,576)"
+    target/release/jostle bench render --frames 3 -o "$native_csv"
+fi
 native=$(python3 - "$native_csv" <<'PY'
 import csv, json, sys
 rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["mode"] == "impostor" and r["n"] == "1048576"]

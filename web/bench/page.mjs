@@ -28,14 +28,17 @@ const base = `http://127.0.0.1:${server.address().port}/`;
 const args = ['--no-sandbox', '--headless=new', '--no-first-run', '--disable-background-networking',
   '--disable-component-update', '--disable-sync', '--disable-quic', '--enable-unsafe-webgpu',
   '--use-angle=vulkan', '--enable-features=Vulkan,VulkanFromANGLE,DefaultANGLEVulkan'];
-// A 1280×720 canvas: the panel beside it is 19rem (304 px).
-const viewport = { width: 1280 + 304, height: 720 };
+// A 1280×720 canvas: the viewport is widened by the panel beside it once
+// the page has laid out.
+const viewport = { width: 1600, height: 720 };
 
 async function page(address, f) {
   const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true, args });
   try {
     const p = await browser.newPage({ viewport });
     await p.goto(base + address);
+    const panel = await p.evaluate(() => window.innerWidth - document.getElementById('view').clientWidth);
+    await p.setViewportSize({ width: 1280 + panel, height: 720 });
     return await f(p);
   } finally {
     await browser.close();
@@ -63,11 +66,12 @@ for (let i = 0; i < 3; i++) {
 }
 loads.sort((a, b) => a - b);
 
+// Frames are paced (two on the GPU at most), so frames submitted per
+// second is what the adapter draws: timed over 3 frames after the first 3.
 const big = await page('?n=1048576&engine=gpu-brute&paused=1&mode=impostor', async (p) => {
   const first = await until(p, (s) => s.frames >= 3);
   const t0 = Date.now();
-  await new Promise((r) => setTimeout(r, 20_000));
-  const last = await status(p);
+  const last = await until(p, (s) => s.frames >= first.frames + 3, 900_000);
   return { frames: last.frames - first.frames, seconds: (Date.now() - t0) / 1000, adapter: last.adapter, width: await p.evaluate(() => document.getElementById('view').width), height: await p.evaluate(() => document.getElementById('view').height) };
 });
 server.close();
