@@ -284,7 +284,7 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         // `run` waits for every batch (and `Instant` panics there).
         return Err(Error::Gpu(
             "Engine::run blocks on the GPU, which a browser cannot: record steps \
-             (GpuResident::record_steps) and read them with request_stats"
+             with GpuResident::record_steps_async and read them with take_stats"
                 .into(),
         ));
     }
@@ -385,16 +385,11 @@ fn finish_batch<E: GpuStages>(
             out.extend(stats);
             Ok(())
         }
-        Some((_, word)) if word & 0x8000_0000 != 0 => Err(Error::contact_overflow(
-            ((word >> 8) & 0x7f_ffff) as usize,
-            word & 0xff,
-            e.stats().contact_slots,
-        )),
+        Some((_, word)) if word & OVERFLOW != 0 => {
+            Err(overflow_error(word, e.stats().contact_slots))
+        }
         Some((s, _)) => {
-            // Detection checks the state it reads: after this step's
-            // integration (`none`), or after the previous step's (`dem`,
-            // where detection comes first).
-            let step = first + u64::from(s) + u64::from(!e.detect_first());
+            let step = failed_step(first, s, e.detect_first());
             let state = e.download()?;
             let i = state.first_non_finite().unwrap_or(0);
             Err(state.diverged(i, step, last_good.clone()))
@@ -407,6 +402,23 @@ pub fn record_into<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, 
     let steps = steps.min(BATCH);
     record_batch(e, encoder, steps);
     e.stats_mut().recorded = steps;
+}
+
+/// Bit 31 of a status word: a sphere's contacts overflowed its table.
+const OVERFLOW: u32 = 0x8000_0000;
+
+/// The error an overflow status word reports: the sphere's id in bits
+/// 8–30, its contact count (up to 255) in bits 0–7.
+fn overflow_error(word: u32, slots: u32) -> Error {
+    Error::contact_overflow(((word >> 8) & 0x7f_ffff) as usize, word & 0xff, slots)
+}
+
+/// The step (counted from the run's start) whose state a batch's status
+/// word `s` flagged, the batch starting after `first` steps. Detection
+/// checks the state it reads: after this step's integration (`none`), or
+/// after the previous step's (`dem`, where detection comes first).
+fn failed_step(first: u64, s: u32, detect_first: bool) -> u64 {
+    first + u64::from(s) + u64::from(!detect_first)
 }
 
 /// For `GpuResident::recorded_stats`.
@@ -478,17 +490,13 @@ fn take_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
         let (batch, bad) = stats.parse(&bytes, steps, &[]);
         match bad {
             None => out.extend(batch),
-            Some((_, word)) if word & 0x8000_0000 != 0 => {
-                return Err(Error::contact_overflow(
-                    ((word >> 8) & 0x7f_ffff) as usize,
-                    word & 0xff,
-                    stats.contact_slots,
-                ));
+            Some((_, word)) if word & OVERFLOW != 0 => {
+                return Err(overflow_error(word, stats.contact_slots));
             }
             Some((s, _)) => {
                 return Err(Error::NonFinite(format!(
                     "a sphere became non-finite at step {}: try a smaller dt",
-                    first + u64::from(s) + u64::from(!detect_first)
+                    failed_step(first, s, detect_first)
                 )));
             }
         }

@@ -16,7 +16,7 @@ fn may_block() -> Result<(), Error> {
     if cfg!(target_arch = "wasm32") {
         return Err(Error::Gpu(
             "waiting for the GPU is not possible in a browser: read results \
-             asynchronously (GpuResident::request_stats)"
+             asynchronously (GpuResident::record_steps_async, MapInFlight)"
                 .into(),
         ));
     }
@@ -241,7 +241,7 @@ impl GpuContext {
 
     /// Blocks until all submitted work is done. In a browser (wasm32)
     /// nothing may block on the GPU: there this is an error, and the page
-    /// reads results through [`GpuResident::request_stats`](super::GpuResident::request_stats).
+    /// reads results through [`GpuResident::record_steps_async`](super::GpuResident::record_steps_async).
     pub fn wait(&self) -> Result<(), Error> {
         may_block()?;
         self.device
