@@ -83,11 +83,11 @@ impl EngineKind {
             (false, _) => Ok(()),
             (true, Some(ctx)) => {
                 crate::gpu::check_limits(ctx, count, params.workgroup_size)?;
-                let modules = match self {
-                    EngineKind::GpuGrid => crate::gpu::grid::SHADERS_USED,
-                    _ => crate::gpu::brute::SHADERS_USED,
+                let need = match self {
+                    EngineKind::GpuGrid => crate::gpu::grid::storage_buffers_per_stage(),
+                    _ => crate::gpu::brute::storage_buffers_per_stage(),
                 };
-                crate::gpu::check_storage_buffers(ctx, self.name(), modules)
+                crate::gpu::check_storage_buffers(ctx, self.name(), need)
             }
             (true, None) => Err(no_gpu(self)),
         }

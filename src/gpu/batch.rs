@@ -1,6 +1,6 @@
 //! What every GPU engine shares about running steps: batches of up to 64
-//! steps in one submission, a colliding-sphere counter per step (a slot of
-//! one buffer, chosen by dynamic offset), timestamps per stage, and one
+//! steps in one submission, a colliding-sphere counter and a status word
+//! per step (a slot of one buffer, chosen by dynamic offset), timestamps per stage, and one
 //! staging buffer through which a batch's counts and timestamps come back.
 //! An engine supplies its two stages through [`GpuStages`].
 
@@ -15,14 +15,18 @@ use crate::sim::{StepStats, TimerKind};
 /// and timestamps are read back.
 pub const BATCH: u32 = 64;
 
+/// Bytes of one step's counters: the colliding count and the status word.
+pub const COUNTER_BYTES: u64 = 8;
+
 /// The first step of a batch (0-based) whose status word is set, and the
 /// word.
 type StatusWord = (u32, u32);
 
 /// Per-step counters, timestamps and their staging buffer.
 pub struct BatchStats {
-    /// One counter slot per step of a batch, `count_stride` bytes apart
-    /// (the device's storage offset alignment).
+    /// One slot per step of a batch, `count_stride` bytes apart (the
+    /// device's storage offset alignment): the colliding count, then the
+    /// status word (`StepCounters` in `common.wgsl`).
     counts: wgpu::Buffer,
     count_stride: u32,
     timer: Option<PassTimer>,
@@ -62,18 +66,19 @@ struct AsyncRead {
 
 impl BatchStats {
     pub fn new(ctx: &GpuContext) -> Self {
-        let count_stride = ctx.limits().min_storage_buffer_offset_alignment.max(4);
+        let count_stride = ctx
+            .limits()
+            .min_storage_buffer_offset_alignment
+            .max(COUNTER_BYTES as u32);
         let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("colliding counts"),
-            // A colliding counter, then a status word, per step.
-            size: u64::from(count_stride) * u64::from(2 * BATCH),
+            label: Some("step counters"),
+            size: u64::from(count_stride) * u64::from(BATCH),
             usage: wgpu::BufferUsages::STORAGE
                 | wgpu::BufferUsages::COPY_SRC
                 | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let timestamps_offset =
-            (u64::from(count_stride) * u64::from(2 * BATCH)).next_multiple_of(8);
+        let timestamps_offset = (u64::from(count_stride) * u64::from(BATCH)).next_multiple_of(8);
         let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("stats staging"),
             size: timestamps_offset + u64::from(2 * BATCH) * 16,
@@ -96,24 +101,20 @@ impl BatchStats {
         }
     }
 
-    /// The counter binding (4 bytes at a dynamic offset).
+    /// The counters' binding ([`COUNTER_BYTES`] at a dynamic offset): one
+    /// binding for both words, since browsers allow a shader stage as few
+    /// as 8 or 10 storage buffers.
     pub fn counter_binding(&self) -> wgpu::BindingResource<'_> {
         wgpu::BindingResource::Buffer(wgpu::BufferBinding {
             buffer: &self.counts,
             offset: 0,
-            size: wgpu::BufferSize::new(4),
+            size: wgpu::BufferSize::new(COUNTER_BYTES),
         })
     }
 
-    /// The dynamic offset of step `slot`'s counter.
+    /// The dynamic offset of step `slot`'s counters.
     pub fn offset(&self, slot: u32) -> u32 {
         slot * self.count_stride
-    }
-
-    /// The dynamic offset of step `slot`'s status word (the same binding
-    /// as the counters, past them).
-    pub fn status_offset(&self, slot: u32) -> u32 {
-        (BATCH + slot) * self.count_stride
     }
 
     pub fn timer_kind(&self) -> TimerKind {
@@ -140,7 +141,7 @@ impl BatchStats {
         steps: u32,
         staging: &wgpu::Buffer,
     ) {
-        let bytes = u64::from(self.count_stride) * u64::from(2 * BATCH);
+        let bytes = u64::from(self.count_stride) * u64::from(BATCH);
         encoder.copy_buffer_to_buffer(&self.counts, 0, staging, 0, bytes);
         if let Some(timer) = &self.timer {
             timer.resolve(encoder, 2 * steps);
@@ -182,22 +183,20 @@ impl BatchStats {
             None if !wall.is_empty() => wall.to_vec(),
             None => vec![(Duration::ZERO, Duration::ZERO); steps as usize],
         };
-        let word = |slot: usize| {
-            u32::from_le_bytes(
-                bytes[slot * stride..slot * stride + 4]
-                    .try_into()
-                    .expect("4 bytes"),
-            )
+        // Word `k` (0: colliding, 1: status) of step `slot`.
+        let word = |slot: usize, k: usize| {
+            let at = slot * stride + 4 * k;
+            u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"))
         };
         let stats = (0..steps as usize)
             .map(|s| StepStats {
-                colliding: word(s),
+                colliding: word(s, 0),
                 integrate: times[s].0,
                 detect: times[s].1,
             })
             .collect();
         let bad = (0..steps)
-            .map(|s| (s, word((BATCH + s) as usize)))
+            .map(|s| (s, word(s as usize, 1)))
             .find(|&(_, w)| w != 0);
         (stats, bad)
     }

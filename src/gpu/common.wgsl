@@ -71,6 +71,16 @@ struct Dispatch {
     _pad: u32,
 }
 
+// One step's counters (a slot of `gpu::batch::BatchStats`'s buffer, bound
+// at a dynamic offset): the spheres touching another, and the status word,
+// 1 when a sphere's state is not finite, bit 31 (with sphere and count)
+// when a sphere's contacts overflow its table. One binding for both:
+// browsers give a shader stage as few as 8 or 10 storage buffers.
+struct StepCounters {
+    colliding: atomic<u32>,
+    status: atomic<u32>,
+}
+
 // Invocations per workgroup; set per pipeline from `SimParams::workgroup_size`.
 override WORKGROUP_SIZE: u32 = 64u;
 

@@ -147,11 +147,7 @@ impl GpuContactTables {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("contact tables"),
-                entries: &[
-                    storage_entry(0, true),
-                    storage_entry(1, false),
-                    super::pipeline::uniform_entry(2),
-                ],
+                entries: &layout_entries(),
             });
         let per = window_spheres(ctx, slots)?.min(count.max(1));
         let windows: Vec<TableWindow> = (0..count.max(1).div_ceil(per))
@@ -231,6 +227,16 @@ impl GpuContactTables {
             bytemuck::pod_collect_to_vec(&ctx.read_buffer(&self.tables[current], entries * 32)?);
         Ok(unpack(&words, self.slots as usize))
     }
+}
+
+/// The tables' bind group (group 2 of the detecting shaders): the old and
+/// the new copy of a window, and the window.
+pub fn layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        storage_entry(0, true),
+        storage_entry(1, false),
+        super::pipeline::uniform_entry(2),
+    ]
 }
 
 /// `history` in the GPU's slot layout: per slot (tangential.xyz, twist) and

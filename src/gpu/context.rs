@@ -115,6 +115,18 @@ impl GpuContext {
     /// are broken, and to test that path).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn with_timestamps(timestamps: bool) -> Result<Self, Error> {
+        Self::with_limits(timestamps, |_| {})
+    }
+
+    /// As [`GpuContext::with_timestamps`], the device opened with the
+    /// adapter's limits as `tighten` leaves them (lowered only: a device
+    /// cannot get more than its adapter has). Tests use it to run the
+    /// engines under a browser's limits (10 storage buffers per stage).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn with_limits(
+        timestamps: bool,
+        tighten: impl FnOnce(&mut wgpu::Limits),
+    ) -> Result<Self, Error> {
         let (instance, adapters) = instance_and_adapters();
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(want) => {
@@ -140,7 +152,9 @@ impl GpuContext {
                 .next()
                 .ok_or_else(|| Error::NoGpu(format!("no GPU adapter found: {NO_ADAPTER_HELP}")))?,
         };
-        pollster::block_on(Self::open(instance, adapter, timestamps))
+        let mut limits = adapter.limits();
+        tighten(&mut limits);
+        pollster::block_on(Self::open_with(instance, adapter, timestamps, limits))
     }
 
     /// Opens a device on `adapter` (from `instance`) with the adapter's own
@@ -153,6 +167,17 @@ impl GpuContext {
         adapter: wgpu::Adapter,
         timestamps: bool,
     ) -> Result<Self, Error> {
+        let limits = adapter.limits();
+        Self::open_with(instance, adapter, timestamps, limits).await
+    }
+
+    /// As [`GpuContext::open`], with the device's limits given.
+    pub async fn open_with(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        timestamps: bool,
+        limits: wgpu::Limits,
+    ) -> Result<Self, Error> {
         let info = adapter.get_info();
         let timestamps = timestamps && adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps {
@@ -164,7 +189,7 @@ impl GpuContext {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("jostle"),
                 required_features,
-                required_limits: adapter.limits(),
+                required_limits: limits,
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
                 trace: wgpu::Trace::Off,

@@ -10,6 +10,20 @@ pub const SHADER: &str = concat!(
     include_str!("integrate.wgsl")
 );
 
+/// The stage's bindings (`integrate.wgsl`).
+pub fn layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        uniform_entry(0),
+        uniform_entry(1),
+        storage_entry(2, false),
+        storage_entry(3, false),
+        storage_entry(4, true),
+        storage_entry(5, false),
+        storage_entry(6, true),
+        storage_entry(7, false),
+    ]
+}
+
 /// One invocation per sphere, in place: Euler step and ground bounce
 /// (`none`), or semi-implicit Euler under the stored contact forces (`dem`).
 pub struct IntegrateStage {
@@ -23,15 +37,7 @@ impl IntegrateStage {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("integrate"),
-                entries: &[
-                    uniform_entry(0),
-                    uniform_entry(1),
-                    storage_entry(2, false),
-                    storage_entry(3, false),
-                    storage_entry(4, true),
-                    storage_entry(5, false),
-                    storage_entry(6, true),
-                ],
+                entries: &layout_entries(),
             });
         let pipeline = compute_pipeline(
             ctx,
@@ -53,6 +59,7 @@ impl IntegrateStage {
                 state.forces.as_entire_binding(),
                 state.omegas.as_entire_binding(),
                 state.torques.as_entire_binding(),
+                state.colours.as_entire_binding(),
             ],
         );
         Ok(IntegrateStage {

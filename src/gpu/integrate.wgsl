@@ -7,12 +7,16 @@
 @group(0) @binding(1) var<uniform> dispatch: Dispatch;
 @group(0) @binding(2) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> velocities: array<vec4<f32>>;
-// `dem` only: the contact force on each sphere (xyz), from the detection
-// stage that runs first in that mode.
+// `dem` only: the contact force on each sphere (xyz) and whether it
+// touches another (w), from the detection stage that runs first in that
+// mode. The flag goes on into the colours' w (what `none`'s detection
+// writes there directly): the grid's detection has no storage binding to
+// spare for the colours in a browser.
 @group(0) @binding(4) var<storage, read> forces: array<vec4<f32>>;
 // `dem` only: spins, and the contact torques from the detection stage.
 @group(0) @binding(5) var<storage, read_write> omegas: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torques: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> colours: array<vec4<f32>>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn integrate(
@@ -27,8 +31,10 @@ fn integrate(
     var v = velocities[i];
     if (params.response == 1u) {
         var w = omegas[i];
-        integrate_dem(&p, &v, &w, forces[i].xyz, torques[i].xyz, params);
+        let f = forces[i];
+        integrate_dem(&p, &v, &w, f.xyz, torques[i].xyz, params);
         omegas[i] = w;
+        colours[i].w = f.w;
     } else {
         integrate_sphere(&p, &v, params);
     }

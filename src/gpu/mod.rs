@@ -86,35 +86,22 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
     .map(|_| ())
 }
 
-/// Storage buffers a module's pipeline binds: every module's pipeline
-/// layout holds exactly the bindings it declares.
-pub fn storage_buffers_declared(module: &str) -> u32 {
-    module
-        .lines()
-        .filter(|l| l.trim_start().starts_with("@group") && l.contains("var<storage"))
-        .count() as u32
-}
-
-/// Checks that the device lets one shader stage bind as many storage
-/// buffers as the engine's largest pipeline needs (WebGPU in a browser
-/// gives 8 or 10; native drivers far more).
+/// Checks that the device lets one shader stage bind the `need` storage
+/// buffers of the engine's largest pipeline (`storage_buffers_per_stage` of
+/// each engine; WebGPU in a browser gives 8 or 10, native drivers far
+/// more).
 pub fn check_storage_buffers(
     ctx: &GpuContext,
     engine: &str,
-    modules: &[&str],
+    need: u32,
 ) -> Result<(), crate::Error> {
-    let need = modules
-        .iter()
-        .map(|m| storage_buffers_declared(m))
-        .max()
-        .unwrap_or(0);
     let have = ctx.limits().max_storage_buffers_per_shader_stage;
     if need > have {
         return Err(crate::Error::NoGpu(format!(
             "{engine} binds {need} storage buffers in one shader stage and this adapter ({}) \
              allows {have}: use {}",
             ctx.describe(),
-            if engine == "gpu-grid" && storage_buffers_declared(brute::DETECT_SHADER) <= have {
+            if engine == "gpu-grid" && brute::storage_buffers_per_stage() <= have {
                 "gpu-brute, or cpu-grid natively"
             } else {
                 "cpu-grid natively"
@@ -144,15 +131,11 @@ mod tests {
     use super::*;
 
     /// WebGPU in browsers gives a shader stage 10 storage buffers (8 on
-    /// some devices): `gpu-brute` must stay within 10 to run in the page.
+    /// some devices): both engines must stay within 10 to run in the page
+    /// (`tests/gpu_limits.rs` builds them on a device capped at 10).
     #[test]
-    fn gpu_brute_fits_a_browsers_storage_buffers() {
-        let need = brute::SHADERS_USED
-            .iter()
-            .map(|m| storage_buffers_declared(m))
-            .max();
-        assert_eq!(need, Some(10));
-        assert_eq!(storage_buffers_declared(integrate::SHADER), 5);
-        assert!(storage_buffers_declared(grid::GRID_SHADER) > 10);
+    fn both_engines_fit_a_browsers_storage_buffers() {
+        assert_eq!(brute::storage_buffers_per_stage(), 9);
+        assert_eq!(grid::storage_buffers_per_stage(), 10);
     }
 }

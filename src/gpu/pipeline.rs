@@ -133,3 +133,46 @@ pub fn bind_buffers(
         entries: &entries,
     })
 }
+
+/// A bind group of `layout` (made from `entries`), binding each entry's
+/// number to `resource(number)`: for layouts whose numbers are not 0, 1, 2, …
+/// (one module's entry points each binding a subset of its variables).
+pub fn bind_numbered<'a>(
+    ctx: &GpuContext,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    entries: &[wgpu::BindGroupLayoutEntry],
+    resource: impl Fn(u32) -> wgpu::BindingResource<'a>,
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'a>> = entries
+        .iter()
+        .map(|e| wgpu::BindGroupEntry {
+            binding: e.binding,
+            resource: resource(e.binding),
+        })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// Storage buffers a pipeline whose bind groups have these layouts binds
+/// in its (compute) stage: what WebGPU's `maxStorageBuffersPerShaderStage`
+/// limits (10 in most browsers, 8 on some devices).
+pub fn storage_buffers(groups: &[&[wgpu::BindGroupLayoutEntry]]) -> u32 {
+    groups
+        .iter()
+        .flat_map(|g| g.iter())
+        .filter(|e| {
+            matches!(
+                e.ty,
+                wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { .. },
+                    ..
+                }
+            )
+        })
+        .count() as u32
+}

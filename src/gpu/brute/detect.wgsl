@@ -16,21 +16,17 @@
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;
 @group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> colours: array<vec4<f32>>;
-// This step's colliding-sphere counter: one slot of a per-step array,
-// chosen with a dynamic offset, cleared before the batch.
-@group(0) @binding(3) var<storage, read_write> colliding: atomic<u32>;
+// This step's counters: one slot of a per-step array, chosen with a
+// dynamic offset, cleared before the batch.
+@group(0) @binding(3) var<storage, read_write> counters: StepCounters;
 @group(0) @binding(4) var<uniform> params: SimParams;
 @group(0) @binding(5) var<storage, read> velocities: array<vec4<f32>>;
-// `dem`: the contact force on each sphere, for the integration stage.
+// `dem`: the contact force on each sphere (w: 1 when it touches another),
+// for the integration stage.
 @group(0) @binding(6) var<storage, read_write> forces: array<vec4<f32>>;
 // `dem`: spins, and the contact torque on each sphere.
 @group(0) @binding(8) var<storage, read> omegas: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> torques: array<vec4<f32>>;
-
-// This step's status word (a slot past the counters, by dynamic offset):
-// 1 when a sphere's state is not finite, bit 31 (with sphere and count)
-// when a sphere's contacts overflow its table.
-@group(0) @binding(7) var<storage, read_write> status: atomic<u32>;
 
 var<workgroup> tile: array<vec4<f32>, WORKGROUP_SIZE>;
 // `dem`: the tile's velocities (and masses) and spins beside its positions.
@@ -97,7 +93,7 @@ fn detect(
     if (owns_sphere) {
         if (dem) {
             add_boundaries(&acc);
-            forces[i] = vec4<f32>(acc.force, 0.0);
+            forces[i] = vec4<f32>(acc.force, select(0.0, 1.0, hit));
             torques[i] = vec4<f32>(acc.torque, 0.0);
             let overflow = finish_table(&acc, i);
             if (overflow != 0u) {
@@ -117,11 +113,11 @@ fn detect(
     if (lid == 0u) {
         let hits = atomicLoad(&group_hits);
         if (hits > 0u) {
-            atomicAdd(&colliding, hits);
+            atomicAdd(&counters.colliding, hits);
         }
         let bad = atomicLoad(&group_bad);
         if (bad != 0u) {
-            atomicMax(&status, bad);
+            atomicMax(&counters.status, bad);
         }
     }
 }

@@ -4,20 +4,42 @@
 
 use std::sync::Arc;
 
-use super::batch::{BatchStats, GpuStages};
+use super::batch::{BatchStats, COUNTER_BYTES, GpuStages};
 use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
 use super::pipeline::{
-    bind_buffers, compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry,
+    bind_numbered, compute_pipeline_with, dynamic_storage_entry, storage_buffers, storage_entry,
+    uniform_entry,
 };
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::contact::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
-/// The modules whose pipelines the engine builds, for
-/// [`super::check_storage_buffers`].
-pub const SHADERS_USED: &[&str] = &[super::integrate::SHADER, DETECT_SHADER];
+/// The detection stage's bindings (group 0 of `detect.wgsl`; group 2 is
+/// the contact tables').
+fn detect_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        uniform_entry(0),
+        storage_entry(1, true),
+        storage_entry(2, false),
+        dynamic_storage_entry(3, COUNTER_BYTES),
+        uniform_entry(4),
+        storage_entry(5, true),
+        storage_entry(6, false),
+        storage_entry(8, true),
+        storage_entry(9, false),
+    ]
+}
+
+/// Storage buffers the engine's largest pipeline binds in its stage (see
+/// [`super::check_storage_buffers`]).
+pub fn storage_buffers_per_stage() -> u32 {
+    storage_buffers(&[&super::integrate::layout_entries()]).max(storage_buffers(&[
+        &detect_entries(),
+        &super::contact::layout_entries(),
+    ]))
+}
 
 pub const DETECT_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
@@ -96,7 +118,7 @@ impl GpuBruteEngine {
     ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, n, &params)?;
-        super::check_storage_buffers(&ctx, "gpu-brute", SHADERS_USED)?;
+        super::check_storage_buffers(&ctx, "gpu-brute", storage_buffers_per_stage())?;
         let wg = params.workgroup_size;
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;
@@ -104,22 +126,12 @@ impl GpuBruteEngine {
         let mut stats = BatchStats::new(&ctx);
         stats.contact_slots = params.contact_slots;
         let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
+        let entries = detect_entries();
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("brute detect"),
-                entries: &[
-                    uniform_entry(0),
-                    storage_entry(1, true),
-                    storage_entry(2, false),
-                    dynamic_storage_entry(3, 4),
-                    uniform_entry(4),
-                    storage_entry(5, true),
-                    storage_entry(6, false),
-                    dynamic_storage_entry(7, 4),
-                    storage_entry(8, true),
-                    storage_entry(9, false),
-                ],
+                entries: &entries,
             });
         let tables = GpuContactTables::new(&ctx, n, &params, history)?;
         let detect = compute_pipeline_with(
@@ -130,23 +142,19 @@ impl GpuBruteEngine {
             &[Some(&layout), None, Some(&tables.layout)],
             wg,
         )?;
-        let detect_bind_group = bind_buffers(
-            &ctx,
-            "brute detect",
-            &layout,
-            &[
-                buffers.dispatch.as_entire_binding(),
-                buffers.positions.as_entire_binding(),
-                buffers.colours.as_entire_binding(),
-                stats.counter_binding(),
-                buffers.params.as_entire_binding(),
-                buffers.velocities.as_entire_binding(),
-                buffers.forces.as_entire_binding(),
-                stats.counter_binding(),
-                buffers.omegas.as_entire_binding(),
-                buffers.torques.as_entire_binding(),
-            ],
-        );
+        let detect_bind_group =
+            bind_numbered(&ctx, "brute detect", &layout, &entries, |b| match b {
+                0 => buffers.dispatch.as_entire_binding(),
+                1 => buffers.positions.as_entire_binding(),
+                2 => buffers.colours.as_entire_binding(),
+                3 => stats.counter_binding(),
+                4 => buffers.params.as_entire_binding(),
+                5 => buffers.velocities.as_entire_binding(),
+                6 => buffers.forces.as_entire_binding(),
+                8 => buffers.omegas.as_entire_binding(),
+                9 => buffers.torques.as_entire_binding(),
+                _ => unreachable!("detect.wgsl has no binding {b}"),
+            });
         ctx.check()?;
         Ok(GpuBruteEngine {
             grid: dispatch.grid(),
@@ -216,8 +224,7 @@ impl GpuStages for GpuBruteEngine {
             timestamp_writes: self.stats.writes(timed_pass),
         });
         pass.set_pipeline(&self.detect);
-        let offsets = [self.stats.offset(slot), self.stats.status_offset(slot)];
-        pass.set_bind_group(0, &self.detect_bind_group, &offsets);
+        pass.set_bind_group(0, &self.detect_bind_group, &[self.stats.offset(slot)]);
         // Once per window of contact tables (one, unless the tables outgrow
         // a storage binding); workgroups outside the window return at once.
         for group in &self.tables.groups[self.current] {

@@ -2,12 +2,19 @@
 // least the largest diameter); cell (x, y, z), however far from the
 // origin, hashes into one of `buckets` (a power of two) lists, so no sphere
 // is ever outside the grid. A step: `bin` counts spheres per bucket; the
-// counts are prefix-summed into bucket starts (scan.wgsl); `scatter`
-// writes every sphere, sorted by bucket, into the other state set (so
-// neighbours in space become neighbours in memory); `detect` tests each
-// sphere against the buckets of the 27 cells around its own, visiting each
-// distinct bucket once (hash collisions only add candidates, which the
-// distance test rejects), and under `dem` sums the contact forces.
+// counts are prefix-summed into bucket starts (scan.wgsl); `place` gives
+// every sphere its slot in bucket order and `move_state` writes it there,
+// in the other state set (so neighbours in space become neighbours in
+// memory); `detect_none` or `detect_dem` tests each sphere against the
+// buckets of the 27 cells around its own, visiting each distinct bucket
+// once (hash collisions only add candidates, which the distance test
+// rejects), and `detect_dem` sums the contact forces.
+//
+// Each entry point has a pipeline layout of only the bindings it uses
+// (`gpu::grid`), none more than 10 storage buffers: browsers give a shader
+// stage 10 (8 on some devices). That is why the sort is two passes and why
+// `detect_dem` leaves the contact flag in the forces' w for the
+// integration stage to copy into the colours.
 
 struct GridParams {
     // Cell edges along x, y, z (along a periodic axis the period divided
@@ -33,19 +40,21 @@ struct GridParams {
 @group(0) @binding(8) var<storage, read_write> sorted_velocities: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> sorted_colours: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> sorted_ids: array<u32>;
-// Per sphere: its bucket. Per bucket: count, start, scatter cursor.
-@group(0) @binding(11) var<storage, read_write> bucket_of: array<u32>;
+// Per sphere: its bucket (after `bin`), then its sorted slot (after
+// `place`). Per bucket: count, start (`buckets` + 1 of them, the last N),
+// placing cursor.
+@group(0) @binding(11) var<storage, read_write> key: array<u32>;
 @group(0) @binding(12) var<storage, read_write> counts: array<atomic<u32>>;
 @group(0) @binding(13) var<storage, read> starts: array<u32>;
 @group(0) @binding(14) var<storage, read_write> cursor: array<atomic<u32>>;
 @group(0) @binding(15) var<storage, read> omegas: array<vec4<f32>>;
 @group(0) @binding(16) var<storage, read_write> sorted_omegas: array<vec4<f32>>;
+// `dem`: the contact force on each sorted sphere (w: 1 when it touches
+// another), and the torque.
 @group(1) @binding(0) var<storage, read_write> forces: array<vec4<f32>>;
 @group(1) @binding(3) var<storage, read_write> torques: array<vec4<f32>>;
-@group(1) @binding(1) var<storage, read_write> colliding: atomic<u32>;
-// This step's status word: 1 when a sphere's state is not finite, bit 31
-// (with sphere and count) when a sphere's contacts overflow its table.
-@group(1) @binding(2) var<storage, read_write> status: atomic<u32>;
+// This step's counters, by dynamic offset.
+@group(1) @binding(1) var<storage, read_write> counters: StepCounters;
 
 fn cell_of(p: vec3<f32>) -> vec3<i32> {
     // Clamped so a sphere flung very far still has a cell.
@@ -90,22 +99,34 @@ fn bin(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l
         return;
     }
     let b = bucket(cell_of(positions[i].xyz));
-    bucket_of[i] = b;
+    key[i] = b;
     atomicAdd(&counts[b], 1u);
 }
 
+// Each sphere's slot in bucket order (the order within a bucket is the
+// atomics' and may change from run to run); colours and ids go there.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scatter(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+fn place(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let i = sphere_index(wid, lid);
     if (i >= dispatch.num_spheres) {
         return;
     }
-    let b = bucket_of[i];
+    let b = key[i];
     let slot = starts[b] + atomicAdd(&cursor[b], 1u);
-    sorted_positions[slot] = positions[i];
-    sorted_velocities[slot] = velocities[i];
+    key[i] = slot;
     sorted_colours[slot] = colours[i];
     sorted_ids[slot] = ids[i];
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn move_state(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = sphere_index(wid, lid);
+    if (i >= dispatch.num_spheres) {
+        return;
+    }
+    let slot = key[i];
+    sorted_positions[slot] = positions[i];
+    sorted_velocities[slot] = velocities[i];
     if (params.response == 1u) {
         sorted_omegas[slot] = omegas[i];
     }
@@ -114,66 +135,110 @@ fn scatter(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_inde
 var<workgroup> group_hits: atomic<u32>;
 var<workgroup> group_bad: atomic<u32>;
 
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let s = sphere_index(wid, lid);
-    if (lid == 0u) {
-        atomicStore(&group_hits, 0u);
-        atomicStore(&group_bad, 0u);
-    }
-    workgroupBarrier();
-    if (s < dispatch.num_spheres && in_window(sorted_ids[s])) {
-        let me = sorted_positions[s];
-        let my_v = sorted_velocities[s];
-        let dem = params.response == 1u;
-        var my_w = vec4<f32>(0.0);
-        if (dem) {
-            my_w = sorted_omegas[s];
-        }
-        let my_id = sorted_ids[s];
-        var acc = sphere_contacts(my_id, me, my_v, my_w);
-        let c = cell_of(me.xyz);
-        var seen: array<u32, 27>;
-        var n_seen = 0u;
-        var hit = false;
-        for (var dz = -1; dz <= 1; dz++) {
-            for (var dy = -1; dy <= 1; dy++) {
-                for (var dx = -1; dx <= 1; dx++) {
-                    let b = bucket(neighbour_cell(c, vec3<i32>(dx, dy, dz)));
-                    var dup = false;
-                    for (var k = 0u; k < n_seen; k++) {
-                        dup = dup || seen[k] == b;
-                    }
-                    if (dup) {
-                        continue;
-                    }
-                    seen[n_seen] = b;
-                    n_seen++;
-                    let end = starts[b] + atomicLoad(&counts[b]);
-                    for (var j = starts[b]; j < end; j++) {
-                        let other = sorted_positions[j];
-                        let d = min_image(me.xyz - other.xyz, params);
-                        let reach = me.w + other.w;
-                        if (j != s && dot(d, d) <= reach * reach) {
-                            hit = true;
-                            if (dem) {
-                                add_sphere(&acc, sorted_ids[j], other, sorted_velocities[j], sorted_omegas[j]);
-                            }
+// Tests sorted sphere `s` at `me` against the spheres of the buckets
+// around its cell; under `dem` sums their contacts into `acc`. Whether it
+// touches any.
+fn visit_neighbours(s: u32, me: vec4<f32>, dem: bool, acc: ptr<function, SphereContacts>) -> bool {
+    let c = cell_of(me.xyz);
+    var seen: array<u32, 27>;
+    var n_seen = 0u;
+    var hit = false;
+    for (var dz = -1; dz <= 1; dz++) {
+        for (var dy = -1; dy <= 1; dy++) {
+            for (var dx = -1; dx <= 1; dx++) {
+                let b = bucket(neighbour_cell(c, vec3<i32>(dx, dy, dz)));
+                var dup = false;
+                for (var k = 0u; k < n_seen; k++) {
+                    dup = dup || seen[k] == b;
+                }
+                if (dup) {
+                    continue;
+                }
+                seen[n_seen] = b;
+                n_seen++;
+                let end = starts[b + 1u];
+                for (var j = starts[b]; j < end; j++) {
+                    let other = sorted_positions[j];
+                    let d = min_image(me.xyz - other.xyz, params);
+                    let reach = me.w + other.w;
+                    if (j != s && dot(d, d) <= reach * reach) {
+                        hit = true;
+                        if (dem) {
+                            add_sphere(acc, sorted_ids[j], other, sorted_velocities[j], sorted_omegas[j]);
                         }
                     }
                 }
             }
         }
-        if (dem) {
-            add_boundaries(&acc);
-            forces[s] = vec4<f32>(acc.force, 0.0);
-            torques[s] = vec4<f32>(acc.torque, 0.0);
-            let overflow = finish_table(&acc, my_id);
-            if (overflow != 0u) {
-                atomicMax(&group_bad, overflow);
-            }
+    }
+    return hit;
+}
+
+// The workgroup's totals into this step's counters (one global atomic per
+// workgroup, not per sphere).
+fn add_group_counts(lid: u32) {
+    workgroupBarrier();
+    if (lid == 0u) {
+        let h = atomicLoad(&group_hits);
+        if (h > 0u) {
+            atomicAdd(&counters.colliding, h);
         }
+        let bad = atomicLoad(&group_bad);
+        if (bad != 0u) {
+            atomicMax(&counters.status, bad);
+        }
+    }
+}
+
+fn clear_group_counts(lid: u32) {
+    if (lid == 0u) {
+        atomicStore(&group_hits, 0u);
+        atomicStore(&group_bad, 0u);
+    }
+    workgroupBarrier();
+}
+
+// `none`: the contact flag into the colours' w.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn detect_none(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let s = sphere_index(wid, lid);
+    clear_group_counts(lid);
+    if (s < dispatch.num_spheres) {
+        let me = sorted_positions[s];
+        let my_v = sorted_velocities[s];
+        var acc = sphere_contacts(sorted_ids[s], me, my_v, vec4<f32>(0.0));
+        let hit = visit_neighbours(s, me, false, &acc);
         sorted_colours[s].w = select(0.0, 1.0, hit);
+        if (!(finite4(me) && finite4(my_v))) {
+            atomicMax(&group_bad, 1u);
+        }
+        if (hit) {
+            atomicAdd(&group_hits, 1u);
+        }
+    }
+    add_group_counts(lid);
+}
+
+// `dem`, once per window of contact tables: forces and torques, the
+// contact flag in the forces' w.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let s = sphere_index(wid, lid);
+    clear_group_counts(lid);
+    if (s < dispatch.num_spheres && in_window(sorted_ids[s])) {
+        let me = sorted_positions[s];
+        let my_v = sorted_velocities[s];
+        let my_w = sorted_omegas[s];
+        let my_id = sorted_ids[s];
+        var acc = sphere_contacts(my_id, me, my_v, my_w);
+        let hit = visit_neighbours(s, me, true, &acc);
+        add_boundaries(&acc);
+        forces[s] = vec4<f32>(acc.force, select(0.0, 1.0, hit));
+        torques[s] = vec4<f32>(acc.torque, 0.0);
+        let overflow = finish_table(&acc, my_id);
+        if (overflow != 0u) {
+            atomicMax(&group_bad, overflow);
+        }
         if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
             atomicMax(&group_bad, 1u);
         }
@@ -181,15 +246,5 @@ fn detect(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             atomicAdd(&group_hits, 1u);
         }
     }
-    workgroupBarrier();
-    if (lid == 0u) {
-        let h = atomicLoad(&group_hits);
-        if (h > 0u) {
-            atomicAdd(&colliding, h);
-        }
-        let bad = atomicLoad(&group_bad);
-        if (bad != 0u) {
-            atomicMax(&status, bad);
-        }
-    }
+    add_group_counts(lid);
 }

@@ -10,10 +10,13 @@ use std::sync::Arc;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::batch::{BatchStats, GpuStages};
+use super::batch::{BatchStats, COUNTER_BYTES, GpuStages};
 use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
-use super::pipeline::{compute_pipeline_with, dynamic_storage_entry, storage_entry, uniform_entry};
+use super::pipeline::{
+    bind_numbered, compute_pipeline_with, dynamic_storage_entry, storage_buffers, storage_entry,
+    uniform_entry,
+};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::contact::ContactHistory;
@@ -32,9 +35,111 @@ pub const SCAN_SHADER: &str = concat!(
     include_str!("scan.wgsl")
 );
 
-/// The modules whose pipelines the engine builds, for
-/// [`super::check_storage_buffers`].
-pub const SHADERS_USED: &[&str] = &[super::integrate::SHADER, GRID_SHADER, SCAN_SHADER];
+/// The passes of a step in `grid.wgsl`, each its own entry point with a
+/// pipeline layout of only the bindings it uses (so that none binds more
+/// storage buffers than a browser allows).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pass {
+    Bin,
+    Place,
+    Move,
+    DetectNone,
+    DetectDem,
+}
+
+impl Pass {
+    const ALL: [Pass; 5] = [
+        Pass::Bin,
+        Pass::Place,
+        Pass::Move,
+        Pass::DetectNone,
+        Pass::DetectDem,
+    ];
+
+    fn entry_point(self) -> &'static str {
+        match self {
+            Pass::Bin => "bin",
+            Pass::Place => "place",
+            Pass::Move => "move_state",
+            Pass::DetectNone => "detect_none",
+            Pass::DetectDem => "detect_dem",
+        }
+    }
+
+    /// The group-0 bindings of `grid.wgsl` the entry point uses: 0–2 the
+    /// uniforms, 3–6 and 15 the current set, 7–10 and 16 the sorted set,
+    /// 11 the keys, 12–14 the buckets' counts, starts and cursors.
+    fn bindings(self) -> &'static [u32] {
+        match self {
+            Pass::Bin => &[0, 1, 2, 3, 11, 12],
+            Pass::Place => &[0, 5, 6, 9, 10, 11, 13, 14],
+            Pass::Move => &[0, 1, 3, 4, 7, 8, 11, 15, 16],
+            Pass::DetectNone => &[0, 1, 2, 7, 8, 9, 10, 13, 16],
+            Pass::DetectDem => &[0, 1, 2, 7, 8, 10, 13, 16],
+        }
+    }
+
+    fn group0(self) -> Vec<wgpu::BindGroupLayoutEntry> {
+        self.bindings()
+            .iter()
+            .map(|&b| match b {
+                0..=2 => uniform_entry(b),
+                3..=6 | 13 | 15 => storage_entry(b, true),
+                _ => storage_entry(b, false),
+            })
+            .collect()
+    }
+
+    /// Group 1: the detection passes' outputs (forces, counters, torques;
+    /// `none` only the counters). Group 2, the contact tables, is
+    /// [`super::contact::layout_entries`].
+    fn group1(self) -> Vec<wgpu::BindGroupLayoutEntry> {
+        match self {
+            Pass::DetectDem => vec![
+                storage_entry(0, false),
+                dynamic_storage_entry(1, COUNTER_BYTES),
+                storage_entry(3, false),
+            ],
+            Pass::DetectNone => vec![dynamic_storage_entry(1, COUNTER_BYTES)],
+            _ => Vec::new(),
+        }
+    }
+
+    fn detects(self) -> bool {
+        matches!(self, Pass::DetectNone | Pass::DetectDem)
+    }
+}
+
+/// Storage buffers the engine's largest pipeline binds in its stage (see
+/// [`super::check_storage_buffers`]).
+pub fn storage_buffers_per_stage() -> u32 {
+    let tables = super::contact::layout_entries();
+    Pass::ALL
+        .iter()
+        .map(|p| {
+            let (g0, g1) = (p.group0(), p.group1());
+            if p.detects() {
+                storage_buffers(&[&g0, &g1, &tables])
+            } else {
+                storage_buffers(&[&g0])
+            }
+        })
+        .chain([
+            storage_buffers(&[&super::integrate::layout_entries()]),
+            storage_buffers(&[&scan_entries()]),
+        ])
+        .max()
+        .unwrap_or(0)
+}
+
+fn scan_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        uniform_entry(0),
+        storage_entry(1, true),
+        storage_entry(2, false),
+        storage_entry(3, false),
+    ]
+}
 
 /// Mirrors `GridParams` in `grid.wgsl`.
 #[repr(C)]
@@ -107,14 +212,16 @@ pub struct GpuGridEngine {
     /// The set holding the current state.
     current: usize,
     grid: (u32, u32),
-    bin: wgpu::ComputePipeline,
-    scatter: wgpu::ComputePipeline,
-    detect: wgpu::ComputePipeline,
+    /// One pipeline per [`Pass`], in `Pass::ALL` order.
+    passes: Vec<wgpu::ComputePipeline>,
     scan_blocks: wgpu::ComputePipeline,
     add_sums: wgpu::ComputePipeline,
-    /// Group 0 reading set k and writing set 1 − k; group 1 the forces of
-    /// set 1 − k and the step counter.
-    groups: [(wgpu::BindGroup, wgpu::BindGroup); 2],
+    /// Per set k, each pass's group 0 reading set k and writing set 1 − k.
+    groups: [Vec<wgpu::BindGroup>; 2],
+    /// Group 1 of `detect_dem` per set k (the forces of set 1 − k and the
+    /// counters), and of `detect_none` (the counters).
+    outputs: [wgpu::BindGroup; 2],
+    counters_only: wgpu::BindGroup,
     counts: wgpu::Buffer,
     cursor: wgpu::Buffer,
     levels: Vec<ScanLevel>,
@@ -192,7 +299,7 @@ impl GpuGridEngine {
         super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
         let limits = ctx.limits();
-        super::check_storage_buffers(&ctx, "gpu-grid", SHADERS_USED)?;
+        super::check_storage_buffers(&ctx, "gpu-grid", storage_buffers_per_stage())?;
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();
@@ -222,17 +329,19 @@ impl GpuGridEngine {
                 contents: bytemuck::bytes_of(&GridParams::new(r_max, buckets, &params)),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        let bucket_of = u32_buffer(&ctx, "bucket of", u64::from(n), wgpu::BufferUsages::empty());
+        let key = u32_buffer(&ctx, "sort keys", u64::from(n), wgpu::BufferUsages::empty());
+        // One more count and start than buckets: the last count stays 0, so
+        // the last start is N, the end of the last bucket.
         let counts = u32_buffer(
             &ctx,
             "bucket counts",
-            u64::from(buckets),
+            u64::from(buckets) + 1,
             wgpu::BufferUsages::COPY_DST,
         );
         let starts = u32_buffer(
             &ctx,
             "bucket starts",
-            u64::from(buckets),
+            u64::from(buckets) + 1,
             wgpu::BufferUsages::empty(),
         );
         let cursor = u32_buffer(
@@ -241,37 +350,75 @@ impl GpuGridEngine {
             u64::from(buckets),
             wgpu::BufferUsages::COPY_DST,
         );
-
-        let mut g0: Vec<wgpu::BindGroupLayoutEntry> =
-            vec![uniform_entry(0), uniform_entry(1), uniform_entry(2)];
-        g0.extend((3..7).map(|b| storage_entry(b, true)));
-        g0.extend((7..13).map(|b| storage_entry(b, false)));
-        g0.push(storage_entry(13, true));
-        g0.push(storage_entry(14, false));
-        g0.push(storage_entry(15, true));
-        g0.push(storage_entry(16, false));
-        let layout0 = ctx
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("grid"),
-                entries: &g0,
-            });
-        let layout1 = ctx
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("grid forces"),
-                entries: &[
-                    storage_entry(0, false),
-                    dynamic_storage_entry(1, 4),
-                    dynamic_storage_entry(2, 4),
-                    storage_entry(3, false),
-                ],
-            });
         let tables = GpuContactTables::new(&ctx, n, &params, history)?;
-        let layouts = [Some(&layout0), Some(&layout1), Some(&tables.layout)];
-        let pipeline =
-            |entry: &str| compute_pipeline_with(&ctx, "grid", GRID_SHADER, entry, &layouts, wg);
-        let (bin, scatter, detect) = (pipeline("bin")?, pipeline("scatter")?, pipeline("detect")?);
+        let layout = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
+            ctx.device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(label),
+                    entries,
+                })
+        };
+        let mut passes = Vec::new();
+        let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
+        let mut outputs = Vec::new();
+        let mut counters_only = None;
+        for pass in Pass::ALL {
+            let label = pass.entry_point();
+            let (e0, e1) = (pass.group0(), pass.group1());
+            let l0 = layout(label, &e0);
+            let l1 = layout(label, &e1);
+            let layouts = if pass.detects() {
+                vec![Some(&l0), Some(&l1), Some(&tables.layout)]
+            } else {
+                vec![Some(&l0)]
+            };
+            passes.push(compute_pipeline_with(
+                &ctx,
+                label,
+                GRID_SHADER,
+                label,
+                &layouts,
+                wg,
+            )?);
+            for (k, bound) in groups.iter_mut().enumerate() {
+                let (from, to) = (&sets[k], &sets[1 - k]);
+                bound.push(bind_numbered(&ctx, label, &l0, &e0, |b| match b {
+                    0 => from.state.dispatch.as_entire_binding(),
+                    1 => from.state.params.as_entire_binding(),
+                    2 => grid_params.as_entire_binding(),
+                    3 => from.state.positions.as_entire_binding(),
+                    4 => from.state.velocities.as_entire_binding(),
+                    5 => from.state.colours.as_entire_binding(),
+                    6 => from.ids.as_entire_binding(),
+                    7 => to.state.positions.as_entire_binding(),
+                    8 => to.state.velocities.as_entire_binding(),
+                    9 => to.state.colours.as_entire_binding(),
+                    10 => to.ids.as_entire_binding(),
+                    11 => key.as_entire_binding(),
+                    12 => counts.as_entire_binding(),
+                    13 => starts.as_entire_binding(),
+                    14 => cursor.as_entire_binding(),
+                    15 => from.state.omegas.as_entire_binding(),
+                    16 => to.state.omegas.as_entire_binding(),
+                    _ => unreachable!("grid.wgsl has no group-0 binding {b}"),
+                }));
+                if pass == Pass::DetectDem {
+                    outputs.push(bind_numbered(&ctx, label, &l1, &e1, |b| match b {
+                        0 => to.state.forces.as_entire_binding(),
+                        1 => stats.counter_binding(),
+                        3 => to.state.torques.as_entire_binding(),
+                        _ => unreachable!("grid.wgsl has no group-1 binding {b}"),
+                    }));
+                }
+            }
+            if pass == Pass::DetectNone {
+                counters_only = Some(bind_numbered(&ctx, label, &l1, &e1, |_| {
+                    stats.counter_binding()
+                }));
+            }
+        }
+        let outputs: [wgpu::BindGroup; 2] = outputs.try_into().expect("one per set");
+        let counters_only = counters_only.expect("Pass::ALL has DetectNone");
         let bind = |layout: &wgpu::BindGroupLayout, resources: Vec<wgpu::BindingResource<'_>>| {
             let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
                 .into_iter()
@@ -287,55 +434,10 @@ impl GpuGridEngine {
                 entries: &entries,
             })
         };
-        let groups = [0usize, 1].map(|k| {
-            let (from, to) = (&sets[k], &sets[1 - k]);
-            let g0 = bind(
-                &layout0,
-                vec![
-                    from.state.dispatch.as_entire_binding(),
-                    from.state.params.as_entire_binding(),
-                    grid_params.as_entire_binding(),
-                    from.state.positions.as_entire_binding(),
-                    from.state.velocities.as_entire_binding(),
-                    from.state.colours.as_entire_binding(),
-                    from.ids.as_entire_binding(),
-                    to.state.positions.as_entire_binding(),
-                    to.state.velocities.as_entire_binding(),
-                    to.state.colours.as_entire_binding(),
-                    to.ids.as_entire_binding(),
-                    bucket_of.as_entire_binding(),
-                    counts.as_entire_binding(),
-                    starts.as_entire_binding(),
-                    cursor.as_entire_binding(),
-                    from.state.omegas.as_entire_binding(),
-                    to.state.omegas.as_entire_binding(),
-                ],
-            );
-            let g1 = bind(
-                &layout1,
-                vec![
-                    to.state.forces.as_entire_binding(),
-                    stats.counter_binding(),
-                    stats.counter_binding(),
-                    to.state.torques.as_entire_binding(),
-                ],
-            );
-            (g0, g1)
-        });
 
         // The scan: level 0 reads the counts and writes the starts; each
         // further level scans the block totals of the one below.
-        let scan_layout = ctx
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("scan"),
-                entries: &[
-                    uniform_entry(0),
-                    storage_entry(1, true),
-                    storage_entry(2, false),
-                    storage_entry(3, false),
-                ],
-            });
+        let scan_layout = layout("scan", &scan_entries());
         let scan_blocks = compute_pipeline_with(
             &ctx,
             "scan",
@@ -355,7 +457,7 @@ impl GpuGridEngine {
         let max_dim = limits.max_compute_workgroups_per_dimension;
         let mut spec: Vec<(u32, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer)> =
             Vec::new(); // n, params, in, out, sums
-        let (mut len, mut input, mut output) = (buckets, counts.clone(), starts.clone());
+        let (mut len, mut input, mut output) = (buckets + 1, counts.clone(), starts.clone());
         loop {
             let blocks = len.div_ceil(256);
             let d = Dispatch::new(blocks, 1, max_dim)?;
@@ -421,7 +523,7 @@ impl GpuGridEngine {
                 }
             })
             .collect();
-        let mut keep: Vec<wgpu::Buffer> = vec![grid_params, bucket_of, starts];
+        let mut keep: Vec<wgpu::Buffer> = vec![grid_params, key, starts];
         for (_, sp, i, o, s) in spec {
             keep.extend([sp, i, o, s]);
         }
@@ -431,12 +533,12 @@ impl GpuGridEngine {
             ctx,
             sets,
             current: 0,
-            bin,
-            scatter,
-            detect,
+            passes,
             scan_blocks,
             add_sums,
             groups,
+            outputs,
+            counters_only,
             counts,
             cursor,
             levels,
@@ -515,13 +617,14 @@ impl GpuStages for GpuGridEngine {
             label: Some("grid detect"),
             timestamp_writes: self.stats.writes(timed_pass),
         });
-        let (g0, g1) = &self.groups[self.current];
-        let offset = [self.stats.offset(slot), self.stats.status_offset(slot)];
+        let groups = &self.groups[self.current];
+        let run = |pass: &mut wgpu::ComputePass<'_>, which: Pass| {
+            let i = Pass::ALL.iter().position(|&p| p == which).expect("in ALL");
+            pass.set_pipeline(&self.passes[i]);
+            pass.set_bind_group(0, &groups[i], &[]);
+        };
         let (x, y) = self.grid;
-        pass.set_pipeline(&self.bin);
-        pass.set_bind_group(0, g0, &[]);
-        pass.set_bind_group(1, g1, &offset);
-        pass.set_bind_group(2, &self.tables.groups[self.current][0], &[]);
+        run(&mut pass, Pass::Bin);
         pass.dispatch_workgroups(x, y, 1);
         for level in &self.levels {
             pass.set_pipeline(&self.scan_blocks);
@@ -535,16 +638,25 @@ impl GpuStages for GpuGridEngine {
                 pass.dispatch_workgroups(level.grid.0, level.grid.1, 1);
             }
         }
-        pass.set_pipeline(&self.scatter);
-        pass.set_bind_group(0, g0, &[]);
-        pass.set_bind_group(1, g1, &offset);
-        pass.set_bind_group(2, &self.tables.groups[self.current][0], &[]);
-        pass.dispatch_workgroups(x, y, 1);
-        // Detection once per window of contact tables (one, unless the
-        // tables outgrow a storage binding).
-        pass.set_pipeline(&self.detect);
-        for group in &self.tables.groups[self.current] {
-            pass.set_bind_group(2, group, &[]);
+        for sort in [Pass::Place, Pass::Move] {
+            run(&mut pass, sort);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        let offset = [self.stats.offset(slot)];
+        let tables = &self.tables.groups[self.current];
+        if self.dem {
+            // Once per window of contact tables (one, unless the tables
+            // outgrow a storage binding).
+            run(&mut pass, Pass::DetectDem);
+            pass.set_bind_group(1, &self.outputs[self.current], &offset);
+            for group in tables {
+                pass.set_bind_group(2, group, &[]);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+        } else {
+            run(&mut pass, Pass::DetectNone);
+            pass.set_bind_group(1, &self.counters_only, &offset);
+            pass.set_bind_group(2, &tables[0], &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
     }

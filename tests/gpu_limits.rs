@@ -1,0 +1,116 @@
+//! The GPU engines under a browser's limits: WebGPU in Chrome gives a
+//! shader stage 10 storage buffers (8 on some devices), where native
+//! drivers give far more. On a device opened with the adapter's limits but
+//! 10 storage buffers per stage, both engines build (wgpu validates every
+//! pipeline layout against the device's limits) and run the same steps as
+//! on the full device, under `none` and under the full DEM model with
+//! contact history; at 8 they are refused with the figures, before
+//! anything is allocated.
+
+mod common;
+
+use std::sync::Arc;
+
+use jostle::engines::EngineKind;
+use jostle::gpu::GpuContext;
+use jostle::sim::{Response, SimParams, Tolerance, compare_states};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn capped(storage_buffers: u32) -> Arc<GpuContext> {
+    let _shared = common::gpu(); // fails with the usual message if there is no adapter
+    Arc::new(
+        GpuContext::with_limits(true, |l| {
+            l.max_storage_buffers_per_shader_stage = storage_buffers;
+        })
+        .unwrap(),
+    )
+}
+
+#[test]
+fn both_gpu_engines_run_within_ten_storage_buffers_per_stage() {
+    let full_device = common::gpu();
+    let ctx = capped(10);
+    assert_eq!(ctx.limits().max_storage_buffers_per_shader_stage, 10);
+    let seed = common::fresh_seed("ten storage buffers");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let gas = common::random_state(&mut rng, 900, 1.2, 0.02..0.06);
+    let full = common::full_model(seed as u32);
+    let pressed = common::dense_heap(&mut rng, 512, &full, 1.98);
+    let steps = 40;
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        for (response, params, start) in [
+            (Response::None, SimParams::default(), &gas),
+            (Response::Dem, full, &pressed),
+        ] {
+            let label = format!("{} {response:?}", kind.name());
+            kind.check(Some(&ctx), &params, start.len() as u32)
+                .unwrap_or_else(|e| panic!("{label}: refused at 10: {e}"));
+            let mut capped = kind.build(Some(&ctx), params, start).unwrap();
+            let mut reference = kind.build(Some(&full_device), params, start).unwrap();
+            let got = capped.run(steps).unwrap();
+            let want = reference.run(steps).unwrap();
+            let state = capped.read_state().unwrap();
+            let want_state = reference.read_state().unwrap();
+            assert!(
+                got.iter().all(|s| s.colliding > 0),
+                "{label}: a step with no contacts proves little: {got:?}"
+            );
+            // The last step's counter and the flags the state carries back
+            // (under `dem` through the forces' w and the integration).
+            assert_eq!(
+                got.last().unwrap().colliding,
+                state.colliding_count(),
+                "{label}: counter vs flags"
+            );
+            let counts =
+                |s: &[jostle::sim::StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+            if kind == EngineKind::GpuGrid && response == Response::Dem {
+                // Atomics place spheres within a bucket in any order, so the
+                // force sums' order and last bits may differ between runs.
+                let cmp = compare_states(
+                    &want_state,
+                    &state,
+                    Tolerance::for_response(steps, response),
+                );
+                assert!(cmp.agrees(), "{label}: {cmp:?}");
+                for (k, (a, b)) in counts(&got).iter().zip(counts(&want)).enumerate() {
+                    assert!(a.abs_diff(b) <= 2, "{label}: step {k}: {a} vs {b}");
+                }
+            } else {
+                assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
+                assert_eq!(state.positions, want_state.positions, "{label}");
+                assert_eq!(state.velocities, want_state.velocities, "{label}");
+                assert_eq!(state.omegas, want_state.omegas, "{label}");
+                assert_eq!(state.colours, want_state.colours, "{label}: flags");
+            }
+        }
+    }
+}
+
+#[test]
+fn below_what_an_engine_binds_it_is_refused_with_the_figures() {
+    let ctx = capped(8);
+    let start = common::random_state(&mut ChaCha8Rng::seed_from_u64(1), 100, 1.0, 0.02..0.05);
+    for (kind, need) in [(EngineKind::GpuBrute, 9), (EngineKind::GpuGrid, 10)] {
+        let params = SimParams::default();
+        let checked = kind
+            .check(Some(&ctx), &params, 100)
+            .expect_err("refused")
+            .to_string();
+        let built = kind
+            .build(Some(&ctx), params, &start)
+            .err()
+            .expect("refused")
+            .to_string();
+        for msg in [&checked, &built] {
+            assert!(
+                msg.contains(&format!("binds {need} storage buffers"))
+                    && msg.contains("allows 8")
+                    && msg.contains("cpu-grid"),
+                "{}: {msg}",
+                kind.name()
+            );
+        }
+    }
+}
