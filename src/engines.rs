@@ -161,6 +161,9 @@ impl EngineKind {
             let start = engine.read_state()?;
             return Ok((Box::new(engine), start));
         }
+        // The device's limits before the scene is made: N over a buffer
+        // limit is refused without building millions of spheres first.
+        self.check(gpu.map(|g| g.as_ref()), &params, spec.count)?;
         let start = spec.build(&params)?;
         Ok((self.build(gpu, params, &start)?, start))
     }

@@ -27,7 +27,7 @@ pub const KEYS: &[(&str, &str)] = &[
     ),
     (
         "engine",
-        "gpu-brute (default) or gpu-grid (not in browsers yet: it binds 20 storage buffers)",
+        "gpu-grid (default: a hashed grid, as `jostle run` picks on a GPU) or gpu-brute (every pair)",
     ),
     ("response", "none (default) or dem"),
     ("seed", "scene seed (default 1)"),
@@ -64,8 +64,7 @@ pub const KEYS: &[(&str, &str)] = &[
 pub struct PageSettings {
     /// Number of spheres. Default 16384.
     pub n: u32,
-    /// Default `gpu-brute`: `gpu-grid` binds more storage buffers than
-    /// browsers allow (see `jostle::gpu::check_storage_buffers`).
+    /// Default `gpu-grid`, what `jostle run` picks on a hardware GPU.
     pub engine: EngineKind,
     /// The run's settings, as the CLI holds them.
     pub settings: Settings,
@@ -87,7 +86,7 @@ impl Default for PageSettings {
     fn default() -> Self {
         PageSettings {
             n: 16384,
-            engine: EngineKind::GpuBrute,
+            engine: EngineKind::GpuGrid,
             settings: Settings::default(),
             steps: None,
             steps_per_frame: 1,
@@ -243,7 +242,7 @@ mod tests {
     fn an_empty_address_gives_the_defaults() {
         let p = PageSettings::parse("").unwrap();
         assert_eq!(p.n, 16384);
-        assert_eq!(p.engine, EngineKind::GpuBrute);
+        assert_eq!(p.engine, EngineKind::GpuGrid);
         assert_eq!(p.mode, RenderMode::Impostor);
         assert_eq!(p.steps, None);
         assert!(!p.paused);

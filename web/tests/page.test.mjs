@@ -90,16 +90,14 @@ function nativeColliding(args) {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-web-test-'));
   try {
     const log = path.join(dir, 'steps.csv');
-    execFileSync(jostle, ['run', ...args, '--engine', 'cpu-seq', '--step-log', log], { stdio: 'pipe' });
+    execFileSync(jostle, ['run', ...args, '--engine', 'cpu-seq', '--step-log', log], { stdio: 'pipe', cwd: dir });
     return fs.readFileSync(log, 'utf8').trim().split('\n').slice(1).map((l) => Number(l.split(',')[1]));
   } finally {
     fs.rmSync(dir, { recursive: true, force: true });
   }
 }
 
-// gpu-grid binds 20 storage buffers in one shader stage, over browsers'
-// 10: the page refuses it (tested below) until its passes are split.
-for (const engine of ['gpu-brute']) {
+for (const engine of ['gpu-brute', 'gpu-grid']) {
   test(`${engine} in the page counts the same colliding spheres as native cpu-seq after 20 steps`, async () => {
     const reference = nativeColliding(['-n', '4096', '--scene', 'random', '--seed', '3', '-s', '20']);
     assert.equal(reference.length, 20);
@@ -132,12 +130,26 @@ test('pause stops the steps, step runs one frame of them, reset starts again', a
   });
 });
 
-test('gpu-grid is refused with the limit it exceeds and what to use', async () => {
-  await withPage(WEBGPU, '?n=1000&engine=gpu-grid', async (page) => {
+// Under dem the engines sum contact forces in different orders (gpu-grid
+// places spheres within a bucket with atomics), so after 20 steps a pair
+// within rounding of touching may be counted either way: within 1%.
+test('gpu-grid under dem in the page stays with native cpu-seq over 20 steps', async () => {
+  const args = ['-n', '4096', '--scene', 'random', '--response', 'dem', '--seed', '5', '-s', '20'];
+  const reference = nativeColliding(args);
+  assert.ok(reference[19] > 100, `the scene must be in contact: ${reference[19]}`);
+  const s = await withPage(WEBGPU, '?n=4096&scene=random&response=dem&engine=gpu-grid&steps=20&seed=5', (page) =>
+    waitFor(page, '20 steps', (s) => s.done));
+  assert.equal(s.steps, 20);
+  assert.ok(Math.abs(s.colliding - reference[19]) <= Math.max(2, reference[19] / 100),
+    `page ${s.colliding} vs cpu-seq ${reference[19]}`);
+});
+
+test('an N over the adapter\'s storage-binding limit is refused before the scene is built', async () => {
+  await withPage(WEBGPU, '?n=300000000&engine=gpu-grid', async (page) => {
     await page.waitForSelector('#message:not([hidden])', { timeout: 60_000 });
     const text = await page.textContent('#message');
-    assert.match(text, /gpu-grid binds 20 storage buffers in one shader stage/);
-    assert.match(text, /allows 10: use gpu-brute/);
+    assert.match(text, /N = 300000000 spheres needs \d+ bytes per state buffer, over this adapter's storage-buffer limit/);
+    assert.match(text, /use a smaller -n/);
   });
 });
 
