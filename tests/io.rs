@@ -572,6 +572,28 @@ fn a_series_of_frames_in_pieces_reads_back_whole() {
     // One frame's .pvtp on its own is a frame too.
     let one = jostle::io::read_frame(&dir.path().join("par/par_000001.pvtp"), None, 0).unwrap();
     assert_eq!(one.len(), 40);
+    // The same from bytes in memory, as the browser page reads them: the
+    // .pvd's entries from its text, the pieces a .pvtp names, then the
+    // frame with the pieces handed over.
+    use jostle::io::vtk;
+    let entries = vtk::pvd_entries(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(entries, vtk::read_pvd(&path).unwrap());
+    let pvtp = &entries[1].file;
+    let bytes = std::fs::read(pvtp).unwrap();
+    let pieces = vtk::parallel_pieces(pvtp, &bytes)
+        .unwrap()
+        .expect("parallel");
+    assert_eq!(pieces.len(), 3);
+    let mut asked = Vec::new();
+    let from_memory = vtk::read_xml_with(pvtp, &bytes, &mut |p: &std::path::Path| {
+        asked.push(p.to_path_buf());
+        Ok(std::fs::read(p).unwrap())
+    })
+    .unwrap();
+    assert_eq!(asked, pieces);
+    assert_eq!(from_memory.positions, one.positions);
+    let serial = std::fs::read(&pieces[0]).unwrap();
+    assert_eq!(vtk::parallel_pieces(&pieces[0], &serial).unwrap(), None);
     // A missing piece, and a piece that is itself parallel.
     std::fs::remove_file(dir.path().join("par/par_000002_p1.vtp")).unwrap();
     let e = t.read(2).unwrap_err().to_string();

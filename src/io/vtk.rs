@@ -732,8 +732,24 @@ pub fn read_xml(path: &Path) -> Result<Frame, Error> {
     read_xml_bytes(path, &bytes)
 }
 
-/// [`read_xml`] on bytes in memory.
+/// [`read_xml`] on bytes in memory (a parallel file's pieces read from
+/// the disk, beside `path`).
 pub fn read_xml_bytes(path: &Path, bytes: &[u8]) -> Result<Frame, Error> {
+    read_xml_with(path, bytes, &mut |p: &Path| read_all(p))
+}
+
+/// Loads a parallel file's piece by its path (resolved against the
+/// parallel file's folder).
+pub type PieceLoader<'a> = dyn FnMut(&Path) -> Result<Vec<u8>, Error> + 'a;
+
+/// [`read_xml_bytes`], a parallel file's pieces got from `load`: the page,
+/// which reads files only through the browser, fetches them first (the
+/// paths [`parallel_pieces`] gives) and hands them over.
+pub fn read_xml_with(
+    path: &Path,
+    bytes: &[u8],
+    load: &mut PieceLoader<'_>,
+) -> Result<Frame, Error> {
     let bad = |m: String| parse_error(path, None, None, &m);
     // Raw appended data is not XML: parse what comes before it.
     let (xml_bytes, appended) = match memchr::memmem::find(bytes, b"<AppendedData") {
@@ -773,7 +789,7 @@ pub fn read_xml_bytes(path: &Path, bytes: &[u8]) -> Result<Frame, Error> {
     }
     let kind = root.attribute("type").unwrap_or("");
     if ["PUnstructuredGrid", "PPolyData"].contains(&kind) {
-        return read_parallel(path, &root);
+        return read_parallel(path, &root, load);
     }
     if !["UnstructuredGrid", "PolyData"].contains(&kind) {
         return Err(bad(format!(
@@ -1077,33 +1093,63 @@ fn write_xml(
 // ---------------------------------------------------------------------------
 // .pvtp / .pvtu: one data set in pieces (ParaView's parallel XML files)
 
-/// A parallel file's pieces (`<Piece Source=…>`, relative to it), read and
-/// put one after the other. Pieces are serial files: a piece that is
-/// itself parallel is refused (no file can send the reader in circles).
-fn read_parallel(path: &Path, root: &roxmltree::Node) -> Result<Frame, Error> {
+/// Whether a VTK XML file's first bytes are a parallel file's
+/// (`PPolyData`, `PUnstructuredGrid`).
+fn is_parallel(bytes: &[u8]) -> bool {
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(512)]);
+    head.contains("\"PPolyData\"") || head.contains("\"PUnstructuredGrid\"")
+}
+
+/// The pieces (`<Piece Source=…>`, resolved against `path`'s folder) of
+/// a parallel file, in order; `None` for a serial `.vtu`/`.vtp`.
+pub fn parallel_pieces(path: &Path, bytes: &[u8]) -> Result<Option<Vec<PathBuf>>, Error> {
+    if !is_parallel(bytes) {
+        return Ok(None);
+    }
+    let bad = |m: String| parse_error(path, None, None, &m);
+    let text = std::str::from_utf8(bytes).map_err(|_| bad("not UTF-8 XML text".into()))?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| bad(format!("not valid XML: {e}")))?;
+    piece_paths(path, &doc.root_element()).map(Some)
+}
+
+fn piece_paths(path: &Path, root: &roxmltree::Node) -> Result<Vec<PathBuf>, Error> {
     let bad = |m: String| parse_error(path, None, None, &m);
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut pieces = Vec::new();
-    for (k, p) in root
+    let pieces: Vec<PathBuf> = root
         .descendants()
         .filter(|n| n.has_tag_name("Piece"))
         .enumerate()
-    {
-        let source = p
-            .attribute("Source")
-            .ok_or_else(|| bad(format!("piece {k} has no Source attribute")))?;
-        let file = dir.join(source);
-        let bytes = read_all(&file)?;
-        let head = String::from_utf8_lossy(&bytes[..bytes.len().min(512)]);
-        if head.contains("\"PPolyData\"") || head.contains("\"PUnstructuredGrid\"") {
+        .map(|(k, p)| {
+            p.attribute("Source")
+                .map(|source| dir.join(source))
+                .ok_or_else(|| bad(format!("piece {k} has no Source attribute")))
+        })
+        .collect::<Result<_, _>>()?;
+    if pieces.is_empty() {
+        return Err(bad("the parallel file lists no <Piece Source=…>".into()));
+    }
+    Ok(pieces)
+}
+
+/// A parallel file's pieces, got from `load`, read and put one after the
+/// other. Pieces are serial files: a piece that is itself parallel is
+/// refused (no file can send the reader in circles).
+fn read_parallel(
+    path: &Path,
+    root: &roxmltree::Node,
+    load: &mut PieceLoader<'_>,
+) -> Result<Frame, Error> {
+    let bad = |m: String| parse_error(path, None, None, &m);
+    let mut pieces = Vec::new();
+    for (k, file) in piece_paths(path, root)?.into_iter().enumerate() {
+        let bytes = load(&file)?;
+        if is_parallel(&bytes) {
             return Err(bad(format!(
-                "piece {k} ({source}) is itself a parallel file"
+                "piece {k} ({}) is itself a parallel file",
+                file.display()
             )));
         }
         pieces.push(read_xml_bytes(&file, &bytes)?);
-    }
-    if pieces.is_empty() {
-        return Err(bad("the parallel file lists no <Piece Source=…>".into()));
     }
     Frame::concat(pieces).map_err(bad)
 }
@@ -1151,11 +1197,20 @@ pub struct SeriesEntry {
     pub file: PathBuf,
 }
 
+/// Largest `.pvd` read: 256 MiB of XML (some 3 million datasets).
+pub const MAX_PVD: u64 = 256 << 20;
+
 /// Reads a `.pvd` collection's datasets, in file order.
 pub fn read_pvd(path: &Path) -> Result<Vec<SeriesEntry>, Error> {
-    let text = super::text::read_capped(path, 256 << 20)?;
+    let text = super::text::read_capped(path, MAX_PVD)?;
+    pvd_entries(path, &text)
+}
+
+/// [`read_pvd`] on the collection's text (`path` names it and resolves
+/// its datasets).
+pub fn pvd_entries(path: &Path, text: &str) -> Result<Vec<SeriesEntry>, Error> {
     let bad = |m: String| parse_error(path, None, None, &m);
-    let doc = roxmltree::Document::parse(&text).map_err(|e| bad(format!("not valid XML: {e}")))?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| bad(format!("not valid XML: {e}")))?;
     let root = doc.root_element();
     if root.attribute("type") != Some("Collection") {
         return Err(bad(

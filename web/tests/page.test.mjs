@@ -262,6 +262,58 @@ test('single-frame files (PLY, VTU, legacy VTK, CSV) open with the particle coun
   });
 });
 
+// A .pvd series names its datasets (here in a folder beside it), a .pvtp
+// its pieces: the page reaches them only when given them too.
+test('a .pvd series opens from its folder and from its files picked together, a .pvtp with its pieces, and a missing dataset is named', async () => {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-series-'));
+  const run = (...args) => execFileSync(jostle, ['run', '--engine', 'cpu-grid', ...args], { cwd: dir, stdio: 'pipe' });
+  try {
+    fs.mkdirSync(path.join(dir, 'series'));
+    run('-n', '300', '-s', '10', '--save-every', '5', '--out', 'series/s.pvd');
+    run('-n', '200', '-s', '2', '--seed', '1', '--out', 'a.vtp');
+    run('-n', '150', '-s', '2', '--seed', '2', '--out', 'b.vtp');
+    fs.writeFileSync(path.join(dir, 'both.pvtp'), '<?xml version="1.0"?>\n<VTKFile type="PPolyData" version="1.0" '
+      + 'byte_order="LittleEndian" header_type="UInt64">\n<PPolyData GhostLevel="0">\n<PPoints>'
+      + '<PDataArray type="Float64" Name="Points" NumberOfComponents="3"/></PPoints>\n'
+      + '<Piece Source="a.vtp"/>\n<Piece Source="b.vtp"/>\n</PPolyData>\n</VTKFile>\n');
+    const pvd = path.join(dir, 'series', 's.pvd');
+    const series = nativeInfo(pvd);
+    const pieces = nativeInfo(path.join(dir, 'both.pvtp'));
+    assert.equal(series.frames, 3);
+    assert.equal(pieces.particles, 350);
+    const datasets = fs.readdirSync(path.join(dir, 'series', 's')).sort().map((f) => path.join(dir, 'series', 's', f));
+    assert.equal(datasets.length, 3);
+    await withPage(WEBGPU, '?n=100&engine=gpu-brute&paused=1', async (page) => {
+      await waitFor(page, 'the first frames', (s) => s.frames >= 2);
+      const opened = (name) => (t) => t.opened && t.opened.name.endsWith(name) && t.file;
+      // The folder (its files come with paths relative to it).
+      await page.setInputFiles('#folder', path.join(dir, 'series'));
+      let s = await waitFor(page, 'the folder', opened('s.pvd'));
+      assert.equal(s.opened.frames, series.frames);
+      assert.equal(s.file.particles, series.particles);
+      await page.fill('#timeline', '2');
+      await waitFor(page, 'the last dataset', (t) => t.file.frame === 2 && t.file.particles === series.particles);
+      // The .pvd and its datasets picked together (names only).
+      await page.setInputFiles('#file', [pvd, ...datasets]);
+      s = await waitFor(page, 'the picked series', (t) => opened('s.pvd')(t) && t.file.frame === 0);
+      assert.equal(s.opened.frames, series.frames);
+      // A parallel file with its pieces: one frame of both.
+      await page.setInputFiles('#file', [path.join(dir, 'both.pvtp'), path.join(dir, 'a.vtp'), path.join(dir, 'b.vtp')]);
+      s = await waitFor(page, 'the pieces', opened('both.pvtp'));
+      assert.equal(s.opened.frames, 1);
+      assert.equal(s.file.particles, pieces.particles);
+      // A dataset left out: named, with what to do.
+      await page.setInputFiles('#file', [pvd, datasets[0], datasets[1]]);
+      await page.waitForFunction(() => document.getElementById('message').textContent.includes('s_000002.vtp'));
+      const text = await page.textContent('#message');
+      assert.match(text, /s\.pvd names s\/s_000002\.vtp, which is not among the 3 files given/);
+      assert.match(text, /folder/);
+    });
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+});
+
 test('a malformed file is refused in the page with its name and the problem', async () => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-bad-'));
   const bad = path.join(dir, 'bad.dump');

@@ -150,7 +150,9 @@ async function main() {
       loading = false;
     }
   });
-  const openFile = async (f) => {
+  // `entries`: [{ file, path }], one or several files (a folder's, or
+  // several picked or dropped; a .pvd series comes with the files it names).
+  const openFiles = async (entries) => {
     playing = false;
     $('play').textContent = 'Play';
     await serial(async () => {
@@ -158,7 +160,7 @@ async function main() {
         if (file) file.free();
         file = null;
         describe();
-        file = await ParticleFile.open(f);
+        file = await ParticleFile.open_set(entries.map((e) => e.file), entries.map((e) => e.path));
         describe();
       } catch (e) {
         show(String(e));
@@ -183,13 +185,37 @@ async function main() {
       if (!more || file !== opened) break;
     }
   };
-  $('file').onchange = () => { if ($('file').files.length) openFile($('file').files[0]); };
+  const picked = (input) => [...input.files].map((f) => ({ file: f, path: f.webkitRelativePath || f.name }));
+  $('file').onchange = () => { if ($('file').files.length) openFiles(picked($('file'))); };
+  $('folder').onchange = () => { if ($('folder').files.length) openFiles(picked($('folder'))); };
+  // A dropped folder is walked (its entries, with their paths) so a series
+  // dropped as a folder finds its files.
+  const walk = async (entry, out) => {
+    if (entry.isFile) {
+      const f = await new Promise((ok, fail) => entry.file(ok, fail));
+      out.push({ file: f, path: entry.fullPath.replace(/^\//, '') });
+    } else if (entry.isDirectory) {
+      const reader = entry.createReader();
+      for (;;) {
+        const batch = await new Promise((ok, fail) => reader.readEntries(ok, fail));
+        if (!batch.length) break;
+        for (const e of batch) await walk(e, out);
+      }
+    }
+  };
+  const dropped = async (dt) => {
+    const roots = [...(dt.items || [])].map((i) => i.webkitGetAsEntry && i.webkitGetAsEntry()).filter(Boolean);
+    if (!roots.length) return [...dt.files].map((f) => ({ file: f, path: f.name }));
+    const out = [];
+    for (const r of roots) await walk(r, out);
+    return out;
+  };
   canvas.addEventListener('dragover', (e) => { e.preventDefault(); document.querySelector('main').classList.add('drop'); });
   canvas.addEventListener('dragleave', () => document.querySelector('main').classList.remove('drop'));
   canvas.addEventListener('drop', (e) => {
     e.preventDefault();
     document.querySelector('main').classList.remove('drop');
-    if (e.dataTransfer.files.length) openFile(e.dataTransfer.files[0]);
+    dropped(e.dataTransfer).then((entries) => { if (entries.length) openFiles(entries); }, (err) => show(String(err)));
   });
   $('timeline').oninput = () => { if (file) showFrame(Number($('timeline').value)); };
   $('file-color').onchange = () => { if (file) showFrame(Number($('timeline').value)); };
