@@ -157,8 +157,7 @@ impl EngineKind {
                     "the pour scene piles spheres up: use it with --response dem",
                 ));
             }
-            let mut engine = PouringEngine::new(self, gpu, params, spec.pour(&params))?;
-            let start = engine.read_state()?;
+            let (engine, start) = PouringEngine::start(self, gpu, params, spec.pour(&params))?;
             return Ok((Box::new(engine), start));
         }
         // The device's limits before the scene is made: N over a buffer
@@ -424,13 +423,15 @@ pub struct PouringEngine {
 }
 
 impl PouringEngine {
-    /// Places the first batch and builds the inner engine on it.
-    pub fn new(
+    /// Places the first batch and builds the inner engine on it; returns
+    /// the engine and that batch (nothing is read back from a GPU: a
+    /// browser cannot wait for it).
+    pub fn start(
         kind: EngineKind,
         gpu: Option<&Arc<GpuContext>>,
         params: SimParams,
         spec: crate::sim::pour::PourSpec,
-    ) -> Result<Self, Error> {
+    ) -> Result<(Self, ParticleState), Error> {
         use rand::SeedableRng;
         spec.validate()?;
         spec.check_capacity(&params)?;
@@ -447,7 +448,7 @@ impl PouringEngine {
         }
         kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
         let inner = kind.build(gpu, params, &state)?;
-        Ok(PouringEngine {
+        let engine = PouringEngine {
             kind,
             gpu: gpu.cloned(),
             params,
@@ -457,7 +458,8 @@ impl PouringEngine {
             every,
             steps_done: 0,
             keep: false,
-        })
+        };
+        Ok((engine, state))
     }
 
     /// Goes on from a checkpoint (see [`EngineKind::resume`]).
@@ -508,23 +510,60 @@ impl PouringEngine {
         self.every
     }
 
+    /// Steps the inner engine runs before the next insertion is looked at.
+    pub fn steps_to_insertion(&self) -> u32 {
+        self.every - (self.steps_done % u64::from(self.every)) as u32
+    }
+
+    /// The inner engine's GPU side, for a caller that records steps itself
+    /// (the browser page, which cannot wait for `run`): at most
+    /// [`PouringEngine::steps_to_insertion`] at a time, each counted with
+    /// [`PouringEngine::advance`].
+    pub fn inner_gpu_mut(&mut self) -> Option<&mut dyn GpuResident> {
+        self.inner.gpu_mut()
+    }
+
+    /// Counts `steps` the caller ran on the inner engine. Whether a batch
+    /// is now due: then read the inner engine's state and contact history
+    /// back (without waiting, `GpuResident::request_snapshot`) and hand
+    /// them to [`PouringEngine::insert_with`].
+    pub fn advance(&mut self, steps: u32) -> bool {
+        self.steps_done += u64::from(steps);
+        self.steps_done.is_multiple_of(u64::from(self.every))
+            && self.due() > self.inner.len() as u32
+    }
+
+    /// Spheres due by the next insertion.
+    fn due(&self) -> u32 {
+        self.spec
+            .due(self.steps_done + u64::from(self.every), &self.params)
+    }
+
     /// The next batch, if one is due: read state and history back, place,
     /// rebuild.
     fn insert_due(&mut self) -> Result<(), Error> {
-        let have = self.inner.len() as u32;
-        let due = self
-            .spec
-            .due(self.steps_done + u64::from(self.every), &self.params);
-        if due <= have {
+        if self.due() <= self.inner.len() as u32 {
             return Ok(());
         }
-        let mut state = self.inner.read_state()?;
-        let mut history = self.inner.read_history()?;
+        let state = self.inner.read_state()?;
+        let history = self.inner.read_history()?;
+        self.insert_with(state, history)
+    }
+
+    /// Places the batch due into `state` (the inner engine's, with its
+    /// contact `history`, as read back now) and rebuilds the inner engine
+    /// on the larger state, the history carried over.
+    pub fn insert_with(
+        &mut self,
+        mut state: ParticleState,
+        mut history: ContactHistory,
+    ) -> Result<(), Error> {
+        let have = state.len() as u32;
         let added = crate::sim::pour::insert(
             &mut state,
             &self.spec,
             &self.params,
-            due - have,
+            self.due().saturating_sub(have),
             &mut self.rng,
         );
         if added == 0 {
@@ -619,6 +658,12 @@ pub trait AnyEngine: Engine + Send {
     fn gpu_mut(&mut self) -> Option<&mut dyn GpuResident> {
         None
     }
+
+    /// A pour, which grows between batches (stepped through `run`, or by
+    /// a caller that inserts itself: `PouringEngine::advance`).
+    fn pouring_mut(&mut self) -> Option<&mut PouringEngine> {
+        None
+    }
 }
 
 impl AnyEngine for CpuSeqEngine {}
@@ -647,5 +692,9 @@ impl AnyEngine for GpuGridEngine {
 impl AnyEngine for PouringEngine {
     fn gpu(&self) -> Option<&dyn GpuResident> {
         self.inner.gpu()
+    }
+
+    fn pouring_mut(&mut self) -> Option<&mut PouringEngine> {
+        Some(self)
     }
 }

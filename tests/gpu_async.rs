@@ -2,7 +2,9 @@
 //! `GpuResident::record_steps_async` / `request_stats` / `take_stats`
 //! give the same per-step statistics and the same state as `Engine::run`,
 //! on both GPU engines, under `none` and `dem` (with contact history);
-//! and `OffscreenTarget::record_read` gives the image `read_image` does.
+//! and `OffscreenTarget::record_read` gives the image `read_image` does;
+//! `request_snapshot` gives what `read_state`/`read_history` give, and a
+//! pour driven through it (as the page drives one) is the pour `run` gives.
 
 mod common;
 
@@ -177,4 +179,161 @@ fn an_offscreen_image_read_without_waiting_is_the_blocking_one() {
         "a flat image"
     );
     assert_eq!(image, blocking);
+}
+
+/// The non-blocking state copy (`request_snapshot` / `take_snapshot`)
+/// gives what `read_state` and `read_history` give, one copy at a time.
+#[test]
+fn a_snapshot_read_without_waiting_is_the_blocking_read() {
+    let ctx = common::gpu();
+    let seed = common::fresh_seed("snapshot");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let full = common::full_model(seed as u32);
+    let pressed = common::dense_heap(&mut rng, 400, &full, 1.98);
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        let mut e = kind.build(Some(&ctx), full, &pressed).unwrap();
+        e.run(30).unwrap();
+        let g = e.gpu_mut().unwrap();
+        assert!(
+            g.request_snapshot(true),
+            "{}: the first request",
+            kind.name()
+        );
+        assert!(
+            !g.request_snapshot(false),
+            "{}: a second while one is out",
+            kind.name()
+        );
+        let snap = loop {
+            pump(&ctx);
+            if let Some(s) = e.gpu_mut().unwrap().take_snapshot().unwrap() {
+                break s;
+            }
+        };
+        let history = snap.history.expect("asked for the tables");
+        assert!(
+            history.ids.iter().any(|&id| (id as usize) < pressed.len()),
+            "{}: no sphere contact in the history",
+            kind.name()
+        );
+        assert_eq!(
+            snap.state,
+            e.read_state().unwrap(),
+            "{}: state",
+            kind.name()
+        );
+        // Empty slots hold NaN (the tables' fill), so compare bits.
+        let bits = |h: &jostle::sim::contact::ContactHistory| {
+            let words: Vec<[u32; 4]> = h
+                .hist
+                .iter()
+                .map(|v| v.to_array().map(f32::to_bits))
+                .collect();
+            (h.slots, h.ids.clone(), words)
+        };
+        assert_eq!(
+            bits(&history),
+            bits(&e.read_history().unwrap()),
+            "{}: history",
+            kind.name()
+        );
+        // Without the tables.
+        let g = e.gpu_mut().unwrap();
+        assert!(g.request_snapshot(false));
+        let snap = loop {
+            pump(&ctx);
+            if let Some(s) = e.gpu_mut().unwrap().take_snapshot().unwrap() {
+                break s;
+            }
+        };
+        assert!(snap.history.is_none());
+        assert_eq!(
+            snap.state,
+            e.read_state().unwrap(),
+            "{}: state",
+            kind.name()
+        );
+    }
+}
+
+/// A pour driven as the browser page drives it (steps recorded on the inner
+/// engine up to each insertion, the state and history read back without
+/// waiting, `insert_with`) is the pour `run` gives, on both GPU engines.
+#[test]
+fn a_pour_driven_without_waiting_is_the_pour_run_gives() {
+    let ctx = common::gpu();
+    let params = SimParams {
+        radius: 0.05,
+        dt: 5e-4,
+        ..common::full_model(3)
+    };
+    let spec = jostle::sim::SceneSpec {
+        pour_rate: Some(300.0),
+        pour_width: Some(1.0),
+        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Pour, 240)
+    };
+    let steps = 2000;
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        let (mut reference, _) = kind.build_scene(Some(&ctx), params, &spec).unwrap();
+        let want = reference.run(steps).unwrap();
+        let (mut e, start) = kind.build_scene(Some(&ctx), params, &spec).unwrap();
+        let mut got: Vec<StepStats> = Vec::new();
+        let (mut recorded, mut insertions) = (0, 0);
+        while recorded < steps {
+            let p = e.pouring_mut().expect("a pour");
+            let chunk = p.steps_to_insertion().min(64).min(steps - recorded);
+            let g = p.inner_gpu_mut().expect("a GPU engine inside");
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            assert!(g.record_steps_async(&mut encoder, chunk));
+            ctx.queue.submit([encoder.finish()]);
+            g.request_stats();
+            recorded += chunk;
+            while e
+                .pouring_mut()
+                .unwrap()
+                .inner_gpu_mut()
+                .unwrap()
+                .stats_in_flight()
+                > 0
+            {
+                pump(&ctx);
+                got.extend(
+                    e.pouring_mut()
+                        .unwrap()
+                        .inner_gpu_mut()
+                        .unwrap()
+                        .take_stats()
+                        .unwrap(),
+                );
+            }
+            let p = e.pouring_mut().unwrap();
+            if p.advance(chunk) {
+                let g = p.inner_gpu_mut().unwrap();
+                assert!(g.request_snapshot(true));
+                let snap = loop {
+                    pump(&ctx);
+                    if let Some(s) = p.inner_gpu_mut().unwrap().take_snapshot().unwrap() {
+                        break s;
+                    }
+                };
+                p.insert_with(snap.state, snap.history.unwrap()).unwrap();
+                insertions += 1;
+            }
+        }
+        let label = kind.name();
+        assert!(insertions >= 2, "{label}: {insertions} insertions");
+        assert!(e.len() > start.len(), "{label}: the pour did not grow");
+        assert_eq!(e.len(), reference.len(), "{label}: spheres");
+        assert_eq!(got.len(), want.len(), "{label}: steps");
+        let (a, b) = (e.read_state().unwrap(), reference.read_state().unwrap());
+        if kind == EngineKind::GpuBrute {
+            // Fixed order on one device: the same bits.
+            assert_eq!(a, b, "{label}: state");
+            let counts = |s: &[StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+            assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
+        } else {
+            let cmp = compare_states(&b, &a, Tolerance::for_response(steps, Response::Dem));
+            assert!(cmp.agrees(), "{label}: {cmp:?}");
+        }
+    }
 }

@@ -49,6 +49,9 @@ pub struct BatchStats {
     /// batch's statistics; `in_flight` lists the busy ones in step order.
     ring: Vec<AsyncRead>,
     in_flight: std::collections::VecDeque<usize>,
+    /// A read of the state (with the tables when the flag is set) on its
+    /// way back ([`GpuResident::request_snapshot`]).
+    snapshot: Option<(super::PendingReads, bool)>,
 }
 
 /// Batches whose statistics may be on their way back at once, without
@@ -98,6 +101,7 @@ impl BatchStats {
             contact_slots: 0,
             ring: Vec::new(),
             in_flight: Default::default(),
+            snapshot: None,
         }
     }
 
@@ -210,8 +214,25 @@ pub trait GpuStages {
     fn engine_name(&self) -> &'static str;
     /// The buffers holding the current state.
     fn current(&self) -> &super::StateBuffers;
+    /// The buffers a read of the current state copies back, with sizes:
+    /// the state buffers, the engine's own (`gpu-grid`: its ids) and, with
+    /// `history`, the latest contact tables last.
+    fn read_parts(&self, history: bool) -> Vec<(&wgpu::Buffer, u64)>;
+    /// The state, in the spheres' original order, and with `history` the
+    /// contact tables, from the bytes of [`GpuStages::read_parts`].
+    fn from_parts(
+        &self,
+        parts: Vec<Vec<u8>>,
+        history: bool,
+    ) -> (
+        crate::sim::ParticleState,
+        Option<crate::sim::contact::ContactHistory>,
+    );
     /// Copies the current state back, in the spheres' original order.
-    fn download(&mut self) -> Result<crate::sim::ParticleState, Error>;
+    fn download(&mut self) -> Result<crate::sim::ParticleState, Error> {
+        let parts = self.ctx().read_buffers(&self.read_parts(false))?;
+        Ok(self.from_parts(parts, false).0)
+    }
     /// Copies the latest contact tables back (original order).
     fn download_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error>;
     fn ctx(&self) -> &GpuContext;
@@ -566,6 +587,21 @@ pub trait GpuResident {
     /// overflow or a non-finite sphere in them is an error, as in
     /// [`Engine::run`](crate::sim::Engine::run).
     fn take_stats(&mut self) -> Result<Vec<StepStats>, Error>;
+    /// Batches of statistics from `record_steps_async` still on their way.
+    fn stats_in_flight(&self) -> usize;
+    /// Starts copying the current state back (with `history`, the contact
+    /// tables too) without waiting, after everything submitted so far:
+    /// one at a time, so false (doing nothing) while one is on its way.
+    fn request_snapshot(&mut self, history: bool) -> bool;
+    /// That copy once it is back, `None` before.
+    fn take_snapshot(&mut self) -> Result<Option<Snapshot>, Error>;
+}
+
+/// The state (in the spheres' original order) and, when asked for, the
+/// contact tables, as a non-blocking read gave them back.
+pub struct Snapshot {
+    pub state: crate::sim::ParticleState,
+    pub history: Option<crate::sim::contact::ContactHistory>,
 }
 
 impl<E: GpuStages> GpuResident for E {
@@ -591,5 +627,40 @@ impl<E: GpuStages> GpuResident for E {
 
     fn take_stats(&mut self) -> Result<Vec<StepStats>, Error> {
         take_stats(self)
+    }
+
+    fn stats_in_flight(&self) -> usize {
+        self.stats().in_flight.len()
+    }
+
+    fn request_snapshot(&mut self, history: bool) -> bool {
+        if self.stats().snapshot.is_some() {
+            return false;
+        }
+        let ctx = self.ctx();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        let mut reads = ctx.record_reads(&mut encoder, &self.read_parts(history));
+        ctx.queue.submit([encoder.finish()]);
+        reads.start();
+        self.stats_mut().snapshot = Some((reads, history));
+        true
+    }
+
+    fn take_snapshot(&mut self) -> Result<Option<Snapshot>, Error> {
+        let Some((reads, history)) = &self.stats().snapshot else {
+            return Ok(None);
+        };
+        let history = *history;
+        let parts = match reads.try_take() {
+            Ok(Some(parts)) => parts,
+            Ok(None) => return Ok(None),
+            Err(e) => {
+                self.stats_mut().snapshot = None;
+                return Err(e);
+            }
+        };
+        self.stats_mut().snapshot = None;
+        let (state, history) = self.from_parts(parts, history);
+        Ok(Some(Snapshot { state, history }))
     }
 }

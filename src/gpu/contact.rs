@@ -219,13 +219,19 @@ impl GpuContactTables {
 
     /// Copies copy `current` back (the tables the last step wrote).
     pub fn download(&self, ctx: &GpuContext, current: usize) -> Result<ContactHistory, Error> {
-        if self.slots == 0 {
-            return Ok(ContactHistory::default());
-        }
+        Ok(self.history_from(&ctx.read_buffers(&[self.part(current)])?.remove(0)))
+    }
+
+    /// Copy `current` of the tables and its size, for a read back.
+    pub fn part(&self, current: usize) -> (&wgpu::Buffer, u64) {
         let entries = u64::from(self.count) * u64::from(self.slots);
-        let words: Vec<[u32; 4]> =
-            bytemuck::pod_collect_to_vec(&ctx.read_buffer(&self.tables[current], entries * 32)?);
-        Ok(unpack(&words, self.slots as usize))
+        (&self.tables[current], entries * 32)
+    }
+
+    /// The tables from the bytes of [`GpuContactTables::part`].
+    pub fn history_from(&self, bytes: &[u8]) -> ContactHistory {
+        let words: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(bytes);
+        unpack(&words, self.slots as usize)
     }
 }
 

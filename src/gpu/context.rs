@@ -285,10 +285,26 @@ impl GpuContext {
     /// one staging buffer, one submission, one wait (each wait costs a
     /// round trip, which dominates small read-backs).
     pub fn read_buffers(&self, parts: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>, Error> {
-        let mut offsets = Vec::with_capacity(parts.len());
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        let reads = self.record_reads(&mut encoder, parts);
+        self.queue.submit([encoder.finish()]);
+        let bytes = self.map_read(&reads.staging)?;
+        Ok(reads.split(&bytes))
+    }
+
+    /// Records copies of `parts` (each buffer's first bytes; `COPY_SRC`)
+    /// into one staging buffer, for a caller that reads them back without
+    /// waiting: [`PendingReads::start`] after the submission, then
+    /// [`PendingReads::try_take`].
+    pub fn record_reads(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        parts: &[(&wgpu::Buffer, u64)],
+    ) -> PendingReads {
+        let mut spans = Vec::with_capacity(parts.len());
         let mut total = 0u64;
         for (_, size) in parts {
-            offsets.push(total);
+            spans.push((total, *size));
             total += size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
         }
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -297,17 +313,16 @@ impl GpuContext {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut encoder = self.device.create_command_encoder(&Default::default());
-        for ((buffer, size), &at) in parts.iter().zip(&offsets) {
-            encoder.copy_buffer_to_buffer(buffer, 0, &staging, at, *size);
+        for ((buffer, size), &(at, _)) in parts.iter().zip(&spans) {
+            if *size > 0 {
+                encoder.copy_buffer_to_buffer(buffer, 0, &staging, at, *size);
+            }
         }
-        self.queue.submit([encoder.finish()]);
-        let bytes = self.map_read(&staging)?;
-        Ok(parts
-            .iter()
-            .zip(&offsets)
-            .map(|((_, size), &at)| bytes[at as usize..(at + size) as usize].to_vec())
-            .collect())
+        PendingReads {
+            staging,
+            spans,
+            map: None,
+        }
     }
 
     /// Waits for the GPU, maps all of `buffer` (which needs `MAP_READ`),
@@ -330,6 +345,38 @@ impl GpuContext {
             .to_vec();
         buffer.unmap();
         Ok(bytes)
+    }
+}
+
+/// Copies of several buffers on their way back in one staging buffer
+/// ([`GpuContext::record_reads`]).
+pub struct PendingReads {
+    staging: wgpu::Buffer,
+    /// Offset and length of each part in `staging`.
+    spans: Vec<(u64, u64)>,
+    map: Option<MapInFlight>,
+}
+
+impl PendingReads {
+    /// Starts mapping, once the encoder the copies are in is submitted.
+    pub fn start(&mut self) {
+        self.map = Some(MapInFlight::start(&self.staging));
+    }
+
+    /// The parts' bytes, in order, once mapped; `None` before (or before
+    /// [`PendingReads::start`]).
+    pub fn try_take(&self) -> Result<Option<Vec<Vec<u8>>>, Error> {
+        let Some(map) = &self.map else {
+            return Ok(None);
+        };
+        Ok(map.try_read(&self.staging)?.map(|b| self.split(&b)))
+    }
+
+    fn split(&self, bytes: &[u8]) -> Vec<Vec<u8>> {
+        self.spans
+            .iter()
+            .map(|&(at, len)| bytes[at as usize..(at + len) as usize].to_vec())
+            .collect()
     }
 }
 

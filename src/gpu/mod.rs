@@ -16,12 +16,12 @@ mod pipeline;
 mod state;
 mod timestamps;
 
-pub use batch::{ASYNC_READS, GpuResident};
+pub use batch::{ASYNC_READS, GpuResident, Snapshot};
 pub use brute::GpuBruteEngine;
 #[cfg(not(target_arch = "wasm32"))]
 pub use context::list_adapters;
 pub use context::{
-    GpuContext, MapInFlight, NO_ADAPTER_HELP, describe_adapter, is_software_adapter,
+    GpuContext, MapInFlight, NO_ADAPTER_HELP, PendingReads, describe_adapter, is_software_adapter,
 };
 pub use dispatch::Dispatch;
 pub use grid::GpuGridEngine;

@@ -104,34 +104,33 @@ impl StateBuffers {
 
     /// Copies the whole state back to the CPU.
     pub fn download(&self, ctx: &GpuContext) -> Result<ParticleState, Error> {
-        self.download_with(ctx, &[]).map(|(s, _)| s)
+        let mut bytes = ctx.read_buffers(&self.parts())?.into_iter();
+        Ok(Self::state_from(&mut bytes))
     }
 
-    /// As [`download`](Self::download), with `extra` buffers (and their
-    /// sizes) read back in the same submission.
-    pub fn download_with(
-        &self,
-        ctx: &GpuContext,
-        extra: &[(&wgpu::Buffer, u64)],
-    ) -> Result<(ParticleState, Vec<Vec<u8>>), Error> {
+    /// The state buffers and their sizes, in the order
+    /// [`StateBuffers::state_from`] takes their bytes.
+    pub fn parts(&self) -> [(&wgpu::Buffer, u64); 4] {
         let size = u64::from(self.len) * super::BYTES_PER_SPHERE_BUFFER;
-        let mut parts = vec![
+        [
             (&self.positions, size),
             (&self.velocities, size),
             (&self.colours, size),
             (&self.omegas, size),
-        ];
-        parts.extend_from_slice(extra);
-        let mut bytes = ctx.read_buffers(&parts)?.into_iter();
+        ]
+    }
+
+    /// The state from the next four parts' bytes (see
+    /// [`StateBuffers::parts`]).
+    pub fn state_from(bytes: &mut impl Iterator<Item = Vec<u8>>) -> ParticleState {
         let mut next = || -> Vec<glam::Vec4> {
-            bytemuck::pod_collect_to_vec(&bytes.next().expect("one per part"))
+            bytemuck::pod_collect_to_vec(&bytes.next().unwrap_or_default())
         };
-        let state = ParticleState {
+        ParticleState {
             positions: next(),
             velocities: next(),
             colours: next(),
             omegas: next(),
-        };
-        Ok((state, bytes.collect()))
+        }
     }
 }

@@ -6,18 +6,20 @@
 //! steps are recorded with `GpuResident::record_steps_async`, their
 //! statistics picked up by a later frame, and a frame is skipped while two
 //! are still on the GPU), screenshots are drawn offscreen and read back,
-//! and the controls are the page's HTML rather than egui.
+//! the state a `per-draw` frame or a pour's insertion needs comes back
+//! through `GpuResident::request_snapshot` a frame or more later, and the
+//! controls are the page's HTML rather than egui.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use jostle::engines::{AnyEngine, EngineKind};
-use jostle::gpu::GpuContext;
+use jostle::gpu::{GpuContext, GpuResident, Snapshot};
 use jostle::render::ColorBy;
 use jostle::render::data::{self, DataStyle, domain_edges, sim_bounds};
 use jostle::render::{
-    OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, PendingImage, Renderer, SphereBuffers, Style,
-    TargetViews, UploadedSpheres, depth_view, surface_config,
+    OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, PendingImage, RenderMode, Renderer,
+    SphereBuffers, Style, TargetViews, UploadedSpheres, depth_view, surface_config,
 };
 use jostle::sim::{ParticleState, SimParams, StepStats};
 use wasm_bindgen::prelude::*;
@@ -79,7 +81,33 @@ pub struct App {
     /// The colormap ranges of the start state, per colouring that uses
     /// one (the state stays on the GPU after).
     sim_ranges: Vec<(ColorBy, (f32, f32))>,
+    /// `per-draw`: the latest copy of the simulation's state back on the
+    /// CPU (each sphere is one draw call with its own uniforms).
+    cpu_state: Option<ParticleState>,
+    /// Where a pour's next insertion stands.
+    pour: PourPhase,
+    /// The mode the last frame was drawn in (see [`drawn_as`]).
+    drawn_mode: RenderMode,
 }
+
+/// A pour inserts spheres every few steps from the state and contact
+/// history read back at that step, which a page cannot wait for: steps
+/// stop at the insertion step, the state comes back over later frames,
+/// and once every earlier step's statistics are in, the spheres are
+/// inserted and stepping goes on.
+enum PourPhase {
+    Stepping,
+    /// The insertion step is recorded; the copy is to be asked for.
+    Want,
+    /// The copy is on its way.
+    Awaiting,
+    /// The copy is back.
+    Ready(Snapshot),
+}
+
+/// The most spheres of a file `per-draw` draws (one draw call each); a
+/// copy of the frame is kept on the CPU up to this size.
+const PER_DRAW_MAX: usize = 1 << 18;
 
 /// A frame of a particle file on screen.
 struct FileView {
@@ -90,6 +118,8 @@ struct FileView {
     color_by: Option<String>,
     /// The colour range, kept from the first frame drawn with this colour.
     range: Option<(f32, f32)>,
+    /// The frame on the CPU for `per-draw`, up to [`PER_DRAW_MAX`] spheres.
+    state: Option<ParticleState>,
 }
 
 /// Frames the page lets the GPU queue hold.
@@ -159,6 +189,9 @@ impl App {
             in_flight: Arc::new(AtomicU32::new(0)),
             file: None,
             sim_ranges: Vec::new(),
+            cpu_state: None,
+            pour: PourPhase::Stepping,
+            drawn_mode: RenderMode::Impostor,
         };
         app.frame_scene(&start);
         app.gpu.check().map_err(js)?;
@@ -171,6 +204,7 @@ impl App {
     /// paused), draw, submit, present.
     pub fn frame(&mut self, now_ms: f64) -> Result<(), JsValue> {
         self.collect();
+        self.insert_when_ready();
         if self.in_flight.load(Ordering::Acquire) >= FRAMES_IN_FLIGHT {
             return Ok(());
         }
@@ -184,17 +218,26 @@ impl App {
             _ => return Ok(()),
         };
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        let (steps, once) = match self.file {
+        let (mut steps, once) = match self.file {
             Some(_) => (0, false),
             None => self.steps_to_record(),
         };
+        if let Some(p) = self.engine.pouring_mut() {
+            steps = match self.pour {
+                PourPhase::Stepping => steps.min(p.steps_to_insertion()),
+                _ => 0,
+            };
+        }
         let recorded = steps > 0
-            && self
-                .engine
-                .gpu_mut()
+            && resident(self.engine.as_mut())
                 .is_some_and(|g| g.record_steps_async(&mut encoder, steps));
         if recorded {
             self.recorded += u64::from(steps);
+            if let Some(p) = self.engine.pouring_mut()
+                && p.advance(steps)
+            {
+                self.pour = PourPhase::Want;
+            }
         } else if once {
             // Every read is still on its way: step at the next frame.
             self.step_once = true;
@@ -204,6 +247,8 @@ impl App {
             ..Default::default()
         });
         let buffers = spheres(self.engine.as_ref(), self.file.as_ref())?;
+        let (mode, cpu_state) = drawn_as(self.page.mode, &buffers, &self.file, &self.cpu_state);
+        self.drawn_mode = mode;
         self.renderer
             .draw(
                 &self.gpu,
@@ -215,9 +260,9 @@ impl App {
                 },
                 &self.camera,
                 &self.style,
-                self.page.mode,
+                mode,
                 &buffers,
-                None,
+                cpu_state,
             )
             .map_err(js)?;
         self.gpu.queue.submit([encoder.finish()]);
@@ -226,8 +271,20 @@ impl App {
         self.gpu.queue.on_submitted_work_done(move || {
             done.fetch_sub(1, Ordering::AcqRel);
         });
-        if recorded && let Some(g) = self.engine.gpu_mut() {
-            g.request_stats();
+        let per_draw = self.page.mode == RenderMode::PerDraw && self.file.is_none();
+        if let Some(g) = resident(self.engine.as_mut()) {
+            if recorded {
+                g.request_stats();
+            }
+            // One copy at a time: the pour's (with the contact history)
+            // first.
+            if matches!(self.pour, PourPhase::Want) {
+                if g.request_snapshot(true) {
+                    self.pour = PourPhase::Awaiting;
+                }
+            } else if per_draw {
+                g.request_snapshot(false);
+            }
         }
         self.gpu.queue.present(frame);
         if let Err(e) = self.gpu.check() {
@@ -258,6 +315,7 @@ impl App {
             "scene": crate::query::name(self.page.settings.scene),
             "response": format!("{:?}", self.page.settings.response).to_lowercase(),
             "mode": self.page.mode.name(),
+            "drawn_mode": self.drawn_mode.name(),
             "fps": (self.fps * 10.0).round() / 10.0,
             "frames": self.frames,
             "paused": self.paused,
@@ -314,6 +372,8 @@ impl App {
         self.steps = 0;
         self.last = None;
         self.error = None;
+        self.cpu_state = None;
+        self.pour = PourPhase::Stepping;
         self.frame_scene(&start);
         Ok(())
     }
@@ -333,6 +393,7 @@ impl App {
         }
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         let buffers = spheres(self.engine.as_ref(), self.file.as_ref())?;
+        let (mode, cpu_state) = drawn_as(self.page.mode, &buffers, &self.file, &self.cpu_state);
         let renderer = self.shot_renderer.as_mut().expect("made above");
         renderer
             .draw(
@@ -341,9 +402,9 @@ impl App {
                 &target.views(),
                 &self.camera,
                 &self.style,
-                self.page.mode,
+                mode,
                 &buffers,
-                None,
+                cpu_state,
             )
             .map_err(js)?;
         let pending = target.record_read(&self.gpu, &mut encoder);
@@ -390,6 +451,9 @@ impl App {
         };
         let (state, style) = data::spheres(&frame.frame, &look, &Style::default()).map_err(js)?;
         UploadedSpheres::check_fits(&self.gpu, state.len()).map_err(js)?;
+        if self.page.mode == RenderMode::PerDraw && state.len() > PER_DRAW_MAX {
+            return Err(js(per_draw_too_many(state.len())));
+        }
         let aim = same_file.is_none();
         let uploaded = match self.file.take() {
             Some(mut f) if f.uploaded.capacity() >= state.len() => {
@@ -411,6 +475,7 @@ impl App {
             particles: state.len(),
             range: color_by.is_some().then_some(style.range),
             color_by,
+            state: (state.len() <= PER_DRAW_MAX).then_some(state),
         });
         Ok(())
     }
@@ -423,10 +488,18 @@ impl App {
         Ok(())
     }
 
-    /// Render mode by its CLI name (points, instanced, impostor).
+    /// Render mode by its CLI name (points, instanced, per-draw,
+    /// impostor).
     pub fn set_mode(&mut self, name: &str) -> Result<(), JsValue> {
         let query = format!("mode={name}");
-        self.page.mode = PageSettings::parse(&query).map_err(js)?.mode;
+        let mode = PageSettings::parse(&query).map_err(js)?.mode;
+        if let Some(f) = &self.file
+            && mode == RenderMode::PerDraw
+            && f.state.is_none()
+        {
+            return Err(js(per_draw_too_many(f.particles)));
+        }
+        self.page.mode = mode;
         Ok(())
     }
 
@@ -511,10 +584,11 @@ impl App {
 
     /// Takes the statistics that have come back.
     fn collect(&mut self) {
-        let Some(g) = self.engine.gpu_mut() else {
+        let Some(g) = resident(self.engine.as_mut()) else {
             return;
         };
-        match g.take_stats() {
+        let (stats, snapshot) = (g.take_stats(), g.take_snapshot());
+        match stats {
             Ok(stats) => {
                 self.steps += stats.len() as u64;
                 if let Some(s) = stats.last() {
@@ -522,6 +596,30 @@ impl App {
                 }
             }
             Err(e) => self.fail(e.to_string()),
+        }
+        match snapshot {
+            Ok(Some(snap)) if snap.history.is_some() => self.pour = PourPhase::Ready(snap),
+            Ok(Some(snap)) => self.cpu_state = Some(snap.state),
+            Ok(None) => {}
+            Err(e) => self.fail(e.to_string()),
+        }
+    }
+
+    /// A pour's insertion, once its copy is back and the statistics of
+    /// every step before it are in (they belong to the engine it replaces).
+    fn insert_when_ready(&mut self) {
+        if !matches!(self.pour, PourPhase::Ready(_))
+            || resident(self.engine.as_mut()).is_some_and(|g| g.stats_in_flight() > 0)
+        {
+            return;
+        }
+        let PourPhase::Ready(snap) = std::mem::replace(&mut self.pour, PourPhase::Stepping) else {
+            return;
+        };
+        if let Some(p) = self.engine.pouring_mut()
+            && let Err(e) = p.insert_with(snap.state, snap.history.unwrap_or_default())
+        {
+            self.fail(e.to_string());
         }
     }
 
@@ -556,6 +654,44 @@ fn spheres<'a>(
         .gpu()
         .map(|g| SphereBuffers::of(g.state_buffers()))
         .ok_or_else(|| js("the page's engine has no GPU state"))
+}
+
+/// How a frame is drawn in `mode`: `per-draw` draws from a CPU copy, the
+/// file's or the latest of the simulation's, and is instanced until the
+/// first copy is back (or while N has just grown).
+fn drawn_as<'a>(
+    mode: RenderMode,
+    buffers: &SphereBuffers<'_>,
+    file: &'a Option<FileView>,
+    cpu_state: &'a Option<ParticleState>,
+) -> (RenderMode, Option<&'a ParticleState>) {
+    let state = match (file, mode) {
+        (Some(f), RenderMode::PerDraw) => f.state.as_ref(),
+        (None, RenderMode::PerDraw) => cpu_state
+            .as_ref()
+            .filter(|s| s.len() == buffers.count as usize),
+        _ => None,
+    };
+    match (mode, state) {
+        (RenderMode::PerDraw, None) => (RenderMode::Instanced, None),
+        _ => (mode, state),
+    }
+}
+
+fn per_draw_too_many(n: usize) -> String {
+    format!(
+        "per-draw draws one sphere per draw call, up to {PER_DRAW_MAX} in the page, and this \
+         frame has {n}: use points, instanced or impostor"
+    )
+}
+
+/// The engine's GPU side to record steps through: its own, or a pour's
+/// inner engine's.
+fn resident(engine: &mut dyn AnyEngine) -> Option<&mut dyn GpuResident> {
+    if engine.pouring_mut().is_some() {
+        return engine.pouring_mut().and_then(|p| p.inner_gpu_mut());
+    }
+    engine.gpu_mut()
 }
 
 /// The engine and its start state for `page`.

@@ -13,9 +13,7 @@ use jostle::Error;
 use jostle::engines::EngineKind;
 use jostle::render::data::UpAxis;
 use jostle::render::{ColorBy, RenderMode};
-use jostle::sim::{
-    NormalModel, Response, SceneKind, SceneSpec, Settings, SimParams, TangentialModel,
-};
+use jostle::sim::{NormalModel, Response, SceneSpec, Settings, SimParams, TangentialModel};
 
 /// Every key the address may hold, with what it sets (shown in the error
 /// for an unknown key and in the page's help).
@@ -116,16 +114,7 @@ impl PageSettings {
         let s = &mut self.settings;
         match key {
             "n" => self.n = number(key, value)?,
-            "scene" => {
-                s.scene = choice(key, value)?;
-                if s.scene == SceneKind::Pour {
-                    return Err(Error::invalid(
-                        "scene=pour is not in the page yet: inserting spheres reads the state \
-                         back from the GPU every batch, which a browser cannot wait for; use \
-                         `jostle view --scene pour`",
-                    ));
-                }
-            }
+            "scene" => s.scene = choice(key, value)?,
             "engine" => {
                 self.engine = choice(key, value)?;
                 if !self.engine.needs_gpu() {
@@ -146,15 +135,7 @@ impl PageSettings {
                     )));
                 }
             }
-            "mode" => {
-                self.mode = choice(key, value)?;
-                if self.mode == RenderMode::PerDraw {
-                    return Err(Error::invalid(
-                        "mode=per-draw needs the state on the CPU every frame, which the page \
-                         cannot read back without waiting: use points, instanced or impostor",
-                    ));
-                }
-            }
+            "mode" => self.mode = choice(key, value)?,
             "color-by" => self.color_by = choice(key, value)?,
             "radius" => s.radius = number(key, value)?,
             "box" => s.box_size = Some(number(key, value)?),
@@ -273,8 +254,7 @@ mod tests {
             ("engine=cpu-seq", "GPU engines only"),
             ("engine=gpu", "is not one of"),
             ("radius=-1", "radius"),
-            ("mode=per-draw", "per-draw"),
-            ("scene=pour", "pour"),
+            ("mode=sideways", "is not one of"),
             ("steps-per-frame=0", "1 to 64"),
             ("response=dem&restitution-coeff=2", "restitution"),
         ] {

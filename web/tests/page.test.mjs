@@ -8,7 +8,7 @@
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFileSync } from 'node:child_process';
+import { execFileSync, spawnSync } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
 import os from 'node:os';
@@ -151,6 +151,61 @@ test('an N over the adapter\'s storage-binding limit is refused before the scene
     assert.match(text, /N = 300000000 spheres needs \d+ bytes per state buffer, over this adapter's storage-buffer limit/);
     assert.match(text, /use a smaller -n/);
   });
+});
+
+// The page's screenshot saved as `name` in `dir`.
+async function shot(page, dir, name) {
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#shot')]);
+  const file = path.join(dir, name);
+  await download.saveAs(file);
+  return file;
+}
+
+// Pixels of the colormap (never grey) in a PNG.
+const saturatedPixels = (file) => Number(execFileSync('convert', [file, '-colorspace', 'HSL', '-channel', 'G',
+  '-separate', '-threshold', '25%', '-format', '%[fx:mean*w*h]', 'info:'], { encoding: 'utf8' }));
+
+test('per-draw draws from the state read back what instanced draws from the GPU buffers', async () => {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-per-draw-'));
+  try {
+    await withPage(WEBGPU, '?n=300&engine=gpu-grid&steps=5&mode=instanced&color-by=height', async (page) => {
+      await waitFor(page, '5 steps', (s) => s.done && s.drawn_mode === 'instanced');
+      const instanced = await shot(page, dir, 'instanced.png');
+      await page.selectOption('#mode', 'per-draw');
+      await waitFor(page, 'a per-draw frame', (s) => s.drawn_mode === 'per-draw');
+      await page.waitForTimeout(300);
+      const perDraw = await shot(page, dir, 'per-draw.png');
+      assert.equal((await status(page)).drawn_mode, 'per-draw');
+      assert.ok(saturatedPixels(perDraw) > 500, 'per-draw drew no spheres');
+      // ImageMagick's count of differing pixels, on stderr (it exits 1
+      // when any differ).
+      const out = spawnSync('compare', ['-metric', 'AE', '-fuzz', '2%', instanced, perDraw, 'null:'],
+        { encoding: 'utf8' }).stderr;
+      const differing = Number.parseFloat(out);
+      const [w, h] = execFileSync('identify', ['-format', '%w %h', perDraw], { encoding: 'utf8' }).trim().split(' ').map(Number);
+      assert.ok(Number.isFinite(differing) && differing < 0.01 * w * h, `${out} of ${w * h} pixels differ`);
+    });
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+});
+
+// A pour inserts from the state read back at each insertion step; the
+// page waits for it over frames. Native cpu-grid inserts the same count.
+test('a pour in the page grows as natively, with its steps all counted', async () => {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-pour-'));
+  try {
+    execFileSync(jostle, ['run', '--scene', 'pour', '--response', 'dem', '-n', '500', '-s', '4000', '--seed', '2',
+      '--engine', 'cpu-grid', '--out', 'final.csv'], { cwd: dir, stdio: 'pipe' });
+    const native = fs.readFileSync(path.join(dir, 'final.csv'), 'utf8').trim().split('\n').length - 1;
+    assert.ok(native > 200 && native < 500, `native pour: ${native}`);
+    const s = await withPage(WEBGPU, '?scene=pour&response=dem&n=500&steps=4000&steps-per-frame=64&engine=gpu-grid&seed=2',
+      (page) => waitFor(page, '4000 steps', (t) => t.done));
+    assert.equal(s.steps, 4000);
+    assert.equal(s.n, native, `page ${JSON.stringify(s)} vs native ${native}`);
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
 });
 
 test('the screenshot button saves a PNG of the canvas with the spheres in it', async () => {

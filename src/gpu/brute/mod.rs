@@ -185,8 +185,23 @@ impl GpuStages for GpuBruteEngine {
         &self.state
     }
 
-    fn download(&mut self) -> Result<ParticleState, Error> {
-        self.state.download(&self.ctx)
+    fn read_parts(&self, history: bool) -> Vec<(&wgpu::Buffer, u64)> {
+        let mut parts = self.state.parts().to_vec();
+        if history {
+            parts.push(self.tables.part(self.current));
+        }
+        parts
+    }
+
+    fn from_parts(
+        &self,
+        parts: Vec<Vec<u8>>,
+        history: bool,
+    ) -> (ParticleState, Option<ContactHistory>) {
+        let mut bytes = parts.into_iter();
+        let state = StateBuffers::state_from(&mut bytes);
+        let tables = history.then(|| self.tables.history_from(&bytes.next().unwrap_or_default()));
+        (state, tables)
     }
 
     fn download_history(&mut self) -> Result<ContactHistory, Error> {

@@ -565,13 +565,26 @@ impl GpuStages for GpuGridEngine {
         &self.sets[self.current].state
     }
 
-    fn download(&mut self) -> Result<ParticleState, Error> {
+    fn read_parts(&self, history: bool) -> Vec<(&wgpu::Buffer, u64)> {
         let set = &self.sets[self.current];
-        let (sorted, extra) = set
-            .state
-            .download_with(&self.ctx, &[(&set.ids, u64::from(set.state.len) * 4)])?;
-        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(&extra[0]);
-        Ok(sorted.scattered(&ids))
+        let mut parts = set.state.parts().to_vec();
+        parts.push((&set.ids, u64::from(set.state.len) * 4));
+        if history {
+            parts.push(self.tables.part(self.current));
+        }
+        parts
+    }
+
+    fn from_parts(
+        &self,
+        parts: Vec<Vec<u8>>,
+        history: bool,
+    ) -> (ParticleState, Option<ContactHistory>) {
+        let mut bytes = parts.into_iter();
+        let sorted = StateBuffers::state_from(&mut bytes);
+        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes.next().unwrap_or_default());
+        let tables = history.then(|| self.tables.history_from(&bytes.next().unwrap_or_default()));
+        (sorted.scattered(&ids), tables)
     }
 
     fn download_history(&mut self) -> Result<ContactHistory, Error> {
