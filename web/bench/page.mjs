@@ -94,7 +94,7 @@ const lines = [
   '',
   '## Page load to first frame',
   '',
-  `\`?n=16384\` (gpu-brute, random scene), served from localhost, a fresh browser each time: ` +
+  `\`?n=16384\` (the default engine, gpu-grid; random scene), served from localhost, a fresh browser each time: ` +
     `median ${loads[1]} ms of 3 (${loads.join(', ')} ms), from navigation start to the first frame drawn ` +
     '(module download and compile, adapter and device, shader compiles, the scene built).',
   '',
