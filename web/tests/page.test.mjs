@@ -211,6 +211,9 @@ test('a pour in the page grows as natively, with its steps all counted', async (
 test('the screenshot button saves a PNG of the canvas with the spheres in it', async () => {
   await withPage(WEBGPU, '?n=2000&engine=gpu-brute&paused=1&color-by=height', async (page) => {
     await waitFor(page, 'the first frames', (s) => s.frames >= 3);
+    // The panel shows the address's settings.
+    assert.equal(await page.inputValue('#color-by'), 'height');
+    assert.equal(await page.inputValue('#engine'), 'gpu-brute');
     const [download] = await Promise.all([page.waitForEvent('download'), page.click('#shot')]);
     assert.equal(download.suggestedFilename(), 'jostle.png');
     const file = path.join(fs.mkdtempSync(path.join(os.tmpdir(), 'jostle-shot-')), 'shot.png');

@@ -50,6 +50,7 @@ async function main() {
   $('n').value = state.n;
   $('engine').value = state.engine;
   $('mode').value = state.mode;
+  if (state.color_by) $('color-by').value = state.color_by;
   $('pause').textContent = state.paused ? 'Run' : 'Pause';
 
   const guard = (f) => (...args) => {
