@@ -206,6 +206,7 @@ fn choice<T: ValueEnum>(key: &str, value: &str) -> Result<T, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use jostle::sim::SceneKind;
 
     #[test]
     fn the_issue_s_example_address_is_read() {
