@@ -220,7 +220,7 @@ pub trait GpuStages {
     fn read_parts(&self, history: bool) -> Vec<(&wgpu::Buffer, u64)>;
     /// The state, in the spheres' original order, and with `history` the
     /// contact tables, from the bytes of [`GpuStages::read_parts`].
-    fn from_parts(
+    fn assemble_parts(
         &self,
         parts: Vec<Vec<u8>>,
         history: bool,
@@ -231,7 +231,7 @@ pub trait GpuStages {
     /// Copies the current state back, in the spheres' original order.
     fn download(&mut self) -> Result<crate::sim::ParticleState, Error> {
         let parts = self.ctx().read_buffers(&self.read_parts(false))?;
-        Ok(self.from_parts(parts, false).0)
+        Ok(self.assemble_parts(parts, false).0)
     }
     /// Copies the latest contact tables back (original order).
     fn download_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error>;
@@ -660,7 +660,7 @@ impl<E: GpuStages> GpuResident for E {
             }
         };
         self.stats_mut().snapshot = None;
-        let (state, history) = self.from_parts(parts, history);
+        let (state, history) = self.assemble_parts(parts, history);
         Ok(Some(Snapshot { state, history }))
     }
 }

@@ -193,7 +193,7 @@ impl GpuStages for GpuBruteEngine {
         parts
     }
 
-    fn from_parts(
+    fn assemble_parts(
         &self,
         parts: Vec<Vec<u8>>,
         history: bool,

@@ -575,7 +575,7 @@ impl GpuStages for GpuGridEngine {
         parts
     }
 
-    fn from_parts(
+    fn assemble_parts(
         &self,
         parts: Vec<Vec<u8>>,
         history: bool,
