@@ -183,6 +183,15 @@ impl<'a> Checkpointing<'a> {
         &self,
         writes: bool,
     ) -> Result<Option<(&'a std::path::Path, Checkpoint)>, Error> {
+        match self.restart_checks(writes)? {
+            Some(path) => Ok(Some((path, Checkpoint::read(path)?))),
+            None => Ok(None),
+        }
+    }
+
+    /// [`Checkpointing::restart_and_checks`] without reading the
+    /// checkpoint: its path, once the options are checked.
+    pub fn restart_checks(&self, writes: bool) -> Result<Option<&'a std::path::Path>, Error> {
         if self.every == Some(0) {
             return Err(Error::invalid(
                 "--checkpoint-every 0: give the steps between checkpoints, at least 1",
@@ -203,7 +212,7 @@ impl<'a> Checkpointing<'a> {
                 given.join(", ")
             )));
         }
-        Ok(Some((path, Checkpoint::read(path)?)))
+        Ok(Some(path))
     }
 }
 

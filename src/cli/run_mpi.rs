@@ -1,9 +1,11 @@
 //! `mpirun -np P jostle run …`: one run split over the P processes
 //! (`jostle::dist`), built with `--features mpi`.
 //!
-//! Every process builds the start (the scene from its seed, or `--init`'s
-//! frame) and keeps every P-th sphere; `Distributed::new` then sends each
-//! to the owner of its box. Rank 0 alone prints and writes: frames and the
+//! Rank 0 alone reads or builds the start (`--init`'s frame, a
+//! `--restart` checkpoint, or the scene from its seed) and sends every
+//! process its every-P-th sphere (`Part::scatter_from_root`), with the
+//! checkpoint's parameters; `Distributed::new` then sends each sphere to
+//! the owner of its box. No other process ever holds the whole start. Rank 0 alone prints and writes: frames and the
 //! final state are gathered to it. An error on any process is printed by
 //! that process (with its rank) and ends the whole run through
 //! `MPI_Abort`, so no process is left waiting.
@@ -12,7 +14,7 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::dist::mpi::Mpi;
-use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic};
+use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic, broadcast};
 use jostle::engines::EngineKind;
 use jostle::io::{Checkpoint, Format, Frame, SimBox, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
@@ -61,6 +63,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             comm.abort(e.exit_code())
         }
         Err(Failure::Here(e)) => Err(e),
+        Err(Failure::Quiet(code)) => {
+            comm.barrier();
+            drop(comm);
+            drop(universe);
+            std::process::exit(code)
+        }
     }
 }
 
@@ -71,6 +79,9 @@ enum Failure {
     Everywhere(Error),
     Here(Error),
     Root(Error),
+    /// Rank 0 could not read or build the start and says why; the others
+    /// exit with its code.
+    Quiet(i32),
 }
 
 impl From<Error> for Failure {
@@ -85,11 +96,18 @@ struct Setup {
     interrupt: Interrupt,
     params: jostle::sim::SimParams,
     output: Option<Output>,
-    start: ParticleState,
+}
+
+/// The start, on rank 0 only: state, contact tables, the step it is at, a
+/// description for checkpoints and one for the summary, and the
+/// parameters (a checkpoint's, else the command line's).
+struct Start {
+    state: ParticleState,
     history: ContactHistory,
     base: u64,
     origin: String,
-    start_line: String,
+    line: String,
+    params: jostle::sim::SimParams,
 }
 
 fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failure> {
@@ -105,11 +123,6 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
         interrupt,
         params,
         mut output,
-        start,
-        history,
-        base,
-        origin,
-        start_line,
     } = match setup {
         Err(e) if failed[0] == size as u64 => return Err(Failure::Everywhere(e)),
         Err(e) => return Err(Failure::Here(e)),
@@ -122,10 +135,36 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
         }
         Ok(s) => s,
     };
-    let part = Part::strided(&start, &history, rank, size);
-    drop(history);
-    let n = start.len();
-    drop(start);
+    // Rank 0 reads or builds the start; a failure there (a malformed
+    // file) is reported by it alone and ends every process with its code.
+    let start = if root {
+        read_start(a, ckpt, params).map(Some)
+    } else {
+        Ok(None)
+    };
+    let mut code = [match &start {
+        Err(e) => e.exit_code() as u64,
+        Ok(_) => 0,
+    }];
+    comm.sum_u64(&mut code);
+    let start = match start {
+        Err(e) => return Err(Failure::Everywhere(e)),
+        Ok(_) if code[0] != 0 => return Err(Failure::Quiet(code[0] as i32)),
+        Ok(s) => s,
+    };
+    // The others learn rank 0's parameters (a checkpoint's) and step.
+    let mut shared = bytemuck::bytes_of(&start.as_ref().map_or(params, |s| s.params)).to_vec();
+    shared.extend_from_slice(&start.as_ref().map_or(0, |s| s.base).to_le_bytes());
+    let shared = broadcast(comm, shared);
+    let at = std::mem::size_of::<jostle::sim::SimParams>();
+    let params: jostle::sim::SimParams = bytemuck::pod_read_unaligned(&shared[..at]);
+    let base = u64::from_le_bytes(shared[at..at + 8].try_into().expect("8 bytes"));
+    let part = Part::scatter_from_root(comm, start.as_ref().map(|s| (&s.state, &s.history)));
+    let (n, origin, start_line) = match start {
+        Some(s) => (s.state.len(), s.origin, s.line),
+        None => (0, String::new(), String::new()),
+    };
+
     let t0 = Instant::now();
     let mut engine = Distributed::new(comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
@@ -287,11 +326,10 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
         }
     }
     let interrupt = Interrupt::install()?;
-    let restart = ckpt.restart_and_checks(root)?;
-    let params = match &restart {
-        Some((_, c)) => c.params,
-        None => sim.params()?,
-    };
+    // The checks of the checkpoint options on every process; the file is
+    // read by rank 0 alone (`read_start`).
+    let restart = ckpt.restart_checks(root)?;
+    let params = sim.params()?;
     check_steps(steps)?;
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
@@ -308,7 +346,22 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     if let (true, Some(p)) = (root, step_log) {
         drop(jostle::io::temp_beside(p)?);
     }
-    let (start, history, base, origin, start_line) = match restart {
+    Ok(Setup {
+        interrupt,
+        params,
+        output,
+    })
+}
+
+/// Rank 0's start: the checkpoint's, `--init`'s frame, or the scene built
+/// from its seed; checked against the step and the free disk.
+fn read_start(
+    a: &RunArgs,
+    ckpt: &Checkpointing,
+    params: jostle::sim::SimParams,
+) -> Result<Start, Error> {
+    let (sim, out, init) = (&a.sim, &a.out, &a.init);
+    let start = match ckpt.restart_and_checks(false)? {
         Some((path, c)) => {
             let line = format!(
                 "{} after step {} (written by {}: same state and history, not bit for bit), \
@@ -319,13 +372,21 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
                 c.state.len(),
                 c.origin
             );
-            (c.state, c.history, c.steps, c.origin, line)
+            Start {
+                state: c.state,
+                history: c.history,
+                base: c.steps,
+                origin: c.origin,
+                line,
+                params: c.params,
+            }
         }
         None => {
-            let start = match initial_state(init, &params)? {
+            let spec = sim.scene(a.spheres)?;
+            let state = match initial_state(init, &params)? {
                 Some(s) => s,
                 None => {
-                    EngineKind::CpuGrid.check(None, &params, count)?;
+                    EngineKind::CpuGrid.check(None, &params, a.spheres)?;
                     spec.build(&params)?
                 }
             };
@@ -334,26 +395,22 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
                 None => spec.describe(&params),
             };
             let line = match &init.init {
-                Some(_) => format!("{origin}, N = {}", start.len()),
+                Some(_) => format!("{origin}, N = {}", state.len()),
                 None => origin.clone(),
             };
-            (start, ContactHistory::default(), 0, origin, line)
+            Start {
+                state,
+                history: ContactHistory::default(),
+                base: 0,
+                origin,
+                line,
+                params,
+            }
         }
     };
-    sim.check_dt(&params, &start)?;
-    if root {
-        check_disk(out, ckpt, &params, start.len() as u64, steps)?;
-    }
-    Ok(Setup {
-        interrupt,
-        params,
-        output,
-        start,
-        history,
-        base,
-        origin,
-        start_line,
-    })
+    sim.check_dt(&start.params, &start.state)?;
+    check_disk(out, ckpt, &start.params, start.state.len() as u64, a.steps)?;
+    Ok(start)
 }
 
 /// How frames leave the processes: a `.pvd` in pieces, one a process

@@ -111,3 +111,14 @@ impl<C: Comm + ?Sized> Comm for &C {
         (**self).gather(bytes)
     }
 }
+
+/// Rank 0's `bytes` on every process (what the others pass is ignored).
+/// Collective.
+pub fn broadcast<C: Comm + ?Sized>(comm: &C, bytes: Vec<u8>) -> Vec<u8> {
+    if comm.rank() != 0 {
+        return comm.exchange(&[], &[0]).remove(0);
+    }
+    let sends: Vec<(usize, Vec<u8>)> = (1..comm.size()).map(|r| (r, bytes.clone())).collect();
+    comm.exchange(&sends, &[]);
+    bytes
+}

@@ -66,6 +66,29 @@ impl Part {
         }
     }
 
+    /// Rank 0's start (`whole`: state and contact tables, in original
+    /// order) cut as [`Part::strided`] and sent to each process, so that
+    /// only rank 0 reads or builds it: no other process ever holds all of
+    /// it. Collective; the other processes pass `None`.
+    pub fn scatter_from_root<C: Comm>(
+        comm: &C,
+        whole: Option<(&ParticleState, &ContactHistory)>,
+    ) -> Part {
+        let (rank, size) = (comm.rank(), comm.size());
+        if rank != 0 {
+            let got = comm.exchange(&[], &[0]);
+            return Part::from_bytes(&got[0]);
+        }
+        let empty = (ParticleState::default(), ContactHistory::default());
+        let (state, history) = whole.unwrap_or((&empty.0, &empty.1));
+        // One process's part at a time, so rank 0 holds at most one more
+        // part than the start.
+        for r in 1..size {
+            comm.exchange(&[(r, Part::strided(state, history, r, size).to_bytes())], &[]);
+        }
+        Part::strided(state, history, 0, size)
+    }
+
     fn len(&self) -> usize {
         self.ids.len()
     }

@@ -10,7 +10,7 @@ pub mod engine;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 
-pub use comm::{Comm, Solo};
+pub use comm::{Comm, Solo, broadcast};
 pub use decomp::{Aabb, Cuts, Decomposition};
 pub use engine::{Distributed, Part, Traffic};
 
