@@ -338,7 +338,23 @@ fn an_error_on_the_processes_ends_the_run_with_its_message() {
         Some(2),
         "{}",
         String::from_utf8_lossy(&o.stderr)
+    ); // A malformed start file: rank 0 alone reads it, says why once, and
+    // every process ends with its code.
+    std::fs::write(
+        dir.path().join("bad.csv"),
+        "x,y,z,r\n0,1,0,0.1\n0,oops,0,0.1\n",
+    )
+    .unwrap();
+    let o = mpirun(
+        dir.path(),
+        3,
+        &["run", "--init", "bad.csv", "-s", "5", "-o", "out.csv"],
     );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("bad.csv").count(), 1, "{err}");
+    assert!(!err.contains("rank"), "{err}");
+    assert!(!dir.path().join("out.csv").exists());
 }
 
 #[test]

@@ -84,7 +84,10 @@ impl Part {
         // One process's part at a time, so rank 0 holds at most one more
         // part than the start.
         for r in 1..size {
-            comm.exchange(&[(r, Part::strided(state, history, r, size).to_bytes())], &[]);
+            comm.exchange(
+                &[(r, Part::strided(state, history, r, size).to_bytes())],
+                &[],
+            );
         }
         Part::strided(state, history, 0, size)
     }
