@@ -181,6 +181,16 @@ fn an_offscreen_image_read_without_waiting_is_the_blocking_one() {
     assert_eq!(image, blocking);
 }
 
+/// The snapshot `g` asked for, once back.
+fn wait_snapshot(ctx: &GpuContext, g: &mut dyn jostle::gpu::GpuResident) -> jostle::gpu::Snapshot {
+    loop {
+        pump(ctx);
+        if let Some(s) = g.take_snapshot().unwrap() {
+            return s;
+        }
+    }
+}
+
 /// The non-blocking state copy (`request_snapshot` / `take_snapshot`)
 /// gives what `read_state` and `read_history` give, one copy at a time.
 #[test]
@@ -204,12 +214,7 @@ fn a_snapshot_read_without_waiting_is_the_blocking_read() {
             "{}: a second while one is out",
             kind.name()
         );
-        let snap = loop {
-            pump(&ctx);
-            if let Some(s) = e.gpu_mut().unwrap().take_snapshot().unwrap() {
-                break s;
-            }
-        };
+        let snap = wait_snapshot(&ctx, e.gpu_mut().unwrap());
         let history = snap.history.expect("asked for the tables");
         assert!(
             history.ids.iter().any(|&id| (id as usize) < pressed.len()),
@@ -240,12 +245,7 @@ fn a_snapshot_read_without_waiting_is_the_blocking_read() {
         // Without the tables.
         let g = e.gpu_mut().unwrap();
         assert!(g.request_snapshot(false));
-        let snap = loop {
-            pump(&ctx);
-            if let Some(s) = e.gpu_mut().unwrap().take_snapshot().unwrap() {
-                break s;
-            }
-        };
+        let snap = wait_snapshot(&ctx, e.gpu_mut().unwrap());
         assert!(snap.history.is_none());
         assert_eq!(
             snap.state,
@@ -310,12 +310,7 @@ fn a_pour_driven_without_waiting_is_the_pour_run_gives() {
             if p.advance(chunk) {
                 let g = p.inner_gpu_mut().unwrap();
                 assert!(g.request_snapshot(true));
-                let snap = loop {
-                    pump(&ctx);
-                    if let Some(s) = p.inner_gpu_mut().unwrap().take_snapshot().unwrap() {
-                        break s;
-                    }
-                };
+                let snap = wait_snapshot(&ctx, p.inner_gpu_mut().unwrap());
                 p.insert_with(snap.state, snap.history.unwrap()).unwrap();
                 insertions += 1;
             }
