@@ -5,7 +5,8 @@
 //! `--restart` checkpoint, or the scene from its seed) and sends every
 //! process its every-P-th sphere (`Part::scatter_from_root`), with the
 //! checkpoint's parameters; `Distributed::new` then sends each sphere to
-//! the owner of its box. No other process ever holds the whole start. Rank 0 alone prints and writes: frames and the
+//! the owner of its box. No other process ever holds the whole start.
+//! Rank 0 alone prints and writes: frames and the
 //! final state are gathered to it. An error on any process is printed by
 //! that process (with its rank) and ends the whole run through
 //! `MPI_Abort`, so no process is left waiting.

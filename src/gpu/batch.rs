@@ -1,8 +1,10 @@
 //! What every GPU engine shares about running steps: batches of up to 64
 //! steps in one submission, a colliding-sphere counter and a status word
-//! per step (a slot of one buffer, chosen by dynamic offset), timestamps per stage, and one
-//! staging buffer through which a batch's counts and timestamps come back.
-//! An engine supplies its two stages through [`GpuStages`].
+//! per step (a slot of one buffer, chosen by dynamic offset), timestamps
+//! per stage, and one staging buffer through which a batch's counts and
+//! timestamps come back; the reads that never wait (statistics and state
+//! snapshots, for the browser page). An engine supplies its two stages
+//! through [`GpuStages`].
 
 use std::time::{Duration, Instant};
 
