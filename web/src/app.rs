@@ -105,8 +105,9 @@ enum PourPhase {
     Ready(Snapshot),
 }
 
-/// The most spheres of a file `per-draw` draws (one draw call each); a
-/// copy of the frame is kept on the CPU up to this size.
+/// The most spheres `per-draw` draws (one draw call each), in a file's
+/// frame or the simulation; a copy of a file's frame is kept on the CPU up
+/// to this size.
 const PER_DRAW_MAX: usize = 1 << 18;
 
 /// A frame of a particle file on screen.
@@ -161,6 +162,7 @@ impl App {
         let (config, scene_format) = surface_config(&caps, width, height, wgpu::PresentMode::Fifo);
         surface.configure(&gpu.device, &config);
         let renderer = Renderer::new(&gpu, scene_format, Default::default()).map_err(js)?;
+        check_per_draw(page.mode, page.n as usize)?;
         let (engine, start) = build(&gpu, &page, params).map_err(js)?;
         let mut app = App {
             depth: depth_view(&gpu, width, height),
@@ -365,6 +367,9 @@ impl App {
             };
         }
         page.scene().map_err(js)?;
+        if self.file.is_none() {
+            check_per_draw(page.mode, page.n as usize)?;
+        }
         let (engine, start) = build(&self.gpu, &page, self.params).map_err(js)?;
         self.engine = engine;
         self.page = page;
@@ -493,11 +498,12 @@ impl App {
     pub fn set_mode(&mut self, name: &str) -> Result<(), JsValue> {
         let query = format!("mode={name}");
         let mode = PageSettings::parse(&query).map_err(js)?.mode;
-        if let Some(f) = &self.file
-            && mode == RenderMode::PerDraw
-            && f.state.is_none()
-        {
-            return Err(js(per_draw_too_many(f.particles)));
+        match &self.file {
+            Some(f) if mode == RenderMode::PerDraw && f.state.is_none() => {
+                return Err(js(per_draw_too_many(f.particles)));
+            }
+            Some(_) => {}
+            None => check_per_draw(mode, self.engine.len())?,
         }
         self.page.mode = mode;
         Ok(())
@@ -678,10 +684,19 @@ fn drawn_as<'a>(
     }
 }
 
+/// `per-draw` of `n` spheres: refused past [`PER_DRAW_MAX`] (a pour is
+/// checked at its full N).
+fn check_per_draw(mode: RenderMode, n: usize) -> Result<(), JsValue> {
+    if mode == RenderMode::PerDraw && n > PER_DRAW_MAX {
+        return Err(js(per_draw_too_many(n)));
+    }
+    Ok(())
+}
+
 fn per_draw_too_many(n: usize) -> String {
     format!(
-        "per-draw draws one sphere per draw call, up to {PER_DRAW_MAX} in the page, and this \
-         frame has {n}: use points, instanced or impostor"
+        "per-draw draws one sphere per draw call, up to {PER_DRAW_MAX} in the page, and there \
+         are {n}: use points, instanced or impostor"
     )
 }
 

@@ -190,6 +190,15 @@ test('per-draw draws from the state read back what instanced draws from the GPU 
   }
 });
 
+test('per-draw past its limit is refused with the count and what to use', async () => {
+  await withPage(WEBGPU, '?n=300000&mode=per-draw', async (page) => {
+    await page.waitForSelector('#message:not([hidden])', { timeout: 60_000 });
+    const text = await page.textContent('#message');
+    assert.match(text, /per-draw draws one sphere per draw call, up to 262144 in the page, and there are 300000/);
+    assert.match(text, /use points, instanced or impostor/);
+  });
+});
+
 // A pour inserts from the state read back at each insertion step; the
 // page waits for it over frames. Native cpu-grid inserts the same count.
 test('a pour in the page grows as natively, with its steps all counted', async () => {
