@@ -378,18 +378,7 @@ fn history_hands_over_between_engines() {
 #[test]
 fn pour_inserts_every_sphere_without_overlaps_on_every_engine() {
     let ctx = common::gpu();
-    // Soft Hertz spheres allow a long step (a fifth of the Rayleigh time
-    // is 3.9 ms): insertions every 640 steps.
-    let params = SimParams {
-        radius: 0.05,
-        dt: 5e-4,
-        ..common::full_model(3)
-    };
-    let spec = jostle::sim::SceneSpec {
-        pour_rate: Some(300.0),
-        pour_width: Some(1.0),
-        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Pour, 240)
-    };
+    let (params, spec) = common::small_pour();
     for kind in EngineKind::ALL {
         let (mut e, start) = kind.build_scene(Some(&ctx), params, &spec).unwrap();
         assert!(

@@ -262,16 +262,7 @@ fn a_snapshot_read_without_waiting_is_the_blocking_read() {
 #[test]
 fn a_pour_driven_without_waiting_is_the_pour_run_gives() {
     let ctx = common::gpu();
-    let params = SimParams {
-        radius: 0.05,
-        dt: 5e-4,
-        ..common::full_model(3)
-    };
-    let spec = jostle::sim::SceneSpec {
-        pour_rate: Some(300.0),
-        pour_width: Some(1.0),
-        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Pour, 240)
-    };
+    let (params, spec) = common::small_pour();
     let steps = 2000;
     for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
         let (mut reference, _) = kind.build_scene(Some(&ctx), params, &spec).unwrap();

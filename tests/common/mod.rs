@@ -206,3 +206,21 @@ pub fn dense_heap(
     }
     s
 }
+
+/// A small pour under the full model: 240 soft Hertz spheres (radius
+/// 5 cm) at 300 a second into a region 1 m wide; the long step they allow
+/// (a fifth of the Rayleigh time is 3.9 ms) puts insertions 640 steps
+/// apart.
+pub fn small_pour() -> (jostle::sim::SimParams, jostle::sim::SceneSpec) {
+    let params = jostle::sim::SimParams {
+        radius: 0.05,
+        dt: 5e-4,
+        ..full_model(3)
+    };
+    let spec = jostle::sim::SceneSpec {
+        pour_rate: Some(300.0),
+        pour_width: Some(1.0),
+        ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Pour, 240)
+    };
+    (params, spec)
+}

@@ -56,6 +56,17 @@ impl Pass {
         Pass::DetectDem,
     ];
 
+    /// The passes of a step under `dem` or `none`, in order (the
+    /// engine builds only these).
+    fn step(dem: bool) -> [Pass; 4] {
+        let detect = if dem {
+            Pass::DetectDem
+        } else {
+            Pass::DetectNone
+        };
+        [Pass::Bin, Pass::Place, Pass::Move, detect]
+    }
+
     fn entry_point(self) -> &'static str {
         match self {
             Pass::Bin => "bin",
@@ -212,16 +223,15 @@ pub struct GpuGridEngine {
     /// The set holding the current state.
     current: usize,
     grid: (u32, u32),
-    /// One pipeline per [`Pass`], in `Pass::ALL` order.
+    /// One pipeline per pass of [`Pass::step`], in its order.
     passes: Vec<wgpu::ComputePipeline>,
     scan_blocks: wgpu::ComputePipeline,
     add_sums: wgpu::ComputePipeline,
     /// Per set k, each pass's group 0 reading set k and writing set 1 − k.
     groups: [Vec<wgpu::BindGroup>; 2],
-    /// Group 1 of `detect_dem` per set k (the forces of set 1 − k and the
-    /// counters), and of `detect_none` (the counters).
-    outputs: [wgpu::BindGroup; 2],
-    counters_only: wgpu::BindGroup,
+    /// Group 1 of the detection pass per set k: the counters and, under
+    /// `dem`, the forces and torques of set 1 − k.
+    outputs: Vec<wgpu::BindGroup>,
     counts: wgpu::Buffer,
     cursor: wgpu::Buffer,
     levels: Vec<ScanLevel>,
@@ -361,8 +371,8 @@ impl GpuGridEngine {
         let mut passes = Vec::new();
         let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
         let mut outputs = Vec::new();
-        let mut counters_only = None;
-        for pass in Pass::ALL {
+        let dem = params.response() == Response::Dem;
+        for pass in Pass::step(dem) {
             let label = pass.entry_point();
             let (e0, e1) = (pass.group0(), pass.group1());
             let l0 = layout(label, &e0);
@@ -402,7 +412,7 @@ impl GpuGridEngine {
                     16 => to.state.omegas.as_entire_binding(),
                     _ => unreachable!("grid.wgsl has no group-0 binding {b}"),
                 }));
-                if pass == Pass::DetectDem {
+                if pass.detects() {
                     outputs.push(bind_numbered(&ctx, label, &l1, &e1, |b| match b {
                         0 => to.state.forces.as_entire_binding(),
                         1 => stats.counter_binding(),
@@ -411,14 +421,7 @@ impl GpuGridEngine {
                     }));
                 }
             }
-            if pass == Pass::DetectNone {
-                counters_only = Some(bind_numbered(&ctx, label, &l1, &e1, |_| {
-                    stats.counter_binding()
-                }));
-            }
         }
-        let outputs: [wgpu::BindGroup; 2] = outputs.try_into().expect("one per set");
-        let counters_only = counters_only.expect("Pass::ALL has DetectNone");
         let bind = |layout: &wgpu::BindGroupLayout, resources: Vec<wgpu::BindingResource<'_>>| {
             let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
                 .into_iter()
@@ -538,14 +541,13 @@ impl GpuGridEngine {
             add_sums,
             groups,
             outputs,
-            counters_only,
             counts,
             cursor,
             levels,
             buckets,
             _scan_buffers: keep,
             stats,
-            dem: params.response() == Response::Dem,
+            dem,
             tables,
         })
     }
@@ -631,13 +633,13 @@ impl GpuStages for GpuGridEngine {
             timestamp_writes: self.stats.writes(timed_pass),
         });
         let groups = &self.groups[self.current];
-        let run = |pass: &mut wgpu::ComputePass<'_>, which: Pass| {
-            let i = Pass::ALL.iter().position(|&p| p == which).expect("in ALL");
+        // Pass `i` of `Pass::step`.
+        let run = |pass: &mut wgpu::ComputePass<'_>, i: usize| {
             pass.set_pipeline(&self.passes[i]);
             pass.set_bind_group(0, &groups[i], &[]);
         };
         let (x, y) = self.grid;
-        run(&mut pass, Pass::Bin);
+        run(&mut pass, 0);
         pass.dispatch_workgroups(x, y, 1);
         for level in &self.levels {
             pass.set_pipeline(&self.scan_blocks);
@@ -651,25 +653,18 @@ impl GpuStages for GpuGridEngine {
                 pass.dispatch_workgroups(level.grid.0, level.grid.1, 1);
             }
         }
-        for sort in [Pass::Place, Pass::Move] {
+        for sort in [1, 2] {
             run(&mut pass, sort);
             pass.dispatch_workgroups(x, y, 1);
         }
-        let offset = [self.stats.offset(slot)];
+        run(&mut pass, 3);
+        pass.set_bind_group(1, &self.outputs[self.current], &[self.stats.offset(slot)]);
+        // `dem`: once per window of contact tables (one, unless the tables
+        // outgrow a storage binding); `none` needs no tables.
         let tables = &self.tables.groups[self.current];
-        if self.dem {
-            // Once per window of contact tables (one, unless the tables
-            // outgrow a storage binding).
-            run(&mut pass, Pass::DetectDem);
-            pass.set_bind_group(1, &self.outputs[self.current], &offset);
-            for group in tables {
-                pass.set_bind_group(2, group, &[]);
-                pass.dispatch_workgroups(x, y, 1);
-            }
-        } else {
-            run(&mut pass, Pass::DetectNone);
-            pass.set_bind_group(1, &self.counters_only, &offset);
-            pass.set_bind_group(2, &tables[0], &[]);
+        let windows = if self.dem { &tables[..] } else { &tables[..1] };
+        for group in windows {
+            pass.set_bind_group(2, group, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
     }
