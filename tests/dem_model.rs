@@ -300,10 +300,14 @@ fn polydisperse_size_ratio_four_every_engine_agrees() {
         youngs: 1e6,
         ..common::full_model(rng.random())
     };
-    let spec = jostle::sim::SceneSpec {
+    let mut spec = jostle::sim::SceneSpec {
         radius_range: Some((0.01, 0.04)),
         ..jostle::sim::SceneSpec::new(jostle::sim::SceneKind::Random, 1000)
     };
+    // A box 0.8 of the default side (twice the packing), so that every
+    // seed gives a contact-heavy case: at the default some gave 1570
+    // contacts in 300 steps, others 4900.
+    spec.box_size = Some(0.8 * spec.random_box_side(&params));
     let start = spec.build(&params).unwrap();
     let (lo, hi) = start
         .positions
