@@ -78,6 +78,17 @@ fn x(display: &str, tool: &str, args: &[&str]) -> std::process::Output {
         .unwrap_or_else(|e| panic!("{tool}: {e}"))
 }
 
+/// Focuses the first window named `title` (a regular expression).
+fn focus(display: &str, title: &str) {
+    let ids = x(display, "xdotool", &["search", "--name", title]);
+    let id = String::from_utf8_lossy(&ids.stdout)
+        .lines()
+        .next()
+        .unwrap_or_else(|| panic!("a window named {title}"))
+        .to_string();
+    x(display, "xdotool", &["windowfocus", "--sync", &id]);
+}
+
 /// A viewer process whose stdout lines arrive on a channel.
 struct Viewer {
     child: Child,
@@ -141,14 +152,18 @@ impl Viewer {
 
     /// Presses `key` in the window whose title matches `title`.
     fn key(&self, display: &str, title: &str, key: &str) {
-        let ids = x(display, "xdotool", &["search", "--name", title]);
-        let id = String::from_utf8_lossy(&ids.stdout)
-            .lines()
-            .next()
-            .unwrap_or_else(|| panic!("a window named {title}"))
-            .to_string();
-        x(display, "xdotool", &["windowfocus", "--sync", &id]);
+        focus(display, title);
         x(display, "xdotool", &["key", key]);
+    }
+
+    /// Holds `key` down for `held` in the window named `title`: past X's
+    /// auto-repeat delay (660 ms on Xvfb), so the window sees repeats, as
+    /// it does when a loaded machine delays a scripted key's release.
+    fn hold(&self, display: &str, title: &str, key: &str, held: Duration) {
+        focus(display, title);
+        x(display, "xdotool", &["keydown", key]);
+        std::thread::sleep(held);
+        x(display, "xdotool", &["keyup", key]);
     }
 
     /// Waits for a clean exit.
@@ -225,7 +240,11 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     // doubles twice.
     // On a loaded machine the first press can also arrive late, after the
     // second was sent: then N doubles twice, which is as right.
-    viewer.key(&xvfb.display, "^jostle$", "bracketright");
+    // Each press is held for 1.5 s, so X repeats it: a repeat must not
+    // double N again (CI once saw one scripted press take N from 400 to
+    // 1600, its release late on a loaded machine).
+    let hold = Duration::from_millis(1500);
+    viewer.hold(&xvfb.display, "^jostle$", "bracketright", hold);
     let mut presses = 1u32;
     let t0 = Instant::now();
     let mut sent = Instant::now();
@@ -243,7 +262,7 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
             "N never became 800 (N = {n:?})"
         );
         if n == Some(400) && sent.elapsed() > Duration::from_secs(15) {
-            viewer.key(&xvfb.display, "^jostle$", "bracketright");
+            viewer.hold(&xvfb.display, "^jostle$", "bracketright", hold);
             presses += 1;
             sent = Instant::now();
         }

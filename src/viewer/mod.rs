@@ -23,7 +23,7 @@ use playback::{PanelChange, Playback};
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, EventLoop};
-use winit::keyboard::{Key, NamedKey};
+use winit::keyboard::{Key, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::Error;
@@ -210,6 +210,9 @@ struct View {
     drag: Option<(MouseButton, (f64, f64))>,
     cursor: (f64, f64),
     held: Vec<MouseButton>,
+    /// Keys down now (physical), so a held key's repeats are told from
+    /// presses.
+    keys_down: Vec<PhysicalKey>,
     frames: u64,
     fps: Smoothed,
     frame_ms: Smoothed,
@@ -369,6 +372,7 @@ impl App {
             drag: None,
             cursor: (0.0, 0.0),
             held: Vec::new(),
+            keys_down: Vec::new(),
             frames: 0,
             fps: Smoothed::default(),
             frame_ms: Smoothed::default(),
@@ -788,9 +792,30 @@ impl ApplicationHandler for App {
                 Ok(false) => {}
                 Err(e) => self.fail(event_loop, e),
             },
-            WindowEvent::KeyboardInput { event, .. }
-                if !egui_took && event.state == ElementState::Pressed =>
-            {
+            WindowEvent::Focused(false) => view.keys_down.clear(),
+            WindowEvent::KeyboardInput { event, .. } => {
+                // A held key repeats (X: after 660 ms, 25 a second); only the
+                // keys that move through a trajectory or step act on repeats.
+                // The others would toggle back and forth or, for `]`, double
+                // N to its cap within a second (seen when a loaded machine
+                // delayed a scripted key's release). winit's X11 backend
+                // flags the first repeat as a fresh press, so a press of a
+                // key already down counts as a repeat too.
+                if event.state == ElementState::Released {
+                    view.keys_down.retain(|k| *k != event.physical_key);
+                    return;
+                }
+                let repeat = event.repeat || view.keys_down.contains(&event.physical_key);
+                if !repeat {
+                    view.keys_down.push(event.physical_key);
+                }
+                let repeats = matches!(
+                    event.logical_key.as_ref(),
+                    Key::Named(NamedKey::ArrowRight | NamedKey::ArrowLeft) | Key::Character("s")
+                );
+                if egui_took || (repeat && !repeats) {
+                    return;
+                }
                 match event.logical_key.as_ref() {
                     Key::Named(NamedKey::Escape) | Key::Character("q") => event_loop.exit(),
                     Key::Named(NamedKey::Space) => match &mut view.source {
