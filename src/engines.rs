@@ -432,20 +432,8 @@ impl PouringEngine {
         params: SimParams,
         spec: crate::sim::pour::PourSpec,
     ) -> Result<(Self, ParticleState), Error> {
-        use rand::SeedableRng;
-        spec.validate()?;
-        spec.check_capacity(&params)?;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params.seed));
+        let (state, rng) = spec.first_batch(&params)?;
         let every = spec.every(&params);
-        let mut state = ParticleState::default();
-        let first = spec.due(u64::from(every), &params).max(1);
-        crate::sim::pour::insert(&mut state, &spec, &params, first, &mut rng);
-        if state.is_empty() {
-            return Err(Error::invalid(format!(
-                "no sphere fits the pour region {} to {}: widen it (--pour-width)",
-                spec.region.0, spec.region.1
-            )));
-        }
         kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
         let inner = kind.build(gpu, params, &state)?;
         let engine = PouringEngine {
@@ -472,7 +460,6 @@ impl PouringEngine {
         resume: &Resume,
         pour: &PourResume,
     ) -> Result<Self, Error> {
-        use rand::SeedableRng;
         pour.spec.validate()?;
         pour.spec.check_capacity(&params)?;
         if state.len() > pour.spec.total as usize {
@@ -483,9 +470,7 @@ impl PouringEngine {
             )));
         }
         kind.check(gpu.map(|g| g.as_ref()), &params, pour.spec.total)?;
-        let mut rng = rand_chacha::ChaCha8Rng::from_seed(pour.rng_seed);
-        rng.set_stream(pour.rng_stream);
-        rng.set_word_pos(pour.rng_word_pos);
+        let rng = pour.rng();
         let inner = kind.resume_inner(gpu, params, state, history, resume)?;
         Ok(PouringEngine {
             kind,
@@ -631,13 +616,7 @@ impl Engine for PouringEngine {
 
     fn resume_data(&mut self) -> Result<Resume, Error> {
         Ok(Resume {
-            pour: Some(PourResume {
-                spec: self.spec,
-                steps_done: self.steps_done,
-                rng_seed: self.rng.get_seed(),
-                rng_stream: self.rng.get_stream(),
-                rng_word_pos: self.rng.get_word_pos(),
-            }),
+            pour: Some(PourResume::new(self.spec, self.steps_done, &self.rng)),
             ..self.inner.resume_data()?
         })
     }

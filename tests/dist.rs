@@ -63,3 +63,67 @@ fn one_process_steps_as_cpu_grid() {
         assert!(c.colliding.0 > 50, "{c:?}");
     }
 }
+
+/// A pour through `dist::Pour` on one process inserts what the pouring
+/// engine does: the same spheres after every batch, and (the full model:
+/// Hertz, history, rolling resistance) the same steps as `cpu-grid` within
+/// the cross-engine tolerance over the first four intervals (2556
+/// steps). Past them the heap's contacts are chaotic (`cpu-grid` and the
+/// distributed engine sum in different orders; a contact at the threshold
+/// went either way near step 3600 and the difference grew), so later
+/// batches are checked by count alone: the pour inserts what is due, wherever the heap lies.
+#[test]
+fn a_pour_on_one_process_inserts_as_the_pouring_engine() {
+    use jostle::dist::Pour;
+    use jostle::engines::EngineKind;
+    use jostle::sim::PourResume;
+    let (params, scene) = common::small_pour();
+    // 800 spheres at 150/s: a batch of 48 every 639 steps.
+    let scene = jostle::sim::SceneSpec {
+        count: 800,
+        pour_rate: Some(150.0),
+        ..scene
+    };
+    let spec = scene.pour(&params);
+    let (mut one, _) = EngineKind::CpuGrid
+        .build_scene(None, params, &scene)
+        .unwrap();
+    let (first, rng) = spec.first_batch(&params).unwrap();
+    let mut pour = Pour::new(params, &PourResume::new(spec, 0, &rng));
+    let part = Part::strided(&first, &ContactHistory::default(), 0, 1);
+    let mut many = Distributed::new(Solo, params, part, 100, Cuts::Count).unwrap();
+    let every = spec.every(&params);
+    let mut steps = 0;
+    let mut counts = vec![many.total()];
+    for batch in 0..6 {
+        let (a, b) = (one.run(every).unwrap(), pour.run(&mut many, every).unwrap());
+        steps += every;
+        assert_eq!(one.len() as u64, many.total(), "after {steps} steps");
+        counts.push(many.total());
+        if batch >= 4 {
+            continue;
+        }
+        let colliding =
+            |s: &[jostle::sim::StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+        assert_eq!(
+            colliding(&a),
+            colliding(&b),
+            "colliding, steps {} to {steps}",
+            steps - every
+        );
+        let tol = Tolerance::for_response(steps, Response::Dem).with_period(&params);
+        let c = compare_states(
+            &one.read_state().unwrap(),
+            &many.gather().unwrap().unwrap(),
+            tol,
+        );
+        assert!(c.agrees(), "after {steps} steps: {c:?}");
+        // The spheres are in contact by the last compared batch.
+        assert!(
+            batch < 3 || c.colliding.0 > 10,
+            "after {steps} steps: {c:?}"
+        );
+    }
+    // Every interval brought its batch.
+    assert!(counts.windows(2).all(|w| w[1] > w[0]), "{counts:?}");
+}

@@ -394,6 +394,65 @@ impl<C: Comm> Distributed<C> {
         Ok((p.state, p.ids))
     }
 
+    /// This process's own spheres (position and radius) whose centres pass
+    /// `pick`, in no particular order.
+    pub fn own_positions_where(&mut self, pick: impl Fn(Vec3) -> bool) -> Result<Vec<Vec4>, Error> {
+        let owned = self.owned as u32;
+        let mut out = Vec::new();
+        if let Some(local) = self.local.as_mut() {
+            local.view_state(&mut |v| {
+                for (k, p) in v.state.positions.iter().enumerate() {
+                    let original = v.ids.map_or(k as u32, |ids| ids[k]);
+                    if original < owned && pick(p.xyz()) {
+                        out.push(*p);
+                    }
+                }
+            })?;
+        }
+        Ok(out)
+    }
+
+    /// Adds spheres to the run: rank 0 passes them (`new`, the others
+    /// `None`), they take the next global ids (the run's count on), start
+    /// with empty contact tables and go to their owners; the boxes are cut
+    /// again first when the run balances (`balance_every` > 0), as the
+    /// load has changed. Returns how many were added. Collective.
+    pub fn insert_from_root(&mut self, new: Option<ParticleState>) -> Result<u64, Error> {
+        let new = new.unwrap_or_default();
+        let mut added = [new.len() as u64];
+        self.comm.sum_u64(&mut added);
+        if added[0] == 0 {
+            return Ok(0);
+        }
+        if self.total + added[0] > u64::from(u32::MAX) {
+            return Err(Error::invalid(format!(
+                "{} spheres in all: over MPI a run holds at most {} (ids are 32-bit)",
+                self.total + added[0],
+                u32::MAX
+            )));
+        }
+        let mut r_max = [new.positions.iter().map(|p| p.w).fold(self.r_max, f32::max)];
+        self.comm.max_f32(&mut r_max);
+        self.r_max = r_max[0];
+        self.skin = 0.1 * self.r_max;
+        let first = self.total as u32;
+        self.total += added[0];
+        let mut part = self.take_part();
+        let mut fresh = Part {
+            ids: (first..first + new.len() as u32).collect(),
+            state: new,
+            history: ContactHistory {
+                slots: part.history.slots,
+                ..ContactHistory::default()
+            },
+        };
+        fresh.state.wrap_into(&self.params);
+        fresh.history.extend_empty(fresh.len());
+        part.append(fresh);
+        self.rebuild(part, self.balance_every > 0)?;
+        Ok(added[0])
+    }
+
     /// A copy of the own spheres' state and ids (no history), the engine
     /// left as it is.
     fn copy_part(&mut self) -> Result<Part, Error> {

@@ -1,7 +1,8 @@
 //! One run over many processes: spatial domain decomposition of
 //! `cpu-grid` (`engine.rs`), the boxes and how they are cut
-//! (`decomp.rs`), and the transport it needs (`comm.rs`; MPI in `mpi.rs`,
-//! behind the `mpi` cargo feature). Without the feature, [`Solo`] runs the
+//! (`decomp.rs`), a pour's insertions around it (`pour.rs`), and the
+//! transport it needs (`comm.rs`; MPI in `mpi.rs`, behind the `mpi` cargo
+//! feature). Without the feature, [`Solo`] runs the
 //! same code as one process, which the tests use.
 
 pub mod comm;
@@ -9,10 +10,12 @@ pub mod decomp;
 pub mod engine;
 #[cfg(feature = "mpi")]
 pub mod mpi;
+pub mod pour;
 
 pub use comm::{Comm, Solo, broadcast};
 pub use decomp::{Aabb, Cuts, Decomposition};
 pub use engine::{Distributed, Part, Traffic};
+pub use pour::Pour;
 
 /// Whether an MPI launcher (`mpirun`, `mpiexec`, `srun` with PMI/PMIx)
 /// started this process: the variables Open MPI, MPICH and Slurm set for

@@ -1,6 +1,7 @@
 //! The small trait between the engines and everything that drives them
 //! (the CLI, tests, benchmarks).
 
+use rand_chacha::ChaCha8Rng;
 use std::time::Duration;
 
 use super::ParticleState;
@@ -151,4 +152,27 @@ pub struct PourResume {
     pub rng_seed: [u8; 32],
     pub rng_stream: u64,
     pub rng_word_pos: u128,
+}
+
+impl PourResume {
+    /// Where a pour of `spec` stands after `steps_done` steps, its random
+    /// stream at `rng`.
+    pub fn new(spec: super::pour::PourSpec, steps_done: u64, rng: &ChaCha8Rng) -> Self {
+        PourResume {
+            spec,
+            steps_done,
+            rng_seed: rng.get_seed(),
+            rng_stream: rng.get_stream(),
+            rng_word_pos: rng.get_word_pos(),
+        }
+    }
+
+    /// The random stream where it stood.
+    pub fn rng(&self) -> ChaCha8Rng {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::from_seed(self.rng_seed);
+        rng.set_stream(self.rng_stream);
+        rng.set_word_pos(self.rng_word_pos);
+        rng
+    }
 }

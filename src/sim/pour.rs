@@ -125,6 +125,37 @@ impl PourSpec {
         let t = steps as f64 * f64::from(params.dt);
         ((f64::from(self.rate) * t).ceil() as u64).min(u64::from(self.total)) as u32
     }
+
+    /// Whether a sphere centred at `c` can be in an inserted sphere's way:
+    /// within two largest radii of the region. [`insert`] looks at these
+    /// alone, so a caller may hand it only these (a run over MPI gathers
+    /// them from every process).
+    pub fn near(&self, c: Vec3) -> bool {
+        let (lo, hi) = self.region;
+        let margin = 2.0 * self.radius_range.1;
+        c.cmpge(lo - margin).all() && c.cmple(hi + margin).all()
+    }
+
+    /// The first batch, as a pour starts: checks the spec, seeds the
+    /// random stream from the run's seed and places the spheres due by
+    /// the first insertion step (one at least) into an empty state.
+    /// Returns them and the stream as it stands after them.
+    pub fn first_batch(&self, params: &SimParams) -> Result<(ParticleState, ChaCha8Rng), Error> {
+        use rand::SeedableRng;
+        self.validate()?;
+        self.check_capacity(params)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
+        let mut state = ParticleState::default();
+        let first = self.due(u64::from(self.every(params)), params).max(1);
+        insert(&mut state, self, params, first, &mut rng);
+        if state.is_empty() {
+            return Err(Error::invalid(format!(
+                "no sphere fits the pour region {} to {}: widen it (--pour-width)",
+                self.region.0, self.region.1
+            )));
+        }
+        Ok((state, rng))
+    }
 }
 
 /// Places up to `count` spheres in the region, none overlapping a sphere
@@ -138,15 +169,14 @@ pub fn insert(
     count: u32,
     rng: &mut ChaCha8Rng,
 ) -> u32 {
-    let r_max = spec.radius_range.1;
-    let cell = 2.0 * r_max;
+    let cell = 2.0 * spec.radius_range.1;
     let key = |p: Vec3| (p / cell).floor().as_ivec3();
     // Only spheres near the region can be in the way.
     let (lo, hi) = spec.region;
     let mut grid: HashMap<IVec3, Vec<Vec4>> = HashMap::new();
     for p in &state.positions {
         let c = p.truncate();
-        if c.cmpge(lo - 2.0 * r_max).all() && c.cmple(hi + 2.0 * r_max).all() {
+        if spec.near(c) {
             grid.entry(key(c)).or_default().push(*p);
         }
     }
