@@ -767,3 +767,131 @@ fn a_sphere_that_flies_past_the_neighbouring_boxes_in_one_step_migrates() {
     let params = SimParams::default();
     agree(dir.path(), &start, &["--dt", "1e-3"], &params, 30);
 }
+
+/// The pour scene over 1…3 processes (rank 0 places each batch among the
+/// spheres gathered from every process near the region) against one
+/// process: the same count every step and positions within tolerance
+/// over 1400 steps (three batches, contacts from step ~960 on; a heap's
+/// contacts turn chaotic near step 1850, where the processes' different
+/// summation orders first flip a contact, so the comparison stops short
+/// of that), the spheres inserted by then, and a checkpoint halfway
+/// restarted on 3 processes and on one goes on to the same pour.
+#[test]
+fn a_pour_over_the_processes_inserts_as_one_process_and_restarts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let seed = (common::fresh_seed("mpi pour") % 1_000_000).to_string();
+    let pour: Vec<&str> = vec![
+        "--scene",
+        "pour",
+        "-n",
+        "800",
+        "--pour-rate",
+        "150",
+        "--pour-width",
+        "1",
+        "--radius",
+        "0.05",
+        "--dt",
+        "5e-4",
+        "--response",
+        "dem",
+        "--normal",
+        "hertz",
+        "--youngs",
+        "2e5",
+        "--poisson",
+        "0.3",
+        "--tangential",
+        "history",
+        "--rolling-friction",
+        "0.1",
+        "--density",
+        "1000",
+        "--seed",
+        &seed,
+        "-q",
+    ];
+    let run = |steps: &str, extra: &[&str]| -> Vec<String> {
+        ["run", "-s", steps]
+            .iter()
+            .chain(&pour)
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let one = run(
+        "1400",
+        &[
+            "--engine",
+            "cpu-grid",
+            "-o",
+            "one.csv",
+            "--step-log",
+            "one.log",
+        ],
+    );
+    ok(&common::jostle(d, &strs(&one)), "one process");
+    let reference = read_state_csv(&d.join("one.csv")).unwrap();
+    // Batches of 48 (150/s) at steps 0, 639 and 1278.
+    assert_eq!(reference.len(), 144, "spheres poured in one process");
+    let counts = colliding(&d.join("one.log"));
+    assert!(counts.iter().map(|&c| u64::from(c)).sum::<u64>() > 2000);
+    let params = SimParams {
+        response: Response::Dem.code(),
+        ..SimParams::default()
+    };
+    let tol = Tolerance::for_response(1400, params.response());
+    for p in 1..=3 {
+        let many = run(
+            "1400",
+            &[
+                "--balance-every",
+                "200",
+                "-o",
+                "many.csv",
+                "--step-log",
+                "many.log",
+            ],
+        );
+        let o = mpirun(d, p, &strs(&many));
+        ok(&o, &format!("{p} processes"));
+        let log = String::from_utf8_lossy(&o.stdout);
+        assert!(log.contains("144 of 800 spheres inserted"), "{log}");
+        assert_eq!(
+            colliding(&d.join("many.log")),
+            counts,
+            "P = {p}: colliding per step"
+        );
+        let c = compare_states(
+            &reference,
+            &read_state_csv(&d.join("many.csv")).unwrap(),
+            tol,
+        );
+        assert!(c.agrees(), "P = {p}: {c:?}");
+    }
+    // Halfway on 2 processes, then on 3, and in one process.
+    let half = run("700", &["-o", "h.csv", "--checkpoint", "h.ckpt"]);
+    ok(&mpirun(d, 2, &strs(&half)), "first half");
+    let info = common::jostle(d, &["info", "h.ckpt"]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(text.contains("pour"), "{text}");
+    let go_on = |engine: &[&str], out: &str| -> Vec<String> {
+        ["run", "--restart", "h.ckpt", "-s", "700", "-q", "-o", out]
+            .iter()
+            .chain(engine)
+            .map(|s| s.to_string())
+            .collect()
+    };
+    ok(&mpirun(d, 3, &strs(&go_on(&[], "b.csv"))), "restart over 3");
+    ok(
+        &common::jostle(d, &strs(&go_on(&["--engine", "cpu-grid"], "c.csv"))),
+        "restart in one process",
+    );
+    for f in ["b.csv", "c.csv"] {
+        let s = read_state_csv(&d.join(f)).unwrap();
+        assert_eq!(s.len(), 144, "{f}: the pour went on after the restart");
+        let c = compare_states(&reference, &s, tol);
+        assert!(c.agrees(), "{f}: {c:?}");
+    }
+}

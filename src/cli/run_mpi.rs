@@ -5,7 +5,8 @@
 //! `--restart` checkpoint, or the scene from its seed) and sends every
 //! process its every-P-th sphere (`Part::scatter_from_root`), with the
 //! checkpoint's parameters; `Distributed::new` then sends each sphere to
-//! the owner of its box. No other process ever holds the whole start.
+//! the owner of its box. No other process ever holds the whole start. A
+//! pour's batches are placed by rank 0 too (`dist::Pour`).
 //! Rank 0 alone prints and writes: frames and the
 //! final state are gathered to it. An error on any process is printed by
 //! that process (with its rank) and ends the whole run through
@@ -15,11 +16,11 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::dist::mpi::Mpi;
-use jostle::dist::{Comm, Cuts, Distributed, Part, Traffic, broadcast};
+use jostle::dist::{Comm, Cuts, Distributed, Part, Pour, Traffic, broadcast};
 use jostle::engines::EngineKind;
 use jostle::io::{Checkpoint, Format, Frame, SimBox, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
-use jostle::sim::{ParticleState, Resume, SceneKind};
+use jostle::sim::{ParticleState, PourResume, Resume, SceneKind};
 
 use super::common::{check_steps, progress};
 use super::interrupt::{Interrupt, signal_name};
@@ -100,8 +101,9 @@ struct Setup {
 }
 
 /// The start, on rank 0 only: state, contact tables, the step it is at, a
-/// description for checkpoints and one for the summary, and the
-/// parameters (a checkpoint's, else the command line's).
+/// description for checkpoints and one for the summary, the parameters (a
+/// checkpoint's, else the command line's), and where a pour stands (after
+/// its first batch, or as checkpointed).
 struct Start {
     state: ParticleState,
     history: ContactHistory,
@@ -109,6 +111,7 @@ struct Start {
     origin: String,
     line: String,
     params: jostle::sim::SimParams,
+    pour: Option<PourResume>,
 }
 
 fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failure> {
@@ -160,6 +163,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     let at = std::mem::size_of::<jostle::sim::SimParams>();
     let params: jostle::sim::SimParams = bytemuck::pod_read_unaligned(&shared[..at]);
     let base = u64::from_le_bytes(shared[at..at + 8].try_into().expect("8 bytes"));
+    let mut pour = Pour::broadcast(comm, params, start.as_ref().and_then(|s| s.pour.as_ref()));
     let part = Part::scatter_from_root(comm, start.as_ref().map(|s| (&s.state, &s.history)));
     let (n, origin, start_line) = match start {
         Some(s) => (s.state.len(), s.origin, s.line),
@@ -180,26 +184,30 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     if every.is_some() {
         frames.save(&mut engine, &mut output, out, base, params.dt)?;
     }
-    let write_checkpoint = |engine: &mut Distributed<&Mpi>, step: u64| -> Result<u64, Error> {
-        let Some(path) = ckpt.path else {
-            return Ok(0);
+    let write_checkpoint =
+        |engine: &mut Distributed<&Mpi>, pour: Option<&Pour>, step: u64| -> Result<u64, Error> {
+            let Some(path) = ckpt.path else {
+                return Ok(0);
+            };
+            let Some((state, history)) = engine.gather_with_history()? else {
+                return Ok(0);
+            };
+            Checkpoint {
+                engine: "cpu-grid".into(),
+                device: format!("CPU, {size} processes over MPI"),
+                steps: step,
+                time: step as f64 * f64::from(params.dt),
+                origin: origin.clone(),
+                params,
+                state,
+                history,
+                resume: Resume {
+                    pour: pour.map(Pour::resume),
+                    ..Resume::default()
+                },
+            }
+            .write(path)
         };
-        let Some((state, history)) = engine.gather_with_history()? else {
-            return Ok(0);
-        };
-        Checkpoint {
-            engine: "cpu-grid".into(),
-            device: format!("CPU, {size} processes over MPI"),
-            steps: step,
-            time: step as f64 * f64::from(params.dt),
-            origin: origin.clone(),
-            params,
-            state,
-            history,
-            resume: Resume::default(),
-        }
-        .write(path)
-    };
     let mut checkpoints = 0u32;
     let bar = progress(steps, out.quiet || !root, "cpu-grid");
     let chunk = steps.div_ceil(100).clamp(1, 64);
@@ -211,7 +219,10 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
         for e in [every, ckpt.every].into_iter().flatten() {
             k = k.min(e - done % e);
         }
-        stats.extend(engine.run(k)?);
+        stats.extend(match pour.as_mut() {
+            Some(p) => p.run(&mut engine, k)?,
+            None => engine.run(k)?,
+        });
         done += k;
         bar.set_position(u64::from(done));
         let step = base + u64::from(done);
@@ -219,7 +230,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             frames.save(&mut engine, &mut output, out, step, params.dt)?;
         }
         if ckpt.every.is_some_and(|c| done.is_multiple_of(c)) && done < steps {
-            write_checkpoint(&mut engine, step)?;
+            write_checkpoint(&mut engine, pour.as_ref(), step)?;
             checkpoints += 1;
         }
         // A signal reaches some processes (a terminal's Ctrl-C reaches
@@ -235,7 +246,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     bar.finish_and_clear();
     let wall = t0.elapsed();
     let step = base + u64::from(done);
-    let ckpt_bytes = write_checkpoint(&mut engine, step)?;
+    let ckpt_bytes = write_checkpoint(&mut engine, pour.as_ref(), step)?;
     // The last frame: in pieces, or gathered (every step already checked
     // that each process's spheres are finite).
     let state = if format.is_trajectory() {
@@ -280,7 +291,14 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     );
     let timer = format!("{} on rank 0", jostle::sim::TimerKind::CpuClock.describe());
     print_steps(&params, &stats, base, &timer);
-    print_traffic(&traffic, n, steps);
+    if let Some(p) = &pour {
+        println!(
+            "  pour         {} of {} spheres inserted (from N = {n}; each batch placed by rank 0)",
+            engine.total(),
+            p.total()
+        );
+    }
+    print_traffic(&traffic, engine.total() as usize, steps);
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     match every {
         Some(e) => println!(
@@ -334,10 +352,10 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     check_steps(steps)?;
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
-        return Err(Error::invalid(
-            "the pour scene is not distributed over MPI yet: pour in one process, then go on \
-             over MPI from its last frame with --init",
-        ));
+        // Refused on every process alike; rank 0 places the first batch.
+        let pour = spec.pour(&params);
+        pour.validate()?;
+        pour.check_capacity(&params)?;
     }
     let output = if root {
         Some(Output::create(out)?)
@@ -380,15 +398,24 @@ fn read_start(
                 origin: c.origin,
                 line,
                 params: c.params,
+                pour: c.resume.pour,
             }
         }
         None => {
             let spec = sim.scene(a.spheres)?;
+            let mut pour = None;
             let state = match initial_state(init, &params)? {
                 Some(s) => s,
                 None => {
                     EngineKind::CpuGrid.check(None, &params, a.spheres)?;
-                    spec.build(&params)?
+                    if spec.kind == SceneKind::Pour {
+                        let p = spec.pour(&params);
+                        let (first, rng) = p.first_batch(&params)?;
+                        pour = Some(PourResume::new(p, 0, &rng));
+                        first
+                    } else {
+                        spec.build(&params)?
+                    }
                 }
             };
             let origin = match &init.init {
@@ -406,11 +433,17 @@ fn read_start(
                 origin,
                 line,
                 params,
+                pour,
             }
         }
     };
     sim.check_dt(&start.params, &start.state)?;
-    check_disk(out, ckpt, &start.params, start.state.len() as u64, a.steps)?;
+    // A pour's frames grow to its total.
+    let n = start
+        .pour
+        .map_or(0, |p| p.spec.total as usize)
+        .max(start.state.len());
+    check_disk(out, ckpt, &start.params, n as u64, a.steps)?;
     Ok(start)
 }
 
