@@ -83,11 +83,12 @@ impl EngineKind {
             (false, _) => Ok(()),
             (true, Some(ctx)) => {
                 crate::gpu::check_limits(ctx, count, params.workgroup_size)?;
+                let split = crate::gpu::Split::for_spheres(&ctx.limits(), count);
                 let need = match self {
-                    EngineKind::GpuGrid => crate::gpu::grid::storage_buffers_per_stage(),
-                    _ => crate::gpu::brute::storage_buffers_per_stage(),
+                    EngineKind::GpuGrid => crate::gpu::grid::storage_buffers_per_stage(split),
+                    _ => crate::gpu::brute::storage_buffers_per_stage(split),
                 };
-                crate::gpu::check_storage_buffers(ctx, self.name(), need)
+                crate::gpu::check_storage_buffers(ctx, self.name(), need, split)
             }
             (true, None) => Err(no_gpu(self)),
         }

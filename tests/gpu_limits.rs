@@ -114,3 +114,78 @@ fn below_what_an_engine_binds_it_is_refused_with_the_figures() {
         }
     }
 }
+
+/// The state arrays past one storage binding (`gpu::Split`): on a device
+/// whose bindings are capped at 32 KiB (2048 spheres of 16 bytes), 4200
+/// spheres are bound in three parts an array — what 8,388,608 spheres and
+/// more are on lavapipe's real 128 MiB — and both engines step as on the
+/// full device, where one binding holds them all: gpu-brute bit for bit,
+/// gpu-grid within tolerance (atomics order its buckets), under the full
+/// DEM model with contact history (its tables in windows too) and under
+/// `none`. wgpu validates every binding against the cap, so an array bound
+/// whole would be refused.
+#[test]
+fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
+    let full_device = common::gpu();
+    let ctx = Arc::new(
+        GpuContext::with_limits(true, |l| {
+            l.max_storage_buffer_binding_size = 32 << 10;
+        })
+        .unwrap(),
+    );
+    let seed = common::fresh_seed("split state arrays");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let n = 4200;
+    let split = jostle::gpu::Split::for_spheres(&ctx.limits(), n as u32);
+    assert_eq!((split.parts, split.per_part()), (3, 2048));
+    let full = common::full_model(seed as u32);
+    let pressed = common::dense_heap(&mut rng, n, &full, 1.98);
+    let gas = common::random_state(&mut rng, n, 2.0, 0.02..0.05);
+    let steps = 10;
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        for (response, params, start) in [
+            (Response::Dem, full, &pressed),
+            (Response::None, SimParams::default(), &gas),
+        ] {
+            let label = format!("{} {response:?}", kind.name());
+            kind.check(Some(&ctx), &params, n as u32)
+                .unwrap_or_else(|e| panic!("{label}: refused: {e}"));
+            let mut split = kind.build(Some(&ctx), params, start).unwrap();
+            let mut whole = kind.build(Some(&full_device), params, start).unwrap();
+            let got = split.run(steps).unwrap();
+            let want = whole.run(steps).unwrap();
+            let (a, b) = (split.read_state().unwrap(), whole.read_state().unwrap());
+            assert!(
+                got.iter().all(|s| s.colliding > 100),
+                "{label}: too few contacts to prove much: {got:?}"
+            );
+            // Spheres of every part moved.
+            for part in 0..3 {
+                let i = part * 2048 + 7;
+                assert_ne!(a.positions[i], start.positions[i], "{label}: sphere {i}");
+            }
+            let counts =
+                |s: &[jostle::sim::StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+            if kind == EngineKind::GpuBrute {
+                assert_eq!(counts(&got), counts(&want), "{label}: colliding per step");
+                assert_eq!(a, b, "{label}: state");
+                if response == Response::Dem {
+                    // Bit for bit (empty slots hold NaN, which == refuses).
+                    let (x, y) = (split.read_history().unwrap(), whole.read_history().unwrap());
+                    assert_eq!(x.ids, y.ids, "{label}: contact partners");
+                    let bits = |h: &jostle::sim::contact::ContactHistory| -> Vec<u32> {
+                        bytemuck::cast_slice(&h.hist).to_vec()
+                    };
+                    assert_eq!(bits(&x), bits(&y), "{label}: contact history");
+                    assert!(x.ids.iter().filter(|&&i| i != u32::MAX).count() > 5000);
+                }
+            } else {
+                let cmp = compare_states(&b, &a, Tolerance::for_response(steps, response));
+                assert!(cmp.agrees(), "{label}: {cmp:?}");
+                for (k, (x, y)) in counts(&got).iter().zip(counts(&want)).enumerate() {
+                    assert!(x.abs_diff(y) <= 2, "{label}: step {k}: {x} vs {y}");
+                }
+            }
+        }
+    }
+}

@@ -25,9 +25,28 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The compute modules with their arrays in one binding and split in
+/// three parts (`gpu::Split`: accessors over three bindings an array).
+fn compute_shaders() -> Vec<(String, String)> {
+    let three = jostle::gpu::Split {
+        parts: 3,
+        shift: 12,
+    };
+    let mut out = Vec::new();
+    for (split, tag) in [(jostle::gpu::Split::ONE, ""), (three, " (3 parts)")] {
+        for (name, source) in jostle::gpu::shaders(split) {
+            out.push((format!("{name}{tag}"), source));
+        }
+    }
+    out
+}
+
 /// Every composed module any part of jostle hands the device.
-fn all_shaders() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
-    jostle::gpu::SHADERS.iter().chain(jostle::render::SHADERS)
+fn all_shaders() -> Vec<(String, String)> {
+    let render = jostle::render::SHADERS
+        .iter()
+        .map(|(n, s)| (n.to_string(), s.to_string()));
+    compute_shaders().into_iter().chain(render).collect()
 }
 
 /// Each `.wgsl` file under `src/` is either a prelude (compute or render),
@@ -51,6 +70,7 @@ fn every_wgsl_file_validates() {
             continue;
         }
         let holders: Vec<_> = all_shaders()
+            .into_iter()
             .filter(|(_, src)| src.contains(&text))
             .collect();
         assert!(
@@ -58,7 +78,7 @@ fn every_wgsl_file_validates() {
             "{name} is in no shader list, so nothing compiles it"
         );
         for (module_name, source) in holders {
-            validate(module_name, source);
+            validate(&module_name, &source);
         }
     }
 }
@@ -81,7 +101,8 @@ fn render_shaders_translate_to_spirv() {
 /// validates and translates to SPIR-V (what the Vulkan backend runs).
 #[test]
 fn composed_shaders_specialise_for_every_workgroup_size() {
-    for (name, source) in jostle::gpu::SHADERS {
+    for (name, source) in compute_shaders() {
+        let (name, source) = (name.as_str(), source.as_str());
         let (module, info) = validate(name, source);
         assert!(!module.entry_points.is_empty(), "{name} has no entry point");
         for wg in [1u32, 8, 64, 256, 1024] {
@@ -92,7 +113,11 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
                     .unwrap_or_else(|e| panic!("{name} with WORKGROUP_SIZE={wg}: {e}"));
             // The scan works on fixed 256-wide blocks; every other entry
             // point takes the engine's workgroup size.
-            let want = if *name == "grid/scan" { 256 } else { wg };
+            let want = if name.starts_with("grid/scan") {
+                256
+            } else {
+                wg
+            };
             for e in &m.entry_points {
                 assert_eq!(e.workgroup_size, [want, 1, 1], "{name}::{}", e.name);
             }
@@ -112,7 +137,8 @@ fn wgsl_structs_mirror_the_rust_ones() {
     use std::mem::{offset_of, size_of};
     let (module, _) = validate("common.wgsl", jostle::gpu::COMMON_WGSL);
     let (render_module, _) = validate("render/common.wgsl", jostle::render::common_wgsl());
-    let (grid_module, _) = validate("grid/grid", jostle::gpu::grid::GRID_SHADER);
+    let grid = jostle::gpu::grid::grid_source(jostle::gpu::Split::ONE);
+    let (grid_module, _) = validate("grid/grid", &grid);
     let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
         let module = match name {
             "Frame" => &render_module,

@@ -46,8 +46,22 @@ pub fn info() -> Result<(), Error> {
         l.max_buffer_size
     );
     println!(
-        "  => max spheres N:                  {}",
-        ctx.max_storage_bytes() / BYTES_PER_SPHERE_BUFFER
+        "  max storage buffers per stage:     {}",
+        l.max_storage_buffers_per_shader_stage
+    );
+    let max = jostle::gpu::max_spheres(&l);
+    let split = jostle::gpu::Split::for_spheres(&l, max as u32);
+    println!(
+        "  => max spheres N:                  {max}{}",
+        if split.parts > 1 {
+            format!(
+                " (past {} spheres the state arrays are bound in parts of {})",
+                l.max_storage_buffer_binding_size / BYTES_PER_SPHERE_BUFFER,
+                split.per_part()
+            )
+        } else {
+            String::new()
+        }
     );
     println!(
         "  max invocations per workgroup:     {}",

@@ -118,7 +118,13 @@ impl GpuContactTables {
     ) -> Result<Self, Error> {
         check_table_limits(ctx, count, params)?;
         let slots = slots_for(params);
-        let entries = u64::from(count) * u64::from(slots.max(1));
+        // Without history the tables are never indexed: one entry each,
+        // so that they bind whatever N is.
+        let entries = if slots == 0 {
+            1
+        } else {
+            u64::from(count) * u64::from(slots)
+        };
         let make =
             |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
         let upload = |label: &str, bytes: &[u8]| {

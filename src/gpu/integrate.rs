@@ -1,6 +1,7 @@
 //! The integration + ground-plane stage, shared by every GPU engine.
 
-use super::pipeline::{bind_buffers, compute_pipeline, storage_entry, uniform_entry};
+use super::pipeline::{bind_numbered, compute_pipeline_with, storage_entry, uniform_entry};
+use super::split::{Array, Split};
 use super::{GpuContext, StateBuffers};
 use crate::Error;
 
@@ -10,18 +11,66 @@ pub const SHADER: &str = concat!(
     include_str!("integrate.wgsl")
 );
 
-/// The stage's bindings (`integrate.wgsl`).
-pub fn layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        uniform_entry(0),
-        uniform_entry(1),
-        storage_entry(2, false),
-        storage_entry(3, false),
-        storage_entry(4, true),
-        storage_entry(5, false),
-        storage_entry(6, true),
-        storage_entry(7, false),
-    ]
+/// The per-sphere arrays of `integrate.wgsl` (group 0).
+const ARRAYS: [Array; 6] = [
+    Array {
+        name: "positions",
+        group: 0,
+        binding: 2,
+        write: true,
+    },
+    Array {
+        name: "velocities",
+        group: 0,
+        binding: 3,
+        write: true,
+    },
+    Array {
+        name: "forces",
+        group: 0,
+        binding: 4,
+        write: false,
+    },
+    Array {
+        name: "omegas",
+        group: 0,
+        binding: 5,
+        write: true,
+    },
+    Array {
+        name: "torques",
+        group: 0,
+        binding: 6,
+        write: false,
+    },
+    Array {
+        name: "colours",
+        group: 0,
+        binding: 7,
+        write: true,
+    },
+];
+
+/// The module as the device gets it under `split`.
+pub fn source(split: Split) -> String {
+    format!("{SHADER}{}", split.wgsl(&ARRAYS))
+}
+
+/// The stage's bindings (`integrate.wgsl`) under `split`.
+pub fn layout_entries(split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
+    split.expand(
+        vec![
+            uniform_entry(0),
+            uniform_entry(1),
+            storage_entry(2, false),
+            storage_entry(3, false),
+            storage_entry(4, true),
+            storage_entry(5, false),
+            storage_entry(6, true),
+            storage_entry(7, false),
+        ],
+        &[2, 3, 4, 5, 6, 7],
+    )
 }
 
 /// One invocation per sphere, in place: Euler step and ground bounce
@@ -33,35 +82,37 @@ pub struct IntegrateStage {
 
 impl IntegrateStage {
     pub fn new(ctx: &GpuContext, state: &StateBuffers, workgroup_size: u32) -> Result<Self, Error> {
+        let split = state.split;
+        let entries = layout_entries(split);
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("integrate"),
-                entries: &layout_entries(),
+                entries: &entries,
             });
-        let pipeline = compute_pipeline(
+        let pipeline = compute_pipeline_with(
             ctx,
             "integrate",
-            SHADER,
+            &source(split),
             "integrate",
-            &layout,
+            &[Some(&layout)],
             workgroup_size,
         )?;
-        let bind_group = bind_buffers(
-            ctx,
-            "integrate",
-            &layout,
-            &[
-                state.params.as_entire_binding(),
-                state.dispatch.as_entire_binding(),
-                state.positions.as_entire_binding(),
-                state.velocities.as_entire_binding(),
-                state.forces.as_entire_binding(),
-                state.omegas.as_entire_binding(),
-                state.torques.as_entire_binding(),
-                state.colours.as_entire_binding(),
-            ],
-        );
+        let bind_group = bind_numbered(ctx, "integrate", &layout, &entries, |b| {
+            let (base, k) = Split::part_of(b);
+            let array = match base {
+                0 => return state.params.as_entire_binding(),
+                1 => return state.dispatch.as_entire_binding(),
+                2 => &state.positions,
+                3 => &state.velocities,
+                4 => &state.forces,
+                5 => &state.omegas,
+                6 => &state.torques,
+                7 => &state.colours,
+                _ => unreachable!("integrate.wgsl has no binding {b}"),
+            };
+            split.part(array, k, state.len)
+        });
         Ok(IntegrateStage {
             pipeline,
             bind_group,

@@ -17,6 +17,9 @@
 @group(0) @binding(5) var<storage, read_write> omegas: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torques: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> colours: array<vec4<f32>>;
+// Each array is read and written through `gpu::split`'s accessors
+// (`positions_get`, `positions_set`, …), appended to this module, so that
+// it may be bound in parts.
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn integrate(
@@ -27,17 +30,19 @@ fn integrate(
     if (i >= dispatch.num_spheres) {
         return;
     }
-    var p = positions[i];
-    var v = velocities[i];
+    var p = positions_get(i);
+    var v = velocities_get(i);
     if (params.response == 1u) {
-        var w = omegas[i];
-        let f = forces[i];
-        integrate_dem(&p, &v, &w, f.xyz, torques[i].xyz, params);
-        omegas[i] = w;
-        colours[i].w = f.w;
+        var w = omegas_get(i);
+        let f = forces_get(i);
+        integrate_dem(&p, &v, &w, f.xyz, torques_get(i).xyz, params);
+        omegas_set(i, w);
+        var c = colours_get(i);
+        c.w = f.w;
+        colours_set(i, c);
     } else {
         integrate_sphere(&p, &v, params);
     }
-    positions[i] = p;
-    velocities[i] = v;
+    positions_set(i, p);
+    velocities_set(i, v);
 }

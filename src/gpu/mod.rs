@@ -2,7 +2,7 @@
 //! dispatch layout, the integration stage and timestamp timing.
 //!
 //! Shaders sit beside the Rust that dispatches them. `common.wgsl` is
-//! prepended to every one (WGSL has no includes); [`SHADERS`] lists each
+//! prepended to every one (WGSL has no includes); [`shaders`] lists each
 //! composed module so a test can validate them all without an adapter.
 
 mod batch;
@@ -13,6 +13,7 @@ mod dispatch;
 pub mod grid;
 mod integrate;
 mod pipeline;
+pub mod split;
 mod state;
 mod timestamps;
 
@@ -25,20 +26,23 @@ pub use context::{
 };
 pub use dispatch::Dispatch;
 pub use grid::GpuGridEngine;
+pub use split::Split;
 pub use state::StateBuffers;
 
 /// Declarations shared by every shader: `SimParams`, `Dispatch`,
 /// `WORKGROUP_SIZE`, `integrate_sphere`.
 pub const COMMON_WGSL: &str = include_str!("common.wgsl");
 
-/// Every shader module as the device receives it (`common.wgsl` first),
-/// by name.
-pub const SHADERS: &[(&str, &str)] = &[
-    ("integrate", integrate::SHADER),
-    ("brute/detect", brute::DETECT_SHADER),
-    ("grid/grid", grid::GRID_SHADER),
-    ("grid/scan", grid::SCAN_SHADER),
-];
+/// Every shader module as the device receives it (`common.wgsl` first,
+/// the per-sphere arrays' accessors for `split` last), by name.
+pub fn shaders(split: Split) -> Vec<(&'static str, String)> {
+    vec![
+        ("integrate", integrate::source(split)),
+        ("brute/detect", brute::detect_source(split)),
+        ("grid/grid", grid::grid_source(split)),
+        ("grid/scan", grid::SCAN_SHADER.to_string()),
+    ]
+}
 
 /// Size in bytes of one `vec4<f32>` per sphere: every state buffer is N of
 /// these.
@@ -69,13 +73,16 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
             limits.max_compute_workgroup_storage_size
         )));
     }
-    let bytes = u64::from(count) * BYTES_PER_SPHERE_BUFFER;
-    let max = ctx.max_storage_bytes();
-    if bytes > max {
+    let max = max_spheres(&limits);
+    if u64::from(count) > max {
         return Err(crate::Error::invalid(format!(
-            "N = {count} spheres needs {bytes} bytes per state buffer, over this adapter's \
-             storage-buffer limit of {max} bytes (at most {} spheres): use a smaller -n",
-            max / BYTES_PER_SPHERE_BUFFER
+            "N = {count} spheres is over this adapter's limit of {max}: {} bytes per state \
+             buffer, where it allows buffers of {} bytes and storage bindings of {} (the \
+             per-sphere id and key arrays are one binding of 4 bytes a sphere; the state arrays \
+             are bound in parts of at most that): use a smaller -n",
+            u64::from(count) * BYTES_PER_SPHERE_BUFFER,
+            limits.max_buffer_size,
+            limits.max_storage_buffer_binding_size
         )));
     }
     Dispatch::new(
@@ -86,6 +93,24 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
     .map(|_| ())
 }
 
+/// The most spheres the GPU engines take under `limits`: each state array
+/// one buffer (bound in parts where it outgrows one storage binding,
+/// `Split`), the 4-byte-a-sphere arrays (ids, sort keys) one binding each,
+/// and every part's binding number within the group's limit.
+pub fn max_spheres(limits: &wgpu::Limits) -> u64 {
+    let binding = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    let by_buffer = limits.max_buffer_size / BYTES_PER_SPHERE_BUFFER;
+    let by_ids = binding / 4;
+    // Group 0 of gpu-grid numbers its last array's parts 16 + 32 k.
+    let parts = u64::from(
+        limits.max_bindings_per_bind_group.saturating_sub(17) / split::BINDING_STRIDE + 1,
+    );
+    let by_parts = parts * (1u64 << Split::for_spheres(limits, u32::MAX).shift);
+    by_buffer.min(by_ids).min(by_parts).min(u64::from(u32::MAX))
+}
+
 /// Checks that the device lets one shader stage bind the `need` storage
 /// buffers of the engine's largest pipeline (`storage_buffers_per_stage` of
 /// each engine; WebGPU in a browser gives 8 or 10, native drivers far
@@ -94,6 +119,7 @@ pub fn check_storage_buffers(
     ctx: &GpuContext,
     engine: &str,
     need: u32,
+    split: Split,
 ) -> Result<(), crate::Error> {
     let have = ctx.limits().max_storage_buffers_per_shader_stage;
     if need > have {
@@ -101,7 +127,7 @@ pub fn check_storage_buffers(
             "{engine} binds {need} storage buffers in one shader stage and this adapter ({}) \
              allows {have}: use {}",
             ctx.describe(),
-            if engine == "gpu-grid" && brute::storage_buffers_per_stage() <= have {
+            if engine == "gpu-grid" && brute::storage_buffers_per_stage(split) <= have {
                 "gpu-brute, or cpu-grid natively"
             } else {
                 "cpu-grid natively"
@@ -135,7 +161,7 @@ mod tests {
     /// (`tests/gpu_limits.rs` builds them on a device capped at 10).
     #[test]
     fn both_engines_fit_a_browsers_storage_buffers() {
-        assert_eq!(brute::storage_buffers_per_stage(), 9);
-        assert_eq!(grid::storage_buffers_per_stage(), 10);
+        assert_eq!(brute::storage_buffers_per_stage(Split::ONE), 9);
+        assert_eq!(grid::storage_buffers_per_stage(Split::ONE), 10);
     }
 }

@@ -50,29 +50,10 @@ fn buffer_entry(
     }
 }
 
-/// Compiles `source` and builds a pipeline for `entry_point` with one bind
-/// group of `layout`, the `WORKGROUP_SIZE` override set to
-/// `workgroup_size`. Errors wgpu reports are returned, not panicked on.
-pub fn compute_pipeline(
-    ctx: &GpuContext,
-    label: &str,
-    source: &'static str,
-    entry_point: &str,
-    layout: &wgpu::BindGroupLayout,
-    workgroup_size: u32,
-) -> Result<wgpu::ComputePipeline, Error> {
-    compute_pipeline_with(
-        ctx,
-        label,
-        source,
-        entry_point,
-        &[Some(layout)],
-        workgroup_size,
-    )
-}
-
-/// As [`compute_pipeline`], with bind groups 0, 1, … of `layouts` (`None`
-/// for a group the shader does not use).
+/// Compiles `source` and builds a pipeline for `entry_point` with bind
+/// groups 0, 1, … of `layouts` (`None` for a group the shader does not
+/// use), the `WORKGROUP_SIZE` override set to `workgroup_size`. Errors wgpu
+/// reports are returned, not panicked on.
 pub fn compute_pipeline_with(
     ctx: &GpuContext,
     label: &str,

@@ -26,6 +26,9 @@ pub struct StateBuffers {
     /// `Dispatch` uniform.
     pub dispatch: wgpu::Buffer,
     pub len: u32,
+    /// How the shaders bind these arrays (in parts past one storage
+    /// binding).
+    pub split: super::Split,
 }
 
 impl StateBuffers {
@@ -96,6 +99,7 @@ impl StateBuffers {
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
             len: state.len() as u32,
+            split: super::Split::for_spheres(&ctx.limits(), state.len() as u32),
         };
         ctx.check()
             .map_err(|e| Error::Gpu(format!("uploading {} spheres: {e}", state.len())))?;

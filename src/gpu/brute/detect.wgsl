@@ -27,6 +27,9 @@
 // `dem`: spins, and the contact torque on each sphere.
 @group(0) @binding(8) var<storage, read> omegas: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> torques: array<vec4<f32>>;
+// The per-sphere arrays are reached through `gpu::split`'s accessors
+// (`positions_get`, …), appended to this module, so they may be bound in
+// parts.
 
 var<workgroup> tile: array<vec4<f32>, WORKGROUP_SIZE>;
 // `dem`: the tile's velocities (and masses) and spins beside its positions.
@@ -54,9 +57,9 @@ fn detect(
     var my_v = vec4<f32>(0.0);
     var my_w = vec4<f32>(0.0);
     if (owns_sphere) {
-        me = positions[i];
-        my_v = velocities[i];
-        my_w = omegas[i];
+        me = positions_get(i);
+        my_v = velocities_get(i);
+        my_w = omegas_get(i);
     }
     // Contacts in partner order 0, 1, …, N−1, then ground and walls (as
     // cpu-seq sums them).
@@ -69,10 +72,10 @@ fn detect(
     for (var t = 0u; t < dispatch.num_groups; t++) {
         let first = t * WORKGROUP_SIZE;
         if (first + lid < n) {
-            tile[lid] = positions[first + lid];
+            tile[lid] = positions_get(first + lid);
             if (dem) {
-                tile_v[lid] = velocities[first + lid];
-                tile_w[lid] = omegas[first + lid];
+                tile_v[lid] = velocities_get(first + lid);
+                tile_w[lid] = omegas_get(first + lid);
             }
         }
         workgroupBarrier();
@@ -93,14 +96,16 @@ fn detect(
     if (owns_sphere) {
         if (dem) {
             add_boundaries(&acc);
-            forces[i] = vec4<f32>(acc.force, select(0.0, 1.0, hit));
-            torques[i] = vec4<f32>(acc.torque, 0.0);
+            forces_set(i, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
+            torques_set(i, vec4<f32>(acc.torque, 0.0));
             let overflow = finish_table(&acc, i);
             if (overflow != 0u) {
                 atomicMax(&group_bad, overflow);
             }
         }
-        colours[i].w = select(0.0, 1.0, hit);
+        var c = colours_get(i);
+        c.w = select(0.0, 1.0, hit);
+        colours_set(i, c);
         if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
             atomicMax(&group_bad, 1u);
         }

@@ -11,32 +11,81 @@ use super::pipeline::{
     bind_numbered, compute_pipeline_with, dynamic_storage_entry, storage_buffers, storage_entry,
     uniform_entry,
 };
+use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::contact::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
 /// The detection stage's bindings (group 0 of `detect.wgsl`; group 2 is
-/// the contact tables').
-fn detect_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        uniform_entry(0),
-        storage_entry(1, true),
-        storage_entry(2, false),
-        dynamic_storage_entry(3, COUNTER_BYTES),
-        uniform_entry(4),
-        storage_entry(5, true),
-        storage_entry(6, false),
-        storage_entry(8, true),
-        storage_entry(9, false),
-    ]
+/// the contact tables') under `split`.
+fn detect_entries(split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
+    split.expand(
+        vec![
+            uniform_entry(0),
+            storage_entry(1, true),
+            storage_entry(2, false),
+            dynamic_storage_entry(3, COUNTER_BYTES),
+            uniform_entry(4),
+            storage_entry(5, true),
+            storage_entry(6, false),
+            storage_entry(8, true),
+            storage_entry(9, false),
+        ],
+        &DETECT_ARRAYS.map(|a| a.binding),
+    )
 }
 
-/// Storage buffers the engine's largest pipeline binds in its stage (see
-/// [`super::check_storage_buffers`]).
-pub fn storage_buffers_per_stage() -> u32 {
-    storage_buffers(&[&super::integrate::layout_entries()]).max(storage_buffers(&[
-        &detect_entries(),
+/// The per-sphere arrays of `detect.wgsl` (group 0).
+const DETECT_ARRAYS: [Array; 6] = [
+    Array {
+        name: "positions",
+        group: 0,
+        binding: 1,
+        write: false,
+    },
+    Array {
+        name: "colours",
+        group: 0,
+        binding: 2,
+        write: true,
+    },
+    Array {
+        name: "velocities",
+        group: 0,
+        binding: 5,
+        write: false,
+    },
+    Array {
+        name: "forces",
+        group: 0,
+        binding: 6,
+        write: true,
+    },
+    Array {
+        name: "omegas",
+        group: 0,
+        binding: 8,
+        write: false,
+    },
+    Array {
+        name: "torques",
+        group: 0,
+        binding: 9,
+        write: true,
+    },
+];
+
+/// The detection module as the device gets it under `split`.
+pub fn detect_source(split: Split) -> String {
+    format!("{DETECT_SHADER}{}", split.wgsl(&DETECT_ARRAYS))
+}
+
+/// Storage buffers the engine's largest pipeline binds in its stage under
+/// `split` (see [`super::check_storage_buffers`]).
+pub fn storage_buffers_per_stage(split: Split) -> u32 {
+    storage_buffers(&[&super::integrate::layout_entries(split)]).max(storage_buffers(&[
+        &detect_entries(split),
         &super::contact::layout_entries(),
     ]))
 }
@@ -118,7 +167,8 @@ impl GpuBruteEngine {
     ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, n, &params)?;
-        super::check_storage_buffers(&ctx, "gpu-brute", storage_buffers_per_stage())?;
+        let split = Split::for_spheres(&ctx.limits(), n);
+        super::check_storage_buffers(&ctx, "gpu-brute", storage_buffers_per_stage(split), split)?;
         let wg = params.workgroup_size;
         let max_per_dim = max_per_dim.min(ctx.limits().max_compute_workgroups_per_dimension);
         let dispatch = Dispatch::new(n, wg, max_per_dim)?;
@@ -126,7 +176,7 @@ impl GpuBruteEngine {
         let mut stats = BatchStats::new(&ctx);
         stats.contact_slots = params.contact_slots;
         let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
-        let entries = detect_entries();
+        let entries = detect_entries(split);
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -137,24 +187,27 @@ impl GpuBruteEngine {
         let detect = compute_pipeline_with(
             &ctx,
             "brute detect",
-            DETECT_SHADER,
+            &detect_source(split),
             "detect",
             &[Some(&layout), None, Some(&tables.layout)],
             wg,
         )?;
-        let detect_bind_group =
-            bind_numbered(&ctx, "brute detect", &layout, &entries, |b| match b {
-                0 => buffers.dispatch.as_entire_binding(),
-                1 => buffers.positions.as_entire_binding(),
-                2 => buffers.colours.as_entire_binding(),
-                3 => stats.counter_binding(),
-                4 => buffers.params.as_entire_binding(),
-                5 => buffers.velocities.as_entire_binding(),
-                6 => buffers.forces.as_entire_binding(),
-                8 => buffers.omegas.as_entire_binding(),
-                9 => buffers.torques.as_entire_binding(),
+        let detect_bind_group = bind_numbered(&ctx, "brute detect", &layout, &entries, |b| {
+            let (base, k) = Split::part_of(b);
+            let array = match base {
+                0 => return buffers.dispatch.as_entire_binding(),
+                3 => return stats.counter_binding(),
+                4 => return buffers.params.as_entire_binding(),
+                1 => &buffers.positions,
+                2 => &buffers.colours,
+                5 => &buffers.velocities,
+                6 => &buffers.forces,
+                8 => &buffers.omegas,
+                9 => &buffers.torques,
                 _ => unreachable!("detect.wgsl has no binding {b}"),
-            });
+            };
+            split.part(array, k, n)
+        });
         ctx.check()?;
         Ok(GpuBruteEngine {
             grid: dispatch.grid(),

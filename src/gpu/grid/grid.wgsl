@@ -55,6 +55,9 @@ struct GridParams {
 @group(1) @binding(3) var<storage, read_write> torques: array<vec4<f32>>;
 // This step's counters, by dynamic offset.
 @group(1) @binding(1) var<storage, read_write> counters: StepCounters;
+// The `vec4` arrays are reached through `gpu::split`'s accessors
+// (`positions_get`, `sorted_positions_set`, …), appended to this module,
+// so they may be bound in parts.
 
 fn cell_of(p: vec3<f32>) -> vec3<i32> {
     // Clamped so a sphere flung very far still has a cell.
@@ -98,7 +101,7 @@ fn bin(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l
     if (i >= dispatch.num_spheres) {
         return;
     }
-    let b = bucket(cell_of(positions[i].xyz));
+    let b = bucket(cell_of(positions_get(i).xyz));
     key[i] = b;
     atomicAdd(&counts[b], 1u);
 }
@@ -114,7 +117,7 @@ fn place(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index)
     let b = key[i];
     let slot = starts[b] + atomicAdd(&cursor[b], 1u);
     key[i] = slot;
-    sorted_colours[slot] = colours[i];
+    sorted_colours_set(slot, colours_get(i));
     sorted_ids[slot] = ids[i];
 }
 
@@ -125,10 +128,10 @@ fn move_state(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         return;
     }
     let slot = key[i];
-    sorted_positions[slot] = positions[i];
-    sorted_velocities[slot] = velocities[i];
+    sorted_positions_set(slot, positions_get(i));
+    sorted_velocities_set(slot, velocities_get(i));
     if (params.response == 1u) {
-        sorted_omegas[slot] = omegas[i];
+        sorted_omegas_set(slot, omegas_get(i));
     }
 }
 
@@ -158,13 +161,13 @@ fn visit_neighbours(s: u32, me: vec4<f32>, dem: bool, acc: ptr<function, SphereC
                 n_seen++;
                 let end = starts[b + 1u];
                 for (var j = starts[b]; j < end; j++) {
-                    let other = sorted_positions[j];
+                    let other = sorted_positions_get(j);
                     let d = min_image(me.xyz - other.xyz, params);
                     let reach = me.w + other.w;
                     if (j != s && dot(d, d) <= reach * reach) {
                         hit = true;
                         if (dem) {
-                            add_sphere(acc, sorted_ids[j], other, sorted_velocities[j], sorted_omegas[j]);
+                            add_sphere(acc, sorted_ids[j], other, sorted_velocities_get(j), sorted_omegas_get(j));
                         }
                     }
                 }
@@ -204,11 +207,13 @@ fn detect_none(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
     let s = sphere_index(wid, lid);
     clear_group_counts(lid);
     if (s < dispatch.num_spheres) {
-        let me = sorted_positions[s];
-        let my_v = sorted_velocities[s];
+        let me = sorted_positions_get(s);
+        let my_v = sorted_velocities_get(s);
         var acc = sphere_contacts(sorted_ids[s], me, my_v, vec4<f32>(0.0));
         let hit = visit_neighbours(s, me, false, &acc);
-        sorted_colours[s].w = select(0.0, 1.0, hit);
+        var c = sorted_colours_get(s);
+        c.w = select(0.0, 1.0, hit);
+        sorted_colours_set(s, c);
         if (!(finite4(me) && finite4(my_v))) {
             atomicMax(&group_bad, 1u);
         }
@@ -226,15 +231,15 @@ fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
     let s = sphere_index(wid, lid);
     clear_group_counts(lid);
     if (s < dispatch.num_spheres && in_window(sorted_ids[s])) {
-        let me = sorted_positions[s];
-        let my_v = sorted_velocities[s];
-        let my_w = sorted_omegas[s];
+        let me = sorted_positions_get(s);
+        let my_v = sorted_velocities_get(s);
+        let my_w = sorted_omegas_get(s);
         let my_id = sorted_ids[s];
         var acc = sphere_contacts(my_id, me, my_v, my_w);
         let hit = visit_neighbours(s, me, true, &acc);
         add_boundaries(&acc);
-        forces[s] = vec4<f32>(acc.force, select(0.0, 1.0, hit));
-        torques[s] = vec4<f32>(acc.torque, 0.0);
+        forces_set(s, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
+        torques_set(s, vec4<f32>(acc.torque, 0.0));
         let overflow = finish_table(&acc, my_id);
         if (overflow != 0u) {
             atomicMax(&group_bad, overflow);

@@ -17,6 +17,7 @@ use super::pipeline::{
     bind_numbered, compute_pipeline_with, dynamic_storage_entry, storage_buffers, storage_entry,
     uniform_entry,
 };
+use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::contact::ContactHistory;
@@ -90,22 +91,26 @@ impl Pass {
         }
     }
 
-    fn group0(self) -> Vec<wgpu::BindGroupLayoutEntry> {
-        self.bindings()
+    /// Group 0's layout under `split` (the `vec4` arrays' parts after
+    /// each).
+    fn group0(self, split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
+        let entries = self
+            .bindings()
             .iter()
             .map(|&b| match b {
                 0..=2 => uniform_entry(b),
                 3..=6 | 13 | 15 => storage_entry(b, true),
                 _ => storage_entry(b, false),
             })
-            .collect()
+            .collect();
+        split.expand(entries, &ARRAYS_GROUP0)
     }
 
     /// Group 1: the detection passes' outputs (forces, counters, torques;
     /// `none` only the counters). Group 2, the contact tables, is
     /// [`super::contact::layout_entries`].
-    fn group1(self) -> Vec<wgpu::BindGroupLayoutEntry> {
-        match self {
+    fn group1(self, split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
+        let entries = match self {
             Pass::DetectDem => vec![
                 storage_entry(0, false),
                 dynamic_storage_entry(1, COUNTER_BYTES),
@@ -113,7 +118,8 @@ impl Pass {
             ],
             Pass::DetectNone => vec![dynamic_storage_entry(1, COUNTER_BYTES)],
             _ => Vec::new(),
-        }
+        };
+        split.expand(entries, &[0, 3])
     }
 
     fn detects(self) -> bool {
@@ -121,14 +127,87 @@ impl Pass {
     }
 }
 
-/// Storage buffers the engine's largest pipeline binds in its stage (see
-/// [`super::check_storage_buffers`]).
-pub fn storage_buffers_per_stage() -> u32 {
+/// The `vec4` arrays of `grid.wgsl`: group 0's current and sorted sets,
+/// group 1's forces and torques.
+const ARRAYS: [Array; 10] = [
+    Array {
+        name: "positions",
+        group: 0,
+        binding: 3,
+        write: false,
+    },
+    Array {
+        name: "velocities",
+        group: 0,
+        binding: 4,
+        write: false,
+    },
+    Array {
+        name: "colours",
+        group: 0,
+        binding: 5,
+        write: false,
+    },
+    Array {
+        name: "sorted_positions",
+        group: 0,
+        binding: 7,
+        write: true,
+    },
+    Array {
+        name: "sorted_velocities",
+        group: 0,
+        binding: 8,
+        write: true,
+    },
+    Array {
+        name: "sorted_colours",
+        group: 0,
+        binding: 9,
+        write: true,
+    },
+    Array {
+        name: "omegas",
+        group: 0,
+        binding: 15,
+        write: false,
+    },
+    Array {
+        name: "sorted_omegas",
+        group: 0,
+        binding: 16,
+        write: true,
+    },
+    Array {
+        name: "forces",
+        group: 1,
+        binding: 0,
+        write: true,
+    },
+    Array {
+        name: "torques",
+        group: 1,
+        binding: 3,
+        write: true,
+    },
+];
+
+/// Group 0's bindings among [`ARRAYS`].
+const ARRAYS_GROUP0: [u32; 8] = [3, 4, 5, 7, 8, 9, 15, 16];
+
+/// The grid module as the device gets it under `split`.
+pub fn grid_source(split: Split) -> String {
+    format!("{GRID_SHADER}{}", split.wgsl(&ARRAYS))
+}
+
+/// Storage buffers the engine's largest pipeline binds in its stage under
+/// `split` (see [`super::check_storage_buffers`]).
+pub fn storage_buffers_per_stage(split: Split) -> u32 {
     let tables = super::contact::layout_entries();
     Pass::ALL
         .iter()
         .map(|p| {
-            let (g0, g1) = (p.group0(), p.group1());
+            let (g0, g1) = (p.group0(split), p.group1(split));
             if p.detects() {
                 storage_buffers(&[&g0, &g1, &tables])
             } else {
@@ -136,7 +215,7 @@ pub fn storage_buffers_per_stage() -> u32 {
             }
         })
         .chain([
-            storage_buffers(&[&super::integrate::layout_entries()]),
+            storage_buffers(&[&super::integrate::layout_entries(split)]),
             storage_buffers(&[&scan_entries()]),
         ])
         .max()
@@ -245,6 +324,15 @@ pub struct GpuGridEngine {
     tables: GpuContactTables,
 }
 
+/// Hash buckets for `n` spheres: the power of two at or above N (at least
+/// 256), fewer where N + 1 counts would not fit one storage binding (more
+/// cells then share a bucket: slower, as correct).
+fn default_buckets(ctx: &GpuContext, n: usize) -> u32 {
+    let fit = (ctx.max_storage_bytes() / 4).saturating_sub(1).max(256);
+    let below = 1u64 << (63 - fit.leading_zeros());
+    (n as u64).next_power_of_two().clamp(256, below) as u32
+}
+
 fn u32_buffer(ctx: &GpuContext, label: &str, len: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
@@ -266,7 +354,7 @@ impl GpuGridEngine {
         params: SimParams,
         state: &ParticleState,
     ) -> Result<Self, Error> {
-        let buckets = (state.len() as u32).next_power_of_two().max(256);
+        let buckets = default_buckets(&ctx, state.len());
         Self::with_buckets(ctx, params, state, buckets)
     }
 
@@ -289,7 +377,7 @@ impl GpuGridEngine {
         state: &ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
-        let buckets = (state.len() as u32).next_power_of_two().max(256);
+        let buckets = default_buckets(&ctx, state.len());
         Self::build(ctx, params, state, buckets, history)
     }
 
@@ -309,7 +397,8 @@ impl GpuGridEngine {
         super::contact::check_table_limits(&ctx, n, &params)?;
         let wg = params.workgroup_size;
         let limits = ctx.limits();
-        super::check_storage_buffers(&ctx, "gpu-grid", storage_buffers_per_stage())?;
+        let split = Split::for_spheres(&limits, n);
+        super::check_storage_buffers(&ctx, "gpu-grid", storage_buffers_per_stage(split), split)?;
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();
@@ -372,9 +461,10 @@ impl GpuGridEngine {
         let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
         let mut outputs = Vec::new();
         let dem = params.response() == Response::Dem;
+        let source = grid_source(split);
         for pass in Pass::step(dem) {
             let label = pass.entry_point();
-            let (e0, e1) = (pass.group0(), pass.group1());
+            let (e0, e1) = (pass.group0(split), pass.group1(split));
             let l0 = layout(label, &e0);
             let l1 = layout(label, &e1);
             let layouts = if pass.detects() {
@@ -383,41 +473,43 @@ impl GpuGridEngine {
                 vec![Some(&l0)]
             };
             passes.push(compute_pipeline_with(
-                &ctx,
-                label,
-                GRID_SHADER,
-                label,
-                &layouts,
-                wg,
+                &ctx, label, &source, label, &layouts, wg,
             )?);
             for (k, bound) in groups.iter_mut().enumerate() {
                 let (from, to) = (&sets[k], &sets[1 - k]);
-                bound.push(bind_numbered(&ctx, label, &l0, &e0, |b| match b {
-                    0 => from.state.dispatch.as_entire_binding(),
-                    1 => from.state.params.as_entire_binding(),
-                    2 => grid_params.as_entire_binding(),
-                    3 => from.state.positions.as_entire_binding(),
-                    4 => from.state.velocities.as_entire_binding(),
-                    5 => from.state.colours.as_entire_binding(),
-                    6 => from.ids.as_entire_binding(),
-                    7 => to.state.positions.as_entire_binding(),
-                    8 => to.state.velocities.as_entire_binding(),
-                    9 => to.state.colours.as_entire_binding(),
-                    10 => to.ids.as_entire_binding(),
-                    11 => key.as_entire_binding(),
-                    12 => counts.as_entire_binding(),
-                    13 => starts.as_entire_binding(),
-                    14 => cursor.as_entire_binding(),
-                    15 => from.state.omegas.as_entire_binding(),
-                    16 => to.state.omegas.as_entire_binding(),
-                    _ => unreachable!("grid.wgsl has no group-0 binding {b}"),
+                bound.push(bind_numbered(&ctx, label, &l0, &e0, |b| {
+                    let (base, k) = Split::part_of(b);
+                    let array = match base {
+                        0 => return from.state.dispatch.as_entire_binding(),
+                        1 => return from.state.params.as_entire_binding(),
+                        2 => return grid_params.as_entire_binding(),
+                        6 => return from.ids.as_entire_binding(),
+                        10 => return to.ids.as_entire_binding(),
+                        11 => return key.as_entire_binding(),
+                        12 => return counts.as_entire_binding(),
+                        13 => return starts.as_entire_binding(),
+                        14 => return cursor.as_entire_binding(),
+                        3 => &from.state.positions,
+                        4 => &from.state.velocities,
+                        5 => &from.state.colours,
+                        7 => &to.state.positions,
+                        8 => &to.state.velocities,
+                        9 => &to.state.colours,
+                        15 => &from.state.omegas,
+                        16 => &to.state.omegas,
+                        _ => unreachable!("grid.wgsl has no group-0 binding {b}"),
+                    };
+                    split.part(array, k, n)
                 }));
                 if pass.detects() {
-                    outputs.push(bind_numbered(&ctx, label, &l1, &e1, |b| match b {
-                        0 => to.state.forces.as_entire_binding(),
-                        1 => stats.counter_binding(),
-                        3 => to.state.torques.as_entire_binding(),
-                        _ => unreachable!("grid.wgsl has no group-1 binding {b}"),
+                    outputs.push(bind_numbered(&ctx, label, &l1, &e1, |b| {
+                        let (base, k) = Split::part_of(b);
+                        match base {
+                            0 => split.part(&to.state.forces, k, n),
+                            1 => stats.counter_binding(),
+                            3 => split.part(&to.state.torques, k, n),
+                            _ => unreachable!("grid.wgsl has no group-1 binding {b}"),
+                        }
                     }));
                 }
             }
