@@ -127,3 +127,55 @@ fn a_pour_on_one_process_inserts_as_the_pouring_engine() {
     // Every interval brought its batch.
     assert!(counts.windows(2).all(|w| w[1] > w[0]), "{counts:?}");
 }
+
+/// The distributed checkpoint (streamed to rank 0 a range of ids at a
+/// time) holds exactly the gathered state and the engine's contact
+/// history; over several processes `tests/mpi.rs` restarts from one.
+#[test]
+fn a_streamed_checkpoint_holds_the_whole_state_and_history() {
+    use jostle::io::{Checkpoint, CheckpointHead};
+    use jostle::sim::Resume;
+    let (params, _) = common::small_pour();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("dist checkpoint"));
+    let start = common::dense_heap(&mut rng, 1000, &params, 1.98);
+    let part = Part::strided(&start, &ContactHistory::default(), 0, 1);
+    let mut dist = Distributed::new(Solo, params, part, 50, Cuts::Count).unwrap();
+    dist.run(30).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.ckpt");
+    let resume = Resume::default();
+    let head = CheckpointHead {
+        engine: "cpu-grid",
+        device: "test",
+        steps: 30,
+        time: 30.0 * f64::from(params.dt),
+        origin: "a dense heap",
+        params,
+        spheres: 0,
+        history_slots: 0,
+        history_entries: 0,
+        resume: &resume,
+    };
+    let bytes = dist.write_checkpoint(&path, head).unwrap();
+    assert_eq!(bytes, std::fs::metadata(&path).unwrap().len());
+    let c = Checkpoint::read(&path).unwrap();
+    assert_eq!(c.steps, 30);
+    let (state, history) = dist.gather_with_history().unwrap().unwrap();
+    assert_eq!(c.state, state);
+    // The history as the engine holds it: the same partners, the same
+    // bits in each slot (empty slots hold NaN, so bits, not ==).
+    assert_eq!(c.history.slots, params.contact_slots as usize);
+    assert_eq!(c.history.ids, history.ids);
+    let bits = |h: &ContactHistory| -> Vec<u32> {
+        h.ids
+            .iter()
+            .enumerate()
+            .filter(|(_, id)| **id != u32::MAX)
+            .flat_map(|(k, _)| [h.hist[2 * k], h.hist[2 * k + 1]])
+            .flat_map(|v| v.to_array().map(f32::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&c.history), bits(&history));
+    let contacts = history.ids.iter().filter(|&&i| i != u32::MAX).count();
+    assert!(contacts > 2000, "{contacts} contacts");
+}

@@ -600,6 +600,21 @@ fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
         "h.ckpt",
     ]);
     ok(&mpirun(d, 2, &strs(&half)), "first half");
+    // The checkpoint, streamed to rank 0 a range of ids at a time, holds
+    // the state that -o gathered at the same step, bit for bit, and the
+    // contacts' history.
+    let c = jostle::io::Checkpoint::read(&d.join("h.ckpt")).unwrap();
+    let gathered = read_state_csv(&d.join("h.csv")).unwrap();
+    assert_eq!(c.state.positions, gathered.positions);
+    // (The CSV keeps no mass: velocities by their xyz.)
+    let xyz = |v: &[Vec4]| v.iter().map(|x| x.truncate()).collect::<Vec<_>>();
+    assert_eq!(xyz(&c.state.velocities), xyz(&gathered.velocities));
+    assert_eq!(xyz(&c.state.omegas), xyz(&gathered.omegas));
+    let contacts = c.history.ids.iter().filter(|&&i| i != u32::MAX).count();
+    assert!(
+        contacts > c.state.len(),
+        "{contacts} contacts in the checkpoint"
+    );
     let info = common::jostle(d, &["info", "h.ckpt"]);
     ok(&info, "info");
     let text = String::from_utf8_lossy(&info.stdout);

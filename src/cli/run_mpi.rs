@@ -18,7 +18,7 @@ use jostle::Error;
 use jostle::dist::mpi::Mpi;
 use jostle::dist::{Comm, Cuts, Distributed, Part, Pour, Traffic, broadcast};
 use jostle::engines::EngineKind;
-use jostle::io::{Checkpoint, Format, Frame, SimBox, TrajectoryWriter, Values};
+use jostle::io::{CheckpointHead, Format, Frame, SimBox, TrajectoryWriter, Values};
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{ParticleState, PourResume, Resume, SceneKind};
 
@@ -189,24 +189,26 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             let Some(path) = ckpt.path else {
                 return Ok(0);
             };
-            let Some((state, history)) = engine.gather_with_history()? else {
-                return Ok(0);
+            let device = format!("CPU, {size} processes over MPI");
+            let resume = Resume {
+                pour: pour.map(Pour::resume),
+                ..Resume::default()
             };
-            Checkpoint {
-                engine: "cpu-grid".into(),
-                device: format!("CPU, {size} processes over MPI"),
+            // Streamed to rank 0 a range of ids at a time; the counts are
+            // the run's, filled in by the engine.
+            let head = CheckpointHead {
+                engine: "cpu-grid",
+                device: &device,
                 steps: step,
                 time: step as f64 * f64::from(params.dt),
-                origin: origin.clone(),
+                origin: &origin,
                 params,
-                state,
-                history,
-                resume: Resume {
-                    pour: pour.map(Pour::resume),
-                    ..Resume::default()
-                },
-            }
-            .write(path)
+                spheres: 0,
+                history_slots: 0,
+                history_entries: 0,
+                resume: &resume,
+            };
+            engine.write_checkpoint(path, head)
         };
     let mut checkpoints = 0u32;
     let bar = progress(steps, out.quiet || !root, "cpu-grid");
@@ -318,7 +320,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             None => "at the end".into(),
         };
         println!(
-            "  checkpoint   {} ({cadence}; {:.1} MB, after step {step}, gathered on rank 0)",
+            "  checkpoint   {} ({cadence}; {:.1} MB, after step {step}, streamed to rank 0)",
             p.display(),
             ckpt_bytes as f64 / 1e6
         );

@@ -108,7 +108,7 @@ struct Section {
 }
 
 /// One history entry on disk: sphere, slot, partner, two vec4.
-const ENTRY: usize = 12 + 32;
+pub const ENTRY: usize = 12 + 32;
 
 impl Checkpoint {
     /// The checkpoint of `engine` after `steps` steps of the run (`origin`:
@@ -145,122 +145,58 @@ impl Checkpoint {
 
     /// Writes it to `path` atomically; returns the bytes written.
     pub fn write(&self, path: &Path) -> Result<u64, Error> {
-        let temp = super::temp_beside(path)?;
-        let io = |e: std::io::Error| io_error(path, e);
-        let mut out = Hashing {
-            inner: std::io::BufWriter::with_capacity(1 << 20, temp.as_file()),
-            hash: Sha256::new(),
-            len: 0,
-        };
-        self.write_to(&mut out).map_err(io)?;
-        let digest = out.hash.finalize_reset();
-        out.inner.write_all(&digest).map_err(io)?;
-        out.inner.flush().map_err(io)?;
-        let len = out.len + DIGEST as u64;
-        drop(out);
-        super::persist(temp, path)?;
-        Ok(len)
-    }
-
-    fn write_to(&self, out: &mut impl Write) -> std::io::Result<()> {
-        let n = self.state.len();
         let h = &self.history;
-        let entries: Vec<(u32, u32, u32, Vec4, Vec4)> = (0..h.spheres())
-            .flat_map(|i| (0..h.slots).map(move |s| (i, s)))
-            .filter_map(|(i, s)| {
-                let k = i * h.slots + s;
-                (h.ids[k] != EMPTY).then(|| {
-                    (
-                        i as u32,
-                        s as u32,
-                        h.ids[k],
-                        h.hist[2 * k],
-                        h.hist[2 * k + 1],
-                    )
-                })
-            })
-            .collect();
-        let mut sections: Vec<(&str, Vec<u8>)> = vec![
-            ("params", bytemuck::bytes_of(&self.params).to_vec()),
-            ("positions", vec4s(&self.state.positions)),
-            ("velocities", vec4s(&self.state.velocities)),
-            ("colours", vec4s(&self.state.colours)),
-            ("omegas", vec4s(&self.state.omegas)),
-        ];
-        let mut hist = Vec::with_capacity(entries.len() * ENTRY);
-        for (i, s, id, a, b) in &entries {
-            for w in [i, s, id] {
-                hist.extend_from_slice(&w.to_le_bytes());
+        let head = CheckpointHead {
+            engine: &self.engine,
+            device: &self.device,
+            steps: self.steps,
+            time: self.time,
+            origin: &self.origin,
+            params: self.params,
+            spheres: self.state.len() as u64,
+            history_slots: h.slots,
+            history_entries: occupied(h).count() as u64,
+            resume: &self.resume,
+        };
+        let mut w = CheckpointWriter::create(path, &head)?;
+        const CHUNK: usize = 1 << 16;
+        for v in [
+            &self.state.positions,
+            &self.state.velocities,
+            &self.state.colours,
+            &self.state.omegas,
+        ] {
+            for c in v.chunks(CHUNK) {
+                w.write(&vec4s(c))?;
             }
-            hist.extend_from_slice(&vec4s(&[*a, *b]));
+            w.end_section()?;
         }
-        sections.push(("history", hist));
+        let mut entries = Vec::with_capacity(CHUNK * ENTRY);
+        for (i, slot, id, a, b) in occupied(h) {
+            entries.extend_from_slice(&entry_bytes(i, slot, id, a, b));
+            if entries.len() >= CHUNK * ENTRY {
+                w.write(&entries)?;
+                entries.clear();
+            }
+        }
+        w.write(&entries)?;
+        w.end_section()?;
         if let Some(l) = &self.resume.lists {
-            sections.push((
-                "list_ids",
-                l.ids.iter().flat_map(|i| i.to_le_bytes()).collect(),
-            ));
-            sections.push((
-                "list_anchor",
-                l.anchor
+            for c in l.ids.chunks(CHUNK) {
+                w.write(&c.iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>())?;
+            }
+            w.end_section()?;
+            for c in l.anchor.chunks(CHUNK) {
+                let b: Vec<u8> = c
                     .iter()
                     .flat_map(|a| a.to_array())
                     .flat_map(f32::to_le_bytes)
-                    .collect(),
-            ));
+                    .collect();
+                w.write(&b)?;
+            }
+            w.end_section()?;
         }
-        let header = Header {
-            jostle: env!("CARGO_PKG_VERSION").into(),
-            engine: self.engine.clone(),
-            device: self.device.clone(),
-            steps: self.steps,
-            time: self.time,
-            spheres: n as u64,
-            origin: self.origin.clone(),
-            written: jiff::Timestamp::now().to_string(),
-            params_bytes: std::mem::size_of::<SimParams>() as u64,
-            settings: self.params.settings(),
-            history_slots: h.slots as u64,
-            history_entries: entries.len() as u64,
-            lists: self.resume.lists.as_ref().map(|l| ListsHeader {
-                stale: l.stale,
-                rebuilds: l.rebuilds,
-            }),
-            pour: self.resume.pour.as_ref().map(|p| PourHeader {
-                total: p.spec.total,
-                rate: p.spec.rate,
-                region: [
-                    p.spec.region.0.x,
-                    p.spec.region.0.y,
-                    p.spec.region.0.z,
-                    p.spec.region.1.x,
-                    p.spec.region.1.y,
-                    p.spec.region.1.z,
-                ],
-                radius_range: [p.spec.radius_range.0, p.spec.radius_range.1],
-                velocity: p.spec.velocity.to_array(),
-                steps_done: p.steps_done,
-                rng_seed: p.rng_seed.iter().map(|b| format!("{b:02x}")).collect(),
-                rng_stream: p.rng_stream,
-                rng_word_pos: p.rng_word_pos.to_string(),
-            }),
-            sections: sections
-                .iter()
-                .map(|(name, b)| Section {
-                    name: (*name).into(),
-                    len: b.len() as u64,
-                })
-                .collect(),
-        };
-        let json = serde_json::to_vec_pretty(&header).map_err(std::io::Error::other)?;
-        out.write_all(MAGIC)?;
-        out.write_all(&FORMAT_VERSION.to_le_bytes())?;
-        out.write_all(&(json.len() as u64).to_le_bytes())?;
-        out.write_all(&json)?;
-        for (_, b) in &sections {
-            out.write_all(b)?;
-        }
-        Ok(())
+        w.finish()
     }
 
     /// Whether `path` starts like a checkpoint (or is named `.ckpt`), so
@@ -533,6 +469,222 @@ impl Checkpoint {
             out.push((k, v));
         }
         out
+    }
+}
+
+/// What a checkpoint holds beside its per-sphere sections: enough to write
+/// its header before the spheres, which a [`CheckpointWriter`] then takes
+/// section by section (in memory for one process; from every process in
+/// turn for a run over MPI, so that no process holds the whole run).
+#[derive(Clone, Copy, Debug)]
+pub struct CheckpointHead<'a> {
+    pub engine: &'a str,
+    pub device: &'a str,
+    pub steps: u64,
+    pub time: f64,
+    pub origin: &'a str,
+    pub params: SimParams,
+    pub spheres: u64,
+    /// Contact slots per sphere (0 without history), and how many hold a
+    /// contact in the whole run.
+    pub history_slots: usize,
+    pub history_entries: u64,
+    /// `lists` adds the `list_ids` and `list_anchor` sections.
+    pub resume: &'a Resume,
+}
+
+/// A checkpoint being written: its header is on disk, its sections follow
+/// in order ([`CheckpointWriter::sections`]), each ended with
+/// [`CheckpointWriter::end_section`] at exactly the length the header
+/// states; [`CheckpointWriter::finish`] appends the checksum and moves the
+/// file into place. Dropped before that, it leaves nothing behind (the
+/// previous checkpoint stays).
+pub struct CheckpointWriter {
+    path: std::path::PathBuf,
+    temp: tempfile::NamedTempFile,
+    out: Hashing<std::io::BufWriter<std::fs::File>>,
+    /// The per-sphere sections to come, with their lengths; the current
+    /// one first.
+    sections: Vec<(&'static str, u64)>,
+    at: usize,
+    written: u64,
+}
+
+/// The bytes of one history entry on disk.
+pub fn entry_bytes(sphere: u32, slot: u32, partner: u32, a: Vec4, b: Vec4) -> [u8; ENTRY] {
+    let mut e = [0u8; ENTRY];
+    for (k, w) in [sphere, slot, partner].into_iter().enumerate() {
+        e[4 * k..4 * k + 4].copy_from_slice(&w.to_le_bytes());
+    }
+    e[12..].copy_from_slice(&vec4s(&[a, b]));
+    e
+}
+
+/// The occupied slots of `h` in sphere then slot order: (sphere, slot,
+/// partner, the two vec4 of its history).
+pub fn occupied(h: &ContactHistory) -> impl Iterator<Item = (u32, u32, u32, Vec4, Vec4)> + '_ {
+    (0..h.spheres())
+        .flat_map(move |i| (0..h.slots).map(move |s| (i, s)))
+        .filter_map(move |(i, s)| {
+            let k = i * h.slots + s;
+            (h.ids[k] != EMPTY).then(|| {
+                (
+                    i as u32,
+                    s as u32,
+                    h.ids[k],
+                    h.hist[2 * k],
+                    h.hist[2 * k + 1],
+                )
+            })
+        })
+}
+
+impl CheckpointWriter {
+    /// Starts the checkpoint `head` describes in a temporary file beside
+    /// `path`: magic, version, header, parameters.
+    pub fn create(path: &Path, head: &CheckpointHead<'_>) -> Result<Self, Error> {
+        let n = head.spheres;
+        let mut sections: Vec<(&'static str, u64)> = vec![
+            ("positions", n * 16),
+            ("velocities", n * 16),
+            ("colours", n * 16),
+            ("omegas", n * 16),
+            ("history", head.history_entries * ENTRY as u64),
+        ];
+        if head.resume.lists.is_some() {
+            sections.push(("list_ids", n * 4));
+            sections.push(("list_anchor", n * 12));
+        }
+        let params_bytes = std::mem::size_of::<SimParams>() as u64;
+        let p = head.resume.pour.as_ref();
+        let header = Header {
+            jostle: env!("CARGO_PKG_VERSION").into(),
+            engine: head.engine.into(),
+            device: head.device.into(),
+            steps: head.steps,
+            time: head.time,
+            spheres: n,
+            origin: head.origin.into(),
+            written: jiff::Timestamp::now().to_string(),
+            params_bytes,
+            settings: head.params.settings(),
+            history_slots: head.history_slots as u64,
+            history_entries: head.history_entries,
+            lists: head.resume.lists.as_ref().map(|l| ListsHeader {
+                stale: l.stale,
+                rebuilds: l.rebuilds,
+            }),
+            pour: p.map(|p| PourHeader {
+                total: p.spec.total,
+                rate: p.spec.rate,
+                region: [
+                    p.spec.region.0.x,
+                    p.spec.region.0.y,
+                    p.spec.region.0.z,
+                    p.spec.region.1.x,
+                    p.spec.region.1.y,
+                    p.spec.region.1.z,
+                ],
+                radius_range: [p.spec.radius_range.0, p.spec.radius_range.1],
+                velocity: p.spec.velocity.to_array(),
+                steps_done: p.steps_done,
+                rng_seed: p.rng_seed.iter().map(|b| format!("{b:02x}")).collect(),
+                rng_stream: p.rng_stream,
+                rng_word_pos: p.rng_word_pos.to_string(),
+            }),
+            sections: std::iter::once(("params", params_bytes))
+                .chain(sections.iter().copied())
+                .map(|(name, len)| Section {
+                    name: name.into(),
+                    len,
+                })
+                .collect(),
+        };
+        let temp = super::temp_beside(path)?;
+        let file = temp.as_file().try_clone().map_err(|e| io_error(path, e))?;
+        let mut w = CheckpointWriter {
+            path: path.to_path_buf(),
+            temp,
+            out: Hashing {
+                inner: std::io::BufWriter::with_capacity(1 << 20, file),
+                hash: Sha256::new(),
+                len: 0,
+            },
+            sections,
+            at: 0,
+            written: 0,
+        };
+        let json =
+            serde_json::to_vec_pretty(&header).map_err(|e| w.io(std::io::Error::other(e)))?;
+        let mut head_bytes = MAGIC.to_vec();
+        head_bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        head_bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
+        head_bytes.extend_from_slice(&json);
+        head_bytes.extend_from_slice(bytemuck::bytes_of(&head.params));
+        w.out.write_all(&head_bytes).map_err(|e| w.io(e))?;
+        Ok(w)
+    }
+
+    fn io(&self, e: std::io::Error) -> Error {
+        io_error(&self.path, e)
+    }
+
+    /// The per-sphere sections, in the order they are written.
+    pub fn sections(&self) -> Vec<&'static str> {
+        self.sections.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// Appends `bytes` to the current section.
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let Some(&(name, len)) = self.sections.get(self.at) else {
+            return Err(Error::invalid(
+                "a checkpoint written past its last section (a bug)",
+            ));
+        };
+        if self.written + bytes.len() as u64 > len {
+            return Err(Error::invalid(format!(
+                "checkpoint section {name} would hold more than its {len} bytes (a bug)"
+            )));
+        }
+        self.out.write_all(bytes).map_err(|e| self.io(e))?;
+        self.written += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Ends the current section, which must hold what the header says.
+    pub fn end_section(&mut self) -> Result<(), Error> {
+        let (name, len) = self.sections[self.at];
+        if self.written != len {
+            return Err(Error::invalid(format!(
+                "checkpoint section {name} holds {} bytes, not the {len} its header says (a bug)",
+                self.written
+            )));
+        }
+        self.at += 1;
+        self.written = 0;
+        Ok(())
+    }
+
+    /// Appends the checksum, syncs and moves the file into place; returns
+    /// the bytes written.
+    pub fn finish(mut self) -> Result<u64, Error> {
+        if self.at != self.sections.len() {
+            return Err(Error::invalid(format!(
+                "checkpoint {} finished before its {} section (a bug)",
+                self.path.display(),
+                self.sections[self.at].0
+            )));
+        }
+        let digest = self.out.hash.finalize_reset();
+        self.out.inner.write_all(&digest).map_err(|e| self.io(e))?;
+        self.out.inner.flush().map_err(|e| self.io(e))?;
+        let len = self.out.len + DIGEST as u64;
+        let CheckpointWriter {
+            path, temp, out, ..
+        } = self;
+        drop(out);
+        super::persist(temp, &path)?;
+        Ok(len)
     }
 }
 
