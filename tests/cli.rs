@@ -149,7 +149,7 @@ fn each_bad_input_gets_its_error_and_exit_code() {
         (
             &["run", "-e", "gpu-brute", "-n", "4000000000"],
             2,
-            "storage-buffer limit",
+            "over this adapter's limits",
         ),
         (
             &["run", "-e", "cpu-seq", "-n", "4000000000"],
@@ -501,7 +501,7 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
             "--counts",
             "64",
             "--gpu-counts",
-            "10000000",
+            "40000000",
             "--no-draw",
             "--out-dir",
             "bp2",
@@ -512,7 +512,7 @@ fn bench_paper_quick_measures_every_configuration_and_renders_the_report() {
     let r = rows(&dir.path().join("bp2/paper.csv"));
     let failed: Vec<_> = r[1..]
         .iter()
-        .filter(|row| row[status].contains("storage-buffer limit"))
+        .filter(|row| row[status].contains("over this adapter's limits"))
         .collect();
     assert_eq!(
         failed.len(),

@@ -108,10 +108,7 @@ fn adapters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
                 l.max_storage_buffer_binding_size,
             )?;
             d.set_item("max_buffer_size", l.max_buffer_size)?;
-            d.set_item(
-                "max_spheres",
-                ctx.max_storage_bytes() / jostle::gpu::BYTES_PER_SPHERE_BUFFER,
-            )?;
+            d.set_item("max_spheres", jostle::gpu::max_spheres(&l))?;
             d.set_item(
                 "max_invocations_per_workgroup",
                 l.max_compute_invocations_per_workgroup,

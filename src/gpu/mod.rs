@@ -76,10 +76,9 @@ pub fn check_limits(ctx: &GpuContext, count: u32, workgroup_size: u32) -> Result
     let max = max_spheres(&limits);
     if u64::from(count) > max {
         return Err(crate::Error::invalid(format!(
-            "N = {count} spheres is over this adapter's limit of {max}: {} bytes per state \
-             buffer, where it allows buffers of {} bytes and storage bindings of {} (the \
-             per-sphere id and key arrays are one binding of 4 bytes a sphere; the state arrays \
-             are bound in parts of at most that): use a smaller -n",
+            "N = {count} spheres needs {} bytes per state buffer, over this adapter's limits \
+             (buffers of {} bytes, storage bindings of {}: the state arrays are bound in parts, \
+             the 4-byte id arrays whole), at most {max} spheres: use a smaller -n",
             u64::from(count) * BYTES_PER_SPHERE_BUFFER,
             limits.max_buffer_size,
             limits.max_storage_buffer_binding_size

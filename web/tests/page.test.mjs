@@ -148,7 +148,7 @@ test('an N over the adapter\'s storage-binding limit is refused before the scene
   await withPage(WEBGPU, '?n=300000000&engine=gpu-grid', async (page) => {
     await page.waitForSelector('#message:not([hidden])', { timeout: 60_000 });
     const text = await page.textContent('#message');
-    assert.match(text, /N = 300000000 spheres needs \d+ bytes per state buffer, over this adapter's storage-buffer limit/);
+    assert.match(text, /N = 300000000 spheres needs \d+ bytes per state buffer, over this adapter's limits/);
     assert.match(text, /use a smaller -n/);
   });
 });
