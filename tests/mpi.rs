@@ -910,3 +910,53 @@ fn a_pour_over_the_processes_inserts_as_one_process_and_restarts() {
         assert!(c.agrees(), "{f}: {c:?}");
     }
 }
+
+/// A process that owns no sphere still takes part in a checkpoint (its
+/// ranges are empty), and the file, with its contacts' history, restarts.
+#[test]
+fn a_checkpoint_with_processes_that_own_no_sphere_restarts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Two spheres meeting in the air, each on its own process and the
+    // third process owning none: one contact, held for the 10 steps.
+    let mut start = ParticleState::default();
+    let params = SimParams::default();
+    for (x, vx) in [(-0.0245f32, 0.1f32), (0.0245, -0.1)] {
+        start.positions.push(Vec4::new(x, 0.5, 0.0, 0.025));
+        start
+            .velocities
+            .push(Vec4::new(vx, 0.0, 0.0, params.mass_of(0.025)));
+        start.colours.push(Vec4::ZERO);
+        start.omegas.push(Vec4::ZERO);
+    }
+    StateCsvWriter::create(d.join("two.csv"))
+        .unwrap()
+        .write(&start)
+        .unwrap();
+    let model = ["--response", "dem", "--tangential", "history", "-q"];
+    let mut first: Vec<&str> = vec![
+        "run",
+        "--init",
+        "two.csv",
+        "-s",
+        "10",
+        "--dt",
+        "1e-6",
+        "--checkpoint",
+        "t.ckpt",
+    ];
+    first.extend(model);
+    ok(&mpirun(d, 3, &first), "three processes, two spheres");
+    let c = jostle::io::Checkpoint::read(&d.join("t.ckpt")).unwrap();
+    assert_eq!(c.state.len(), 2);
+    // Each sphere's table names the other.
+    let k = c.history.slots;
+    assert_eq!(
+        (c.history.ids[0], c.history.ids[k]),
+        (1, 0),
+        "{:?}",
+        c.history.ids
+    );
+    let o = mpirun(d, 3, &["run", "--restart", "t.ckpt", "-s", "5", "-q"]);
+    ok(&o, "restart on three");
+}

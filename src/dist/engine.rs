@@ -813,9 +813,16 @@ impl<C: Comm> Distributed<C> {
         let part = self.own_part(true)?;
         let mut entries = [occupied(&part.history).count() as u64];
         self.comm.sum_u64(&mut entries);
+        // The run's slots, which a process that owns no sphere (no tables)
+        // knows too.
+        let slots = if self.params.needs_history() {
+            self.params.contact_slots as usize
+        } else {
+            0
+        };
         let head = crate::io::CheckpointHead {
             spheres: self.total,
-            history_slots: part.history.slots,
+            history_slots: slots,
             history_entries: entries[0],
             ..head
         };
