@@ -189,3 +189,75 @@ fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
         }
     }
 }
+
+/// Contact tables past the device's largest buffer: on a device whose
+/// buffers are capped at 64 KiB, 1000 spheres' tables of 16 slots (512 KiB
+/// a copy) are spread over 8 buffers a copy, a window each, and both
+/// engines step as on the full device, where one buffer holds them:
+/// gpu-brute bit for bit (state and history, and from its history uploaded
+/// over the buffers again), gpu-grid within tolerance.
+#[test]
+fn contact_tables_past_the_largest_buffer_are_spread_over_buffers() {
+    use jostle::gpu::{GpuBruteEngine, GpuGridEngine};
+    use jostle::sim::Engine;
+    let full_device = common::gpu();
+    let ctx = Arc::new(
+        GpuContext::with_limits(true, |l| {
+            l.max_buffer_size = 64 << 10;
+            l.max_storage_buffer_binding_size = 64 << 10;
+        })
+        .unwrap(),
+    );
+    let seed = common::fresh_seed("tables over buffers");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let params = common::full_model(seed as u32);
+    assert_eq!(params.contact_slots, 16);
+    let start = common::dense_heap(&mut rng, 1000, &params, 1.98);
+    let steps = 10;
+    let bits = |h: &jostle::sim::contact::ContactHistory| -> Vec<u32> {
+        h.ids
+            .iter()
+            .enumerate()
+            .filter(|(_, id)| **id != u32::MAX)
+            .flat_map(|(k, _)| [h.hist[2 * k], h.hist[2 * k + 1]])
+            .flat_map(|v| v.to_array().map(f32::to_bits))
+            .collect()
+    };
+    let mut spread = GpuBruteEngine::new(Arc::clone(&ctx), params, &start).unwrap();
+    assert_eq!(spread.table_windows(), 8);
+    let mut whole = GpuBruteEngine::new(Arc::clone(&full_device), params, &start).unwrap();
+    let (a, b) = (spread.run(steps).unwrap(), whole.run(steps).unwrap());
+    let counts = |s: &[jostle::sim::StepStats]| s.iter().map(|x| x.colliding).collect::<Vec<_>>();
+    assert_eq!(counts(&a), counts(&b), "gpu-brute: colliding per step");
+    assert!(a.iter().all(|s| s.colliding > 500), "{a:?}");
+    assert_eq!(spread.read_state().unwrap(), whole.read_state().unwrap());
+    let (x, y) = (
+        spread.read_history().unwrap(),
+        whole.read_history().unwrap(),
+    );
+    assert_eq!(x.ids, y.ids, "gpu-brute: contact partners");
+    assert_eq!(bits(&x), bits(&y), "gpu-brute: contact history");
+    assert!(x.ids.iter().filter(|&&i| i != u32::MAX).count() > 3000);
+    // Uploaded over the 8 buffers, the history goes on as the engine's own.
+    let state = spread.read_state().unwrap();
+    let mut again =
+        GpuBruteEngine::with_history(Arc::clone(&ctx), params, &state, Some(&x)).unwrap();
+    let (a, b) = (again.run(5).unwrap(), whole.run(5).unwrap());
+    assert_eq!(counts(&a), counts(&b), "gpu-brute from its history");
+    assert_eq!(again.read_state().unwrap(), whole.read_state().unwrap());
+    let mut spread = GpuGridEngine::new(Arc::clone(&ctx), params, &start).unwrap();
+    assert_eq!(spread.table_windows(), 8);
+    let mut whole = GpuGridEngine::new(full_device, params, &start).unwrap();
+    let (a, b) = (spread.run(steps).unwrap(), whole.run(steps).unwrap());
+    for (k, (x, y)) in counts(&a).iter().zip(counts(&b)).enumerate() {
+        assert!(x.abs_diff(y) <= 2, "gpu-grid: step {k}: {x} vs {y}");
+    }
+    let cmp = compare_states(
+        &whole.read_state().unwrap(),
+        &spread.read_state().unwrap(),
+        Tolerance::for_response(steps, Response::Dem),
+    );
+    assert!(cmp.agrees(), "gpu-grid: {cmp:?}");
+    // The history read back whole from its buffers: every sphere's table.
+    assert_eq!(spread.read_history().unwrap().spheres(), 1000);
+}

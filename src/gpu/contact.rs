@@ -10,9 +10,11 @@
 //!
 //! One storage binding may hold less than the tables (lavapipe: 128 MiB, so
 //! 262,144 spheres of 16 slots): the ids are then cut into windows of
-//! whole tables, each bound as ranges of the same two buffers, and the
-//! engines dispatch detection once per window (`contact.wgsl`). The
-//! buffers themselves are bounded by the device's largest buffer.
+//! whole tables, each bound as a range of a buffer, and the engines
+//! dispatch detection once per window (`contact.wgsl`). Each copy is as
+//! many buffers as the device's largest buffer needs (lavapipe: 2 GiB,
+//! 4,194,304 spheres of 16 slots a buffer), each holding whole windows, so
+//! the tables are bounded by GPU memory alone.
 
 use wgpu::util::DeviceExt;
 
@@ -41,9 +43,10 @@ pub struct GpuContactTables {
     /// The windows, in order; one that spans every sphere when the tables
     /// fit one binding.
     pub windows: Vec<TableWindow>,
-    tables: [wgpu::Buffer; 2],
+    /// Each copy's buffers: buffer b holds windows `b·per_buffer..`.
+    tables: [Vec<wgpu::Buffer>; 2],
+    per_buffer: usize,
     slots: u32,
-    count: u32,
 }
 
 /// Slots per sphere a run with `params` keeps (0 without history).
@@ -55,22 +58,11 @@ pub fn slots_for(params: &SimParams) -> u32 {
     }
 }
 
-/// Checks the tables for N spheres fit the device's largest buffer (each
-/// copy is one buffer, bound window by window) before anything is
-/// allocated.
-pub fn check_table_limits(ctx: &GpuContext, count: u32, params: &SimParams) -> Result<(), Error> {
-    let slots = u64::from(slots_for(params));
-    let bytes = u64::from(count) * slots * 32;
-    let max = ctx.limits().max_buffer_size;
-    if bytes > max {
-        return Err(Error::invalid(format!(
-            "N = {count} spheres with {slots} contact slots each needs {bytes} bytes of contact \
-             history in one buffer, over this adapter's largest buffer of {max} bytes: use at \
-             most {} spheres, or fewer --contact-slots",
-            max / (slots * 32)
-        )));
-    }
-    window_spheres(ctx, slots as u32)?;
+/// Checks, before anything is allocated, that one sphere's table fits a
+/// window (the tables of any N are then bound window by window, in as many
+/// buffers as they need).
+pub fn check_table_limits(ctx: &GpuContext, params: &SimParams) -> Result<(), Error> {
+    window_spheres(ctx, slots_for(params))?;
     Ok(())
 }
 
@@ -116,15 +108,8 @@ impl GpuContactTables {
         params: &SimParams,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
-        check_table_limits(ctx, count, params)?;
+        check_table_limits(ctx, params)?;
         let slots = slots_for(params);
-        // Without history the tables are never indexed: one entry each,
-        // so that they bind whatever N is.
-        let entries = if slots == 0 {
-            1
-        } else {
-            u64::from(count) * u64::from(slots)
-        };
         let make =
             |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
         let upload = |label: &str, bytes: &[u8]| {
@@ -142,13 +127,6 @@ impl GpuContactTables {
             }
             None => None,
         };
-        // Every byte 0xff: every slot's id is EMPTY (its floats are never
-        // read before a step writes them).
-        let table0 = match given {
-            Some(h) => upload("contact table a", bytemuck::cast_slice(&pack(h))),
-            None => make("contact table a", entries * 32, 0xff),
-        };
-        let tables = [table0, make("contact table b", entries * 32, 0xff)];
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -163,6 +141,46 @@ impl GpuContactTables {
                 _pad: [0; 2],
             })
             .collect();
+        // Whole windows a buffer: as many as the largest buffer holds.
+        let sphere_bytes = u64::from(slots.max(1)) * 32;
+        let window_bytes = u64::from(per) * sphere_bytes;
+        let per_buffer = if slots == 0 {
+            windows.len()
+        } else {
+            ((ctx.limits().max_buffer_size / window_bytes) as usize).max(1)
+        };
+        // Every byte 0xff: every slot's id is EMPTY (its floats are never
+        // read before a step writes them). Without history the tables are
+        // never indexed: one entry each, so that they bind whatever N is.
+        let packed = given.map(pack);
+        let copy = |k: usize| -> Vec<wgpu::Buffer> {
+            let label = if k == 0 {
+                "contact table a"
+            } else {
+                "contact table b"
+            };
+            windows
+                .chunks(per_buffer)
+                .map(|ws| {
+                    if slots == 0 {
+                        return make(label, 32, 0xff);
+                    }
+                    // In slots; a slot is 32 bytes, two words of `pack`.
+                    let first = u64::from(ws[0].first) * u64::from(slots);
+                    let len = ws.iter().map(|w| u64::from(w.count)).sum::<u64>() * u64::from(slots);
+                    match (&packed, k) {
+                        (Some(words), 0) => upload(
+                            label,
+                            bytemuck::cast_slice(
+                                &words[2 * first as usize..2 * (first + len) as usize],
+                            ),
+                        ),
+                        _ => make(label, len * 32, 0xff),
+                    }
+                })
+                .collect()
+        };
+        let tables = [copy(0), copy(1)];
         let uniforms: Vec<wgpu::Buffer> = windows
             .iter()
             .map(|w| {
@@ -174,35 +192,32 @@ impl GpuContactTables {
                     })
             })
             .collect();
-        // Without history the tables are placeholders: bind them whole.
-        fn range<'b>(
-            b: &'b wgpu::Buffer,
-            w: &TableWindow,
-            slots: u32,
-        ) -> wgpu::BindingResource<'b> {
+        // Window w: a range of its buffer (without history the
+        // placeholders, whole).
+        let range = |k: usize, w: usize| -> wgpu::BindingResource<'_> {
+            let b = &tables[k][w / per_buffer];
             if slots == 0 {
                 return b.as_entire_binding();
             }
-            let per = u64::from(slots) * 32;
+            let window = &windows[w];
+            let first = u64::from(windows[w / per_buffer * per_buffer].first);
             wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                 buffer: b,
-                offset: u64::from(w.first) * per,
-                size: std::num::NonZeroU64::new(u64::from(w.count) * per),
+                offset: (u64::from(window.first) - first) * sphere_bytes,
+                size: std::num::NonZeroU64::new(u64::from(window.count) * sphere_bytes),
             })
-        }
+        };
         let groups = [0usize, 1].map(|k| {
-            windows
-                .iter()
-                .zip(&uniforms)
-                .map(|(w, u)| {
+            (0..windows.len())
+                .map(|w| {
                     super::pipeline::bind_buffers(
                         ctx,
                         "contact tables",
                         &layout,
                         &[
-                            range(&tables[k], w, slots),
-                            range(&tables[1 - k], w, slots),
-                            u.as_entire_binding(),
+                            range(k, w),
+                            range(1 - k, w),
+                            uniforms[w].as_entire_binding(),
                         ],
                     )
                 })
@@ -218,25 +233,44 @@ impl GpuContactTables {
             groups,
             windows,
             tables,
+            per_buffer,
             slots,
-            count,
         })
     }
 
     /// Copies copy `current` back (the tables the last step wrote).
     pub fn download(&self, ctx: &GpuContext, current: usize) -> Result<ContactHistory, Error> {
-        Ok(self.history_from(&ctx.read_buffers(&[self.part(current)])?.remove(0)))
+        let mut bytes = ctx.read_buffers(&self.parts(current))?.into_iter();
+        Ok(self.history_from(&mut bytes))
     }
 
-    /// Copy `current` of the tables and its size, for a read back.
-    pub fn part(&self, current: usize) -> (&wgpu::Buffer, u64) {
-        let entries = u64::from(self.count) * u64::from(self.slots);
-        (&self.tables[current], entries * 32)
+    /// Copy `current` of the tables, buffer by buffer with the bytes each
+    /// holds, for a read back (none without history).
+    pub fn parts(&self, current: usize) -> Vec<(&wgpu::Buffer, u64)> {
+        if self.slots == 0 {
+            return Vec::new();
+        }
+        let per_sphere = u64::from(self.slots) * 32;
+        self.windows
+            .chunks(self.per_buffer)
+            .zip(&self.tables[current])
+            .map(|(ws, b)| {
+                let spheres: u64 = ws.iter().map(|w| u64::from(w.count)).sum();
+                (b, spheres * per_sphere)
+            })
+            .collect()
     }
 
-    /// The tables from the bytes of [`GpuContactTables::part`].
-    pub fn history_from(&self, bytes: &[u8]) -> ContactHistory {
-        let words: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(bytes);
+    /// The tables from the next items of `bytes`, one a buffer of
+    /// [`GpuContactTables::parts`].
+    pub fn history_from(&self, bytes: &mut impl Iterator<Item = Vec<u8>>) -> ContactHistory {
+        let mut words: Vec<[u32; 4]> = Vec::new();
+        if self.slots > 0 {
+            for _ in 0..self.tables[0].len() {
+                let b = bytes.next().unwrap_or_default();
+                words.extend(bytemuck::pod_collect_to_vec::<u8, [u32; 4]>(&b));
+            }
+        }
         unpack(&words, self.slots as usize)
     }
 }

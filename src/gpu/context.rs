@@ -288,41 +288,65 @@ impl GpuContext {
         let mut encoder = self.device.create_command_encoder(&Default::default());
         let reads = self.record_reads(&mut encoder, parts);
         self.queue.submit([encoder.finish()]);
-        let bytes = self.map_read(&reads.staging)?;
-        Ok(reads.split(&bytes))
+        let mut out = Vec::with_capacity(parts.len());
+        for stage in &reads.stages {
+            let bytes = self.map_read(&stage.staging)?;
+            stage.split(&bytes, &mut out);
+        }
+        Ok(out)
     }
 
     /// Records copies of `parts` (each buffer's first bytes; `COPY_SRC`)
-    /// into one staging buffer, for a caller that reads them back without
-    /// waiting: [`PendingReads::start`] after the submission, then
+    /// into staging buffers (as few as the device's largest buffer allows),
+    /// for a caller that reads them back without waiting:
+    /// [`PendingReads::start`] after the submission, then
     /// [`PendingReads::try_take`].
     pub fn record_reads(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         parts: &[(&wgpu::Buffer, u64)],
     ) -> PendingReads {
-        let mut spans = Vec::with_capacity(parts.len());
+        let max = self.limits().max_buffer_size;
+        // Parts packed into stages: (first part, offsets and lengths).
+        let mut plan: Vec<Vec<(u64, u64)>> = vec![Vec::new()];
         let mut total = 0u64;
         for (_, size) in parts {
-            spans.push((total, *size));
-            total += size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
-        }
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: total.max(4),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        for ((buffer, size), &(at, _)) in parts.iter().zip(&spans) {
-            if *size > 0 {
-                encoder.copy_buffer_to_buffer(buffer, 0, &staging, at, *size);
+            let padded = size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+            if total > 0 && total + padded > max {
+                plan.push(Vec::new());
+                total = 0;
             }
+            plan.last_mut().expect("one stage").push((total, *size));
+            total += padded;
         }
-        PendingReads {
-            staging,
-            spans,
-            map: None,
-        }
+        let mut next = parts.iter();
+        let stages = plan
+            .into_iter()
+            .map(|spans| {
+                let size = spans.last().map_or(0, |&(at, len)| {
+                    at + len.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT)
+                });
+                let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size: size.max(4),
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                for &(at, len) in &spans {
+                    let (buffer, _) = next.next().expect("a part per span");
+                    if len > 0 {
+                        encoder.copy_buffer_to_buffer(buffer, 0, &staging, at, len);
+                    }
+                }
+                Stage {
+                    staging,
+                    spans,
+                    map: None,
+                    bytes: Mutex::new(None),
+                }
+            })
+            .collect();
+        PendingReads { stages }
     }
 
     /// Waits for the GPU, maps all of `buffer` (which needs `MAP_READ`),
@@ -348,35 +372,60 @@ impl GpuContext {
     }
 }
 
-/// Copies of several buffers on their way back in one staging buffer
+/// Copies of several buffers on their way back in staging buffers
 /// ([`GpuContext::record_reads`]).
 pub struct PendingReads {
+    stages: Vec<Stage>,
+}
+
+/// One staging buffer: the parts it holds (offset, length), its mapping
+/// once started, its bytes once mapped.
+struct Stage {
     staging: wgpu::Buffer,
-    /// Offset and length of each part in `staging`.
     spans: Vec<(u64, u64)>,
     map: Option<MapInFlight>,
+    bytes: Mutex<Option<Vec<u8>>>,
+}
+
+impl Stage {
+    fn split(&self, bytes: &[u8], out: &mut Vec<Vec<u8>>) {
+        for &(at, len) in &self.spans {
+            out.push(bytes[at as usize..(at + len) as usize].to_vec());
+        }
+    }
 }
 
 impl PendingReads {
     /// Starts mapping, once the encoder the copies are in is submitted.
     pub fn start(&mut self) {
-        self.map = Some(MapInFlight::start(&self.staging));
+        for s in &mut self.stages {
+            s.map = Some(MapInFlight::start(&s.staging));
+        }
     }
 
-    /// The parts' bytes, in order, once mapped; `None` before (or before
-    /// [`PendingReads::start`]).
+    /// The parts' bytes, in order, once every staging buffer is mapped;
+    /// `None` before (or before [`PendingReads::start`]).
     pub fn try_take(&self) -> Result<Option<Vec<Vec<u8>>>, Error> {
-        let Some(map) = &self.map else {
+        let mut ready = true;
+        for s in &self.stages {
+            let Some(map) = &s.map else {
+                return Ok(None);
+            };
+            let mut bytes = s.bytes.lock().unwrap_or_else(|p| p.into_inner());
+            if bytes.is_none() {
+                *bytes = map.try_read(&s.staging)?;
+            }
+            ready &= bytes.is_some();
+        }
+        if !ready {
             return Ok(None);
-        };
-        Ok(map.try_read(&self.staging)?.map(|b| self.split(&b)))
-    }
-
-    fn split(&self, bytes: &[u8]) -> Vec<Vec<u8>> {
-        self.spans
-            .iter()
-            .map(|&(at, len)| bytes[at as usize..(at + len) as usize].to_vec())
-            .collect()
+        }
+        let mut out = Vec::new();
+        for s in &self.stages {
+            let bytes = s.bytes.lock().unwrap_or_else(|p| p.into_inner());
+            s.split(bytes.as_deref().unwrap_or_default(), &mut out);
+        }
+        Ok(Some(out))
     }
 }
 

@@ -166,7 +166,7 @@ impl GpuBruteEngine {
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         let n = super::check_engine(&ctx, &params, state)?;
-        super::contact::check_table_limits(&ctx, n, &params)?;
+        super::contact::check_table_limits(&ctx, &params)?;
         let split = Split::for_spheres(&ctx.limits(), n);
         super::check_storage_buffers(&ctx, "gpu-brute", storage_buffers_per_stage(split), split)?;
         let wg = params.workgroup_size;
@@ -241,7 +241,7 @@ impl GpuStages for GpuBruteEngine {
     fn read_parts(&self, history: bool) -> Vec<(&wgpu::Buffer, u64)> {
         let mut parts = self.state.parts().to_vec();
         if history {
-            parts.push(self.tables.part(self.current));
+            parts.extend(self.tables.parts(self.current));
         }
         parts
     }
@@ -253,7 +253,7 @@ impl GpuStages for GpuBruteEngine {
     ) -> (ParticleState, Option<ContactHistory>) {
         let mut bytes = parts.into_iter();
         let state = StateBuffers::state_from(&mut bytes);
-        let tables = history.then(|| self.tables.history_from(&bytes.next().unwrap_or_default()));
+        let tables = history.then(|| self.tables.history_from(&mut bytes));
         (state, tables)
     }
 

@@ -394,7 +394,7 @@ impl GpuGridEngine {
             )));
         }
         let n = super::check_engine(&ctx, &params, state)?;
-        super::contact::check_table_limits(&ctx, n, &params)?;
+        super::contact::check_table_limits(&ctx, &params)?;
         let wg = params.workgroup_size;
         let limits = ctx.limits();
         let split = Split::for_spheres(&limits, n);
@@ -664,7 +664,7 @@ impl GpuStages for GpuGridEngine {
         let mut parts = set.state.parts().to_vec();
         parts.push((&set.ids, u64::from(set.state.len) * 4));
         if history {
-            parts.push(self.tables.part(self.current));
+            parts.extend(self.tables.parts(self.current));
         }
         parts
     }
@@ -677,7 +677,7 @@ impl GpuStages for GpuGridEngine {
         let mut bytes = parts.into_iter();
         let sorted = StateBuffers::state_from(&mut bytes);
         let ids: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes.next().unwrap_or_default());
-        let tables = history.then(|| self.tables.history_from(&bytes.next().unwrap_or_default()));
+        let tables = history.then(|| self.tables.history_from(&mut bytes));
         (sorted.scattered(&ids), tables)
     }
 
