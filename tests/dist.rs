@@ -166,15 +166,7 @@ fn a_streamed_checkpoint_holds_the_whole_state_and_history() {
     // bits in each slot (empty slots hold NaN, so bits, not ==).
     assert_eq!(c.history.slots, params.contact_slots as usize);
     assert_eq!(c.history.ids, history.ids);
-    let bits = |h: &ContactHistory| -> Vec<u32> {
-        h.ids
-            .iter()
-            .enumerate()
-            .filter(|(_, id)| **id != u32::MAX)
-            .flat_map(|(k, _)| [h.hist[2 * k], h.hist[2 * k + 1]])
-            .flat_map(|v| v.to_array().map(f32::to_bits))
-            .collect()
-    };
+    let bits = common::history_bits;
     assert_eq!(bits(&c.history), bits(&history));
     let contacts = history.ids.iter().filter(|&&i| i != u32::MAX).count();
     assert!(contacts > 2000, "{contacts} contacts");

@@ -214,15 +214,7 @@ fn contact_tables_past_the_largest_buffer_are_spread_over_buffers() {
     assert_eq!(params.contact_slots, 16);
     let start = common::dense_heap(&mut rng, 1000, &params, 1.98);
     let steps = 10;
-    let bits = |h: &jostle::sim::contact::ContactHistory| -> Vec<u32> {
-        h.ids
-            .iter()
-            .enumerate()
-            .filter(|(_, id)| **id != u32::MAX)
-            .flat_map(|(k, _)| [h.hist[2 * k], h.hist[2 * k + 1]])
-            .flat_map(|v| v.to_array().map(f32::to_bits))
-            .collect()
-    };
+    let bits = common::history_bits;
     let mut spread = GpuBruteEngine::new(Arc::clone(&ctx), params, &start).unwrap();
     assert_eq!(spread.table_windows(), 8);
     let mut whole = GpuBruteEngine::new(Arc::clone(&full_device), params, &start).unwrap();

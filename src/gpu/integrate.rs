@@ -13,42 +13,12 @@ pub const SHADER: &str = concat!(
 
 /// The per-sphere arrays of `integrate.wgsl` (group 0).
 const ARRAYS: [Array; 6] = [
-    Array {
-        name: "positions",
-        group: 0,
-        binding: 2,
-        write: true,
-    },
-    Array {
-        name: "velocities",
-        group: 0,
-        binding: 3,
-        write: true,
-    },
-    Array {
-        name: "forces",
-        group: 0,
-        binding: 4,
-        write: false,
-    },
-    Array {
-        name: "omegas",
-        group: 0,
-        binding: 5,
-        write: true,
-    },
-    Array {
-        name: "torques",
-        group: 0,
-        binding: 6,
-        write: false,
-    },
-    Array {
-        name: "colours",
-        group: 0,
-        binding: 7,
-        write: true,
-    },
+    Array::write("positions", 0, 2),
+    Array::write("velocities", 0, 3),
+    Array::read("forces", 0, 4),
+    Array::write("omegas", 0, 5),
+    Array::read("torques", 0, 6),
+    Array::write("colours", 0, 7),
 ];
 
 /// The module as the device gets it under `split`.

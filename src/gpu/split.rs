@@ -40,6 +40,28 @@ pub struct Array {
     pub write: bool,
 }
 
+impl Array {
+    /// An array the shader only reads.
+    pub const fn read(name: &'static str, group: u32, binding: u32) -> Self {
+        Array {
+            name,
+            group,
+            binding,
+            write: false,
+        }
+    }
+
+    /// An array the shader writes (and may read).
+    pub const fn write(name: &'static str, group: u32, binding: u32) -> Self {
+        Array {
+            name,
+            group,
+            binding,
+            write: true,
+        }
+    }
+}
+
 impl Split {
     /// The whole of every array in one binding.
     pub const ONE: Split = Split {

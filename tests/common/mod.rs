@@ -224,3 +224,15 @@ pub fn small_pour() -> (jostle::sim::SimParams, jostle::sim::SceneSpec) {
     };
     (params, spec)
 }
+
+/// The bits of every occupied slot's history (partners as given), for
+/// comparing tables bit for bit: empty slots hold NaN, which `==` refuses.
+pub fn history_bits(h: &jostle::sim::contact::ContactHistory) -> Vec<u32> {
+    h.ids
+        .iter()
+        .enumerate()
+        .filter(|(_, id)| **id != u32::MAX)
+        .flat_map(|(k, _)| [h.hist[2 * k], h.hist[2 * k + 1]])
+        .flat_map(|v| v.to_array().map(f32::to_bits))
+        .collect()
+}

@@ -38,42 +38,12 @@ fn detect_entries(split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
 
 /// The per-sphere arrays of `detect.wgsl` (group 0).
 const DETECT_ARRAYS: [Array; 6] = [
-    Array {
-        name: "positions",
-        group: 0,
-        binding: 1,
-        write: false,
-    },
-    Array {
-        name: "colours",
-        group: 0,
-        binding: 2,
-        write: true,
-    },
-    Array {
-        name: "velocities",
-        group: 0,
-        binding: 5,
-        write: false,
-    },
-    Array {
-        name: "forces",
-        group: 0,
-        binding: 6,
-        write: true,
-    },
-    Array {
-        name: "omegas",
-        group: 0,
-        binding: 8,
-        write: false,
-    },
-    Array {
-        name: "torques",
-        group: 0,
-        binding: 9,
-        write: true,
-    },
+    Array::read("positions", 0, 1),
+    Array::write("colours", 0, 2),
+    Array::read("velocities", 0, 5),
+    Array::write("forces", 0, 6),
+    Array::read("omegas", 0, 8),
+    Array::write("torques", 0, 9),
 ];
 
 /// The detection module as the device gets it under `split`.

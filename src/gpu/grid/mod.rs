@@ -130,66 +130,16 @@ impl Pass {
 /// The `vec4` arrays of `grid.wgsl`: group 0's current and sorted sets,
 /// group 1's forces and torques.
 const ARRAYS: [Array; 10] = [
-    Array {
-        name: "positions",
-        group: 0,
-        binding: 3,
-        write: false,
-    },
-    Array {
-        name: "velocities",
-        group: 0,
-        binding: 4,
-        write: false,
-    },
-    Array {
-        name: "colours",
-        group: 0,
-        binding: 5,
-        write: false,
-    },
-    Array {
-        name: "sorted_positions",
-        group: 0,
-        binding: 7,
-        write: true,
-    },
-    Array {
-        name: "sorted_velocities",
-        group: 0,
-        binding: 8,
-        write: true,
-    },
-    Array {
-        name: "sorted_colours",
-        group: 0,
-        binding: 9,
-        write: true,
-    },
-    Array {
-        name: "omegas",
-        group: 0,
-        binding: 15,
-        write: false,
-    },
-    Array {
-        name: "sorted_omegas",
-        group: 0,
-        binding: 16,
-        write: true,
-    },
-    Array {
-        name: "forces",
-        group: 1,
-        binding: 0,
-        write: true,
-    },
-    Array {
-        name: "torques",
-        group: 1,
-        binding: 3,
-        write: true,
-    },
+    Array::read("positions", 0, 3),
+    Array::read("velocities", 0, 4),
+    Array::read("colours", 0, 5),
+    Array::write("sorted_positions", 0, 7),
+    Array::write("sorted_velocities", 0, 8),
+    Array::write("sorted_colours", 0, 9),
+    Array::read("omegas", 0, 15),
+    Array::write("sorted_omegas", 0, 16),
+    Array::write("forces", 1, 0),
+    Array::write("torques", 1, 3),
 ];
 
 /// Group 0's bindings among [`ARRAYS`].
