@@ -95,6 +95,18 @@ fn window_spheres(ctx: &GpuContext, slots: u32) -> Result<u32, Error> {
     Ok(spheres.min(u64::from(u32::MAX)) as u32)
 }
 
+/// Each table buffer's first sphere and sphere count: buffer b holds
+/// windows `b·per_buffer..(b + 1)·per_buffer`.
+fn buffer_spans(
+    windows: &[TableWindow],
+    per_buffer: usize,
+) -> impl Iterator<Item = (u64, u64)> + '_ {
+    windows.chunks(per_buffer).map(|ws| {
+        let spheres = ws.iter().map(|w| u64::from(w.count)).sum();
+        (u64::from(ws[0].first), spheres)
+    })
+}
+
 fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 { a } else { gcd(b, a % b) }
 }
@@ -159,15 +171,14 @@ impl GpuContactTables {
             } else {
                 "contact table b"
             };
-            windows
-                .chunks(per_buffer)
-                .map(|ws| {
+            buffer_spans(&windows, per_buffer)
+                .map(|(first, spheres)| {
                     if slots == 0 {
                         return make(label, 32, 0xff);
                     }
                     // In slots; a slot is 32 bytes, two words of `pack`.
-                    let first = u64::from(ws[0].first) * u64::from(slots);
-                    let len = ws.iter().map(|w| u64::from(w.count)).sum::<u64>() * u64::from(slots);
+                    let first = first * u64::from(slots);
+                    let len = spheres * u64::from(slots);
                     match (&packed, k) {
                         (Some(words), 0) => upload(
                             label,
@@ -251,13 +262,9 @@ impl GpuContactTables {
             return Vec::new();
         }
         let per_sphere = u64::from(self.slots) * 32;
-        self.windows
-            .chunks(self.per_buffer)
+        buffer_spans(&self.windows, self.per_buffer)
             .zip(&self.tables[current])
-            .map(|(ws, b)| {
-                let spheres: u64 = ws.iter().map(|w| u64::from(w.count)).sum();
-                (b, spheres * per_sphere)
-            })
+            .map(|((_, spheres), b)| (b, spheres * per_sphere))
             .collect()
     }
 

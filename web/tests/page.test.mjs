@@ -352,7 +352,11 @@ test('a .pvd series opens from its folder and from its files picked together, a 
     assert.equal(datasets.length, 3);
     await withPage(WEBGPU, '?n=100&engine=gpu-brute&paused=1', async (page) => {
       await waitFor(page, 'the first frames', (s) => s.frames >= 2);
-      const opened = (name) => (t) => t.opened && t.opened.name.endsWith(name) && t.file;
+      // Opened, and its frame shown (the status's `opened` comes first,
+      // `file` once the page draws the frame: until then `file` is the
+      // previous file's).
+      const opened = (name) => (t) => t.opened && t.opened.name.endsWith(name)
+        && t.file && t.file.name.endsWith(name);
       // The folder (its files come with paths relative to it).
       await page.setInputFiles('#folder', path.join(dir, 'series'));
       let s = await waitFor(page, 'the folder', opened('s.pvd'));
