@@ -145,7 +145,6 @@ fn a_table_that_overflows_is_reported_with_sphere_and_count_on_every_engine() {
         s.colours.push(Vec4::ZERO);
         s.omegas.push(Vec4::ZERO);
     };
-    push(Vec3::ZERO, 0.5);
     for k in 0..20 {
         // Points spread over the sphere (golden spiral), just overlapping.
         let y = 1.0 - 2.0 * (k as f32 + 0.5) / 20.0;
@@ -154,11 +153,13 @@ fn a_table_that_overflows_is_reported_with_sphere_and_count_on_every_engine() {
         let dir = Vec3::new(rho * phi.cos(), y, rho * phi.sin());
         push(dir * 0.59, 0.1);
     }
+    // The big one last: the sphere named is found, not a default of 0.
+    push(Vec3::ZERO, 0.5);
     for kind in EngineKind::ALL {
         let mut e = kind.build(Some(&ctx), params, &s).unwrap();
         let err = e.run(2).unwrap_err().to_string();
         assert!(
-            err.contains("sphere 0 touches 20 bodies")
+            err.contains("sphere 20 touches 20 bodies")
                 && err.contains("8 slots")
                 && err.contains("--contact-slots"),
             "{}: {err}",

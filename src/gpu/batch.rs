@@ -17,18 +17,20 @@ use crate::sim::{StepStats, TimerKind};
 /// and timestamps are read back.
 pub const BATCH: u32 = 64;
 
-/// Bytes of one step's counters: the colliding count and the status word.
-pub const COUNTER_BYTES: u64 = 8;
+/// Bytes of one step's counters: the colliding count, the status word and
+/// the overflowing sphere's id (`StepCounters` in `common.wgsl`).
+pub const COUNTER_BYTES: u64 = 12;
 
-/// The first step of a batch (0-based) whose status word is set, and the
-/// word.
-type StatusWord = (u32, u32);
+/// The first step of a batch (0-based) whose status word is set, the word,
+/// and the step's overflow id word (meaningful when the word has
+/// [`OVERFLOW`]).
+type StatusWord = (u32, u32, u32);
 
 /// Per-step counters, timestamps and their staging buffer.
 pub struct BatchStats {
     /// One slot per step of a batch, `count_stride` bytes apart (the
-    /// device's storage offset alignment): the colliding count, then the
-    /// status word (`StepCounters` in `common.wgsl`).
+    /// device's storage offset alignment): the colliding count, the status
+    /// word and the overflow id (`StepCounters` in `common.wgsl`).
     counts: wgpu::Buffer,
     count_stride: u32,
     timer: Option<PassTimer>,
@@ -108,7 +110,7 @@ impl BatchStats {
     }
 
     /// The counters' binding ([`COUNTER_BYTES`] at a dynamic offset): one
-    /// binding for both words, since browsers allow a shader stage as few
+    /// binding for the three words, since browsers allow a shader stage as few
     /// as 8 or 10 storage buffers.
     pub fn counter_binding(&self) -> wgpu::BindingResource<'_> {
         wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -189,7 +191,7 @@ impl BatchStats {
             None if !wall.is_empty() => wall.to_vec(),
             None => vec![(Duration::ZERO, Duration::ZERO); steps as usize],
         };
-        // Word `k` (0: colliding, 1: status) of step `slot`.
+        // Word `k` (0: colliding, 1: status, 2: overflow id) of step `slot`.
         let word = |slot: usize, k: usize| {
             let at = slot * stride + 4 * k;
             u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"))
@@ -202,8 +204,8 @@ impl BatchStats {
             })
             .collect();
         let bad = (0..steps)
-            .map(|s| (s, word(s as usize, 1)))
-            .find(|&(_, w)| w != 0);
+            .map(|s| (s, word(s as usize, 1), word(s as usize, 2)))
+            .find(|&(_, w, _)| w != 0);
         (stats, bad)
     }
 }
@@ -388,8 +390,7 @@ fn batches<E: GpuStages>(
 /// step that left a sphere non-finite (the sphere named is the first
 /// non-finite one, in the original order, at the end of the batch), or
 /// with [`Error::ContactOverflow`] at its first step where a sphere's
-/// contacts overflowed its table (bit 31 of the status word; the sphere's
-/// id in bits 8–30, its contact count, up to 255, in bits 0–7). The
+/// contacts overflowed its table (see [`overflow_error`]). The
 /// detection pass does the check: a per-sphere global atomic in the
 /// integration pass cost lavapipe 0.6 ms a pass even when never taken.
 fn finish_batch<E: GpuStages>(
@@ -407,10 +408,10 @@ fn finish_batch<E: GpuStages>(
             out.extend(stats);
             Ok(())
         }
-        Some((_, word)) if word & OVERFLOW != 0 => {
-            Err(overflow_error(word, e.stats().contact_slots))
+        Some((_, word, sphere)) if word & OVERFLOW != 0 => {
+            Err(overflow_error(word, sphere, e.stats().contact_slots))
         }
-        Some((s, _)) => {
+        Some((s, _, _)) => {
             let step = failed_step(first, s, e.detect_first());
             let state = e.download()?;
             let i = state.first_non_finite().unwrap_or(0);
@@ -429,10 +430,13 @@ pub fn record_into<E: GpuStages>(e: &mut E, encoder: &mut wgpu::CommandEncoder, 
 /// Bit 31 of a status word: a sphere's contacts overflowed its table.
 const OVERFLOW: u32 = 0x8000_0000;
 
-/// The error an overflow status word reports: the sphere's id in bits
-/// 8–30, its contact count (up to 255) in bits 0–7.
-fn overflow_error(word: u32, slots: u32) -> Error {
-    Error::contact_overflow(((word >> 8) & 0x7f_ffff) as usize, word & 0xff, slots)
+/// The error a step's overflow reports: the highest id of a sphere whose
+/// contacts overflowed its table (the counters' third word) and the most
+/// contacts at one sphere in that step, up to 255 (bits 0–7 of the status
+/// word). One sphere overflowing, as is usual, gives its own count; with
+/// several, the count is the largest (what `--contact-slots` must hold).
+fn overflow_error(word: u32, sphere: u32, slots: u32) -> Error {
+    Error::contact_overflow(sphere as usize, word & 0xff, slots)
 }
 
 /// The step (counted from the run's start) whose state a batch's status
@@ -512,10 +516,10 @@ fn take_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
         let (batch, bad) = stats.parse(&bytes, steps, &[]);
         match bad {
             None => out.extend(batch),
-            Some((_, word)) if word & OVERFLOW != 0 => {
-                return Err(overflow_error(word, stats.contact_slots));
+            Some((_, word, sphere)) if word & OVERFLOW != 0 => {
+                return Err(overflow_error(word, sphere, stats.contact_slots));
             }
-            Some((s, _)) => {
+            Some((s, _, _)) => {
                 return Err(Error::NonFinite(format!(
                     "a sphere became non-finite at step {}: try a smaller dt",
                     failed_step(first, s, detect_first)

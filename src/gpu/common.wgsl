@@ -72,13 +72,17 @@ struct Dispatch {
 }
 
 // One step's counters (a slot of `gpu::batch::BatchStats`'s buffer, bound
-// at a dynamic offset): the spheres touching another, and the status word,
-// 1 when a sphere's state is not finite, bit 31 (with sphere and count)
-// when a sphere's contacts overflow its table. One binding for both:
-// browsers give a shader stage as few as 8 or 10 storage buffers.
+// at a dynamic offset): the spheres touching another; the status word, 1
+// when a sphere's state is not finite, bit 31 (with the most contacts at
+// one sphere, up to 255, in bits 0-7) when a sphere's contacts overflow
+// its table; and the highest id of a sphere that overflowed (a word of its
+// own: every id fits, where 23 bits of the status word stopped at
+// 8,388,607). One binding for all three: browsers give a shader stage as
+// few as 8 or 10 storage buffers.
 struct StepCounters {
     colliding: atomic<u32>,
     status: atomic<u32>,
+    overflow_sphere: atomic<u32>,
 }
 
 // Invocations per workgroup; set per pipeline from `SimParams::workgroup_size`.

@@ -137,13 +137,14 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
 }
 
 // Frees the slots past the last contact. Returns 0, or the status word that
-// reports an overflow: bit 31, the sphere id (23 bits), the count (8 bits).
-fn finish_table(acc: ptr<function, SphereContacts>, id: u32) -> u32 {
+// reports an overflow: bit 31 and the count (8 bits); the caller records
+// the sphere's id in `StepCounters::overflow_sphere`.
+fn finish_table(acc: ptr<function, SphereContacts>) -> u32 {
     for (var k = (*acc).count; k < (*acc).slots; k++) {
         new_table[2u * ((*acc).base + k) + 1u].w = EMPTY;
     }
     if ((*acc).slots > 0u && (*acc).count > (*acc).slots) {
-        return 0x80000000u | (min(id, 0x7fffffu) << 8u) | min((*acc).count, 255u);
+        return 0x80000000u | min((*acc).count, 255u);
     }
     return 0u;
 }

@@ -37,6 +37,7 @@ var<workgroup> tile_v: array<vec4<f32>, WORKGROUP_SIZE>;
 var<workgroup> tile_w: array<vec4<f32>, WORKGROUP_SIZE>;
 var<workgroup> group_hits: atomic<u32>;
 var<workgroup> group_bad: atomic<u32>;
+var<workgroup> group_overflow: atomic<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn detect(
@@ -67,6 +68,7 @@ fn detect(
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
         atomicStore(&group_bad, 0u);
+        atomicStore(&group_overflow, 0u);
     }
     var hit = false;
     for (var t = 0u; t < dispatch.num_groups; t++) {
@@ -98,9 +100,10 @@ fn detect(
             add_boundaries(&acc);
             forces_set(i, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
             torques_set(i, vec4<f32>(acc.torque, 0.0));
-            let overflow = finish_table(&acc, i);
+            let overflow = finish_table(&acc);
             if (overflow != 0u) {
                 atomicMax(&group_bad, overflow);
+                atomicMax(&group_overflow, i);
             }
         }
         var c = colours_get(i);
@@ -123,6 +126,9 @@ fn detect(
         let bad = atomicLoad(&group_bad);
         if (bad != 0u) {
             atomicMax(&counters.status, bad);
+        }
+        if (bad >= 0x80000000u) {
+            atomicMax(&counters.overflow_sphere, atomicLoad(&group_overflow));
         }
     }
 }

@@ -137,6 +137,7 @@ fn move_state(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
 
 var<workgroup> group_hits: atomic<u32>;
 var<workgroup> group_bad: atomic<u32>;
+var<workgroup> group_overflow: atomic<u32>;
 
 // Tests sorted sphere `s` at `me` against the spheres of the buckets
 // around its cell; under `dem` sums their contacts into `acc`. Whether it
@@ -190,6 +191,9 @@ fn add_group_counts(lid: u32) {
         if (bad != 0u) {
             atomicMax(&counters.status, bad);
         }
+        if (bad >= 0x80000000u) {
+            atomicMax(&counters.overflow_sphere, atomicLoad(&group_overflow));
+        }
     }
 }
 
@@ -197,6 +201,7 @@ fn clear_group_counts(lid: u32) {
     if (lid == 0u) {
         atomicStore(&group_hits, 0u);
         atomicStore(&group_bad, 0u);
+        atomicStore(&group_overflow, 0u);
     }
     workgroupBarrier();
 }
@@ -240,9 +245,10 @@ fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         add_boundaries(&acc);
         forces_set(s, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
         torques_set(s, vec4<f32>(acc.torque, 0.0));
-        let overflow = finish_table(&acc, my_id);
+        let overflow = finish_table(&acc);
         if (overflow != 0u) {
             atomicMax(&group_bad, overflow);
+            atomicMax(&group_overflow, my_id);
         }
         if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
             atomicMax(&group_bad, 1u);
