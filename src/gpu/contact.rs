@@ -317,7 +317,10 @@ fn unpack(words: &[[u32; 4]], slots: usize) -> ContactHistory {
         hist.push(float(pair[0]));
         hist.push(float([pair[1][0], pair[1][1], pair[1][2], 0f32.to_bits()]));
     }
-    ContactHistory { slots, ids, hist }
+    let mut history = ContactHistory { slots, ids, hist };
+    // The shaders end a table with one EMPTY; what follows it is stale.
+    history.end_at_first_empty();
+    history
 }
 
 /// A storage buffer of `bytes` (at least 16), every byte `fill` (wgpu

@@ -136,12 +136,16 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
     }
 }
 
-// Frees the slots past the last contact. Returns 0, or the status word that
-// reports an overflow: bit 31 and the count (8 bits); the caller records
-// the sphere's id in `StepCounters::overflow_sphere`.
+// Ends the table after the last contact: one EMPTY id in the next slot, if
+// there is one (`table_find` stops there; the slots after it are stale and
+// ignored, and `gpu::contact` clears them when the tables are read back),
+// so a sphere without contacts writes one word, not its whole table.
+// Returns 0, or the status word that reports an overflow: bit 31 and the
+// count (8 bits); the caller records the sphere's id in
+// `StepCounters::overflow_sphere`.
 fn finish_table(acc: ptr<function, SphereContacts>) -> u32 {
-    for (var k = (*acc).count; k < (*acc).slots; k++) {
-        new_table[2u * ((*acc).base + k) + 1u].w = EMPTY;
+    if ((*acc).count < (*acc).slots) {
+        new_table[2u * ((*acc).base + (*acc).count) + 1u].w = EMPTY;
     }
     if ((*acc).slots > 0u && (*acc).count > (*acc).slots) {
         return 0x80000000u | min((*acc).count, 255u);

@@ -62,6 +62,11 @@
 //! has opened is simply not written, so its history is dropped. A sphere
 //! with more contacts than slots is counted, never silently cut: the
 //! engines stop with an error naming it.
+//!
+//! A table's contacts are its first `used` slots; the slots after them are
+//! ignored inside [`ContactTables`] (a step writes only its contacts, so a
+//! sphere without any costs a 4-byte count, not its whole table), and are
+//! `EMPTY` in what leaves it ([`ContactHistory`]).
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
@@ -414,8 +419,9 @@ pub fn contact_force(c: &Contact, p: &SimParams, h: &mut History) -> (Vec3, Vec3
     (c.n * normal.force + ft, torque)
 }
 
-/// A sphere's table from the previous step: `ids` (slots) and `hist` (two
-/// `vec4`s a slot). Empty slices when the run keeps no history.
+/// A sphere's table from the previous step: its contacts' partner `ids`
+/// and `hist` (two `vec4`s each), only the slots in use. Empty slices when
+/// the run keeps no history.
 #[derive(Clone, Copy, Debug)]
 pub struct TableRead<'a> {
     pub ids: &'a [u32],
@@ -427,9 +433,6 @@ impl TableRead<'_> {
     #[inline]
     pub fn find(&self, partner: u32) -> History {
         for (k, &id) in self.ids.iter().enumerate() {
-            if id == EMPTY {
-                break;
-            }
             if id == partner {
                 return History {
                     tangential: self.hist[2 * k].xyz(),
@@ -449,6 +452,9 @@ pub struct TableWrite<'a> {
     pub hist: &'a mut [Vec4],
     /// Contacts pushed so far (may exceed the slots: overflow).
     pub count: u32,
+    /// Where [`finish`](Self::finish) stores the slots in use (none for a
+    /// writer that keeps nothing).
+    pub used: Option<&'a mut u32>,
 }
 
 impl TableWrite<'_> {
@@ -464,12 +470,12 @@ impl TableWrite<'_> {
         self.count += 1;
     }
 
-    /// Frees the slots past the last contact; returns the contact count.
+    /// Records how many slots hold contacts (the rest are ignored: nothing
+    /// is written to them); returns the contact count.
     #[inline]
     pub fn finish(self) -> u32 {
-        let used = (self.count as usize).min(self.ids.len());
-        for id in &mut self.ids[used..] {
-            *id = EMPTY;
+        if let Some(used) = self.used {
+            *used = self.count.min(self.ids.len() as u32);
         }
         self.count
     }
@@ -607,6 +613,24 @@ impl ContactHistory {
         self.ids.len().checked_div(self.slots).unwrap_or(0)
     }
 
+    /// Ends each table at its first `EMPTY` slot: every slot after it
+    /// becomes `EMPTY` too (the GPU engines' tables end there and leave
+    /// stale slots after it).
+    pub fn end_at_first_empty(&mut self) {
+        use rayon::prelude::*;
+        if self.slots == 0 {
+            return;
+        }
+        self.ids
+            .par_chunks_mut(self.slots)
+            .with_min_len(1024)
+            .for_each(|t| {
+                if let Some(end) = t.iter().position(|&id| id == EMPTY) {
+                    t[end..].fill(EMPTY);
+                }
+            });
+    }
+
     /// Adds empty tables for `n` more spheres.
     pub fn extend_empty(&mut self, n: usize) {
         self.ids.extend(std::iter::repeat_n(EMPTY, n * self.slots));
@@ -703,14 +727,21 @@ pub fn retain_spheres(
 }
 
 /// The contact tables of N spheres, double-buffered (see the module docs).
-/// Slot k of sphere i is `ids[i·K + k]`, `hist[2(i·K + k)]` and `+1`.
-/// Empty (K = 0) when the run keeps no history.
+/// Slot k of sphere i is `ids[i·K + k]`, `hist[2(i·K + k)]` and `+1`; sphere
+/// i's contacts are its first `used[i]` slots, and the slots after them are
+/// ignored (they may hold stale entries: a step writes only its contacts and
+/// a sort moves only those, so a sphere without contacts costs 4 bytes a
+/// step, not its whole table). What leaves the tables ([`ContactHistory`])
+/// has every slot past the contacts `EMPTY`. Empty (K = 0) when the run
+/// keeps no history.
 #[derive(Clone, Debug, Default)]
 pub struct ContactTables {
     /// Slots per sphere, K.
     pub slots: usize,
     pub ids: [Vec<u32>; 2],
     pub hist: [Vec<Vec4>; 2],
+    /// Slots in use per sphere.
+    pub used: [Vec<u32>; 2],
     /// Which of the two holds the latest tables.
     pub current: usize,
 }
@@ -722,19 +753,18 @@ impl ContactTables {
         params: &SimParams,
         history: Option<&ContactHistory>,
     ) -> Result<Self, crate::Error> {
-        let mut t = ContactTables::new(n, params);
-        if let Some(h) = history {
-            h.check_for(n, params)?;
-            if t.slots > 0 {
-                t.ids[0].clone_from(&h.ids);
-                t.hist[0].clone_from(&h.hist);
+        match history {
+            Some(h) if params.needs_history() => Self::from_history(n, params, h.clone()),
+            Some(h) => {
+                h.check_for(n, params)?;
+                Ok(ContactTables::new(n, params))
             }
+            None => Ok(ContactTables::new(n, params)),
         }
-        Ok(t)
     }
 
     /// Tables for `n` spheres that take `history` over (no copy; checked
-    /// to fit).
+    /// to fit). A table's contacts are its slots up to the first `EMPTY`.
     pub fn from_history(
         n: usize,
         params: &SimParams,
@@ -745,10 +775,16 @@ impl ContactTables {
         }
         history.check_for(n, params)?;
         let slots = history.slots;
+        let used = history
+            .ids
+            .chunks(slots)
+            .map(|t| t.iter().take_while(|&&id| id != EMPTY).count() as u32)
+            .collect();
         Ok(ContactTables {
             slots,
             ids: [history.ids, vec![EMPTY; n * slots]],
             hist: [history.hist, bytemuck::zeroed_vec(2 * n * slots)],
+            used: [used, vec![0; n]],
             current: 0,
         })
     }
@@ -757,19 +793,24 @@ impl ContactTables {
     /// with these tables again.
     pub fn take_latest(&mut self) -> ContactHistory {
         let c = self.current;
+        let mut ids = std::mem::take(&mut self.ids[c]);
+        clear_unused(&mut ids, &self.used[c], self.slots);
         ContactHistory {
             slots: self.slots,
-            ids: std::mem::take(&mut self.ids[c]),
+            ids,
             hist: std::mem::take(&mut self.hist[c]),
         }
     }
 
     /// The latest tables, in the engine's own slot order.
     pub fn history(&self) -> ContactHistory {
+        let c = self.current;
+        let mut ids = self.ids[c].clone();
+        clear_unused(&mut ids, &self.used[c], self.slots);
         ContactHistory {
             slots: self.slots,
-            ids: self.ids[self.current].clone(),
-            hist: self.hist[self.current].clone(),
+            ids,
+            hist: self.hist[c].clone(),
         }
     }
 
@@ -780,6 +821,7 @@ impl ContactTables {
         } else {
             0
         };
+        let spheres = if slots > 0 { n } else { 0 };
         // Zeroed by the allocator: pages are touched when first written.
         ContactTables {
             slots,
@@ -788,16 +830,19 @@ impl ContactTables {
                 bytemuck::zeroed_vec(2 * n * slots),
                 bytemuck::zeroed_vec(2 * n * slots),
             ],
+            used: [vec![0; spheres], vec![0; spheres]],
             current: 0,
         }
     }
 
     /// The latest table of the sphere in slot `i`.
     pub fn read(&self, i: usize) -> TableRead<'_> {
+        let c = self.current;
         TableSet {
             slots: self.slots,
-            ids: &self.ids[self.current],
-            hist: &self.hist[self.current],
+            ids: &self.ids[c],
+            hist: &self.hist[c],
+            used: &self.used[c],
         }
         .get(i)
     }
@@ -805,28 +850,26 @@ impl ContactTables {
     /// The latest tables and the buffers the next step writes, split.
     pub fn split(&mut self) -> (TableSet<'_>, TableSetMut<'_>) {
         let c = self.current;
-        let (ids_a, ids_b) = self.ids.split_at_mut(1);
-        let (hist_a, hist_b) = self.hist.split_at_mut(1);
-        let (old_ids, new_ids) = if c == 0 {
-            (&ids_a[0], &mut ids_b[0])
+        let [ids_0, ids_1] = &mut self.ids;
+        let [hist_0, hist_1] = &mut self.hist;
+        let [used_0, used_1] = &mut self.used;
+        let ((old_ids, new_ids), (old_hist, new_hist), (old_used, new_used)) = if c == 0 {
+            ((ids_0, ids_1), (hist_0, hist_1), (used_0, used_1))
         } else {
-            (&ids_b[0], &mut ids_a[0])
-        };
-        let (old_hist, new_hist) = if c == 0 {
-            (&hist_a[0], &mut hist_b[0])
-        } else {
-            (&hist_b[0], &mut hist_a[0])
+            ((ids_1, ids_0), (hist_1, hist_0), (used_1, used_0))
         };
         (
             TableSet {
                 slots: self.slots,
                 ids: old_ids,
                 hist: old_hist,
+                used: old_used,
             },
             TableSetMut {
                 slots: self.slots,
                 ids: new_ids,
                 hist: new_hist,
+                used: new_used,
             },
         )
     }
@@ -845,17 +888,20 @@ impl ContactTables {
             return;
         }
         // Into the other buffer (the next step overwrites it anyway), in
-        // parallel, without allocating; then that one is the latest.
+        // parallel, without allocating; then that one is the latest. Only
+        // the contacts move.
         let (old, new) = self.split();
         new.ids
             .par_chunks_mut(k)
+            .zip(new.hist.par_chunks_mut(2 * k))
+            .zip(new.used.par_iter_mut())
             .zip(order.par_iter())
-            .for_each(|(d, &i)| d.copy_from_slice(&old.ids[i as usize * k..(i as usize + 1) * k]));
-        new.hist
-            .par_chunks_mut(2 * k)
-            .zip(order.par_iter())
-            .for_each(|(d, &i)| {
-                d.copy_from_slice(&old.hist[2 * i as usize * k..2 * (i as usize + 1) * k])
+            .with_min_len(256)
+            .for_each(|(((ids, hist), used), &i)| {
+                let from = old.get(i as usize);
+                ids[..from.ids.len()].copy_from_slice(from.ids);
+                hist[..from.hist.len()].copy_from_slice(from.hist);
+                *used = from.ids.len() as u32;
             });
         self.swap();
     }
@@ -863,11 +909,21 @@ impl ContactTables {
     /// Contacts held in the latest tables (each sphere–sphere contact is
     /// held twice, once per side).
     pub fn held(&self) -> usize {
-        self.ids[self.current]
-            .iter()
-            .filter(|&&id| id != EMPTY)
-            .count()
+        self.used[self.current].iter().map(|&u| u as usize).sum()
     }
+}
+
+/// Sets every slot past each table's contacts (`used`, K = `slots` slots a
+/// table) to `EMPTY`: tables as they leave [`ContactTables`].
+fn clear_unused(ids: &mut [u32], used: &[u32], slots: usize) {
+    use rayon::prelude::*;
+    if slots == 0 {
+        return;
+    }
+    ids.par_chunks_mut(slots)
+        .zip(used.par_iter())
+        .with_min_len(1024)
+        .for_each(|(t, &u)| t[u as usize..].fill(EMPTY));
 }
 
 /// Read-only view of one buffer of tables.
@@ -876,15 +932,23 @@ pub struct TableSet<'a> {
     pub slots: usize,
     pub ids: &'a [u32],
     pub hist: &'a [Vec4],
+    pub used: &'a [u32],
 }
 
 impl<'a> TableSet<'a> {
-    /// The table of sphere `i`.
+    /// The contacts of sphere `i` (none without history).
+    #[inline]
     pub fn get(&self, i: usize) -> TableRead<'a> {
-        let k = self.slots;
+        let Some(&used) = self.used.get(i) else {
+            return TableRead {
+                ids: &[],
+                hist: &[],
+            };
+        };
+        let (k, u) = (self.slots, used as usize);
         TableRead {
-            ids: &self.ids[i * k..(i + 1) * k],
-            hist: &self.hist[2 * i * k..2 * (i + 1) * k],
+            ids: &self.ids[i * k..i * k + u],
+            hist: &self.hist[2 * i * k..2 * (i * k + u)],
         }
     }
 }
@@ -895,6 +959,7 @@ pub struct TableSetMut<'a> {
     pub slots: usize,
     pub ids: &'a mut [u32],
     pub hist: &'a mut [Vec4],
+    pub used: &'a mut [u32],
 }
 
 impl<'a> TableSetMut<'a> {
@@ -904,10 +969,12 @@ impl<'a> TableSetMut<'a> {
         self.ids
             .chunks_mut(k)
             .zip(self.hist.chunks_mut(2 * k))
-            .map(|(ids, hist)| TableWrite {
+            .zip(self.used.iter_mut())
+            .map(|((ids, hist), used)| TableWrite {
                 ids,
                 hist,
                 count: 0,
+                used: Some(used),
             })
     }
 
@@ -918,10 +985,12 @@ impl<'a> TableSetMut<'a> {
         self.ids
             .par_chunks_mut(k)
             .zip(self.hist.par_chunks_mut(2 * k))
-            .map(|(ids, hist)| TableWrite {
+            .zip(self.used.par_iter_mut())
+            .map(|((ids, hist), used)| TableWrite {
                 ids,
                 hist,
                 count: 0,
+                used: Some(used),
             })
     }
 }
@@ -932,6 +1001,7 @@ pub fn no_table<'a>() -> TableWrite<'a> {
         ids: &mut [],
         hist: &mut [],
         count: 0,
+        used: None,
     }
 }
 
@@ -1034,10 +1104,12 @@ mod tests {
     fn tables_find_by_id_and_drop_what_is_not_pushed() {
         let mut ids = [EMPTY; 4];
         let mut hist = [Vec4::ZERO; 8];
+        let mut used = 0;
         let mut w = TableWrite {
             ids: &mut ids,
             hist: &mut hist,
             count: 0,
+            used: Some(&mut used),
         };
         let h = History {
             tangential: Vec3::X,
@@ -1047,21 +1119,73 @@ mod tests {
         w.push(7, &h);
         w.push(GROUND, &History::default());
         assert_eq!(w.finish(), 2);
+        assert_eq!(used, 2);
         let r = TableRead {
-            ids: &ids,
-            hist: &hist,
+            ids: &ids[..2],
+            hist: &hist[..4],
         };
         assert_eq!(r.find(7), h);
         assert_eq!(r.find(8), History::default());
         let mut ids2 = [EMPTY; 1];
         let mut hist2 = [Vec4::ZERO; 2];
+        let mut used = 0;
         let mut w = TableWrite {
             ids: &mut ids2,
             hist: &mut hist2,
             count: 0,
+            used: Some(&mut used),
         };
         w.push(1, &h);
         w.push(2, &h);
         assert_eq!(w.finish(), 2, "overflow is counted, not hidden");
+        assert_eq!(used, 1, "only the slots there are are in use");
+    }
+
+    #[test]
+    fn slots_past_a_tables_contacts_are_ignored_and_leave_as_empty() {
+        let params = SimParams {
+            contact_slots: 3,
+            ..history_params()
+        };
+        let mut t = ContactTables::new(2, &params);
+        let h = |x: f32| History {
+            tangential: Vec3::splat(x),
+            rolling: Vec3::ZERO,
+            twist: 0.0,
+        };
+        // Step 1: sphere 0 touches 5, 6, 7; sphere 1 touches 9.
+        let step = |t: &mut ContactTables, contacts: [&[u32]; 2]| {
+            let (_, new) = t.split();
+            for (mut w, c) in new.writers().zip(contacts) {
+                for &id in c {
+                    w.push(id, &h(id as f32));
+                }
+                w.finish();
+            }
+            t.swap();
+        };
+        step(&mut t, [&[5, 6, 7], &[9]]);
+        // Steps 2 and 3: sphere 0 keeps only 6; its buffer of step 1 is
+        // written again in step 3 and still holds 5, 6, 7 past slot 0.
+        step(&mut t, [&[5, 6], &[]]);
+        step(&mut t, [&[6], &[]]);
+        assert_eq!(t.held(), 1);
+        assert_eq!(t.read(0).find(6), h(6.0));
+        assert_eq!(
+            t.read(0).find(7),
+            History::default(),
+            "a stale slot was read"
+        );
+        let out = t.history();
+        assert_eq!(out.ids, [6, EMPTY, EMPTY, EMPTY, EMPTY, EMPTY]);
+        // The sort moves the contacts; the history says the same after it,
+        // and tables made from it hold the same contacts.
+        t.gather(&[1, 0]);
+        assert_eq!(t.history().ids, [EMPTY, EMPTY, EMPTY, 6, EMPTY, EMPTY]);
+        assert_eq!(t.read(1).find(6), h(6.0));
+        let back = ContactTables::from_history(2, &params, t.history()).unwrap();
+        assert_eq!(back.held(), 1);
+        assert_eq!(back.read(1).find(6), h(6.0));
+        assert_eq!(t.take_latest(), back.history());
     }
 }
