@@ -10,7 +10,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use jostle::engines::{AnyEngine, EngineKind};
-use jostle::io::{Checkpoint, Trajectory};
+use jostle::io::{Checkpoint, CheckpointReader, Trajectory};
 use jostle::sim::{
     ParticleState, Response, SceneKind, SceneSpec, SimParams, Tolerance, compare_states,
 };
@@ -209,6 +209,100 @@ fn a_damaged_checkpoint_is_refused_with_the_reason() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("does not start like a jostle checkpoint"), "{e}");
+}
+
+#[test]
+fn a_checkpoint_is_read_a_range_of_spheres_at_a_time_as_it_is_read_whole() {
+    // What a run over MPI starts from: rank 0 reads each process's range
+    // of ids from the file in turn.
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = sample_bytes(dir.path());
+    let p = Path::new("r.ckpt");
+    let whole = Checkpoint::from_bytes(p, &bytes).unwrap();
+    let n = whole.state.len();
+    assert!(
+        whole.history.ids.iter().filter(|&&i| i != u32::MAX).count() > n,
+        "the sample holds few contacts"
+    );
+    let mut r = CheckpointReader::new(p, std::io::Cursor::new(&bytes)).unwrap();
+    assert_eq!((r.spheres(), r.steps(), r.params()), (n, 20, whole.params));
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("checkpoint ranges"));
+    let mut cuts: Vec<usize> = (0..4).map(|_| rng.random_range(0..=n)).collect();
+    cuts.extend([0, n]);
+    cuts.sort_unstable();
+    // Consecutive ranges (one of them possibly empty), then one past the
+    // end (clamped) and the whole, out of order.
+    let mut ranges: Vec<std::ops::Range<usize>> = cuts.windows(2).map(|w| w[0]..w[1]).collect();
+    ranges.extend([n / 2..n + 10, 0..n]);
+    for range in ranges {
+        let ids: Vec<u32> = (range.start as u32..range.end.min(n) as u32).collect();
+        let (state, history) = r.read_range(range.clone()).unwrap();
+        assert!(
+            bits(&state) == bits(&whole.state.gathered(&ids)),
+            "{range:?}: state"
+        );
+        assert_eq!(history, whole.history.gathered(&ids), "{range:?}: history");
+    }
+    assert_eq!(
+        r.smallest().unwrap(),
+        (whole.state.min_mass(), whole.state.min_radius())
+    );
+}
+
+#[test]
+fn a_checkpoint_whose_history_is_out_of_sphere_order_is_refused() {
+    // Every writer puts the entries in sphere then slot order, and reading
+    // a range finds its entries by bisection: a file otherwise valid (its
+    // checksum sealed over it) with two entries swapped is refused.
+    use jostle::io::CheckpointWriter;
+    use jostle::io::checkpoint::{entry_bytes, occupied};
+    let dir = tempfile::tempdir().unwrap();
+    let c = Checkpoint::from_bytes(Path::new("s"), &sample_bytes(dir.path())).unwrap();
+    let write = |path: &Path, swap: bool| {
+        let resume = jostle::sim::Resume::default();
+        let mut entries: Vec<_> = occupied(&c.history).collect();
+        let head = jostle::io::CheckpointHead {
+            engine: &c.engine,
+            device: &c.device,
+            steps: c.steps,
+            time: c.time,
+            origin: &c.origin,
+            params: c.params,
+            spheres: c.state.len() as u64,
+            history_slots: c.history.slots,
+            history_entries: entries.len() as u64,
+            resume: &resume,
+        };
+        if swap {
+            let last = entries.len() - 1;
+            entries.swap(last / 2, last);
+        }
+        let mut w = CheckpointWriter::create(path, &head).unwrap();
+        for v in [
+            &c.state.positions,
+            &c.state.velocities,
+            &c.state.colours,
+            &c.state.omegas,
+        ] {
+            w.write(bytemuck::cast_slice(v)).unwrap();
+            w.end_section().unwrap();
+        }
+        for (i, s, id, a, b) in entries {
+            w.write(&entry_bytes(i, s, id, a, b)).unwrap();
+        }
+        w.end_section().unwrap();
+        w.finish().unwrap();
+    };
+    let (good, bad) = (dir.path().join("good.ckpt"), dir.path().join("bad.ckpt"));
+    write(&good, false);
+    write(&bad, true);
+    let back = Checkpoint::read(&good).unwrap();
+    assert_eq!(back.history, c.history, "the hand-written file reads back");
+    let e = Checkpoint::read(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.ckpt is not a usable checkpoint") && e.contains("not in sphere order"),
+        "{e}"
+    );
 }
 
 // --- the command line ---------------------------------------------------------

@@ -90,9 +90,10 @@ pub fn info() -> Result<(), Error> {
 pub fn file_info(path: &std::path::Path, format: Option<jostle::io::Format>) -> Result<(), Error> {
     use jostle::io::{Checkpoint, Trajectory, Values};
     if format.is_none() && Checkpoint::is_checkpoint(path) {
-        let c = Checkpoint::read(path)?;
+        // Checked whole (the checksum, streamed); only the header is read.
+        let lines = jostle::io::CheckpointReader::open(path)?.describe()?;
         println!("{}", path.display());
-        for (k, v) in c.describe() {
+        for (k, v) in lines {
             println!("  {k:<20} {v}");
         }
         return Ok(());

@@ -394,6 +394,20 @@ impl SimArgs {
         Ok(())
     }
 
+    /// [`SimArgs::check_dt`] from the smallest mass and radius.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    fn check_dt_for(
+        &self,
+        params: &SimParams,
+        min_mass: f32,
+        min_radius: f32,
+    ) -> Result<(), Error> {
+        if let Some(msg) = self.settings().check_dt_for(params, min_mass, min_radius)? {
+            eprintln!("jostle: warning: {msg}");
+        }
+        Ok(())
+    }
+
     fn scene(&self, count: u32) -> Result<SceneSpec, Error> {
         self.settings().scene(count)
     }

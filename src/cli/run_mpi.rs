@@ -3,9 +3,12 @@
 //!
 //! Rank 0 alone reads or builds the start (`--init`'s frame, a
 //! `--restart` checkpoint, or the scene from its seed) and sends every
-//! process its every-P-th sphere (`Part::scatter_from_root`), with the
-//! checkpoint's parameters; `Distributed::new` then sends each sphere to
-//! the owner of its box. No other process ever holds the whole start. A
+//! process its every-P-th sphere (`Part::scatter_from_root`), or for a
+//! checkpoint its range of ids, read from the file one process's range at
+//! a time (`Part::scatter_ranges_from_root`), so that not even rank 0
+//! holds the whole of it, with the checkpoint's parameters;
+//! `Distributed::new` then sends each sphere to the owner of its box. No
+//! other process ever holds the whole start. A
 //! pour's batches are placed by rank 0 too (`dist::Pour`).
 //! Rank 0 alone prints and writes: frames and the
 //! final state are gathered to it. An error on any process is printed by
@@ -18,7 +21,9 @@ use jostle::Error;
 use jostle::dist::mpi::Mpi;
 use jostle::dist::{Comm, Cuts, Distributed, Part, Pour, Traffic, broadcast};
 use jostle::engines::EngineKind;
-use jostle::io::{CheckpointHead, Format, Frame, SimBox, TrajectoryWriter, Values};
+use jostle::io::{
+    CheckpointHead, CheckpointReader, Format, Frame, SimBox, TrajectoryWriter, Values,
+};
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{ParticleState, PourResume, Resume, SceneKind};
 
@@ -100,13 +105,13 @@ struct Setup {
     output: Option<Output>,
 }
 
-/// The start, on rank 0 only: state, contact tables, the step it is at, a
+/// The start, on rank 0 only: state and contact tables (or the checkpoint
+/// they are read from, a range at a time), the step it is at, a
 /// description for checkpoints and one for the summary, the parameters (a
 /// checkpoint's, else the command line's), and where a pour stands (after
 /// its first batch, or as checkpointed).
 struct Start {
-    state: ParticleState,
-    history: ContactHistory,
+    spheres: Spheres,
     base: u64,
     origin: String,
     line: String,
@@ -164,10 +169,33 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     let params: jostle::sim::SimParams = bytemuck::pod_read_unaligned(&shared[..at]);
     let base = u64::from_le_bytes(shared[at..at + 8].try_into().expect("8 bytes"));
     let mut pour = Pour::broadcast(comm, params, start.as_ref().and_then(|s| s.pour.as_ref()));
-    let part = Part::scatter_from_root(comm, start.as_ref().map(|s| (&s.state, &s.history)));
-    let (n, origin, start_line) = match start {
-        Some(s) => (s.state.len(), s.origin, s.line),
-        None => (0, String::new(), String::new()),
+    let (part, n, origin, start_line) = match start {
+        Some(Start {
+            spheres: Spheres::InMemory(state, history),
+            origin,
+            line,
+            ..
+        }) => {
+            let part = Part::scatter_from_root(comm, Some((&state, &history)));
+            (part, state.len(), origin, line)
+        }
+        Some(Start {
+            spheres: Spheres::Checkpoint(mut file),
+            origin,
+            line,
+            ..
+        }) => {
+            let n = file.spheres();
+            let part = Part::scatter_ranges_from_root(comm, n, Some(&mut |r| file.read_range(r)))?;
+            (part, n, origin, line)
+        }
+        None => (
+            // Rank 0's part, by either way (the receiving side is one).
+            Part::scatter_from_root(comm, None),
+            0,
+            String::new(),
+            String::new(),
+        ),
     };
 
     let t0 = Instant::now();
@@ -382,25 +410,29 @@ fn read_start(
     params: jostle::sim::SimParams,
 ) -> Result<Start, Error> {
     let (sim, out, init) = (&a.sim, &a.out, &a.init);
-    let start = match ckpt.restart_and_checks(false)? {
-        Some((path, c)) => {
+    let start = match ckpt.restart_checks(false)? {
+        Some(path) => {
+            // Checked whole (its checksum, in one pass), then read a
+            // process's range at a time: rank 0 never holds all of it.
+            let mut file = CheckpointReader::open(path)?;
+            let (mass, radius) = file.smallest()?;
+            sim.check_dt_for(&file.params(), mass, radius)?;
             let line = format!(
                 "{} after step {} (written by {}: same state and history, not bit for bit), \
                  N = {}; first started from {}",
                 path.display(),
-                c.steps,
-                c.engine,
-                c.state.len(),
-                c.origin
+                file.steps(),
+                file.engine(),
+                file.spheres(),
+                file.origin()
             );
             Start {
-                state: c.state,
-                history: c.history,
-                base: c.steps,
-                origin: c.origin,
+                base: file.steps(),
+                origin: file.origin().to_string(),
                 line,
-                params: c.params,
-                pour: c.resume.pour,
+                params: file.params(),
+                pour: file.resume()?.pour,
+                spheres: Spheres::Checkpoint(file),
             }
         }
         None => {
@@ -428,9 +460,9 @@ fn read_start(
                 Some(_) => format!("{origin}, N = {}", state.len()),
                 None => origin.clone(),
             };
+            sim.check_dt(&params, &state)?;
             Start {
-                state,
-                history: ContactHistory::default(),
+                spheres: Spheres::InMemory(state, ContactHistory::default()),
                 base: 0,
                 origin,
                 line,
@@ -439,14 +471,29 @@ fn read_start(
             }
         }
     };
-    sim.check_dt(&start.params, &start.state)?;
     // A pour's frames grow to its total.
     let n = start
         .pour
         .map_or(0, |p| p.spec.total as usize)
-        .max(start.state.len());
+        .max(start.spheres.len());
     check_disk(out, ckpt, &start.params, n as u64, a.steps)?;
     Ok(start)
+}
+
+/// The start's spheres on rank 0: built or read whole (a scene, an
+/// `--init` frame), or a checkpoint read a range at a time.
+enum Spheres {
+    InMemory(ParticleState, ContactHistory),
+    Checkpoint(CheckpointReader<std::io::BufReader<std::fs::File>>),
+}
+
+impl Spheres {
+    fn len(&self) -> usize {
+        match self {
+            Spheres::InMemory(s, _) => s.len(),
+            Spheres::Checkpoint(f) => f.spheres(),
+        }
+    }
 }
 
 /// How frames leave the processes: a `.pvd` in pieces, one a process

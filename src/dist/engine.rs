@@ -29,6 +29,11 @@ use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::sim::contact::{ContactHistory, retain_spheres};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats};
 
+/// What reads the spheres of a range of ids and their contact tables
+/// (`Part::scatter_ranges_from_root`).
+pub type RangeReader<'a> =
+    dyn FnMut(std::ops::Range<usize>) -> Result<(ParticleState, ContactHistory), Error> + 'a;
+
 /// A process's own spheres, outside any engine: what migrates.
 #[derive(Clone, Debug, Default)]
 pub struct Part {
@@ -90,6 +95,41 @@ impl Part {
             );
         }
         Part::strided(state, history, 0, size)
+    }
+
+    /// Rank 0's start read a range of ids at a time (`read`: the spheres
+    /// of ids `range`, with their tables, as a checkpoint gives them;
+    /// `None` on the other processes), process r getting ids
+    /// [r·⌈n/P⌉, (r+1)·⌈n/P⌉): rank 0 holds one process's range at a time,
+    /// never the whole start. A failed read on rank 0 is its error (the
+    /// caller ends the run: the others wait for their range). Collective:
+    /// the others receive as in [`Part::scatter_from_root`].
+    pub fn scatter_ranges_from_root<C: Comm>(
+        comm: &C,
+        n: usize,
+        read: Option<&mut RangeReader<'_>>,
+    ) -> Result<Part, Error> {
+        let (rank, size) = (comm.rank(), comm.size());
+        let Some(read) = read.filter(|_| rank == 0) else {
+            let got = comm.exchange(&[], &[0]);
+            return Ok(Part::from_bytes(&got[0]));
+        };
+        let per = n.div_ceil(size).max(1);
+        let mut part = |r: usize| -> Result<Part, Error> {
+            let range = (r * per).min(n)..((r + 1) * per).min(n);
+            let ids = (range.start as u32..range.end as u32).collect();
+            let (state, history) = read(range)?;
+            Ok(Part {
+                state,
+                ids,
+                history,
+            })
+        };
+        for r in 1..size {
+            let p = part(r)?;
+            comm.exchange(&[(r, p.to_bytes())], &[]);
+        }
+        part(0)
     }
 
     fn len(&self) -> usize {

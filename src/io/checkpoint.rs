@@ -216,260 +216,62 @@ impl Checkpoint {
     /// Reads a checkpoint, refusing (with the reason) one that is not a
     /// jostle checkpoint, of another version, cut short or corrupted.
     pub fn read(path: &Path) -> Result<Self, Error> {
-        let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-        Self::from_bytes(path, &bytes)
+        CheckpointReader::open(path)?.read_all()
     }
 
     /// [`Checkpoint::read`] on bytes in memory (`path` names them in errors).
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, Error> {
-        let bad = |m: &str| {
-            Error::invalid(format!(
-                "{} is not a usable checkpoint: {m}",
-                path.display()
-            ))
-        };
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(bad("it does not start like a jostle checkpoint"));
-        }
-        let min = MAGIC.len() + 12 + DIGEST;
-        if bytes.len() < min {
-            return Err(bad(&format!(
-                "{} bytes is shorter than any checkpoint: the file was cut short",
-                bytes.len()
-            )));
-        }
-        let version = u32::from_le_bytes(bytes[18..22].try_into().expect("4 bytes"));
-        if version != FORMAT_VERSION {
-            return Err(bad(&format!(
-                "format version {version}; this jostle ({}) reads version {FORMAT_VERSION}: \
-                 restart it with the jostle that wrote it",
-                env!("CARGO_PKG_VERSION")
-            )));
-        }
-        let (body, digest) = bytes.split_at(bytes.len() - DIGEST);
-        if Sha256::digest(body).as_slice() != digest {
-            return Err(bad(
-                "its checksum does not match (the file is cut short or corrupted); use an \
-                 earlier checkpoint",
-            ));
-        }
-        let header_len = u64::from_le_bytes(bytes[22..30].try_into().expect("8 bytes"));
-        let rest = &body[30..];
-        if header_len > rest.len() as u64 {
-            return Err(bad("its header runs past the end"));
-        }
-        let (json, data) = rest.split_at(header_len as usize);
-        let h: Header = serde_json::from_slice(json)
-            .map_err(|e| bad(&format!("its header is not valid: {e}")))?;
-        let total: u64 = h.sections.iter().map(|s| s.len).sum();
-        if total != data.len() as u64 {
-            return Err(bad(&format!(
-                "its sections add up to {total} bytes but {} follow the header",
-                data.len()
-            )));
-        }
-        let section = |name: &str| -> Result<&[u8], Error> {
-            let s = h
-                .sections
-                .iter()
-                .find(|s| s.name == name)
-                .ok_or_else(|| bad(&format!("it has no {name} section")))?;
-            let at: u64 = h
-                .sections
-                .iter()
-                .take_while(|x| x.name != name)
-                .map(|x| x.len)
-                .sum();
-            Ok(&data[at as usize..(at + s.len) as usize])
-        };
-        let n = usize::try_from(h.spheres).map_err(|_| bad("its sphere count is too large"))?;
-        let params_bytes = section("params")?;
-        if h.params_bytes != std::mem::size_of::<SimParams>() as u64
-            || params_bytes.len() != std::mem::size_of::<SimParams>()
-        {
-            return Err(bad("its parameters have another layout than this jostle's"));
-        }
-        let params: SimParams = bytemuck::pod_read_unaligned(params_bytes);
-        params
-            .validate()
-            .map_err(|e| bad(&format!("its parameters are invalid: {e}")))?;
-        let mut arrays = Vec::new();
-        for name in ["positions", "velocities", "colours", "omegas"] {
-            let b = section(name)?;
-            if Some(b.len()) != n.checked_mul(16) {
-                return Err(bad(&format!(
-                    "section {name} holds {} bytes, not {n} spheres × 16",
-                    b.len()
-                )));
-            }
-            arrays.push(read_vec4s(b));
-        }
-        let omegas = arrays.pop().expect("four");
-        let colours = arrays.pop().expect("four");
-        let velocities = arrays.pop().expect("four");
-        let positions = arrays.pop().expect("four");
-        let state = ParticleState {
-            positions,
-            velocities,
-            colours,
-            omegas,
-        };
-        state
-            .validate()
-            .map_err(|e| bad(&format!("its state is invalid: {e}")))?;
-        let slots = usize::try_from(h.history_slots).unwrap_or(usize::MAX);
-        if slots != params.contact_slots as usize && slots != 0 {
-            return Err(bad(&format!(
-                "its history has {slots} slots per sphere but its parameters say {}",
-                params.contact_slots
-            )));
-        }
-        let mut history = ContactHistory {
-            slots,
-            ids: Vec::new(),
-            hist: Vec::new(),
-        };
-        let hb = section("history")?;
-        if hb.len() as u64 != h.history_entries.saturating_mul(ENTRY as u64) {
-            return Err(bad("its history section does not hold its entry count"));
-        }
-        if slots > 0 {
-            history.extend_empty(n);
-            for e in hb.chunks_exact(ENTRY) {
-                let w = |k: usize| u32::from_le_bytes(e[4 * k..4 * k + 4].try_into().expect("4"));
-                let (i, s, id) = (w(0) as usize, w(1) as usize, w(2));
-                if i >= n || s >= slots || id == EMPTY {
-                    return Err(bad(&format!(
-                        "history entry for sphere {i} slot {s} is out of range"
-                    )));
-                }
-                let v = read_vec4s(&e[12..]);
-                let k = i * slots + s;
-                history.ids[k] = id;
-                history.hist[2 * k] = v[0];
-                history.hist[2 * k + 1] = v[1];
-            }
-        } else if !hb.is_empty() {
-            return Err(bad("it has history entries but no slots"));
-        }
-        let lists = match &h.lists {
-            None => None,
-            Some(l) => {
-                let ids: Vec<u32> = section("list_ids")?
-                    .chunks_exact(4)
-                    .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
-                    .collect();
-                let anchor: Vec<Vec3> = section("list_anchor")?
-                    .chunks_exact(12)
-                    .map(|c| {
-                        let f = |k: usize| {
-                            f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4"))
-                        };
-                        Vec3::new(f(0), f(1), f(2))
-                    })
-                    .collect();
-                Some(ListResume {
-                    ids,
-                    anchor,
-                    stale: l.stale,
-                    rebuilds: l.rebuilds,
-                })
-            }
-        };
-        let pour = match &h.pour {
-            None => None,
-            Some(p) => {
-                let hex = p.rng_seed.as_bytes();
-                if hex.len() != 64 || !hex.iter().all(u8::is_ascii_hexdigit) {
-                    return Err(bad("its pour's random seed is not 64 hex digits"));
-                }
-                let seed: Vec<u8> = hex
-                    .chunks(2)
-                    .map(|d| {
-                        let digit = |c: u8| (c as char).to_digit(16).expect("checked hex") as u8;
-                        digit(d[0]) << 4 | digit(d[1])
-                    })
-                    .collect();
-                let r = p.region;
-                Some(PourResume {
-                    spec: crate::sim::pour::PourSpec {
-                        total: p.total,
-                        rate: p.rate,
-                        region: (Vec3::new(r[0], r[1], r[2]), Vec3::new(r[3], r[4], r[5])),
-                        radius_range: (p.radius_range[0], p.radius_range[1]),
-                        velocity: Vec3::from_array(p.velocity),
-                    },
-                    steps_done: p.steps_done,
-                    rng_seed: seed
-                        .try_into()
-                        .map_err(|_| bad("its pour's random seed is not 32 bytes"))?,
-                    rng_stream: p.rng_stream,
-                    rng_word_pos: p
-                        .rng_word_pos
-                        .parse()
-                        .map_err(|_| bad("its pour's random position is not a number"))?,
-                })
-            }
-        };
-        Ok(Checkpoint {
-            engine: h.engine,
-            device: h.device,
-            steps: h.steps,
-            time: h.time,
-            origin: h.origin,
-            params,
-            state,
-            history,
-            resume: Resume { lists, pour },
-        })
+        CheckpointReader::new(path, std::io::Cursor::new(bytes))?.read_all()
     }
+}
 
-    /// `info FILE` lines: (label, value).
-    pub fn describe(&self) -> Vec<(String, String)> {
-        let mut out = vec![
-            (
-                "format".into(),
-                format!("jostle checkpoint, version {FORMAT_VERSION}"),
-            ),
-            ("spheres".into(), self.state.len().to_string()),
-            (
-                "steps".into(),
-                format!("{} (t = {} s)", self.steps, self.time),
-            ),
-            (
-                "engine".into(),
-                format!("{} on {}", self.engine, self.device),
-            ),
-            ("started".into(), self.origin.clone()),
-        ];
-        let contacts = self.history.ids.iter().filter(|&&i| i != EMPTY).count();
+/// What `info` says of a checkpoint ([`CheckpointReader::describe`]).
+struct Summary<'a> {
+    engine: &'a str,
+    device: &'a str,
+    steps: u64,
+    time: f64,
+    origin: &'a str,
+    spheres: usize,
+    slots: usize,
+    contacts: u64,
+    pour: Option<&'a PourResume>,
+    params: &'a SimParams,
+}
+
+/// `info FILE` lines: (label, value).
+fn describe(c: &Summary<'_>) -> Vec<(String, String)> {
+    let mut out = vec![
+        (
+            "format".into(),
+            format!("jostle checkpoint, version {FORMAT_VERSION}"),
+        ),
+        ("spheres".into(), c.spheres.to_string()),
+        ("steps".into(), format!("{} (t = {} s)", c.steps, c.time)),
+        ("engine".into(), format!("{} on {}", c.engine, c.device)),
+        ("started".into(), c.origin.to_string()),
+    ];
+    out.push((
+        "history".into(),
+        if c.slots == 0 {
+            "none (this model keeps no contact history)".into()
+        } else {
+            format!("{} contacts in {} slots per sphere", c.contacts, c.slots)
+        },
+    ));
+    if let Some(p) = c.pour {
         out.push((
-            "history".into(),
-            if self.history.slots == 0 {
-                "none (this model keeps no contact history)".into()
-            } else {
-                format!(
-                    "{contacts} contacts in {} slots per sphere",
-                    self.history.slots
-                )
-            },
+            "pour".into(),
+            format!(
+                "{} of {} spheres inserted, {} per second",
+                c.spheres, p.spec.total, p.spec.rate
+            ),
         ));
-        if let Some(p) = &self.resume.pour {
-            out.push((
-                "pour".into(),
-                format!(
-                    "{} of {} spheres inserted, {} per second",
-                    self.state.len(),
-                    p.spec.total,
-                    p.spec.rate
-                ),
-            ));
-        }
-        for (k, v) in self.params.settings() {
-            out.push((k, v));
-        }
-        out
     }
+    for (k, v) in c.params.settings() {
+        out.push((k, v));
+    }
+    out
 }
 
 /// What a checkpoint holds beside its per-sphere sections: enough to write
@@ -686,6 +488,483 @@ impl CheckpointWriter {
         super::persist(temp, &path)?;
         Ok(len)
     }
+}
+
+/// A checkpoint opened to be read in pieces, so that no reader holds more
+/// than it asks for: [`CheckpointReader::new`] checks the checksum in one
+/// pass over the file (a buffer of 1 MiB), then the header, the sections'
+/// sizes and every history entry (in range, in sphere then slot order, as
+/// every writer puts them); [`CheckpointReader::read_range`] then reads the
+/// spheres of a range of ids with their history (the entries found by
+/// bisection), and [`CheckpointReader::read_all`] the whole checkpoint. A
+/// run over MPI starts from one this way, rank 0 reading one process's
+/// range at a time.
+pub struct CheckpointReader<R> {
+    path: std::path::PathBuf,
+    src: R,
+    header: Header,
+    /// Where each section starts in the source, and its length.
+    sections: Vec<(String, u64, u64)>,
+    spheres: usize,
+    params: SimParams,
+    slots: usize,
+}
+
+impl CheckpointReader<std::io::BufReader<std::fs::File>> {
+    /// Opens and checks `path` (see [`CheckpointReader`]).
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        let file = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+        Self::new(path, std::io::BufReader::with_capacity(1 << 20, file))
+    }
+}
+
+impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
+    /// Checks the checkpoint in `src` (`path` names it in errors): refused,
+    /// with the reason, when it is not a checkpoint, comes from another
+    /// format version, fails its checksum (cut short or corrupted) or is
+    /// inconsistent. Nothing but the header is kept.
+    pub fn new(path: &Path, mut src: R) -> Result<Self, Error> {
+        use std::io::SeekFrom;
+        let io = |e: std::io::Error| io_error(path, e);
+        let bad = |m: &str| {
+            Error::invalid(format!(
+                "{} is not a usable checkpoint: {m}",
+                path.display()
+            ))
+        };
+        let len = src.seek(SeekFrom::End(0)).map_err(io)?;
+        src.seek(SeekFrom::Start(0)).map_err(io)?;
+        let mut lead = [0u8; 30];
+        let got = read_up_to(&mut src, &mut lead).map_err(io)?;
+        if got < MAGIC.len() || &lead[..MAGIC.len()] != MAGIC {
+            return Err(bad("it does not start like a jostle checkpoint"));
+        }
+        let min = (MAGIC.len() + 12 + DIGEST) as u64;
+        if len < min {
+            return Err(bad(&format!(
+                "{len} bytes is shorter than any checkpoint: the file was cut short"
+            )));
+        }
+        let version = u32::from_le_bytes(lead[18..22].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return Err(bad(&format!(
+                "format version {version}; this jostle ({}) reads version {FORMAT_VERSION}: \
+                 restart it with the jostle that wrote it",
+                env!("CARGO_PKG_VERSION")
+            )));
+        }
+        // The checksum over everything before it, streamed.
+        let body = len - DIGEST as u64;
+        src.seek(SeekFrom::Start(0)).map_err(io)?;
+        let mut hash = Sha256::new();
+        let mut buf = vec![0u8; 1 << 20];
+        let mut left = body;
+        while left > 0 {
+            let k = left.min(buf.len() as u64) as usize;
+            src.read_exact(&mut buf[..k]).map_err(io)?;
+            hash.update(&buf[..k]);
+            left -= k as u64;
+        }
+        let mut digest = [0u8; DIGEST];
+        src.read_exact(&mut digest).map_err(io)?;
+        if hash.finalize().as_slice() != digest {
+            return Err(bad(
+                "its checksum does not match (the file is cut short or corrupted); use an \
+                 earlier checkpoint",
+            ));
+        }
+        let header_len = u64::from_le_bytes(lead[22..30].try_into().expect("8 bytes"));
+        if header_len > body - 30 {
+            return Err(bad("its header runs past the end"));
+        }
+        let mut json = vec![0u8; header_len as usize];
+        src.seek(SeekFrom::Start(30)).map_err(io)?;
+        src.read_exact(&mut json).map_err(io)?;
+        let header: Header = serde_json::from_slice(&json)
+            .map_err(|e| bad(&format!("its header is not valid: {e}")))?;
+        let data = body - 30 - header_len;
+        let total = header
+            .sections
+            .iter()
+            .try_fold(0u64, |a, s| a.checked_add(s.len));
+        if total != Some(data) {
+            return Err(bad(&format!(
+                "its sections add up to {} bytes but {data} follow the header",
+                total.map_or("more than 2^64".into(), |t| t.to_string())
+            )));
+        }
+        let mut at = 30 + header_len;
+        let sections = header
+            .sections
+            .iter()
+            .map(|s| {
+                let here = at;
+                at += s.len;
+                (s.name.clone(), here, s.len)
+            })
+            .collect();
+        let spheres =
+            usize::try_from(header.spheres).map_err(|_| bad("its sphere count is too large"))?;
+        let mut r = CheckpointReader {
+            path: path.to_path_buf(),
+            src,
+            header,
+            sections,
+            spheres,
+            params: SimParams::default(),
+            slots: 0,
+        };
+        let params_bytes = r.section_bytes("params", 0, u64::MAX)?;
+        if r.header.params_bytes != std::mem::size_of::<SimParams>() as u64
+            || params_bytes.len() != std::mem::size_of::<SimParams>()
+        {
+            return Err(bad("its parameters have another layout than this jostle's"));
+        }
+        let params: SimParams = bytemuck::pod_read_unaligned(&params_bytes);
+        params
+            .validate()
+            .map_err(|e| bad(&format!("its parameters are invalid: {e}")))?;
+        r.params = params;
+        for name in ["positions", "velocities", "colours", "omegas"] {
+            let (_, _, l) = r.section(name)?;
+            if Some(l) != (spheres as u64).checked_mul(16) {
+                return Err(bad(&format!(
+                    "section {name} holds {l} bytes, not {spheres} spheres × 16"
+                )));
+            }
+        }
+        let slots = usize::try_from(r.header.history_slots).unwrap_or(usize::MAX);
+        if slots != params.contact_slots as usize && slots != 0 {
+            return Err(bad(&format!(
+                "its history has {slots} slots per sphere but its parameters say {}",
+                params.contact_slots
+            )));
+        }
+        r.slots = slots;
+        let (_, _, hl) = r.section("history")?;
+        if hl != r.header.history_entries.saturating_mul(ENTRY as u64) {
+            return Err(bad("its history section does not hold its entry count"));
+        }
+        if slots == 0 && hl > 0 {
+            return Err(bad("it has history entries but no slots"));
+        }
+        r.check_history()?;
+        Ok(r)
+    }
+
+    /// Spheres it holds.
+    pub fn spheres(&self) -> usize {
+        self.spheres
+    }
+
+    /// The run's parameters.
+    pub fn params(&self) -> SimParams {
+        self.params
+    }
+
+    /// Steps done since the run's start.
+    pub fn steps(&self) -> u64 {
+        self.header.steps
+    }
+
+    /// The engine that wrote it.
+    pub fn engine(&self) -> &str {
+        &self.header.engine
+    }
+
+    /// How the run started.
+    pub fn origin(&self) -> &str {
+        &self.header.origin
+    }
+
+    fn bad(&self, m: &str) -> Error {
+        Error::invalid(format!(
+            "{} is not a usable checkpoint: {m}",
+            self.path.display()
+        ))
+    }
+
+    /// Section `name`: (name, offset, length).
+    fn section(&self, name: &str) -> Result<(String, u64, u64), Error> {
+        self.sections
+            .iter()
+            .find(|s| s.0 == name)
+            .cloned()
+            .ok_or_else(|| self.bad(&format!("it has no {name} section")))
+    }
+
+    /// `len` bytes (at most: to the section's end) of section `name` from
+    /// byte `from` of it.
+    fn section_bytes(&mut self, name: &str, from: u64, len: u64) -> Result<Vec<u8>, Error> {
+        use std::io::SeekFrom;
+        let (_, at, size) = self.section(name)?;
+        let from = from.min(size);
+        let len = len.min(size - from);
+        let mut b = vec![0u8; len as usize];
+        let path = self.path.clone();
+        self.src
+            .seek(SeekFrom::Start(at + from))
+            .and_then(|_| self.src.read_exact(&mut b))
+            .map_err(|e| io_error(&path, e))?;
+        Ok(b)
+    }
+
+    /// Every history entry in range and after the one before it (sphere,
+    /// then slot), streamed.
+    fn check_history(&mut self) -> Result<(), Error> {
+        const CHUNK: u64 = (ENTRY as u64) << 14;
+        let entries = self.header.history_entries;
+        let mut last: Option<(u32, u32)> = None;
+        let mut at = 0u64;
+        while at < entries * ENTRY as u64 {
+            let b = self.section_bytes("history", at, CHUNK)?;
+            for e in b.chunks_exact(ENTRY) {
+                let (i, s, id) = entry_head(e);
+                if i as usize >= self.spheres || s as usize >= self.slots || id == EMPTY {
+                    return Err(self.bad(&format!(
+                        "history entry for sphere {i} slot {s} is out of range"
+                    )));
+                }
+                if last.is_some_and(|l| l >= (i, s)) {
+                    return Err(self.bad(&format!(
+                        "its history entry for sphere {i} slot {s} comes after sphere {} slot \
+                         {}: the entries are not in sphere order",
+                        last.expect("some").0,
+                        last.expect("some").1
+                    )));
+                }
+                last = Some((i, s));
+            }
+            at += b.len() as u64;
+        }
+        Ok(())
+    }
+
+    /// The first history entry whose sphere is at least `sphere`
+    /// (bisection over the entries, which are in sphere order).
+    fn first_entry(&mut self, sphere: u32) -> Result<u64, Error> {
+        let (mut lo, mut hi) = (0u64, self.header.history_entries);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            let b = self.section_bytes("history", mid * ENTRY as u64, ENTRY as u64)?;
+            if entry_head(&b).0 < sphere {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        Ok(lo)
+    }
+
+    /// The spheres of ids `range` (clamped to the checkpoint's) and their
+    /// contact tables (no slots without history), checked as a start.
+    pub fn read_range(
+        &mut self,
+        range: std::ops::Range<usize>,
+    ) -> Result<(ParticleState, ContactHistory), Error> {
+        let (a, b) = (range.start.min(self.spheres), range.end.min(self.spheres));
+        let (a, b) = (a, b.max(a));
+        let mut arrays = Vec::new();
+        for name in ["positions", "velocities", "colours", "omegas"] {
+            let bytes = self.section_bytes(name, a as u64 * 16, (b - a) as u64 * 16)?;
+            arrays.push(read_vec4s(&bytes));
+        }
+        let omegas = arrays.pop().expect("four");
+        let colours = arrays.pop().expect("four");
+        let velocities = arrays.pop().expect("four");
+        let positions = arrays.pop().expect("four");
+        let state = ParticleState {
+            positions,
+            velocities,
+            colours,
+            omegas,
+        };
+        // An empty range is fine (a process may start with none); an empty
+        // checkpoint is not.
+        if !state.is_empty() || self.spheres == 0 {
+            state
+                .validate()
+                .map_err(|e| self.bad(&format!("its state is invalid: {e}")))?;
+        }
+        let mut history = ContactHistory {
+            slots: self.slots,
+            ids: Vec::new(),
+            hist: Vec::new(),
+        };
+        if self.slots > 0 {
+            history.extend_empty(b - a);
+            let first = self.first_entry(a as u32)?;
+            let end = self.first_entry(b as u32)?;
+            const CHUNK: u64 = 1 << 14;
+            let mut at = first;
+            while at < end {
+                let k = (end - at).min(CHUNK);
+                let bytes = self.section_bytes("history", at * ENTRY as u64, k * ENTRY as u64)?;
+                for e in bytes.chunks_exact(ENTRY) {
+                    let (i, s, id) = entry_head(e);
+                    let v = read_vec4s(&e[12..]);
+                    let k = (i as usize - a) * self.slots + s as usize;
+                    history.ids[k] = id;
+                    history.hist[2 * k] = v[0];
+                    history.hist[2 * k + 1] = v[1];
+                }
+                at += k;
+            }
+        }
+        Ok((state, history))
+    }
+
+    /// What the run's engine and a pour need to go on exactly (`cpu-grid`'s
+    /// lists: N ids and anchors).
+    pub fn resume(&mut self) -> Result<Resume, Error> {
+        let lists = match &self.header.lists {
+            None => None,
+            Some(l) => {
+                let (stale, rebuilds) = (l.stale, l.rebuilds);
+                let ids: Vec<u32> = self
+                    .section_bytes("list_ids", 0, u64::MAX)?
+                    .chunks_exact(4)
+                    .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
+                    .collect();
+                let anchor: Vec<Vec3> = self
+                    .section_bytes("list_anchor", 0, u64::MAX)?
+                    .chunks_exact(12)
+                    .map(|c| {
+                        let f = |k: usize| {
+                            f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4"))
+                        };
+                        Vec3::new(f(0), f(1), f(2))
+                    })
+                    .collect();
+                Some(ListResume {
+                    ids,
+                    anchor,
+                    stale,
+                    rebuilds,
+                })
+            }
+        };
+        Ok(Resume {
+            lists,
+            pour: self.resume_pour()?,
+        })
+    }
+
+    /// Where a pour stands, if the run is one.
+    fn resume_pour(&self) -> Result<Option<PourResume>, Error> {
+        Ok(match &self.header.pour {
+            None => None,
+            Some(p) => {
+                let hex = p.rng_seed.as_bytes();
+                if hex.len() != 64 || !hex.iter().all(u8::is_ascii_hexdigit) {
+                    return Err(self.bad("its pour's random seed is not 64 hex digits"));
+                }
+                let seed: Vec<u8> = hex
+                    .chunks(2)
+                    .map(|d| {
+                        let digit = |c: u8| (c as char).to_digit(16).expect("checked hex") as u8;
+                        digit(d[0]) << 4 | digit(d[1])
+                    })
+                    .collect();
+                let r = p.region;
+                Some(PourResume {
+                    spec: crate::sim::pour::PourSpec {
+                        total: p.total,
+                        rate: p.rate,
+                        region: (Vec3::new(r[0], r[1], r[2]), Vec3::new(r[3], r[4], r[5])),
+                        radius_range: (p.radius_range[0], p.radius_range[1]),
+                        velocity: Vec3::from_array(p.velocity),
+                    },
+                    steps_done: p.steps_done,
+                    rng_seed: seed
+                        .try_into()
+                        .map_err(|_| self.bad("its pour's random seed is not 32 bytes"))?,
+                    rng_stream: p.rng_stream,
+                    rng_word_pos: p
+                        .rng_word_pos
+                        .parse()
+                        .map_err(|_| self.bad("its pour's random position is not a number"))?,
+                })
+            }
+        })
+    }
+
+    /// The smallest mass and the smallest radius of its spheres (for the
+    /// time-step check), a range of spheres at a time.
+    pub fn smallest(&mut self) -> Result<(f32, f32), Error> {
+        const CHUNK: u64 = 1 << 16;
+        let n = self.spheres as u64;
+        let (mut mass, mut radius) = (f32::INFINITY, f32::INFINITY);
+        let mut at = 0;
+        while at < n {
+            let k = (n - at).min(CHUNK);
+            for p in read_vec4s(&self.section_bytes("positions", at * 16, k * 16)?) {
+                radius = radius.min(p.w);
+            }
+            for v in read_vec4s(&self.section_bytes("velocities", at * 16, k * 16)?) {
+                mass = mass.min(v.w);
+            }
+            at += k;
+        }
+        Ok((mass, radius))
+    }
+
+    /// `info FILE` lines (label, value), from the header: nothing per
+    /// sphere is read.
+    pub fn describe(&mut self) -> Result<Vec<(String, String)>, Error> {
+        let pour = self.resume_pour()?;
+        let h = &self.header;
+        Ok(describe(&Summary {
+            engine: &h.engine,
+            device: &h.device,
+            steps: h.steps,
+            time: h.time,
+            origin: &h.origin,
+            spheres: self.spheres,
+            slots: self.slots,
+            contacts: h.history_entries,
+            pour: pour.as_ref(),
+            params: &self.params,
+        }))
+    }
+
+    /// The whole checkpoint.
+    pub fn read_all(mut self) -> Result<Checkpoint, Error> {
+        let resume = self.resume()?;
+        let (state, history) = self.read_range(0..self.spheres)?;
+        let h = self.header;
+        Ok(Checkpoint {
+            engine: h.engine,
+            device: h.device,
+            steps: h.steps,
+            time: h.time,
+            origin: h.origin,
+            params: self.params,
+            state,
+            history,
+            resume,
+        })
+    }
+}
+
+/// Sphere, slot and partner id of a history entry on disk.
+fn entry_head(e: &[u8]) -> (u32, u32, u32) {
+    let w = |k: usize| u32::from_le_bytes(e[4 * k..4 * k + 4].try_into().expect("4 bytes"));
+    (w(0), w(1), w(2))
+}
+
+/// Reads into `buf` until it is full or the source ends; the bytes read.
+fn read_up_to(src: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match src.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
 }
 
 fn vec4s(v: &[Vec4]) -> Vec<u8> {

@@ -22,7 +22,7 @@ pub mod trajectory;
 pub mod vtk;
 pub mod xyz;
 
-pub use checkpoint::{Checkpoint, CheckpointHead, CheckpointWriter};
+pub use checkpoint::{Checkpoint, CheckpointHead, CheckpointReader, CheckpointWriter};
 pub use csv_state::{StateCsvWriter, read_state_csv};
 pub use format::Format;
 pub use frame::{Attribute, Frame, SimBox, Values};

@@ -232,10 +232,21 @@ impl Settings {
         params: &SimParams,
         state: &ParticleState,
     ) -> Result<Option<String>, Error> {
+        self.check_dt_for(params, state.min_mass(), state.min_radius())
+    }
+
+    /// [`Settings::check_dt`] for spheres whose smallest mass and radius
+    /// are `min_mass` and `min_radius`.
+    pub fn check_dt_for(
+        &self,
+        params: &SimParams,
+        min_mass: f32,
+        min_radius: f32,
+    ) -> Result<Option<String>, Error> {
         if params.response() != Response::Dem {
             return Ok(None);
         }
-        let bound = params.dem_dt_bound(state.min_mass(), state.min_radius());
+        let bound = params.dem_dt_bound(min_mass, min_radius);
         if params.dt <= bound {
             return Ok(None);
         }
