@@ -271,9 +271,16 @@ impl EngineKind {
     /// a read-back. Plus 32 MiB for the program and its threads. On a
     /// software adapter GPU buffers cost about 1.5× their size in host
     /// memory, plus 100 MiB for its compiler (measured on lavapipe).
-    /// Checked against the peak resident memory of real runs
-    /// (`tests/resources.rs`).
-    pub fn memory_estimate(self, params: &SimParams, n: u64, software: bool) -> MemoryEstimate {
+    /// `checkpoints`: the run writes checkpoints, each of which reads the
+    /// state and one copy of the contact history back first. Checked
+    /// against the peak resident memory of real runs (`tests/resources.rs`).
+    pub fn memory_estimate(
+        self,
+        params: &SimParams,
+        n: u64,
+        software: bool,
+        checkpoints: bool,
+    ) -> MemoryEstimate {
         const STATE: u64 = 64;
         const COMMAND: u64 = 2 * STATE;
         const LISTS: u64 = 6 * 4 * 2 + 24;
@@ -297,23 +304,26 @@ impl EngineKind {
         } else {
             0
         };
+        let checkpoint = if checkpoints { STATE + tables / 2 } else { 0 };
         MemoryEstimate {
-            host: PROGRAM_BYTES + n.saturating_mul(COMMAND + host) + on_host,
+            host: PROGRAM_BYTES + n.saturating_mul(COMMAND + host + checkpoint) + on_host,
             gpu: gpu_bytes,
         }
     }
 
     /// Refuses, before anything is allocated, a run whose estimate
     /// ([`EngineKind::memory_estimate`]) is over the memory available here
-    /// (with a software adapter, GPU buffers are host memory too).
+    /// (with a software adapter, GPU buffers are host memory too);
+    /// `checkpoints` as there.
     pub fn check_memory(
         self,
         gpu: Option<&GpuContext>,
         params: &SimParams,
         n: u64,
+        checkpoints: bool,
     ) -> Result<MemoryEstimate, Error> {
         let software = gpu.is_some_and(|g| g.is_software());
-        let e = self.memory_estimate(params, n, software);
+        let e = self.memory_estimate(params, n, software, checkpoints);
         let need = e.host;
         let human = crate::resources::human_bytes;
         if let Some(avail) = crate::resources::available_memory()
@@ -364,15 +374,18 @@ impl EngineKind {
     /// The engine going on from checkpoint `c` (its state, history,
     /// parameters and [`Resume`] data), after the up-front checks for the
     /// spheres it will hold (a pour's whole N): `jostle run --restart` and
-    /// Python's `Simulation.restart`. Also the memory estimate.
+    /// Python's `Simulation.restart`. Also the memory estimate
+    /// (`checkpoints`: the run goes on writing them).
     pub fn restart(
         self,
         gpu: Option<&Arc<GpuContext>>,
         c: &crate::io::Checkpoint,
+        checkpoints: bool,
     ) -> Result<(Box<dyn AnyEngine>, MemoryEstimate), Error> {
         let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
         self.check(gpu.map(|g| &**g), &c.params, total)?;
-        let estimate = self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total))?;
+        let estimate =
+            self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total), checkpoints)?;
         let history = (c.history.slots > 0).then_some(&c.history);
         let engine = self.resume(gpu, c.params, &c.state, history, &c.resume)?;
         Ok((engine, estimate))

@@ -50,6 +50,19 @@ fn the_memory_estimate_is_within_a_quarter_of_what_a_million_spheres_use() {
             "--rolling-friction",
             "0.1",
         ][..],
+        // Writing a checkpoint reads the state and the history back.
+        &[
+            "-e",
+            "cpu-grid",
+            "-s",
+            "10",
+            "--response",
+            "dem",
+            "--tangential",
+            "history",
+            "--checkpoint",
+            "c.ckpt",
+        ][..],
     ] {
         let o = common::jostle(
             dir.path(),

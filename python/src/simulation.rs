@@ -106,7 +106,7 @@ impl Simulation {
             }
         };
         kind.check(gpu.as_deref(), &params, n).map_err(to_py)?;
-        kind.check_memory(gpu.as_deref(), &params, u64::from(n))
+        kind.check_memory(gpu.as_deref(), &params, u64::from(n), false)
             .map_err(to_py)?;
         let (engine, state, origin) = match start {
             Start::Scene(spec) => {
@@ -402,7 +402,7 @@ impl Simulation {
             .map_err(to_py)?;
         let kind = chosen.kind;
         let (engine, _) = py
-            .detach(|| kind.restart(chosen.gpu.as_ref(), &c))
+            .detach(|| kind.restart(chosen.gpu.as_ref(), &c, false))
             .map_err(to_py)?;
         Ok(Simulation {
             engine: Mutex::new(engine),

@@ -241,7 +241,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     }
     let (mut engine, state, origin, base, start_line, estimate) = match &restart {
         Some((path, c)) => {
-            let (engine, estimate) = kind.restart(gpu.as_ref(), c)?;
+            let (engine, estimate) = kind.restart(gpu.as_ref(), c, ckpt.path.is_some())?;
             let how = if kind.name() == c.engine {
                 "the same engine".to_string()
             } else {
@@ -271,7 +271,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             // The checks first: a scene too large is refused before it is made.
             let estimate = if init.init.is_none() {
                 kind.check(gpu.as_deref(), &params, count)?;
-                Some(kind.check_memory(gpu.as_deref(), &params, u64::from(count))?)
+                Some(kind.check_memory(
+                    gpu.as_deref(),
+                    &params,
+                    u64::from(count),
+                    ckpt.path.is_some(),
+                )?)
             } else {
                 None
             };
@@ -280,7 +285,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             kind.check(gpu.as_deref(), &params, count)?;
             let estimate = match estimate {
                 Some(e) => e,
-                None => kind.check_memory(gpu.as_deref(), &params, u64::from(count))?,
+                None => kind.check_memory(
+                    gpu.as_deref(),
+                    &params,
+                    u64::from(count),
+                    ckpt.path.is_some(),
+                )?,
             };
             let origin = match &init.init {
                 Some(f) => format!("{} frame {}", f.display(), init.init_frame),

@@ -804,7 +804,7 @@ impl Engine for CpuGridEngine {
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         // Sphere i is in slot slot_of[i]: gathered back into original order.
-        Ok(self.tables.history().gathered(&self.slot_of))
+        Ok(self.tables.history_gathered(&self.slot_of))
     }
 
     fn resume_data(&mut self) -> Result<Resume, Error> {

@@ -87,7 +87,7 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
     cfg.engine
         .check(gpu.map(|g| g.as_ref()), &params, start.len() as u32)?;
     cfg.engine
-        .check_memory(gpu.map(|g| g.as_ref()), &params, start.len() as u64)?;
+        .check_memory(gpu.map(|g| g.as_ref()), &params, start.len() as u64, true)?;
     let mut engine = cfg.engine.build(gpu, params, &start)?;
     let ckpt = cfg.dir.join("soak.ckpt");
     let mut traj = TrajectoryWriter::create(

@@ -356,7 +356,12 @@ mod tests {
                 .map(|i| {
                     let f = i as f32;
                     let w = if i % 2 == 0 { -f - 0.5 } else { 0.0 };
-                    glam::Vec4::new(f, -f * 1e-30, f32::MIN_POSITIVE * f, w)
+                    // The free slot (sphere 0's second) holds zeros.
+                    if (2..4).contains(&i) {
+                        glam::Vec4::ZERO
+                    } else {
+                        glam::Vec4::new(f, -f * 1e-30, f32::MIN_POSITIVE * f, w)
+                    }
                 })
                 .collect(),
         };
@@ -373,5 +378,12 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&back), bits(&history));
+        // What a shader leaves after a table's EMPTY is stale: freed.
+        let mut stale = words.clone();
+        stale[1][3] = u32::MAX;
+        let back = unpack(&stale, 2);
+        assert_eq!(back.ids, [u32::MAX, u32::MAX, u32::MAX - 1, 0]);
+        assert!(back.hist[..4].iter().all(|v| *v == glam::Vec4::ZERO));
+        assert_eq!(bits(&back)[4..], bits(&history)[4..]);
     }
 }

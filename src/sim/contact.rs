@@ -66,7 +66,8 @@
 //! A table's contacts are its first `used` slots; the slots after them are
 //! ignored inside [`ContactTables`] (a step writes only its contacts, so a
 //! sphere without any costs a 4-byte count, not its whole table), and are
-//! `EMPTY` in what leaves it ([`ContactHistory`]).
+//! `EMPTY`, with zero history, in what leaves it ([`ContactHistory`]), so
+//! every engine hands over the same tables.
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
@@ -614,19 +615,21 @@ impl ContactHistory {
     }
 
     /// Ends each table at its first `EMPTY` slot: every slot after it
-    /// becomes `EMPTY` too (the GPU engines' tables end there and leave
-    /// stale slots after it).
+    /// becomes `EMPTY` too, with zero history (the GPU engines' tables end
+    /// there and leave stale slots after it).
     pub fn end_at_first_empty(&mut self) {
         use rayon::prelude::*;
-        if self.slots == 0 {
+        let k = self.slots;
+        if k == 0 {
             return;
         }
         self.ids
-            .par_chunks_mut(self.slots)
+            .par_chunks_mut(k)
+            .zip(self.hist.par_chunks_mut(2 * k))
             .with_min_len(1024)
-            .for_each(|t| {
-                if let Some(end) = t.iter().position(|&id| id == EMPTY) {
-                    t[end..].fill(EMPTY);
+            .for_each(|(ids, hist)| {
+                if let Some(end) = ids.iter().position(|&id| id == EMPTY) {
+                    free_slots(ids, hist, end);
                 }
             });
     }
@@ -732,8 +735,8 @@ pub fn retain_spheres(
 /// ignored (they may hold stale entries: a step writes only its contacts and
 /// a sort moves only those, so a sphere without contacts costs 4 bytes a
 /// step, not its whole table). What leaves the tables ([`ContactHistory`])
-/// has every slot past the contacts `EMPTY`. Empty (K = 0) when the run
-/// keeps no history.
+/// has every slot past the contacts `EMPTY` with zero history. Empty (K =
+/// 0) when the run keeps no history.
 #[derive(Clone, Debug, Default)]
 pub struct ContactTables {
     /// Slots per sphere, K.
@@ -793,25 +796,59 @@ impl ContactTables {
     /// with these tables again.
     pub fn take_latest(&mut self) -> ContactHistory {
         let c = self.current;
-        let mut ids = std::mem::take(&mut self.ids[c]);
-        clear_unused(&mut ids, &self.used[c], self.slots);
-        ContactHistory {
+        let mut h = ContactHistory {
             slots: self.slots,
-            ids,
+            ids: std::mem::take(&mut self.ids[c]),
             hist: std::mem::take(&mut self.hist[c]),
-        }
+        };
+        clear_unused(&mut h, &self.used[c]);
+        h
     }
 
     /// The latest tables, in the engine's own slot order.
     pub fn history(&self) -> ContactHistory {
-        let c = self.current;
-        let mut ids = self.ids[c].clone();
-        clear_unused(&mut ids, &self.used[c], self.slots);
-        ContactHistory {
-            slots: self.slots,
-            ids,
-            hist: self.hist[c].clone(),
+        self.export(None)
+    }
+
+    /// The latest tables with sphere k of the result the table of slot
+    /// `order[k]`: [`ContactTables::history`] then
+    /// [`ContactHistory::gathered`] in one copy.
+    pub fn history_gathered(&self, order: &[u32]) -> ContactHistory {
+        self.export(Some(order))
+    }
+
+    /// The latest tables, as they leave (free slots `EMPTY` and zero), in
+    /// `order` or their own. One copy; the free slots' pages are never
+    /// written.
+    fn export(&self, order: Option<&[u32]>) -> ContactHistory {
+        use rayon::prelude::*;
+        let (c, k) = (self.current, self.slots);
+        if k == 0 {
+            return ContactHistory::default();
         }
+        let n = order.map_or(self.used[c].len(), <[u32]>::len);
+        let mut out = ContactHistory {
+            slots: k,
+            ids: vec![EMPTY; n * k],
+            hist: bytemuck::zeroed_vec(2 * n * k),
+        };
+        let set = TableSet {
+            slots: k,
+            ids: &self.ids[c],
+            hist: &self.hist[c],
+            used: &self.used[c],
+        };
+        out.ids
+            .par_chunks_mut(k)
+            .zip(out.hist.par_chunks_mut(2 * k))
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(slot, (ids, hist))| {
+                let from = set.get(order.map_or(slot, |o| o[slot] as usize));
+                ids[..from.ids.len()].copy_from_slice(from.ids);
+                hist[..from.hist.len()].copy_from_slice(from.hist);
+            });
+        out
     }
 
     /// Tables for `n` spheres under `params` (none without history).
@@ -913,17 +950,31 @@ impl ContactTables {
     }
 }
 
-/// Sets every slot past each table's contacts (`used`, K = `slots` slots a
-/// table) to `EMPTY`: tables as they leave [`ContactTables`].
-fn clear_unused(ids: &mut [u32], used: &[u32], slots: usize) {
+/// Frees every slot of `h` past its table's contacts (`used` slots of
+/// each): tables as they leave [`ContactTables`].
+fn clear_unused(h: &mut ContactHistory, used: &[u32]) {
     use rayon::prelude::*;
-    if slots == 0 {
+    let k = h.slots;
+    if k == 0 {
         return;
     }
-    ids.par_chunks_mut(slots)
+    h.ids
+        .par_chunks_mut(k)
+        .zip(h.hist.par_chunks_mut(2 * k))
         .zip(used.par_iter())
         .with_min_len(1024)
-        .for_each(|(t, &u)| t[u as usize..].fill(EMPTY));
+        .for_each(|((ids, hist), &u)| free_slots(ids, hist, u as usize));
+}
+
+/// Slots `from..` of one table: `EMPTY`, with zero history. Zeros are
+/// written only where something else is, so pages never touched stay so.
+fn free_slots(ids: &mut [u32], hist: &mut [Vec4], from: usize) {
+    ids[from..].fill(EMPTY);
+    for v in &mut hist[2 * from..] {
+        if *v != Vec4::ZERO {
+            *v = Vec4::ZERO;
+        }
+    }
 }
 
 /// Read-only view of one buffer of tables.
@@ -1183,6 +1234,10 @@ mod tests {
         t.gather(&[1, 0]);
         assert_eq!(t.history().ids, [EMPTY, EMPTY, EMPTY, 6, EMPTY, EMPTY]);
         assert_eq!(t.read(1).find(6), h(6.0));
+        // In original order again, in one copy: the same contacts.
+        let g = t.history_gathered(&[1, 0]);
+        assert_eq!(g.ids, [6, EMPTY, EMPTY, EMPTY, EMPTY, EMPTY]);
+        assert_eq!(g.hist[0], h(6.0).tangential.extend(0.0));
         let back = ContactTables::from_history(2, &params, t.history()).unwrap();
         assert_eq!(back.held(), 1);
         assert_eq!(back.read(1).find(6), h(6.0));
