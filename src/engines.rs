@@ -374,18 +374,18 @@ impl EngineKind {
     /// The engine going on from checkpoint `c` (its state, history,
     /// parameters and [`Resume`] data), after the up-front checks for the
     /// spheres it will hold (a pour's whole N): `jostle run --restart` and
-    /// Python's `Simulation.restart`. Also the memory estimate
-    /// (`checkpoints`: the run goes on writing them).
+    /// Python's `Simulation.restart`. Also the memory estimate (of the
+    /// run; the checkpoint held beside the engine while it is built costs
+    /// only the pages its contacts fill, from a few percent of a history
+    /// copy to all of it, and goes once the engine holds it).
     pub fn restart(
         self,
         gpu: Option<&Arc<GpuContext>>,
         c: &crate::io::Checkpoint,
-        checkpoints: bool,
     ) -> Result<(Box<dyn AnyEngine>, MemoryEstimate), Error> {
         let total = c.resume.pour.map_or(c.state.len() as u32, |p| p.spec.total);
         self.check(gpu.map(|g| &**g), &c.params, total)?;
-        let estimate =
-            self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total), checkpoints)?;
+        let estimate = self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total), false)?;
         let history = (c.history.slots > 0).then_some(&c.history);
         let engine = self.resume(gpu, c.params, &c.state, history, &c.resume)?;
         Ok((engine, estimate))

@@ -68,16 +68,34 @@ fn the_memory_estimate_is_within_a_quarter_of_what_a_million_spheres_use() {
             dir.path(),
             &[&["run", "-n", "1048576", "-q", "--out", "o.csv"], args].concat(),
         );
-        let (out, err) = common::text(&o);
-        assert!(o.status.success(), "{out}{err}");
-        let (peak, estimate) = memory_line(&out);
-        let off = (estimate - peak) / peak;
-        assert!(
-            off.abs() <= 0.25,
-            "{args:?}: estimated {estimate:.3e} B, used {peak:.3e} B ({:+.0} %)",
-            100.0 * off
-        );
+        check(&o, args);
     }
+    // A restart reads the checkpoint (a range at a time) beside the
+    // engine it builds from it.
+    let args = [
+        "run",
+        "--restart",
+        "c.ckpt",
+        "-s",
+        "10",
+        "-q",
+        "--out",
+        "r.csv",
+    ];
+    check(&common::jostle(dir.path(), &args), &args);
+}
+
+/// The run's peak resident memory within 25 % of its estimate.
+fn check(o: &std::process::Output, args: &[&str]) {
+    let (out, err) = common::text(o);
+    assert!(o.status.success(), "{out}{err}");
+    let (peak, estimate) = memory_line(&out);
+    let off = (estimate - peak) / peak;
+    assert!(
+        off.abs() <= 0.25,
+        "{args:?}: estimated {estimate:.3e} B, used {peak:.3e} B ({:+.0} %)",
+        100.0 * off
+    );
 }
 
 #[test]

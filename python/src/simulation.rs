@@ -402,7 +402,7 @@ impl Simulation {
             .map_err(to_py)?;
         let kind = chosen.kind;
         let (engine, _) = py
-            .detach(|| kind.restart(chosen.gpu.as_ref(), &c, false))
+            .detach(|| kind.restart(chosen.gpu.as_ref(), &c))
             .map_err(to_py)?;
         Ok(Simulation {
             engine: Mutex::new(engine),

@@ -31,6 +31,22 @@ pub(super) enum Output {
 }
 
 impl Output {
+    /// Whether `--out` is the state CSV (`.csv` without `--out-format`),
+    /// which a run over MPI writes a range of spheres at a time.
+    pub(super) fn is_state_csv(out: &OutArgs, format: Format) -> bool {
+        format == Format::Csv && out.format.is_none()
+    }
+
+    /// The state CSV's rows of `state` after those written so far (nothing
+    /// for the other outputs).
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub(super) fn append_rows(&mut self, state: &ParticleState) -> Result<(), Error> {
+        match self {
+            Output::Csv(w) => w.append(state),
+            Output::Frames { .. } => Ok(()),
+        }
+    }
+
     pub(super) fn create(out: &OutArgs) -> Result<Self, Error> {
         // The folder first: its error says more than the format's.
         drop(jostle::io::temp_beside(&out.out)?);
@@ -48,7 +64,7 @@ impl Output {
                 format.name()
             )));
         }
-        if format == Format::Csv && out.format.is_none() {
+        if Self::is_state_csv(out, format) {
             return Ok(Output::Csv(StateCsvWriter::create(&out.out)?));
         }
         let writer = TrajectoryWriter::create(
@@ -239,9 +255,11 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if let Some(note) = &note {
         eprintln!("jostle: note: {note}");
     }
-    let (mut engine, state, origin, base, start_line, estimate) = match &restart {
+    // The checkpoint is moved in: its history goes once the engine holds
+    // it, and its state becomes the start's.
+    let (mut engine, state, origin, base, start_line, estimate) = match restart {
         Some((path, c)) => {
-            let (engine, estimate) = kind.restart(gpu.as_ref(), c, ckpt.path.is_some())?;
+            let (engine, estimate) = kind.restart(gpu.as_ref(), &c)?;
             let how = if kind.name() == c.engine {
                 "the same engine".to_string()
             } else {
@@ -257,14 +275,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
                 c.state.len(),
                 c.origin
             );
-            (
-                engine,
-                c.state.clone(),
-                c.origin.clone(),
-                c.steps,
-                line,
-                estimate,
-            )
+            (engine, c.state, c.origin, c.steps, line, estimate)
         }
         None => {
             let spec = sim.scene(count)?;

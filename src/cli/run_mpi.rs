@@ -277,10 +277,17 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     let wall = t0.elapsed();
     let step = base + u64::from(done);
     let ckpt_bytes = write_checkpoint(&mut engine, pour.as_ref(), step)?;
-    // The last frame: in pieces, or gathered (every step already checked
-    // that each process's spheres are finite).
+    // The last frame: in pieces, the state CSV a range of ids at a time
+    // (rank 0 never holds the whole state), or gathered (every step
+    // already checked that each process's spheres are finite).
     let state = if format.is_trajectory() {
         frames.save(&mut engine, &mut output, out, step, params.dt)?;
+        Some(ParticleState::default())
+    } else if Output::is_state_csv(out, format) {
+        engine.gather_ranges(&mut |range| match output.as_mut() {
+            Some(o) => o.append_rows(&range),
+            None => Ok(()),
+        })?;
         Some(ParticleState::default())
     } else {
         engine.gather()?

@@ -835,6 +835,78 @@ impl<C: Comm> Distributed<C> {
         Ok(part)
     }
 
+    /// The whole run's state handed to `f` on rank 0 in P ranges of global
+    /// ids, in id order, every process sending its spheres of each range in
+    /// turn: rank 0 holds one range, about N/P spheres, at a time (a final
+    /// state written without gathering it). An error from `f` is rank 0's
+    /// alone and is returned once every range has passed (the others'
+    /// calls succeed), so no process is left waiting. Collective.
+    pub fn gather_ranges(
+        &mut self,
+        f: &mut dyn FnMut(ParticleState) -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        let root = self.rank() == 0;
+        let part = self.copy_part()?;
+        let mut order: Vec<usize> = (0..part.len()).collect();
+        order.sort_unstable_by_key(|&r| part.ids[r]);
+        let n = self.total;
+        let per = n.div_ceil(self.size() as u64).max(1);
+        // A row: the id, then position, velocity, colour, spin.
+        const ROW: usize = 4 + 4 * 16;
+        let (mut at, mut lo) = (0, 0);
+        let mut error = None;
+        while lo < n {
+            let hi = (lo + per).min(n);
+            let first = at;
+            while at < order.len() && u64::from(part.ids[order[at]]) < hi {
+                at += 1;
+            }
+            let mut mine = Vec::with_capacity((at - first) * ROW);
+            for &r in &order[first..at] {
+                mine.extend_from_slice(&part.ids[r].to_le_bytes());
+                let s = &part.state;
+                for v in [s.positions[r], s.velocities[r], s.colours[r], s.omegas[r]] {
+                    mine.extend_from_slice(bytemuck::bytes_of(&v));
+                }
+            }
+            if !root {
+                self.comm.gather_each(&mine, &mut |_| Ok(()))?;
+                lo = hi;
+                continue;
+            }
+            let rows = (hi - lo) as usize;
+            let mut range = ParticleState {
+                positions: vec![Vec4::ZERO; rows],
+                velocities: vec![Vec4::ZERO; rows],
+                colours: vec![Vec4::ZERO; rows],
+                omegas: vec![Vec4::ZERO; rows],
+            };
+            let mut place = |bytes: &[u8]| {
+                for row in bytes.chunks_exact(ROW) {
+                    let id = u32::from_le_bytes(row[..4].try_into().expect("4 bytes"));
+                    let k = (u64::from(id) - lo) as usize;
+                    let v = |j: usize| bytemuck::pod_read_unaligned(&row[4 + 16 * j..20 + 16 * j]);
+                    range.positions[k] = v(0);
+                    range.velocities[k] = v(1);
+                    range.colours[k] = v(2);
+                    range.omegas[k] = v(3);
+                }
+            };
+            place(&mine);
+            self.comm.gather_each(&mine, &mut |b| {
+                place(&b);
+                Ok(())
+            })?;
+            if error.is_none()
+                && let Err(e) = f(range)
+            {
+                error = Some(e);
+            }
+            lo = hi;
+        }
+        error.map_or(Ok(()), Err)
+    }
+
     /// Writes the whole run's checkpoint to `path` without gathering it:
     /// rank 0 writes the file section by section, each in P ranges of
     /// global ids, every process sending it its spheres of the range (so

@@ -786,13 +786,15 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
                 .validate()
                 .map_err(|e| self.bad(&format!("its state is invalid: {e}")))?;
         }
+        // Free slots EMPTY; their history zero from the allocator, so the
+        // pages of slots never filled are never touched.
+        let cells = (b - a) * self.slots;
         let mut history = ContactHistory {
             slots: self.slots,
-            ids: Vec::new(),
-            hist: Vec::new(),
+            ids: vec![EMPTY; cells],
+            hist: bytemuck::zeroed_vec(2 * cells),
         };
         if self.slots > 0 {
-            history.extend_empty(b - a);
             let first = self.first_entry(a as u32)?;
             let end = self.first_entry(b as u32)?;
             const CHUNK: u64 = 1 << 14;

@@ -23,6 +23,15 @@ const OLD_COLUMNS: usize = 8;
 pub struct StateCsvWriter {
     path: PathBuf,
     temp: tempfile::NamedTempFile,
+    /// The rows' writer, once the header is out.
+    rows: Option<csv::Writer<std::io::BufWriter<std::fs::File>>>,
+}
+
+fn csv_error(path: &Path, e: csv::Error) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
@@ -38,7 +47,11 @@ impl StateCsvWriter {
     pub fn create(path: impl Into<PathBuf>) -> Result<Self, Error> {
         let path: PathBuf = path.into();
         let temp = super::temp_beside(&path)?;
-        Ok(StateCsvWriter { path, temp })
+        Ok(StateCsvWriter {
+            path,
+            temp,
+            rows: None,
+        })
     }
 
     /// Where the file will be.
@@ -48,33 +61,63 @@ impl StateCsvWriter {
 
     /// Writes `state` and renames the file into place.
     pub fn write(mut self, state: &ParticleState) -> Result<PathBuf, Error> {
-        {
-            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(self.temp.as_file_mut()));
-            let csv_err = |e: csv::Error| Error::Io {
-                path: self.path.clone(),
-                source: std::io::Error::other(e),
-            };
-            w.write_record(HEADER).map_err(csv_err)?;
-            for i in 0..state.len() {
-                let (p, v) = (state.positions[i], state.velocities[i]);
-                let collided = if state.collided(i) { "1" } else { "0" };
-                w.write_record([
-                    p.x.to_string(),
-                    p.y.to_string(),
-                    p.z.to_string(),
-                    p.w.to_string(),
-                    v.x.to_string(),
-                    v.y.to_string(),
-                    v.z.to_string(),
-                    collided.to_string(),
-                    state.omegas[i].x.to_string(),
-                    state.omegas[i].y.to_string(),
-                    state.omegas[i].z.to_string(),
-                ])
-                .map_err(csv_err)?;
-            }
-            w.flush().map_err(io_err(&self.path))?;
+        self.append(state)?;
+        self.finish()
+    }
+
+    /// The rows' writer, the header written first.
+    fn rows(&mut self) -> Result<&mut csv::Writer<std::io::BufWriter<std::fs::File>>, Error> {
+        if self.rows.is_none() {
+            let file = self
+                .temp
+                .as_file()
+                .try_clone()
+                .map_err(io_err(&self.path))?;
+            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+            w.write_record(HEADER)
+                .map_err(|e| csv_error(&self.path, e))?;
+            self.rows = Some(w);
         }
+        Ok(self.rows.as_mut().expect("set above"))
+    }
+
+    /// Writes the rows of `state` after those written so far (a final
+    /// state written a range of spheres at a time).
+    pub fn append(&mut self, state: &ParticleState) -> Result<(), Error> {
+        let path = self.path.clone();
+        let w = self.rows()?;
+        for i in 0..state.len() {
+            let (p, v) = (state.positions[i], state.velocities[i]);
+            let collided = if state.collided(i) { "1" } else { "0" };
+            w.write_record([
+                p.x.to_string(),
+                p.y.to_string(),
+                p.z.to_string(),
+                p.w.to_string(),
+                v.x.to_string(),
+                v.y.to_string(),
+                v.z.to_string(),
+                collided.to_string(),
+                state.omegas[i].x.to_string(),
+                state.omegas[i].y.to_string(),
+                state.omegas[i].z.to_string(),
+            ])
+            .map_err(|e| csv_error(&path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Flushes the rows (the header alone if none were appended) and
+    /// renames the file into place.
+    pub fn finish(mut self) -> Result<PathBuf, Error> {
+        self.rows()?;
+        let w = self.rows.take().expect("set by rows");
+        let mut inner = w.into_inner().map_err(|e| Error::Io {
+            path: self.path.clone(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
+        std::io::Write::flush(&mut inner).map_err(io_err(&self.path))?;
+        drop(inner);
         super::persist(self.temp, &self.path)?;
         Ok(self.path)
     }
@@ -168,6 +211,43 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("s.csv")]);
+    }
+
+    #[test]
+    fn rows_appended_in_pieces_make_the_file_written_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let state = ParticleState {
+            positions: (0..5)
+                .map(|i| Vec4::new(i as f32, 0.5, -1.0, 0.1))
+                .collect(),
+            velocities: (0..5)
+                .map(|i| Vec4::new(0.0, -(i as f32), 0.0, 1.0))
+                .collect(),
+            colours: vec![Vec4::ZERO; 5],
+            omegas: (0..5).map(|i| Vec4::new(0.0, 0.0, i as f32, 0.0)).collect(),
+        };
+        let whole = dir.path().join("whole.csv");
+        StateCsvWriter::create(&whole)
+            .unwrap()
+            .write(&state)
+            .unwrap();
+        let pieces = dir.path().join("pieces.csv");
+        let mut w = StateCsvWriter::create(&pieces).unwrap();
+        for range in [0..2, 2..2, 2..5] {
+            let ids: Vec<u32> = (range.start as u32..range.end as u32).collect();
+            w.append(&state.gathered(&ids)).unwrap();
+        }
+        assert!(!pieces.exists(), "nothing in place before finish");
+        w.finish().unwrap();
+        assert_eq!(
+            std::fs::read(&pieces).unwrap(),
+            std::fs::read(&whole).unwrap()
+        );
+        // No rows at all: the header alone.
+        let empty = dir.path().join("empty.csv");
+        StateCsvWriter::create(&empty).unwrap().finish().unwrap();
+        let text = std::fs::read_to_string(&empty).unwrap();
+        assert_eq!(text.lines().count(), 1, "{text}");
     }
 
     #[test]

@@ -756,14 +756,31 @@ impl ContactTables {
         params: &SimParams,
         history: Option<&ContactHistory>,
     ) -> Result<Self, crate::Error> {
-        match history {
-            Some(h) if params.needs_history() => Self::from_history(n, params, h.clone()),
-            Some(h) => {
-                h.check_for(n, params)?;
-                Ok(ContactTables::new(n, params))
-            }
-            None => Ok(ContactTables::new(n, params)),
+        use rayon::prelude::*;
+        let mut t = ContactTables::new(n, params);
+        let Some(h) = history else {
+            return Ok(t);
+        };
+        h.check_for(n, params)?;
+        let k = t.slots;
+        if k == 0 {
+            return Ok(t);
         }
+        // Only each table's contacts are copied (up to its first EMPTY):
+        // the free slots' pages stay untouched.
+        t.ids[0]
+            .par_chunks_mut(k)
+            .zip(t.hist[0].par_chunks_mut(2 * k))
+            .zip(t.used[0].par_iter_mut())
+            .zip(h.ids.par_chunks(k).zip(h.hist.par_chunks(2 * k)))
+            .with_min_len(256)
+            .for_each(|(((ids, hist), used), (from_ids, from_hist))| {
+                let u = from_ids.iter().take_while(|&&id| id != EMPTY).count();
+                ids[..u].copy_from_slice(&from_ids[..u]);
+                hist[..2 * u].copy_from_slice(&from_hist[..2 * u]);
+                *used = u as u32;
+            });
+        Ok(t)
     }
 
     /// Tables for `n` spheres that take `history` over (no copy; checked
