@@ -439,7 +439,7 @@ fn read_start(
                 line,
                 params: file.params(),
                 pour: file.resume()?.pour,
-                spheres: Spheres::Checkpoint(file),
+                spheres: Spheres::Checkpoint(Box::new(file)),
             }
         }
         None => {
@@ -491,7 +491,7 @@ fn read_start(
 /// `--init` frame), or a checkpoint read a range at a time.
 enum Spheres {
     InMemory(ParticleState, ContactHistory),
-    Checkpoint(CheckpointReader<std::io::BufReader<std::fs::File>>),
+    Checkpoint(Box<CheckpointReader<std::io::BufReader<std::fs::File>>>),
 }
 
 impl Spheres {

@@ -23,8 +23,9 @@ const OLD_COLUMNS: usize = 8;
 pub struct StateCsvWriter {
     path: PathBuf,
     temp: tempfile::NamedTempFile,
-    /// The rows' writer, once the header is out.
-    rows: Option<csv::Writer<std::io::BufWriter<std::fs::File>>>,
+    /// The rows' writer, once the header is out (boxed: its buffer is
+    /// large, and writers sit in enums of outputs).
+    rows: Option<Box<csv::Writer<std::io::BufWriter<std::fs::File>>>>,
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> Error {
@@ -76,7 +77,7 @@ impl StateCsvWriter {
             let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
             w.write_record(HEADER)
                 .map_err(|e| csv_error(&self.path, e))?;
-            self.rows = Some(w);
+            self.rows = Some(Box::new(w));
         }
         Ok(self.rows.as_mut().expect("set above"))
     }
@@ -111,7 +112,7 @@ impl StateCsvWriter {
     /// renames the file into place.
     pub fn finish(mut self) -> Result<PathBuf, Error> {
         self.rows()?;
-        let w = self.rows.take().expect("set by rows");
+        let w = *self.rows.take().expect("set by rows");
         let mut inner = w.into_inner().map_err(|e| Error::Io {
             path: self.path.clone(),
             source: std::io::Error::other(e.to_string()),

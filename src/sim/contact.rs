@@ -618,6 +618,13 @@ impl ContactHistory {
     /// becomes `EMPTY` too, with zero history (the GPU engines' tables end
     /// there and leave stale slots after it).
     pub fn end_at_first_empty(&mut self) {
+        self.free_past(|_, ids| ids.iter().position(|&id| id == EMPTY).unwrap_or(ids.len()));
+    }
+
+    /// Frees the slots of table i from `end(i, its ids)` on: `EMPTY`, with
+    /// zero history. Zeros are written only where something else is, so
+    /// pages never touched stay so.
+    fn free_past(&mut self, end: impl Fn(usize, &[u32]) -> usize + Sync) {
         use rayon::prelude::*;
         let k = self.slots;
         if k == 0 {
@@ -626,10 +633,15 @@ impl ContactHistory {
         self.ids
             .par_chunks_mut(k)
             .zip(self.hist.par_chunks_mut(2 * k))
+            .enumerate()
             .with_min_len(1024)
-            .for_each(|(ids, hist)| {
-                if let Some(end) = ids.iter().position(|&id| id == EMPTY) {
-                    free_slots(ids, hist, end);
+            .for_each(|(i, (ids, hist))| {
+                let from = end(i, ids);
+                ids[from..].fill(EMPTY);
+                for v in &mut hist[2 * from..] {
+                    if *v != Vec4::ZERO {
+                        *v = Vec4::ZERO;
+                    }
                 }
             });
     }
@@ -818,7 +830,9 @@ impl ContactTables {
             ids: std::mem::take(&mut self.ids[c]),
             hist: std::mem::take(&mut self.hist[c]),
         };
-        clear_unused(&mut h, &self.used[c]);
+        // Tables as they leave: past each one's contacts, free.
+        let used = &self.used[c];
+        h.free_past(|i, _| used[i] as usize);
         h
     }
 
@@ -964,33 +978,6 @@ impl ContactTables {
     /// held twice, once per side).
     pub fn held(&self) -> usize {
         self.used[self.current].iter().map(|&u| u as usize).sum()
-    }
-}
-
-/// Frees every slot of `h` past its table's contacts (`used` slots of
-/// each): tables as they leave [`ContactTables`].
-fn clear_unused(h: &mut ContactHistory, used: &[u32]) {
-    use rayon::prelude::*;
-    let k = h.slots;
-    if k == 0 {
-        return;
-    }
-    h.ids
-        .par_chunks_mut(k)
-        .zip(h.hist.par_chunks_mut(2 * k))
-        .zip(used.par_iter())
-        .with_min_len(1024)
-        .for_each(|((ids, hist), &u)| free_slots(ids, hist, u as usize));
-}
-
-/// Slots `from..` of one table: `EMPTY`, with zero history. Zeros are
-/// written only where something else is, so pages never touched stay so.
-fn free_slots(ids: &mut [u32], hist: &mut [Vec4], from: usize) {
-    ids[from..].fill(EMPTY);
-    for v in &mut hist[2 * from..] {
-        if *v != Vec4::ZERO {
-            *v = Vec4::ZERO;
-        }
     }
 }
 
