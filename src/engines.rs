@@ -264,8 +264,8 @@ impl EngineKind {
     /// Per sphere: the state is four vec4 arrays (64 B); contact history
     /// 2 copies × K slots × 36 B (a partner id, two vec4); `cpu-grid` adds
     /// its sort scratch and Verlet lists (about 6 partners within the skin
-    /// on average in the built-in scenes, built as one vector per sphere,
-    /// then joined); the GPU engines their force and scratch buffers,
+    /// on average in the built-in scenes, built as one vector per chunk of
+    /// spheres, then joined); the GPU engines their force and scratch buffers,
     /// `gpu-grid` two state sets, ids and bucket arrays, and both an upload
     /// and a read-back staging copy; the command keeps the start state and
     /// a read-back. Plus 32 MiB for the program and its threads. On a

@@ -480,31 +480,45 @@ impl CpuGridEngine {
     fn build_lists(&mut self) {
         let (g, skin, params) = (&self.grid, self.skin, &self.params);
         let pos = &self.state.positions;
-        let lists: Vec<Vec<u32>> = (0..pos.len())
+        let n = pos.len();
+        // Spheres in chunks of CHUNK, each chunk's lists one vector (and
+        // each sphere's length), joined in order: the same lists as one
+        // vector per sphere, without an allocation per sphere.
+        const CHUNK: usize = 512;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .with_min_len(256)
-            .map(|i| {
-                let p = pos[i];
+            .map(|c| {
+                let spheres = c * CHUNK..((c + 1) * CHUNK).min(n);
                 let mut list = Vec::new();
-                Self::around(g, p, |a, b| {
-                    for (j, q) in pos.iter().enumerate().take(b).skip(a) {
-                        let reach = p.w + q.w + skin;
-                        let d = min_image(p.xyz() - q.xyz(), params);
-                        if j != i && d.length_squared() <= reach * reach {
-                            list.push(j as u32);
+                let mut lens = Vec::with_capacity(spheres.len());
+                for i in spheres {
+                    let p = pos[i];
+                    let before = list.len();
+                    Self::around(g, p, |a, b| {
+                        for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                            let reach = p.w + q.w + skin;
+                            let d = min_image(p.xyz() - q.xyz(), params);
+                            if j != i && d.length_squared() <= reach * reach {
+                                list.push(j as u32);
+                            }
                         }
-                    }
-                });
-                list
+                    });
+                    lens.push((list.len() - before) as u32);
+                }
+                (list, lens)
             })
             .collect();
-        let mut start = Vec::with_capacity(lists.len() + 1);
-        start.push(0u32);
-        for l in &lists {
-            start.push(start.last().expect("pushed") + l.len() as u32);
+        // The previous lists' buffers are reused.
+        self.list_start.clear();
+        self.list_start.push(0u32);
+        self.neighbour_list.clear();
+        for (list, lens) in &chunks {
+            for &l in lens {
+                let last = *self.list_start.last().expect("pushed");
+                self.list_start.push(last + l);
+            }
+            self.neighbour_list.extend_from_slice(list);
         }
-        self.neighbour_list = lists.concat();
-        self.list_start = start;
         self.anchor = pos.par_iter().map(|p| p.xyz()).collect();
     }
 
