@@ -514,7 +514,10 @@ impl CheckpointReader<std::io::BufReader<std::fs::File>> {
     /// Opens and checks `path` (see [`CheckpointReader`]).
     pub fn open(path: &Path) -> Result<Self, Error> {
         let file = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
-        Self::new(path, std::io::BufReader::with_capacity(1 << 20, file))
+        // A small buffer: the large reads (sections, the checksum's pass)
+        // bypass it, and each probe of the bisection over the history
+        // fills it once.
+        Self::new(path, std::io::BufReader::with_capacity(1 << 16, file))
     }
 }
 
@@ -709,6 +712,21 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         Ok(b)
     }
 
+    /// Rows `range` of a per-sphere section (16 bytes a row), read a
+    /// chunk at a time so that only the rows are held.
+    fn rows(&mut self, name: &str, range: std::ops::Range<usize>) -> Result<Vec<Vec4>, Error> {
+        const CHUNK: usize = 1 << 16;
+        let mut out = Vec::with_capacity(range.len());
+        let mut at = range.start;
+        while at < range.end {
+            let k = (range.end - at).min(CHUNK);
+            let bytes = self.section_bytes(name, at as u64 * 16, k as u64 * 16)?;
+            out.extend(read_vec4s(&bytes));
+            at += k;
+        }
+        Ok(out)
+    }
+
     /// Every history entry in range and after the one before it (sphere,
     /// then slot), streamed.
     fn check_history(&mut self) -> Result<(), Error> {
@@ -725,12 +743,12 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
                         "history entry for sphere {i} slot {s} is out of range"
                     )));
                 }
-                if last.is_some_and(|l| l >= (i, s)) {
+                if let Some((pi, ps)) = last
+                    && (pi, ps) >= (i, s)
+                {
                     return Err(self.bad(&format!(
-                        "its history entry for sphere {i} slot {s} comes after sphere {} slot \
-                         {}: the entries are not in sphere order",
-                        last.expect("some").0,
-                        last.expect("some").1
+                        "its history entry for sphere {i} slot {s} comes after sphere {pi} slot \
+                         {ps}: the entries are not in sphere order"
                     )));
                 }
                 last = Some((i, s));
@@ -764,20 +782,11 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     ) -> Result<(ParticleState, ContactHistory), Error> {
         let (a, b) = (range.start.min(self.spheres), range.end.min(self.spheres));
         let (a, b) = (a, b.max(a));
-        let mut arrays = Vec::new();
-        for name in ["positions", "velocities", "colours", "omegas"] {
-            let bytes = self.section_bytes(name, a as u64 * 16, (b - a) as u64 * 16)?;
-            arrays.push(read_vec4s(&bytes));
-        }
-        let omegas = arrays.pop().expect("four");
-        let colours = arrays.pop().expect("four");
-        let velocities = arrays.pop().expect("four");
-        let positions = arrays.pop().expect("four");
         let state = ParticleState {
-            positions,
-            velocities,
-            colours,
-            omegas,
+            positions: self.rows("positions", a..b)?,
+            velocities: self.rows("velocities", a..b)?,
+            colours: self.rows("colours", a..b)?,
+            omegas: self.rows("omegas", a..b)?,
         };
         // An empty range is fine (a process may start with none); an empty
         // checkpoint is not.
@@ -900,10 +909,11 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         let mut at = 0;
         while at < n {
             let k = (n - at).min(CHUNK);
-            for p in read_vec4s(&self.section_bytes("positions", at * 16, k * 16)?) {
+            let range = at as usize..(at + k) as usize;
+            for p in self.rows("positions", range.clone())? {
                 radius = radius.min(p.w);
             }
-            for v in read_vec4s(&self.section_bytes("velocities", at * 16, k * 16)?) {
+            for v in self.rows("velocities", range)? {
                 mass = mass.min(v.w);
             }
             at += k;
@@ -913,7 +923,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
 
     /// `info FILE` lines (label, value), from the header: nothing per
     /// sphere is read.
-    pub fn describe(&mut self) -> Result<Vec<(String, String)>, Error> {
+    pub fn describe(&self) -> Result<Vec<(String, String)>, Error> {
         let pour = self.resume_pour()?;
         let h = &self.header;
         Ok(describe(&Summary {
