@@ -10,8 +10,9 @@
 //! `Distributed::new` then sends each sphere to the owner of its box. No
 //! other process ever holds the whole start. A
 //! pour's batches are placed by rank 0 too (`dist::Pour`).
-//! Rank 0 alone prints and writes: frames and the
-//! final state are gathered to it. An error on any process is printed by
+//! Rank 0 alone prints and writes: trajectories come to it a process at
+//! a time (a `.pvd` in pieces), the final state CSV a range of ids at a
+//! time, other single-frame files gathered. An error on any process is printed by
 //! that process (with its rank) and ends the whole run through
 //! `MPI_Abort`, so no process is left waiting.
 
@@ -190,7 +191,8 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             (part, n, origin, line)
         }
         None => (
-            // Rank 0's part, by either way (the receiving side is one).
+            // The other processes receive their part (the same for both
+            // ways rank 0 sends it).
             Part::scatter_from_root(comm, None),
             0,
             String::new(),
@@ -438,7 +440,7 @@ fn read_start(
                 origin: file.origin().to_string(),
                 line,
                 params: file.params(),
-                pour: file.resume()?.pour,
+                pour: file.pour()?,
                 spheres: Spheres::Checkpoint(Box::new(file)),
             }
         }

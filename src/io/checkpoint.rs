@@ -857,12 +857,12 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         };
         Ok(Resume {
             lists,
-            pour: self.resume_pour()?,
+            pour: self.pour()?,
         })
     }
 
-    /// Where a pour stands, if the run is one.
-    fn resume_pour(&self) -> Result<Option<PourResume>, Error> {
+    /// Where a pour stands, if the run is one (from the header).
+    pub fn pour(&self) -> Result<Option<PourResume>, Error> {
         Ok(match &self.header.pour {
             None => None,
             Some(p) => {
@@ -924,7 +924,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     /// `info FILE` lines (label, value), from the header: nothing per
     /// sphere is read.
     pub fn describe(&self) -> Result<Vec<(String, String)>, Error> {
-        let pour = self.resume_pour()?;
+        let pour = self.pour()?;
         let h = &self.header;
         Ok(describe(&Summary {
             engine: &h.engine,
