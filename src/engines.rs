@@ -283,7 +283,8 @@ impl EngineKind {
     ) -> MemoryEstimate {
         const STATE: u64 = 64;
         const COMMAND: u64 = 2 * STATE;
-        const LISTS: u64 = 6 * 4 * 2 + 24;
+        // The lists, and the chunks they are built in beside them.
+        const LISTS: u64 = 6 * 4 * 2;
         const SOFTWARE_BASE: u64 = 100 << 20;
         let tables = history_bytes_per_sphere(params);
         // (host, GPU buffers other than the tables)
