@@ -158,6 +158,27 @@ impl CellGrid {
     }
 }
 
+/// Spheres per chunk of the Verlet lists: each chunk is built by one task
+/// into its own buffers, kept from one build to the next.
+const LIST_CHUNK: usize = 512;
+
+/// The Verlet lists of spheres `c·LIST_CHUNK ..` (slots): sphere
+/// `c·LIST_CHUNK + k`'s neighbours are `list[start[k]..start[k + 1]]`.
+/// Kept as chunks, not joined, so a rebuild never holds two copies.
+#[derive(Clone, Debug, Default)]
+struct ListChunk {
+    start: Vec<u32>,
+    list: Vec<u32>,
+}
+
+/// Arrays of state rows beside the state ([`CpuGridEngine`]'s `spare`).
+#[derive(Clone, Debug, Default)]
+struct Spare {
+    positions: Vec<Vec4>,
+    velocities: Vec<Vec4>,
+    omegas: Vec<Vec4>,
+}
+
 /// The CPU grid engine.
 pub struct CpuGridEngine {
     params: SimParams,
@@ -168,8 +189,17 @@ pub struct CpuGridEngine {
     grid: CellGrid,
     /// Smallest cell edge: the largest diameter.
     min_cell: f32,
-    forces: Vec<Vec3>,
-    torques: Vec<Vec3>,
+    /// Scratch arrays the size of the state, kept between steps: under
+    /// `dem` the step writes the moved spheres here and swaps them in (the
+    /// detection reads every neighbour's old values); the sort gathers
+    /// through them.
+    spare: Spare,
+    /// Each slot's detection flag of the last step (1: it overlaps
+    /// another sphere); copied into `colour.w` only when the state is
+    /// looked at ([`CpuGridEngine::sync_flags`]), not every step.
+    hits: Vec<u8>,
+    /// Whether `hits` holds flags not yet in `colour.w`.
+    hits_pending: bool,
     /// `dem` with history: each slot's contacts, reordered with the state.
     tables: ContactTables,
     // Scratch for the counting sort, kept between steps.
@@ -179,9 +209,8 @@ pub struct CpuGridEngine {
     skin: f32,
     /// Positions when the lists were built, by slot.
     anchor: Vec<Vec3>,
-    /// Sphere i's neighbours are `neighbours[list_start[i]..list_start[i + 1]]`.
-    list_start: Vec<u32>,
-    neighbour_list: Vec<u32>,
+    /// The Verlet lists, [`LIST_CHUNK`] spheres to a chunk.
+    lists: Vec<ListChunk>,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -259,6 +288,7 @@ impl CpuGridEngine {
     /// original index, and their latest contact tables — compacted in
     /// place, not copied.
     pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
+        self.sync_flags();
         let mut history = self.tables.take_latest();
         let (mut state, mut ids, owned) = (self.state, self.ids, self.owned);
         let own: Vec<bool> = ids.iter().map(|&i| (i as usize) < owned).collect();
@@ -290,15 +320,15 @@ impl CpuGridEngine {
             min_cell: 2.0 * r_max + skin,
             skin,
             anchor: Vec::new(),
-            list_start: Vec::new(),
-            neighbour_list: Vec::new(),
+            lists: Vec::new(),
             stale: true,
             rebuilds: 0,
             finite: true,
             steps_done: 0,
             keep: false,
-            forces: vec![Vec3::ZERO; n],
-            torques: vec![Vec3::ZERO; n],
+            spare: Spare::default(),
+            hits: vec![0; n],
+            hits_pending: false,
             tables,
             cell_of: vec![0; n],
             order: vec![0; n],
@@ -476,24 +506,25 @@ impl CpuGridEngine {
     }
 
     /// Every pair within r_i + r_j + skin (minimum image along periodic
-    /// axes), found through the 27 cells.
+    /// axes), found through the 27 cells, into the chunks' buffers of the
+    /// last build (each chunk a task; the lists are the same, in the same
+    /// order, however the chunks are run).
     fn build_lists(&mut self) {
         let (g, skin, params) = (&self.grid, self.skin, &self.params);
         let pos = &self.state.positions;
         let n = pos.len();
-        // Spheres in chunks of CHUNK, each chunk's lists one vector (and
-        // each sphere's length), joined in order: the same lists as one
-        // vector per sphere, without an allocation per sphere.
-        const CHUNK: usize = 512;
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let spheres = c * CHUNK..((c + 1) * CHUNK).min(n);
-                let mut list = Vec::new();
-                let mut lens = Vec::with_capacity(spheres.len());
-                for i in spheres {
+        self.lists
+            .resize_with(n.div_ceil(LIST_CHUNK), ListChunk::default);
+        self.lists
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                chunk.start.clear();
+                chunk.list.clear();
+                chunk.start.push(0);
+                for i in c * LIST_CHUNK..((c + 1) * LIST_CHUNK).min(n) {
                     let p = pos[i];
-                    let before = list.len();
+                    let list = &mut chunk.list;
                     Self::around(g, p, |a, b| {
                         for (j, q) in pos.iter().enumerate().take(b).skip(a) {
                             let reach = p.w + q.w + skin;
@@ -503,23 +534,23 @@ impl CpuGridEngine {
                             }
                         }
                     });
-                    lens.push((list.len() - before) as u32);
+                    chunk.start.push(list.len() as u32);
                 }
-                (list, lens)
-            })
-            .collect();
-        // The previous lists' buffers are reused.
-        self.list_start.clear();
-        self.list_start.push(0u32);
-        self.neighbour_list.clear();
-        for (list, lens) in &chunks {
-            for &l in lens {
-                let last = *self.list_start.last().expect("pushed");
-                self.list_start.push(last + l);
-            }
-            self.neighbour_list.extend_from_slice(list);
-        }
-        self.anchor = pos.par_iter().map(|p| p.xyz()).collect();
+            });
+        let anchor = &mut self.anchor;
+        anchor.resize(n, Vec3::ZERO);
+        anchor
+            .par_iter_mut()
+            .zip(pos)
+            .for_each(|(a, p)| *a = p.xyz());
+    }
+
+    /// Slot `i`'s Verlet list.
+    #[inline]
+    fn list_of(lists: &[ListChunk], i: usize) -> &[u32] {
+        let chunk = &lists[i / LIST_CHUNK];
+        let k = i % LIST_CHUNK;
+        &chunk.list[chunk.start[k] as usize..chunk.start[k + 1] as usize]
     }
 
     /// The grid over the current positions, and each slot's cell (into
@@ -552,8 +583,10 @@ impl CpuGridEngine {
         grid
     }
 
-    /// Bins the spheres and reorders the state by cell (counting sort).
+    /// Bins the spheres and reorders the state by cell (counting sort),
+    /// gathering each array through a spare one (no allocation).
     fn rebuild(&mut self) {
+        self.sync_flags();
         let grid = self.bin();
         let mut next = grid.start.clone();
         for (i, &c) in self.cell_of.iter().enumerate() {
@@ -562,12 +595,23 @@ impl CpuGridEngine {
             *slot += 1;
         }
         let order = &self.order;
-        let gather =
-            |v: &[Vec4]| -> Vec<Vec4> { order.par_iter().map(|&i| v[i as usize]).collect() };
-        self.state.positions = gather(&self.state.positions);
-        self.state.velocities = gather(&self.state.velocities);
-        self.state.colours = gather(&self.state.colours);
-        self.state.omegas = gather(&self.state.omegas);
+        let n = order.len();
+        let spare = &mut self.spare.positions;
+        spare.resize(n, Vec4::ZERO);
+        let s = &mut self.state;
+        for v in [
+            &mut s.positions,
+            &mut s.velocities,
+            &mut s.colours,
+            &mut s.omegas,
+        ] {
+            spare
+                .par_iter_mut()
+                .zip(order)
+                .with_min_len(1024)
+                .for_each(|(d, &i)| *d = v[i as usize]);
+            std::mem::swap(v, spare);
+        }
         self.ids = order.par_iter().map(|&i| self.ids[i as usize]).collect();
         for (slot, &id) in self.ids.iter().enumerate() {
             self.slot_of[id as usize] = slot as u32;
@@ -576,97 +620,154 @@ impl CpuGridEngine {
         self.grid = grid;
     }
 
-    /// For every sphere: whether it overlaps another (into `colour.w`), and
-    /// under `dem` the total contact force and torque on it, walking its
-    /// Verlet list (partners named by original id in the contact tables).
-    /// Returns how many collide, and the first sphere (original index)
-    /// whose contacts overflow its table.
-    fn neighbours(&mut self) -> Result<(u32, Option<(usize, u32)>), Error> {
+    /// Copies the last step's detection flags into `colour.w`.
+    fn sync_flags(&mut self) {
+        if std::mem::take(&mut self.hits_pending) {
+            self.state
+                .colours
+                .par_iter_mut()
+                .zip(&self.hits)
+                .with_min_len(1024)
+                .for_each(|(c, &h)| c.w = f32::from(h));
+        }
+    }
+
+    /// Under `none`: whether each sphere overlaps another (into `hits`),
+    /// walking its Verlet list. Returns how many collide.
+    fn flags(&mut self) -> Result<u32, Error> {
         self.refresh()?;
-        let dem = self.params.response() == Response::Dem;
+        let pos = &self.state.positions;
+        let (lists, ids, owned) = (&self.lists, &self.ids, self.owned);
+        let colliding = self
+            .hits
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .map(|(i, hit)| {
+                // A ghost's own process flags it.
+                let h = (ids[i] as usize) < owned
+                    && Self::list_of(lists, i)
+                        .iter()
+                        .any(|&j| spheres_overlap(pos[i], pos[j as usize]));
+                *hit = u8::from(h);
+                u32::from(h)
+            })
+            .sum();
+        self.hits_pending = true;
+        Ok(colliding)
+    }
+
+    /// One `dem` step for every sphere (but ghosts) at once: its contacts
+    /// walking its Verlet list (force, torque, flag into `hits`; partners
+    /// named by original id in the contact tables), then its integration,
+    /// written to the spare arrays, which then become the state — the
+    /// neighbours are read at their old values, as when every force is
+    /// summed before any sphere moves, so the result is the same bit for
+    /// bit, in one pass over the state instead of two. Marks the lists
+    /// stale when a sphere has moved more than half the skin since they
+    /// were built. Returns how many collide, the first sphere (original
+    /// index) whose contacts overflow its table, and whether one moved
+    /// that far.
+    fn contacts_and_moves(&mut self) -> Result<(u32, Option<(usize, u32)>, bool), Error> {
+        self.refresh()?;
+        let n = self.state.len();
+        let spare = &mut self.spare;
+        for v in [
+            &mut spare.positions,
+            &mut spare.velocities,
+            &mut spare.omegas,
+        ] {
+            v.resize(n, Vec4::ZERO);
+        }
         let params = &self.params;
         let (pos, vel, omg) = (
             &self.state.positions,
             &self.state.velocities,
             &self.state.omegas,
         );
-        let (start, list, ids) = (&self.list_start, &self.neighbour_list, &self.ids);
+        let (lists, ids) = (&self.lists, &self.ids);
         let (owned, keys) = (self.owned, self.keys.as_deref());
         let key = |slot: usize| keys.map_or(ids[slot], |k| k[ids[slot] as usize]);
+        let limit = 0.25 * self.skin * self.skin;
+        let anchor = &self.anchor;
+        let have_anchor = !anchor.is_empty();
         let (old, new) = self.tables.split();
         let slots = old.slots;
+        // (colliding, first overflow, moved far, all finite)
+        type Out = (u32, Option<(usize, u32)>, bool, bool);
         let body = |i: usize,
-                    colour: &mut Vec4,
-                    force: &mut Vec3,
-                    torque: &mut Vec3,
+                    hit: &mut u8,
+                    (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
                     table: TableWrite<'_>|
-         -> (u32, Option<(usize, u32)>) {
+         -> Out {
+            (*p, *v, *w) = (pos[i], vel[i], omg[i]);
             if ids[i] as usize >= owned {
-                // A ghost: its own process sums it.
-                colour.w = 0.0;
+                // A ghost: its own process sums and moves it.
+                *hit = 0;
                 table.finish();
-                return (0, None);
+                return (0, None, false, true);
             }
-            let neighbours = &list[start[i] as usize..start[i + 1] as usize];
-            if !dem {
-                let h = neighbours
-                    .iter()
-                    .any(|&j| spheres_overlap(pos[i], pos[j as usize]));
-                colour.w = if h { 1.0 } else { 0.0 };
-                return (u32::from(h), None);
-            }
-            let mut c = SphereContacts::new(pos[i], vel[i], omg[i], old.get(i), table);
-            for &j in neighbours {
+            let mut c = SphereContacts::new(*p, *v, *w, old.get(i), table);
+            for &j in Self::list_of(lists, i) {
                 let j = j as usize;
                 c.add_sphere(key(j), pos[j], vel[j], omg[j], params);
             }
             c.add_boundaries(params);
             let (f, t, h, count) = c.finish();
-            *force = f;
-            *torque = t;
-            colour.w = if h { 1.0 } else { 0.0 };
+            *hit = u8::from(h);
             let overflow =
                 (slots > 0 && count as usize > slots).then_some((key(i) as usize, count));
-            (u32::from(h), overflow)
+            integrate_dem(p, v, w, f, t, params);
+            let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
+            let finite = p.is_finite() && v.is_finite() && w.is_finite();
+            (u32::from(h), overflow, far, finite)
         };
         let out = self
-            .state
-            .colours
+            .hits
             .par_iter_mut()
-            .zip(self.forces.par_iter_mut())
-            .zip(self.torques.par_iter_mut())
+            .zip(
+                spare
+                    .positions
+                    .par_iter_mut()
+                    .zip(spare.velocities.par_iter_mut())
+                    .zip(spare.omegas.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(512);
         let first = |a: Option<(usize, u32)>, b: Option<(usize, u32)>| match (a, b) {
             (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
             (x, y) => x.or(y),
         };
-        let reduce = |a: (u32, Option<(usize, u32)>), b: (u32, Option<(usize, u32)>)| {
-            (a.0 + b.0, first(a.1, b.1))
-        };
-        let result = if slots > 0 {
+        let reduce = |a: Out, b: Out| (a.0 + b.0, first(a.1, b.1), a.2 || b.2, a.3 && b.3);
+        let none: Out = (0, None, false, true);
+        let (colliding, over, moved_far, finite) = if slots > 0 {
             out.zip(new.par_writers())
-                .map(|((i, ((c, f), t)), w)| body(i, c, f, t, w))
-                .reduce(|| (0, None), reduce)
+                .map(|((i, (h, ((p, v), w))), t)| body(i, h, (p, v, w), t))
+                .reduce(|| none, reduce)
         } else {
-            out.map(|(i, ((c, f), t))| body(i, c, f, t, no_table()))
-                .reduce(|| (0, None), reduce)
+            out.map(|(i, (h, ((p, v), w)))| body(i, h, (p, v, w), no_table()))
+                .reduce(|| none, reduce)
         };
-        if dem {
-            self.tables.swap();
-        }
-        Ok(result)
+        self.tables.swap();
+        let s = &mut self.state;
+        std::mem::swap(&mut s.positions, &mut spare.positions);
+        std::mem::swap(&mut s.velocities, &mut spare.velocities);
+        std::mem::swap(&mut s.omegas, &mut spare.omegas);
+        self.hits_pending = true;
+        self.stale |= moved_far;
+        self.finite = finite;
+        Ok((colliding, over, moved_far))
     }
 
-    /// Moves every sphere (but ghosts) and marks the lists stale when one
-    /// has moved more than half the skin since they were built; returns
-    /// whether one has (a distributed run then builds them again on every
-    /// process). A distributed run's integration stage.
+    /// Under `none`: moves every sphere (but ghosts) and marks the lists
+    /// stale when one has moved more than half the skin since they were
+    /// built; returns whether one has (a distributed run then builds them
+    /// again on every process). A distributed run's integration stage
+    /// (under `dem` the moves are part of [`CpuGridEngine::dem_step`]).
     pub fn integrate(&mut self) -> bool {
+        debug_assert!(self.params.response() != Response::Dem);
         let params = &self.params;
         let (ids, owned) = (&self.ids, self.owned);
-        let (forces, torques) = (&self.forces, &self.torques);
-        let dem = params.response() == Response::Dem;
         let limit = 0.25 * self.skin * self.skin;
         let anchor = &self.anchor;
         let have_anchor = !anchor.is_empty();
@@ -675,20 +776,15 @@ impl CpuGridEngine {
             .positions
             .par_iter_mut()
             .zip(self.state.velocities.par_iter_mut())
-            .zip(self.state.omegas.par_iter_mut())
             .enumerate()
             .with_min_len(1024)
-            .map(|(i, ((p, v), w))| {
+            .map(|(i, (p, v))| {
                 if ids[i] as usize >= owned {
                     return (false, true);
                 }
-                if dem {
-                    integrate_dem(p, v, w, forces[i], torques[i], params);
-                } else {
-                    integrate_sphere(p, v, params);
-                }
+                integrate_sphere(p, v, params);
                 let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
-                (far, p.is_finite() && v.is_finite() && w.is_finite())
+                (far, p.is_finite() && v.is_finite())
             })
             .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
         self.stale |= moved_far;
@@ -696,15 +792,27 @@ impl CpuGridEngine {
         moved_far
     }
 
-    /// A distributed run's detection stage: [`CpuGridEngine::step`]'s
-    /// detection (flags; under `dem` forces and torques too) on its own
-    /// spheres, ghosts as neighbours. Returns how many of its own collide.
+    /// A distributed run's detection stage under `none`: which of its own
+    /// spheres overlap another, ghosts as neighbours. Returns how many of
+    /// its own collide.
     pub fn detect(&mut self) -> Result<u32, Error> {
-        let (colliding, over) = self.neighbours()?;
+        debug_assert!(self.params.response() != Response::Dem);
+        self.flags()
+    }
+
+    /// A step under `dem`: every own sphere's contacts (ghosts as
+    /// neighbours) and its move, in one pass
+    /// ([`CpuGridEngine::contacts_and_moves`]). Returns how many of its
+    /// own collide, and whether one has moved more than half the skin
+    /// since the lists were built (a distributed run then builds them
+    /// again on every process). Fails when a sphere's contacts overflow
+    /// its contact table.
+    pub fn dem_step(&mut self) -> Result<(u32, bool), Error> {
+        let (colliding, over, moved_far) = self.contacts_and_moves()?;
         if let Some((i, count)) = over {
             return Err(Error::contact_overflow(i, count, self.params.contact_slots));
         }
-        Ok(colliding)
+        Ok((colliding, moved_far))
     }
 
     /// Whether every sphere was finite after the last integration.
@@ -734,21 +842,20 @@ impl CpuGridEngine {
     }
 
     /// One step; the detection time includes rebuilding the grid and
-    /// lists when they are due. Fails only when a sphere's contacts
-    /// overflow its contact table.
+    /// lists when they are due. Under `dem` the spheres move inside the
+    /// detection pass ([`CpuGridEngine::dem_step`]), so its time is all
+    /// under `detect` and `integrate` is zero. Fails only when a sphere's
+    /// contacts overflow its contact table.
     pub fn step(&mut self) -> Result<StepStats, Error> {
+        let t0 = Instant::now();
         if self.params.response() == Response::Dem {
-            let t0 = Instant::now();
-            let colliding = self.detect()?;
-            let t1 = Instant::now();
-            self.integrate();
+            let (colliding, _) = self.dem_step()?;
             Ok(StepStats {
                 colliding,
-                integrate: t1.elapsed(),
-                detect: t1 - t0,
+                integrate: std::time::Duration::ZERO,
+                detect: t0.elapsed(),
             })
         } else {
-            let t0 = Instant::now();
             self.integrate();
             let t1 = Instant::now();
             // The lists (rebuilt when stale, with the sort) find the pairs;
@@ -805,10 +912,12 @@ impl Engine for CpuGridEngine {
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {
+        self.sync_flags();
         Ok(self.state.scattered(&self.ids))
     }
 
     fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        self.sync_flags();
         f(crate::sim::StateView {
             state: &self.state,
             ids: Some(&self.ids),

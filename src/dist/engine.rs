@@ -729,12 +729,17 @@ impl<C: Comm> Distributed<C> {
             let t0 = Instant::now();
             let mut hits = 0;
             let mut t_detect = Duration::ZERO;
+            // Under `dem` the spheres move in the contact pass
+            // (`CpuGridEngine::dem_step`): its time is all detection.
+            let mut moved = false;
             if dem && let Some(l) = self.local.as_mut() {
-                hits = l.detect()?;
+                (hits, moved) = l.dem_step()?;
                 t_detect = t0.elapsed();
             }
             let t1 = Instant::now();
-            let moved = self.local.as_mut().is_some_and(|l| l.integrate());
+            if !dem {
+                moved = self.local.as_mut().is_some_and(|l| l.integrate());
+            }
             let t_integrate = t1.elapsed();
             self.steps_done += 1;
             self.diverged()?;
