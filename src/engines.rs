@@ -8,7 +8,7 @@ use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine, GpuResident};
 use crate::sim::contact::ContactHistory;
-use crate::sim::{Engine, ParticleState, PourResume, Resume, SimParams};
+use crate::sim::{Engine, ParticleState, PourResume, Response, Resume, SimParams};
 
 /// The engines jostle has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -263,9 +263,9 @@ impl EngineKind {
     /// is a software adapter (lavapipe), whose buffers are host memory.
     /// Per sphere: the state is four vec4 arrays (64 B); contact history
     /// 2 copies × K slots × 36 B (a partner id, two vec4); `cpu-grid` adds
-    /// its sort scratch and Verlet lists (about 6 partners within the skin
-    /// on average in the built-in scenes, built as one vector per chunk of
-    /// spheres, then joined); the GPU engines their force and scratch buffers,
+    /// spare rows (the moved spheres under `dem`), its sort scratch and
+    /// Verlet lists (about 6 partners within the skin on average in the
+    /// built-in scenes, kept in chunks); the GPU engines their force and scratch buffers,
     /// `gpu-grid` two state sets, ids and bucket arrays, and both an upload
     /// and a read-back staging copy; the command keeps the start state and
     /// a read-back. Plus 32 MiB for the program and its threads. On a
@@ -283,16 +283,25 @@ impl EngineKind {
     ) -> MemoryEstimate {
         const STATE: u64 = 64;
         const COMMAND: u64 = 2 * STATE;
-        // The lists, and the chunks they are built in beside them.
-        const LISTS: u64 = 6 * 4 * 2;
+        // The lists (about 6 neighbours a sphere, and each one's start).
+        const LISTS: u64 = 6 * 4 + 4;
         const SOFTWARE_BASE: u64 = 100 << 20;
         let tables = history_bytes_per_sphere(params);
         // (host, GPU buffers other than the tables)
         let (host, gpu) = match self {
             EngineKind::CpuSeq => (STATE + 32 + tables, 0),
-            // State, its gathered copy at a rebuild, forces and torques,
-            // ids / cells / order, anchors, cell starts, lists, tables.
-            EngineKind::CpuGrid => (2 * STATE + 24 + 12 + 12 + 8 + LISTS + tables, 0),
+            // State; spare rows (under `dem` the moved positions,
+            // velocities and spins, else one array the sort gathers
+            // through); ids / slots / cells / order, anchors, cell starts,
+            // detection flags, lists, tables.
+            EngineKind::CpuGrid => {
+                let spare = if params.response() == Response::Dem {
+                    48
+                } else {
+                    16
+                };
+                (STATE + spare + 16 + 12 + 8 + 1 + LISTS + tables, 0)
+            }
             // Upload and read-back copies on the host; on the GPU the
             // state, forces and torques, a read-back staging buffer.
             EngineKind::GpuBrute => (3 * STATE, STATE + 32 + STATE),

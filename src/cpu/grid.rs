@@ -22,8 +22,8 @@ use rayon::prelude::*;
 
 use crate::Error;
 use crate::sim::contact::{
-    ContactHistory, ContactTables, SphereContacts, TableWrite, integrate_dem, no_table,
-    retain_spheres,
+    ContactHistory, ContactTables, SphereContacts, TableWrite, contact_offset, integrate_dem,
+    no_table, retain_spheres, touches_boundary,
 };
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{
@@ -707,13 +707,25 @@ impl CpuGridEngine {
                 table.finish();
                 return (0, None, false, true);
             }
-            let mut c = SphereContacts::new(*p, *v, *w, old.get(i), table);
-            for &j in Self::list_of(lists, i) {
-                let j = j as usize;
-                c.add_sphere(key(j), pos[j], vel[j], omg[j], params);
-            }
-            c.add_boundaries(params);
-            let (f, t, h, count) = c.finish();
+            let list = Self::list_of(lists, i);
+            let free = list
+                .iter()
+                .all(|&j| contact_offset(*p, pos[j as usize], params).is_none())
+                && !touches_boundary(*p, params);
+            let (f, t, h, count) = if free {
+                // Touching nothing (most spheres of a falling or flying
+                // cloud, whose lists hold neighbours within the skin):
+                // nothing to sum, the same zeros SphereContacts gives.
+                (Vec3::ZERO, Vec3::ZERO, false, table.finish())
+            } else {
+                let mut c = SphereContacts::new(*p, *v, *w, old.get(i), table);
+                for &j in list {
+                    let j = j as usize;
+                    c.add_sphere(key(j), pos[j], vel[j], omg[j], params);
+                }
+                c.add_boundaries(params);
+                c.finish()
+            };
             *hit = u8::from(h);
             let overflow =
                 (slots > 0 && count as usize > slots).then_some((key(i) as usize, count));

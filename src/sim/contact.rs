@@ -119,6 +119,16 @@ pub struct Contact {
     pub wall: bool,
 }
 
+/// The offset from b to a (minimum image) and its squared length, if the
+/// spheres overlap (touching counts): [`sphere_contact`]'s test.
+#[inline]
+pub fn contact_offset(pa: Vec4, pb: Vec4, p: &SimParams) -> Option<(Vec3, f32)> {
+    let d = super::physics::min_image(pa.xyz() - pb.xyz(), p);
+    let reach = pa.w + pb.w;
+    let d2 = d.dot(d);
+    (d2 <= reach * reach).then_some((d, d2))
+}
+
 /// The contact between sphere a and sphere b, from a's side, if they
 /// overlap (touching counts, as detection does), through the minimum image
 /// along periodic axes. Positions (x, y, z, r), velocities (vx, vy, vz, m),
@@ -133,12 +143,8 @@ pub fn sphere_contact(
     wb: Vec4,
     p: &SimParams,
 ) -> Option<Contact> {
-    let d = super::physics::min_image(pa.xyz() - pb.xyz(), p);
+    let (d, d2) = contact_offset(pa, pb, p)?;
     let reach = pa.w + pb.w;
-    let d2 = d.dot(d);
-    if d2 > reach * reach {
-        return None;
-    }
     let dist = d2.sqrt();
     // Coincident centres: push apart along y rather than divide by zero.
     let n = if dist > 0.0 { d / dist } else { Vec3::Y };
@@ -540,28 +546,11 @@ impl<'a> SphereContacts<'a> {
     /// a periodic axis).
     #[inline]
     pub fn add_boundaries(&mut self, p: &SimParams) {
-        let (pos, r) = (self.position, self.position.w);
-        let ground = r - (pos.y - p.ground_height);
-        if ground > 0.0 {
-            let c = wall_contact(pos, self.velocity, self.omega, Vec3::Y, ground);
-            self.add(GROUND, &c, p);
-        }
-        let l = p.wall_half_extent;
-        if l > 0.0 {
-            let walls = [
-                (-Vec3::X, r - (l - pos.x)),
-                (Vec3::X, r - (pos.x + l)),
-                (-Vec3::Z, r - (l - pos.z)),
-                (Vec3::Z, r - (pos.z + l)),
-            ];
-            for (k, (n, overlap)) in walls.into_iter().enumerate() {
-                let axis = if k < 2 { 0 } else { 2 };
-                if overlap > 0.0 && p.period_of(axis).is_none() {
-                    let c = wall_contact(pos, self.velocity, self.omega, n, overlap);
-                    self.add(WALLS[k], &c, p);
-                }
-            }
-        }
+        let (pos, v, w) = (self.position, self.velocity, self.omega);
+        for_each_boundary(pos, p, |id, n, overlap| {
+            let c = wall_contact(pos, v, w, n, overlap);
+            self.add(id, &c, p);
+        });
     }
 
     /// Force, torque, sphere–sphere flag, and the number of contacts
@@ -570,6 +559,42 @@ impl<'a> SphereContacts<'a> {
         let count = self.new.finish();
         (self.force, self.torque, self.hit, count)
     }
+}
+
+/// Calls `f(id, normal, overlap)` for each boundary a sphere at `pos`
+/// overlaps: the ground and, when set, the walls at |x| = |z| = L (not
+/// along a periodic axis); normals point into the sphere.
+#[inline]
+pub fn for_each_boundary(pos: Vec4, p: &SimParams, mut f: impl FnMut(u32, Vec3, f32)) {
+    let r = pos.w;
+    let ground = r - (pos.y - p.ground_height);
+    if ground > 0.0 {
+        f(GROUND, Vec3::Y, ground);
+    }
+    let l = p.wall_half_extent;
+    if l > 0.0 {
+        let walls = [
+            (-Vec3::X, r - (l - pos.x)),
+            (Vec3::X, r - (pos.x + l)),
+            (-Vec3::Z, r - (l - pos.z)),
+            (Vec3::Z, r - (pos.z + l)),
+        ];
+        for (k, (n, overlap)) in walls.into_iter().enumerate() {
+            let axis = if k < 2 { 0 } else { 2 };
+            if overlap > 0.0 && p.period_of(axis).is_none() {
+                f(WALLS[k], n, overlap);
+            }
+        }
+    }
+}
+
+/// Whether a sphere at `pos` overlaps the ground or a wall
+/// ([`for_each_boundary`]).
+#[inline]
+pub fn touches_boundary(pos: Vec4, p: &SimParams) -> bool {
+    let mut any = false;
+    for_each_boundary(pos, p, |_, _, _| any = true);
+    any
 }
 
 /// Semi-implicit (symplectic) Euler under `force`, `torque` and gravity:
