@@ -439,7 +439,9 @@ impl CpuGridEngine {
     /// Refuses lists that would not fit in memory: spheres piled on each
     /// other (a box far too small, a file with every sphere at one point)
     /// make them grow with the square of the overlap. Nothing is allocated
-    /// first: the cells give an upper bound at once; past the budget, the
+    /// first: the fullest cell gives a first bound at once (27 cells of it
+    /// around each sphere), the cells around each sphere a closer one;
+    /// past the budget, the
     /// pairs of an evenly spaced sample of 1024 spheres estimate the total
     /// (a pile too small to show in it holds too few pairs to matter), and
     /// only a close call is counted exactly (stopping once it passes).
@@ -447,6 +449,17 @@ impl CpuGridEngine {
         let (g, skin, params) = (&self.grid, self.skin, &self.params);
         let pos = &self.state.positions;
         let n = pos.len();
+        let budget = crate::resources::allocation_budget();
+        let limit = budget / 4;
+        let fullest = g
+            .start
+            .par_windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0);
+        if 27 * u64::from(fullest) * n as u64 <= limit {
+            return Ok(());
+        }
         let bound: u64 = pos
             .par_iter()
             .with_min_len(1024)
@@ -456,8 +469,6 @@ impl CpuGridEngine {
                 k
             })
             .sum();
-        let budget = crate::resources::allocation_budget();
-        let limit = budget / 4;
         if bound <= limit {
             return Ok(());
         }
