@@ -171,6 +171,10 @@ struct ListChunk {
     list: Vec<u32>,
 }
 
+/// The first sphere (original index) whose contacts overflow its contact
+/// table in a step, and how many contacts it has.
+type Overflow = Option<(usize, u32)>;
+
 /// Arrays of state rows beside the state ([`CpuGridEngine`]'s `spare`).
 #[derive(Clone, Debug, Default)]
 struct Spare {
@@ -679,7 +683,7 @@ impl CpuGridEngine {
     /// were built. Returns how many collide, the first sphere (original
     /// index) whose contacts overflow its table, and whether one moved
     /// that far.
-    fn contacts_and_moves(&mut self) -> Result<(u32, Option<(usize, u32)>, bool), Error> {
+    fn contacts_and_moves(&mut self) -> Result<(u32, Overflow, bool), Error> {
         self.refresh()?;
         let n = self.state.len();
         let spare = &mut self.spare;
@@ -705,7 +709,7 @@ impl CpuGridEngine {
         let (old, new) = self.tables.split();
         let slots = old.slots;
         // (colliding, first overflow, moved far, all finite)
-        type Out = (u32, Option<(usize, u32)>, bool, bool);
+        type Out = (u32, Overflow, bool, bool);
         let body = |i: usize,
                     hit: &mut u8,
                     (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
@@ -757,7 +761,7 @@ impl CpuGridEngine {
             )
             .enumerate()
             .with_min_len(512);
-        let first = |a: Option<(usize, u32)>, b: Option<(usize, u32)>| match (a, b) {
+        let first = |a: Overflow, b: Overflow| match (a, b) {
             (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
             (x, y) => x.or(y),
         };
