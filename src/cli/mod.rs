@@ -509,8 +509,9 @@ struct RunArgs {
     balance_every: u32,
 
     /// Write one CSV row per step: step, colliding spheres, and the two
-    /// stage times in seconds (written atomically at the end, and on an
-    /// interrupt).
+    /// stage times in seconds (cpu-grid under dem moves the spheres in its
+    /// detection pass: integrate_s is 0 and detect_s the whole step;
+    /// written atomically at the end, and on an interrupt).
     #[arg(long, value_name = "FILE")]
     step_log: Option<PathBuf>,
 }

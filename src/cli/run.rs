@@ -511,14 +511,22 @@ pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, ti
         summary.colliding.min, summary.colliding.mean, summary.colliding.max
     );
     println!("  stage times  median per step, by {timer}");
-    println!(
-        "    integration + ground plane  {}",
-        ms(summary.median_integrate)
-    );
-    println!(
-        "    sphere–sphere detection     {}",
-        ms(summary.median_detect)
-    );
+    if summary.median_integrate.is_zero() && !summary.median_detect.is_zero() {
+        // The engine moves the spheres in its detection pass.
+        println!(
+            "    sphere–sphere detection     {} (the spheres move in the same pass)",
+            ms(summary.median_detect)
+        );
+    } else {
+        println!(
+            "    integration + ground plane  {}",
+            ms(summary.median_integrate)
+        );
+        println!(
+            "    sphere–sphere detection     {}",
+            ms(summary.median_detect)
+        );
+    }
 }
 
 /// A run that failed writes its last good state (if it kept one) to

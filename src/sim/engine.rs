@@ -34,7 +34,9 @@ impl TimerKind {
 pub struct StepStats {
     /// Spheres that overlapped at least one other sphere in this step.
     pub colliding: u32,
-    /// Time of the integration + ground-plane stage.
+    /// Time of the integration + ground-plane stage; zero where the
+    /// engine moves the spheres inside its detection pass (`cpu-grid`
+    /// under `dem`), whose time is then all in `detect`.
     pub integrate: Duration,
     /// Time of the sphere–sphere detection stage.
     pub detect: Duration,

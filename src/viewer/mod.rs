@@ -707,11 +707,19 @@ impl Panel {
                     (info.frame_ms - info.sim_ms).max(0.0)
                 ));
                 if let Some(s) = info.stats {
-                    ui.label(format!(
-                        "step: integrate {:.3} ms, sphere–sphere {:.3} ms",
-                        s.integrate.as_secs_f64() * 1e3,
-                        s.detect.as_secs_f64() * 1e3
-                    ));
+                    ui.label(if s.integrate.is_zero() && !s.detect.is_zero() {
+                        // The engine moves the spheres in its detection pass.
+                        format!(
+                            "step: sphere–sphere and moves {:.3} ms",
+                            s.detect.as_secs_f64() * 1e3
+                        )
+                    } else {
+                        format!(
+                            "step: integrate {:.3} ms, sphere–sphere {:.3} ms",
+                            s.integrate.as_secs_f64() * 1e3,
+                            s.detect.as_secs_f64() * 1e3
+                        )
+                    });
                     ui.label(format!("colliding spheres: {}", s.colliding));
                 }
                 ui.label(format!("N = {}   engine {}", info.n, info.engine));
