@@ -22,8 +22,8 @@ use rayon::prelude::*;
 
 use crate::Error;
 use crate::sim::contact::{
-    ContactHistory, ContactTables, SphereContacts, TableWrite, contact_offset, integrate_dem,
-    no_table, retain_spheres, touches_boundary,
+    ContactHistory, ContactTables, SphereContacts, TableSet, TableSetMut, TableWrite,
+    contact_offset, integrate_dem, integrate_free, no_table, retain_spheres, touches_boundary,
 };
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{
@@ -248,6 +248,135 @@ pub struct Ghosted {
     pub owned: usize,
     pub keys: Vec<u32>,
     pub r_max: f32,
+}
+
+/// What one `dem` step reads ([`CpuGridEngine::contacts_and_moves`]),
+/// shared by the threads: the state before the step, the lists, and the
+/// contact tables of the step before.
+struct DemPass<'a> {
+    params: &'a SimParams,
+    pos: &'a [Vec4],
+    vel: &'a [Vec4],
+    omg: &'a [Vec4],
+    lists: &'a [ListChunk],
+    ids: &'a [u32],
+    keys: Option<&'a [u32]>,
+    owned: usize,
+    /// Where each slot was when the lists were built (empty: nowhere yet).
+    anchor: &'a [Vec3],
+    /// (Half the skin)², the move that makes the lists stale.
+    limit: f32,
+    old: TableSet<'a>,
+}
+
+/// One block's rows of the state after the step.
+struct Rows<'a> {
+    hits: &'a mut [u8],
+    pos: &'a mut [Vec4],
+    vel: &'a mut [Vec4],
+    omg: &'a mut [Vec4],
+}
+
+/// What a block of a `dem` step reports: how many collide, the first
+/// overflowing table, whether a sphere moved half the skin, whether every
+/// row is finite.
+type PassOut = (u32, Overflow, bool, bool);
+
+/// Two blocks' reports as one (the overflow of the lowest id).
+fn merge(a: PassOut, b: PassOut) -> PassOut {
+    let over = match (a.1, b.1) {
+        (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
+        (x, y) => x.or(y),
+    };
+    (a.0 + b.0, over, a.2 || b.2, a.3 && b.3)
+}
+
+impl DemPass<'_> {
+    /// The id slot `slot`'s sphere has in the contact tables.
+    fn key(&self, slot: usize) -> u32 {
+        let i = self.ids[slot];
+        self.keys.map_or(i, |k| k[i as usize])
+    }
+
+    /// Steps the spheres of slots `first..first + rows.len()`, writing
+    /// their tables into `tables` (`None`: a run without history). A
+    /// plain loop over the block, so that the spheres touching nothing
+    /// (most of a falling or flying cloud) cost a load, a move and a
+    /// store; the ones in contact go through [`DemPass::touching`].
+    fn block(&self, first: usize, rows: Rows<'_>, tables: Option<TableSetMut<'_>>) -> PassOut {
+        let params = self.params;
+        let mut writers = tables.map(TableSetMut::writers);
+        let mut out: PassOut = (0, None, false, true);
+        let rows = rows
+            .hits
+            .iter_mut()
+            .zip(rows.pos.iter_mut())
+            .zip(rows.vel.iter_mut())
+            .zip(rows.omg.iter_mut());
+        for (k, (((hit, p), v), w)) in rows.enumerate() {
+            let i = first + k;
+            let table = match &mut writers {
+                Some(writers) => writers.next().unwrap_or_else(no_table),
+                None => no_table(),
+            };
+            (*p, *v, *w) = (self.pos[i], self.vel[i], self.omg[i]);
+            *hit = 0;
+            if self.ids[i] as usize >= self.owned {
+                // A ghost: its own process sums and moves it.
+                table.finish();
+                continue;
+            }
+            let list = CpuGridEngine::list_of(self.lists, i);
+            // Without an early exit: one branch a sphere, not one a
+            // neighbour (the lists of a cloud hold neighbours within the
+            // skin, rarely touching).
+            let touches = list.iter().fold(false, |any, &j| {
+                any | contact_offset(*p, self.pos[j as usize], params).is_some()
+            });
+            let free = !touches && !touches_boundary(*p, params);
+            if free {
+                // Nothing to sum: the same zeros SphereContacts gives.
+                table.finish();
+                integrate_free(p, v, w, params);
+            } else {
+                let (h, count) = self.touching(i, list, (p, v, w), table);
+                *hit = u8::from(h);
+                out.0 += u32::from(h);
+                let slots = self.old.slots;
+                if slots > 0 && count as usize > slots {
+                    out = merge(out, (0, Some((self.key(i) as usize, count)), false, true));
+                }
+            }
+            out.2 |=
+                !self.anchor.is_empty() && (p.xyz() - self.anchor[i]).length_squared() > self.limit;
+            out.3 &= p.is_finite() && v.is_finite() && w.is_finite();
+        }
+        out
+    }
+
+    /// Sums the contacts of slot `i` (listed neighbours `list`, the
+    /// boundaries), writes its table and moves it; returns whether it
+    /// touches another sphere and how many contacts it has. Kept out of
+    /// line so that [`DemPass::block`]'s loop stays small.
+    #[inline(never)]
+    fn touching(
+        &self,
+        i: usize,
+        list: &[u32],
+        (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
+        table: TableWrite<'_>,
+    ) -> (bool, u32) {
+        let params = self.params;
+        let mut c = SphereContacts::new(*p, *v, *w, self.old.get(i), table);
+        for &j in list {
+            let j = j as usize;
+            c.add_sphere(self.key(j), self.pos[j], self.vel[j], self.omg[j], params);
+        }
+        c.add_boundaries(params);
+        let (f, t, h, count) = c.finish();
+        integrate_dem(p, v, w, f, t, params);
+        (h, count)
+    }
 }
 
 impl CpuGridEngine {
@@ -694,86 +823,44 @@ impl CpuGridEngine {
         ] {
             v.resize(n, Vec4::ZERO);
         }
-        let params = &self.params;
-        let (pos, vel, omg) = (
-            &self.state.positions,
-            &self.state.velocities,
-            &self.state.omegas,
-        );
-        let (lists, ids) = (&self.lists, &self.ids);
-        let (owned, keys) = (self.owned, self.keys.as_deref());
-        let key = |slot: usize| keys.map_or(ids[slot], |k| k[ids[slot] as usize]);
-        let limit = 0.25 * self.skin * self.skin;
-        let anchor = &self.anchor;
-        let have_anchor = !anchor.is_empty();
         let (old, new) = self.tables.split();
         let slots = old.slots;
-        // (colliding, first overflow, moved far, all finite)
-        type Out = (u32, Overflow, bool, bool);
-        let body = |i: usize,
-                    hit: &mut u8,
-                    (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
-                    table: TableWrite<'_>|
-         -> Out {
-            (*p, *v, *w) = (pos[i], vel[i], omg[i]);
-            if ids[i] as usize >= owned {
-                // A ghost: its own process sums and moves it.
-                *hit = 0;
-                table.finish();
-                return (0, None, false, true);
-            }
-            let list = Self::list_of(lists, i);
-            let free = list
-                .iter()
-                .all(|&j| contact_offset(*p, pos[j as usize], params).is_none())
-                && !touches_boundary(*p, params);
-            let (f, t, h, count) = if free {
-                // Touching nothing (most spheres of a falling or flying
-                // cloud, whose lists hold neighbours within the skin):
-                // nothing to sum, the same zeros SphereContacts gives.
-                (Vec3::ZERO, Vec3::ZERO, false, table.finish())
-            } else {
-                let mut c = SphereContacts::new(*p, *v, *w, old.get(i), table);
-                for &j in list {
-                    let j = j as usize;
-                    c.add_sphere(key(j), pos[j], vel[j], omg[j], params);
-                }
-                c.add_boundaries(params);
-                c.finish()
-            };
-            *hit = u8::from(h);
-            let overflow =
-                (slots > 0 && count as usize > slots).then_some((key(i) as usize, count));
-            integrate_dem(p, v, w, f, t, params);
-            let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
-            let finite = p.is_finite() && v.is_finite() && w.is_finite();
-            (u32::from(h), overflow, far, finite)
+        let pass = DemPass {
+            params: &self.params,
+            pos: &self.state.positions,
+            vel: &self.state.velocities,
+            omg: &self.state.omegas,
+            lists: &self.lists,
+            ids: &self.ids,
+            keys: self.keys.as_deref(),
+            owned: self.owned,
+            anchor: &self.anchor,
+            limit: 0.25 * self.skin * self.skin,
+            old,
         };
-        let out = self
+        let blocks = self
             .hits
-            .par_iter_mut()
-            .zip(
-                spare
-                    .positions
-                    .par_iter_mut()
-                    .zip(spare.velocities.par_iter_mut())
-                    .zip(spare.omegas.par_iter_mut()),
-            )
-            .enumerate()
-            .with_min_len(512);
-        let first = |a: Overflow, b: Overflow| match (a, b) {
-            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
-            (x, y) => x.or(y),
+            .par_chunks_mut(LIST_CHUNK)
+            .zip(spare.positions.par_chunks_mut(LIST_CHUNK))
+            .zip(spare.velocities.par_chunks_mut(LIST_CHUNK))
+            .zip(spare.omegas.par_chunks_mut(LIST_CHUNK))
+            .enumerate();
+        let rows = |(((hits, pos), vel), omg)| Rows {
+            hits,
+            pos,
+            vel,
+            omg,
         };
-        let reduce = |a: Out, b: Out| (a.0 + b.0, first(a.1, b.1), a.2 || b.2, a.3 && b.3);
-        let none: Out = (0, None, false, true);
+        let none: PassOut = (0, None, false, true);
         let (colliding, over, moved_far, finite) = if slots > 0 {
-            out.zip(new.par_writers())
-                .map(|((i, (h, ((p, v), w))), t)| body(i, h, (p, v, w), t))
-                .reduce(|| none, reduce)
+            blocks
+                .zip(new.par_blocks(LIST_CHUNK))
+                .map(|((b, r), t)| pass.block(b * LIST_CHUNK, rows(r), Some(t)))
+                .reduce(|| none, merge)
         } else {
-            out.map(|(i, (h, ((p, v), w)))| body(i, h, (p, v, w), no_table()))
-                .reduce(|| none, reduce)
+            blocks
+                .map(|(b, r)| pass.block(b * LIST_CHUNK, rows(r), None))
+                .reduce(|| none, merge)
         };
         self.tables.swap();
         let s = &mut self.state;

@@ -622,6 +622,25 @@ pub fn integrate_dem(
     *omega = w.extend(omega.w);
 }
 
+/// [`integrate_dem`] with no force and no torque, without its divisions:
+/// the same result bit for bit for the masses and radii every state has
+/// (m, r > 0, so F/m and τ/I·dt are +0, added as such).
+#[inline]
+pub fn integrate_free(
+    position: &mut Vec4,
+    velocity: &mut Vec4,
+    omega: &mut Vec4,
+    params: &SimParams,
+) {
+    let dt = params.dt;
+    let v = velocity.xyz() + (Vec3::ZERO + params.gravity()) * dt;
+    let p = super::physics::wrap(position.xyz() + v * dt, params);
+    let w = omega.xyz() + Vec3::ZERO;
+    *position = p.extend(position.w);
+    *velocity = v.extend(velocity.w);
+    *omega = w.extend(omega.w);
+}
+
 /// The contact history of N spheres in their original order, K slots a
 /// sphere laid out as one buffer of [`ContactTables`]: what moves between
 /// engines (insertion rebuilds an engine; checkpoints keep it). Empty
@@ -1055,6 +1074,26 @@ impl<'a> TableSetMut<'a> {
                 hist,
                 count: 0,
                 used: Some(used),
+            })
+    }
+
+    /// The tables of blocks of `block` spheres, for a parallel loop over
+    /// blocks (each then takes its [`writers`](Self::writers)).
+    pub fn par_blocks(
+        self,
+        block: usize,
+    ) -> impl rayon::iter::IndexedParallelIterator<Item = TableSetMut<'a>> {
+        use rayon::prelude::*;
+        let (k, slots) = (self.slots.max(1), self.slots);
+        self.ids
+            .par_chunks_mut(k * block)
+            .zip(self.hist.par_chunks_mut(2 * k * block))
+            .zip(self.used.par_chunks_mut(block))
+            .map(move |((ids, hist), used)| TableSetMut {
+                slots,
+                ids,
+                hist,
+                used,
             })
     }
 
