@@ -79,6 +79,22 @@ fn colliding(path: &Path) -> Vec<u32> {
 /// processes from `start`, and checks every step's count and the final
 /// state. Returns the reference's mean colliding count.
 fn agree(dir: &Path, start: &ParticleState, args: &[&str], params: &SimParams, steps: u32) -> f64 {
+    agree_on(dir, start, args, params, steps, "cpu-grid", &[1, 2, 3, 4])
+}
+
+/// As [`agree`], each of the `processes` running `engine`. On `gpu-grid`
+/// the counts may differ from `cpu-grid`'s in a tenth of the steps at
+/// most (pairs within rounding of touching, as in the single-process
+/// cross-engine tests); on `cpu-grid` every step's count is the same.
+fn agree_on(
+    dir: &Path,
+    start: &ParticleState,
+    args: &[&str],
+    params: &SimParams,
+    steps: u32,
+    engine: &str,
+    processes: &[usize],
+) -> f64 {
     let init = dir.join("start.csv");
     StateCsvWriter::create(&init).unwrap().write(start).unwrap();
     let steps_s = steps.to_string();
@@ -109,18 +125,34 @@ fn agree(dir: &Path, start: &ParticleState, args: &[&str], params: &SimParams, s
     let counts = colliding(&dir.join("one.log"));
     assert_eq!(counts.len(), steps as usize);
     let tol = Tolerance::for_response(steps, params.response()).with_period(params);
-    for p in 1..=4 {
+    for &p in processes {
         let mut many = common.clone();
-        many.extend(["-o", "many.csv", "--step-log", "many.log"]);
+        many.extend([
+            "-o",
+            "many.csv",
+            "--step-log",
+            "many.log",
+            "--engine",
+            engine,
+        ]);
         let o = mpirun(dir, p, &many);
         ok(&o, &format!("{p} processes"));
         let log = String::from_utf8_lossy(&o.stdout);
-        assert!(log.contains(&format!("{p} processes")), "{log}");
-        assert_eq!(
-            colliding(&dir.join("many.log")),
-            counts,
-            "P = {p}: colliding per step"
+        assert!(
+            log.contains(&format!("{engine} over MPI: {p} processes")),
+            "{log}"
         );
+        let got = colliding(&dir.join("many.log"));
+        if engine == "cpu-grid" {
+            assert_eq!(got, counts, "P = {p}: colliding per step");
+        } else {
+            assert_eq!(got.len(), counts.len());
+            let differing = got.iter().zip(&counts).filter(|(a, b)| a != b).count();
+            assert!(
+                differing <= counts.len() / 10,
+                "P = {p}, {engine}: colliding counts differ in {differing} of {steps} steps"
+            );
+        }
         let state = read_state_csv(&dir.join("many.csv")).unwrap();
         let c = compare_states(&reference, &state, tol);
         assert!(c.agrees(), "P = {p}: {c:?}");
@@ -262,6 +294,67 @@ fn a_bed_between_walls_under_dem_agrees() {
     assert!(mean > 500.0, "{mean} colliding per step");
 }
 
+#[test]
+fn a_gas_on_gpu_grid_per_process_agrees_with_one_cpu_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gpu gas"));
+    let start = gas(&mut rng, 2500, 1.2);
+    let params = SimParams::default();
+    let args = ["--dt", "1e-3"];
+    let mean = agree_on(
+        dir.path(),
+        &start,
+        &args,
+        &params,
+        200,
+        "gpu-grid",
+        &[1, 2, 3],
+    );
+    assert!(mean > 50.0, "{mean} colliding per step");
+}
+
+#[test]
+fn a_periodic_sheared_bed_on_gpu_grid_per_process_keeps_its_contact_history() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gpu periodic bed"));
+    let (nx, nz, r) = (24usize, 12usize, 0.02f32);
+    let start = sheared_bed(&mut rng, nx, 6, nz, r);
+    let (lx, lz) = (nx as f32 * 2.0 * r * 0.995, nz as f32 * 2.0 * r * 0.995);
+    let domain = format!("{lx},{lz}");
+    let args = [
+        "--response",
+        "dem",
+        "--normal",
+        "hertz",
+        "--youngs",
+        "5e6",
+        "--poisson",
+        "0.3",
+        "--tangential",
+        "history",
+        "--friction",
+        "0.5",
+        "--rolling-friction",
+        "0.1",
+        "--density",
+        "1000",
+        "--dt",
+        "2e-5",
+        "--periodic",
+        "x,z",
+        "--domain",
+        &domain,
+    ];
+    let params = SimParams {
+        response: Response::Dem.code(),
+        periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
+        period: [lx, lz],
+        ..SimParams::default()
+    };
+    let mean = agree_on(dir.path(), &start, &args, &params, 300, "gpu-grid", &[2, 3]);
+    assert!(mean > 1000.0, "{mean} colliding per step");
+}
+
 /// A frame's rows by id: (id, position, radius).
 fn rows_by_id(f: &jostle::io::Frame) -> Vec<(i64, [f64; 3], f64)> {
     let ids: Vec<i64> = match f.attribute("id") {
@@ -323,11 +416,14 @@ fn an_error_on_the_processes_ends_the_run_with_its_message() {
     let o = mpirun(
         dir.path(),
         2,
-        &["run", "-n", "100", "-s", "5", "--engine", "gpu-grid"],
+        &["run", "-n", "100", "-s", "5", "--engine", "gpu-brute"],
     );
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("is not distributed yet"), "{err}");
+    assert!(
+        err.contains("--engine gpu-brute is not distributed"),
+        "{err}"
+    );
     let o = mpirun(
         dir.path(),
         3,
@@ -673,6 +769,115 @@ fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
         &["run", "--restart", "h.ckpt", "-s", "5", "--dt", "1e-5"],
     );
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_checkpoint_of_gpu_grid_processes_names_partners_globally_and_restarts_anywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gpu checkpoint"));
+    let start = sheared_bed(&mut rng, 20, 5, 12, 0.02);
+    StateCsvWriter::create(d.join("start.csv"))
+        .unwrap()
+        .write(&start)
+        .unwrap();
+    let model = [
+        "--response",
+        "dem",
+        "--tangential",
+        "history",
+        "--friction",
+        "0.4",
+        "--rolling-friction",
+        "0.1",
+        "--density",
+        "1000",
+        "--dt",
+        "2e-5",
+        "--walls",
+        "0.4",
+        "-q",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        extra.iter().chain(&model).map(|s| s.to_string()).collect()
+    };
+    let init = ["run", "--init", "start.csv"];
+    let a = with(&[&init[..], &["-s", "300", "-o", "a.csv"]].concat());
+    ok(&mpirun(d, 2, &strs(&a)), "straight on cpu-grid");
+    let half = with(
+        &[
+            &init[..],
+            &[
+                "-s",
+                "150",
+                "-o",
+                "h.csv",
+                "--checkpoint",
+                "h.ckpt",
+                "--engine",
+                "gpu-grid",
+            ],
+        ]
+        .concat(),
+    );
+    ok(&mpirun(d, 2, &strs(&half)), "first half on gpu-grid");
+    // The tables name partners by global id: every contact is listed by
+    // both of its spheres, whichever process held them.
+    let c = jostle::io::Checkpoint::read(&d.join("h.ckpt")).unwrap();
+    let (n, k) = (c.state.len(), c.history.slots);
+    let partners = |i: usize| {
+        c.history.ids[i * k..(i + 1) * k]
+            .iter()
+            .copied()
+            .filter(|&j| (j as usize) < n)
+            .collect::<Vec<u32>>()
+    };
+    let mut contacts = 0;
+    for i in 0..n {
+        for j in partners(i) {
+            contacts += 1;
+            assert!(
+                partners(j as usize).contains(&(i as u32)),
+                "sphere {i} lists {j}, which does not list it"
+            );
+        }
+    }
+    assert!(contacts > n, "{contacts} sphere contacts in the checkpoint");
+    let info = common::jostle(d, &["info", "h.ckpt"]);
+    assert!(
+        String::from_utf8_lossy(&info.stdout).contains("gpu-grid"),
+        "{info:?}"
+    );
+    let go_on = |engine: &str, out: &str| -> Vec<String> {
+        [
+            "run",
+            "--restart",
+            "h.ckpt",
+            "-s",
+            "150",
+            "-q",
+            "-o",
+            out,
+            "--engine",
+            engine,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    ok(
+        &mpirun(d, 2, &strs(&go_on("gpu-grid", "g.csv"))),
+        "restart on gpu-grid",
+    );
+    ok(
+        &common::jostle(d, &strs(&go_on("cpu-grid", "c.csv"))),
+        "restart in one cpu-grid process",
+    );
+    let tol = Tolerance::for_response(300, Response::Dem);
+    let reference = read_state_csv(&d.join("a.csv")).unwrap();
+    for f in ["g.csv", "c.csv"] {
+        let c = compare_states(&reference, &read_state_csv(&d.join(f)).unwrap(), tol);
+        assert!(c.agrees(), "{f}: {c:?}");
+    }
 }
 
 #[test]

@@ -139,10 +139,12 @@ fn wgsl_structs_mirror_the_rust_ones() {
     let (render_module, _) = validate("render/common.wgsl", jostle::render::common_wgsl());
     let grid = jostle::gpu::grid::grid_source(jostle::gpu::Split::ONE);
     let (grid_module, _) = validate("grid/grid", &grid);
+    let (ghost_module, _) = validate("grid/ghost", jostle::gpu::grid::GHOST_SHADER);
     let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
         let module = match name {
             "Frame" => &render_module,
             "GridParams" => &grid_module,
+            "GhostParams" => &ghost_module,
             _ => &module,
         };
         let ty = module
@@ -242,11 +244,23 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("buckets", offset_of!(G, buckets)),
         ("wrap_x", offset_of!(G, wrap_x)),
         ("wrap_z", offset_of!(G, wrap_z)),
-        ("_pad0", offset_of!(G, _pad0)),
+        ("owned", offset_of!(G, owned)),
         ("_pad1", offset_of!(G, _pad1)),
+    ];
+    use jostle::gpu::grid::GhostParams as H;
+    let ghost = vec![
+        ("n", offset_of!(H, n)),
+        ("owned", offset_of!(H, owned)),
+        ("sends", offset_of!(H, sends)),
+        ("groups_x", offset_of!(H, groups_x)),
+        ("limit", offset_of!(H, limit)),
+        ("_pad0", offset_of!(H, _pad)),
+        ("_pad1", offset_of!(H, _pad) + 4),
+        ("_pad2", offset_of!(H, _pad) + 8),
     ];
     for (name, rust, size) in [
         ("GridParams", grid, size_of::<G>()),
+        ("GhostParams", ghost, size_of::<H>()),
         ("SimParams", sim, size_of::<SimParams>()),
         ("Dispatch", dispatch, size_of::<Dispatch>()),
         ("Frame", frame, size_of::<F>()),

@@ -16,12 +16,15 @@
 //! that process (with its rank) and ends the whole run through
 //! `MPI_Abort`, so no process is left waiting.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use jostle::Error;
+use jostle::cpu::CpuGridEngine;
 use jostle::dist::mpi::Mpi;
-use jostle::dist::{Comm, Cuts, Distributed, Part, Pour, Traffic, broadcast};
+use jostle::dist::{Comm, Cuts, Distributed, GpuLocal, Local, Part, Pour, Traffic, broadcast};
 use jostle::engines::EngineKind;
+use jostle::gpu::GpuContext;
 use jostle::io::{
     CheckpointHead, CheckpointReader, Format, Frame, SimBox, TrajectoryWriter, Values,
 };
@@ -43,8 +46,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let (rank, size) = (comm.rank(), comm.size());
     // A panic must end the whole run: unwinding would finalise MPI, which
     // waits for the other processes, and they wait for this one.
-    let result =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_ranks(&comm, a, ckpt)));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match a.engine {
+        EngineChoice::GpuGrid => run_ranks::<GpuLocal>(&comm, a, ckpt, gpu_local),
+        _ => run_ranks::<CpuGridEngine>(&comm, a, ckpt, cpu_local),
+    }));
     let Ok(result) = result else {
         eprintln!("jostle: error: rank {rank} of {size} panicked (a bug: please report it)");
         comm.abort(101)
@@ -120,31 +125,62 @@ struct Start {
     pour: Option<PourResume>,
 }
 
-fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failure> {
+/// `cpu-grid` on each process, and the summary's line for it.
+fn cpu_local() -> Result<((), String), Error> {
+    Ok(((), format!("{} thread(s) each", CpuGridEngine::threads())))
+}
+
+/// `gpu-grid` on each process, on the GPU of its node its local rank
+/// picks ([`GpuContext::for_local_rank`]), and the summary's line (rank
+/// 0's GPU).
+fn gpu_local() -> Result<(Arc<GpuContext>, String), Error> {
+    let (ctx, index, count) = GpuContext::for_local_rank(jostle::dist::local_rank())?;
+    let line = format!(
+        "each on a GPU of its node (local rank modulo {count}); rank 0: {}, adapter {index}",
+        ctx.describe()
+    );
+    Ok((Arc::new(ctx), line))
+}
+
+/// Every process's `result`: the value if all succeeded; else the error
+/// as every process, this one alone, or another one saw it.
+fn agree<T>(comm: &Mpi, result: Result<T, Error>) -> Result<T, Failure> {
+    let mut failed = [u64::from(result.is_err())];
+    comm.sum_u64(&mut failed);
+    match result {
+        Err(e) if failed[0] == comm.size() as u64 => Err(Failure::Everywhere(e)),
+        Err(e) => Err(Failure::Here(e)),
+        Ok(_) if failed[0] > 0 => {
+            // Another process failed alone: its MPI_Abort ends this one.
+            comm.barrier();
+            Err(Failure::Here(Error::invalid(
+                "another process could not set up the run",
+            )))
+        }
+        Ok(v) => Ok(v),
+    }
+}
+
+/// Builds what each process's engine needs, and says it for the summary.
+type MakeLocal<L> = fn() -> Result<(<L as Local>::Setup, String), Error>;
+
+fn run_ranks<L: Local>(
+    comm: &Mpi,
+    a: &RunArgs,
+    ckpt: &Checkpointing,
+    local: MakeLocal<L>,
+) -> Result<(), Failure> {
     let (out, init) = (&a.out, &a.init);
     let steps = a.steps;
     let (balance_every, step_log) = (a.balance_every, a.step_log.as_deref());
     let (rank, size) = (comm.rank(), comm.size());
     let root = rank == 0;
-    let setup = setup(comm, a, ckpt);
-    let mut failed = [u64::from(setup.is_err())];
-    comm.sum_u64(&mut failed);
     let Setup {
         interrupt,
         params,
         mut output,
-    } = match setup {
-        Err(e) if failed[0] == size as u64 => return Err(Failure::Everywhere(e)),
-        Err(e) => return Err(Failure::Here(e)),
-        Ok(_) if failed[0] > 0 => {
-            // Another process failed alone: its MPI_Abort ends this one.
-            comm.barrier();
-            return Err(Failure::Here(Error::invalid(
-                "another process could not set up the run",
-            )));
-        }
-        Ok(s) => s,
-    };
+    } = agree(comm, setup(comm, a, ckpt))?;
+    let (local, engine_line) = agree(comm, local())?;
     // Rank 0 reads or builds the start; a failure there (a malformed
     // file) is reported by it alone and ends every process with its code.
     let start = if root {
@@ -201,7 +237,8 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     };
 
     let t0 = Instant::now();
-    let mut engine = Distributed::new(comm, params, part, balance_every, Cuts::Count)?;
+    let mut engine =
+        Distributed::<_, L>::with_engine(local, comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
     let format = Format::for_output(&out.out, out.format)?;
@@ -215,11 +252,11 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
         frames.save(&mut engine, &mut output, out, base, params.dt)?;
     }
     let write_checkpoint =
-        |engine: &mut Distributed<&Mpi>, pour: Option<&Pour>, step: u64| -> Result<u64, Error> {
+        |engine: &mut Distributed<&Mpi, L>, pour: Option<&Pour>, step: u64| -> Result<u64, Error> {
             let Some(path) = ckpt.path else {
                 return Ok(0);
             };
-            let device = format!("CPU, {size} processes over MPI");
+            let device = format!("{size} processes over MPI, {engine_line}");
             let resume = Resume {
                 pour: pour.map(Pour::resume),
                 ..Resume::default()
@@ -227,7 +264,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             // Streamed to rank 0 a range of ids at a time; the counts are
             // the run's, filled in by the engine.
             let head = CheckpointHead {
-                engine: "cpu-grid",
+                engine: L::NAME,
                 device: &device,
                 steps: step,
                 time: step as f64 * f64::from(params.dt),
@@ -241,7 +278,7 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
             engine.write_checkpoint(path, head)
         };
     let mut checkpoints = 0u32;
-    let bar = progress(steps, out.quiet || !root, "cpu-grid");
+    let bar = progress(steps, out.quiet || !root, L::NAME);
     let chunk = steps.div_ceil(100).clamp(1, 64);
     let mut stats = Vec::with_capacity(steps as usize);
     let mut done = 0u32;
@@ -325,8 +362,8 @@ fn run_ranks(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Failur
     println!("jostle run");
     print_start(ckpt, init, &start_line);
     println!(
-        "  engine       cpu-grid over MPI: {size} processes, {} thread(s) each",
-        jostle::cpu::CpuGridEngine::threads()
+        "  engine       {} over MPI: {size} processes, {engine_line}",
+        L::NAME
     );
     let timer = format!("{} on rank 0", jostle::sim::TimerKind::CpuClock.describe());
     print_steps(&params, &stats, base, &timer);
@@ -372,14 +409,15 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     let step_log = a.step_log.as_deref();
     let root = comm.rank() == 0;
     match choice {
-        EngineChoice::Auto | EngineChoice::CpuGrid => {}
+        EngineChoice::Auto | EngineChoice::CpuGrid | EngineChoice::GpuGrid => {}
         other => {
             let name = clap::ValueEnum::to_possible_value(&other)
                 .map(|v| v.get_name().to_string())
                 .unwrap_or_default();
             return Err(Error::invalid(format!(
-                "over MPI each process runs cpu-grid on its part of the domain; --engine {name} \
-                 is not distributed yet (give --engine cpu-grid or leave it out)"
+                "over MPI each process runs cpu-grid or gpu-grid on its part of the domain; \
+                 --engine {name} is not distributed (give --engine cpu-grid, gpu-grid or leave it \
+                 out for cpu-grid)"
             )));
         }
     }
@@ -520,9 +558,9 @@ struct Frames {
 
 impl Frames {
     /// Writes the frame of `step` (once). Collective.
-    fn save(
+    fn save<L: Local>(
         &mut self,
-        engine: &mut Distributed<&Mpi>,
+        engine: &mut Distributed<&Mpi, L>,
         output: &mut Option<Output>,
         out: &OutArgs,
         step: u64,
@@ -594,7 +632,11 @@ impl Frames {
 }
 
 /// This process's spheres as a frame, with their ids (global, from 1).
-fn own_frame(engine: &mut Distributed<&Mpi>, step: u64, time: Option<f64>) -> Result<Frame, Error> {
+fn own_frame<L: Local>(
+    engine: &mut Distributed<&Mpi, L>,
+    step: u64,
+    time: Option<f64>,
+) -> Result<Frame, Error> {
     let (state, ids) = engine.own_spheres()?;
     let mut piece = Frame::from_state(&state, Some(step as i64), time);
     piece.set_attribute(

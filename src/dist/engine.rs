@@ -24,10 +24,11 @@ use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::comm::Comm;
 use super::decomp::{Cuts, Decomposition, depth_inside, point_distance};
+use super::local::Local;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::sim::contact::{ContactHistory, retain_spheres};
-use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats};
+use crate::sim::{ParticleState, Response, SimParams, StepStats};
 
 /// What reads the spheres of a range of ids and their contact tables
 /// (`Part::scatter_ranges_from_root`).
@@ -284,13 +285,15 @@ impl Traffic {
 
 /// One process's part of a distributed `cpu-grid` run (see the module
 /// docs).
-pub struct Distributed<C: Comm> {
+pub struct Distributed<C: Comm, L: Local = CpuGridEngine> {
     comm: C,
+    /// What each rebuild's engine is made with (`gpu-grid`: the GPU).
+    setup: L::Setup,
     params: SimParams,
     decomp: Decomposition,
     /// The engine over own spheres (original indices `0..owned`) and
     /// ghosts (`owned..`); `None` while this process holds no sphere.
-    local: Option<CpuGridEngine>,
+    local: Option<L>,
     /// Global ids of own spheres then ghosts.
     keys: Vec<u32>,
     owned: usize,
@@ -318,11 +321,26 @@ pub struct Distributed<C: Comm> {
 }
 
 impl<C: Comm> Distributed<C> {
+    /// [`Distributed::with_engine`] on `cpu-grid`.
+    pub fn new(
+        comm: C,
+        params: SimParams,
+        part: Part,
+        balance_every: u32,
+        cuts: Cuts,
+    ) -> Result<Self, Error> {
+        Self::with_engine((), comm, params, part, balance_every, cuts)
+    }
+}
+
+impl<C: Comm, L: Local> Distributed<C, L> {
     /// Starts a run from each process's `part` (together, every sphere of
     /// the run once; any split will do): cuts the boxes, sends every
     /// sphere to its owner, chooses ghosts; cuts again every
-    /// `balance_every` steps (0: never). Collective.
-    pub fn new(
+    /// `balance_every` steps (0: never). Each process steps its part with
+    /// the engine `L`, built from `setup`. Collective.
+    pub fn with_engine(
+        setup: L::Setup,
         comm: C,
         params: SimParams,
         part: Part,
@@ -359,6 +377,7 @@ impl<C: Comm> Distributed<C> {
             last_balance: 0,
             traffic: Traffic::default(),
             check_ids: cfg!(debug_assertions) || std::env::var_os("JOSTLE_CHECK_IDS").is_some(),
+            setup,
             comm,
             params,
         };
@@ -405,27 +424,27 @@ impl<C: Comm> Distributed<C> {
 
     /// Own spheres out of the engine (which is taken apart: a rebuild
     /// follows), with their contact tables, moved rather than copied.
-    fn take_part(&mut self) -> Part {
+    fn take_part(&mut self) -> Result<Part, Error> {
         let Some(local) = self.local.take() else {
             let slots = if self.params.needs_history() {
                 self.params.contact_slots as usize
             } else {
                 0
             };
-            return Part {
+            return Ok(Part {
                 history: ContactHistory {
                     slots,
                     ..ContactHistory::default()
                 },
                 ..Part::default()
-            };
+            });
         };
-        let (state, originals, history) = local.into_owned();
-        Part {
+        let (state, originals, history) = local.into_owned()?;
+        Ok(Part {
             state,
             ids: originals.iter().map(|&o| self.keys[o as usize]).collect(),
             history,
-        }
+        })
     }
 
     /// A copy of this process's own spheres and their global ids.
@@ -477,7 +496,7 @@ impl<C: Comm> Distributed<C> {
         self.skin = 0.1 * self.r_max;
         let first = self.total as u32;
         self.total += added[0];
-        let mut part = self.take_part();
+        let mut part = self.take_part()?;
         let mut fresh = Part {
             ids: (first..first + new.len() as u32).collect(),
             state: new,
@@ -625,7 +644,8 @@ impl<C: Comm> Distributed<C> {
         self.local = if all.len() == 0 {
             None
         } else {
-            Some(CpuGridEngine::ghosted(
+            Some(L::ghosted(
+                &self.setup,
                 params,
                 all.state,
                 all.history,
@@ -634,6 +654,8 @@ impl<C: Comm> Distributed<C> {
                     keys: all.ids,
                     r_max: self.r_max,
                 },
+                &self.sends,
+                self.skin,
             )?)
         };
         Ok(())
@@ -668,16 +690,17 @@ impl<C: Comm> Distributed<C> {
 
     /// Sends every ghost's new position, velocity and spin to the
     /// processes that hold it.
-    fn forward(&mut self) {
+    fn forward(&mut self) -> Result<(), Error> {
         let mut rows = Vec::new();
         let messages: Vec<(usize, Vec<u8>)> = self
             .neighbours
             .iter()
             .zip(&self.sends)
-            .map(|(&r, idx)| {
+            .enumerate()
+            .map(|(k, (&r, idx))| {
                 rows.clear();
                 if let Some(l) = &self.local {
-                    l.pack(idx, &mut rows);
+                    l.pack(k, idx, &mut rows);
                 }
                 (r, bytemuck::cast_slice(&rows).to_vec())
             })
@@ -689,7 +712,9 @@ impl<C: Comm> Distributed<C> {
                 let rows: Vec<Vec4> = bytemuck::pod_collect_to_vec(bytes);
                 l.unpack(first, &rows);
             }
+            l.unpacked()?;
         }
+        Ok(())
     }
 
     /// The first own sphere that is not finite, as the error `run` gives.
@@ -737,25 +762,35 @@ impl<C: Comm> Distributed<C> {
                 t_detect = t0.elapsed();
             }
             let t1 = Instant::now();
-            if !dem {
-                moved = self.local.as_mut().is_some_and(|l| l.integrate());
+            // An engine that detects as it moves (gpu-grid) has the count
+            // now; the others detect once the ghosts are in.
+            let mut detected = None;
+            if !dem && let Some(l) = self.local.as_mut() {
+                (moved, detected) = l.integrate()?;
             }
-            let t_integrate = t1.elapsed();
+            let mut t_integrate = t1.elapsed();
+            if detected.is_some() {
+                // One submission moved and detected: all of it detection,
+                // as under `dem`.
+                (t_detect, t_integrate) = (t_integrate, Duration::ZERO);
+            }
             self.steps_done += 1;
             self.diverged()?;
             let t2 = Instant::now();
-            self.forward();
+            self.forward()?;
             let mut stale = [u64::from(moved)];
             self.comm.sum_u64(&mut stale);
             if stale[0] > 0 {
                 let recut = self.balance_every > 0
                     && self.steps_done - self.last_balance >= self.balance_every;
-                let part = self.take_part();
+                let part = self.take_part()?;
                 self.rebuild(part, recut)?;
             }
             let t3 = Instant::now();
             self.traffic.comm += t3 - t2;
-            if !dem && let Some(l) = self.local.as_mut() {
+            if let Some(h) = detected {
+                hits = h;
+            } else if !dem && let Some(l) = self.local.as_mut() {
                 hits = l.detect()?;
                 t_detect = t3.elapsed();
             }

@@ -14,6 +14,7 @@ use glam::Vec4;
 
 use super::comm::{Comm, broadcast};
 use super::engine::Distributed;
+use super::local::Local;
 use crate::Error;
 use crate::sim::pour::PourSpec;
 use crate::sim::{ParticleState, PourResume, SimParams, StepStats};
@@ -63,9 +64,9 @@ impl Pour {
 
     /// Advances `engine` `steps` steps, inserting each batch as it falls
     /// due. Collective.
-    pub fn run<C: Comm>(
+    pub fn run<C: Comm, L: Local>(
         &mut self,
-        engine: &mut Distributed<C>,
+        engine: &mut Distributed<C, L>,
         steps: u32,
     ) -> Result<Vec<StepStats>, Error> {
         let mut out = Vec::with_capacity(steps as usize);
@@ -85,7 +86,10 @@ impl Pour {
 
     /// The batch due, if any: the spheres near the region gathered to
     /// rank 0, placed among there, sent to their owners. Collective.
-    fn insert_due<C: Comm>(&mut self, engine: &mut Distributed<C>) -> Result<(), Error> {
+    fn insert_due<C: Comm, L: Local>(
+        &mut self,
+        engine: &mut Distributed<C, L>,
+    ) -> Result<(), Error> {
         let due = self
             .spec
             .due(self.steps_done + u64::from(self.every), &self.params);

@@ -118,6 +118,35 @@ impl GpuContext {
         Self::with_limits(timestamps, |_| {})
     }
 
+    /// For process `local` of those on one node (a distributed run's local
+    /// rank): the adapters of the kind [`GpuContext::new`] would choose
+    /// (discrete GPUs where there are any), the `local`-th of them modulo
+    /// their count, so that P processes on a node of G GPUs spread over
+    /// them; with `WGPU_ADAPTER_NAME` set, that adapter, as for `new`.
+    /// Returns the context, its index among those adapters and their
+    /// count.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn for_local_rank(local: usize) -> Result<(Self, usize, usize), Error> {
+        if std::env::var_os("WGPU_ADAPTER_NAME").is_some() {
+            return Ok((Self::new()?, 0, 1));
+        }
+        let (instance, adapters) = instance_and_adapters();
+        let Some(best) = adapters.first().map(|a| preference(&a.get_info())) else {
+            return Err(Error::NoGpu(format!(
+                "no GPU adapter found: {NO_ADAPTER_HELP}"
+            )));
+        };
+        let mut alike: Vec<wgpu::Adapter> = adapters
+            .into_iter()
+            .filter(|a| preference(&a.get_info()) == best)
+            .collect();
+        let (count, index) = (alike.len(), local % alike.len());
+        let adapter = alike.swap_remove(index);
+        let limits = adapter.limits();
+        let ctx = pollster::block_on(Self::open_with(instance, adapter, true, limits))?;
+        Ok((ctx, index, count))
+    }
+
     /// As [`GpuContext::with_timestamps`], the device opened with the
     /// adapter's limits as `tighten` leaves them (lowered only: a device
     /// cannot get more than its adapter has). Tests use it to run the

@@ -41,6 +41,7 @@ pub fn shaders(split: Split) -> Vec<(&'static str, String)> {
         ("brute/detect", brute::detect_source(split)),
         ("grid/grid", grid::grid_source(split)),
         ("grid/scan", grid::SCAN_SHADER.to_string()),
+        ("grid/ghost", grid::GHOST_SHADER.to_string()),
     ]
 }
 

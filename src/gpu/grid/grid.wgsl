@@ -24,7 +24,9 @@ struct GridParams {
     // Cells along x and z when that axis is periodic, else 0 (unbounded).
     wrap_x: u32,
     wrap_z: u32,
-    _pad0: u32,
+    // Spheres with original index below it count as colliding: all but
+    // the ghosts of a distributed run (`gpu::grid::ghost`).
+    owned: u32,
     _pad1: u32,
 }
 
@@ -222,7 +224,7 @@ fn detect_none(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
         if (!(finite4(me) && finite4(my_v))) {
             atomicMax(&group_bad, 1u);
         }
-        if (hit) {
+        if (hit && sorted_ids[s] < grid.owned) {
             atomicAdd(&group_hits, 1u);
         }
     }
@@ -253,7 +255,7 @@ fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         if (!(finite4(me) && finite4(my_v) && finite4(my_w))) {
             atomicMax(&group_bad, 1u);
         }
-        if (hit) {
+        if (hit && sorted_ids[s] < grid.owned) {
             atomicAdd(&group_hits, 1u);
         }
     }

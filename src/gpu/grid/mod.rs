@@ -10,6 +10,10 @@ use std::sync::Arc;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+mod ghost;
+
+pub use ghost::{GHOST_SHADER, GhostParams};
+
 use super::batch::{BatchStats, COUNTER_BYTES, GpuStages};
 use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
@@ -192,7 +196,10 @@ pub struct GridParams {
     /// Cells along x and z when that axis is periodic, else 0.
     pub wrap_x: u32,
     pub wrap_z: u32,
-    pub _pad0: u32,
+    /// Spheres with an original index below it count as colliding (all
+    /// but a distributed run's ghosts: `u32::MAX` unless
+    /// [`GpuGridEngine::set_ghosts`] says otherwise).
+    pub owned: u32,
     pub _pad1: u32,
 }
 
@@ -214,7 +221,7 @@ impl GridParams {
             buckets,
             wrap_x: wraps[0],
             wrap_z: wraps[1],
-            _pad0: 0,
+            owned: u32::MAX,
             _pad1: 0,
         }
     }
@@ -272,6 +279,12 @@ pub struct GpuGridEngine {
     /// Contact tables, indexed by original id; copy `current` is the latest
     /// (they ping-pong with the sets).
     tables: GpuContactTables,
+    /// The grid's uniforms and their values.
+    grid_params: wgpu::Buffer,
+    grid_values: GridParams,
+    /// The ghost exchange, when this engine is one process's part of a
+    /// distributed run.
+    ghosts: Option<ghost::GhostStage>,
 }
 
 /// Hash buckets for `n` spheres: the power of two at or above N (at least
@@ -371,12 +384,13 @@ impl GpuGridEngine {
             })
         };
         let sets = [make_set("ids a")?, make_set("ids b")?];
+        let grid_values = GridParams::new(r_max, buckets, &params);
         let grid_params = ctx
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("grid params"),
-                contents: bytemuck::bytes_of(&GridParams::new(r_max, buckets, &params)),
-                usage: wgpu::BufferUsages::UNIFORM,
+                contents: bytemuck::bytes_of(&grid_values),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             });
         let key = u32_buffer(&ctx, "sort keys", u64::from(n), wgpu::BufferUsages::empty());
         // One more count and start than buckets: the last count stays 0, so
@@ -568,7 +582,7 @@ impl GpuGridEngine {
                 }
             })
             .collect();
-        let mut keep: Vec<wgpu::Buffer> = vec![grid_params, key, starts];
+        let mut keep: Vec<wgpu::Buffer> = vec![key, starts];
         for (_, sp, i, o, s) in spec {
             keep.extend([sp, i, o, s]);
         }
@@ -591,6 +605,9 @@ impl GpuGridEngine {
             stats,
             dem,
             tables,
+            grid_params,
+            grid_values,
+            ghosts: None,
         })
     }
 
