@@ -9,8 +9,8 @@
 #   module load openmpi
 #   cargo build --release --features mpi
 #
-# Every process builds the start scene (or reads --init) and keeps its
-# part; rank 0 prints the summary and writes --out and the frames. Over
+# Rank 0 builds the start scene (or reads --init) and sends each process
+# its part; rank 0 prints the summary and writes --out and the frames. Over
 # srun, Slurm's PMI/PMIx starts the processes (jostle sees PMI_RANK or
 # PMIX_RANK, and Open MPI's own variables, to know it runs over MPI).
 #SBATCH --job-name=jostle-fall

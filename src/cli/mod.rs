@@ -99,15 +99,18 @@ enum Command {
 pub enum EngineChoice {
     /// gpu-grid on a hardware GPU; cpu-grid when there is no adapter or
     /// only a software one (lavapipe runs compute shaders on the CPU,
-    /// slower than native code).
+    /// slower than native code). Over MPI: cpu-grid on every process
+    /// (give gpu-grid for one GPU a process).
     Auto,
     /// The sequential CPU reference (O(N²), one thread).
     CpuSeq,
-    /// A uniform grid on every CPU core.
+    /// A uniform grid on every CPU core (over MPI: on each process's
+    /// threads).
     CpuGrid,
     /// Brute force in compute shaders, tiled through workgroup memory.
     GpuBrute,
-    /// A hashed uniform grid in compute shaders.
+    /// A hashed uniform grid in compute shaders. Over MPI each process
+    /// runs it on a GPU of its node, picked by its local rank.
     GpuGrid,
     /// Every engine on the same scene, checked against each other.
     All,

@@ -1,10 +1,10 @@
-//! `Distributed`: one run of `cpu-grid` split over the processes of a
-//! [`Comm`] by spatial domain decomposition.
+//! `Distributed`: one run of `cpu-grid` or `gpu-grid` ([`Local`]) split
+//! over the processes of a [`Comm`] by spatial domain decomposition.
 //!
 //! Each process owns the spheres whose centres are in its box
 //! ([`Decomposition`]) and holds, as ghosts, copies of the other
 //! processes' spheres within contact reach of its box plus the Verlet skin
-//! (r_i + r_max + skin). Its [`CpuGridEngine`] sums its own spheres'
+//! (r_i + r_max + skin). Its engine sums its own spheres'
 //! contacts with its own and ghost neighbours — each sphere computes its
 //! own side of every contact, so no force goes back to a ghost's owner —
 //! and moves only its own. After every integration the owners send their
@@ -283,7 +283,7 @@ impl Traffic {
     }
 }
 
-/// One process's part of a distributed `cpu-grid` run (see the module
+/// One process's part of a distributed run on engine `L` (see the module
 /// docs).
 pub struct Distributed<C: Comm, L: Local = CpuGridEngine> {
     comm: C,
