@@ -3,10 +3,11 @@
 //!
 //! Rank 0 alone reads or builds the start (`--init`'s frame, a
 //! `--restart` checkpoint, or the scene from its seed) and sends every
-//! process its every-P-th sphere (`Part::scatter_from_root`), or for a
-//! checkpoint its range of ids, read from the file one process's range at
-//! a time (`Part::scatter_ranges_from_root`), so that not even rank 0
-//! holds the whole of it, with the checkpoint's parameters;
+//! process its every-P-th sphere of a frame (`Part::scatter_from_root`),
+//! or for a checkpoint or a scene its range of ids, read from the file or
+//! built (`SceneBuilder`) one process's range at a time
+//! (`Part::scatter_ranges_from_root`), so that not even rank 0 holds the
+//! whole of it, with a checkpoint's parameters;
 //! `Distributed::new` then sends each sphere to the owner of its box. No
 //! other process ever holds the whole start. A
 //! pour's batches are placed by rank 0 too (`dist::Pour`).
@@ -29,7 +30,7 @@ use jostle::io::{
     CheckpointHead, CheckpointReader, Format, Frame, SimBox, TrajectoryWriter, Values,
 };
 use jostle::sim::contact::ContactHistory;
-use jostle::sim::{ParticleState, PourResume, Resume, SceneKind};
+use jostle::sim::{ParticleState, PourResume, Resume, SceneBuilder, SceneKind};
 
 use super::common::{check_steps, progress};
 use super::interrupt::{Interrupt, signal_name};
@@ -224,6 +225,18 @@ fn run_ranks<L: Local>(
         }) => {
             let n = file.spheres();
             let part = Part::scatter_ranges_from_root(comm, n, Some(&mut |r| file.read_range(r)))?;
+            (part, n, origin, line)
+        }
+        Some(Start {
+            spheres: Spheres::Scene(mut scene),
+            origin,
+            line,
+            ..
+        }) => {
+            let n = scene.len();
+            let mut build =
+                |r: std::ops::Range<usize>| Ok((scene.take(r.len())?, ContactHistory::default()));
+            let part = Part::scatter_ranges_from_root(comm, n, Some(&mut build))?;
             (part, n, origin, line)
         }
         None => (
@@ -485,18 +498,27 @@ fn read_start(
         None => {
             let spec = sim.scene(a.spheres)?;
             let mut pour = None;
-            let state = match initial_state(init, &params)? {
-                Some(s) => s,
+            // A scene is built one process's range at a time as it is
+            // sent (`SceneBuilder`): rank 0 never holds the whole of it.
+            let spheres = match initial_state(init, &params)? {
+                Some(s) => {
+                    sim.check_dt(&params, &s)?;
+                    Spheres::InMemory(s, ContactHistory::default())
+                }
+                None if spec.kind == SceneKind::Pour => {
+                    EngineKind::CpuGrid.check(None, &params, a.spheres)?;
+                    let p = spec.pour(&params);
+                    let (first, rng) = p.first_batch(&params)?;
+                    pour = Some(PourResume::new(p, 0, &rng));
+                    sim.check_dt(&params, &first)?;
+                    Spheres::InMemory(first, ContactHistory::default())
+                }
                 None => {
                     EngineKind::CpuGrid.check(None, &params, a.spheres)?;
-                    if spec.kind == SceneKind::Pour {
-                        let p = spec.pour(&params);
-                        let (first, rng) = p.first_batch(&params)?;
-                        pour = Some(PourResume::new(p, 0, &rng));
-                        first
-                    } else {
-                        spec.build(&params)?
-                    }
+                    let scene = spec.builder(&params)?;
+                    let (mass, radius) = scene.smallest();
+                    sim.check_dt_for(&params, mass, radius)?;
+                    Spheres::Scene(Box::new(scene))
                 }
             };
             let origin = match &init.init {
@@ -504,12 +526,11 @@ fn read_start(
                 None => spec.describe(&params),
             };
             let line = match &init.init {
-                Some(_) => format!("{origin}, N = {}", state.len()),
+                Some(_) => format!("{origin}, N = {}", spheres.len()),
                 None => origin.clone(),
             };
-            sim.check_dt(&params, &state)?;
             Start {
-                spheres: Spheres::InMemory(state, ContactHistory::default()),
+                spheres,
                 base: 0,
                 origin,
                 line,
@@ -527,11 +548,14 @@ fn read_start(
     Ok(start)
 }
 
-/// The start's spheres on rank 0: built or read whole (a scene, an
-/// `--init` frame), or a checkpoint read a range at a time.
+/// The start's spheres on rank 0: read whole (an `--init` frame, a pour's
+/// first batch), or a checkpoint read, or a scene built, a range at a
+/// time.
 enum Spheres {
     InMemory(ParticleState, ContactHistory),
     Checkpoint(Box<CheckpointReader<std::io::BufReader<std::fs::File>>>),
+    /// A built-in scene, built one process's range at a time.
+    Scene(Box<SceneBuilder>),
 }
 
 impl Spheres {
@@ -539,6 +563,7 @@ impl Spheres {
         match self {
             Spheres::InMemory(s, _) => s.len(),
             Spheres::Checkpoint(f) => f.spheres(),
+            Spheres::Scene(b) => b.len(),
         }
     }
 }

@@ -99,9 +99,10 @@ impl Part {
     }
 
     /// Rank 0's start read a range of ids at a time (`read`: the spheres
-    /// of ids `range`, with their tables, as a checkpoint gives them;
-    /// `None` on the other processes), process r getting ids
-    /// [r·⌈n/P⌉, (r+1)·⌈n/P⌉): rank 0 holds one process's range at a time,
+    /// of ids `range`, with their tables, as a checkpoint or a scene
+    /// builder gives them; `None` on the other processes), process r
+    /// getting ids [r·⌈n/P⌉, (r+1)·⌈n/P⌉), asked for in that order (rank
+    /// 0's own first): rank 0 holds its own range and one other at a time,
     /// never the whole start. A failed read on rank 0 is its error (the
     /// caller ends the run: the others wait for their range). Collective:
     /// the others receive as in [`Part::scatter_from_root`].
@@ -126,11 +127,12 @@ impl Part {
                 history,
             })
         };
+        let own = part(0)?;
         for r in 1..size {
             let p = part(r)?;
             comm.exchange(&[(r, p.to_bytes())], &[]);
         }
-        part(0)
+        Ok(own)
     }
 
     fn len(&self) -> usize {

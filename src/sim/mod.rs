@@ -23,7 +23,7 @@ pub use params::{
     DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, PERIODIC_X, PERIODIC_Z, Response,
     SimParams, TangentialModel,
 };
-pub use scene::{DEFAULT_VOLUME_FRACTION, SceneKind, SceneSpec};
+pub use scene::{DEFAULT_VOLUME_FRACTION, SceneBuilder, SceneKind, SceneSpec};
 pub use settings::Settings;
 pub use state::ParticleState;
 pub use summary::{RunSummary, Spread};

@@ -147,7 +147,6 @@ impl SceneSpec {
         })
     }
 
-    /// Builds the start state. Fails only on invalid input.
     /// The `pour` scene's insertion.
     pub fn pour(&self, params: &SimParams) -> super::pour::PourSpec {
         let range = self.radius_range.unwrap_or((params.radius, params.radius));
@@ -160,7 +159,17 @@ impl SceneSpec {
         )
     }
 
+    /// Builds the start state. Fails only on invalid input.
     pub fn build(&self, params: &SimParams) -> Result<ParticleState, Error> {
+        let mut b = self.builder(params)?;
+        b.take(self.count as usize)
+    }
+
+    /// The start state a range of spheres at a time, in id order
+    /// ([`SceneBuilder::take`]): the same spheres, bit for bit, as
+    /// [`SceneSpec::build`], for a run over many processes whose rank 0
+    /// sends each its range without ever holding the whole scene.
+    pub fn builder(&self, params: &SimParams) -> Result<SceneBuilder, Error> {
         params.validate()?;
         self.validate()?;
         if self.kind == SceneKind::Pour {
@@ -169,50 +178,20 @@ impl SceneSpec {
                  EngineKind::build_scene",
             ));
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
         let n = self.count as usize;
         // Spacings and heights use the largest radius; each sphere draws
         // its own when the scene is polydisperse (only then, so the
         // monodisperse scenes keep their random sequence).
         let r = self.radius_range.map_or(params.radius, |(_, hi)| hi);
-        let h = params.ground_height;
-        let range = self.radius_range;
-        let radius = |rng: &mut ChaCha8Rng| match range {
-            Some((lo, hi)) if hi > lo => rng.random_range(lo..=hi),
-            Some((lo, _)) => lo,
-            None => r,
-        };
-        let mut state = ParticleState::default();
-        for v in [
-            &mut state.positions,
-            &mut state.velocities,
-            &mut state.colours,
-            &mut state.omegas,
-        ] {
-            v.try_reserve_exact(n).map_err(|_| {
-                Error::invalid(format!(
-                    "N = {n} spheres needs {} MB for its state, more memory than this machine \
-                     can give: use a smaller -n",
-                    n as u64 * 64 / 1_000_000
-                ))
-            })?;
-        }
-        match self.kind {
+        let layout = match self.kind {
             SceneKind::Random => {
                 let side = self.random_box_side(params);
                 // Along a periodic axis the scene fills the domain.
                 let width = |axis| params.period_of(axis).unwrap_or(side);
-                let (wx, wz) = (width(0), width(2));
-                for i in 0..n {
-                    let c = Vec3::new(
-                        rng.random_range(-0.5..0.5) * wx,
-                        h + r + rng.random::<f32>() * side,
-                        rng.random_range(-0.5..0.5) * wz,
-                    );
-                    let vy = rng.random_range(-1.0..1.0);
-                    let ri = radius(&mut rng);
-                    let m = params.mass_of(ri);
-                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                Layout::Random {
+                    side,
+                    wx: width(0),
+                    wz: width(2),
                 }
             }
             SceneKind::Aligned => {
@@ -223,25 +202,13 @@ impl SceneSpec {
                 let spacing = 2.2 * r;
                 // One block spacing and a gap of two spacings between blocks.
                 let block_pitch = (per_side + 2) as f32 * spacing;
-                let origin = -0.5 * blocks_per_row as f32 * block_pitch;
-                for i in 0..n {
-                    let (group, k) = (i / wg, i % wg);
-                    let (bx, bz) = (group % blocks_per_row, group / blocks_per_row);
-                    let (lx, ly, lz) = lattice_coords(k, per_side, per_side);
-                    let c = Vec3::new(
-                        origin + bx as f32 * block_pitch + lx as f32 * spacing,
-                        h + 2.0 * r + ly as f32 * spacing,
-                        origin + bz as f32 * block_pitch + lz as f32 * spacing,
-                    );
-                    let vy = rng.random_range(-1.0..1.0);
-                    let ri = radius(&mut rng);
-                    state.push(
-                        c,
-                        ri,
-                        params.mass_of(ri),
-                        Vec3::new(0.0, vy, 0.0),
-                        hue(group as f32 * GOLDEN),
-                    );
+                Layout::Aligned {
+                    wg,
+                    per_side,
+                    blocks_per_row,
+                    spacing,
+                    block_pitch,
+                    origin: -0.5 * blocks_per_row as f32 * block_pitch,
                 }
             }
             SceneKind::Pour => unreachable!("returned above"),
@@ -259,12 +226,161 @@ impl SceneSpec {
                         spacing[axis] = l / *count as f32;
                     }
                 }
-                let (ox, oz) = (
-                    -0.5 * (nx - 1) as f32 * spacing.x,
-                    -0.5 * (nz - 1) as f32 * spacing.z,
-                );
-                let jitter = 0.05 * r;
-                for i in 0..n {
+                Layout::Lattice {
+                    nx,
+                    nz,
+                    spacing,
+                    ox: -0.5 * (nx - 1) as f32 * spacing.x,
+                    oz: -0.5 * (nz - 1) as f32 * spacing.z,
+                    jitter: 0.05 * r,
+                }
+            }
+        };
+        Ok(SceneBuilder {
+            params: *params,
+            rng: ChaCha8Rng::seed_from_u64(u64::from(params.seed)),
+            r,
+            range: self.radius_range,
+            layout,
+            next: 0,
+            n,
+        })
+    }
+}
+
+/// How a scene lays its spheres out ([`SceneSpec::builder`]).
+#[derive(Clone, Debug)]
+enum Layout {
+    Random {
+        side: f32,
+        wx: f32,
+        wz: f32,
+    },
+    Aligned {
+        wg: usize,
+        per_side: usize,
+        blocks_per_row: usize,
+        spacing: f32,
+        block_pitch: f32,
+        origin: f32,
+    },
+    Lattice {
+        nx: usize,
+        nz: usize,
+        spacing: Vec3,
+        ox: f32,
+        oz: f32,
+        jitter: f32,
+    },
+}
+
+/// A scene being built a range of spheres at a time, in id order, from
+/// one random stream ([`SceneSpec::builder`]).
+#[derive(Clone, Debug)]
+pub struct SceneBuilder {
+    params: SimParams,
+    rng: ChaCha8Rng,
+    /// The largest radius, and the range each sphere draws from.
+    r: f32,
+    range: Option<(f32, f32)>,
+    layout: Layout,
+    /// The next sphere's id, and the scene's count.
+    next: usize,
+    n: usize,
+}
+
+impl SceneBuilder {
+    /// Spheres in the whole scene.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the scene has no sphere.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The smallest radius a sphere of the scene can have, and its mass
+    /// (for the time-step check before the spheres exist).
+    pub fn smallest(&self) -> (f32, f32) {
+        let r = self.range.map_or(self.r, |(lo, _)| lo);
+        (self.params.mass_of(r), r)
+    }
+
+    /// The next `count` spheres (fewer at the end of the scene).
+    pub fn take(&mut self, count: usize) -> Result<ParticleState, Error> {
+        let count = count.min(self.n - self.next);
+        let mut state = ParticleState::default();
+        for v in [
+            &mut state.positions,
+            &mut state.velocities,
+            &mut state.colours,
+            &mut state.omegas,
+        ] {
+            v.try_reserve_exact(count).map_err(|_| {
+                Error::invalid(format!(
+                    "N = {} spheres needs {} MB for its state, more memory than this machine \
+                     can give: use a smaller -n",
+                    self.n,
+                    self.n as u64 * 64 / 1_000_000
+                ))
+            })?;
+        }
+        let (params, r, h) = (&self.params, self.r, self.params.ground_height);
+        let range = self.range;
+        let radius = |rng: &mut ChaCha8Rng| match range {
+            Some((lo, hi)) if hi > lo => rng.random_range(lo..=hi),
+            Some((lo, _)) => lo,
+            None => r,
+        };
+        let rng = &mut self.rng;
+        for i in self.next..self.next + count {
+            match self.layout {
+                Layout::Random { side, wx, wz } => {
+                    let c = Vec3::new(
+                        rng.random_range(-0.5..0.5) * wx,
+                        h + r + rng.random::<f32>() * side,
+                        rng.random_range(-0.5..0.5) * wz,
+                    );
+                    let vy = rng.random_range(-1.0..1.0);
+                    let ri = radius(rng);
+                    let m = params.mass_of(ri);
+                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                }
+                Layout::Aligned {
+                    wg,
+                    per_side,
+                    blocks_per_row,
+                    spacing,
+                    block_pitch,
+                    origin,
+                } => {
+                    let (group, k) = (i / wg, i % wg);
+                    let (bx, bz) = (group % blocks_per_row, group / blocks_per_row);
+                    let (lx, ly, lz) = lattice_coords(k, per_side, per_side);
+                    let c = Vec3::new(
+                        origin + bx as f32 * block_pitch + lx as f32 * spacing,
+                        h + 2.0 * r + ly as f32 * spacing,
+                        origin + bz as f32 * block_pitch + lz as f32 * spacing,
+                    );
+                    let vy = rng.random_range(-1.0..1.0);
+                    let ri = radius(rng);
+                    state.push(
+                        c,
+                        ri,
+                        params.mass_of(ri),
+                        Vec3::new(0.0, vy, 0.0),
+                        hue(group as f32 * GOLDEN),
+                    );
+                }
+                Layout::Lattice {
+                    nx,
+                    nz,
+                    spacing,
+                    ox,
+                    oz,
+                    jitter,
+                } => {
                     let (lx, ly, lz) = lattice_coords(i, nx, nz);
                     let mut c = Vec3::new(
                         ox + lx as f32 * spacing.x,
@@ -277,7 +393,7 @@ impl SceneSpec {
                         rng.random_range(-jitter..=jitter),
                     );
                     let vy = rng.random_range(-1.0..=0.0);
-                    let ri = radius(&mut rng);
+                    let ri = radius(rng);
                     state.push(
                         c,
                         ri,
@@ -288,6 +404,7 @@ impl SceneSpec {
                 }
             }
         }
+        self.next += count;
         Ok(state)
     }
 }
@@ -340,6 +457,35 @@ mod tests {
         SceneSpec::new(kind, n)
             .build(&SimParams::default())
             .unwrap()
+    }
+
+    #[test]
+    fn a_scene_built_in_ranges_is_the_scene_built_whole() {
+        let params = SimParams::default();
+        for kind in [SceneKind::Random, SceneKind::Aligned, SceneKind::Lattice] {
+            for range in [None, Some((0.02, 0.05))] {
+                let spec = SceneSpec {
+                    radius_range: range,
+                    ..SceneSpec::new(kind, 1000)
+                };
+                let whole = spec.build(&params).unwrap();
+                let mut b = spec.builder(&params).unwrap();
+                assert_eq!(b.len(), 1000);
+                let mut parts = ParticleState::default();
+                for count in [0, 1, 37, 500, 1000] {
+                    let p = b.take(count).unwrap();
+                    parts.positions.extend(p.positions);
+                    parts.velocities.extend(p.velocities);
+                    parts.colours.extend(p.colours);
+                    parts.omegas.extend(p.omegas);
+                }
+                assert_eq!(parts, whole, "{kind:?}, radii {range:?}");
+                assert_eq!(b.take(5).unwrap().len(), 0, "past the end");
+                let (m, r) = b.smallest();
+                assert!(whole.positions.iter().all(|p| p.w >= r), "{kind:?}");
+                assert!(whole.velocities.iter().all(|v| v.w >= m), "{kind:?}");
+            }
+        }
     }
 
     #[test]
