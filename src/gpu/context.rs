@@ -38,6 +38,9 @@ pub struct GpuContext {
     /// to panic on these; jostle collects them and returns them as
     /// [`Error::Gpu`] at the next [`GpuContext::check`].
     errors: Arc<Mutex<Vec<String>>>,
+    /// Every compute pipeline built on the device, kept for its life
+    /// (`gpu::pipeline::compute_pipeline_with`).
+    pub(super) pipelines: Mutex<super::pipeline::PipelineCache>,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -245,6 +248,7 @@ impl GpuContext {
             info,
             timestamps,
             errors,
+            pipelines: Mutex::default(),
         })
     }
 

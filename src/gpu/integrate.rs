@@ -65,7 +65,7 @@ impl IntegrateStage {
             "integrate",
             &source(split),
             "integrate",
-            &[Some(&layout)],
+            &[Some((&layout, &entries))],
             workgroup_size,
         )?;
         let bind_group = bind_numbered(ctx, "integrate", &layout, &entries, |b| {

@@ -50,29 +50,63 @@ fn buffer_entry(
     }
 }
 
-/// Compiles `source` and builds a pipeline for `entry_point` with bind
-/// groups 0, 1, … of `layouts` (`None` for a group the shader does not
-/// use), the `WORKGROUP_SIZE` override set to `workgroup_size`. Errors wgpu
-/// reports are returned, not panicked on.
+/// What a compute pipeline is built from: the composed source, the entry
+/// point, the workgroup size and each bind group's entries.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct PipelineKey {
+    source: String,
+    entry_point: String,
+    workgroup_size: u32,
+    layouts: Vec<Option<Vec<wgpu::BindGroupLayoutEntry>>>,
+}
+
+/// A bind group layout and the entries it was made from.
+pub type Layout<'a> = (&'a wgpu::BindGroupLayout, &'a [wgpu::BindGroupLayoutEntry]);
+
+/// The pipelines built on one device ([`GpuContext`]'s).
+pub type PipelineCache = std::collections::HashMap<PipelineKey, wgpu::ComputePipeline>;
+
+/// The compute pipeline of `entry_point` in `source` with workgroup size
+/// `workgroup_size` (the `WORKGROUP_SIZE` override) over bind groups 0, 1,
+/// … of `layouts` (each with the entries it was made from; `None` for a
+/// group the shader does not use), built once per device: an engine
+/// built again on the same device (a distributed run's rebuilds, the
+/// viewer switching engines, the tests' many engines) compiles nothing
+/// again. A kept pipeline serves another engine's bind groups because
+/// layouts with the same entries are compatible (WebGPU's
+/// group-equivalence; wgpu deduplicates them, the kept pipeline holding the
+/// first alive). A failed build is not kept.
 pub fn compute_pipeline_with(
     ctx: &GpuContext,
     label: &str,
     source: &str,
     entry_point: &str,
-    layouts: &[Option<&wgpu::BindGroupLayout>],
+    layouts: &[Option<Layout<'_>>],
     workgroup_size: u32,
 ) -> Result<wgpu::ComputePipeline, Error> {
+    let key = PipelineKey {
+        source: source.to_owned(),
+        entry_point: entry_point.to_owned(),
+        workgroup_size,
+        layouts: layouts.iter().map(|l| l.map(|(_, e)| e.to_vec())).collect(),
+    };
+    let cache = || ctx.pipelines.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(pipeline) = cache().get(&key).cloned() {
+        return Ok(pipeline);
+    }
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(label),
             source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
         });
+    let groups: Vec<Option<&wgpu::BindGroupLayout>> =
+        layouts.iter().map(|l| l.map(|(l, _)| l)).collect();
     let pipeline_layout = ctx
         .device
         .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(label),
-            bind_group_layouts: layouts,
+            bind_group_layouts: &groups,
             immediate_size: 0,
         });
     let pipeline = ctx
@@ -90,6 +124,7 @@ pub fn compute_pipeline_with(
         });
     ctx.check()
         .map_err(|e| Error::Gpu(format!("building the {label} pipeline: {e}")))?;
+    cache().insert(key, pipeline.clone());
     Ok(pipeline)
 }
 

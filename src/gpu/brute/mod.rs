@@ -154,12 +154,17 @@ impl GpuBruteEngine {
                 entries: &entries,
             });
         let tables = GpuContactTables::new(&ctx, n, &params, history)?;
+        let table_entries = super::contact::layout_entries();
         let detect = compute_pipeline_with(
             &ctx,
             "brute detect",
             &detect_source(split),
             "detect",
-            &[Some(&layout), None, Some(&tables.layout)],
+            &[
+                Some((&layout, &entries)),
+                None,
+                Some((&tables.layout, &table_entries)),
+            ],
             wg,
         )?;
         let detect_bind_group = bind_numbered(&ctx, "brute detect", &layout, &entries, |b| {

@@ -184,7 +184,7 @@ impl GpuGridEngine {
                 entry,
                 GHOST_SHADER,
                 entry,
-                &[Some(&layout)],
+                &[Some((&layout, &entries))],
                 WG,
             )?);
             for (k, bound) in groups.iter_mut().enumerate() {

@@ -426,15 +426,20 @@ impl GpuGridEngine {
         let mut outputs = Vec::new();
         let dem = params.response() == Response::Dem;
         let source = grid_source(split);
+        let table_entries = super::contact::layout_entries();
         for pass in Pass::step(dem) {
             let label = pass.entry_point();
             let (e0, e1) = (pass.group0(split), pass.group1(split));
             let l0 = layout(label, &e0);
             let l1 = layout(label, &e1);
             let layouts = if pass.detects() {
-                vec![Some(&l0), Some(&l1), Some(&tables.layout)]
+                vec![
+                    Some((&l0, &e0[..])),
+                    Some((&l1, &e1[..])),
+                    Some((&tables.layout, &table_entries[..])),
+                ]
             } else {
-                vec![Some(&l0)]
+                vec![Some((&l0, &e0[..]))]
             };
             passes.push(compute_pipeline_with(
                 &ctx, label, &source, label, &layouts, wg,
@@ -496,13 +501,14 @@ impl GpuGridEngine {
 
         // The scan: level 0 reads the counts and writes the starts; each
         // further level scans the block totals of the one below.
-        let scan_layout = layout("scan", &scan_entries());
+        let scan_entries = scan_entries();
+        let scan_layout = layout("scan", &scan_entries);
         let scan_blocks = compute_pipeline_with(
             &ctx,
             "scan",
             SCAN_SHADER,
             "scan_blocks",
-            &[Some(&scan_layout)],
+            &[Some((&scan_layout, &scan_entries))],
             256,
         )?;
         let add_sums = compute_pipeline_with(
@@ -510,7 +516,7 @@ impl GpuGridEngine {
             "scan",
             SCAN_SHADER,
             "add_sums",
-            &[Some(&scan_layout)],
+            &[Some((&scan_layout, &scan_entries))],
             256,
         )?;
         let max_dim = limits.max_compute_workgroups_per_dimension;
