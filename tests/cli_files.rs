@@ -110,6 +110,43 @@ fn save_every_then_convert_between_every_format_and_init_from_it() {
 }
 
 #[test]
+fn run_writes_its_final_state_in_pieces_as_pvtp_or_pvtu() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |out: &str| {
+        ok(&jostle(
+            d,
+            &[
+                "run", "-n", "300", "-s", "20", "--engine", "cpu-seq", "-q", "--out", out,
+            ],
+        ))
+    };
+    run("one.vtp");
+    let one = jostle::io::read_frame(&d.join("one.vtp"), None, 0).unwrap();
+    for (name, piece) in [
+        ("final.pvtp", "final/final_p0.vtp"),
+        ("final.pvtu", "final/final_p0.vtu"),
+    ] {
+        run(name);
+        assert!(d.join(piece).is_file(), "{piece}");
+        let f = jostle::io::read_frame(&d.join(name), None, 0).unwrap();
+        assert_eq!(f.positions, one.positions, "{name}");
+        assert_eq!(f.timestep, Some(20), "{name}");
+        // `info` reads it as any frame.
+        let text = ok(&jostle(d, &["info", name]));
+        assert!(text.contains("300"), "{text}");
+    }
+    input_error(
+        &jostle(
+            d,
+            &["run", "-s", "4", "--save-every", "2", "--out", "t.pvtp"],
+        ),
+        "name it .pvd",
+    );
+    input_error(&jostle(d, &["convert", "one.vtp", "x.pvtu"]), "jostle run");
+}
+
+#[test]
 fn convert_and_run_refuse_what_cannot_be_done() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

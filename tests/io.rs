@@ -605,7 +605,8 @@ fn a_series_of_frames_in_pieces_reads_back_whole() {
     .unwrap();
     let e = t.read(0).unwrap_err().to_string();
     assert!(e.contains("itself a parallel file"), "{e}");
-    // jostle writes .pvtp only as pieces of a .pvd.
+    // A trajectory is not written as one parallel file (only `run --out`
+    // writes one, a final frame).
     let e = TrajectoryWriter::create(
         &dir.path().join("x.pvtp"),
         None,
@@ -615,5 +616,64 @@ fn a_series_of_frames_in_pieces_reads_back_whole() {
     .err()
     .expect("refused")
     .to_string();
-    assert!(e.contains("inside a .pvd series"), "{e}");
+    assert!(e.contains("written by `jostle run --out` alone"), "{e}");
+}
+
+/// One frame in pieces (`run --out x.pvtp` / `x.pvtu`): each process its
+/// piece in `x/`, then the parallel file over them; it reads back whole,
+/// in the pieces' order.
+#[test]
+fn one_frame_in_pieces_reads_back_whole_as_pvtp_and_pvtu() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("one frame in pieces"));
+    let dir = tempfile::tempdir().unwrap();
+    let frame = random_frame(&mut rng, 50, 7);
+    for (ext, format) in [("pvtp", Format::Vtp), ("pvtu", Format::Vtu)] {
+        let path = dir.path().join(format!("final.{ext}"));
+        assert_eq!(jostle::io::parallel_output(&path), Some(format));
+        let cuts = [0, 20, 20, 50];
+        for p in 0..3 {
+            let r = cuts[p]..cuts[p + 1];
+            let mut piece = frame.clone();
+            piece.positions = frame.positions[r.clone()].to_vec();
+            piece.radii = frame.radii.as_ref().map(|v| v[r.clone()].to_vec());
+            piece.velocities = frame.velocities.as_ref().map(|v| v[r.clone()].to_vec());
+            for a in &mut piece.attributes {
+                a.values = match &a.values {
+                    Values::Int(v) => Values::Int(v[r.clone()].to_vec()),
+                    Values::Float(v) => Values::Float(v[r.clone()].to_vec()),
+                    Values::Text(v) => Values::Text(v[r.clone()].to_vec()),
+                };
+            }
+            jostle::io::write_parallel_piece(&path, p, &piece).unwrap();
+        }
+        let piece0 = jostle::io::parallel_piece_path(&path, 0);
+        assert_eq!(
+            piece0,
+            dir.path().join(format!("final/final_p0.{}", format.name()))
+        );
+        jostle::io::write_parallel_file(&path, &frame, 3).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let kind = if format == Format::Vtu {
+            "PUnstructuredGrid"
+        } else {
+            "PPolyData"
+        };
+        assert!(text.contains(&format!("type=\"{kind}\"")), "{text}");
+        assert!(
+            text.contains(&format!("Source=\"final/final_p2.{}\"", format.name())),
+            "{text}"
+        );
+        let mut got = jostle::io::read_frame(&path, None, 0).unwrap();
+        assert_eq!(got.len(), 50, "{ext}");
+        got.bbox = None;
+        let mut want = expected(&frame, format, false);
+        want.bbox = None;
+        assert_same(&got, &want, ext);
+        // A missing piece is named.
+        std::fs::remove_file(jostle::io::parallel_piece_path(&path, 1)).unwrap();
+        let e = jostle::io::read_frame(&path, None, 0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&format!("final_p1.{}", format.name())), "{e}");
+    }
 }

@@ -411,6 +411,32 @@ fn dumps_and_xyz_from_processes_equal_one_process_frame_by_frame() {
 }
 
 #[test]
+fn a_final_state_in_pieces_from_three_processes_is_one_process_state() {
+    // `none`: positions do not depend on the order of any sum.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = ["run", "-n", "3000", "-s", "40", "-q"];
+    let mut one = args.to_vec();
+    one.extend(["-o", "one.vtu", "--engine", "cpu-grid"]);
+    ok(&common::jostle(d, &one), "one process");
+    let reference = jostle::io::read_frame(&d.join("one.vtu"), None, 0).unwrap();
+    for (name, ext) in [("many.pvtu", "vtu"), ("many.pvtp", "vtp")] {
+        let mut a = args.to_vec();
+        a.extend(["-o", name]);
+        let o = mpirun(d, 3, &a);
+        ok(&o, name);
+        for r in 0..3 {
+            let piece = d.join(format!("many/many_p{r}.{ext}"));
+            assert!(piece.is_file(), "{}", piece.display());
+        }
+        let f = jostle::io::read_frame(&d.join(name), None, 0).unwrap();
+        assert_eq!(f.len(), 3000, "{name}");
+        assert_eq!(f.timestep, Some(40));
+        assert_eq!(rows_by_id(&f), rows_by_id(&reference), "{name}");
+    }
+}
+
+#[test]
 fn an_error_on_the_processes_ends_the_run_with_its_message() {
     let dir = tempfile::tempdir().unwrap();
     let o = mpirun(

@@ -422,7 +422,9 @@ struct OutArgs {
     /// Where to write the final state. `.csv`: x,y,z,r,vx,vy,vz,collided,omegax,omegay,omegaz,
     /// written atomically. Any other format by its extension (.dump,
     /// .xyz, .ply, .vtk, .vtu, .vtp, .pvd): the final frame, or with
-    /// --save-every the whole trajectory. The folder must exist.
+    /// --save-every the whole trajectory. .pvtu / .pvtp: the final frame
+    /// in pieces (ParaView's parallel files), one a process over MPI, in
+    /// the folder named after the file. The folder must exist.
     #[arg(long, short, default_value = "jostle-final-state.csv")]
     out: PathBuf,
 

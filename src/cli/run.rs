@@ -22,6 +22,13 @@ use super::{EngineChoice, InitArgs, OutArgs, RunArgs, SimArgs};
 /// other format (the final one, or every `--save-every` steps).
 pub(super) enum Output {
     Csv(StateCsvWriter),
+    /// The final frame in pieces, one a process (`.pvtp`, `.pvtu`):
+    /// written by [`Output::finish`] in one process, or by every process
+    /// over MPI (`written` then).
+    Pieces {
+        path: PathBuf,
+        written: bool,
+    },
     Frames {
         writer: TrajectoryWriter,
         every: Option<u32>,
@@ -43,13 +50,27 @@ impl Output {
     pub(super) fn append_rows(&mut self, state: &ParticleState) -> Result<(), Error> {
         match self {
             Output::Csv(w) => w.append(state),
-            Output::Frames { .. } => Ok(()),
+            Output::Frames { .. } | Output::Pieces { .. } => Ok(()),
         }
     }
 
     pub(super) fn create(out: &OutArgs) -> Result<Self, Error> {
         // The folder first: its error says more than the format's.
         drop(jostle::io::temp_beside(&out.out)?);
+        if out.format.is_none() && jostle::io::parallel_output(&out.out).is_some() {
+            if out.save_every.is_some() {
+                return Err(Error::invalid(format!(
+                    "--save-every writes a trajectory, but {} is one frame in pieces: for a \
+                     trajectory in pieces name it .pvd (each frame a .pvtp over one piece a \
+                     process)",
+                    out.out.display()
+                )));
+            }
+            return Ok(Output::Pieces {
+                path: out.out.clone(),
+                written: false,
+            });
+        }
         let format = Format::for_output(&out.out, out.format)?;
         if let Some(0) = out.save_every {
             return Err(Error::invalid(
@@ -87,7 +108,7 @@ impl Output {
     pub(super) fn every(&self) -> Option<u32> {
         match self {
             Output::Frames { every, .. } => *every,
-            Output::Csv(_) => None,
+            Output::Csv(_) | Output::Pieces { .. } => None,
         }
     }
 
@@ -152,7 +173,30 @@ impl Output {
         match self {
             Output::Csv(w) => w.write(state),
             Output::Frames { writer, .. } => writer.finish(),
+            Output::Pieces {
+                path,
+                written: true,
+            } => Ok(path),
+            Output::Pieces { path, .. } => {
+                let frame =
+                    Frame::from_state(state, Some(step as i64), Some(step as f64 * f64::from(dt)));
+                jostle::io::write_parallel_piece(&path, 0, &frame)?;
+                jostle::io::write_parallel_file(&path, &frame, 1)?;
+                Ok(path)
+            }
         }
+    }
+
+    /// Rank 0 of a run over `pieces` processes: the final frame's
+    /// parallel file over the pieces the processes wrote (`template`:
+    /// rank 0's piece), when `--out` is one.
+    #[cfg(feature = "mpi")]
+    pub(super) fn parallel(&mut self, template: &Frame, pieces: usize) -> Result<(), Error> {
+        if let Output::Pieces { path, written } = self {
+            jostle::io::write_parallel_file(path, template, pieces)?;
+            *written = true;
+        }
+        Ok(())
     }
 }
 

@@ -254,7 +254,16 @@ fn run_ranks<L: Local>(
         Distributed::<_, L>::with_engine(local, comm, params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
-    let format = Format::for_output(&out.out, out.format)?;
+    // `--out x.pvtp` / `x.pvtu`: the final frame in pieces, one a process.
+    let pieces = out
+        .format
+        .is_none()
+        .then(|| jostle::io::parallel_output(&out.out))
+        .flatten();
+    let format = match pieces {
+        Some(f) => f,
+        None => Format::for_output(&out.out, out.format)?,
+    };
 
     let mut frames = Frames {
         format,
@@ -335,6 +344,23 @@ fn run_ranks<L: Local>(
     let state = if format.is_trajectory() {
         frames.save(&mut engine, &mut output, out, step, params.dt)?;
         Some(ParticleState::default())
+    } else if pieces.is_some() {
+        let piece = own_frame(&mut engine, step, Some(step as f64 * f64::from(params.dt)))?;
+        let wrote = jostle::io::write_parallel_piece(&out.out, engine.rank(), &piece);
+        // Every piece must exist before rank 0 lists them.
+        let mut failed = [u64::from(wrote.is_err())];
+        engine.comm().sum_u64(&mut failed);
+        wrote?;
+        if failed[0] > 0 {
+            return Err(Failure::Here(Error::invalid(format!(
+                "another process could not write its piece of {}",
+                out.out.display()
+            ))));
+        }
+        if let Some(o) = output.as_mut() {
+            o.parallel(&piece, engine.size())?;
+        }
+        Some(ParticleState::default())
     } else if Output::is_state_csv(out, format) {
         engine.gather_ranges(&mut |range| match output.as_mut() {
             Some(o) => o.append_rows(&range),
@@ -398,6 +424,13 @@ fn run_ranks<L: Local>(
             } else {
                 "each frame's rows from every process in turn"
             }
+        ),
+        None if pieces.is_some() => println!(
+            "  final state  {} (in pieces, one a process: {})",
+            path.display(),
+            jostle::io::parallel_piece_path(&path, 0)
+                .parent()
+                .map_or_else(String::new, |d| format!("{}/", d.display()))
         ),
         None => println!("  final state  {}", path.display()),
     }

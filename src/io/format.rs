@@ -151,9 +151,9 @@ impl Format {
             .map(str::to_ascii_lowercase);
         if given.is_none() && matches!(ext.as_deref(), Some("pvtp" | "pvtu")) {
             return Err(Error::invalid(format!(
-                "{}: jostle writes parallel VTK files (one piece per process) only inside a \
-                 .pvd series, from runs over MPI: name the output .pvd (or .vtp/.vtu for one \
-                 file)",
+                "{}: a parallel VTK file (one piece per process) is written by `jostle run \
+                 --out` alone, as a final state: name this output .vtp/.vtu (one file) or .pvd \
+                 (a series)",
                 path.display()
             )));
         }

@@ -26,7 +26,10 @@ pub use checkpoint::{Checkpoint, CheckpointHead, CheckpointReader, CheckpointWri
 pub use csv_state::{StateCsvWriter, read_state_csv};
 pub use format::Format;
 pub use frame::{Attribute, Frame, SimBox, Values};
-pub use trajectory::{Commit, Trajectory, TrajectoryWriter, WriteOptions, read_frame};
+pub use trajectory::{
+    Commit, Trajectory, TrajectoryWriter, WriteOptions, parallel_output, parallel_piece_path,
+    read_frame, write_parallel_file, write_parallel_piece,
+};
 
 use std::path::{Path, PathBuf};
 

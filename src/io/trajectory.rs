@@ -398,6 +398,76 @@ fn read_single(path: &Path, format: Format) -> Result<Frame, Error> {
 
 /// Writes one single-frame file atomically; returns the text columns the
 /// format could not hold.
+/// One frame written in pieces, one a process (ParaView's parallel XML:
+/// a `.pvtp` over `.vtp` pieces, or a `.pvtu` over `.vtu` ones): the
+/// pieces' format when `path` names such a file.
+pub fn parallel_output(path: &Path) -> Option<Format> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("pvtp") => Some(Format::Vtp),
+        Some("pvtu") => Some(Format::Vtu),
+        _ => None,
+    }
+}
+
+/// Piece `rank` of the parallel file at `path` (`.pvtp`/`.pvtu`): in the
+/// folder named after it, `x/x_p{rank}.vtp` beside `x.pvtp`.
+pub fn parallel_piece_path(path: &Path, rank: usize) -> PathBuf {
+    let dir = path.with_extension("");
+    let stem = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "piece".into());
+    let ext = parallel_output(path).unwrap_or(Format::Vtp).name();
+    dir.join(format!("{stem}_p{rank}.{ext}"))
+}
+
+/// Writes piece `rank` of the parallel file at `path` (atomically); every
+/// process writes its own before one lists them
+/// ([`write_parallel_file`]).
+pub fn write_parallel_piece(path: &Path, rank: usize, piece: &Frame) -> Result<(), Error> {
+    let Some(format) = parallel_output(path) else {
+        return Err(Error::invalid(format!(
+            "{}: pieces belong to a .pvtp or .pvtu file",
+            path.display()
+        )));
+    };
+    piece.validate("the piece to write")?;
+    let file = parallel_piece_path(path, rank);
+    if let Some(dir) = file.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    }
+    write_file(&file, format, piece, false).map(drop)
+}
+
+/// Writes the parallel file at `path` over the `pieces` pieces the
+/// processes wrote ([`write_parallel_piece`]), atomically; `template` has
+/// their columns.
+pub fn write_parallel_file(path: &Path, template: &Frame, pieces: usize) -> Result<(), Error> {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let sources: Vec<String> = (0..pieces)
+        .map(|r| {
+            let p = parallel_piece_path(path, r);
+            p.strip_prefix(dir)
+                .unwrap_or(&p)
+                .to_string_lossy()
+                .replace('\\', "/")
+        })
+        .collect();
+    let mut temp = super::temp_beside(path)?;
+    let w = temp.as_file_mut();
+    match parallel_output(path) {
+        Some(Format::Vtu) => vtk::write_pvtu(template, &sources, w),
+        _ => vtk::write_pvtp(template, &sources, w),
+    }
+    .map_err(|e| io_error(path, e))?;
+    super::persist(temp, path)
+}
+
 fn write_file(
     path: &Path,
     format: Format,

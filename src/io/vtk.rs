@@ -1161,9 +1161,32 @@ pub fn write_pvtp(
     sources: &[String],
     out: &mut impl std::io::Write,
 ) -> Result<(), std::io::Error> {
-    let mut s = String::from(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"1.0\" \
-         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PPolyData GhostLevel=\"0\">\n\
+    write_parallel(XmlKind::PolyData, template, sources, out)
+}
+
+/// The `.pvtu` over the pieces `sources`, each written by [`write_vtu`]
+/// from a frame with the columns of `template`.
+pub fn write_pvtu(
+    template: &Frame,
+    sources: &[String],
+    out: &mut impl std::io::Write,
+) -> Result<(), std::io::Error> {
+    write_parallel(XmlKind::UnstructuredGrid, template, sources, out)
+}
+
+fn write_parallel(
+    kind: XmlKind,
+    template: &Frame,
+    sources: &[String],
+    out: &mut impl std::io::Write,
+) -> Result<(), std::io::Error> {
+    let dataset = match kind {
+        XmlKind::UnstructuredGrid => "PUnstructuredGrid",
+        XmlKind::PolyData => "PPolyData",
+    };
+    let mut s = format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{dataset}\" version=\"1.0\" \
+         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<{dataset} GhostLevel=\"0\">\n\
          <PPointData>\n",
     );
     let (arrays, _) = frame_to_arrays(template);
@@ -1179,10 +1202,18 @@ pub fn write_pvtp(
         "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" Name=\"Points\" \
          NumberOfComponents=\"3\"/>\n</PPoints>\n",
     );
+    if kind == XmlKind::UnstructuredGrid {
+        // The pieces' vertex cells, as `write_vtu` writes them.
+        s.push_str(
+            "<PCells>\n<PDataArray type=\"Int64\" Name=\"connectivity\"/>\n\
+             <PDataArray type=\"Int64\" Name=\"offsets\"/>\n\
+             <PDataArray type=\"UInt8\" Name=\"types\"/>\n</PCells>\n",
+        );
+    }
     for src in sources {
         s.push_str(&format!("<Piece Source=\"{}\"/>\n", xml_escape(src)));
     }
-    s.push_str("</PPolyData>\n</VTKFile>\n");
+    s.push_str(&format!("</{dataset}>\n</VTKFile>\n"));
     out.write_all(s.as_bytes())
 }
 

@@ -385,6 +385,44 @@ def test_pvd_in_pieces_from_two_processes_opens_with_vtk(truth, run, tmp_path):
     check_run_start(frames)
 
 
+@pytest.mark.parametrize("ext", ["pvtu", "pvtp"])
+def test_final_state_in_pieces_from_two_processes_opens_with_vtk(truth, tmp_path, ext):
+    """`run --out x.pvtu` (or .pvtp) over MPI: the final state in pieces, one
+    a process, under ParaView's parallel XML file. VTK's parallel readers
+    must find every sphere, where one process's serial file has it."""
+    from vtkmodules.vtkIOXML import (
+        vtkXMLPPolyDataReader,
+        vtkXMLPUnstructuredGridReader,
+        vtkXMLPolyDataReader,
+        vtkXMLUnstructuredGridReader,
+    )
+
+    readers = {
+        "pvtu": (vtkXMLPUnstructuredGridReader, vtkXMLUnstructuredGridReader, "vtu"),
+        "pvtp": (vtkXMLPPolyDataReader, vtkXMLPolyDataReader, "vtp"),
+    }
+    parallel, serial, serial_ext = readers[ext]
+    out = tmp_path / f"final.{ext}"
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    r = subprocess.run(
+        ["mpirun", "--oversubscribe", "-np", "2", str(JOSTLE), "run", "--init", truth["csv"],
+         "-s", str(STEPS), "--out", out, "--quiet"],
+        capture_output=True, text=True, env=env,
+    )
+    assert r.returncode == 0, f"mpirun jostle: {r.stderr}"
+    one = tmp_path / f"one.{serial_ext}"
+    jostle("run", "--init", truth["csv"], "-s", STEPS, "--out", one, "--quiet",
+           "--engine", "cpu-grid")
+    ds = vtk_read(parallel, out)
+    assert ds.GetNumberOfPoints() == N, f"{out}: {ds.GetNumberOfPoints()} points"
+    ids, pos, radius, vel = vtk_points(ds)
+    assert radius is not None and vel is not None
+    sids, spos, _, _ = vtk_points(vtk_read(serial, one))
+    a, b = by_id(ids, pos), by_id(sids, spos)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_allclose(a[1], b[1], rtol=1e-5, atol=1e-5)
+
+
 # --- meshio, plyfile, pandas --------------------------------------------------
 
 
