@@ -99,8 +99,8 @@ enum Command {
 pub enum EngineChoice {
     /// gpu-grid on a hardware GPU; cpu-grid when there is no adapter or
     /// only a software one (lavapipe runs compute shaders on the CPU,
-    /// slower than native code). Over MPI: cpu-grid on every process
-    /// (give gpu-grid for one GPU a process).
+    /// slower than native code). Over MPI: gpu-grid on every process when
+    /// each finds a hardware GPU, else cpu-grid on every process.
     Auto,
     /// The sequential CPU reference (O(N²), one thread).
     CpuSeq,

@@ -47,9 +47,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let (rank, size) = (comm.rank(), comm.size());
     // A panic must end the whole run: unwinding would finalise MPI, which
     // waits for the other processes, and they wait for this one.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match a.engine {
-        EngineChoice::GpuGrid => run_ranks::<GpuLocal>(&comm, a, ckpt, gpu_local),
-        _ => run_ranks::<CpuGridEngine>(&comm, a, ckpt, cpu_local),
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        if on_gpus(&comm, a.engine) {
+            run_ranks::<GpuLocal>(&comm, a, ckpt, gpu_local)
+        } else {
+            run_ranks::<CpuGridEngine>(&comm, a, ckpt, cpu_local)
+        }
     }));
     let Ok(result) = result else {
         eprintln!("jostle: error: rank {rank} of {size} panicked (a bug: please report it)");
@@ -124,6 +127,25 @@ struct Start {
     line: String,
     params: jostle::sim::SimParams,
     pour: Option<PourResume>,
+}
+
+/// Whether every process runs `gpu-grid`: asked for, or under `auto` when
+/// every process finds a hardware GPU (as `auto` chooses in one process;
+/// a software adapter runs compute shaders slower than `cpu-grid`).
+/// Collective.
+fn on_gpus(comm: &Mpi, choice: EngineChoice) -> bool {
+    match choice {
+        EngineChoice::GpuGrid => true,
+        EngineChoice::Auto => {
+            let hardware = jostle::gpu::list_adapters()
+                .iter()
+                .any(|a| !jostle::gpu::is_software_adapter(&a.get_info()));
+            let mut with = [u64::from(hardware)];
+            comm.sum_u64(&mut with);
+            with[0] == comm.size() as u64
+        }
+        _ => false,
+    }
 }
 
 /// `cpu-grid` on each process, and the summary's line for it.
@@ -462,8 +484,8 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
                 .unwrap_or_default();
             return Err(Error::invalid(format!(
                 "over MPI each process runs cpu-grid or gpu-grid on its part of the domain; \
-                 --engine {name} is not distributed (give --engine cpu-grid, gpu-grid or leave it \
-                 out for cpu-grid)"
+                 --engine {name} is not distributed (give --engine cpu-grid or gpu-grid, or leave \
+                 it out to choose as in one process)"
             )));
         }
     }
