@@ -622,9 +622,11 @@ pub fn integrate_dem(
     *omega = w.extend(omega.w);
 }
 
-/// [`integrate_dem`] with no force and no torque, without its divisions:
-/// the same result bit for bit for the masses and radii every state has
-/// (m, r > 0, so F/m and τ/I·dt are +0, added as such).
+/// [`integrate_dem`] with no force and no torque, without its divisions
+/// and in whole `vec4` lanes: the same result bit for bit for the masses
+/// and radii every state has (m, r > 0, so F/m and τ/I·dt are +0, added as
+/// such). The fourth lanes stay: m + (+0) = m, r + m·0 = r, and the spin's
+/// gets −0, which adds nothing to any value.
 #[inline]
 pub fn integrate_free(
     position: &mut Vec4,
@@ -633,12 +635,15 @@ pub fn integrate_free(
     params: &SimParams,
 ) {
     let dt = params.dt;
-    let v = velocity.xyz() + (Vec3::ZERO + params.gravity()) * dt;
-    let p = super::physics::wrap(position.xyz() + v * dt, params);
-    let w = omega.xyz() + Vec3::ZERO;
-    *position = p.extend(position.w);
-    *velocity = v.extend(velocity.w);
-    *omega = w.extend(omega.w);
+    let g = params.gravity().extend(0.0);
+    let v = *velocity + (Vec4::ZERO + g) * dt;
+    let mut p = *position + v * Vec4::new(dt, dt, dt, 0.0);
+    if params.periodic != 0 {
+        p = super::physics::wrap(p.xyz(), params).extend(p.w);
+    }
+    *position = p;
+    *velocity = v;
+    *omega += Vec4::new(0.0, 0.0, 0.0, -0.0);
 }
 
 /// The contact history of N spheres in their original order, K slots a
