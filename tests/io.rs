@@ -522,6 +522,22 @@ fn outputs_are_what_the_formats_reference_readers_expect() {
     }
 }
 
+/// Rows `r` of `f`, every column cut alike: one process's piece.
+fn rows_of(f: &Frame, r: std::ops::Range<usize>) -> Frame {
+    let mut piece = f.clone();
+    piece.positions = f.positions[r.clone()].to_vec();
+    piece.radii = f.radii.as_ref().map(|v| v[r.clone()].to_vec());
+    piece.velocities = f.velocities.as_ref().map(|v| v[r.clone()].to_vec());
+    for a in &mut piece.attributes {
+        a.values = match &a.values {
+            Values::Int(v) => Values::Int(v[r.clone()].to_vec()),
+            Values::Float(v) => Values::Float(v[r.clone()].to_vec()),
+            Values::Text(v) => Values::Text(v[r.clone()].to_vec()),
+        };
+    }
+    piece
+}
+
 /// A `.pvd` of frames in pieces (as runs over MPI write it: each process
 /// its `.vtp`, rank 0 a `.pvtp` over them) reads back as whole frames, and
 /// bad parallel files get errors naming the problem.
@@ -537,23 +553,7 @@ fn a_series_of_frames_in_pieces_reads_back_whole() {
     for (k, f) in wanted.iter().enumerate() {
         // Three pieces of uneven sizes, the last empty.
         let cuts = [0, 25, 40, 40];
-        let pieces: Vec<Frame> = (0..3)
-            .map(|p| {
-                let mut piece = f.clone();
-                let r = cuts[p]..cuts[p + 1];
-                piece.positions = f.positions[r.clone()].to_vec();
-                piece.radii = f.radii.as_ref().map(|v| v[r.clone()].to_vec());
-                piece.velocities = f.velocities.as_ref().map(|v| v[r.clone()].to_vec());
-                for a in &mut piece.attributes {
-                    a.values = match &a.values {
-                        Values::Int(v) => Values::Int(v[r.clone()].to_vec()),
-                        Values::Float(v) => Values::Float(v[r.clone()].to_vec()),
-                        Values::Text(v) => Values::Text(v[r.clone()].to_vec()),
-                    };
-                }
-                piece
-            })
-            .collect();
+        let pieces: Vec<Frame> = (0..3).map(|p| rows_of(f, cuts[p]..cuts[p + 1])).collect();
         for (p, piece) in pieces.iter().enumerate() {
             TrajectoryWriter::write_piece(&path, k, p, piece).unwrap();
         }
@@ -632,18 +632,7 @@ fn one_frame_in_pieces_reads_back_whole_as_pvtp_and_pvtu() {
         assert_eq!(jostle::io::parallel_output(&path), Some(format));
         let cuts = [0, 20, 20, 50];
         for p in 0..3 {
-            let r = cuts[p]..cuts[p + 1];
-            let mut piece = frame.clone();
-            piece.positions = frame.positions[r.clone()].to_vec();
-            piece.radii = frame.radii.as_ref().map(|v| v[r.clone()].to_vec());
-            piece.velocities = frame.velocities.as_ref().map(|v| v[r.clone()].to_vec());
-            for a in &mut piece.attributes {
-                a.values = match &a.values {
-                    Values::Int(v) => Values::Int(v[r.clone()].to_vec()),
-                    Values::Float(v) => Values::Float(v[r.clone()].to_vec()),
-                    Values::Text(v) => Values::Text(v[r.clone()].to_vec()),
-                };
-            }
+            let piece = rows_of(&frame, cuts[p]..cuts[p + 1]);
             jostle::io::write_parallel_piece(&path, p, &piece).unwrap();
         }
         let piece0 = jostle::io::parallel_piece_path(&path, 0);

@@ -225,10 +225,11 @@ fn a_gas_without_contact_forces_agrees_on_every_process_count() {
     assert!(mean > 50.0, "{mean} colliding per step");
 }
 
-#[test]
-fn a_periodic_sheared_bed_under_the_full_dem_model_agrees() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi periodic bed"));
+/// A periodic sheared bed under the full model (hertz, Mindlin history,
+/// rolling resistance), seeded by `label`: the start, the options and
+/// the parameters the comparison needs.
+fn periodic_bed(label: &str) -> (ParticleState, Vec<String>, SimParams) {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed(label));
     let (nx, nz, r) = (24usize, 12usize, 0.02f32);
     let start = sheared_bed(&mut rng, nx, 6, nz, r);
     let (lx, lz) = (nx as f32 * 2.0 * r * 0.995, nz as f32 * 2.0 * r * 0.995);
@@ -256,14 +257,23 @@ fn a_periodic_sheared_bed_under_the_full_dem_model_agrees() {
         "x,z",
         "--domain",
         &domain,
-    ];
+    ]
+    .map(String::from)
+    .to_vec();
     let params = SimParams {
         response: Response::Dem.code(),
         periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
         period: [lx, lz],
         ..SimParams::default()
     };
-    let mean = agree(dir.path(), &start, &args, &params, 300);
+    (start, args, params)
+}
+
+#[test]
+fn a_periodic_sheared_bed_under_the_full_dem_model_agrees() {
+    let dir = tempfile::tempdir().unwrap();
+    let (start, args, params) = periodic_bed("mpi periodic bed");
+    let mean = agree(dir.path(), &start, &strs(&args), &params, 300);
     assert!(mean > 1000.0, "{mean} colliding per step");
 }
 
@@ -316,41 +326,8 @@ fn a_gas_on_gpu_grid_per_process_agrees_with_one_cpu_process() {
 #[test]
 fn a_periodic_sheared_bed_on_gpu_grid_per_process_keeps_its_contact_history() {
     let dir = tempfile::tempdir().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gpu periodic bed"));
-    let (nx, nz, r) = (24usize, 12usize, 0.02f32);
-    let start = sheared_bed(&mut rng, nx, 6, nz, r);
-    let (lx, lz) = (nx as f32 * 2.0 * r * 0.995, nz as f32 * 2.0 * r * 0.995);
-    let domain = format!("{lx},{lz}");
-    let args = [
-        "--response",
-        "dem",
-        "--normal",
-        "hertz",
-        "--youngs",
-        "5e6",
-        "--poisson",
-        "0.3",
-        "--tangential",
-        "history",
-        "--friction",
-        "0.5",
-        "--rolling-friction",
-        "0.1",
-        "--density",
-        "1000",
-        "--dt",
-        "2e-5",
-        "--periodic",
-        "x,z",
-        "--domain",
-        &domain,
-    ];
-    let params = SimParams {
-        response: Response::Dem.code(),
-        periodic: jostle::sim::PERIODIC_X | jostle::sim::PERIODIC_Z,
-        period: [lx, lz],
-        ..SimParams::default()
-    };
+    let (start, args, params) = periodic_bed("mpi gpu periodic bed");
+    let args = strs(&args);
     let mean = agree_on(dir.path(), &start, &args, &params, 300, "gpu-grid", &[2, 3]);
     assert!(mean > 1000.0, "{mean} colliding per step");
 }
@@ -663,34 +640,46 @@ fn a_pvd_from_three_processes_is_written_in_pieces_and_reads_back_whole() {
     }
 }
 
-#[test]
-fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi checkpoint"));
+/// The walled bed's model for the checkpoint tests: history, friction,
+/// rolling resistance, walls.
+const WALLED_MODEL: [&str; 14] = [
+    "--response",
+    "dem",
+    "--tangential",
+    "history",
+    "--friction",
+    "0.4",
+    "--rolling-friction",
+    "0.1",
+    "--density",
+    "1000",
+    "--dt",
+    "2e-5",
+    "--walls",
+    "0.4",
+];
+
+/// A sheared bed seeded by `label`, written to `d/start.csv`.
+fn walled_bed_start(d: &Path, label: &str) {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed(label));
     let start = sheared_bed(&mut rng, 20, 5, 12, 0.02);
     StateCsvWriter::create(d.join("start.csv"))
         .unwrap()
         .write(&start)
         .unwrap();
-    let model = [
-        "--response",
-        "dem",
-        "--tangential",
-        "history",
-        "--friction",
-        "0.4",
-        "--rolling-friction",
-        "0.1",
-        "--density",
-        "1000",
-        "--dt",
-        "2e-5",
-        "--walls",
-        "0.4",
-    ];
+}
+
+#[test]
+fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    walled_bed_start(d, "mpi checkpoint");
     let with = |extra: &[&str]| -> Vec<String> {
-        extra.iter().chain(&model).map(|s| s.to_string()).collect()
+        extra
+            .iter()
+            .chain(&WALLED_MODEL)
+            .map(|s| s.to_string())
+            .collect()
     };
     // 300 steps straight through on 2 processes, checkpoints every 150.
     let a = with(&[
@@ -801,31 +790,14 @@ fn a_checkpoint_over_mpi_restarts_on_any_number_of_processes_or_one() {
 fn a_checkpoint_of_gpu_grid_processes_names_partners_globally_and_restarts_anywhere() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mpi gpu checkpoint"));
-    let start = sheared_bed(&mut rng, 20, 5, 12, 0.02);
-    StateCsvWriter::create(d.join("start.csv"))
-        .unwrap()
-        .write(&start)
-        .unwrap();
-    let model = [
-        "--response",
-        "dem",
-        "--tangential",
-        "history",
-        "--friction",
-        "0.4",
-        "--rolling-friction",
-        "0.1",
-        "--density",
-        "1000",
-        "--dt",
-        "2e-5",
-        "--walls",
-        "0.4",
-        "-q",
-    ];
+    walled_bed_start(d, "mpi gpu checkpoint");
     let with = |extra: &[&str]| -> Vec<String> {
-        extra.iter().chain(&model).map(|s| s.to_string()).collect()
+        extra
+            .iter()
+            .chain(&WALLED_MODEL)
+            .chain(&["-q"])
+            .map(|s| s.to_string())
+            .collect()
     };
     let init = ["run", "--init", "start.csv"];
     let a = with(&[&init[..], &["-s", "300", "-o", "a.csv"]].concat());
