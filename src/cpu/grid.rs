@@ -22,8 +22,8 @@ use rayon::prelude::*;
 
 use crate::Error;
 use crate::sim::contact::{
-    ContactHistory, ContactTables, SphereContacts, TableSet, TableSetMut, TableWrite,
-    contact_offset, integrate_dem, integrate_free, no_table, retain_spheres, touches_boundary,
+    ContactHistory, ContactTables, FreeMove, SphereContacts, TableSet, TableSetMut, TableWrite,
+    contact_offset, integrate_dem, no_table, retain_spheres, touches_boundary,
 };
 use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
 use crate::sim::{
@@ -307,21 +307,31 @@ impl DemPass<'_> {
         let params = self.params;
         let mut writers = tables.map(TableSetMut::writers);
         let mut out: PassOut = (0, None, false, true);
+        // The block's rows before the step, and what every sphere of it
+        // uses, taken once.
+        let slots = first..first + rows.hits.len();
+        let before = self.pos[slots.clone()]
+            .iter()
+            .zip(&self.vel[slots.clone()])
+            .zip(&self.omg[slots.clone()])
+            .zip(&self.ids[slots.clone()]);
+        let anchors = (!self.anchor.is_empty()).then(|| &self.anchor[slots]);
+        let free_move = FreeMove::new(params);
         let rows = rows
             .hits
             .iter_mut()
             .zip(rows.pos.iter_mut())
             .zip(rows.vel.iter_mut())
             .zip(rows.omg.iter_mut());
-        for (k, (((hit, p), v), w)) in rows.enumerate() {
+        for (k, ((((hit, p), v), w), (((&p0, &v0), &w0), &id))) in rows.zip(before).enumerate() {
             let i = first + k;
             let table = match &mut writers {
                 Some(writers) => writers.next().unwrap_or_else(no_table),
                 None => no_table(),
             };
-            (*p, *v, *w) = (self.pos[i], self.vel[i], self.omg[i]);
+            (*p, *v, *w) = (p0, v0, w0);
             *hit = 0;
-            if self.ids[i] as usize >= self.owned {
+            if id as usize >= self.owned {
                 // A ghost: its own process sums and moves it.
                 table.finish();
                 continue;
@@ -331,13 +341,12 @@ impl DemPass<'_> {
             // neighbour (the lists of a cloud hold neighbours within the
             // skin, rarely touching).
             let touches = list.iter().fold(false, |any, &j| {
-                any | contact_offset(*p, self.pos[j as usize], params).is_some()
+                any | contact_offset(p0, self.pos[j as usize], params).is_some()
             });
-            let free = !touches && !touches_boundary(*p, params);
-            if free {
+            if !touches && !touches_boundary(p0, params) {
                 // Nothing to sum: the same zeros SphereContacts gives.
                 table.finish();
-                integrate_free(p, v, w, params);
+                free_move.apply(p, v, w, params);
             } else {
                 let (h, count) = self.touching(i, list, (p, v, w), table);
                 *hit = u8::from(h);
@@ -347,9 +356,10 @@ impl DemPass<'_> {
                     out = merge(out, (0, Some((self.key(i) as usize, count)), false, true));
                 }
             }
-            out.2 |=
-                !self.anchor.is_empty() && (p.xyz() - self.anchor[i]).length_squared() > self.limit;
-            out.3 &= p.is_finite() && v.is_finite() && w.is_finite();
+            if let Some(a) = anchors {
+                out.2 |= (p.xyz() - a[k]).length_squared() > self.limit;
+            }
+            out.3 &= p.is_finite() & v.is_finite() & w.is_finite();
         }
         out
     }

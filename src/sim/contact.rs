@@ -634,16 +634,46 @@ pub fn integrate_free(
     omega: &mut Vec4,
     params: &SimParams,
 ) {
-    let dt = params.dt;
-    let g = params.gravity().extend(0.0);
-    let v = *velocity + (Vec4::ZERO + g) * dt;
-    let mut p = *position + v * Vec4::new(dt, dt, dt, 0.0);
-    if params.periodic != 0 {
-        p = super::physics::wrap(p.xyz(), params).extend(p.w);
+    FreeMove::new(params).apply(position, velocity, omega, params);
+}
+
+/// [`integrate_free`]'s constants, made once for many spheres.
+#[derive(Clone, Copy, Debug)]
+pub struct FreeMove {
+    /// (0 + g)·dt, and (dt, dt, dt, 0).
+    kick: Vec4,
+    drift: Vec4,
+    periodic: bool,
+}
+
+impl FreeMove {
+    pub fn new(params: &SimParams) -> Self {
+        let dt = params.dt;
+        FreeMove {
+            kick: (Vec4::ZERO + params.gravity().extend(0.0)) * dt,
+            drift: Vec4::new(dt, dt, dt, 0.0),
+            periodic: params.periodic != 0,
+        }
     }
-    *position = p;
-    *velocity = v;
-    *omega += Vec4::new(0.0, 0.0, 0.0, -0.0);
+
+    /// Moves one sphere touching nothing ([`integrate_free`]).
+    #[inline]
+    pub fn apply(
+        &self,
+        position: &mut Vec4,
+        velocity: &mut Vec4,
+        omega: &mut Vec4,
+        params: &SimParams,
+    ) {
+        let v = *velocity + self.kick;
+        let mut p = *position + v * self.drift;
+        if self.periodic {
+            p = super::physics::wrap(p.xyz(), params).extend(p.w);
+        }
+        *position = p;
+        *velocity = v;
+        *omega += Vec4::new(0.0, 0.0, 0.0, -0.0);
+    }
 }
 
 /// The contact history of N spheres in their original order, K slots a
