@@ -261,7 +261,7 @@ impl Local for GpuLocal {
         rename_partners(&mut history, |k| local.get(&k).copied());
         let tables = (history.slots > 0).then_some(&history);
         let mut engine = GpuGridEngine::with_history(ctx.clone(), params, &state, tables)?;
-        engine.set_ghosts(ghosted.owned, sends, skin)?;
+        engine.set_ghosts(ghosted.owned, sends, skin, &state.positions)?;
         Ok(GpuLocal {
             engine,
             keys: ghosted.keys,

@@ -622,22 +622,12 @@ pub fn integrate_dem(
     *omega = w.extend(omega.w);
 }
 
-/// [`integrate_dem`] with no force and no torque, without its divisions
-/// and in whole `vec4` lanes: the same result bit for bit for the masses
+/// [`integrate_dem`] with no force and no torque, for the spheres touching
+/// nothing, without its divisions and in whole `vec4` lanes, its constants
+/// made once for many spheres: the same result bit for bit for the masses
 /// and radii every state has (m, r > 0, so F/m and τ/I·dt are +0, added as
 /// such). The fourth lanes stay: m + (+0) = m, r + m·0 = r, and the spin's
 /// gets −0, which adds nothing to any value.
-#[inline]
-pub fn integrate_free(
-    position: &mut Vec4,
-    velocity: &mut Vec4,
-    omega: &mut Vec4,
-    params: &SimParams,
-) {
-    FreeMove::new(params).apply(position, velocity, omega, params);
-}
-
-/// [`integrate_free`]'s constants, made once for many spheres.
 #[derive(Clone, Copy, Debug)]
 pub struct FreeMove {
     /// (0 + g)·dt, and (dt, dt, dt, 0).
@@ -656,7 +646,7 @@ impl FreeMove {
         }
     }
 
-    /// Moves one sphere touching nothing ([`integrate_free`]).
+    /// Moves one sphere touching nothing.
     #[inline]
     pub fn apply(
         &self,
@@ -1129,22 +1119,6 @@ impl<'a> TableSetMut<'a> {
                 ids,
                 hist,
                 used,
-            })
-    }
-
-    /// As [`writers`](Self::writers), for a parallel loop.
-    pub fn par_writers(self) -> impl rayon::iter::IndexedParallelIterator<Item = TableWrite<'a>> {
-        use rayon::prelude::*;
-        let k = self.slots.max(1);
-        self.ids
-            .par_chunks_mut(k)
-            .zip(self.hist.par_chunks_mut(2 * k))
-            .zip(self.used.par_iter_mut())
-            .map(|((ids, hist), used)| TableWrite {
-                ids,
-                hist,
-                count: 0,
-                used: Some(used),
             })
     }
 }

@@ -12,7 +12,6 @@
 use glam::Vec4;
 use wgpu::util::DeviceExt;
 
-use super::super::batch::GpuStages;
 use super::super::pipeline::{bind_numbered, compute_pipeline_with, storage_entry, uniform_entry};
 use super::super::{Dispatch, GpuContext};
 use super::{GpuGridEngine, GridParams};
@@ -87,11 +86,24 @@ impl GpuGridEngine {
     /// `0..owned` (original order) its own, the rest ghosts; `sends` per
     /// neighbour the own spheres it holds as ghosts; `skin` the run's
     /// Verlet skin (a rebuild is due once an own sphere has moved half of
-    /// it from where it is now). Needs the state in one storage binding
-    /// per array.
-    pub fn set_ghosts(&mut self, owned: usize, sends: &[Vec<u32>], skin: f32) -> Result<(), Error> {
+    /// it from `anchors`, the positions in original order the engine was
+    /// just built from, so nothing is read back). Needs the state in one
+    /// storage binding per array.
+    pub fn set_ghosts(
+        &mut self,
+        owned: usize,
+        sends: &[Vec<u32>],
+        skin: f32,
+        anchors: &[Vec4],
+    ) -> Result<(), Error> {
         let ctx = self.ctx.clone();
         let n = self.sets[0].state.len as usize;
+        if anchors.len() != n {
+            return Err(Error::invalid(format!(
+                "ghosts of {n} spheres with {} anchors",
+                anchors.len()
+            )));
+        }
         if owned > n || sends.iter().flatten().any(|&i| i as usize >= owned) {
             return Err(Error::invalid(format!(
                 "ghosts of {n} spheres: {owned} owned, and only own spheres can be sent"
@@ -127,15 +139,7 @@ impl GpuGridEngine {
                 usage: wgpu::BufferUsages::UNIFORM,
             });
         let none = wgpu::BufferUsages::empty();
-        // Where the spheres are now, in original order (the ids of the
-        // current set map slots to originals).
-        let state = self.download()?;
-        let anchors = storage(
-            &ctx,
-            "ghost anchors",
-            bytemuck::cast_slice(&state.positions),
-            none,
-        );
+        let anchors = storage(&ctx, "ghost anchors", bytemuck::cast_slice(anchors), none);
         let slot_of = storage(&ctx, "slot of", &vec![0u8; 4 * n], none);
         let send_buffer = storage(&ctx, "ghost sends", bytemuck::cast_slice(&flat), none);
         let packed = storage(
