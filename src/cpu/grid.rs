@@ -15,9 +15,10 @@
 //! The state is kept in cell order; `ids` maps each slot back to the
 //! sphere's original index, and `read_state` returns the original order.
 
+use std::ops::Range;
 use std::time::Instant;
 
-use glam::{Vec3, Vec4, Vec4Swizzles};
+use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::Error;
@@ -169,6 +170,13 @@ const LIST_CHUNK: usize = 512;
 struct ListChunk {
     start: Vec<u32>,
     list: Vec<u32>,
+    /// The `k`s (ascending) of the own spheres that may touch something
+    /// before the next rebuild: a neighbour listed, or the ground or a
+    /// wall within r + skin of where the sphere was. The others move free
+    /// until then ([`DemPass::block`]).
+    busy: Vec<u32>,
+    /// The `k`s (ascending) of the ghosts ([`Ghosted`]).
+    ghosts: Vec<u32>,
 }
 
 /// The first sphere (original index) whose contacts overflow its contact
@@ -211,8 +219,9 @@ pub struct CpuGridEngine {
     order: Vec<u32>,
     /// Verlet skin, m: lists hold pairs within r_i + r_j + skin.
     skin: f32,
-    /// Positions when the lists were built, by slot.
-    anchor: Vec<Vec3>,
+    /// Positions when the lists were built, by slot (`Vec3A`: one SIMD
+    /// load a sphere in the step's check).
+    anchor: Vec<Vec3A>,
     /// The Verlet lists, [`LIST_CHUNK`] spheres to a chunk.
     lists: Vec<ListChunk>,
     /// Whether the lists must be rebuilt before the next use.
@@ -261,9 +270,8 @@ struct DemPass<'a> {
     lists: &'a [ListChunk],
     ids: &'a [u32],
     keys: Option<&'a [u32]>,
-    owned: usize,
     /// Where each slot was when the lists were built (empty: nowhere yet).
-    anchor: &'a [Vec3],
+    anchor: &'a [Vec3A],
     /// (Half the skin)², the move that makes the lists stale.
     limit: f32,
     old: TableSet<'a>,
@@ -298,70 +306,145 @@ impl DemPass<'_> {
         self.keys.map_or(i, |k| k[i as usize])
     }
 
-    /// Steps the spheres of slots `first..first + rows.len()`, writing
-    /// their tables into `tables` (`None`: a run without history). A
-    /// plain loop over the block, so that the spheres touching nothing
-    /// (most of a falling or flying cloud) cost a load, a move and a
-    /// store; the ones in contact go through [`DemPass::touching`].
-    fn block(&self, first: usize, rows: Rows<'_>, tables: Option<TableSetMut<'_>>) -> PassOut {
+    /// Steps the spheres of slots `first..first + rows.len()` (one list
+    /// chunk), writing their tables into `tables` (`None`: a run without
+    /// history), in three loops over the block, whose rows stay in the
+    /// L1 cache: every own sphere moves as if it touched nothing
+    /// ([`DemPass::free_moves`]; ghosts keep their rows); each busy one
+    /// ([`ListChunk::busy`]) is tested against its list and the
+    /// boundaries, and the ones in contact are moved again from their
+    /// rows before the step ([`DemPass::touching`]); then the moves are
+    /// checked ([`DemPass::check_moves`]). Most of a falling or flying
+    /// cloud is never busy, and a busy sphere touching nothing costs its
+    /// list's test.
+    fn block(&self, first: usize, rows: Rows<'_>, mut tables: Option<TableSetMut<'_>>) -> PassOut {
         let params = self.params;
-        let mut writers = tables.map(TableSetMut::writers);
+        let Rows {
+            hits,
+            pos,
+            vel,
+            omg,
+        } = rows;
+        let len = hits.len();
+        let chunk = &self.lists[first / LIST_CHUNK];
+        // A run without history writes its tables' slots in use here, so
+        // that the free loop stays one loop.
+        let mut no_used = [0u32; LIST_CHUNK];
+        let used = match &mut tables {
+            Some(t) => &mut *t.used,
+            None => &mut no_used[..len],
+        };
+        self.free_moves(first, &chunk.ghosts, (hits, used), (pos, vel, omg));
         let mut out: PassOut = (0, None, false, true);
-        // The block's rows before the step, and what every sphere of it
-        // uses, taken once.
-        let slots = first..first + rows.hits.len();
-        let before = self.pos[slots.clone()]
-            .iter()
-            .zip(&self.vel[slots.clone()])
-            .zip(&self.omg[slots.clone()])
-            .zip(&self.ids[slots.clone()]);
-        let anchors = (!self.anchor.is_empty()).then(|| &self.anchor[slots]);
-        let free_move = FreeMove::new(params);
-        let rows = rows
-            .hits
-            .iter_mut()
-            .zip(rows.pos.iter_mut())
-            .zip(rows.vel.iter_mut())
-            .zip(rows.omg.iter_mut());
-        for (k, ((((hit, p), v), w), (((&p0, &v0), &w0), &id))) in rows.zip(before).enumerate() {
-            let i = first + k;
-            let table = match &mut writers {
-                Some(writers) => writers.next().unwrap_or_else(no_table),
-                None => no_table(),
-            };
-            (*p, *v, *w) = (p0, v0, w0);
-            *hit = 0;
-            if id as usize >= self.owned {
-                // A ghost: its own process sums and moves it.
-                table.finish();
-                continue;
-            }
-            let list = CpuGridEngine::list_of(self.lists, i);
-            // Without an early exit: one branch a sphere, not one a
+        for &k in &chunk.busy {
+            let (k, i) = (k as usize, first + k as usize);
+            let p0 = self.pos[i];
+            let list = &chunk.list[chunk.start[k] as usize..chunk.start[k + 1] as usize];
+            // A sphere in contact a step ago most likely still is (a bed,
+            // a heap): summed at once (with nothing to sum, `touching`
+            // gives the free move's bits). The others are tested first,
+            // without an early exit: one branch a sphere, not one a
             // neighbour (the lists of a cloud hold neighbours within the
             // skin, rarely touching).
-            let touches = list.iter().fold(false, |any, &j| {
-                any | contact_offset(p0, self.pos[j as usize], params).is_some()
-            });
-            if !touches && !touches_boundary(p0, params) {
-                // Nothing to sum: the same zeros SphereContacts gives.
-                table.finish();
-                free_move.apply(p, v, w, params);
-            } else {
-                let (h, count) = self.touching(i, list, (p, v, w), table);
-                *hit = u8::from(h);
-                out.0 += u32::from(h);
-                let slots = self.old.slots;
-                if slots > 0 && count as usize > slots {
-                    out = merge(out, (0, Some((self.key(i) as usize, count)), false, true));
+            let was_touching = self.old.used.get(i).is_some_and(|&u| u > 0);
+            if !was_touching {
+                let touches = list.iter().fold(false, |any, &j| {
+                    any | contact_offset(p0, self.pos[j as usize], params).is_some()
+                });
+                if !touches && !touches_boundary(p0, params) {
+                    continue;
                 }
             }
-            if let Some(a) = anchors {
-                out.2 |= (p.xyz() - a[k]).length_squared() > self.limit;
+            let table = match &mut tables {
+                Some(t) => t.writer(k),
+                None => no_table(),
+            };
+            let (p, v, w) = (&mut pos[k], &mut vel[k], &mut omg[k]);
+            (*p, *v, *w) = (p0, self.vel[i], self.omg[i]);
+            let (h, count) = self.touching(i, list, (p, v, w), table);
+            hits[k] = u8::from(h);
+            out.0 += u32::from(h);
+            let slots = self.old.slots;
+            if slots > 0 && count as usize > slots {
+                out = merge(out, (0, Some((self.key(i) as usize, count)), false, true));
             }
-            out.3 &= p.is_finite() & v.is_finite() & w.is_finite();
         }
+        (out.2, out.3) = self.check_moves(first, &chunk.ghosts, (pos, vel, omg));
         out
+    }
+
+    /// The runs of a block of `len` slots between its ghosts (`ghosts`:
+    /// their places, ascending), each followed by the ghost that ends it
+    /// (`None` for the last).
+    fn runs(ghosts: &[u32], len: usize) -> impl Iterator<Item = (Range<usize>, Option<usize>)> {
+        let ends = ghosts.iter().map(|&k| Some(k as usize)).chain([None]);
+        ends.scan(0, move |k0, g| {
+            let run = *k0..g.unwrap_or(len);
+            *k0 = run.end + 1;
+            Some((run, g))
+        })
+    }
+
+    /// Moves the spheres of slots `first..first + p.len()` as if none
+    /// touched anything ([`FreeMove`]: the same bits as [`integrate_dem`]
+    /// with no force) into `(p, v, w)`, and clears their flags and tables
+    /// (`hits`, `used`); ghosts (`ghosts`, places in the block) keep their
+    /// rows. Loops that do nothing else (the clearing is part of them, not
+    /// a call to `memset`).
+    fn free_moves(
+        &self,
+        first: usize,
+        ghosts: &[u32],
+        (hits, used): (&mut [u8], &mut [u32]),
+        (p, v, w): (&mut [Vec4], &mut [Vec4], &mut [Vec4]),
+    ) {
+        let free_move = FreeMove::new(self.params);
+        for (run, ghost) in Self::runs(ghosts, p.len()) {
+            let slots = first + run.start..first + run.end;
+            let before = self.pos[slots.clone()]
+                .iter()
+                .zip(&self.vel[slots.clone()])
+                .zip(&self.omg[slots]);
+            let rows = p[run.clone()]
+                .iter_mut()
+                .zip(&mut v[run.clone()])
+                .zip(&mut w[run.clone()])
+                .zip(hits[run.clone()].iter_mut().zip(&mut used[run]));
+            for ((((p, v), w), (hit, used)), ((&p0, &v0), &w0)) in rows.zip(before) {
+                (*hit, *used) = (0, 0);
+                (*p, *v, *w) = (p0, v0, w0);
+                free_move.apply(p, v, w, self.params);
+            }
+            if let Some(k) = ghost {
+                let i = first + k;
+                (p[k], v[k], w[k]) = (self.pos[i], self.vel[i], self.omg[i]);
+                (hits[k], used[k]) = (0, 0);
+            }
+        }
+    }
+
+    /// Whether one of the moved spheres of slots `first..first + p.len()`
+    /// (ghosts excepted) is half the skin from where the lists were built,
+    /// and whether all are finite.
+    fn check_moves(
+        &self,
+        first: usize,
+        ghosts: &[u32],
+        (p, v, w): (&[Vec4], &[Vec4], &[Vec4]),
+    ) -> (bool, bool) {
+        let mut moved = false;
+        // 0·x is ±0 for every finite x and NaN for ±inf and NaN, and a
+        // NaN stays in a sum: the rows are all finite iff this stays 0.
+        let mut probe = Vec4::ZERO;
+        for (run, _) in Self::runs(ghosts, p.len()) {
+            let anchors = &self.anchor[first + run.start..first + run.end];
+            let rows = p[run.clone()].iter().zip(&v[run.clone()]).zip(&w[run]);
+            for (((&p, &v), &w), &a) in rows.zip(anchors) {
+                moved |= (Vec3A::from_vec4(p) - a).length_squared() > self.limit;
+                probe += p * 0.0 + v * 0.0 + w * 0.0;
+            }
+        }
+        (moved, probe == Vec4::ZERO)
     }
 
     /// Sums the contacts of slot `i` (listed neighbours `list`, the
@@ -665,6 +748,8 @@ impl CpuGridEngine {
     /// order, however the chunks are run).
     fn build_lists(&mut self) {
         let (g, skin, params) = (&self.grid, self.skin, &self.params);
+        let (ids, owned) = (&self.ids, self.owned);
+        let periodic = params.periodic != 0;
         let pos = &self.state.positions;
         let n = pos.len();
         self.lists
@@ -675,28 +760,42 @@ impl CpuGridEngine {
             .for_each(|(c, chunk)| {
                 chunk.start.clear();
                 chunk.list.clear();
+                chunk.busy.clear();
+                chunk.ghosts.clear();
                 chunk.start.push(0);
                 for i in c * LIST_CHUNK..((c + 1) * LIST_CHUNK).min(n) {
                     let p = pos[i];
                     let list = &mut chunk.list;
+                    let before = list.len();
                     Self::around(g, p, |a, b| {
-                        for (j, q) in pos.iter().enumerate().take(b).skip(a) {
+                        for (j, q) in (a..b).zip(&pos[a..b]) {
                             let reach = p.w + q.w + skin;
-                            let d = min_image(p.xyz() - q.xyz(), params);
-                            if j != i && d.length_squared() <= reach * reach {
+                            let d = p.xyz() - q.xyz();
+                            let d = if periodic { min_image(d, params) } else { d };
+                            if d.length_squared() <= reach * reach && j != i {
                                 list.push(j as u32);
                             }
                         }
                     });
                     chunk.start.push(list.len() as u32);
+                    // A sphere stays within half the skin of here until
+                    // the next rebuild: a boundary farther than r + skin
+                    // cannot reach it.
+                    let near = touches_boundary(p.xyz().extend(p.w + skin), params);
+                    let k = (i - c * LIST_CHUNK) as u32;
+                    if ids[i] as usize >= owned {
+                        chunk.ghosts.push(k);
+                    } else if list.len() > before || near {
+                        chunk.busy.push(k);
+                    }
                 }
             });
         let anchor = &mut self.anchor;
-        anchor.resize(n, Vec3::ZERO);
+        anchor.resize(n, Vec3A::ZERO);
         anchor
             .par_iter_mut()
             .zip(pos)
-            .for_each(|(a, p)| *a = p.xyz());
+            .for_each(|(a, &p)| *a = Vec3A::from_vec4(p));
     }
 
     /// Slot `i`'s Verlet list.
@@ -843,7 +942,6 @@ impl CpuGridEngine {
             lists: &self.lists,
             ids: &self.ids,
             keys: self.keys.as_deref(),
-            owned: self.owned,
             anchor: &self.anchor,
             limit: 0.25 * self.skin * self.skin,
             old,
@@ -907,7 +1005,8 @@ impl CpuGridEngine {
                     return (false, true);
                 }
                 integrate_sphere(p, v, params);
-                let far = have_anchor && (p.xyz() - anchor[i]).length_squared() > limit;
+                let far =
+                    have_anchor && (Vec3A::from_vec4(*p) - anchor[i]).length_squared() > limit;
                 (far, p.is_finite() && v.is_finite())
             })
             .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
@@ -1058,7 +1157,7 @@ impl Engine for CpuGridEngine {
         Ok(Resume {
             lists: Some(ListResume {
                 ids: self.ids.clone(),
-                anchor: self.anchor.clone(),
+                anchor: self.anchor.iter().map(|&a| a.into()).collect(),
                 stale: self.stale,
                 rebuilds: self.rebuilds,
             }),

@@ -1102,6 +1102,18 @@ impl<'a> TableSetMut<'a> {
             })
     }
 
+    /// The writer of the `k`th sphere's table.
+    #[inline]
+    pub fn writer(&mut self, k: usize) -> TableWrite<'_> {
+        let s = self.slots;
+        TableWrite {
+            ids: &mut self.ids[k * s..(k + 1) * s],
+            hist: &mut self.hist[2 * k * s..2 * (k + 1) * s],
+            count: 0,
+            used: Some(&mut self.used[k]),
+        }
+    }
+
     /// The tables of blocks of `block` spheres, for a parallel loop over
     /// blocks (each then takes its [`writers`](Self::writers)).
     pub fn par_blocks(
