@@ -48,10 +48,12 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// Cell coordinates of a point inside the grid's box.
+    /// Cell coordinates of a point inside the grid's box. (No `floor`:
+    /// clamped to 0 first, the cast truncates as `floor` would, and a
+    /// `floor` is a libm call on the baseline x86-64.)
     #[inline]
     fn coords(&self, p: Vec3) -> [u32; 3] {
-        let q = ((p - self.origin) / self.cell).floor();
+        let q = (p - self.origin) / self.cell;
         [
             (q.x.max(0.0) as u32).min(self.dims[0] - 1),
             (q.y.max(0.0) as u32).min(self.dims[1] - 1),
