@@ -272,7 +272,8 @@ struct DemPass<'a> {
     lists: &'a [ListChunk],
     ids: &'a [u32],
     keys: Option<&'a [u32]>,
-    /// Where each slot was when the lists were built (empty: nowhere yet).
+    /// Where each slot was when the lists were built (the pass runs after
+    /// they are).
     anchor: &'a [Vec3A],
     /// (Half the skin)², the move that makes the lists stale.
     limit: f32,
@@ -310,8 +311,8 @@ impl DemPass<'_> {
 
     /// Steps the spheres of slots `first..first + rows.len()` (one list
     /// chunk), writing their tables into `tables` (`None`: a run without
-    /// history), in three loops over the block, whose rows stay in the
-    /// L1 cache: every own sphere moves as if it touched nothing
+    /// history), in three loops over the block: every own sphere moves as
+    /// if it touched nothing
     /// ([`DemPass::free_moves`]; ghosts keep their rows); each busy one
     /// ([`ListChunk::busy`]) is tested against its list and the
     /// boundaries, and the ones in contact are moved again from their
@@ -782,7 +783,9 @@ impl CpuGridEngine {
                     chunk.start.push(list.len() as u32);
                     // A sphere stays within half the skin of here until
                     // the next rebuild: a boundary farther than r + skin
-                    // cannot reach it.
+                    // cannot reach it, and with no neighbour listed it can
+                    // touch no sphere (lists are symmetric, so none counts
+                    // a contact with it either).
                     let near = touches_boundary(p.xyz().extend(p.w + skin), params);
                     let k = (i - c * LIST_CHUNK) as u32;
                     if ids[i] as usize >= owned {
