@@ -11,6 +11,7 @@ fn main() {
     println!("cargo:rerun-if-changed=.git/refs/heads");
     println!("cargo:rerun-if-changed=src");
     println!("cargo:rerun-if-changed=Cargo.toml");
+    println!("cargo:rerun-if-changed=Cargo.lock");
     let commit = Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
         .output()
