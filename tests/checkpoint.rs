@@ -713,3 +713,137 @@ fn a_lost_gpu_stops_the_run_with_the_last_good_state() {
         }
     }
 }
+
+/// Every frame of the dumps in `dir`, with its step.
+fn soak_frames(dir: &Path) -> Vec<(i64, jostle::io::Frame)> {
+    let mut frames = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "dump") {
+            let t = Trajectory::open(&p, None).unwrap();
+            for k in 0..t.wait_indexed(true) {
+                let f = t.read(k).unwrap();
+                frames.push((f.timestep.unwrap(), f));
+            }
+        }
+    }
+    frames.sort_by_key(|f| f.0);
+    frames
+}
+
+#[test]
+fn a_soak_killed_and_resumed_goes_on_bit_for_bit_and_keeps_its_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let every = ["--checkpoint-every", "10", "--save-every", "10"];
+    // Killed at some moment past its third checkpoint: its CSV is there,
+    // rewritten after each sample, and its checkpoint is one of them.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jostle"))
+        .args(["bench", "soak", "-n", "1500", "-s", "1000000"])
+        .args(every)
+        .args(["--sample-seconds", "0.01", "--dir", "k", "-o", "k.csv"])
+        .current_dir(d)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let ckpt = d.join("k/soak.ckpt");
+    while Checkpoint::read(&ckpt).map_or(true, |c| c.steps < 30) {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(30));
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    let at = Checkpoint::read(&ckpt).unwrap().steps;
+    let csv = std::fs::read_to_string(d.join("k.csv")).unwrap();
+    assert!(csv.contains("# segment 0: steps 0–"), "{csv}");
+    assert!(csv.contains("\n0.0,0,"), "{csv}");
+    let target = at + 25;
+    let resumed = common::jostle(
+        d,
+        &[
+            &["bench", "soak", "--resume", "--dir", "k", "-o", "k.csv"][..],
+            &every,
+            &["-s", &target.to_string()],
+        ]
+        .concat(),
+    );
+    let (out, err) = common::text(&resumed);
+    assert!(resumed.status.success(), "{out}{err}");
+    assert!(out.contains(&format!("ran steps {at}–{target}")), "{out}");
+    let csv = std::fs::read_to_string(d.join("k.csv")).unwrap();
+    assert!(
+        csv.contains(&format!("# segment 1: steps {at}–{target}")),
+        "{csv}"
+    );
+    let rows: Vec<(u64, u32)> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("seconds"))
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1].parse().unwrap(), f[3].parse().unwrap())
+        })
+        .collect();
+    // The killed segment's samples up to the checkpoint, then the new one's.
+    assert!(rows.windows(2).all(|w| w[0] <= w[1]), "{csv}");
+    assert!(rows.iter().any(|&(s, k)| k == 0 && s == at), "{csv}");
+    assert_eq!(rows.last(), Some(&(target, 1)), "{csv}");
+    // One soak straight through: the same frames, to the digit, the killed
+    // run's past its checkpoint too.
+    let straight = common::jostle(
+        d,
+        &[
+            &["bench", "soak", "-n", "1500", "--dir", "s", "-o", "s.csv"][..],
+            &every,
+            &["-s", &target.to_string()],
+        ]
+        .concat(),
+    );
+    assert!(straight.status.success(), "{:?}", common::text(&straight));
+    let want: std::collections::BTreeMap<_, _> = soak_frames(&d.join("s")).into_iter().collect();
+    let got = soak_frames(&d.join("k"));
+    let last = target / 10 * 10;
+    assert_eq!(want.keys().last(), Some(&(last as i64)));
+    assert_eq!(got.last().map(|f| f.0), Some(last as i64));
+    for (step, f) in &got {
+        assert!(
+            want.get(step) == Some(f),
+            "step {step}: a resumed soak differs from one soak"
+        );
+    }
+    // What a resume refuses.
+    let o = common::jostle(
+        d,
+        &["bench", "soak", "--resume", "--dir", "none", "-s", "9"],
+    );
+    common::assert_error(&o, 2, "no checkpoint to go on from");
+    let o = common::jostle(d, &["bench", "soak", "--resume", "--dir", "k", "-s", "9"]);
+    common::assert_error(&o, 2, "already at step");
+    let o = common::jostle(
+        d,
+        &[
+            "bench", "soak", "--resume", "--dir", "k", "--engine", "cpu-seq", "-s", "900",
+        ],
+    );
+    common::assert_error(&o, 2, "--engine cpu-grid");
+    let o = common::jostle(d, &["bench", "soak", "--resume", "-o", "s.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::write(d.join("other.csv"), "a,b\n1,2\n").unwrap();
+    let o = common::jostle(
+        d,
+        &[
+            "bench",
+            "soak",
+            "--resume",
+            "--dir",
+            "k",
+            "-o",
+            "other.csv",
+            "-s",
+            "900",
+        ],
+    );
+    common::assert_error(&o, 2, "expected the columns");
+}

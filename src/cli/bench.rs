@@ -40,7 +40,8 @@ pub enum BenchCommand {
     /// checkpoints and trajectory frames; resident memory sampled as it
     /// goes must stay flat (≤ 2 % growth) after the first minute and the
     /// first two checkpoint and frame cycles. Minutes to hours; not run in
-    /// CI. CSV of the samples.
+    /// CI. CSV of the samples, rewritten as it goes; a soak that stopped
+    /// goes on from its checkpoint with `--resume --dir DIR`.
     Soak(SoakArgs),
     /// File I/O: write and read throughput (particles/s, MB/s) of 1 M
     /// particles in every format; the time to open a multi-GB LAMMPS
@@ -192,7 +193,7 @@ pub struct SoakArgs {
     #[arg(long, short = 'n', default_value_t = 1 << 20)]
     spheres: u32,
 
-    /// Steps to run.
+    /// Steps in all, counted from the soak's start (through resumes).
     #[arg(long, short = 's', default_value_t = 100_000)]
     steps: u64,
 
@@ -212,12 +213,20 @@ pub struct SoakArgs {
     #[arg(long, default_value_t = 5.0)]
     sample_seconds: f64,
 
-    /// Where the checkpoint and trajectory go (default: a temporary folder
-    /// beside --out, removed at the end).
+    /// Where the checkpoint (`soak.ckpt`) and trajectory (`soak.dump`) go
+    /// (default: a temporary folder beside --out, removed at the end).
     #[arg(long)]
     dir: Option<PathBuf>,
 
-    /// Where to write the CSV of memory samples (atomically).
+    /// Go on from `--dir`'s checkpoint (a soak that was stopped or
+    /// killed), bit for bit, up to --steps in all: a new segment in the
+    /// CSV, with its own warm-up; --out's samples up to the checkpoint's
+    /// step are kept. The checkpoint's spheres are used, not -n.
+    #[arg(long, requires = "dir")]
+    resume: bool,
+
+    /// Where to write the CSV of memory samples (atomically, after every
+    /// sample, so a soak that is killed leaves them).
     #[arg(long, short, default_value = "bench-soak.csv")]
     out: PathBuf,
 }
@@ -427,7 +436,12 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
     let meta = bench_meta(gpu.as_deref());
     let scratch;
     let dir = match &args.dir {
-        Some(d) => d.clone(),
+        Some(d) => {
+            if !args.resume {
+                std::fs::create_dir_all(d).map_err(|e| jostle::io::text::io_error(d, e))?;
+            }
+            d.clone()
+        }
         None => {
             scratch = tempfile::Builder::new()
                 .prefix(".jostle-soak-")
@@ -436,14 +450,23 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
             scratch.path().to_path_buf()
         }
     };
+    let earlier = if args.resume && args.out.exists() {
+        SoakCsv::read(&args.out)?
+    } else {
+        SoakCsv::default()
+    };
     println!(
-        "jostle bench soak on {} ({}), commit {}: {} spheres, {} steps, {}",
+        "jostle bench soak on {} ({}), commit {}: {}, {} steps in all, {}",
         meta.cpu,
         meta.adapter,
         meta.commit,
-        args.spheres,
+        if args.resume {
+            format!("going on from {}", dir.join("soak.ckpt").display())
+        } else {
+            format!("{} spheres", args.spheres)
+        },
         args.steps,
-        args.engine.name()
+        args.engine.name(),
     );
     let cfg = SoakConfig {
         engine: args.engine,
@@ -454,37 +477,25 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
         max_seconds: args.minutes.map(|m| m * 60.0),
         sample_seconds: args.sample_seconds,
         dir,
+        resume: args.resume,
     };
-    let r = run_soak(&cfg, gpu.as_ref())?;
-    let mut csv = format!(
-        "# bench soak: {} spheres (chute bed, full model), {} of {} steps in {:.0} s on {}, {} \
-         checkpoints, {} frames; {} ({}), commit {}\n",
-        r.spheres,
-        r.steps,
-        args.steps,
-        r.seconds,
-        args.engine.name(),
-        r.checkpoints,
-        r.frames,
-        meta.cpu,
-        meta.adapter,
-        meta.commit
-    );
-    csv.push_str(&r.csv());
-    let temp = jostle::io::temp_beside(&args.out)?;
-    std::fs::write(temp.path(), csv).map_err(|e| jostle::io::text::io_error(&args.out, e))?;
-    jostle::io::persist(temp, &args.out)?;
+    let mut write = |r: &jostle::experiments::soak::SoakReport| {
+        write_atomic(&args.out, &earlier.with(r, args, &meta))
+    };
+    let r = run_soak(&cfg, gpu.as_ref(), &mut write)?;
     let peak = r.samples.iter().map(|s| s.rss).max().unwrap_or(0);
     println!(
-        "  ran {} steps in {:.0} s ({:.2e} particle-steps/s), {} checkpoints, {} frames",
+        "  ran steps {}–{} in {:.0} s ({:.2e} particle-steps/s), {} checkpoints, {} frames",
+        r.first_step,
         r.steps,
         r.seconds,
-        r.spheres as f64 * r.steps as f64 / r.seconds,
+        r.spheres as f64 * (r.steps - r.first_step) as f64 / r.seconds,
         r.checkpoints,
         r.frames
     );
     println!("  resident memory peak {}", human_bytes(peak));
-    match (r.after_warmup, r.growth_percent()) {
+    println!("  samples      {}", args.out.display());
+    match (r.after_warmup(), r.growth_percent()) {
         (Some((at, max)), Some(g)) => {
             println!(
                 "  after the first minute and two checkpoint and frame cycles: {} then at \
@@ -493,7 +504,6 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
                 human_bytes(max),
                 if g <= 2.0 { "flat" } else { "GROWS" }
             );
-            println!("  samples      {}", args.out.display());
             if g > 2.0 {
                 return Err(Error::Verification(format!(
                     "resident memory grew {g:.2} % once warmed up (limit 2 %)"
@@ -504,7 +514,130 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
             "  (ended before a minute and two checkpoint and frame cycles: no growth figure)"
         ),
     }
+    if r.steps < args.steps {
+        println!(
+            "  stopped at step {} of {}: go on with --resume --dir {}",
+            r.steps,
+            args.steps,
+            cfg.dir.display()
+        );
+    }
     Ok(())
+}
+
+/// The soak's CSV: a title line, one `# segment` line for each run of the
+/// process (a resume starts a new one), the column names, the samples.
+#[derive(Default)]
+struct SoakCsv {
+    /// The earlier segments' lines.
+    segments: Vec<String>,
+    /// Their samples: seconds (since their segment's start), step, bytes,
+    /// segment.
+    rows: Vec<(f64, u64, u64, usize)>,
+}
+
+impl SoakCsv {
+    const COLUMNS: &str = "seconds,step,rss_bytes,segment";
+
+    fn read(path: &std::path::Path) -> Result<Self, Error> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| jostle::io::text::io_error(path, e))?;
+        let bad = |line: usize, why: &str| {
+            Error::invalid(format!(
+                "{} line {line}: {why}; --resume adds to a CSV that bench soak wrote (move this \
+                 one away, or name another with --out)",
+                path.display()
+            ))
+        };
+        let mut csv = SoakCsv::default();
+        let mut columns = false;
+        for (i, line) in text.lines().enumerate() {
+            if let Some(seg) = line.strip_prefix("# segment ") {
+                csv.segments.push(format!("# segment {seg}"));
+            } else if line.starts_with('#') {
+                // The title, written anew with the totals.
+            } else if line == Self::COLUMNS {
+                columns = true;
+            } else if !columns {
+                return Err(bad(
+                    i + 1,
+                    &format!("expected the columns {}", Self::COLUMNS),
+                ));
+            } else {
+                let f: Vec<&str> = line.split(',').collect();
+                let row = match f[..] {
+                    [a, b, c, d] => (|| {
+                        Some((
+                            a.parse().ok()?,
+                            b.parse().ok()?,
+                            c.parse().ok()?,
+                            d.parse().ok()?,
+                        ))
+                    })(),
+                    _ => None,
+                };
+                csv.rows.push(
+                    row.ok_or_else(|| bad(i + 1, "not a sample (seconds,step,bytes,segment)"))?,
+                );
+            }
+        }
+        Ok(csv)
+    }
+
+    /// The CSV with segment `r` after the earlier ones (their samples past
+    /// `r`'s first step are dropped: those steps are run again).
+    fn with(
+        &self,
+        r: &jostle::experiments::soak::SoakReport,
+        args: &SoakArgs,
+        meta: &jostle::experiments::Meta,
+    ) -> String {
+        let seg = self.segments.len();
+        let growth = match r.growth_percent() {
+            Some(g) => format!("{g:+.2} % once warmed up"),
+            None => "not yet warmed up".into(),
+        };
+        let mut s = format!(
+            "# bench soak: {} spheres (chute bed, full model), {} of {} steps on {}, {} \
+             segment(s); {} ({})\n",
+            r.spheres,
+            r.steps,
+            args.steps,
+            args.engine.name(),
+            seg + 1,
+            meta.cpu,
+            meta.adapter,
+        );
+        for line in &self.segments {
+            s.push_str(line);
+            s.push('\n');
+        }
+        s.push_str(&format!(
+            "# segment {seg}: steps {}–{} in {:.0} s, {} checkpoints, {} frames, {growth}; \
+             commit {}, started {}{}\n",
+            r.first_step,
+            r.steps,
+            r.seconds,
+            r.checkpoints,
+            r.frames,
+            meta.commit,
+            meta.date,
+            if seg > 0 {
+                " (resumed from the checkpoint)"
+            } else {
+                ""
+            }
+        ));
+        s.push_str(Self::COLUMNS);
+        s.push('\n');
+        for &(t, step, rss, k) in self.rows.iter().filter(|x| x.1 <= r.first_step) {
+            s.push_str(&format!("{t:.1},{step},{rss},{k}\n"));
+        }
+        for x in &r.samples {
+            s.push_str(&format!("{:.1},{},{},{seg}\n", x.seconds, x.step, x.rss));
+        }
+        s
+    }
 }
 
 fn render(args: &RenderBenchArgs) -> Result<(), Error> {

@@ -7,6 +7,11 @@
 //! and frames set the buffers' high-water marks (with the default cadence
 //! of 10⁴ steps, the first checkpoint comes long after the first minute).
 //! Minutes to hours: a benchmark, not a test.
+//!
+//! A soak of hours may be stopped (a machine's session ends, a node is
+//! reclaimed): [`SoakConfig::resume`] goes on from the checkpoint in its
+//! folder, bit for bit as if it had not stopped, as a *segment* of its own
+//! with its own warm-up (a new process sets new high-water marks).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -18,12 +23,18 @@ use crate::gpu::GpuContext;
 use crate::io::{Checkpoint, Commit, Frame, TrajectoryWriter, WriteOptions};
 use crate::sim::Engine;
 
+/// What the soak's checkpoints say they are (`jostle info` prints it, and
+/// a resume refuses a checkpoint that says otherwise).
+pub const ORIGIN: &str = "bench soak: the chute bed";
+
 /// What to run.
 #[derive(Clone, Debug)]
 pub struct SoakConfig {
     pub engine: EngineKind,
-    /// About this many spheres (the bed rounds to whole columns).
+    /// About this many spheres (the bed rounds to whole columns; a resume
+    /// takes the checkpoint's).
     pub spheres: u32,
+    /// Steps in all, counted from the soak's start (through resumes).
     pub steps: u64,
     pub checkpoint_every: u64,
     pub save_every: u64,
@@ -31,81 +42,151 @@ pub struct SoakConfig {
     pub max_seconds: Option<f64>,
     /// Seconds between memory samples.
     pub sample_seconds: f64,
-    /// Where the checkpoint and the trajectory go.
+    /// Where the checkpoint (`soak.ckpt`) and the trajectory go: `soak.dump`
+    /// from the start, `soak-from-STEP.dump` from a resume.
     pub dir: PathBuf,
+    /// Go on from `dir`'s checkpoint instead of starting the bed.
+    pub resume: bool,
+}
+
+impl SoakConfig {
+    /// The soak's checkpoint.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.dir.join("soak.ckpt")
+    }
 }
 
 /// One memory sample.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SoakSample {
+    /// Wall seconds since this segment started.
     pub seconds: f64,
+    /// Steps done since the soak's start.
     pub step: u64,
     pub rss: u64,
 }
 
-/// What the soak found.
+/// What one segment of the soak found (so far, while it runs).
 #[derive(Clone, Debug)]
 pub struct SoakReport {
     pub spheres: usize,
+    /// The step it started from (0, or the checkpoint's on a resume).
+    pub first_step: u64,
+    /// The step it reached.
     pub steps: u64,
     pub seconds: f64,
     pub checkpoints: u32,
     pub frames: usize,
     pub samples: Vec<SoakSample>,
-    /// Resident memory at the first sample once warmed up (after a minute
-    /// and two checkpoint and frame cycles), and the largest after it
-    /// (None when the run ended before).
-    pub after_warmup: Option<(u64, u64)>,
+    /// Steps after `first_step` before it counts as warmed up (two
+    /// checkpoint and frame cycles).
+    pub warm_steps: u64,
 }
 
 impl SoakReport {
-    /// Growth once warmed up, in %.
-    pub fn growth_percent(&self) -> Option<f64> {
-        self.after_warmup
-            .map(|(at, max)| 100.0 * (max as f64 - at as f64) / at as f64)
+    /// Resident memory at the first sample once warmed up (after a minute
+    /// and two checkpoint and frame cycles), and the largest after it
+    /// (None while the segment has not got there).
+    pub fn after_warmup(&self) -> Option<(u64, u64)> {
+        let mut after = self
+            .samples
+            .iter()
+            .filter(|s| s.seconds >= 60.0 && s.step >= self.first_step + self.warm_steps);
+        let first = after.next()?;
+        Some((
+            first.rss,
+            after.map(|s| s.rss).max().unwrap_or(0).max(first.rss),
+        ))
     }
 
-    /// The samples as CSV.
-    pub fn csv(&self) -> String {
-        let mut s = String::from("seconds,step,rss_bytes\n");
-        for x in &self.samples {
-            s.push_str(&format!("{:.1},{},{}\n", x.seconds, x.step, x.rss));
-        }
-        s
+    /// Growth once warmed up, in %.
+    pub fn growth_percent(&self) -> Option<f64> {
+        self.after_warmup()
+            .map(|(at, max)| 100.0 * (max as f64 - at as f64) / at as f64)
     }
 }
 
-/// Runs the soak.
-pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakReport, Error> {
+/// Runs one segment of the soak: from the start, or from `cfg.dir`'s
+/// checkpoint when `cfg.resume`. `progress` sees the report after every
+/// memory sample and every checkpoint (to write it out as it goes, so a
+/// soak that is killed leaves its samples).
+pub fn run_soak(
+    cfg: &SoakConfig,
+    gpu: Option<&Arc<GpuContext>>,
+    progress: &mut dyn FnMut(&SoakReport) -> Result<(), Error>,
+) -> Result<SoakReport, Error> {
     if cfg.steps == 0 || cfg.checkpoint_every == 0 || cfg.save_every == 0 {
         return Err(Error::invalid(
             "bench soak needs --steps, --checkpoint-every and --save-every above 0",
         ));
     }
-    let (start, side) = super::chute::chute_bed(cfg.spheres, 7);
-    let params = super::chute::chute_params(side);
-    cfg.engine
-        .check(gpu.map(|g| g.as_ref()), &params, start.len() as u32)?;
-    cfg.engine
-        .check_memory(gpu.map(|g| g.as_ref()), &params, start.len() as u64, true)?;
-    let mut engine = cfg.engine.build(gpu, params, &start)?;
-    let ckpt = cfg.dir.join("soak.ckpt");
+    let ckpt = cfg.checkpoint();
+    let (mut engine, params, first_step) = if cfg.resume {
+        if !ckpt.exists() {
+            return Err(Error::invalid(format!(
+                "{}: no checkpoint to go on from (a soak writes one there every \
+                 --checkpoint-every steps): start the soak without --resume",
+                ckpt.display()
+            )));
+        }
+        let c = Checkpoint::read(&ckpt)?;
+        if c.origin != ORIGIN || c.engine != cfg.engine.name() {
+            return Err(Error::invalid(format!(
+                "{} was written by {} for \"{}\", not by bench soak on {}: resume a soak with \
+                 the engine that wrote it (--engine {})",
+                ckpt.display(),
+                c.engine,
+                c.origin,
+                cfg.engine.name(),
+                c.engine
+            )));
+        }
+        if c.steps >= cfg.steps {
+            return Err(Error::invalid(format!(
+                "{} is already at step {}: ask for more --steps than that to go on",
+                ckpt.display(),
+                c.steps
+            )));
+        }
+        let (engine, _) = cfg.engine.restart(gpu, &c)?;
+        (engine, c.params, c.steps)
+    } else {
+        let (start, side) = super::chute::chute_bed(cfg.spheres, 7);
+        let params = super::chute::chute_params(side);
+        cfg.engine
+            .check(gpu.map(|g| g.as_ref()), &params, start.len() as u32)?;
+        cfg.engine
+            .check_memory(gpu.map(|g| g.as_ref()), &params, start.len() as u64, true)?;
+        (cfg.engine.build(gpu, params, &start)?, params, 0)
+    };
+    let dump = if first_step == 0 {
+        "soak.dump".to_string()
+    } else {
+        format!("soak-from-{first_step}.dump")
+    };
     let mut traj = TrajectoryWriter::create(
-        &cfg.dir.join("soak.dump"),
+        &cfg.dir.join(dump),
         None,
         Commit::PerFrame,
         WriteOptions::default(),
     )?;
     let rss = || crate::resources::current_rss().unwrap_or(0);
     let t0 = Instant::now();
-    let mut samples = vec![SoakSample {
+    let mut r = SoakReport {
+        spheres: engine.len(),
+        first_step,
+        steps: first_step,
         seconds: 0.0,
-        step: 0,
-        rss: rss(),
-    }];
+        checkpoints: 0,
+        frames: 0,
+        samples: vec![SoakSample {
+            seconds: 0.0,
+            step: first_step,
+            rss: rss(),
+        }],
+        warm_steps: 2 * cfg.checkpoint_every.max(cfg.save_every),
+    };
     let mut next_sample = cfg.sample_seconds;
-    let mut done = 0u64;
-    let mut checkpoints = 0;
     let frame = |e: &mut dyn Engine, step: u64| -> Result<Frame, Error> {
         let s = e.read_state()?;
         Ok(Frame::from_state(
@@ -114,65 +195,57 @@ pub fn run_soak(cfg: &SoakConfig, gpu: Option<&Arc<GpuContext>>) -> Result<SoakR
             Some(step as f64 * f64::from(params.dt)),
         ))
     };
-    traj.write(&frame(engine.as_mut(), 0)?)?;
-    while done < cfg.steps {
+    if first_step == 0 {
+        traj.write(&frame(engine.as_mut(), 0)?)?;
+    }
+    while r.steps < cfg.steps {
         if cfg
             .max_seconds
             .is_some_and(|m| t0.elapsed().as_secs_f64() >= m)
         {
             break;
         }
+        let done = r.steps;
         let to = |k: u64| k - done % k;
         let chunk = 64
             .min(cfg.steps - done)
             .min(to(cfg.checkpoint_every))
             .min(to(cfg.save_every));
         engine.run(chunk as u32)?;
-        done += chunk;
-        if done.is_multiple_of(cfg.save_every) {
-            traj.write(&frame(engine.as_mut(), done)?)?;
+        r.steps += chunk;
+        if r.steps.is_multiple_of(cfg.save_every) {
+            traj.write(&frame(engine.as_mut(), r.steps)?)?;
         }
-        if done.is_multiple_of(cfg.checkpoint_every) {
-            Checkpoint::of(engine.as_mut(), params, done, "bench soak: the chute bed")?
-                .write(&ckpt)?;
-            checkpoints += 1;
+        let checkpointed = r.steps.is_multiple_of(cfg.checkpoint_every);
+        if checkpointed {
+            Checkpoint::of(engine.as_mut(), params, r.steps, ORIGIN)?.write(&ckpt)?;
+            r.checkpoints += 1;
         }
         let now = t0.elapsed().as_secs_f64();
-        if now >= next_sample {
-            samples.push(SoakSample {
+        if now >= next_sample || checkpointed {
+            r.samples.push(SoakSample {
                 seconds: now,
-                step: done,
+                step: r.steps,
                 rss: rss(),
             });
-            next_sample = now + cfg.sample_seconds;
+            if now >= next_sample {
+                next_sample = now + cfg.sample_seconds;
+            }
+            r.seconds = now;
+            r.frames = traj.frames();
+            progress(&r)?;
         }
     }
-    let frames = traj.frames();
+    r.frames = traj.frames();
     traj.finish()?;
-    let seconds = t0.elapsed().as_secs_f64();
-    samples.push(SoakSample {
-        seconds,
-        step: done,
-        rss: rss(),
-    });
-    let warm_step = 2 * cfg.checkpoint_every.max(cfg.save_every);
-    let after: Vec<&SoakSample> = samples
-        .iter()
-        .filter(|s| s.seconds >= 60.0 && s.step >= warm_step)
-        .collect();
-    let after_warmup = after.first().map(|first| {
-        (
-            first.rss,
-            after.iter().map(|s| s.rss).max().unwrap_or(first.rss),
-        )
-    });
-    Ok(SoakReport {
-        spheres: start.len(),
-        steps: done,
-        seconds,
-        checkpoints,
-        frames,
-        samples,
-        after_warmup,
-    })
+    r.seconds = t0.elapsed().as_secs_f64();
+    if r.samples.last().is_none_or(|s| s.step < r.steps) {
+        r.samples.push(SoakSample {
+            seconds: r.seconds,
+            step: r.steps,
+            rss: rss(),
+        });
+    }
+    progress(&r)?;
+    Ok(r)
 }
