@@ -786,9 +786,13 @@ fn a_soak_killed_and_resumed_goes_on_bit_for_bit_and_keeps_its_samples() {
             (f[1].parse().unwrap(), f[3].parse().unwrap())
         })
         .collect();
-    // The killed segment's samples up to the checkpoint, then the new one's.
+    // The killed segment's samples up to the checkpoint (the last one it
+    // wrote was at that checkpoint or the one before, if it was killed
+    // between writing the checkpoint and the CSV), then the new one's.
     assert!(rows.windows(2).all(|w| w[0] <= w[1]), "{csv}");
-    assert!(rows.iter().any(|&(s, k)| k == 0 && s == at), "{csv}");
+    let killed = rows.iter().filter(|r| r.1 == 0).map(|r| r.0);
+    assert!(killed.clone().max() >= Some(at - 10), "{csv}");
+    assert!(killed.max() <= Some(at), "{csv}");
     assert_eq!(rows.last(), Some(&(target, 1)), "{csv}");
     // One soak straight through: the same frames, to the digit, the killed
     // run's past its checkpoint too.

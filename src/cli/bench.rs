@@ -479,10 +479,19 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
         dir,
         resume: args.resume,
     };
+    let bar = super::common::progress(u32::try_from(args.steps).unwrap_or(u32::MAX), false, "soak");
     let mut write = |r: &jostle::experiments::soak::SoakReport| {
+        if bar.position() == 0 {
+            // A resume starts where its checkpoint was: the rate from here.
+            bar.set_position(r.steps);
+            bar.reset_eta();
+        }
+        bar.set_position(r.steps);
         write_atomic(&args.out, &earlier.with(r, args, &meta))
     };
-    let r = run_soak(&cfg, gpu.as_ref(), &mut write)?;
+    let r = run_soak(&cfg, gpu.as_ref(), &mut write);
+    bar.finish_and_clear();
+    let r = r?;
     let peak = r.samples.iter().map(|s| s.rss).max().unwrap_or(0);
     println!(
         "  ran steps {}–{} in {:.0} s ({:.2e} particle-steps/s), {} checkpoints, {} frames",
