@@ -455,19 +455,6 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
     } else {
         SoakCsv::default()
     };
-    println!(
-        "jostle bench soak on {} ({}), commit {}: {}, {} steps in all, {}",
-        meta.cpu,
-        meta.adapter,
-        meta.commit,
-        if args.resume {
-            format!("going on from {}", dir.join("soak.ckpt").display())
-        } else {
-            format!("{} spheres", args.spheres)
-        },
-        args.steps,
-        args.engine.name(),
-    );
     let cfg = SoakConfig {
         engine: args.engine,
         spheres: args.spheres,
@@ -479,6 +466,19 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
         dir,
         resume: args.resume,
     };
+    println!(
+        "jostle bench soak on {} ({}), commit {}: {}, {} steps in all, {}",
+        meta.cpu,
+        meta.adapter,
+        meta.commit,
+        if args.resume {
+            format!("going on from {}", cfg.checkpoint().display())
+        } else {
+            format!("{} spheres", args.spheres)
+        },
+        args.steps,
+        args.engine.name(),
+    );
     let bar = super::common::progress(u32::try_from(args.steps).unwrap_or(u32::MAX), false, "soak");
     let mut write = |r: &jostle::experiments::soak::SoakReport| {
         if bar.position() == 0 {
@@ -551,46 +551,36 @@ impl SoakCsv {
     fn read(path: &std::path::Path) -> Result<Self, Error> {
         let text =
             std::fs::read_to_string(path).map_err(|e| jostle::io::text::io_error(path, e))?;
-        let bad = |line: usize, why: &str| {
+        let bad = |line: u64, why: &str| {
             Error::invalid(format!(
                 "{} line {line}: {why}; --resume adds to a CSV that bench soak wrote (move this \
                  one away, or name another with --out)",
                 path.display()
             ))
         };
-        let mut csv = SoakCsv::default();
-        let mut columns = false;
-        for (i, line) in text.lines().enumerate() {
-            if let Some(seg) = line.strip_prefix("# segment ") {
-                csv.segments.push(format!("# segment {seg}"));
-            } else if line.starts_with('#') {
-                // The title, written anew with the totals.
-            } else if line == Self::COLUMNS {
-                columns = true;
-            } else if !columns {
-                return Err(bad(
-                    i + 1,
-                    &format!("expected the columns {}", Self::COLUMNS),
-                ));
-            } else {
-                let f: Vec<&str> = line.split(',').collect();
-                let row = match f[..] {
-                    [a, b, c, d] => (|| {
-                        Some((
-                            a.parse().ok()?,
-                            b.parse().ok()?,
-                            c.parse().ok()?,
-                            d.parse().ok()?,
-                        ))
-                    })(),
-                    _ => None,
-                };
-                csv.rows.push(
-                    row.ok_or_else(|| bad(i + 1, "not a sample (seconds,step,bytes,segment)"))?,
-                );
-            }
+        // The title is written anew with the totals; the segment lines stay.
+        let segments = text
+            .lines()
+            .filter(|l| l.starts_with("# segment "))
+            .map(str::to_string)
+            .collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let at = |e: &csv::Error| e.position().map_or(0, csv::Position::line);
+        let columns = reader.headers().map_err(|e| bad(at(&e), &e.to_string()))?;
+        if !columns.iter().eq(Self::COLUMNS.split(',')) {
+            let line = columns.position().map_or(0, csv::Position::line);
+            return Err(bad(
+                line,
+                &format!("expected the columns {}", Self::COLUMNS),
+            ));
         }
-        Ok(csv)
+        let rows = reader
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(at(&e), "not a sample (seconds,step,bytes,segment)"))?;
+        Ok(SoakCsv { segments, rows })
     }
 
     /// The CSV with segment `r` after the earlier ones (their samples past

@@ -57,7 +57,7 @@ impl SoakConfig {
 }
 
 /// One memory sample.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub struct SoakSample {
     /// Wall seconds since this segment started.
     pub seconds: f64,
