@@ -3,7 +3,9 @@
 # software driver where there is no GPU driver, Xvfb, xdotool and
 # ImageMagick for the viewer test, LAMMPS for the interop suite), checks
 # formatting, runs every test (GPU tests fail, never skip, when no adapter is
-# found), the interop suite (scripts/interop.sh: the users' own tools read
+# found; tests/docs.rs runs the commands the README and the guide show, checks
+# their links and that the CLI reference is current), builds the user guide
+# (scripts/docs.sh: mdBook, from PyPI, cached), the interop suite (scripts/interop.sh: the users' own tools read
 # jostle's files, in a cached Python environment), the Python package
 # (scripts/python.sh: `pip install ./python`, its stubs, pytest, the
 # examples), the browser page (scripts/web-test.sh: built for wasm32 and
@@ -18,6 +20,8 @@ echo "test: cargo fmt --check"
 cargo fmt --all -- --check
 echo "test: cargo test --features jostle/mpi (dependencies optimised; see Cargo.toml [profile.dev])"
 cargo test --locked --workspace --all-targets --no-fail-fast --features jostle/mpi
+echo "test: the user guide (scripts/docs.sh: mdbook build docs, warnings are errors)"
+bash scripts/docs.sh
 echo "test: interop (OVITO, VTK, ASE, MDAnalysis, meshio, plyfile, pandas, LAMMPS read jostle's files)"
 bash scripts/interop.sh
 echo "test: Python package (pip install ./python, stubtest, pytest, examples)"

@@ -7,7 +7,7 @@
 2. Reading `positions` of 1 M spheres against one plain copy of the same
    bytes (`np.copy` of an N×3 float32 array): how many copies a read costs.
 
-Build both in release first (the README's Python section says how):
+Build both in release first (the guide's Python chapter, docs/src/python.md, says how):
     cargo build --release --example step
     pip install ./python
     python python/bench/overhead.py [N] [REPEATS] [ENGINE]

@@ -1,6 +1,6 @@
 # Type stubs of the extension module jostle._jostle (python/src). Checked
 # against the built module by `mypy.stubtest` in scripts/python.sh, and the
-# README's API section lists what these declare.
+# guide's API section (docs/src/python.md) lists what these declare.
 from os import PathLike
 from typing import Any, Iterator, Literal, Mapping, Sequence, TypedDict, Union, final
 

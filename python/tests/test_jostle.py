@@ -503,12 +503,12 @@ def test_ctrl_c_stops_a_long_step_and_leaves_a_usable_simulation():
 # --- the documentation ---------------------------------------------------------------
 
 
-def test_the_readme_api_section_is_what_the_stubs_declare():
+def test_the_guide_api_section_is_what_the_stubs_declare():
     import ast
 
     stubs = ast.parse((ROOT / "python" / "jostle" / "_jostle.pyi").read_text())
-    readme = (ROOT / "README.md").read_text()
-    api = readme.split("<!-- python-api -->")[1].split("<!-- /python-api -->")[0]
+    guide = (ROOT / "docs" / "src" / "python.md").read_text()
+    api = guide.split("<!-- python-api -->")[1].split("<!-- /python-api -->")[0]
     declared = []
     for node in stubs.body:
         if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
@@ -522,7 +522,7 @@ def test_the_readme_api_section_is_what_the_stubs_declare():
             declared.append(node.target.id)
     declared.append("__version__")
     missing = sorted({d for d in declared if d not in api})
-    assert not missing, f"in the stubs but not in the README's API section: {missing}"
+    assert not missing, f"in the stubs but not in the guide's API section: {missing}"
     # And the other way: every public name the module has is in the stubs.
     public = {n for n in dir(jostle._jostle) if not n.startswith("_")}
     assert public <= set(declared), public - set(declared)

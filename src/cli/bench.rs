@@ -975,14 +975,7 @@ fn bench_meta(gpu: Option<&GpuContext>) -> jostle::experiments::Meta {
 }
 
 pub(super) fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
-    let mut temp = jostle::io::temp_beside(path)?;
-    temp.as_file_mut()
-        .write_all(text.as_bytes())
-        .map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    jostle::io::persist(temp, path)
+    jostle::io::write_atomic(path, text.as_bytes())
 }
 
 fn print_fall_row(r: &jostle::experiments::FallRow) {

@@ -6,6 +6,7 @@ mod data;
 mod info;
 mod interrupt;
 mod physics;
+mod reference;
 mod render;
 mod run;
 #[cfg(feature = "mpi")]
@@ -92,6 +93,19 @@ enum Command {
     /// the output format holds many (.dump, .xyz, .pvd); pick one with
     /// --frame otherwise. Written atomically.
     Convert(data::ConvertArgs),
+    /// Write the command-line reference (a Markdown page per subcommand
+    /// for the user guide, and man pages) from the CLI's own help: what
+    /// `docs/src/reference/` and `docs/man/` hold. For maintainers.
+    #[command(hide = true)]
+    Reference(ReferenceArgs),
+}
+
+#[derive(Args, Debug)]
+struct ReferenceArgs {
+    /// The guide's folder: pages go to DOCS/src/reference, man pages to
+    /// DOCS/man, their list into DOCS/src/SUMMARY.md.
+    #[arg(long, default_value = "docs")]
+    docs: PathBuf,
 }
 
 /// Which engine `run` uses.
@@ -648,6 +662,10 @@ pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
             run::run(&a, &ckpt)
         }
         Command::Convert(a) => data::convert(&a),
+        Command::Reference(a) => {
+            use clap::CommandFactory;
+            reference::write(Cli::command(), &a.docs)
+        }
         Command::Verify(VerifyArgs {
             what: Some(VerifyWhat::Physics(p)),
             ..

@@ -81,6 +81,17 @@ pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile, Error> {
     })
 }
 
+/// Writes `bytes` to `path` atomically: into a temporary file beside it,
+/// renamed over it once complete, so a reader never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    use std::io::Write as _;
+    let mut temp = temp_beside(path)?;
+    temp.as_file_mut()
+        .write_all(bytes)
+        .map_err(|e| text::io_error(path, e))?;
+    persist(temp, path)
+}
+
 /// Moves a finished temporary file onto `path` (atomic on one file system).
 pub fn persist(temp: tempfile::NamedTempFile, path: &Path) -> Result<(), Error> {
     temp.as_file()

@@ -26,9 +26,9 @@ pub enum SceneKind {
     Lattice,
     /// Spheres poured onto the ground over time, as LAMMPS `fix pour`:
     /// batches placed without overlaps in a region `pour_width` wide (the
-    /// whole domain along periodic axes) 20 radii up, `pour_rate` a second.
-    /// Built by `EngineKind::build_scene` (the engine grows), not by
-    /// [`SceneSpec::build`].
+    /// whole domain along periodic axes) 20 radii up, `pour_rate` a second;
+    /// the engine grows batch by batch (`EngineKind::build_scene`; not
+    /// `SceneSpec::build`, which makes a start all at once).
     Pour,
 }
 

@@ -1,4 +1,5 @@
-// The README's picture of the page (scripts/web-screenshot.sh): headless
+// The guide's picture of the page, docs/src/images/web-page.png
+// (scripts/web-screenshot.sh; shown in docs/src/browser.md): headless
 // Chromium's screenshot of the page (its panel; the WebGPU canvas reads
 // back blank in headless mode) with the page's own screenshot of the
 // canvas — the same view drawn offscreen by the page — laid over it.

@@ -26,6 +26,7 @@ use wasm_bindgen::prelude::*;
 use web_sys::HtmlCanvasElement;
 
 use crate::files::FileFrame;
+use crate::js;
 use crate::query::PageSettings;
 
 /// What to do where the browser gives no WebGPU adapter.
@@ -33,10 +34,6 @@ pub const NO_WEBGPU_HELP: &str = "this browser gave the page no WebGPU adapter. 
      Chrome and Edge 113+, Safari 26 and Firefox 141+ (Windows); on Linux start Chromium with \
      --enable-unsafe-webgpu --enable-features=Vulkan, or enable chrome://flags/#enable-unsafe-webgpu. \
      Without a browser GPU, `jostle view` runs the same simulation natively";
-
-pub(crate) fn js(e: impl std::fmt::Display) -> JsValue {
-    JsValue::from_str(&e.to_string())
-}
 
 /// The running page: device, canvas surface, engine, renderer, camera.
 #[wasm_bindgen]

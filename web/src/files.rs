@@ -17,7 +17,7 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 
-use crate::app::js;
+use crate::js;
 
 /// Bytes read to guess a format from the content.
 const SNIFF: u64 = 4096;

@@ -22,6 +22,13 @@ pub use app::App;
 #[cfg(target_arch = "wasm32")]
 pub use files::{FileFrame, ParticleFile};
 
+/// A message as the JavaScript error value the page's entry points throw
+/// (used by `app` and `files`, so neither imports the other for it).
+#[cfg(target_arch = "wasm32")]
+pub(crate) fn js(e: impl std::fmt::Display) -> wasm_bindgen::JsValue {
+    wasm_bindgen::JsValue::from_str(&e.to_string())
+}
+
 /// Called once when the module loads: panics go to the console with their
 /// message instead of "unreachable executed".
 #[cfg(target_arch = "wasm32")]
