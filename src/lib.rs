@@ -19,7 +19,7 @@
 
 pub mod colour;
 pub mod cpu;
-pub mod dist;
+pub mod distributed;
 pub mod engines;
 pub mod error;
 /// Benchmarks and reports: native only (plotters' fonts, threads, clocks).

@@ -98,7 +98,7 @@ pub struct MpiRankArgs {
     #[arg(long)]
     steps: u32,
     #[arg(long, value_enum)]
-    cuts: jostle::dist::Cuts,
+    cuts: jostle::distributed::Cuts,
 }
 
 #[derive(Args, Debug)]
@@ -1261,7 +1261,7 @@ fn skipped(
 /// `bench mpi-rank`: one measured run, alone or as one of mpirun's
 /// processes; rank 0 (or the lone process) prints its JSON line.
 fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
-    let run = if jostle::dist::launched_by_mpi() {
+    let run = if jostle::distributed::launched_by_mpi() {
         mpi_rank_over_mpi(a)?
     } else {
         Some(jostle::experiments::mpi_bench::run_single(
@@ -1281,7 +1281,7 @@ fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
 fn mpi_rank_over_mpi(
     a: &MpiRankArgs,
 ) -> Result<Option<jostle::experiments::mpi_bench::MpiRun>, Error> {
-    let Some((_universe, comm)) = jostle::dist::mpi::init() else {
+    let Some((_universe, comm)) = jostle::distributed::mpi::init() else {
         return Err(Error::invalid("MPI was initialised twice"));
     };
     // A panic must end every process (see `run_mpi::run`).
@@ -1291,7 +1291,7 @@ fn mpi_rank_over_mpi(
     let Ok(run) = run else {
         eprintln!(
             "jostle: error: rank {} panicked",
-            jostle::dist::Comm::rank(&comm)
+            jostle::distributed::Comm::rank(&comm)
         );
         comm.abort(101)
     };
@@ -1300,7 +1300,7 @@ fn mpi_rank_over_mpi(
         Err(e) => {
             eprintln!(
                 "jostle: error: rank {}: {e}",
-                jostle::dist::Comm::rank(&comm)
+                jostle::distributed::Comm::rank(&comm)
             );
             comm.abort(e.exit_code())
         }

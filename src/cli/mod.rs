@@ -648,7 +648,7 @@ pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
                     "--restart goes on with one engine: --engine all compares engines on a new scene",
                 ));
             }
-            if jostle::dist::launched_by_mpi() {
+            if jostle::distributed::launched_by_mpi() {
                 #[cfg(feature = "mpi")]
                 return run_mpi::run(&a, &ckpt);
                 #[cfg(not(feature = "mpi"))]

@@ -10,7 +10,7 @@
 //! whole of it, with a checkpoint's parameters;
 //! `Distributed::new` then sends each sphere to the owner of its box. No
 //! other process ever holds the whole start. A
-//! pour's batches are placed by rank 0 too (`dist::Pour`).
+//! pour's batches are placed by rank 0 too (`distributed::Pour`).
 //! Rank 0 alone prints and writes: trajectories come to it a process at
 //! a time (a `.pvd` in pieces), the final state CSV a range of ids at a
 //! time, other single-frame files gathered. An error on any process is printed by
@@ -22,8 +22,10 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::cpu::CpuGridEngine;
-use jostle::dist::mpi::Mpi;
-use jostle::dist::{Comm, Cuts, Distributed, GpuLocal, Local, Part, Pour, Traffic, broadcast};
+use jostle::distributed::mpi::Mpi;
+use jostle::distributed::{
+    Comm, Cuts, Distributed, GpuLocal, Local, Part, Pour, Traffic, broadcast,
+};
 use jostle::engines::EngineKind;
 use jostle::gpu::GpuContext;
 use jostle::io::{
@@ -41,7 +43,7 @@ use super::{EngineChoice, OutArgs, RunArgs};
 
 /// `run` over MPI; never returns on a failure of one process alone.
 pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
-    let Some((universe, comm)) = jostle::dist::mpi::init() else {
+    let Some((universe, comm)) = jostle::distributed::mpi::init() else {
         return Err(Error::invalid("MPI was initialised twice"));
     };
     let (rank, size) = (comm.rank(), comm.size());
@@ -157,7 +159,7 @@ fn cpu_local() -> Result<((), String), Error> {
 /// picks ([`GpuContext::for_local_rank`]), and the summary's line (rank
 /// 0's GPU).
 fn gpu_local() -> Result<(Arc<GpuContext>, String), Error> {
-    let (ctx, index, count) = GpuContext::for_local_rank(jostle::dist::local_rank())?;
+    let (ctx, index, count) = GpuContext::for_local_rank(jostle::distributed::local_rank())?;
     let line = format!(
         "each on a GPU of its node (local rank modulo {count}); rank 0: {}, adapter {index}",
         ctx.describe()

@@ -248,7 +248,7 @@ pub struct CpuGridEngine {
 }
 
 /// What makes a [`CpuGridEngine`] one process's part of a distributed run
-/// (`dist::Distributed`): its first `owned` spheres (original order) are
+/// (`distributed::Distributed`): its first `owned` spheres (original order) are
 /// its own, the rest ghosts of its neighbours' spheres within contact
 /// reach; `keys` are every sphere's global id (partners in the contact
 /// tables are named by them, so tables mean the same on every process);

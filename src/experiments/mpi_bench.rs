@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Error;
 use crate::cpu::CpuGridEngine;
-use crate::dist::{Comm, Cuts, Distributed, Part};
+use crate::distributed::{Comm, Cuts, Distributed, Part};
 use crate::sim::contact::ContactHistory;
 use crate::sim::{Engine, ParticleState, SimParams};
 

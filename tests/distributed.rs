@@ -8,7 +8,7 @@ mod common;
 
 use glam::Vec4;
 use jostle::cpu::CpuGridEngine;
-use jostle::dist::{Cuts, Distributed, Part, Solo};
+use jostle::distributed::{Cuts, Distributed, Part, Solo};
 use jostle::sim::contact::ContactHistory;
 use jostle::sim::{Engine, Response, SimParams, Tolerance, compare_states};
 use rand::{Rng, SeedableRng};
@@ -64,7 +64,7 @@ fn one_process_steps_as_cpu_grid() {
     }
 }
 
-/// A pour through `dist::Pour` on one process inserts what the pouring
+/// A pour through `distributed::Pour` on one process inserts what the pouring
 /// engine does: the same spheres after every batch, and (the full model:
 /// Hertz, history, rolling resistance) the same steps as `cpu-grid` within
 /// the cross-engine tolerance over the first four intervals (2556
@@ -74,7 +74,7 @@ fn one_process_steps_as_cpu_grid() {
 /// batches are checked by count alone: the pour inserts what is due, wherever the heap lies.
 #[test]
 fn a_pour_on_one_process_inserts_as_the_pouring_engine() {
-    use jostle::dist::Pour;
+    use jostle::distributed::Pour;
     use jostle::engines::EngineKind;
     use jostle::sim::PourResume;
     let (params, scene) = common::small_pour();

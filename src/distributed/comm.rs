@@ -1,6 +1,6 @@
 //! What a distributed run needs from its processes' transport: the few
 //! collective and neighbour operations of [`Comm`]. MPI gives them
-//! (`dist::mpi`, behind the `mpi` feature); [`Solo`] is a run of one
+//! (`distributed::mpi`, behind the `mpi` feature); [`Solo`] is a run of one
 //! process without MPI.
 
 /// The operations a distributed run uses. Every call is collective: each

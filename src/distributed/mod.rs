@@ -12,13 +12,17 @@ pub mod engine;
 pub mod local;
 #[cfg(feature = "mpi")]
 pub mod mpi;
+pub mod part;
 pub mod pour;
+pub mod traffic;
 
 pub use comm::{Comm, Solo, broadcast};
 pub use decomp::{Aabb, Cuts, Decomposition};
-pub use engine::{Distributed, Part, Traffic};
+pub use engine::Distributed;
 pub use local::{GpuLocal, Local};
+pub use part::{Part, RangeReader};
 pub use pour::Pour;
+pub use traffic::Traffic;
 
 /// Whether an MPI launcher (`mpirun`, `mpiexec`, `srun` with PMI/PMIx)
 /// started this process: the variables Open MPI, MPICH and Slurm set for

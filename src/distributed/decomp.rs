@@ -362,7 +362,7 @@ impl Decomposition {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dist::Comm;
+    use crate::distributed::Comm;
     use rand::{Rng, SeedableRng};
 
     /// P ranks, every point on this one: the sums are the points' own, so
