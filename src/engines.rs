@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine, GpuResident};
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 use crate::sim::{Engine, ParticleState, PourResume, Response, Resume, SimParams};
 
 /// The engines jostle has.

@@ -9,7 +9,7 @@ mod common;
 use glam::Vec4;
 use jostle::cpu::CpuGridEngine;
 use jostle::distributed::{Cuts, Distributed, Part, Solo};
-use jostle::sim::contact::ContactHistory;
+use jostle::sim::history::ContactHistory;
 use jostle::sim::{Engine, Response, SimParams, Tolerance, compare_states};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

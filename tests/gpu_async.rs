@@ -228,7 +228,7 @@ fn a_snapshot_read_without_waiting_is_the_blocking_read() {
             kind.name()
         );
         // Empty slots hold NaN (the tables' fill), so compare bits.
-        let bits = |h: &jostle::sim::contact::ContactHistory| {
+        let bits = |h: &jostle::sim::history::ContactHistory| {
             let words: Vec<[u32; 4]> = h
                 .hist
                 .iter()

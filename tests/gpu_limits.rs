@@ -173,7 +173,7 @@ fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
                     // Bit for bit (empty slots hold NaN, which == refuses).
                     let (x, y) = (split.read_history().unwrap(), whole.read_history().unwrap());
                     assert_eq!(x.ids, y.ids, "{label}: contact partners");
-                    let bits = |h: &jostle::sim::contact::ContactHistory| -> Vec<u32> {
+                    let bits = |h: &jostle::sim::history::ContactHistory| -> Vec<u32> {
                         bytemuck::cast_slice(&h.hist).to_vec()
                     };
                     assert_eq!(bits(&x), bits(&y), "{label}: contact history");

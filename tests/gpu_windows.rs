@@ -52,7 +52,7 @@ fn contact_tables_in_windows_give_the_same_run() {
     // The history came through the windows whole.
     let (hg, hc) = (gpu.read_history().unwrap(), cpu.read_history().unwrap());
     let held =
-        |h: &jostle::sim::contact::ContactHistory| h.ids.iter().filter(|&&i| i != u32::MAX).count();
+        |h: &jostle::sim::history::ContactHistory| h.ids.iter().filter(|&&i| i != u32::MAX).count();
     assert!(
         held(&hg) > n && held(&hg).abs_diff(held(&hc)) <= 8,
         "{} vs {}",

@@ -31,7 +31,7 @@ use jostle::gpu::GpuContext;
 use jostle::io::{
     CheckpointHead, CheckpointReader, Format, Frame, SimBox, TrajectoryWriter, Values,
 };
-use jostle::sim::contact::ContactHistory;
+use jostle::sim::history::ContactHistory;
 use jostle::sim::{ParticleState, PourResume, Resume, SceneBuilder, SceneKind};
 
 use super::common::{check_steps, progress};

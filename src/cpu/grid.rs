@@ -22,11 +22,11 @@ use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::Error;
-use crate::sim::contact::{
-    ContactHistory, ContactTables, FreeMove, SphereContacts, TableSet, TableSetMut, TableWrite,
-    contact_offset, integrate_dem, no_table, retain_spheres, touches_boundary,
-};
-use crate::sim::physics::{integrate_sphere, min_image, spheres_overlap};
+use crate::sim::contact::contact_offset;
+use crate::sim::history::{ContactHistory, ContactTables, TableSet, TableSetMut, retain_spheres};
+use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
+use crate::sim::physics::{min_image, spheres_overlap};
+use crate::sim::summing::{SphereContacts, TableWrite, no_table, touches_boundary};
 use crate::sim::{
     Engine, ListResume, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
 };

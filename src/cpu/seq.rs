@@ -4,8 +4,10 @@
 use std::time::Instant;
 
 use crate::Error;
-use crate::sim::contact::{ContactHistory, ContactTables, SphereContacts, integrate_dem, no_table};
-use crate::sim::physics::{integrate_sphere, spheres_overlap};
+use crate::sim::history::{ContactHistory, ContactTables};
+use crate::sim::integrate::{integrate_dem, integrate_sphere};
+use crate::sim::physics::spheres_overlap;
+use crate::sim::summing::{SphereContacts, no_table};
 use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// One thread; an O(N) loop for motion and the ground plane, then the O(N²)

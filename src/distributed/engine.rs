@@ -32,7 +32,7 @@ use super::part::Part;
 use super::traffic::Traffic;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams, StepStats};
 
 /// One process's part of a distributed run on engine `L` (see the module

@@ -12,7 +12,7 @@ use glam::Vec4;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::gpu::{GpuContext, GpuGridEngine};
-use crate::sim::contact::{ContactHistory, EMPTY, MAX_SPHERE_ID};
+use crate::sim::history::{ContactHistory, EMPTY, MAX_SPHERE_ID};
 use crate::sim::{Engine, ParticleState, SimParams, StateView};
 
 /// What [`super::Distributed`] asks of the engine on each process.
@@ -332,7 +332,7 @@ impl Local for GpuLocal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::contact::GROUND;
+    use crate::sim::history::GROUND;
 
     #[test]
     fn renaming_partners_keeps_boundaries_and_closes_up_over_dropped_ones() {

@@ -9,7 +9,7 @@ use glam::Vec4;
 use super::comm::Comm;
 use crate::Error;
 use crate::sim::ParticleState;
-use crate::sim::contact::{ContactHistory, retain_spheres};
+use crate::sim::history::{ContactHistory, retain_spheres};
 
 /// What reads the spheres of a range of ids and their contact tables
 /// (`Part::scatter_ranges_from_root`).

@@ -108,7 +108,7 @@ pub fn run_chute(
     let held = history
         .ids
         .iter()
-        .filter(|&&id| id != crate::sim::contact::EMPTY)
+        .filter(|&&id| id != crate::sim::history::EMPTY)
         .count();
     let state = e.read_state()?;
     let finite = state.first_non_finite().is_none();

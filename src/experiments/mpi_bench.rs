@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::Error;
 use crate::cpu::CpuGridEngine;
 use crate::distributed::{Comm, Cuts, Distributed, Part};
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 use crate::sim::{Engine, ParticleState, SimParams};
 
 /// What `bench mpi` runs.

@@ -230,7 +230,7 @@ pub trait GpuStages {
         history: bool,
     ) -> (
         crate::sim::ParticleState,
-        Option<crate::sim::contact::ContactHistory>,
+        Option<crate::sim::history::ContactHistory>,
     );
     /// Copies the current state back, in the spheres' original order.
     fn download(&mut self) -> Result<crate::sim::ParticleState, Error> {
@@ -238,7 +238,7 @@ pub trait GpuStages {
         Ok(self.assemble_parts(parts, false).0)
     }
     /// Copies the latest contact tables back (original order).
-    fn download_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error>;
+    fn download_history(&mut self) -> Result<crate::sim::history::ContactHistory, Error>;
     fn ctx(&self) -> &GpuContext;
     fn stats(&self) -> &BatchStats;
     fn stats_mut(&mut self) -> &mut BatchStats;
@@ -559,7 +559,7 @@ impl<E: GpuStages> crate::sim::Engine for E {
         self.stats_mut().keep = keep;
     }
 
-    fn read_history(&mut self) -> Result<crate::sim::contact::ContactHistory, Error> {
+    fn read_history(&mut self) -> Result<crate::sim::history::ContactHistory, Error> {
         self.download_history()
     }
 }
@@ -607,7 +607,7 @@ pub trait GpuResident {
 /// contact tables, as a non-blocking read gave them back.
 pub struct Snapshot {
     pub state: crate::sim::ParticleState,
-    pub history: Option<crate::sim::contact::ContactHistory>,
+    pub history: Option<crate::sim::history::ContactHistory>,
 }
 
 impl<E: GpuStages> GpuResident for E {

@@ -100,7 +100,7 @@ fn group_index(wid: vec3<u32>, d: Dispatch) -> u32 {
     return wid.x + wid.y * d.groups_x;
 }
 
-// Same arithmetic, same order, as `sim::physics::integrate_sphere`.
+// Same arithmetic, same order, as `sim::integrate::integrate_sphere`.
 fn integrate_sphere(position: ptr<function, vec4<f32>>, velocity: ptr<function, vec4<f32>>, p: SimParams) {
     var v = (*velocity).xyz + p.gravity * p.dt;
     var c = (*position).xyz + v * p.dt;

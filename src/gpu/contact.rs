@@ -1,5 +1,5 @@
 //! Contact tables on the GPU (`contact.wgsl`): the mirror of
-//! `sim::contact::ContactTables`, kept in GPU buffers and never read back
+//! `sim::history::ContactTables`, kept in GPU buffers and never read back
 //! per step. Two copies ping-pong: a step's detection reads one and writes
 //! the other. Tables are indexed by the sphere's original id.
 //!
@@ -22,7 +22,7 @@ use super::GpuContext;
 use super::pipeline::storage_entry;
 use crate::Error;
 use crate::sim::SimParams;
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 
 /// A window of sphere ids whose tables one bind group binds (mirrors
 /// `TableWindow` in `contact.wgsl`).

@@ -1,6 +1,6 @@
 // Contact tables and the per-sphere contact sum, shared by the detection
 // shaders of both GPU engines (prepended after `common.wgsl`). Mirrors
-// `sim::contact::{TableRead, TableWrite, SphereContacts}`: each sphere
+// `sim::summing::{TableRead, TableWrite, SphereContacts}`: each sphere
 // reads its table of the previous step from `old_*`, finds each current
 // contact's history by partner id (zero for a new one) and writes the
 // updated entries, packed, into `new_*`; contacts that opened are not

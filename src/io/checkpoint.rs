@@ -32,7 +32,7 @@ use sha2::{Digest, Sha256};
 
 use super::text::io_error;
 use crate::Error;
-use crate::sim::contact::{ContactHistory, EMPTY};
+use crate::sim::history::{ContactHistory, EMPTY};
 use crate::sim::{Engine, ListResume, ParticleState, PourResume, Resume, SimParams};
 
 const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";

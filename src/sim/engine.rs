@@ -99,7 +99,7 @@ pub trait Engine {
     /// Copies the contact history back, spheres in their original order
     /// (empty for runs without history), so another engine can go on from
     /// it (`EngineKind::build_with_history`).
-    fn read_history(&mut self) -> Result<super::contact::ContactHistory, Error>;
+    fn read_history(&mut self) -> Result<super::history::ContactHistory, Error>;
 
     /// What a checkpoint must keep beyond state and history ([`Resume`]);
     /// nothing by default.

@@ -9,6 +9,8 @@ pub mod analytic;
 mod compare;
 pub mod contact;
 mod engine;
+pub mod history;
+pub mod integrate;
 mod params;
 pub mod physics;
 pub mod pour;
@@ -16,6 +18,7 @@ mod scene;
 mod settings;
 mod state;
 pub mod summary;
+pub mod summing;
 
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};

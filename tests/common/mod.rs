@@ -227,7 +227,7 @@ pub fn small_pour() -> (jostle::sim::SimParams, jostle::sim::SceneSpec) {
 
 /// The bits of every occupied slot's history (partners as given), for
 /// comparing tables bit for bit: empty slots hold NaN, which `==` refuses.
-pub fn history_bits(h: &jostle::sim::contact::ContactHistory) -> Vec<u32> {
+pub fn history_bits(h: &jostle::sim::history::ContactHistory) -> Vec<u32> {
     h.ids
         .iter()
         .enumerate()

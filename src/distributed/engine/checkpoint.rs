@@ -87,7 +87,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
                         for s in 0..k {
                             let e = r * k + s;
                             let partner = part.history.ids[e];
-                            if partner != crate::sim::contact::EMPTY {
+                            if partner != crate::sim::history::EMPTY {
                                 mine.extend_from_slice(&entry_bytes(
                                     id,
                                     s as u32,

@@ -12,7 +12,7 @@ use crate::distributed::local::Local;
 use crate::distributed::part::Part;
 use crate::distributed::traffic::Traffic;
 use crate::sim::ParticleState;
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 
 impl<C: Comm, L: Local> Distributed<C, L> {
     /// The whole run's state in global id order on rank 0 (`None` on the

@@ -14,7 +14,7 @@ use super::pipeline::{
 use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
 /// The detection stage's bindings (group 0 of `detect.wgsl`; group 2 is

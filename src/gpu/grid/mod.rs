@@ -24,7 +24,7 @@ use super::pipeline::{
 use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
-use crate::sim::contact::ContactHistory;
+use crate::sim::history::ContactHistory;
 use crate::sim::{ParticleState, Response, SimParams};
 
 pub const GRID_SHADER: &str = concat!(

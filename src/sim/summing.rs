@@ -1,0 +1,192 @@
+//! One sphere's sum over its contacts: its force, torque and detection
+//! flag from every sphere and boundary it touches, each contact's history
+//! found in last step's table and written to this step's
+//! ([`SphereContacts`]). Every CPU engine walks its candidates through
+//! this; `src/gpu/contact.wgsl` mirrors it.
+
+use glam::{Vec3, Vec4, Vec4Swizzles};
+
+use super::SimParams;
+use super::contact::{Contact, History, contact_force, sphere_contact, wall_contact};
+use super::history::{GROUND, WALLS};
+
+/// A sphere's table from the previous step: its contacts' partner `ids`
+/// and `hist` (two `vec4`s each), only the slots in use. Empty slices when
+/// the run keeps no history.
+#[derive(Clone, Copy, Debug)]
+pub struct TableRead<'a> {
+    pub ids: &'a [u32],
+    pub hist: &'a [Vec4],
+}
+
+impl TableRead<'_> {
+    /// The history of the contact with `partner`, zero when it is new.
+    #[inline]
+    pub fn find(&self, partner: u32) -> History {
+        for (k, &id) in self.ids.iter().enumerate() {
+            if id == partner {
+                return History {
+                    tangential: self.hist[2 * k].xyz(),
+                    rolling: self.hist[2 * k + 1].xyz(),
+                    twist: self.hist[2 * k].w,
+                };
+            }
+        }
+        History::default()
+    }
+}
+
+/// A sphere's table for this step, filled in contact order.
+#[derive(Debug)]
+pub struct TableWrite<'a> {
+    pub ids: &'a mut [u32],
+    pub hist: &'a mut [Vec4],
+    /// Contacts pushed so far (may exceed the slots: overflow).
+    pub count: u32,
+    /// Where [`finish`](Self::finish) stores the slots in use (none for a
+    /// writer that keeps nothing).
+    pub used: Option<&'a mut u32>,
+}
+
+impl TableWrite<'_> {
+    /// Stores `h` for `partner` in the next slot, if there is one.
+    #[inline]
+    pub fn push(&mut self, partner: u32, h: &History) {
+        let k = self.count as usize;
+        if k < self.ids.len() {
+            self.ids[k] = partner;
+            self.hist[2 * k] = h.tangential.extend(h.twist);
+            self.hist[2 * k + 1] = h.rolling.extend(0.0);
+        }
+        self.count += 1;
+    }
+
+    /// Records how many slots hold contacts (the rest are ignored: nothing
+    /// is written to them); returns the contact count.
+    #[inline]
+    pub fn finish(self) -> u32 {
+        if let Some(used) = self.used {
+            *used = self.count.min(self.ids.len() as u32);
+        }
+        self.count
+    }
+}
+
+/// Sums the contacts of one sphere (its force, torque and whether it
+/// touches another sphere), reading its history from `old` and writing it
+/// to `new`. Every engine walks its candidates through this.
+#[derive(Debug)]
+pub struct SphereContacts<'a> {
+    pub position: Vec4,
+    pub velocity: Vec4,
+    pub omega: Vec4,
+    pub old: TableRead<'a>,
+    pub new: TableWrite<'a>,
+    pub force: Vec3,
+    pub torque: Vec3,
+    /// Whether it overlaps another sphere (detection's flag).
+    pub hit: bool,
+}
+
+impl<'a> SphereContacts<'a> {
+    pub fn new(
+        position: Vec4,
+        velocity: Vec4,
+        omega: Vec4,
+        old: TableRead<'a>,
+        new: TableWrite<'a>,
+    ) -> Self {
+        SphereContacts {
+            position,
+            velocity,
+            omega,
+            old,
+            new,
+            force: Vec3::ZERO,
+            torque: Vec3::ZERO,
+            hit: false,
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams) {
+        let mut h = self.old.find(partner);
+        let (f, t) = contact_force(c, p, &mut h);
+        self.force += f;
+        self.torque += t;
+        self.new.push(partner, &h);
+    }
+
+    /// Adds sphere `id` (not this sphere) if it overlaps.
+    #[inline]
+    pub fn add_sphere(&mut self, id: u32, pb: Vec4, vb: Vec4, wb: Vec4, p: &SimParams) {
+        if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb, p) {
+            self.hit = true;
+            self.add(id, &c, p);
+        }
+    }
+
+    /// Adds the ground and, when set, the walls at |x| = |z| = L (not along
+    /// a periodic axis).
+    #[inline]
+    pub fn add_boundaries(&mut self, p: &SimParams) {
+        let (pos, v, w) = (self.position, self.velocity, self.omega);
+        for_each_boundary(pos, p, |id, n, overlap| {
+            let c = wall_contact(pos, v, w, n, overlap);
+            self.add(id, &c, p);
+        });
+    }
+
+    /// Force, torque, sphere–sphere flag, and the number of contacts
+    /// (overflow when above the table's slots).
+    pub fn finish(self) -> (Vec3, Vec3, bool, u32) {
+        let count = self.new.finish();
+        (self.force, self.torque, self.hit, count)
+    }
+}
+
+/// Calls `f(id, normal, overlap)` for each boundary a sphere at `pos`
+/// overlaps: the ground and, when set, the walls at |x| = |z| = L (not
+/// along a periodic axis); normals point into the sphere.
+#[inline]
+pub fn for_each_boundary(pos: Vec4, p: &SimParams, mut f: impl FnMut(u32, Vec3, f32)) {
+    let r = pos.w;
+    let ground = r - (pos.y - p.ground_height);
+    if ground > 0.0 {
+        f(GROUND, Vec3::Y, ground);
+    }
+    let l = p.wall_half_extent;
+    if l > 0.0 {
+        let walls = [
+            (-Vec3::X, r - (l - pos.x)),
+            (Vec3::X, r - (pos.x + l)),
+            (-Vec3::Z, r - (l - pos.z)),
+            (Vec3::Z, r - (pos.z + l)),
+        ];
+        for (k, (n, overlap)) in walls.into_iter().enumerate() {
+            let axis = if k < 2 { 0 } else { 2 };
+            if overlap > 0.0 && p.period_of(axis).is_none() {
+                f(WALLS[k], n, overlap);
+            }
+        }
+    }
+}
+
+/// Whether a sphere at `pos` overlaps the ground or a wall
+/// ([`for_each_boundary`]).
+#[inline]
+pub fn touches_boundary(pos: Vec4, p: &SimParams) -> bool {
+    let mut any = false;
+    for_each_boundary(pos, p, |_, _, _| any = true);
+    any
+}
+
+/// A writer that keeps nothing (runs without history): it only counts.
+pub fn no_table<'a>() -> TableWrite<'a> {
+    TableWrite {
+        ids: &mut [],
+        hist: &mut [],
+        count: 0,
+        used: None,
+    }
+}
