@@ -626,6 +626,10 @@ impl Engine for PouringEngine {
         self.inner.keep_last_good(keep);
     }
 
+    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+        self.inner.last_good()
+    }
+
     fn read_state(&mut self) -> Result<ParticleState, Error> {
         self.inner.read_state()
     }

@@ -22,21 +22,19 @@ pub enum Error {
     Gpu(String),
 
     /// The GPU failed during a run (device lost, out of memory): wgpu's
-    /// message, and the last state known good (from the start of the
-    /// `run` call, kept when the engine was asked to).
+    /// message. The last state known good (from the start of the `run`
+    /// call) is the engine's to give, when it was asked to keep one
+    /// (`Engine::last_good`).
     #[error("GPU error: {message}")]
-    GpuFault {
-        message: String,
-        last_good: Option<Box<(u64, crate::sim::ParticleState)>>,
-    },
+    GpuFault { message: String },
 
     /// The simulation produced a non-finite value.
     #[error("{0}")]
     NonFinite(String),
 
     /// A sphere became non-finite during a run: the step and sphere that
-    /// did, and the last state known good (kept when the engine was asked
-    /// to, see [`Engine::keep_last_good`](crate::sim::Engine::keep_last_good)).
+    /// did. The last state known good is the engine's to give, when it was
+    /// asked to keep one (`Engine::keep_last_good`, `Engine::last_good`).
     #[error(
         "sphere {sphere} became non-finite at step {step} (position {position}, velocity {velocity}): \
          try a smaller --dt"
@@ -46,7 +44,6 @@ pub enum Error {
         sphere: usize,
         position: glam::Vec4,
         velocity: glam::Vec4,
-        last_good: Option<Box<(u64, crate::sim::ParticleState)>>,
     },
 
     /// A sphere touched more bodies than its contact table holds, so some

@@ -699,9 +699,9 @@ fn a_lost_gpu_stops_the_run_with_the_last_good_state() {
         e.run(1).unwrap();
         ctx.device.destroy();
         match e.run(20) {
-            Err(Error::GpuFault { message, last_good }) => {
+            Err(Error::GpuFault { message }) => {
                 assert!(!message.is_empty());
-                let (step, state) = *last_good.expect("the state at the start of the run");
+                let (step, state) = e.last_good().expect("the state at the start of the run");
                 assert_eq!(step, 20, "{}", kind.name());
                 assert!(
                     bits(&state) == bits(&good),

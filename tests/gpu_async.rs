@@ -182,7 +182,10 @@ fn an_offscreen_image_read_without_waiting_is_the_blocking_one() {
 }
 
 /// The snapshot `g` asked for, once back.
-fn wait_snapshot(ctx: &GpuContext, g: &mut dyn jostle::gpu::GpuResident) -> jostle::gpu::Snapshot {
+fn wait_snapshot(
+    ctx: &GpuContext,
+    g: &mut dyn jostle::gpu::GpuResident,
+) -> jostle::gpu::StateReadback {
     loop {
         pump(ctx);
         if let Some(s) = g.take_snapshot().unwrap() {

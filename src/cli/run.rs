@@ -420,17 +420,16 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             sphere,
             position,
             velocity,
-            last_good,
         }) => {
-            let kept = keep_last_good(output, last_good, base, params.dt, last_ckpt)?;
+            let kept = keep_last_good(output, engine.last_good(), base, params.dt, last_ckpt)?;
             return Err(Error::NonFinite(format!(
                 "sphere {sphere} became non-finite at step {} (position {position}, velocity \
                  {velocity}): try a smaller --dt{kept}",
                 base + step
             )));
         }
-        Some(Error::GpuFault { message, last_good }) => {
-            let kept = keep_last_good(output, last_good, base, params.dt, last_ckpt)?;
+        Some(Error::GpuFault { message }) => {
+            let kept = keep_last_good(output, engine.last_good(), base, params.dt, last_ckpt)?;
             return Err(Error::Gpu(format!(
                 "{message} (the run stopped after step {}){kept}",
                 base + u64::from(done)
@@ -578,14 +577,13 @@ pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, ti
 /// last checkpoint.
 fn keep_last_good(
     output: Output,
-    last_good: Option<Box<(u64, ParticleState)>>,
+    last_good: Option<(u64, ParticleState)>,
     base: u64,
     dt: f32,
     last_checkpoint: Option<&std::path::Path>,
 ) -> Result<String, Error> {
     let mut note = String::new();
-    if let Some(b) = last_good {
-        let (good_step, state) = *b;
+    if let Some((good_step, state)) = last_good {
         let path = output.finish(&state, base + good_step, dt)?;
         note = format!(
             "; the last good state (after step {}) is in {}",

@@ -236,6 +236,8 @@ pub struct CpuGridEngine {
     steps_done: u64,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
+    /// The state at the start of the last `run`, when `keep`.
+    last_good: Option<(u64, ParticleState)>,
     /// Spheres of original index `owned..` are ghosts: copies of another
     /// process's spheres ([`Ghosted`]), neighbours of the others but never
     /// moved or summed here. `len()` when there are none.
@@ -555,6 +557,7 @@ impl CpuGridEngine {
             finite: true,
             steps_done: 0,
             keep: false,
+            last_good: None,
             spare: Spare::default(),
             hits: vec![0; n],
             hits_pending: false,
@@ -1116,7 +1119,7 @@ impl Engine for CpuGridEngine {
     }
 
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
-        let last_good = if self.keep {
+        self.last_good = if self.keep {
             Some((self.steps_done, self.read_state()?))
         } else {
             None
@@ -1129,7 +1132,7 @@ impl Engine for CpuGridEngine {
                 // Name the first non-finite sphere in the original order.
                 let state = self.read_state()?;
                 let i = state.first_non_finite().expect("integrate saw one");
-                return Err(state.diverged(i, self.steps_done, last_good));
+                return Err(state.diverged(i, self.steps_done));
             }
         }
         Ok(stats)
@@ -1137,6 +1140,10 @@ impl Engine for CpuGridEngine {
 
     fn keep_last_good(&mut self, keep: bool) {
         self.keep = keep;
+    }
+
+    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+        self.last_good.take()
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {

@@ -21,6 +21,8 @@ pub struct CpuSeqEngine {
     steps_done: u64,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
+    /// The state at the start of the last `run`, when `keep`.
+    last_good: Option<(u64, ParticleState)>,
 }
 
 impl CpuSeqEngine {
@@ -43,6 +45,7 @@ impl CpuSeqEngine {
             state,
             steps_done: 0,
             keep: false,
+            last_good: None,
         })
     }
 
@@ -193,13 +196,13 @@ impl Engine for CpuSeqEngine {
     }
 
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
-        let last_good = self.keep.then(|| (self.steps_done, self.state.clone()));
+        self.last_good = self.keep.then(|| (self.steps_done, self.state.clone()));
         let mut stats = Vec::with_capacity(steps as usize);
         for _ in 0..steps {
             stats.push(self.step()?);
             self.steps_done += 1;
             if let Some(i) = self.state.first_non_finite() {
-                return Err(self.state.diverged(i, self.steps_done, last_good));
+                return Err(self.state.diverged(i, self.steps_done));
             }
         }
         Ok(stats)
@@ -207,6 +210,10 @@ impl Engine for CpuSeqEngine {
 
     fn keep_last_good(&mut self, keep: bool) {
         self.keep = keep;
+    }
+
+    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+        self.last_good.take()
     }
 
     fn read_state(&mut self) -> Result<ParticleState, Error> {

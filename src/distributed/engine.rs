@@ -490,7 +490,6 @@ impl<C: Comm, L: Local> Distributed<C, L> {
             sphere: self.keys[i] as usize,
             position: state.positions[i],
             velocity: state.velocities[i],
-            last_good: None,
         })
     }
 

@@ -208,13 +208,11 @@ impl GpuLocal {
                 sphere,
                 position,
                 velocity,
-                last_good,
             } => Error::Diverged {
                 step,
                 sphere: key(sphere),
                 position,
                 velocity,
-                last_good,
             },
             Error::ContactOverflow {
                 sphere,

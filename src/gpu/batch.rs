@@ -302,7 +302,8 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<Du
 /// Runs `steps` steps in batches of up to [`BATCH`]. With timestamps, one
 /// submission a batch; without, each stage on its own, timed by its wait.
 /// A GPU failure on the way (device lost, out of memory) comes back as
-/// [`Error::GpuFault`] with the last good state, when the engine keeps one.
+/// [`Error::GpuFault`]; the last good state, when the engine keeps one,
+/// stays in its [`BatchStats`] for `Engine::last_good`.
 pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
     if cfg!(target_arch = "wasm32") {
         // `run` waits for every batch (and `Instant` panics there).
@@ -313,10 +314,7 @@ pub fn run<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         ));
     }
     match run_batches(e, steps) {
-        Err(Error::Gpu(message)) => Err(Error::GpuFault {
-            message,
-            last_good: e.stats_mut().last_good.take().map(Box::new),
-        }),
+        Err(Error::Gpu(message)) => Err(Error::GpuFault { message }),
         other => other,
     }
 }
@@ -329,22 +327,14 @@ fn run_batches<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Er
         let now = e.download()?;
         let done = e.stats().steps_done;
         if let Some(i) = now.first_non_finite() {
-            let kept = e.stats_mut().last_good.take();
-            return Err(now.diverged(i, done, kept));
+            return Err(now.diverged(i, done));
         }
         e.stats_mut().last_good = Some((done, now));
     }
-    let last_good = e.stats_mut().last_good.take();
-    let result = batches(e, steps, &last_good);
-    e.stats_mut().last_good = last_good;
-    result
+    batches(e, steps)
 }
 
-fn batches<E: GpuStages>(
-    e: &mut E,
-    steps: u32,
-    last_good: &Option<(u64, crate::sim::ParticleState)>,
-) -> Result<Vec<StepStats>, Error> {
+fn batches<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error> {
     let mut out = Vec::with_capacity(steps as usize);
     let mut left = steps;
     while left > 0 {
@@ -356,7 +346,7 @@ fn batches<E: GpuStages>(
             record_batch(e, &mut enc, b);
             submit_and_wait(e.ctx(), enc)?;
             let (stats, bad) = e.stats().read(e.ctx(), b, &[])?;
-            finish_batch(e, &mut out, stats, bad, b, last_good)?;
+            finish_batch(e, &mut out, stats, bad, b)?;
             continue;
         }
         let mut enc = encoder(e);
@@ -381,7 +371,7 @@ fn batches<E: GpuStages>(
         e.stats().record_copy(&mut enc, b);
         submit_and_wait(e.ctx(), enc)?;
         let (stats, bad) = e.stats().read(e.ctx(), b, &wall)?;
-        finish_batch(e, &mut out, stats, bad, b, last_good)?;
+        finish_batch(e, &mut out, stats, bad, b)?;
     }
     Ok(out)
 }
@@ -399,7 +389,6 @@ fn finish_batch<E: GpuStages>(
     stats: Vec<StepStats>,
     bad: Option<StatusWord>,
     steps: u32,
-    last_good: &Option<(u64, crate::sim::ParticleState)>,
 ) -> Result<(), Error> {
     let first = e.stats().steps_done;
     e.stats_mut().steps_done += u64::from(steps);
@@ -415,7 +404,7 @@ fn finish_batch<E: GpuStages>(
             let step = failed_step(first, s, e.detect_first());
             let state = e.download()?;
             let i = state.first_non_finite().unwrap_or(0);
-            Err(state.diverged(i, step, last_good.clone()))
+            Err(state.diverged(i, step))
         }
     }
 }
@@ -559,6 +548,10 @@ impl<E: GpuStages> crate::sim::Engine for E {
         self.stats_mut().keep = keep;
     }
 
+    fn last_good(&mut self) -> Option<(u64, crate::sim::ParticleState)> {
+        self.stats_mut().last_good.take()
+    }
+
     fn read_history(&mut self) -> Result<crate::sim::history::ContactHistory, Error> {
         self.download_history()
     }
@@ -600,12 +593,12 @@ pub trait GpuResident {
     /// one at a time, so false (doing nothing) while one is on its way.
     fn request_snapshot(&mut self, history: bool) -> bool;
     /// That copy once it is back, `None` before.
-    fn take_snapshot(&mut self) -> Result<Option<Snapshot>, Error>;
+    fn take_snapshot(&mut self) -> Result<Option<StateReadback>, Error>;
 }
 
 /// The state (in the spheres' original order) and, when asked for, the
 /// contact tables, as a non-blocking read gave them back.
-pub struct Snapshot {
+pub struct StateReadback {
     pub state: crate::sim::ParticleState,
     pub history: Option<crate::sim::history::ContactHistory>,
 }
@@ -652,7 +645,7 @@ impl<E: GpuStages> GpuResident for E {
         true
     }
 
-    fn take_snapshot(&mut self) -> Result<Option<Snapshot>, Error> {
+    fn take_snapshot(&mut self) -> Result<Option<StateReadback>, Error> {
         let Some((reads, history)) = &self.stats().snapshot else {
             return Ok(None);
         };
@@ -667,6 +660,6 @@ impl<E: GpuStages> GpuResident for E {
         };
         self.stats_mut().snapshot = None;
         let (state, history) = self.assemble_parts(parts, history);
-        Ok(Some(Snapshot { state, history }))
+        Ok(Some(StateReadback { state, history }))
     }
 }

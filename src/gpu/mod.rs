@@ -17,7 +17,7 @@ pub mod split;
 mod state;
 mod timestamps;
 
-pub use batch::{ASYNC_READS, GpuResident, Snapshot};
+pub use batch::{ASYNC_READS, GpuResident, StateReadback};
 pub use brute::GpuBruteEngine;
 #[cfg(not(target_arch = "wasm32"))]
 pub use context::list_adapters;

@@ -74,10 +74,15 @@ pub trait Engine {
     fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error>;
 
     /// With `true`, every [`Engine::run`] call first keeps a copy of the
-    /// state, which [`Error::Diverged`] then carries as the last good
-    /// state. Off by default: it costs a copy (a read-back, on the GPU) per
-    /// call.
+    /// state, which [`Engine::last_good`] gives after a run that failed
+    /// ([`Error::Diverged`], [`Error::GpuFault`]). Off by default: it costs
+    /// a copy (a read-back, on the GPU) per call.
     fn keep_last_good(&mut self, keep: bool);
+
+    /// The state kept at the start of the last [`Engine::run`] call (see
+    /// [`Engine::keep_last_good`]) and the steps done then, taken out of
+    /// the engine; `None` when none was kept.
+    fn last_good(&mut self) -> Option<(u64, ParticleState)>;
 
     /// Copies the current state back (for GPU engines, from the GPU).
     fn read_state(&mut self) -> Result<ParticleState, Error>;

@@ -181,13 +181,12 @@ impl ParticleState {
     }
 
     /// [`Error::Diverged`] for sphere `i` at `step`.
-    pub fn diverged(&self, i: usize, step: u64, last_good: Option<(u64, ParticleState)>) -> Error {
+    pub fn diverged(&self, i: usize, step: u64) -> Error {
         Error::Diverged {
             step,
             sphere: i,
             position: self.positions[i],
             velocity: self.velocities[i],
-            last_good: last_good.map(Box::new),
         }
     }
 

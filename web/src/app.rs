@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use jostle::engines::{AnyEngine, EngineKind};
-use jostle::gpu::{GpuContext, GpuResident, Snapshot};
+use jostle::gpu::{GpuContext, GpuResident, StateReadback};
 use jostle::render::ColorBy;
 use jostle::render::data::{self, DataStyle, domain_edges, sim_bounds};
 use jostle::render::{
@@ -99,7 +99,7 @@ enum PourPhase {
     /// The copy is on its way.
     Awaiting,
     /// The copy is back.
-    Ready(Snapshot),
+    Ready(StateReadback),
 }
 
 /// The most spheres `per-draw` draws (one draw call each), in a file's
