@@ -5,8 +5,8 @@
 //! presses in by ~2.5 % of a radius, e = 0.3) are poured from a region
 //! 10 radii across, 20 radii up, onto the bare ground, then left to settle.
 //! The angle is measured on the heap's flank: the top of the heap in rings
-//! around its axis, a straight line fitted through the rings between 25 %
-//! and 75 % of its radius.
+//! around its axis, a straight line fitted through the rings whose top
+//! stands between 20 % and 80 % of the heap's height.
 //!
 //! Reference: Zhou, Wright, Yang, Xu & Yu, Physica A 269 (1999) 536 and
 //! Zhou et al., Phys. Rev. E 64, 021301 (2001): mono-sized spheres with
@@ -66,8 +66,9 @@ pub fn heap_params(full: bool) -> SimParams {
 /// The angle of repose of `state`'s heap (degrees), its height and base
 /// radius: rings 1 diameter wide around the vertical axis through the
 /// spheres' mean, the highest sphere top per ring, a least-squares line
-/// through the rings between 25 % and 75 % of the base radius (the base:
-/// the last ring whose top stands above two diameters).
+/// through the rings inside the base whose top lies between 20 % and 80 %
+/// of the height (the base: the last ring whose top stands above two
+/// diameters).
 pub fn angle_of_repose(state: &ParticleState, ground: f32) -> Option<(f64, f64, f64)> {
     let n = state.len();
     if n < 50 {
