@@ -1,0 +1,526 @@
+//! `cpu-grid`: uniform-grid collision detection on all CPU cores (rayon).
+//!
+//! The spheres are binned into cubic cells one largest diameter plus a
+//! skin wide, over the bounding box of their positions (so no sphere is ever
+//! outside the grid, however far it flies), by a counting sort that also
+//! reorders the particle data by cell: spheres that are neighbours in space
+//! are neighbours in memory. From the 27 cells around its own (9 runs of 3
+//! cells adjacent in memory) each sphere then gets a Verlet list: every
+//! sphere within r_i + r_j + skin. The lists stay valid while no sphere has
+//! moved more than half the skin since they were built, so most steps only
+//! walk the lists; the first step after a sphere moves further rebuilds
+//! them. Each sphere writes only its own flag and force, so the parallel
+//! loops need no atomics and the result does not depend on the thread count.
+//!
+//! The state is kept in cell order; `ids` maps each slot back to the
+//! sphere's original index, and `read_state` returns the original order.
+//!
+//! Here: the engine, its sort by cell and its `none` step; `cells.rs` the
+//! grid, `lists.rs` the Verlet lists, `dem.rs` the `dem` pass, `ghosts.rs`
+//! what a distributed run adds (ghosts, packing their rows).
+
+use std::ops::Range;
+use std::time::Instant;
+
+use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
+use rayon::prelude::*;
+
+mod cells;
+mod dem;
+mod ghosts;
+mod lists;
+
+pub use cells::CellGrid;
+pub use ghosts::Ghosted;
+use lists::{LIST_CHUNK, ListChunk};
+
+use crate::Error;
+use crate::sim::contact::contact_offset;
+use crate::sim::history::{ContactHistory, ContactTables, TableSet, TableSetMut, retain_spheres};
+use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
+use crate::sim::physics::{min_image, spheres_overlap};
+use crate::sim::summing::{SphereContacts, TableWrite, no_table, touches_boundary};
+use crate::sim::{
+    Engine, ListResume, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
+};
+
+/// The first sphere (original index) whose contacts overflow its contact
+/// table in a step, and how many contacts it has.
+type Overflow = Option<(usize, u32)>;
+
+/// Arrays of state rows beside the state ([`CpuGridEngine`]'s `spare`).
+#[derive(Clone, Debug, Default)]
+struct Spare {
+    positions: Vec<Vec4>,
+    velocities: Vec<Vec4>,
+    omegas: Vec<Vec4>,
+}
+
+/// The CPU grid engine.
+pub struct CpuGridEngine {
+    params: SimParams,
+    /// The state in cell order of the last rebuild.
+    state: ParticleState,
+    /// Original index of the sphere in each slot.
+    ids: Vec<u32>,
+    grid: CellGrid,
+    /// Smallest cell edge: the largest diameter.
+    min_cell: f32,
+    /// Scratch arrays the size of the state, kept between steps: under
+    /// `dem` the step writes the moved spheres here and swaps them in (the
+    /// detection reads every neighbour's old values); the sort gathers
+    /// through them.
+    spare: Spare,
+    /// Each slot's detection flag of the last step (1: it overlaps
+    /// another sphere); copied into `colour.w` only when the state is
+    /// looked at ([`CpuGridEngine::sync_flags`]), not every step.
+    hits: Vec<u8>,
+    /// Whether `hits` holds flags not yet in `colour.w`.
+    hits_pending: bool,
+    /// `dem` with history: each slot's contacts, reordered with the state.
+    tables: ContactTables,
+    // Scratch for the counting sort, kept between steps.
+    cell_of: Vec<u32>,
+    order: Vec<u32>,
+    /// Verlet skin, m: lists hold pairs within r_i + r_j + skin.
+    skin: f32,
+    /// Positions when the lists were built, by slot (`Vec3A`: one SIMD
+    /// load a sphere in the step's check).
+    anchor: Vec<Vec3A>,
+    /// The Verlet lists, [`LIST_CHUNK`] spheres to a chunk.
+    lists: Vec<ListChunk>,
+    /// Whether the lists must be rebuilt before the next use.
+    stale: bool,
+    /// How many times the lists were rebuilt.
+    rebuilds: u64,
+    /// Whether every sphere was finite after the last integration.
+    finite: bool,
+    /// Steps run so far.
+    steps_done: u64,
+    /// Keep a copy of the state at the start of each `run`.
+    keep: bool,
+    /// The state at the start of the last `run`, when `keep`.
+    last_good: Option<(u64, ParticleState)>,
+    /// Spheres of original index `owned..` are ghosts: copies of another
+    /// process's spheres ([`Ghosted`]), neighbours of the others but never
+    /// moved or summed here. `len()` when there are none.
+    owned: usize,
+    /// Each original index's id in the contact tables (a distributed run's
+    /// global ids); `None`: the original index itself.
+    keys: Option<Vec<u32>>,
+    /// The slot of each original index (the inverse of `ids`).
+    slot_of: Vec<u32>,
+}
+
+impl CpuGridEngine {
+    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+        Self::with_history(params, state, None)
+    }
+
+    /// As [`CpuGridEngine::new`], going on from `history` (original order,
+    /// which is the slot order until the first sort).
+    pub fn with_history(
+        params: SimParams,
+        state: ParticleState,
+        history: Option<&ContactHistory>,
+    ) -> Result<Self, Error> {
+        let tables = ContactTables::with_history(state.len(), &params, history)?;
+        Self::build(params, state, tables, None)
+    }
+
+    fn build(
+        params: SimParams,
+        mut state: ParticleState,
+        tables: ContactTables,
+        ghosted: Option<Ghosted>,
+    ) -> Result<Self, Error> {
+        state.validate_for(&params)?;
+        state.wrap_into(&params);
+        let n = state.len();
+        let own_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
+        let (r_max, owned, keys) = match ghosted {
+            Some(g) => (g.r_max.max(own_max), g.owned, Some(g.keys)),
+            None => (own_max, n, None),
+        };
+        let skin = 0.1 * r_max;
+        Ok(CpuGridEngine {
+            owned,
+            keys,
+            slot_of: (0..n as u32).collect(),
+            params,
+            ids: (0..n as u32).collect(),
+            min_cell: 2.0 * r_max + skin,
+            skin,
+            anchor: Vec::new(),
+            lists: Vec::new(),
+            stale: true,
+            rebuilds: 0,
+            finite: true,
+            steps_done: 0,
+            keep: false,
+            last_good: None,
+            spare: Spare::default(),
+            hits: vec![0; n],
+            hits_pending: false,
+            tables,
+            cell_of: vec![0; n],
+            order: vec![0; n],
+            grid: CellGrid::default(),
+            state,
+        })
+    }
+
+    /// As [`CpuGridEngine::with_history`], going on from a checkpoint's
+    /// [`ListResume`] bit for bit: the state and history (original order)
+    /// are put back in the saved slot order, and the grid and lists are
+    /// rebuilt from the saved anchors, so they hold the same pairs in the
+    /// same order as when the checkpoint was taken.
+    pub fn resume(
+        params: SimParams,
+        state: ParticleState,
+        history: Option<&ContactHistory>,
+        lists: &ListResume,
+    ) -> Result<Self, Error> {
+        let n = state.len();
+        let mut seen = vec![false; n];
+        let permutation = lists.ids.len() == n
+            && lists
+                .ids
+                .iter()
+                .all(|&i| (i as usize) < n && !std::mem::replace(&mut seen[i as usize], true));
+        if !permutation || !(lists.anchor.is_empty() || lists.anchor.len() == n) {
+            return Err(Error::invalid(format!(
+                "the checkpoint's cpu-grid lists do not fit its {n} spheres (slot order of {}, \
+                 {} anchors)",
+                lists.ids.len(),
+                lists.anchor.len()
+            )));
+        }
+        let mut e = Self::with_history(params, state, history)?;
+        e.state = e.state.gathered(&lists.ids);
+        e.tables.gather(&lists.ids);
+        e.ids = lists.ids.clone();
+        for (slot, &id) in e.ids.iter().enumerate() {
+            e.slot_of[id as usize] = slot as u32;
+        }
+        if !lists.anchor.is_empty() {
+            // Bin and list the anchors (the positions the lists were built
+            // from, already in cell order), then put the current ones back.
+            let anchors = e
+                .state
+                .positions
+                .iter()
+                .zip(&lists.anchor)
+                .map(|(p, a)| a.extend(p.w))
+                .collect();
+            let current = std::mem::replace(&mut e.state.positions, anchors);
+            e.grid = e.bin();
+            e.check_list_size()?;
+            e.build_lists();
+            e.state.positions = current;
+        }
+        e.stale = lists.stale || lists.anchor.is_empty();
+        e.rebuilds = lists.rebuilds;
+        Ok(e)
+    }
+
+    /// Threads the engine runs on.
+    pub fn threads() -> usize {
+        rayon::current_num_threads()
+    }
+
+    /// The grid of the last rebuild.
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
+    }
+
+    /// How many times the neighbour lists have been rebuilt.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Rebuilds the lists if they are stale: some sphere moved more than
+    /// half the skin since they were built (the integration pass checks),
+    /// so two spheres may have closed by more than the skin.
+    fn refresh(&mut self) -> Result<(), Error> {
+        if self.stale {
+            self.rebuild();
+            self.check_list_size()?;
+            self.build_lists();
+            self.stale = false;
+            self.rebuilds += 1;
+        }
+        Ok(())
+    }
+
+    /// The grid over the current positions, and each slot's cell (into
+    /// `cell_of`); `start` counts spheres per cell.
+    fn bin(&mut self) -> CellGrid {
+        let n = self.state.len();
+        let max_cells = (2 * n).max(64);
+        let mut grid = CellGrid::cover(
+            &self.state.positions,
+            self.min_cell,
+            max_cells,
+            &self.params,
+        );
+        let cells = grid.dims.iter().map(|&d| d as usize).product::<usize>();
+        {
+            let g = &grid;
+            self.cell_of
+                .par_iter_mut()
+                .zip(&self.state.positions)
+                .for_each(|(c, p)| *c = g.index(g.coords(p.xyz())) as u32);
+        }
+        let mut start = vec![0u32; cells + 1];
+        for &c in &self.cell_of {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        grid.start = start;
+        grid
+    }
+
+    /// Bins the spheres and reorders the state by cell (counting sort),
+    /// gathering each array through a spare one (no allocation).
+    fn rebuild(&mut self) {
+        self.sync_flags();
+        let grid = self.bin();
+        let mut next = grid.start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut next[c as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        let order = &self.order;
+        let n = order.len();
+        let spare = &mut self.spare.positions;
+        spare.resize(n, Vec4::ZERO);
+        let s = &mut self.state;
+        for v in [
+            &mut s.positions,
+            &mut s.velocities,
+            &mut s.colours,
+            &mut s.omegas,
+        ] {
+            spare
+                .par_iter_mut()
+                .zip(order)
+                .with_min_len(1024)
+                .for_each(|(d, &i)| *d = v[i as usize]);
+            std::mem::swap(v, spare);
+        }
+        self.ids = order.par_iter().map(|&i| self.ids[i as usize]).collect();
+        for (slot, &id) in self.ids.iter().enumerate() {
+            self.slot_of[id as usize] = slot as u32;
+        }
+        self.tables.gather(order);
+        self.grid = grid;
+    }
+
+    /// Copies the last step's detection flags into `colour.w`.
+    fn sync_flags(&mut self) {
+        if std::mem::take(&mut self.hits_pending) {
+            self.state
+                .colours
+                .par_iter_mut()
+                .zip(&self.hits)
+                .with_min_len(1024)
+                .for_each(|(c, &h)| c.w = f32::from(h));
+        }
+    }
+
+    /// Under `none`: whether each sphere overlaps another (into `hits`),
+    /// walking its Verlet list. Returns how many collide.
+    fn flags(&mut self) -> Result<u32, Error> {
+        self.refresh()?;
+        let pos = &self.state.positions;
+        let (lists, ids, owned) = (&self.lists, &self.ids, self.owned);
+        let colliding = self
+            .hits
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .map(|(i, hit)| {
+                // A ghost's own process flags it.
+                let h = (ids[i] as usize) < owned
+                    && Self::list_of(lists, i)
+                        .iter()
+                        .any(|&j| spheres_overlap(pos[i], pos[j as usize]));
+                *hit = u8::from(h);
+                u32::from(h)
+            })
+            .sum();
+        self.hits_pending = true;
+        Ok(colliding)
+    }
+
+    /// Under `none`: moves every sphere (but ghosts) and marks the lists
+    /// stale when one has moved more than half the skin since they were
+    /// built; returns whether one has (a distributed run then builds them
+    /// again on every process). A distributed run's integration stage
+    /// (under `dem` the moves are part of [`CpuGridEngine::dem_step`]).
+    pub fn integrate(&mut self) -> bool {
+        debug_assert!(self.params.response() != Response::Dem);
+        let params = &self.params;
+        let (ids, owned) = (&self.ids, self.owned);
+        let limit = 0.25 * self.skin * self.skin;
+        let anchor = &self.anchor;
+        let have_anchor = !anchor.is_empty();
+        let (moved_far, finite) = self
+            .state
+            .positions
+            .par_iter_mut()
+            .zip(self.state.velocities.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, (p, v))| {
+                if ids[i] as usize >= owned {
+                    return (false, true);
+                }
+                integrate_sphere(p, v, params);
+                let far =
+                    have_anchor && (Vec3A::from_vec4(*p) - anchor[i]).length_squared() > limit;
+                (far, p.is_finite() && v.is_finite())
+            })
+            .reduce(|| (false, true), |a, b| (a.0 || b.0, a.1 && b.1));
+        self.stale |= moved_far;
+        self.finite = finite;
+        moved_far
+    }
+
+    /// A distributed run's detection stage under `none`: which of its own
+    /// spheres overlap another, ghosts as neighbours. Returns how many of
+    /// its own collide.
+    pub fn detect(&mut self) -> Result<u32, Error> {
+        debug_assert!(self.params.response() != Response::Dem);
+        self.flags()
+    }
+
+    /// A step under `dem`: every own sphere's contacts (ghosts as
+    /// neighbours) and its move, in one pass
+    /// ([`CpuGridEngine::contacts_and_moves`]). Returns how many of its
+    /// own collide, and whether one has moved more than half the skin
+    /// since the lists were built (a distributed run then builds them
+    /// again on every process). Fails when a sphere's contacts overflow
+    /// its contact table.
+    pub fn dem_step(&mut self) -> Result<(u32, bool), Error> {
+        let (colliding, over, moved_far) = self.contacts_and_moves()?;
+        if let Some((i, count)) = over {
+            return Err(Error::contact_overflow(i, count, self.params.contact_slots));
+        }
+        Ok((colliding, moved_far))
+    }
+
+    /// Whether every sphere was finite after the last integration.
+    pub fn all_finite(&self) -> bool {
+        self.finite
+    }
+
+    /// One step; the detection time includes rebuilding the grid and
+    /// lists when they are due. Under `dem` the spheres move inside the
+    /// detection pass ([`CpuGridEngine::dem_step`]), so its time is all
+    /// under `detect` and `integrate` is zero. Fails only when a sphere's
+    /// contacts overflow its contact table.
+    pub fn step(&mut self) -> Result<StepStats, Error> {
+        let t0 = Instant::now();
+        if self.params.response() == Response::Dem {
+            let (colliding, _) = self.dem_step()?;
+            Ok(StepStats {
+                colliding,
+                integrate: std::time::Duration::ZERO,
+                detect: t0.elapsed(),
+            })
+        } else {
+            self.integrate();
+            let t1 = Instant::now();
+            // The lists (rebuilt when stale, with the sort) find the pairs;
+            // sorting again here would reorder the slots under them.
+            let colliding = self.detect()?;
+            Ok(StepStats {
+                colliding,
+                integrate: t1 - t0,
+                detect: t1.elapsed(),
+            })
+        }
+    }
+}
+
+impl Engine for CpuGridEngine {
+    fn name(&self) -> &'static str {
+        "cpu-grid"
+    }
+
+    fn device(&self) -> String {
+        format!("CPU, {} threads", Self::threads())
+    }
+
+    fn timer(&self) -> TimerKind {
+        TimerKind::CpuClock
+    }
+
+    fn len(&self) -> usize {
+        self.state.len()
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<StepStats>, Error> {
+        self.last_good = if self.keep {
+            Some((self.steps_done, self.read_state()?))
+        } else {
+            None
+        };
+        let mut stats = Vec::with_capacity(steps as usize);
+        for _ in 0..steps {
+            stats.push(self.step()?);
+            self.steps_done += 1;
+            if !self.finite {
+                // Name the first non-finite sphere in the original order.
+                let state = self.read_state()?;
+                let i = state.first_non_finite().expect("integrate saw one");
+                return Err(state.diverged(i, self.steps_done));
+            }
+        }
+        Ok(stats)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.keep = keep;
+    }
+
+    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+        self.last_good.take()
+    }
+
+    fn read_state(&mut self) -> Result<ParticleState, Error> {
+        self.sync_flags();
+        Ok(self.state.scattered(&self.ids))
+    }
+
+    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        self.sync_flags();
+        f(crate::sim::StateView {
+            state: &self.state,
+            ids: Some(&self.ids),
+        });
+        Ok(())
+    }
+
+    fn read_history(&mut self) -> Result<ContactHistory, Error> {
+        // Sphere i is in slot slot_of[i]: gathered back into original order.
+        Ok(self.tables.history_gathered(&self.slot_of))
+    }
+
+    fn resume_data(&mut self) -> Result<Resume, Error> {
+        Ok(Resume {
+            lists: Some(ListResume {
+                ids: self.ids.clone(),
+                anchor: self.anchor.iter().map(|&a| a.into()).collect(),
+                stale: self.stale,
+                rebuilds: self.rebuilds,
+            }),
+            pour: None,
+        })
+    }
+}
