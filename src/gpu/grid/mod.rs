@@ -4,6 +4,10 @@
 //! (`grid.wgsl`, `scan.wgsl`). The state ping-pongs between two buffer sets;
 //! `ids` tracks each slot's original sphere, so `read_state` returns the
 //! original order.
+//!
+//! Here: the engine, its buffers and how a step is recorded; `passes.rs`
+//! the passes of a step and what each binds, `scan.rs` the prefix scan,
+//! `ghost.rs` a distributed run's ghost exchange.
 
 use std::sync::Arc;
 
@@ -11,17 +15,19 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 mod ghost;
+mod passes;
+mod scan;
 
 pub use ghost::{GHOST_SHADER, GhostParams};
+pub use scan::{PrefixScan, SCAN_SHADER};
 
-use super::batch::{BatchStats, COUNTER_BYTES, GpuStages};
+use passes::{ARRAYS, GridBuffers, Pass, group0_resource};
+
+use super::batch::{BatchStats, GpuStages};
 use super::contact::GpuContactTables;
 use super::integrate::IntegrateStage;
-use super::pipeline::{
-    bind_numbered, compute_pipeline_with, dynamic_storage_entry, storage_buffers, storage_entry,
-    uniform_entry,
-};
-use super::split::{Array, Split};
+use super::pipeline::{bind_numbered, compute_pipeline_with, storage_buffers};
+use super::split::Split;
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::history::ContactHistory;
@@ -34,120 +40,6 @@ pub const GRID_SHADER: &str = concat!(
     "\n",
     include_str!("grid.wgsl")
 );
-pub const SCAN_SHADER: &str = concat!(
-    include_str!("../common.wgsl"),
-    "\n",
-    include_str!("scan.wgsl")
-);
-
-/// The passes of a step in `grid.wgsl`, each its own entry point with a
-/// pipeline layout of only the bindings it uses (so that none binds more
-/// storage buffers than a browser allows).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Pass {
-    Bin,
-    Place,
-    Move,
-    DetectNone,
-    DetectDem,
-}
-
-impl Pass {
-    const ALL: [Pass; 5] = [
-        Pass::Bin,
-        Pass::Place,
-        Pass::Move,
-        Pass::DetectNone,
-        Pass::DetectDem,
-    ];
-
-    /// The passes of a step under `dem` or `none`, in order (the
-    /// engine builds only these).
-    fn step(dem: bool) -> [Pass; 4] {
-        let detect = if dem {
-            Pass::DetectDem
-        } else {
-            Pass::DetectNone
-        };
-        [Pass::Bin, Pass::Place, Pass::Move, detect]
-    }
-
-    fn entry_point(self) -> &'static str {
-        match self {
-            Pass::Bin => "bin",
-            Pass::Place => "place",
-            Pass::Move => "move_state",
-            Pass::DetectNone => "detect_none",
-            Pass::DetectDem => "detect_dem",
-        }
-    }
-
-    /// The group-0 bindings of `grid.wgsl` the entry point uses: 0–2 the
-    /// uniforms, 3–6 and 15 the current set, 7–10 and 16 the sorted set,
-    /// 11 the keys, 12–14 the buckets' counts, starts and cursors.
-    fn bindings(self) -> &'static [u32] {
-        match self {
-            Pass::Bin => &[0, 1, 2, 3, 11, 12],
-            Pass::Place => &[0, 5, 6, 9, 10, 11, 13, 14],
-            Pass::Move => &[0, 1, 3, 4, 7, 8, 11, 15, 16],
-            Pass::DetectNone => &[0, 1, 2, 7, 8, 9, 10, 13, 16],
-            Pass::DetectDem => &[0, 1, 2, 7, 8, 10, 13, 16],
-        }
-    }
-
-    /// Group 0's layout under `split` (the `vec4` arrays' parts after
-    /// each).
-    fn group0(self, split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
-        let entries = self
-            .bindings()
-            .iter()
-            .map(|&b| match b {
-                0..=2 => uniform_entry(b),
-                3..=6 | 13 | 15 => storage_entry(b, true),
-                _ => storage_entry(b, false),
-            })
-            .collect();
-        split.expand(entries, &ARRAYS_GROUP0)
-    }
-
-    /// Group 1: the detection passes' outputs (forces, counters, torques;
-    /// `none` only the counters). Group 2, the contact tables, is
-    /// [`super::contact::layout_entries`].
-    fn group1(self, split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
-        let entries = match self {
-            Pass::DetectDem => vec![
-                storage_entry(0, false),
-                dynamic_storage_entry(1, COUNTER_BYTES),
-                storage_entry(3, false),
-            ],
-            Pass::DetectNone => vec![dynamic_storage_entry(1, COUNTER_BYTES)],
-            _ => Vec::new(),
-        };
-        split.expand(entries, &[0, 3])
-    }
-
-    fn detects(self) -> bool {
-        matches!(self, Pass::DetectNone | Pass::DetectDem)
-    }
-}
-
-/// The `vec4` arrays of `grid.wgsl`: group 0's current and sorted sets,
-/// group 1's forces and torques.
-const ARRAYS: [Array; 10] = [
-    Array::read("positions", 0, 3),
-    Array::read("velocities", 0, 4),
-    Array::read("colours", 0, 5),
-    Array::write("sorted_positions", 0, 7),
-    Array::write("sorted_velocities", 0, 8),
-    Array::write("sorted_colours", 0, 9),
-    Array::read("omegas", 0, 15),
-    Array::write("sorted_omegas", 0, 16),
-    Array::write("forces", 1, 0),
-    Array::write("torques", 1, 3),
-];
-
-/// Group 0's bindings among [`ARRAYS`].
-const ARRAYS_GROUP0: [u32; 8] = [3, 4, 5, 7, 8, 9, 15, 16];
 
 /// The grid module as the device gets it under `split`.
 pub fn grid_source(split: Split) -> String {
@@ -170,19 +62,10 @@ pub fn storage_buffers_per_stage(split: Split) -> u32 {
         })
         .chain([
             storage_buffers(&[&super::integrate::layout_entries(split)]),
-            storage_buffers(&[&scan_entries()]),
+            storage_buffers(&[&PrefixScan::layout_entries()]),
         ])
         .max()
         .unwrap_or(0)
-}
-
-fn scan_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        uniform_entry(0),
-        storage_entry(1, true),
-        storage_entry(2, false),
-        storage_entry(3, false),
-    ]
 }
 
 /// Mirrors `GridParams` in `grid.wgsl`.
@@ -227,29 +110,11 @@ impl GridParams {
     }
 }
 
-/// Mirrors `ScanParams` in `scan.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct ScanParams {
-    n: u32,
-    groups_x: u32,
-    _pad0: u32,
-    _pad1: u32,
-}
-
 /// One of the two state sets.
 struct Set {
     state: StateBuffers,
     ids: wgpu::Buffer,
     integrate: IntegrateStage,
-}
-
-/// One level of the prefix scan.
-struct ScanLevel {
-    grid: (u32, u32),
-    scan: wgpu::BindGroup,
-    /// Adds the next level's scanned totals back (none on the top level).
-    add: Option<wgpu::BindGroup>,
 }
 
 /// The GPU grid engine.
@@ -261,8 +126,8 @@ pub struct GpuGridEngine {
     grid: (u32, u32),
     /// One pipeline per pass of [`Pass::step`], in its order.
     passes: Vec<wgpu::ComputePipeline>,
-    scan_blocks: wgpu::ComputePipeline,
-    add_sums: wgpu::ComputePipeline,
+    /// Bucket counts into bucket starts.
+    scan: PrefixScan,
     /// Per set k, each pass's group 0 reading set k and writing set 1 − k.
     groups: [Vec<wgpu::BindGroup>; 2],
     /// Group 1 of the detection pass per set k: the counters and, under
@@ -270,10 +135,9 @@ pub struct GpuGridEngine {
     outputs: Vec<wgpu::BindGroup>,
     counts: wgpu::Buffer,
     cursor: wgpu::Buffer,
-    levels: Vec<ScanLevel>,
     buckets: u32,
-    /// Keeps the scan's buffers alive.
-    _scan_buffers: Vec<wgpu::Buffer>,
+    /// Keeps the sort keys and bucket starts alive.
+    _buffers: [wgpu::Buffer; 2],
     stats: BatchStats,
     dem: bool,
     /// Contact tables, indexed by original id; copy `current` is the latest
@@ -421,6 +285,13 @@ impl GpuGridEngine {
                     entries,
                 })
         };
+        let grid = GridBuffers {
+            params: &grid_params,
+            key: &key,
+            counts: &counts,
+            starts: &starts,
+            cursor: &cursor,
+        };
         let mut passes = Vec::new();
         let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
         let mut outputs = Vec::new();
@@ -447,28 +318,7 @@ impl GpuGridEngine {
             for (k, bound) in groups.iter_mut().enumerate() {
                 let (from, to) = (&sets[k], &sets[1 - k]);
                 bound.push(bind_numbered(&ctx, label, &l0, &e0, |b| {
-                    let (base, k) = Split::part_of(b);
-                    let array = match base {
-                        0 => return from.state.dispatch.as_entire_binding(),
-                        1 => return from.state.params.as_entire_binding(),
-                        2 => return grid_params.as_entire_binding(),
-                        6 => return from.ids.as_entire_binding(),
-                        10 => return to.ids.as_entire_binding(),
-                        11 => return key.as_entire_binding(),
-                        12 => return counts.as_entire_binding(),
-                        13 => return starts.as_entire_binding(),
-                        14 => return cursor.as_entire_binding(),
-                        3 => &from.state.positions,
-                        4 => &from.state.velocities,
-                        5 => &from.state.colours,
-                        7 => &to.state.positions,
-                        8 => &to.state.velocities,
-                        9 => &to.state.colours,
-                        15 => &from.state.omegas,
-                        16 => &to.state.omegas,
-                        _ => unreachable!("grid.wgsl has no group-0 binding {b}"),
-                    };
-                    split.part(array, k, n)
+                    group0_resource(b, from, to, &grid, split, n)
                 }));
                 if pass.detects() {
                     outputs.push(bind_numbered(&ctx, label, &l1, &e1, |b| {
@@ -483,115 +333,9 @@ impl GpuGridEngine {
                 }
             }
         }
-        let bind = |layout: &wgpu::BindGroupLayout, resources: Vec<wgpu::BindingResource<'_>>| {
-            let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
-                .into_iter()
-                .enumerate()
-                .map(|(i, resource)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource,
-                })
-                .collect();
-            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("grid"),
-                layout,
-                entries: &entries,
-            })
-        };
-
-        // The scan: level 0 reads the counts and writes the starts; each
-        // further level scans the block totals of the one below.
-        let scan_entries = scan_entries();
-        let scan_layout = layout("scan", &scan_entries);
-        let scan_blocks = compute_pipeline_with(
-            &ctx,
-            "scan",
-            SCAN_SHADER,
-            "scan_blocks",
-            &[Some((&scan_layout, &scan_entries))],
-            256,
-        )?;
-        let add_sums = compute_pipeline_with(
-            &ctx,
-            "scan",
-            SCAN_SHADER,
-            "add_sums",
-            &[Some((&scan_layout, &scan_entries))],
-            256,
-        )?;
-        let max_dim = limits.max_compute_workgroups_per_dimension;
-        let mut spec: Vec<(u32, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer)> =
-            Vec::new(); // n, params, in, out, sums
-        let (mut len, mut input, mut output) = (buckets + 1, counts.clone(), starts.clone());
-        loop {
-            let blocks = len.div_ceil(256);
-            let d = Dispatch::new(blocks, 1, max_dim)?;
-            let sp = ctx
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("scan params"),
-                    contents: bytemuck::bytes_of(&ScanParams {
-                        n: len,
-                        groups_x: d.groups_x,
-                        _pad0: 0,
-                        _pad1: 0,
-                    }),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-            let sums = u32_buffer(
-                &ctx,
-                "scan totals",
-                u64::from(blocks),
-                wgpu::BufferUsages::empty(),
-            );
-            spec.push((len, sp, input.clone(), output.clone(), sums.clone()));
-            if blocks == 1 {
-                break;
-            }
-            input = sums;
-            output = u32_buffer(
-                &ctx,
-                "scanned totals",
-                u64::from(blocks),
-                wgpu::BufferUsages::empty(),
-            );
-            len = blocks;
-        }
-        let levels: Vec<ScanLevel> = (0..spec.len())
-            .map(|l| {
-                let (len, sp, input, output, sums) = &spec[l];
-                let d = Dispatch::new(len.div_ceil(256), 1, max_dim).expect("checked above");
-                let scan = bind(
-                    &scan_layout,
-                    vec![
-                        sp.as_entire_binding(),
-                        input.as_entire_binding(),
-                        output.as_entire_binding(),
-                        sums.as_entire_binding(),
-                    ],
-                );
-                let add = spec.get(l + 1).map(|above| {
-                    bind(
-                        &scan_layout,
-                        vec![
-                            sp.as_entire_binding(),
-                            above.3.as_entire_binding(),
-                            output.as_entire_binding(),
-                            sums.as_entire_binding(),
-                        ],
-                    )
-                });
-                ScanLevel {
-                    grid: d.grid(),
-                    scan,
-                    add,
-                }
-            })
-            .collect();
-        let mut keep: Vec<wgpu::Buffer> = vec![key, starts];
-        for (_, sp, i, o, s) in spec {
-            keep.extend([sp, i, o, s]);
-        }
+        // One more element than buckets: the last count stays 0, so the
+        // last start is N.
+        let scan = PrefixScan::new(&ctx, &counts, &starts, buckets + 1)?;
         ctx.check()?;
         Ok(GpuGridEngine {
             grid: dispatch.grid(),
@@ -599,15 +343,13 @@ impl GpuGridEngine {
             sets,
             current: 0,
             passes,
-            scan_blocks,
-            add_sums,
+            scan,
             groups,
             outputs,
             counts,
             cursor,
-            levels,
             buckets,
-            _scan_buffers: keep,
+            _buffers: [key, starts],
             stats,
             dem,
             tables,
@@ -706,18 +448,7 @@ impl GpuStages for GpuGridEngine {
         let (x, y) = self.grid;
         run(&mut pass, 0);
         pass.dispatch_workgroups(x, y, 1);
-        for level in &self.levels {
-            pass.set_pipeline(&self.scan_blocks);
-            pass.set_bind_group(0, &level.scan, &[]);
-            pass.dispatch_workgroups(level.grid.0, level.grid.1, 1);
-        }
-        for level in self.levels.iter().rev() {
-            if let Some(add) = &level.add {
-                pass.set_pipeline(&self.add_sums);
-                pass.set_bind_group(0, add, &[]);
-                pass.dispatch_workgroups(level.grid.0, level.grid.1, 1);
-            }
-        }
+        self.scan.record(&mut pass);
         for sort in [1, 2] {
             run(&mut pass, sort);
             pass.dispatch_workgroups(x, y, 1);
