@@ -1,15 +1,18 @@
 //! `jostle bench …`: benchmarks that print a table and write a CSV. No
-//! benchmark is a test and none asserts a timing.
+//! benchmark is a test and none asserts a timing. What each one runs, skips
+//! and writes is `jostle::experiments`'; here are its arguments, its
+//! progress and its table.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use jostle::Error;
-use jostle::experiments::{RenderBenchConfig, RenderBenchRow, bench_render, current_commit};
+use jostle::experiments::sweep::{
+    ChuteBench, ChuteResult, FallBench, ScaleBench, Sweep, chute_csv, fall_csv, gpu_for,
+};
+use jostle::experiments::{FallRow, Meta, RenderBenchConfig, bench_render, per_draw_ratio};
 use jostle::gpu::GpuContext;
-use jostle::render::RenderMode;
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
@@ -134,9 +137,12 @@ pub struct IoArgs {
     out: PathBuf,
 }
 
+/// The engines and sizes a sweeping benchmark runs (`bench fall`, `bench
+/// chute`).
 #[derive(Args, Debug)]
-pub struct FallArgs {
-    /// N = 4096 only, 8 warm-up and 32 timed steps (for CI).
+pub struct SweepArgs {
+    /// A quick run for CI: about 4096 spheres, 8 warm-up and 32 timed
+    /// steps.
     #[arg(long)]
     quick: bool,
 
@@ -144,9 +150,27 @@ pub struct FallArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu-grid")]
     engines: Vec<jostle::engines::EngineKind>,
 
-    /// Sphere counts (powers of two), comma-separated.
+    /// Sphere counts, comma-separated (bench fall: powers of two; bench
+    /// chute: about, the bed rounds to whole columns). Default: the
+    /// workload's standard sizes.
     #[arg(long, value_delimiter = ',')]
     sizes: Option<Vec<u32>>,
+}
+
+impl SweepArgs {
+    fn sweep(&self) -> Sweep {
+        Sweep {
+            engines: self.engines.clone(),
+            sizes: self.sizes.clone(),
+            quick: self.quick,
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct FallArgs {
+    #[command(flatten)]
+    sweep: SweepArgs,
 
     /// The contact model: `current` (what the workload has always timed)
     /// or `full` (hertz + Mindlin history + rolling resistance + rotation).
@@ -160,19 +184,10 @@ pub struct FallArgs {
 
 #[derive(Args, Debug)]
 pub struct ChuteArgs {
-    /// About 4096 spheres, 8 warm-up and 32 timed steps (for CI).
-    #[arg(long)]
-    quick: bool,
-
-    /// Engines to time, comma-separated. cpu-seq (O(N²)) only runs up to
-    /// 8192 spheres; other rows say it was skipped.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu-grid")]
-    engines: Vec<jostle::engines::EngineKind>,
-
-    /// Sphere counts (about; the bed rounds to whole columns),
-    /// comma-separated.
-    #[arg(long, value_delimiter = ',')]
-    sizes: Option<Vec<u32>>,
+    /// Engines and sizes; cpu-seq (O(N²)) only runs up to 8192 spheres,
+    /// other rows say it was skipped.
+    #[command(flatten)]
+    sweep: SweepArgs,
 
     /// Timed steps per run (after 32 warm-up steps).
     #[arg(long, default_value_t = 256)]
@@ -316,8 +331,26 @@ pub struct RenderBenchArgs {
     out: PathBuf,
 }
 
+pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
+    match cmd {
+        BenchCommand::Render(a) => render(a),
+        BenchCommand::Paper(a) => paper(a),
+        BenchCommand::Fall(a) => fall(a),
+        BenchCommand::Chute(a) => chute(a),
+        BenchCommand::Mpi(a) => mpi(a),
+        BenchCommand::MpiRank(a) => mpi_rank(a),
+        BenchCommand::Scale(a) => scale(a),
+        BenchCommand::Io(a) => io(a),
+        BenchCommand::Soak(a) => soak(a),
+    }
+}
+
+fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
+    jostle::io::write_atomic(path, text.as_bytes())
+}
+
 fn io(args: &IoArgs) -> Result<(), Error> {
-    use jostle::experiments::{IoBenchConfig, bench_io};
+    use jostle::experiments::{IoBenchConfig, bench_io, io_csv};
     let mut cfg = if args.quick {
         IoBenchConfig::quick()
     } else {
@@ -356,7 +389,7 @@ fn io(args: &IoArgs) -> Result<(), Error> {
             ))
         })?)
     };
-    let meta = bench_meta(gpu.as_ref());
+    let meta = Meta::of(gpu.as_ref());
     println!(
         "jostle bench io: {} particles, {:.2} GB trajectory, viewer at {:?}",
         cfg.particles,
@@ -385,55 +418,20 @@ fn io(args: &IoArgs) -> Result<(), Error> {
             r.note
         );
     })?;
-    let mut csv = String::from(
-        "what,format,particles,frames,bytes,seconds,particles_per_s,mb_per_s,note,cpu,device,date,commit\n",
-    );
-    for r in &rows {
-        csv += &format!(
-            "{},{},{},{},{},{:.6},{:.4e},{:.2},\"{}\",\"{}\",\"{}\",{},{}\n",
-            r.what,
-            r.format,
-            r.particles,
-            r.frames,
-            r.bytes,
-            r.seconds,
-            r.particles_per_s(),
-            r.mb_per_s(),
-            r.note.replace('"', "'"),
-            meta.cpu.replace('"', "'"),
-            meta.adapter.replace('"', "'"),
-            meta.date,
-            meta.commit
-        );
-    }
-    write_atomic(&args.out, &csv)?;
+    write_atomic(&args.out, &io_csv(&rows, &meta))?;
     println!("  wrote {}", args.out.display());
     Ok(())
 }
 
-pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
-    match cmd {
-        BenchCommand::Render(a) => render(a),
-        BenchCommand::Paper(a) => paper(a),
-        BenchCommand::Fall(a) => fall(a),
-        BenchCommand::Chute(a) => chute(a),
-        BenchCommand::Mpi(a) => mpi(a),
-        BenchCommand::MpiRank(a) => mpi_rank(a),
-        BenchCommand::Scale(a) => scale(a),
-        BenchCommand::Io(a) => io(a),
-        BenchCommand::Soak(a) => soak(a),
-    }
-}
-
 fn soak(args: &SoakArgs) -> Result<(), Error> {
-    use jostle::experiments::soak::{SoakConfig, run_soak};
+    use jostle::experiments::soak::{SoakConfig, SoakCsv, run_soak};
     use jostle::resources::human_bytes;
     drop(jostle::io::temp_beside(&args.out)?);
     if args.sample_seconds <= 0.0 || !args.sample_seconds.is_finite() {
         return Err(Error::invalid("--sample-seconds must be a positive number"));
     }
-    let gpu = open_gpu_if(&[args.engine])?;
-    let meta = bench_meta(gpu.as_deref());
+    let gpu = gpu_for(&[args.engine])?;
+    let meta = Meta::of(gpu.as_deref());
     let scratch;
     let dir = match &args.dir {
         Some(d) => {
@@ -487,7 +485,7 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
             bar.reset_eta();
         }
         bar.set_position(r.steps);
-        write_atomic(&args.out, &earlier.with(r, args, &meta))
+        write_atomic(&args.out, &earlier.with(r, &cfg, &meta))
     };
     let r = run_soak(&cfg, gpu.as_ref(), &mut write);
     bar.finish_and_clear();
@@ -534,109 +532,15 @@ fn soak(args: &SoakArgs) -> Result<(), Error> {
     Ok(())
 }
 
-/// The soak's CSV: a title line, one `# segment` line for each run of the
-/// process (a resume starts a new one), the column names, the samples.
-#[derive(Default)]
-struct SoakCsv {
-    /// The earlier segments' lines.
-    segments: Vec<String>,
-    /// Their samples: seconds (since their segment's start), step, bytes,
-    /// segment.
-    rows: Vec<(f64, u64, u64, usize)>,
-}
-
-impl SoakCsv {
-    const COLUMNS: &str = "seconds,step,rss_bytes,segment";
-
-    fn read(path: &std::path::Path) -> Result<Self, Error> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| jostle::io::text::io_error(path, e))?;
-        let bad = |line: u64, why: &str| {
-            Error::invalid(format!(
-                "{} line {line}: {why}; --resume adds to a CSV that bench soak wrote (move this \
-                 one away, or name another with --out)",
-                path.display()
-            ))
-        };
-        // The title is written anew with the totals; the segment lines stay.
-        let segments = text
-            .lines()
-            .filter(|l| l.starts_with("# segment "))
-            .map(str::to_string)
-            .collect();
-        let mut reader = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .from_reader(text.as_bytes());
-        let at = |e: &csv::Error| e.position().map_or(0, csv::Position::line);
-        let columns = reader.headers().map_err(|e| bad(at(&e), &e.to_string()))?;
-        if !columns.iter().eq(Self::COLUMNS.split(',')) {
-            let line = columns.position().map_or(0, csv::Position::line);
-            return Err(bad(
-                line,
-                &format!("expected the columns {}", Self::COLUMNS),
-            ));
-        }
-        let rows = reader
-            .deserialize()
-            .collect::<Result<_, _>>()
-            .map_err(|e| bad(at(&e), "not a sample (seconds,step,bytes,segment)"))?;
-        Ok(SoakCsv { segments, rows })
-    }
-
-    /// The CSV with segment `r` after the earlier ones (their samples past
-    /// `r`'s first step are dropped: those steps are run again).
-    fn with(
-        &self,
-        r: &jostle::experiments::soak::SoakReport,
-        args: &SoakArgs,
-        meta: &jostle::experiments::Meta,
-    ) -> String {
-        let seg = self.segments.len();
-        let growth = match r.growth_percent() {
-            Some(g) => format!("{g:+.2} % once warmed up"),
-            None => "not yet warmed up".into(),
-        };
-        let mut s = format!(
-            "# bench soak: {} spheres (chute bed, full model), {} of {} steps on {}, {} \
-             segment(s); {} ({})\n",
-            r.spheres,
-            r.steps,
-            args.steps,
-            args.engine.name(),
-            seg + 1,
-            meta.cpu,
-            meta.adapter,
-        );
-        for line in &self.segments {
-            s.push_str(line);
-            s.push('\n');
-        }
-        s.push_str(&format!(
-            "# segment {seg}: steps {}–{} in {:.0} s, {} checkpoints, {} frames, {growth}; \
-             commit {}, started {}{}\n",
-            r.first_step,
-            r.steps,
-            r.seconds,
-            r.checkpoints,
-            r.frames,
-            meta.commit,
-            meta.date,
-            if seg > 0 {
-                " (resumed from the checkpoint)"
-            } else {
-                ""
-            }
-        ));
-        s.push_str(Self::COLUMNS);
-        s.push('\n');
-        for &(t, step, rss, k) in self.rows.iter().filter(|x| x.1 <= r.first_step) {
-            s.push_str(&format!("{t:.1},{step},{rss},{k}\n"));
-        }
-        for x in &r.samples {
-            s.push_str(&format!("{:.1},{},{},{seg}\n", x.seconds, x.step, x.rss));
-        }
-        s
-    }
+/// A progress bar of `len` steps, `pos/len`, the elapsed time and `msg`.
+fn bar(len: usize) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template("[{bar:40}] {pos}/{len} {elapsed} {msg}")
+            .expect("static")
+            .progress_chars("=> "),
+    );
+    bar
 }
 
 fn render(args: &RenderBenchArgs) -> Result<(), Error> {
@@ -660,7 +564,7 @@ fn render(args: &RenderBenchArgs) -> Result<(), Error> {
             )));
         }
     }
-    let mut temp = jostle::io::temp_beside(&args.out)?;
+    drop(jostle::io::temp_beside(&args.out)?);
     let ctx = GpuContext::new()
         .map_err(|e| Error::NoGpu(format!("bench render needs a GPU adapter: {e}")))?;
     let cpu_figures = ctx.is_software();
@@ -674,13 +578,7 @@ fn render(args: &RenderBenchArgs) -> Result<(), Error> {
     if cpu_figures {
         println!("  (a software adapter: these are CPU figures, not GPU ones)");
     }
-    let cases = cfg.cases();
-    let bar = ProgressBar::new(cases.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("[{bar:40}] {pos}/{len} {msg}")
-            .expect("static")
-            .progress_chars("=> "),
-    );
+    let bar = bar(cfg.cases().len());
     let rows = bench_render(&ctx, &cfg, |row| {
         bar.set_message(format!("{} N={}", row.mode.name(), row.count));
         bar.inc(1);
@@ -702,72 +600,25 @@ fn render(args: &RenderBenchArgs) -> Result<(), Error> {
             r.fps()
         );
     }
-    let at = |mode, n| {
-        rows.iter()
-            .find(|r: &&RenderBenchRow| r.mode == mode && r.count == n)
-    };
-    let ratio_n = if rows.iter().any(|r| r.count == 16384) {
-        16384
-    } else {
-        rows.iter()
-            .map(|r| r.count)
-            .filter(|&n| at(RenderMode::PerDraw, n).is_some())
-            .max()
-            .unwrap_or(0)
-    };
-    if let (Some(p), Some(i)) = (
-        at(RenderMode::PerDraw, ratio_n),
-        at(RenderMode::Instanced, ratio_n),
-    ) {
+    if let Some((n, p, i)) = per_draw_ratio(&rows) {
         println!(
-            "per-draw / instanced at N = {ratio_n}: {:.1}× ({:.3} ms / {:.3} ms){}",
+            "per-draw / instanced at N = {n}: {:.1}× ({:.3} ms / {:.3} ms){}",
             p.median.as_secs_f64() / i.median.as_secs_f64(),
             p.median.as_secs_f64() * 1e3,
             i.median.as_secs_f64() * 1e3,
             if cpu_figures { ", CPU figures" } else { "" }
         );
     }
-
-    let commit = current_commit();
-    let io = |source| Error::Io {
-        path: args.out.clone(),
-        source,
-    };
-    {
-        let mut w = std::io::BufWriter::new(temp.as_file_mut());
-        writeln!(w, "mode,n,width,height,frames,median_ms,min_ms,max_ms,fps,adapter,device_type,cpu_figures,commit").map_err(io)?;
-        for r in &rows {
-            writeln!(
-                w,
-                "{},{},{},{},{},{:.4},{:.4},{:.4},{:.2},\"{}\",{:?},{},{}",
-                r.mode.name(),
-                r.count,
-                cfg.width,
-                cfg.height,
-                cfg.frames,
-                r.median.as_secs_f64() * 1e3,
-                r.min.as_secs_f64() * 1e3,
-                r.max.as_secs_f64() * 1e3,
-                r.fps(),
-                ctx.info.name.replace('"', "'"),
-                ctx.info.device_type,
-                cpu_figures,
-                commit
-            )
-            .map_err(io)?;
-        }
-        w.flush().map_err(io)?;
-    }
-    jostle::io::persist(temp, &args.out)?;
+    write_atomic(
+        &args.out,
+        &jostle::experiments::render_csv(&rows, &cfg, &ctx),
+    )?;
     println!("wrote {}", args.out.display());
     Ok(())
 }
 
 fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
-    use jostle::experiments::{
-        Meta, PaperConfig, csv_header, csv_line, markdown_report, plot_detection, plot_drawing,
-        run_paper,
-    };
+    use jostle::experiments::{PaperConfig, PartialCsv, prepare_out_dir, run_paper, write_outputs};
     let mut cfg = if args.quick {
         PaperConfig::quick()
     } else {
@@ -804,36 +655,8 @@ fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
         ))
     })?);
     cfg.validate(&ctx)?;
-    if args.out_dir.exists() && !args.out_dir.is_dir() {
-        return Err(Error::invalid(format!(
-            "--out-dir {} is a file, not a folder",
-            args.out_dir.display()
-        )));
-    }
-    std::fs::create_dir_all(&args.out_dir).map_err(|source| Error::Io {
-        path: args.out_dir.clone(),
-        source,
-    })?;
-    let path = |name: &str| args.out_dir.join(name);
-    // Every output is checked writable before the first measurement.
-    for name in [
-        "paper.csv",
-        "paper.json",
-        "report.md",
-        "fig5-detection.png",
-        "fig-drawing.png",
-    ] {
-        drop(jostle::io::temp_beside(&path(name))?);
-    }
-    let meta = Meta {
-        adapter: ctx.info.name.clone(),
-        backend: format!("{:?}", ctx.info.backend),
-        device_type: format!("{:?}", ctx.info.device_type),
-        cpu_figures: ctx.is_software(),
-        cpu: Meta::cpu_model(),
-        date: jiff::Timestamp::now().to_string(),
-        commit: current_commit(),
-    };
+    prepare_out_dir(&args.out_dir)?;
+    let meta = Meta::of(Some(&ctx));
     println!(
         "jostle bench paper on {} ({}), commit {}",
         ctx.describe(),
@@ -843,67 +666,19 @@ fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
     if meta.cpu_figures {
         println!("  (a software adapter: the GPU figures are CPU figures)");
     }
-    let partial_path = path("paper.partial.csv");
-    let io = |p: &std::path::Path| {
-        let p = p.to_path_buf();
-        move |source| Error::Io {
-            path: p.clone(),
-            source,
-        }
-    };
-    let mut partial =
-        std::io::BufWriter::new(std::fs::File::create(&partial_path).map_err(io(&partial_path))?);
-    writeln!(partial, "{}", csv_header()).map_err(io(&partial_path))?;
+    let mut partial = PartialCsv::create(&args.out_dir)?;
     let jobs = cfg.jobs();
-    let bar = ProgressBar::new(jobs.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("[{bar:40}] {pos}/{len} {elapsed} {msg}")
-            .expect("static")
-            .progress_chars("=> "),
-    );
+    let bar = bar(jobs.len());
     let rows = run_paper(&ctx, &cfg, &jobs, |row| {
         bar.set_message(format!(
             "{} {} N={} {}",
             row.experiment, row.scene, row.n, row.engine
         ));
         bar.inc(1);
-        writeln!(partial, "{}", csv_line(row, &meta))
-            .and_then(|_| partial.flush())
-            .map_err(io(&partial_path))
+        partial.push(row, &meta)
     })?;
     bar.finish_and_clear();
-    drop(partial);
-
-    let write = |name: &str, text: &str| -> Result<(), Error> {
-        let p = path(name);
-        let mut temp = jostle::io::temp_beside(&p)?;
-        temp.as_file_mut()
-            .write_all(text.as_bytes())
-            .map_err(io(&p))?;
-        jostle::io::persist(temp, &p)
-    };
-    let csv: String = std::iter::once(csv_header())
-        .chain(rows.iter().map(|r| csv_line(r, &meta)))
-        .map(|l| l + "\n")
-        .collect();
-    write("paper.csv", &csv)?;
-    let json = serde_json::to_string_pretty(&serde_json::json!({ "meta": meta, "rows": rows }))
-        .map_err(|e| Error::Io {
-            path: path("paper.json"),
-            source: std::io::Error::other(e),
-        })?;
-    write("paper.json", &json)?;
-    let scenes: Vec<&str> = cfg.scenes.iter().map(|s| s.name()).collect();
-    let report = markdown_report(&rows, &meta, &scenes);
-    write("report.md", &report)?;
-    plot_detection(&rows, &meta, &path("fig5-detection"))?;
-    if rows
-        .iter()
-        .any(|r| r.experiment == "draw" && r.status == "ok")
-    {
-        plot_drawing(&rows, &meta, &path("fig-drawing"))?;
-    }
-    let _ = std::fs::remove_file(&partial_path);
+    let report = write_outputs(&args.out_dir, &cfg, &rows, &meta, partial)?;
     let failed = rows.iter().filter(|r| r.status != "ok").count();
     println!("{report}");
     println!(
@@ -919,66 +694,9 @@ fn paper(args: &PaperBenchArgs) -> Result<(), Error> {
     Ok(())
 }
 
-/// Timed steps for N in the fall workload: 1024 / 512 / 256 for the three
-/// standard sizes, the same bands between them.
-fn fall_steps(n: u32) -> u32 {
-    match n {
-        0..=16384 => 1024,
-        16385..=131072 => 512,
-        _ => 256,
-    }
-}
+const FALL_HEADER: &str = "    engine        N      lattice  steps    steps/s  particle-st/s threads      peak finite    min y   mean y";
 
-fn fall_csv(rows: &[jostle::experiments::FallRow], meta: &jostle::experiments::Meta) -> String {
-    let mut s = String::from(
-        "engine,model,n,lattice,warmup,steps,seconds,steps_per_s,particle_steps_per_s,threads,peak_mb,finite,min_y,mean_y,status,device,cpu,date,commit\n",
-    );
-    for r in rows {
-        s += &format!(
-            "{},{},{},{}x{}x{},{},{},{:.4},{:.3},{:.4e},{},{},{},{:.5},{:.5},\"{}\",\"{}\",\"{}\",{},{}\n",
-            r.engine,
-            r.model.name(),
-            r.n,
-            r.lattice[0],
-            r.lattice[1],
-            r.lattice[2],
-            r.warmup,
-            r.steps,
-            r.seconds,
-            r.steps_per_s,
-            r.particle_steps_per_s,
-            r.threads,
-            r.peak_mb.map(|m| format!("{m:.1}")).unwrap_or_default(),
-            r.finite,
-            r.min_y,
-            r.mean_y,
-            r.status.replace('"', "'"),
-            meta.adapter.replace('"', "'"),
-            meta.cpu.replace('"', "'"),
-            meta.date,
-            meta.commit
-        );
-    }
-    s
-}
-
-fn bench_meta(gpu: Option<&GpuContext>) -> jostle::experiments::Meta {
-    jostle::experiments::Meta {
-        adapter: gpu.map_or("no GPU used".into(), |g| g.info.name.clone()),
-        backend: gpu.map_or("none".into(), |g| format!("{:?}", g.info.backend)),
-        device_type: gpu.map_or("none".into(), |g| format!("{:?}", g.info.device_type)),
-        cpu_figures: gpu.is_none_or(GpuContext::is_software),
-        cpu: jostle::experiments::Meta::cpu_model(),
-        date: jiff::Timestamp::now().to_string(),
-        commit: current_commit(),
-    }
-}
-
-pub(super) fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
-    jostle::io::write_atomic(path, text.as_bytes())
-}
-
-fn print_fall_row(r: &jostle::experiments::FallRow) {
+fn print_fall_row(r: &FallRow) {
     println!(
         "{:>10} {:>8} {:>12} {:>6} {:>10.1} {:>12.3e} {:>7} {:>9} {:>6} {:>8.4} {:>8.4}  {}",
         r.engine,
@@ -998,178 +716,79 @@ fn print_fall_row(r: &jostle::experiments::FallRow) {
     );
 }
 
-const FALL_HEADER: &str = "    engine        N      lattice  steps    steps/s  particle-st/s threads      peak finite    min y   mean y";
-
-fn open_gpu_if(
-    engines: &[jostle::engines::EngineKind],
-) -> Result<Option<std::sync::Arc<GpuContext>>, Error> {
-    if engines.iter().any(|e| e.needs_gpu()) {
-        Ok(Some(std::sync::Arc::new(GpuContext::new().map_err(
-            |e| Error::NoGpu(format!("a GPU engine was asked for: {e}")),
-        )?)))
-    } else {
-        // CPU engines only: no device (it would add ~70 MB to peak memory).
-        Ok(None)
+/// The first lines of a sweep: the machine, the commit, and whether GPU
+/// figures are CPU figures.
+fn print_start(what: &str, meta: &Meta, engines: &[jostle::engines::EngineKind]) {
+    println!(
+        "jostle bench {what} on {} ({}), commit {}",
+        meta.cpu, meta.adapter, meta.commit
+    );
+    if meta.cpu_figures && engines.iter().any(|e| e.needs_gpu()) {
+        println!("  (a software adapter: GPU engine figures are CPU figures)");
     }
 }
 
 fn chute(args: &ChuteArgs) -> Result<(), Error> {
-    use jostle::experiments::chute::run_chute;
-    let sizes = match (&args.sizes, args.quick) {
-        (Some(s), _) => s.clone(),
-        (None, true) => vec![4096],
-        (None, false) => vec![32768, 131072, 1048576],
+    let bench = ChuteBench {
+        sweep: args.sweep.sweep(),
+        steps: args.steps,
     };
-    if sizes.contains(&0) || args.engines.is_empty() || args.steps == 0 {
-        return Err(Error::invalid(
-            "bench chute needs sizes > 0, at least one engine and --steps > 0",
-        ));
-    }
+    bench.sizes()?;
     drop(jostle::io::temp_beside(&args.out)?);
-    let gpu = open_gpu_if(&args.engines)?;
-    let meta = bench_meta(gpu.as_deref());
-    println!(
-        "jostle bench chute on {} ({}), commit {}",
-        meta.cpu, meta.adapter, meta.commit
-    );
-    if meta.cpu_figures && args.engines.iter().any(|e| e.needs_gpu()) {
-        println!("  (a software adapter: GPU engine figures are CPU figures)");
-    }
-    let (warmup, steps) = if args.quick {
-        (8, 32)
-    } else {
-        (32, args.steps)
-    };
-    let mut csv = String::from(
-        "engine,n,warmup,steps,seconds,particle_steps_per_s,colliding_fraction,contacts_per_sphere,mean_vx,status,device,cpu,date,commit\n",
-    );
+    let gpu = gpu_for(&bench.sweep.engines)?;
+    let meta = Meta::of(gpu.as_deref());
+    print_start("chute", &meta, &bench.sweep.engines);
     println!(
         "{:>10} {:>9} {:>7} {:>14} {:>9} {:>9} {:>8}  status",
         "engine", "N", "steps", "particle-st/s", "touching", "contacts", "mean vx"
     );
-    for &n in &sizes {
-        for &engine in &args.engines {
-            let row = if engine == jostle::engines::EngineKind::CpuSeq && n > 8192 {
-                Err(Error::invalid(
-                    "skipped: O(N²) above 8192 spheres".to_string(),
-                ))
-            } else {
-                run_chute(gpu.as_ref(), engine, n, warmup, steps)
-            };
-            let line = match row {
-                Ok(r) => {
-                    println!(
-                        "{:>10} {:>9} {:>7} {:>14.4e} {:>9.3} {:>9.2} {:>8.4}  {}",
-                        r.engine,
-                        r.n,
-                        r.steps,
-                        r.particle_steps_per_s,
-                        r.colliding_fraction,
-                        r.contacts_per_sphere,
-                        r.mean_vx,
-                        r.status
-                    );
-                    format!(
-                        "{},{},{},{},{:.4},{:.4e},{:.4},{:.3},{:.5},\"{}\"",
-                        r.engine,
-                        r.n,
-                        r.warmup,
-                        r.steps,
-                        r.seconds,
-                        r.particle_steps_per_s,
-                        r.colliding_fraction,
-                        r.contacts_per_sphere,
-                        r.mean_vx,
-                        r.status
-                    )
-                }
-                Err(e) => {
-                    let why = e.to_string().replace('"', "'");
-                    println!("{:>10} {:>9}  could not run: {why}", engine.name(), n);
-                    format!("{},{n},,,,,,,,\"{why}\"", engine.name())
-                }
-            };
-            csv += &format!(
-                "{line},\"{}\",\"{}\",{},{}\n",
-                meta.adapter.replace('"', "'"),
-                meta.cpu.replace('"', "'"),
-                meta.date,
-                meta.commit
-            );
-        }
-    }
-    write_atomic(&args.out, &csv)?;
+    let results = bench.run(gpu.as_ref(), |(engine, n, r): &ChuteResult| match r {
+        Ok(r) => println!(
+            "{:>10} {:>9} {:>7} {:>14.4e} {:>9.3} {:>9.2} {:>8.4}  {}",
+            r.engine,
+            r.n,
+            r.steps,
+            r.particle_steps_per_s,
+            r.colliding_fraction,
+            r.contacts_per_sphere,
+            r.mean_vx,
+            r.status
+        ),
+        Err(why) => println!("{:>10} {:>9}  could not run: {why}", engine.name(), n),
+    })?;
+    write_atomic(&args.out, &chute_csv(&results, &meta))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }
 
 fn fall(args: &FallArgs) -> Result<(), Error> {
-    use jostle::experiments::{fall_lattice, run_fall};
-    let sizes = match (&args.sizes, args.quick) {
-        (Some(s), _) => s.clone(),
-        (None, true) => vec![4096],
-        (None, false) => vec![16384, 131072, 1048576],
+    let bench = FallBench {
+        sweep: args.sweep.sweep(),
+        model: args.model,
     };
-    for &n in &sizes {
-        if fall_lattice(n).is_none() {
-            return Err(Error::invalid(format!(
-                "--sizes {n}: the fall workload takes powers of two ≥ 8"
-            )));
-        }
-    }
-    if args.engines.is_empty() {
-        return Err(Error::invalid("--engines is empty"));
-    }
+    bench.sizes()?;
     drop(jostle::io::temp_beside(&args.out)?);
-    let gpu = open_gpu_if(&args.engines)?;
-    let meta = bench_meta(gpu.as_deref());
-    println!(
-        "jostle bench fall on {} ({}), commit {}",
-        meta.cpu, meta.adapter, meta.commit
-    );
-    if meta.cpu_figures && args.engines.iter().any(|e| e.needs_gpu()) {
-        println!("  (a software adapter: GPU engine figures are CPU figures)");
-    }
+    let gpu = gpu_for(&bench.sweep.engines)?;
+    let meta = Meta::of(gpu.as_deref());
+    print_start("fall", &meta, &bench.sweep.engines);
     println!("{FALL_HEADER}");
-    let mut rows = Vec::new();
-    for &n in &sizes {
-        for &engine in &args.engines {
-            let (warmup, steps) = if args.quick {
-                (8, 32)
-            } else {
-                (64, fall_steps(n))
-            };
-            let row = run_fall(gpu.as_ref(), engine, n, warmup, steps, args.model)?;
-            print_fall_row(&row);
-            rows.push(row);
-        }
-    }
+    let rows = bench.run(gpu.as_ref(), print_fall_row)?;
     write_atomic(&args.out, &fall_csv(&rows, &meta))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }
 
 fn scale(args: &ScaleArgs) -> Result<(), Error> {
-    use jostle::engines::EngineKind;
-    use jostle::experiments::{plot_scale, run_fall};
-    let sizes: Vec<u32> = if args.quick {
-        vec![4096, 8192]
-    } else {
-        (14..=30)
-            .map(|k| 1u32 << k)
-            .filter(|&n| n <= args.max_n)
-            .collect()
+    let bench = ScaleBench {
+        quick: args.quick,
+        brute_max_n: args.brute_max_n,
+        max_n: args.max_n,
     };
-    if sizes.is_empty() {
-        return Err(Error::invalid(format!(
-            "--max-n {} is under the smallest N, 16384",
-            args.max_n
-        )));
-    }
+    bench.sizes()?;
     let stem = args.out.with_extension("");
     drop(jostle::io::temp_beside(&args.out)?);
     let gpu = GpuContext::new().ok().map(std::sync::Arc::new);
-    let meta = bench_meta(gpu.as_deref());
+    let meta = Meta::of(gpu.as_deref());
     println!(
         "jostle bench scale on {} ({}), commit {}",
         meta.cpu, meta.adapter, meta.commit
@@ -1178,42 +797,7 @@ fn scale(args: &ScaleArgs) -> Result<(), Error> {
         println!("  (no hardware GPU: gpu-brute figures, if any, are CPU figures)");
     }
     println!("{FALL_HEADER}");
-    let mut rows = Vec::new();
-    for &n in &sizes {
-        for engine in EngineKind::ALL {
-            let brute = matches!(engine, EngineKind::CpuSeq | EngineKind::GpuBrute);
-            // The O(N²) engines, and everything in --quick, get a short run.
-            let (warmup, steps) = if args.quick || brute {
-                (4, 16)
-            } else {
-                (16, fall_steps(n) / 4)
-            };
-            let row = if brute && n > args.brute_max_n {
-                skipped(
-                    engine,
-                    n,
-                    format!(
-                        "skipped: O(N²) engine beyond --brute-max-n {}",
-                        args.brute_max_n
-                    ),
-                )
-            } else if engine.needs_gpu() && gpu.is_none() {
-                skipped(engine, n, "skipped: no GPU adapter".into())
-            } else {
-                run_fall(
-                    gpu.as_ref(),
-                    engine,
-                    n,
-                    warmup,
-                    steps,
-                    jostle::experiments::FallModel::Current,
-                )
-                .unwrap_or_else(|e| skipped(engine, n, format!("failed: {e}")))
-            };
-            print_fall_row(&row);
-            rows.push(row);
-        }
-    }
+    let rows = bench.run(gpu.as_ref(), print_fall_row)?;
     write_atomic(&args.out, &fall_csv(&rows, &meta))?;
     let suffix = format!(
         " — {}{}",
@@ -1224,7 +808,7 @@ fn scale(args: &ScaleArgs) -> Result<(), Error> {
             ""
         }
     );
-    plot_scale(&rows, &suffix, &stem)?;
+    jostle::experiments::plot_scale(&rows, &suffix, &stem)?;
     println!(
         "wrote {}, {}.png, {}.svg",
         args.out.display(),
@@ -1234,40 +818,10 @@ fn scale(args: &ScaleArgs) -> Result<(), Error> {
     Ok(())
 }
 
-fn skipped(
-    engine: jostle::engines::EngineKind,
-    n: u32,
-    status: String,
-) -> jostle::experiments::FallRow {
-    jostle::experiments::FallRow {
-        engine: engine.name(),
-        model: jostle::experiments::FallModel::Current,
-        n,
-        lattice: jostle::experiments::fall_lattice(n).unwrap_or([0; 3]),
-        warmup: 0,
-        steps: 0,
-        seconds: 0.0,
-        steps_per_s: 0.0,
-        particle_steps_per_s: 0.0,
-        threads: 0,
-        peak_mb: None,
-        finite: true,
-        min_y: 0.0,
-        mean_y: 0.0,
-        status,
-    }
-}
-
 /// `bench mpi-rank`: one measured run, alone or as one of mpirun's
 /// processes; rank 0 (or the lone process) prints its JSON line.
 fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
-    let run = if jostle::distributed::launched_by_mpi() {
-        mpi_rank_over_mpi(a)?
-    } else {
-        Some(jostle::experiments::mpi_bench::run_single(
-            a.workload, a.n, a.warmup, a.steps,
-        )?)
-    };
+    let run = jostle::experiments::mpi_bench::run_rank(a.workload, a.n, a.warmup, a.steps, a.cuts)?;
     if let Some(run) = run {
         println!(
             "{}",
@@ -1275,45 +829,6 @@ fn mpi_rank(a: &MpiRankArgs) -> Result<(), Error> {
         );
     }
     Ok(())
-}
-
-#[cfg(feature = "mpi")]
-fn mpi_rank_over_mpi(
-    a: &MpiRankArgs,
-) -> Result<Option<jostle::experiments::mpi_bench::MpiRun>, Error> {
-    let Some((_universe, comm)) = jostle::distributed::mpi::init() else {
-        return Err(Error::invalid("MPI was initialised twice"));
-    };
-    // A panic must end every process (see `run_mpi::run`).
-    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        jostle::experiments::mpi_bench::run_ranks(&comm, a.workload, a.n, a.warmup, a.steps, a.cuts)
-    }));
-    let Ok(run) = run else {
-        eprintln!(
-            "jostle: error: rank {} panicked",
-            jostle::distributed::Comm::rank(&comm)
-        );
-        comm.abort(101)
-    };
-    match run {
-        Ok(r) => Ok(r),
-        Err(e) => {
-            eprintln!(
-                "jostle: error: rank {}: {e}",
-                jostle::distributed::Comm::rank(&comm)
-            );
-            comm.abort(e.exit_code())
-        }
-    }
-}
-
-#[cfg(not(feature = "mpi"))]
-fn mpi_rank_over_mpi(
-    _: &MpiRankArgs,
-) -> Result<Option<jostle::experiments::mpi_bench::MpiRun>, Error> {
-    Err(Error::invalid(
-        "bench mpi-rank under mpirun needs a build with --features mpi",
-    ))
 }
 
 /// `bench mpi`: the runs (as child processes), the report and the plot.
@@ -1333,7 +848,7 @@ fn mpi(a: &MpiArgs) -> Result<(), Error> {
     } else {
         (a.n, a.heap_n, a.warmup, a.steps)
     };
-    let meta = bench_meta(None);
+    let meta = Meta::of(None);
     println!(
         "jostle bench mpi on {}, commit {}: {} processes × 1 thread against 1 × {} threads",
         meta.cpu, meta.commit, a.processes, a.processes

@@ -79,10 +79,13 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         current_commit(),
         jiff::Timestamp::now(),
     );
-    super::bench::write_atomic(&args.out.join("physics.csv"), &physics_csv(&rows, &names))?;
-    super::bench::write_atomic(
+    jostle::io::write_atomic(
+        &args.out.join("physics.csv"),
+        physics_csv(&rows, &names).as_bytes(),
+    )?;
+    jostle::io::write_atomic(
         &args.out.join("physics.md"),
-        &physics_markdown(&rows, &naive, &heaps, &names, &meta),
+        physics_markdown(&rows, &naive, &heaps, &names, &meta).as_bytes(),
     )?;
     jostle::experiments::physics::plot_report(&rows, &naive, &names, &args.out)?;
     jostle::experiments::physics::plot_slide_to_roll(&args.out)?;

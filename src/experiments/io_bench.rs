@@ -331,3 +331,42 @@ pub fn bench_io(
     }
     Ok(rows)
 }
+
+/// The CSV of `bench io`.
+pub fn io_csv(rows: &[IoRow], meta: &super::Meta) -> String {
+    let header = [
+        "what",
+        "format",
+        "particles",
+        "frames",
+        "bytes",
+        "seconds",
+        "particles_per_s",
+        "mb_per_s",
+        "note",
+        "cpu",
+        "device",
+        "date",
+        "commit",
+    ];
+    super::sweep::csv_text(
+        &header,
+        rows.iter().map(|r| {
+            vec![
+                r.what.to_string(),
+                r.format.to_string(),
+                r.particles.to_string(),
+                r.frames.to_string(),
+                r.bytes.to_string(),
+                format!("{:.6}", r.seconds),
+                format!("{:.4e}", r.particles_per_s()),
+                format!("{:.2}", r.mb_per_s()),
+                r.note.to_string(),
+                meta.cpu.clone(),
+                meta.adapter.clone(),
+                meta.date.clone(),
+                meta.commit.clone(),
+            ]
+        }),
+    )
+}

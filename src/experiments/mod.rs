@@ -1,5 +1,7 @@
 //! Experiments and benchmarks: measured runs whose figures go into reports.
-//! Nothing here is a test; nothing here asserts a timing.
+//! Nothing here is a test; nothing here asserts a timing. What a benchmark
+//! *is* lives here (its sizes and steps, what it skips and why, its rows
+//! and files), so the CLI (`jostle bench`) only parses, prints and calls.
 //!
 //! Figures from a software adapter (lavapipe) are CPU figures and every
 //! report says so.
@@ -15,14 +17,19 @@ mod reference;
 mod render_bench;
 mod report;
 pub mod soak;
+pub mod sweep;
 
 pub use fall::{
     FallModel, FallRow, fall_lattice, fall_params, peak_memory_mb, plot_scale, run_fall,
 };
-pub use io_bench::{IoBenchConfig, IoRow, bench_frame, bench_io};
-pub use paper::{Job, Millis, PaperConfig, PaperRow, run_paper};
+pub use io_bench::{IoBenchConfig, IoRow, bench_frame, bench_io, io_csv};
+pub use paper::{
+    Job, Millis, PaperConfig, PaperRow, PartialCsv, prepare_out_dir, run_paper, write_outputs,
+};
 pub use reference::PAPER;
-pub use render_bench::{RenderBenchConfig, RenderBenchRow, bench_render};
+pub use render_bench::{
+    RenderBenchConfig, RenderBenchRow, bench_render, per_draw_ratio, render_csv,
+};
 pub use report::{Meta, csv_header, csv_line, markdown_report, plot_detection, plot_drawing};
 
 /// Runs `steps` timed steps through `run`, at most 64 a call (one GPU

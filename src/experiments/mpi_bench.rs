@@ -557,3 +557,61 @@ pub fn plot_projection(two: &MpiRun, stem: &Path) -> Result<(), Error> {
         &series,
     )
 }
+
+/// One measured run of `bench mpi` (what `bench mpi-rank` does): under an
+/// MPI launcher, this process's part of a run over every process (`Some`
+/// on rank 0 only); otherwise a lone process's run. An error or a panic on
+/// one process ends every process (`MPI_Abort`), naming its rank.
+pub fn run_rank(
+    w: MpiWorkload,
+    n: u32,
+    warmup: u32,
+    steps: u32,
+    cuts: Cuts,
+) -> Result<Option<MpiRun>, Error> {
+    if !crate::distributed::launched_by_mpi() {
+        return run_single(w, n, warmup, steps).map(Some);
+    }
+    run_rank_over_mpi(w, n, warmup, steps, cuts)
+}
+
+#[cfg(feature = "mpi")]
+fn run_rank_over_mpi(
+    w: MpiWorkload,
+    n: u32,
+    warmup: u32,
+    steps: u32,
+    cuts: Cuts,
+) -> Result<Option<MpiRun>, Error> {
+    let Some((_universe, comm)) = crate::distributed::mpi::init() else {
+        return Err(Error::invalid("MPI was initialised twice"));
+    };
+    // A panic must end every process (see `run_mpi::run` in the CLI).
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_ranks(&comm, w, n, warmup, steps, cuts)
+    }));
+    let Ok(run) = run else {
+        eprintln!("jostle: error: rank {} panicked", Comm::rank(&comm));
+        comm.abort(101)
+    };
+    match run {
+        Ok(r) => Ok(r),
+        Err(e) => {
+            eprintln!("jostle: error: rank {}: {e}", Comm::rank(&comm));
+            comm.abort(e.exit_code())
+        }
+    }
+}
+
+#[cfg(not(feature = "mpi"))]
+fn run_rank_over_mpi(
+    _: MpiWorkload,
+    _: u32,
+    _: u32,
+    _: u32,
+    _: Cuts,
+) -> Result<Option<MpiRun>, Error> {
+    Err(Error::invalid(
+        "bench mpi-rank under mpirun needs a build with --features mpi",
+    ))
+}

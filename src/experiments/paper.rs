@@ -444,3 +444,99 @@ fn simulate(
     row.colliding_max = row.colliding.iter().copied().max();
     Ok(())
 }
+
+/// Where `bench paper` writes: `dir`, made if missing, and every output in
+/// it checked writable before the first measurement.
+pub fn prepare_out_dir(dir: &std::path::Path) -> Result<(), Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::invalid(format!(
+            "--out-dir {} is a file, not a folder",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for name in [
+        "paper.csv",
+        "paper.json",
+        "report.md",
+        "fig5-detection.png",
+        "fig-drawing.png",
+    ] {
+        drop(crate::io::temp_beside(&dir.join(name))?);
+    }
+    Ok(())
+}
+
+/// `paper.partial.csv` in the output folder: each row appended and
+/// flushed as it is measured, so an interrupted study keeps them; removed
+/// once the whole study is written ([`write_outputs`]).
+pub struct PartialCsv {
+    path: std::path::PathBuf,
+    file: std::io::BufWriter<std::fs::File>,
+}
+
+impl PartialCsv {
+    pub fn create(dir: &std::path::Path) -> Result<Self, Error> {
+        use std::io::Write as _;
+        let path = dir.join("paper.partial.csv");
+        let io = |source| Error::Io {
+            path: path.clone(),
+            source,
+        };
+        let mut file = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io)?);
+        writeln!(file, "{}", super::csv_header()).map_err(io)?;
+        Ok(PartialCsv { path, file })
+    }
+
+    pub fn push(&mut self, row: &PaperRow, meta: &super::Meta) -> Result<(), Error> {
+        use std::io::Write as _;
+        writeln!(self.file, "{}", super::csv_line(row, meta))
+            .and_then(|_| self.file.flush())
+            .map_err(|source| Error::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+}
+
+/// Writes the study into `dir` (atomically, each file): `paper.csv`,
+/// `paper.json`, `report.md`, `fig5-detection.png/.svg` and, when drawing
+/// was measured, `fig-drawing.png/.svg`; removes the partial CSV. Returns
+/// the report.
+pub fn write_outputs(
+    dir: &std::path::Path,
+    cfg: &PaperConfig,
+    rows: &[PaperRow],
+    meta: &super::Meta,
+    partial: PartialCsv,
+) -> Result<String, Error> {
+    let write = |name: &str, text: &str| crate::io::write_atomic(&dir.join(name), text.as_bytes());
+    let csv: String = std::iter::once(super::csv_header())
+        .chain(rows.iter().map(|r| super::csv_line(r, meta)))
+        .map(|l| l + "\n")
+        .collect();
+    write("paper.csv", &csv)?;
+    let json = serde_json::to_string_pretty(&serde_json::json!({ "meta": meta, "rows": rows }))
+        .map_err(|e| Error::Io {
+            path: dir.join("paper.json"),
+            source: std::io::Error::other(e),
+        })?;
+    write("paper.json", &json)?;
+    let scenes: Vec<&str> = cfg.scenes.iter().map(|s| s.name()).collect();
+    let report = super::markdown_report(rows, meta, &scenes);
+    write("report.md", &report)?;
+    super::plot_detection(rows, meta, &dir.join("fig5-detection"))?;
+    if rows
+        .iter()
+        .any(|r| r.experiment == "draw" && r.status == "ok")
+    {
+        super::plot_drawing(rows, meta, &dir.join("fig-drawing"))?;
+    }
+    let PartialCsv { path, file } = partial;
+    drop(file);
+    let _ = std::fs::remove_file(path);
+    Ok(report)
+}

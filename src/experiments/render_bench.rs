@@ -171,3 +171,67 @@ pub(crate) fn time_frames(
     }
     Ok(times)
 }
+
+/// The CSV of `bench render`.
+pub fn render_csv(
+    rows: &[RenderBenchRow],
+    cfg: &RenderBenchConfig,
+    ctx: &crate::gpu::GpuContext,
+) -> String {
+    let header = [
+        "mode",
+        "n",
+        "width",
+        "height",
+        "frames",
+        "median_ms",
+        "min_ms",
+        "max_ms",
+        "fps",
+        "adapter",
+        "device_type",
+        "cpu_figures",
+        "commit",
+    ];
+    let commit = super::current_commit();
+    super::sweep::csv_text(
+        &header,
+        rows.iter().map(|r| {
+            vec![
+                r.mode.name().to_string(),
+                r.count.to_string(),
+                cfg.width.to_string(),
+                cfg.height.to_string(),
+                cfg.frames.to_string(),
+                format!("{:.4}", r.median.as_secs_f64() * 1e3),
+                format!("{:.4}", r.min.as_secs_f64() * 1e3),
+                format!("{:.4}", r.max.as_secs_f64() * 1e3),
+                format!("{:.2}", r.fps()),
+                ctx.info.name.clone(),
+                format!("{:?}", ctx.info.device_type),
+                ctx.is_software().to_string(),
+                commit.clone(),
+            ]
+        }),
+    )
+}
+
+/// The paper's headline ratio: per-draw over instanced frame time at N =
+/// 16384, or at the largest N both were measured at. `(N, per-draw row,
+/// instanced row)`.
+pub fn per_draw_ratio(rows: &[RenderBenchRow]) -> Option<(u32, &RenderBenchRow, &RenderBenchRow)> {
+    let at = |mode, n| rows.iter().find(|r| r.mode == mode && r.count == n);
+    let n = if rows.iter().any(|r| r.count == 16384) {
+        16384
+    } else {
+        rows.iter()
+            .map(|r| r.count)
+            .filter(|&n| at(RenderMode::PerDraw, n).is_some())
+            .max()?
+    };
+    Some((
+        n,
+        at(RenderMode::PerDraw, n)?,
+        at(RenderMode::Instanced, n)?,
+    ))
+}

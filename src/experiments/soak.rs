@@ -249,3 +249,103 @@ pub fn run_soak(
     progress(&r)?;
     Ok(r)
 }
+
+/// The soak's CSV: a title line, one `# segment` line for each run of the
+/// process (a resume starts a new one), the column names, the samples.
+#[derive(Default)]
+pub struct SoakCsv {
+    /// The earlier segments' lines.
+    segments: Vec<String>,
+    /// Their samples: seconds (since their segment's start), step, bytes,
+    /// segment.
+    rows: Vec<(f64, u64, u64, usize)>,
+}
+
+impl SoakCsv {
+    const COLUMNS: &str = "seconds,step,rss_bytes,segment";
+
+    /// The CSV that `bench soak` wrote at `path`, for a resume to add to.
+    pub fn read(path: &std::path::Path) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::io::text::io_error(path, e))?;
+        let bad = |line: u64, why: &str| {
+            Error::invalid(format!(
+                "{} line {line}: {why}; --resume adds to a CSV that bench soak wrote (move this \
+                 one away, or name another with --out)",
+                path.display()
+            ))
+        };
+        // The title is written anew with the totals; the segment lines stay.
+        let segments = text
+            .lines()
+            .filter(|l| l.starts_with("# segment "))
+            .map(str::to_string)
+            .collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let at = |e: &csv::Error| e.position().map_or(0, csv::Position::line);
+        let columns = reader.headers().map_err(|e| bad(at(&e), &e.to_string()))?;
+        if !columns.iter().eq(Self::COLUMNS.split(',')) {
+            let line = columns.position().map_or(0, csv::Position::line);
+            return Err(bad(
+                line,
+                &format!("expected the columns {}", Self::COLUMNS),
+            ));
+        }
+        let rows = reader
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(at(&e), "not a sample (seconds,step,bytes,segment)"))?;
+        Ok(SoakCsv { segments, rows })
+    }
+
+    /// The CSV with segment `r` after the earlier ones (their samples past
+    /// `r`'s first step are dropped: those steps are run again).
+    pub fn with(&self, r: &SoakReport, cfg: &SoakConfig, meta: &super::Meta) -> String {
+        let seg = self.segments.len();
+        let growth = match r.growth_percent() {
+            Some(g) => format!("{g:+.2} % once warmed up"),
+            None => "not yet warmed up".into(),
+        };
+        let mut s = format!(
+            "# bench soak: {} spheres (chute bed, full model), {} of {} steps on {}, {} \
+             segment(s); {} ({})\n",
+            r.spheres,
+            r.steps,
+            cfg.steps,
+            cfg.engine.name(),
+            seg + 1,
+            meta.cpu,
+            meta.adapter,
+        );
+        for line in &self.segments {
+            s.push_str(line);
+            s.push('\n');
+        }
+        s.push_str(&format!(
+            "# segment {seg}: steps {}–{} in {:.0} s, {} checkpoints, {} frames, {growth}; \
+             commit {}, started {}{}\n",
+            r.first_step,
+            r.steps,
+            r.seconds,
+            r.checkpoints,
+            r.frames,
+            meta.commit,
+            meta.date,
+            if seg > 0 {
+                " (resumed from the checkpoint)"
+            } else {
+                ""
+            }
+        ));
+        s.push_str(Self::COLUMNS);
+        s.push('\n');
+        for &(t, step, rss, k) in self.rows.iter().filter(|x| x.1 <= r.first_step) {
+            s.push_str(&format!("{t:.1},{step},{rss},{k}\n"));
+        }
+        for x in &r.samples {
+            s.push_str(&format!("{:.1},{},{},{seg}\n", x.seconds, x.step, x.rss));
+        }
+        s
+    }
+}
