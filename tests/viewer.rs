@@ -281,16 +281,27 @@ fn viewer_draws_into_its_window_and_closes_on_escape() {
     let mut lines = stats.lines();
     assert_eq!(
         lines.next(),
-        Some("seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes")
+        Some(
+            "seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes,\
+             sim_seconds"
+        )
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert!(rows.len() >= 2, "{stats}");
     for r in &rows {
-        assert_eq!(r.len(), 9, "{stats}");
+        assert_eq!(r.len(), 10, "{stats}");
         let gpu: u64 = r[6].parse::<u64>().unwrap() + r[7].parse::<u64>().unwrap();
         assert!(gpu > 100_000, "GPU memory {gpu} in {stats}");
     }
     assert_eq!(rows[0][4], "400", "{stats}");
+    // Under `none` the window runs one step a frame by default (dt 5 ms):
+    // before the first reset, the simulated time is the frames drawn × dt.
+    let (frames, simulated): (f64, f64) =
+        (rows[0][1].parse().unwrap(), rows[0][9].parse().unwrap());
+    assert!(
+        (simulated - frames * 0.005).abs() < 1e-4,
+        "{simulated} s simulated in {frames} frames: {stats}"
+    );
     // Each press doubles N: every change between samples is a doubling, and
     // the last N is 400 doubled once per press that landed (one at least).
     let ns: Vec<u32> = rows.iter().map(|r| r[4].parse().unwrap()).collect();

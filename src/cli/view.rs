@@ -2,7 +2,7 @@
 
 use clap::Args;
 use jostle::Error;
-use jostle::render::{ColorBy, Colormap, RenderMode, Style};
+use jostle::render::{ColorBy, Colormap, Pace, RenderMode, Style};
 use jostle::viewer::{ViewerOptions, run};
 
 use super::data::DataArgs;
@@ -56,9 +56,17 @@ pub struct ViewArgs {
     #[arg(long, value_enum, default_value_t = Colormap::Viridis)]
     colormap: Colormap,
 
-    /// Simulation steps per drawn frame.
-    #[arg(long, default_value_t = 1)]
-    steps_per_frame: u32,
+    /// Simulation steps per drawn frame, 1 to 64 (the panel changes it).
+    /// Default: 1 under `--response none`; under `dem`, --speed 0.25.
+    #[arg(long, conflicts_with = "speed")]
+    steps_per_frame: Option<u32>,
+
+    /// Simulated seconds per second of wall time that the window aims at,
+    /// as far as the engine allows (at most 64 steps and about 40 ms of
+    /// simulation a frame); shown beside the fps. Default under `--response
+    /// dem`: 0.25, a quarter of real time, so a pile is seen falling.
+    #[arg(long, value_name = "SIM_S_PER_S")]
+    speed: Option<f64>,
 
     /// Start with vsync off (V toggles).
     #[arg(long)]
@@ -106,6 +114,16 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
             args.fps
         )));
     }
+    let pace = match (args.steps_per_frame, args.speed) {
+        (Some(n), _) => Pace::StepsPerFrame(n),
+        (None, Some(s)) => Pace::Speed(s),
+        (None, None) => Pace::default_for(params.response() == jostle::sim::Response::Dem),
+    };
+    let pace = pace.check().map_err(|e| {
+        Error::invalid(format!(
+            "{e} (--steps-per-frame 1 to 64, or --speed above 0)"
+        ))
+    })?;
     let (file, color_by) = match &args.file {
         Some(path) => (
             Some(FileSource {
@@ -153,7 +171,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
             ..Style::default()
         },
         vsync: !args.no_vsync,
-        steps_per_frame: args.steps_per_frame,
+        pace,
         size: (args.width, args.height),
         announce_frames: args.announce_frames,
         file,

@@ -31,8 +31,8 @@ use crate::engines::{AnyEngine, EngineKind};
 use crate::gpu::GpuContext;
 use crate::io::Trajectory;
 use crate::render::{
-    ColorBy, OrbitCamera, Overlay, RenderMode, Renderer, SphereBuffers, Style, TargetViews,
-    UploadedSpheres, legend, legend_titled,
+    ColorBy, MAX_STEPS_PER_FRAME, OrbitCamera, Overlay, Pace, Pacer, RenderMode, Renderer,
+    SphereBuffers, Style, TargetViews, UploadedSpheres, legend, legend_titled,
 };
 use crate::sim::{ParticleState, SceneSpec, SimParams, StepStats};
 
@@ -47,8 +47,9 @@ pub struct ViewerOptions {
     pub mode: RenderMode,
     pub style: Style,
     pub vsync: bool,
-    /// Simulation steps per drawn frame.
-    pub steps_per_frame: u32,
+    /// How fast the simulation runs: steps per drawn frame, or a target
+    /// of simulated seconds per second ([`Pace::default_for`]).
+    pub pace: Pace,
     /// Window size, logical pixels.
     pub size: (u32, u32),
     /// Print `jostle view: frame N drawn` to stdout after the first frame
@@ -77,7 +78,7 @@ impl StatsLog {
         let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
         writeln!(
             out,
-            "seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes"
+            "seconds,frame,width,height,n,mode,gpu_buffer_bytes,gpu_texture_bytes,rss_bytes,sim_seconds"
         )
         .and_then(|()| out.flush())
         .map_err(io)?;
@@ -106,12 +107,13 @@ impl StatsLog {
         let (buffers, textures) = gpu.memory_in_use();
         writeln!(
             self.out,
-            "{t:.2},{},{},{},{n},{},{buffers},{textures},{}",
+            "{t:.2},{},{},{},{n},{},{buffers},{textures},{},{:.6}",
             view.frames,
             view.config.width,
             view.config.height,
             mode.name(),
-            crate::resources::current_rss().unwrap_or(0)
+            crate::resources::current_rss().unwrap_or(0),
+            view.sim_seconds
         )
         .and_then(|()| self.out.flush())
         .map_err(|e| crate::io::text::io_error(&self.path, e))
@@ -217,6 +219,10 @@ struct View {
     fps: Smoothed,
     frame_ms: Smoothed,
     sim_ms: Smoothed,
+    /// How many steps each frame runs, and the speed reached.
+    pacer: Pacer,
+    /// Simulated time since the simulation started (or was reset), s.
+    sim_seconds: f64,
     last_frame: Instant,
     last_stats: Option<StepStats>,
     /// Panel edits applied at the end of the frame.
@@ -377,6 +383,8 @@ impl App {
             fps: Smoothed::default(),
             frame_ms: Smoothed::default(),
             sim_ms: Smoothed::default(),
+            pacer: Pacer::new(self.options.pace, self.options.params.dt),
+            sim_seconds: 0.0,
             last_frame: Instant::now(),
             last_stats: None,
             pending_n: self.options.scene.count,
@@ -402,6 +410,7 @@ impl App {
         match Sim::new(&self.gpu, view.pending_engine, self.options.params, &scene) {
             Ok(sim) => {
                 view.source = Source::Sim(Box::new(sim));
+                view.sim_seconds = 0.0;
                 self.options.scene = scene;
                 self.engine = view.pending_engine;
                 view.last_stats = None;
@@ -432,7 +441,8 @@ impl App {
         let mode = self.options.mode;
         let mut recorded = false;
         let mut cpu_sim_time = None;
-        let steps = self.options.steps_per_frame.max(1);
+        let steps = view.pacer.steps(dt.as_secs_f64());
+        let mut stepped = 0;
         let mut style = self.options.style;
         let mut legend_title = None;
         match &mut view.source {
@@ -448,6 +458,7 @@ impl App {
             Source::Sim(sim) => {
                 let simulate = !view.paused || std::mem::take(&mut view.step_once);
                 if simulate {
+                    stepped = steps;
                     recorded = match sim.engine.gpu_mut() {
                         Some(g) => {
                             g.record_steps(&mut encoder, steps);
@@ -517,6 +528,7 @@ impl App {
             color_by: style.color_by,
             n: view.pending_n,
             engine: view.pending_engine,
+            pace: view.pacer.pace,
         };
         let mut change = PanelChange::default();
         let output = match &mut view.source {
@@ -531,6 +543,7 @@ impl App {
                     stats: view.last_stats,
                     timer: sim.engine.timer().describe(),
                     notice: view.notice.clone(),
+                    pace: view.pacer.describe(),
                 };
                 view.overlay
                     .draw(&gpu, &mut encoder, &plain_view, size, input, |c| {
@@ -567,13 +580,21 @@ impl App {
                 None => Vec::new(),
             };
             view.last_stats = stats.last().copied();
-            if let Some(s) = view.last_stats {
-                view.sim_ms
-                    .add((s.integrate + s.detect).as_secs_f64() * 1e3 * f64::from(steps));
+            let step_seconds = view
+                .last_stats
+                .map(|s| (s.integrate + s.detect).as_secs_f64() * f64::from(steps));
+            if let Some(t) = step_seconds {
+                view.sim_ms.add(t * 1e3);
             }
+            view.pacer.record(stepped, step_seconds, dt.as_secs_f64());
         } else if let Some(t) = cpu_sim_time {
             view.sim_ms.add(t.as_secs_f64() * 1e3);
+            view.pacer
+                .record(stepped, Some(t.as_secs_f64()), dt.as_secs_f64());
+        } else {
+            view.pacer.record(0, None, dt.as_secs_f64());
         }
+        view.sim_seconds += f64::from(stepped) * f64::from(self.options.params.dt);
         view.window.pre_present_notify();
         gpu.queue.present(frame);
         gpu.check()?;
@@ -628,6 +649,8 @@ impl App {
         }
         view.pending_n = panel.n;
         view.pending_engine = panel.engine;
+        view.pacer.pace = panel.pace;
+        self.options.pace = panel.pace;
         Ok(panel.reset)
     }
 
@@ -660,6 +683,7 @@ struct Panel {
     color_by: ColorBy,
     n: u32,
     engine: EngineKind,
+    pace: Pace,
 }
 
 /// What the panel shows.
@@ -673,6 +697,8 @@ struct PanelInfo {
     stats: Option<StepStats>,
     timer: &'static str,
     notice: Option<String>,
+    /// The simulated speed reached and the target ([`Pacer::describe`]).
+    pace: String,
 }
 
 impl Panel {
@@ -684,6 +710,32 @@ impl Panel {
                     ui.selectable_value(&mut self.mode, m, m.name());
                 }
             });
+    }
+
+    /// The simulation's speed: steps a frame, or simulated seconds a
+    /// second (met as far as the engine allows).
+    fn pace_control(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let fixed = matches!(self.pace, Pace::StepsPerFrame(_));
+            if ui.radio(fixed, "steps a frame").clicked() && !fixed {
+                self.pace = Pace::StepsPerFrame(1);
+            }
+            if ui.radio(!fixed, "sim speed").clicked() && fixed {
+                self.pace = Pace::Speed(0.25);
+            }
+        });
+        match &mut self.pace {
+            Pace::StepsPerFrame(n) => {
+                ui.add(egui::Slider::new(n, 1..=MAX_STEPS_PER_FRAME).text("steps a frame"));
+            }
+            Pace::Speed(s) => {
+                ui.add(
+                    egui::Slider::new(s, 1e-4..=2.0)
+                        .logarithmic(true)
+                        .text("× real time"),
+                );
+            }
+        }
     }
 
     /// The controls the file viewer shares: render mode and vsync.
@@ -706,6 +758,7 @@ impl Panel {
                     info.sim_ms,
                     (info.frame_ms - info.sim_ms).max(0.0)
                 ));
+                ui.label(&info.pace);
                 if let Some(s) = info.stats {
                     ui.label(if s.integrate.is_zero() && !s.detect.is_zero() {
                         // The engine moves the spheres in its detection pass.
@@ -731,6 +784,7 @@ impl Panel {
                     self.step |= ui.button("step (S)").clicked();
                     self.reset |= ui.button("reset (R)").clicked();
                 });
+                self.pace_control(ui);
                 self.mode_control(ui);
                 egui::ComboBox::from_label("colour")
                     .selected_text(self.color_by.label())

@@ -18,8 +18,8 @@ use jostle::gpu::{GpuContext, GpuResident, StateReadback};
 use jostle::render::ColorBy;
 use jostle::render::data::{self, DataStyle, domain_edges, sim_bounds};
 use jostle::render::{
-    OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, PendingImage, RenderMode, Renderer,
-    SphereBuffers, Style, TargetViews, UploadedSpheres, depth_view, surface_config,
+    OFFSCREEN_FORMAT, OffscreenTarget, OrbitCamera, Pace, Pacer, PendingImage, RenderMode,
+    Renderer, SphereBuffers, Style, TargetViews, UploadedSpheres, depth_view, surface_config,
 };
 use jostle::sim::{ParticleState, SimParams, StepStats};
 use wasm_bindgen::prelude::*;
@@ -58,6 +58,8 @@ pub struct App {
     last: Option<StepStats>,
     frames: u64,
     last_frame_ms: Option<f64>,
+    /// How many steps each frame records ([`PageSettings::pace`]).
+    pacer: Pacer,
     fps: f64,
     error: Option<String>,
     /// The box or domain edges drawn, kept for the screenshot's renderer.
@@ -161,6 +163,7 @@ impl App {
         let renderer = Renderer::new(&gpu, scene_format, Default::default()).map_err(js)?;
         check_per_draw(page.mode, page.n as usize)?;
         let (engine, start) = build(&gpu, &page, params).map_err(js)?;
+        let pacer = Pacer::new(page.pace(), params.dt);
         let mut app = App {
             depth: depth_view(&gpu, width, height),
             gpu,
@@ -180,6 +183,7 @@ impl App {
             last: None,
             frames: 0,
             last_frame_ms: None,
+            pacer,
             fps: 0.0,
             error: None,
             lines: None,
@@ -217,9 +221,12 @@ impl App {
             _ => return Ok(()),
         };
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        let frame_seconds = self
+            .last_frame_ms
+            .map_or(0.0, |p| (now_ms - p).max(0.0) / 1e3);
         let (mut steps, once) = match self.file {
             Some(_) => (0, false),
-            None => self.steps_to_record(),
+            None => self.steps_to_record(frame_seconds),
         };
         if let Some(p) = self.engine.pouring_mut() {
             steps = match self.pour {
@@ -230,6 +237,10 @@ impl App {
         let recorded = steps > 0
             && resident(self.engine.as_mut())
                 .is_some_and(|g| g.record_steps_async(&mut encoder, steps));
+        // GPU step times come back later: the budget is the batch limit
+        // and the frames in flight.
+        self.pacer
+            .record(if recorded { steps } else { 0 }, None, frame_seconds);
         if recorded {
             self.recorded += u64::from(steps);
             if let Some(p) = self.engine.pouring_mut()
@@ -316,6 +327,8 @@ impl App {
             "mode": self.page.mode.name(),
             "drawn_mode": self.drawn_mode.name(),
             "fps": (self.fps * 10.0).round() / 10.0,
+            "sim_speed": self.pacer.achieved(),
+            "pace": self.pacer.describe(),
             "frames": self.frames,
             "paused": self.paused,
             "integrate_ms": ms(self.last.map(|s| s.integrate)),
@@ -340,6 +353,18 @@ impl App {
 
     pub fn set_paused(&mut self, paused: bool) {
         self.paused = paused;
+    }
+
+    /// The panel's speed: `steps_per_frame` steps a frame when above 0,
+    /// else `speed` simulated seconds per second.
+    pub fn set_pace(&mut self, steps_per_frame: u32, speed: f64) -> Result<(), JsValue> {
+        let pace = if steps_per_frame > 0 {
+            Pace::StepsPerFrame(steps_per_frame)
+        } else {
+            Pace::Speed(speed)
+        };
+        self.pacer.pace = pace.check().map_err(js)?;
+        Ok(())
     }
 
     /// Runs one frame's steps while paused.
@@ -544,7 +569,7 @@ impl App {
 
 impl App {
     /// Steps to record this frame, and whether they are a paused step.
-    fn steps_to_record(&mut self) -> (u32, bool) {
+    fn steps_to_record(&mut self, frame_seconds: f64) -> (u32, bool) {
         if self.error.is_some() {
             return (0, false);
         }
@@ -552,7 +577,7 @@ impl App {
         if self.paused && !once {
             return (0, false);
         }
-        let mut steps = u64::from(self.page.steps_per_frame);
+        let mut steps = u64::from(self.pacer.steps(frame_seconds));
         if let Some(limit) = self.page.steps {
             steps = steps.min(limit.saturating_sub(self.recorded));
         }

@@ -12,7 +12,7 @@ use clap::ValueEnum;
 use jostle::Error;
 use jostle::engines::EngineKind;
 use jostle::render::data::UpAxis;
-use jostle::render::{ColorBy, RenderMode};
+use jostle::render::{ColorBy, MAX_STEPS_PER_FRAME, Pace, RenderMode};
 use jostle::sim::{NormalModel, Response, SceneSpec, Settings, SimParams, TangentialModel};
 
 /// Every key the address may hold, with what it sets (shown in the error
@@ -35,7 +35,11 @@ pub const KEYS: &[(&str, &str)] = &[
     ),
     (
         "steps-per-frame",
-        "simulation steps per drawn frame (default 1)",
+        "simulation steps per drawn frame, 1 to 64 (default 1 under response=none)",
+    ),
+    (
+        "speed",
+        "simulated seconds per second the page aims at (default 0.25 under response=dem)",
     ),
     ("mode", "points, instanced or impostor (default impostor)"),
     (
@@ -68,8 +72,11 @@ pub struct PageSettings {
     pub settings: Settings,
     /// Stop (pause) once this many steps have run. Default none.
     pub steps: Option<u64>,
-    /// Steps recorded per drawn frame. Default 1.
-    pub steps_per_frame: u32,
+    /// How fast the page steps: `steps-per-frame` (1 to 64) or `speed`
+    /// (simulated seconds per second). Default none: one step a frame
+    /// under `none`, a quarter of real time under `dem`
+    /// ([`PageSettings::pace`]).
+    pub pace: Option<Pace>,
     /// Default `impostor`.
     pub mode: RenderMode,
     /// Default `own`.
@@ -87,7 +94,7 @@ impl Default for PageSettings {
             engine: EngineKind::GpuGrid,
             settings: Settings::default(),
             steps: None,
-            steps_per_frame: 1,
+            pace: None,
             mode: RenderMode::Impostor,
             color_by: ColorBy::Own,
             paused: false,
@@ -128,12 +135,21 @@ impl PageSettings {
             "seed" => s.seed = number(key, value)?,
             "steps" => self.steps = Some(number(key, value)?),
             "steps-per-frame" => {
-                self.steps_per_frame = number(key, value)?;
-                if self.steps_per_frame == 0 || self.steps_per_frame > 64 {
+                let n = number(key, value)?;
+                if n == 0 || n > MAX_STEPS_PER_FRAME {
                     return Err(Error::invalid(format!(
-                        "steps-per-frame={value} is out of range: 1 to 64"
+                        "steps-per-frame={value} is out of range: 1 to {MAX_STEPS_PER_FRAME}"
                     )));
                 }
+                self.pace = Some(Pace::StepsPerFrame(n));
+            }
+            "speed" => {
+                let s: f64 = number(key, value)?;
+                self.pace = Some(
+                    Pace::Speed(s)
+                        .check()
+                        .map_err(|e| Error::invalid(format!("speed={value}: {e}")))?,
+                );
             }
             "mode" => self.mode = choice(key, value)?,
             "color-by" => self.color_by = choice(key, value)?,
@@ -161,6 +177,14 @@ impl PageSettings {
     /// The run's parameters, checked as `jostle run` checks them.
     pub fn params(&self) -> Result<SimParams, Error> {
         self.settings.params()
+    }
+
+    /// How fast the page steps: as the address says, else one step a
+    /// frame under `none` and a quarter of real time under `dem` (as
+    /// `jostle view`).
+    pub fn pace(&self) -> Pace {
+        self.pace
+            .unwrap_or_else(|| Pace::default_for(self.settings.response == Response::Dem))
     }
 
     /// The start scene for [`PageSettings::n`] spheres.
@@ -244,6 +268,25 @@ mod tests {
         assert_eq!(p.mode, RenderMode::Points);
         assert!(p.paused);
         assert_eq!(p.settings.box_size, Some(2.0));
+        // The pace: as given, else by the response, as `jostle view`.
+        assert_eq!(
+            PageSettings::parse("").unwrap().pace(),
+            Pace::StepsPerFrame(1)
+        );
+        assert_eq!(
+            PageSettings::parse("response=dem").unwrap().pace(),
+            Pace::Speed(0.25)
+        );
+        assert_eq!(
+            PageSettings::parse("response=dem&steps-per-frame=8")
+                .unwrap()
+                .pace(),
+            Pace::StepsPerFrame(8)
+        );
+        assert_eq!(
+            PageSettings::parse("speed=0.5").unwrap().pace(),
+            Pace::Speed(0.5)
+        );
     }
 
     #[test]
@@ -257,6 +300,8 @@ mod tests {
             ("radius=-1", "radius"),
             ("mode=sideways", "is not one of"),
             ("steps-per-frame=0", "1 to 64"),
+            ("speed=0", "above 0"),
+            ("speed=fast", "is not a number"),
             ("response=dem&restitution-coeff=2", "restitution"),
         ] {
             let e = PageSettings::parse(query).expect_err(query).to_string();

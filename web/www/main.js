@@ -52,6 +52,10 @@ async function main() {
   $('mode').value = state.mode;
   if (state.color_by) $('color-by').value = state.color_by;
   $('pause').textContent = state.paused ? 'Run' : 'Pause';
+  // The speed control starts as the address (or the default) set it.
+  const paced = /^(\d+) steps? a frame/.exec(state.pace);
+  $('pace-kind').value = paced ? 'steps' : 'speed';
+  $('pace').value = paced ? paced[1] : (/target ([\d.e-]+)/.exec(state.pace) || [0, 0.25])[1];
 
   const guard = (f) => (...args) => {
     try {
@@ -71,6 +75,16 @@ async function main() {
   $('engine').onchange = $('reset').onclick;
   $('n').onchange = $('reset').onclick;
   $('mode').onchange = guard(() => app.set_mode($('mode').value));
+  const setPace = guard(() => {
+    const v = Number($('pace').value);
+    if ($('pace-kind').value === 'steps') app.set_pace(Math.round(v), 0);
+    else app.set_pace(0, v);
+  });
+  $('pace').onchange = setPace;
+  $('pace-kind').onchange = () => {
+    $('pace').value = $('pace-kind').value === 'steps' ? 1 : 0.25;
+    setPace();
+  };
   $('color-by').onchange = guard(() => app.set_color_by($('color-by').value));
   // The screenshot is drawn offscreen by the app and read back from the
   // GPU (a WebGPU canvas cannot always be read); it arrives in a later frame.
@@ -276,7 +290,7 @@ async function main() {
     // The file being indexed, beside the app's own state.
     status.textContent = JSON.stringify({ ...state, first_frame_ms: firstFrameMs, opened: fileState() });
     const ms = (x) => (x == null ? '–' : x.toFixed(2));
-    $('stats').textContent = `${state.fps} fps · step ${state.steps} · ${state.colliding ?? '–'} colliding · ` +
+    $('stats').textContent = `${state.fps} fps · ${state.pace} · step ${state.steps} · ${state.colliding ?? '–'} colliding · ` +
       `integrate ${ms(state.integrate_ms)} ms, detect ${ms(state.detect_ms)} ms (${state.timer}) · ${state.adapter}`;
     if (state.error && message.hidden) show(state.error);
     fileTick(now);
