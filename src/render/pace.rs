@@ -139,7 +139,8 @@ mod tests {
         // 10 ms a step: 4 steps fit the 40 ms budget.
         p.record(10, Some(0.1), 0.12);
         assert_eq!(p.steps(0.12), 4);
-        assert!((p.achieved() - 10.0 * 1e-4 / 0.12).abs() < 1e-12);
+        // (dt is an f32: 1e-4 to about 5e-8 relative.)
+        assert!((p.achieved() / (10.0 * 1e-4 / 0.12) - 1.0).abs() < 1e-6);
         // A stall does not make the next frame catch up.
         let cheap = Pacer::new(Pace::Speed(0.25), 1e-4);
         assert_eq!(cheap.steps(5.0), cheap.steps(MAX_FRAME_SECONDS));
@@ -151,7 +152,7 @@ mod tests {
         p.record(3, Some(1.0), 1.0);
         assert_eq!(p.steps(0.001), 3);
         assert_eq!(p.steps(10.0), 3);
-        assert!((p.achieved() - 0.015).abs() < 1e-12);
+        assert!((p.achieved() / 0.015 - 1.0).abs() < 1e-6);
         assert!(p.describe().contains("3 steps a frame"), "{}", p.describe());
     }
 
