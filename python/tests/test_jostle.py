@@ -503,6 +503,28 @@ def test_ctrl_c_stops_a_long_step_and_leaves_a_usable_simulation():
 # --- the documentation ---------------------------------------------------------------
 
 
+def test_every_python_block_in_the_readme_and_the_guide_runs(tmp_path, monkeypatch):
+    # The docs' Python cannot rot either (tests/docs.rs runs their shell
+    # blocks): each ```python block runs as it is, in a fresh folder.
+    import re
+
+    files = [ROOT / "README.md", *sorted((ROOT / "docs" / "src").rglob("*.md"))]
+    blocks = [
+        (f.name, code)
+        for f in files
+        for code in re.findall(r"^```python\n(.*?)^```", f.read_text(), re.S | re.M)
+    ]
+    assert len(blocks) >= 2, blocks
+    for k, (name, code) in enumerate(blocks):
+        folder = tmp_path / f"block{k}"
+        folder.mkdir()
+        monkeypatch.chdir(folder)
+        try:
+            exec(compile(code, f"{name} block {k}", "exec"), {})
+        except Exception as e:
+            raise AssertionError(f"{name}: a Python block fails: {e!r}\n{code}") from e
+
+
 def test_the_guide_api_section_is_what_the_stubs_declare():
     import ast
 

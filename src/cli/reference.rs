@@ -139,16 +139,7 @@ fn page(cmd: &Command, path: &[String]) -> String {
     if !positionals.is_empty() {
         writeln!(md, "## Arguments\n").unwrap();
         for a in positionals {
-            let names = a
-                .get_value_names()
-                .map(|v| {
-                    v.iter()
-                        .map(|n| format!("<{n}>"))
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                })
-                .unwrap_or_else(|| format!("<{}>", a.get_id().as_str().to_uppercase()));
-            argument(&mut md, &names, a);
+            argument(&mut md, &value_names(a), a);
         }
     }
     let options: Vec<&Arg> = cmd
@@ -168,16 +159,7 @@ fn page(cmd: &Command, path: &[String]) -> String {
             }
             let mut heading = names.join(", ");
             if takes_value(a) {
-                let value = a
-                    .get_value_names()
-                    .map(|v| {
-                        v.iter()
-                            .map(|n| format!("<{n}>"))
-                            .collect::<Vec<_>>()
-                            .join(" ")
-                    })
-                    .unwrap_or_else(|| format!("<{}>", a.get_id().as_str().to_uppercase()));
-                heading = format!("{heading} {value}");
+                heading = format!("{heading} {}", value_names(a));
             }
             argument(&mut md, &heading, a);
         }
@@ -219,6 +201,19 @@ fn argument(md: &mut String, heading: &str, a: &Arg) {
         }
         md.push('\n');
     }
+}
+
+/// `<NAME>` for each of an argument's values (its id in capitals when it
+/// names none).
+fn value_names(a: &Arg) -> String {
+    a.get_value_names()
+        .map(|v| {
+            v.iter()
+                .map(|n| format!("<{n}>"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .unwrap_or_else(|| format!("<{}>", a.get_id().as_str().to_uppercase()))
 }
 
 fn takes_value(a: &Arg) -> bool {

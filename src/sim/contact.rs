@@ -401,10 +401,11 @@ pub fn contact_force(c: &Contact, p: &SimParams, h: &mut History) -> (Vec3, Vec3
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn history_params() -> SimParams {
+    /// `dem` with a tangential spring, μ = 0.5, dt = 1e-4 s.
+    pub(crate) fn history_params() -> SimParams {
         SimParams {
             response: 1,
             tangential_model: 1,

@@ -512,16 +512,7 @@ mod tests {
 
     use super::*;
     use crate::sim::contact::History;
-
-    fn history_params() -> SimParams {
-        SimParams {
-            response: 1,
-            tangential_model: 1,
-            friction: 0.5,
-            dt: 1e-4,
-            ..Default::default()
-        }
-    }
+    use crate::sim::contact::tests::history_params;
 
     #[test]
     fn tables_find_by_id_and_drop_what_is_not_pushed() {
