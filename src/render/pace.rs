@@ -5,8 +5,13 @@
 //! falling at about a thousandth of real time, which looks frozen; so a
 //! `dem` view starts at a quarter of real time ([`Pace::default_for`]).
 
-/// Most steps a frame: one GPU batch, so a frame never waits for two.
+/// Most steps a frame on a GPU engine: one batch, so a frame never waits
+/// for two; also the most a fixed pace may ask for.
 pub const MAX_STEPS_PER_FRAME: u32 = 64;
+
+/// Most steps a frame a speed target may take on a CPU engine, which has
+/// no batches (the time budget is what holds it back).
+pub const CPU_MAX_STEPS_PER_FRAME: u32 = 4096;
 
 /// Wall time a frame may spend simulating when a speed target asks for
 /// more steps than that allows (so the view stays responsive, about 25
@@ -62,6 +67,8 @@ pub struct Pacer {
     step_seconds: Option<f64>,
     /// Simulated seconds per wall second, smoothed.
     achieved: Option<f64>,
+    /// Most steps a speed target may take a frame.
+    max_steps: u32,
 }
 
 impl Pacer {
@@ -71,7 +78,20 @@ impl Pacer {
             dt: f64::from(dt),
             step_seconds: None,
             achieved: None,
+            max_steps: MAX_STEPS_PER_FRAME,
         }
+    }
+
+    /// Lets a speed target take up to `max` steps a frame (a CPU engine:
+    /// [`CPU_MAX_STEPS_PER_FRAME`]; a GPU engine keeps one batch).
+    pub fn with_max_steps(mut self, max: u32) -> Self {
+        self.set_max_steps(max);
+        self
+    }
+
+    /// As [`Pacer::with_max_steps`], in place (the engine may change).
+    pub fn set_max_steps(&mut self, max: u32) {
+        self.max_steps = max.max(1);
     }
 
     /// Steps for a frame that follows one `frame_seconds` long.
@@ -84,7 +104,7 @@ impl Pacer {
                 if let Some(c) = self.step_seconds.filter(|&c| c > 0.0) {
                     want = want.min((STEP_BUDGET_SECONDS / c).floor());
                 }
-                (want.max(1.0) as u32).min(MAX_STEPS_PER_FRAME)
+                (want.max(1.0) as u32).min(self.max_steps)
             }
         }
     }
@@ -127,8 +147,11 @@ mod tests {
         // dt = 1e-4 s at 60 fps: a quarter of real time is 42 steps.
         let p = Pacer::new(Pace::Speed(0.25), 1e-4);
         assert_eq!(p.steps(1.0 / 60.0), 42);
-        // At 12 fps it would take 208: one batch is the most a frame runs.
+        // At 12 fps it would take 208: one batch is the most a frame runs
+        // on a GPU engine; a CPU engine takes them all.
         assert_eq!(p.steps(1.0 / 12.0), MAX_STEPS_PER_FRAME);
+        let cpu = p.clone().with_max_steps(CPU_MAX_STEPS_PER_FRAME);
+        assert_eq!(cpu.steps(1.0 / 12.0), 208);
         // A tiny target still steps.
         assert_eq!(Pacer::new(Pace::Speed(1e-6), 1e-4).steps(0.016), 1);
     }

@@ -31,8 +31,9 @@ use crate::engines::{AnyEngine, EngineKind};
 use crate::gpu::GpuContext;
 use crate::io::Trajectory;
 use crate::render::{
-    ColorBy, MAX_STEPS_PER_FRAME, OrbitCamera, Overlay, Pace, Pacer, RenderMode, Renderer,
-    SphereBuffers, Style, TargetViews, UploadedSpheres, legend, legend_titled,
+    CPU_MAX_STEPS_PER_FRAME, ColorBy, MAX_STEPS_PER_FRAME, OrbitCamera, Overlay, Pace, Pacer,
+    RenderMode, Renderer, SphereBuffers, Style, TargetViews, UploadedSpheres, legend,
+    legend_titled,
 };
 use crate::sim::{ParticleState, SceneSpec, SimParams, StepStats};
 
@@ -441,6 +442,13 @@ impl App {
         let mode = self.options.mode;
         let mut recorded = false;
         let mut cpu_sim_time = None;
+        if let Source::Sim(sim) = &view.source {
+            // A GPU engine records one batch a frame; a CPU one has none.
+            view.pacer.set_max_steps(match sim.engine.gpu() {
+                Some(_) => MAX_STEPS_PER_FRAME,
+                None => CPU_MAX_STEPS_PER_FRAME,
+            });
+        }
         let steps = view.pacer.steps(dt.as_secs_f64());
         let mut stepped = 0;
         let mut style = self.options.style;
