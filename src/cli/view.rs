@@ -63,8 +63,9 @@ pub struct ViewArgs {
 
     /// Simulated seconds per second of wall time that the window aims at,
     /// as far as the engine allows (about 40 ms of simulation a frame at
-    /// most; on a GPU engine one batch of 64 steps); shown beside the fps. Default under `--response
-    /// dem`: 0.25, a quarter of real time, so a pile is seen falling.
+    /// most; on a GPU engine one batch of 64 steps); shown beside the fps.
+    /// Default under `--response dem`: 0.25, a quarter of real time, so a
+    /// pile is seen falling.
     #[arg(long, value_name = "SIM_S_PER_S")]
     speed: Option<f64>,
 
