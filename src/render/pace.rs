@@ -69,6 +69,9 @@ pub struct Pacer {
     achieved: Option<f64>,
     /// Most steps a speed target may take a frame.
     max_steps: u32,
+    /// Whether a frame has stepped yet: until then a speed target takes
+    /// one step, to learn what a step costs before it asks for many.
+    probed: bool,
 }
 
 impl Pacer {
@@ -79,6 +82,7 @@ impl Pacer {
             step_seconds: None,
             achieved: None,
             max_steps: MAX_STEPS_PER_FRAME,
+            probed: false,
         }
     }
 
@@ -98,6 +102,7 @@ impl Pacer {
     pub fn steps(&self, frame_seconds: f64) -> u32 {
         match self.pace {
             Pace::StepsPerFrame(n) => n.clamp(1, MAX_STEPS_PER_FRAME),
+            Pace::Speed(_) if !self.probed => 1,
             Pace::Speed(s) => {
                 let frame = frame_seconds.clamp(0.0, MAX_FRAME_SECONDS);
                 let mut want = (s * frame / self.dt).round();
@@ -114,6 +119,7 @@ impl Pacer {
     /// over a frame `frame_seconds` long.
     pub fn record(&mut self, steps: u32, step_seconds: Option<f64>, frame_seconds: f64) {
         let smooth = |old: Option<f64>, new: f64| Some(old.map_or(new, |o| 0.8 * o + 0.2 * new));
+        self.probed |= steps > 0;
         if let Some(t) = step_seconds.filter(|&t| t > 0.0 && steps > 0) {
             self.step_seconds = smooth(self.step_seconds, t / f64::from(steps));
         }
@@ -144,8 +150,13 @@ mod tests {
 
     #[test]
     fn a_speed_target_is_met_while_steps_are_cheap() {
-        // dt = 1e-4 s at 60 fps: a quarter of real time is 42 steps.
-        let p = Pacer::new(Pace::Speed(0.25), 1e-4);
+        // The first frame takes one step, whatever the target: a million
+        // spheres on the CPU must not start with hundreds of them.
+        let mut p = Pacer::new(Pace::Speed(0.25), 1e-4);
+        assert_eq!(p.steps(1.0), 1);
+        // Then (step cost unknown, as on a GPU without timestamps), dt =
+        // 1e-4 s at 60 fps: a quarter of real time is 42 steps.
+        p.record(1, None, 1.0 / 60.0);
         assert_eq!(p.steps(1.0 / 60.0), 42);
         // At 12 fps it would take 208: one batch is the most a frame runs
         // on a GPU engine; a CPU engine takes them all.
@@ -153,7 +164,9 @@ mod tests {
         let cpu = p.clone().with_max_steps(CPU_MAX_STEPS_PER_FRAME);
         assert_eq!(cpu.steps(1.0 / 12.0), 208);
         // A tiny target still steps.
-        assert_eq!(Pacer::new(Pace::Speed(1e-6), 1e-4).steps(0.016), 1);
+        let mut tiny = Pacer::new(Pace::Speed(1e-6), 1e-4);
+        tiny.record(1, None, 0.016);
+        assert_eq!(tiny.steps(0.016), 1);
     }
 
     #[test]
@@ -165,7 +178,8 @@ mod tests {
         // (dt is an f32: 1e-4 to about 5e-8 relative.)
         assert!((p.achieved() / (10.0 * 1e-4 / 0.12) - 1.0).abs() < 1e-6);
         // A stall does not make the next frame catch up.
-        let cheap = Pacer::new(Pace::Speed(0.25), 1e-4);
+        let mut cheap = Pacer::new(Pace::Speed(0.25), 1e-4);
+        cheap.record(1, Some(1e-6), 0.01);
         assert_eq!(cheap.steps(5.0), cheap.steps(MAX_FRAME_SECONDS));
     }
 
