@@ -266,12 +266,12 @@ fn the_readme_is_a_front_door() {
     // or the guide (seven or more hex digits with at least one letter and
     // one digit, as `git log --oneline` prints them).
     for file in markdown_files() {
+        // The reference is generated; results/README.md is where history
+        // lives; ARCHITECTURE.md is for developers.
         if file.starts_with(root().join("docs/src/reference"))
             || file.ends_with("results/README.md")
+            || file.ends_with("ARCHITECTURE.md")
         {
-            continue;
-        }
-        if file.ends_with("ARCHITECTURE.md") {
             continue;
         }
         for (k, line) in read(&file).lines().enumerate() {

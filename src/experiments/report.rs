@@ -26,6 +26,21 @@ pub struct Meta {
 }
 
 impl Meta {
+    /// The machine, `gpu`'s adapter (or "no GPU used"), the date and the
+    /// commit of a benchmark run.
+    pub fn of(gpu: Option<&crate::gpu::GpuContext>) -> Self {
+        use crate::gpu::GpuContext;
+        Meta {
+            adapter: gpu.map_or("no GPU used".into(), |g| g.info.name.clone()),
+            backend: gpu.map_or("none".into(), |g| format!("{:?}", g.info.backend)),
+            device_type: gpu.map_or("none".into(), |g| format!("{:?}", g.info.device_type)),
+            cpu_figures: gpu.is_none_or(GpuContext::is_software),
+            cpu: Meta::cpu_model(),
+            date: jiff::Timestamp::now().to_string(),
+            commit: super::current_commit(),
+        }
+    }
+
     /// The CPU model from /proc/cpuinfo, or "unknown".
     pub fn cpu_model() -> String {
         std::fs::read_to_string("/proc/cpuinfo")

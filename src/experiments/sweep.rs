@@ -1,5 +1,5 @@
-//! What the benchmarks that sweep engines and sizes share: the run's
-//! [`Meta`] (machine, adapter, commit), the GPU they need, the sizes and
+//! What the benchmarks that sweep engines and sizes share: the GPU they
+//! need, the sizes and
 //! step counts of each workload (`bench fall`, `bench chute`, `bench
 //! scale`), which runs are skipped and why, and their CSV files (written
 //! with the `csv` crate).
@@ -13,22 +13,6 @@ use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
 
-impl Meta {
-    /// The machine, `gpu`'s adapter (or "no GPU used"), the date and the
-    /// commit of a benchmark run.
-    pub fn of(gpu: Option<&GpuContext>) -> Self {
-        Meta {
-            adapter: gpu.map_or("no GPU used".into(), |g| g.info.name.clone()),
-            backend: gpu.map_or("none".into(), |g| format!("{:?}", g.info.backend)),
-            device_type: gpu.map_or("none".into(), |g| format!("{:?}", g.info.device_type)),
-            cpu_figures: gpu.is_none_or(GpuContext::is_software),
-            cpu: Meta::cpu_model(),
-            date: jiff::Timestamp::now().to_string(),
-            commit: super::current_commit(),
-        }
-    }
-}
-
 /// A GPU context when one of `engines` needs it; none for CPU engines
 /// only (a device would add about 70 MB to the peak memory measured).
 pub fn gpu_for(engines: &[EngineKind]) -> Result<Option<Arc<GpuContext>>, Error> {
@@ -39,6 +23,26 @@ pub fn gpu_for(engines: &[EngineKind]) -> Result<Option<Arc<GpuContext>>, Error>
     } else {
         Ok(None)
     }
+}
+
+/// [`csv_text`] with where and when the rows ran as the last columns:
+/// `device`, `cpu`, `date`, `commit` (the fall and chute CSVs).
+fn csv_with_meta<I, R>(header: &[&str], rows: I, meta: &Meta) -> String
+where
+    I: IntoIterator<Item = R>,
+    R: IntoIterator<Item = String>,
+{
+    let header: Vec<&str> = header
+        .iter()
+        .copied()
+        .chain(["device", "cpu", "date", "commit"])
+        .collect();
+    let fields = [&meta.adapter, &meta.cpu, &meta.date, &meta.commit];
+    csv_text(
+        &header,
+        rows.into_iter()
+            .map(|r| r.into_iter().chain(fields.iter().map(|f| f.to_string()))),
+    )
 }
 
 /// A CSV file's text: `header`, then one record a row, quoted where a
@@ -260,12 +264,8 @@ pub fn fall_csv(rows: &[FallRow], meta: &Meta) -> String {
         "min_y",
         "mean_y",
         "status",
-        "device",
-        "cpu",
-        "date",
-        "commit",
     ];
-    csv_text(
+    csv_with_meta(
         &header,
         rows.iter().map(|r| {
             vec![
@@ -284,12 +284,9 @@ pub fn fall_csv(rows: &[FallRow], meta: &Meta) -> String {
                 format!("{:.5}", r.min_y),
                 format!("{:.5}", r.mean_y),
                 r.status.clone(),
-                meta.adapter.clone(),
-                meta.cpu.clone(),
-                meta.date.clone(),
-                meta.commit.clone(),
             ]
         }),
+        meta,
     )
 }
 
@@ -368,41 +365,29 @@ pub fn chute_csv(results: &[ChuteResult], meta: &Meta) -> String {
         "contacts_per_sphere",
         "mean_vx",
         "status",
-        "device",
-        "cpu",
-        "date",
-        "commit",
     ];
-    csv_text(
+    csv_with_meta(
         &header,
-        results.iter().map(|(engine, n, r)| {
-            let mut f = match r {
-                Ok(r) => vec![
-                    r.engine.to_string(),
-                    r.n.to_string(),
-                    r.warmup.to_string(),
-                    r.steps.to_string(),
-                    format!("{:.4}", r.seconds),
-                    format!("{:.4e}", r.particle_steps_per_s),
-                    format!("{:.4}", r.colliding_fraction),
-                    format!("{:.3}", r.contacts_per_sphere),
-                    format!("{:.5}", r.mean_vx),
-                    r.status.clone(),
-                ],
-                Err(why) => {
-                    let mut f = vec![engine.name().to_string(), n.to_string()];
-                    f.extend(std::iter::repeat_n(String::new(), 7));
-                    f.push(why.clone());
-                    f
-                }
-            };
-            f.extend([
-                meta.adapter.clone(),
-                meta.cpu.clone(),
-                meta.date.clone(),
-                meta.commit.clone(),
-            ]);
-            f
+        results.iter().map(|(engine, n, r)| match r {
+            Ok(r) => vec![
+                r.engine.to_string(),
+                r.n.to_string(),
+                r.warmup.to_string(),
+                r.steps.to_string(),
+                format!("{:.4}", r.seconds),
+                format!("{:.4e}", r.particle_steps_per_s),
+                format!("{:.4}", r.colliding_fraction),
+                format!("{:.3}", r.contacts_per_sphere),
+                format!("{:.5}", r.mean_vx),
+                r.status.clone(),
+            ],
+            Err(why) => {
+                let mut f = vec![engine.name().to_string(), n.to_string()];
+                f.extend(std::iter::repeat_n(String::new(), 7));
+                f.push(why.clone());
+                f
+            }
         }),
+        meta,
     )
 }

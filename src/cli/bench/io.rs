@@ -1,6 +1,13 @@
 //! `bench io`: file read and write throughput, the index, the viewer.
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::Meta;
+use jostle::gpu::GpuContext;
+
+use super::write_atomic;
 
 #[derive(Args, Debug)]
 pub struct IoArgs {

@@ -10,8 +10,6 @@ mod render;
 mod soak;
 mod sweeps;
 
-use std::path::PathBuf;
-
 pub use io::IoArgs;
 pub use mpi::{MpiArgs, MpiRankArgs};
 pub use paper::PaperBenchArgs;
@@ -24,11 +22,7 @@ use {io::io, mpi::mpi, mpi::mpi_rank, paper::paper, render::render, soak::soak};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use jostle::Error;
-use jostle::experiments::sweep::{
-    ChuteBench, ChuteResult, FallBench, ScaleBench, Sweep, chute_csv, fall_csv, gpu_for,
-};
-use jostle::experiments::{FallRow, Meta, RenderBenchConfig, bench_render, per_draw_ratio};
-use jostle::gpu::GpuContext;
+use jostle::experiments::sweep::Sweep;
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
@@ -125,6 +119,7 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
     }
 }
 
+/// Writes a benchmark's text output atomically.
 fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Error> {
     jostle::io::write_atomic(path, text.as_bytes())
 }

@@ -1,6 +1,12 @@
 //! `bench mpi` and the hidden `bench mpi-rank` it starts.
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::Meta;
+
+use super::write_atomic;
 
 #[derive(Args, Debug)]
 pub struct MpiArgs {

@@ -1,6 +1,13 @@
 //! `bench paper`: the paper's experiments, their report and plots.
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::Meta;
+use jostle::gpu::GpuContext;
+
+use super::bar;
 
 #[derive(Args, Debug)]
 pub struct PaperBenchArgs {

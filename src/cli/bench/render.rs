@@ -1,6 +1,13 @@
 //! `bench render`: frame time per render mode and N.
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::{RenderBenchConfig, bench_render, per_draw_ratio};
+use jostle::gpu::GpuContext;
+
+use super::{bar, write_atomic};
 
 #[derive(Args, Debug)]
 pub struct RenderBenchArgs {

@@ -1,6 +1,13 @@
 //! `bench soak`: a long run whose resident memory must stay flat.
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::Meta;
+use jostle::experiments::sweep::gpu_for;
+
+use super::write_atomic;
 
 #[derive(Args, Debug)]
 pub struct SoakArgs {

@@ -1,7 +1,17 @@
 //! The sweeping benchmarks: `bench fall`, `bench chute`, `bench scale`
 //! (what each runs is `jostle::experiments::sweep`).
 
-use super::*;
+use std::path::PathBuf;
+
+use clap::Args;
+use jostle::Error;
+use jostle::experiments::sweep::{
+    ChuteBench, ChuteResult, FallBench, ScaleBench, chute_csv, fall_csv, gpu_for,
+};
+use jostle::experiments::{FallRow, Meta};
+use jostle::gpu::GpuContext;
+
+use super::{SweepArgs, write_atomic};
 
 #[derive(Args, Debug)]
 pub struct FallArgs {
