@@ -10,36 +10,128 @@ use jostle::sim::{Engine, ParticleState, Response, SimParams, Tolerance, compare
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The model variants every engine runs against the reference: the full
+/// model with twisting; hooke with a viscous tangential force and only
+/// twisting keeping history (the GPU engines once kept none there, so the
+/// twist spring reset every step), per-mass damping that always acts;
+/// hooke with a Cundall–Strack spring, rolling and no-tension ratio
+/// damping.
+fn model_variants(seed: u32) -> Vec<(&'static str, SimParams)> {
+    let full = common::full_model(seed);
+    vec![
+        (
+            "full model + twisting",
+            SimParams {
+                twisting_friction: 0.3,
+                ..full
+            },
+        ),
+        (
+            "hooke, viscous, twisting only, per-mass always",
+            SimParams {
+                normal_model: 0,
+                stiffness: 2e4,
+                tangential_model: 0,
+                rolling_friction: 0.0,
+                twisting_friction: 0.4,
+                twisting_stiffness: 1e-3,
+                damping_form: 1,
+                damping: 20.0,
+                tangential_damping: 10.0,
+                damping_mode: 1,
+                ..full
+            },
+        ),
+        (
+            "hooke, history, rolling, ratio no-tension",
+            SimParams {
+                normal_model: 0,
+                stiffness: 2e4,
+                tangential_stiffness: 2e4 * 2.0 / 7.0,
+                damping_form: 2,
+                damping: 0.2,
+                tangential_damping: 0.2,
+                damping_mode: 2,
+                ..full
+            },
+        ),
+    ]
+}
+
 #[test]
-fn every_engine_agrees_with_the_reference_under_the_full_model() {
+fn every_engine_agrees_with_the_reference_under_each_model() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("full model"));
-    let params = common::full_model(rng.random());
-    let start = common::dense_heap(&mut rng, 700, &params, 1.95);
-    let steps = 100;
-    let mut reference = None;
-    for kind in EngineKind::ALL {
-        let mut e = kind.build(Some(&ctx), params, &start).unwrap();
-        let stats = e.run(steps).unwrap();
-        let s = e.read_state().unwrap();
-        let contacts: u32 = stats.iter().map(|s| s.colliding).sum();
-        assert!(
-            contacts > 1000,
-            "{}: a poor contact-heavy case ({contacts})",
-            kind.name()
-        );
-        match &reference {
-            None => reference = Some(s),
-            Some(r) => {
-                let c = compare_states(r, &s, Tolerance::for_response(steps, Response::Dem));
-                assert!(c.agrees(), "{}: {c:?}", kind.name());
-                let dw = r
-                    .omegas
-                    .iter()
-                    .zip(&s.omegas)
-                    .map(|(a, b)| (*a - *b).abs().max_element() / (1.0 + a.abs().max_element()))
-                    .fold(0.0, f32::max);
-                assert!(dw < 1e-3, "{}: spins differ by {dw}", kind.name());
+    for (name, params) in model_variants(rng.random()) {
+        assert!(params.needs_history(), "{name}");
+        let start = common::dense_heap(&mut rng, 700, &params, 1.95);
+        let steps = 100;
+        let mut reference = None;
+        for kind in EngineKind::ALL {
+            let mut e = kind.build(Some(&ctx), params, &start).unwrap();
+            let stats = e.run(steps).unwrap();
+            let s = e.read_state().unwrap();
+            let h = e.read_history().unwrap();
+            let contacts: u32 = stats.iter().map(|s| s.colliding).sum();
+            assert!(
+                contacts > 1000,
+                "{name}, {}: a poor contact-heavy case ({contacts})",
+                kind.name()
+            );
+            let twists = (0..h.ids.len())
+                .filter(|&k| h.ids[k] != u32::MAX && h.hist[2 * k].w != 0.0)
+                .count();
+            assert!(
+                params.twisting_friction == 0.0 || twists > 100,
+                "{name}, {}: {twists} contacts keep a twist",
+                kind.name()
+            );
+            match &reference {
+                None => reference = Some((s, h)),
+                Some((r, rh)) => {
+                    let c = compare_states(r, &s, Tolerance::for_response(steps, Response::Dem));
+                    assert!(c.agrees(), "{name}, {}: {c:?}", kind.name());
+                    let dw = r
+                        .omegas
+                        .iter()
+                        .zip(&s.omegas)
+                        .map(|(a, b)| (*a - *b).abs().max_element() / (1.0 + a.abs().max_element()))
+                        .fold(0.0, f32::max);
+                    assert!(dw < 1e-3, "{name}, {}: spins differ by {dw}", kind.name());
+                    // The same contacts keep history (each sphere's
+                    // partners, in whatever order its engine meets them),
+                    // twist included.
+                    let partners = |h: &jostle::sim::history::ContactHistory| {
+                        h.ids
+                            .chunks(h.slots)
+                            .map(|t| {
+                                let mut t: Vec<u32> =
+                                    t.iter().copied().filter(|&id| id != u32::MAX).collect();
+                                t.sort_unstable();
+                                t
+                            })
+                            .collect::<Vec<_>>()
+                    };
+                    let differ = partners(rh)
+                        .iter()
+                        .zip(partners(&h))
+                        .filter(|(a, b)| **a != *b)
+                        .count();
+                    assert!(
+                        differ <= start.len() / 100,
+                        "{name}, {}: {differ} spheres' partners differ",
+                        kind.name()
+                    );
+                    let twist = |h: &jostle::sim::history::ContactHistory| -> f64 {
+                        h.hist.iter().step_by(2).map(|v| f64::from(v.w.abs())).sum()
+                    };
+                    let (a, b) = (twist(rh), twist(&h));
+                    assert!(
+                        (a - b).abs() <= 1e-3 * a.max(1e-12),
+                        "{name}, {}: total twist {a} vs {b}",
+                        kind.name()
+                    );
+                }
             }
         }
     }

@@ -258,7 +258,41 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("_pad1", offset_of!(H, _pad) + 4),
         ("_pad2", offset_of!(H, _pad) + 8),
     ];
+    use jostle::sim::PairCoeffs as K;
+    use jostle::sim::contact::pair::{PairHeader as T, TABLE_ENTRIES};
+    let pair = vec![
+        ("stiffness", offset_of!(K, stiffness)),
+        ("tangential_stiffness", offset_of!(K, tangential_stiffness)),
+        ("e_star", offset_of!(K, e_star)),
+        ("g_star", offset_of!(K, g_star)),
+        ("damping", offset_of!(K, damping)),
+        ("tangential_damping", offset_of!(K, tangential_damping)),
+        ("friction", offset_of!(K, friction)),
+        ("rolling_friction", offset_of!(K, rolling_friction)),
+        ("rolling_stiffness", offset_of!(K, rolling_stiffness)),
+        ("rolling_damping", offset_of!(K, rolling_damping)),
+        ("twisting_friction", offset_of!(K, twisting_friction)),
+        ("twisting_stiffness", offset_of!(K, twisting_stiffness)),
+        ("twisting_damping", offset_of!(K, twisting_damping)),
+        ("_pad0", offset_of!(K, _pad)),
+        ("_pad1", offset_of!(K, _pad) + 4),
+        ("_pad2", offset_of!(K, _pad) + 8),
+    ];
+    // The header, then the entries: what `PairTable::uniform_bytes` writes.
+    let table = vec![
+        ("types", offset_of!(T, types)),
+        ("bodies", offset_of!(T, bodies)),
+        ("history", offset_of!(T, history)),
+        ("_pad", offset_of!(T, _pad)),
+        ("entries", size_of::<T>()),
+    ];
+    let table_bytes = jostle::sim::PairTable::of(&SimParams::default())
+        .uniform_bytes()
+        .len();
+    assert_eq!(table_bytes, size_of::<T>() + TABLE_ENTRIES * size_of::<K>());
     for (name, rust, size) in [
+        ("PairCoeffs", pair, size_of::<K>()),
+        ("PairTable", table, table_bytes),
         ("GridParams", grid, size_of::<G>()),
         ("GhostParams", ghost, size_of::<H>()),
         ("SimParams", sim, size_of::<SimParams>()),

@@ -8,12 +8,14 @@ use crate::sim::history::{ContactHistory, ContactTables};
 use crate::sim::integrate::{integrate_dem, integrate_sphere};
 use crate::sim::physics::spheres_overlap;
 use crate::sim::summing::{SphereContacts, no_table};
-use crate::sim::{Engine, ParticleState, Response, SimParams, StepStats, TimerKind};
+use crate::sim::{Engine, PairTable, ParticleState, Response, SimParams, StepStats, TimerKind};
 
 /// One thread; an O(N) loop for motion and the ground plane, then the O(N²)
 /// double loop over pairs for sphere–sphere detection.
 pub struct CpuSeqEngine {
     params: SimParams,
+    /// The pair coefficients of `params`' material.
+    pairs: PairTable,
     state: ParticleState,
     /// `dem` with history: each sphere's contacts.
     tables: ContactTables,
@@ -41,6 +43,7 @@ impl CpuSeqEngine {
         state.wrap_into(&params);
         Ok(CpuSeqEngine {
             tables: ContactTables::with_history(state.len(), &params, history)?,
+            pairs: PairTable::of(&params),
             params,
             state,
             steps_done: 0,
@@ -98,6 +101,7 @@ impl CpuSeqEngine {
             for i in 0..n {
                 let table = writers.next().unwrap_or_else(no_table);
                 let mut c = SphereContacts::new(
+                    &self.pairs,
                     s.positions[i],
                     s.velocities[i],
                     s.omegas[i],

@@ -116,7 +116,41 @@ fn integrate_sphere(position: ptr<function, vec4<f32>>, velocity: ptr<function, 
 }
 
 // The rest mirrors `sim::contact`, function by function, same names,
-// same order of operations (see that module for the formulas and signs).
+// same order of operations (see that module for the formulas and signs;
+// `tests/contact_mirror.rs` runs each pair of twins on the same inputs).
+
+// Mirrors `sim::contact::PairCoeffs` (64 bytes).
+struct PairCoeffs {
+    stiffness: f32,
+    tangential_stiffness: f32,
+    e_star: f32,
+    g_star: f32,
+    damping: f32,
+    tangential_damping: f32,
+    friction: f32,
+    rolling_friction: f32,
+    rolling_stiffness: f32,
+    rolling_damping: f32,
+    twisting_friction: f32,
+    twisting_stiffness: f32,
+    twisting_damping: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+// Mirrors `sim::contact::PairTable::uniform_bytes`: the header, then
+// `types × bodies` entries (row i: a sphere of type i against each body;
+// body `types` is the ground and the walls), padded to
+// `sim::contact::pair::TABLE_ENTRIES` = 31 × 31.
+struct PairTable {
+    types: u32,
+    bodies: u32,
+    // 1 when contacts keep history (`sim::contact::PairTable::history`).
+    history: u32,
+    _pad: u32,
+    entries: array<PairCoeffs, 961>,
+}
 
 struct Contact {
     n: vec3<f32>,
@@ -127,7 +161,6 @@ struct Contact {
     v_rel: vec3<f32>,
     w_rel: vec3<f32>,
     rel_rot: vec3<f32>,
-    wall: bool,
     // `sphere_contact` only: false when the spheres do not overlap.
     touching: bool,
 }
@@ -145,8 +178,10 @@ struct Normal {
     radius: f32,
 }
 
-fn needs_history(p: SimParams) -> bool {
-    return p.response == 1u && (p.tangential_model == 1u || p.rolling_friction > 0.0);
+// The type of a sphere whose omega.w is `w`, clamped into a table of
+// `types` types (`sim::contact::PairTable::type_of`).
+fn type_of(w: f32, types: u32) -> u32 {
+    return min(u32(max(w, 0.0)), types - 1u);
 }
 
 fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>, p: SimParams) -> Contact {
@@ -172,7 +207,6 @@ fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb
     c.v_rel = va.xyz - vb.xyz;
     c.w_rel = wa.xyz * la + wb.xyz * lb;
     c.rel_rot = wa.xyz - wb.xyz;
-    c.wall = false;
     return c;
 }
 
@@ -187,23 +221,11 @@ fn wall_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, n: vec3<f32>, overl
     c.v_rel = va.xyz;
     c.w_rel = wa.xyz * la;
     c.rel_rot = wa.xyz;
-    c.wall = true;
     c.touching = true;
     return c;
 }
 
-// (E*, G*) of a sphere–sphere or sphere–wall contact.
-fn effective_moduli(p: SimParams, wall: bool) -> vec2<f32> {
-    let nu = p.poisson;
-    let shear = p.youngs / (2.0 * (1.0 + nu));
-    let e_star = p.youngs / (1.0 - nu * nu);
-    let g_star = shear / (2.0 - nu);
-    if (wall) {
-        return vec2<f32>(e_star, g_star);
-    }
-    return vec2<f32>(0.5 * e_star, 0.5 * g_star);
-}
-
+// Mirrors `sim::contact::damping`.
 fn damping_coefficient(value: f32, p: SimParams, k: f32, m_eff: f32) -> f32 {
     if (p.damping_form == 1u) {
         return value * m_eff;
@@ -214,32 +236,38 @@ fn damping_coefficient(value: f32, p: SimParams, k: f32, m_eff: f32) -> f32 {
     return value;
 }
 
-// (elastic force, secant stiffness, dashpot stiffness).
-fn normal_elastic(c: Contact, p: SimParams) -> vec3<f32> {
-    if (p.normal_model == 1u) {
-        let e_star = effective_moduli(p, c.wall).x;
-        let a = sqrt(c.r_eff * c.overlap);
-        let k = 4.0 / 3.0 * e_star * a;
-        return vec3<f32>(k * c.overlap, k, 5.0 / 3.0 * e_star * a);
-    }
-    return vec3<f32>(p.stiffness * c.overlap, p.stiffness, p.stiffness);
-}
-
-fn normal_force(c: Contact, p: SimParams) -> Normal {
-    let e = normal_elastic(c, p);
-    let elastic = e.x;
-    let gamma = damping_coefficient(p.damping, p, e.z, c.m_eff);
-    let vn = dot(c.v_rel, c.n);
-    var force = elastic - gamma * vn;
-    if (p.damping_mode == 0u && !(vn < 0.0)) {
-        force = elastic;
+fn normal_dashpot(elastic: f32, gamma: f32, vn: f32, p: SimParams) -> f32 {
+    if (p.damping_mode == 0u) {
+        if (vn < 0.0) {
+            return elastic - gamma * vn;
+        }
+        return elastic;
     }
     if (p.damping_mode == 2u) {
-        force = max(force, 0.0);
+        return max(elastic - gamma * vn, 0.0);
     }
-    return Normal(force, e.y, sqrt(c.r_eff * c.overlap));
+    return elastic - gamma * vn;
 }
 
+// Mirrors `sim::contact::normal`: (elastic force, secant stiffness,
+// dashpot stiffness).
+fn normal_elastic(c: Contact, p: SimParams, k: PairCoeffs) -> vec3<f32> {
+    if (p.normal_model == 1u) {
+        let a = sqrt(c.r_eff * c.overlap);
+        let kn = 4.0 / 3.0 * k.e_star * a;
+        return vec3<f32>(kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a);
+    }
+    return vec3<f32>(k.stiffness * c.overlap, k.stiffness, k.stiffness);
+}
+
+fn normal_force(c: Contact, p: SimParams, k: PairCoeffs) -> Normal {
+    let e = normal_elastic(c, p, k);
+    let gamma = damping_coefficient(k.damping, p, e.z, c.m_eff);
+    let vn = dot(c.v_rel, c.n);
+    return Normal(normal_dashpot(e.x, gamma, vn, p), e.y, sqrt(c.r_eff * c.overlap));
+}
+
+// Mirrors `sim::contact::tangential`.
 fn rotate_into_plane(h: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     let hn = dot(h, n);
     if (hn == 0.0) {
@@ -263,71 +291,78 @@ fn cap_force(f: vec3<f32>, cap: f32) -> vec4<f32> {
     return vec4<f32>(f, 0.0);
 }
 
+fn back_solve(force: vec3<f32>, v: vec3<f32>, gamma: f32, k: f32) -> vec3<f32> {
+    if (k > 0.0) {
+        return (force + v * gamma) * (-1.0 / k);
+    }
+    return vec3<f32>(0.0);
+}
+
 // (kt, γt).
-fn tangential_coefficients(c: Contact, p: SimParams, a: f32) -> vec2<f32> {
-    var kt = p.tangential_stiffness;
-    var kd = p.tangential_stiffness;
+fn tangential_coefficients(c: Contact, p: SimParams, k: PairCoeffs, a: f32) -> vec2<f32> {
+    var kt = k.tangential_stiffness;
+    var kd = k.tangential_stiffness;
     if (p.normal_model == 1u) {
-        let g_star = effective_moduli(p, c.wall).y;
-        kt = 8.0 * g_star * a;
+        kt = 8.0 * k.g_star * a;
         kd = 5.0 / 6.0 * kt;
     }
-    return vec2<f32>(kt, damping_coefficient(p.tangential_damping, p, kd, c.m_eff));
+    return vec2<f32>(kt, damping_coefficient(k.tangential_damping, p, kd, c.m_eff));
 }
 
-fn tangential_viscous(vt: vec3<f32>, fn_abs: f32, gamma_t: f32, p: SimParams) -> vec3<f32> {
-    return cap_force(vt * -gamma_t, p.friction * fn_abs).xyz;
+fn tangential_viscous(vt: vec3<f32>, fn_abs: f32, gamma_t: f32, k: PairCoeffs) -> vec3<f32> {
+    return cap_force(vt * -gamma_t, k.friction * fn_abs).xyz;
 }
 
-fn tangential_history(n: vec3<f32>, vt: vec3<f32>, fn_abs: f32, kt: f32, gamma_t: f32, p: SimParams, h: ptr<function, vec3<f32>>) -> vec3<f32> {
+fn tangential_history(n: vec3<f32>, vt: vec3<f32>, fn_abs: f32, kt: f32, gamma_t: f32, p: SimParams, k: PairCoeffs, h: ptr<function, vec3<f32>>) -> vec3<f32> {
     let spring = rotate_into_plane(*h, n) + vt * p.dt;
     let trial = spring * -kt - vt * gamma_t;
-    let capped = cap_force(trial, p.friction * fn_abs);
+    let capped = cap_force(trial, k.friction * fn_abs);
     if (capped.w != 0.0) {
-        *h = (capped.xyz + vt * gamma_t) * (-1.0 / kt);
+        *h = back_solve(capped.xyz, vt, gamma_t, kt);
     } else {
         *h = spring;
     }
     return capped.xyz;
 }
 
-fn rolling_resistance(c: Contact, normal: Normal, p: SimParams, hr: ptr<function, vec3<f32>>) -> vec3<f32> {
+// Mirrors `sim::contact::rolling`.
+fn rolling_resistance(c: Contact, normal: Normal, p: SimParams, k: PairCoeffs, hr: ptr<function, vec3<f32>>) -> vec3<f32> {
     let v_roll = cross(c.rel_rot, c.n) * c.r_eff;
-    var kr = p.rolling_stiffness;
+    var kr = k.rolling_stiffness;
     if (!(kr > 0.0)) {
-        kr = 2.25 * p.rolling_friction * p.rolling_friction * normal.stiffness;
+        kr = 2.25 * k.rolling_friction * k.rolling_friction * normal.stiffness;
     }
     let spring = rotate_into_plane(*hr, c.n) + v_roll * p.dt;
-    let trial = spring * -kr - v_roll * p.rolling_damping;
-    let capped = cap_force(trial, p.rolling_friction * abs(normal.force));
+    let trial = spring * -kr - v_roll * k.rolling_damping;
+    let capped = cap_force(trial, k.rolling_friction * abs(normal.force));
     if (capped.w != 0.0) {
-        *hr = (capped.xyz + v_roll * p.rolling_damping) * (-1.0 / kr);
+        *hr = back_solve(capped.xyz, v_roll, k.rolling_damping, kr);
     } else {
         *hr = spring;
     }
     return cross(c.n, capped.xyz) * c.r_eff;
 }
 
-// Mirrors `sim::contact::twisting_resistance`.
-fn twisting_resistance(c: Contact, normal: Normal, kt: f32, gamma_t: f32, p: SimParams, twist: ptr<function, f32>) -> vec3<f32> {
+// Mirrors `sim::contact::twisting`.
+fn twisting_resistance(c: Contact, normal: Normal, kt: f32, gamma_t: f32, p: SimParams, k: PairCoeffs, twist: ptr<function, f32>) -> vec3<f32> {
     let a2 = normal.radius * normal.radius;
-    var k = p.twisting_stiffness;
-    if (!(k > 0.0)) {
-        k = 0.5 * kt * a2;
+    var ktw = k.twisting_stiffness;
+    if (!(ktw > 0.0)) {
+        ktw = 0.5 * kt * a2;
     }
-    var gamma = p.twisting_damping;
+    var gamma = k.twisting_damping;
     if (!(gamma > 0.0)) {
         gamma = 0.5 * gamma_t * a2;
     }
     let rate = dot(c.rel_rot, c.n);
     let spring = *twist + rate * p.dt;
-    let trial = -k * spring - gamma * rate;
-    let limit = p.twisting_friction * normal.radius * abs(normal.force);
+    let trial = -ktw * spring - gamma * rate;
+    let limit = k.twisting_friction * normal.radius * abs(normal.force);
     var torque = trial;
     if (abs(trial) > limit) {
         torque = select(-limit, limit, trial >= 0.0);
-        if (k > 0.0) {
-            *twist = -(torque + gamma * rate) / k;
+        if (ktw > 0.0) {
+            *twist = -(torque + gamma * rate) / ktw;
         } else {
             *twist = 0.0;
         }
@@ -343,29 +378,29 @@ struct ForceTorque {
     torque: vec3<f32>,
 }
 
-fn contact_force(c: Contact, p: SimParams, h: ptr<function, History>) -> ForceTorque {
-    let normal = normal_force(c, p);
+fn contact_force(c: Contact, p: SimParams, k: PairCoeffs, h: ptr<function, History>) -> ForceTorque {
+    let normal = normal_force(c, p, k);
     let vn = dot(c.v_rel, c.n);
     let vt = c.v_rel - c.n * vn - cross(c.w_rel, c.n);
     let fn_abs = abs(normal.force);
-    let coeff = tangential_coefficients(c, p, normal.radius);
+    let coeff = tangential_coefficients(c, p, k, normal.radius);
     var ft: vec3<f32>;
     if (p.tangential_model == 1u) {
         var ht = (*h).tangential;
-        ft = tangential_history(c.n, vt, fn_abs, coeff.x, coeff.y, p, &ht);
+        ft = tangential_history(c.n, vt, fn_abs, coeff.x, coeff.y, p, k, &ht);
         (*h).tangential = ht;
     } else {
-        ft = tangential_viscous(vt, fn_abs, coeff.y, p);
+        ft = tangential_viscous(vt, fn_abs, coeff.y, k);
     }
     var torque = cross(c.n, ft) * -c.lever;
-    if (p.rolling_friction > 0.0) {
+    if (k.rolling_friction > 0.0) {
         var hr = (*h).rolling;
-        torque = torque + rolling_resistance(c, normal, p, &hr);
+        torque = torque + rolling_resistance(c, normal, p, k, &hr);
         (*h).rolling = hr;
     }
-    if (p.twisting_friction > 0.0) {
+    if (k.twisting_friction > 0.0) {
         var tw = (*h).twist;
-        torque = torque + twisting_resistance(c, normal, coeff.x, coeff.y, p, &tw);
+        torque = torque + twisting_resistance(c, normal, coeff.x, coeff.y, p, k, &tw);
         (*h).twist = tw;
     }
     return ForceTorque(c.n * normal.force + ft, torque);

@@ -21,8 +21,8 @@ use wgpu::util::DeviceExt;
 use super::GpuContext;
 use super::pipeline::storage_entry;
 use crate::Error;
-use crate::sim::SimParams;
 use crate::sim::history::ContactHistory;
+use crate::sim::{PairTable, SimParams};
 
 /// A window of sphere ids whose tables one bind group binds (mirrors
 /// `TableWindow` in `contact.wgsl`).
@@ -113,14 +113,16 @@ fn gcd(a: u64, b: u64) -> u64 {
 
 impl GpuContactTables {
     /// Tables for `count` spheres, copy 0 starting from `history` (original
-    /// order, checked to fit) or empty.
+    /// order, checked to fit) or empty, and `pairs` as their uniform.
     pub fn new(
         ctx: &GpuContext,
         count: u32,
         params: &SimParams,
+        pairs: &PairTable,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         check_table_limits(ctx, params)?;
+        pairs.validate()?;
         let slots = slots_for(params);
         let make =
             |label: &str, bytes: u64, fill: u8| filled_buffer(&ctx.device, label, bytes, fill);
@@ -203,6 +205,13 @@ impl GpuContactTables {
                     })
             })
             .collect();
+        let pair_uniform = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("pair table"),
+                contents: &pairs.uniform_bytes(),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         // Window w: a range of its buffer (without history the
         // placeholders, whole).
         let range = |k: usize, w: usize| -> wgpu::BindingResource<'_> {
@@ -229,6 +238,7 @@ impl GpuContactTables {
                             range(k, w),
                             range(1 - k, w),
                             uniforms[w].as_entire_binding(),
+                            pair_uniform.as_entire_binding(),
                         ],
                     )
                 })
@@ -283,12 +293,13 @@ impl GpuContactTables {
 }
 
 /// The tables' bind group (group 2 of the detecting shaders): the old and
-/// the new copy of a window, and the window.
+/// the new copy of a window, the window, and the pair table.
 pub fn layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
     vec![
         storage_entry(0, true),
         storage_entry(1, false),
         super::pipeline::uniform_entry(2),
+        super::pipeline::uniform_entry(3),
     ]
 }
 

@@ -31,6 +31,15 @@ struct TableWindow {
 }
 @group(2) @binding(2) var<uniform> window: TableWindow;
 
+// The run's pair coefficients (`sim::contact::PairTable`), beside the
+// tables: a uniform, as the storage buffers a browser allows are spent.
+@group(2) @binding(3) var<uniform> pairs: PairTable;
+
+// The coefficients between a sphere of type `i` and body `j`.
+fn pair_coeffs(i: u32, j: u32) -> PairCoeffs {
+    return pairs.entries[i * pairs.bodies + j];
+}
+
 // Whether sphere `id` is summed in this dispatch (unsigned wrap: ids
 // below the window's first are far above its count).
 fn in_window(id: u32) -> bool {
@@ -49,6 +58,8 @@ struct SphereContacts {
     position: vec4<f32>,
     velocity: vec4<f32>,
     omega: vec4<f32>,
+    // The sphere's type: its row of `pairs`.
+    ty: u32,
     force: vec3<f32>,
     torque: vec3<f32>,
     hit: bool,
@@ -63,7 +74,8 @@ fn sphere_contacts(id: u32, position: vec4<f32>, velocity: vec4<f32>, omega: vec
     acc.position = position;
     acc.velocity = velocity;
     acc.omega = omega;
-    acc.slots = select(0u, params.contact_slots, needs_history(params));
+    acc.ty = type_of(omega.w, pairs.types);
+    acc.slots = select(0u, params.contact_slots, pairs.history != 0u);
     acc.base = (id - window.first) * acc.slots;
     return acc;
 }
@@ -97,9 +109,9 @@ fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
     (*acc).count = k + 1u;
 }
 
-fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact) {
+fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact, k: PairCoeffs) {
     var h = table_find(acc, partner);
-    let ft = contact_force(c, params, &h);
+    let ft = contact_force(c, params, k, &h);
     (*acc).force = (*acc).force + ft.force;
     (*acc).torque = (*acc).torque + ft.torque;
     table_push(acc, partner, h);
@@ -109,16 +121,17 @@ fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: ve
     let c = sphere_contact((*acc).position, (*acc).velocity, (*acc).omega, pb, vb, wb, params);
     if (c.touching) {
         (*acc).hit = true;
-        add_contact(acc, id, c);
+        add_contact(acc, id, c, pair_coeffs((*acc).ty, type_of(wb.w, pairs.types)));
     }
 }
 
 fn add_boundaries(acc: ptr<function, SphereContacts>) {
     let pos = (*acc).position;
     let r = pos.w;
+    let k = pair_coeffs((*acc).ty, pairs.types);
     let ground = r - (pos.y - params.ground_height);
     if (ground > 0.0) {
-        add_contact(acc, GROUND, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 1.0, 0.0), ground));
+        add_contact(acc, GROUND, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 1.0, 0.0), ground), k);
     }
     let l = params.wall_half_extent;
     // No walls along a periodic axis.
@@ -126,13 +139,13 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
     let z_walls = (params.periodic & 2u) == 0u;
     if (l > 0.0) {
         let hx = r - (l - pos.x);
-        if (hx > 0.0 && x_walls) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx)); }
+        if (hx > 0.0 && x_walls) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx), k); }
         let lx = r - (pos.x + l);
-        if (lx > 0.0 && x_walls) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx)); }
+        if (lx > 0.0 && x_walls) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx), k); }
         let hz = r - (l - pos.z);
-        if (hz > 0.0 && z_walls) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz)); }
+        if (hz > 0.0 && z_walls) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz), k); }
         let lz = r - (pos.z + l);
-        if (lz > 0.0 && z_walls) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz)); }
+        if (lz > 0.0 && z_walls) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz), k); }
     }
 }
 

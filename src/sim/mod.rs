@@ -21,11 +21,11 @@ pub mod summary;
 pub mod summing;
 
 pub use compare::{Comparison, Tolerance, compare_states};
-pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
-pub use params::{
-    DampingForm, DampingMode, MAX_CONTACT_SLOTS, NormalModel, PERIODIC_X, PERIODIC_Z, Response,
-    SimParams, TangentialModel,
+pub use contact::{
+    ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable, TangentialModel,
 };
+pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
+pub use params::{MAX_CONTACT_SLOTS, PERIODIC_X, PERIODIC_Z, Response, SimParams};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneBuilder, SceneKind, SceneSpec};
 pub use settings::Settings;
 pub use state::ParticleState;

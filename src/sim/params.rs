@@ -2,6 +2,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
+use super::contact::{DampingForm, DampingMode, NormalModel, TangentialModel};
 use crate::Error;
 
 /// The largest `contact_slots` accepted.
@@ -175,87 +176,6 @@ pub struct SimParams {
 pub const PERIODIC_X: u32 = 1;
 /// Bit of [`SimParams::periodic`] for z.
 pub const PERIODIC_Z: u32 = 2;
-
-/// A model choice stored as a `u32` code in [`SimParams`].
-macro_rules! model_enum {
-    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $code:literal, $label:literal;)+ }) => {
-        $(#[$doc])*
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-        pub enum $name {
-            $($(#[$vdoc])* #[value(name = $label)] $variant,)+
-        }
-
-        impl $name {
-            /// The code stored in [`SimParams`].
-            pub fn code(self) -> u32 {
-                match self {
-                    $($name::$variant => $code,)+
-                }
-            }
-
-            /// The value for `code`, if it is one.
-            pub fn from_code(code: u32) -> Option<Self> {
-                match code {
-                    $($code => Some($name::$variant),)+
-                    _ => None,
-                }
-            }
-
-            /// The name used on the command line.
-            pub fn name(self) -> &'static str {
-                match self {
-                    $($name::$variant => $label,)+
-                }
-            }
-        }
-    };
-}
-
-model_enum! {
-    /// Normal force model of `dem` contacts.
-    NormalModel {
-        /// Linear spring k·δ (N/m).
-        Hooke = 0, "hooke";
-        /// Hertz: 4/3·E*·√R*·δ^{3/2}, from Young's modulus and Poisson's ratio.
-        Hertz = 1, "hertz";
-    }
-}
-
-model_enum! {
-    /// Tangential force model of `dem` contacts.
-    TangentialModel {
-        /// −γt·vt capped by Coulomb friction (LAMMPS `linear_nohistory`).
-        Viscous = 0, "viscous";
-        /// A spring on the tangential displacement kept per contact
-        /// (Cundall–Strack for hooke, Mindlin kt = 8G*a for hertz), plus
-        /// the dashpot, rescaled to the Coulomb limit on slip.
-        History = 1, "history";
-    }
-}
-
-model_enum! {
-    /// When the normal dashpot acts.
-    DampingMode {
-        /// Only while the contact closes: the force never pulls.
-        Closing = 0, "closing";
-        /// Always: the force may pull as the spheres separate.
-        Always = 1, "always";
-        /// Always, the total normal force clamped at ≥ 0.
-        NoTension = 2, "no-tension";
-    }
-}
-
-model_enum! {
-    /// What the damping coefficients hold.
-    DampingForm {
-        /// γ in N·s/m.
-        Absolute = 0, "absolute";
-        /// γ per unit effective mass, 1/s (LAMMPS' gamma_n, gamma_t).
-        PerMass = 1, "per-mass";
-        /// A dimensionless ratio ζ: γ = 2ζ·√(k·m*).
-        Ratio = 2, "ratio";
-    }
-}
 
 /// Sphere–sphere response.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -6,9 +6,9 @@
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
-use super::SimParams;
 use super::contact::{Contact, History, contact_force, sphere_contact, wall_contact};
 use super::history::{GROUND, WALLS};
+use super::{PairCoeffs, PairTable, SimParams};
 
 /// A sphere's table from the previous step: its contacts' partner `ids`
 /// and `hist` (two `vec4`s each), only the slots in use. Empty slices when
@@ -77,6 +77,11 @@ impl TableWrite<'_> {
 /// to `new`. Every engine walks its candidates through this.
 #[derive(Debug)]
 pub struct SphereContacts<'a> {
+    /// The run's pair coefficients; this sphere's row of them is
+    /// `pairs.get(ty, ·)`.
+    pub pairs: &'a PairTable,
+    /// This sphere's type (its `omega.w`, clamped into the table).
+    pub ty: u32,
     pub position: Vec4,
     pub velocity: Vec4,
     pub omega: Vec4,
@@ -90,6 +95,7 @@ pub struct SphereContacts<'a> {
 
 impl<'a> SphereContacts<'a> {
     pub fn new(
+        pairs: &'a PairTable,
         position: Vec4,
         velocity: Vec4,
         omega: Vec4,
@@ -97,6 +103,8 @@ impl<'a> SphereContacts<'a> {
         new: TableWrite<'a>,
     ) -> Self {
         SphereContacts {
+            pairs,
+            ty: pairs.type_of(omega.w),
             position,
             velocity,
             omega,
@@ -109,9 +117,9 @@ impl<'a> SphereContacts<'a> {
     }
 
     #[inline]
-    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams) {
+    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams, k: &PairCoeffs) {
         let mut h = self.old.find(partner);
-        let (f, t) = contact_force(c, p, &mut h);
+        let (f, t) = contact_force(c, p, k, &mut h);
         self.force += f;
         self.torque += t;
         self.new.push(partner, &h);
@@ -122,7 +130,8 @@ impl<'a> SphereContacts<'a> {
     pub fn add_sphere(&mut self, id: u32, pb: Vec4, vb: Vec4, wb: Vec4, p: &SimParams) {
         if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb, p) {
             self.hit = true;
-            self.add(id, &c, p);
+            let k = *self.pairs.get(self.ty, self.pairs.type_of(wb.w));
+            self.add(id, &c, p, &k);
         }
     }
 
@@ -131,9 +140,10 @@ impl<'a> SphereContacts<'a> {
     #[inline]
     pub fn add_boundaries(&mut self, p: &SimParams) {
         let (pos, v, w) = (self.position, self.velocity, self.omega);
+        let k = *self.pairs.get(self.ty, self.pairs.wall_body());
         for_each_boundary(pos, p, |id, n, overlap| {
             let c = wall_contact(pos, v, w, n, overlap);
-            self.add(id, &c, p);
+            self.add(id, &c, p, &k);
         });
     }
 

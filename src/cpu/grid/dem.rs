@@ -11,6 +11,7 @@ use super::*;
 /// contact tables of the step before.
 pub(super) struct DemPass<'a> {
     pub(super) params: &'a SimParams,
+    pub(super) pairs: &'a PairTable,
     pub(super) pos: &'a [Vec4],
     pub(super) vel: &'a [Vec4],
     pub(super) omg: &'a [Vec4],
@@ -216,7 +217,7 @@ impl DemPass<'_> {
         table: TableWrite<'_>,
     ) -> (bool, u32) {
         let params = self.params;
-        let mut c = SphereContacts::new(*p, *v, *w, self.old.get(i), table);
+        let mut c = SphereContacts::new(self.pairs, *p, *v, *w, self.old.get(i), table);
         for &j in list {
             let j = j as usize;
             c.add_sphere(self.key(j), self.pos[j], self.vel[j], self.omg[j], params);
@@ -255,6 +256,7 @@ impl CpuGridEngine {
         let slots = old.slots;
         let pass = DemPass {
             params: &self.params,
+            pairs: &self.pairs,
             pos: &self.state.positions,
             vel: &self.state.velocities,
             omg: &self.state.omegas,

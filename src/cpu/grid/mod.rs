@@ -41,7 +41,7 @@ use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
 use crate::sim::physics::{min_image, spheres_overlap};
 use crate::sim::summing::{SphereContacts, TableWrite, no_table, touches_boundary};
 use crate::sim::{
-    Engine, ListResume, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
+    Engine, ListResume, PairTable, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
 };
 
 /// The first sphere (original index) whose contacts overflow its contact
@@ -59,6 +59,8 @@ struct Spare {
 /// The CPU grid engine.
 pub struct CpuGridEngine {
     params: SimParams,
+    /// The pair coefficients of `params`' material.
+    pairs: PairTable,
     /// The state in cell order of the last rebuild.
     state: ParticleState,
     /// Original index of the sphere in each slot.
@@ -147,6 +149,7 @@ impl CpuGridEngine {
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
+            pairs: PairTable::of(&params),
             params,
             ids: (0..n as u32).collect(),
             min_cell: 2.0 * r_max + skin,

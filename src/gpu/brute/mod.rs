@@ -15,7 +15,7 @@ use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::history::ContactHistory;
-use crate::sim::{ParticleState, Response, SimParams};
+use crate::sim::{PairTable, ParticleState, Response, SimParams};
 
 /// The detection stage's bindings (group 0 of `detect.wgsl`; group 2 is
 /// the contact tables') under `split`.
@@ -153,7 +153,7 @@ impl GpuBruteEngine {
                 label: Some("brute detect"),
                 entries: &entries,
             });
-        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, &PairTable::of(&params), history)?;
         let table_entries = super::contact::layout_entries();
         let detect = compute_pipeline_with(
             &ctx,

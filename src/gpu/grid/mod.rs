@@ -31,7 +31,7 @@ use super::split::Split;
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::history::ContactHistory;
-use crate::sim::{ParticleState, Response, SimParams};
+use crate::sim::{PairTable, ParticleState, Response, SimParams};
 
 pub const GRID_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
@@ -277,7 +277,7 @@ impl GpuGridEngine {
             u64::from(buckets),
             wgpu::BufferUsages::COPY_DST,
         );
-        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, &PairTable::of(&params), history)?;
         let layout = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
             ctx.device
                 .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
