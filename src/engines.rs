@@ -8,7 +8,7 @@ use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
 use crate::gpu::{GpuBruteEngine, GpuContext, GpuGridEngine, GpuResident};
 use crate::sim::history::ContactHistory;
-use crate::sim::{Engine, ParticleState, PourResume, Response, Resume, SimParams};
+use crate::sim::{Engine, ParticleState, Physics, PourResume, Response, Resume, SimParams};
 
 /// The engines jostle has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -98,7 +98,7 @@ impl EngineKind {
     pub fn build(
         self,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
     ) -> Result<Box<dyn AnyEngine>, Error> {
         self.build_with_history(gpu, params, state, None)
@@ -109,10 +109,11 @@ impl EngineKind {
     pub fn build_with_history(
         self,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Box<dyn AnyEngine>, Error> {
+        let params: Physics = params.into();
         Ok(match self {
             EngineKind::CpuSeq => {
                 Box::new(CpuSeqEngine::with_history(params, state.clone(), history)?)
@@ -149,16 +150,18 @@ impl EngineKind {
     pub fn build_scene(
         self,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: impl Into<Physics>,
         spec: &crate::sim::SceneSpec,
     ) -> Result<(Box<dyn AnyEngine>, ParticleState), Error> {
+        let params: Physics = params.into();
         if spec.kind == crate::sim::SceneKind::Pour {
             if params.response() != crate::sim::Response::Dem {
                 return Err(Error::invalid(
                     "the pour scene piles spheres up: use it with --response dem",
                 ));
             }
-            let (engine, start) = PouringEngine::start(self, gpu, params, spec.pour(&params))?;
+            let pour = spec.pour(&params);
+            let (engine, start) = PouringEngine::start(self, gpu, params, pour)?;
             return Ok((Box::new(engine), start));
         }
         // The device's limits before the scene is made: N over a buffer
@@ -369,11 +372,12 @@ impl EngineKind {
     pub fn resume(
         self,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         history: Option<&ContactHistory>,
         resume: &Resume,
     ) -> Result<Box<dyn AnyEngine>, Error> {
+        let params: Physics = params.into();
         if let Some(pour) = &resume.pour {
             let engine = PouringEngine::resume(self, gpu, params, state, history, resume, pour)?;
             return Ok(Box::new(engine));
@@ -397,14 +401,14 @@ impl EngineKind {
         self.check(gpu.map(|g| &**g), &c.params, total)?;
         let estimate = self.check_memory(gpu.map(|g| &**g), &c.params, u64::from(total), false)?;
         let history = (c.history.slots > 0).then_some(&c.history);
-        let engine = self.resume(gpu, c.params, &c.state, history, &c.resume)?;
+        let engine = self.resume(gpu, &c.params, &c.state, history, &c.resume)?;
         Ok((engine, estimate))
     }
 
     fn resume_inner(
         self,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: Physics,
         state: &ParticleState,
         history: Option<&ContactHistory>,
         resume: &Resume,
@@ -437,7 +441,7 @@ fn no_gpu(kind: EngineKind) -> Error {
 pub struct PouringEngine {
     kind: EngineKind,
     gpu: Option<Arc<GpuContext>>,
-    params: SimParams,
+    params: Physics,
     spec: crate::sim::pour::PourSpec,
     inner: Box<dyn AnyEngine>,
     rng: rand_chacha::ChaCha8Rng,
@@ -453,13 +457,13 @@ impl PouringEngine {
     pub fn start(
         kind: EngineKind,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: Physics,
         spec: crate::sim::pour::PourSpec,
     ) -> Result<(Self, ParticleState), Error> {
         let (state, rng) = spec.first_batch(&params)?;
         let every = spec.every(&params);
         kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
-        let inner = kind.build(gpu, params, &state)?;
+        let inner = kind.build(gpu, params.clone(), &state)?;
         let engine = PouringEngine {
             kind,
             gpu: gpu.cloned(),
@@ -478,7 +482,7 @@ impl PouringEngine {
     fn resume(
         kind: EngineKind,
         gpu: Option<&Arc<GpuContext>>,
-        params: SimParams,
+        params: Physics,
         state: &ParticleState,
         history: Option<&ContactHistory>,
         resume: &Resume,
@@ -495,15 +499,15 @@ impl PouringEngine {
         }
         kind.check(gpu.map(|g| g.as_ref()), &params, pour.spec.total)?;
         let rng = pour.rng();
-        let inner = kind.resume_inner(gpu, params, state, history, resume)?;
+        let inner = kind.resume_inner(gpu, params.clone(), state, history, resume)?;
         Ok(PouringEngine {
             kind,
             gpu: gpu.cloned(),
+            every: pour.spec.every(&params),
             params,
             spec: pour.spec,
             inner,
             rng,
-            every: pour.spec.every(&params),
             steps_done: pour.steps_done,
             keep: false,
         })
@@ -579,9 +583,12 @@ impl PouringEngine {
             return Ok(());
         }
         history.extend_empty(added as usize);
-        let mut inner =
-            self.kind
-                .build_with_history(self.gpu.as_ref(), self.params, &state, Some(&history))?;
+        let mut inner = self.kind.build_with_history(
+            self.gpu.as_ref(),
+            &self.params,
+            &state,
+            Some(&history),
+        )?;
         inner.keep_last_good(self.keep);
         self.inner = inner;
         Ok(())

@@ -49,13 +49,13 @@ fn assert_same_checkpoint(got: &Checkpoint, want: &Checkpoint, what: &str) {
     }
     assert_eq!(got.resume, want.resume, "{what}: resume data");
     assert_eq!(
-        (got.steps, got.time, &got.engine, &got.origin, got.params),
+        (got.steps, got.time, &got.engine, &got.origin, &got.params),
         (
             want.steps,
             want.time,
             &want.engine,
             &want.origin,
-            want.params
+            &want.params
         ),
         "{what}: bookkeeping"
     );
@@ -89,7 +89,7 @@ fn straight_and_resumed(
     assert_same_checkpoint(&back, &c, kind.name());
     let history = (back.history.slots > 0).then_some(&back.history);
     let mut resumed = kind
-        .resume(Some(&ctx), back.params, &back.state, history, &back.resume)
+        .resume(Some(&ctx), &back.params, &back.state, history, &back.resume)
         .unwrap();
     resumed.run(second).unwrap();
     let b = resumed.read_state().unwrap();
@@ -225,7 +225,7 @@ fn a_checkpoint_is_read_a_range_of_spheres_at_a_time_as_it_is_read_whole() {
         "the sample holds few contacts"
     );
     let mut r = CheckpointReader::new(p, std::io::Cursor::new(&bytes)).unwrap();
-    assert_eq!((r.spheres(), r.steps(), r.params()), (n, 20, whole.params));
+    assert_eq!((r.spheres(), r.steps(), r.params()), (n, 20, &whole.params));
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("checkpoint ranges"));
     let mut cuts: Vec<usize> = (0..4).map(|_| rng.random_range(0..=n)).collect();
     cuts.extend([0, n]);
@@ -267,7 +267,7 @@ fn a_checkpoint_whose_history_is_out_of_sphere_order_is_refused() {
             steps: c.steps,
             time: c.time,
             origin: &c.origin,
-            params: c.params,
+            params: &c.params,
             spheres: c.state.len() as u64,
             history_slots: c.history.slots,
             history_entries: entries.len() as u64,

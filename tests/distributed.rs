@@ -150,7 +150,7 @@ fn a_streamed_checkpoint_holds_the_whole_state_and_history() {
         steps: 30,
         time: 30.0 * f64::from(params.dt),
         origin: "a dense heap",
-        params,
+        params: &params.into(),
         spheres: 0,
         history_slots: 0,
         history_entries: 0,

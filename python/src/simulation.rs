@@ -16,7 +16,7 @@ use jostle::io::{Checkpoint, Frame};
 use jostle::render::{
     ColorBy, Colormap, MeshResolution, RenderMode, Snapshot, SnapshotView, Style,
 };
-use jostle::sim::{ParticleState, Settings, SimParams};
+use jostle::sim::{ParticleState, Physics, Settings};
 
 use crate::arrays::{numbers, triples};
 use crate::keywords;
@@ -45,7 +45,7 @@ pub struct Simulation {
     engine: Mutex<Box<dyn AnyEngine>>,
     kind: EngineKind,
     gpu: Option<Arc<GpuContext>>,
-    params: SimParams,
+    params: Physics,
     steps_done: u64,
     origin: String,
     note: Option<String>,
@@ -129,7 +129,7 @@ impl Simulation {
             engine: Mutex::new(engine),
             kind,
             gpu,
-            params,
+            params: params.into(),
             steps_done: 0,
             origin,
             note: chosen.note,
@@ -167,7 +167,7 @@ impl Simulation {
         let mut state = self.state(py)?.clone();
         change(&mut state);
         state.validate_for(&self.params).map_err(invalid)?;
-        let (kind, params, gpu) = (self.kind, self.params, self.gpu.clone());
+        let (kind, params, gpu) = (self.kind, self.params.clone(), self.gpu.clone());
         let engine = self.engine();
         let rebuilt = py
             .detach(|| {
@@ -408,7 +408,7 @@ impl Simulation {
             engine: Mutex::new(engine),
             kind,
             gpu: chosen.gpu,
-            params: c.params,
+            params: c.params.clone(),
             steps_done: c.steps,
             origin: c.origin.clone(),
             note: chosen.note,
@@ -420,7 +420,7 @@ impl Simulation {
     /// Writes a checkpoint of everything the next step depends on (as
     /// ``jostle run --checkpoint``), atomically; returns its size in bytes.
     fn checkpoint(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<u64> {
-        let (params, steps, origin) = (self.params, self.steps_done, self.origin.clone());
+        let (params, steps, origin) = (self.params.clone(), self.steps_done, self.origin.clone());
         crate::frames::folder_must_exist(&path)?;
         let engine = self.engine();
         py.detach(|| Checkpoint::of(engine.as_mut(), params, steps, &origin)?.write(&path))
@@ -685,7 +685,7 @@ impl Simulation {
         let state = state.as_ref().expect("just read");
         let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
         let slot = self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner());
-        let params = self.params;
+        let params = self.params.clone();
         // The engine's own device, else the one a first render opened.
         let ctx = match self
             .gpu

@@ -398,6 +398,11 @@ impl SimArgs {
         self.settings().params()
     }
 
+    /// The uniform and the pair table the options give.
+    fn physics(&self) -> Result<jostle::sim::Physics, Error> {
+        self.settings().physics()
+    }
+
     /// Under `dem`, compares dt with the stability bound for `state`'s
     /// lightest sphere: a warning above it, an error with --strict.
     fn check_dt(

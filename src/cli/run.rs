@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use jostle::io::{
     Checkpoint, Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
 };
-use jostle::sim::SimParams;
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
+use jostle::sim::{Physics, SimParams};
 
 use super::common::{
     Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress,
@@ -285,9 +285,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         drop(jostle::io::temp_beside(p)?);
     }
     let restart = ckpt.restart_and_checks(true)?;
-    let params = match &restart {
-        Some((_, c)) => c.params,
-        None => sim.params()?,
+    let params: Physics = match &restart {
+        Some((_, c)) => c.params.clone(),
+        None => sim.physics()?,
     };
     check_steps(steps)?;
     let mut output = Output::create(out)?;
@@ -352,8 +352,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
                 None => spec.describe(&params),
             };
             let (engine, state) = match from_file {
-                Some(s) => (kind.build(gpu.as_ref(), params, &s)?, s),
-                None => kind.build_scene(gpu.as_ref(), params, &spec)?,
+                Some(s) => (kind.build(gpu.as_ref(), &params, &s)?, s),
+                None => kind.build_scene(gpu.as_ref(), &params, &spec)?,
             };
             let line = match &init.init {
                 Some(_) => format!("{origin}, N = {}", state.len()),
@@ -404,7 +404,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             && done.is_multiple_of(c)
             && done < steps
         {
-            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?;
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?;
             checkpoints += 1;
         }
         if let Some(sig) = interrupt.signal() {
@@ -446,7 +446,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         let state = final_state(engine.as_mut(), step)?;
         let mut wrote = Vec::new();
         if let Some(p) = ckpt.path {
-            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?;
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?;
             wrote.push(format!(
                 "checkpoint {} (go on with --restart {})",
                 p.display(),
@@ -472,7 +472,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let written = match ckpt.path {
         Some(p) => Some((
             p,
-            Checkpoint::of(engine.as_mut(), params, step, &origin)?.write(p)?,
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?,
         )),
         None => None,
     };

@@ -113,7 +113,7 @@ impl From<Error> for Failure {
 /// built, before the first collective call.
 struct Setup {
     interrupt: Interrupt,
-    params: jostle::sim::SimParams,
+    params: jostle::sim::Physics,
     output: Option<Output>,
 }
 
@@ -127,7 +127,7 @@ struct Start {
     base: u64,
     origin: String,
     line: String,
-    params: jostle::sim::SimParams,
+    params: jostle::sim::Physics,
     pour: Option<PourResume>,
 }
 
@@ -209,7 +209,7 @@ fn run_ranks<L: Local>(
     // Rank 0 reads or builds the start; a failure there (a malformed
     // file) is reported by it alone and ends every process with its code.
     let start = if root {
-        read_start(a, ckpt, params).map(Some)
+        read_start(a, ckpt, params.clone()).map(Some)
     } else {
         Ok(None)
     };
@@ -223,14 +223,25 @@ fn run_ranks<L: Local>(
         Ok(_) if code[0] != 0 => return Err(Failure::Quiet(code[0] as i32)),
         Ok(s) => s,
     };
-    // The others learn rank 0's parameters (a checkpoint's) and step.
-    let mut shared = bytemuck::bytes_of(&start.as_ref().map_or(params, |s| s.params)).to_vec();
+    // The others learn rank 0's parameters and pair table (a
+    // checkpoint's) and step: the uniform, the step, the table's shape
+    // and its entries.
+    let chosen = start.as_ref().map_or(&params, |s| &s.params);
+    let mut shared = bytemuck::bytes_of(&chosen.params).to_vec();
     shared.extend_from_slice(&start.as_ref().map_or(0, |s| s.base).to_le_bytes());
+    shared.extend_from_slice(&chosen.pairs.types.to_le_bytes());
+    shared.extend_from_slice(bytemuck::cast_slice(&chosen.pairs.entries));
     let shared = broadcast(comm, shared);
     let at = std::mem::size_of::<jostle::sim::SimParams>();
-    let params: jostle::sim::SimParams = bytemuck::pod_read_unaligned(&shared[..at]);
+    let uniform: jostle::sim::SimParams = bytemuck::pod_read_unaligned(&shared[..at]);
     let base = u64::from_le_bytes(shared[at..at + 8].try_into().expect("8 bytes"));
-    let mut pour = Pour::broadcast(comm, params, start.as_ref().and_then(|s| s.pour.as_ref()));
+    let types = u32::from_le_bytes(shared[at + 8..at + 12].try_into().expect("4 bytes"));
+    let entries: Vec<jostle::sim::PairCoeffs> = bytemuck::pod_collect_to_vec(&shared[at + 12..]);
+    let params = jostle::sim::Physics::new(
+        uniform,
+        jostle::sim::PairTable::new(&uniform, types, entries),
+    )?;
+    let mut pour = Pour::broadcast(comm, *params, start.as_ref().and_then(|s| s.pour.as_ref()));
     let (part, n, origin, start_line) = match start {
         Some(Start {
             spheres: Spheres::InMemory(state, history),
@@ -275,7 +286,7 @@ fn run_ranks<L: Local>(
 
     let t0 = Instant::now();
     let mut engine =
-        Distributed::<_, L>::with_engine(local, comm, params, part, balance_every, Cuts::Count)?;
+        Distributed::<_, L>::with_engine(local, comm, &params, part, balance_every, Cuts::Count)?;
     // The same on every process (rank 0's Output checked it).
     let every = out.save_every;
     // `--out x.pvtp` / `x.pvtu`: the final frame in pieces, one a process.
@@ -315,7 +326,7 @@ fn run_ranks<L: Local>(
                 steps: step,
                 time: step as f64 * f64::from(params.dt),
                 origin: &origin,
-                params,
+                params: &params,
                 spheres: 0,
                 history_slots: 0,
                 history_entries: 0,
@@ -495,7 +506,7 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     // The checks of the checkpoint options on every process; the file is
     // read by rank 0 alone (`read_start`).
     let restart = ckpt.restart_checks(root)?;
-    let params = sim.params()?;
+    let params = sim.physics()?;
     check_steps(steps)?;
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {
@@ -524,7 +535,7 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
 fn read_start(
     a: &RunArgs,
     ckpt: &Checkpointing,
-    params: jostle::sim::SimParams,
+    params: jostle::sim::Physics,
 ) -> Result<Start, Error> {
     let (sim, out, init) = (&a.sim, &a.out, &a.init);
     let start = match ckpt.restart_checks(false)? {
@@ -533,7 +544,7 @@ fn read_start(
             // process's range at a time: rank 0 never holds all of it.
             let mut file = CheckpointReader::open(path)?;
             let (mass, radius) = file.smallest()?;
-            sim.check_dt_for(&file.params(), mass, radius)?;
+            sim.check_dt_for(file.params(), mass, radius)?;
             let line = format!(
                 "{} after step {} (written by {}: same state and history, not bit for bit), \
                  N = {}; first started from {}",
@@ -547,7 +558,7 @@ fn read_start(
                 base: file.steps(),
                 origin: file.origin().to_string(),
                 line,
-                params: file.params(),
+                params: file.params().clone(),
                 pour: file.pour()?,
                 spheres: Spheres::Checkpoint(Box::new(file)),
             }

@@ -101,7 +101,7 @@ pub struct ViewArgs {
 }
 
 pub fn view(args: &ViewArgs) -> Result<(), Error> {
-    let params = args.sim.params()?;
+    let params = args.sim.physics()?;
     let scene = args.sim.scene(args.spheres)?;
     if args.width == 0 || args.height == 0 {
         return Err(Error::invalid(format!(
@@ -160,6 +160,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
             ));
         }
     };
+    let ground_height = params.ground_height;
     run(ViewerOptions {
         params,
         scene,
@@ -168,7 +169,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
         style: Style {
             color_by,
             colormap: args.colormap,
-            ground_height: params.ground_height,
+            ground_height,
             ..Style::default()
         },
         vsync: !args.no_vsync,

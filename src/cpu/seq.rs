@@ -8,14 +8,13 @@ use crate::sim::history::{ContactHistory, ContactTables};
 use crate::sim::integrate::{integrate_dem, integrate_sphere};
 use crate::sim::physics::spheres_overlap;
 use crate::sim::summing::{SphereContacts, no_table};
-use crate::sim::{Engine, PairTable, ParticleState, Response, SimParams, StepStats, TimerKind};
+use crate::sim::{Engine, ParticleState, Physics, Response, StepStats, TimerKind};
 
 /// One thread; an O(N) loop for motion and the ground plane, then the O(N²)
 /// double loop over pairs for sphere–sphere detection.
 pub struct CpuSeqEngine {
-    params: SimParams,
-    /// The pair coefficients of `params`' material.
-    pairs: PairTable,
+    /// The uniform and the pair table.
+    params: Physics,
     state: ParticleState,
     /// `dem` with history: each sphere's contacts.
     tables: ContactTables,
@@ -29,21 +28,21 @@ pub struct CpuSeqEngine {
 
 impl CpuSeqEngine {
     /// Takes ownership of a validated start state.
-    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: impl Into<Physics>, state: ParticleState) -> Result<Self, Error> {
         Self::with_history(params, state, None)
     }
 
     /// As [`CpuSeqEngine::new`], going on from `history` (original order).
     pub fn with_history(
-        params: SimParams,
+        params: impl Into<Physics>,
         mut state: ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
+        let params: Physics = params.into();
         state.validate_for(&params)?;
         state.wrap_into(&params);
         Ok(CpuSeqEngine {
             tables: ContactTables::with_history(state.len(), &params, history)?,
-            pairs: PairTable::of(&params),
             params,
             state,
             steps_done: 0,
@@ -101,7 +100,7 @@ impl CpuSeqEngine {
             for i in 0..n {
                 let table = writers.next().unwrap_or_else(no_table);
                 let mut c = SphereContacts::new(
-                    &self.pairs,
+                    &self.params.pairs,
                     s.positions[i],
                     s.velocities[i],
                     s.omegas[i],

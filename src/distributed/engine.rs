@@ -33,7 +33,7 @@ use super::traffic::Traffic;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::sim::history::ContactHistory;
-use crate::sim::{ParticleState, Response, SimParams, StepStats};
+use crate::sim::{ParticleState, Physics, Response, SimParams, StepStats};
 
 /// One process's part of a distributed run on engine `L` (see the module
 /// docs).
@@ -41,7 +41,7 @@ pub struct Distributed<C: Comm, L: Local = CpuGridEngine> {
     comm: C,
     /// What each rebuild's engine is made with (`gpu-grid`: the GPU).
     setup: L::Setup,
-    params: SimParams,
+    params: Physics,
     decomp: Decomposition,
     /// The engine over own spheres (original indices `0..owned`) and
     /// ghosts (`owned..`); `None` while this process holds no sphere.
@@ -76,7 +76,7 @@ impl<C: Comm> Distributed<C> {
     /// [`Distributed::with_engine`] on `cpu-grid`.
     pub fn new(
         comm: C,
-        params: SimParams,
+        params: impl Into<Physics>,
         part: Part,
         balance_every: u32,
         cuts: Cuts,
@@ -94,11 +94,12 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     pub fn with_engine(
         setup: L::Setup,
         comm: C,
-        params: SimParams,
+        params: impl Into<Physics>,
         part: Part,
         balance_every: u32,
         cuts: Cuts,
     ) -> Result<Self, Error> {
+        let params: Physics = params.into();
         let mut r_max = [part.state.positions.iter().map(|p| p.w).fold(0.0, f32::max)];
         comm.max_f32(&mut r_max);
         let mut total = [part.len() as u64];
@@ -338,7 +339,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     /// Cuts the boxes again if asked, migrates, chooses the ghosts and
     /// builds the engine over own spheres and ghosts. Collective.
     fn rebuild(&mut self, part: Part, recut: bool) -> Result<(), Error> {
-        let params = self.params;
+        let params = self.params.clone();
         let me = self.rank();
         let own = if recut {
             let points: Vec<Vec3> = part.state.positions.iter().map(|p| p.xyz()).collect();

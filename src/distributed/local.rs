@@ -13,7 +13,7 @@ use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::gpu::{GpuContext, GpuGridEngine};
 use crate::sim::history::{ContactHistory, EMPTY, MAX_SPHERE_ID};
-use crate::sim::{Engine, ParticleState, SimParams, StateView};
+use crate::sim::{Engine, ParticleState, Physics, StateView};
 
 /// What [`super::Distributed`] asks of the engine on each process.
 pub trait Local: Sized {
@@ -28,7 +28,7 @@ pub trait Local: Sized {
     /// holds as ghosts; `skin` the run's Verlet skin.
     fn ghosted(
         setup: &Self::Setup,
-        params: SimParams,
+        params: Physics,
         state: ParticleState,
         history: ContactHistory,
         ghosted: Ghosted,
@@ -90,7 +90,7 @@ impl Local for CpuGridEngine {
 
     fn ghosted(
         _: &(),
-        params: SimParams,
+        params: Physics,
         state: ParticleState,
         history: ContactHistory,
         ghosted: Ghosted,
@@ -243,7 +243,7 @@ impl Local for GpuLocal {
 
     fn ghosted(
         ctx: &Arc<GpuContext>,
-        params: SimParams,
+        params: Physics,
         state: ParticleState,
         mut history: ContactHistory,
         ghosted: Ghosted,

@@ -21,7 +21,7 @@ use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
 use crate::io::{Checkpoint, Commit, Frame, TrajectoryWriter, WriteOptions};
-use crate::sim::Engine;
+use crate::sim::{Engine, Physics};
 
 /// What the soak's checkpoints say they are (`jostle info` prints it, and
 /// a resume refuses a checkpoint that says otherwise).
@@ -157,7 +157,11 @@ pub fn run_soak(
             .check(gpu.map(|g| g.as_ref()), &params, start.len() as u32)?;
         cfg.engine
             .check_memory(gpu.map(|g| g.as_ref()), &params, start.len() as u64, true)?;
-        (cfg.engine.build(gpu, params, &start)?, params, 0)
+        (
+            cfg.engine.build(gpu, params, &start)?,
+            Physics::from(params),
+            0,
+        )
     };
     let dump = if first_step == 0 {
         "soak.dump".to_string()
@@ -218,7 +222,7 @@ pub fn run_soak(
         }
         let checkpointed = r.steps.is_multiple_of(cfg.checkpoint_every);
         if checkpointed {
-            Checkpoint::of(engine.as_mut(), params, r.steps, ORIGIN)?.write(&ckpt)?;
+            Checkpoint::of(engine.as_mut(), &params, r.steps, ORIGIN)?.write(&ckpt)?;
             r.checkpoints += 1;
         }
         let now = t0.elapsed().as_secs_f64();

@@ -21,8 +21,8 @@ use wgpu::util::DeviceExt;
 use super::GpuContext;
 use super::pipeline::storage_entry;
 use crate::Error;
+use crate::sim::Physics;
 use crate::sim::history::ContactHistory;
-use crate::sim::{PairTable, SimParams};
 
 /// A window of sphere ids whose tables one bind group binds (mirrors
 /// `TableWindow` in `contact.wgsl`).
@@ -50,7 +50,7 @@ pub struct GpuContactTables {
 }
 
 /// Slots per sphere a run with `params` keeps (0 without history).
-pub fn slots_for(params: &SimParams) -> u32 {
+pub fn slots_for(params: &Physics) -> u32 {
     if params.needs_history() {
         params.contact_slots
     } else {
@@ -61,7 +61,7 @@ pub fn slots_for(params: &SimParams) -> u32 {
 /// Checks, before anything is allocated, that one sphere's table fits a
 /// window (the tables of any N are then bound window by window, in as many
 /// buffers as they need).
-pub fn check_table_limits(ctx: &GpuContext, params: &SimParams) -> Result<(), Error> {
+pub fn check_table_limits(ctx: &GpuContext, params: &Physics) -> Result<(), Error> {
     window_spheres(ctx, slots_for(params))?;
     Ok(())
 }
@@ -113,15 +113,16 @@ fn gcd(a: u64, b: u64) -> u64 {
 
 impl GpuContactTables {
     /// Tables for `count` spheres, copy 0 starting from `history` (original
-    /// order, checked to fit) or empty, and `pairs` as their uniform.
+    /// order, checked to fit) or empty, and `params`' pair table as their
+    /// uniform.
     pub fn new(
         ctx: &GpuContext,
         count: u32,
-        params: &SimParams,
-        pairs: &PairTable,
+        params: &Physics,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         check_table_limits(ctx, params)?;
+        let pairs = &params.pairs;
         pairs.validate()?;
         let slots = slots_for(params);
         let make =

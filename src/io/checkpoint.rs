@@ -17,7 +17,8 @@
 //! ```
 //!
 //! Sections: `params` (the `SimParams` uniform as it is, whose layout the
-//! version pins), `positions` `velocities` `colours` `omegas` (N × 4 f32),
+//! version pins), `pairs` (the pair table's entries, `PairCoeffs` as they
+//! are, `pair_types` × `pair_bodies` of them; from version 2), `positions` `velocities` `colours` `omegas` (N × 4 f32),
 //! `history` (the occupied contact slots only: sphere, slot, partner id,
 //! two vec4 each), and for `cpu-grid` `list_ids` (N × u32) and
 //! `list_anchor` (N × 3 f32). The checksum is checked before anything
@@ -33,11 +34,16 @@ use sha2::{Digest, Sha256};
 use super::text::io_error;
 use crate::Error;
 use crate::sim::history::{ContactHistory, EMPTY};
-use crate::sim::{Engine, ListResume, ParticleState, PourResume, Resume, SimParams};
+use crate::sim::{
+    Engine, ListResume, PairCoeffs, PairTable, ParticleState, Physics, PourResume, Resume,
+    SimParams,
+};
 
 const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";
-/// Bumped whenever the layout or `SimParams` changes.
-pub const FORMAT_VERSION: u32 = 1;
+/// Bumped whenever the layout or `SimParams` changes. Version 2 added the
+/// pair table; version 1 files (one material: the parameters' own) are
+/// read too.
+pub const FORMAT_VERSION: u32 = 2;
 const DIGEST: usize = 32;
 
 /// Everything a restart needs.
@@ -53,7 +59,8 @@ pub struct Checkpoint {
     pub time: f64,
     /// How the run started (the scene, or the `--init` file), for `info`.
     pub origin: String,
-    pub params: SimParams,
+    /// The uniform and the pair table.
+    pub params: Physics,
     /// Original order.
     pub state: ParticleState,
     /// Original order; no slots for runs without history.
@@ -72,6 +79,12 @@ struct Header {
     origin: String,
     written: String,
     params_bytes: u64,
+    /// The pair table's shape (its entries are the `pairs` section);
+    /// absent before version 2.
+    #[serde(default)]
+    pair_types: u32,
+    #[serde(default)]
+    pair_bodies: u32,
     /// Human-readable parameters for `info` (the `params` section is what
     /// a restart uses).
     settings: Vec<(String, String)>,
@@ -116,10 +129,11 @@ impl Checkpoint {
     /// previous checkpoint is never replaced by a diverged one.
     pub fn of(
         engine: &mut dyn Engine,
-        params: SimParams,
+        params: impl Into<Physics>,
         steps: u64,
         origin: &str,
     ) -> Result<Self, Error> {
+        let params: Physics = params.into();
         let state = engine.read_state()?;
         if let Some(i) = state.first_non_finite() {
             return Err(Error::NonFinite(format!(
@@ -152,7 +166,7 @@ impl Checkpoint {
             steps: self.steps,
             time: self.time,
             origin: &self.origin,
-            params: self.params,
+            params: &self.params,
             spheres: self.state.len() as u64,
             history_slots: h.slots,
             history_entries: occupied(h).count() as u64,
@@ -285,7 +299,7 @@ pub struct CheckpointHead<'a> {
     pub steps: u64,
     pub time: f64,
     pub origin: &'a str,
-    pub params: SimParams,
+    pub params: &'a Physics,
     pub spheres: u64,
     /// Contact slots per sphere (0 without history), and how many hold a
     /// contact in the whole run.
@@ -358,6 +372,8 @@ impl CheckpointWriter {
             sections.push(("list_anchor", n * 12));
         }
         let params_bytes = std::mem::size_of::<SimParams>() as u64;
+        let pairs = &head.params.pairs;
+        let pair_bytes = std::mem::size_of_val(pairs.entries.as_slice()) as u64;
         let p = head.resume.pour.as_ref();
         let header = Header {
             jostle: env!("CARGO_PKG_VERSION").into(),
@@ -369,6 +385,8 @@ impl CheckpointWriter {
             origin: head.origin.into(),
             written: jiff::Timestamp::now().to_string(),
             params_bytes,
+            pair_types: pairs.types,
+            pair_bodies: pairs.bodies,
             settings: head.params.settings(),
             history_slots: head.history_slots as u64,
             history_entries: head.history_entries,
@@ -394,7 +412,8 @@ impl CheckpointWriter {
                 rng_stream: p.rng_stream,
                 rng_word_pos: p.rng_word_pos.to_string(),
             }),
-            sections: std::iter::once(("params", params_bytes))
+            sections: [("params", params_bytes), ("pairs", pair_bytes)]
+                .into_iter()
                 .chain(sections.iter().copied())
                 .map(|(name, len)| Section {
                     name: name.into(),
@@ -422,7 +441,8 @@ impl CheckpointWriter {
         head_bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         head_bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
         head_bytes.extend_from_slice(&json);
-        head_bytes.extend_from_slice(bytemuck::bytes_of(&head.params));
+        head_bytes.extend_from_slice(bytemuck::bytes_of(&head.params.params));
+        head_bytes.extend_from_slice(bytemuck::cast_slice(&pairs.entries));
         w.out.write_all(&head_bytes).map_err(|e| w.io(e))?;
         Ok(w)
     }
@@ -506,7 +526,7 @@ pub struct CheckpointReader<R> {
     /// Where each section starts in the source, and its length.
     sections: Vec<(String, u64, u64)>,
     spheres: usize,
-    params: SimParams,
+    params: Physics,
     slots: usize,
 }
 
@@ -549,10 +569,10 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             )));
         }
         let version = u32::from_le_bytes(lead[18..22].try_into().expect("4 bytes"));
-        if version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&version) {
             return Err(bad(&format!(
-                "format version {version}; this jostle ({}) reads version {FORMAT_VERSION}: \
-                 restart it with the jostle that wrote it",
+                "format version {version}; this jostle ({}) reads versions 1 to \
+                 {FORMAT_VERSION}: restart it with the jostle that wrote it",
                 env!("CARGO_PKG_VERSION")
             )));
         }
@@ -614,7 +634,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             header,
             sections,
             spheres,
-            params: SimParams::default(),
+            params: Physics::single(SimParams::default()),
             slots: 0,
         };
         let params_bytes = r.section_bytes("params", 0, u64::MAX)?;
@@ -627,7 +647,23 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         params
             .validate()
             .map_err(|e| bad(&format!("its parameters are invalid: {e}")))?;
-        r.params = params;
+        r.params = if version == 1 {
+            Physics::single(params)
+        } else {
+            let (types, bodies) = (r.header.pair_types, r.header.pair_bodies);
+            let bytes = r.section_bytes("pairs", 0, u64::MAX)?;
+            let count = types as usize * bodies as usize;
+            if bytes.len() != count * std::mem::size_of::<PairCoeffs>() {
+                return Err(bad(&format!(
+                    "its pair table holds {} bytes, not {types} × {bodies} entries",
+                    bytes.len()
+                )));
+            }
+            let entries: Vec<PairCoeffs> = bytemuck::pod_collect_to_vec(&bytes);
+            let table = PairTable::new(&params, types, entries);
+            Physics::new(params, table)
+                .map_err(|e| bad(&format!("its pair table is invalid: {e}")))?
+        };
         for name in ["positions", "velocities", "colours", "omegas"] {
             let (_, _, l) = r.section(name)?;
             if Some(l) != (spheres as u64).checked_mul(16) {
@@ -660,9 +696,9 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         self.spheres
     }
 
-    /// The run's parameters.
-    pub fn params(&self) -> SimParams {
-        self.params
+    /// The run's parameters and pair table.
+    pub fn params(&self) -> &Physics {
+        &self.params
     }
 
     /// Steps done since the run's start.
@@ -951,7 +987,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             steps: h.steps,
             time: h.time,
             origin: h.origin,
-            params: self.params,
+            params: self.params.clone(),
             state,
             history,
             resume,

@@ -24,7 +24,7 @@
 use glam::Vec4;
 
 use super::ParticleState;
-use super::SimParams;
+use super::Physics;
 use super::summing::{TableRead, TableWrite};
 
 /// A free slot of a contact table.
@@ -94,7 +94,7 @@ impl ContactHistory {
     }
 
     /// Checks it fits `n` spheres under `params` (same slots, same count).
-    pub fn check_for(&self, n: usize, params: &SimParams) -> Result<(), crate::Error> {
+    pub fn check_for(&self, n: usize, params: &Physics) -> Result<(), crate::Error> {
         let slots = if params.needs_history() {
             params.contact_slots as usize
         } else {
@@ -205,7 +205,7 @@ impl ContactTables {
     /// Tables for `n` spheres starting from `history` (checked to fit).
     pub fn with_history(
         n: usize,
-        params: &SimParams,
+        params: &Physics,
         history: Option<&ContactHistory>,
     ) -> Result<Self, crate::Error> {
         use rayon::prelude::*;
@@ -239,7 +239,7 @@ impl ContactTables {
     /// to fit). A table's contacts are its slots up to the first `EMPTY`.
     pub fn from_history(
         n: usize,
-        params: &SimParams,
+        params: &Physics,
         history: ContactHistory,
     ) -> Result<Self, crate::Error> {
         if !params.needs_history() {
@@ -323,7 +323,7 @@ impl ContactTables {
     }
 
     /// Tables for `n` spheres under `params` (none without history).
-    pub fn new(n: usize, params: &SimParams) -> Self {
+    pub fn new(n: usize, params: &Physics) -> Self {
         let slots = if params.needs_history() {
             params.contact_slots as usize
         } else {
@@ -511,6 +511,7 @@ mod tests {
     use glam::Vec3;
 
     use super::*;
+    use crate::sim::SimParams;
     use crate::sim::contact::History;
     use crate::sim::contact::tests::history_params;
 
@@ -557,10 +558,11 @@ mod tests {
 
     #[test]
     fn slots_past_a_tables_contacts_are_ignored_and_leave_as_empty() {
-        let params = SimParams {
+        let params: crate::sim::Physics = SimParams {
             contact_slots: 3,
             ..history_params()
-        };
+        }
+        .into();
         let mut t = ContactTables::new(2, &params);
         let h = |x: f32| History {
             tangential: Vec3::splat(x),

@@ -11,6 +11,7 @@ pub mod contact;
 mod engine;
 pub mod history;
 pub mod integrate;
+mod model;
 mod params;
 pub mod physics;
 pub mod pour;
@@ -25,6 +26,7 @@ pub use contact::{
     ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable, TangentialModel,
 };
 pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
+pub use model::Physics;
 pub use params::{MAX_CONTACT_SLOTS, PERIODIC_X, PERIODIC_Z, Response, SimParams};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneBuilder, SceneKind, SceneSpec};
 pub use settings::Settings;

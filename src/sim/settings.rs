@@ -5,7 +5,7 @@
 //! command line and Python give the same run and the same messages.
 
 use super::{
-    DampingForm, DampingMode, NormalModel, ParticleState, Response, SceneKind, SceneSpec,
+    DampingForm, DampingMode, NormalModel, ParticleState, Physics, Response, SceneKind, SceneSpec,
     SimParams, TangentialModel,
 };
 use crate::Error;
@@ -209,6 +209,11 @@ impl Settings {
         }
         params.validate()?;
         Ok(params)
+    }
+
+    /// The uniform and the pair table: [`Settings::params`]' one material.
+    pub fn physics(&self) -> Result<Physics, Error> {
+        Ok(Physics::single(self.params()?))
     }
 
     /// The built-in scene of `count` spheres, checked.

@@ -41,7 +41,7 @@ use crate::sim::{ParticleState, SceneSpec, SimParams, StepStats};
 /// from its panel.
 #[derive(Clone, Debug)]
 pub struct ViewerOptions {
-    pub params: SimParams,
+    pub params: crate::sim::Physics,
     pub scene: SceneSpec,
     /// `None` chooses as [`EngineKind::auto`] does.
     pub engine: Option<EngineKind>,
@@ -250,10 +250,10 @@ impl Sim {
     fn new(
         gpu: &Arc<GpuContext>,
         kind: EngineKind,
-        params: SimParams,
+        params: &crate::sim::Physics,
         scene: &SceneSpec,
     ) -> Result<Self, Error> {
-        kind.check(Some(gpu), &params, scene.count)?;
+        kind.check(Some(gpu), params, scene.count)?;
         let (engine, start) = kind.build_scene(Some(gpu), params, scene)?;
         let uploaded = engine
             .gpu()
@@ -338,7 +338,7 @@ impl App {
                 let sim = Sim::new(
                     &self.gpu,
                     self.engine,
-                    self.options.params,
+                    &self.options.params,
                     &self.options.scene,
                 )?;
                 let camera = camera_for(
@@ -408,7 +408,7 @@ impl App {
             count: view.pending_n,
             ..self.options.scene
         };
-        match Sim::new(&self.gpu, view.pending_engine, self.options.params, &scene) {
+        match Sim::new(&self.gpu, view.pending_engine, &self.options.params, &scene) {
             Ok(sim) => {
                 view.source = Source::Sim(Box::new(sim));
                 view.sim_seconds = 0.0;

@@ -11,7 +11,7 @@ use super::*;
 /// contact tables of the step before.
 pub(super) struct DemPass<'a> {
     pub(super) params: &'a SimParams,
-    pub(super) pairs: &'a PairTable,
+    pub(super) pairs: &'a crate::sim::PairTable,
     pub(super) pos: &'a [Vec4],
     pub(super) vel: &'a [Vec4],
     pub(super) omg: &'a [Vec4],
@@ -256,7 +256,7 @@ impl CpuGridEngine {
         let slots = old.slots;
         let pass = DemPass {
             params: &self.params,
-            pairs: &self.pairs,
+            pairs: &self.params.pairs,
             pos: &self.state.positions,
             vel: &self.state.velocities,
             omg: &self.state.omegas,

@@ -23,11 +23,12 @@ impl CpuGridEngine {
     /// `history` (original order, taken over) hold its own spheres first,
     /// then the ghosts (whose tables are never read).
     pub fn ghosted(
-        params: SimParams,
+        params: impl Into<Physics>,
         state: ParticleState,
         history: ContactHistory,
         ghosted: Ghosted,
     ) -> Result<Self, Error> {
+        let params: Physics = params.into();
         if ghosted.keys.len() != state.len() || ghosted.owned > state.len() {
             return Err(Error::invalid(format!(
                 "{} spheres with {} ids, {} of them owned",

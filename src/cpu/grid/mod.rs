@@ -41,7 +41,7 @@ use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
 use crate::sim::physics::{min_image, spheres_overlap};
 use crate::sim::summing::{SphereContacts, TableWrite, no_table, touches_boundary};
 use crate::sim::{
-    Engine, ListResume, PairTable, ParticleState, Response, Resume, SimParams, StepStats, TimerKind,
+    Engine, ListResume, ParticleState, Physics, Response, Resume, SimParams, StepStats, TimerKind,
 };
 
 /// The first sphere (original index) whose contacts overflow its contact
@@ -58,9 +58,8 @@ struct Spare {
 
 /// The CPU grid engine.
 pub struct CpuGridEngine {
-    params: SimParams,
-    /// The pair coefficients of `params`' material.
-    pairs: PairTable,
+    /// The uniform and the pair table.
+    params: Physics,
     /// The state in cell order of the last rebuild.
     state: ParticleState,
     /// Original index of the sphere in each slot.
@@ -115,23 +114,24 @@ pub struct CpuGridEngine {
 }
 
 impl CpuGridEngine {
-    pub fn new(params: SimParams, state: ParticleState) -> Result<Self, Error> {
+    pub fn new(params: impl Into<Physics>, state: ParticleState) -> Result<Self, Error> {
         Self::with_history(params, state, None)
     }
 
     /// As [`CpuGridEngine::new`], going on from `history` (original order,
     /// which is the slot order until the first sort).
     pub fn with_history(
-        params: SimParams,
+        params: impl Into<Physics>,
         state: ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
+        let params: Physics = params.into();
         let tables = ContactTables::with_history(state.len(), &params, history)?;
         Self::build(params, state, tables, None)
     }
 
     fn build(
-        params: SimParams,
+        params: Physics,
         mut state: ParticleState,
         tables: ContactTables,
         ghosted: Option<Ghosted>,
@@ -149,7 +149,6 @@ impl CpuGridEngine {
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
-            pairs: PairTable::of(&params),
             params,
             ids: (0..n as u32).collect(),
             min_cell: 2.0 * r_max + skin,
@@ -179,7 +178,7 @@ impl CpuGridEngine {
     /// rebuilt from the saved anchors, so they hold the same pairs in the
     /// same order as when the checkpoint was taken.
     pub fn resume(
-        params: SimParams,
+        params: impl Into<Physics>,
         state: ParticleState,
         history: Option<&ContactHistory>,
         lists: &ListResume,

@@ -15,7 +15,7 @@ use super::split::{Array, Split};
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::history::ContactHistory;
-use crate::sim::{PairTable, ParticleState, Response, SimParams};
+use crate::sim::{ParticleState, Physics, Response};
 
 /// The detection stage's bindings (group 0 of `detect.wgsl`; group 2 is
 /// the contact tables') under `split`.
@@ -97,11 +97,11 @@ impl GpuBruteEngine {
     /// pipelines.
     pub fn new(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
     ) -> Result<Self, Error> {
         let limit = ctx.limits().max_compute_workgroups_per_dimension;
-        Self::with_max_groups_per_dim(ctx, params, state, limit)
+        Self::with_max_groups_per_dim(ctx, params.into(), state, limit)
     }
 
     /// As [`GpuBruteEngine::new`], with at most `max_per_dim` workgroups per
@@ -110,27 +110,27 @@ impl GpuBruteEngine {
     /// so tests can check it on small N.
     pub fn with_max_groups_per_dim(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         max_per_dim: u32,
     ) -> Result<Self, Error> {
-        Self::build(ctx, params, state, max_per_dim, None)
+        Self::build(ctx, params.into(), state, max_per_dim, None)
     }
 
     /// As [`GpuBruteEngine::new`], going on from `history` (original order).
     pub fn with_history(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         let limit = ctx.limits().max_compute_workgroups_per_dimension;
-        Self::build(ctx, params, state, limit, history)
+        Self::build(ctx, params.into(), state, limit, history)
     }
 
     fn build(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: Physics,
         state: &ParticleState,
         max_per_dim: u32,
         history: Option<&ContactHistory>,
@@ -153,7 +153,7 @@ impl GpuBruteEngine {
                 label: Some("brute detect"),
                 entries: &entries,
             });
-        let tables = GpuContactTables::new(&ctx, n, &params, &PairTable::of(&params), history)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
         let table_entries = super::contact::layout_entries();
         let detect = compute_pipeline_with(
             &ctx,

@@ -31,7 +31,7 @@ use super::split::Split;
 use super::{Dispatch, GpuContext, StateBuffers};
 use crate::Error;
 use crate::sim::history::ContactHistory;
-use crate::sim::{PairTable, ParticleState, Response, SimParams};
+use crate::sim::{ParticleState, Physics, Response, SimParams};
 
 pub const GRID_SHADER: &str = concat!(
     include_str!("../common.wgsl"),
@@ -178,11 +178,11 @@ impl GpuGridEngine {
 
     pub fn new(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
     ) -> Result<Self, Error> {
         let buckets = default_buckets(&ctx, state.len());
-        Self::with_buckets(ctx, params, state, buckets)
+        Self::with_buckets(ctx, params.into(), state, buckets)
     }
 
     /// As [`GpuGridEngine::new`] with `buckets` hash buckets (a power of
@@ -190,27 +190,27 @@ impl GpuGridEngine {
     /// which is what tests use it to show.
     pub fn with_buckets(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         buckets: u32,
     ) -> Result<Self, Error> {
-        Self::build(ctx, params, state, buckets, None)
+        Self::build(ctx, params.into(), state, buckets, None)
     }
 
     /// As [`GpuGridEngine::new`], going on from `history` (original order).
     pub fn with_history(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         let buckets = default_buckets(&ctx, state.len());
-        Self::build(ctx, params, state, buckets, history)
+        Self::build(ctx, params.into(), state, buckets, history)
     }
 
     fn build(
         ctx: Arc<GpuContext>,
-        params: SimParams,
+        params: Physics,
         state: &ParticleState,
         buckets: u32,
         history: Option<&ContactHistory>,
@@ -277,7 +277,7 @@ impl GpuGridEngine {
             u64::from(buckets),
             wgpu::BufferUsages::COPY_DST,
         );
-        let tables = GpuContactTables::new(&ctx, n, &params, &PairTable::of(&params), history)?;
+        let tables = GpuContactTables::new(&ctx, n, &params, history)?;
         let layout = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
             ctx.device
                 .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {

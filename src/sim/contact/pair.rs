@@ -129,18 +129,26 @@ impl PairTable {
     }
 
     /// The table of `types` sphere types whose rows are `entries` (each
-    /// `entries.len() / types` bodies long).
-    fn new(p: &SimParams, types: u32, entries: Vec<PairCoeffs>) -> Self {
-        let bodies = (entries.len() / types as usize) as u32;
-        let model = ContactModel::of(p);
-        let history =
-            p.response() == Response::Dem && entries.iter().any(|k| model.needs_history(k));
+    /// `entries.len() / types` bodies long), for a run with `p`.
+    pub fn new(p: &SimParams, types: u32, entries: Vec<PairCoeffs>) -> Self {
+        let bodies = (entries.len() / types.max(1) as usize) as u32;
         PairTable {
             types,
             bodies,
-            history: u32::from(history),
+            history: 0,
             entries,
         }
+        .for_params(p)
+    }
+
+    /// The table with its history flag set for a run with `p`: whether
+    /// some contact keeps history under `p`'s model.
+    pub fn for_params(mut self, p: &SimParams) -> Self {
+        let model = ContactModel::of(p);
+        let history =
+            p.response() == Response::Dem && self.entries.iter().any(|k| model.needs_history(k));
+        self.history = u32::from(history);
+        self
     }
 
     /// The body index of the ground and the box walls.
@@ -168,7 +176,10 @@ impl PairTable {
 
     /// Checks the table fits the GPU's ([`MAX_MATERIALS`]).
     pub fn validate(&self) -> Result<(), Error> {
-        if self.types == 0 || self.bodies < self.types {
+        if self.types == 0
+            || self.bodies < self.types
+            || self.entries.len() != (self.types * self.bodies) as usize
+        {
             return Err(Error::invalid(format!(
                 "a pair table needs at least one sphere type and no fewer bodies than types \
                  (got {} types, {} bodies)",

@@ -1,0 +1,68 @@
+//! What an engine steps by: [`Physics`], the [`SimParams`] uniform and the
+//! [`PairTable`] of the run's materials, built together so that they
+//! agree (the table's history flag follows the uniform's model).
+
+use std::ops::Deref;
+use std::sync::Arc;
+
+use super::{PairTable, SimParams};
+use crate::Error;
+
+/// A run's physics: the uniform (stepping, boundaries, the contact model's
+/// codes) and the pair coefficients. Every engine takes one; a bare
+/// [`SimParams`] converts into one material ([`PairTable::of`]), so
+/// single-material code passes `SimParams` as it is. Derefs to the
+/// uniform.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Physics {
+    pub params: SimParams,
+    pub pairs: Arc<PairTable>,
+}
+
+impl Physics {
+    /// `params` with the table `pairs` (its history flag set from
+    /// `params`' model), checked.
+    pub fn new(params: SimParams, pairs: PairTable) -> Result<Self, Error> {
+        params.validate()?;
+        let pairs = pairs.for_params(&params);
+        pairs.validate()?;
+        Ok(Physics {
+            params,
+            pairs: Arc::new(pairs),
+        })
+    }
+
+    /// One material: `params`' own coefficients.
+    pub fn single(params: SimParams) -> Self {
+        Physics {
+            pairs: Arc::new(PairTable::of(&params)),
+            params,
+        }
+    }
+
+    /// Whether contacts keep history (a tangential spring, or some pair
+    /// with rolling or twisting resistance).
+    pub fn needs_history(&self) -> bool {
+        self.pairs.history != 0
+    }
+}
+
+impl From<SimParams> for Physics {
+    fn from(params: SimParams) -> Self {
+        Physics::single(params)
+    }
+}
+
+impl From<&Physics> for Physics {
+    fn from(p: &Physics) -> Self {
+        p.clone()
+    }
+}
+
+impl Deref for Physics {
+    type Target = SimParams;
+
+    fn deref(&self) -> &SimParams {
+        &self.params
+    }
+}
