@@ -29,12 +29,10 @@ fn main() -> Result<(), jostle::Error> {
     };
 
     // The settings the CLI and Python share; defaults stated on each field.
-    let settings = Settings {
-        scene,
-        response,
-        dt: (response == Response::Dem).then_some(2e-5),
-        ..Settings::default()
-    };
+    let mut settings = Settings::default();
+    settings.scene.scene = Some(scene);
+    settings.model.response = Some(response);
+    settings.model.dt = (response == Response::Dem).then_some(2e-5);
     let params = settings.params()?;
     let chosen = EngineKind::choose(Some(engine), None)?;
     for _ in 0..repeats {

@@ -114,6 +114,7 @@ impl EngineKind {
         history: Option<&ContactHistory>,
     ) -> Result<Box<dyn AnyEngine>, Error> {
         let params: Physics = params.into();
+        params.check_types(state)?;
         Ok(match self {
             EngineKind::CpuSeq => {
                 Box::new(CpuSeqEngine::with_history(params, state.clone(), history)?)

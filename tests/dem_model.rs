@@ -6,7 +6,10 @@ mod common;
 
 use glam::{Vec3, Vec4};
 use jostle::engines::EngineKind;
-use jostle::sim::{Engine, ParticleState, Response, SimParams, Tolerance, compare_states};
+use jostle::sim::{
+    Engine, Material, Materials, PairOverride, ParticleState, Physics, Response, SimParams,
+    Tolerance, WallMaterial, compare_states,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -135,6 +138,126 @@ fn every_engine_agrees_with_the_reference_under_each_model() {
             }
         }
     }
+}
+
+/// Four materials of different stiffness, density, restitution and
+/// friction, two resisting rolling, one twisting; the walls steel; one
+/// pair's friction overridden.
+fn four_materials() -> Materials {
+    let base = Material::of_params("", &SimParams::default());
+    let m = |name: &str, density: f32, youngs: f32, poisson: f32, e: f32, mu: f32| Material {
+        name: name.into(),
+        density,
+        youngs,
+        poisson,
+        restitution: Some(e),
+        damping: None,
+        tangential_damping: None,
+        friction: mu,
+        ..base.clone()
+    };
+    Materials {
+        list: vec![
+            m("glass", 1000.0, 2e5, 0.24, 0.9, 0.4),
+            Material {
+                rolling_friction: 0.1,
+                ..m("rubber", 800.0, 5e4, 0.45, 0.5, 0.9)
+            },
+            Material {
+                twisting_friction: 0.3,
+                ..m("steel", 3000.0, 6e5, 0.3, 0.7, 0.3)
+            },
+            Material {
+                rolling_friction: 0.05,
+                ..m("sand", 1500.0, 1e5, 0.2, 0.3, 0.6)
+            },
+        ],
+        wall: WallMaterial::Named("steel".into()),
+        pairs: vec![PairOverride {
+            materials: ["glass".into(), "sand".into()],
+            friction: Some(0.1),
+            ..PairOverride::default()
+        }],
+    }
+}
+
+#[test]
+fn every_engine_agrees_on_a_four_material_mixture() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("four materials"));
+    let params = SimParams {
+        damping_form: 2,
+        damping_mode: 1,
+        wall_half_extent: 0.6,
+        ..common::full_model(rng.random())
+    };
+    let materials = four_materials();
+    let physics = Physics::new(params, materials.table(&params).unwrap()).unwrap();
+    assert_eq!((physics.pairs.types, physics.pairs.bodies), (4, 5));
+    let mut start = common::dense_heap(&mut rng, 700, &params, 1.95);
+    let mut counts = [0usize; 4];
+    for i in 0..start.len() {
+        let t = rng.random_range(0..4usize);
+        counts[t] += 1;
+        start.omegas[i].w = t as f32;
+        start.velocities[i].w = materials.list[t].mass_of(start.positions[i].w);
+    }
+    assert!(counts.iter().all(|&c| c > 100), "{counts:?}");
+    let steps = 100;
+    let mut reference: Option<jostle::sim::ParticleState> = None;
+    for kind in EngineKind::ALL {
+        let mut e = kind.build(Some(&ctx), &physics, &start).unwrap();
+        let stats = e.run(steps).unwrap();
+        let s = e.read_state().unwrap();
+        let contacts: u32 = stats.iter().map(|s| s.colliding).sum();
+        assert!(contacts > 1000, "{}: a poor case ({contacts})", kind.name());
+        // Types travel with the spheres through every engine's sorting.
+        assert_eq!(
+            s.omegas.iter().map(|w| w.w).collect::<Vec<_>>(),
+            start.omegas.iter().map(|w| w.w).collect::<Vec<_>>(),
+            "{}: types",
+            kind.name()
+        );
+        match &reference {
+            None => reference = Some(s),
+            Some(r) => {
+                let c = compare_states(r, &s, Tolerance::for_response(steps, Response::Dem));
+                assert!(c.agrees(), "{}: {c:?}", kind.name());
+            }
+        }
+    }
+    // The mixture matters: the same start of one material moves otherwise.
+    let mut one = start.clone();
+    one.omegas.iter_mut().for_each(|w| w.w = 0.0);
+    let mut e = EngineKind::CpuGrid.build(None, &physics, &one).unwrap();
+    e.run(steps).unwrap();
+    let r = reference.unwrap();
+    let s = e.read_state().unwrap();
+    assert!(!compare_states(&r, &s, Tolerance::for_response(steps, Response::Dem)).agrees());
+}
+
+#[test]
+fn a_sphere_of_a_type_without_a_material_is_refused() {
+    let params = SimParams {
+        damping_form: 2,
+        ..common::full_model(1)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut start = common::dense_heap(&mut rng, 8, &params, 2.5);
+    start.omegas[3].w = 4.0;
+    let physics = Physics::new(params, four_materials().table(&params).unwrap());
+    let err = match physics {
+        Ok(p) => EngineKind::CpuSeq
+            .build(None, &p, &start)
+            .err()
+            .unwrap()
+            .to_string(),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("sphere 3 is of type 4") && err.contains("4 materials"),
+        "{err}"
+    );
 }
 
 /// Total linear momentum, angular momentum about the origin (orbital plus

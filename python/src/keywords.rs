@@ -9,7 +9,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use jostle::sim::{PERIODIC_X, PERIODIC_Z, Settings};
+use jostle::sim::{Axis, Settings};
 
 use crate::InvalidInputError;
 
@@ -152,10 +152,10 @@ fn choice<T: ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
 }
 
 /// `periodic=`: "x", "z", "x,z", a sequence of those, or the bit mask.
-fn periodic(v: &Bound<'_, PyAny>) -> PyResult<u32> {
+fn periodic(v: &Bound<'_, PyAny>) -> PyResult<Option<Vec<Axis>>> {
     const WHAT: &str = "give the periodic axes as \"x\", \"z\" or \"x,z\" (or a list of them)";
     if v.is_none() {
-        return Ok(0);
+        return Ok(None);
     }
     let axes: Vec<String> = if let Ok(s) = v.extract::<String>() {
         s.split(',').map(|a| a.trim().to_string()).collect()
@@ -164,16 +164,16 @@ fn periodic(v: &Bound<'_, PyAny>) -> PyResult<u32> {
     } else {
         return Err(bad("periodic", WHAT, v));
     };
-    let mut mask = 0;
+    let mut out = Vec::new();
     for a in axes {
-        mask |= match a.to_ascii_lowercase().as_str() {
-            "x" => PERIODIC_X,
-            "z" => PERIODIC_Z,
-            "" => 0,
+        match a.to_ascii_lowercase().as_str() {
+            "x" => out.push(Axis::X),
+            "z" => out.push(Axis::Z),
+            "" => {}
             _ => return Err(bad("periodic", WHAT, v)),
-        };
+        }
     }
-    Ok(mask)
+    Ok((!out.is_empty()).then_some(out))
 }
 
 /// `domain=`: L (both axes) or (Lx, Lz).
@@ -190,60 +190,60 @@ fn domain(v: &Bound<'_, PyAny>) -> PyResult<Option<[f32; 2]>> {
 /// Applies one keyword (already canonical) to `s`.
 fn apply(s: &mut Settings, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
     match key {
-        "scene" => s.scene = choice(key, v)?,
-        "box" => s.box_size = optional_number(key, v)?,
-        "dt" => s.dt = optional_number(key, v)?,
-        "response" => s.response = choice(key, v)?,
-        "normal" => s.normal_model = choice(key, v)?,
-        "tangential" => s.tangential_model = choice(key, v)?,
-        "stiffness" => s.stiffness = number(key, v)?,
-        "tangential_stiffness" => s.tangential_stiffness = optional_number(key, v)?,
-        "youngs" => s.youngs = number(key, v)?,
-        "poisson" => s.poisson = number(key, v)?,
-        "damping" => s.damping = optional_number(key, v)?,
-        "tangential_damping" => s.tangential_damping = optional_number(key, v)?,
-        "damping_form" => s.damping_form = choice(key, v)?,
-        "damping_mode" => s.damping_mode = choice(key, v)?,
-        "restitution_coeff" => s.restitution_coeff = optional_number(key, v)?,
-        "rolling_friction" => s.rolling_friction = number(key, v)?,
-        "rolling_stiffness" => s.rolling_stiffness = number(key, v)?,
-        "rolling_damping" => s.rolling_damping = number(key, v)?,
-        "twisting_friction" => s.twisting_friction = number(key, v)?,
-        "twisting_stiffness" => s.twisting_stiffness = number(key, v)?,
-        "twisting_damping" => s.twisting_damping = number(key, v)?,
-        "periodic" => s.periodic = periodic(v)?,
-        "domain" => s.domain = domain(v)?,
+        "scene" => s.scene.scene = Some(choice(key, v)?),
+        "box" => s.scene.box_size = optional_number(key, v)?,
+        "dt" => s.model.dt = optional_number(key, v)?,
+        "response" => s.model.response = Some(choice(key, v)?),
+        "normal" => s.model.normal_model = Some(choice(key, v)?),
+        "tangential" => s.model.tangential_model = Some(choice(key, v)?),
+        "stiffness" => s.material.stiffness = Some(number(key, v)?),
+        "tangential_stiffness" => s.material.tangential_stiffness = optional_number(key, v)?,
+        "youngs" => s.material.youngs = Some(number(key, v)?),
+        "poisson" => s.material.poisson = Some(number(key, v)?),
+        "damping" => s.material.damping = optional_number(key, v)?,
+        "tangential_damping" => s.material.tangential_damping = optional_number(key, v)?,
+        "damping_form" => s.model.damping_form = Some(choice(key, v)?),
+        "damping_mode" => s.model.damping_mode = Some(choice(key, v)?),
+        "restitution_coeff" => s.material.restitution_coeff = optional_number(key, v)?,
+        "rolling_friction" => s.material.rolling_friction = Some(number(key, v)?),
+        "rolling_stiffness" => s.material.rolling_stiffness = Some(number(key, v)?),
+        "rolling_damping" => s.material.rolling_damping = Some(number(key, v)?),
+        "twisting_friction" => s.material.twisting_friction = Some(number(key, v)?),
+        "twisting_stiffness" => s.material.twisting_stiffness = Some(number(key, v)?),
+        "twisting_damping" => s.material.twisting_damping = Some(number(key, v)?),
+        "periodic" => s.boundaries.periodic = periodic(v)?,
+        "domain" => s.boundaries.domain = domain(v)?,
         "contact_slots" => {
-            s.contact_slots = if v.is_none() {
+            s.model.contact_slots = if v.is_none() {
                 None
             } else {
                 Some(whole(key, v)?)
             }
         }
-        "pour_rate" => s.pour_rate = optional_number(key, v)?,
-        "pour_width" => s.pour_width = optional_number(key, v)?,
+        "pour_rate" => s.scene.pour_rate = optional_number(key, v)?,
+        "pour_width" => s.scene.pour_width = optional_number(key, v)?,
         "radius_range" => {
-            s.radius_range = if v.is_none() {
+            s.scene.radius_range = if v.is_none() {
                 None
             } else {
                 let [lo, hi] = numbers::<2>(key, v)?;
                 Some((lo, hi))
             }
         }
-        "friction" => s.friction = number(key, v)?,
-        "density" => s.density = number(key, v)?,
-        "walls" => s.wall_half_extent = number(key, v)?,
+        "friction" => s.material.friction = Some(number(key, v)?),
+        "density" => s.material.density = Some(number(key, v)?),
+        "walls" => s.boundaries.wall_half_extent = Some(number(key, v)?),
         "strict" => {
-            s.strict = v
+            s.model.strict = v
                 .extract::<bool>()
                 .map_err(|_| bad(key, "give True or False", v))?
         }
-        "radius" => s.radius = number(key, v)?,
-        "restitution" => s.restitution = number(key, v)?,
-        "gravity" => s.gravity = numbers::<3>(key, v)?,
-        "ground" => s.ground_height = number(key, v)?,
-        "workgroup_size" => s.workgroup_size = whole(key, v)?,
-        "seed" => s.seed = whole(key, v)?,
+        "radius" => s.scene.radius = Some(number(key, v)?),
+        "restitution" => s.boundaries.restitution = Some(number(key, v)?),
+        "gravity" => s.model.gravity = Some(numbers::<3>(key, v)?),
+        "ground" => s.boundaries.ground_height = Some(number(key, v)?),
+        "workgroup_size" => s.model.workgroup_size = Some(whole(key, v)?),
+        "seed" => s.scene.seed = Some(whole(key, v)?),
         other => unreachable!("keyword {other} is in NAMES but not applied"),
     }
     Ok(())

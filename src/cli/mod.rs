@@ -18,10 +18,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use jostle::Error;
 use jostle::io::Format;
-use jostle::sim::{
-    DampingForm, DampingMode, NormalModel, Response, SceneKind, SceneSpec, Settings, SimParams,
-    TangentialModel,
-};
+use jostle::sim::{SceneSpec, Settings, SimParams};
 
 /// jostle: spheres under gravity, bouncing on the ground and colliding,
 /// simulated on the CPU and on the GPU (wgpu compute shaders).
@@ -131,6 +128,13 @@ pub enum EngineChoice {
 }
 
 impl EngineChoice {
+    /// The name `--engine` takes.
+    pub fn name(self) -> String {
+        self.to_possible_value()
+            .map(|v| v.get_name().to_string())
+            .unwrap_or_default()
+    }
+
     /// The choice that names `kind`.
     pub fn of_kind(kind: jostle::engines::EngineKind) -> Self {
         use jostle::engines::EngineKind;
@@ -143,255 +147,20 @@ impl EngineChoice {
     }
 }
 
-/// The scene and physics, shared by `run` and `verify`.
+/// The scene and physics, shared by `run`, `view`, `render` and
+/// `verify`: the library's [`Settings`], declared once for the command
+/// line, case files, Python and the page.
 #[derive(Args, Debug, Clone)]
 struct SimArgs {
-    /// Start scene.
-    #[arg(long, value_enum, default_value_t = SceneKind::Random)]
-    scene: SceneKind,
-
-    /// Side of the random scene's cube, in metres. Default: sized so the
-    /// spheres fill 5% of it whatever N is. The paper kept a fixed box,
-    /// so its colliding count grows with N.
-    #[arg(long = "box", value_name = "METRES", allow_negative_numbers = true)]
-    box_size: Option<f32>,
-
-    /// Time step in seconds. Default 0.005 with `--response none`, 1e-4
-    /// with `dem` (see --help of SimParams' dt rule: a tenth of the contact
-    /// time; jostle warns above it).
-    #[arg(long, allow_negative_numbers = true)]
-    dt: Option<f32>,
-
-    /// Sphere–sphere response: `none` (the paper: detection only, ground
-    /// bounce by restitution) or `dem` (spring–dashpot contact forces, so
-    /// piles form).
-    #[arg(long, value_enum, default_value_t = Response::None)]
-    response: Response,
-
-    /// `dem`: normal force model: `hooke` (linear spring --stiffness) or
-    /// `hertz` (from --youngs and --poisson, LAMMPS `hertz/material`).
-    #[arg(long = "normal", value_enum, default_value_t = NormalModel::Hooke)]
-    normal_model: NormalModel,
-
-    /// `dem`: tangential model: `viscous` (−γt·vt capped by friction,
-    /// LAMMPS `linear_nohistory`) or `history` (a spring on the tangential
-    /// displacement kept per contact: Cundall–Strack for hooke, Mindlin
-    /// 8G*a for hertz; rescaled to the Coulomb limit on slip).
-    #[arg(long = "tangential", value_enum, default_value_t = TangentialModel::Viscous)]
-    tangential_model: TangentialModel,
-
-    /// `dem`: normal stiffness k, N/m (hooke).
-    #[arg(long, default_value_t = SimParams::default().stiffness, allow_negative_numbers = true)]
-    stiffness: f32,
-
-    /// `dem` + hooke + history: tangential stiffness kt, N/m. Default
-    /// 2/7 of --stiffness (LAMMPS `gran/hooke/history` with kt NULL).
-    #[arg(long, allow_negative_numbers = true)]
-    tangential_stiffness: Option<f32>,
-
-    /// `dem` + hertz: Young's modulus E, Pa (walls are rigid).
-    #[arg(long, default_value_t = SimParams::default().youngs, allow_negative_numbers = true)]
-    youngs: f32,
-
-    /// `dem` + hertz: Poisson's ratio ν, in (−1, 0.5).
-    #[arg(long, default_value_t = SimParams::default().poisson, allow_negative_numbers = true)]
-    poisson: f32,
-
-    /// `dem`: normal damping γn, in the --damping-form's unit (default
-    /// N·s/m). Default 2.
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        conflicts_with = "restitution_coeff"
-    )]
-    damping: Option<f32>,
-
-    /// `dem`: tangential damping γt, in the --damping-form's unit (default
-    /// N·s/m). Default 1.
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        conflicts_with = "restitution_coeff"
-    )]
-    tangential_damping: Option<f32>,
-
-    /// `dem`: what --damping and --tangential-damping hold: `absolute`
-    /// (N·s/m), `per-mass` (1/s, times the contact's effective mass:
-    /// LAMMPS' gamma_n and gamma_t), or `ratio` (ζ: γ = 2ζ√(k·m*)).
-    #[arg(long, value_enum, default_value_t = DampingForm::Absolute)]
-    damping_form: DampingForm,
-
-    /// `dem`: when the normal dashpot acts: `closing` (only while the
-    /// contact closes, so it never pulls), `always` (LAMMPS' default; may
-    /// pull as the spheres part), `no-tension` (always, the normal force
-    /// clamped at ≥ 0: LAMMPS `limit_damping`).
-    #[arg(long, value_enum, default_value_t = DampingMode::Closing)]
-    damping_mode: DampingMode,
-
-    /// `dem`: coefficient of restitution e ∈ [0, 1] of a normal impact,
-    /// instead of --damping: jostle finds the dashpot ratio ζ whose contact
-    /// rebounds with exactly e for the chosen --normal model and
-    /// --damping-mode (by integrating the contact, so it also holds for
-    /// Hertz, where the usual ln e formula misses), and uses the same ζ
-    /// tangentially.
-    #[arg(long, allow_negative_numbers = true)]
-    restitution_coeff: Option<f32>,
-
-    /// `dem`: rolling friction μr ≥ 0: a torque opposing relative rolling,
-    /// capped at μr·R*·|Fn| (spring–dashpot–slider, EPSD stiffness).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    rolling_friction: f32,
-
-    /// `dem`: rolling spring stiffness, N/m; 0 takes the EPSD value
-    /// 2.25·μr²·kn.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    rolling_stiffness: f32,
-
-    /// `dem`: rolling dashpot, N·s/m.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    rolling_damping: f32,
-
-    /// `dem`: twisting friction μtw ≥ 0: a torque about the contact normal
-    /// opposing relative spin about it, capped at μtw·a·|Fn| (a the contact
-    /// radius; spring–dashpot–slider, LAMMPS `twisting sds`; Marshall's
-    /// model is μtw = 2/3·μ with the default stiffness and damping).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    twisting_friction: f32,
-
-    /// `dem`: twisting spring stiffness, N·m/rad; 0 takes Marshall's
-    /// 0.5·kt·a².
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    twisting_stiffness: f32,
-
-    /// `dem`: twisting dashpot, N·m·s/rad; 0 takes Marshall's 0.5·γt·a².
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    twisting_damping: f32,
-
-    /// `dem`: periodic horizontal axes, `x`, `z` or `x,z`: positions wrap
-    /// into the --domain, contacts use the minimum image, walls along
-    /// those axes are off.
-    #[arg(long, value_enum, value_delimiter = ',', requires = "domain")]
-    periodic: Vec<Axis>,
-
-    /// Lengths of the periodic domain, `L` (both axes) or `Lx,Lz`, metres,
-    /// centred on the origin; each at least two diameters.
-    #[arg(long, value_name = "LX,LZ", value_parser = parse_domain, requires = "periodic")]
-    domain: Option<[f32; 2]>,
-
-    /// `dem` with history: contacts each sphere's table holds (a sphere
-    /// touching more stops the run with an error naming it). Default 16,
-    /// or with --radius-range enough for the size ratio (12·((q+1)/2)² + 4).
-    #[arg(long)]
-    contact_slots: Option<u32>,
-
-    /// `--scene pour`: spheres inserted per second (default: N a second).
-    #[arg(long, allow_negative_numbers = true)]
-    pour_rate: Option<f32>,
-
-    /// `--scene pour`: width (x and z) of the insertion region, metres
-    /// (default 10 largest diameters; the whole domain along periodic
-    /// axes). It sits 20 radii above the ground, 10 radii deep.
-    #[arg(long, allow_negative_numbers = true)]
-    pour_width: Option<f32>,
-
-    /// Polydisperse built-in scenes: radii uniform in [MIN, MAX] metres
-    /// (instead of --radius); masses follow from --density.
-    #[arg(long, value_name = "MIN,MAX", value_parser = parse_range)]
-    radius_range: Option<(f32, f32)>,
-
-    /// `dem`: Coulomb friction coefficient.
-    #[arg(long, default_value_t = SimParams::default().friction, allow_negative_numbers = true)]
-    friction: f32,
-
-    /// Density giving the spheres their mass, kg/m³.
-    #[arg(long, default_value_t = SimParams::default().density, allow_negative_numbers = true)]
-    density: f32,
-
-    /// `dem`: box walls at |x| = |z| = L metres (0: open sides).
-    #[arg(
-        long = "walls",
-        value_name = "L",
-        default_value_t = 0.0,
-        allow_negative_numbers = true
-    )]
-    wall_half_extent: f32,
-
-    /// Make a `dem` dt above the stability bound an error, not a warning.
-    #[arg(long)]
-    strict: bool,
-
-    /// Radius of every sphere in metres.
-    #[arg(long, default_value_t = SimParams::default().radius, allow_negative_numbers = true)]
-    radius: f32,
-
-    /// Restitution of the ground bounce, in [0, 1].
-    #[arg(long, default_value_t = SimParams::default().restitution, allow_negative_numbers = true)]
-    restitution: f32,
-
-    /// Gravity vector in m/s², as X,Y,Z.
-    #[arg(long, value_name = "X,Y,Z", default_value = "0,-9.81,0", value_parser = parse_vec3,
-          allow_hyphen_values = true)]
-    gravity: [f32; 3],
-
-    /// Height of the ground plane y = h, in metres.
-    #[arg(long = "ground", default_value_t = SimParams::default().ground_height,
-          allow_negative_numbers = true, value_name = "H")]
-    ground_height: f32,
-
-    /// Invocations per workgroup on the GPU (a power of two up to the
-    /// adapter's limit, see `jostle info`); also how `aligned` groups
-    /// its spheres.
-    #[arg(long, short = 'w', default_value_t = SimParams::default().workgroup_size)]
-    workgroup_size: u32,
-
-    /// Seed of the scene generator: the same seed gives the same scene.
-    #[arg(long, default_value_t = SimParams::default().seed)]
-    seed: u32,
+    #[command(flatten)]
+    settings: Settings,
 }
 
 impl SimArgs {
     /// The options as the library's [`Settings`] (which fills in the
     /// defaults and checks them, for the CLI and Python alike).
     fn settings(&self) -> Settings {
-        Settings {
-            scene: self.scene,
-            box_size: self.box_size,
-            dt: self.dt,
-            response: self.response,
-            normal_model: self.normal_model,
-            tangential_model: self.tangential_model,
-            stiffness: self.stiffness,
-            tangential_stiffness: self.tangential_stiffness,
-            youngs: self.youngs,
-            poisson: self.poisson,
-            damping: self.damping,
-            tangential_damping: self.tangential_damping,
-            damping_form: self.damping_form,
-            damping_mode: self.damping_mode,
-            restitution_coeff: self.restitution_coeff,
-            rolling_friction: self.rolling_friction,
-            rolling_stiffness: self.rolling_stiffness,
-            rolling_damping: self.rolling_damping,
-            twisting_friction: self.twisting_friction,
-            twisting_stiffness: self.twisting_stiffness,
-            twisting_damping: self.twisting_damping,
-            periodic: self.periodic.iter().map(|a| a.bit()).fold(0, |m, b| m | b),
-            domain: self.domain,
-            contact_slots: self.contact_slots,
-            pour_rate: self.pour_rate,
-            pour_width: self.pour_width,
-            radius_range: self.radius_range,
-            friction: self.friction,
-            density: self.density,
-            wall_half_extent: self.wall_half_extent,
-            strict: self.strict,
-            radius: self.radius,
-            restitution: self.restitution,
-            gravity: self.gravity,
-            ground_height: self.ground_height,
-            workgroup_size: self.workgroup_size,
-            seed: self.seed,
-        }
+        self.settings.clone()
     }
 
     fn params(&self) -> Result<SimParams, Error> {
@@ -501,6 +270,19 @@ struct InitArgs {
 
 #[derive(Args, Debug)]
 struct RunArgs {
+    /// A case file (TOML) that holds the whole run: its [run] (engine,
+    /// spheres, steps, init, out, save_every), [scene], [model],
+    /// [material], [boundaries], [[materials]] and [[pairs]] (the guide's
+    /// chapter on materials and case files). An option given here replaces
+    /// the file's key.
+    #[arg(value_name = "CASE")]
+    case: Option<PathBuf>,
+
+    /// Write the run's full case to FILE before running: every setting,
+    /// defaults spelled out, so that `jostle run FILE` runs it again.
+    #[arg(long, value_name = "FILE")]
+    write_case: Option<PathBuf>,
+
     /// Number of spheres N.
     #[arg(long, short = 'n', default_value_t = 16384)]
     spheres: u32,
@@ -538,6 +320,10 @@ struct RunArgs {
     /// written atomically at the end, and on an interrupt).
     #[arg(long, value_name = "FILE")]
     step_log: Option<PathBuf>,
+
+    /// The case file read into these options, if any.
+    #[arg(skip)]
+    case_path: Option<PathBuf>,
 }
 
 /// Checkpoints and restarts.
@@ -633,6 +419,15 @@ fn given_scene_options(matches: &clap::ArgMatches) -> Vec<String> {
 
 pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
     match cli.command {
+        Command::Run(mut a) if a.case.is_some() => {
+            apply_case(&mut a, matches)?;
+            dispatch(
+                Cli {
+                    command: Command::Run(a),
+                },
+                matches,
+            )
+        }
         Command::Run(a) if a.engine == EngineChoice::All => {
             if a.init.init.is_some() {
                 return Err(Error::invalid(
@@ -686,54 +481,50 @@ pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
     }
 }
 
-/// Parses comma-separated numbers.
-fn parse_numbers(s: &str) -> Result<Vec<f32>, String> {
-    s.split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f32>()
-                .map_err(|_| format!("{x:?} is not a number"))
+pub(crate) use jostle::sim::settings::parse_range;
+
+/// Reads `a`'s case file into it: the file's settings under the command
+/// line's (an option given there wins), and its `[run]` keys where the
+/// command line did not give the option.
+fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> {
+    let Some(path) = a.case.take() else {
+        return Ok(());
+    };
+    let case = jostle::sim::case::Case::read(&path)?;
+    a.sim.settings = case.settings.over(&a.sim.settings)?;
+    let given = |id: &str| {
+        matches.subcommand().is_some_and(|(_, m)| {
+            m.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
         })
-        .collect()
-}
-
-/// Parses `X,Y,Z` (three numbers; non-finite ones are caught later by
-/// `SimParams::validate`, which names the field).
-fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
-    let v = parse_numbers(s)?;
-    <[f32; 3]>::try_from(v.as_slice())
-        .map_err(|_| format!("give three numbers X,Y,Z, not {}", v.len()))
-}
-
-/// A horizontal axis that can be periodic.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum Axis {
-    X,
-    Z,
-}
-
-impl Axis {
-    fn bit(self) -> u32 {
-        match self {
-            Axis::X => jostle::sim::PERIODIC_X,
-            Axis::Z => jostle::sim::PERIODIC_Z,
-        }
+    };
+    let run = &case.settings.run;
+    if let (false, Some(e)) = (given("engine"), &run.engine) {
+        a.engine = EngineChoice::from_str(e, true).map_err(|_| {
+            Error::invalid(format!(
+                "{}: [run] engine = {e:?} is not one of auto, cpu-seq, cpu-grid, gpu-brute, \
+                 gpu-grid, all",
+                path.display()
+            ))
+        })?;
     }
-}
-
-/// Parses `L` or `LX,LZ`.
-fn parse_domain(s: &str) -> Result<[f32; 2], String> {
-    let v = parse_numbers(s)?;
-    match v.as_slice() {
-        [l] => Ok([*l, *l]),
-        [lx, lz] => Ok([*lx, *lz]),
-        _ => Err(format!("give L or LX,LZ, not {} numbers", v.len())),
+    if let (false, Some(n)) = (given("spheres"), run.spheres) {
+        a.spheres = n;
     }
-}
-
-/// Parses `MIN,MAX`.
-fn parse_range(s: &str) -> Result<(f32, f32), String> {
-    match parse_vec3(&format!("{s},0"))? {
-        [lo, hi, _] => Ok((lo, hi)),
+    if let (false, Some(s)) = (given("steps"), run.steps) {
+        a.steps = s;
     }
+    if let (false, Some(f)) = (given("init"), &run.init) {
+        a.init.init = Some(f.clone());
+    }
+    if let (false, Some(k)) = (given("init_frame"), run.init_frame) {
+        a.init.init_frame = k;
+    }
+    if let (false, Some(o)) = (given("out"), &run.out) {
+        a.out.out = o.clone();
+    }
+    if let (false, Some(k)) = (given("save_every"), run.save_every) {
+        a.out.save_every = Some(k);
+    }
+    a.case_path = Some(path);
+    Ok(())
 }

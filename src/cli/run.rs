@@ -204,6 +204,7 @@ impl Output {
 /// from it where it has them.
 pub(super) fn initial_state(
     init: &InitArgs,
+    sim: &super::SimArgs,
     params: &SimParams,
 ) -> Result<Option<ParticleState>, Error> {
     let Some(path) = &init.init else {
@@ -217,7 +218,11 @@ pub(super) fn initial_state(
             init.init_frame
         )));
     }
-    Ok(Some(frame.to_state(params)))
+    let materials = sim.settings().materials()?;
+    frame
+        .to_state_with(params, &materials)
+        .map(Some)
+        .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))
 }
 
 /// `run`'s checkpoint options, as parsed.
@@ -290,6 +295,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => sim.physics()?,
     };
     check_steps(steps)?;
+    if let Some(path) = &a.write_case {
+        write_case(a, path)?;
+    }
     let mut output = Output::create(out)?;
     let choice = match (&restart, choice) {
         (Some((_, c)), EngineChoice::Auto) => EngineChoice::of_kind(engine_named(&c.engine)?),
@@ -335,7 +343,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             } else {
                 None
             };
-            let from_file = initial_state(init, &params)?;
+            let from_file = initial_state(init, sim, &params)?;
             let count = from_file.as_ref().map_or(count, |s| s.len() as u32);
             kind.check(gpu.as_deref(), &params, count)?;
             let estimate = match estimate {
@@ -535,6 +543,25 @@ pub(super) fn print_start(ckpt: &Checkpointing, init: &InitArgs, line: &str) {
 /// The summary's response, steps (numbered in the whole run after a
 /// restart from step `base`), colliding counts and stage times (measured
 /// by `timer`).
+/// `--write-case FILE`: the run's full case, its `[run]` what this run
+/// is asked to do, written atomically.
+fn write_case(a: &RunArgs, path: &std::path::Path) -> Result<(), Error> {
+    let mut settings = a.sim.settings();
+    settings.run = jostle::sim::settings::RunSection {
+        engine: Some(a.engine.name().to_string()),
+        spheres: Some(a.spheres),
+        steps: Some(a.steps),
+        init: a.init.init.clone(),
+        init_frame: a.init.init.as_ref().map(|_| a.init.init_frame),
+        out: Some(a.out.out.clone()),
+        save_every: a.out.save_every,
+    };
+    let text = jostle::sim::case::Case::to_toml(&settings)?;
+    jostle::io::write_atomic(path, text.as_bytes())?;
+    eprintln!("jostle: wrote the case to {}", path.display());
+    Ok(())
+}
+
 pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, timer: &str) {
     let summary = RunSummary::of(stats).expect("at least one step");
     let steps = stats.len() as u64;

@@ -568,7 +568,7 @@ fn read_start(
             let mut pour = None;
             // A scene is built one process's range at a time as it is
             // sent (`SceneBuilder`): rank 0 never holds the whole of it.
-            let spheres = match initial_state(init, &params)? {
+            let spheres = match initial_state(init, sim, &params)? {
                 Some(s) => {
                     sim.check_dt(&params, &s)?;
                     Spheres::InMemory(s, ContactHistory::default())

@@ -447,6 +447,77 @@ impl Frame {
         state
     }
 
+    /// [`Frame::to_state`] for a run of `materials`: each sphere's type
+    /// (its `omega.w`) from the file's `type` column (type k is material
+    /// k − 1, as LAMMPS numbers types from 1) or `species` (a material's
+    /// name, or such a number), its mass from its material's density. With
+    /// one material every sphere is of it, whatever the file says. The
+    /// error names the first sphere whose type has no material.
+    pub fn to_state_with(
+        &self,
+        params: &SimParams,
+        materials: &crate::sim::Materials,
+    ) -> Result<ParticleState, String> {
+        let mut state = self.to_state(params);
+        if materials.list.len() <= 1 {
+            if let Some(m) = materials.list.first() {
+                for (v, p) in state.velocities.iter_mut().zip(&state.positions) {
+                    v.w = m.mass_of(p.w);
+                }
+            }
+            return Ok(state);
+        }
+        let names = || {
+            materials
+                .list
+                .iter()
+                .enumerate()
+                .map(|(k, m)| format!("{} = {:?}", k + 1, m.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let column = self
+            .attribute("type")
+            .map(|v| ("type", v))
+            .or_else(|| self.attribute("species").map(|v| ("species", v)))
+            .ok_or_else(|| {
+                format!(
+                    "the file has no type or species column to give its spheres one of the \
+                     run's {} materials ({})",
+                    materials.list.len(),
+                    names()
+                )
+            })?;
+        for i in 0..self.len() {
+            let (name, v) = column;
+            let t = match v.number(i) {
+                Some(k) if k >= 1.0 && k.fract() == 0.0 && (k as usize) <= materials.list.len() => {
+                    k as usize - 1
+                }
+                Some(k) => {
+                    return Err(format!(
+                        "sphere {i} has {name} {k}, which no material is: the run's materials \
+                         are {} (add a [[materials]] entry for it)",
+                        names()
+                    ));
+                }
+                None => {
+                    let text = v.text(i);
+                    materials.index_of(&text).ok_or_else(|| {
+                        format!(
+                            "sphere {i} has {name} {text:?}, which names no material: the \
+                             run's materials are {} (add a [[materials]] entry named {text:?})",
+                            names()
+                        )
+                    })?
+                }
+            };
+            state.omegas[i].w = t as f32;
+            state.velocities[i].w = materials.list[t].mass_of(state.positions[i].w);
+        }
+        Ok(state)
+    }
+
     /// A sphere's own colour: the file's `red green blue` (0–1 or 0–255),
     /// else one per `type` / `species`, else steel blue.
     pub fn own_colours(&self) -> impl Fn(usize) -> [f32; 3] + '_ {

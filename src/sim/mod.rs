@@ -6,17 +6,19 @@
 //! hand out those buffers.
 
 pub mod analytic;
+pub mod case;
 mod compare;
 pub mod contact;
 mod engine;
 pub mod history;
 pub mod integrate;
+mod material;
 mod model;
 mod params;
 pub mod physics;
 pub mod pour;
 mod scene;
-mod settings;
+pub mod settings;
 mod state;
 pub mod summary;
 pub mod summing;
@@ -26,9 +28,10 @@ pub use contact::{
     ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable, TangentialModel,
 };
 pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
+pub use material::{Material, Materials, PairOverride, WALL, WallMaterial};
 pub use model::Physics;
 pub use params::{MAX_CONTACT_SLOTS, PERIODIC_X, PERIODIC_Z, Response, SimParams};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneBuilder, SceneKind, SceneSpec};
-pub use settings::Settings;
+pub use settings::{Axis, Settings};
 pub use state::ParticleState;
 pub use summary::{RunSummary, Spread};

@@ -40,6 +40,26 @@ impl Physics {
         }
     }
 
+    /// Checks every sphere's type (its `omega.w`) is one of the table's:
+    /// a whole number below the number of types.
+    pub fn check_types(&self, state: &super::ParticleState) -> Result<(), Error> {
+        let types = self.pairs.types;
+        match state
+            .omegas
+            .iter()
+            .position(|w| !(w.w >= 0.0 && w.w.fract() == 0.0 && w.w < types as f32))
+        {
+            None => Ok(()),
+            Some(i) => Err(Error::invalid(format!(
+                "sphere {i} is of type {} (its omega.w), but the run has {types} material{}: \
+                 types are 0 to {}",
+                state.omegas[i].w,
+                if types == 1 { "" } else { "s" },
+                types - 1
+            ))),
+        }
+    }
+
     /// Whether contacts keep history (a tangential spring, or some pair
     /// with rolling or twisting resistance).
     pub fn needs_history(&self) -> bool {

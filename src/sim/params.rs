@@ -178,7 +178,10 @@ pub const PERIODIC_X: u32 = 1;
 pub const PERIODIC_Z: u32 = 2;
 
 /// Sphere–sphere response.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Response {
     /// Detection only, as in the paper; the ground bounces by restitution.
     None,

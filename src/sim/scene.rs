@@ -9,7 +9,10 @@ use super::{ParticleState, SimParams};
 use crate::Error;
 
 /// The built-in scenes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum SceneKind {
     /// The paper's first animation: centres uniformly random in a cube
     /// above the ground, velocity (0, U[−1, 1], 0) m/s, so spheres move

@@ -121,7 +121,7 @@ impl PageSettings {
         let s = &mut self.settings;
         match key {
             "n" => self.n = number(key, value)?,
-            "scene" => s.scene = choice(key, value)?,
+            "scene" => s.scene.scene = Some(choice(key, value)?),
             "engine" => {
                 self.engine = choice(key, value)?;
                 if !self.engine.needs_gpu() {
@@ -131,8 +131,8 @@ impl PageSettings {
                     )));
                 }
             }
-            "response" => s.response = choice::<Response>(key, value)?,
-            "seed" => s.seed = number(key, value)?,
+            "response" => s.model.response = Some(choice::<Response>(key, value)?),
+            "seed" => s.scene.seed = Some(number(key, value)?),
             "steps" => self.steps = Some(number(key, value)?),
             "steps-per-frame" => {
                 let n = number(key, value)?;
@@ -153,14 +153,14 @@ impl PageSettings {
             }
             "mode" => self.mode = choice(key, value)?,
             "color-by" => self.color_by = choice(key, value)?,
-            "radius" => s.radius = number(key, value)?,
-            "box" => s.box_size = Some(number(key, value)?),
-            "dt" => s.dt = Some(number(key, value)?),
-            "normal" => s.normal_model = choice::<NormalModel>(key, value)?,
-            "tangential" => s.tangential_model = choice::<TangentialModel>(key, value)?,
-            "friction" => s.friction = number(key, value)?,
-            "rolling-friction" => s.rolling_friction = number(key, value)?,
-            "restitution-coeff" => s.restitution_coeff = Some(number(key, value)?),
+            "radius" => s.scene.radius = Some(number(key, value)?),
+            "box" => s.scene.box_size = Some(number(key, value)?),
+            "dt" => s.model.dt = Some(number(key, value)?),
+            "normal" => s.model.normal_model = Some(choice::<NormalModel>(key, value)?),
+            "tangential" => s.model.tangential_model = Some(choice::<TangentialModel>(key, value)?),
+            "friction" => s.material.friction = Some(number(key, value)?),
+            "rolling-friction" => s.material.rolling_friction = Some(number(key, value)?),
+            "restitution-coeff" => s.material.restitution_coeff = Some(number(key, value)?),
             "paused" => self.paused = matches!(value, "1" | "true" | "yes" | ""),
             "up" => self.up = choice(key, value)?,
             _ => {
@@ -183,8 +183,9 @@ impl PageSettings {
     /// frame under `none` and a quarter of real time under `dem` (as
     /// `jostle view`).
     pub fn pace(&self) -> Pace {
-        self.pace
-            .unwrap_or_else(|| Pace::default_for(self.settings.response == Response::Dem))
+        self.pace.unwrap_or_else(|| {
+            Pace::default_for(self.settings.model.response == Some(Response::Dem))
+        })
     }
 
     /// The start scene for [`PageSettings::n`] spheres.
@@ -237,10 +238,10 @@ mod tests {
         let p = PageSettings::parse("?n=100000&scene=lattice&response=dem&engine=gpu-grid&seed=3")
             .unwrap();
         assert_eq!(p.n, 100_000);
-        assert_eq!(p.settings.scene, SceneKind::Lattice);
-        assert_eq!(p.settings.response, Response::Dem);
+        assert_eq!(p.settings.scene.scene, Some(SceneKind::Lattice));
+        assert_eq!(p.settings.model.response, Some(Response::Dem));
         assert_eq!(p.engine, EngineKind::GpuGrid);
-        assert_eq!(p.settings.seed, 3);
+        assert_eq!(p.settings.scene.seed, Some(3));
         assert_eq!(p.params().unwrap().seed, 3);
     }
 
@@ -261,13 +262,13 @@ mod tests {
         assert_eq!(p.engine, EngineKind::GpuGrid);
         assert_eq!(p.steps, Some(20));
         assert_eq!(p.color_by, ColorBy::Speed);
-        assert_eq!(p.settings.radius, 0.02);
-        assert_eq!(p.settings.dt, Some(1e-3));
+        assert_eq!(p.settings.scene.radius, Some(0.02));
+        assert_eq!(p.settings.model.dt, Some(1e-3));
         let p = PageSettings::parse("mode=points&paused=1&box=%32&up=z").unwrap();
         assert_eq!(p.up, UpAxis::Z);
         assert_eq!(p.mode, RenderMode::Points);
         assert!(p.paused);
-        assert_eq!(p.settings.box_size, Some(2.0));
+        assert_eq!(p.settings.scene.box_size, Some(2.0));
         // The pace: as given, else by the response, as `jostle view`.
         assert_eq!(
             PageSettings::parse("").unwrap().pace(),

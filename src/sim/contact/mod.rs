@@ -75,9 +75,11 @@ use super::SimParams;
 macro_rules! model_enum {
     ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $code:literal, $label:literal;)+ }) => {
         $(#[$doc])*
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+        #[derive(
+            Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+        )]
         pub enum $name {
-            $($(#[$vdoc])* #[value(name = $label)] $variant,)+
+            $($(#[$vdoc])* #[value(name = $label)] #[serde(rename = $label)] $variant,)+
         }
 
         impl $name {
