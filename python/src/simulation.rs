@@ -91,7 +91,7 @@ fn float_array(
 
 impl Simulation {
     fn build(py: Python<'_>, start: Start, engine: &str, settings: Settings) -> PyResult<Self> {
-        let params = settings.params().map_err(to_py)?;
+        let params = settings.physics().map_err(to_py)?;
         let want = engine_choice(engine)?;
         let chosen = py
             .detach(|| EngineKind::choose(want, None))
@@ -111,13 +111,13 @@ impl Simulation {
         let (engine, state, origin) = match start {
             Start::Scene(spec) => {
                 let (engine, state) = py
-                    .detach(|| kind.build_scene(gpu.as_ref(), params, &spec))
+                    .detach(|| kind.build_scene(gpu.as_ref(), &params, &spec))
                     .map_err(to_py)?;
                 (engine, state, spec.describe(&params))
             }
             Start::State(state, origin) => {
                 let engine = py
-                    .detach(|| kind.build(gpu.as_ref(), params, &state))
+                    .detach(|| kind.build(gpu.as_ref(), &params, &state))
                     .map_err(to_py)?;
                 (engine, state, origin)
             }
@@ -129,7 +129,7 @@ impl Simulation {
             engine: Mutex::new(engine),
             kind,
             gpu,
-            params: params.into(),
+            params,
             steps_done: 0,
             origin,
             note: chosen.note,
@@ -382,7 +382,54 @@ impl Simulation {
             )));
         }
         let origin = format!("{} frame {frame}", path.display());
-        Self::build(py, Start::State(f.to_state(&params), origin), engine, s)
+        let materials = s.materials().map_err(to_py)?;
+        let state = f
+            .to_state_with(&params, &materials)
+            .map_err(|e| InvalidInputError::new_err(format!("{}: {e}", path.display())))?;
+        Self::build(py, Start::State(state, origin), engine, s)
+    }
+
+    /// The run a case file (TOML, as ``jostle run CASE``) describes: its
+    /// ``[run]`` spheres, engine and ``init`` file, its scene, model,
+    /// materials and boundaries; keywords replace the file's keys
+    /// (``friction=0.3`` replaces ``[material] friction``).
+    #[staticmethod]
+    #[pyo3(signature = (path, *, engine = None, **settings))]
+    fn from_case(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        engine: Option<&str>,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        crate::frames::must_exist(&path)?;
+        let case = jostle::sim::case::Case::read(&path).map_err(to_py)?;
+        let given = keywords::settings(settings, "from_case")?;
+        let s = case.settings.over(&given).map_err(to_py)?;
+        let run = s.run.clone();
+        let engine = engine
+            .map(str::to_string)
+            .or(run.engine.clone())
+            .unwrap_or_else(|| "auto".into());
+        match &run.init {
+            Some(init) => {
+                let frame = run.init_frame.unwrap_or(0);
+                let params = s.params().map_err(to_py)?;
+                crate::frames::must_exist(init)?;
+                let f = py
+                    .detach(|| jostle::io::read_frame(init, None, frame))
+                    .map_err(to_py)?;
+                let materials = s.materials().map_err(to_py)?;
+                let state = f
+                    .to_state_with(&params, &materials)
+                    .map_err(|e| InvalidInputError::new_err(format!("{}: {e}", init.display())))?;
+                let origin = format!("{} frame {frame} ({})", init.display(), path.display());
+                Self::build(py, Start::State(state, origin), &engine, s)
+            }
+            None => {
+                let spec = s.scene(run.spheres.unwrap_or(16384)).map_err(to_py)?;
+                Self::build(py, Start::Scene(spec), &engine, s)
+            }
+        }
     }
 
     /// Goes on from a checkpoint (``jostle run --checkpoint``): its state,

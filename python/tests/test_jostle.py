@@ -155,6 +155,73 @@ def test_python_state_matches_the_cli_bit_for_bit(tmp_path):
         assert np.abs(sim.omega).max() > 0  # they did rotate
 
 
+MIXTURE_CASE = """
+[run]
+engine = "cpu-seq"
+steps = 30
+init = "start.dump"
+
+[model]
+response = "dem"
+tangential = "history"
+dt = 5e-6
+
+[boundaries]
+walls = 1.2
+wall_material = "steel"
+
+[[materials]]
+name = "glass"
+density = 2500.0
+restitution = 0.9
+friction = 0.4
+
+[[materials]]
+name = "steel"
+density = 7800.0
+stiffness = 20000.0
+restitution = 0.6
+rolling_friction = 0.1
+
+[[pairs]]
+materials = ["glass", "steel"]
+friction = 0.2
+"""
+
+
+def test_a_case_file_runs_the_same_in_python_and_the_cli(tmp_path):
+    rng = np.random.default_rng(5)
+    n = 300
+    start = {
+        "positions": rng.uniform([-1, 0.1, -1], [1, 1.2, 1], (n, 3)),
+        "radii": rng.uniform(0.04, 0.06, n),
+        "velocities": rng.uniform(-1, 1, (n, 3)),
+        "type": rng.integers(1, 3, n),
+    }
+    jostle.write(tmp_path / "start.dump", start)
+    case = tmp_path / "mix.toml"
+    case.write_text(MIXTURE_CASE)
+    out = tmp_path / "cli.dump"
+    cli("run", case, "-q", "--out", out)
+    theirs = jostle.read(out)
+    sim = jostle.Simulation.from_case(case)
+    assert sim.n == n
+    sim.step(30)
+    assert np.array_equal(sim.positions, theirs["positions"].astype(np.float32))
+    assert np.array_equal(sim.velocities, theirs["velocities"].astype(np.float32))
+    # A keyword replaces the file's key, as a CLI option does.
+    other = jostle.Simulation.from_case(case, dt=2.5e-6)
+    other.step(30)
+    assert not np.array_equal(other.positions, sim.positions)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(MIXTURE_CASE.replace("friction = 0.4", "frction = 0.4"))
+    line = MIXTURE_CASE.split("\n").index("friction = 0.4") + 1
+    with pytest.raises(jostle.InvalidInputError, match=rf"bad.toml, line {line}: .*did you mean friction"):
+        jostle.Simulation.from_case(bad)
+    r = cli("run", bad, check=False)
+    assert r.returncode == 2 and "did you mean friction" in r.stderr
+
+
 @pytest.mark.parametrize("kwargs,flags", [
     ({"dt": -1}, ["--dt", "-1"]),
     ({"stiffness": -1}, ["--stiffness", "-1"]),

@@ -296,9 +296,6 @@ struct RunArgs {
     engine: EngineChoice,
 
     #[command(flatten)]
-    sim: SimArgs,
-
-    #[command(flatten)]
     init: InitArgs,
 
     #[command(flatten)]
@@ -324,6 +321,10 @@ struct RunArgs {
     /// The case file read into these options, if any.
     #[arg(skip)]
     case_path: Option<PathBuf>,
+
+    // Last: its sections' help headings would take the options after it.
+    #[command(flatten)]
+    sim: SimArgs,
 }
 
 /// Checkpoints and restarts.
@@ -370,10 +371,11 @@ struct VerifyArgs {
     steps: u32,
 
     #[command(flatten)]
-    sim: SimArgs,
-
-    #[command(flatten)]
     out: OutArgs,
+
+    // Last: its sections' help headings would take the options after it.
+    #[command(flatten)]
+    sim: SimArgs,
 }
 
 #[derive(Subcommand, Debug)]
