@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 use jostle::engines::{AnyEngine, EngineKind};
 use jostle::io::{Checkpoint, CheckpointReader, Trajectory};
 use jostle::sim::{
-    ParticleState, Response, SceneKind, SceneSpec, SimParams, Tolerance, compare_states,
+    Material, ParticleState, Physics, RadiusDistribution, Response, SceneKind, SceneSpec, Settings,
+    SimParams, Tolerance, compare_states,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,7 +26,7 @@ fn bits(s: &ParticleState) -> Vec<u32> {
         .collect()
 }
 
-fn checkpoint_of(e: &mut dyn AnyEngine, params: SimParams, steps: u64) -> Checkpoint {
+fn checkpoint_of(e: &mut dyn AnyEngine, params: impl Into<Physics>, steps: u64) -> Checkpoint {
     Checkpoint::of(e, params, steps, "a test").unwrap()
 }
 
@@ -69,7 +70,7 @@ type End = (ParticleState, Vec<u32>);
 fn straight_and_resumed(
     kind: EngineKind,
     build: &dyn Fn() -> Box<dyn AnyEngine>,
-    params: SimParams,
+    params: &Physics,
     first: u32,
     second: u32,
     dir: &Path,
@@ -109,7 +110,7 @@ fn a_restart_goes_on_bit_for_bit_on_every_deterministic_engine() {
     for kind in EngineKind::ALL {
         let build = || kind.build(Some(&ctx), params, &start).unwrap();
         let ((a, ha), (b, hb), c) =
-            straight_and_resumed(kind, &build, params, 150, 150, dir.path());
+            straight_and_resumed(kind, &build, &params.into(), 150, 150, dir.path());
         let contacts = c.history.ids.iter().filter(|&&i| i != u32::MAX).count();
         assert!(
             contacts > 1000,
@@ -152,7 +153,8 @@ fn a_pour_restarts_bit_for_bit_across_insertions() {
     let dir = tempfile::tempdir().unwrap();
     let kind = EngineKind::CpuGrid;
     let build = || kind.build_scene(None, params, &spec).unwrap().0;
-    let ((a, ha), (b, hb), c) = straight_and_resumed(kind, &build, params, 3000, 3000, dir.path());
+    let ((a, ha), (b, hb), c) =
+        straight_and_resumed(kind, &build, &params.into(), 3000, 3000, dir.path());
     let pour = c.resume.pour.expect("a pour keeps its schedule");
     assert!(
         c.state.len() < a.len() && a.len() as u32 <= pour.spec.total,
@@ -163,6 +165,73 @@ fn a_pour_restarts_bit_for_bit_across_insertions() {
     assert!(
         bits(&a) == bits(&b),
         "the pour's restart is not bit for bit"
+    );
+    assert_eq!(ha, hb);
+}
+
+#[test]
+fn a_mixture_pours_and_restarts_bit_for_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("mixture pour restart"));
+    let mut s = Settings::default();
+    s.model.response = Some(Response::Dem);
+    s.model.tangential_model = Some(jostle::sim::TangentialModel::History);
+    s.model.dt = Some(5e-5);
+    s.scene.seed = Some(rng.random());
+    s.scene.pour_rate = Some(700.0);
+    let base = Material::of_params("", &SimParams::default());
+    s.materials = vec![
+        Material {
+            name: "large".into(),
+            fraction: Some(0.3),
+            density: 2000.0,
+            radius: Some(RadiusDistribution::Normal {
+                mean: 0.04,
+                std: 0.004,
+            }),
+            friction: 0.3,
+            ..base.clone()
+        },
+        Material {
+            name: "small".into(),
+            fraction: Some(0.7),
+            radius: Some(RadiusDistribution::Discrete {
+                radii: vec![0.015, 0.02],
+                weights: vec![],
+            }),
+            density: 1000.0,
+            stiffness: 16000.0,
+            rolling_friction: 0.1,
+            ..base
+        },
+    ];
+    let physics = s.physics().unwrap();
+    let spec = SceneSpec {
+        kind: SceneKind::Pour,
+        ..s.scene(1500).unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let kind = EngineKind::CpuGrid;
+    let build = || kind.build_scene(None, &physics, &spec).unwrap().0;
+    let ((a, ha), (b, hb), c) =
+        straight_and_resumed(kind, &build, &physics, 6000, 6000, dir.path());
+    assert_eq!(c.params, physics, "the checkpoint keeps the pair table");
+    assert_eq!(
+        c.resume.pour.unwrap().spec.mixture,
+        spec.mixture,
+        "and the pour's mixture"
+    );
+    assert!(
+        c.state.len() < a.len(),
+        "spheres were inserted after the checkpoint"
+    );
+    let types: Vec<f32> = a.omegas.iter().map(|w| w.w).collect();
+    assert!(
+        types.contains(&0.0) && types.contains(&1.0),
+        "both materials poured"
+    );
+    assert!(
+        bits(&a) == bits(&b),
+        "the mixture's restart is not bit for bit"
     );
     assert_eq!(ha, hb);
 }

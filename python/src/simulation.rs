@@ -57,7 +57,7 @@ pub struct Simulation {
 
 /// How a new simulation starts.
 enum Start {
-    Scene(jostle::sim::SceneSpec),
+    Scene(Box<jostle::sim::SceneSpec>),
     State(ParticleState, String),
 }
 
@@ -287,7 +287,7 @@ impl Simulation {
     ) -> PyResult<Self> {
         let s = keywords::settings(settings, "Simulation")?;
         let spec = s.scene(n).map_err(to_py)?;
-        Self::build(py, Start::Scene(spec), engine, s)
+        Self::build(py, Start::Scene(Box::new(spec)), engine, s)
     }
 
     /// Your own spheres: ``positions`` (N×3), and optionally ``radii`` (N;
@@ -427,7 +427,7 @@ impl Simulation {
             }
             None => {
                 let spec = s.scene(run.spheres.unwrap_or(16384)).map_err(to_py)?;
-                Self::build(py, Start::Scene(spec), &engine, s)
+                Self::build(py, Start::Scene(Box::new(spec)), &engine, s)
             }
         }
     }

@@ -146,6 +146,10 @@ fn to_bytes(p: &PourResume) -> Vec<u8> {
     out.extend_from_slice(&p.rng_seed);
     out.extend_from_slice(&p.rng_stream.to_le_bytes());
     out.extend_from_slice(&p.rng_word_pos.to_le_bytes());
+    // The mixture, if any, as JSON after the fixed part.
+    if let Some(m) = &s.mixture {
+        out.extend(serde_json::to_vec(m).expect("a mixture serializes"));
+    }
     out
 }
 
@@ -169,6 +173,9 @@ fn from_bytes(b: &[u8]) -> Option<PourResume> {
     let rng_seed: [u8; 32] = take(32).try_into().expect("32 bytes");
     let rng_stream = u64::from_le_bytes(take(8).try_into().expect("8 bytes"));
     let rng_word_pos = u128::from_le_bytes(take(16).try_into().expect("16 bytes"));
+    let rest = &b[at..];
+    let mixture =
+        (!rest.is_empty()).then(|| serde_json::from_slice(rest).expect("rank 0 sent a mixture"));
     let v = |i: usize| glam::Vec3::new(f[i], f[i + 1], f[i + 2]);
     Some(PourResume {
         spec: PourSpec {
@@ -177,6 +184,7 @@ fn from_bytes(b: &[u8]) -> Option<PourResume> {
             region: (v(1), v(4)),
             radius_range: (f[7], f[8]),
             velocity: v(9),
+            mixture,
         },
         steps_done,
         rng_seed,
@@ -199,5 +207,35 @@ mod tests {
         let at = PourResume::new(spec, 1234, &rng);
         assert_eq!(from_bytes(&to_bytes(&at)), Some(at));
         assert_eq!(from_bytes(&[]), None);
+        // A mixture travels with it, every number exact.
+        use crate::sim::RadiusDistribution as D;
+        let parts = [
+            (
+                0.3,
+                D::Normal {
+                    mean: 0.013,
+                    std: 0.0011,
+                }
+                .radii(),
+                2500.0,
+            ),
+            (
+                0.7,
+                D::LogNormal {
+                    median: 0.017,
+                    sigma: 0.1,
+                }
+                .radii(),
+                1234.5,
+            ),
+        ];
+        let mixed = PourResume {
+            spec: PourSpec {
+                mixture: Some(crate::sim::Mixture::new(&parts, Default::default()).unwrap()),
+                ..spec
+            },
+            ..at
+        };
+        assert_eq!(from_bytes(&to_bytes(&mixed)), Some(mixed));
     }
 }

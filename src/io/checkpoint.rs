@@ -112,6 +112,9 @@ struct PourHeader {
     rng_seed: String,
     rng_stream: u64,
     rng_word_pos: String,
+    /// The materials the pour draws from (absent: one material).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mixture: Option<crate::sim::Mixture>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -411,6 +414,7 @@ impl CheckpointWriter {
                 rng_seed: p.rng_seed.iter().map(|b| format!("{b:02x}")).collect(),
                 rng_stream: p.rng_stream,
                 rng_word_pos: p.rng_word_pos.to_string(),
+                mixture: p.spec.mixture,
             }),
             sections: [("params", params_bytes), ("pairs", pair_bytes)]
                 .into_iter()
@@ -921,6 +925,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
                         region: (Vec3::new(r[0], r[1], r[2]), Vec3::new(r[3], r[4], r[5])),
                         radius_range: (p.radius_range[0], p.radius_range[1]),
                         velocity: Vec3::from_array(p.velocity),
+                        mixture: p.mixture,
                     },
                     steps_done: p.steps_done,
                     rng_seed: seed

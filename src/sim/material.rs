@@ -92,6 +92,19 @@ pub struct Material {
     /// Twisting damping, N·m·s/rad; 0 Marshall. Default 0.
     #[serde(default)]
     pub twisting_damping: f32,
+    /// The built-in scenes' and the pour's share of this material, by
+    /// number or by mass (`[scene] fraction_by`); the fractions of a list
+    /// sum to 1. Default: none (with no fractions every sphere is of the
+    /// first material).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f32>,
+    /// The radii of this material's spheres in the built-in scenes and the
+    /// pour (`{ kind = "uniform", min = …, max = … }`, `normal` with
+    /// `mean`/`std`, `log-normal` with `median`/`sigma`, `discrete` with
+    /// `radii` and `weights`, `fixed` with `radius`). Default: the scene's
+    /// `radius` or `radius_range`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<super::RadiusDistribution>,
 }
 
 pub(crate) mod defaults {
@@ -135,12 +148,25 @@ impl Material {
             twisting_friction: p.twisting_friction,
             twisting_stiffness: p.twisting_stiffness,
             twisting_damping: p.twisting_damping,
+            fraction: None,
+            radius: None,
         }
     }
 
     /// Checks every value; the message names the material, the key, the
     /// value and the limit.
     pub fn validate(&self) -> Result<(), Error> {
+        if let Some(f) = self.fraction
+            && !(f.is_finite() && (0.0..=1.0).contains(&f))
+        {
+            return Err(Error::invalid(format!(
+                "material {:?}: fraction = {f} must lie in [0, 1]",
+                self.name
+            )));
+        }
+        if let Some(r) = &self.radius {
+            r.validate(&format!("material {:?}", self.name))?;
+        }
         let bad = |key: &str, v: f32, limit: &str| {
             Err(Error::invalid(format!(
                 "material {:?}: {key} = {v} {limit}",

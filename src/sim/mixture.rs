@@ -49,7 +49,7 @@ pub enum RadiusDistribution {
 
 /// [`RadiusDistribution`] in a fixed size, so scenes and pours that hold
 /// it stay `Copy`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Radii {
     Uniform(f32, f32),
     Normal(f32, f32),
@@ -71,14 +71,26 @@ impl RadiusDistribution {
             RadiusDistribution::Fixed { radius } if !positive(*radius) => {
                 bad(format!("{radius} must be positive and finite"))
             }
-            RadiusDistribution::Uniform { min, max } if !(positive(*min) && min <= max && max.is_finite()) => {
-                bad(format!("uniform min = {min}, max = {max}: give 0 < min ≤ max"))
+            RadiusDistribution::Uniform { min, max }
+                if !(positive(*min) && min <= max && max.is_finite()) =>
+            {
+                bad(format!(
+                    "uniform min = {min}, max = {max}: give 0 < min ≤ max"
+                ))
             }
-            RadiusDistribution::Normal { mean, std } if !(positive(*mean) && std.is_finite() && *std >= 0.0) => {
-                bad(format!("normal mean = {mean}, std = {std}: give mean > 0 and std ≥ 0"))
+            RadiusDistribution::Normal { mean, std }
+                if !(positive(*mean) && std.is_finite() && *std >= 0.0) =>
+            {
+                bad(format!(
+                    "normal mean = {mean}, std = {std}: give mean > 0 and std ≥ 0"
+                ))
             }
-            RadiusDistribution::LogNormal { median, sigma } if !(positive(*median) && sigma.is_finite() && *sigma >= 0.0) => {
-                bad(format!("log-normal median = {median}, sigma = {sigma}: give median > 0 and sigma ≥ 0"))
+            RadiusDistribution::LogNormal { median, sigma }
+                if !(positive(*median) && sigma.is_finite() && *sigma >= 0.0) =>
+            {
+                bad(format!(
+                    "log-normal median = {median}, sigma = {sigma}: give median > 0 and sigma ≥ 0"
+                ))
             }
             RadiusDistribution::Discrete { radii, weights } => {
                 if radii.is_empty() || radii.len() > MAX_DISCRETE {
@@ -281,7 +293,7 @@ pub enum FractionBy {
 /// The materials a scene draws its spheres from, in fixed size (scenes and
 /// pours stay `Copy`): for each material (by type) its fraction by number,
 /// cumulated, its radii and its density.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mixture {
     pub types: u8,
     /// Cumulative fractions by number, the last 1.
@@ -375,10 +387,22 @@ mod tests {
     #[test]
     fn each_distribution_draws_within_its_bounds_with_its_mean_cube() {
         let cases = [
-            RadiusDistribution::Uniform { min: 0.01, max: 0.03 },
-            RadiusDistribution::Normal { mean: 0.02, std: 0.003 },
-            RadiusDistribution::LogNormal { median: 0.02, sigma: 0.2 },
-            RadiusDistribution::Discrete { radii: vec![0.01, 0.03], weights: vec![3.0, 1.0] },
+            RadiusDistribution::Uniform {
+                min: 0.01,
+                max: 0.03,
+            },
+            RadiusDistribution::Normal {
+                mean: 0.02,
+                std: 0.003,
+            },
+            RadiusDistribution::LogNormal {
+                median: 0.02,
+                sigma: 0.2,
+            },
+            RadiusDistribution::Discrete {
+                radii: vec![0.01, 0.03],
+                weights: vec![3.0, 1.0],
+            },
             RadiusDistribution::Fixed { radius: 0.02 },
         ];
         for d in cases {
@@ -394,7 +418,11 @@ mod tests {
                 cube += f64::from(r).powi(3);
             }
             let want = radii.mean_cube();
-            assert!((cube / f64::from(n) / want - 1.0).abs() < 0.01, "{d:?}: {} vs {want}", cube / f64::from(n));
+            assert!(
+                (cube / f64::from(n) / want - 1.0).abs() < 0.01,
+                "{d:?}: {} vs {want}",
+                cube / f64::from(n)
+            );
         }
     }
 
@@ -427,10 +455,34 @@ mod tests {
     #[test]
     fn bad_distributions_are_refused() {
         for (d, needle) in [
-            (RadiusDistribution::Uniform { min: 0.03, max: 0.01 }, "0 < min ≤ max"),
-            (RadiusDistribution::Normal { mean: -1.0, std: 0.1 }, "mean > 0"),
-            (RadiusDistribution::Discrete { radii: vec![], weights: vec![] }, "1 to 8"),
-            (RadiusDistribution::Discrete { radii: vec![0.1], weights: vec![1.0, 2.0] }, "2 weights"),
+            (
+                RadiusDistribution::Uniform {
+                    min: 0.03,
+                    max: 0.01,
+                },
+                "0 < min ≤ max",
+            ),
+            (
+                RadiusDistribution::Normal {
+                    mean: -1.0,
+                    std: 0.1,
+                },
+                "mean > 0",
+            ),
+            (
+                RadiusDistribution::Discrete {
+                    radii: vec![],
+                    weights: vec![],
+                },
+                "1 to 8",
+            ),
+            (
+                RadiusDistribution::Discrete {
+                    radii: vec![0.1],
+                    weights: vec![1.0, 2.0],
+                },
+                "2 weights",
+            ),
         ] {
             let msg = d.validate("material \"a\"").unwrap_err().to_string();
             assert!(msg.contains(needle), "{msg}");

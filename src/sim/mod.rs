@@ -13,6 +13,7 @@ mod engine;
 pub mod history;
 pub mod integrate;
 mod material;
+pub mod mixture;
 mod model;
 mod params;
 pub mod physics;
@@ -29,6 +30,7 @@ pub use contact::{
 };
 pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
 pub use material::{Material, Materials, PairOverride, WALL, WallMaterial};
+pub use mixture::{FractionBy, Mixture, RadiusDistribution};
 pub use model::Physics;
 pub use params::{MAX_CONTACT_SLOTS, PERIODIC_X, PERIODIC_Z, Response, SimParams};
 pub use scene::{DEFAULT_VOLUME_FRACTION, SceneBuilder, SceneKind, SceneSpec};

@@ -27,6 +27,10 @@ pub struct PourSpec {
     pub radius_range: (f32, f32),
     /// Velocity the spheres start with.
     pub velocity: Vec3,
+    /// The materials, fractions and radius distributions the spheres are
+    /// drawn from (`radius_range` then holds their bounds); `None`: one
+    /// material, radii uniform in `radius_range`.
+    pub mixture: Option<super::Mixture>,
 }
 
 impl PourSpec {
@@ -54,6 +58,7 @@ impl PourSpec {
             ),
             radius_range,
             velocity: Vec3::ZERO,
+            mixture: None,
         }
     }
 
@@ -190,10 +195,16 @@ pub fn insert(
     let mut placed = 0;
     'sphere: for _ in 0..count {
         let (ra, rb) = spec.radius_range;
-        let r = if rb > ra {
-            rng.random_range(ra..=rb)
-        } else {
-            ra
+        let (ty, r, mass) = match &spec.mixture {
+            Some(m) => m.sample(rng),
+            None => {
+                let r = if rb > ra {
+                    rng.random_range(ra..=rb)
+                } else {
+                    ra
+                };
+                (0, r, params.mass_of(r))
+            }
         };
         for _ in 0..100 {
             let mut c = Vec3::ZERO;
@@ -222,11 +233,12 @@ pub fn insert(
                 let p = c.extend(r);
                 grid.entry(k).or_default().push(p);
                 state.positions.push(p);
-                state
-                    .velocities
-                    .push(spec.velocity.extend(params.mass_of(r)));
-                state.colours.push(Vec4::new(0.85, 0.55, 0.25, 0.0));
-                state.omegas.push(Vec4::ZERO);
+                state.velocities.push(spec.velocity.extend(mass));
+                state.colours.push(match &spec.mixture {
+                    Some(_) => super::scene::type_colour(ty).extend(0.0),
+                    None => Vec4::new(0.85, 0.55, 0.25, 0.0),
+                });
+                state.omegas.push(Vec4::new(0.0, 0.0, 0.0, ty as f32));
                 placed += 1;
                 continue 'sphere;
             }

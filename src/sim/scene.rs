@@ -77,6 +77,10 @@ pub struct SceneSpec {
     /// `pour`: width (x and z) of the insertion region, m. Default 10
     /// largest diameters.
     pub pour_width: Option<f32>,
+    /// The materials the spheres are drawn from, with their fractions and
+    /// radii (each sphere's type, radius and mass); `None`: one material,
+    /// `radius_range` or `SimParams::radius`.
+    pub mixture: Option<super::Mixture>,
 }
 
 impl SceneSpec {
@@ -89,6 +93,16 @@ impl SceneSpec {
             radius_range: None,
             pour_rate: None,
             pour_width: None,
+            mixture: None,
+        }
+    }
+
+    /// The smallest and largest radius of the scene's spheres.
+    pub fn radius_bounds(&self, params: &SimParams) -> (f32, f32) {
+        match (&self.mixture, self.radius_range) {
+            (Some(m), _) => m.bounds(),
+            (None, Some(range)) => range,
+            (None, None) => (params.radius, params.radius),
         }
     }
 
@@ -129,12 +143,19 @@ impl SceneSpec {
     /// One line naming the scene: kind, N, seed, radius (and the `random`
     /// cube's side), where a run says it started from.
     pub fn describe(&self, params: &SimParams) -> String {
+        let sizes = match (&self.mixture, self.radius_range) {
+            (Some(m), _) => {
+                let (lo, hi) = m.bounds();
+                format!("{} materials, radii {lo}–{hi} m", m.types)
+            }
+            (None, Some((lo, hi))) => format!("radii {lo}–{hi} m"),
+            (None, None) => format!("radius {} m", params.radius),
+        };
         let mut line = format!(
-            "{}, N = {}, seed {}, radius {} m",
+            "{}, N = {}, seed {}, {sizes}",
             self.kind.name(),
             self.count,
             params.seed,
-            params.radius
         );
         if self.kind == SceneKind::Random {
             line += &format!(", box {:.3} m", self.random_box_side(params));
@@ -152,14 +173,17 @@ impl SceneSpec {
 
     /// The `pour` scene's insertion.
     pub fn pour(&self, params: &SimParams) -> super::pour::PourSpec {
-        let range = self.radius_range.unwrap_or((params.radius, params.radius));
-        super::pour::PourSpec::centred(
-            self.count,
-            self.pour_rate.unwrap_or(self.count as f32),
-            self.pour_width.unwrap_or(20.0 * range.1),
-            range,
-            params,
-        )
+        let range = self.radius_bounds(params);
+        super::pour::PourSpec {
+            mixture: self.mixture,
+            ..super::pour::PourSpec::centred(
+                self.count,
+                self.pour_rate.unwrap_or(self.count as f32),
+                self.pour_width.unwrap_or(20.0 * range.1),
+                range,
+                params,
+            )
+        }
     }
 
     /// Builds the start state. Fails only on invalid input.
@@ -185,7 +209,7 @@ impl SceneSpec {
         // Spacings and heights use the largest radius; each sphere draws
         // its own when the scene is polydisperse (only then, so the
         // monodisperse scenes keep their random sequence).
-        let r = self.radius_range.map_or(params.radius, |(_, hi)| hi);
+        let r = self.radius_bounds(params).1;
         let layout = match self.kind {
             SceneKind::Random => {
                 let side = self.random_box_side(params);
@@ -244,6 +268,7 @@ impl SceneSpec {
             rng: ChaCha8Rng::seed_from_u64(u64::from(params.seed)),
             r,
             range: self.radius_range,
+            mixture: self.mixture,
             layout,
             next: 0,
             n,
@@ -286,6 +311,7 @@ pub struct SceneBuilder {
     /// The largest radius, and the range each sphere draws from.
     r: f32,
     range: Option<(f32, f32)>,
+    mixture: Option<super::Mixture>,
     layout: Layout,
     /// The next sphere's id, and the scene's count.
     next: usize,
@@ -306,6 +332,14 @@ impl SceneBuilder {
     /// The smallest radius a sphere of the scene can have, and its mass
     /// (for the time-step check before the spheres exist).
     pub fn smallest(&self) -> (f32, f32) {
+        if let Some(m) = &self.mixture {
+            let r = m.bounds().0;
+            let rho = m.density[..m.types as usize]
+                .iter()
+                .copied()
+                .fold(f32::INFINITY, f32::min);
+            return (rho * 4.0 / 3.0 * std::f32::consts::PI * r * r * r, r);
+        }
         let r = self.range.map_or(self.r, |(lo, _)| lo);
         (self.params.mass_of(r), r)
     }
@@ -330,11 +364,27 @@ impl SceneBuilder {
             })?;
         }
         let (params, r, h) = (&self.params, self.r, self.params.ground_height);
-        let range = self.range;
-        let radius = |rng: &mut ChaCha8Rng| match range {
-            Some((lo, hi)) if hi > lo => rng.random_range(lo..=hi),
-            Some((lo, _)) => lo,
-            None => r,
+        let (range, mixture) = (self.range, self.mixture);
+        // A sphere's type, radius and mass: drawn from the mixture, or of
+        // the one material (its radius drawn only when polydisperse, so
+        // the monodisperse scenes keep their random sequence).
+        let sphere = |rng: &mut ChaCha8Rng| -> (u32, f32, f32) {
+            if let Some(m) = &mixture {
+                return m.sample(rng);
+            }
+            let ri = match range {
+                Some((lo, hi)) if hi > lo => rng.random_range(lo..=hi),
+                Some((lo, _)) => lo,
+                None => r,
+            };
+            (0, ri, params.mass_of(ri))
+        };
+        let colour = |ty: u32, own: Vec3| {
+            if mixture.is_some() {
+                type_colour(ty)
+            } else {
+                own
+            }
         };
         let rng = &mut self.rng;
         for i in self.next..self.next + count {
@@ -346,9 +396,9 @@ impl SceneBuilder {
                         rng.random_range(-0.5..0.5) * wz,
                     );
                     let vy = rng.random_range(-1.0..1.0);
-                    let ri = radius(rng);
-                    let m = params.mass_of(ri);
-                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), hue(i as f32 * GOLDEN));
+                    let (ty, ri, m) = sphere(rng);
+                    let rgb = colour(ty, hue(i as f32 * GOLDEN));
+                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), rgb, ty);
                 }
                 Layout::Aligned {
                     wg,
@@ -367,14 +417,9 @@ impl SceneBuilder {
                         origin + bz as f32 * block_pitch + lz as f32 * spacing,
                     );
                     let vy = rng.random_range(-1.0..1.0);
-                    let ri = radius(rng);
-                    state.push(
-                        c,
-                        ri,
-                        params.mass_of(ri),
-                        Vec3::new(0.0, vy, 0.0),
-                        hue(group as f32 * GOLDEN),
-                    );
+                    let (ty, ri, m) = sphere(rng);
+                    let rgb = colour(ty, hue(group as f32 * GOLDEN));
+                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), rgb, ty);
                 }
                 Layout::Lattice {
                     nx,
@@ -396,14 +441,9 @@ impl SceneBuilder {
                         rng.random_range(-jitter..=jitter),
                     );
                     let vy = rng.random_range(-1.0..=0.0);
-                    let ri = radius(rng);
-                    state.push(
-                        c,
-                        ri,
-                        params.mass_of(ri),
-                        Vec3::new(0.0, vy, 0.0),
-                        hue(ly as f32 * GOLDEN),
-                    );
+                    let (ty, ri, m) = sphere(rng);
+                    let rgb = colour(ty, hue(ly as f32 * GOLDEN));
+                    state.push(c, ri, m, Vec3::new(0.0, vy, 0.0), rgb, ty);
                 }
             }
         }
@@ -413,12 +453,18 @@ impl SceneBuilder {
 }
 
 impl ParticleState {
-    fn push(&mut self, centre: Vec3, radius: f32, mass: f32, velocity: Vec3, rgb: Vec3) {
+    fn push(&mut self, centre: Vec3, radius: f32, mass: f32, velocity: Vec3, rgb: Vec3, ty: u32) {
         self.positions.push(centre.extend(radius));
         self.velocities.push(velocity.extend(mass));
         self.colours.push(rgb.extend(0.0));
-        self.omegas.push(glam::Vec4::ZERO);
+        self.omegas.push(glam::Vec4::new(0.0, 0.0, 0.0, ty as f32));
     }
+}
+
+/// The colour of a sphere of type `ty` in a mixture: one hue per type,
+/// spread around the colour wheel.
+pub fn type_colour(ty: u32) -> Vec3 {
+    hue(ty as f32 * GOLDEN + 0.1)
 }
 
 /// Fractional part of the golden ratio: successive multiples spread hues

@@ -17,9 +17,10 @@
 use clap::Args;
 use serde::{Deserialize, Serialize};
 
+use super::mixture::Radii;
 use super::{
-    DampingForm, DampingMode, Material, Materials, NormalModel, PERIODIC_X, PERIODIC_Z,
-    PairOverride, ParticleState, Physics, Response, SceneKind, SceneSpec, SimParams,
+    DampingForm, DampingMode, FractionBy, Material, Materials, Mixture, NormalModel, PERIODIC_X,
+    PERIODIC_Z, PairOverride, ParticleState, Physics, Response, SceneKind, SceneSpec, SimParams,
     TangentialModel, WallMaterial,
 };
 use crate::Error;
@@ -147,6 +148,12 @@ pub struct SceneSettings {
     #[arg(long, allow_negative_numbers = true)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pour_width: Option<f32>,
+
+    /// What a case file's material `fraction`s count: `number` (of
+    /// spheres) or `mass`. Default `number`.
+    #[arg(long, value_enum)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fraction_by: Option<FractionBy>,
 }
 is_empty!(SceneSettings);
 
@@ -623,10 +630,12 @@ impl Settings {
             rolling_friction: m.rolling_friction.unwrap_or(0.0),
             rolling_stiffness: m.rolling_stiffness.unwrap_or(0.0),
             rolling_damping: m.rolling_damping.unwrap_or(0.0),
-            contact_slots: mo.contact_slots.unwrap_or(match s.radius_range {
-                Some((lo, hi)) if lo > 0.0 && hi >= lo => SimParams::contact_slots_for(hi / lo),
-                _ => d.contact_slots,
-            }),
+            contact_slots: mo.contact_slots.unwrap_or(
+                match self.mixture()?.map(|m| m.bounds()).or(s.radius_range) {
+                    Some((lo, hi)) if lo > 0.0 && hi >= lo => SimParams::contact_slots_for(hi / lo),
+                    _ => d.contact_slots,
+                },
+            ),
             periodic,
             period: b.domain.unwrap_or([0.0; 2]),
             twisting_friction: m.twisting_friction.unwrap_or(0.0),
@@ -708,6 +717,41 @@ impl Settings {
         Physics::new(p, materials.table(&p)?)
     }
 
+    /// The materials the built-in scenes and the pour draw from: `None`
+    /// (every sphere of the first material, radii as `radius` or
+    /// `radius_range` say) unless a material gives a `fraction` or the
+    /// first a `radius`. The fractions must sum to 1.
+    pub fn mixture(&self) -> Result<Option<Mixture>, Error> {
+        let list = &self.materials;
+        let fractions = list.iter().any(|m| m.fraction.is_some());
+        if list.is_empty() || !(fractions || list[0].radius.is_some()) {
+            return Ok(None);
+        }
+        for m in list {
+            m.validate()?;
+        }
+        let r = self.scene.radius.unwrap_or(SimParams::default().radius);
+        let plain = match self.scene.radius_range {
+            Some((lo, hi)) => Radii::Uniform(lo, hi),
+            None => Radii::Uniform(r, r),
+        };
+        let parts: Vec<(f32, Radii, f32)> = list
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let f = match (fractions, k) {
+                    (true, _) => m.fraction.unwrap_or(0.0),
+                    (false, 0) => 1.0,
+                    (false, _) => 0.0,
+                };
+                (f, m.radius.as_ref().map_or(plain, |d| d.radii()), m.density)
+            })
+            .collect();
+        Mixture::new(&parts, self.scene.fraction_by.unwrap_or_default())
+            .map(Some)
+            .map_err(|e| Error::invalid(format!("[[materials]]: {e}")))
+    }
+
     /// The built-in scene of `count` spheres, checked.
     pub fn scene(&self, count: u32) -> Result<SceneSpec, Error> {
         let s = &self.scene;
@@ -716,6 +760,7 @@ impl Settings {
             radius_range: s.radius_range,
             pour_rate: s.pour_rate,
             pour_width: s.pour_width,
+            mixture: self.mixture()?,
             ..SceneSpec::new(s.scene.unwrap_or(SceneKind::Random), count)
         };
         spec.validate()?;
@@ -772,6 +817,7 @@ pub fn keys() -> Vec<(&'static str, String)> {
     full.scene.radius_range = Some((0.01, 0.02));
     full.scene.pour_rate = Some(1.0);
     full.scene.pour_width = Some(1.0);
+    full.scene.fraction_by = Some(FractionBy::Number);
     full.model.strict = true;
     full.boundaries.periodic = Some(vec![Axis::X]);
     full.boundaries.domain = Some([1.0, 1.0]);
@@ -879,6 +925,108 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("normal") && err.contains("hooke"), "{err}");
+    }
+
+    fn two_sizes() -> Settings {
+        use super::super::RadiusDistribution;
+        with(|s| {
+            s.model.response = Some(Response::Dem);
+            s.materials = vec![
+                Material {
+                    fraction: Some(0.25),
+                    density: 3000.0,
+                    radius: Some(RadiusDistribution::Fixed { radius: 0.04 }),
+                    ..Material::of_params("large", &SimParams::default())
+                },
+                Material {
+                    fraction: Some(0.75),
+                    density: 1000.0,
+                    radius: Some(RadiusDistribution::Uniform {
+                        min: 0.01,
+                        max: 0.02,
+                    }),
+                    ..Material::of_params("small", &SimParams::default())
+                },
+            ];
+        })
+    }
+
+    #[test]
+    fn a_mixture_draws_types_radii_and_masses_by_material() {
+        let s = two_sizes();
+        let p = s.params().unwrap();
+        // Contact slots for the size ratio of the mixture (4).
+        assert_eq!(p.contact_slots, SimParams::contact_slots_for(4.0));
+        for kind in [SceneKind::Lattice, SceneKind::Random] {
+            let spec = SceneSpec {
+                kind,
+                ..s.scene(2000).unwrap()
+            };
+            let state = spec.build(&p).unwrap();
+            assert_eq!(state, spec.build(&p).unwrap(), "seeded");
+            let large = state.omegas.iter().filter(|w| w.w == 0.0).count();
+            assert!(
+                (400..600).contains(&large),
+                "{kind:?}: {large} large of 2000"
+            );
+            for i in 0..state.len() {
+                let (r, m, t) = (
+                    state.positions[i].w,
+                    state.velocities[i].w,
+                    state.omegas[i].w,
+                );
+                let (rho, lo, hi) = if t == 0.0 {
+                    (3000.0, 0.04, 0.04)
+                } else {
+                    (1000.0, 0.01, 0.02)
+                };
+                assert!(r >= lo && r <= hi, "{r}");
+                assert!((m - rho * 4.0 / 3.0 * std::f32::consts::PI * r * r * r).abs() <= 1e-6 * m);
+            }
+            // The lattice spaces for the largest sphere: no overlaps.
+            if kind == SceneKind::Lattice {
+                let q = &state.positions;
+                assert!(
+                    q.windows(2)
+                        .all(|w| (w[0] - w[1]).truncate().length() > w[0].w + w[1].w)
+                );
+            }
+        }
+        // By mass, a quarter of the mass is large: 0.65 % of the spheres,
+        // so 40000 of them for about 260 large ones (the scene's seed is
+        // fixed: the share is the same every run).
+        let mut m = two_sizes();
+        m.scene.fraction_by = Some(FractionBy::Mass);
+        let state = m.scene(40000).unwrap().build(&m.params().unwrap()).unwrap();
+        let (mut big, mut all) = (0.0f64, 0.0f64);
+        for i in 0..state.len() {
+            let w = f64::from(state.velocities[i].w);
+            all += w;
+            if state.omegas[i].w == 0.0 {
+                big += w;
+            }
+        }
+        assert!((big / all - 0.25).abs() < 0.03, "{}", big / all);
+        // The pour draws the same mixture.
+        let pour = SceneSpec {
+            kind: SceneKind::Pour,
+            ..s.scene(500).unwrap()
+        };
+        let spec = pour.pour(&p);
+        assert_eq!(spec.radius_range, (0.01, 0.04));
+        let (mut poured, mut rng) = spec.first_batch(&p).unwrap();
+        super::super::pour::insert(&mut poured, &spec, &p, 200, &mut rng);
+        let large = poured.omegas.iter().filter(|w| w.w == 0.0).count();
+        assert!(
+            large > 10 && large < poured.len() / 2,
+            "{large} of {}",
+            poured.len()
+        );
+        // Fractions that do not sum to 1 are refused.
+        let mut bad = two_sizes();
+        bad.materials[1].fraction = Some(0.5);
+        let err = bad.scene(10).unwrap_err().to_string();
+        assert!(err.contains("sum to 0.75"), "{err}");
     }
 
     #[test]
