@@ -88,3 +88,10 @@ fn linear_spring_dashpot_matches_its_closed_forms() {
     let ctx = common::gpu();
     check(physics::linear_spring_dashpot(&runner(&ctx)).unwrap());
 }
+
+#[test]
+fn per_mass_damping_and_two_materials_match_their_closed_forms() {
+    let ctx = common::gpu();
+    check(physics::per_mass_damping(&runner(&ctx)).unwrap());
+    check(physics::two_material_impact(&runner(&ctx)).unwrap());
+}

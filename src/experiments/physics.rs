@@ -14,7 +14,9 @@
 //! - rolling resistance: the spin's linear decay, rolling and spinning in
 //!   place;
 //! - the linear spring–dashpot's restitution and contact time for each
-//!   damping mode.
+//!   damping mode, and with per-mass damping (ζ = γ'·√m*/(2√k));
+//! - two materials head on: the elastic Hertz impact with the mixed E*
+//!   and unequal masses, and the restitution of the pair, √(eᵢ·eⱼ).
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -25,7 +27,9 @@ use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
 use crate::sim::analytic;
-use crate::sim::{DampingMode, Engine, NormalModel, ParticleState, SimParams};
+use crate::sim::{
+    DampingMode, Engine, Material, Materials, NormalModel, ParticleState, Physics, SimParams,
+};
 
 /// One measured quantity of one case.
 #[derive(Clone, Debug)]
@@ -114,13 +118,14 @@ pub struct Runner<'a> {
 impl Runner<'_> {
     fn each(
         &self,
-        params: SimParams,
+        params: impl Into<Physics>,
         state: &ParticleState,
         mut measure: impl FnMut(&mut dyn Engine) -> Result<Vec<f64>, Error>,
     ) -> Result<Vec<(String, Vec<f64>)>, Error> {
+        let params: Physics = params.into();
         let mut out = Vec::new();
         for kind in &self.engines {
-            let mut engine = kind.build(self.gpu, params, state)?;
+            let mut engine = kind.build(self.gpu, &params, state)?;
             out.push((kind.name().to_string(), measure(engine.as_mut())?));
         }
         Ok(out)
@@ -573,6 +578,152 @@ pub fn linear_spring_dashpot(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     Ok(out)
 }
 
+/// The linear spring–dashpot with per-mass damping (LAMMPS' γ form:
+/// γ = γ'·m*), unequal spheres head on, dashpot always: the ratio of the
+/// pair is ζ = γ'·√m*/(2√k), restitution and contact time as the closed
+/// forms of that ζ.
+pub fn per_mass_damping(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
+    let (ra, rb, v, gamma) = (0.1f32, 0.07f32, 0.5f32, 500.0f32);
+    let p = SimParams {
+        response: 1,
+        gravity: [0.0; 3],
+        ground_height: -10.0,
+        damping_form: crate::sim::DampingForm::PerMass.code(),
+        damping: gamma,
+        tangential_damping: 0.0,
+        damping_mode: DampingMode::Always.code(),
+        dt: 5e-6,
+        ..Default::default()
+    };
+    let (ma, mb) = (f64::from(p.mass_of(ra)), f64::from(p.mass_of(rb)));
+    let m_eff = ma * mb / (ma + mb);
+    let k = f64::from(p.stiffness);
+    let zeta = f64::from(gamma) * m_eff.sqrt() / (2.0 * k.sqrt());
+    let omega0 = (k / m_eff).sqrt();
+    let start = spheres(
+        &p,
+        &[
+            (Vec3::new(-ra - 1e-6, 0.0, 0.0), ra, Vec3::X * v, Vec3::ZERO),
+            (Vec3::new(rb + 1e-6, 0.0, 0.0), rb, -Vec3::X * v, Vec3::ZERO),
+        ],
+    );
+    let measured = run.each(p, &start, |e| {
+        let res = impact_probe(e, 4000, p.dt, |s| {
+            let dist = (s.positions[1] - s.positions[0]).truncate().length();
+            (f64::from(ra + rb - dist), f64::from(s.velocities[0].x), ma)
+        })?;
+        let s = e.read_state()?;
+        let e_out = f64::from(s.velocities[1].x - s.velocities[0].x) / f64::from(2.0 * v);
+        Ok(vec![e_out, res[2]])
+    })?;
+    Ok(rows(
+        &format!("per-mass damping γ' = {gamma} 1/s, unequal spheres (ζ = {zeta:.4})"),
+        &[
+            (
+                "restitution",
+                analytic::linear_restitution(DampingMode::Always, zeta),
+                0.01,
+            ),
+            (
+                "contact time (s)",
+                analytic::linear_contact_time(DampingMode::Always, zeta, omega0),
+                0.01,
+            ),
+        ],
+        &measured,
+    ))
+}
+
+/// Two materials head on, Hertz: a glass sphere and a steel one (unequal
+/// radii and masses). Elastic (e = 1 for both): δmax, Fmax and the
+/// contact time of the Hertz impact with the mixed E* (1/E* = (1−νᵢ²)/Eᵢ +
+/// (1−νⱼ²)/Eⱼ), R* and m*. Damped (e = 0.9 and 0.6): the pair rebounds
+/// with √(0.9·0.6), the mixing rule's restitution.
+pub fn two_material_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
+    let (ra, rb, v) = (0.01f32, 0.006f32, 2.0f32);
+    let base = SimParams {
+        damping_form: crate::sim::DampingForm::Ratio.code(),
+        damping_mode: DampingMode::NoTension.code(),
+        ..hertz(63e9, 0.24, 2500.0, 2e-8)
+    };
+    let material = |name: &str, density, youngs, poisson, e| Material {
+        name: String::from(name),
+        density,
+        youngs,
+        poisson,
+        restitution: Some(e),
+        damping: None,
+        tangential_damping: None,
+        friction: 0.0,
+        ..Material::of_params("", &base)
+    };
+    let (ea, eb) = (0.9f32, 0.6f32);
+    let mut out = Vec::new();
+    for elastic in [true, false] {
+        let (e1, e2) = if elastic { (1.0, 1.0) } else { (ea, eb) };
+        let materials = Materials {
+            list: vec![
+                material("glass", 2500.0, 63e9, 0.24, e1),
+                material("steel", 7800.0, 200e9, 0.3, e2),
+            ],
+            ..Materials::default()
+        };
+        let physics = Physics::new(base, materials.table(&base)?)?;
+        let mut start = spheres(
+            &base,
+            &[
+                (Vec3::new(-ra - 1e-7, 0.0, 0.0), ra, Vec3::X * v, Vec3::ZERO),
+                (Vec3::new(rb + 1e-7, 0.0, 0.0), rb, -Vec3::X * v, Vec3::ZERO),
+            ],
+        );
+        start.omegas[1].w = 1.0;
+        for (i, m) in materials.list.iter().enumerate() {
+            start.velocities[i].w = m.mass_of(start.positions[i].w);
+        }
+        let (ma, mb) = (
+            f64::from(start.velocities[0].w),
+            f64::from(start.velocities[1].w),
+        );
+        let m_eff = ma * mb / (ma + mb);
+        let r_eff = f64::from(ra) * f64::from(rb) / f64::from(ra + rb);
+        let e_star = 1.0 / ((1.0 - 0.24f64 * 0.24) / 63e9 + (1.0 - 0.3f64 * 0.3) / 200e9);
+        let measured = run.each(&physics, &start, |e| {
+            let mut res = impact_probe(e, 20000, base.dt, |s| {
+                let dist = (s.positions[1] - s.positions[0]).truncate().length();
+                (f64::from(ra + rb - dist), f64::from(s.velocities[0].x), ma)
+            })?;
+            let s = e.read_state()?;
+            res.push(f64::from(s.velocities[1].x - s.velocities[0].x) / f64::from(2.0 * v));
+            Ok(res)
+        })?;
+        if elastic {
+            let (d, f, t) = analytic::hertz_impact(m_eff, r_eff, e_star, 2.0 * f64::from(v));
+            let measured: Vec<(String, Vec<f64>)> = measured
+                .into_iter()
+                .map(|(k, v)| (k, v[..3].to_vec()))
+                .collect();
+            out.extend(rows(
+                "two materials head on, elastic (glass 1 cm on steel 6 mm, ±2 m/s; mixed E*)",
+                &[
+                    ("δmax (m)", d, 0.01),
+                    ("Fmax (N)", f, 0.01),
+                    ("contact time (s)", t, 0.01),
+                ],
+                &measured,
+            ));
+        } else {
+            let measured: Vec<(String, Vec<f64>)> =
+                measured.into_iter().map(|(k, v)| (k, vec![v[3]])).collect();
+            out.extend(rows(
+                "two materials head on, e = 0.9 and 0.6: the pair's √(eᵢ·eⱼ)",
+                &[("restitution", (f64::from(ea) * f64::from(eb)).sqrt(), 0.01)],
+                &measured,
+            ));
+        }
+    }
+    Ok(out)
+}
+
 /// Every case, in report order. The linear-theory sweep is returned apart:
 /// it is shown, not held to the tolerance.
 pub fn run_all(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error> {
@@ -586,6 +737,8 @@ pub fn run_all(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error
     rows.extend(rolling_resistance(run)?);
     rows.extend(twisting_resistance(run)?);
     rows.extend(linear_spring_dashpot(run)?);
+    rows.extend(per_mass_damping(run)?);
+    rows.extend(two_material_impact(run)?);
     Ok((rows, naive))
 }
 
