@@ -341,6 +341,7 @@ fn a_checkpoint_whose_history_is_out_of_sphere_order_is_refused() {
             history_slots: c.history.slots,
             history_entries: entries.len() as u64,
             resume: &resume,
+            case: None,
         };
         if swap {
             let last = entries.len() - 1;
@@ -395,6 +396,72 @@ const DEM: &[&str] = &[
 
 fn run(dir: &Path, args: &[&str]) -> std::process::Output {
     common::jostle(dir, &[&["run"], args].concat())
+}
+
+#[test]
+fn a_checkpoint_records_the_case_that_runs_the_run_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("mix.toml"),
+        r#"
+[run]
+engine = "cpu-grid"
+spheres = 400
+steps = 60
+
+[scene]
+kind = "lattice"
+radius = 0.02
+
+[model]
+response = "dem"
+tangential = "history"
+dt = 5e-5
+
+[[materials]]
+name = "a"
+density = 1000.0
+fraction = 0.5
+
+[[materials]]
+name = "b"
+density = 3000.0
+friction = 0.2
+fraction = 0.5
+radius = { kind = "uniform", min = 0.01, max = 0.02 }
+"#,
+    )
+    .unwrap();
+    let o = run(
+        d,
+        &["mix.toml", "-q", "--checkpoint", "c.ckpt", "--out", "a.csv"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = common::jostle(d, &["info", "c.ckpt"]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("case"),
+        "info names the case"
+    );
+    let o = common::jostle(d, &["info", "--case", "c.ckpt"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let case = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        case.contains("[[materials]]") && case.contains("fraction = 0.5"),
+        "{case}"
+    );
+    std::fs::write(d.join("again.toml"), &case).unwrap();
+    let o = run(d, &["again.toml", "-q", "--out", "b.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (
+        std::fs::read_to_string(d.join("a.csv")).unwrap(),
+        std::fs::read_to_string(d.join("b.csv")).unwrap(),
+    );
+    assert_eq!(a, b, "the recorded case runs the same run");
+    // The comparison can fail: another seed is another run.
+    let o = run(d, &["again.toml", "-q", "--out", "c.csv", "--seed", "9"]);
+    assert!(o.status.success());
+    assert_ne!(a, std::fs::read_to_string(d.join("c.csv")).unwrap());
 }
 
 #[test]

@@ -155,6 +155,7 @@ fn a_streamed_checkpoint_holds_the_whole_state_and_history() {
         history_slots: 0,
         history_entries: 0,
         resume: &resume,
+        case: None,
     };
     let bytes = dist.write_checkpoint(&path, head).unwrap();
     assert_eq!(bytes, std::fs::metadata(&path).unwrap().len());

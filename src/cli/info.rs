@@ -87,6 +87,23 @@ pub fn info() -> Result<(), Error> {
 }
 
 /// `jostle info FILE`: format, frames, particles, columns, box.
+/// `jostle info --case CHECKPOINT`: the case file the checkpoint recorded.
+pub fn case_of(path: &std::path::Path) -> Result<(), Error> {
+    let c = jostle::io::Checkpoint::read(path)?;
+    match c.case {
+        Some(case) => {
+            print!("{case}");
+            Ok(())
+        }
+        None => Err(Error::invalid(format!(
+            "{} records no case file (it was written by Python, a benchmark or an older \
+             jostle): `jostle info {}` lists its parameters",
+            path.display(),
+            path.display()
+        ))),
+    }
+}
+
 pub fn file_info(path: &std::path::Path, format: Option<jostle::io::Format>) -> Result<(), Error> {
     use jostle::io::{Checkpoint, Trajectory, Values};
     if format.is_none() && Checkpoint::is_checkpoint(path) {

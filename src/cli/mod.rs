@@ -248,6 +248,12 @@ struct InfoArgs {
     /// Format of FILE when its extension does not say.
     #[arg(long, value_enum)]
     format: Option<Format>,
+
+    /// FILE is a checkpoint: print the case file it recorded (the run's
+    /// every setting, as `jostle run --write-case` writes it), which runs
+    /// the run again from its start.
+    #[arg(long, requires = "file")]
+    case: bool,
 }
 
 /// A start state read from a file.
@@ -477,6 +483,7 @@ pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<(), Error> {
         Command::Bench(b) => bench::bench(&b),
         Command::View(a) => view::view(&a),
         Command::Info(a) => match &a.file {
+            Some(f) if a.case => info::case_of(f),
             Some(f) => info::file_info(f, a.format),
             None => info::info(),
         },

@@ -295,8 +295,14 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => sim.physics()?,
     };
     check_steps(steps)?;
-    if let Some(path) = &a.write_case {
-        write_case(a, path)?;
+    // What checkpoints record: a restart's own case, else this run's.
+    let case = match &restart {
+        Some((_, c)) => c.case.clone(),
+        None => Some(case_text(a)?),
+    };
+    if let (Some(path), Some(text)) = (&a.write_case, &case) {
+        jostle::io::write_atomic(path, text.as_bytes())?;
+        eprintln!("jostle: wrote the case to {}", path.display());
     }
     let mut output = Output::create(out)?;
     let choice = match (&restart, choice) {
@@ -412,7 +418,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             && done.is_multiple_of(c)
             && done < steps
         {
-            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?;
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?
+                .with_case(case.clone())
+                .write(p)?;
             checkpoints += 1;
         }
         if let Some(sig) = interrupt.signal() {
@@ -454,7 +462,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         let state = final_state(engine.as_mut(), step)?;
         let mut wrote = Vec::new();
         if let Some(p) = ckpt.path {
-            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?;
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?
+                .with_case(case.clone())
+                .write(p)?;
             wrote.push(format!(
                 "checkpoint {} (go on with --restart {})",
                 p.display(),
@@ -480,7 +490,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let written = match ckpt.path {
         Some(p) => Some((
             p,
-            Checkpoint::of(engine.as_mut(), &params, step, &origin)?.write(p)?,
+            Checkpoint::of(engine.as_mut(), &params, step, &origin)?
+                .with_case(case.clone())
+                .write(p)?,
         )),
         None => None,
     };
@@ -543,9 +555,9 @@ pub(super) fn print_start(ckpt: &Checkpointing, init: &InitArgs, line: &str) {
 /// The summary's response, steps (numbered in the whole run after a
 /// restart from step `base`), colliding counts and stage times (measured
 /// by `timer`).
-/// `--write-case FILE`: the run's full case, its `[run]` what this run
-/// is asked to do, written atomically.
-fn write_case(a: &RunArgs, path: &std::path::Path) -> Result<(), Error> {
+/// The run's full case file: every setting, its `[run]` what this run is
+/// asked to do (`--write-case`, and what checkpoints record).
+pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
     let mut settings = a.sim.settings();
     settings.run = jostle::sim::settings::RunSection {
         engine: Some(a.engine.name().to_string()),
@@ -556,10 +568,7 @@ fn write_case(a: &RunArgs, path: &std::path::Path) -> Result<(), Error> {
         out: Some(a.out.out.clone()),
         save_every: a.out.save_every,
     };
-    let text = jostle::sim::case::Case::to_toml(&settings)?;
-    jostle::io::write_atomic(path, text.as_bytes())?;
-    eprintln!("jostle: wrote the case to {}", path.display());
-    Ok(())
+    jostle::sim::case::Case::to_toml(&settings)
 }
 
 pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, timer: &str) {

@@ -308,6 +308,12 @@ fn run_ranks<L: Local>(
     if every.is_some() {
         frames.save(&mut engine, &mut output, out, base, params.dt)?;
     }
+    // What checkpoints record: this run's case (a restart's is its
+    // checkpoint's, which rank 0 streams without keeping; not recorded).
+    let case = match ckpt.restart {
+        Some(_) => None,
+        None => Some(super::run::case_text(a)?),
+    };
     let write_checkpoint =
         |engine: &mut Distributed<&Mpi, L>, pour: Option<&Pour>, step: u64| -> Result<u64, Error> {
             let Some(path) = ckpt.path else {
@@ -331,6 +337,7 @@ fn run_ranks<L: Local>(
                 history_slots: 0,
                 history_entries: 0,
                 resume: &resume,
+                case: case.as_deref(),
             };
             engine.write_checkpoint(path, head)
         };

@@ -66,6 +66,9 @@ pub struct Checkpoint {
     /// Original order; no slots for runs without history.
     pub history: ContactHistory,
     pub resume: Resume,
+    /// The run's full case file (TOML, every default spelled out), when
+    /// the run that wrote it knew it: what reproduces the run.
+    pub case: Option<String>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -92,6 +95,9 @@ struct Header {
     history_entries: u64,
     lists: Option<ListsHeader>,
     pour: Option<PourHeader>,
+    /// The run's full case file, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    case: Option<String>,
     sections: Vec<Section>,
 }
 
@@ -157,7 +163,14 @@ impl Checkpoint {
             state,
             history: engine.read_history()?,
             resume: engine.resume_data()?,
+            case: None,
         })
+    }
+
+    /// The checkpoint recording `case`, the run's full case file.
+    pub fn with_case(mut self, case: Option<String>) -> Self {
+        self.case = case;
+        self
     }
 
     /// Writes it to `path` atomically; returns the bytes written.
@@ -174,6 +187,7 @@ impl Checkpoint {
             history_slots: h.slots,
             history_entries: occupied(h).count() as u64,
             resume: &self.resume,
+            case: self.case.as_deref(),
         };
         let mut w = CheckpointWriter::create(path, &head)?;
         const CHUNK: usize = 1 << 16;
@@ -254,6 +268,7 @@ struct Summary<'a> {
     contacts: u64,
     pour: Option<&'a PourResume>,
     params: &'a SimParams,
+    case: Option<&'a str>,
 }
 
 /// `info FILE` lines: (label, value).
@@ -285,6 +300,15 @@ fn describe(c: &Summary<'_>) -> Vec<(String, String)> {
             ),
         ));
     }
+    if let Some(case) = c.case {
+        out.push((
+            "case".into(),
+            format!(
+                "recorded ({} lines: `jostle info --case FILE` prints it)",
+                case.lines().count()
+            ),
+        ));
+    }
     for (k, v) in c.params.settings() {
         out.push((k, v));
     }
@@ -310,6 +334,8 @@ pub struct CheckpointHead<'a> {
     pub history_entries: u64,
     /// `lists` adds the `list_ids` and `list_anchor` sections.
     pub resume: &'a Resume,
+    /// The run's full case file, when known.
+    pub case: Option<&'a str>,
 }
 
 /// A checkpoint being written: its header is on disk, its sections follow
@@ -416,6 +442,7 @@ impl CheckpointWriter {
                 rng_word_pos: p.rng_word_pos.to_string(),
                 mixture: p.spec.mixture,
             }),
+            case: head.case.map(str::to_string),
             sections: [("params", params_bytes), ("pairs", pair_bytes)]
                 .into_iter()
                 .chain(sections.iter().copied())
@@ -978,6 +1005,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             contacts: h.history_entries,
             pour: pour.as_ref(),
             params: &self.params,
+            case: h.case.as_deref(),
         }))
     }
 
@@ -996,6 +1024,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             state,
             history,
             resume,
+            case: h.case,
         })
     }
 }
