@@ -19,7 +19,7 @@ use serde::Serialize;
 use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
-use crate::sim::{PERIODIC_X, PERIODIC_Z, ParticleState, SimParams};
+use crate::sim::{Material, Materials, PERIODIC_X, PERIODIC_Z, ParticleState, Physics, SimParams};
 
 /// The chute's parameters (periodic domain of side `side`).
 pub fn chute_params(side: f32) -> SimParams {
@@ -31,6 +31,56 @@ pub fn chute_params(side: f32) -> SimParams {
         seed: 2026,
         ..super::heap::heap_params(true)
     }
+}
+
+/// The chute's physics with `types` materials (1: the chute's own one):
+/// material k has the chute's coefficients with its stiffness 3·k % lower,
+/// its friction 5·k % higher and its density 2·k % higher, so that every
+/// pair of types mixes to coefficients of its own (what a mixture costs
+/// is then a table lookup per contact, not a change of physics).
+pub fn chute_physics(side: f32, types: u32) -> Result<Physics, Error> {
+    let params = chute_params(side);
+    if types <= 1 {
+        return Ok(Physics::single(params));
+    }
+    let base = Material::of_params("", &params);
+    let list = (0..types)
+        .map(|k| {
+            let k = k as f32;
+            Material {
+                name: format!("m{k}"),
+                stiffness: base.stiffness * (1.0 - 0.03 * k),
+                tangential_stiffness: base.tangential_stiffness.map(|kt| kt * (1.0 - 0.03 * k)),
+                friction: base.friction * (1.0 + 0.05 * k),
+                density: base.density * (1.0 + 0.02 * k),
+                ..base.clone()
+            }
+        })
+        .collect();
+    let materials = Materials {
+        list,
+        ..Materials::default()
+    };
+    Physics::new(params, materials.table(&params)?)
+}
+
+/// `chute_bed`'s spheres given `types` materials in turn (sphere i is of
+/// type i mod `types`), their masses from the materials' densities.
+pub fn mix_bed(state: &mut ParticleState, types: u32, physics: &Physics) -> Result<(), Error> {
+    if types <= 1 {
+        return Ok(());
+    }
+    for (i, (w, v)) in state
+        .omegas
+        .iter_mut()
+        .zip(&mut state.velocities)
+        .enumerate()
+    {
+        let t = (i as u32) % types;
+        w.w = t as f32;
+        v.w *= 1.0 + 0.02 * t as f32;
+    }
+    physics.check_types(state)
 }
 
 /// The bed for about `n` spheres: `layers` = 16 deep (fewer for small
@@ -84,6 +134,8 @@ pub struct ChuteRow {
     pub contacts_per_sphere: f64,
     /// Mean flow speed along x at the end, m/s.
     pub mean_vx: f64,
+    /// Materials the spheres are of, in turn (1: the chute's one).
+    pub types: u32,
     pub status: String,
 }
 
@@ -94,12 +146,14 @@ pub fn run_chute(
     n: u32,
     warmup: u32,
     steps: u32,
+    types: u32,
 ) -> Result<ChuteRow, Error> {
-    let (start, side) = chute_bed(n, 2026);
+    let (mut start, side) = chute_bed(n, 2026);
     let n = start.len() as u32;
-    let params = chute_params(side);
+    let params = chute_physics(side, types)?;
+    mix_bed(&mut start, types, &params)?;
     engine.check(gpu.map(|g| g.as_ref()), &params, n)?;
-    let mut e = engine.build(gpu, params, &start)?;
+    let mut e = engine.build(gpu, &params, &start)?;
     drop(start);
     e.run(warmup)?;
     let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
@@ -123,6 +177,7 @@ pub fn run_chute(
         colliding_fraction: colliding as f64 / (f64::from(steps) * f64::from(n)),
         contacts_per_sphere: held as f64 / f64::from(n),
         mean_vx,
+        types: types.max(1),
         status: if finite {
             "ok".into()
         } else {

@@ -304,6 +304,8 @@ pub const CHUTE_SEQ_MAX: u32 = 8192;
 pub struct ChuteBench {
     pub sweep: Sweep,
     pub steps: u32,
+    /// Materials the bed's spheres are of, in turn (1: the chute's one).
+    pub types: u32,
 }
 
 /// One run of `bench chute`: its engine and size, and the row or why
@@ -341,7 +343,7 @@ impl ChuteBench {
                 let r = if engine == EngineKind::CpuSeq && n > CHUTE_SEQ_MAX {
                     Err(format!("skipped: O(N²) above {CHUTE_SEQ_MAX} spheres"))
                 } else {
-                    run_chute(gpu, engine, n, warmup, steps).map_err(|e| e.to_string())
+                    run_chute(gpu, engine, n, warmup, steps, self.types).map_err(|e| e.to_string())
                 };
                 let r = (engine, n, r);
                 row(&r);
@@ -364,6 +366,7 @@ pub fn chute_csv(results: &[ChuteResult], meta: &Meta) -> String {
         "colliding_fraction",
         "contacts_per_sphere",
         "mean_vx",
+        "types",
         "status",
     ];
     csv_with_meta(
@@ -379,11 +382,12 @@ pub fn chute_csv(results: &[ChuteResult], meta: &Meta) -> String {
                 format!("{:.4}", r.colliding_fraction),
                 format!("{:.3}", r.contacts_per_sphere),
                 format!("{:.5}", r.mean_vx),
+                r.types.to_string(),
                 r.status.clone(),
             ],
             Err(why) => {
                 let mut f = vec![engine.name().to_string(), n.to_string()];
-                f.extend(std::iter::repeat_n(String::new(), 7));
+                f.extend(std::iter::repeat_n(String::new(), 8));
                 f.push(why.clone());
                 f
             }

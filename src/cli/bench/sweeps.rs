@@ -39,6 +39,13 @@ pub struct ChuteArgs {
     #[arg(long, default_value_t = 256)]
     steps: u32,
 
+    /// Materials the bed's spheres are of, in turn (sphere i of type
+    /// i mod TYPES), each with slightly different coefficients, so every
+    /// contact looks its pair up in a table of TYPES² pairs: what a
+    /// mixture costs. 1 is the chute's own single material.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=30))]
+    types: u32,
+
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-chute.csv")]
     out: PathBuf,
@@ -103,6 +110,7 @@ pub(super) fn chute(args: &ChuteArgs) -> Result<(), Error> {
     let bench = ChuteBench {
         sweep: args.sweep.sweep(),
         steps: args.steps,
+        types: args.types,
     };
     bench.sizes()?;
     drop(jostle::io::temp_beside(&args.out)?);
