@@ -32,6 +32,9 @@ $J bench fall --engines gpu-grid,gpu-brute --sizes 16384 -o "$R/bench-fall-grid-
 # and the analytic verification suite on the real GPU.
 $J bench fall --engines gpu-grid,cpu-grid --sizes 131072,1048576 --model full -o "$R/bench-fall-full.csv" 2>&1 | tee "$R/bench-fall-full.txt"
 $J bench chute --engines gpu-grid,cpu-grid -o "$R/bench-chute.csv" 2>&1 | tee "$R/bench-chute.txt"
+# A mixture's cost: the chute's bed of 4 materials against its one, side by side.
+$J bench chute --engines gpu-grid --sizes 147000,1048576 -o "$R/bench-chute-types1.csv" 2>&1 | tee "$R/bench-chute-types1.txt"
+$J bench chute --engines gpu-grid --sizes 147000,1048576 --types 4 -o "$R/bench-chute-types4.csv" 2>&1 | tee "$R/bench-chute-types4.txt"
 $J verify physics --no-heap -o "$R/physics" > "$R/verify-physics.txt" 2>&1
 echo "verify physics: exit $?"
 $J bench scale --brute-max-n 65536 -o "$R/bench-scale.csv" > "$R/bench-scale.txt" 2>&1
