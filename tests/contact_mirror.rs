@@ -720,23 +720,28 @@ fn tangential_rolling_and_twisting_twins_agree() {
             history_vec(r, n, 1e-3).extend(0.0),
         ])
     });
+    // (force, updated history) of record r.
+    let spring = |r: &Record| {
+        let i = &r.ins;
+        let mut h = i[3].xyz();
+        let f = tangential::tangential_history(
+            i[0].xyz(),
+            i[1].xyz(),
+            i[1].w,
+            i[2].x,
+            i[2].y,
+            &r.p,
+            &r.k,
+            &mut h,
+        );
+        (f, h)
+    };
     check(
         &ctx,
         "tangential_history",
         &recs,
         |r| {
-            let i = &r.ins;
-            let mut h = i[3].xyz();
-            let f = tangential::tangential_history(
-                i[0].xyz(),
-                i[1].xyz(),
-                i[1].w,
-                i[2].x,
-                i[2].y,
-                &r.p,
-                &r.k,
-                &mut h,
-            );
+            let (f, h) = spring(r);
             out(&[f.extend(0.0), h.extend(0.0)])
         },
         |j| {
@@ -750,17 +755,7 @@ fn tangential_rolling_and_twisting_twins_agree() {
     );
     for r in &recs {
         let i = &r.ins;
-        let mut h = i[3].xyz();
-        let f = tangential::tangential_history(
-            i[0].xyz(),
-            i[1].xyz(),
-            i[1].w,
-            i[2].x,
-            i[2].y,
-            &r.p,
-            &r.k,
-            &mut h,
-        );
+        let (f, _) = spring(r);
         let trial = (tangential::rotate_into_plane(i[3].xyz(), i[0].xyz()) + i[1].xyz() * r.p.dt)
             * -i[2].x
             - i[1].xyz() * i[2].y;
