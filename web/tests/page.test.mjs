@@ -97,15 +97,18 @@ function nativeColliding(args) {
   }
 }
 
-for (const engine of ['gpu-brute', 'gpu-grid']) {
+// gpu-brute at 2048 spheres: its N² pairs on the browser's software
+// WebGPU (SwiftShader, 2 cores) took 130–175 s for 20 steps at 4096, near
+// the 180 s wait.
+for (const [engine, n] of [['gpu-brute', 2048], ['gpu-grid', 4096]]) {
   test(`${engine} in the page counts the same colliding spheres as native cpu-seq after 20 steps`, async () => {
-    const reference = nativeColliding(['-n', '4096', '--scene', 'random', '--seed', '3', '-s', '20']);
+    const reference = nativeColliding(['-n', String(n), '--scene', 'random', '--seed', '3', '-s', '20']);
     assert.equal(reference.length, 20);
     assert.ok(reference[19] > 0, 'the scene must have collisions for the comparison to mean anything');
-    const s = await withPage(WEBGPU, `?n=4096&scene=random&engine=${engine}&steps=20&seed=3`, (page) =>
+    const s = await withPage(WEBGPU, `?n=${n}&scene=random&engine=${engine}&steps=20&seed=3`, (page) =>
       waitFor(page, '20 steps', (s) => s.done));
     assert.equal(s.engine, engine);
-    assert.equal(s.n, 4096);
+    assert.equal(s.n, n);
     assert.equal(s.steps, 20);
     assert.equal(s.colliding, reference[19], `page ${JSON.stringify(s)} vs cpu-seq ${reference[19]}`);
     assert.ok(s.frames > 0 && s.fps > 0, `frames drawn: ${JSON.stringify(s)}`);
