@@ -23,7 +23,7 @@ mod common;
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 use jostle::gpu::GpuContext;
-use jostle::sim::contact::{self, Contact, History, Normal, damping, normal, tangential};
+use jostle::sim::contact::{self, Contact, History, Normal, cohesion, damping, normal, tangential};
 use jostle::sim::{PairCoeffs, SimParams, integrate, physics};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -101,6 +101,8 @@ fn params(rng: &mut ChaCha8Rng, i: usize) -> SimParams {
         restitution: rng.random_range(0.0..1.0),
         periodic,
         period: [rng.random_range(0.5..2.0), rng.random_range(0.5..2.0)],
+        cohesion_model: rng.random_range(0..4),
+        cohesion_reach: maybe(rng, 2, 0.0..0.01),
         ..Default::default()
     }
 }
@@ -120,7 +122,9 @@ fn coeffs(rng: &mut ChaCha8Rng) -> PairCoeffs {
         twisting_friction: maybe(rng, 4, 0.01..0.5),
         twisting_stiffness: maybe(rng, 2, 1e-4..1e-1),
         twisting_damping: maybe(rng, 2, 1e-6..1e-3),
-        _pad: [0.0; 3],
+        surface_energy: maybe(rng, 2, 0.01..10.0),
+        cohesion_energy_density: maybe(rng, 2, 1e2..1e5),
+        _pad: 0.0,
     }
 }
 
@@ -360,6 +364,26 @@ fn check(
     compare(name, records, &cpu, &gpu, scale);
 }
 
+/// The terms of a contact's cohesion (which may cancel each other and the
+/// Hertz force): the JKR curve's two, the pull-off forces, the SJKR force.
+fn cohesion_terms(c: &Contact, p: &SimParams, k: &PairCoeffs) -> f32 {
+    let a = if cohesion::is_jkr(p, k) {
+        cohesion::jkr_radius(c.overlap, c.r_eff, k)
+    } else {
+        (c.r_eff * c.overlap.max(0.0)).sqrt()
+    };
+    let a3 = a * a * a;
+    let pi = std::f32::consts::PI;
+    [
+        4.0 / 3.0 * k.e_star * a3 / c.r_eff,
+        (16.0 * pi * k.surface_energy * k.e_star * a3).sqrt(),
+        8.0 * pi * k.surface_energy * c.r_eff,
+        k.cohesion_energy_density * 2.0 * pi * c.r_eff * c.overlap.abs(),
+    ]
+    .into_iter()
+    .fold(0.0, f32::max)
+}
+
 fn max_abs(vs: &[Vec3]) -> f32 {
     vs.iter().map(|v| v.abs().max_element()).fold(0.0, f32::max)
 }
@@ -573,10 +597,10 @@ fn normal_and_damping_twins_agree() {
         "normal_elastic",
         &recs,
         |r| {
-            let (f, k, kd) = normal::normal_elastic(&contact_of(&r.ins), &r.p, &r.k);
-            out(&[Vec4::new(f, k, kd, 0.0)])
+            let (f, k, kd, a) = normal::normal_elastic(&contact_of(&r.ins), &r.p, &r.k);
+            out(&[Vec4::new(f, k, kd, a)])
         },
-        |_| 0.0,
+        |i| cohesion_terms(&contact_of(&recs[i].ins), &recs[i].p, &recs[i].k),
     );
     check(
         &ctx,
@@ -584,15 +608,18 @@ fn normal_and_damping_twins_agree() {
         &recs,
         |r| {
             let n = normal::normal_force(&contact_of(&r.ins), &r.p, &r.k);
-            out(&[Vec4::new(n.force, n.stiffness, n.radius, 0.0)])
+            out(&[Vec4::new(n.force, n.stiffness, n.radius, n.load)])
         },
         |i| {
-            // The elastic force and the dashpot's, which may cancel.
+            // The elastic force, the dashpot's and cohesion's, which may
+            // cancel.
             let r = &recs[i];
             let c = contact_of(&r.ins);
-            let (f, _, kd) = normal::normal_elastic(&c, &r.p, &r.k);
+            let (f, _, kd, _) = normal::normal_elastic(&c, &r.p, &r.k);
             let gamma = damping::damping_coefficient(r.k.damping, &r.p, kd, c.m_eff);
-            f.abs().max((gamma * c.v_rel.dot(c.n)).abs())
+            f.abs()
+                .max((gamma * c.v_rel.dot(c.n)).abs())
+                .max(cohesion_terms(&c, &r.p, &r.k))
         },
     );
 }
@@ -772,7 +799,12 @@ fn tangential_rolling_and_twisting_twins_agree() {
 
     let normal_args = |r: &mut ChaCha8Rng, c: &[Vec4; 4]| {
         let a = (c[1].w * c[0].w).sqrt();
-        Vec4::new(r.random_range(-5.0..50.0), r.random_range(0.0..1e5), a, 0.0)
+        Vec4::new(
+            r.random_range(-5.0..50.0),
+            r.random_range(0.0..1e5),
+            a,
+            r.random_range(0.0..50.0),
+        )
     };
     let recs = records(&mut rng, |r| {
         let c = contact_args(r);
@@ -793,6 +825,7 @@ fn tangential_rolling_and_twisting_twins_agree() {
         force: a.x,
         stiffness: a.y,
         radius: a.z,
+        load: a.w,
     };
     check(
         &ctx,
@@ -870,7 +903,7 @@ fn tangential_rolling_and_twisting_twins_agree() {
 fn the_composed_contact_force_agrees() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("contact_mirror contact_force"));
-    let recs = records(&mut rng, |r| {
+    let mut recs = records(&mut rng, |r| {
         let c = contact_args(r);
         let n = c[0].xyz();
         [
@@ -884,6 +917,12 @@ fn the_composed_contact_force_agrees() {
             Vec4::ZERO,
         ]
     });
+    // JKR contacts in tension, a quarter of them.
+    for r in &mut recs {
+        if r.p.normal_model == 1 && cohesion::is_jkr(&r.p, &r.k) && rng.random_range(0..4) == 0 {
+            r.ins[0].w = cohesion::jkr_break(r.ins[1].w, &r.k) * rng.random_range(0.0..0.9);
+        }
+    }
     let force = |r: &Record| {
         let mut h = History {
             tangential: r.ins[4].xyz(),
@@ -922,6 +961,7 @@ fn the_composed_contact_force_agrees() {
             let spin = c.rel_rot.abs().max_element();
             let terms = [
                 n.force.abs(),
+                cohesion_terms(&c, &r.p, &r.k),
                 (n.stiffness * c.overlap).abs(),
                 kt * h + g * v,
                 (kt * h + g * v) * c.lever,
@@ -953,5 +993,135 @@ fn the_composed_contact_force_agrees() {
     assert!(
         rolled > RECORDS / 4 && twisted > RECORDS / 4,
         "{rolled} rolled, {twisted} twisted"
+    );
+}
+
+/// An overlap for a cohesive pair: touching (δ ≥ 0) or in tension, short
+/// of the JKR snap but not within its last tenth (where the root is
+/// double and f32 resolves the contact radius to √ε only), or past it.
+fn cohesive_overlap(r: &mut ChaCha8Rng, r_eff: f32, k: &PairCoeffs) -> f32 {
+    let snap = cohesion::jkr_break(r_eff, k);
+    match r.random_range(0..4) {
+        0 if snap < 0.0 => snap * r.random_range(0.0..0.9),
+        1 if snap < 0.0 => snap * r.random_range(1.1..2.0),
+        _ => maybe(r, 8, 0.0..0.05 * r_eff),
+    }
+}
+
+#[test]
+fn the_cohesion_twins_agree() {
+    let ctx = common::gpu();
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("contact_mirror cohesion"));
+    // The JKR curve: snap, contact radius and force, where it holds.
+    let mut recs = records(&mut rng, |_| [Vec4::ZERO; IN]);
+    for r in &mut recs {
+        r.k.surface_energy = rng.random_range(0.01..10.0);
+        let r_eff = rng.random_range(0.005..0.1);
+        let snap = cohesion::jkr_break(r_eff, &r.k);
+        let delta = match rng.random_range(0..3) {
+            0 => snap * rng.random_range(0.0..0.9),
+            1 => 0.0,
+            _ => rng.random_range(0.0..0.05 * r_eff),
+        };
+        r.ins[0] = Vec4::new(delta, r_eff, 0.0, 0.0);
+    }
+    let jkr = |r: &Record| {
+        let (delta, r_eff) = (r.ins[0].x, r.ins[0].y);
+        let a = cohesion::jkr_radius(delta, r_eff, &r.k);
+        Vec4::new(
+            cohesion::jkr_break(r_eff, &r.k),
+            a,
+            cohesion::jkr_force(a, r_eff, &r.k),
+            0.0,
+        )
+    };
+    check(
+        &ctx,
+        "jkr",
+        &recs,
+        |r| out(&[jkr(r)]),
+        |i| {
+            let r = &recs[i];
+            let c = Contact {
+                overlap: r.ins[0].x,
+                r_eff: r.ins[0].y,
+                ..contact_of(&r.ins)
+            };
+            let p = SimParams {
+                cohesion_model: 1,
+                ..r.p
+            };
+            cohesion_terms(&c, &p, &r.k).max(jkr(r).y)
+        },
+    );
+    // The curve solved: δ(a) of the returned radius is the overlap.
+    for r in &recs {
+        let (delta, r_eff) = (f64::from(r.ins[0].x), f64::from(r.ins[0].y));
+        let a = f64::from(jkr(r).y);
+        let back = a * a / r_eff
+            - (4.0 * std::f64::consts::PI * f64::from(r.k.surface_energy) * a
+                / f64::from(r.k.e_star))
+            .sqrt();
+        assert!(
+            (back - delta).abs() <= 1e-4 * (a * a / r_eff),
+            "δ {delta} gives a = {a}, whose δ is {back}"
+        );
+    }
+
+    // Cohesion on the normal force, and whether a contact holds.
+    let mut recs = records(&mut rng, |r| {
+        let c = contact_args(r);
+        let existed = if r.random_range(0..2) == 0 { 1.0 } else { 0.0 };
+        [
+            Vec4::new(
+                existed,
+                0.0,
+                r.random_range(-5.0..50.0),
+                r.random_range(-5.0..50.0),
+            ),
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            Vec4::ZERO,
+            Vec4::ZERO,
+            Vec4::ZERO,
+        ]
+    });
+    for r in &mut recs {
+        r.ins[1].w = cohesive_overlap(&mut rng, r.ins[2].w, &r.k);
+    }
+    let cohesive = |r: &Record| {
+        let c = contact_of(&r.ins[1..]);
+        let (f, load) = cohesion::cohesive_force(r.ins[0].z, r.ins[0].w, &c, &r.p, &r.k);
+        let held = cohesion::holds(&c, &r.p, &r.k, r.ins[0].x > 0.0);
+        let jkr = cohesion::is_jkr(&r.p, &r.k);
+        Vec4::new(f, load, f32::from(u8::from(held)), f32::from(u8::from(jkr)))
+    };
+    check(
+        &ctx,
+        "cohesive_force",
+        &recs,
+        |r| out(&[cohesive(r)]),
+        |i| {
+            let r = &recs[i];
+            let c = contact_of(&r.ins[1..]);
+            cohesion_terms(&c, &r.p, &r.k)
+                .max(r.ins[0].z.abs())
+                .max(r.ins[0].w.abs())
+        },
+    );
+    // Contacts in tension both hold and snap among the records.
+    let (mut held, mut snapped) = (0, 0);
+    for r in &recs {
+        if r.ins[1].w < 0.0 {
+            let h = cohesive(r).z > 0.0;
+            held += usize::from(h);
+            snapped += usize::from(!h);
+        }
+    }
+    assert!(
+        held > RECORDS / 200 && snapped > RECORDS / 200,
+        "{held} held, {snapped} snapped"
     );
 }

@@ -116,7 +116,7 @@ fn t_normal_dashpot(@builtin(global_invocation_id) g: vec3<u32>) {
 fn t_normal_elastic(@builtin(global_invocation_id) g: vec3<u32>) {
     let i = g.x;
     if (i >= count.x) { return; }
-    put(i, 0u, vec4<f32>(normal_elastic(contact_arg(i, 0u), cases[i], coeffs[i]), 0.0));
+    put(i, 0u, normal_elastic(contact_arg(i, 0u), cases[i], coeffs[i]));
 }
 
 @compute @workgroup_size(64)
@@ -124,7 +124,7 @@ fn t_normal_force(@builtin(global_invocation_id) g: vec3<u32>) {
     let i = g.x;
     if (i >= count.x) { return; }
     let n = normal_force(contact_arg(i, 0u), cases[i], coeffs[i]);
-    put(i, 0u, vec4<f32>(n.force, n.stiffness, n.radius, 0.0));
+    put(i, 0u, vec4<f32>(n.force, n.stiffness, n.radius, n.load));
 }
 
 @compute @workgroup_size(64)
@@ -186,7 +186,7 @@ fn t_rolling_resistance(@builtin(global_invocation_id) g: vec3<u32>) {
     if (i >= count.x) { return; }
     let a = arg(i, 4u);
     var hr = arg(i, 5u).xyz;
-    let t = rolling_resistance(contact_arg(i, 0u), Normal(a.x, a.y, a.z), cases[i], coeffs[i], &hr);
+    let t = rolling_resistance(contact_arg(i, 0u), Normal(a.x, a.y, a.z, a.w), cases[i], coeffs[i], &hr);
     put(i, 0u, vec4<f32>(t, 0.0));
     put(i, 1u, vec4<f32>(hr, 0.0));
 }
@@ -198,7 +198,7 @@ fn t_twisting_resistance(@builtin(global_invocation_id) g: vec3<u32>) {
     let a = arg(i, 4u);
     let b = arg(i, 5u);
     var tw = b.z;
-    let t = twisting_resistance(contact_arg(i, 0u), Normal(a.x, a.y, a.z), b.x, b.y, cases[i], coeffs[i], &tw);
+    let t = twisting_resistance(contact_arg(i, 0u), Normal(a.x, a.y, a.z, a.w), b.x, b.y, cases[i], coeffs[i], &tw);
     put(i, 0u, vec4<f32>(t, 0.0));
     put(i, 1u, vec4<f32>(tw, 0.0, 0.0, 0.0));
 }
@@ -237,4 +237,27 @@ fn t_integrate_dem(@builtin(global_invocation_id) g: vec3<u32>) {
     put(i, 0u, p);
     put(i, 1u, v);
     put(i, 2u, w);
+}
+
+// Cohesion: argument 0 is (δ, R*, force, elastic); the contact for
+// `cohesive_force` and `holds` is arguments 1..4.
+@compute @workgroup_size(64)
+fn t_jkr(@builtin(global_invocation_id) g: vec3<u32>) {
+    let i = g.x;
+    if (i >= count.x) { return; }
+    let a = arg(i, 0u);
+    let k = coeffs[i];
+    let radius = jkr_radius(a.x, a.y, k);
+    put(i, 0u, vec4<f32>(jkr_break(a.y, k), radius, jkr_force(radius, a.y, k), 0.0));
+}
+
+@compute @workgroup_size(64)
+fn t_cohesive_force(@builtin(global_invocation_id) g: vec3<u32>) {
+    let i = g.x;
+    if (i >= count.x) { return; }
+    let a = arg(i, 0u);
+    let c = contact_arg(i, 1u);
+    let fl = cohesive_force(a.z, a.w, c, cases[i], coeffs[i]);
+    let held = holds(c, cases[i], coeffs[i], a.x > 0.0);
+    put(i, 0u, vec4<f32>(fl, select(0.0, 1.0, held), select(0.0, 1.0, is_jkr(cases[i], coeffs[i]))));
 }

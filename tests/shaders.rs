@@ -211,6 +211,13 @@ fn wgsl_structs_mirror_the_rust_ones() {
             offset_of!(SimParams, twisting_stiffness),
         ),
         ("twisting_damping", offset_of!(SimParams, twisting_damping)),
+        ("cohesion_model", offset_of!(SimParams, cohesion_model)),
+        ("surface_energy", offset_of!(SimParams, surface_energy)),
+        (
+            "cohesion_energy_density",
+            offset_of!(SimParams, cohesion_energy_density),
+        ),
+        ("cohesion_reach", offset_of!(SimParams, cohesion_reach)),
         ("_pad0", offset_of!(SimParams, _pad)),
         ("_pad1", offset_of!(SimParams, _pad) + 4),
         ("_pad2", offset_of!(SimParams, _pad) + 8),
@@ -274,9 +281,12 @@ fn wgsl_structs_mirror_the_rust_ones() {
         ("twisting_friction", offset_of!(K, twisting_friction)),
         ("twisting_stiffness", offset_of!(K, twisting_stiffness)),
         ("twisting_damping", offset_of!(K, twisting_damping)),
-        ("_pad0", offset_of!(K, _pad)),
-        ("_pad1", offset_of!(K, _pad) + 4),
-        ("_pad2", offset_of!(K, _pad) + 8),
+        ("surface_energy", offset_of!(K, surface_energy)),
+        (
+            "cohesion_energy_density",
+            offset_of!(K, cohesion_energy_density),
+        ),
+        ("_pad", offset_of!(K, _pad)),
     ];
     // The header, then the entries: what `PairTable::uniform_bytes` writes.
     let table = vec![

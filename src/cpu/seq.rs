@@ -38,7 +38,7 @@ impl CpuSeqEngine {
         mut state: ParticleState,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
-        let params: Physics = params.into();
+        let params = params.into().for_state(&state);
         state.validate_for(&params)?;
         state.wrap_into(&params);
         Ok(CpuSeqEngine {

@@ -102,6 +102,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
         let params: Physics = params.into();
         let mut r_max = [part.state.positions.iter().map(|p| p.w).fold(0.0, f32::max)];
         comm.max_f32(&mut r_max);
+        let params = params.for_radius(r_max[0]);
         let mut total = [part.len() as u64];
         comm.sum_u64(&mut total);
         let mut part = part;
@@ -172,7 +173,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     }
 
     fn reach(&self, r: f32) -> f32 {
-        r + self.r_max + self.skin
+        r + self.r_max + self.skin + self.params.cohesion_reach
     }
 
     /// Own spheres out of the engine (which is taken apart: a rebuild
@@ -247,6 +248,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
         self.comm.max_f32(&mut r_max);
         self.r_max = r_max[0];
         self.skin = 0.1 * self.r_max;
+        self.params = self.params.clone().for_radius(self.r_max);
         let first = self.total as u32;
         self.total += added[0];
         let mut part = self.take_part()?;
@@ -355,7 +357,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
             self.check_ids(&own.ids)?;
         }
         // Ghosts: own spheres within reach of a neighbour's box.
-        let reach_boxes = 2.0 * self.r_max + self.skin;
+        let reach_boxes = 2.0 * self.r_max + self.skin + self.params.cohesion_reach;
         self.neighbours = self.decomp.neighbours(me, reach_boxes, &params);
         let mine = self.decomp.boxes[me];
         let mut sends: Vec<Vec<u32>> = vec![Vec::new(); self.neighbours.len()];

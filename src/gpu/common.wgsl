@@ -40,6 +40,12 @@ struct SimParams {
     twisting_friction: f32,
     twisting_stiffness: f32,
     twisting_damping: f32,
+    // 0 none, 1 jkr, 2 dmt, 3 sjkr.
+    cohesion_model: u32,
+    surface_energy: f32,
+    cohesion_energy_density: f32,
+    // How far beyond touching detection looks (JKR contacts in tension).
+    cohesion_reach: f32,
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
@@ -134,9 +140,9 @@ struct PairCoeffs {
     twisting_friction: f32,
     twisting_stiffness: f32,
     twisting_damping: f32,
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
+    surface_energy: f32,
+    cohesion_energy_density: f32,
+    _pad: f32,
 }
 
 // Mirrors `sim::contact::PairTable::uniform_bytes`: the header, then
@@ -176,6 +182,8 @@ struct Normal {
     force: f32,
     stiffness: f32,
     radius: f32,
+    // What caps friction, rolling and twisting.
+    load: f32,
 }
 
 // The type of a sphere whose omega.w is `w`, clamped into a table of
@@ -189,7 +197,8 @@ fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb
     let d = min_image(pa.xyz - pb.xyz, p);
     let reach = pa.w + pb.w;
     let d2 = dot(d, d);
-    c.touching = d2 <= reach * reach;
+    let limit = reach + p.cohesion_reach;
+    c.touching = d2 <= limit * limit;
     if (!c.touching) {
         return c;
     }
@@ -199,6 +208,9 @@ fn sphere_contact(pa: vec4<f32>, va: vec4<f32>, wa: vec4<f32>, pb: vec4<f32>, vb
         c.n = d / dist;
     }
     c.overlap = reach - dist;
+    if (d2 <= reach * reach) {
+        c.overlap = max(c.overlap, 0.0);
+    }
     let la = pa.w - 0.5 * c.overlap;
     let lb = pb.w - 0.5 * c.overlap;
     c.r_eff = pa.w * pb.w / reach;
@@ -249,22 +261,96 @@ fn normal_dashpot(elastic: f32, gamma: f32, vn: f32, p: SimParams) -> f32 {
     return elastic - gamma * vn;
 }
 
+// Mirrors `sim::contact::cohesion`.
+const PI: f32 = 3.14159265358979323846;
+const JKR_STEPS: u32 = 16u;
+
+fn jkr_c(k: PairCoeffs) -> f32 {
+    return sqrt(4.0 * PI * k.surface_energy / k.e_star);
+}
+
+fn cube_root(x: f32) -> f32 {
+    return pow(x, 1.0 / 3.0);
+}
+
+fn jkr_root_min(c: f32, r_eff: f32) -> f32 {
+    return cube_root(0.25 * c * r_eff);
+}
+
+fn jkr_break(r_eff: f32, k: PairCoeffs) -> f32 {
+    if (k.surface_energy <= 0.0) {
+        return 0.0;
+    }
+    let c = jkr_c(k);
+    return -0.75 * c * jkr_root_min(c, r_eff);
+}
+
+fn jkr_radius(delta: f32, r_eff: f32, k: PairCoeffs) -> f32 {
+    let c = jkr_c(k);
+    var s = sqrt(sqrt(2.0 * r_eff * max(delta, 0.0)));
+    s = max(s, 2.0 * jkr_root_min(c, r_eff));
+    for (var i = 0u; i < JKR_STEPS; i++) {
+        let s3 = s * s * s;
+        let f = s3 * s / r_eff - c * s - delta;
+        let slope = 4.0 * s3 / r_eff - c;
+        if (slope > 0.0) {
+            s = s - f / slope;
+        }
+    }
+    return s * s;
+}
+
+fn jkr_force(a: f32, r_eff: f32, k: PairCoeffs) -> f32 {
+    let a3 = a * a * a;
+    return 4.0 / 3.0 * k.e_star * a3 / r_eff - sqrt(16.0 * PI * k.surface_energy * k.e_star * a3);
+}
+
+fn is_jkr(p: SimParams, k: PairCoeffs) -> bool {
+    return p.cohesion_model == 1u && k.surface_energy > 0.0;
+}
+
+// (force with cohesion, load).
+fn cohesive_force(force: f32, elastic: f32, c: Contact, p: SimParams, k: PairCoeffs) -> vec2<f32> {
+    if (p.cohesion_model == 1u && k.surface_energy > 0.0) {
+        let pulloff = 3.0 * PI * k.surface_energy * c.r_eff;
+        return vec2<f32>(force, abs(elastic + 2.0 * pulloff));
+    }
+    if (p.cohesion_model == 2u && k.surface_energy > 0.0) {
+        let pulloff = 4.0 * PI * k.surface_energy * c.r_eff;
+        return vec2<f32>(force - pulloff, abs(elastic + pulloff));
+    }
+    if (p.cohesion_model == 3u) {
+        return vec2<f32>(force - k.cohesion_energy_density * (2.0 * PI * c.r_eff * c.overlap), abs(force));
+    }
+    return vec2<f32>(force, abs(force));
+}
+
+fn holds(c: Contact, p: SimParams, k: PairCoeffs, existed: bool) -> bool {
+    return c.overlap >= 0.0 || (existed && is_jkr(p, k) && c.overlap > jkr_break(c.r_eff, k));
+}
+
 // Mirrors `sim::contact::normal`: (elastic force, secant stiffness,
-// dashpot stiffness).
-fn normal_elastic(c: Contact, p: SimParams, k: PairCoeffs) -> vec3<f32> {
+// dashpot stiffness, contact radius).
+fn normal_elastic(c: Contact, p: SimParams, k: PairCoeffs) -> vec4<f32> {
     if (p.normal_model == 1u) {
+        if (is_jkr(p, k)) {
+            let a = jkr_radius(c.overlap, c.r_eff, k);
+            let kn = 4.0 / 3.0 * k.e_star * a;
+            return vec4<f32>(jkr_force(a, c.r_eff, k), kn, 5.0 / 3.0 * k.e_star * a, a);
+        }
         let a = sqrt(c.r_eff * c.overlap);
         let kn = 4.0 / 3.0 * k.e_star * a;
-        return vec3<f32>(kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a);
+        return vec4<f32>(kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a, a);
     }
-    return vec3<f32>(k.stiffness * c.overlap, k.stiffness, k.stiffness);
+    return vec4<f32>(k.stiffness * c.overlap, k.stiffness, k.stiffness, sqrt(c.r_eff * c.overlap));
 }
 
 fn normal_force(c: Contact, p: SimParams, k: PairCoeffs) -> Normal {
     let e = normal_elastic(c, p, k);
     let gamma = damping_coefficient(k.damping, p, e.z, c.m_eff);
     let vn = dot(c.v_rel, c.n);
-    return Normal(normal_dashpot(e.x, gamma, vn, p), e.y, sqrt(c.r_eff * c.overlap));
+    let fl = cohesive_force(normal_dashpot(e.x, gamma, vn, p), e.x, c, p, k);
+    return Normal(fl.x, e.y, e.w, fl.y);
 }
 
 // Mirrors `sim::contact::tangential`.
@@ -334,7 +420,7 @@ fn rolling_resistance(c: Contact, normal: Normal, p: SimParams, k: PairCoeffs, h
     }
     let spring = rotate_into_plane(*hr, c.n) + v_roll * p.dt;
     let trial = spring * -kr - v_roll * k.rolling_damping;
-    let capped = cap_force(trial, k.rolling_friction * abs(normal.force));
+    let capped = cap_force(trial, k.rolling_friction * normal.load);
     if (capped.w != 0.0) {
         *hr = back_solve(capped.xyz, v_roll, k.rolling_damping, kr);
     } else {
@@ -357,7 +443,7 @@ fn twisting_resistance(c: Contact, normal: Normal, kt: f32, gamma_t: f32, p: Sim
     let rate = dot(c.rel_rot, c.n);
     let spring = *twist + rate * p.dt;
     let trial = -ktw * spring - gamma * rate;
-    let limit = k.twisting_friction * normal.radius * abs(normal.force);
+    let limit = k.twisting_friction * normal.radius * normal.load;
     var torque = trial;
     if (abs(trial) > limit) {
         torque = select(-limit, limit, trial >= 0.0);
@@ -382,7 +468,7 @@ fn contact_force(c: Contact, p: SimParams, k: PairCoeffs, h: ptr<function, Histo
     let normal = normal_force(c, p, k);
     let vn = dot(c.v_rel, c.n);
     let vt = c.v_rel - c.n * vn - cross(c.w_rel, c.n);
-    let fn_abs = abs(normal.force);
+    let fn_abs = normal.load;
     let coeff = tangential_coefficients(c, p, k, normal.radius);
     var ft: vec3<f32>;
     if (p.tangential_model == 1u) {

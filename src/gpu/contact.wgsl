@@ -99,6 +99,20 @@ fn table_find(acc: ptr<function, SphereContacts>, partner: u32) -> History {
     return h;
 }
 
+// Whether there was a contact with `partner` (`sim::summing::TableRead::holds`).
+fn table_holds(acc: ptr<function, SphereContacts>, partner: u32) -> bool {
+    for (var k = 0u; k < (*acc).slots; k++) {
+        let id = old_table[2u * ((*acc).base + k) + 1u].w;
+        if (id == EMPTY) {
+            break;
+        }
+        if (id == partner) {
+            return true;
+        }
+    }
+    return false;
+}
+
 fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
     let k = (*acc).count;
     if (k < (*acc).slots) {
@@ -120,18 +134,32 @@ fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact, k: 
 fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) {
     let c = sphere_contact((*acc).position, (*acc).velocity, (*acc).omega, pb, vb, wb, params);
     if (c.touching) {
+        let k = pair_coeffs((*acc).ty, type_of(wb.w, pairs.types));
+        if (c.overlap < 0.0 && !holds(c, params, k, table_holds(acc, id))) {
+            return;
+        }
         (*acc).hit = true;
-        add_contact(acc, id, c, pair_coeffs((*acc).ty, type_of(wb.w, pairs.types)));
+        add_contact(acc, id, c, k);
     }
+}
+
+// A boundary contact at `overlap` (within the cohesion reach), if it holds.
+fn add_wall(acc: ptr<function, SphereContacts>, id: u32, n: vec3<f32>, overlap: f32, k: PairCoeffs) {
+    let c = wall_contact((*acc).position, (*acc).velocity, (*acc).omega, n, overlap);
+    if (overlap < 0.0 && !holds(c, params, k, table_holds(acc, id))) {
+        return;
+    }
+    add_contact(acc, id, c, k);
 }
 
 fn add_boundaries(acc: ptr<function, SphereContacts>) {
     let pos = (*acc).position;
     let r = pos.w;
     let k = pair_coeffs((*acc).ty, pairs.types);
+    let near = -params.cohesion_reach;
     let ground = r - (pos.y - params.ground_height);
-    if (ground > 0.0) {
-        add_contact(acc, GROUND, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 1.0, 0.0), ground), k);
+    if (ground > near) {
+        add_wall(acc, GROUND, vec3<f32>(0.0, 1.0, 0.0), ground, k);
     }
     let l = params.wall_half_extent;
     // No walls along a periodic axis.
@@ -139,13 +167,13 @@ fn add_boundaries(acc: ptr<function, SphereContacts>) {
     let z_walls = (params.periodic & 2u) == 0u;
     if (l > 0.0) {
         let hx = r - (l - pos.x);
-        if (hx > 0.0 && x_walls) { add_contact(acc, WALL_X_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(-1.0, 0.0, 0.0), hx), k); }
+        if (hx > near && x_walls) { add_wall(acc, WALL_X_HIGH, vec3<f32>(-1.0, 0.0, 0.0), hx, k); }
         let lx = r - (pos.x + l);
-        if (lx > 0.0 && x_walls) { add_contact(acc, WALL_X_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(1.0, 0.0, 0.0), lx), k); }
+        if (lx > near && x_walls) { add_wall(acc, WALL_X_LOW, vec3<f32>(1.0, 0.0, 0.0), lx, k); }
         let hz = r - (l - pos.z);
-        if (hz > 0.0 && z_walls) { add_contact(acc, WALL_Z_HIGH, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, -1.0), hz), k); }
+        if (hz > near && z_walls) { add_wall(acc, WALL_Z_HIGH, vec3<f32>(0.0, 0.0, -1.0), hz, k); }
         let lz = r - (pos.z + l);
-        if (lz > 0.0 && z_walls) { add_contact(acc, WALL_Z_LOW, wall_contact(pos, (*acc).velocity, (*acc).omega, vec3<f32>(0.0, 0.0, 1.0), lz), k); }
+        if (lz > near && z_walls) { add_wall(acc, WALL_Z_LOW, vec3<f32>(0.0, 0.0, 1.0), lz, k); }
     }
 }
 

@@ -12,7 +12,10 @@
 //!   granular` mixes its coefficients (`mix_geom`): hooke stiffnesses,
 //!   dampings, restitution, friction, rolling and twisting coefficients (a
 //!   rolling or twisting stiffness or damping of 0, "the default", mixes
-//!   to 0, the default again).
+//!   to 0, the default again; so do surface energies and cohesion energy
+//!   densities: a cohesive material with a non-cohesive one mixes to a
+//!   non-cohesive pair unless a pair override gives it a strength, as
+//!   LAMMPS' `in.pour.flatwall` gives its pair 1–2).
 //!
 //! A restitution e (either material's, or the pair's override) is turned
 //! into the dashpot ratio ζ that rebounds with exactly e under the run's
@@ -92,6 +95,12 @@ pub struct Material {
     /// Twisting damping, N·m·s/rad; 0 Marshall. Default 0.
     #[serde(default)]
     pub twisting_damping: f32,
+    /// jkr, dmt cohesion: surface energy γ, J/m². Default 0.
+    #[serde(default)]
+    pub surface_energy: f32,
+    /// sjkr cohesion: cohesion energy density k, J/m³. Default 0.
+    #[serde(default)]
+    pub cohesion_energy_density: f32,
     /// The built-in scenes' and the pour's share of this material, by
     /// number or by mass (`[scene] fraction_by`); the fractions of a list
     /// sum to 1. Default: none (with no fractions every sphere is of the
@@ -148,6 +157,8 @@ impl Material {
             twisting_friction: p.twisting_friction,
             twisting_stiffness: p.twisting_stiffness,
             twisting_damping: p.twisting_damping,
+            surface_energy: p.surface_energy,
+            cohesion_energy_density: p.cohesion_energy_density,
             fraction: None,
             radius: None,
         }
@@ -220,6 +231,8 @@ impl Material {
             ("twisting_friction", self.twisting_friction),
             ("twisting_stiffness", self.twisting_stiffness),
             ("twisting_damping", self.twisting_damping),
+            ("surface_energy", self.surface_energy),
+            ("cohesion_energy_density", self.cohesion_energy_density),
         ];
         for (key, v) in optional
             .into_iter()
@@ -287,6 +300,10 @@ pub struct PairOverride {
     pub twisting_stiffness: Option<f32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub twisting_damping: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_energy: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cohesion_energy_density: Option<f32>,
 }
 
 /// A run's materials: one per sphere type, the walls', the overrides.
@@ -399,6 +416,8 @@ impl Materials {
                 ("twisting_friction", p.twisting_friction, false),
                 ("twisting_stiffness", p.twisting_stiffness, false),
                 ("twisting_damping", p.twisting_damping, false),
+                ("surface_energy", p.surface_energy, false),
+                ("cohesion_energy_density", p.cohesion_energy_density, false),
             ];
             for (key, v, positive) in values {
                 let Some(v) = v else { continue };
@@ -510,7 +529,9 @@ impl Materials {
             twisting_friction: geom(a.twisting_friction, b.twisting_friction),
             twisting_stiffness: geom(a.twisting_stiffness, b.twisting_stiffness),
             twisting_damping: geom(a.twisting_damping, b.twisting_damping),
-            _pad: [0.0; 3],
+            surface_energy: geom(a.surface_energy, b.surface_energy),
+            cohesion_energy_density: geom(a.cohesion_energy_density, b.cohesion_energy_density),
+            _pad: 0.0,
         };
         let name_j = if wall { WALL } else { b.name.as_str() };
         for o in &self.pairs {
@@ -532,6 +553,8 @@ impl Materials {
             set(&mut k.twisting_friction, o.twisting_friction);
             set(&mut k.twisting_stiffness, o.twisting_stiffness);
             set(&mut k.twisting_damping, o.twisting_damping);
+            set(&mut k.surface_energy, o.surface_energy);
+            set(&mut k.cohesion_energy_density, o.cohesion_energy_density);
             match &mut dashpots {
                 Dashpots::Restitution(e) => set(e, o.restitution),
                 Dashpots::Dampings(n, t) => {

@@ -26,7 +26,8 @@ pub mod summing;
 
 pub use compare::{Comparison, Tolerance, compare_states};
 pub use contact::{
-    ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable, TangentialModel,
+    CohesionModel, ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable,
+    TangentialModel,
 };
 pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
 pub use material::{Material, Materials, PairOverride, WALL, WallMaterial};

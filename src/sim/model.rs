@@ -60,6 +60,22 @@ impl Physics {
         }
     }
 
+    /// This physics for spheres of radius at most `r_max`: the detection
+    /// reach beyond touching that JKR contacts in tension need
+    /// ([`SimParams::cohesion_reach`], 0 without JKR). Every engine calls
+    /// it on its spheres.
+    pub fn for_radius(mut self, r_max: f32) -> Self {
+        self.params.cohesion_reach =
+            super::contact::cohesion::jkr_reach(&self.params, &self.pairs.entries, r_max);
+        self
+    }
+
+    /// [`Physics::for_radius`] of the largest sphere of `state`.
+    pub fn for_state(self, state: &super::ParticleState) -> Self {
+        let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
+        self.for_radius(r_max)
+    }
+
     /// Whether contacts keep history (a tangential spring, or some pair
     /// with rolling or twisting resistance).
     pub fn needs_history(&self) -> bool {

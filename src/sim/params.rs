@@ -2,7 +2,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::contact::{DampingForm, DampingMode, NormalModel, TangentialModel};
+use super::contact::{CohesionModel, DampingForm, DampingMode, NormalModel, TangentialModel};
 use crate::Error;
 
 /// The largest `contact_slots` accepted.
@@ -46,6 +46,10 @@ pub const MAX_CONTACT_SLOTS: u32 = 128;
 /// | `twisting_friction` | 0 (no twisting resistance) |
 /// | `twisting_stiffness` | 0 (Marshall: 0.5·kt·a²) |
 /// | `twisting_damping` | 0 (Marshall: 0.5·γt·a²) |
+/// | `cohesion_model` | 0 (`none`) |
+/// | `surface_energy` | 0 J/m² (not cohesive) |
+/// | `cohesion_energy_density` | 0 J/m³ (not cohesive) |
+/// | `cohesion_reach` | 0 m (set by the engines from the radii) |
 ///
 /// The contact law itself (how these combine, every formula and sign) is
 /// documented in [`super::contact`].
@@ -168,6 +172,20 @@ pub struct SimParams {
     /// `dem`: twisting dashpot γtw, N·m·s/rad; 0 takes Marshall's
     /// 0.5·γt·a². Default 0.
     pub twisting_damping: f32,
+    /// `dem`: cohesion, 0 none, 1 jkr, 2 dmt, 3 sjkr
+    /// ([`super::contact::CohesionModel`]). Default 0.
+    pub cohesion_model: u32,
+    /// `dem` + jkr or dmt: the single material's surface energy γ, J/m²
+    /// (LAMMPS' `jkr`/`dmt` coefficient; work of adhesion 2γ). Default 0.
+    pub surface_energy: f32,
+    /// `dem` + sjkr: the single material's cohesion energy density k,
+    /// J/m³. Default 0.
+    pub cohesion_energy_density: f32,
+    /// How far beyond touching detection looks, m: the deepest JKR snap
+    /// of the run's pairs at its largest radius
+    /// ([`super::contact::cohesion::jkr_reach`]), set by each engine from
+    /// its spheres; 0 without JKR. Default 0.
+    pub cohesion_reach: f32,
     /// Keeps the struct a multiple of 16 bytes, as the uniform needs.
     pub _pad: [u32; 3],
 }
@@ -239,6 +257,10 @@ impl Default for SimParams {
             twisting_friction: 0.0,
             twisting_stiffness: 0.0,
             twisting_damping: 0.0,
+            cohesion_model: 0,
+            surface_energy: 0.0,
+            cohesion_energy_density: 0.0,
+            cohesion_reach: 0.0,
             _pad: [0; 3],
         }
     }
@@ -313,6 +335,18 @@ impl SimParams {
             ("twisting_friction", self.twisting_friction.to_string()),
             ("twisting_stiffness", self.twisting_stiffness.to_string()),
             ("twisting_damping", self.twisting_damping.to_string()),
+            (
+                "cohesion_model",
+                name(
+                    self.cohesion_model,
+                    CohesionModel::from_code(self.cohesion_model).map(CohesionModel::name),
+                ),
+            ),
+            ("surface_energy", self.surface_energy.to_string()),
+            (
+                "cohesion_energy_density",
+                self.cohesion_energy_density.to_string(),
+            ),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -381,6 +415,12 @@ impl SimParams {
                 self.damping_form,
                 2,
                 "--damping-form absolute|per-mass|ratio",
+            ),
+            (
+                "cohesion model",
+                self.cohesion_model,
+                3,
+                "--cohesion none|jkr|dmt|sjkr",
             ),
         ];
         for (name, code, max, flag) in models {
@@ -475,6 +515,13 @@ impl SimParams {
                 self.twisting_damping,
                 "--twisting-damping",
             ),
+            ("surface energy γ", self.surface_energy, "--surface-energy"),
+            (
+                "cohesion energy density",
+                self.cohesion_energy_density,
+                "--cohesion-energy-density",
+            ),
+            ("cohesion reach", self.cohesion_reach, "(set by the engine)"),
         ];
         for (name, v, flag) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -482,6 +529,22 @@ impl SimParams {
                     "{name} = {v} must be zero or positive and finite ({flag})"
                 )));
             }
+        }
+        let cohesion = self.cohesion_model();
+        if matches!(cohesion, CohesionModel::Jkr | CohesionModel::Dmt)
+            && self.normal_model() != NormalModel::Hertz
+        {
+            return Err(Error::invalid(format!(
+                "cohesion {} is a Hertzian theory: it needs --normal hertz",
+                cohesion.name()
+            )));
+        }
+        if cohesion != CohesionModel::None && self.damping_mode() == DampingMode::NoTension {
+            return Err(Error::invalid(format!(
+                "cohesion {} pulls the spheres together, which the no-tension damping mode \
+                 would cut: use --damping-mode closing or always",
+                cohesion.name()
+            )));
         }
         Ok(())
     }
@@ -527,6 +590,11 @@ impl SimParams {
         TangentialModel::from_code(self.tangential_model).unwrap_or(TangentialModel::Viscous)
     }
 
+    /// The cohesion model.
+    pub fn cohesion_model(&self) -> CohesionModel {
+        CohesionModel::from_code(self.cohesion_model).unwrap_or(CohesionModel::None)
+    }
+
     /// When the normal dashpot acts.
     pub fn damping_mode(&self) -> DampingMode {
         DampingMode::from_code(self.damping_mode).unwrap_or(DampingMode::Closing)
@@ -543,7 +611,8 @@ impl SimParams {
         self.response() == Response::Dem
             && (self.tangential_model() == TangentialModel::History
                 || self.rolling_friction > 0.0
-                || self.twisting_friction > 0.0)
+                || self.twisting_friction > 0.0
+                || (self.cohesion_model() == CohesionModel::Jkr && self.surface_energy > 0.0))
     }
 
     /// Contact slots enough for spheres whose radii differ by `ratio` (the

@@ -19,9 +19,9 @@ use serde::{Deserialize, Serialize};
 
 use super::mixture::Radii;
 use super::{
-    DampingForm, DampingMode, FractionBy, Material, Materials, Mixture, NormalModel, PERIODIC_X,
-    PERIODIC_Z, PairOverride, ParticleState, Physics, Response, SceneKind, SceneSpec, SimParams,
-    TangentialModel, WallMaterial,
+    CohesionModel, DampingForm, DampingMode, FractionBy, Material, Materials, Mixture, NormalModel,
+    PERIODIC_X, PERIODIC_Z, PairOverride, ParticleState, Physics, Response, SceneKind, SceneSpec,
+    SimParams, TangentialModel, WallMaterial,
 };
 use crate::Error;
 
@@ -207,6 +207,16 @@ pub struct ModelSettings {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub damping_mode: Option<DampingMode>,
 
+    /// `dem`: cohesion: `none`, `jkr` (Johnson–Kendall–Roberts, LAMMPS
+    /// `jkr`: needs hertz; a contact holds in tension until the JKR curve
+    /// ends, pull-off force 3πγR*), `dmt` (LAMMPS `dmt`: needs hertz; the
+    /// Hertz force minus 4πγR*) or `sjkr` (LIGGGHTS `cohesion sjkr`: minus
+    /// k·A, A the contact area). The strengths are --surface-energy γ and
+    /// --cohesion-energy-density k. Default `none`.
+    #[arg(long = "cohesion", value_enum)]
+    #[serde(rename = "cohesion", skip_serializing_if = "Option::is_none")]
+    pub cohesion_model: Option<CohesionModel>,
+
     /// Gravity vector in m/s², as X,Y,Z. Default 0,-9.81,0.
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -340,6 +350,18 @@ pub struct MaterialSettings {
     #[arg(long, allow_negative_numbers = true)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub twisting_damping: Option<f32>,
+
+    /// `dem` + --cohesion jkr or dmt: surface energy γ, J/m² (LAMMPS'
+    /// `jkr`/`dmt` coefficient; the work of adhesion is 2γ). Default 0.
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_energy: Option<f32>,
+
+    /// `dem` + --cohesion sjkr: cohesion energy density k, J/m³ (LIGGGHTS'
+    /// `cohesionEnergyDensity`). Default 0.
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cohesion_energy_density: Option<f32>,
 }
 is_empty!(MaterialSettings);
 
@@ -520,6 +542,7 @@ impl Settings {
                 tangential_model: Some(p.tangential_model()),
                 damping_form: Some(p.damping_form()),
                 damping_mode: Some(p.damping_mode()),
+                cohesion_model: Some(p.cohesion_model()),
                 gravity: Some(p.gravity),
                 contact_slots: Some(p.contact_slots),
                 strict: self.model.strict,
@@ -542,6 +565,8 @@ impl Settings {
                     twisting_friction: Some(p.twisting_friction),
                     twisting_stiffness: Some(p.twisting_stiffness),
                     twisting_damping: Some(p.twisting_damping),
+                    surface_energy: Some(p.surface_energy),
+                    cohesion_energy_density: Some(p.cohesion_energy_density),
                 }
             } else {
                 MaterialSettings::default()
@@ -641,6 +666,10 @@ impl Settings {
             twisting_friction: m.twisting_friction.unwrap_or(0.0),
             twisting_stiffness: m.twisting_stiffness.unwrap_or(0.0),
             twisting_damping: m.twisting_damping.unwrap_or(0.0),
+            cohesion_model: mo.cohesion_model.unwrap_or(CohesionModel::None).code(),
+            surface_energy: m.surface_energy.unwrap_or(0.0),
+            cohesion_energy_density: m.cohesion_energy_density.unwrap_or(0.0),
+            cohesion_reach: 0.0,
             _pad: [0; 3],
             friction: m.friction.unwrap_or(d.friction),
             density: m.density.unwrap_or(d.density),
@@ -685,6 +714,8 @@ impl Settings {
             params.twisting_friction = k.twisting_friction;
             params.twisting_stiffness = k.twisting_stiffness;
             params.twisting_damping = k.twisting_damping;
+            params.surface_energy = k.surface_energy;
+            params.cohesion_energy_density = k.cohesion_energy_density;
         }
         params.validate()?;
         Ok(params)

@@ -6,6 +6,7 @@
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
+use super::contact::cohesion::holds;
 use super::contact::{Contact, History, contact_force, sphere_contact, wall_contact};
 use super::history::{GROUND, WALLS};
 use super::{PairCoeffs, PairTable, SimParams};
@@ -20,6 +21,12 @@ pub struct TableRead<'a> {
 }
 
 impl TableRead<'_> {
+    /// Whether there was a contact with `partner`.
+    #[inline]
+    pub fn holds(&self, partner: u32) -> bool {
+        self.ids.contains(&partner)
+    }
+
     /// The history of the contact with `partner`, zero when it is new.
     #[inline]
     pub fn find(&self, partner: u32) -> History {
@@ -125,12 +132,16 @@ impl<'a> SphereContacts<'a> {
         self.new.push(partner, &h);
     }
 
-    /// Adds sphere `id` (not this sphere) if it overlaps.
+    /// Adds sphere `id` (not this sphere) if it overlaps, or holds on
+    /// in tension under JKR.
     #[inline]
     pub fn add_sphere(&mut self, id: u32, pb: Vec4, vb: Vec4, wb: Vec4, p: &SimParams) {
         if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb, p) {
-            self.hit = true;
             let k = *self.pairs.get(self.ty, self.pairs.type_of(wb.w));
+            if c.overlap < 0.0 && !holds(&c, p, &k, self.old.holds(id)) {
+                return;
+            }
+            self.hit = true;
             self.add(id, &c, p, &k);
         }
     }
@@ -143,6 +154,9 @@ impl<'a> SphereContacts<'a> {
         let k = *self.pairs.get(self.ty, self.pairs.wall_body());
         for_each_boundary(pos, p, |id, n, overlap| {
             let c = wall_contact(pos, v, w, n, overlap);
+            if c.overlap < 0.0 && !holds(&c, p, &k, self.old.holds(id)) {
+                return;
+            }
             self.add(id, &c, p, &k);
         });
     }
@@ -156,13 +170,15 @@ impl<'a> SphereContacts<'a> {
 }
 
 /// Calls `f(id, normal, overlap)` for each boundary a sphere at `pos`
-/// overlaps: the ground and, when set, the walls at |x| = |z| = L (not
-/// along a periodic axis); normals point into the sphere.
+/// overlaps, or lies within the cohesion reach of (overlap < 0): the
+/// ground and, when set, the walls at |x| = |z| = L (not along a periodic
+/// axis); normals point into the sphere.
 #[inline]
 pub fn for_each_boundary(pos: Vec4, p: &SimParams, mut f: impl FnMut(u32, Vec3, f32)) {
     let r = pos.w;
+    let near = -p.cohesion_reach;
     let ground = r - (pos.y - p.ground_height);
-    if ground > 0.0 {
+    if ground > near {
         f(GROUND, Vec3::Y, ground);
     }
     let l = p.wall_half_extent;
@@ -175,7 +191,7 @@ pub fn for_each_boundary(pos: Vec4, p: &SimParams, mut f: impl FnMut(u32, Vec3, 
         ];
         for (k, (n, overlap)) in walls.into_iter().enumerate() {
             let axis = if k < 2 { 0 } else { 2 };
-            if overlap > 0.0 && p.period_of(axis).is_none() {
+            if overlap > near && p.period_of(axis).is_none() {
                 f(WALLS[k], n, overlap);
             }
         }

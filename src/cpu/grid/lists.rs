@@ -83,7 +83,7 @@ impl CpuGridEngine {
             let mut k = 0u64;
             Self::around(g, p, |a, b| {
                 for (j, q) in pos.iter().enumerate().take(b).skip(a) {
-                    let reach = p.w + q.w + skin;
+                    let reach = p.w + q.w + skin + params.cohesion_reach;
                     let d = min_image(p.xyz() - q.xyz(), params);
                     k += u64::from(j != i && d.length_squared() <= reach * reach);
                 }
@@ -149,7 +149,7 @@ impl CpuGridEngine {
                     let before = list.len();
                     Self::around(g, p, |a, b| {
                         for (j, q) in (a..b).zip(&pos[a..b]) {
-                            let reach = p.w + q.w + skin;
+                            let reach = p.w + q.w + skin + params.cohesion_reach;
                             let d = p.xyz() - q.xyz();
                             let d = if periodic { min_image(d, params) } else { d };
                             if d.length_squared() <= reach * reach && j != i {

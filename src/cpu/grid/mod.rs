@@ -145,13 +145,15 @@ impl CpuGridEngine {
             None => (own_max, n, None),
         };
         let skin = 0.1 * r_max;
+        let params = params.for_radius(r_max);
+        let reach = params.cohesion_reach;
         Ok(CpuGridEngine {
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
             params,
             ids: (0..n as u32).collect(),
-            min_cell: 2.0 * r_max + skin,
+            min_cell: 2.0 * r_max + skin + reach,
             skin,
             anchor: Vec::new(),
             lists: Vec::new(),

@@ -135,6 +135,7 @@ impl GpuBruteEngine {
         max_per_dim: u32,
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
+        let params = params.for_state(state);
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, &params)?;
         let split = Split::for_spheres(&ctx.limits(), n);

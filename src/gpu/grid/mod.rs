@@ -87,9 +87,10 @@ pub struct GridParams {
 }
 
 impl GridParams {
-    /// The grid for spheres of largest radius `r_max` under `params`.
+    /// The grid for spheres of largest radius `r_max` under `params`:
+    /// cells of a largest diameter and the cohesion reach.
     pub fn new(r_max: f32, buckets: u32, params: &SimParams) -> Self {
-        let edge = 2.0 * r_max;
+        let edge = 2.0 * r_max + params.cohesion_reach;
         let mut cell = [edge; 3];
         let mut wraps = [0u32; 2];
         for (k, axis) in [0usize, 2].into_iter().enumerate() {
@@ -220,6 +221,7 @@ impl GpuGridEngine {
                 "{buckets} buckets: a power of two is needed"
             )));
         }
+        let params = params.for_state(state);
         let n = super::check_engine(&ctx, &params, state)?;
         super::contact::check_table_limits(&ctx, &params)?;
         let wg = params.workgroup_size;

@@ -111,6 +111,7 @@ macro_rules! model_enum {
     };
 }
 
+pub mod cohesion;
 pub mod damping;
 pub mod normal;
 pub mod pair;
@@ -118,6 +119,7 @@ pub mod rolling;
 pub mod tangential;
 pub mod twisting;
 
+pub use cohesion::CohesionModel;
 pub use damping::{DampingForm, DampingMode};
 pub use normal::{Normal, NormalModel};
 pub use pair::{MAX_MATERIALS, PairCoeffs, PairTable};
@@ -137,6 +139,8 @@ pub struct ContactModel {
     pub damping_form: DampingForm,
     /// Default `viscous`.
     pub tangential: TangentialModel,
+    /// Default `none`.
+    pub cohesion: CohesionModel,
 }
 
 impl ContactModel {
@@ -148,23 +152,17 @@ impl ContactModel {
             damping_mode: p.damping_mode(),
             damping_form: p.damping_form(),
             tangential: p.tangential_model(),
+            cohesion: p.cohesion_model(),
         }
     }
 
-    /// Writes the model's codes into `p`.
-    pub fn apply(&self, p: &mut SimParams) {
-        p.normal_model = self.normal.code();
-        p.damping_mode = self.damping_mode.code();
-        p.damping_form = self.damping_form.code();
-        p.tangential_model = self.tangential.code();
-    }
-
     /// Whether a contact of `pair` keeps history under this model: a
-    /// tangential spring, rolling or twisting resistance.
+    /// tangential spring, rolling or twisting resistance, JKR cohesion.
     pub fn needs_history(&self, pair: &PairCoeffs) -> bool {
         tangential::needs_history(self.tangential)
             || rolling::needs_history(pair)
             || twisting::needs_history(pair)
+            || cohesion::needs_history(self.cohesion, pair)
     }
 }
 
@@ -203,19 +201,22 @@ pub struct Contact {
 }
 
 /// The offset from b to a (minimum image) and its squared length, if the
-/// spheres overlap (touching counts): [`sphere_contact`]'s test.
+/// spheres overlap (touching counts) or, under JKR cohesion, lie within
+/// the run's [`SimParams::cohesion_reach`] of touching:
+/// [`sphere_contact`]'s test.
 #[inline]
 pub fn contact_offset(pa: Vec4, pb: Vec4, p: &SimParams) -> Option<(Vec3, f32)> {
     let d = super::physics::min_image(pa.xyz() - pb.xyz(), p);
-    let reach = pa.w + pb.w;
+    let reach = pa.w + pb.w + p.cohesion_reach;
     let d2 = d.dot(d);
     (d2 <= reach * reach).then_some((d, d2))
 }
 
 /// The contact between sphere a and sphere b, from a's side, if they
-/// overlap (touching counts, as detection does), through the minimum image
-/// along periodic axes. Positions (x, y, z, r), velocities (vx, vy, vz, m),
-/// spins (ωx, ωy, ωz, type).
+/// overlap (touching counts, as detection does; δ ≥ 0 then) or lie within
+/// the cohesion reach (δ < 0: [`cohesion::holds`] decides), through the
+/// minimum image along periodic axes. Positions (x, y, z, r), velocities
+/// (vx, vy, vz, m), spins (ωx, ωy, ωz, type).
 #[inline]
 pub fn sphere_contact(
     pa: Vec4,
@@ -231,7 +232,12 @@ pub fn sphere_contact(
     let dist = d2.sqrt();
     // Coincident centres: push apart along y rather than divide by zero.
     let n = if dist > 0.0 { d / dist } else { Vec3::Y };
-    let overlap = reach - dist;
+    // Touching by the squared test is δ ≥ 0, even where √ rounds up.
+    let overlap = if d2 <= reach * reach {
+        (reach - dist).max(0.0)
+    } else {
+        reach - dist
+    };
     let la = pa.w - 0.5 * overlap;
     let lb = pb.w - 0.5 * overlap;
     Some(Contact {
@@ -270,7 +276,7 @@ pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History
     let normal = normal::normal_force(c, p, k);
     let vn = c.v_rel.dot(c.n);
     let vt = c.v_rel - c.n * vn - c.w_rel.cross(c.n);
-    let fn_abs = normal.force.abs();
+    let fn_abs = normal.load;
     let (kt, gamma_t) = tangential::tangential_coefficients(c, p, k, normal.radius);
     let ft = match p.tangential_model() {
         TangentialModel::Viscous => tangential::tangential_viscous(vt, fn_abs, gamma_t, k),

@@ -1,6 +1,8 @@
 //! The normal force: the elastic part of the normal model (hooke or
-//! hertz), then the dashpot of [`super::damping`].
+//! hertz; under JKR cohesion the JKR curve), then the dashpot of
+//! [`super::damping`], then the cohesion of [`super::cohesion`].
 
+use super::cohesion::{cohesive_force, is_jkr, jkr_force, jkr_radius};
 use super::damping::{damping_coefficient, normal_dashpot};
 use super::{Contact, PairCoeffs};
 use crate::sim::SimParams;
@@ -19,38 +21,55 @@ model_enum! {
 /// The normal part of a contact force.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Normal {
-    /// Total normal force along n (elastic and dashpot), N; negative only
-    /// under [`super::DampingMode::Always`].
+    /// Total normal force along n (elastic, dashpot, cohesion), N;
+    /// negative under [`super::DampingMode::Always`] and cohesion.
     pub force: f32,
-    /// Secant stiffness Fe/δ, N/m (for the EPSD rolling stiffness).
+    /// Secant stiffness of the Hertz or Hooke part, N/m (for the EPSD
+    /// rolling stiffness).
     pub stiffness: f32,
-    /// Contact radius a = √(R*δ), m.
+    /// Contact radius a, m: √(R*δ), or the JKR radius.
     pub radius: f32,
+    /// What caps friction, rolling and twisting: |Fn|, or with cohesion
+    /// [`super::cohesion::cohesive_force`]'s load, N.
+    pub load: f32,
 }
 
-/// Elastic force, secant stiffness and dashpot stiffness of the normal
-/// model.
+/// Elastic force, secant stiffness, dashpot stiffness and contact radius
+/// of the normal model (the JKR curve for a JKR pair, which needs hertz).
 #[inline]
-pub fn normal_elastic(c: &Contact, p: &SimParams, k: &PairCoeffs) -> (f32, f32, f32) {
+pub fn normal_elastic(c: &Contact, p: &SimParams, k: &PairCoeffs) -> (f32, f32, f32, f32) {
     match p.normal_model() {
-        NormalModel::Hooke => (k.stiffness * c.overlap, k.stiffness, k.stiffness),
+        NormalModel::Hooke => (
+            k.stiffness * c.overlap,
+            k.stiffness,
+            k.stiffness,
+            (c.r_eff * c.overlap).sqrt(),
+        ),
         NormalModel::Hertz => {
+            if is_jkr(p, k) {
+                let a = jkr_radius(c.overlap, c.r_eff, k);
+                let kn = 4.0 / 3.0 * k.e_star * a;
+                return (jkr_force(a, c.r_eff, k), kn, 5.0 / 3.0 * k.e_star * a, a);
+            }
             let a = (c.r_eff * c.overlap).sqrt();
             let kn = 4.0 / 3.0 * k.e_star * a;
-            (kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a)
+            (kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a, a)
         }
     }
 }
 
-/// The normal force: elastic part and dashpot as the damping mode says.
+/// The normal force: elastic part, dashpot as the damping mode says,
+/// cohesion.
 #[inline]
 pub fn normal_force(c: &Contact, p: &SimParams, k: &PairCoeffs) -> Normal {
-    let (elastic, kn, kd) = normal_elastic(c, p, k);
+    let (elastic, kn, kd, radius) = normal_elastic(c, p, k);
     let gamma = damping_coefficient(k.damping, p, kd, c.m_eff);
     let vn = c.v_rel.dot(c.n);
+    let (force, load) = cohesive_force(normal_dashpot(elastic, gamma, vn, p), elastic, c, p, k);
     Normal {
-        force: normal_dashpot(elastic, gamma, vn, p),
+        force,
         stiffness: kn,
-        radius: (c.r_eff * c.overlap).sqrt(),
+        radius,
+        load,
     }
 }

@@ -56,7 +56,11 @@ pub struct PairCoeffs {
     pub twisting_stiffness: f32,
     /// Twisting damping, N·m·s/rad; 0 Marshall.
     pub twisting_damping: f32,
-    pub _pad: [f32; 3],
+    /// jkr, dmt: surface energy γ, J/m²; 0 not cohesive.
+    pub surface_energy: f32,
+    /// sjkr: cohesion energy density k, J/m³; 0 not cohesive.
+    pub cohesion_energy_density: f32,
+    pub _pad: f32,
 }
 
 /// Effective moduli (E*, G*) of a contact between materials (E, ν) `a`
@@ -122,7 +126,9 @@ impl PairTable {
                 twisting_friction: p.twisting_friction,
                 twisting_stiffness: p.twisting_stiffness,
                 twisting_damping: p.twisting_damping,
-                _pad: [0.0; 3],
+                surface_energy: p.surface_energy,
+                cohesion_energy_density: p.cohesion_energy_density,
+                _pad: 0.0,
             }
         };
         Self::new(p, 1, vec![coeffs(false), coeffs(true)])

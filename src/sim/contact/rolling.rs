@@ -31,7 +31,7 @@ pub fn rolling_resistance(
     };
     let spring = rotate_into_plane(*hr, c.n) + v_roll * p.dt;
     let trial = spring * -kr - v_roll * k.rolling_damping;
-    let (force, slipped) = cap_force(trial, k.rolling_friction * normal.force.abs());
+    let (force, slipped) = cap_force(trial, k.rolling_friction * normal.load);
     *hr = if slipped {
         back_solve(force, v_roll, k.rolling_damping, kr)
     } else {

@@ -40,7 +40,7 @@ pub fn twisting_resistance(
     let rate = c.rel_rot.dot(c.n);
     let spring = *twist + rate * p.dt;
     let trial = -ktw * spring - gamma * rate;
-    let limit = k.twisting_friction * normal.radius * normal.force.abs();
+    let limit = k.twisting_friction * normal.radius * normal.load;
     let torque = if trial.abs() > limit {
         let capped = limit.copysign(trial);
         *twist = if ktw > 0.0 {
