@@ -18,6 +18,12 @@ fn check(rows: Vec<PhysicsRow>) {
             "{}: an engine is missing",
             r.test
         );
+        let worst = r
+            .values
+            .iter()
+            .map(|(_, v)| r.error(*v))
+            .fold(0.0, f64::max);
+        eprintln!("{} — {}: worst {:.3} %", r.test, r.quantity, 100.0 * worst);
         if !r.passes() {
             bad.push(format!(
                 "{} — {}: analytic {:.5e}, measured {:?}, tolerance {} %",
@@ -94,4 +100,11 @@ fn per_mass_damping_and_two_materials_match_their_closed_forms() {
     let ctx = common::gpu();
     check(physics::per_mass_damping(&runner(&ctx)).unwrap());
     check(physics::two_material_impact(&runner(&ctx)).unwrap());
+}
+
+#[test]
+fn jkr_and_dmt_spheres_pull_off_at_their_closed_forms() {
+    let ctx = common::gpu();
+    check(jostle::experiments::cohesion::jkr_pull_off(&runner(&ctx)).unwrap());
+    check(jostle::experiments::cohesion::dmt_pull_off(&runner(&ctx)).unwrap());
 }

@@ -249,7 +249,8 @@ def test_every_keyword_is_accepted_with_a_valid_value():
         "poisson": 0.25, "damping": None, "tangential_damping": None, "damping_form": "ratio",
         "damping_mode": "always", "restitution_coeff": 0.7, "rolling_friction": 0.1,
         "rolling_stiffness": 0.0, "rolling_damping": 0.0, "twisting_friction": 0.05,
-        "twisting_stiffness": 0.0, "twisting_damping": 0.0, "periodic": "x,z", "domain": (2.0, 2.0),
+        "twisting_stiffness": 0.0, "twisting_damping": 0.0, "cohesion": "jkr",
+        "surface_energy": 0.01, "cohesion_energy_density": 0.0, "periodic": "x,z", "domain": (2.0, 2.0),
         "contact_slots": 20, "pour_rate": None, "pour_width": None, "radius_range": (0.04, 0.05),
         "friction": 0.4, "density": 2500, "walls": 0.0, "strict": False, "radius": 0.05,
         "restitution": 0.5, "gravity": (0, -9.81, 0), "ground": 0.0, "workgroup_size": 64, "seed": 9,
@@ -260,6 +261,7 @@ def test_every_keyword_is_accepted_with_a_valid_value():
     assert p["normal_model"] == "hertz" and p["tangential_model"] == "history"
     assert p["periodic"] == 3 and p["contact_slots"] == 20 and p["seed"] == 9
     assert p["damping_form"] == "ratio"  # set by restitution_coeff
+    assert p["cohesion_model"] == "jkr" and p["surface_energy"] == 0.01
     sim.step(2)
     # SimParams names are accepted where they differ from the CLI's.
     alias = jostle.Simulation(n=10, engine="cpu-seq", ground_height=0.5, wall_half_extent=0.0)

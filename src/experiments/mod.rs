@@ -7,6 +7,7 @@
 //! report says so.
 
 pub mod chute;
+pub mod cohesion;
 mod fall;
 pub mod heap;
 mod io_bench;

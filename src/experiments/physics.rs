@@ -16,7 +16,10 @@
 //! - the linear spring–dashpot's restitution and contact time for each
 //!   damping mode, and with per-mass damping (ζ = γ'·√m*/(2√k));
 //! - two materials head on: the elastic Hertz impact with the mixed E*
-//!   and unequal masses, and the restitution of the pair, √(eᵢ·eⱼ).
+//!   and unequal masses, and the restitution of the pair, √(eᵢ·eⱼ);
+//! - cohesion ([`super::cohesion`]): a sphere pulled off a wall, JKR (the
+//!   pull-off force, the force–overlap curve, the snap) and DMT (the
+//!   pull-off force).
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -74,7 +77,7 @@ pub fn spheres(params: &SimParams, s: &[(Vec3, f32, Vec3, Vec3)]) -> ParticleSta
 
 /// Runs up to `steps` steps one at a time, calling `probe` with each
 /// state until it returns false; returns the steps run.
-fn trace(
+pub(crate) fn trace(
     engine: &mut dyn Engine,
     steps: u32,
     mut probe: impl FnMut(u32, &ParticleState) -> bool,
@@ -116,7 +119,7 @@ pub struct Runner<'a> {
 }
 
 impl Runner<'_> {
-    fn each(
+    pub(crate) fn each(
         &self,
         params: impl Into<Physics>,
         state: &ParticleState,
@@ -132,7 +135,7 @@ impl Runner<'_> {
     }
 }
 
-fn rows(
+pub(crate) fn rows(
     test: &str,
     quantities: &[(&str, f64, f64)],
     measured: &[(String, Vec<f64>)],
@@ -739,6 +742,8 @@ pub fn run_all(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error
     rows.extend(linear_spring_dashpot(run)?);
     rows.extend(per_mass_damping(run)?);
     rows.extend(two_material_impact(run)?);
+    rows.extend(super::cohesion::jkr_pull_off(run)?);
+    rows.extend(super::cohesion::dmt_pull_off(run)?);
     Ok((rows, naive))
 }
 

@@ -27,6 +27,7 @@
 //! what it gives for Hertz.
 
 use super::{DampingMode, NormalModel};
+use std::f64::consts::PI;
 
 /// Restitution of the hooke contact with dashpot ratio ζ < 1, closed form.
 pub fn linear_restitution(mode: DampingMode, zeta: f64) -> f64 {
@@ -267,5 +268,66 @@ mod tests {
         assert!((d - 274.1e-6).abs() < 0.5e-6, "{d}");
         assert!((f - 10.70e3).abs() < 20.0, "{f}");
         assert!((t - 40.3e-6).abs() < 0.1e-6, "{t}");
+    }
+}
+
+/// JKR contact of surface energy γ (work of adhesion 2γ), effective
+/// radius R* and modulus E*, in f64: lengths from the zero-load radius
+/// a₀ = (9πγR*²/E*)^{1/3}.
+#[derive(Clone, Copy, Debug)]
+pub struct Jkr {
+    pub gamma: f64,
+    pub r_eff: f64,
+    pub e_star: f64,
+}
+
+impl Jkr {
+    /// δ(a) = a²/R* − √(4πγa/E*).
+    pub fn overlap(&self, a: f64) -> f64 {
+        a * a / self.r_eff - (4.0 * PI * self.gamma * a / self.e_star).sqrt()
+    }
+
+    /// F(a) = 4E*a³/(3R*) − √(16πγE*a³), repulsive positive.
+    pub fn force(&self, a: f64) -> f64 {
+        4.0 * self.e_star * a.powi(3) / (3.0 * self.r_eff)
+            - (16.0 * PI * self.gamma * self.e_star * a.powi(3)).sqrt()
+    }
+
+    /// The pull-off force under a controlled load, 3πγR* (the curve's
+    /// least force, at a₀/4^{1/3}).
+    pub fn pulloff(&self) -> f64 {
+        3.0 * PI * self.gamma * self.r_eff
+    }
+
+    /// The zero-load contact radius a₀.
+    pub fn zero_load_radius(&self) -> f64 {
+        (9.0 * PI * self.gamma * self.r_eff * self.r_eff / self.e_star).cbrt()
+    }
+
+    /// Where the curve ends (the snap under a controlled displacement):
+    /// a₀/6^{2/3}, δc = −¾·(4π²γ²R*/E*²)^{1/3}.
+    pub fn snap_overlap(&self) -> f64 {
+        self.overlap(self.zero_load_radius() / 6f64.powf(2.0 / 3.0))
+    }
+
+    /// The contact radius at overlap δ ≥ δc on the stable branch (a above
+    /// the snap's), by bisection.
+    pub fn radius_at(&self, delta: f64) -> f64 {
+        let mut lo = self.zero_load_radius() / 6f64.powf(2.0 / 3.0);
+        let mut hi = lo.max((2.0 * self.r_eff * delta.abs()).sqrt()) * 4.0;
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if self.overlap(mid) < delta {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// The force at overlap δ on the curve.
+    pub fn force_at(&self, delta: f64) -> f64 {
+        self.force(self.radius_at(delta))
     }
 }
