@@ -7,8 +7,8 @@ mod common;
 use glam::{Vec3, Vec4};
 use jostle::engines::EngineKind;
 use jostle::sim::{
-    Engine, Material, Materials, PairOverride, ParticleState, Physics, Response, SimParams,
-    Tolerance, WallMaterial, compare_states,
+    CohesionModel, Engine, Material, Materials, PairOverride, ParticleState, Physics, Response,
+    SimParams, Tolerance, WallMaterial, compare_states,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -141,8 +141,10 @@ fn every_engine_agrees_with_the_reference_under_each_model() {
 }
 
 /// Four materials of different stiffness, density, restitution and
-/// friction, two resisting rolling, one twisting; the walls steel; one
-/// pair's friction overridden.
+/// friction, two resisting rolling, one twisting, three cohesive (JKR
+/// surface energies 1–5 J/m²: pull-off forces of a tenth to half a
+/// sphere's weight); the walls steel (not cohesive); one pair's friction
+/// and surface energy overridden.
 fn four_materials() -> Materials {
     let base = Material::of_params("", &SimParams::default());
     let m = |name: &str, density: f32, youngs: f32, poisson: f32, e: f32, mu: f32| Material {
@@ -158,9 +160,13 @@ fn four_materials() -> Materials {
     };
     Materials {
         list: vec![
-            m("glass", 1000.0, 2e5, 0.24, 0.9, 0.4),
+            Material {
+                surface_energy: 2.0,
+                ..m("glass", 1000.0, 2e5, 0.24, 0.9, 0.4)
+            },
             Material {
                 rolling_friction: 0.1,
+                surface_energy: 5.0,
                 ..m("rubber", 800.0, 5e4, 0.45, 0.5, 0.9)
             },
             Material {
@@ -169,6 +175,7 @@ fn four_materials() -> Materials {
             },
             Material {
                 rolling_friction: 0.05,
+                surface_energy: 1.0,
                 ..m("sand", 1500.0, 1e5, 0.2, 0.3, 0.6)
             },
         ],
@@ -176,19 +183,42 @@ fn four_materials() -> Materials {
         pairs: vec![PairOverride {
             materials: ["glass".into(), "sand".into()],
             friction: Some(0.1),
+            surface_energy: Some(3.0),
             ..PairOverride::default()
         }],
     }
 }
 
+/// Contacts of `s`'s tables between spheres apart by more than `gap`
+/// (held in tension by JKR), and all contacts.
+fn held_apart(
+    s: &jostle::sim::ParticleState,
+    h: &jostle::sim::history::ContactHistory,
+    gap: f32,
+) -> (usize, usize) {
+    let (mut apart, mut all) = (0, 0);
+    for i in 0..h.spheres() {
+        for &j in &h.ids[i * h.slots..(i + 1) * h.slots] {
+            if (j as usize) < s.len() {
+                all += 1;
+                let (a, b) = (s.positions[i], s.positions[j as usize]);
+                let d = (a.truncate() - b.truncate()).length();
+                apart += usize::from(d > a.w + b.w + gap);
+            }
+        }
+    }
+    (apart, all)
+}
+
 #[test]
-fn every_engine_agrees_on_a_four_material_mixture() {
+fn every_engine_agrees_on_a_four_material_mixture_with_cohesion() {
     let ctx = common::gpu();
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("four materials"));
     let params = SimParams {
         damping_form: 2,
         damping_mode: 1,
         wall_half_extent: 0.6,
+        cohesion_model: CohesionModel::Jkr.code(),
         ..common::full_model(rng.random())
     };
     let materials = four_materials();
@@ -211,6 +241,10 @@ fn every_engine_agrees_on_a_four_material_mixture() {
         let s = e.read_state().unwrap();
         let contacts: u32 = stats.iter().map(|s| s.colliding).sum();
         assert!(contacts > 1000, "{}: a poor case ({contacts})", kind.name());
+        // Some contacts hold in tension (apart by more than a step's move).
+        let (apart, all) = held_apart(&s, &e.read_history().unwrap(), 1e-4);
+        eprintln!("{}: {apart} of {all} contacts held apart", kind.name());
+        assert!(apart > 10, "{}: {apart} of {all} held apart", kind.name());
         // Types travel with the spheres through every engine's sorting.
         assert_eq!(
             s.omegas.iter().map(|w| w.w).collect::<Vec<_>>(),
@@ -226,14 +260,26 @@ fn every_engine_agrees_on_a_four_material_mixture() {
             }
         }
     }
-    // The mixture matters: the same start of one material moves otherwise.
+    // The mixture matters: the same start of one material moves otherwise;
+    // so does cohesion.
     let mut one = start.clone();
     one.omegas.iter_mut().for_each(|w| w.w = 0.0);
-    let mut e = EngineKind::CpuGrid.build(None, &physics, &one).unwrap();
-    e.run(steps).unwrap();
     let r = reference.unwrap();
-    let s = e.read_state().unwrap();
-    assert!(!compare_states(&r, &s, Tolerance::for_response(steps, Response::Dem)).agrees());
+    let no_cohesion = SimParams {
+        cohesion_model: 0,
+        ..params
+    };
+    let without = Physics::new(no_cohesion, materials.table(&no_cohesion).unwrap()).unwrap();
+    for (what, physics, start) in [
+        ("one material", &physics, &one),
+        ("no cohesion", &without, &start),
+    ] {
+        let mut e = EngineKind::CpuGrid.build(None, physics, start).unwrap();
+        e.run(steps).unwrap();
+        let s = e.read_state().unwrap();
+        let c = compare_states(&r, &s, Tolerance::for_response(steps, Response::Dem));
+        assert!(!c.agrees(), "{what}: {c:?}");
+    }
 }
 
 #[test]

@@ -138,7 +138,7 @@ fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: ve
         if (c.overlap < 0.0 && !holds(c, params, k, table_holds(acc, id))) {
             return;
         }
-        (*acc).hit = true;
+        (*acc).hit = (*acc).hit || c.overlap >= 0.0;
         add_contact(acc, id, c, k);
     }
 }

@@ -141,7 +141,8 @@ impl<'a> SphereContacts<'a> {
             if c.overlap < 0.0 && !holds(&c, p, &k, self.old.holds(id)) {
                 return;
             }
-            self.hit = true;
+            // The detection flag: touching, not held in tension.
+            self.hit |= c.overlap >= 0.0;
             self.add(id, &c, p, &k);
         }
     }

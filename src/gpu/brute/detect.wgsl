@@ -86,8 +86,11 @@ fn detect(
             let other = tile[k];
             let d = min_image(me.xyz - other.xyz, params);
             let reach = me.w + other.w;
-            if (dot(d, d) <= reach * reach && first + k != i) {
-                hit = true;
+            // JKR contacts in tension reach a little beyond touching.
+            let limit = reach + params.cohesion_reach;
+            let d2 = dot(d, d);
+            if (d2 <= limit * limit && first + k != i) {
+                hit = hit || d2 <= reach * reach;
                 if (dem && owns_sphere) {
                     add_sphere(&acc, first + k, other, tile_v[k], tile_w[k]);
                 }

@@ -167,8 +167,11 @@ fn visit_neighbours(s: u32, me: vec4<f32>, dem: bool, acc: ptr<function, SphereC
                     let other = sorted_positions_get(j);
                     let d = min_image(me.xyz - other.xyz, params);
                     let reach = me.w + other.w;
-                    if (j != s && dot(d, d) <= reach * reach) {
-                        hit = true;
+                    // JKR contacts in tension reach a little beyond touching.
+                    let limit = reach + params.cohesion_reach;
+                    let d2 = dot(d, d);
+                    if (j != s && d2 <= limit * limit) {
+                        hit = hit || d2 <= reach * reach;
                         if (dem) {
                             add_sphere(acc, sorted_ids[j], other, sorted_velocities_get(j), sorted_omegas_get(j));
                         }
