@@ -428,3 +428,58 @@ fn info_describes_a_file_and_bench_io_quick_measures_every_format() {
         .collect();
     assert_eq!(left, vec![std::ffi::OsString::from("io.csv")], "{left:?}");
 }
+
+/// `bench chute --write-case` writes a case (and its bed) whose `jostle
+/// run` is the bench's chute bit for bit: the run's last frame is the
+/// state the bench's own construction (bed, materials, physics) reaches on
+/// the same engine after the warm-up and the timed steps.
+#[test]
+fn a_case_file_reproduces_bench_chute_exactly() {
+    use jostle::engines::EngineKind;
+    use jostle::experiments::chute::{chute_bed, chute_materials, chute_physics, mix_bed};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (n, steps, types) = (600, 20, 3);
+    let o = ok(&jostle(
+        d,
+        &[
+            "bench",
+            "chute",
+            "--engines",
+            "cpu-grid",
+            "--sizes",
+            "600",
+            "--steps",
+            "20",
+            "--types",
+            "3",
+            "--write-case",
+            "chute.toml",
+        ],
+    ));
+    assert!(o.contains("chute-bed.csv"), "{o}");
+    ok(&jostle(d, &["run", "chute.toml", "--out", "end.csv", "-q"]));
+    let end = Trajectory::open(&d.join("end.csv"), None).unwrap();
+    let last = end.read(frames(&d.join("end.csv")) - 1).unwrap();
+
+    let (mut bed, side) = chute_bed(n, 2026);
+    let physics = chute_physics(side, types).unwrap();
+    mix_bed(&mut bed, chute_materials(side, types).as_ref());
+    let mut e = EngineKind::CpuGrid.build(None, &physics, &bed).unwrap();
+    e.run(32 + steps).unwrap();
+    let s = e.read_state().unwrap();
+    assert_eq!(last.len(), s.len());
+    let moved = (0..s.len())
+        .filter(|&i| s.positions[i] != bed.positions[i])
+        .count();
+    assert!(moved > s.len() / 2, "the chute flows ({moved} moved)");
+    for i in 0..s.len() {
+        let p = s.positions[i];
+        // The file holds the shortest text of each f32.
+        assert_eq!(
+            last.positions[i].map(|x| x as f32),
+            [p.x, p.y, p.z],
+            "sphere {i}"
+        );
+    }
+}

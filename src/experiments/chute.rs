@@ -19,7 +19,10 @@ use serde::Serialize;
 use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
-use crate::sim::{Material, Materials, PERIODIC_X, PERIODIC_Z, ParticleState, Physics, SimParams};
+use crate::io::{Frame, Values};
+use crate::sim::{
+    Material, Materials, PERIODIC_X, PERIODIC_Z, ParticleState, Physics, Settings, SimParams,
+};
 
 /// The chute's parameters (periodic domain of side `side`).
 pub fn chute_params(side: f32) -> SimParams {
@@ -33,17 +36,16 @@ pub fn chute_params(side: f32) -> SimParams {
     }
 }
 
-/// The chute's physics with `types` materials (1: the chute's own one):
-/// material k has the chute's coefficients with its stiffness 3·k % lower,
-/// its friction 5·k % higher and its density 2·k % higher, so that every
-/// pair of types mixes to coefficients of its own (what a mixture costs
-/// is then a table lookup per contact, not a change of physics).
-pub fn chute_physics(side: f32, types: u32) -> Result<Physics, Error> {
-    let params = chute_params(side);
+/// The chute's materials for `types` > 1 (`None` for 1: the chute's own
+/// one): material k has the chute's coefficients with its stiffness 3·k %
+/// lower, its friction 5·k % higher and its density 2·k % higher, so that
+/// every pair of types mixes to coefficients of its own (what a mixture
+/// costs is then a table lookup per contact, not a change of physics).
+pub fn chute_materials(side: f32, types: u32) -> Option<Materials> {
     if types <= 1 {
-        return Ok(Physics::single(params));
+        return None;
     }
-    let base = Material::of_params("", &params);
+    let base = Material::of_params("", &chute_params(side));
     let list = (0..types)
         .map(|k| {
             let k = k as f32;
@@ -57,30 +59,59 @@ pub fn chute_physics(side: f32, types: u32) -> Result<Physics, Error> {
             }
         })
         .collect();
-    let materials = Materials {
+    Some(Materials {
         list,
         ..Materials::default()
-    };
-    Physics::new(params, materials.table(&params)?)
+    })
 }
 
-/// `chute_bed`'s spheres given `types` materials in turn (sphere i is of
-/// type i mod `types`), their masses from the materials' densities.
-pub fn mix_bed(state: &mut ParticleState, types: u32, physics: &Physics) -> Result<(), Error> {
-    if types <= 1 {
-        return Ok(());
+/// The chute's physics with `types` materials ([`chute_materials`]).
+pub fn chute_physics(side: f32, types: u32) -> Result<Physics, Error> {
+    let params = chute_params(side);
+    match chute_materials(side, types) {
+        None => Ok(Physics::single(params)),
+        Some(m) => Physics::new(params, m.table(&params)?),
     }
+}
+
+/// `chute_bed`'s spheres given `materials` in turn (sphere i is of type
+/// i mod their number), their masses from the materials' densities.
+pub fn mix_bed(state: &mut ParticleState, materials: Option<&Materials>) {
+    let Some(m) = materials else { return };
+    let types = m.list.len();
     for (i, (w, v)) in state
         .omegas
         .iter_mut()
         .zip(&mut state.velocities)
         .enumerate()
     {
-        let t = (i as u32) % types;
+        let t = i % types;
         w.w = t as f32;
-        v.w *= 1.0 + 0.02 * t as f32;
+        v.w = m.list[t].mass_of(state.positions[i].w);
     }
-    physics.check_types(state)
+}
+
+/// The chute of [`run_chute`] as a case: the settings whose physics is
+/// [`chute_physics`]'s (`[[materials]]` for `types` > 1) and the bed as a
+/// frame for the case's `init` file (a `type` column for `types` > 1):
+/// `jostle run` on the two reproduces the bench's run bit for bit.
+pub fn chute_case(n: u32, types: u32) -> (Settings, Frame) {
+    let (mut start, side) = chute_bed(n, 2026);
+    let materials = chute_materials(side, types);
+    mix_bed(&mut start, materials.as_ref());
+    let mut settings = Settings::of_params(&chute_params(side));
+    let mut frame = Frame::from_state(&start, Some(0), Some(0.0));
+    if let Some(m) = materials {
+        settings.material = Default::default();
+        settings.materials = m.list;
+        let types = start
+            .omegas
+            .iter()
+            .map(|w| i64::from(w.w as u32) + 1)
+            .collect();
+        frame.set_attribute("type", Values::Int(types));
+    }
+    (settings, frame)
 }
 
 /// The bed for about `n` spheres: `layers` = 16 deep (fewer for small
@@ -151,7 +182,7 @@ pub fn run_chute(
     let (mut start, side) = chute_bed(n, 2026);
     let n = start.len() as u32;
     let params = chute_physics(side, types)?;
-    mix_bed(&mut start, types, &params)?;
+    mix_bed(&mut start, chute_materials(side, types).as_ref());
     engine.check(gpu.map(|g| g.as_ref()), &params, n)?;
     let mut e = engine.build(gpu, &params, &start)?;
     drop(start);

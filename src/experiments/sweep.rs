@@ -329,6 +329,32 @@ impl ChuteBench {
         }
     }
 
+    /// Writes the chute of the first size as a case file at `path` and
+    /// its bed beside it (`<stem>-bed.csv`, the case's `init`): `jostle run
+    /// path` runs what the bench times on its first engine, the warm-up
+    /// and the timed steps in one, bit for bit. Returns the bed's path.
+    pub fn write_case(&self, path: &std::path::Path) -> Result<std::path::PathBuf, Error> {
+        let n = self.sizes()?[0];
+        let (warmup, steps) = self.schedule();
+        let (mut settings, frame) = super::chute::chute_case(n, self.types);
+        let stem = path
+            .file_stem()
+            .map_or("chute".into(), |s| s.to_string_lossy().into_owned());
+        let bed = path.with_file_name(format!("{stem}-bed.csv"));
+        settings.run = crate::sim::settings::RunSection {
+            engine: self.sweep.engines.first().map(|e| e.name().to_string()),
+            steps: Some(warmup + steps),
+            init: bed.file_name().map(Into::into),
+            ..Default::default()
+        };
+        let mut bytes = Vec::new();
+        crate::io::csv_frame::write(&frame, &mut bytes)
+            .map_err(|e| Error::invalid(format!("the chute's bed: {e}")))?;
+        crate::io::write_atomic(&bed, &bytes)?;
+        crate::io::write_atomic(path, crate::sim::case::Case::to_toml(&settings)?.as_bytes())?;
+        Ok(bed)
+    }
+
     /// Every engine at every size; a run that is skipped (cpu-seq above
     /// [`CHUTE_SEQ_MAX`]) or fails gives the reason instead of a row.
     pub fn run(

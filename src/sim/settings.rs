@@ -521,19 +521,52 @@ impl Settings {
     /// writes, so that a case file states the whole run.
     pub fn resolved(&self) -> Result<Settings, Error> {
         let p = self.params()?;
-        let s = self.scene.clone();
-        let list = if self.materials.is_empty() {
-            Vec::new()
-        } else {
-            self.materials.clone()
-        };
-        let single = list.is_empty();
+        let full = Settings::of_params(&p);
+        let single = self.materials.is_empty();
         Ok(Settings {
             scene: SceneSettings {
-                scene: Some(s.scene.unwrap_or(SceneKind::Random)),
+                scene: Some(self.scene.scene.unwrap_or(SceneKind::Random)),
+                ..SceneSettings {
+                    radius: full.scene.radius,
+                    seed: full.scene.seed,
+                    ..self.scene.clone()
+                }
+            },
+            model: ModelSettings {
+                strict: self.model.strict,
+                ..full.model
+            },
+            material: if single {
+                full.material
+            } else {
+                MaterialSettings::default()
+            },
+            boundaries: BoundarySettings {
+                wall_material: Some(self.boundaries.wall_material.clone().unwrap_or_default()),
+                periodic: self.boundaries.periodic.clone(),
+                domain: self.boundaries.domain,
+                ..full.boundaries
+            },
+            materials: self.materials.clone(),
+            pairs: self.pairs.clone(),
+            run: self.run.clone(),
+        })
+    }
+
+    /// The settings that give `p` back from [`Settings::params`]: every
+    /// key of the model, the one material and the boundaries (periodic
+    /// axes and domain from `p`'s mask and lengths), the scene's radius
+    /// and seed.
+    pub fn of_params(p: &SimParams) -> Settings {
+        let axes: Vec<Axis> = [Axis::X, Axis::Z]
+            .into_iter()
+            .filter(|a| p.periodic & a.bit() != 0)
+            .collect();
+        Settings {
+            scene: SceneSettings {
                 radius: Some(p.radius),
                 seed: Some(p.seed),
-                ..s
+                ..SceneSettings::default()
             },
             model: ModelSettings {
                 response: Some(p.response()),
@@ -545,44 +578,38 @@ impl Settings {
                 cohesion_model: Some(p.cohesion_model()),
                 gravity: Some(p.gravity),
                 contact_slots: Some(p.contact_slots),
-                strict: self.model.strict,
+                strict: false,
                 workgroup_size: Some(p.workgroup_size),
             },
-            material: if single {
-                MaterialSettings {
-                    density: Some(p.density),
-                    stiffness: Some(p.stiffness),
-                    tangential_stiffness: Some(p.tangential_stiffness),
-                    youngs: Some(p.youngs),
-                    poisson: Some(p.poisson),
-                    damping: Some(p.damping),
-                    tangential_damping: Some(p.tangential_damping),
-                    restitution_coeff: None,
-                    friction: Some(p.friction),
-                    rolling_friction: Some(p.rolling_friction),
-                    rolling_stiffness: Some(p.rolling_stiffness),
-                    rolling_damping: Some(p.rolling_damping),
-                    twisting_friction: Some(p.twisting_friction),
-                    twisting_stiffness: Some(p.twisting_stiffness),
-                    twisting_damping: Some(p.twisting_damping),
-                    surface_energy: Some(p.surface_energy),
-                    cohesion_energy_density: Some(p.cohesion_energy_density),
-                }
-            } else {
-                MaterialSettings::default()
+            material: MaterialSettings {
+                density: Some(p.density),
+                stiffness: Some(p.stiffness),
+                tangential_stiffness: Some(p.tangential_stiffness),
+                youngs: Some(p.youngs),
+                poisson: Some(p.poisson),
+                damping: Some(p.damping),
+                tangential_damping: Some(p.tangential_damping),
+                restitution_coeff: None,
+                friction: Some(p.friction),
+                rolling_friction: Some(p.rolling_friction),
+                rolling_stiffness: Some(p.rolling_stiffness),
+                rolling_damping: Some(p.rolling_damping),
+                twisting_friction: Some(p.twisting_friction),
+                twisting_stiffness: Some(p.twisting_stiffness),
+                twisting_damping: Some(p.twisting_damping),
+                surface_energy: Some(p.surface_energy),
+                cohesion_energy_density: Some(p.cohesion_energy_density),
             },
             boundaries: BoundarySettings {
                 ground_height: Some(p.ground_height),
                 wall_half_extent: Some(p.wall_half_extent),
-                wall_material: Some(self.boundaries.wall_material.clone().unwrap_or_default()),
-                periodic: self.boundaries.periodic.clone(),
-                domain: self.boundaries.domain,
+                wall_material: None,
+                periodic: (!axes.is_empty()).then_some(axes),
+                domain: (p.periodic != 0).then_some(p.period),
                 restitution: Some(p.restitution),
             },
-            materials: list,
-            pairs: self.pairs.clone(),
-            run: self.run.clone(),
-        })
+            ..Settings::default()
+        }
     }
 
     /// The periodic axes as [`SimParams::periodic`]'s mask.

@@ -49,6 +49,13 @@ pub struct ChuteArgs {
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-chute.csv")]
     out: PathBuf,
+
+    /// Time nothing: write the chute of the first size as a case file
+    /// FILE and its bed beside it (<stem>-bed.csv), so that `jostle run
+    /// FILE` runs what the bench times on its first engine (warm-up and
+    /// timed steps together), bit for bit.
+    #[arg(long, value_name = "FILE")]
+    write_case: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -113,6 +120,16 @@ pub(super) fn chute(args: &ChuteArgs) -> Result<(), Error> {
         types: args.types,
     };
     bench.sizes()?;
+    if let Some(path) = &args.write_case {
+        let bed = bench.write_case(path)?;
+        println!(
+            "wrote {} and {}: jostle run {} runs the chute",
+            path.display(),
+            bed.display(),
+            path.display()
+        );
+        return Ok(());
+    }
     drop(jostle::io::temp_beside(&args.out)?);
     let gpu = gpu_for(&bench.sweep.engines)?;
     let meta = Meta::of(gpu.as_deref());
