@@ -461,6 +461,20 @@ fn a_case_file_reproduces_bench_chute_exactly() {
     ok(&jostle(d, &["run", "chute.toml", "--out", "end.csv", "-q"]));
     let end = Trajectory::open(&d.join("end.csv"), None).unwrap();
     let last = end.read(frames(&d.join("end.csv")) - 1).unwrap();
+    // The output records its case beside it, and that case runs the same.
+    let o = ok(&jostle(
+        d,
+        &["run", "end.csv.case.toml", "--out", "again.csv", "-q"],
+    ));
+    assert!(o.contains("again.csv.case.toml"), "{o}");
+    let again = Trajectory::open(&d.join("again.csv"), None).unwrap();
+    assert_eq!(
+        again
+            .read(frames(&d.join("again.csv")) - 1)
+            .unwrap()
+            .positions,
+        last.positions
+    );
 
     let (mut bed, side) = chute_bed(n, 2026);
     let physics = chute_physics(side, types).unwrap();

@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use jostle::Error;
 use jostle::engines::EngineKind;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use jostle::io::{
     Checkpoint, Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions, read_frame,
@@ -473,6 +473,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         }
         let path = output.finish(&state, step, params.dt)?;
         wrote.push(format!("state in {}", path.display()));
+        if let Some(c) = record_case(&path, case.as_deref())? {
+            wrote.push(format!("its case in {}", c.display()));
+        }
         if ckpt.path.is_none() {
             wrote.push("no checkpoint: run with --checkpoint FILE to go on exactly".into());
         }
@@ -497,6 +500,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => None,
     };
     let path = output.finish(&state, step, params.dt)?;
+    let case_path = record_case(&path, case.as_deref())?;
 
     println!("jostle run");
     print_start(ckpt, init, &start_line);
@@ -527,6 +531,13 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         ),
         None => println!("  final state  {}", path.display()),
     }
+    if let Some(c) = &case_path {
+        println!(
+            "  case         {} (jostle run {} runs it again)",
+            c.display(),
+            c.display()
+        );
+    }
     if let Some((p, bytes)) = written {
         let cadence = match ckpt.every {
             Some(k) => format!("every {k} steps and at the end"),
@@ -541,6 +552,17 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     Ok(())
 }
 
+/// Writes the run's case beside its output `path`, as `<path>.case.toml`
+/// (atomically), so that every output says how it was made; returns where.
+pub(super) fn record_case(path: &Path, case: Option<&str>) -> Result<Option<PathBuf>, Error> {
+    let Some(text) = case else { return Ok(None) };
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".case.toml");
+    let beside = path.with_file_name(name);
+    jostle::io::write_atomic(&beside, text.as_bytes())?;
+    Ok(Some(beside))
+}
+
 /// The summary's line on how the run started.
 pub(super) fn print_start(ckpt: &Checkpointing, init: &InitArgs, line: &str) {
     if ckpt.restart.is_some() {
@@ -552,9 +574,12 @@ pub(super) fn print_start(ckpt: &Checkpointing, init: &InitArgs, line: &str) {
     }
 }
 
-/// The summary's response, steps (numbered in the whole run after a
-/// restart from step `base`), colliding counts and stage times (measured
-/// by `timer`).
+/// `p` as an absolute path.
+fn absolute(p: &Path) -> Result<PathBuf, Error> {
+    std::path::absolute(p)
+        .map_err(|e| Error::invalid(format!("{}: cannot make it absolute: {e}", p.display())))
+}
+
 /// The run's full case file: every setting, its `[run]` what this run is
 /// asked to do (`--write-case`, and what checkpoints record).
 pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
@@ -563,14 +588,18 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         engine: Some(a.engine.name().to_string()),
         spheres: Some(a.spheres),
         steps: Some(a.steps),
-        init: a.init.init.clone(),
+        // Absolute: the case may be read from beside the output.
+        init: a.init.init.as_deref().map(absolute).transpose()?,
         init_frame: a.init.init.as_ref().map(|_| a.init.init_frame),
-        out: Some(a.out.out.clone()),
+        out: Some(absolute(&a.out.out)?),
         save_every: a.out.save_every,
     };
     jostle::sim::case::Case::to_toml(&settings)
 }
 
+/// The summary's response, steps (numbered in the whole run after a
+/// restart from step `base`), colliding counts and stage times (measured
+/// by `timer`).
 pub(super) fn print_steps(params: &SimParams, stats: &[StepStats], base: u64, timer: &str) {
     let summary = RunSummary::of(stats).expect("at least one step");
     let steps = stats.len() as u64;
