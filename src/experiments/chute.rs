@@ -20,9 +20,7 @@ use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
 use crate::io::{Frame, Values};
-use crate::sim::{
-    Material, Materials, PERIODIC_X, PERIODIC_Z, ParticleState, Physics, Settings, SimParams,
-};
+use crate::sim::{Materials, PERIODIC_X, PERIODIC_Z, ParticleState, Physics, Settings, SimParams};
 
 /// The chute's parameters (periodic domain of side `side`).
 pub fn chute_params(side: f32) -> SimParams {
@@ -37,32 +35,9 @@ pub fn chute_params(side: f32) -> SimParams {
 }
 
 /// The chute's materials for `types` > 1 (`None` for 1: the chute's own
-/// one): material k has the chute's coefficients with its stiffness 3·k %
-/// lower, its friction 5·k % higher and its density 2·k % higher, so that
-/// every pair of types mixes to coefficients of its own (what a mixture
-/// costs is then a table lookup per contact, not a change of physics).
+/// one): [`super::varied_materials`].
 pub fn chute_materials(side: f32, types: u32) -> Option<Materials> {
-    if types <= 1 {
-        return None;
-    }
-    let base = Material::of_params("", &chute_params(side));
-    let list = (0..types)
-        .map(|k| {
-            let k = k as f32;
-            Material {
-                name: format!("m{k}"),
-                stiffness: base.stiffness * (1.0 - 0.03 * k),
-                tangential_stiffness: base.tangential_stiffness.map(|kt| kt * (1.0 - 0.03 * k)),
-                friction: base.friction * (1.0 + 0.05 * k),
-                density: base.density * (1.0 + 0.02 * k),
-                ..base.clone()
-            }
-        })
-        .collect();
-    Some(Materials {
-        list,
-        ..Materials::default()
-    })
+    super::varied_materials(&chute_params(side), types)
 }
 
 /// The chute's physics with `types` materials ([`chute_materials`]).

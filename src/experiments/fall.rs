@@ -108,6 +108,8 @@ pub struct FallRow {
     pub steps_per_s: f64,
     pub particle_steps_per_s: f64,
     pub threads: usize,
+    /// Materials the spheres are of, in turn (1: the workload's one).
+    pub types: u32,
     /// Peak resident memory of the process so far (VmHWM), MB.
     pub peak_mb: Option<f64>,
     pub finite: bool,
@@ -131,7 +133,8 @@ pub fn peak_memory_mb() -> Option<f64> {
 }
 
 /// Runs the workload for `n` spheres on `engine`: `warmup` steps, then
-/// `steps` timed ones.
+/// `steps` timed ones; the spheres of `types` materials in turn
+/// ([`super::varied_materials`]; 1 the workload's one).
 pub fn run_fall(
     gpu: Option<&Arc<GpuContext>>,
     engine: EngineKind,
@@ -139,6 +142,7 @@ pub fn run_fall(
     warmup: u32,
     steps: u32,
     model: FallModel,
+    types: u32,
 ) -> Result<FallRow, Error> {
     let lattice = fall_lattice(n).ok_or_else(|| {
         Error::invalid(format!(
@@ -151,8 +155,9 @@ pub fn run_fall(
         lattice: Some(lattice),
         ..SceneSpec::new(SceneKind::Lattice, n)
     };
-    let start = spec.build(&params)?;
-    let mut e = engine.build(gpu, params, &start)?;
+    let mut start = spec.build(&params)?;
+    let physics = super::vary_materials(params, types, &mut start)?;
+    let mut e = engine.build(gpu, &physics, &start)?;
     drop(start);
     e.run(warmup)?;
     let (seconds, _) = super::timed(steps, |k| e.run(k))?;
@@ -179,6 +184,7 @@ pub fn run_fall(
         } else {
             1
         },
+        types: types.max(1),
         peak_mb: peak_memory_mb(),
         finite,
         min_y,

@@ -65,3 +65,61 @@ pub fn current_commit() -> String {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into())
 }
+
+/// `types` materials for a benchmark whose one material is `params`'
+/// (`None` for 1): material k has its stiffnesses and Young's modulus 3·k %
+/// lower, its friction 5·k % higher and its density 2·k % higher, so that
+/// every pair of types mixes to coefficients of its own (what a mixture
+/// costs is then a table lookup per contact, not a change of physics).
+pub fn varied_materials(
+    params: &crate::sim::SimParams,
+    types: u32,
+) -> Option<crate::sim::Materials> {
+    use crate::sim::{Material, Materials};
+    if types <= 1 {
+        return None;
+    }
+    let base = Material::of_params("", params);
+    let list = (0..types)
+        .map(|k| {
+            let k = k as f32;
+            Material {
+                name: format!("m{k}"),
+                stiffness: base.stiffness * (1.0 - 0.03 * k),
+                tangential_stiffness: base.tangential_stiffness.map(|kt| kt * (1.0 - 0.03 * k)),
+                youngs: base.youngs * (1.0 - 0.03 * k),
+                friction: base.friction * (1.0 + 0.05 * k),
+                density: base.density * (1.0 + 0.02 * k),
+                ..base.clone()
+            }
+        })
+        .collect();
+    Some(Materials {
+        list,
+        ..Materials::default()
+    })
+}
+
+/// `params` with [`varied_materials`] of `types`, and `state`'s spheres of
+/// them in turn (sphere i of type i mod `types`, its mass from its
+/// material's density).
+pub fn vary_materials(
+    params: crate::sim::SimParams,
+    types: u32,
+    state: &mut crate::sim::ParticleState,
+) -> Result<crate::sim::Physics, crate::Error> {
+    let Some(m) = varied_materials(&params, types) else {
+        return Ok(crate::sim::Physics::single(params));
+    };
+    for (i, (w, v)) in state
+        .omegas
+        .iter_mut()
+        .zip(&mut state.velocities)
+        .enumerate()
+    {
+        let t = i % m.list.len();
+        w.w = t as f32;
+        v.w = m.list[t].mass_of(state.positions[i].w);
+    }
+    crate::sim::Physics::new(params, m.table(&params)?)
+}

@@ -109,6 +109,8 @@ pub fn fall_steps(n: u32) -> u32 {
 pub struct FallBench {
     pub sweep: Sweep,
     pub model: FallModel,
+    /// Materials the spheres are of, in turn (1: the workload's one).
+    pub types: u32,
 }
 
 impl FallBench {
@@ -143,7 +145,7 @@ impl FallBench {
         for n in self.sizes()? {
             for &engine in &self.sweep.engines {
                 let (warmup, steps) = self.schedule(n);
-                let r = run_fall(gpu, engine, n, warmup, steps, self.model)?;
+                let r = run_fall(gpu, engine, n, warmup, steps, self.model, self.types)?;
                 row(&r);
                 rows.push(r);
             }
@@ -166,6 +168,7 @@ impl FallRow {
             steps_per_s: 0.0,
             particle_steps_per_s: 0.0,
             threads: 0,
+            types: 1,
             peak_mb: None,
             finite: true,
             min_y: 0.0,
@@ -235,7 +238,7 @@ impl ScaleBench {
                 } else if engine.needs_gpu() && gpu.is_none() {
                     FallRow::skipped(engine, n, "skipped: no GPU adapter".into())
                 } else {
-                    run_fall(gpu, engine, n, warmup, steps, FallModel::Current)
+                    run_fall(gpu, engine, n, warmup, steps, FallModel::Current, 1)
                         .unwrap_or_else(|e| FallRow::skipped(engine, n, format!("failed: {e}")))
                 };
                 row(&r);
@@ -251,6 +254,7 @@ pub fn fall_csv(rows: &[FallRow], meta: &Meta) -> String {
     let header = [
         "engine",
         "model",
+        "types",
         "n",
         "lattice",
         "warmup",
@@ -271,6 +275,7 @@ pub fn fall_csv(rows: &[FallRow], meta: &Meta) -> String {
             vec![
                 r.engine.to_string(),
                 r.model.name().to_string(),
+                r.types.to_string(),
                 r.n.to_string(),
                 format!("{}x{}x{}", r.lattice[0], r.lattice[1], r.lattice[2]),
                 r.warmup.to_string(),

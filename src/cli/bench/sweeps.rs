@@ -23,6 +23,13 @@ pub struct FallArgs {
     #[arg(long, value_enum, default_value_t = jostle::experiments::FallModel::Current)]
     model: jostle::experiments::FallModel,
 
+    /// Materials the spheres are of, in turn (sphere i of type i mod
+    /// TYPES), each with slightly different coefficients, so every contact
+    /// looks its pair up in a table of TYPES² pairs: what a mixture costs.
+    /// 1 is the workload's own single material.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=30))]
+    types: u32,
+
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-fall.csv")]
     out: PathBuf,
@@ -161,6 +168,7 @@ pub(super) fn fall(args: &FallArgs) -> Result<(), Error> {
     let bench = FallBench {
         sweep: args.sweep.sweep(),
         model: args.model,
+        types: args.types,
     };
     bench.sizes()?;
     drop(jostle::io::temp_beside(&args.out)?);
