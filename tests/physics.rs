@@ -108,3 +108,16 @@ fn jkr_and_dmt_spheres_pull_off_at_their_closed_forms() {
     check(jostle::experiments::cohesion::jkr_pull_off(&runner(&ctx)).unwrap());
     check(jostle::experiments::cohesion::dmt_pull_off(&runner(&ctx)).unwrap());
 }
+
+#[test]
+fn chung_and_ooi_five_to_eight_slide_as_the_impulse_says() {
+    let ctx = common::gpu();
+    check(jostle::experiments::impacts::sliding_impacts(&runner(&ctx)).unwrap());
+}
+
+#[test]
+fn a_sticking_impact_and_a_sphere_rolling_off_another_follow_their_closed_forms() {
+    let ctx = common::gpu();
+    check(jostle::experiments::impacts::sticking_impact(&runner(&ctx)).unwrap());
+    check(jostle::experiments::impacts::rolling_off_a_sphere(&runner(&ctx)).unwrap());
+}

@@ -10,6 +10,7 @@ pub mod chute;
 pub mod cohesion;
 mod fall;
 pub mod heap;
+pub mod impacts;
 mod io_bench;
 pub mod mpi_bench;
 mod paper;

@@ -17,6 +17,10 @@
 //!   damping mode, and with per-mass damping (ζ = γ'·√m*/(2√k));
 //! - two materials head on: the elastic Hertz impact with the mixed E*
 //!   and unequal masses, and the restitution of the pair, √(eᵢ·eⱼ);
+//! - Chung & Ooi tests 5–8 in gross sliding, an impact that sticks
+//!   (linear springs, where the result depends on kt), a sphere rolling
+//!   off a fixed one (the normal turning through 54° in one contact):
+//!   [`super::impacts`];
 //! - cohesion ([`super::cohesion`]): a sphere pulled off a wall, JKR (the
 //!   pull-off force, the force–overlap curve, the snap) and DMT (the
 //!   pull-off force).
@@ -95,7 +99,7 @@ pub(crate) fn trace(
 /// left the ground's contact (its bottom above the ground and moving
 /// up), and returns the state then: a rebound is read without running the
 /// whole flight after it.
-fn run_until_rebound(
+pub(crate) fn run_until_rebound(
     engine: &mut dyn Engine,
     chunk: u32,
     max: u32,
@@ -154,7 +158,7 @@ pub(crate) fn rows(
 }
 
 /// Parameters of a Hertz case: material, no gravity, dashpot off.
-fn hertz(youngs: f32, poisson: f32, density: f32, dt: f32) -> SimParams {
+pub(crate) fn hertz(youngs: f32, poisson: f32, density: f32, dt: f32) -> SimParams {
     SimParams {
         response: 1,
         normal_model: NormalModel::Hertz.code(),
@@ -742,6 +746,9 @@ pub fn run_all(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error
     rows.extend(linear_spring_dashpot(run)?);
     rows.extend(per_mass_damping(run)?);
     rows.extend(two_material_impact(run)?);
+    rows.extend(super::impacts::sliding_impacts(run)?);
+    rows.extend(super::impacts::sticking_impact(run)?);
+    rows.extend(super::impacts::rolling_off_a_sphere(run)?);
     rows.extend(super::cohesion::jkr_pull_off(run)?);
     rows.extend(super::cohesion::dmt_pull_off(run)?);
     Ok((rows, naive))

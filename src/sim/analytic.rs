@@ -331,3 +331,51 @@ impl Jkr {
         self.force(self.radius_at(delta))
     }
 }
+
+/// Rigid-body impact in gross sliding (Coulomb friction throughout, the
+/// contact points never sticking) of sphere 1 (mass `m1`, radius `r1`) on
+/// sphere 2 (`Some((m2, r2))`) or a rigid plane (`None`): the normal
+/// from 2 into 1 is +y, the tangent x, spins about z; `vn` > 0 is the
+/// normal approach speed, `slip` the contact points' relative tangential
+/// velocity along x before the impact, (v₁ₓ + ω₁·r₁) − (v₂ₓ − ω₂·r₂).
+/// The normal impulse is (1 + e)·m*·vn, the tangential one μ times it
+/// against the slip. Returns the changes (Δv₁ₓ, Δω₁, Δv₂ₓ, Δω₂) (I =
+/// 2/5·m·r²), valid while |slip| > 3.5·μ·(1 + e)·vn.
+pub fn sliding_impact(
+    m1: f64,
+    r1: f64,
+    other: Option<(f64, f64)>,
+    vn: f64,
+    slip: f64,
+    mu: f64,
+    e: f64,
+) -> [f64; 4] {
+    let m_eff = other.map_or(m1, |(m2, _)| m1 * m2 / (m1 + m2));
+    let jt = -mu * (1.0 + e) * m_eff * vn * slip.signum();
+    let inertia = |m: f64, r: f64| 0.4 * m * r * r;
+    let (dv2, dw2) = other.map_or((0.0, 0.0), |(m2, r2)| (-jt / m2, r2 * jt / inertia(m2, r2)));
+    [jt / m1, r1 * jt / inertia(m1, r1), dv2, dw2]
+}
+
+/// The sliding limit of [`sliding_impact`]: the slip the impact removes
+/// when it stays in gross sliding, 3.5·μ·(1 + e)·vn.
+pub fn sliding_limit(vn: f64, mu: f64, e: f64) -> f64 {
+    3.5 * mu * (1.0 + e) * vn
+}
+
+/// A sphere striking a plane without slipping (μ large), linear normal
+/// (kn) and tangential (kt) springs, no damping: the contact point's
+/// tangential velocity comes back multiplied by cos(π·√(3.5·kt/kn)) (the
+/// tangential spring oscillates against the effective mass 2/7·m at
+/// √(3.5·kt/kn) times the normal frequency, for the normal contact time
+/// π·√(m/kn)).
+pub fn sticking_tangential_restitution(kt_over_kn: f64) -> f64 {
+    (PI * (3.5 * kt_over_kn).sqrt()).cos()
+}
+
+/// A sphere rolling without slipping off the top of a fixed sphere, from
+/// rest at angle θ₀ from the vertical: it leaves at cos θ = cos θ₀/1.7
+/// (energy 0.7·m·v², the normal force zero where g·cos θ = v²/(R + r)).
+pub fn rolling_off_angle(theta0: f64) -> f64 {
+    (theta0.cos() / 1.7).acos()
+}

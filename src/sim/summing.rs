@@ -132,13 +132,21 @@ impl<'a> SphereContacts<'a> {
         self.new.push(partner, &h);
     }
 
+    /// Whether a contact with `partner` in tension (δ < 0, only under JKR
+    /// cohesion) holds ([`holds`]): out of line, off the hot path.
+    #[cold]
+    #[inline(never)]
+    fn holds(&self, partner: u32, c: &Contact, p: &SimParams, k: &PairCoeffs) -> bool {
+        holds(c, p, k, self.old.holds(partner))
+    }
+
     /// Adds sphere `id` (not this sphere) if it overlaps, or holds on
     /// in tension under JKR.
     #[inline]
     pub fn add_sphere(&mut self, id: u32, pb: Vec4, vb: Vec4, wb: Vec4, p: &SimParams) {
         if let Some(c) = sphere_contact(self.position, self.velocity, self.omega, pb, vb, wb, p) {
             let k = *self.pairs.get(self.ty, self.pairs.type_of(wb.w));
-            if c.overlap < 0.0 && !holds(&c, p, &k, self.old.holds(id)) {
+            if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
                 return;
             }
             // The detection flag: touching, not held in tension.
@@ -155,7 +163,7 @@ impl<'a> SphereContacts<'a> {
         let k = *self.pairs.get(self.ty, self.pairs.wall_body());
         for_each_boundary(pos, p, |id, n, overlap| {
             let c = wall_contact(pos, v, w, n, overlap);
-            if c.overlap < 0.0 && !holds(&c, p, &k, self.old.holds(id)) {
+            if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
                 return;
             }
             self.add(id, &c, p, &k);

@@ -47,15 +47,23 @@ pub fn normal_elastic(c: &Contact, p: &SimParams, k: &PairCoeffs) -> (f32, f32, 
         ),
         NormalModel::Hertz => {
             if is_jkr(p, k) {
-                let a = jkr_radius(c.overlap, c.r_eff, k);
-                let kn = 4.0 / 3.0 * k.e_star * a;
-                return (jkr_force(a, c.r_eff, k), kn, 5.0 / 3.0 * k.e_star * a, a);
+                return jkr_elastic(c, k);
             }
             let a = (c.r_eff * c.overlap).sqrt();
             let kn = 4.0 / 3.0 * k.e_star * a;
             (kn * c.overlap, kn, 5.0 / 3.0 * k.e_star * a, a)
         }
     }
+}
+
+/// [`normal_elastic`] of a JKR pair: out of line, so that the contacts
+/// without cohesion keep a short inlined path.
+#[cold]
+#[inline(never)]
+fn jkr_elastic(c: &Contact, k: &PairCoeffs) -> (f32, f32, f32, f32) {
+    let a = jkr_radius(c.overlap, c.r_eff, k);
+    let kn = 4.0 / 3.0 * k.e_star * a;
+    (jkr_force(a, c.r_eff, k), kn, 5.0 / 3.0 * k.e_star * a, a)
 }
 
 /// The normal force: elastic part, dashpot as the damping mode says,
