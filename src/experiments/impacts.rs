@@ -11,14 +11,14 @@
 //!   the result depends on kt): linear springs, μ large, the contact
 //!   point's tangential velocity returns multiplied by
 //!   cos(π·√(3.5·kt/kn)) ([`analytic::sticking_tangential_restitution`]);
-//! - **a sphere rolling off a fixed one** from rest at 5°: the normal
-//!   turns through 54° within one contact, so the tangential spring is
-//!   rotated with it every step; it leaves at cos θ = cos 5°/1.7
+//! - **a sphere rolling off a fixed one** from rest at 10°: the normal
+//!   turns through 45° within one contact, so the tangential spring is
+//!   rotated with it every step; it leaves at cos θ = cos 10°/1.7
 //!   ([`analytic::rolling_off_angle`]).
 
 use glam::Vec3;
 
-use super::physics::{PhysicsRow, Runner, hertz, rows, run_until_rebound, spheres, trace};
+use super::physics::{PhysicsRow, Runner, hertz, rows, run_until_rebound, spheres};
 use crate::Error;
 use crate::sim::analytic;
 use crate::sim::{
@@ -244,11 +244,11 @@ pub fn sticking_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
 
 /// A sphere (r = 5 cm, 1000 kg/m³) rolls off the top of a heavy one (R =
 /// 10 cm, 10⁹ kg/m³: 4·10⁶ kg, which its neighbour moves by under a
-/// micrometre) resting on the ground, from rest at θ₀ = 5°: hooke k = 1e6
-/// N/m with a Cundall–Strack spring, μ = 100, light dashpots; the angle
-/// from the vertical at which the contact opens.
+/// micrometre) resting on the ground, from rest at θ₀ = 10°: hooke k =
+/// 1e6 N/m with a Cundall–Strack spring, μ = 100, light dashpots; the
+/// angle from the vertical at which the contact opens.
 pub fn rolling_off_a_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
-    let (r, big, theta0) = (0.05f32, 0.1f32, 5f32.to_radians());
+    let (r, big, theta0) = (0.05f32, 0.1f32, 10f32.to_radians());
     let p = SimParams {
         response: 1,
         stiffness: 1e6,
@@ -256,14 +256,16 @@ pub fn rolling_off_a_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         tangential_model: TangentialModel::History.code(),
         // Dashpots (ζ = 0.3) still the normal and tangential vibrations
         // the start excites, which would open the contact early as the
-        // load vanishes; the rolling itself hardly moves them.
+        // load vanishes; the rolling itself hardly moves them. Only while
+        // the contact closes: one that pulled as the load goes would hold
+        // the sphere on late.
         damping_form: crate::sim::DampingForm::Ratio.code(),
-        damping_mode: DampingMode::Always.code(),
+        damping_mode: DampingMode::Closing.code(),
         damping: 0.3,
         tangential_damping: 0.3,
         friction: 100.0,
         density: 1000.0,
-        dt: 4e-5,
+        dt: 8e-5,
         ..Default::default()
     };
     let light = Material::of_params("light", &p);
@@ -276,7 +278,7 @@ pub fn rolling_off_a_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         list: vec![light.clone(), heavy.clone()],
         pairs: vec![PairOverride {
             materials: ["heavy".into(), "wall".into()],
-            stiffness: Some(1e14),
+            stiffness: Some(1e13),
             ..PairOverride::default()
         }],
         ..Materials::default()
@@ -284,7 +286,7 @@ pub fn rolling_off_a_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     let physics = Physics::new(p, materials.table(&p)?)?;
     let g = 9.81f32;
     let (m, mb) = (light.mass_of(r), heavy.mass_of(big));
-    let yb = big - (mb + m) * g / 1e14;
+    let yb = big - (mb + m) * g / 1e13;
     let reach = big + r - m * g * theta0.cos() / 1e6;
     let mut start = spheres(
         &p,
@@ -301,29 +303,39 @@ pub fn rolling_off_a_sphere(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     start.velocities[0].w = m;
     start.velocities[1].w = mb;
     start.omegas[1].w = 1.0;
+    // The angle from the vertical and the gap between the surfaces.
     let angle = |s: &ParticleState| {
         let d = (s.positions[0] - s.positions[1]).truncate();
-        (f64::from(d.x).atan2(f64::from(d.y)), d.length() > r + big)
+        (
+            f64::from(d.x).atan2(f64::from(d.y)),
+            f64::from(d.length()) - f64::from(r + big),
+        )
     };
     let measured = run.each(&physics, &start, |eng| {
-        // Chunks until 45°, then step by step until the contact opens.
+        // Chunks of 200 steps until 45°, then of 10 until the contact
+        // opens; the angle where the gap crosses 0, interpolated between
+        // the two states around it (10 steps turn it by 0.02°).
         let mut left = 30_000u32;
-        while left > 0 && angle(&eng.read_state()?).0 < 45f64.to_radians() {
+        let mut last = angle(&eng.read_state()?);
+        while left > 0 && last.0 < 45f64.to_radians() {
             eng.run(200)?;
             left -= 200;
+            last = angle(&eng.read_state()?);
         }
-        let mut off = f64::NAN;
-        trace(eng, left, |_, s| {
-            let (a, apart) = angle(s);
-            if apart {
-                off = a.to_degrees();
+        while left > 0 {
+            eng.run(10)?;
+            left -= 10;
+            let now = angle(&eng.read_state()?);
+            if now.1 > 0.0 {
+                let t = -last.1 / (now.1 - last.1);
+                return Ok(vec![(last.0 + t * (now.0 - last.0)).to_degrees()]);
             }
-            !apart
-        })?;
-        Ok(vec![off])
+            last = now;
+        }
+        Ok(vec![f64::NAN])
     })?;
     Ok(rows(
-        "a sphere rolling off a heavy one from rest at 5° (hooke + spring, μ = 100)",
+        "a sphere rolling off a heavy one from rest at 10° (hooke + spring, μ = 100)",
         &[(
             "angle from the vertical where it leaves (°)",
             analytic::rolling_off_angle(f64::from(theta0)).to_degrees(),

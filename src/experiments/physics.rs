@@ -19,7 +19,7 @@
 //!   and unequal masses, and the restitution of the pair, √(eᵢ·eⱼ);
 //! - Chung & Ooi tests 5–8 in gross sliding, an impact that sticks
 //!   (linear springs, where the result depends on kt), a sphere rolling
-//!   off a fixed one (the normal turning through 54° in one contact):
+//!   off a fixed one (the normal turning through 45° in one contact):
 //!   [`super::impacts`];
 //! - cohesion ([`super::cohesion`]): a sphere pulled off a wall, JKR (the
 //!   pull-off force, the force–overlap curve, the snap) and DMT (the
