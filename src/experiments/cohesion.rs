@@ -44,6 +44,9 @@ fn params(cohesion: CohesionModel) -> SimParams {
 
 const R: f32 = 0.01;
 
+/// (overlap, contact force) at each step of a pull.
+type Path = Vec<(f64, f64)>;
+
 /// One sphere pulled off the ground from overlap `rest` by `pull` N:
 /// each engine's (overlap, contact force) at every step until the
 /// contact is gone (a free step: no force) or `max` steps.
@@ -53,7 +56,7 @@ fn pull(
     rest: f64,
     pull: f64,
     max: u32,
-) -> Result<Vec<(String, Vec<(f64, f64)>)>, Error> {
+) -> Result<Vec<(String, Path)>, Error> {
     let m = f64::from(p.mass_of(R));
     let g = pull / m;
     let p = SimParams {

@@ -162,7 +162,7 @@ pub fn holds(c: &Contact, p: &SimParams, k: &PairCoeffs, existed: bool) -> bool 
 /// the table's pairs at the largest R* (r_max, a sphere on a wall), 0
 /// without JKR.
 pub fn jkr_reach(p: &SimParams, entries: &[PairCoeffs], r_max: f32) -> f32 {
-    if p.cohesion_model != 1 || !(r_max > 0.0) {
+    if p.cohesion_model != 1 || r_max.is_nan() || r_max <= 0.0 {
         return 0.0;
     }
     entries
