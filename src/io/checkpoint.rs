@@ -41,9 +41,14 @@ use crate::sim::{
 
 const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";
 /// Bumped whenever the layout or `SimParams` changes. Version 2 added the
-/// pair table; version 1 files (one material: the parameters' own) are
-/// read too.
-pub const FORMAT_VERSION: u32 = 2;
+/// pair table, version 3 the cohesion fields of `SimParams`; version 1
+/// files (one material: the parameters' own) and 2 are read too (their
+/// parameters without cohesion).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The bytes of [`SimParams`] in formats 1 and 2, before the cohesion
+/// fields (format 3).
+const PARAMS_BEFORE_COHESION: usize = 192;
 const DIGEST: usize = 32;
 
 /// Everything a restart needs.
@@ -669,12 +674,18 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             slots: 0,
         };
         let params_bytes = r.section_bytes("params", 0, u64::MAX)?;
-        if r.header.params_bytes != std::mem::size_of::<SimParams>() as u64
-            || params_bytes.len() != std::mem::size_of::<SimParams>()
+        let size = std::mem::size_of::<SimParams>();
+        let len = params_bytes.len();
+        // Formats 1 and 2 end the parameters after the twisting damping:
+        // the cohesion fields that follow read as 0 (no cohesion).
+        if r.header.params_bytes != len as u64
+            || !(len == size || (version < 3 && len == PARAMS_BEFORE_COHESION))
         {
             return Err(bad("its parameters have another layout than this jostle's"));
         }
-        let params: SimParams = bytemuck::pod_read_unaligned(&params_bytes);
+        let mut full = vec![0u8; size];
+        full[..len].copy_from_slice(&params_bytes);
+        let params: SimParams = bytemuck::pod_read_unaligned(&full);
         params
             .validate()
             .map_err(|e| bad(&format!("its parameters are invalid: {e}")))?;
