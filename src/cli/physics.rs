@@ -21,7 +21,8 @@ pub struct PhysicsArgs {
     #[arg(long)]
     cpu_only: bool,
 
-    /// Leave out the poured heap (the bulk check, about a minute).
+    /// Leave out the poured heaps (the bulk checks: the heap, with and
+    /// without cohesion, of two sizes; a few minutes).
     #[arg(long)]
     no_heap: bool,
 }
@@ -54,6 +55,7 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
     };
     let (rows, naive) = run_all(&run)?;
     let mut heaps = Vec::new();
+    let mut segregation = None;
     if !args.no_heap {
         for full in [true, false] {
             let h = jostle::experiments::heap::pour_heap(
@@ -70,6 +72,29 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
             );
             heaps.push(h);
         }
+        // Cohesion and mixtures in bulk: their heaps join the table, their
+        // states go beside the report for `jostle render`.
+        for (h, state) in
+            jostle::experiments::bulk::cohesive_heaps(EngineKind::CpuGrid, None, 1500)?
+        {
+            println!("  heap ({}): {:.1}°", h.model, h.angle);
+            let name = if h.model.contains("JKR") {
+                "heap-jkr.csv"
+            } else {
+                "heap-hertz.csv"
+            };
+            write_state(&args.out.join(name), &state)?;
+            heaps.push(h);
+        }
+        let (h, ratio, state) =
+            jostle::experiments::bulk::segregated_heap(EngineKind::CpuGrid, None, 3000)?;
+        println!(
+            "  heap ({}): {:.1}°, large spheres {ratio:.2}× as far from the axis as small ones",
+            h.model, h.angle
+        );
+        write_state(&args.out.join("heap-two-sizes.csv"), &state)?;
+        heaps.push(h);
+        segregation = Some(ratio);
     }
     let names = names(&engines);
     let meta = format!(
@@ -83,10 +108,17 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
         &args.out.join("physics.csv"),
         physics_csv(&rows, &names).as_bytes(),
     )?;
-    jostle::io::write_atomic(
-        &args.out.join("physics.md"),
-        physics_markdown(&rows, &naive, &heaps, &names, &meta).as_bytes(),
-    )?;
+    let mut md = physics_markdown(&rows, &naive, &heaps, &names, &meta);
+    if let Some(ratio) = segregation {
+        md.push_str(&format!(
+            "\nSegregation of the two-size heap: the large spheres' mean distance from the \
+             heap's axis is **{ratio:.2}×** the small ones' (1 for a mixed heap; above 1, the \
+             large spheres gather at the toe; `src/experiments/bulk.rs`).\n\n\
+             ![two sizes](heap-two-sizes.png)\n\n![without cohesion](heap-hertz.png) \
+             ![with JKR](heap-jkr.png)\n"
+        ));
+    }
+    jostle::io::write_atomic(&args.out.join("physics.md"), md.as_bytes())?;
     jostle::experiments::physics::plot_report(&rows, &naive, &names, &args.out)?;
     jostle::experiments::physics::plot_slide_to_roll(&args.out)?;
     let failed: Vec<_> = rows.iter().filter(|r| !r.passes()).collect();
@@ -119,6 +151,17 @@ pub fn verify_physics(args: &PhysicsArgs) -> Result<(), Error> {
             failed.len()
         )))
     }
+}
+
+/// `state` as a particle CSV (radius and type columns) at `path`.
+fn write_state(path: &std::path::Path, state: &jostle::sim::ParticleState) -> Result<(), Error> {
+    let mut frame = jostle::io::Frame::from_state(state, None, None);
+    let types = state.omegas.iter().map(|w| w.w as i64 + 1).collect();
+    frame.set_attribute("type", jostle::io::Values::Int(types));
+    let mut bytes = Vec::new();
+    jostle::io::csv_frame::write(&frame, &mut bytes)
+        .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))?;
+    jostle::io::write_atomic(path, &bytes)
 }
 
 fn names(engines: &[EngineKind]) -> Vec<String> {

@@ -21,7 +21,9 @@ use glam::Vec3;
 use crate::Error;
 use crate::engines::EngineKind;
 use crate::gpu::GpuContext;
-use crate::sim::{DampingMode, ParticleState, SceneKind, SceneSpec, SimParams, TangentialModel};
+use crate::sim::{
+    DampingMode, ParticleState, Physics, SceneKind, SceneSpec, SimParams, TangentialModel,
+};
 
 /// One poured heap.
 #[derive(Clone, Debug, PartialEq)]
@@ -124,18 +126,40 @@ pub fn pour_heap(
     settle_s: f64,
     extra_s: f64,
 ) -> Result<Heap, Error> {
-    let params = heap_params(full);
     let spec = SceneSpec {
         pour_rate: Some(300.0),
         pour_width: Some(0.7),
         ..SceneSpec::new(SceneKind::Pour, n)
     };
-    let (mut engine, _) = kind.build_scene(gpu, params, &spec)?;
-    let dt = f64::from(params.dt);
-    let pour_s = f64::from(n) / 300.0;
+    let model = if full {
+        "hooke + history + rolling μr = 0.1"
+    } else {
+        "viscous (the earlier dem model)"
+    };
+    let physics = Physics::single(heap_params(full));
+    pour_physics(kind, gpu, physics, &spec, settle_s, extra_s, model).map(|(h, _)| h)
+}
+
+/// Pours the pour scene `spec` under `physics` on `kind`, lets it settle
+/// `settle_s` seconds after the last insertion, measures, runs `extra_s`
+/// more, measures again: the heap (its model called `model`) and the
+/// state at the first measurement.
+pub fn pour_physics(
+    kind: EngineKind,
+    gpu: Option<&Arc<GpuContext>>,
+    physics: Physics,
+    spec: &SceneSpec,
+    settle_s: f64,
+    extra_s: f64,
+    model: &str,
+) -> Result<(Heap, ParticleState), Error> {
+    let dt = f64::from(physics.dt);
+    let ground = physics.ground_height;
+    let rate = f64::from(spec.pour_rate.unwrap_or(300.0));
+    let (mut engine, _) = kind.build_scene(gpu, physics, spec)?;
+    let pour_s = f64::from(spec.count) / rate;
     let steps = |s: f64| (s / dt).round() as u32;
     engine.run(steps(pour_s + settle_s))?;
-    let ground = params.ground_height;
     let first = engine.read_state()?;
     // Spheres that spread into a layer under two diameters high stand at
     // no angle: 0°, their height, and the layer's radius.
@@ -153,18 +177,17 @@ pub fn pour_heap(
     let (angle, height, radius) = measure(&first);
     engine.run(steps(extra_s))?;
     let (angle_later, _, _) = measure(&engine.read_state()?);
-    Ok(Heap {
-        model: if full {
-            "hooke + history + rolling μr = 0.1".into()
-        } else {
-            "viscous (the earlier dem model)".into()
+    Ok((
+        Heap {
+            model: model.into(),
+            engine: kind.name().into(),
+            spheres: first.len(),
+            angle,
+            angle_later,
+            extra_s,
+            height,
+            radius,
         },
-        engine: kind.name().into(),
-        spheres: first.len(),
-        angle,
-        angle_later,
-        extra_s,
-        height,
-        radius,
-    })
+        first,
+    ))
 }

@@ -6,6 +6,7 @@
 //! Figures from a software adapter (lavapipe) are CPU figures and every
 //! report says so.
 
+pub mod bulk;
 pub mod chute;
 pub mod cohesion;
 mod fall;
