@@ -116,8 +116,13 @@ fn chung_and_ooi_five_to_eight_slide_as_the_impulse_says() {
 }
 
 #[test]
-fn a_sticking_impact_and_a_sphere_rolling_off_another_follow_their_closed_forms() {
+fn a_sticking_impact_reverses_the_contact_point_by_the_spring_s_phase() {
     let ctx = common::gpu();
     check(jostle::experiments::impacts::sticking_impact(&runner(&ctx)).unwrap());
+}
+
+#[test]
+fn a_sphere_rolling_off_another_leaves_where_energy_says() {
+    let ctx = common::gpu();
     check(jostle::experiments::impacts::rolling_off_a_sphere(&runner(&ctx)).unwrap());
 }
