@@ -18,7 +18,7 @@
 
 use glam::Vec3;
 
-use super::physics::{PhysicsRow, Runner, hertz, rows, run_until_rebound, spheres};
+use super::physics::{PhysicsRow, Runner, hertz, on_ground, rows, run_until_rebound, spheres};
 use crate::Error;
 use crate::sim::analytic;
 use crate::sim::{
@@ -74,15 +74,7 @@ pub fn sliding_impacts(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
     ] {
         let slip = f64::from(vt + w * r);
         assert!(slip.abs() > 2.0 * limit);
-        let start = spheres(
-            &p,
-            &[(
-                Vec3::new(0.0, r + 1e-7, 0.0),
-                r,
-                Vec3::new(vt, -vn, 0.0),
-                Vec3::Z * w,
-            )],
-        );
+        let start = on_ground(&p, r, Vec3::new(vt, -vn, 0.0), Vec3::Z * w);
         let measured = run.each(p, &start, |eng| {
             let s = run_until_rebound(eng, 100, 4000)?;
             Ok(vec![
@@ -213,15 +205,7 @@ pub fn sticking_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
             dt: 3e-8,
             ..Default::default()
         };
-        let start = spheres(
-            &p,
-            &[(
-                Vec3::new(0.0, r + 1e-7, 0.0),
-                r,
-                Vec3::new(vt, -vn, 0.0),
-                Vec3::ZERO,
-            )],
-        );
+        let start = on_ground(&p, r, Vec3::new(vt, -vn, 0.0), Vec3::ZERO);
         let measured = run.each(p, &start, |eng| {
             let s = run_until_rebound(eng, 100, 4000)?;
             let (v, w) = (s.velocities[0], s.omegas[0]);

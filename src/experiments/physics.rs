@@ -79,6 +79,12 @@ pub fn spheres(params: &SimParams, s: &[(Vec3, f32, Vec3, Vec3)]) -> ParticleSta
     out
 }
 
+/// One sphere of radius `r` just above the ground (0.1 µm), with
+/// velocity `v` and spin `w`: an impact about to begin.
+pub(crate) fn on_ground(params: &SimParams, r: f32, v: Vec3, w: Vec3) -> ParticleState {
+    spheres(params, &[(Vec3::new(0.0, r + 1e-7, 0.0), r, v, w)])
+}
+
 /// Runs up to `steps` steps one at a time, calling `probe` with each
 /// state until it returns false; returns the steps run.
 pub(crate) fn trace(
@@ -288,15 +294,7 @@ fn rebound(
     speed: f32,
     steps: u32,
 ) -> Result<Vec<(String, Vec<f64>)>, Error> {
-    let start = spheres(
-        &p,
-        &[(
-            Vec3::new(0.0, r + 1e-7, 0.0),
-            r,
-            -Vec3::Y * speed,
-            Vec3::ZERO,
-        )],
-    );
+    let start = on_ground(&p, r, -Vec3::Y * speed, Vec3::ZERO);
     run.each(p, &start, |e| {
         let s = run_until_rebound(e, 200, steps)?;
         Ok(vec![f64::from(s.velocities[0].y / speed)])
@@ -361,15 +359,7 @@ pub fn oblique_impact(run: &Runner) -> Result<Vec<PhysicsRow>, Error> {
         assert!(f64::from(deg) > limit);
         let th = deg.to_radians();
         let (vn, vt) = (speed * th.cos(), speed * th.sin());
-        let start = spheres(
-            &p,
-            &[(
-                Vec3::new(0.0, r + 1e-7, 0.0),
-                r,
-                Vec3::new(vt, -vn, 0.0),
-                Vec3::ZERO,
-            )],
-        );
+        let start = on_ground(&p, r, Vec3::new(vt, -vn, 0.0), Vec3::ZERO);
         let measured = run.each(p, &start, |eng| {
             let s = run_until_rebound(eng, 100, 2000)?;
             let (v, w) = (s.velocities[0], s.omegas[0]);
