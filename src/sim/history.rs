@@ -414,6 +414,26 @@ impl ContactTables {
         self.swap();
     }
 
+    /// Rewrites the latest tables in place, sphere by sphere in parallel:
+    /// `f(slot, ids, hist, used)` gets the slot's `K` ids, `2K` history
+    /// rows and its count of slots in use, to change as it likes
+    /// (`cpu-grid` writes its pair history into the tables and takes it
+    /// back out this way).
+    pub fn rewrite_latest(&mut self, f: impl Fn(usize, &mut [u32], &mut [Vec4], &mut u32) + Sync) {
+        use rayon::prelude::*;
+        let (c, k) = (self.current, self.slots);
+        if k == 0 {
+            return;
+        }
+        self.ids[c]
+            .par_chunks_mut(k)
+            .zip(self.hist[c].par_chunks_mut(2 * k))
+            .zip(self.used[c].par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, ((ids, hist), used))| f(i, ids, hist, used));
+    }
+
     /// Contacts held in the latest tables (each sphere–sphere contact is
     /// held twice, once per side).
     pub fn held(&self) -> usize {

@@ -20,13 +20,31 @@ pub fn min_image(d: Vec3, params: &SimParams) -> Vec3 {
     let mut d = d;
     if params.periodic & super::params::PERIODIC_X != 0 {
         let l = params.period[0];
-        d.x -= l * (d.x / l + 0.5).floor();
+        d.x -= l * floor(d.x / l + 0.5);
     }
     if params.periodic & super::params::PERIODIC_Z != 0 {
         let l = params.period[1];
-        d.z -= l * (d.z / l + 0.5).floor();
+        d.z -= l * floor(d.z / l + 0.5);
     }
     d
+}
+
+/// `x.floor()`, bit for bit, without a call: x86-64's baseline has no
+/// rounding instruction, so `f32::floor` is a call into libm, which the
+/// contact loops make for every pair of a periodic run. Below 2²³ in
+/// magnitude the truncation to an integer is exact and a truncation above
+/// x is one too many; from 2²³ on every f32 is an integer (and ±∞, NaN
+/// are left to `floor`). Used by every engine's [`min_image`]; WGSL's
+/// `floor` is the same function.
+#[inline(always)]
+pub fn floor(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        // copysign: −0 stays −0.
+        if t > x { t - 1.0 } else { t.copysign(x) }
+    } else {
+        x.floor()
+    }
 }
 
 /// A position wrapped into [−L/2, L/2) along the periodic axes.
@@ -58,6 +76,25 @@ pub fn contact_margin(a: Vec4, b: Vec4) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_is_f32_floor_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let edges = [
+            0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 0.999_999_94, -0.999_999_94, 1.5, -1.5,
+            8_388_607.5, -8_388_607.5, 8_388_608.0, -8_388_608.0, 1e30, -1e30,
+            f32::MIN_POSITIVE, -f32::MIN_POSITIVE, f32::INFINITY, f32::NEG_INFINITY,
+        ];
+        let random = (0..100_000).map(|k| {
+            let scale = [1.0, 100.0, 1e6, 1e8][k % 4];
+            (rng.random::<f32>() * 2.0 - 1.0) * scale
+        });
+        for x in edges.into_iter().chain(random) {
+            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x}");
+        }
+        assert!(floor(f32::NAN).is_nan());
+    }
 
     #[test]
     fn overlap_is_inclusive_and_symmetric() {

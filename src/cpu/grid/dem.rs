@@ -1,9 +1,11 @@
-//! One `dem` step of `cpu-grid` for every sphere at once: each block of
-//! slots moves its free spheres, sums the contacts of its busy ones along
-//! their Verlet lists (history read from last step's tables, written to
-//! this step's), integrates them and checks the moves, into the spare
-//! arrays that then become the state.
+//! One `dem` step of `cpu-grid` for every sphere at once: every pair
+//! computed once (`pairs.rs`), then each block of slots moves its free
+//! spheres, sums the pairs and boundary contacts of its busy ones along
+//! their Verlet lists (the boundaries' history read from last step's
+//! tables, written to this step's), integrates them and checks the moves,
+//! into the spare arrays that then become the state.
 
+use super::pairs::{MIRROR, NO_PAIR, PairChunk, TOUCHING};
 use super::*;
 
 /// What one `dem` step reads ([`CpuGridEngine::contacts_and_moves`]),
@@ -11,11 +13,14 @@ use super::*;
 /// contact tables of the step before.
 pub(super) struct DemPass<'a> {
     pub(super) params: &'a SimParams,
-    pub(super) pairs: &'a crate::sim::PairTable,
+    pub(super) pairs_table: &'a crate::sim::PairTable,
     pub(super) pos: &'a [Vec4],
     pub(super) vel: &'a [Vec4],
     pub(super) omg: &'a [Vec4],
     pub(super) lists: &'a [ListChunk],
+    /// This step's pairs and each list entry's pair ([`pairs`](super::pairs)).
+    pub(super) pairs: &'a [PairChunk],
+    pub(super) refs: &'a [Vec<u32>],
     pub(super) ids: &'a [u32],
     pub(super) keys: Option<&'a [u32]>,
     /// Where each slot was when the lists were built (the pass runs after
@@ -51,21 +56,20 @@ pub(super) fn merge(a: PassOut, b: PassOut) -> PassOut {
 impl DemPass<'_> {
     /// The id slot `slot`'s sphere has in the contact tables.
     pub(super) fn key(&self, slot: usize) -> u32 {
-        let i = self.ids[slot];
-        self.keys.map_or(i, |k| k[i as usize])
+        CpuGridEngine::table_key(self.ids, self.keys, slot)
     }
 
     /// Steps the spheres of slots `first..first + rows.len()` (one list
-    /// chunk), writing their tables into `tables` (`None`: a run without
-    /// history), in three loops over the block: every own sphere moves as
-    /// if it touched nothing
-    /// ([`DemPass::free_moves`]; ghosts keep their rows); each busy one
-    /// ([`ListChunk::busy`]) is tested against its list and the
-    /// boundaries, and the ones in contact are moved again from their
-    /// rows before the step ([`DemPass::touching`]); then the moves are
-    /// checked ([`DemPass::check_moves`]). Most of a falling or flying
-    /// cloud is never busy, and a busy sphere touching nothing costs its
-    /// list's test.
+    /// chunk), writing their boundaries' tables into `tables` (`None`: a
+    /// run without history), in three loops over the block: every own
+    /// sphere moves as if it touched nothing ([`DemPass::free_moves`];
+    /// ghosts keep their rows); each busy one ([`ListChunk::busy`]) that
+    /// has a contact this step — a pair of its list, the ground or a wall
+    /// — is moved again from its row before the step
+    /// ([`DemPass::touching`]); then the moves are checked
+    /// ([`DemPass::check_moves`]). Most of a falling or flying cloud is
+    /// never busy, and a busy sphere touching nothing costs a look at its
+    /// pairs' flags.
     pub(super) fn block(
         &self,
         first: usize,
@@ -80,7 +84,8 @@ impl DemPass<'_> {
             omg,
         } = rows;
         let len = hits.len();
-        let chunk = &self.lists[first / LIST_CHUNK];
+        let c = first / LIST_CHUNK;
+        let chunk = &self.lists[c];
         // A run without history writes its tables' slots in use here, so
         // that the free loop stays one loop.
         let mut no_used = [0u32; LIST_CHUNK];
@@ -93,21 +98,10 @@ impl DemPass<'_> {
         for &k in &chunk.busy {
             let (k, i) = (k as usize, first + k as usize);
             let p0 = self.pos[i];
-            let list = &chunk.list[chunk.start[k] as usize..chunk.start[k + 1] as usize];
-            // A sphere in contact a step ago most likely still is (a bed,
-            // a heap): summed at once (with nothing to sum, `touching`
-            // gives the free move's bits). The others are tested first,
-            // without an early exit: one branch a sphere, not one a
-            // neighbour (the lists of a cloud hold neighbours within the
-            // skin, rarely touching).
-            let was_touching = self.old.used.get(i).is_some_and(|&u| u > 0);
-            if !was_touching {
-                let touches = list.iter().fold(false, |any, &j| {
-                    any | contact_offset(p0, self.pos[j as usize], params).is_some()
-                });
-                if !touches && !touches_boundary(p0, params) {
-                    continue;
-                }
+            let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
+            let sum = self.pair_sum(c, &chunk.list[entries.clone()], &self.refs[c][entries]);
+            if sum.count == 0 && !touches_boundary(p0, params) {
+                continue;
             }
             let table = match &mut tables {
                 Some(t) => t.writer(k),
@@ -115,7 +109,7 @@ impl DemPass<'_> {
             };
             let (p, v, w) = (&mut pos[k], &mut vel[k], &mut omg[k]);
             (*p, *v, *w) = (p0, self.vel[i], self.omg[i]);
-            let (h, count) = self.touching(i, list, (p, v, w), table);
+            let (h, count) = self.touching(i, sum, (p, v, w), table);
             hits[k] = u8::from(h);
             out.0 += u32::from(h);
             let slots = self.old.slots;
@@ -125,6 +119,48 @@ impl DemPass<'_> {
         }
         (out.2, out.3) = self.check_moves(first, &chunk.ghosts, (pos, vel, omg));
         out
+    }
+
+    /// The sum of this step's pair results of a sphere of chunk `c` over
+    /// its list entries `list` (partner slots) and `refs` (their pairs),
+    /// in list order: the force and torque on it, whether it touches
+    /// another sphere, and how many contacts it has with spheres.
+    #[inline]
+    pub(super) fn pair_sum(&self, c: usize, list: &[u32], refs: &[u32]) -> PairSum {
+        let mut sum = PairSum {
+            force: Vec3::ZERO,
+            torque: Vec3::ZERO,
+            hit: false,
+            count: 0,
+        };
+        for (&j, &r) in list.iter().zip(refs) {
+            if r == NO_PAIR {
+                continue;
+            }
+            let (o, mirror) = if r & MIRROR == 0 {
+                (&self.pairs[c].out[r as usize], false)
+            } else {
+                (
+                    &self.pairs[j as usize / LIST_CHUNK].out[(r ^ MIRROR) as usize],
+                    true,
+                )
+            };
+            let flag = o[0].w;
+            if flag == 0.0 {
+                continue;
+            }
+            // The pair holds a's side: b gets minus the force, its torque.
+            let (f, t) = if mirror {
+                (-o[0].xyz(), o[2].xyz())
+            } else {
+                (o[0].xyz(), o[1].xyz())
+            };
+            sum.force += f;
+            sum.torque += t;
+            sum.hit |= flag == TOUCHING;
+            sum.count += 1;
+        }
+        sum
     }
 
     /// The runs of a block of `len` slots between its ghosts (`ghosts`:
@@ -204,29 +240,35 @@ impl DemPass<'_> {
         (moved, probe == Vec4::ZERO)
     }
 
-    /// Sums the contacts of slot `i` (listed neighbours `list`, the
-    /// boundaries), writes its table and moves it; returns whether it
-    /// touches another sphere and how many contacts it has. Kept out of
-    /// line so that [`DemPass::block`]'s loop stays small.
+    /// Adds the boundaries to slot `i`'s pair sum `sum`, writes its
+    /// boundaries' table and moves it; returns whether it touches another
+    /// sphere and how many contacts it has. Kept out of line so that
+    /// [`DemPass::block`]'s loop stays small.
     #[inline(never)]
     pub(super) fn touching(
         &self,
         i: usize,
-        list: &[u32],
+        sum: PairSum,
         (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
         table: TableWrite<'_>,
     ) -> (bool, u32) {
         let params = self.params;
-        let mut c = SphereContacts::new(self.pairs, *p, *v, *w, self.old.get(i), table);
-        for &j in list {
-            let j = j as usize;
-            c.add_sphere(self.key(j), self.pos[j], self.vel[j], self.omg[j], params);
-        }
+        let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table);
+        (c.force, c.torque, c.hit) = (sum.force, sum.torque, sum.hit);
         c.add_boundaries(params);
         let (f, t, h, count) = c.finish();
         integrate_dem(p, v, w, f, t, params);
-        (h, count)
+        (h, count + sum.count)
     }
+}
+
+/// A sphere's sum over its pairs this step ([`DemPass::pair_sum`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairSum {
+    pub(super) force: Vec3,
+    pub(super) torque: Vec3,
+    pub(super) hit: bool,
+    pub(super) count: u32,
 }
 
 impl CpuGridEngine {
@@ -243,6 +285,7 @@ impl CpuGridEngine {
     /// that far.
     pub(super) fn contacts_and_moves(&mut self) -> Result<(u32, Overflow, bool), Error> {
         self.refresh()?;
+        self.pair_pass();
         let n = self.state.len();
         let spare = &mut self.spare;
         for v in [
@@ -256,11 +299,13 @@ impl CpuGridEngine {
         let slots = old.slots;
         let pass = DemPass {
             params: &self.params,
-            pairs: &self.params.pairs,
+            pairs_table: &self.params.pairs,
             pos: &self.state.positions,
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             lists: &self.lists,
+            pairs: &self.pairs,
+            refs: &self.refs,
             ids: &self.ids,
             keys: self.keys.as_deref(),
             anchor: &self.anchor,

@@ -47,6 +47,7 @@ impl CpuGridEngine {
     /// place, not copied.
     pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
         self.sync_flags();
+        self.export_pairs();
         let mut history = self.tables.take_latest();
         let (mut state, mut ids, owned) = (self.state, self.ids, self.owned);
         let own: Vec<bool> = ids.iter().map(|&i| (i as usize) < owned).collect();

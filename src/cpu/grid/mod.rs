@@ -9,15 +9,18 @@
 //! sphere within r_i + r_j + skin. The lists stay valid while no sphere has
 //! moved more than half the skin since they were built, so most steps only
 //! walk the lists; the first step after a sphere moves further rebuilds
-//! them. Each sphere writes only its own flag and force, so the parallel
-//! loops need no atomics and the result does not depend on the thread count.
+//! them. Under `dem` each sphere–sphere contact is computed once, as a pair
+//! of the lists (`pairs.rs`), and each sphere then sums its pairs' results
+//! itself, in list order: every loop writes only its own rows, so none
+//! needs atomics and the result does not depend on the thread count.
 //!
 //! The state is kept in cell order; `ids` maps each slot back to the
 //! sphere's original index, and `read_state` returns the original order.
 //!
 //! Here: the engine, its sort by cell and its `none` step; `cells.rs` the
-//! grid, `lists.rs` the Verlet lists, `dem.rs` the `dem` pass, `ghosts.rs`
-//! what a distributed run adds (ghosts, packing their rows).
+//! grid, `lists.rs` the Verlet lists, `pairs.rs` the pairs they hold and
+//! their history, `dem.rs` the `dem` pass, `ghosts.rs` what a distributed
+//! run adds (ghosts, packing their rows).
 
 use std::ops::Range;
 use std::time::Instant;
@@ -29,13 +32,14 @@ mod cells;
 mod dem;
 mod ghosts;
 mod lists;
+mod pairs;
 
 pub use cells::CellGrid;
 pub use ghosts::Ghosted;
 use lists::{LIST_CHUNK, ListChunk};
+use pairs::PairChunk;
 
 use crate::Error;
-use crate::sim::contact::contact_offset;
 use crate::sim::history::{ContactHistory, ContactTables, TableSet, TableSetMut, retain_spheres};
 use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
 use crate::sim::physics::{min_image, spheres_overlap};
@@ -90,6 +94,15 @@ pub struct CpuGridEngine {
     anchor: Vec<Vec3A>,
     /// The Verlet lists, [`LIST_CHUNK`] spheres to a chunk.
     lists: Vec<ListChunk>,
+    /// Under `dem`: the pairs of the lists, by chunk, each computed once a
+    /// step with its history (`pairs.rs`).
+    pairs: Vec<PairChunk>,
+    /// Under `dem`: each own sphere's list entries' pairs, by chunk, beside
+    /// `lists` (`pairs.rs`).
+    refs: Vec<Vec<u32>>,
+    /// Whether `pairs` match the lists and hold the latest history (the
+    /// tables then hold only the boundaries' contacts).
+    pairs_current: bool,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -157,6 +170,9 @@ impl CpuGridEngine {
             skin,
             anchor: Vec::new(),
             lists: Vec::new(),
+            pairs: Vec::new(),
+            refs: Vec::new(),
+            pairs_current: false,
             stale: true,
             rebuilds: 0,
             finite: true,
@@ -221,6 +237,7 @@ impl CpuGridEngine {
             e.grid = e.bin();
             e.check_list_size()?;
             e.build_lists();
+            e.build_pairs_if_dem();
             e.state.positions = current;
         }
         e.stale = lists.stale || lists.anchor.is_empty();
@@ -248,13 +265,25 @@ impl CpuGridEngine {
     /// so two spheres may have closed by more than the skin.
     fn refresh(&mut self) -> Result<(), Error> {
         if self.stale {
+            // The pairs' history into the tables, which the sort reorders
+            // and the new pairs take it back from.
+            self.export_pairs();
+            self.pairs_current = false;
             self.rebuild();
             self.check_list_size()?;
             self.build_lists();
+            self.build_pairs_if_dem();
             self.stale = false;
             self.rebuilds += 1;
         }
         Ok(())
+    }
+
+    /// Under `dem`, the pairs of the lists just built ([`pairs`]).
+    fn build_pairs_if_dem(&mut self) {
+        if self.params.response() == Response::Dem {
+            self.build_pairs();
+        }
     }
 
     /// The grid over the current positions, and each slot's cell (into
@@ -513,6 +542,7 @@ impl Engine for CpuGridEngine {
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         // Sphere i is in slot slot_of[i]: gathered back into original order.
+        self.export_pairs();
         Ok(self.tables.history_gathered(&self.slot_of))
     }
 

@@ -58,10 +58,12 @@
 //! 0): a spring–dashpot–slider on the relative spin about n, Marshall's
 //! stiffness and damping where not given.
 //!
-//! Signs under i ↔ j: n, v, vt and h flip; hr and Fr do not. Each sphere
-//! computes its own side of every contact and keeps its own copy of the
-//! history; the arithmetic is exactly antisymmetric (negations and
-//! commutative sums only), so the two copies stay each other's mirror.
+//! Signs under i ↔ j: n, v, vt and h flip; hr and Fr do not. The
+//! arithmetic is exactly antisymmetric (negations and commutative sums
+//! only), so the two sides of a contact are each other's mirror bit for
+//! bit: `cpu-seq` and the GPU engines compute each side and keep each
+//! side's copy of the history, `cpu-grid` computes each contact once
+//! ([`pair_force`]) and keeps one copy — the same numbers.
 //!
 //! The per-sphere sum over a sphere's contacts is in [`super::summing`],
 //! the tables that carry history from step to step in [`super::history`],
@@ -227,6 +229,21 @@ pub fn sphere_contact(
     wb: Vec4,
     p: &SimParams,
 ) -> Option<Contact> {
+    sphere_pair(pa, va, wa, pb, vb, wb, p).map(|(c, _)| c)
+}
+
+/// [`sphere_contact`] and b's lever (the distance from b's centre to the
+/// contact point), for [`pair_force`].
+#[inline]
+pub fn sphere_pair(
+    pa: Vec4,
+    va: Vec4,
+    wa: Vec4,
+    pb: Vec4,
+    vb: Vec4,
+    wb: Vec4,
+    p: &SimParams,
+) -> Option<(Contact, f32)> {
     let (d, d2) = contact_offset(pa, pb, p)?;
     let reach = pa.w + pb.w;
     let dist = d2.sqrt();
@@ -240,7 +257,7 @@ pub fn sphere_contact(
     };
     let la = pa.w - 0.5 * overlap;
     let lb = pb.w - 0.5 * overlap;
-    Some(Contact {
+    let c = Contact {
         n,
         overlap,
         r_eff: pa.w * pb.w / reach,
@@ -249,7 +266,8 @@ pub fn sphere_contact(
         v_rel: va.xyz() - vb.xyz(),
         w_rel: wa.xyz() * la + wb.xyz() * lb,
         rel_rot: wa.xyz() - wb.xyz(),
-    })
+    };
+    Some((c, lb))
 }
 
 /// The contact of sphere a with a rigid plane whose normal `n` points into
@@ -273,6 +291,58 @@ pub fn wall_contact(pa: Vec4, va: Vec4, wa: Vec4, n: Vec3, overlap: f32) -> Cont
 /// pair is `k`, history `h` updated.
 #[inline]
 pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) -> (Vec3, Vec3) {
+    let parts = contact_parts(c, p, k, h);
+    let mut torque = parts.n_ft * -c.lever;
+    if let Some(t) = parts.rolling {
+        torque += t;
+    }
+    if let Some(t) = parts.twisting {
+        torque += t;
+    }
+    (parts.force, torque)
+}
+
+/// A sphere–sphere contact computed once for both spheres: the force and
+/// torque on a ([`contact_force`] of `c`, a's side, history `h` from a's
+/// side) and the torque on b, whose lever is `lever_b` (the force on b is
+/// minus a's). The same bits as b's own [`contact_force`] with its mirror
+/// history: the arithmetic is exactly antisymmetric (the module docs), so
+/// n × Ft is the same from both sides and the rolling and twisting
+/// torques are exact opposites.
+#[inline]
+pub fn pair_force(
+    c: &Contact,
+    lever_b: f32,
+    p: &SimParams,
+    k: &PairCoeffs,
+    h: &mut History,
+) -> (Vec3, Vec3, Vec3) {
+    let parts = contact_parts(c, p, k, h);
+    let mut ta = parts.n_ft * -c.lever;
+    let mut tb = parts.n_ft * -lever_b;
+    if let Some(t) = parts.rolling {
+        ta += t;
+        tb += -t;
+    }
+    if let Some(t) = parts.twisting {
+        ta += t;
+        tb += -t;
+    }
+    (parts.force, ta, tb)
+}
+
+/// What [`contact_force`] and [`pair_force`] put together: the force on
+/// the receiver, n × Ft (its tangential torque over minus its lever), and
+/// the rolling and twisting torques where the pair has them.
+struct Parts {
+    force: Vec3,
+    n_ft: Vec3,
+    rolling: Option<Vec3>,
+    twisting: Option<Vec3>,
+}
+
+#[inline(always)]
+fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) -> Parts {
     let normal = normal::normal_force(c, p, k);
     let vn = c.v_rel.dot(c.n);
     let vt = c.v_rel - c.n * vn - c.w_rel.cross(c.n);
@@ -284,14 +354,16 @@ pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History
             tangential::tangential_history(c.n, vt, fn_abs, kt, gamma_t, p, k, &mut h.tangential)
         }
     };
-    let mut torque = c.n.cross(ft) * -c.lever;
-    if k.rolling_friction > 0.0 {
-        torque += rolling::rolling_resistance(c, &normal, p, k, &mut h.rolling);
+    let rolling = (k.rolling_friction > 0.0)
+        .then(|| rolling::rolling_resistance(c, &normal, p, k, &mut h.rolling));
+    let twisting = (k.twisting_friction > 0.0)
+        .then(|| twisting::twisting_resistance(c, &normal, kt, gamma_t, p, k, &mut h.twist));
+    Parts {
+        force: c.n * normal.force + ft,
+        n_ft: c.n.cross(ft),
+        rolling,
+        twisting,
     }
-    if k.twisting_friction > 0.0 {
-        torque += twisting::twisting_resistance(c, &normal, kt, gamma_t, p, k, &mut h.twist);
-    }
-    (c.n * normal.force + ft, torque)
 }
 
 #[cfg(test)]
@@ -354,6 +426,77 @@ pub(crate) mod tests {
             let moment = pa.xyz().cross(fa) + pb.xyz().cross(fb) + ta + tb;
             assert!(moment.length() < 1e-5 * fa.length(), "{moment}");
         }
+    }
+
+    #[test]
+    fn a_pair_computed_once_gives_both_sides_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let hertz = SimParams {
+            normal_model: 1,
+            youngs: 1e6,
+            ..history_params()
+        };
+        let models = [
+            history_params(),
+            SimParams {
+                tangential_model: 0,
+                ..history_params()
+            },
+            SimParams {
+                rolling_friction: 0.2,
+                twisting_friction: 0.3,
+                ..hertz
+            },
+            SimParams {
+                cohesion_model: 1,
+                surface_energy: 0.5,
+                rolling_friction: 0.1,
+                ..hertz
+            },
+            SimParams {
+                damping_mode: 1,
+                twisting_friction: 0.2,
+                ..history_params()
+            },
+        ];
+        let mut v3 = |s: f32| Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 * s - s;
+        let mut checked = 0;
+        for p in models {
+            let k = PairTable::of(&p).sphere(0, 0);
+            for _ in 0..400 {
+                let (ra, rb) = (0.05 + v3(0.02).x.abs(), 0.05 + v3(0.02).y.abs());
+                let d = v3(1.0).normalize_or(Vec3::X) * (ra + rb) * (0.97 + 0.04 * v3(1.0).x);
+                let pa = v3(1.0).extend(ra);
+                let pb = (pa.xyz() - d).extend(rb);
+                let (va, vb) = (v3(0.5).extend(1.0 + ra), v3(0.5).extend(0.5 + rb));
+                let (wa, wb) = (v3(5.0).extend(0.0), v3(5.0).extend(0.0));
+                let Some((ca, lb)) = sphere_pair(pa, va, wa, pb, vb, wb, &p) else {
+                    continue;
+                };
+                let cb = sphere_contact(pb, vb, wb, pa, va, wa, &p).unwrap();
+                assert_eq!(cb.lever, lb);
+                let mut ha = History {
+                    tangential: v3(1e-3),
+                    rolling: v3(1e-4),
+                    twist: v3(0.05).x,
+                };
+                let mut hb = History {
+                    tangential: -ha.tangential,
+                    ..ha
+                };
+                let mut h_own = ha;
+                let (f, ta, tb) = pair_force(&ca, lb, &p, &k, &mut ha);
+                assert_eq!(contact_force(&ca, &p, &k, &mut h_own), (f, ta));
+                assert_eq!(h_own, ha);
+                let (fb, tb_own) = contact_force(&cb, &p, &k, &mut hb);
+                assert_eq!((-f, tb), (fb, tb_own), "{p:?}");
+                assert_eq!(-ha.tangential, hb.tangential);
+                assert_eq!((ha.rolling, ha.twist), (hb.rolling, hb.twist));
+                checked += 1;
+            }
+        }
+        assert!(checked > 1500, "{checked} contacts checked");
     }
 
     #[test]

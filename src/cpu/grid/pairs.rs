@@ -1,0 +1,314 @@
+//! `cpu-grid`'s pair list: each sphere–sphere contact computed once.
+//!
+//! At every rebuild the Verlet lists are split into pairs: the pair of
+//! slots i < j (both own spheres) is held by i's entry of the lists, an
+//! own sphere's pair with a ghost by the own sphere (its process computes
+//! it from its side; the ghost's process computes it again from the
+//! other). Each [`PairChunk`] holds the pairs of one list chunk's spheres,
+//! with their history in the order the step walks them (from the holding
+//! sphere a's side), and every entry of an own sphere's list names its
+//! pair ([`CpuGridEngine::refs`]: an index into its own chunk's pairs, or
+//! with [`MIRROR`] into the partner's chunk, where the sphere is the
+//! pair's b).
+//!
+//! A step first computes every pair once ([`CpuGridEngine::pair_pass`]:
+//! the force on a, the torques on a and b, [`pair_force`]), then each
+//! sphere sums its pairs' results along its own list, in list order
+//! (`dem.rs`): the same sums, in the same order, with the same bits as
+//! when each sphere computed its own side (the contact law is exactly
+//! antisymmetric), without the second half of the arithmetic and without
+//! searching a table for the partner's id. Each sphere writes only its own
+//! sum, so the step is the same for every thread count.
+//!
+//! History leaves the pairs for the per-sphere contact tables
+//! ([`ContactTables`], the form every engine, checkpoint and distributed
+//! rebuild exchanges) only when asked ([`CpuGridEngine::export_pairs`]:
+//! before the sort of a rebuild, when the history is read); the tables
+//! hold only the boundaries' contacts between. A rebuild carries each
+//! pair's history from the holding sphere's table, searched by the
+//! partner's id among that sphere's contacts (a few), once per rebuild.
+
+use super::*;
+use crate::sim::contact::cohesion::holds;
+use crate::sim::contact::{Contact, History, PairCoeffs, pair_force, sphere_pair};
+use crate::sim::history::MAX_SPHERE_ID;
+
+/// An entry of the lists whose pair is held by the partner's chunk (the
+/// entry's sphere is the pair's b).
+pub(super) const MIRROR: u32 = 1 << 31;
+
+/// A list entry that names no pair: a ghost's, or (never, as the lists are
+/// symmetric) an entry whose partner's list lacks the sphere.
+pub(super) const NO_PAIR: u32 = u32::MAX;
+
+/// A pair's result this step (`out[q][0].w`): not a contact.
+pub(super) const APART: f32 = 0.0;
+/// A pair's result this step: the spheres touch (detection's flag).
+pub(super) const TOUCHING: f32 = 1.0;
+/// A pair's result this step: a JKR contact held in tension.
+pub(super) const HELD: f32 = 2.0;
+
+/// The pairs held by the spheres of one list chunk (slots
+/// `c·LIST_CHUNK ..`).
+#[derive(Clone, Debug, Default)]
+pub(super) struct PairChunk {
+    /// Sphere k's pairs are `start[k]..start[k + 1]`.
+    pub(super) start: Vec<u32>,
+    /// Each pair's other sphere (slot), in list order.
+    pub(super) b: Vec<u32>,
+    /// Each pair's history from a's side: tangential displacement and
+    /// twist, rolling displacement (empty without history).
+    pub(super) hist: Vec<[Vec4; 2]>,
+    /// Whether each pair was a contact at the last step (empty without
+    /// history).
+    pub(super) live: Vec<bool>,
+    /// This step's result of each pair: the force on a with the flag in
+    /// `w` ([`APART`], [`TOUCHING`], [`HELD`]), the torque on a, the
+    /// torque on b.
+    pub(super) out: Vec<[Vec4; 3]>,
+}
+
+/// Whether a contact in tension holds ([`holds`]): out of line, off the
+/// hot path (only JKR contacts are ever in tension).
+#[cold]
+#[inline(never)]
+fn held(c: &Contact, p: &SimParams, k: &PairCoeffs, existed: bool) -> bool {
+    holds(c, p, k, existed)
+}
+
+impl CpuGridEngine {
+    /// The id slot `slot`'s sphere has in the contact tables.
+    pub(super) fn table_key(ids: &[u32], keys: Option<&[u32]>, slot: usize) -> u32 {
+        let i = ids[slot];
+        keys.map_or(i, |k| k[i as usize])
+    }
+
+    /// The pairs of the lists just built, each one's history carried from
+    /// the latest tables (the holding sphere's entry for the partner;
+    /// zero for a new pair), and the tables cut back to the boundaries'
+    /// contacts.
+    pub(super) fn build_pairs(&mut self) {
+        let chunks = self.lists.len();
+        self.pairs.resize_with(chunks, PairChunk::default);
+        self.refs.resize_with(chunks, Vec::new);
+        let (lists, ids, owned, keys) = (&self.lists, &self.ids, self.owned, self.keys.as_deref());
+        let history = self.tables.slots > 0;
+        let (tables, _) = self.tables.split();
+        let own = |slot: usize| (ids[slot] as usize) < owned;
+        self.pairs
+            .par_iter_mut()
+            .zip(self.refs.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (pc, refs))| {
+                let chunk = &lists[c];
+                let first = c * LIST_CHUNK;
+                pc.start.clear();
+                pc.b.clear();
+                pc.hist.clear();
+                pc.live.clear();
+                refs.clear();
+                refs.resize(chunk.list.len(), NO_PAIR);
+                pc.start.push(0);
+                for k in 0..chunk.start.len() - 1 {
+                    let i = first + k;
+                    if own(i) {
+                        let table = tables.get(i);
+                        let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
+                        for (&j, r) in chunk.list[entries.clone()].iter().zip(&mut refs[entries]) {
+                            let j = j as usize;
+                            if !own(j) || j > i {
+                                *r = pc.b.len() as u32;
+                                pc.b.push(j as u32);
+                                if history {
+                                    let key = Self::table_key(ids, keys, j);
+                                    let found = table.ids.iter().position(|&id| id == key);
+                                    pc.hist.push(found.map_or([Vec4::ZERO; 2], |q| {
+                                        [table.hist[2 * q], table.hist[2 * q + 1]]
+                                    }));
+                                    pc.live.push(found.is_some());
+                                }
+                            }
+                        }
+                    }
+                    pc.start.push(pc.b.len() as u32);
+                }
+                pc.out.clear();
+                pc.out.resize(pc.b.len(), [Vec4::ZERO; 3]);
+            });
+        // The other entries of own spheres: the pair is j's, at the place
+        // of i among the pairs j holds.
+        let pairs = &self.pairs;
+        self.refs.par_iter_mut().enumerate().for_each(|(c, refs)| {
+            let chunk = &lists[c];
+            for k in 0..chunk.start.len() - 1 {
+                let i = c * LIST_CHUNK + k;
+                if !own(i) {
+                    continue;
+                }
+                let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
+                for (&j, r) in chunk.list[entries.clone()].iter().zip(&mut refs[entries]) {
+                    let j = j as usize;
+                    if *r != NO_PAIR || !own(j) {
+                        continue;
+                    }
+                    let (jc, jk) = (j / LIST_CHUNK, j % LIST_CHUNK);
+                    let lj = &lists[jc];
+                    let list_j = &lj.list[lj.start[jk] as usize..lj.start[jk + 1] as usize];
+                    let Some(at) = list_j.iter().position(|&x| x as usize == i) else {
+                        debug_assert!(false, "slot {i} lists {j}, which does not list it");
+                        continue;
+                    };
+                    let before = list_j[..at]
+                        .iter()
+                        .filter(|&&x| !own(x as usize) || x as usize > j)
+                        .count();
+                    *r = MIRROR | (pairs[jc].start[jk] + before as u32);
+                }
+            }
+        });
+        // The tables keep the boundaries' contacts (partner ids above the
+        // spheres'); the spheres' are in the pairs now.
+        self.tables.rewrite_latest(|_, ids, hist, used| {
+            let mut u = 0;
+            for q in 0..*used as usize {
+                if ids[q] > MAX_SPHERE_ID {
+                    ids[u] = ids[q];
+                    hist.copy_within(2 * q..2 * q + 2, 2 * u);
+                    u += 1;
+                }
+            }
+            *used = u as u32;
+        });
+        self.pairs_current = true;
+    }
+
+    /// Writes the pairs' history into the latest tables, as the tables of
+    /// an engine that computes each side would hold them: each own
+    /// sphere's contacts in list order (the partner's id, the history from
+    /// its side), then its boundaries' contacts. Nothing to do without
+    /// history or before the pairs are built (the tables then hold the
+    /// history the engine started from).
+    pub(super) fn export_pairs(&mut self) {
+        if self.tables.slots == 0 || !self.pairs_current {
+            return;
+        }
+        let (lists, refs, pairs) = (&self.lists, &self.refs, &self.pairs);
+        let (ids, owned, keys) = (&self.ids, self.owned, self.keys.as_deref());
+        self.tables.rewrite_latest(|i, t_ids, t_hist, used| {
+            if ids[i] as usize >= owned {
+                return;
+            }
+            let slots = t_ids.len();
+            // Ground and four walls: at most five boundary contacts.
+            let mut walls = [(0u32, [Vec4::ZERO; 2]); 8];
+            let mut n_walls = 0;
+            for q in 0..*used as usize {
+                if t_ids[q] > MAX_SPHERE_ID && n_walls < walls.len() {
+                    walls[n_walls] = (t_ids[q], [t_hist[2 * q], t_hist[2 * q + 1]]);
+                    n_walls += 1;
+                }
+            }
+            let (c, k) = (i / LIST_CHUNK, i % LIST_CHUNK);
+            let chunk = &lists[c];
+            let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
+            let mut u = 0;
+            let mut put = |id: u32, h: [Vec4; 2]| {
+                if u < slots {
+                    t_ids[u] = id;
+                    t_hist[2 * u] = h[0];
+                    t_hist[2 * u + 1] = h[1];
+                }
+                u += 1;
+            };
+            for e in entries {
+                let (j, r) = (chunk.list[e] as usize, refs[c][e]);
+                if r == NO_PAIR {
+                    continue;
+                }
+                let (pc, q) = if r & MIRROR == 0 {
+                    (&pairs[c], r as usize)
+                } else {
+                    (&pairs[j / LIST_CHUNK], (r ^ MIRROR) as usize)
+                };
+                if !pc.live[q] {
+                    continue;
+                }
+                let [t, rolling] = pc.hist[q];
+                // Seen from b, the tangential displacement flips; the
+                // twist and the rolling displacement do not.
+                let t = if r & MIRROR == 0 {
+                    t
+                } else {
+                    (-t.xyz()).extend(t.w)
+                };
+                put(Self::table_key(ids, keys, j), [t, rolling]);
+            }
+            for &(id, h) in &walls[..n_walls] {
+                put(id, h);
+            }
+            *used = u.min(slots) as u32;
+        });
+    }
+
+    /// Every pair of the lists once, in parallel by chunk: whether its
+    /// spheres touch (or, under JKR, hold in tension), and if so the force
+    /// on a and the torques on both ([`pair_force`]), its history updated
+    /// (dropped when the contact has opened).
+    pub(super) fn pair_pass(&mut self) {
+        let history = self.tables.slots > 0;
+        let params: &SimParams = &self.params;
+        let table = &self.params.pairs;
+        let s = &self.state;
+        let (pos, vel, omg) = (&s.positions, &s.velocities, &s.omegas);
+        self.pairs.par_iter_mut().enumerate().for_each(|(c, pc)| {
+            let first = c * LIST_CHUNK;
+            let PairChunk {
+                start,
+                b,
+                hist,
+                live,
+                out,
+            } = pc;
+            for k in 0..start.len() - 1 {
+                let a = first + k;
+                let (pa, va, wa) = (pos[a], vel[a], omg[a]);
+                let ty = table.type_of(wa.w);
+                for q in start[k] as usize..start[k + 1] as usize {
+                    let j = b[q] as usize;
+                    let (pb, vb, wb) = (pos[j], vel[j], omg[j]);
+                    let contact =
+                        sphere_pair(pa, va, wa, pb, vb, wb, params).and_then(|(c, lb)| {
+                            let k = table.get(ty, table.type_of(wb.w));
+                            let existed = history && live[q];
+                            (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
+                        });
+                    let Some((c, lb, k)) = contact else {
+                        out[q][0].w = APART;
+                        if history && live[q] {
+                            live[q] = false;
+                            hist[q] = [Vec4::ZERO; 2];
+                        }
+                        continue;
+                    };
+                    let mut h = if history {
+                        let [t, r] = hist[q];
+                        History {
+                            tangential: t.xyz(),
+                            rolling: r.xyz(),
+                            twist: t.w,
+                        }
+                    } else {
+                        History::default()
+                    };
+                    let (f, ta, tb) = pair_force(&c, lb, params, k, &mut h);
+                    if history {
+                        hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(0.0)];
+                        live[q] = true;
+                    }
+                    let flag = if c.overlap >= 0.0 { TOUCHING } else { HELD };
+                    out[q] = [f.extend(flag), ta.extend(0.0), tb.extend(0.0)];
+                }
+            }
+        });
+    }
+}
