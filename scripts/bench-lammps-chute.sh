@@ -76,7 +76,7 @@ lammps() { # ranks nx steps repeat
 
 jostle() { # threads nx steps repeat
   local side=$((20 * $2))
-  RAYON_NUM_THREADS=$1 "$bin" run --init "$tmp/bed-$2.dump" --engine cpu-grid -s "$3" \
+  RAYON_NUM_THREADS=$1 "$bin" run --init "$tmp/bed-$2.dump" --engine cpu-grid --response dem -s "$3" \
     --normal hooke --stiffness 2000 --tangential history --tangential-stiffness 571.43 \
     --damping 50 --damping-form per-mass --damping-mode always --tangential-damping 0 \
     --friction 0.5 --dt 0.001 --density 1 --wall-material particles \

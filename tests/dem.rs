@@ -76,7 +76,10 @@ fn a_sphere_resting_on_the_ground_settles_at_overlap_mg_over_k() {
     for kind in EngineKind::ALL {
         let start = state(&[(Vec3::new(0.0, 0.1, 0.0), 0.1, Vec3::ZERO)]);
         let mut engine = kind.build(Some(&ctx), params, &start).unwrap();
-        engine.run(20_000).unwrap(); // 2 s
+        // The dashpot (ζ ≈ 0.045 of critical, acting while the contact
+        // closes) damps the bounce e-fold every ~60 ms: after 0.4 s the
+        // overlap is within 0.2 % of mg/k, ten times inside the check.
+        engine.run(4_000).unwrap();
         let s = engine.read_state().unwrap();
         let overlap = 0.1 - s.positions[0].y;
         assert!(
