@@ -19,14 +19,26 @@ use super::SimParams;
 pub fn min_image(d: Vec3, params: &SimParams) -> Vec3 {
     let mut d = d;
     if params.periodic & super::params::PERIODIC_X != 0 {
-        let l = params.period[0];
-        d.x -= l * floor(d.x / l + 0.5);
+        d.x = image(d.x, params.period[0]);
     }
     if params.periodic & super::params::PERIODIC_Z != 0 {
-        let l = params.period[1];
-        d.z -= l * floor(d.z / l + 0.5);
+        d.z = image(d.z, params.period[1]);
     }
     d
+}
+
+/// One component of [`min_image`]: `x − L·floor(x/L + 0.5)`. Below 0.49 L
+/// in magnitude that is x itself (x/L + 0.5 lies in (0.01, 0.99), whose
+/// floor is 0, and x − L·0 is x, −0 included), so most calls — a pair
+/// of neighbours not across the boundary, a sphere not at the domain's
+/// edge — skip the division: the same bits, cheaper.
+#[inline(always)]
+fn image(x: f32, l: f32) -> f32 {
+    if x.abs() < 0.49 * l {
+        x
+    } else {
+        x - l * floor(x / l + 0.5)
+    }
 }
 
 /// `x.floor()`, bit for bit, without a call: x86-64's baseline has no
@@ -82,9 +94,26 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
         let edges = [
-            0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 0.999_999_94, -0.999_999_94, 1.5, -1.5,
-            8_388_607.5, -8_388_607.5, 8_388_608.0, -8_388_608.0, 1e30, -1e30,
-            f32::MIN_POSITIVE, -f32::MIN_POSITIVE, f32::INFINITY, f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            0.999_999_94,
+            -0.999_999_94,
+            1.5,
+            -1.5,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            -8_388_608.0,
+            1e30,
+            -1e30,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
         ];
         let random = (0..100_000).map(|k| {
             let scale = [1.0, 100.0, 1e6, 1e8][k % 4];
@@ -94,6 +123,30 @@ mod tests {
             assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x}");
         }
         assert!(floor(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn the_image_shortcut_is_the_formula_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        for l in [1.0f32, 1.386, 20.0, 360.0, 0.3] {
+            let edges = [
+                0.0,
+                -0.0,
+                0.49 * l,
+                -0.49 * l,
+                0.5 * l,
+                -0.5 * l,
+                l,
+                -l,
+                1.5 * l,
+            ];
+            let random = (0..20_000).map(|_| (rng.random::<f32>() * 4.0 - 2.0) * l);
+            for x in edges.into_iter().chain(random) {
+                let formula = x - l * (x / l + 0.5).floor();
+                assert_eq!(image(x, l).to_bits(), formula.to_bits(), "{x} in {l}");
+            }
+        }
     }
 
     #[test]
