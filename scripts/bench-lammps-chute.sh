@@ -27,6 +27,8 @@
 # Usage: scripts/bench-lammps-chute.sh [--quick]  (needs `cargo build
 # --release`, Debian's lammps and openmpi-bin). Writes
 # results/bench-lammps-chute.csv and results/bench-lammps-chute.md.
+# BASELINE=path/to/an/older/jostle adds its runs (on both cores) beside
+# the others, as "jostle-before": a before/after in the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=target/release/jostle
@@ -74,9 +76,9 @@ lammps() { # ranks nx steps repeat
   row "lammps $version" "$1 ranks" "$(echo "$loop" | awk '{print $(NF-1)}')" "$3" "$4" "$(echo "$loop" | awk '{print $4}')"
 }
 
-jostle() { # threads nx steps repeat
+jostle() { # threads nx steps repeat [binary label]
   local side=$((20 * $2))
-  RAYON_NUM_THREADS=$1 "$bin" run --init "$tmp/bed-$2.dump" --engine cpu-grid --response dem -s "$3" \
+  RAYON_NUM_THREADS=$1 "${5:-$bin}" run --init "$tmp/bed-$2.dump" --engine cpu-grid --response dem -s "$3" \
     --normal hooke --stiffness 2000 --tangential history --tangential-stiffness 571.43 \
     --damping 50 --damping-form per-mass --damping-mode always --tangential-damping 0 \
     --friction 0.5 --dt 0.001 --density 1 --wall-material particles \
@@ -85,7 +87,7 @@ jostle() { # threads nx steps repeat
   local n secs
   n=$(grep -m1 "start" "$tmp/jostle.txt" | sed 's/.*N = //; s/[^0-9].*//')
   secs=$(grep -m1 "wall time" "$tmp/jostle.txt" | awk '{print $3}')
-  row "jostle cpu-grid" "$1 threads" "$n" "$3" "$4" "$secs"
+  row "${6:-jostle} cpu-grid" "$1 threads" "$n" "$3" "$4" "$secs"
 }
 
 for c in $cases; do
@@ -96,6 +98,7 @@ for c in $cases; do
     echo "bench-lammps-chute: $((3000 * nx * nx)) spheres, $steps steps, run $r of $repeats"
     lammps 2 "$nx" "$steps" "$r"
     jostle 2 "$nx" "$steps" "$r"
+    if [ -n "${BASELINE:-}" ]; then jostle 2 "$nx" "$steps" "$r" "$BASELINE" jostle-before; fi
     if [[ " $single " == *" $c "* ]]; then
       lammps 1 "$nx" "$steps" "$r"
       jostle 1 "$nx" "$steps" "$r"
@@ -113,14 +116,18 @@ for r in rows:
 print(f"# LAMMPS' dense chute (examples/pour) and jostle cpu-grid side by side\n")
 print(f"{rows[0]['cpu']}, jostle {rows[0]['commit']}, {rows[0]['date'][:10]}; {rows[0]['code'] if rows[0]['code'].startswith('lammps') else ''}")
 print("scripts/bench-lammps-chute.sh; particle-steps/s, median (min–max) of the runs.\n")
-print("| spheres | workers | LAMMPS | jostle | jostle / LAMMPS (median; min–max pairing) |")
-print("|---|---|---|---|---|")
+before = any("jostle-before" in c for c in cases.values())
+print("| spheres | workers | LAMMPS | jostle | jostle / LAMMPS (median; min–max pairing) |" + (" jostle before | now / before |" if before else ""))
+print("|---|---|---|---|---|" + ("---|---|" if before else ""))
+f = lambda v: f"{statistics.median(v):.3g} ({min(v):.3g}–{max(v):.3g})"
 for (n, w), codes in sorted(cases.items()):
-    l, j = codes.get("lammps", []), codes.get("jostle", [])
+    l, j, b = codes.get("lammps", []), codes.get("jostle", []), codes.get("jostle-before", [])
     if not l or not j:
         continue
-    f = lambda v: f"{statistics.median(v):.3g} ({min(v):.3g}–{max(v):.3g})"
-    print(f"| {n} | {w} | {f(l)} | {f(j)} | {statistics.median(j) / statistics.median(l):.2f} ({min(j) / max(l):.2f}–{max(j) / min(l):.2f}) |")
+    line = f"| {n} | {w} | {f(l)} | {f(j)} | {statistics.median(j) / statistics.median(l):.2f} ({min(j) / max(l):.2f}–{max(j) / min(l):.2f}) |"
+    if before:
+        line += f" {f(b)} | {statistics.median(j) / statistics.median(b):.2f} |" if b else " | |"
+    print(line)
 EOF
 mv results/bench-lammps-chute.md.tmp results/bench-lammps-chute.md
 cat results/bench-lammps-chute.md
