@@ -114,7 +114,8 @@ cases = {}
 for r in rows:
     cases.setdefault((int(r["n"]), r["workers"].split()[0]), {}).setdefault(r["code"].split()[0], []).append(float(r["particle_steps_per_s"]))
 print(f"# LAMMPS' dense chute (examples/pour) and jostle cpu-grid side by side\n")
-print(f"{rows[0]['cpu']}, jostle {rows[0]['commit']}, {rows[0]['date'][:10]}; {rows[0]['code'] if rows[0]['code'].startswith('lammps') else ''}")
+# The commit is in the CSV (and results/README.md): the guide's pages name none.
+print(f"{rows[0]['cpu']}, {rows[0]['date'][:10]}; {rows[0]['code'] if rows[0]['code'].startswith('lammps') else ''}")
 print("scripts/bench-lammps-chute.sh; particle-steps/s, median (min–max) of the runs.\n")
 before = any("jostle-before" in c for c in cases.values())
 print("| spheres | workers | LAMMPS | jostle | jostle / LAMMPS (median; min–max pairing) |" + (" jostle before | now / before |" if before else ""))

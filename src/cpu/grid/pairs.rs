@@ -30,7 +30,9 @@
 
 use super::*;
 use crate::sim::contact::cohesion::holds;
-use crate::sim::contact::{Contact, History, PairCoeffs, pair_force, sphere_pair};
+use crate::sim::contact::{
+    Contact, History, PairCoeffs, contact_offset, pair_force, sphere_pair_at,
+};
 use crate::sim::history::MAX_SPHERE_ID;
 
 /// An entry of the lists whose pair is held by the partner's chunk (the
@@ -54,6 +56,9 @@ pub(super) const HELD: f32 = 2.0;
 pub(super) struct PairChunk {
     /// Sphere k's pairs are `start[k]..start[k + 1]`.
     pub(super) start: Vec<u32>,
+    /// The `k`s (ascending) of the spheres that hold a pair: the others
+    /// (most of a sparse cloud) cost the step nothing here.
+    pub(super) holders: Vec<u32>,
     /// Each pair's other sphere (slot), in list order.
     pub(super) b: Vec<u32>,
     /// Each pair's history from a's side: tangential displacement and
@@ -103,6 +108,7 @@ impl CpuGridEngine {
                 let chunk = &lists[c];
                 let first = c * LIST_CHUNK;
                 pc.start.clear();
+                pc.holders.clear();
                 pc.b.clear();
                 pc.hist.clear();
                 pc.live.clear();
@@ -129,6 +135,9 @@ impl CpuGridEngine {
                                 }
                             }
                         }
+                    }
+                    if pc.b.len() as u32 > *pc.start.last().unwrap_or(&0) {
+                        pc.holders.push(k as u32);
                     }
                     pc.start.push(pc.b.len() as u32);
                 }
@@ -264,24 +273,28 @@ impl CpuGridEngine {
             let first = c * LIST_CHUNK;
             let PairChunk {
                 start,
+                holders,
                 b,
                 hist,
                 live,
                 out,
             } = pc;
-            for k in 0..start.len() - 1 {
+            for &k in holders.iter() {
+                let k = k as usize;
                 let a = first + k;
                 let (pa, va, wa) = (pos[a], vel[a], omg[a]);
                 let ty = table.type_of(wa.w);
                 for q in start[k] as usize..start[k + 1] as usize {
                     let j = b[q] as usize;
-                    let (pb, vb, wb) = (pos[j], vel[j], omg[j]);
-                    let contact =
-                        sphere_pair(pa, va, wa, pb, vb, wb, params).and_then(|(c, lb)| {
-                            let k = table.get(ty, table.type_of(wb.w));
-                            let existed = history && live[q];
-                            (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
-                        });
+                    // The distance first: b's other rows only for a contact.
+                    let pb = pos[j];
+                    let contact = contact_offset(pa, pb, params).and_then(|(d, d2)| {
+                        let (vb, wb) = (vel[j], omg[j]);
+                        let (c, lb) = sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb);
+                        let k = table.get(ty, table.type_of(wb.w));
+                        let existed = history && live[q];
+                        (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
+                    });
                     let Some((c, lb, k)) = contact else {
                         out[q][0].w = APART;
                         if history && live[q] {

@@ -245,6 +245,23 @@ pub fn sphere_pair(
     p: &SimParams,
 ) -> Option<(Contact, f32)> {
     let (d, d2) = contact_offset(pa, pb, p)?;
+    Some(sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb))
+}
+
+/// [`sphere_pair`] of spheres whose offset `d` (b to a, minimum image)
+/// and its squared length `d2` passed [`contact_offset`]'s test.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn sphere_pair_at(
+    d: Vec3,
+    d2: f32,
+    pa: Vec4,
+    va: Vec4,
+    wa: Vec4,
+    pb: Vec4,
+    vb: Vec4,
+    wb: Vec4,
+) -> (Contact, f32) {
     let reach = pa.w + pb.w;
     let dist = d2.sqrt();
     // Coincident centres: push apart along y rather than divide by zero.
@@ -267,7 +284,7 @@ pub fn sphere_pair(
         w_rel: wa.xyz() * la + wb.xyz() * lb,
         rel_rot: wa.xyz() - wb.xyz(),
     };
-    Some((c, lb))
+    (c, lb)
 }
 
 /// The contact of sphere a with a rigid plane whose normal `n` points into
