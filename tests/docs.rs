@@ -484,6 +484,7 @@ fn plan(line: &str) -> Plan {
         | "scripts/python.sh"
         | "scripts/interop.sh"
         | "scripts/bench-model.sh"
+        | "scripts/bench-lammps-chute.sh"
         | "scripts/viewer-soak.sh"
         | "scripts/web-bench.sh"
         | "scripts/web-screenshot.sh"
