@@ -5,7 +5,7 @@
 //! tables, written to this step's), integrates them and checks the moves,
 //! into the spare arrays that then become the state.
 
-use super::pairs::{MIRROR, NO_PAIR, PairChunk, TOUCHING};
+use super::pairs::{APART, MIRROR, NO_PAIR, PairChunk, TOUCHING};
 use super::*;
 
 /// What one `dem` step reads ([`CpuGridEngine::contacts_and_moves`]),
@@ -21,6 +21,7 @@ pub(super) struct DemPass<'a> {
     /// This step's pairs and each list entry's pair ([`pairs`](super::pairs)).
     pub(super) pairs: &'a [PairChunk],
     pub(super) refs: &'a [Vec<u32>],
+    pub(super) touched: &'a [AtomicBool],
     pub(super) ids: &'a [u32],
     pub(super) keys: Option<&'a [u32]>,
     /// Where each slot was when the lists were built (the pass runs after
@@ -99,10 +100,18 @@ impl DemPass<'_> {
             let (k, i) = (k as usize, first + k as usize);
             let p0 = self.pos[i];
             let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
-            let sum = self.pair_sum(c, &chunk.list[entries.clone()], &self.refs[c][entries]);
-            if sum.count == 0 && !touches_boundary(p0, params) {
+            // Most busy spheres of a cloud touch nothing: their lists are
+            // walked only when the pair pass flagged a contact.
+            let touched = self.touched[i].load(Relaxed);
+            if !touched && !touches_boundary(p0, params) {
                 continue;
             }
+            let sum = if touched {
+                self.touched[i].store(false, Relaxed);
+                self.pair_sum(c, &chunk.list[entries.clone()], &self.refs[c][entries])
+            } else {
+                PairSum::default()
+            };
             let table = match &mut tables {
                 Some(t) => t.writer(k),
                 None => no_table(),
@@ -127,12 +136,7 @@ impl DemPass<'_> {
     /// another sphere, and how many contacts it has with spheres.
     #[inline]
     pub(super) fn pair_sum(&self, c: usize, list: &[u32], refs: &[u32]) -> PairSum {
-        let mut sum = PairSum {
-            force: Vec3::ZERO,
-            torque: Vec3::ZERO,
-            hit: false,
-            count: 0,
-        };
+        let mut sum = PairSum::default();
         for (&j, &r) in list.iter().zip(refs) {
             if r == NO_PAIR {
                 continue;
@@ -146,7 +150,7 @@ impl DemPass<'_> {
                 )
             };
             let flag = o[0].w;
-            if flag == 0.0 {
+            if flag == APART {
                 continue;
             }
             // The pair holds a's side: b gets minus the force, its torque.
@@ -263,7 +267,7 @@ impl DemPass<'_> {
 }
 
 /// A sphere's sum over its pairs this step ([`DemPass::pair_sum`]).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct PairSum {
     pub(super) force: Vec3,
     pub(super) torque: Vec3,
@@ -306,6 +310,7 @@ impl CpuGridEngine {
             lists: &self.lists,
             pairs: &self.pairs,
             refs: &self.refs,
+            touched: &self.touched,
             ids: &self.ids,
             keys: self.keys.as_deref(),
             anchor: &self.anchor,

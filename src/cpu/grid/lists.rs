@@ -28,6 +28,11 @@ pub(super) struct ListChunk {
 impl CpuGridEngine {
     /// Calls `f` with the slot ranges of the cells around sphere `i`'s
     /// (the 27, fewer at the edges; each x run adjacent in memory).
+    /// Always inlined: called once a sphere at every rebuild, with the
+    /// per-neighbour test as `f` (out of line, the build costs 3.6× as
+    /// many instructions; seen when `pairs.rs` changed the inliner's
+    /// choice).
+    #[inline(always)]
     pub(super) fn around(g: &CellGrid, p: Vec4, mut f: impl FnMut(usize, usize)) {
         let c = g.coords(p.xyz());
         let (runs, n_runs, zs, n_z) = g.neighbour_runs(c);

@@ -23,6 +23,7 @@
 //! run adds (ghosts, packing their rows).
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 use std::time::Instant;
 
 use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
@@ -103,6 +104,11 @@ pub struct CpuGridEngine {
     /// Whether `pairs` match the lists and hold the latest history (the
     /// tables then hold only the boundaries' contacts).
     pairs_current: bool,
+    /// Under `dem`: whether each slot has a pair in contact this step, set
+    /// by the pair pass (for both spheres of a pair: stores of `true`
+    /// only, so the same flags in any order) and cleared by the sphere's
+    /// own sum, which skips its list when it is not set.
+    touched: Vec<AtomicBool>,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -173,6 +179,7 @@ impl CpuGridEngine {
             pairs: Vec::new(),
             refs: Vec::new(),
             pairs_current: false,
+            touched: Vec::new(),
             stale: true,
             rebuilds: 0,
             finite: true,

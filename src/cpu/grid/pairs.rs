@@ -188,6 +188,9 @@ impl CpuGridEngine {
             }
             *used = u as u32;
         });
+        self.touched.clear();
+        self.touched
+            .resize_with(self.state.len(), || AtomicBool::new(false));
         self.pairs_current = true;
     }
 
@@ -269,6 +272,7 @@ impl CpuGridEngine {
         let table = &self.params.pairs;
         let s = &self.state;
         let (pos, vel, omg) = (&s.positions, &s.velocities, &s.omegas);
+        let touched = &self.touched;
         self.pairs.par_iter_mut().enumerate().for_each(|(c, pc)| {
             let first = c * LIST_CHUNK;
             let PairChunk {
@@ -318,6 +322,8 @@ impl CpuGridEngine {
                         hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(0.0)];
                         live[q] = true;
                     }
+                    touched[a].store(true, Relaxed);
+                    touched[j].store(true, Relaxed);
                     let flag = if c.overlap >= 0.0 { TOUCHING } else { HELD };
                     out[q] = [f.extend(flag), ta.extend(0.0), tb.extend(0.0)];
                 }
