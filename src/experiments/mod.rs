@@ -16,6 +16,7 @@ mod io_bench;
 pub mod mpi_bench;
 mod paper;
 pub mod physics;
+mod physics_report;
 mod reference;
 mod render_bench;
 mod report;
