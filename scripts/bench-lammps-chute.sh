@@ -26,7 +26,8 @@
 #
 # Usage: scripts/bench-lammps-chute.sh [--quick]  (needs `cargo build
 # --release`, Debian's lammps and openmpi-bin). Writes
-# results/bench-lammps-chute.csv and results/bench-lammps-chute.md.
+# results/bench-lammps-chute.csv, .md and the plot (.png, .svg: `jostle
+# bench plot`).
 # BASELINE=path/to/an/older/jostle adds its runs (on both cores) beside
 # the others, as "jostle-before": a before/after in the same run.
 set -euo pipefail
@@ -132,3 +133,6 @@ for (n, w), codes in sorted(cases.items()):
 EOF
 mv results/bench-lammps-chute.md.tmp results/bench-lammps-chute.md
 cat results/bench-lammps-chute.md
+# The plot: particle-steps/s against N, a line per code and worker count.
+"$bin" bench plot "$out" --series code,workers --out results/bench-lammps-chute \
+  --title "LAMMPS' dense chute and jostle cpu-grid — $cpu"

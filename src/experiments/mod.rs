@@ -9,6 +9,7 @@
 pub mod bulk;
 pub mod chute;
 pub mod cohesion;
+pub mod csv_plot;
 mod fall;
 pub mod heap;
 pub mod impacts;

@@ -235,79 +235,20 @@ impl ContactTables {
         Ok(t)
     }
 
-    /// Tables for `n` spheres that take `history` over (no copy; checked
-    /// to fit). A table's contacts are its slots up to the first `EMPTY`.
-    pub fn from_history(
-        n: usize,
-        params: &Physics,
-        history: ContactHistory,
-    ) -> Result<Self, crate::Error> {
-        if !params.needs_history() {
-            return Ok(ContactTables::new(n, params));
-        }
-        history.check_for(n, params)?;
-        let slots = history.slots;
-        let used = history
-            .ids
-            .chunks(slots)
-            .map(|t| t.iter().take_while(|&&id| id != EMPTY).count() as u32)
-            .collect();
-        Ok(ContactTables {
-            slots,
-            ids: [history.ids, vec![EMPTY; n * slots]],
-            hist: [history.hist, bytemuck::zeroed_vec(2 * n * slots)],
-            used: [used, vec![0; n]],
-            current: 0,
-        })
-    }
-
-    /// The latest tables moved out (no copy); the engine must not step
-    /// with these tables again.
-    pub fn take_latest(&mut self) -> ContactHistory {
-        let c = self.current;
-        let mut h = ContactHistory {
-            slots: self.slots,
-            ids: std::mem::take(&mut self.ids[c]),
-            hist: std::mem::take(&mut self.hist[c]),
-        };
-        // Tables as they leave: past each one's contacts, free.
-        let used = &self.used[c];
-        h.free_past(|i, _| used[i] as usize);
-        h
-    }
-
-    /// The latest tables, in the engine's own slot order.
-    pub fn history(&self) -> ContactHistory {
-        self.export(None)
-    }
-
-    /// The latest tables with sphere k of the result the table of slot
-    /// `order[k]`: [`ContactTables::history`] then
-    /// [`ContactHistory::gathered`] in one copy.
-    pub fn history_gathered(&self, order: &[u32]) -> ContactHistory {
-        self.export(Some(order))
-    }
-
     /// The latest tables, as they leave (free slots `EMPTY` and zero), in
-    /// `order` or their own. One copy; the free slots' pages are never
-    /// written.
-    fn export(&self, order: Option<&[u32]>) -> ContactHistory {
+    /// the engine's own slot order. One copy; the free slots' pages are
+    /// never written.
+    pub fn history(&self) -> ContactHistory {
         use rayon::prelude::*;
         let (c, k) = (self.current, self.slots);
         if k == 0 {
             return ContactHistory::default();
         }
-        let n = order.map_or(self.used[c].len(), <[u32]>::len);
+        let n = self.used[c].len();
         let mut out = ContactHistory {
             slots: k,
             ids: vec![EMPTY; n * k],
             hist: bytemuck::zeroed_vec(2 * n * k),
-        };
-        let set = TableSet {
-            slots: k,
-            ids: &self.ids[c],
-            hist: &self.hist[c],
-            used: &self.used[c],
         };
         out.ids
             .par_chunks_mut(k)
@@ -315,7 +256,7 @@ impl ContactTables {
             .enumerate()
             .with_min_len(256)
             .for_each(|(slot, (ids, hist))| {
-                let from = set.get(order.map_or(slot, |o| o[slot] as usize));
+                let from = self.read(slot);
                 ids[..from.ids.len()].copy_from_slice(from.ids);
                 hist[..from.hist.len()].copy_from_slice(from.hist);
             });
@@ -329,6 +270,11 @@ impl ContactTables {
         } else {
             0
         };
+        Self::with_slots(n, slots)
+    }
+
+    /// Tables of `slots` slots for `n` spheres (none for 0 slots).
+    pub fn with_slots(n: usize, slots: usize) -> Self {
         let spheres = if slots > 0 { n } else { 0 };
         // Zeroed by the allocator: pages are touched when first written.
         ContactTables {
@@ -619,13 +565,13 @@ mod tests {
         t.gather(&[1, 0]);
         assert_eq!(t.history().ids, [EMPTY, EMPTY, EMPTY, 6, EMPTY, EMPTY]);
         assert_eq!(t.read(1).find(6), h(6.0));
-        // In original order again, in one copy: the same contacts.
-        let g = t.history_gathered(&[1, 0]);
+        // In original order again: the same contacts.
+        let g = t.history().gathered(&[1, 0]);
         assert_eq!(g.ids, [6, EMPTY, EMPTY, EMPTY, EMPTY, EMPTY]);
         assert_eq!(g.hist[0], h(6.0).tangential.extend(0.0));
-        let back = ContactTables::from_history(2, &params, t.history()).unwrap();
+        let back = ContactTables::with_history(2, &params, Some(&t.history())).unwrap();
         assert_eq!(back.held(), 1);
         assert_eq!(back.read(1).find(6), h(6.0));
-        assert_eq!(t.take_latest(), back.history());
+        assert_eq!(t.history(), back.history());
     }
 }

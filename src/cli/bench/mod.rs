@@ -6,6 +6,7 @@
 mod io;
 mod mpi;
 mod paper;
+mod plot;
 mod render;
 mod soak;
 mod sweeps;
@@ -13,11 +14,12 @@ mod sweeps;
 pub use io::IoArgs;
 pub use mpi::{MpiArgs, MpiRankArgs};
 pub use paper::PaperBenchArgs;
+pub use plot::PlotArgs;
 pub use render::RenderBenchArgs;
 pub use soak::SoakArgs;
 pub use sweeps::{ChuteArgs, FallArgs, ScaleArgs};
 use sweeps::{chute, fall, scale};
-use {io::io, mpi::mpi, mpi::mpi_rank, paper::paper, render::render, soak::soak};
+use {io::io, mpi::mpi, mpi::mpi_rank, paper::paper, plot::plot, render::render, soak::soak};
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -69,6 +71,11 @@ pub enum BenchCommand {
     /// to 1024 processes for two networks (a model, stated in the report).
     /// Writes CSV, Markdown and a plot (PNG, SVG).
     Mpi(MpiArgs),
+    /// Plot a benchmark CSV: a column against another (default
+    /// particle-steps/s against N, log–log), one line per series, the
+    /// median of repeated runs joined and the fastest and slowest run
+    /// drawn beside it; PNG and SVG.
+    Plot(PlotArgs),
     /// One measured run of `bench mpi` (started by it: alone, or under
     /// mpirun); prints one JSON line.
     #[command(hide = true)]
@@ -116,6 +123,7 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
         BenchCommand::Scale(a) => scale(a),
         BenchCommand::Io(a) => io(a),
         BenchCommand::Soak(a) => soak(a),
+        BenchCommand::Plot(a) => plot(a),
     }
 }
 

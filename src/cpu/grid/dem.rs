@@ -29,6 +29,9 @@ pub(super) struct DemPass<'a> {
     pub(super) anchor: &'a [Vec3A],
     /// (Half the skin)², the move that makes the lists stale.
     pub(super) limit: f32,
+    /// Contacts a sphere may have (K; 0 without history).
+    pub(super) contact_slots: usize,
+    /// Last step's tables of the boundaries' contacts.
     pub(super) old: TableSet<'a>,
 }
 
@@ -121,7 +124,7 @@ impl DemPass<'_> {
             let (h, count) = self.touching(i, sum, (p, v, w), table);
             hits[k] = u8::from(h);
             out.0 += u32::from(h);
-            let slots = self.old.slots;
+            let slots = self.contact_slots;
             if slots > 0 && count as usize > slots {
                 out = merge(out, (0, Some((self.key(i) as usize, count)), false, true));
             }
@@ -315,6 +318,11 @@ impl CpuGridEngine {
             keys: self.keys.as_deref(),
             anchor: &self.anchor,
             limit: 0.25 * self.skin * self.skin,
+            contact_slots: if slots > 0 {
+                self.params.contact_slots as usize
+            } else {
+                0
+            },
             old,
         };
         let blocks = self

@@ -37,18 +37,17 @@ impl CpuGridEngine {
                 ghosted.owned
             )));
         }
-        let tables = ContactTables::from_history(state.len(), &params, history)?;
-        Self::build(params, state, tables, Some(ghosted))
+        let parts = Self::history_parts(state.len(), &params, Some(&history))?;
+        Self::build(params, state, parts, Some(ghosted))
     }
 
     /// A distributed run's rebuild ([`Ghosted`]): the engine taken apart
     /// into its own spheres (ghosts dropped) in its slot order, each one's
-    /// original index, and their latest contact tables — compacted in
-    /// place, not copied.
+    /// original index, and their latest contact tables (compacted in
+    /// place).
     pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
         self.sync_flags();
-        self.export_pairs();
-        let mut history = self.tables.take_latest();
+        let mut history = self.export(self.ids.len(), |slot| slot);
         let (mut state, mut ids, owned) = (self.state, self.ids, self.owned);
         let own: Vec<bool> = ids.iter().map(|&i| (i as usize) < owned).collect();
         retain_spheres(&mut state, &mut ids, &mut history, |r| own[r]);

@@ -32,11 +32,13 @@ use rayon::prelude::*;
 mod cells;
 mod dem;
 mod ghosts;
+mod handover;
 mod lists;
 mod pairs;
 
 pub use cells::CellGrid;
 pub use ghosts::Ghosted;
+use handover::Handover;
 use lists::{LIST_CHUNK, ListChunk};
 use pairs::PairChunk;
 
@@ -83,8 +85,14 @@ pub struct CpuGridEngine {
     hits: Vec<u8>,
     /// Whether `hits` holds flags not yet in `colour.w`.
     hits_pending: bool,
-    /// `dem` with history: each slot's contacts, reordered with the state.
+    /// `dem` with history: each slot's contacts with the ground and the
+    /// walls (`handover.rs`), reordered with the state; the contacts with
+    /// spheres are the pairs'.
     tables: ContactTables,
+    /// `dem` with history: the contacts with spheres on their way to the
+    /// next pairs (across a rebuild, or from the history the engine was
+    /// built with).
+    handover: Handover,
     // Scratch for the counting sort, kept between steps.
     cell_of: Vec<u32>,
     order: Vec<u32>,
@@ -101,8 +109,8 @@ pub struct CpuGridEngine {
     /// Under `dem`: each own sphere's list entries' pairs, by chunk, beside
     /// `lists` (`pairs.rs`).
     refs: Vec<Vec<u32>>,
-    /// Whether `pairs` match the lists and hold the latest history (the
-    /// tables then hold only the boundaries' contacts).
+    /// Whether `pairs` match the lists and hold the latest history (else
+    /// the handover holds it).
     pairs_current: bool,
     /// Under `dem`: whether each slot has a pair in contact this step, set
     /// by the pair pass (for both spheres of a pair: stores of `true`
@@ -145,14 +153,14 @@ impl CpuGridEngine {
         history: Option<&ContactHistory>,
     ) -> Result<Self, Error> {
         let params: Physics = params.into();
-        let tables = ContactTables::with_history(state.len(), &params, history)?;
-        Self::build(params, state, tables, None)
+        let (tables, handover) = Self::history_parts(state.len(), &params, history)?;
+        Self::build(params, state, (tables, handover), None)
     }
 
     fn build(
         params: Physics,
         mut state: ParticleState,
-        tables: ContactTables,
+        (tables, handover): (ContactTables, Handover),
         ghosted: Option<Ghosted>,
     ) -> Result<Self, Error> {
         state.validate_for(&params)?;
@@ -190,6 +198,7 @@ impl CpuGridEngine {
             hits: vec![0; n],
             hits_pending: false,
             tables,
+            handover,
             cell_of: vec![0; n],
             order: vec![0; n],
             grid: CellGrid::default(),
@@ -272,9 +281,8 @@ impl CpuGridEngine {
     /// so two spheres may have closed by more than the skin.
     fn refresh(&mut self) -> Result<(), Error> {
         if self.stale {
-            // The pairs' history into the tables, which the sort reorders
-            // and the new pairs take it back from.
-            self.export_pairs();
+            // The pairs' history by partner id, for the new pairs.
+            self.hand_over();
             self.pairs_current = false;
             self.rebuild();
             self.check_list_size()?;
@@ -548,9 +556,9 @@ impl Engine for CpuGridEngine {
     }
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
-        // Sphere i is in slot slot_of[i]: gathered back into original order.
-        self.export_pairs();
-        Ok(self.tables.history_gathered(&self.slot_of))
+        // Sphere i is in slot slot_of[i]: in original order.
+        let slot_of = &self.slot_of;
+        Ok(self.export(slot_of.len(), |i| slot_of[i] as usize))
     }
 
     fn resume_data(&mut self) -> Result<Resume, Error> {

@@ -20,20 +20,18 @@
 //! searching a table for the partner's id. Each sphere writes only its own
 //! sum, so the step is the same for every thread count.
 //!
-//! History leaves the pairs for the per-sphere contact tables
-//! ([`ContactTables`], the form every engine, checkpoint and distributed
-//! rebuild exchanges) only when asked ([`CpuGridEngine::export_pairs`]:
-//! before the sort of a rebuild, when the history is read); the tables
-//! hold only the boundaries' contacts between. A rebuild carries each
-//! pair's history from the holding sphere's table, searched by the
-//! partner's id among that sphere's contacts (a few), once per rebuild.
+//! History leaves the pairs only at a rebuild, for the handover
+//! (`handover.rs`: before the sort, each sphere's contacts by partner id;
+//! the new pairs take it back, once per rebuild, from the holding sphere's
+//! row), and when the engine's history is read (every engine's
+//! [`ContactTables`] layout, both sides). The boundaries' contacts keep
+//! their own small tables.
 
 use super::*;
 use crate::sim::contact::cohesion::holds;
 use crate::sim::contact::{
     Contact, History, PairCoeffs, contact_offset, pair_force, sphere_pair_at,
 };
-use crate::sim::history::MAX_SPHERE_ID;
 
 /// An entry of the lists whose pair is held by the partner's chunk (the
 /// entry's sphere is the pair's b).
@@ -89,16 +87,15 @@ impl CpuGridEngine {
     }
 
     /// The pairs of the lists just built, each one's history carried from
-    /// the latest tables (the holding sphere's entry for the partner;
-    /// zero for a new pair), and the tables cut back to the boundaries'
-    /// contacts.
+    /// the handover (the holding sphere's entry for the partner; zero for
+    /// a new pair), which is then done with.
     pub(super) fn build_pairs(&mut self) {
         let chunks = self.lists.len();
         self.pairs.resize_with(chunks, PairChunk::default);
         self.refs.resize_with(chunks, Vec::new);
         let (lists, ids, owned, keys) = (&self.lists, &self.ids, self.owned, self.keys.as_deref());
         let history = self.tables.slots > 0;
-        let (tables, _) = self.tables.split();
+        let handover = &self.handover;
         let own = |slot: usize| (ids[slot] as usize) < owned;
         self.pairs
             .par_iter_mut()
@@ -118,7 +115,6 @@ impl CpuGridEngine {
                 for k in 0..chunk.start.len() - 1 {
                     let i = first + k;
                     if own(i) {
-                        let table = tables.get(i);
                         let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
                         for (&j, r) in chunk.list[entries.clone()].iter().zip(&mut refs[entries]) {
                             let j = j as usize;
@@ -127,10 +123,8 @@ impl CpuGridEngine {
                                 pc.b.push(j as u32);
                                 if history {
                                     let key = Self::table_key(ids, keys, j);
-                                    let found = table.ids.iter().position(|&id| id == key);
-                                    pc.hist.push(found.map_or([Vec4::ZERO; 2], |q| {
-                                        [table.hist[2 * q], table.hist[2 * q + 1]]
-                                    }));
+                                    let found = handover.find(ids[i] as usize, key);
+                                    pc.hist.push(found.unwrap_or([Vec4::ZERO; 2]));
                                     pc.live.push(found.is_some());
                                 }
                             }
@@ -175,91 +169,11 @@ impl CpuGridEngine {
                 }
             }
         });
-        // The tables keep the boundaries' contacts (partner ids above the
-        // spheres'); the spheres' are in the pairs now.
-        self.tables.rewrite_latest(|_, ids, hist, used| {
-            let mut u = 0;
-            for q in 0..*used as usize {
-                if ids[q] > MAX_SPHERE_ID {
-                    ids[u] = ids[q];
-                    hist.copy_within(2 * q..2 * q + 2, 2 * u);
-                    u += 1;
-                }
-            }
-            *used = u as u32;
-        });
+        self.handover.done();
         self.touched.clear();
         self.touched
             .resize_with(self.state.len(), || AtomicBool::new(false));
         self.pairs_current = true;
-    }
-
-    /// Writes the pairs' history into the latest tables, as the tables of
-    /// an engine that computes each side would hold them: each own
-    /// sphere's contacts in list order (the partner's id, the history from
-    /// its side), then its boundaries' contacts. Nothing to do without
-    /// history or before the pairs are built (the tables then hold the
-    /// history the engine started from).
-    pub(super) fn export_pairs(&mut self) {
-        if self.tables.slots == 0 || !self.pairs_current {
-            return;
-        }
-        let (lists, refs, pairs) = (&self.lists, &self.refs, &self.pairs);
-        let (ids, owned, keys) = (&self.ids, self.owned, self.keys.as_deref());
-        self.tables.rewrite_latest(|i, t_ids, t_hist, used| {
-            if ids[i] as usize >= owned {
-                return;
-            }
-            let slots = t_ids.len();
-            // Ground and four walls: at most five boundary contacts.
-            let mut walls = [(0u32, [Vec4::ZERO; 2]); 8];
-            let mut n_walls = 0;
-            for q in 0..*used as usize {
-                if t_ids[q] > MAX_SPHERE_ID && n_walls < walls.len() {
-                    walls[n_walls] = (t_ids[q], [t_hist[2 * q], t_hist[2 * q + 1]]);
-                    n_walls += 1;
-                }
-            }
-            let (c, k) = (i / LIST_CHUNK, i % LIST_CHUNK);
-            let chunk = &lists[c];
-            let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
-            let mut u = 0;
-            let mut put = |id: u32, h: [Vec4; 2]| {
-                if u < slots {
-                    t_ids[u] = id;
-                    t_hist[2 * u] = h[0];
-                    t_hist[2 * u + 1] = h[1];
-                }
-                u += 1;
-            };
-            for e in entries {
-                let (j, r) = (chunk.list[e] as usize, refs[c][e]);
-                if r == NO_PAIR {
-                    continue;
-                }
-                let (pc, q) = if r & MIRROR == 0 {
-                    (&pairs[c], r as usize)
-                } else {
-                    (&pairs[j / LIST_CHUNK], (r ^ MIRROR) as usize)
-                };
-                if !pc.live[q] {
-                    continue;
-                }
-                let [t, rolling] = pc.hist[q];
-                // Seen from b, the tangential displacement flips; the
-                // twist and the rolling displacement do not.
-                let t = if r & MIRROR == 0 {
-                    t
-                } else {
-                    (-t.xyz()).extend(t.w)
-                };
-                put(Self::table_key(ids, keys, j), [t, rolling]);
-            }
-            for &(id, h) in &walls[..n_walls] {
-                put(id, h);
-            }
-            *used = u.min(slots) as u32;
-        });
     }
 
     /// Every pair of the lists once, in parallel by chunk: whether its
