@@ -1,7 +1,8 @@
 //! `jostle bench plot`: any benchmark CSV as a plot — one column against
 //! another, one line per series (the distinct values of the series
 //! columns), the median of the repeated runs at each x joined by a line,
-//! and the fastest and slowest run at each x drawn as points beside it.
+//! and the fastest and slowest run at each x drawn as circles beside it
+//! (the x axis' label says so).
 
 use std::path::Path;
 
@@ -152,14 +153,14 @@ pub fn plot_csv(path: &Path, what: &CsvPlot, stem: &Path) -> Result<Vec<PlotLine
     for (k, line) in lines.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
         series.push((
-            format!("{} (median)", line.name),
+            line.name.clone(),
             line.points.iter().map(|&(x, m)| (x, m.median)).collect(),
             colour,
             false,
         ));
         if line.points.iter().any(|(_, m)| m.runs > 1) {
             series.push((
-                format!("{}: fastest and slowest run", line.name),
+                String::new(),
                 line.points
                     .iter()
                     .flat_map(|&(x, m)| [(x, m.min), (x, m.max)])
@@ -169,8 +170,19 @@ pub fn plot_csv(path: &Path, what: &CsvPlot, stem: &Path) -> Result<Vec<PlotLine
             ));
         }
     }
+    let x_label = if lines
+        .iter()
+        .any(|l| l.points.iter().any(|(_, m)| m.runs > 1))
+    {
+        format!(
+            "{} (lines: medians of the runs; circles: the fastest and slowest run)",
+            what.x
+        )
+    } else {
+        what.x.clone()
+    };
     let axes = Axes {
-        x_label: &what.x,
+        x_label: &x_label,
         y_label: &what.y,
         log: what.log,
     };
@@ -265,6 +277,6 @@ mod tests {
         let png = image::open(stem.with_extension("png")).unwrap();
         assert_eq!((png.width(), png.height()), (900, 600));
         let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
-        assert!(svg.contains("a, 2 (median)") && svg.contains("fastest and slowest"));
+        assert!(svg.contains("a, 2") && svg.contains("fastest and slowest run"));
     }
 }

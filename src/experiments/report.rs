@@ -415,7 +415,8 @@ pub(crate) fn log_plot(
 }
 
 /// Writes `path_stem.png` and `.svg` (atomically): one line per series
-/// (points only where the series' flag is set).
+/// (points only where the series' flag is set; points without a name are
+/// left out of the legend).
 pub(crate) fn plot(
     path_stem: &Path,
     title: &str,
@@ -551,7 +552,10 @@ where
     for (name, data, colour, is_points) in series {
         let data: Vec<(f64, f64)> = data.iter().copied().filter(|p| !log || p.1 > 0.0).collect();
         let style = ShapeStyle::from(colour).stroke_width(2);
-        if *is_points {
+        if *is_points && name.is_empty() {
+            // Points without a name: not in the legend.
+            chart.draw_series(data.iter().map(|&p| Circle::new(p, 4, style)))?;
+        } else if *is_points {
             chart
                 .draw_series(data.iter().map(|&p| Circle::new(p, 5, style)))?
                 .label(name.clone())
