@@ -55,7 +55,12 @@ fn hertz_impacts_match_chung_and_ooi_tests_one_and_two() {
 #[test]
 fn output_restitution_matches_input_and_the_linear_theory_misses() {
     let ctx = common::gpu();
-    let (ours, naive) = physics::restitution_sweep(&runner(&ctx)).unwrap();
+    // Half the report's twelve inputs (`jostle verify physics` runs them
+    // all): both ends, the middle and near 1, where each mapping is tried
+    // hardest; each case is a thousand steps on every engine.
+    let sweep = [0.05, 0.3, 0.6, 0.9, 0.95, 1.0];
+    let (ours, naive) = physics::restitution_sweep_at(&runner(&ctx), &sweep).unwrap();
+    assert_eq!(ours.len(), sweep.len());
     check(ours);
     // The mapping that is exact only for linear springs misses Hertz by
     // more than the tolerance somewhere in the sweep.

@@ -298,7 +298,10 @@ fn rebound(
 ) -> Result<Vec<(String, Vec<f64>)>, Error> {
     let start = on_ground(&p, r, -Vec3::Y * speed, Vec3::ZERO);
     run.each(p, &start, |e| {
-        let s = run_until_rebound(e, 200, steps)?;
+        // Looked at every 50 steps: once the sphere is off the ground
+        // nothing acts on it, so the velocity read is the same whenever
+        // it is read (fewer steps past the rebound, the same figures).
+        let s = run_until_rebound(e, 50, steps)?;
         Ok(vec![f64::from(s.velocities[0].y / speed)])
     })
 }
@@ -306,6 +309,17 @@ fn rebound(
 /// Chung & Ooi test 3: Al2O3 onto the ground at 3.9 m/s, e swept; output e
 /// against input e, for jostle's mapping and the linear-theory one.
 pub fn restitution_sweep(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error> {
+    restitution_sweep_at(
+        run,
+        &[0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0],
+    )
+}
+
+/// [`restitution_sweep`] at the input restitutions `sweep` only.
+pub fn restitution_sweep_at(
+    run: &Runner,
+    sweep: &[f32],
+) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRow>), Error> {
     let (r, v) = (0.0025f32, 3.9f32);
     let base = SimParams {
         ground_height: 0.0,
@@ -314,9 +328,7 @@ pub fn restitution_sweep(run: &Runner) -> Result<(Vec<PhysicsRow>, Vec<PhysicsRo
         ..hertz(380e9, 0.23, 4000.0, 1e-8)
     };
     let (mut ours, mut naive) = (Vec::new(), Vec::new());
-    for e in [
-        0.05f32, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0,
-    ] {
+    for &e in sweep {
         let mut p = base;
         p.set_restitution_coeff(e)?;
         // 6.1 µs of contact at e = 1 (600 steps): 4000 cover it with room.

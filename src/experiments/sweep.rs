@@ -182,7 +182,7 @@ impl FallRow {
 /// doubling; the O(N²) engines only up to `brute_max_n`.
 #[derive(Clone, Copy, Debug)]
 pub struct ScaleBench {
-    /// 4096 and 8192 spheres, 16 timed steps (for CI).
+    /// 1024 and 2048 spheres, 16 timed steps (for CI).
     pub quick: bool,
     /// Largest N for cpu-seq and gpu-brute (default 32768).
     pub brute_max_n: u32,
@@ -193,7 +193,7 @@ pub struct ScaleBench {
 impl ScaleBench {
     pub fn sizes(&self) -> Result<Vec<u32>, Error> {
         let sizes: Vec<u32> = if self.quick {
-            vec![4096, 8192]
+            vec![1024, 2048]
         } else {
             (14..=30)
                 .map(|k| 1u32 << k)

@@ -67,7 +67,8 @@ pub struct ChuteArgs {
 
 #[derive(Args, Debug)]
 pub struct ScaleArgs {
-    /// N = 4096 and 8192, 16 timed steps (for CI).
+    /// N = 1024 and 2048, 16 timed steps (for CI: the O(N²) engines on a
+    /// software adapter take minutes at 8192).
     #[arg(long)]
     quick: bool,
 
