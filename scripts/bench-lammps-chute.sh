@@ -136,3 +136,4 @@ cat results/bench-lammps-chute.md
 # The plot: particle-steps/s against N, a line per code and worker count.
 "$bin" bench plot "$out" --series code,workers --out results/bench-lammps-chute \
   --title "LAMMPS' dense chute and jostle cpu-grid — $cpu"
+cp results/bench-lammps-chute.png docs/src/images/bench-lammps-chute.png  # the guide's copy
