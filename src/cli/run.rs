@@ -18,6 +18,15 @@ use super::common::{
 use super::interrupt::{Interrupt, signal_name};
 use super::{EngineChoice, InitArgs, OutArgs, RunArgs, SimArgs};
 
+/// `state` after `step` steps of a run under `params` as a frame: its
+/// step, time and the run's cell (periodic axes, walls).
+pub(super) fn run_frame(state: &ParticleState, step: u64, params: &SimParams) -> Frame {
+    let time = step as f64 * f64::from(params.dt);
+    let mut frame = Frame::from_state(state, Some(step as i64), Some(time));
+    frame.set_run_box(params);
+    frame
+}
+
 /// Where `run` writes: the final state as CSV (`.csv`), or frames in any
 /// other format (the final one, or every `--save-every` steps).
 pub(super) enum Output {
@@ -112,14 +121,18 @@ impl Output {
         }
     }
 
-    /// Writes `state` after `step` steps as a trajectory frame.
-    pub(super) fn frame(&mut self, state: &ParticleState, step: u64, dt: f32) -> Result<(), Error> {
+    /// Writes `state` after `step` steps of a run under `params` as a
+    /// trajectory frame.
+    pub(super) fn frame(
+        &mut self,
+        state: &ParticleState,
+        step: u64,
+        params: &SimParams,
+    ) -> Result<(), Error> {
         if let Output::Frames { writer, last, .. } = self
             && *last != Some(step)
         {
-            let frame =
-                Frame::from_state(state, Some(step as i64), Some(step as f64 * f64::from(dt)));
-            writer.write(&frame)?;
+            writer.write(&run_frame(state, step, params))?;
             *last = Some(step);
         }
         Ok(())
@@ -162,14 +175,15 @@ impl Output {
         Ok(())
     }
 
-    /// Writes the final `state` (after `step` steps) and closes the file.
+    /// Writes the final `state` (after `step` steps of a run under
+    /// `params`) and closes the file.
     pub(super) fn finish(
         mut self,
         state: &ParticleState,
         step: u64,
-        dt: f32,
+        params: &SimParams,
     ) -> Result<PathBuf, Error> {
-        self.frame(state, step, dt)?;
+        self.frame(state, step, params)?;
         match self {
             Output::Csv(w) => w.write(state),
             Output::Frames { writer, .. } => writer.finish(),
@@ -178,8 +192,7 @@ impl Output {
                 written: true,
             } => Ok(path),
             Output::Pieces { path, .. } => {
-                let frame =
-                    Frame::from_state(state, Some(step as i64), Some(step as f64 * f64::from(dt)));
+                let frame = run_frame(state, step, params);
                 jostle::io::write_parallel_piece(&path, 0, &frame)?;
                 jostle::io::write_parallel_file(&path, &frame, 1)?;
                 Ok(path)
@@ -384,7 +397,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let every = output.every();
     if every.is_some() {
         // Frame 0 is the start; then one every `every` steps.
-        output.frame(&state, base, params.dt)?;
+        output.frame(&state, base, &params)?;
     }
     let bar = progress(steps, out.quiet, engine.name());
     // About a hundred progress updates, at most 64 steps (one GPU batch)
@@ -412,7 +425,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         let step = base + u64::from(done);
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
-            output.frame(&state, step, params.dt)?;
+            output.frame(&state, step, &params)?;
         }
         if let (Some(p), Some(c)) = (ckpt.path, ckpt.every)
             && done.is_multiple_of(c)
@@ -437,7 +450,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             position,
             velocity,
         }) => {
-            let kept = keep_last_good(output, engine.last_good(), base, params.dt, last_ckpt)?;
+            let kept = keep_last_good(output, engine.last_good(), base, &params, last_ckpt)?;
             return Err(Error::NonFinite(format!(
                 "sphere {sphere} became non-finite at step {} (position {position}, velocity \
                  {velocity}): try a smaller --dt{kept}",
@@ -445,7 +458,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             )));
         }
         Some(Error::GpuFault { message }) => {
-            let kept = keep_last_good(output, engine.last_good(), base, params.dt, last_ckpt)?;
+            let kept = keep_last_good(output, engine.last_good(), base, &params, last_ckpt)?;
             return Err(Error::Gpu(format!(
                 "{message} (the run stopped after step {}){kept}",
                 base + u64::from(done)
@@ -471,7 +484,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
                 p.display()
             ));
         }
-        let path = output.finish(&state, step, params.dt)?;
+        let path = output.finish(&state, step, &params)?;
         wrote.push(format!("state in {}", path.display()));
         if let Some(c) = record_case(&path, case.as_deref())? {
             wrote.push(format!("its case in {}", c.display()));
@@ -499,7 +512,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         )),
         None => None,
     };
-    let path = output.finish(&state, step, params.dt)?;
+    let path = output.finish(&state, step, &params)?;
     let case_path = record_case(&path, case.as_deref())?;
 
     println!("jostle run");
@@ -644,12 +657,12 @@ fn keep_last_good(
     output: Output,
     last_good: Option<(u64, ParticleState)>,
     base: u64,
-    dt: f32,
+    params: &SimParams,
     last_checkpoint: Option<&std::path::Path>,
 ) -> Result<String, Error> {
     let mut note = String::new();
     if let Some((good_step, state)) = last_good {
-        let path = output.finish(&state, base + good_step, dt)?;
+        let path = output.finish(&state, base + good_step, params)?;
         note = format!(
             "; the last good state (after step {}) is in {}",
             base + good_step,
@@ -829,7 +842,7 @@ pub fn verify(sim: &SimArgs, out: &OutArgs, count: u32, steps: u32) -> Result<()
         }
     }
     let (ref_state, _) = reference.expect("at least one engine");
-    let path = output.finish(&ref_state, u64::from(steps), params.dt)?;
+    let path = output.finish(&ref_state, u64::from(steps), &params)?;
     println!(
         "  final state  {} (from {})",
         path.display(),

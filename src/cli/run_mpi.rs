@@ -31,6 +31,7 @@ use jostle::gpu::GpuContext;
 use jostle::io::{
     CheckpointHead, CheckpointReader, Format, Frame, SimBox, TrajectoryWriter, Values,
 };
+use jostle::sim::SimParams;
 use jostle::sim::history::ContactHistory;
 use jostle::sim::{ParticleState, PourResume, Resume, SceneBuilder, SceneKind};
 
@@ -306,7 +307,7 @@ fn run_ranks<L: Local>(
         last: None,
     };
     if every.is_some() {
-        frames.save(&mut engine, &mut output, out, base, params.dt)?;
+        frames.save(&mut engine, &mut output, out, base, &params)?;
     }
     // What checkpoints record: this run's case (a restart's is its
     // checkpoint's, which rank 0 streams without keeping; not recorded).
@@ -360,7 +361,7 @@ fn run_ranks<L: Local>(
         bar.set_position(u64::from(done));
         let step = base + u64::from(done);
         if every.is_some_and(|e| done.is_multiple_of(e)) {
-            frames.save(&mut engine, &mut output, out, step, params.dt)?;
+            frames.save(&mut engine, &mut output, out, step, &params)?;
         }
         if ckpt.every.is_some_and(|c| done.is_multiple_of(c)) && done < steps {
             write_checkpoint(&mut engine, pour.as_ref(), step)?;
@@ -384,7 +385,7 @@ fn run_ranks<L: Local>(
     // (rank 0 never holds the whole state), or gathered (every step
     // already checked that each process's spheres are finite).
     let state = if format.is_trajectory() {
-        frames.save(&mut engine, &mut output, out, step, params.dt)?;
+        frames.save(&mut engine, &mut output, out, step, &params)?;
         Some(ParticleState::default())
     } else if pieces.is_some() {
         let piece = own_frame(&mut engine, step, Some(step as f64 * f64::from(params.dt)))?;
@@ -416,7 +417,7 @@ fn run_ranks<L: Local>(
     let (Some(output), Some(state), Some(traffic)) = (output, state, traffic) else {
         return Ok(());
     };
-    let path = output.finish(&state, step, params.dt)?;
+    let path = output.finish(&state, step, &params)?;
     if let Some(p) = step_log {
         write_step_log(p, &stats, base)?;
     }
@@ -664,12 +665,12 @@ impl Frames {
         output: &mut Option<Output>,
         out: &OutArgs,
         step: u64,
-        dt: f32,
+        params: &SimParams,
     ) -> Result<(), Error> {
         if self.last == Some(step) {
             return Ok(());
         }
-        let time = Some(step as f64 * f64::from(dt));
+        let time = Some(step as f64 * f64::from(params.dt));
         if matches!(self.format, Format::Lammps | Format::Xyz) {
             let piece = own_frame(engine, step, time)?;
             // The box LAMMPS writes: the bounds of every piece.
@@ -687,6 +688,11 @@ impl Frames {
                 SimBox::orthogonal(lo, hi, [false; 3])
             } else {
                 SimBox::orthogonal([0.0; 3], [1.0; 3], [false; 3])
+            };
+            let bounds = if SimBox::run_has_cell(params) {
+                SimBox::of_run(bounds, params)
+            } else {
+                bounds
             };
             let total = engine.total() as usize;
             let comm = engine.comm();
@@ -722,7 +728,7 @@ impl Frames {
         } else {
             let state = engine.gather()?;
             if let (Some(o), Some(s)) = (output.as_mut(), state) {
-                o.frame(&s, step, dt)?;
+                o.frame(&s, step, params)?;
             }
         }
         self.written += 1;

@@ -193,11 +193,10 @@ pub fn run_soak(
     let mut next_sample = cfg.sample_seconds;
     let frame = |e: &mut dyn Engine, step: u64| -> Result<Frame, Error> {
         let s = e.read_state()?;
-        Ok(Frame::from_state(
-            &s,
-            Some(step as i64),
-            Some(step as f64 * f64::from(params.dt)),
-        ))
+        let time = step as f64 * f64::from(params.dt);
+        let mut f = Frame::from_state(&s, Some(step as i64), Some(time));
+        f.set_run_box(&params);
+        Ok(f)
     };
     if first_step == 0 {
         traj.write(&frame(engine.as_mut(), 0)?)?;

@@ -70,9 +70,13 @@ impl Format {
         matches!(self, Format::Lammps | Format::Xyz | Format::Csv)
     }
 
-    /// Whether the format keeps the simulation box.
+    /// Whether the format keeps the simulation box (VTK XML in field
+    /// data: `CellOrigin`, `CellVectors`, `CellPeriodic`).
     pub fn keeps_box(self) -> bool {
-        matches!(self, Format::Lammps | Format::Xyz)
+        matches!(
+            self,
+            Format::Lammps | Format::Xyz | Format::Vtu | Format::Vtp | Format::Pvd
+        )
     }
 
     /// The format an extension names.

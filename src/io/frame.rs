@@ -153,6 +153,41 @@ impl SimBox {
         }
     }
 
+    /// Whether a run under `params` has a cell: a periodic axis or walls.
+    pub fn run_has_cell(params: &SimParams) -> bool {
+        params.periodic != 0 || params.wall_half_extent > 0.0
+    }
+
+    /// `bounds` (an orthogonal box around the spheres) as the cell of a
+    /// run under `params`: a periodic axis spans its period, centred on
+    /// the origin, periodic; an axis with walls spans them (±L, fixed);
+    /// the others (y always: the ground is a floor, not a side of the
+    /// cell) keep the bounds, open.
+    pub fn of_run(bounds: SimBox, params: &SimParams) -> SimBox {
+        use crate::sim::{PERIODIC_X, PERIODIC_Z};
+        let periodic = [
+            params.periodic & PERIODIC_X != 0,
+            false,
+            params.periodic & PERIODIC_Z != 0,
+        ];
+        let (mut lo, mut hi) = ([0.0; 3], [0.0; 3]);
+        for d in 0..3 {
+            lo[d] = bounds.origin[d];
+            hi[d] = bounds.origin[d] + bounds.cell[d][d];
+        }
+        for (d, period) in [(0, params.period[0]), (2, params.period[1])] {
+            let half = if periodic[d] {
+                0.5 * f64::from(period)
+            } else if params.wall_half_extent > 0.0 {
+                f64::from(params.wall_half_extent)
+            } else {
+                continue;
+            };
+            (lo[d], hi[d]) = (-half, half);
+        }
+        SimBox::orthogonal(lo, hi, periodic)
+    }
+
     /// Whether the edges lie along the axes.
     pub fn is_orthogonal(&self) -> bool {
         let c = &self.cell;
@@ -646,6 +681,16 @@ impl Frame {
         }
     }
 
+    /// Gives the frame the cell of a run under `params` ([`SimBox::of_run`]
+    /// over its spheres' bounds), where the run has one (periodic axes or
+    /// walls); otherwise the frame's box stays as it is, and writers fall
+    /// back to the bounds.
+    pub fn set_run_box(&mut self, params: &SimParams) {
+        if SimBox::run_has_cell(params) {
+            self.bbox = Some(SimBox::of_run(self.box_or_bounds(), params));
+        }
+    }
+
     /// The box from the file, or else the bounds of the spheres (radius
     /// included), with open boundaries.
     pub fn box_or_bounds(&self) -> SimBox {
@@ -1031,6 +1076,51 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_with_periodic_axes_or_walls_has_its_cell() {
+        let mut state = ParticleState::default();
+        for (p, r) in [
+            (Vec4::new(-9.8, 0.25, 9.5, 0.5), 0.5),
+            (Vec4::new(3.0, 4.0, -2.0, 0.25), 0.25),
+        ] {
+            state.positions.push(p.truncate().extend(r));
+            state.velocities.push(Vec4::new(0.0, 0.0, 0.0, 1.0));
+            state.colours.push(Vec4::ONE);
+            state.omegas.push(Vec4::ZERO);
+        }
+        let frame = |params: &SimParams| {
+            let mut f = Frame::from_state(&state, None, None);
+            f.set_run_box(params);
+            f.bbox
+        };
+        // Neither: no cell (the writers use the bounds).
+        assert_eq!(frame(&SimParams::default()), None);
+        // Periodic in x and z, 20 m: x and z from −10 to 10, periodic; y
+        // the spheres' bounds, radius included, open.
+        let periodic = SimParams {
+            periodic: crate::sim::PERIODIC_X | crate::sim::PERIODIC_Z,
+            period: [20.0, 16.0],
+            ..Default::default()
+        };
+        let b = frame(&periodic).unwrap();
+        assert_eq!(b.pbc, [true, false, true]);
+        assert_eq!(b.origin, [-10.0, -0.25, -8.0]);
+        assert_eq!(
+            b.cell,
+            [[20.0, 0.0, 0.0], [0.0, 4.5, 0.0], [0.0, 0.0, 16.0]]
+        );
+        // Periodic in x, walls at ±12: z spans the walls, fixed.
+        let walls = SimParams {
+            periodic: crate::sim::PERIODIC_X,
+            wall_half_extent: 12.0,
+            ..periodic
+        };
+        let b = frame(&walls).unwrap();
+        assert_eq!(b.pbc, [true, false, false]);
+        assert_eq!((b.origin[2], b.cell[2][2]), (-12.0, 24.0));
+        assert_eq!((b.origin[0], b.cell[0][0]), (-10.0, 20.0));
+    }
 
     #[test]
     fn rows_parse_in_chunks_and_promote_across_them() {

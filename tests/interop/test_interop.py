@@ -549,3 +549,27 @@ print "ATOMS $(atoms)"
     )
     out = run_lammps(script, "-log", "none")
     assert f"ATOMS {N}" in out, out
+
+
+@pytest.mark.parametrize("ext", ["dump", "xyz"])
+def test_ovito_reads_a_periodic_runs_cell(tmp_path, ext):
+    """A run periodic in x and z (--domain 20) writes its cell: x and z
+    from −10 to 10 and periodic, y open around the spheres; OVITO reads it
+    so (as LAMMPS' own dump of such a run has it, `pp ff pp`)."""
+    from ovito.io import import_file
+
+    p = tmp_path / f"periodic.{ext}"
+    jostle(
+        "run", "-n", 400, "--engine", "cpu-grid", "--response", "dem", "--periodic", "x,z",
+        "--domain", 20, "-s", 5, "--out", p, "--quiet",
+    )
+    if ext == "dump":
+        assert "ITEM: BOX BOUNDS pp ff pp\n-10 10\n" in p.read_text()
+    data = import_file(str(p)).compute(0)
+    cell = np.array(data.cell)
+    assert tuple(data.cell.pbc) == (True, False, True)
+    np.testing.assert_allclose(cell[0, 0], 20.0, **F32)
+    np.testing.assert_allclose(cell[2, 2], 20.0, **F32)
+    np.testing.assert_allclose(cell[[0, 2], 3], [-10.0, -10.0], **F32)
+    y = np.array(data.particles.positions)[:, 1]
+    assert cell[1, 3] <= y.min() and cell[1, 3] + cell[1, 1] >= y.max()

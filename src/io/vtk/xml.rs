@@ -3,6 +3,7 @@
 
 use super::parallel::read_parallel;
 use super::*;
+use crate::io::SimBox;
 
 pub(super) fn xml_type(t: &str) -> Option<(usize, bool)> {
     Some(match t {
@@ -306,6 +307,7 @@ pub fn read_xml_with(
     }
     let mut f = arrays_to_frame(points.values, arrays).map_err(&bad)?;
     if let Some(fd) = root.descendants().find(|c| c.has_tag_name("FieldData")) {
+        let mut cell: Vec<(String, Vec<f64>)> = Vec::new();
         for a in fd.children().filter(|c| c.has_tag_name("DataArray")) {
             let tuples = a
                 .attribute("NumberOfTuples")
@@ -318,8 +320,24 @@ pub fn read_xml_with(
             match (arr.name.as_str(), arr.values.first()) {
                 ("TimeValue", Some(v)) => f.time = Some(*v),
                 ("TimeStep", Some(v)) => f.timestep = Some(*v as i64),
+                ("CellOrigin" | "CellVectors" | "CellPeriodic", _) => {
+                    cell.push((arr.name.clone(), arr.values.clone()));
+                }
                 _ => {}
             }
+        }
+        let get = |name: &str, len: usize| {
+            cell.iter()
+                .find(|(n, v)| n == name && v.len() == len && v.iter().all(|x| x.is_finite()))
+                .map(|(_, v)| v.clone())
+        };
+        if let (Some(o), Some(c)) = (get("CellOrigin", 3), get("CellVectors", 9)) {
+            let pbc = get("CellPeriodic", 3).unwrap_or_default();
+            f.bbox = Some(SimBox {
+                origin: [o[0], o[1], o[2]],
+                cell: [[c[0], c[1], c[2]], [c[3], c[4], c[5]], [c[6], c[7], c[8]]],
+                pbc: std::array::from_fn(|d| pbc.get(d).is_some_and(|&p| p != 0.0)),
+            });
         }
     }
     f.validate(&path.display().to_string())?;
@@ -404,7 +422,7 @@ pub(super) fn write_xml(
          byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<{dataset}>\n",
     ));
     let mut field = String::new();
-    if frame.time.is_some() || frame.timestep.is_some() {
+    if frame.time.is_some() || frame.timestep.is_some() || frame.bbox.is_some() {
         field.push_str("<FieldData>\n");
         if let Some(t) = frame.time {
             field.push_str(&format!(
@@ -416,6 +434,22 @@ pub(super) fn write_xml(
             field.push_str(&format!(
                 "<DataArray type=\"Int64\" Name=\"TimeStep\" NumberOfTuples=\"1\" format=\"{format}\">{}</DataArray>\n",
                 ints(&mut std::iter::once(t), 1)
+            ));
+        }
+        // The cell (VTK has none): its origin, its three edge vectors and
+        // which of them are periodic, as jostle reads them back.
+        if let Some(b) = &frame.bbox {
+            let cell: Vec<f64> = b.cell.iter().flatten().copied().collect();
+            for (name, v) in [("CellOrigin", &b.origin[..]), ("CellVectors", &cell[..])] {
+                field.push_str(&format!(
+                    "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfTuples=\"{}\" format=\"{format}\">{}</DataArray>\n",
+                    v.len(),
+                    floats(v)
+                ));
+            }
+            field.push_str(&format!(
+                "<DataArray type=\"Int64\" Name=\"CellPeriodic\" NumberOfTuples=\"3\" format=\"{format}\">{}</DataArray>\n",
+                ints(&mut b.pbc.iter().map(|&p| i64::from(p)), 3)
             ));
         }
         field.push_str("</FieldData>\n");
