@@ -251,6 +251,22 @@ fn history_bytes_per_sphere(params: &SimParams) -> u64 {
     }
 }
 
+/// What `cpu-grid` adds per sphere under `dem`: its pairs (about two a
+/// sphere held: the other sphere, this step's result, with history its
+/// displacements and whether it is a contact) and each list entry's pair;
+/// with history the boundary tables (five slots, two copies, whose ids and
+/// counts are written at once; their rows only where a sphere touches a
+/// boundary).
+fn grid_dem_bytes(params: &SimParams) -> u64 {
+    if params.response() != Response::Dem {
+        return 0;
+    }
+    let history = params.needs_history();
+    let pair = 4 + 48 + if history { 33 } else { 0 };
+    let boundary_tables = if history { 2 * 5 * 4 + 2 * 4 } else { 0 };
+    2 * pair + 6 * 4 + 1 + boundary_tables
+}
+
 /// Memory a run needs, estimated before anything is allocated
 /// ([`EngineKind::memory_estimate`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -266,10 +282,11 @@ impl EngineKind {
     /// What a run of `n` spheres with `params` needs; `software`: the GPU
     /// is a software adapter (lavapipe), whose buffers are host memory.
     /// Per sphere: the state is four vec4 arrays (64 B); contact history
-    /// 2 copies × K slots × 36 B (a partner id, two vec4); `cpu-grid` adds
-    /// spare rows (the moved spheres under `dem`), its sort scratch and
-    /// Verlet lists (about 6 partners within the skin on average in the
-    /// built-in scenes, kept in chunks); the GPU engines their force and scratch buffers,
+    /// 2 copies × K slots × 36 B (a partner id, two vec4) — on `cpu-grid`
+    /// its pairs and boundary tables instead ([`grid_dem_bytes`]);
+    /// `cpu-grid` adds spare rows (the moved spheres under `dem`), its sort
+    /// scratch and Verlet lists (about 6 partners within the skin on
+    /// average in the built-in scenes, kept in chunks); the GPU engines their force and scratch buffers,
     /// `gpu-grid` two state sets, ids and bucket arrays, and both an upload
     /// and a read-back staging copy; the command keeps the start state and
     /// a read-back. Plus 32 MiB for the program and its threads. On a
@@ -299,12 +316,12 @@ impl EngineKind {
             // through); ids / slots / cells / order, anchors, cell starts,
             // detection flags, lists, tables.
             EngineKind::CpuGrid => {
-                let spare = if params.response() == Response::Dem {
-                    48
-                } else {
-                    16
-                };
-                (STATE + spare + 16 + 12 + 8 + 1 + LISTS + tables, 0)
+                let dem = params.response() == Response::Dem;
+                let spare = if dem { 48 } else { 16 };
+                (
+                    STATE + spare + 16 + 12 + 8 + 1 + LISTS + grid_dem_bytes(params),
+                    0,
+                )
             }
             // Upload and read-back copies on the host; on the GPU the
             // state, forces and torques, a read-back staging buffer.
@@ -318,7 +335,13 @@ impl EngineKind {
         } else {
             0
         };
-        let checkpoint = if checkpoints { STATE + tables / 2 } else { 0 };
+        let checkpoint = match (checkpoints, self) {
+            (false, _) => 0,
+            // The history leaves cpu-grid as K-slot tables written only
+            // where there are contacts: about half their pages.
+            (true, EngineKind::CpuGrid) => STATE + tables / 4,
+            (true, _) => STATE + tables / 2,
+        };
         MemoryEstimate {
             host: PROGRAM_BYTES + n.saturating_mul(COMMAND + host + checkpoint) + on_host,
             gpu: gpu_bytes,

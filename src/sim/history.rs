@@ -86,6 +86,32 @@ impl ContactHistory {
             });
     }
 
+    /// `n` tables of `k` slots, table r's filled by `fill(r, ids, hist)`
+    /// in parallel (its K ids and 2K history rows; the slots it leaves are
+    /// free: `EMPTY`, zero).
+    pub fn from_rows(
+        n: usize,
+        k: usize,
+        fill: impl Fn(usize, &mut [u32], &mut [Vec4]) + Sync,
+    ) -> Self {
+        use rayon::prelude::*;
+        if k == 0 {
+            return ContactHistory::default();
+        }
+        let mut out = ContactHistory {
+            slots: k,
+            ids: vec![EMPTY; n * k],
+            hist: bytemuck::zeroed_vec(2 * n * k),
+        };
+        out.ids
+            .par_chunks_mut(k)
+            .zip(out.hist.par_chunks_mut(2 * k))
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(r, (ids, hist))| fill(r, ids, hist));
+        out
+    }
+
     /// Adds empty tables for `n` more spheres.
     pub fn extend_empty(&mut self, n: usize) {
         self.ids.extend(std::iter::repeat_n(EMPTY, n * self.slots));
@@ -239,28 +265,12 @@ impl ContactTables {
     /// the engine's own slot order. One copy; the free slots' pages are
     /// never written.
     pub fn history(&self) -> ContactHistory {
-        use rayon::prelude::*;
-        let (c, k) = (self.current, self.slots);
-        if k == 0 {
-            return ContactHistory::default();
-        }
-        let n = self.used[c].len();
-        let mut out = ContactHistory {
-            slots: k,
-            ids: vec![EMPTY; n * k],
-            hist: bytemuck::zeroed_vec(2 * n * k),
-        };
-        out.ids
-            .par_chunks_mut(k)
-            .zip(out.hist.par_chunks_mut(2 * k))
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(slot, (ids, hist))| {
-                let from = self.read(slot);
-                ids[..from.ids.len()].copy_from_slice(from.ids);
-                hist[..from.hist.len()].copy_from_slice(from.hist);
-            });
-        out
+        let n = self.used[self.current].len();
+        ContactHistory::from_rows(n, self.slots, |slot, ids, hist| {
+            let from = self.read(slot);
+            ids[..from.ids.len()].copy_from_slice(from.ids);
+            hist[..from.hist.len()].copy_from_slice(from.hist);
+        })
     }
 
     /// Tables for `n` spheres under `params` (none without history).

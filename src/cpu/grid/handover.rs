@@ -262,47 +262,33 @@ impl CpuGridEngine {
         } else {
             0
         };
-        if k == 0 {
-            return ContactHistory::default();
-        }
-        let mut out = ContactHistory {
-            slots: k,
-            ids: vec![EMPTY; rows * k],
-            hist: bytemuck::zeroed_vec(2 * rows * k),
-        };
-        out.ids
-            .par_chunks_mut(k)
-            .zip(out.hist.par_chunks_mut(2 * k))
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(r, (t_ids, t_hist))| {
-                let i = slot(r);
-                let mut u = 0;
-                let mut put = |id: u32, h: [Vec4; 2]| {
-                    if u < k {
-                        t_ids[u] = id;
-                        t_hist[2 * u] = h[0];
-                        t_hist[2 * u + 1] = h[1];
-                    }
-                    u += 1;
-                };
-                if self.pairs_current {
-                    self.sphere_entries(i, &mut put);
-                } else {
-                    let (keys, hist) = self.handover.row(self.ids[i] as usize);
-                    for (&id, &h) in keys.iter().zip(hist) {
-                        put(id, h);
-                    }
-                    if self.handover.whole {
-                        return;
-                    }
+        ContactHistory::from_rows(rows, k, |r, t_ids, t_hist| {
+            let i = slot(r);
+            let mut u = 0;
+            let mut put = |id: u32, h: [Vec4; 2]| {
+                if u < k {
+                    t_ids[u] = id;
+                    t_hist[2 * u] = h[0];
+                    t_hist[2 * u + 1] = h[1];
                 }
-                let w = self.tables.read(i);
-                for (q, &id) in w.ids.iter().enumerate() {
-                    put(id, [w.hist[2 * q], w.hist[2 * q + 1]]);
+                u += 1;
+            };
+            if self.pairs_current {
+                self.sphere_entries(i, &mut put);
+            } else {
+                let (keys, hist) = self.handover.row(self.ids[i] as usize);
+                for (&id, &h) in keys.iter().zip(hist) {
+                    put(id, h);
                 }
-            });
-        out
+                if self.handover.whole {
+                    return;
+                }
+            }
+            let w = self.tables.read(i);
+            for (q, &id) in w.ids.iter().enumerate() {
+                put(id, [w.hist[2 * q], w.hist[2 * q + 1]]);
+            }
+        })
     }
 }
 
