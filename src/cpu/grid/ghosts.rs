@@ -43,8 +43,9 @@ impl CpuGridEngine {
 
     /// A distributed run's rebuild ([`Ghosted`]): the engine taken apart
     /// into its own spheres (ghosts dropped) in its slot order, each one's
-    /// original index, and their latest contact tables (compacted in
-    /// place).
+    /// original index, and their latest contact history (K slots a
+    /// sphere, as `read_history` gives it, then compacted in place to the
+    /// own spheres).
     pub fn into_owned(mut self) -> (ParticleState, Vec<u32>, ContactHistory) {
         self.sync_flags();
         let mut history = self.export(self.ids.len(), |slot| slot);
