@@ -115,6 +115,13 @@ impl EngineKind {
     ) -> Result<Box<dyn AnyEngine>, Error> {
         let params: Physics = params.into();
         params.check_types(state)?;
+        if !params.walls.is_empty() && matches!(self, EngineKind::GpuBrute | EngineKind::GpuGrid) {
+            return Err(Error::invalid(format!(
+                "walls of any shape ([[walls]]) run on cpu-seq and cpu-grid so far, not on {}: \
+                 choose --engine cpu-grid",
+                self.name()
+            )));
+        }
         Ok(match self {
             EngineKind::CpuSeq => {
                 Box::new(CpuSeqEngine::with_history(params, state.clone(), history)?)
@@ -607,12 +614,12 @@ impl PouringEngine {
             return Ok(());
         }
         history.extend_empty(added as usize);
-        let mut inner = self.kind.build_with_history(
-            self.gpu.as_ref(),
-            &self.params,
-            &state,
-            Some(&history),
-        )?;
+        // The new engine's first step is the pour's next: walls move on.
+        let mut physics = self.params.clone();
+        physics.first_step = self.steps_done;
+        let mut inner =
+            self.kind
+                .build_with_history(self.gpu.as_ref(), &physics, &state, Some(&history))?;
         inner.keep_last_good(self.keep);
         self.inner = inner;
         Ok(())
@@ -671,6 +678,10 @@ impl Engine for PouringEngine {
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         self.inner.read_history()
+    }
+
+    fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
+        self.inner.wall_loads()
     }
 
     fn resume_data(&mut self) -> Result<Resume, Error> {

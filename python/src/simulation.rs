@@ -538,6 +538,31 @@ impl Simulation {
         self.steps_done as f64 * f64::from(self.params.dt)
     }
 
+    /// The force and torque the spheres put on each wall of the case's
+    /// ``[[walls]]`` in the last step, a dict per wall in their order:
+    /// ``name``, ``force`` (N) and ``torque`` (N·m, about ``about``) as
+    /// (x, y, z), ``contacts``. Empty without walls.
+    #[getter]
+    fn wall_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let loads = self.engine().wall_loads();
+        let walls = self.params.walls.clone();
+        walls
+            .list
+            .iter()
+            .zip(loads)
+            .map(|(w, l)| {
+                let d = PyDict::new(py);
+                d.set_item("name", &w.name)?;
+                d.set_item("force", (l.force.x, l.force.y, l.force.z))?;
+                d.set_item("torque", (l.torque.x, l.torque.y, l.torque.z))?;
+                let a = w.torque_about;
+                d.set_item("about", (a.x, a.y, a.z))?;
+                d.set_item("contacts", l.contacts)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
     /// The engine's name (``cpu-grid``, …).
     #[getter(engine)]
     fn engine_name(&self) -> &'static str {

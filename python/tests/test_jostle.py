@@ -222,6 +222,28 @@ def test_a_case_file_runs_the_same_in_python_and_the_cli(tmp_path):
     assert r.returncode == 2 and "did you mean friction" in r.stderr
 
 
+def test_a_case_with_walls_gives_the_forces_on_them_as_the_cli_does(tmp_path):
+    # The drum of the guide's geometry chapter, 150 beads, 300 steps.
+    drum = (ROOT / "docs" / "src" / "cases" / "drum.toml").read_text()
+    assert "spheres = 2000" in drum
+    case = tmp_path / "drum.toml"
+    case.write_text(drum.replace("spheres = 2000", "spheres = 150"))
+    out = tmp_path / "end.csv"
+    forces = tmp_path / "f.csv"
+    cli("run", case, "-q", "-s", "300", "--out", out,
+        "--wall-forces", forces, "--wall-forces-every", "300")
+    sim = jostle.Simulation.from_case(case, engine="cpu-grid")
+    assert sim.wall_forces[0]["contacts"] == 0
+    sim.step(300)
+    (drum,) = sim.wall_forces
+    assert drum["name"] == "drum" and drum["about"] == pytest.approx((0, 0.105, 0))
+    row = forces.read_text().splitlines()[1].split(",")
+    assert row[2] == "drum" and int(row[12]) == drum["contacts"]
+    assert [float(x) for x in row[3:9]] == pytest.approx(
+        list(drum["force"]) + list(drum["torque"]), rel=1e-6, abs=1e-12)
+    assert jostle.Simulation(n=10).wall_forces == []
+
+
 @pytest.mark.parametrize("kwargs,flags", [
     ({"dt": -1}, ["--dt", "-1"]),
     ({"stiffness": -1}, ["--stiffness", "-1"]),

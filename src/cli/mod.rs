@@ -12,6 +12,7 @@ mod run;
 #[cfg(feature = "mpi")]
 mod run_mpi;
 mod view;
+mod wall_forces;
 
 use std::path::PathBuf;
 
@@ -324,6 +325,18 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     step_log: Option<PathBuf>,
 
+    /// Write the force and torque the spheres put on each wall of the
+    /// case's [[walls]] to this CSV every --wall-forces-every steps: step,
+    /// time, wall, fx, fy, fz (N), tx, ty, tz (N·m, about the wall's
+    /// torque_about point, also written), contacts. Written atomically at
+    /// the end, and on an interrupt. The summary gives the last step's.
+    #[arg(long, value_name = "FILE")]
+    wall_forces: Option<PathBuf>,
+
+    /// Steps between rows of --wall-forces.
+    #[arg(long, value_name = "K", default_value_t = 100)]
+    wall_forces_every: u32,
+
     /// The case file read into these options, if any.
     #[arg(skip)]
     case_path: Option<PathBuf>,
@@ -533,6 +546,12 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(k)) = (given("save_every"), run.save_every) {
         a.out.save_every = Some(k);
+    }
+    if let (false, Some(f)) = (given("wall_forces"), &run.wall_forces) {
+        a.wall_forces = Some(f.clone());
+    }
+    if let (false, Some(k)) = (given("wall_forces_every"), run.wall_forces_every) {
+        a.wall_forces_every = k;
     }
     a.case_path = Some(path);
     Ok(())

@@ -16,6 +16,7 @@ use super::common::{
     Choice, check_steps, choose_engine, device_line, drive, final_state, ms, progress,
 };
 use super::interrupt::{Interrupt, signal_name};
+use super::wall_forces::WallForces;
 use super::{EngineChoice, InitArgs, OutArgs, RunArgs, SimArgs};
 
 /// `state` after `step` steps of a run under `params` as a frame: its
@@ -307,6 +308,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         Some((_, c)) => c.params.clone(),
         None => sim.physics()?,
     };
+    let wall_forces = check_walls(a, ckpt, &params)?;
+    let mut walls_log = WallForces::new(&params.walls);
     check_steps(steps)?;
     // What checkpoints record: a restart's own case, else this run's.
     let case = match &restart {
@@ -410,7 +413,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let mut checkpoints = 0u32;
     while done < steps {
         let mut k = chunk.min(steps - done);
-        for e in [every, ckpt.every].into_iter().flatten() {
+        for e in [every, ckpt.every, wall_forces].into_iter().flatten() {
             k = k.min(e - done % e);
         }
         match engine.run(k) {
@@ -423,6 +426,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         done += k;
         bar.set_position(u64::from(done));
         let step = base + u64::from(done);
+        if wall_forces.is_some_and(|e| done.is_multiple_of(e)) {
+            walls_log.sample(step, params.time_at(step), engine.wall_loads());
+        }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
             output.frame(&state, step, &params)?;
@@ -470,6 +476,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let step = base + u64::from(done);
     if let Some(p) = step_log {
         write_step_log(p, &stats, base)?;
+    }
+    if let Some(p) = &a.wall_forces {
+        walls_log.write(p)?;
     }
     if let Some(sig) = stopped {
         let state = final_state(engine.as_mut(), step)?;
@@ -529,6 +538,14 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         );
     }
     print_steps(&params, &stats, base, engine.timer().describe());
+    walls_log.print_last(&engine.wall_loads());
+    if let Some(p) = &a.wall_forces {
+        println!(
+            "  wall forces  {} (every {} steps)",
+            p.display(),
+            a.wall_forces_every
+        );
+    }
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     if let Some(peak) = jostle::resources::peak_rss() {
         println!(
@@ -606,6 +623,8 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         init_frame: a.init.init.as_ref().map(|_| a.init.init_frame),
         out: Some(absolute(&a.out.out)?),
         save_every: a.out.save_every,
+        wall_forces: a.wall_forces.as_deref().map(absolute).transpose()?,
+        wall_forces_every: a.wall_forces.as_ref().map(|_| a.wall_forces_every),
     };
     jostle::sim::case::Case::to_toml(&settings)
 }
@@ -725,6 +744,30 @@ pub(super) fn check_disk(
         }
     }
     Ok(())
+}
+
+/// Refuses what walls of any shape do not support yet (checkpoints), and
+/// `--wall-forces` without walls; returns the steps between wall-force
+/// rows, if they are wanted. Makes sure the file can be written.
+fn check_walls(a: &RunArgs, ckpt: &Checkpointing, params: &Physics) -> Result<Option<u32>, Error> {
+    if !params.walls.is_empty() && (ckpt.path.is_some() || ckpt.restart.is_some()) {
+        return Err(Error::invalid(
+            "checkpoints do not hold the walls of [[walls]] yet: run without --checkpoint",
+        ));
+    }
+    let Some(p) = &a.wall_forces else {
+        return Ok(None);
+    };
+    if params.walls.is_empty() {
+        return Err(Error::invalid(
+            "--wall-forces needs walls: the case file's [[walls]] has none",
+        ));
+    }
+    if a.wall_forces_every == 0 {
+        return Err(Error::invalid("--wall-forces-every must be at least 1"));
+    }
+    drop(jostle::io::temp_beside(p)?);
+    Ok(Some(a.wall_forces_every))
 }
 
 /// `--step-log`: one row per step after `base` (atomically).

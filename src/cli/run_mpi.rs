@@ -515,6 +515,12 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     // read by rank 0 alone (`read_start`).
     let restart = ckpt.restart_checks(root)?;
     let params = sim.physics()?;
+    if !params.walls.is_empty() {
+        // Refused on every process alike (each reads the same case).
+        return Err(Error::invalid(
+            "walls of any shape ([[walls]]) do not run over MPI yet: run on one process",
+        ));
+    }
     check_steps(steps)?;
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {

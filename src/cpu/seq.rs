@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use crate::Error;
+use crate::sim::geometry::WallLoad;
 use crate::sim::history::{ContactHistory, ContactTables};
 use crate::sim::integrate::{integrate_dem, integrate_sphere};
 use crate::sim::physics::spheres_overlap;
@@ -20,6 +21,8 @@ pub struct CpuSeqEngine {
     tables: ContactTables,
     /// Steps run so far.
     steps_done: u64,
+    /// The force and torque on each wall (`[[walls]]`) in the last step.
+    loads: Vec<WallLoad>,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
     /// The state at the start of the last `run`, when `keep`.
@@ -43,6 +46,7 @@ impl CpuSeqEngine {
         state.wrap_into(&params);
         Ok(CpuSeqEngine {
             tables: ContactTables::with_history(state.len(), &params, history)?,
+            loads: vec![WallLoad::default(); params.walls.len()],
             params,
             state,
             steps_done: 0,
@@ -91,6 +95,9 @@ impl CpuSeqEngine {
         let t0 = Instant::now();
         let n = self.state.len();
         let s = &self.state;
+        let walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        let loads = &mut self.loads;
+        loads.fill(WallLoad::default());
         let (force, hit) = {
             let (old, new) = self.tables.split();
             let mut writers = new.writers();
@@ -119,6 +126,7 @@ impl CpuSeqEngine {
                     }
                 }
                 c.add_boundaries(&self.params);
+                c.add_walls(&walls, &self.params, Some(loads));
                 let (f, t, h, count) = c.finish();
                 if old.slots > 0 && count as usize > old.slots && overflow.is_none() {
                     overflow = Some((i, count));
@@ -149,6 +157,11 @@ impl CpuSeqEngine {
             integrate: t1.elapsed(),
             detect: t1 - t0,
         })
+    }
+
+    /// The force and torque on each wall in the last step.
+    pub fn wall_loads(&self) -> &[WallLoad] {
+        &self.loads
     }
 
     /// The contact tables (empty without history).
@@ -229,6 +242,10 @@ impl Engine for CpuSeqEngine {
             ids: None,
         });
         Ok(())
+    }
+
+    fn wall_loads(&self) -> Vec<WallLoad> {
+        self.loads.clone()
     }
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {

@@ -148,6 +148,12 @@ impl Checkpoint {
         origin: &str,
     ) -> Result<Self, Error> {
         let params: Physics = params.into();
+        if !params.walls.is_empty() {
+            return Err(Error::invalid(
+                "checkpoints do not hold the walls of [[walls]] yet, so none is written: a \
+                 restart would go on without them",
+            ));
+        }
         let state = engine.read_state()?;
         if let Some(i) = state.first_non_finite() {
             return Err(Error::NonFinite(format!(

@@ -51,9 +51,13 @@ impl Case {
     pub fn parse(text: &str, path: &Path) -> Result<Self, Error> {
         let mut settings: Settings = toml::from_str(text).map_err(|e| syntax(path, text, &e))?;
         let dir = path.parent().unwrap_or(Path::new(""));
-        for p in [&mut settings.run.init, &mut settings.run.out]
-            .into_iter()
-            .flatten()
+        for p in [
+            &mut settings.run.init,
+            &mut settings.run.out,
+            &mut settings.run.wall_forces,
+        ]
+        .into_iter()
+        .flatten()
         {
             if p.is_relative() {
                 *p = dir.join(&*p);

@@ -106,6 +106,13 @@ pub trait Engine {
     /// it (`EngineKind::build_with_history`).
     fn read_history(&mut self) -> Result<super::history::ContactHistory, Error>;
 
+    /// The force and torque the spheres put on each wall of any shape
+    /// (`[[walls]]`, in their order) in the last step; empty when the run
+    /// has none.
+    fn wall_loads(&self) -> Vec<super::geometry::WallLoad> {
+        Vec::new()
+    }
+
     /// What a checkpoint must keep beyond state and history ([`Resume`]);
     /// nothing by default.
     fn resume_data(&mut self) -> Result<Resume, Error> {

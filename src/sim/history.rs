@@ -34,8 +34,10 @@ pub const GROUND: u32 = u32::MAX - 1;
 /// Partner ids of the walls at x = +L, x = −L, z = +L, z = −L.
 pub const WALLS: [u32; 4] = [u32::MAX - 2, u32::MAX - 3, u32::MAX - 4, u32::MAX - 5];
 
-/// The largest sphere id a table can name (the wall ids sit above it).
-pub const MAX_SPHERE_ID: u32 = u32::MAX - 16;
+/// The largest sphere id a table can name (the ground's, the box walls'
+/// and the `[[walls]]`' facets' ids, `sim::geometry::wall_id`, sit above
+/// it).
+pub const MAX_SPHERE_ID: u32 = u32::MAX - 1024;
 
 /// The contact history of N spheres in their original order, K slots a
 /// sphere laid out as one buffer of [`ContactTables`]: what moves between

@@ -467,7 +467,38 @@ impl Materials {
     /// codes choose how restitution becomes a dashpot): `list.len()` types
     /// and one wall body. Checks first.
     pub fn table(&self, p: &SimParams) -> Result<PairTable, Error> {
+        self.table_with_walls(p, &[])
+    }
+
+    /// [`Materials::table`] with a column more for each of `walls`, the
+    /// materials of walls of their own (`[[walls]]`' `material`), after
+    /// the ground's.
+    pub fn table_with_walls(
+        &self,
+        p: &SimParams,
+        walls: &[WallMaterial],
+    ) -> Result<PairTable, Error> {
         self.validate()?;
+        for w in walls {
+            if let WallMaterial::Named(name) = w
+                && self.index_of(name).is_none()
+            {
+                return Err(Error::invalid(format!(
+                    "a wall is made of {name:?}, which is not one of the materials ({})",
+                    self.names()
+                )));
+            }
+        }
+        let bodies = self.list.len() + 1 + walls.len();
+        if bodies > super::contact::pair::MAX_MATERIALS {
+            return Err(Error::invalid(format!(
+                "{} materials, the ground and {} wall materials are more bodies than the {} a \
+                 run may have",
+                self.list.len(),
+                walls.len(),
+                super::contact::pair::MAX_MATERIALS
+            )));
+        }
         let model = ContactModel::of(p);
         if self.uses_restitution() && model.damping_form != DampingForm::Ratio {
             return Err(Error::invalid(format!(
@@ -476,28 +507,39 @@ impl Materials {
             )));
         }
         let t = self.list.len();
-        let mut entries = Vec::with_capacity(t * (t + 1));
+        let mut entries = Vec::with_capacity(t * bodies);
         for i in 0..t {
-            for j in 0..=t {
-                entries.push(self.pair(i, j, &model));
+            for j in 0..bodies {
+                let wall = match j.checked_sub(t) {
+                    None => None,
+                    Some(0) => Some(&self.wall),
+                    Some(k) => Some(&walls[k - 1]),
+                };
+                entries.push(self.pair(i, j, wall, &model));
             }
         }
         Ok(PairTable::new(p, t as u32, entries))
     }
 
-    /// The coefficients of type `i` against body `j` (`j` = the number of
-    /// types: the walls).
-    fn pair(&self, i: usize, j: usize, model: &ContactModel) -> PairCoeffs {
+    /// The coefficients of type `i` against body `j`: a sphere type, or
+    /// a wall made of `wall`.
+    fn pair(
+        &self,
+        i: usize,
+        j: usize,
+        wall: Option<&WallMaterial>,
+        model: &ContactModel,
+    ) -> PairCoeffs {
         let a = &self.list[i];
-        let wall = j == self.list.len();
-        let (b, rigid) = match (wall, &self.wall) {
-            (false, _) => (&self.list[j], false),
-            (true, WallMaterial::Rigid) => (a, true),
-            (true, WallMaterial::Particles) => (a, false),
-            (true, WallMaterial::Named(name)) => {
+        let (b, rigid) = match wall {
+            None => (&self.list[j], false),
+            Some(WallMaterial::Rigid) => (a, true),
+            Some(WallMaterial::Particles) => (a, false),
+            Some(WallMaterial::Named(name)) => {
                 (&self.list[self.index_of(name).unwrap_or(i)], false)
             }
         };
+        let wall = wall.is_some();
         let (e_star, g_star) = effective_moduli(
             (a.youngs, a.poisson),
             (!rigid).then_some((b.youngs, b.poisson)),

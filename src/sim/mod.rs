@@ -10,6 +10,7 @@ pub mod case;
 mod compare;
 pub mod contact;
 mod engine;
+pub mod geometry;
 pub mod history;
 pub mod integrate;
 mod material;

@@ -5,6 +5,7 @@
 use std::ops::Deref;
 use std::sync::Arc;
 
+use super::geometry::Walls;
 use super::{PairTable, SimParams};
 use crate::Error;
 
@@ -17,6 +18,12 @@ use crate::Error;
 pub struct Physics {
     pub params: SimParams,
     pub pairs: Arc<PairTable>,
+    /// The walls of any shape (`[[walls]]`); none by default.
+    pub walls: Arc<Walls>,
+    /// The run's step at which the engine's first step is (the walls move
+    /// with the run's time, `step · dt`): 0 for a fresh run; a pour's
+    /// rebuild and a restart set it.
+    pub first_step: u64,
 }
 
 impl Physics {
@@ -29,6 +36,8 @@ impl Physics {
         Ok(Physics {
             params,
             pairs: Arc::new(pairs),
+            walls: Arc::default(),
+            first_step: 0,
         })
     }
 
@@ -37,6 +46,8 @@ impl Physics {
         Physics {
             pairs: Arc::new(PairTable::of(&params)),
             params,
+            walls: Arc::default(),
+            first_step: 0,
         }
     }
 
@@ -74,6 +85,32 @@ impl Physics {
     pub fn for_state(self, state: &super::ParticleState) -> Self {
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         self.for_radius(r_max)
+    }
+
+    /// This physics with `walls` (their pair-table columns set, which the
+    /// table must have: [`Walls::with_bodies`] gives the materials the
+    /// table needs beyond the ground's), checked.
+    pub fn with_walls(mut self, walls: Walls) -> Result<Self, Error> {
+        walls.validate().map_err(Error::invalid)?;
+        if self.params.response() != super::Response::Dem && !walls.is_empty() {
+            return Err(Error::invalid(
+                "walls ([[walls]]) need the dem response: they push with contact forces",
+            ));
+        }
+        if let Some(w) = walls.list.iter().find(|w| w.body >= self.pairs.bodies) {
+            return Err(Error::invalid(format!(
+                "wall {} is made of body {}, but the pair table has {} bodies",
+                w.name, w.body, self.pairs.bodies
+            )));
+        }
+        self.walls = Arc::new(walls);
+        Ok(self)
+    }
+
+    /// The run's time at the engine's step `step` (steps it has done), s.
+    #[inline]
+    pub fn time_at(&self, step: u64) -> f64 {
+        (self.first_step + step) as f64 * self.params.dt as f64
     }
 
     /// Whether contacts keep history (a tangential spring, or some pair

@@ -17,6 +17,7 @@
 use clap::Args;
 use serde::{Deserialize, Serialize};
 
+use super::geometry::{WallSpec, Walls};
 use super::mixture::Radii;
 use super::{
     CohesionModel, DampingForm, DampingMode, FractionBy, Material, Materials, Mixture, NormalModel,
@@ -67,6 +68,11 @@ pub struct Settings {
     #[arg(skip)]
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pairs: Vec<PairOverride>,
+    /// Walls of any shape that may move (a case file's `[[walls]]`,
+    /// `sim::geometry::WallSpec`); empty: the ground and box walls only.
+    #[arg(skip)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<WallSpec>,
     /// What to run: a case file's `[run]` (the command line's own options
     /// replace it).
     #[arg(skip)]
@@ -101,6 +107,12 @@ pub struct RunSection {
     /// `--save-every`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub save_every: Option<u32>,
+    /// `--wall-forces` (relative to the case file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_forces: Option<std::path::PathBuf>,
+    /// `--wall-forces-every`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_forces_every: Option<u32>,
 }
 is_empty!(RunSection);
 
@@ -549,6 +561,7 @@ impl Settings {
             },
             materials: self.materials.clone(),
             pairs: self.pairs.clone(),
+            walls: self.walls.clone(),
             run: self.run.clone(),
         })
     }
@@ -772,7 +785,15 @@ impl Settings {
                 "pair overrides ([[pairs]]) need a material list ([[materials]]) to name",
             ));
         }
-        Physics::new(p, materials.table(&p)?)
+        let list = self
+            .walls
+            .iter()
+            .enumerate()
+            .map(|(k, w)| w.wall(k))
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(Error::invalid)?;
+        let (walls, own) = Walls { list }.with_bodies(materials.list.len() as u32);
+        Physics::new(p, materials.table_with_walls(&p, &own)?)?.with_walls(walls)
     }
 
     /// The materials the built-in scenes and the pour draw from: `None`

@@ -7,7 +7,10 @@
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::contact::cohesion::holds;
-use super::contact::{Contact, History, contact_force, sphere_contact, wall_contact};
+use super::contact::{
+    Contact, History, contact_force, moving_wall_contact, sphere_contact, wall_contact,
+};
+use super::geometry::{Placed, WallLoad};
 use super::history::{GROUND, WALLS};
 use super::{PairCoeffs, PairTable, SimParams};
 
@@ -168,6 +171,45 @@ impl<'a> SphereContacts<'a> {
             }
             self.add(id, &c, p, &k);
         });
+    }
+
+    /// Adds the walls of any shape (`[[walls]]`, placed at this step's
+    /// time), adding each contact's reaction to its wall's entry of
+    /// `loads` (one per wall; none: not wanted). The torque on a wall is
+    /// minus the change of the sphere's angular momentum about the wall's
+    /// `torque_about` point, (x − c) × f + τ.
+    #[inline]
+    pub fn add_walls(
+        &mut self,
+        walls: &[Placed<'_>],
+        p: &SimParams,
+        mut loads: Option<&mut [WallLoad]>,
+    ) {
+        let (pos, v, w) = (self.position, self.velocity, self.omega);
+        let near = -p.cohesion_reach;
+        for placed in walls {
+            let k = *self.pairs.get(self.ty, placed.wall.body);
+            placed.touches(pos, near, |id, t| {
+                let moving = (placed.pose.velocity_at(t.point), placed.pose.spin);
+                let c = moving_wall_contact(pos, v, w, t.normal, t.overlap, moving);
+                if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
+                    return;
+                }
+                let mut h = self.old.find(id);
+                let (f, tq) = contact_force(&c, p, &k, &mut h);
+                self.force += f;
+                self.torque += tq;
+                self.new.push(id, &h);
+                if let Some(loads) = loads.as_deref_mut() {
+                    let l = &mut loads[placed.index as usize];
+                    let (f, tq) = (f.as_dvec3(), tq.as_dvec3());
+                    let arm = pos.xyz().as_dvec3() - placed.wall.torque_about.as_dvec3();
+                    l.force -= f;
+                    l.torque -= arm.cross(f) + tq;
+                    l.contacts += 1;
+                }
+            });
+        }
     }
 
     /// Force, torque, sphere–sphere flag, and the number of contacts

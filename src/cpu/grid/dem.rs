@@ -7,6 +7,7 @@
 
 use super::pairs::{APART, MIRROR, NO_PAIR, PairChunk, TOUCHING};
 use super::*;
+use crate::sim::geometry::{Placed, WallLoad, sum_loads};
 
 /// What one `dem` step reads ([`CpuGridEngine::contacts_and_moves`]),
 /// shared by the threads: the state before the step, the lists, and the
@@ -33,6 +34,8 @@ pub(super) struct DemPass<'a> {
     pub(super) contact_slots: usize,
     /// Last step's tables of the boundaries' contacts.
     pub(super) old: TableSet<'a>,
+    /// The walls of any shape at this step's time.
+    pub(super) walls: &'a [Placed<'a>],
 }
 
 /// One block's rows of the state after the step.
@@ -79,6 +82,7 @@ impl DemPass<'_> {
         first: usize,
         rows: Rows<'_>,
         mut tables: Option<TableSetMut<'_>>,
+        loads: &mut [WallLoad],
     ) -> PassOut {
         let params = self.params;
         let Rows {
@@ -106,7 +110,7 @@ impl DemPass<'_> {
             // Most busy spheres of a cloud touch nothing: their lists are
             // walked only when the pair pass flagged a contact.
             let touched = self.touched[i].load(Relaxed);
-            if !touched && !touches_boundary(p0, params) {
+            if !touched && !touches_boundary(p0, params) && !self.near_walls(p0) {
                 continue;
             }
             let sum = if touched {
@@ -121,7 +125,7 @@ impl DemPass<'_> {
             };
             let (p, v, w) = (&mut pos[k], &mut vel[k], &mut omg[k]);
             (*p, *v, *w) = (p0, self.vel[i], self.omg[i]);
-            let (h, count) = self.touching(i, sum, (p, v, w), table);
+            let (h, count) = self.touching(i, sum, (p, v, w), table, loads);
             hits[k] = u8::from(h);
             out.0 += u32::from(h);
             let slots = self.contact_slots;
@@ -247,6 +251,13 @@ impl DemPass<'_> {
         (moved, probe == Vec4::ZERO)
     }
 
+    /// Whether a sphere at `p` is within reach of a wall of any shape.
+    #[inline]
+    pub(super) fn near_walls(&self, p: Vec4) -> bool {
+        let near = -self.params.cohesion_reach;
+        self.walls.iter().any(|w| w.near(p, near))
+    }
+
     /// Adds the boundaries to slot `i`'s pair sum `sum`, writes its
     /// boundaries' table and moves it; returns whether it touches another
     /// sphere and how many contacts it has. Kept out of line so that
@@ -258,11 +269,15 @@ impl DemPass<'_> {
         sum: PairSum,
         (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
         table: TableWrite<'_>,
+        loads: &mut [WallLoad],
     ) -> (bool, u32) {
         let params = self.params;
         let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table);
         (c.force, c.torque, c.hit) = (sum.force, sum.torque, sum.hit);
         c.add_boundaries(params);
+        if !self.walls.is_empty() {
+            c.add_walls(self.walls, params, Some(loads));
+        }
         let (f, t, h, count) = c.finish();
         integrate_dem(p, v, w, f, t, params);
         (h, count + sum.count)
@@ -291,6 +306,13 @@ impl CpuGridEngine {
     /// index) whose contacts overflow its table, and whether one moved
     /// that far.
     pub(super) fn contacts_and_moves(&mut self) -> Result<(u32, Overflow, bool), Error> {
+        self.now = self.params.time_at(self.steps_done);
+        if self.params.walls.change() {
+            // The lists hold while spheres and walls together have closed
+            // by less than the skin: each by less than half of it.
+            let (far, switched) = self.params.walls.moved(self.lists_time, self.now);
+            self.stale |= switched || far > 0.5 * f64::from(self.skin);
+        }
         self.refresh()?;
         self.pair_pass();
         let n = self.state.len();
@@ -304,6 +326,7 @@ impl CpuGridEngine {
         }
         let (old, new) = self.tables.split();
         let slots = old.slots;
+        let walls = self.params.walls.at(self.now);
         let pass = DemPass {
             params: &self.params,
             pairs_table: &self.params.pairs,
@@ -324,6 +347,7 @@ impl CpuGridEngine {
                 0
             },
             old,
+            walls: &walls,
         };
         let blocks = self
             .hits
@@ -339,16 +363,23 @@ impl CpuGridEngine {
             omg,
         };
         let none: PassOut = (0, None, false, true);
-        let (colliding, over, moved_far, finite) = if slots > 0 {
+        // Each block sums its own walls' loads; they are added up in block
+        // order, so the sums do not depend on the threads.
+        let wall_count = walls.len();
+        let block = |b: usize, r, t| {
+            let mut loads = vec![WallLoad::default(); wall_count];
+            (pass.block(b * LIST_CHUNK, rows(r), t, &mut loads), loads)
+        };
+        let outs: Vec<(PassOut, Vec<WallLoad>)> = if slots > 0 {
             blocks
                 .zip(new.par_blocks(LIST_CHUNK))
-                .map(|((b, r), t)| pass.block(b * LIST_CHUNK, rows(r), Some(t)))
-                .reduce(|| none, merge)
+                .map(|((b, r), t)| block(b, r, Some(t)))
+                .collect()
         } else {
-            blocks
-                .map(|(b, r)| pass.block(b * LIST_CHUNK, rows(r), None))
-                .reduce(|| none, merge)
+            blocks.map(|(b, r)| block(b, r, None)).collect()
         };
+        let (colliding, over, moved_far, finite) = outs.iter().map(|o| o.0).fold(none, merge);
+        sum_loads(&mut self.loads, outs.iter().map(|o| &o.1[..]));
         self.tables.swap();
         let s = &mut self.state;
         std::mem::swap(&mut s.positions, &mut spare.positions);

@@ -146,7 +146,7 @@ impl CpuGridEngine {
         history: Option<&ContactHistory>,
     ) -> Result<(ContactTables, Handover), Error> {
         let slots = if params.needs_history() {
-            WALL_SLOTS
+            WALL_SLOTS + params.walls.slots()
         } else {
             0
         };
@@ -157,15 +157,16 @@ impl CpuGridEngine {
         h.check_for(n, params)?;
         let k = h.slots;
         let boundary = |id: u32| id != EMPTY && id > MAX_SPHERE_ID;
-        // Five boundaries, five slots: more entries can only be repeats.
+        // A slot for each boundary facet: more entries can only be repeats.
         if let Some(i) = h
             .ids
             .chunks(k)
-            .position(|t| t.iter().filter(|&&id| boundary(id)).count() > WALL_SLOTS)
+            .position(|t| t.iter().filter(|&&id| boundary(id)).count() > slots)
         {
             return Err(Error::invalid(format!(
-                "the contact history of sphere {i} names more than {WALL_SLOTS} boundaries (the \
-                 ground and four walls): it is not a jostle engine's"
+                "the contact history of sphere {i} names more than {slots} boundaries (the \
+                 ground, four walls and the facets of the run's walls): it is not a jostle \
+                 engine's"
             )));
         }
         tables.rewrite_latest(|i, ids, hist, used| {

@@ -137,6 +137,8 @@ impl CpuGridEngine {
         let periodic = params.periodic != 0;
         let pos = &self.state.positions;
         let n = pos.len();
+        let walls = params.walls.at(self.lists_time);
+        let walls = &walls;
         self.lists
             .resize_with(n.div_ceil(LIST_CHUNK), ListChunk::default);
         self.lists
@@ -168,7 +170,9 @@ impl CpuGridEngine {
                     // cannot reach it, and with no neighbour listed it can
                     // touch no sphere (lists are symmetric, so none counts
                     // a contact with it either).
-                    let near = touches_boundary(p.xyz().extend(p.w + skin), params);
+                    let grown = p.xyz().extend(p.w + skin);
+                    let near = touches_boundary(grown, params)
+                        || walls.iter().any(|w| w.near(grown, -params.cohesion_reach));
                     let k = (i - c * LIST_CHUNK) as u32;
                     if ids[i] as usize >= owned {
                         chunk.ghosts.push(k);

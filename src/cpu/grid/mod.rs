@@ -125,6 +125,12 @@ pub struct CpuGridEngine {
     finite: bool,
     /// Steps run so far.
     steps_done: u64,
+    /// The run's time of the step being made, and of the last rebuild, s
+    /// (walls of any shape move with it).
+    now: f64,
+    lists_time: f64,
+    /// The force and torque on each wall (`[[walls]]`) in the last step.
+    loads: Vec<crate::sim::geometry::WallLoad>,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
     /// The state at the start of the last `run`, when `keep`.
@@ -175,6 +181,9 @@ impl CpuGridEngine {
         let params = params.for_radius(r_max);
         let reach = params.cohesion_reach;
         Ok(CpuGridEngine {
+            now: params.time_at(0),
+            lists_time: params.time_at(0),
+            loads: vec![Default::default(); params.walls.len()],
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
@@ -256,7 +265,8 @@ impl CpuGridEngine {
             e.build_pairs_if_dem();
             e.state.positions = current;
         }
-        e.stale = lists.stale || lists.anchor.is_empty();
+        // Walls that move: the time the lists were built is not kept.
+        e.stale = lists.stale || lists.anchor.is_empty() || e.params.walls.change();
         e.rebuilds = lists.rebuilds;
         Ok(e)
     }
@@ -286,6 +296,7 @@ impl CpuGridEngine {
             self.pairs_current = false;
             self.rebuild();
             self.check_list_size()?;
+            self.lists_time = self.now;
             self.build_lists();
             self.build_pairs_if_dem();
             self.stale = false;
@@ -553,6 +564,10 @@ impl Engine for CpuGridEngine {
             ids: Some(&self.ids),
         });
         Ok(())
+    }
+
+    fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
+        self.loads.clone()
     }
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {

@@ -304,6 +304,24 @@ pub fn wall_contact(pa: Vec4, va: Vec4, wa: Vec4, n: Vec3, overlap: f32) -> Cont
     }
 }
 
+/// [`wall_contact`] with a wall whose surface moves at `v_wall` at the
+/// contact point and spins at `w_wall`: the relative velocity and rotation
+/// are the sphere's less the wall's.
+#[inline]
+pub fn moving_wall_contact(
+    pa: Vec4,
+    va: Vec4,
+    wa: Vec4,
+    n: Vec3,
+    overlap: f32,
+    (v_wall, w_wall): (Vec3, Vec3),
+) -> Contact {
+    let mut c = wall_contact(pa, va, wa, n, overlap);
+    c.v_rel -= v_wall;
+    c.rel_rot -= w_wall;
+    c
+}
+
 /// Force and torque on the receiver of contact `c` between bodies whose
 /// pair is `k`, history `h` updated.
 #[inline]

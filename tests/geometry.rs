@@ -1,0 +1,510 @@
+//! Walls of any shape (`[[walls]]`, `sim::geometry`) on the CPU engines:
+//! a plane wall is the ground, a tilted one the ground under tilted
+//! gravity, a turning drum spins what it holds as rolling says, the forces
+//! on a wall are the weight it carries, and `cpu-seq` and `cpu-grid` agree
+//! on a lid pressing into a hopper. The GPU engines refuse walls (tested
+//! here too).
+
+mod common;
+
+use glam::{Quat, Vec3, Vec4};
+use jostle::engines::EngineKind;
+use jostle::sim::geometry::{WallSpec, Walls};
+use jostle::sim::{ParticleState, Physics, Response, SimParams, Tolerance, compare_states};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+const CPU: [EngineKind; 2] = [EngineKind::CpuSeq, EngineKind::CpuGrid];
+
+/// `params` with the walls the TOML `entries` (one `[[walls]]` table
+/// each) describe, every sphere of its one material.
+fn with_walls(params: SimParams, entries: &[&str]) -> Physics {
+    let list = entries
+        .iter()
+        .enumerate()
+        .map(|(k, e)| toml::from_str::<WallSpec>(e).unwrap().wall(k).unwrap())
+        .collect();
+    let (walls, own) = Walls { list }.with_bodies(1);
+    assert!(own.is_empty());
+    Physics::single(params).with_walls(walls).unwrap()
+}
+
+fn one(p: &SimParams, c: Vec3, r: f32, v: Vec3, w: Vec3) -> ParticleState {
+    ParticleState {
+        positions: vec![c.extend(r)],
+        velocities: vec![v.extend(p.mass_of(r))],
+        colours: vec![Vec4::ONE],
+        omegas: vec![w.extend(0.0)],
+    }
+}
+
+fn bits(s: &ParticleState) -> Vec<u32> {
+    [&s.positions, &s.velocities, &s.omegas]
+        .iter()
+        .flat_map(|a| a.iter().flat_map(|v| v.to_array().map(f32::to_bits)))
+        .collect()
+}
+
+#[test]
+fn a_plane_wall_is_the_ground_bit_for_bit_and_a_tilted_one_the_ground_under_tilted_gravity() {
+    let base = common::full_model(7);
+    // A sphere thrown onto the floor with spin: it bounces, slides, rolls.
+    let start = one(
+        &base,
+        Vec3::new(0.0, 0.12, 0.0),
+        0.1,
+        Vec3::new(0.8, -0.5, 0.3),
+        Vec3::new(0.0, 4.0, -9.0),
+    );
+    let plane = "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, 1, 0]";
+    let no_ground = SimParams {
+        ground_height: -1e3,
+        ..base
+    };
+    for kind in CPU {
+        let mut ground = kind.build(None, base, &start).unwrap();
+        let mut wall = kind
+            .build(None, with_walls(no_ground, &[plane]), &start)
+            .unwrap();
+        let mut touched = 0;
+        for _ in 0..15 {
+            ground.run(100).unwrap();
+            wall.run(100).unwrap();
+            let loads = wall.wall_loads();
+            assert_eq!(loads.len(), 1);
+            touched += loads[0].contacts;
+        }
+        let (g, w) = (ground.read_state().unwrap(), wall.read_state().unwrap());
+        assert!(g.positions[0].x > 0.05, "{}: it moved along", kind.name());
+        assert!(touched > 0, "{}: the wall never felt it", kind.name());
+        assert_eq!(
+            bits(&g),
+            bits(&w),
+            "{}: the plane is not the ground",
+            kind.name()
+        );
+    }
+    // Tilted by 20° about z: the same run as on the ground with gravity
+    // turned by −20°, turned back.
+    let turn = Quat::from_rotation_z(20f32.to_radians());
+    let normal = turn * Vec3::Y;
+    let tilted_plane = format!(
+        "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [{}, {}, {}]",
+        normal.x, normal.y, normal.z
+    );
+    let g = Vec3::from(base.gravity);
+    let turned = SimParams {
+        gravity: (turn.inverse() * g).into(),
+        ..base
+    };
+    let start_turned = |s: &ParticleState| ParticleState {
+        positions: vec![(turn * s.positions[0].truncate()).extend(s.positions[0].w)],
+        velocities: vec![(turn * s.velocities[0].truncate()).extend(s.velocities[0].w)],
+        omegas: vec![(turn * s.omegas[0].truncate()).extend(0.0)],
+        colours: s.colours.clone(),
+    };
+    for kind in CPU {
+        let mut ground = kind.build(None, turned, &start).unwrap();
+        let mut wall = kind
+            .build(
+                None,
+                with_walls(no_ground, &[&tilted_plane]),
+                &start_turned(&start),
+            )
+            .unwrap();
+        ground.run(1500).unwrap();
+        wall.run(1500).unwrap();
+        let want = start_turned(&ground.read_state().unwrap());
+        let got = wall.read_state().unwrap();
+        for (a, b, what) in [
+            (
+                want.positions[0].truncate(),
+                got.positions[0].truncate(),
+                "position",
+            ),
+            (
+                want.velocities[0].truncate(),
+                got.velocities[0].truncate(),
+                "velocity",
+            ),
+            (want.omegas[0].truncate(), got.omegas[0].truncate(), "spin"),
+        ] {
+            // Rotating the frame rounds differently: 1e-4 of the value.
+            assert!(
+                (a - b).length() <= 1e-4 * (1.0 + a.length()),
+                "{}: {what} {b} on the tilted plane, {a} on the ground",
+                kind.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_turning_drum_holds_a_sphere_where_rolling_resistance_balances_its_weight() {
+    // A drum of radius R = 0.5 m turning at Ω = 1 rad/s about z drags a
+    // sphere (r = 5 cm) up its side: the sphere rolls on the wall (its
+    // contact point moves with the wall, so it spins at about Ω R / r)
+    // and stays where the friction force that balances the rolling
+    // torque μr·Fn·r (on the lever r − δ) balances its weight: tan φ =
+    // μr·r / (r − δ), φ from the bottom, towards +x (the bottom moves +x).
+    let p = SimParams {
+        ground_height: -1e3,
+        dt: 5e-5,
+        ..common::full_model(3)
+    };
+    let (big_r, r, omega) = (0.5f32, 0.05f32, 1.0f32);
+    let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.5\n\
+                span = [-0.2, 0.2]\nrotate = { axis = [0, 0, 1], omega = 1.0 }";
+    let still = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.5\n\
+                 span = [-0.2, 0.2]";
+    // Start at the balance (δ from Hertz against a rigid wall), spinning.
+    let m = f64::from(p.mass_of(r));
+    let e_star = f64::from(p.youngs) / (1.0 - f64::from(p.poisson).powi(2));
+    let mut phi = f64::from(p.rolling_friction).atan();
+    let mut delta = 0.0;
+    for _ in 0..20 {
+        let fnorm = m * 9.81 * phi.cos();
+        delta = (fnorm / (4.0 / 3.0 * e_star * f64::from(r).sqrt())).powf(2.0 / 3.0);
+        phi = (f64::from(p.rolling_friction) * f64::from(r) / (f64::from(r) - delta)).atan();
+    }
+    let d = f64::from(big_r - r) + delta;
+    let at = Vec3::new((d * phi.sin()) as f32, -(d * phi.cos()) as f32, 0.0);
+    let spin = omega * big_r / (r - delta as f32);
+    let start = one(&p, at, r, Vec3::ZERO, Vec3::new(0.0, 0.0, spin));
+    let angle = |s: &ParticleState| f64::from(s.positions[0].x).atan2(-f64::from(s.positions[0].y));
+    for kind in CPU {
+        let mut e = kind.build(None, with_walls(p, &[drum]), &start).unwrap();
+        let mut worst: f64 = 0.0;
+        for _ in 0..10 {
+            e.run(2000).unwrap();
+            let s = e.read_state().unwrap();
+            worst = worst.max((angle(&s) - phi).abs());
+        }
+        let s = e.read_state().unwrap();
+        assert!(
+            worst < 0.2f64.to_radians(),
+            "{}: the sphere strayed {:.3}° from the balance at {:.3}° (now at {:.3}°)",
+            kind.name(),
+            worst.to_degrees(),
+            phi.to_degrees(),
+            angle(&s).to_degrees()
+        );
+        let w = s.omegas[0].z;
+        assert!(
+            (w - spin).abs() <= 0.01 * spin,
+            "{}: spin {w}, rolling {spin}",
+            kind.name()
+        );
+        // The drum carries the weight, and the torque on it about its
+        // axis is the weight's about the axis, against its turn: the
+        // friction force's −m g sin φ · R and the rolling couple together,
+        // −m g sin φ · (R − r + δ) = −m g x, within 2 %: the sphere still
+        // sways a little about the balance (by less than 0.2°), and the
+        // load is the last step's.
+        let l = e.wall_loads()[0];
+        let weight = m * 9.81;
+        assert!(
+            (l.force.y + weight).abs() <= 2e-3 * weight,
+            "{}: {l:?}",
+            kind.name()
+        );
+        let torque = -weight * f64::from(s.positions[0].x);
+        assert!(
+            (l.torque.z - torque).abs() <= 0.02 * torque.abs(),
+            "{}: torque {} on the drum, friction gives {torque}",
+            kind.name(),
+            l.torque.z
+        );
+        // A drum that does not turn lets it roll back down.
+        let mut e = kind.build(None, with_walls(p, &[still]), &start).unwrap();
+        e.run(4000).unwrap();
+        let back = angle(&e.read_state().unwrap());
+        assert!(
+            back < phi - 1f64.to_radians(),
+            "{}: at {back} in a still drum",
+            kind.name()
+        );
+    }
+}
+
+#[test]
+fn a_floor_moving_as_a_belt_sets_a_sphere_rolling_at_two_sevenths_of_its_speed() {
+    // A plane wall sliding along itself at u = 1 m/s under a sphere at
+    // rest: friction drags it until it rolls on the belt, which happens,
+    // in the belt's frame, as sliding to rolling from −u: at t* =
+    // 2u/(7μg), then at u − 5u/7 = 2u/7 in the world (no rolling
+    // resistance, so for ever after).
+    // The Mindlin spring, loaded to μFn when the sphere sticks, rings
+    // on (±10 % of v with this soft sphere): a tangential dashpot of about
+    // half its critical value damps it within the run.
+    let p = SimParams {
+        ground_height: -1e3,
+        rolling_friction: 0.0,
+        tangential_damping: 100.0,
+        ..common::full_model(9)
+    };
+    let belt = "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\nvelocity = [1, 0, 0]";
+    let r = 0.1;
+    let m = p.mass_of(r);
+    // Resting at its Hertz overlap, so it does not bounce.
+    let e_star = p.youngs / (1.0 - p.poisson * p.poisson);
+    let delta = (m * 9.81 / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
+    let start = one(
+        &p,
+        Vec3::new(0.0, r - delta, 0.0),
+        r,
+        Vec3::ZERO,
+        Vec3::ZERO,
+    );
+    let (mu, g, u) = (f64::from(p.friction), 9.81, 1.0);
+    let (v_roll, t_roll) = jostle::sim::analytic::slide_to_roll(-u, 0.0, mu, g);
+    assert!((v_roll + 5.0 / 7.0 * u).abs() < 1e-9 && t_roll > 0.05);
+    for kind in CPU {
+        let mut e = kind.build(None, with_walls(p, &[belt]), &start).unwrap();
+        // While it slides (a quarter and half way), it accelerates at μg
+        // (the tangential spring loads within the first millisecond).
+        let quarter = (0.25 * t_roll / f64::from(p.dt)).round() as u32;
+        let mut v = [0.0; 2];
+        for v in &mut v {
+            e.run(quarter).unwrap();
+            *v = f64::from(e.read_state().unwrap().velocities[0].x);
+        }
+        let a = (v[1] - v[0]) / (f64::from(quarter) * f64::from(p.dt));
+        assert!(
+            (a - mu * g).abs() <= 0.01 * mu * g,
+            "{}: accelerates at {a}",
+            kind.name()
+        );
+        e.run(14 * quarter).unwrap();
+        // The contact point is r − δ below the centre (δ/r = 6 % for this
+        // soft sphere), so the angular momentum about it, m·v·l + I·ω,
+        // kept from the start (−m·u·l in the belt's frame) gives
+        // v = u·(1 − l²/(l² + 2r²/5)) (2u/7 when δ → 0) and ω·l = u − v.
+        let s = e.read_state().unwrap();
+        let l = f64::from(s.positions[0].y);
+        let (r2, l2) = (f64::from(r).powi(2), l * l);
+        let want = u * (1.0 - l2 / (l2 + 0.4 * r2));
+        let v = f64::from(s.velocities[0].x);
+        let rolling = f64::from(s.omegas[0].z) * l;
+        assert!(
+            (v - want).abs() <= 0.01 * want,
+            "{}: {v} rolling, want {want}",
+            kind.name()
+        );
+        assert!(
+            (v + rolling - u).abs() <= 0.01 * u,
+            "{}: v {v}, ωl {rolling}",
+            kind.name()
+        );
+    }
+}
+
+#[test]
+fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
+    // 125 spheres settle in a box (block, inside) under strong damping
+    // (acting both ways): the box carries their weight (0.1 %).
+    let p = SimParams {
+        ground_height: -1e3,
+        damping: 40.0,
+        damping_mode: 1,
+        dt: 1e-4,
+        ..common::full_model(11)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-bed"));
+    let start = common::dense_heap(&mut rng, 125, &p, 2.2);
+    let lo = start
+        .positions
+        .iter()
+        .fold(Vec3::splat(f32::MAX), |m, q| m.min(q.truncate() - q.w));
+    let hi = start
+        .positions
+        .iter()
+        .fold(Vec3::splat(f32::MIN), |m, q| m.max(q.truncate() + q.w));
+    let block = format!(
+        "shape = 'block'\nlo = [{}, {}, {}]\nhi = [{}, {}, {}]",
+        lo.x - 0.01,
+        lo.y - 0.005,
+        lo.z - 0.01,
+        hi.x + 0.01,
+        hi.y + 0.1,
+        hi.z + 0.01
+    );
+    let physics = with_walls(p, &[&block]);
+    let weight: f64 = start.velocities.iter().map(|v| f64::from(v.w) * 9.81).sum();
+    let mut engines: Vec<_> = CPU
+        .iter()
+        .map(|k| k.build(None, &physics, &start).unwrap())
+        .collect();
+    for e in &mut engines {
+        e.run(16_000).unwrap();
+        let l = e.wall_loads()[0];
+        assert!(
+            (l.force.y + weight).abs() <= 1e-3 * weight,
+            "{}: the box carries {} N, the spheres weigh {weight} N",
+            e.name(),
+            -l.force.y
+        );
+    }
+    // A lid comes down on them at 5 cm/s from 2 mm above the settled bed:
+    // both engines, side by side.
+    let settled = engines[0].read_state().unwrap();
+    let top = settled
+        .positions
+        .iter()
+        .map(|q| q.y + q.w)
+        .fold(f32::MIN, f32::max);
+    let lid_at = top + 0.002;
+    let lid = format!(
+        "shape = 'plane'\npoint = [0, {lid_at}, 0]\nnormal = [0, -1, 0]\nvelocity = [0, -0.05, 0]"
+    );
+    let pressed = with_walls(p, &[&block, &lid]);
+    let mut runs: Vec<_> = CPU
+        .iter()
+        .map(|k| {
+            let mut e = k.build(None, &pressed, &settled).unwrap();
+            e.run(3000).unwrap();
+            (e.read_state().unwrap(), e.wall_loads())
+        })
+        .collect();
+    let (grid, grid_loads) = runs.pop().unwrap();
+    let (seq, seq_loads) = runs.pop().unwrap();
+    assert!(
+        seq_loads[1].contacts >= 2 && seq_loads[1].force.y > 0.01 * weight,
+        "the lid pressed on the bed: {:?}",
+        seq_loads[1]
+    );
+    let c = compare_states(&seq, &grid, Tolerance::for_response(3000, Response::Dem));
+    assert!(c.agrees(), "cpu-seq and cpu-grid under the lid: {c:?}");
+    for (a, b) in seq_loads.iter().zip(&grid_loads) {
+        assert_eq!(a.contacts, b.contacts);
+        assert!((a.force - b.force).length() <= 1e-3 * a.force.length().max(weight));
+    }
+}
+
+#[test]
+fn a_hopper_holds_its_spheres_until_its_gate_opens_and_gpu_engines_refuse_walls() {
+    // A cone narrowing to an 8 cm orifice, closed by a gate (a block
+    // below it) until t = 0.1 s: the spheres rest on the gate, then fall
+    // through. On both CPU engines.
+    let p = SimParams {
+        ground_height: -1e3,
+        dt: 1e-4,
+        ..common::full_model(5)
+    };
+    let cone = "shape = 'cone'\ncentre = [0, 0, 0]\naxis = [0, 1, 0]\nradii = [0.04, 0.3]\n\
+                span = [0, 0.4]\ncaps = false";
+    let gate = "name = 'gate'\nshape = 'block'\nside = 'out'\nlo = [-0.1, -0.1, -0.1]\n\
+                hi = [0.1, 0, 0.1]\nuntil = 0.1";
+    let physics = with_walls(p, &[cone, gate]);
+    let mut s = ParticleState::default();
+    for k in 0..6 {
+        let c = Vec3::new(0.0, 0.02 + 0.05 * k as f32, 0.0);
+        s.positions.push(c.extend(0.015));
+        s.velocities
+            .push(Vec4::new(0.0, 0.0, 0.0, p.mass_of(0.015)));
+        s.omegas.push(Vec4::ZERO);
+        s.colours.push(Vec4::ONE);
+    }
+    for kind in CPU {
+        let mut e = kind.build(None, &physics, &s).unwrap();
+        e.run(900).unwrap();
+        let held = e.read_state().unwrap();
+        assert!(
+            held.positions.iter().all(|q| q.y > 0.0),
+            "{}: held",
+            kind.name()
+        );
+        assert!(e.wall_loads()[1].contacts >= 1);
+        e.run(3000).unwrap();
+        let gone = e.read_state().unwrap();
+        let below = gone.positions.iter().filter(|q| q.y < -0.05).count();
+        assert!(below >= 4, "{}: {below} of 6 fell through", kind.name());
+        assert_eq!(e.wall_loads()[1].contacts, 0);
+    }
+    let ctx = common::gpu();
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        let e = kind.build(Some(&ctx), &physics, &s);
+        let msg = e.err().expect("refused").to_string();
+        assert!(msg.contains("cpu-seq and cpu-grid"), "{msg}");
+    }
+}
+
+#[test]
+fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/src/cases/drum.toml");
+    let case = case.to_str().unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            case,
+            "-n",
+            "150",
+            "-s",
+            "400",
+            "--wall-forces",
+            "f.csv",
+            "--wall-forces-every",
+            "100",
+            "--out",
+            "end.csv",
+            "-q",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("wall         drum: force ("), "{out}");
+    let csv = std::fs::read_to_string(dir.path().join("f.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        rows[0],
+        "step,time,wall,fx,fy,fz,tx,ty,tz,about_x,about_y,about_z,contacts"
+    );
+    assert_eq!(rows.len(), 1 + 4, "{csv}");
+    for (k, row) in rows[1..].iter().enumerate() {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!(f[0], ((k + 1) * 100).to_string());
+        assert_eq!(f[2], "drum");
+        let t: f64 = f[1].parse().unwrap();
+        assert!((t - (k + 1) as f64 * 100.0 * 2e-5).abs() < 1e-9, "{row}");
+        assert_eq!(&f[9..12], &["0", "0.105", "0"]);
+    }
+    // What walls refuse, each in one line.
+    let cases: [(&[&str], &str); 4] = [
+        (&["--engine", "gpu-grid"], "cpu-seq and cpu-grid"),
+        (
+            &["--checkpoint", "c.ckpt"],
+            "checkpoints do not hold the walls",
+        ),
+        (&["--wall-forces-every", "0"], "at least 1"),
+        (&["--response", "none"], "need the dem response"),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec![
+            "run",
+            case,
+            "-n",
+            "50",
+            "-s",
+            "10",
+            "--wall-forces",
+            "g.csv",
+        ];
+        args.extend_from_slice(extra);
+        common::assert_error(&common::jostle(dir.path(), &args), 2, want);
+    }
+    let o = common::jostle(
+        dir.path(),
+        &["run", "-n", "50", "-s", "10", "--wall-forces", "g.csv"],
+    );
+    common::assert_error(&o, 2, "--wall-forces needs walls");
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "[model]\nresponse = 'dem'\n[[walls]]\nname = 'lid'\nshape = 'plane'\npoint = [0, 1, 0]\n",
+    )
+    .unwrap();
+    let o = common::jostle(dir.path(), &["run", "bad.toml", "-n", "50", "-s", "10"]);
+    common::assert_error(&o, 2, "[[walls]] 1 (lid): a plane needs normal");
+    assert!(!dir.path().join("g.csv").exists());
+}
