@@ -179,9 +179,9 @@ impl<'a> SphereContacts<'a> {
     /// minus the change of the sphere's angular momentum about the wall's
     /// `torque_about` point, (x − c) × f + τ.
     #[inline]
-    pub fn add_walls(
+    pub fn add_walls<'w>(
         &mut self,
-        walls: &[Placed<'_>],
+        walls: impl IntoIterator<Item = &'w Placed<'w>>,
         p: &SimParams,
         mut loads: Option<&mut [WallLoad]>,
     ) {

@@ -110,7 +110,8 @@ impl DemPass<'_> {
             // Most busy spheres of a cloud touch nothing: their lists are
             // walked only when the pair pass flagged a contact.
             let touched = self.touched[i].load(Relaxed);
-            if !touched && !touches_boundary(p0, params) && !self.near_walls(p0) {
+            let walls = chunk.walls.get(k).copied().unwrap_or(0);
+            if !touched && !touches_boundary(p0, params) && !self.near_walls(p0, walls) {
                 continue;
             }
             let sum = if touched {
@@ -125,7 +126,7 @@ impl DemPass<'_> {
             };
             let (p, v, w) = (&mut pos[k], &mut vel[k], &mut omg[k]);
             (*p, *v, *w) = (p0, self.vel[i], self.omg[i]);
-            let (h, count) = self.touching(i, sum, (p, v, w), table, loads);
+            let (h, count) = self.touching(i, sum, (p, v, w), table, (walls, loads));
             hits[k] = u8::from(h);
             out.0 += u32::from(h);
             let slots = self.contact_slots;
@@ -251,11 +252,26 @@ impl DemPass<'_> {
         (moved, probe == Vec4::ZERO)
     }
 
-    /// Whether a sphere at `p` is within reach of a wall of any shape.
+    /// The walls of any shape whose bits `mask` sets (a sphere's
+    /// [`ListChunk::walls`]).
     #[inline]
-    pub(super) fn near_walls(&self, p: Vec4) -> bool {
+    fn walls_of(&self, mask: u64) -> impl Iterator<Item = &Placed<'_>> {
+        let mut bits = mask;
+        std::iter::from_fn(move || {
+            (bits != 0).then(|| {
+                let w = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                &self.walls[w]
+            })
+        })
+    }
+
+    /// Whether a sphere at `p` is within reach of one of the walls `mask`
+    /// names.
+    #[inline]
+    pub(super) fn near_walls(&self, p: Vec4, mask: u64) -> bool {
         let near = -self.params.cohesion_reach;
-        self.walls.iter().any(|w| w.near(p, near))
+        mask != 0 && self.walls_of(mask).any(|w| w.near(p, near))
     }
 
     /// Adds the boundaries to slot `i`'s pair sum `sum`, writes its
@@ -269,14 +285,14 @@ impl DemPass<'_> {
         sum: PairSum,
         (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
         table: TableWrite<'_>,
-        loads: &mut [WallLoad],
+        (walls, loads): (u64, &mut [WallLoad]),
     ) -> (bool, u32) {
         let params = self.params;
         let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table);
         (c.force, c.torque, c.hit) = (sum.force, sum.torque, sum.hit);
         c.add_boundaries(params);
-        if !self.walls.is_empty() {
-            c.add_walls(self.walls, params, Some(loads));
+        if walls != 0 {
+            c.add_walls(self.walls_of(walls), params, Some(loads));
         }
         let (f, t, h, count) = c.finish();
         integrate_dem(p, v, w, f, t, params);

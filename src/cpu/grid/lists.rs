@@ -23,6 +23,12 @@ pub(super) struct ListChunk {
     pub(super) busy: Vec<u32>,
     /// The `k`s (ascending) of the ghosts ([`Ghosted`]).
     pub(super) ghosts: Vec<u32>,
+    /// With walls of any shape (`[[walls]]`): for each of the chunk's
+    /// spheres, bit w set when wall w was within r + skin of it at the
+    /// build, the only walls it may touch before the next one (a wall
+    /// moves less than half the skin between rebuilds, as a sphere
+    /// does). Empty without walls.
+    pub(super) walls: Vec<u64>,
 }
 
 impl CpuGridEngine {
@@ -149,6 +155,7 @@ impl CpuGridEngine {
                 chunk.list.clear();
                 chunk.busy.clear();
                 chunk.ghosts.clear();
+                chunk.walls.clear();
                 chunk.start.push(0);
                 for i in c * LIST_CHUNK..((c + 1) * LIST_CHUNK).min(n) {
                     let p = pos[i];
@@ -171,8 +178,16 @@ impl CpuGridEngine {
                     // touch no sphere (lists are symmetric, so none counts
                     // a contact with it either).
                     let grown = p.xyz().extend(p.w + skin);
-                    let near = touches_boundary(grown, params)
-                        || walls.iter().any(|w| w.near(grown, -params.cohesion_reach));
+                    let mut near = touches_boundary(grown, params);
+                    if !walls.is_empty() {
+                        let mask = walls
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, w)| w.near(grown, -params.cohesion_reach))
+                            .fold(0u64, |m, (k, _)| m | 1 << k);
+                        chunk.walls.push(mask);
+                        near |= mask != 0;
+                    }
                     let k = (i - c * LIST_CHUNK) as u32;
                     if ids[i] as usize >= owned {
                         chunk.ghosts.push(k);
