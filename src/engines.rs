@@ -168,6 +168,13 @@ impl EngineKind {
                     "the pour scene piles spheres up: use it with --response dem",
                 ));
             }
+            if params.walls.servos() {
+                return Err(Error::invalid(
+                    "servo walls do not go with the pour scene yet (each batch rebuilds the \
+                     engine, which would lose where the servos stand): start from a file \
+                     (--init) instead",
+                ));
+            }
             let pour = spec.pour(&params);
             let (engine, start) = PouringEngine::start(self, gpu, params, pour)?;
             return Ok((Box::new(engine), start));

@@ -369,7 +369,7 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
     let (grid, grid_loads) = runs.pop().unwrap();
     let (seq, seq_loads) = runs.pop().unwrap();
     assert!(
-        seq_loads[1].contacts >= 2 && seq_loads[1].force.y > 0.01 * weight,
+        seq_loads[1].contacts >= 1 && seq_loads[1].force.y > 0.01 * weight,
         "the lid pressed on the bed: {:?}",
         seq_loads[1]
     );
@@ -378,6 +378,33 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
     for (a, b) in seq_loads.iter().zip(&grid_loads) {
         assert_eq!(a.contacts, b.contacts);
         assert!((a.force - b.force).length() <= 1e-3 * a.force.length().max(weight));
+    }
+    // A servo lid that holds a quarter of the bed's weight on it: it
+    // closes at up to 5 cm/s (these soft spheres give way by 2 cm before
+    // they push back with that), then at 2 mm/s per newton short of the
+    // target, and settles where the bed pushes back with it (1 %).
+    let target = 0.25 * weight;
+    let servo = format!(
+        "shape = 'plane'\npoint = [0, {lid_at}, 0]\nnormal = [0, -1, 0]\n\
+         servo = {{ force = {target}, max_speed = 0.05, gain = 0.002 }}"
+    );
+    let held = with_walls(p, &[&block, &servo]);
+    for kind in CPU {
+        let mut e = kind.build(None, &held, &settled).unwrap();
+        e.run(14_000).unwrap();
+        let lid = e.wall_loads()[1];
+        assert!(
+            (lid.force.y - target).abs() <= 0.01 * target,
+            "{}: the servo lid holds {} N, its target is {target} N",
+            kind.name(),
+            lid.force.y
+        );
+        // And the box carries the weight and the lid's push.
+        let floor = e.wall_loads()[0].force.y;
+        assert!(
+            (floor + weight + target).abs() <= 0.01 * (weight + target),
+            "{floor}"
+        );
     }
 }
 

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::Error;
-use crate::sim::geometry::WallLoad;
+use crate::sim::geometry::{Servos, WallLoad};
 use crate::sim::history::{ContactHistory, ContactTables};
 use crate::sim::integrate::{integrate_dem, integrate_sphere};
 use crate::sim::physics::spheres_overlap;
@@ -23,6 +23,8 @@ pub struct CpuSeqEngine {
     steps_done: u64,
     /// The force and torque on each wall (`[[walls]]`) in the last step.
     loads: Vec<WallLoad>,
+    /// Where the servo walls have got to.
+    servos: Servos,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
     /// The state at the start of the last `run`, when `keep`.
@@ -47,6 +49,7 @@ impl CpuSeqEngine {
         Ok(CpuSeqEngine {
             tables: ContactTables::with_history(state.len(), &params, history)?,
             loads: vec![WallLoad::default(); params.walls.len()],
+            servos: Servos::new(&params.walls),
             params,
             state,
             steps_done: 0,
@@ -95,7 +98,8 @@ impl CpuSeqEngine {
         let t0 = Instant::now();
         let n = self.state.len();
         let s = &self.state;
-        let walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        let mut walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        self.servos.apply(&mut walls);
         let loads = &mut self.loads;
         loads.fill(WallLoad::default());
         let (force, hit) = {
@@ -140,6 +144,8 @@ impl CpuSeqEngine {
             (force, hit)
         };
         self.tables.swap();
+        self.servos
+            .update(&walls, &self.loads, f64::from(self.params.dt));
         let colliding = mark(&mut self.state, &hit);
         let t1 = Instant::now();
         let state = &mut self.state;

@@ -327,6 +327,7 @@ impl CpuGridEngine {
             // The lists hold while spheres and walls together have closed
             // by less than the skin: each by less than half of it.
             let (far, switched) = self.params.walls.moved(self.lists_time, self.now);
+            let far = far + self.servos.moved_since(&self.servos_at_build);
             self.stale |= switched || far > 0.5 * f64::from(self.skin);
         }
         self.refresh()?;
@@ -342,7 +343,8 @@ impl CpuGridEngine {
         }
         let (old, new) = self.tables.split();
         let slots = old.slots;
-        let walls = self.params.walls.at(self.now);
+        let mut walls = self.params.walls.at(self.now);
+        self.servos.apply(&mut walls);
         let pass = DemPass {
             params: &self.params,
             pairs_table: &self.params.pairs,
@@ -396,6 +398,8 @@ impl CpuGridEngine {
         };
         let (colliding, over, moved_far, finite) = outs.iter().map(|o| o.0).fold(none, merge);
         sum_loads(&mut self.loads, outs.iter().map(|o| &o.1[..]));
+        self.servos
+            .update(&walls, &self.loads, f64::from(self.params.dt));
         self.tables.swap();
         let s = &mut self.state;
         std::mem::swap(&mut s.positions, &mut spare.positions);

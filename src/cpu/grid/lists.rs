@@ -143,7 +143,8 @@ impl CpuGridEngine {
         let periodic = params.periodic != 0;
         let pos = &self.state.positions;
         let n = pos.len();
-        let walls = params.walls.at(self.lists_time);
+        let mut walls = params.walls.at(self.lists_time);
+        self.servos.apply(&mut walls);
         let walls = &walls;
         self.lists
             .resize_with(n.div_ceil(LIST_CHUNK), ListChunk::default);

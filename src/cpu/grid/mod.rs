@@ -131,6 +131,9 @@ pub struct CpuGridEngine {
     lists_time: f64,
     /// The force and torque on each wall (`[[walls]]`) in the last step.
     loads: Vec<crate::sim::geometry::WallLoad>,
+    /// Where the servo walls have got to, and had at the last rebuild.
+    servos: crate::sim::geometry::Servos,
+    servos_at_build: Vec<f64>,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
     /// The state at the start of the last `run`, when `keep`.
@@ -184,6 +187,8 @@ impl CpuGridEngine {
             now: params.time_at(0),
             lists_time: params.time_at(0),
             loads: vec![Default::default(); params.walls.len()],
+            servos: crate::sim::geometry::Servos::new(&params.walls),
+            servos_at_build: vec![0.0; params.walls.len()],
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
@@ -297,6 +302,7 @@ impl CpuGridEngine {
             self.rebuild();
             self.check_list_size()?;
             self.lists_time = self.now;
+            self.servos_at_build.clone_from(&self.servos.shift);
             self.build_lists();
             self.build_pairs_if_dem();
             self.stale = false;

@@ -12,12 +12,14 @@
 //! of its own in the history tables: id [`wall_id`]`(wall, facet)`.
 
 mod motion;
+mod servo;
 mod shape;
 mod spec;
 
 pub use motion::{Motion, Pose, Rotation, Wiggle};
+pub use servo::{Servo, Servos};
 pub use shape::{Shape, Side, Touch};
-pub use spec::{RotateSpec, WallSpec, WiggleSpec};
+pub use spec::{RotateSpec, ServoSpec, WallSpec, WiggleSpec};
 
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 
@@ -54,6 +56,9 @@ pub struct Wall {
     pub torque_about: Vec3,
     /// Its column of the pair table (set by [`Walls::with_bodies`]).
     pub body: u32,
+    /// A servo that moves it along its normal to hold a force; none by
+    /// default.
+    pub servo: Option<Servo>,
 }
 
 /// The walls of a run. Empty by default: the ground and box walls only.
@@ -120,11 +125,20 @@ impl Walls {
             .sum()
     }
 
-    /// Whether any wall moves or comes and goes.
+    /// Whether any wall moves (by its motion or a servo) or comes and
+    /// goes.
     pub fn change(&self) -> bool {
-        self.list
-            .iter()
-            .any(|w| w.motion.moves() || w.motion.from > 0.0 || w.motion.until.is_finite())
+        self.list.iter().any(|w| {
+            w.motion.moves()
+                || w.servo.is_some()
+                || w.motion.from > 0.0
+                || w.motion.until.is_finite()
+        })
+    }
+
+    /// Whether any wall has a servo.
+    pub fn servos(&self) -> bool {
+        self.list.iter().any(|w| w.servo.is_some())
     }
 
     /// The materials of walls that have their own (not the ground's), each
@@ -254,6 +268,7 @@ mod tests {
             material: None,
             torque_about: Vec3::ZERO,
             body: 0,
+            servo: None,
         };
         let walls = Walls {
             list: vec![drum.clone()],

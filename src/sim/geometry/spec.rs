@@ -19,7 +19,7 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use super::{Motion, Rotation, Shape, Side, Wall, Wiggle};
+use super::{Motion, Rotation, Servo, Shape, Side, Wall, Wiggle};
 use crate::sim::WallMaterial;
 
 /// One `[[walls]]` entry.
@@ -89,6 +89,50 @@ pub struct WallSpec {
     /// point, else the shape's own (its point, centre, a block's middle).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_about: Option<[f32; 3]>,
+    /// plane: move along the normal to hold a force. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo: Option<ServoSpec>,
+}
+
+/// `servo = { force = F, max_speed = v }` (or `pressure = P, area = A`
+/// for F = P·A): the plane moves along its normal at
+/// gain·(F − the spheres' push), at most `max_speed` (m/s) either way;
+/// `gain` (m/(s·N)) defaults to max_speed / F.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+}
+
+impl ServoSpec {
+    fn servo(&self) -> Result<Servo, String> {
+        let force = match (self.force, self.pressure, self.area) {
+            (Some(f), None, None) => f,
+            (None, Some(p), Some(a)) => p * a,
+            (None, Some(_), None) => {
+                return Err("servo: a pressure needs the area it acts on".into());
+            }
+            (None, None, _) => {
+                return Err("servo: give the target force (or pressure and area)".into());
+            }
+            _ => return Err("servo: give force, or pressure and area, not both".into()),
+        };
+        let max_speed = self.max_speed.ok_or("servo: give max_speed (m/s)")?;
+        Ok(Servo {
+            force,
+            max_speed,
+            gain: self.gain.unwrap_or(f64::from(max_speed) / force),
+        })
+    }
 }
 
 /// `rotate = { … }`: about the line through `point` (default the origin)
@@ -263,6 +307,10 @@ impl WallSpec {
         if !torque_about.is_finite() {
             return Err("torque_about must be finite".into());
         }
+        let servo = self.servo.as_ref().map(ServoSpec::servo).transpose()?;
+        if let Some(s) = &servo {
+            s.validate(&shape)?;
+        }
         Ok(Wall {
             name,
             shape,
@@ -271,6 +319,7 @@ impl WallSpec {
             material: self.material.clone(),
             torque_about,
             body: 0,
+            servo,
         })
     }
 }
