@@ -498,7 +498,9 @@ impl PouringEngine {
         params: Physics,
         spec: crate::sim::pour::PourSpec,
     ) -> Result<(Self, ParticleState), Error> {
-        let (state, rng) = spec.first_batch(&params)?;
+        let walls = params.walls.at(params.time_at(0));
+        let (state, rng) = spec.first_batch_clear_of(&params, &walls)?;
+        drop(walls);
         let every = spec.every(&params);
         kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
         let inner = kind.build(gpu, params.clone(), &state)?;
@@ -610,13 +612,18 @@ impl PouringEngine {
         mut history: ContactHistory,
     ) -> Result<(), Error> {
         let have = state.len() as u32;
-        let added = crate::sim::pour::insert(
+        // Clear of the walls where they are now (no servo goes with a
+        // pour, so the time says where).
+        let walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        let added = crate::sim::pour::insert_clear_of(
             &mut state,
             &self.spec,
             &self.params,
+            &walls,
             self.due().saturating_sub(have),
             &mut self.rng,
         );
+        drop(walls);
         if added == 0 {
             return Ok(());
         }

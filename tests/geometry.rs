@@ -534,4 +534,36 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
     let o = common::jostle(dir.path(), &["run", "bad.toml", "-n", "50", "-s", "10"]);
     common::assert_error(&o, 2, "[[walls]] 1 (lid): a plane needs normal");
     assert!(!dir.path().join("g.csv").exists());
+    // A start with a sphere through a wall: refused, or that sphere
+    // removed.
+    std::fs::write(
+        dir.path().join("three.csv"),
+        "x,y,z,r\n0,0.5,0,0.05\n0,1.0,0,0.05\n0.3,1.5,0,0.05\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("floor.toml"),
+        "[model]\nresponse = 'dem'\n[[walls]]\nname = 'floor'\nshape = 'plane'\n\
+         point = [0, 0.9, 0]\nnormal = [0, 1, 0]\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "floor.toml", "--init", "three.csv", "-s", "5", "-q"];
+        args.extend_from_slice(extra);
+        common::jostle(dir.path(), &args)
+    };
+    common::assert_error(
+        &run(&[]),
+        2,
+        "1 sphere start overlapping a wall by more than a tenth",
+    );
+    let o = run(&["--wall-overlaps", "remove", "--out", "kept.csv"]);
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        err.contains("removed 1 of 3 spheres") && err.contains("into floor"),
+        "{err}"
+    );
+    let kept = std::fs::read_to_string(dir.path().join("kept.csv")).unwrap();
+    assert_eq!(kept.lines().count(), 1 + 2, "{kept}");
 }

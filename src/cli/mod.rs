@@ -275,6 +275,13 @@ struct InitArgs {
     init_format: Option<Format>,
 }
 
+/// `run --wall-overlaps`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum WallOverlaps {
+    Refuse,
+    Remove,
+}
+
 #[derive(Args, Debug)]
 struct RunArgs {
     /// A case file (TOML) that holds the whole run: its [run] (engine,
@@ -336,6 +343,13 @@ struct RunArgs {
     /// Steps between rows of --wall-forces.
     #[arg(long, value_name = "K", default_value_t = 100)]
     wall_forces_every: u32,
+
+    /// What to do with spheres that start overlapping a wall of [[walls]]
+    /// by more than a tenth of their radius (a bed read into a smaller
+    /// box, a scene through a drum): `refuse` the run, naming the first
+    /// and the count, or `remove` them, saying how many.
+    #[arg(long, value_enum, value_name = "WHAT", default_value_t = WallOverlaps::Refuse)]
+    wall_overlaps: WallOverlaps,
 
     /// The case file read into these options, if any.
     #[arg(skip)]

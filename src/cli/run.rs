@@ -382,8 +382,20 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
                 None => spec.describe(&params),
             };
             let (engine, state) = match from_file {
-                Some(s) => (kind.build(gpu.as_ref(), &params, &s)?, s),
-                None => kind.build_scene(gpu.as_ref(), &params, &spec)?,
+                Some(s) => {
+                    let s = clear_of_walls(s, &params, a.wall_overlaps)?;
+                    (kind.build(gpu.as_ref(), &params, &s)?, s)
+                }
+                None => {
+                    let (engine, s) = kind.build_scene(gpu.as_ref(), &params, &spec)?;
+                    let n = s.len();
+                    let s = clear_of_walls(s, &params, a.wall_overlaps)?;
+                    if s.len() == n {
+                        (engine, s)
+                    } else {
+                        (kind.build(gpu.as_ref(), &params, &s)?, s)
+                    }
+                }
             };
             let line = match &init.init {
                 Some(_) => format!("{origin}, N = {}", state.len()),
@@ -744,6 +756,56 @@ pub(super) fn check_disk(
         }
     }
     Ok(())
+}
+
+/// `state` with no sphere overlapping a wall by more than a tenth of its
+/// radius at the start: refused (`refuse`, naming the first and the
+/// count) or those spheres removed (`remove`, saying how many).
+fn clear_of_walls(
+    state: ParticleState,
+    params: &Physics,
+    what: super::WallOverlaps,
+) -> Result<ParticleState, Error> {
+    if params.walls.is_empty() {
+        return Ok(state);
+    }
+    let bad = params.walls.overlapping(&state, params.time_at(0));
+    let Some(&(i, w, depth)) = bad.first() else {
+        return Ok(state);
+    };
+    let name = &params.walls.list[w as usize].name;
+    match what {
+        super::WallOverlaps::Refuse => Err(Error::invalid(format!(
+            "{} sphere{} start overlapping a wall by more than a tenth of their radius (the \
+             first: sphere {i}, {:.2} r into {name}): place them clear of the walls, or give \
+             --wall-overlaps remove to drop them",
+            bad.len(),
+            if bad.len() == 1 { "" } else { "s" },
+            depth
+        ))),
+        super::WallOverlaps::Remove => {
+            eprintln!(
+                "jostle: removed {} of {} spheres that started overlapping a wall (the first: \
+                 sphere {i}, {depth:.2} r into {name})",
+                bad.len(),
+                state.len()
+            );
+            let mut drop = vec![false; state.len()];
+            for &(k, _, _) in &bad {
+                drop[k] = true;
+            }
+            let keep: Vec<u32> = (0..state.len() as u32)
+                .filter(|&k| !drop[k as usize])
+                .collect();
+            if keep.is_empty() {
+                return Err(Error::invalid(format!(
+                    "every sphere starts overlapping a wall (the first: sphere {i} into {name}): \
+                     nothing is left to run"
+                )));
+            }
+            Ok(state.gathered(&keep))
+        }
+    }
 }
 
 /// Refuses what walls of any shape do not support yet (checkpoints), and

@@ -10,6 +10,7 @@ use glam::{IVec3, Vec3, Vec4};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::geometry::Placed;
 use super::{ParticleState, SimParams};
 use crate::Error;
 
@@ -146,13 +147,23 @@ impl PourSpec {
     /// the first insertion step (one at least) into an empty state.
     /// Returns them and the stream as it stands after them.
     pub fn first_batch(&self, params: &SimParams) -> Result<(ParticleState, ChaCha8Rng), Error> {
+        self.first_batch_clear_of(params, &[])
+    }
+
+    /// [`PourSpec::first_batch`], no sphere overlapping `walls` (the
+    /// run's walls of any shape at the start).
+    pub fn first_batch_clear_of(
+        &self,
+        params: &SimParams,
+        walls: &[Placed<'_>],
+    ) -> Result<(ParticleState, ChaCha8Rng), Error> {
         use rand::SeedableRng;
         self.validate()?;
         self.check_capacity(params)?;
         let mut rng = ChaCha8Rng::seed_from_u64(u64::from(params.seed));
         let mut state = ParticleState::default();
         let first = self.due(u64::from(self.every(params)), params).max(1);
-        insert(&mut state, self, params, first, &mut rng);
+        insert_clear_of(&mut state, self, params, walls, first, &mut rng);
         if state.is_empty() {
             return Err(Error::invalid(format!(
                 "no sphere fits the pour region {} to {}: widen it (--pour-width)",
@@ -171,6 +182,20 @@ pub fn insert(
     state: &mut ParticleState,
     spec: &PourSpec,
     params: &SimParams,
+    count: u32,
+    rng: &mut ChaCha8Rng,
+) -> u32 {
+    insert_clear_of(state, spec, params, &[], count, rng)
+}
+
+/// [`insert`], no sphere placed where it would touch one of `walls` (the
+/// run's walls of any shape at the insertion's time): a pour region that
+/// reaches past a hopper's side fills only the part inside it.
+pub fn insert_clear_of(
+    state: &mut ParticleState,
+    spec: &PourSpec,
+    params: &SimParams,
+    walls: &[Placed<'_>],
     count: u32,
     rng: &mut ChaCha8Rng,
 ) -> u32 {
@@ -213,6 +238,9 @@ pub fn insert(
                 c[axis] = if b > a { rng.random_range(a..=b) } else { a };
             }
             let c = super::physics::wrap(c, params);
+            if walls.iter().any(|w| w.near(c.extend(r), 0.0)) {
+                continue;
+            }
             let k = key(c);
             let clear = (-1..=1).all(|dx| {
                 (-1..=1).all(|dy| {
@@ -280,5 +308,29 @@ mod tests {
             placed = insert(&mut full, &spec, &params, 500, &mut rng);
         }
         assert!(placed < 500);
+        // Nor where a wall is: a ball through the middle of the region.
+        let (lo, hi) = spec.region;
+        let ball = super::super::geometry::WallSpec {
+            shape: "sphere".into(),
+            side: Some("out".into()),
+            centre: Some((0.5 * (lo + hi)).into()),
+            radius: Some(0.1),
+            ..Default::default()
+        };
+        let walls = super::super::geometry::Walls {
+            list: vec![ball.wall(0).unwrap()],
+        };
+        let placed_walls = walls.at(0.0);
+        let mut clear = ParticleState::default();
+        let n = insert_clear_of(&mut clear, &spec, &params, &placed_walls, 300, &mut rng);
+        assert!(n > 100, "{n}");
+        assert!(walls.overlapping(&clear, 0.0).is_empty());
+        let centre = 0.5 * (lo + hi);
+        for p in &clear.positions {
+            assert!(
+                (p.truncate() - centre).length() >= 0.1 + p.w,
+                "{p} touches the ball"
+            );
+        }
     }
 }

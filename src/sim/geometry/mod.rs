@@ -33,6 +33,10 @@ pub const FACET_IDS: u32 = 8;
 /// count down from it (below the ground's and the box walls').
 pub const FIRST_WALL_ID: u32 = u32::MAX - 16;
 
+/// The overlap with a wall, over the sphere's radius, past which a start
+/// state is refused (or its spheres removed) by [`Walls::overlapping`].
+pub const START_OVERLAP: f32 = 0.1;
+
 /// The contact-history id of facet `facet` of wall `wall`.
 #[inline]
 pub fn wall_id(wall: u32, facet: u32) -> u32 {
@@ -194,6 +198,30 @@ impl Walls {
             }
         }
         (far, switched)
+    }
+
+    /// The spheres of `state` that a wall there at time `t` overlaps by
+    /// more than a tenth of their radius ([`START_OVERLAP`]), each with the
+    /// first such wall and the overlap over the radius: a start that puts
+    /// spheres into (or through) a wall, which would throw them out.
+    pub fn overlapping(&self, state: &super::ParticleState, t: f64) -> Vec<(usize, u32, f32)> {
+        let placed = self.at(t);
+        let mut out = Vec::new();
+        for (i, p) in state.positions.iter().enumerate() {
+            'walls: for w in &placed {
+                let mut deep = None;
+                w.touches(*p, 0.0, |_, touch| {
+                    if touch.overlap > START_OVERLAP * p.w && deep.is_none() {
+                        deep = Some(touch.overlap / p.w);
+                    }
+                });
+                if let Some(d) = deep {
+                    out.push((i, w.index, d));
+                    break 'walls;
+                }
+            }
+        }
+        out
     }
 
     /// Checks what no single wall can: the count.
