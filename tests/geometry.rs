@@ -567,3 +567,97 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
     let kept = std::fs::read_to_string(dir.path().join("kept.csv")).unwrap();
     assert_eq!(kept.lines().count(), 1 + 2, "{kept}");
 }
+
+#[test]
+fn cpu_seq_and_cpu_grid_agree_in_a_drum_that_turns_and_shakes() {
+    // 300 spheres tumbling in a capped drum that turns about its axis and
+    // wiggles sideways (its surface moves, so cpu-grid must rebuild its
+    // lists and re-mark the spheres near it as the drum goes): both CPU
+    // engines give the same spheres and the same loads.
+    let p = SimParams {
+        ground_height: -1e3,
+        dt: 1e-4,
+        ..common::full_model(13)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-drum"));
+    let mut start = common::dense_heap(&mut rng, 300, &p, 2.3);
+    // Centre the block on the drum's axis.
+    let mid = start
+        .positions
+        .iter()
+        .fold(Vec3::ZERO, |s, q| s + q.truncate())
+        / start.len() as f32;
+    for q in &mut start.positions {
+        *q -= mid.extend(0.0);
+    }
+    let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.6\n\
+                span = [-0.4, 0.4]\nrotate = { axis = [0, 0, 1], omega = 3.0 }\n\
+                wiggle = { amplitude = [0.03, 0, 0], period = 0.05 }";
+    let physics = with_walls(p, &[drum]);
+    assert!(physics.walls.overlapping(&start, 0.0).is_empty());
+    let steps = 2500;
+    let mut runs: Vec<_> = CPU
+        .iter()
+        .map(|k| {
+            let mut e = k.build(None, &physics, &start).unwrap();
+            e.run(steps).unwrap();
+            (e.read_state().unwrap(), e.wall_loads())
+        })
+        .collect();
+    let (grid, grid_loads) = runs.pop().unwrap();
+    let (seq, seq_loads) = runs.pop().unwrap();
+    assert!(
+        seq_loads[0].contacts > 10,
+        "the drum holds them: {:?}",
+        seq_loads[0]
+    );
+    let c = compare_states(&seq, &grid, Tolerance::for_response(steps, Response::Dem));
+    assert!(c.agrees(), "cpu-seq and cpu-grid in the drum: {c:?}");
+    assert_eq!(seq_loads[0].contacts, grid_loads[0].contacts);
+    let (a, b) = (seq_loads[0].force, grid_loads[0].force);
+    assert!((a - b).length() <= 1e-3 * a.length(), "{a} vs {b}");
+}
+
+#[test]
+fn a_lid_coming_down_on_a_sphere_at_rest_reaches_it_on_both_engines() {
+    // A sphere at rest on a floor never moves enough to make cpu-grid
+    // rebuild its lists; the lid, starting 1 cm (2.5 skins) above it at
+    // 10 cm/s, must make it rebuild and mark the sphere as near the lid
+    // before it arrives, or it would pass through. Both engines: the same
+    // squeeze, the lid's push on the sphere within 0.1 %.
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(17)
+    };
+    let r = 0.04;
+    let e_star = p.youngs / (1.0 - p.poisson * p.poisson);
+    let delta = (p.mass_of(r) * 9.81 / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
+    let start = one(
+        &p,
+        Vec3::new(0.0, r - delta, 0.0),
+        r,
+        Vec3::ZERO,
+        Vec3::ZERO,
+    );
+    let floor = "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, 1, 0]";
+    let lid = format!(
+        "shape = 'plane'\npoint = [0, {}, 0]\nnormal = [0, -1, 0]\nvelocity = [0, -0.1, 0]",
+        2.0 * r - delta + 0.01
+    );
+    let physics = with_walls(p, &[floor, &lid]);
+    let mut pushes = Vec::new();
+    for kind in CPU {
+        let mut e = kind.build(None, &physics, &start).unwrap();
+        e.run(1500).unwrap();
+        let s = e.read_state().unwrap();
+        let l = e.wall_loads()[1];
+        assert_eq!(l.contacts, 1, "{}: the lid reached the sphere", kind.name());
+        assert!(s.positions[0].y < r - delta, "{}: squeezed", kind.name());
+        pushes.push(l.force.y);
+    }
+    assert!(pushes[0] > 1.0, "{pushes:?}");
+    assert!(
+        (pushes[0] - pushes[1]).abs() <= 1e-3 * pushes[0],
+        "{pushes:?}"
+    );
+}
