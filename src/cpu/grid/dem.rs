@@ -381,23 +381,38 @@ impl CpuGridEngine {
             omg,
         };
         let none: PassOut = (0, None, false, true);
-        // Each block sums its own walls' loads; they are added up in block
-        // order, so the sums do not depend on the threads.
+        // With walls each block sums its own walls' loads, added up in
+        // block order after the pass, so the sums do not depend on the
+        // threads; without, nothing is collected (a step of a few spheres
+        // is a microsecond: an allocation would show).
         let wall_count = walls.len();
-        let block = |b: usize, r, t| {
+        let block =
+            |b: usize, r, t, loads: &mut [WallLoad]| pass.block(b * LIST_CHUNK, rows(r), t, loads);
+        let with_loads = |b: usize, r, t| {
             let mut loads = vec![WallLoad::default(); wall_count];
-            (pass.block(b * LIST_CHUNK, rows(r), t, &mut loads), loads)
+            (block(b, r, t, &mut loads), loads)
         };
-        let outs: Vec<(PassOut, Vec<WallLoad>)> = if slots > 0 {
-            blocks
+        let (colliding, over, moved_far, finite) = match (slots > 0, wall_count > 0) {
+            (true, false) => blocks
                 .zip(new.par_blocks(LIST_CHUNK))
-                .map(|((b, r), t)| block(b, r, Some(t)))
-                .collect()
-        } else {
-            blocks.map(|(b, r)| block(b, r, None)).collect()
+                .map(|((b, r), t)| block(b, r, Some(t), &mut []))
+                .reduce(|| none, merge),
+            (false, false) => blocks
+                .map(|(b, r)| block(b, r, None, &mut []))
+                .reduce(|| none, merge),
+            (history, true) => {
+                let outs: Vec<(PassOut, Vec<WallLoad>)> = if history {
+                    blocks
+                        .zip(new.par_blocks(LIST_CHUNK))
+                        .map(|((b, r), t)| with_loads(b, r, Some(t)))
+                        .collect()
+                } else {
+                    blocks.map(|(b, r)| with_loads(b, r, None)).collect()
+                };
+                sum_loads(&mut self.loads, outs.iter().map(|o| &o.1[..]));
+                outs.iter().map(|o| o.0).fold(none, merge)
+            }
         };
-        let (colliding, over, moved_far, finite) = outs.iter().map(|o| o.0).fold(none, merge);
-        sum_loads(&mut self.loads, outs.iter().map(|o| &o.1[..]));
         self.servos
             .update(&walls, &self.loads, f64::from(self.params.dt));
         self.tables.swap();

@@ -18,7 +18,7 @@ mod spec;
 
 pub use motion::{Motion, Pose, Rotation, Wiggle};
 pub use servo::{Servo, Servos};
-pub use shape::{Shape, Side, Touch};
+pub use shape::{Frustum, Shape, Side, Touch};
 pub use spec::{RotateSpec, ServoSpec, WallSpec, WiggleSpec};
 
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
@@ -275,7 +275,7 @@ mod tests {
     fn a_turning_drum_does_not_move_its_surface_but_a_sliding_box_does() {
         let drum = Wall {
             name: "drum".into(),
-            shape: Shape::Axisymmetric {
+            shape: Shape::Axisymmetric(Frustum {
                 centre: Vec3::ZERO,
                 axis: Vec3::Z,
                 lo: -1.0,
@@ -283,7 +283,7 @@ mod tests {
                 radius_lo: 2.0,
                 radius_hi: 2.0,
                 caps: true,
-            },
+            }),
             side: Side::In,
             motion: Motion {
                 rotation: Some(Rotation {

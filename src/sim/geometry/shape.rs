@@ -44,21 +44,28 @@ pub enum Shape {
     Block { lo: Vec3, hi: Vec3 },
     /// The ball of `radius` about `centre`.
     Sphere { centre: Vec3, radius: f32 },
-    /// The frustum about the line through `centre` along `axis` from
-    /// `lo` to `hi` (distances along the axis from `centre`), radius
-    /// `radius_lo` at `lo` and `radius_hi` at `hi`: a cylinder when they
-    /// are equal (`lo`, `hi` may then be infinite: an endless tube), a cone
-    /// or a hopper otherwise. `caps`: whether the two ends are closed
-    /// (inside: the spheres meet the end discs; open, they meet the rims).
-    Axisymmetric {
-        centre: Vec3,
-        axis: Vec3,
-        lo: f32,
-        hi: f32,
-        radius_lo: f32,
-        radius_hi: f32,
-        caps: bool,
-    },
+    /// A cylinder or a cone ([`Frustum`]).
+    Axisymmetric(Frustum),
+}
+
+/// The frustum about the line through `centre` along `axis` from `lo` to
+/// `hi` (distances along the axis from `centre`), radius `radius_lo` at
+/// `lo` and `radius_hi` at `hi`: a cylinder when they are equal (`lo`,
+/// `hi` may then be infinite: an endless tube), a cone or a hopper
+/// otherwise. `caps`: whether the two ends are closed (inside: the spheres
+/// meet the end discs; open, they meet the rims). Its contacts are worked
+/// out in its half cross-section, the (ρ, h) plane: the side from
+/// (`radius_lo`, `lo`) to (`radius_hi`, `hi`) and the end discs from the
+/// axis to its two ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frustum {
+    pub centre: Vec3,
+    pub axis: Vec3,
+    pub lo: f32,
+    pub hi: f32,
+    pub radius_lo: f32,
+    pub radius_hi: f32,
+    pub caps: bool,
 }
 
 impl Shape {
@@ -68,33 +75,14 @@ impl Shape {
             Shape::Plane { .. } => "plane",
             Shape::Block { .. } => "block",
             Shape::Sphere { .. } => "sphere",
-            Shape::Axisymmetric {
-                radius_lo,
-                radius_hi,
-                ..
-            } if radius_lo == radius_hi => "cylinder",
-            Shape::Axisymmetric { .. } => "cone",
+            Shape::Axisymmetric(f) if f.is_cylinder() => "cylinder",
+            Shape::Axisymmetric(_) => "cone",
         }
     }
 
     /// Checks the numbers make a shape: finite (but a cylinder's ends),
     /// positive sizes, non-zero vectors. The message names the key.
     pub fn validate(&self) -> Result<(), String> {
-        let finite = |name: &str, v: Vec3| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("{name} must be finite, not {v}"))
-            }
-        };
-        let direction = |name: &str, v: Vec3| {
-            finite(name, v)?;
-            if v.length() > 1e-12 {
-                Ok(())
-            } else {
-                Err(format!("{name} has zero length: give a direction"))
-            }
-        };
         match *self {
             Shape::Plane { point, normal } => {
                 finite("point", point)?;
@@ -115,38 +103,7 @@ impl Shape {
                 finite("centre", centre)?;
                 positive("radius", radius)
             }
-            Shape::Axisymmetric {
-                centre,
-                axis,
-                lo,
-                hi,
-                radius_lo,
-                radius_hi,
-                ..
-            } => {
-                finite("centre", centre)?;
-                direction("axis", axis)?;
-                if lo.is_nan() || hi.is_nan() || lo >= hi {
-                    return Err(format!("lo must be below hi (lo {lo}, hi {hi})"));
-                }
-                if radius_lo == radius_hi {
-                    positive("radius", radius_lo)
-                } else {
-                    if !(lo.is_finite() && hi.is_finite()) {
-                        return Err("a cone needs finite lo and hi".into());
-                    }
-                    for (name, r) in [("radii[0]", radius_lo), ("radii[1]", radius_hi)] {
-                        if !(r >= 0.0 && r.is_finite()) {
-                            return Err(format!("{name} must be ≥ 0 and finite, not {r}"));
-                        }
-                    }
-                    if radius_lo.max(radius_hi) > 0.0 {
-                        Ok(())
-                    } else {
-                        Err("a cone needs a radius above 0 at one end".into())
-                    }
-                }
-            }
+            Shape::Axisymmetric(f) => f.validate(),
         }
     }
 
@@ -154,7 +111,7 @@ impl Shape {
     pub fn normalised(mut self) -> Self {
         match &mut self {
             Shape::Plane { normal, .. } => *normal = normal.normalize(),
-            Shape::Axisymmetric { axis, .. } => *axis = axis.normalize(),
+            Shape::Axisymmetric(f) => f.axis = f.axis.normalize(),
             Shape::Block { .. } | Shape::Sphere { .. } => {}
         }
         self
@@ -167,7 +124,7 @@ impl Shape {
     pub fn facets(&self, side: Side) -> u32 {
         match (self, side) {
             (Shape::Block { .. }, Side::In) => 6,
-            (Shape::Axisymmetric { .. }, Side::In) => 3,
+            (Shape::Axisymmetric(_), Side::In) => 3,
             _ => 1,
         }
     }
@@ -187,9 +144,7 @@ impl Shape {
             Shape::Sphere { centre, .. } => {
                 (point - centre).length() <= 1e-5 * (1.0 + centre.length())
             }
-            Shape::Axisymmetric {
-                centre, axis: a, ..
-            } => parallel(axis, a) && on_line(centre, a),
+            Shape::Axisymmetric(f) => parallel(axis, f.axis) && on_line(f.centre, f.axis),
             Shape::Block { .. } => false,
         }
     }
@@ -204,26 +159,7 @@ impl Shape {
                 far.length()
             }
             Shape::Sphere { centre, radius } => (centre - point).length() + radius,
-            Shape::Axisymmetric {
-                centre,
-                axis,
-                lo,
-                hi,
-                radius_lo,
-                radius_hi,
-                ..
-            } => {
-                if !(lo.is_finite() && hi.is_finite()) {
-                    return f32::INFINITY;
-                }
-                let ends = [
-                    (centre + axis * lo, radius_lo),
-                    (centre + axis * hi, radius_hi),
-                ];
-                ends.iter()
-                    .map(|&(c, r)| (c - point).length() + r)
-                    .fold(0.0, f32::max)
-            }
+            Shape::Axisymmetric(f) => f.extent_from(point),
         }
     }
 
@@ -280,47 +216,25 @@ impl Shape {
                     Side::Out => report(0, out, dist - radius),
                 }
             }
-            (
-                Shape::Axisymmetric {
-                    centre,
-                    axis,
-                    lo,
-                    hi,
-                    radius_lo,
-                    radius_hi,
-                    caps,
-                },
-                side,
-            ) => {
-                let d = x - centre;
-                let h = d.dot(axis);
-                let radial = d - axis * h;
-                let rho = radial.length();
-                // The radial direction; any one on the axis itself.
-                let e = if rho > 0.0 {
-                    radial / rho
-                } else {
-                    axis.any_orthonormal_vector()
-                };
-                let profile = Profile {
-                    lo,
-                    hi,
-                    radius_lo,
-                    radius_hi,
-                };
-                // Lifts a normal of the (ρ, h) half-plane into space.
-                let lift = |(nr, nh): (f32, f32)| e * nr + axis * nh;
-                match side {
-                    Side::In => {
-                        profile.inside(rho, h, caps, |facet, n, gap| report(facet, lift(n), gap))
-                    }
-                    Side::Out => {
-                        let (n, gap) = profile.outside(rho, h);
-                        report(0, lift(n), gap);
-                    }
-                }
-            }
+            (Shape::Axisymmetric(f), side) => f.touches(side, x, report),
         }
+    }
+}
+
+fn finite(name: &str, v: Vec3) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{name} must be finite, not {v}"))
+    }
+}
+
+fn direction(name: &str, v: Vec3) -> Result<(), String> {
+    finite(name, v)?;
+    if v.length() > 1e-12 {
+        Ok(())
+    } else {
+        Err(format!("{name} has zero length: give a direction"))
     }
 }
 
@@ -332,21 +246,86 @@ fn positive(name: &str, v: f32) -> Result<(), String> {
     }
 }
 
-/// An axisymmetric shape's half cross-section in the (ρ, h) plane: the
-/// side from (`radius_lo`, `lo`) to (`radius_hi`, `hi`) and the end discs
-/// from the axis to its two ends.
-#[derive(Clone, Copy, Debug)]
-struct Profile {
-    lo: f32,
-    hi: f32,
-    radius_lo: f32,
-    radius_hi: f32,
-}
+impl Frustum {
+    /// Whether its radius is the same at both ends.
+    pub fn is_cylinder(&self) -> bool {
+        self.radius_lo == self.radius_hi
+    }
 
-impl Profile {
+    /// [`Shape::validate`] of a frustum.
+    fn validate(&self) -> Result<(), String> {
+        let Frustum {
+            lo,
+            hi,
+            radius_lo,
+            radius_hi,
+            ..
+        } = *self;
+        finite("centre", self.centre)?;
+        direction("axis", self.axis)?;
+        if lo.is_nan() || hi.is_nan() || lo >= hi {
+            return Err(format!("span must go up (from {lo} to {hi})"));
+        }
+        if self.is_cylinder() {
+            return positive("radius", radius_lo);
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err("a cone needs a finite span".into());
+        }
+        for (name, r) in [("radii[0]", radius_lo), ("radii[1]", radius_hi)] {
+            if !(r >= 0.0 && r.is_finite()) {
+                return Err(format!("{name} must be ≥ 0 and finite, not {r}"));
+            }
+        }
+        if radius_lo.max(radius_hi) > 0.0 {
+            Ok(())
+        } else {
+            Err("a cone needs a radius above 0 at one end".into())
+        }
+    }
+
+    /// [`Shape::extent_from`] of a frustum.
+    fn extent_from(&self, point: Vec3) -> f32 {
+        if !(self.lo.is_finite() && self.hi.is_finite()) {
+            return f32::INFINITY;
+        }
+        let ends = [
+            (self.centre + self.axis * self.lo, self.radius_lo),
+            (self.centre + self.axis * self.hi, self.radius_hi),
+        ];
+        ends.iter()
+            .map(|&(c, r)| (c - point).length() + r)
+            .fold(0.0, f32::max)
+    }
+
+    /// [`Shape::touches`] of a frustum, through its (ρ, h) cross-section:
+    /// `report(facet, normal, gap)`.
+    #[inline]
+    fn touches(&self, side: Side, x: Vec3, mut report: impl FnMut(u32, Vec3, f32)) {
+        let d = x - self.centre;
+        let h = d.dot(self.axis);
+        let radial = d - self.axis * h;
+        let rho = radial.length();
+        // The radial direction; any one on the axis itself.
+        let e = if rho > 0.0 {
+            radial / rho
+        } else {
+            self.axis.any_orthonormal_vector()
+        };
+        // Lifts a normal of the (ρ, h) half-plane into space.
+        let lift = |(nr, nh): (f32, f32)| e * nr + self.axis * nh;
+        match side {
+            Side::In => self.inside(rho, h, |facet, n, gap| report(facet, lift(n), gap)),
+            Side::Out => {
+                let (n, gap) = self.outside(rho, h);
+                report(0, lift(n), gap);
+            }
+        }
+    }
+
     /// The side's unit direction (from lo to hi) and length in (ρ, h).
     fn side(&self) -> ((f32, f32), f32) {
-        if self.radius_lo == self.radius_hi {
+        if self.is_cylinder() {
             return ((0.0, 1.0), self.hi - self.lo);
         }
         let (dr, dh) = (self.radius_hi - self.radius_lo, self.hi - self.lo);
@@ -365,11 +344,12 @@ impl Profile {
     /// a point of the free space past the side's ends lies over a disc (for
     /// a widening end, its projection on the side is on the side), so a
     /// capped end has no rim contact to count twice.
-    fn inside(&self, rho: f32, h: f32, caps: bool, mut f: impl FnMut(u32, (f32, f32), f32)) {
+    fn inside(&self, rho: f32, h: f32, mut f: impl FnMut(u32, (f32, f32), f32)) {
+        let caps = self.caps;
         let ((tr, th), len) = self.side();
         let (dr, dh) = (rho - self.radius_lo, h - self.lo);
         // Below the lo end, above the hi end, the side's own gap.
-        let (below, above, gap) = if self.radius_lo == self.radius_hi {
+        let (below, above, gap) = if self.is_cylinder() {
             (h < self.lo, h > self.hi, self.radius_lo - rho)
         } else {
             let u = dr * tr + dh * th;
@@ -410,7 +390,7 @@ impl Profile {
     fn outside(&self, rho: f32, h: f32) -> ((f32, f32), f32) {
         let ((tr, th), len) = self.side();
         let (lo, hi) = (self.lo, self.hi);
-        let cylinder = self.radius_lo == self.radius_hi;
+        let cylinder = self.is_cylinder();
         let radius_at = |h: f32| {
             if cylinder {
                 self.radius_lo
@@ -497,7 +477,7 @@ mod tests {
     fn a_cone_from_inside_and_outside_matches_its_sampled_surface() {
         let c = Vec3::new(0.5, -1.0, 0.25);
         let (lo, hi, r_lo, r_hi) = (0.0, 2.0, 0.4, 1.5);
-        let shape = Shape::Axisymmetric {
+        let shape = Shape::Axisymmetric(Frustum {
             centre: c,
             axis: Vec3::Y,
             lo,
@@ -505,7 +485,7 @@ mod tests {
             radius_lo: r_lo,
             radius_hi: r_hi,
             caps: true,
-        };
+        });
         let surface = frustum_surface(c, lo, hi, r_lo, r_hi, true);
         let mut rng = 12345u32;
         let mut next = || {
@@ -578,14 +558,16 @@ mod tests {
 
     #[test]
     fn a_drum_pushes_towards_its_axis_and_its_caps_inwards() {
-        let tube = |lo: f32, hi: f32, caps: bool| Shape::Axisymmetric {
-            centre: Vec3::ZERO,
-            axis: Vec3::Z,
-            lo,
-            hi,
-            radius_lo: 2.0,
-            radius_hi: 2.0,
-            caps,
+        let tube = |lo: f32, hi: f32, caps: bool| {
+            Shape::Axisymmetric(Frustum {
+                centre: Vec3::ZERO,
+                axis: Vec3::Z,
+                lo,
+                hi,
+                radius_lo: 2.0,
+                radius_hi: 2.0,
+                caps,
+            })
         };
         let drum = tube(-1.0, 1.0, true);
         // At the rim: the side and one cap, both genuine contacts.
@@ -613,7 +595,7 @@ mod tests {
 
     #[test]
     fn bad_shapes_are_named() {
-        let bad = Shape::Axisymmetric {
+        let bad = Shape::Axisymmetric(Frustum {
             centre: Vec3::ZERO,
             axis: Vec3::ZERO,
             lo: 0.0,
@@ -621,7 +603,7 @@ mod tests {
             radius_lo: 1.0,
             radius_hi: 1.0,
             caps: true,
-        };
+        });
         assert!(bad.validate().unwrap_err().contains("axis has zero length"));
         let bad = Shape::Sphere {
             centre: Vec3::ZERO,

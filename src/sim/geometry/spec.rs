@@ -19,7 +19,7 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use super::{Motion, Rotation, Servo, Shape, Side, Wall, Wiggle};
+use super::{Frustum, Motion, Rotation, Servo, Shape, Side, Wall, Wiggle};
 use crate::sim::WallMaterial;
 
 /// One `[[walls]]` entry.
@@ -252,7 +252,7 @@ impl WallSpec {
                 if caps && !finite {
                     return Err("an endless cylinder has no caps: give span".into());
                 }
-                Shape::Axisymmetric {
+                Shape::Axisymmetric(Frustum {
                     centre: need("centre", self.centre)?,
                     axis: need("axis", self.axis)?,
                     lo,
@@ -260,7 +260,7 @@ impl WallSpec {
                     radius_lo,
                     radius_hi,
                     caps,
-                }
+                })
             }
         };
         shape.validate()?;
@@ -299,7 +299,7 @@ impl WallSpec {
         let own_point = match shape {
             Shape::Plane { point, .. } => point,
             Shape::Block { lo, hi } => 0.5 * (lo + hi),
-            Shape::Sphere { centre, .. } | Shape::Axisymmetric { centre, .. } => centre,
+            Shape::Sphere { centre, .. } | Shape::Axisymmetric(Frustum { centre, .. }) => centre,
         };
         let torque_about = v(self.torque_about)
             .or(rotation.map(|r| r.point))
@@ -341,7 +341,7 @@ mod tests {
         .wall(0)
         .unwrap();
         assert_eq!(w.name, "wall 1");
-        assert!(matches!(w.shape, Shape::Axisymmetric { caps: true, axis, .. } if axis == Vec3::Z));
+        assert!(matches!(w.shape, Shape::Axisymmetric(f) if f.caps && f.axis == Vec3::Z));
         let r = w.motion.rotation.unwrap();
         assert!((r.omega - std::f32::consts::PI).abs() < 1e-6);
         assert!(w.shape.turns_in_place(r.point, r.axis));
