@@ -22,7 +22,7 @@ pub struct Physics {
     pub walls: Arc<Walls>,
     /// The run's step at which the engine's first step is (the walls move
     /// with the run's time, `step · dt`): 0 for a fresh run; a pour's
-    /// rebuild and a restart set it.
+    /// rebuild sets it (checkpoints refuse walls so far).
     pub first_step: u64,
 }
 

@@ -126,13 +126,16 @@ impl<'a> SphereContacts<'a> {
         }
     }
 
+    /// Adds contact `c` with `partner`, its history read and written;
+    /// returns the force and torque it put on this sphere.
     #[inline]
-    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams, k: &PairCoeffs) {
+    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams, k: &PairCoeffs) -> (Vec3, Vec3) {
         let mut h = self.old.find(partner);
         let (f, t) = contact_force(c, p, k, &mut h);
         self.force += f;
         self.torque += t;
         self.new.push(partner, &h);
+        (f, t)
     }
 
     /// Whether a contact with `partner` in tension (δ < 0, only under JKR
@@ -195,11 +198,7 @@ impl<'a> SphereContacts<'a> {
                 if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
                     return;
                 }
-                let mut h = self.old.find(id);
-                let (f, tq) = contact_force(&c, p, &k, &mut h);
-                self.force += f;
-                self.torque += tq;
-                self.new.push(id, &h);
+                let (f, tq) = self.add(id, &c, p, &k);
                 if let Some(loads) = loads.as_deref_mut() {
                     let l = &mut loads[placed.index as usize];
                     let (f, tq) = (f.as_dvec3(), tq.as_dvec3());
