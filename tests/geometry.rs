@@ -555,7 +555,7 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
     common::assert_error(
         &run(&[]),
         2,
-        "1 sphere start overlapping a wall by more than a tenth",
+        "1 sphere starts overlapping a wall by more than a tenth",
     );
     let o = run(&["--wall-overlaps", "remove", "--out", "kept.csv"]);
     let (out, err) = common::text(&o);

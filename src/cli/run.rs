@@ -776,11 +776,15 @@ fn clear_of_walls(
     let name = &params.walls.list[w as usize].name;
     match what {
         super::WallOverlaps::Refuse => Err(Error::invalid(format!(
-            "{} sphere{} start overlapping a wall by more than a tenth of their radius (the \
-             first: sphere {i}, {:.2} r into {name}): place them clear of the walls, or give \
+            "{} start{} overlapping a wall by more than a tenth of the radius (the first: \
+             sphere {i}, {:.2} r into {name}): place them clear of the walls, or give \
              --wall-overlaps remove to drop them",
-            bad.len(),
-            if bad.len() == 1 { "" } else { "s" },
+            if bad.len() == 1 {
+                "1 sphere".to_string()
+            } else {
+                format!("{} spheres", bad.len())
+            },
+            if bad.len() == 1 { "s" } else { "" },
             depth
         ))),
         super::WallOverlaps::Remove => {
