@@ -6,7 +6,8 @@
 //! Between rebuilds a sphere's contacts with other spheres live in the
 //! pairs (`pairs.rs`), and its boundaries' contacts in small
 //! double-buffered tables of [`WALL_SLOTS`] slots (the ground and four
-//! walls: a table never overflows). No K-slot table is kept: at 1 M
+//! walls) plus one per facet of the run's walls of any shape
+//! (`Walls::slots`): a table never overflows. No K-slot table is kept: at 1 M
 //! spheres two of them were 1.15 GB. Before the sort of a rebuild each
 //! pair that is a contact leaves its history in the holding sphere's row of
 //! the handover, in the order the sphere's list held it; the new pairs take
