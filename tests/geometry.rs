@@ -10,7 +10,7 @@ mod common;
 use glam::{Quat, Vec3, Vec4};
 use jostle::engines::EngineKind;
 use jostle::sim::geometry::{WallSpec, Walls};
-use jostle::sim::{ParticleState, Physics, Response, SimParams, Tolerance, compare_states};
+use jostle::sim::{Engine, ParticleState, Physics, Response, SimParams, Tolerance, compare_states};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -299,6 +299,26 @@ fn a_floor_moving_as_a_belt_sets_a_sphere_rolling_at_two_sevenths_of_its_speed()
     }
 }
 
+/// Steps `e` on in 0.1 s pieces (1000 steps of 0.1 ms) until wall
+/// `wall`'s vertical load has stayed within `still` newtons over the last
+/// three pieces, at most `pieces` of them. How long a heap takes to come
+/// to rest depends on the seed (a late slump 1–2 s in is common), so a
+/// fixed length is either long for most seeds or short for some; three
+/// samples, not two, so that a load swinging through the same value twice
+/// does not pass for still. The caller asserts the load afterwards.
+fn run_until_still(e: &mut dyn Engine, wall: usize, still: f64, pieces: usize) {
+    let mut seen: Vec<f64> = Vec::new();
+    for _ in 0..pieces {
+        e.run(1000).unwrap();
+        seen.push(e.wall_loads()[wall].force.y);
+        if let [.., a, b, c] = seen[..] {
+            if a.max(b).max(c) - a.min(b).min(c) <= still {
+                return;
+            }
+        }
+    }
+}
+
 #[test]
 fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
     // 125 spheres settle in a box (block, inside) under strong damping
@@ -336,7 +356,7 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
         .map(|k| k.build(None, &physics, &start).unwrap())
         .collect();
     for e in &mut engines {
-        e.run(16_000).unwrap();
+        run_until_still(e.as_mut(), 0, 1e-4 * weight, 60);
         let l = e.wall_loads()[0];
         assert!(
             (l.force.y + weight).abs() <= 1e-3 * weight,
@@ -391,7 +411,8 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
     let held = with_walls(p, &[&block, &servo]);
     for kind in CPU {
         let mut e = kind.build(None, &held, &settled).unwrap();
-        e.run(14_000).unwrap();
+        e.run(12_000).unwrap();
+        run_until_still(e.as_mut(), 1, 1e-3 * target, 30);
         let lid = e.wall_loads()[1];
         assert!(
             (lid.force.y - target).abs() <= 0.01 * target,
