@@ -311,10 +311,10 @@ fn run_until_still(e: &mut dyn Engine, wall: usize, still: f64, pieces: usize) {
     for _ in 0..pieces {
         e.run(1000).unwrap();
         seen.push(e.wall_loads()[wall].force.y);
-        if let [.., a, b, c] = seen[..] {
-            if a.max(b).max(c) - a.min(b).min(c) <= still {
-                return;
-            }
+        if let [.., a, b, c] = seen[..]
+            && a.max(b).max(c) - a.min(b).min(c) <= still
+        {
+            return;
         }
     }
 }
@@ -614,29 +614,41 @@ fn cpu_seq_and_cpu_grid_agree_in_a_drum_that_turns_and_shakes() {
     let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.6\n\
                 span = [-0.4, 0.4]\nrotate = { axis = [0, 0, 1], omega = 3.0 }\n\
                 wiggle = { amplitude = [0.03, 0, 0], period = 0.05 }";
-    let physics = with_walls(p, &[drum]);
-    assert!(physics.walls.overlapping(&start, 0.0).is_empty());
-    let steps = 2500;
-    let mut runs: Vec<_> = CPU
-        .iter()
-        .map(|k| {
-            let mut e = k.build(None, &physics, &start).unwrap();
-            e.run(steps).unwrap();
-            (e.read_state().unwrap(), e.wall_loads())
-        })
-        .collect();
-    let (grid, grid_loads) = runs.pop().unwrap();
-    let (seq, seq_loads) = runs.pop().unwrap();
-    assert!(
-        seq_loads[0].contacts > 10,
-        "the drum holds them: {:?}",
-        seq_loads[0]
+    // The same drum as a mesh: 96 facets round, 8 rows along, capped.
+    let dir = tempfile::tempdir().unwrap();
+    let tris = jostle::sim::geometry::mesh_shapes::frustum(-0.4, 0.4, 0.6, 0.6, 96, 8, true);
+    let meshed = mesh_entry(
+        dir.path(),
+        "drum",
+        &tris,
+        "rotate = { axis = [0, 0, 1], omega = 3.0 }
+         wiggle = { amplitude = [0.03, 0, 0], period = 0.05 }",
     );
-    let c = compare_states(&seq, &grid, Tolerance::for_response(steps, Response::Dem));
-    assert!(c.agrees(), "cpu-seq and cpu-grid in the drum: {c:?}");
-    assert_eq!(seq_loads[0].contacts, grid_loads[0].contacts);
-    let (a, b) = (seq_loads[0].force, grid_loads[0].force);
-    assert!((a - b).length() <= 1e-3 * a.length(), "{a} vs {b}");
+    for (what, wall) in [("analytic", drum), ("mesh", meshed.as_str())] {
+        let physics = with_walls(p, &[wall]);
+        assert!(physics.walls.overlapping(&start, 0.0).is_empty());
+        let steps = 2500;
+        let mut runs: Vec<_> = CPU
+            .iter()
+            .map(|k| {
+                let mut e = k.build(None, &physics, &start).unwrap();
+                e.run(steps).unwrap();
+                (e.read_state().unwrap(), e.wall_loads())
+            })
+            .collect();
+        let (grid, grid_loads) = runs.pop().unwrap();
+        let (seq, seq_loads) = runs.pop().unwrap();
+        assert!(
+            seq_loads[0].contacts > 10,
+            "the {what} drum holds them: {:?}",
+            seq_loads[0]
+        );
+        let c = compare_states(&seq, &grid, Tolerance::for_response(steps, Response::Dem));
+        assert!(c.agrees(), "cpu-seq and cpu-grid in the {what} drum: {c:?}");
+        assert_eq!(seq_loads[0].contacts, grid_loads[0].contacts);
+        let (a, b) = (seq_loads[0].force, grid_loads[0].force);
+        assert!((a - b).length() <= 1e-3 * a.length(), "{what}: {a} vs {b}");
+    }
 }
 
 #[test]
@@ -681,4 +693,339 @@ fn a_lid_coming_down_on_a_sphere_at_rest_reaches_it_on_both_engines() {
         (pushes[0] - pushes[1]).abs() <= 1e-3 * pushes[0],
         "{pushes:?}"
     );
+}
+
+/// A `[[walls]]` entry for a mesh of `triangles`, written as an STL into
+/// `dir` under `name`, with the TOML `extra` keys.
+fn mesh_entry(dir: &std::path::Path, name: &str, triangles: &[[Vec3; 3]], extra: &str) -> String {
+    let path = dir.join(format!("{name}.stl"));
+    jostle::io::mesh_file::write_stl(&path, triangles).unwrap();
+    format!(
+        "name = '{name}'\nshape = 'mesh'\nfile = '{}'\n{extra}",
+        path.display()
+    )
+}
+
+#[test]
+fn a_triangulated_floor_is_the_plane_whether_its_triangles_are_small_or_large() {
+    // The thrown, spinning sphere of the plane test above, and a sphere at
+    // rest on a belt: on a mesh floor of 2 cm triangles (a fifth of the
+    // sphere's radius: its contact moves over hundreds of them, across
+    // edges and six-triangle corners) and of two 2 m triangles, as on the
+    // analytic plane, within 1 % (of the value, or of the speed the run
+    // has: 1 m/s).
+    let dir = tempfile::tempdir().unwrap();
+    let p = SimParams {
+        ground_height: -1e3,
+        rolling_friction: 0.0,
+        tangential_damping: 100.0,
+        ..common::full_model(7)
+    };
+    let r = 0.1;
+    let thrown = one(
+        &p,
+        Vec3::new(0.0, 0.12, 0.0),
+        r,
+        Vec3::new(0.8, -0.5, 0.3),
+        Vec3::new(0.0, 4.0, -9.0),
+    );
+    let e_star = p.youngs / (1.0 - p.poisson * p.poisson);
+    let delta = (p.mass_of(r) * 9.81 / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
+    let resting = one(
+        &p,
+        Vec3::new(0.0, r - delta, 0.0),
+        r,
+        Vec3::ZERO,
+        Vec3::ZERO,
+    );
+    let plane = "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, 1, 0]";
+    let belt = "velocity = [1, 0, 0]";
+    let fine = jostle::sim::geometry::mesh_shapes::grid_square([-1.0, -1.0], [1.0, 1.0], 0.0, 100);
+    let coarse = jostle::sim::geometry::mesh_shapes::grid_square([-1.0, -1.0], [1.0, 1.0], 0.0, 1);
+    for (name, tris) in [("fine", &fine), ("coarse", &coarse)] {
+        for (start, moving, steps) in [(&thrown, "", 3000), (&resting, belt, 2400)] {
+            let analytic = with_walls(p, &[&format!("{plane}\n{moving}")]);
+            let mesh = with_walls(p, &[&mesh_entry(dir.path(), name, tris, moving)]);
+            for kind in CPU {
+                let mut a = kind.build(None, &analytic, start).unwrap();
+                let mut m = kind.build(None, &mesh, start).unwrap();
+                let mut most = 0;
+                for _ in 0..steps / 100 {
+                    a.run(100).unwrap();
+                    m.run(100).unwrap();
+                    most = most.max(m.wall_loads()[0].contacts);
+                }
+                assert_eq!(most, 1, "{name}, {}: one contact at most", kind.name());
+                let (a, m) = (a.read_state().unwrap(), m.read_state().unwrap());
+                for (x, y, what) in [
+                    (
+                        a.positions[0].truncate(),
+                        m.positions[0].truncate(),
+                        "position",
+                    ),
+                    (
+                        a.velocities[0].truncate(),
+                        m.velocities[0].truncate(),
+                        "velocity",
+                    ),
+                    (
+                        a.omegas[0].truncate() * r,
+                        m.omegas[0].truncate() * r,
+                        "spin × r",
+                    ),
+                ] {
+                    assert!(
+                        (x - y).length() <= 0.01 * x.length().max(0.1),
+                        "{name} mesh{moving}, {}: {what} {y}, {x} on the plane",
+                        kind.name()
+                    );
+                }
+                assert!(
+                    a.velocities[0].x.abs() > 0.2,
+                    "it moved: {:?}",
+                    a.velocities[0]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_sphere_on_a_corner_of_six_triangles_rests_on_one_contact() {
+    // A sphere at rest on the centre of a hexagon of six triangles, and
+    // others on an edge and on a face of it: each sits at its Hertz
+    // overlap against one contact (six would hold it higher, at 6^(-2/3)
+    // of it), and the mesh carries their weight (1 %).
+    let dir = tempfile::tempdir().unwrap();
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(5)
+    };
+    let r = 0.05;
+    let m = p.mass_of(r);
+    let e_star = p.youngs / (1.0 - p.poisson * p.poisson);
+    let delta = (m * 9.81 / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
+    let hexagon = mesh_entry(
+        dir.path(),
+        "hexagon",
+        &jostle::sim::geometry::mesh_shapes::hexagon(0.1),
+        "",
+    );
+    let physics = with_walls(p, &[&hexagon]);
+    for at in [
+        Vec3::ZERO,
+        Vec3::new(0.03, 0.0, 0.0),
+        Vec3::new(0.04, 0.0, -0.01),
+    ] {
+        let start = one(&p, at + Vec3::Y * (r - delta), r, Vec3::ZERO, Vec3::ZERO);
+        for kind in CPU {
+            let mut e = kind.build(None, &physics, &start).unwrap();
+            e.run(3000).unwrap();
+            let s = e.read_state().unwrap();
+            let sunk = r - s.positions[0].y;
+            assert!(
+                (sunk - delta).abs() <= 0.01 * delta,
+                "{}, at {at}: overlap {sunk}, Hertz {delta}",
+                kind.name()
+            );
+            let l = e.wall_loads()[0];
+            let weight = f64::from(m) * 9.81;
+            assert_eq!(l.contacts, 1, "{}, at {at}", kind.name());
+            assert!((l.force.y + weight).abs() <= 0.01 * weight, "{l:?}");
+        }
+    }
+}
+
+#[test]
+fn spheres_on_a_triangulated_incline_do_not_creep() {
+    // A 20° incline (μ = 0.5 > tan 20°, rolling resistance 0.6 > tan 20°)
+    // made of triangles a third of a sphere's radius: spheres set down on
+    // a face, across an edge and on a corner hold still, as on the
+    // analytic plane: from 0.3 s to 2.3 s they move less than 10⁻³ r.
+    // Their tangential and rolling springs load as they settle and then
+    // hold; the contact keeps one history id over the whole flat mesh (a
+    // unit test in sim/geometry/mesh.rs checks the id is the same
+    // anywhere on a grid), so a sphere over an edge or a corner holds as
+    // one on a face does.
+    let dir = tempfile::tempdir().unwrap();
+    // Normal damping both ways (as the bed above), so that they come to
+    // rest on the incline within the first 0.3 s.
+    let p = SimParams {
+        ground_height: -1e3,
+        rolling_friction: 0.6,
+        damping: 40.0,
+        damping_mode: 1,
+        ..common::full_model(21)
+    };
+    let r = 0.03;
+    let e_star = p.youngs / (1.0 - p.poisson * p.poisson);
+    let load = p.mass_of(r) * 9.81 * 20f32.to_radians().cos();
+    let delta = (load / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
+    let cell = 0.01;
+    let n = 40;
+    let half = cell * n as f32 / 2.0;
+    let tris =
+        jostle::sim::geometry::mesh_shapes::grid_square([-half, -half], [half, half], 0.0, n);
+    let incline = mesh_entry(
+        dir.path(),
+        "incline",
+        &tris,
+        "orient = { axis = [0, 0, 1], degrees = 20 }",
+    );
+    let turn = Quat::from_rotation_z(20f32.to_radians());
+    let normal = turn * Vec3::Y;
+    let plane = format!(
+        "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [{}, {}, {}]",
+        normal.x, normal.y, normal.z
+    );
+    // On a face, across an edge, on a corner (in the incline's frame),
+    // 3 r apart, at their Hertz overlap.
+    let spots = [
+        Vec3::new(-0.093, 0.0, -0.0965),
+        Vec3::new(0.0, 0.0, -0.0032),
+        Vec3::new(0.1, 0.0, 0.1),
+    ];
+    let start = ParticleState {
+        positions: spots
+            .iter()
+            .map(|s| (turn * (*s + Vec3::Y * (r - delta))).extend(r))
+            .collect(),
+        velocities: vec![Vec3::ZERO.extend(p.mass_of(r)); 3],
+        omegas: vec![Vec4::ZERO; 3],
+        colours: vec![Vec4::ONE; 3],
+    };
+    for (what, wall) in [("mesh", &incline), ("plane", &plane)] {
+        let physics = with_walls(p, &[wall]);
+        for kind in CPU {
+            let mut e = kind.build(None, &physics, &start).unwrap();
+            e.run(3000).unwrap();
+            let before = e.read_state().unwrap();
+            e.run(20_000).unwrap();
+            let after = e.read_state().unwrap();
+            for (k, (a, b)) in before.positions.iter().zip(&after.positions).enumerate() {
+                let moved = (b.truncate() - a.truncate()).length();
+                assert!(
+                    moved < 1e-3 * r,
+                    "{what}, {}: sphere {k} crept {:.2e} r",
+                    kind.name(),
+                    moved / r
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_case_files_mesh_is_read_beside_it_and_broken_meshes_are_named() {
+    // A case whose mesh (relative to the case file) is a funnel: a cone
+    // of 24 facets, open at the bottom, about the default block of
+    // spheres (those it cuts through removed); it runs, and the mesh's
+    // force is written. Then what is wrong with a
+    // mesh, each in one line naming the file.
+    let dir = tempfile::tempdir().unwrap();
+    let cases = dir.path().join("cases");
+    std::fs::create_dir(&cases).unwrap();
+    let funnel = jostle::sim::geometry::mesh_shapes::frustum(0.0, 0.3, 0.06, 0.25, 24, 2, false);
+    jostle::io::mesh_file::write_stl(&cases.join("funnel.stl"), &funnel).unwrap();
+    let case = "[model]\nresponse = 'dem'\n[[walls]]\nname = 'funnel'\nshape = 'mesh'\n\
+                file = 'funnel.stl'\norient = { axis = [1, 0, 0], degrees = -90 }\n\
+                translate = [0, 0.3, 0]\n";
+    std::fs::write(cases.join("funnel.toml"), case).unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "cases/funnel.toml",
+            "-n",
+            "40",
+            "-s",
+            "200",
+            "--wall-forces",
+            "f.csv",
+            "--wall-overlaps",
+            "remove",
+            "-q",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(err.contains("into funnel"), "{err}");
+    assert!(out.contains(" funnel: force ("), "{out}");
+    assert!(dir.path().join("f.csv").exists());
+    let bad = |name: &str, bytes: &[u8], want: &str| {
+        std::fs::write(cases.join(name), bytes).unwrap();
+        std::fs::write(cases.join("bad.toml"), case.replace("funnel.stl", name)).unwrap();
+        let o = common::jostle(
+            dir.path(),
+            &["run", "cases/bad.toml", "-n", "10", "-s", "5"],
+        );
+        common::assert_error(&o, 2, want);
+        let (_, err) = common::text(&o);
+        assert!(err.contains(name) && err.lines().count() <= 2, "{err}");
+    };
+    let mut cut = std::fs::read(cases.join("funnel.stl")).unwrap();
+    cut.truncate(cut.len() - 7);
+    bad(
+        "cut.stl",
+        &cut,
+        "header says 96 triangles (4884 bytes) but the file has 4877",
+    );
+    bad(
+        "holes.obj",
+        b"v 0 0 0\nv 1 0 0\nf 1 2 9\n",
+        "index out of bounds",
+    );
+    bad(
+        "nan.obj",
+        b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n",
+        "triangle 1 has a corner that is not a finite",
+    );
+    bad("empty.stl", b"", "0 bytes: too short for a binary STL");
+    bad("points.obj", b"v 0 0 0\nv 1 0 0\n", "has no triangles");
+    // A zero-area triangle is left out, with a warning that counts it.
+    let mut obj = String::new();
+    for t in &funnel {
+        for v in t {
+            obj += &format!("v {} {} {}\n", v.x, v.y, v.z);
+        }
+    }
+    obj += "v 0 0 0\nv 1 0 0\nv 2 0 0\n";
+    for k in 0..=funnel.len() {
+        obj += &format!("f {} {} {}\n", 3 * k + 1, 3 * k + 2, 3 * k + 3);
+    }
+    std::fs::write(cases.join("flat.obj"), obj).unwrap();
+    std::fs::write(
+        cases.join("flat.toml"),
+        case.replace("funnel.stl", "flat.obj"),
+    )
+    .unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "cases/flat.toml",
+            "-n",
+            "10",
+            "-s",
+            "5",
+            "--wall-overlaps",
+            "remove",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        err.contains("wall funnel: 1 zero-area triangles of its mesh are left out"),
+        "{err}"
+    );
+    std::fs::write(
+        cases.join("side.toml"),
+        case.replace("shape = 'mesh'", "shape = 'mesh'\nside = 'in'"),
+    )
+    .unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &["run", "cases/side.toml", "-n", "10", "-s", "5"],
+    );
+    common::assert_error(&o, 2, "a mesh has no side");
 }

@@ -813,9 +813,13 @@ fn clear_of_walls(
 }
 
 /// Refuses what walls of any shape do not support yet (checkpoints), and
-/// `--wall-forces` without walls; returns the steps between wall-force
-/// rows, if they are wanted. Makes sure the file can be written.
+/// `--wall-forces` without walls; says what the walls' meshes left out;
+/// returns the steps between wall-force rows, if they are wanted. Makes
+/// sure the file can be written.
 fn check_walls(a: &RunArgs, ckpt: &Checkpointing, params: &Physics) -> Result<Option<u32>, Error> {
+    for w in params.walls.warnings() {
+        eprintln!("jostle: warning: {w}");
+    }
     if !params.walls.is_empty() && (ckpt.path.is_some() || ckpt.restart.is_some()) {
         return Err(Error::invalid(
             "checkpoints do not hold the walls of [[walls]] yet: run without --checkpoint",

@@ -16,6 +16,7 @@ mod csv_state;
 pub mod format;
 pub mod frame;
 pub mod lammps;
+pub mod mesh_file;
 pub mod ply;
 pub mod text;
 pub mod trajectory;

@@ -51,12 +51,14 @@ impl Case {
     pub fn parse(text: &str, path: &Path) -> Result<Self, Error> {
         let mut settings: Settings = toml::from_str(text).map_err(|e| syntax(path, text, &e))?;
         let dir = path.parent().unwrap_or(Path::new(""));
+        let meshes = settings.walls.iter_mut().map(|w| &mut w.file);
         for p in [
             &mut settings.run.init,
             &mut settings.run.out,
             &mut settings.run.wall_forces,
         ]
         .into_iter()
+        .chain(meshes)
         .flatten()
         {
             if p.is_relative() {

@@ -37,7 +37,8 @@ pub const WALLS: [u32; 4] = [u32::MAX - 2, u32::MAX - 3, u32::MAX - 4, u32::MAX 
 /// The largest sphere id a table can name (the ground's, the box walls'
 /// and the `[[walls]]`' facets' ids, `sim::geometry::wall_id`, sit above
 /// it).
-pub const MAX_SPHERE_ID: u32 = u32::MAX - 1024;
+/// 2²⁴ ids are kept for them: meshes take one id per patch (4 each).
+pub const MAX_SPHERE_ID: u32 = u32::MAX - (1 << 24);
 
 /// The contact history of N spheres in their original order, K slots a
 /// sphere laid out as one buffer of [`ContactTables`]: what moves between

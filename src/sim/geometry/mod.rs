@@ -11,11 +11,14 @@
 //! (a face a sphere can touch apart from the others) is a contact partner
 //! of its own in the history tables: id [`wall_id`]`(wall, facet)`.
 
+pub mod mesh;
+pub mod mesh_shapes;
 mod motion;
 mod servo;
 mod shape;
 mod spec;
 
+pub use mesh::TriMesh;
 pub use motion::{Motion, Pose, Rotation, Wiggle};
 pub use servo::{Servo, Servos};
 pub use shape::{Frustum, Shape, Side, Touch};
@@ -27,20 +30,24 @@ use super::WallMaterial;
 
 /// The most walls a run may have.
 pub const MAX_WALLS: usize = 64;
-/// History ids per wall: one for each facet it may have.
+/// History ids per analytic wall: one for each facet it may have (a mesh
+/// takes [`TriMesh::ids`]).
 pub const FACET_IDS: u32 = 8;
 /// The first wall's first facet's id in the contact tables; the others
-/// count down from it (below the ground's and the box walls').
+/// count down from it (below the ground's and the box walls'), each wall's
+/// after the one before's ([`Walls::first_ids`]), down to just above
+/// [`MAX_SPHERE_ID`](crate::sim::history::MAX_SPHERE_ID).
 pub const FIRST_WALL_ID: u32 = u32::MAX - 16;
 
 /// The overlap with a wall, over the sphere's radius, past which a start
 /// state is refused (or its spheres removed) by [`Walls::overlapping`].
 pub const START_OVERLAP: f32 = 0.1;
 
-/// The contact-history id of facet `facet` of wall `wall`.
+/// The contact-history id of facet `facet` of a wall whose ids start
+/// `first` below [`FIRST_WALL_ID`].
 #[inline]
-pub fn wall_id(wall: u32, facet: u32) -> u32 {
-    FIRST_WALL_ID - (wall * FACET_IDS + facet)
+pub fn wall_id(first: u32, facet: u32) -> u32 {
+    FIRST_WALL_ID - (first + facet)
 }
 
 /// One wall: its shape, the side the spheres are on, how it moves, what it
@@ -76,6 +83,8 @@ pub struct Walls {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placed<'a> {
     pub index: u32,
+    /// Where its history ids start ([`wall_id`]).
+    pub first_id: u32,
     pub wall: &'a Wall,
     pub pose: Pose,
     pub present: bool,
@@ -166,13 +175,25 @@ impl Walls {
         (self, own)
     }
 
+    /// Where each wall's history ids start: after the one before's
+    /// ([`Shape::ids`]).
+    pub fn first_ids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.list.iter().scan(0u32, |next, w| {
+            let first = *next;
+            *next = next.saturating_add(w.shape.ids());
+            Some(first)
+        })
+    }
+
     /// Every wall at time `t` (s).
     pub fn at(&self, t: f64) -> Vec<Placed<'_>> {
         self.list
             .iter()
+            .zip(self.first_ids())
             .enumerate()
-            .map(|(k, w)| Placed {
+            .map(|(k, (w, first_id))| Placed {
                 index: k as u32,
+                first_id,
                 wall: w,
                 pose: w.motion.pose(t),
                 present: w.motion.present(t),
@@ -224,7 +245,8 @@ impl Walls {
         out
     }
 
-    /// Checks what no single wall can: the count.
+    /// Checks what no single wall can: the count, and that their history
+    /// ids fit between the spheres' and the ground's.
     pub fn validate(&self) -> Result<(), String> {
         if self.list.len() > MAX_WALLS {
             return Err(format!(
@@ -232,7 +254,33 @@ impl Walls {
                 self.list.len()
             ));
         }
+        let ids: u64 = self.list.iter().map(|w| u64::from(w.shape.ids())).sum();
+        let room = u64::from(FIRST_WALL_ID - crate::sim::history::MAX_SPHERE_ID);
+        if ids > room {
+            return Err(format!(
+                "the walls' meshes have {} smooth patches in all: at most {} are supported \
+                 (a patch is a piece of surface without a crease of {}° or more)",
+                ids / u64::from(mesh::MESH_CONTACTS),
+                room / u64::from(mesh::MESH_CONTACTS),
+                mesh::CREASE_DEGREES
+            ));
+        }
         Ok(())
+    }
+
+    /// What a user should hear about the walls once (zero-area triangles
+    /// left out of a mesh).
+    pub fn warnings(&self) -> Vec<String> {
+        self.list
+            .iter()
+            .filter_map(|w| match &w.shape {
+                Shape::Mesh(m) if m.skipped > 0 => Some(format!(
+                    "wall {}: {} zero-area triangles of its mesh are left out",
+                    w.name, m.skipped
+                )),
+                _ => None,
+            })
+            .collect()
     }
 }
 
@@ -254,7 +302,7 @@ impl Placed<'_> {
                 point: self.pose.to_world(t.point),
                 ..t
             };
-            f(wall_id(self.index, t.facet), touch);
+            f(wall_id(self.first_id, t.facet), touch);
         });
     }
 
@@ -310,6 +358,7 @@ mod tests {
         });
         assert_eq!(seen.len(), 1);
         assert_eq!(seen[0].0, wall_id(0, 0));
+        assert_eq!(walls.first_ids().collect::<Vec<_>>(), [0]);
         let v = placed[0].pose.velocity_at(seen[0].1.point);
         assert!((v - Vec3::new(6.0, 0.0, 0.0)).length() < 1e-4, "{v}");
         // The same drum turning about another axis, and a sliding box.

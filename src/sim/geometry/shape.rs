@@ -12,7 +12,12 @@
 //! contact with it, at the closest point of its surface — never two for a
 //! shared edge.
 
+use std::sync::Arc;
+
 use glam::Vec3;
+
+use super::FACET_IDS;
+use super::mesh::{MESH_CONTACTS, TriMesh};
 
 /// Which side of a region's surface the spheres are on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -35,7 +40,7 @@ pub struct Touch {
 
 /// A shape in its own frame. Vectors are unit length once built
 /// ([`Shape::validate`] checks, [`Shape::normalised`] makes them so).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// The infinite plane through `point`; the spheres are on the side
     /// `normal` points to.
@@ -46,6 +51,8 @@ pub enum Shape {
     Sphere { centre: Vec3, radius: f32 },
     /// A cylinder or a cone ([`Frustum`]).
     Axisymmetric(Frustum),
+    /// A triangle surface, met from either side ([`TriMesh`]).
+    Mesh(Arc<TriMesh>),
 }
 
 /// The frustum about the line through `centre` along `axis` from `lo` to
@@ -77,6 +84,7 @@ impl Shape {
             Shape::Sphere { .. } => "sphere",
             Shape::Axisymmetric(f) if f.is_cylinder() => "cylinder",
             Shape::Axisymmetric(_) => "cone",
+            Shape::Mesh(_) => "mesh",
         }
     }
 
@@ -104,6 +112,8 @@ impl Shape {
                 positive("radius", radius)
             }
             Shape::Axisymmetric(f) => f.validate(),
+            // Checked as it was built (`TriMesh::new`).
+            Shape::Mesh(_) => Ok(()),
         }
     }
 
@@ -112,7 +122,7 @@ impl Shape {
         match &mut self {
             Shape::Plane { normal, .. } => *normal = normal.normalize(),
             Shape::Axisymmetric(f) => f.axis = f.axis.normalize(),
-            Shape::Block { .. } | Shape::Sphere { .. } => {}
+            Shape::Block { .. } | Shape::Sphere { .. } | Shape::Mesh(_) => {}
         }
         self
     }
@@ -125,7 +135,17 @@ impl Shape {
         match (self, side) {
             (Shape::Block { .. }, Side::In) => 6,
             (Shape::Axisymmetric(_), Side::In) => 3,
+            (Shape::Mesh(_), _) => MESH_CONTACTS,
             _ => 1,
+        }
+    }
+
+    /// Contact-history ids the shape's facets take: [`FACET_IDS`], or a
+    /// mesh's [`TriMesh::ids`].
+    pub fn ids(&self) -> u32 {
+        match self {
+            Shape::Mesh(m) => m.ids(),
+            _ => FACET_IDS,
         }
     }
 
@@ -139,27 +159,29 @@ impl Shape {
             (d - dir * d.dot(dir)).length() <= 1e-5 * (1.0 + p.length())
         };
         let parallel = |a: Vec3, b: Vec3| a.cross(b).length() <= 1e-6;
-        match *self {
-            Shape::Plane { normal, .. } => parallel(axis, normal),
+        match self {
+            Shape::Plane { normal, .. } => parallel(axis, *normal),
             Shape::Sphere { centre, .. } => {
-                (point - centre).length() <= 1e-5 * (1.0 + centre.length())
+                (point - *centre).length() <= 1e-5 * (1.0 + centre.length())
             }
             Shape::Axisymmetric(f) => parallel(axis, f.axis) && on_line(f.centre, f.axis),
-            Shape::Block { .. } => false,
+            // A mesh's facets move as it turns, even a drum's.
+            Shape::Block { .. } | Shape::Mesh(_) => false,
         }
     }
 
     /// The largest distance of the shape's surface from `point`; infinite
     /// for an unbounded shape (a plane, an endless tube).
     pub fn extent_from(&self, point: Vec3) -> f32 {
-        match *self {
+        match self {
             Shape::Plane { .. } => f32::INFINITY,
             Shape::Block { lo, hi } => {
-                let far = (lo - point).abs().max((hi - point).abs());
+                let far = (*lo - point).abs().max((*hi - point).abs());
                 far.length()
             }
-            Shape::Sphere { centre, radius } => (centre - point).length() + radius,
+            Shape::Sphere { centre, radius } => (*centre - point).length() + radius,
             Shape::Axisymmetric(f) => f.extent_from(point),
+            Shape::Mesh(m) => m.extent_from(point),
         }
     }
 
@@ -179,16 +201,16 @@ impl Shape {
                 });
             }
         };
-        match (*self, side) {
-            (Shape::Plane { point, normal }, _) => report(0, normal, (x - point).dot(normal)),
-            (Shape::Block { lo, hi }, Side::In) => {
+        match (self, side) {
+            (&Shape::Plane { point, normal }, _) => report(0, normal, (x - point).dot(normal)),
+            (&Shape::Block { lo, hi }, Side::In) => {
                 for a in 0..3 {
                     let e = Vec3::AXES[a];
                     report(2 * a as u32, e, x[a] - lo[a]);
                     report(2 * a as u32 + 1, -e, hi[a] - x[a]);
                 }
             }
-            (Shape::Block { lo, hi }, Side::Out) => {
+            (&Shape::Block { lo, hi }, Side::Out) => {
                 let q = x.clamp(lo, hi);
                 let d = x - q;
                 let dist = d.length();
@@ -207,7 +229,7 @@ impl Shape {
                     report(0, if below { -e } else { e }, -depth);
                 }
             }
-            (Shape::Sphere { centre, radius }, side) => {
+            (&Shape::Sphere { centre, radius }, side) => {
                 let d = x - centre;
                 let dist = d.length();
                 let out = if dist > 0.0 { d / dist } else { Vec3::Y };
@@ -217,6 +239,7 @@ impl Shape {
                 }
             }
             (Shape::Axisymmetric(f), side) => f.touches(side, x, report),
+            (Shape::Mesh(m), _) => m.touches(x, r, near, report),
         }
     }
 }

@@ -14,12 +14,23 @@
 //! span = [-0.05, 0.05]   # along the axis from the centre; default endless
 //! caps = true            # closed ends (default: true when the span is finite)
 //! rotate = { axis = [0, 0, 1], point = [0, 0, 0], period = 2.0 }
+//!
+//! [[walls]]
+//! name = "chute"
+//! shape = "mesh"
+//! file = "chute.stl"     # .stl (binary or ASCII) or .obj, relative to the case file
+//! scale = 0.001          # on load, first: millimetres to metres (default 1)
+//! orient = { axis = [1, 0, 0], degrees = -90 }   # then about the origin (default none)
+//! translate = [0, 0.2, 0]                        # then moved (default none)
 //! ```
 
-use glam::Vec3;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::{Frustum, Motion, Rotation, Servo, Shape, Side, Wall, Wiggle};
+use super::{Frustum, Motion, Rotation, Servo, Shape, Side, TriMesh, Wall, Wiggle};
 use crate::sim::WallMaterial;
 
 /// One `[[walls]]` entry.
@@ -29,7 +40,7 @@ pub struct WallSpec {
     /// Its name in the wall-force output. Default `wall K` (K from 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
-    /// `plane`, `block`, `sphere`, `cylinder` or `cone`. Required.
+    /// `plane`, `block`, `sphere`, `cylinder`, `cone` or `mesh`. Required.
     #[serde(default)]
     pub shape: String,
     /// `in` (the spheres are inside: a drum, a hopper, a box) or `out`
@@ -70,6 +81,21 @@ pub struct WallSpec {
     /// cylinder, cone: closed ends. Default true for a finite span.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub caps: Option<bool>,
+    /// mesh: the file, `.stl` (binary or ASCII) or `.obj` (relative to
+    /// the case file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// mesh: a factor its coordinates are multiplied by on load, first.
+    /// Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f32>,
+    /// mesh: a rotation about the origin on load, after the scale.
+    /// Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orient: Option<OrientSpec>,
+    /// mesh: a displacement on load, last. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translate: Option<[f32; 3]>,
     /// Steady velocity, m/s. Default still.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity: Option<[f32; 3]>,
@@ -150,6 +176,15 @@ pub struct RotateSpec {
     pub period: Option<f32>,
 }
 
+/// `orient = { axis = [x, y, z], degrees = a }`: a mesh turned on load by
+/// `a` degrees about `axis` through the origin (right-handed).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrientSpec {
+    pub axis: [f32; 3],
+    pub degrees: f32,
+}
+
 /// `wiggle = { amplitude = [ax, ay, az], period = T }`: A·sin(2πt/T).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -182,10 +217,15 @@ impl WallSpec {
             "sphere" => &["centre", "radius"],
             "cylinder" => &["centre", "axis", "radius", "span", "caps"],
             "cone" => &["centre", "axis", "radii", "span", "caps"],
-            "" => return Err("shape is missing: plane, block, sphere, cylinder or cone".into()),
+            "mesh" => &["file", "scale", "orient", "translate"],
+            "" => {
+                return Err(
+                    "shape is missing: plane, block, sphere, cylinder, cone or mesh".into(),
+                );
+            }
             other => {
                 return Err(format!(
-                    "unknown shape {other}: plane, block, sphere, cylinder or cone"
+                    "unknown shape {other}: plane, block, sphere, cylinder, cone or mesh"
                 ));
             }
         };
@@ -200,6 +240,10 @@ impl WallSpec {
             ("radii", self.radii.is_some()),
             ("span", self.span.is_some()),
             ("caps", self.caps.is_some()),
+            ("file", self.file.is_some()),
+            ("scale", self.scale.is_some()),
+            ("orient", self.orient.is_some()),
+            ("translate", self.translate.is_some()),
         ];
         if let Some((key, _)) = given.iter().find(|(k, g)| *g && !uses.contains(k)) {
             return Err(format!(
@@ -211,6 +255,9 @@ impl WallSpec {
         let side = match (self.shape.as_str(), self.side.as_deref()) {
             ("plane", Some(_)) => {
                 return Err("a plane has no side: its normal points to the spheres".into());
+            }
+            ("mesh", Some(_)) => {
+                return Err("a mesh has no side: spheres meet it from either side".into());
             }
             (_, None | Some("in")) => Side::In,
             (_, Some("out")) => Side::Out,
@@ -236,6 +283,7 @@ impl WallSpec {
                 centre: need("centre", self.centre)?,
                 radius: self.radius.ok_or("a sphere needs radius")?,
             },
+            "mesh" => Shape::Mesh(Arc::new(self.mesh()?)),
             kind => {
                 let cylinder = kind == "cylinder";
                 let (lo, hi) = span(cylinder)?;
@@ -296,10 +344,11 @@ impl WallSpec {
             until: self.until.unwrap_or(f64::INFINITY),
         };
         motion.validate()?;
-        let own_point = match shape {
-            Shape::Plane { point, .. } => point,
-            Shape::Block { lo, hi } => 0.5 * (lo + hi),
-            Shape::Sphere { centre, .. } | Shape::Axisymmetric(Frustum { centre, .. }) => centre,
+        let own_point = match &shape {
+            &Shape::Plane { point, .. } => point,
+            &Shape::Block { lo, hi } => 0.5 * (lo + hi),
+            &Shape::Sphere { centre, .. } | &Shape::Axisymmetric(Frustum { centre, .. }) => centre,
+            Shape::Mesh(m) => 0.5 * (m.lo + m.hi),
         };
         let torque_about = v(self.torque_about)
             .or(rotation.map(|r| r.point))
@@ -321,6 +370,43 @@ impl WallSpec {
             body: 0,
             servo,
         })
+    }
+}
+
+impl WallSpec {
+    /// A mesh entry's triangles, read, transformed (scale, orient,
+    /// translate) and welded.
+    fn mesh(&self) -> Result<TriMesh, String> {
+        let path = self
+            .file
+            .as_ref()
+            .ok_or("a mesh needs file = \"….stl\" or \"….obj\"")?;
+        let scale = self.scale.unwrap_or(1.0);
+        if !(scale > 0.0 && scale.is_finite()) {
+            return Err(format!("scale must be > 0 and finite, not {scale}"));
+        }
+        let turn = match &self.orient {
+            None => Quat::IDENTITY,
+            Some(o) => {
+                let axis = Vec3::from(o.axis);
+                if !(axis.is_finite() && axis.length() > 1e-12) {
+                    return Err("orient: the axis has zero length: give a direction".into());
+                }
+                if !o.degrees.is_finite() {
+                    return Err(format!("orient: degrees must be finite, not {}", o.degrees));
+                }
+                Quat::from_axis_angle(axis.normalize(), o.degrees.to_radians())
+            }
+        };
+        let shift = Vec3::from(self.translate.unwrap_or([0.0; 3]));
+        if !shift.is_finite() {
+            return Err("translate must be finite".into());
+        }
+        let triangles: Vec<[Vec3; 3]> = crate::io::mesh_file::read_triangles(path)?
+            .into_iter()
+            .map(|t| t.map(|v| turn * (v * scale) + shift))
+            .collect();
+        TriMesh::new(&triangles).map_err(|e| format!("mesh {}: {e}", path.display()))
     }
 }
 
