@@ -1029,3 +1029,183 @@ fn a_case_files_mesh_is_read_beside_it_and_broken_meshes_are_named() {
     );
     common::assert_error(&o, 2, "a mesh has no side");
 }
+
+#[test]
+fn falling_spheres_leave_through_an_outlet_when_free_fall_says_on_every_engine() {
+    // A column of spheres 0.16 m apart falling freely (nothing touches):
+    // an outlet below y = 0 looked at every 10 steps takes, at each look,
+    // exactly those whose free fall (the integrator's: y₀ − g·dt²·n(n+1)/2
+    // after n steps) has crossed it, with their mass; with an inlet they
+    // come back in at rest and N stays. On every engine (outlets need no
+    // wall: the GPU engines run them too).
+    // A long step: nothing touches, and the GPU engines on a CPU driver
+    // take their time.
+    let p = SimParams {
+        ground_height: -1e3,
+        dt: 1e-3,
+        ..common::full_model(19)
+    };
+    let n = 24;
+    let start = ParticleState {
+        positions: (0..n)
+            .map(|k| Vec4::new(0.0, 0.1 + 0.16 * k as f32, 0.0, 0.05 + 0.001 * k as f32))
+            .collect(),
+        velocities: (0..n)
+            .map(|k| Vec3::ZERO.extend(p.mass_of(0.05 + 0.001 * k as f32)))
+            .collect(),
+        omegas: vec![Vec4::ZERO; n],
+        colours: vec![Vec4::ONE; n],
+    };
+    let below = "shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, -1, 0]";
+    let with_inlet = format!("{below}\nreinsert = {{ lo = [5, 0, -1], hi = [7, 20, 1] }}");
+    let outlet = |t: &str| {
+        toml::from_str::<jostle::sim::geometry::OutletSpec>(t)
+            .unwrap()
+            .outlet(0)
+            .unwrap()
+    };
+    let (every, looks) = (10u32, 60u32);
+    let dt = f64::from(p.dt);
+    let fallen = |steps: u64| {
+        let drop = 9.81 * dt * dt * (steps * (steps + 1)) as f64 / 2.0;
+        start
+            .positions
+            .iter()
+            .filter(|q| f64::from(q.y) - drop < 0.0)
+            .count()
+    };
+    let gpu = common::gpu();
+    for kind in EngineKind::ALL {
+        for (text, back) in [(below, false), (with_inlet.as_str(), true)] {
+            let inner = kind.build(Some(&gpu), p, &start).unwrap();
+            let mut e = jostle::engines::OutletEngine::new(
+                kind,
+                Some(&gpu),
+                Physics::single(p),
+                inner,
+                vec![outlet(text)],
+                every,
+            )
+            .unwrap();
+            e.run(every * looks).unwrap();
+            let mut total = 0;
+            for (k, l) in e.looks().iter().enumerate() {
+                assert_eq!(l.step, u64::from(every) * (k as u64 + 1));
+                let t = l.tallies[0];
+                let want = fallen(l.step) - total;
+                assert_eq!(t.count as usize, want, "{}: look {k}", kind.name());
+                assert_eq!(t.reinserted, if back { t.count } else { 0 });
+                total += want;
+            }
+            assert!(total > 5 && total < n, "{total} of {n} fell through");
+            let s = e.read_state().unwrap();
+            if back {
+                assert_eq!(s.len(), n, "{}", kind.name());
+                let put = s.positions.iter().filter(|q| q.x > 4.0).count();
+                assert_eq!(put, total);
+            } else {
+                assert_eq!(s.len(), n - total, "{}", kind.name());
+                // The lowest, which went first, were the lightest: the
+                // mass counted is theirs.
+                let mass: f64 = e.looks().iter().map(|l| l.tallies[0].mass).sum();
+                let want: f64 = start.velocities[..total]
+                    .iter()
+                    .map(|v| f64::from(v.w))
+                    .sum();
+                assert!((mass - want).abs() <= 1e-9 * want, "{mass} {want}");
+            }
+        }
+    }
+}
+
+#[test]
+fn run_logs_what_leaves_through_its_outlets_and_refuses_what_they_cannot_do() {
+    // The default scene's spheres fall onto the ground into a thin outlet
+    // over it (every 20 steps); what the log counts is what the final
+    // state lacks, and the summary gives the totals.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("out.toml"),
+        "[model]\nresponse = 'dem'\n[[outlets]]\nname = 'floor'\nshape = 'block'\n\
+         lo = [-10, -1, -10]\nhi = [10, 0.2, 10]\n",
+    )
+    .unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "out.toml",
+            "-n",
+            "60",
+            "-s",
+            "3000",
+            "--outlet-log",
+            "left.csv",
+            "--outlet-every",
+            "20",
+            "--out",
+            "end.csv",
+            "-q",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let log = std::fs::read_to_string(dir.path().join("left.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = log
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(
+        log.lines().next(),
+        Some("step,time,outlet,removed,mass,reinserted")
+    );
+    assert_eq!(rows.len(), 3000 / 20);
+    let left: u32 = rows.iter().map(|r| r[3].parse::<u32>().unwrap()).sum();
+    let kept = std::fs::read_to_string(dir.path().join("end.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(
+        left > 0 && left as usize + kept == 60,
+        "{left} left, {kept} kept"
+    );
+    assert!(rows.iter().all(|r| r[2] == "floor" && r[5] == "0"));
+    assert!(
+        out.contains(&format!("floor: {left} spheres left (")) && out.contains("0 put back in"),
+        "{out}"
+    );
+    // What outlets refuse.
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "out.toml",
+            "-n",
+            "20",
+            "-s",
+            "10",
+            "--checkpoint",
+            "c.ckpt",
+        ],
+    );
+    common::assert_error(&o, 2, "checkpoints do not hold the outlets");
+    let o = common::jostle(
+        dir.path(),
+        &["run", "-n", "20", "-s", "10", "--outlet-log", "x.csv"],
+    );
+    common::assert_error(&o, 2, "--outlet-log needs outlets");
+    let o = common::jostle(
+        dir.path(),
+        &["run", "out.toml", "-n", "20", "-s", "10", "--scene", "pour"],
+    );
+    common::assert_error(&o, 2, "outlets do not go with the pour scene");
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "[model]\nresponse = 'dem'\n[[outlets]]\nshape = 'cone'\n",
+    )
+    .unwrap();
+    let o = common::jostle(dir.path(), &["run", "bad.toml", "-n", "20", "-s", "10"]);
+    common::assert_error(&o, 2, "[[outlets]] 1 (outlet 1): unknown shape cone");
+}

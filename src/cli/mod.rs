@@ -5,6 +5,7 @@ mod common;
 mod data;
 mod info;
 mod interrupt;
+mod outlet_log;
 mod physics;
 mod reference;
 mod render;
@@ -344,6 +345,20 @@ struct RunArgs {
     #[arg(long, value_name = "K", default_value_t = 100)]
     wall_forces_every: u32,
 
+    /// Write what leaves through each outlet of the case's [[outlets]] to
+    /// this CSV, one row per outlet at every look (--outlet-every): step,
+    /// time, outlet, removed (spheres that entered it since the last
+    /// look), mass (kg), reinserted (of them, put back in at its inlet).
+    /// Written atomically at the end, and on an interrupt. The summary
+    /// gives each outlet's totals and its discharge rate.
+    #[arg(long, value_name = "FILE")]
+    outlet_log: Option<PathBuf>,
+
+    /// Steps between looks at the outlets: a sphere that entered one
+    /// leaves (or is put back in) at the next look.
+    #[arg(long, value_name = "K", default_value_t = 100)]
+    outlet_every: u32,
+
     /// What to do with spheres that start overlapping a wall of [[walls]]
     /// by more than a tenth of their radius (a bed read into a smaller
     /// box, a scene through a drum): `refuse` the run, naming the first
@@ -566,6 +581,12 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(k)) = (given("wall_forces_every"), run.wall_forces_every) {
         a.wall_forces_every = k;
+    }
+    if let (false, Some(f)) = (given("outlet_log"), &run.outlet_log) {
+        a.outlet_log = Some(f.clone());
+    }
+    if let (false, Some(k)) = (given("outlet_every"), run.outlet_every) {
+        a.outlet_every = k;
     }
     a.case_path = Some(path);
     Ok(())

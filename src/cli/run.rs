@@ -309,6 +309,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => sim.physics()?,
     };
     let wall_forces = check_walls(a, ckpt, &params)?;
+    let outlets = check_outlets(a, ckpt)?;
     let mut walls_log = WallForces::new(&params.walls);
     check_steps(steps)?;
     // What checkpoints record: a restart's own case, else this run's.
@@ -406,6 +407,16 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     };
     sim.check_dt(&params, &state)?;
     check_disk(out, ckpt, &params, engine.len() as u64, steps)?;
+    if !outlets.is_empty() {
+        engine = Box::new(jostle::engines::OutletEngine::new(
+            kind,
+            gpu.as_ref(),
+            params.clone(),
+            engine,
+            outlets.clone(),
+            a.outlet_every,
+        )?);
+    }
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
@@ -492,6 +503,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if let Some(p) = &a.wall_forces {
         walls_log.write(p)?;
     }
+    if let (Some(p), Some(o)) = (&a.outlet_log, engine.with_outlets()) {
+        super::outlet_log::write(p, o.looks(), o.outlets(), &params)?;
+    }
     if let Some(sig) = stopped {
         let state = final_state(engine.as_mut(), step)?;
         let mut wrote = Vec::new();
@@ -551,6 +565,16 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     }
     print_steps(&params, &stats, base, engine.timer().describe());
     walls_log.print_last(&engine.wall_loads());
+    if let Some(o) = engine.with_outlets() {
+        super::outlet_log::print(o.looks(), o.outlets(), &params);
+    }
+    if let Some(p) = &a.outlet_log {
+        println!(
+            "  outlet log   {} (every {} steps)",
+            p.display(),
+            a.outlet_every
+        );
+    }
     if let Some(p) = &a.wall_forces {
         println!(
             "  wall forces  {} (every {} steps)",
@@ -626,6 +650,12 @@ fn absolute(p: &Path) -> Result<PathBuf, Error> {
 /// asked to do (`--write-case`, and what checkpoints record).
 pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
     let mut settings = a.sim.settings();
+    // Absolute, as the paths below: the case is read from beside the output.
+    for w in &mut settings.walls {
+        if let Some(f) = &mut w.file {
+            *f = absolute(f)?;
+        }
+    }
     settings.run = jostle::sim::settings::RunSection {
         engine: Some(a.engine.name().to_string()),
         spheres: Some(a.spheres),
@@ -637,6 +667,8 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         save_every: a.out.save_every,
         wall_forces: a.wall_forces.as_deref().map(absolute).transpose()?,
         wall_forces_every: a.wall_forces.as_ref().map(|_| a.wall_forces_every),
+        outlet_log: a.outlet_log.as_deref().map(absolute).transpose()?,
+        outlet_every: (!a.sim.settings().outlets.is_empty()).then_some(a.outlet_every),
     };
     jostle::sim::case::Case::to_toml(&settings)
 }
@@ -810,6 +842,33 @@ fn clear_of_walls(
             Ok(state.gathered(&keep))
         }
     }
+}
+
+/// The case's outlets, checked; refuses what they do not support yet
+/// (checkpoints) and `--outlet-log` without them. Makes sure the file can
+/// be written.
+fn check_outlets(
+    a: &RunArgs,
+    ckpt: &Checkpointing,
+) -> Result<Vec<jostle::sim::geometry::Outlet>, Error> {
+    let outlets = a.sim.settings().outlets()?;
+    if !outlets.is_empty() && (ckpt.path.is_some() || ckpt.restart.is_some()) {
+        return Err(Error::invalid(
+            "checkpoints do not hold the outlets of [[outlets]] yet: run without --checkpoint",
+        ));
+    }
+    if a.outlet_every == 0 {
+        return Err(Error::invalid("--outlet-every must be at least 1"));
+    }
+    if let Some(p) = &a.outlet_log {
+        if outlets.is_empty() {
+            return Err(Error::invalid(
+                "--outlet-log needs outlets: the case file's [[outlets]] has none",
+            ));
+        }
+        drop(jostle::io::temp_beside(p)?);
+    }
+    Ok(outlets)
 }
 
 /// Refuses what walls of any shape do not support yet (checkpoints), and

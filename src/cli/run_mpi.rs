@@ -521,6 +521,11 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
             "walls of any shape ([[walls]]) do not run over MPI yet: run on one process",
         ));
     }
+    if !sim.settings().outlets.is_empty() {
+        return Err(Error::invalid(
+            "outlets ([[outlets]]) do not run over MPI yet: run on one process",
+        ));
+    }
     check_steps(steps)?;
     let spec = sim.scene(count)?;
     if restart.is_none() && init.init.is_none() && spec.kind == SceneKind::Pour {

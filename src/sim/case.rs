@@ -56,6 +56,7 @@ impl Case {
             &mut settings.run.init,
             &mut settings.run.out,
             &mut settings.run.wall_forces,
+            &mut settings.run.outlet_log,
         ]
         .into_iter()
         .chain(meshes)
@@ -78,6 +79,7 @@ impl Case {
     fn check(&self, text: &str) -> Result<(), Error> {
         self.settings
             .physics()
+            .and_then(|_| self.settings.outlets())
             .and_then(|_| {
                 self.settings
                     .scene(self.settings.run.spheres.unwrap_or(1).max(1))

@@ -115,6 +115,52 @@ impl ContactHistory {
         out
     }
 
+    /// The history with the spheres `out` marks taken out of the run: the
+    /// others' tables without the entries naming them, each table still
+    /// in its order with its free slots at the end. `remove`: their tables
+    /// go too and the partners' ids are renumbered to where the spheres
+    /// stand once the marked ones are gone (an outlet deleting them);
+    /// else their tables are emptied and every sphere keeps its place (a
+    /// sphere put back in elsewhere, with no contacts).
+    pub fn without(&self, out: &[bool], remove: bool) -> Self {
+        let k = self.slots;
+        if k == 0 {
+            return self.clone();
+        }
+        let mut place = Vec::with_capacity(out.len());
+        let mut next = 0u32;
+        for &o in out {
+            place.push(next);
+            next += u32::from(!(o && remove));
+        }
+        let rows: Vec<usize> = (0..out.len()).filter(|&r| !(out[r] && remove)).collect();
+        Self::from_rows(rows.len(), k, |w, ids, hist| {
+            let r = rows[w];
+            if out[r] {
+                return;
+            }
+            let mut m = 0;
+            for s in 0..k {
+                let id = self.ids[r * k + s];
+                if id == EMPTY {
+                    continue;
+                }
+                let id = if id <= MAX_SPHERE_ID {
+                    if out[id as usize] {
+                        continue;
+                    }
+                    place[id as usize]
+                } else {
+                    id
+                };
+                ids[m] = id;
+                hist[2 * m] = self.hist[2 * (r * k + s)];
+                hist[2 * m + 1] = self.hist[2 * (r * k + s) + 1];
+                m += 1;
+            }
+        })
+    }
+
     /// Adds empty tables for `n` more spheres.
     pub fn extend_empty(&mut self, n: usize) {
         self.ids.extend(std::iter::repeat_n(EMPTY, n * self.slots));
@@ -493,6 +539,50 @@ mod tests {
     use crate::sim::SimParams;
     use crate::sim::contact::History;
     use crate::sim::contact::tests::history_params;
+
+    #[test]
+    fn spheres_taken_out_leave_no_entries_and_the_rest_are_renumbered() {
+        // Four spheres, three slots each: 0–1, 0–3, 1–2, 2–3 in contact,
+        // 2 on the ground. Taking out 1: 0 keeps 3 (now 2), 2 (now 1)
+        // keeps its ground and 3, in their order. Putting 1 elsewhere
+        // instead: its table empties, no one names it, no one moves.
+        let h = |x: f32| Vec4::splat(x);
+        let mut c = ContactHistory {
+            slots: 3,
+            ids: vec![EMPTY; 12],
+            hist: vec![Vec4::ZERO; 24],
+        };
+        let mut put = |r: usize, s: usize, id: u32, x: f32| {
+            c.ids[r * 3 + s] = id;
+            c.hist[2 * (r * 3 + s)] = h(x);
+            c.hist[2 * (r * 3 + s) + 1] = h(-x);
+        };
+        put(0, 0, 1, 1.0);
+        put(0, 1, 3, 2.0);
+        put(1, 0, 0, 3.0);
+        put(1, 1, 2, 4.0);
+        put(2, 0, 1, 5.0);
+        put(2, 1, GROUND, 6.0);
+        put(2, 2, 3, 7.0);
+        put(3, 0, 0, 8.0);
+        put(3, 1, 2, 9.0);
+        let out = [false, true, false, false];
+        let gone = c.without(&out, true);
+        assert_eq!(gone.spheres(), 3);
+        assert_eq!(gone.ids, [2, EMPTY, EMPTY, GROUND, 2, EMPTY, 0, 1, EMPTY]);
+        assert_eq!(gone.hist[0], h(2.0));
+        assert_eq!(gone.hist[1], h(-2.0));
+        assert_eq!(gone.hist[2 * 3], h(6.0));
+        assert_eq!(gone.hist[2 * 4], h(7.0));
+        assert_eq!(gone.hist[2 * 5], Vec4::ZERO);
+        let moved = c.without(&out, false);
+        assert_eq!(
+            moved.ids,
+            [
+                3, EMPTY, EMPTY, EMPTY, EMPTY, EMPTY, GROUND, 3, EMPTY, 0, 2, EMPTY
+            ]
+        );
+    }
 
     #[test]
     fn tables_find_by_id_and_drop_what_is_not_pushed() {

@@ -73,6 +73,11 @@ pub struct Settings {
     #[arg(skip)]
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<WallSpec>,
+    /// Regions whose spheres leave the run (a case file's `[[outlets]]`,
+    /// `sim::geometry::OutletSpec`); empty: none.
+    #[arg(skip)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outlets: Vec<crate::sim::geometry::OutletSpec>,
     /// What to run: a case file's `[run]` (the command line's own options
     /// replace it).
     #[arg(skip)]
@@ -113,6 +118,12 @@ pub struct RunSection {
     /// `--wall-forces-every`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_forces_every: Option<u32>,
+    /// `--outlet-log` (relative to the case file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outlet_log: Option<std::path::PathBuf>,
+    /// `--outlet-every`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outlet_every: Option<u32>,
 }
 is_empty!(RunSection);
 
@@ -562,6 +573,7 @@ impl Settings {
             materials: self.materials.clone(),
             pairs: self.pairs.clone(),
             walls: self.walls.clone(),
+            outlets: self.outlets.clone(),
             run: self.run.clone(),
         })
     }
@@ -794,6 +806,16 @@ impl Settings {
             .map_err(Error::invalid)?;
         let (walls, own) = Walls { list }.with_bodies(materials.list.len() as u32);
         Physics::new(p, materials.table_with_walls(&p, &own)?)?.with_walls(walls)
+    }
+
+    /// The outlets of `[[outlets]]`, checked.
+    pub fn outlets(&self) -> Result<Vec<crate::sim::geometry::Outlet>, Error> {
+        self.outlets
+            .iter()
+            .enumerate()
+            .map(|(k, o)| o.outlet(k))
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(Error::invalid)
     }
 
     /// The materials the built-in scenes and the pour draw from: `None`

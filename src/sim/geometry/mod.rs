@@ -14,12 +14,14 @@
 pub mod mesh;
 pub mod mesh_shapes;
 mod motion;
+pub mod outlet;
 mod servo;
 mod shape;
 mod spec;
 
 pub use mesh::TriMesh;
 pub use motion::{Motion, Pose, Rotation, Wiggle};
+pub use outlet::{BoxSpec, Outlet, OutletSpec, Region, Tally};
 pub use servo::{Servo, Servos};
 pub use shape::{Frustum, Shape, Side, Touch};
 pub use spec::{RotateSpec, ServoSpec, WallSpec, WiggleSpec};

@@ -2,7 +2,11 @@
 //! CLI, the tests and the benchmarks all go through here, so a new engine
 //! is added in one place.
 
+mod outlet;
+
 use std::sync::Arc;
+
+pub use outlet::{Look, OutletEngine};
 
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};
@@ -725,6 +729,11 @@ pub trait AnyEngine: Engine + Send {
     /// A pour, which grows between batches (stepped through `run`, or by
     /// a caller that inserts itself: `PouringEngine::advance`).
     fn pouring_mut(&mut self) -> Option<&mut PouringEngine> {
+        None
+    }
+
+    /// An engine with outlets, whose looks are kept.
+    fn with_outlets(&self) -> Option<&OutletEngine> {
         None
     }
 }

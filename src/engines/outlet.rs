@@ -1,0 +1,196 @@
+//! An engine with outlets ([`OutletEngine`]): every `every` steps the
+//! spheres in an outlet region leave (or are put back in at its inlet),
+//! and the inner engine is rebuilt on what is left, the contact history
+//! carried over with the departed spheres' entries dropped and the others
+//! renumbered. Read back once per look, never per step; rebuilt only when
+//! a sphere left. Each look's tallies are kept for the outlet log.
+
+use std::sync::Arc;
+
+use rand::SeedableRng;
+
+use super::{AnyEngine, EngineKind};
+use crate::Error;
+use crate::gpu::{GpuContext, GpuResident};
+use crate::sim::geometry::{Outlet, Tally, outlet};
+use crate::sim::history::ContactHistory;
+use crate::sim::{Engine, ParticleState, Physics, Resume};
+
+/// One look at the outlets: the run's step and each outlet's tally.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Look {
+    pub step: u64,
+    pub tallies: Vec<Tally>,
+}
+
+pub struct OutletEngine {
+    kind: EngineKind,
+    gpu: Option<Arc<GpuContext>>,
+    params: Physics,
+    outlets: Arc<Vec<Outlet>>,
+    every: u32,
+    inner: Box<dyn AnyEngine>,
+    rng: rand_chacha::ChaCha8Rng,
+    steps_done: u64,
+    keep: bool,
+    looks: Vec<Look>,
+}
+
+impl OutletEngine {
+    /// Wraps `inner` (built by `kind` on `params`) with `outlets`, looked
+    /// at every `every` steps. Refuses what would lose state at a rebuild:
+    /// servo walls and a pour.
+    pub fn new(
+        kind: EngineKind,
+        gpu: Option<&Arc<GpuContext>>,
+        params: Physics,
+        mut inner: Box<dyn AnyEngine>,
+        outlets: Vec<Outlet>,
+        every: u32,
+    ) -> Result<Self, Error> {
+        if every == 0 {
+            return Err(Error::invalid("--outlet-every must be at least 1"));
+        }
+        if inner.pouring_mut().is_some() {
+            return Err(Error::invalid(
+                "outlets do not go with the pour scene yet (both rebuild the engine): fill the \
+                 silo first and start from its state (--init), with reinsert to keep it full",
+            ));
+        }
+        if params.walls.servos() {
+            return Err(Error::invalid(
+                "outlets do not go with servo walls yet (a rebuild would lose where the servos \
+                 stand)",
+            ));
+        }
+        // Its own stream, apart from the scene's and the pour's.
+        const OUTLETS: u64 = 0x0007_1e75;
+        let rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params.params.seed) ^ OUTLETS);
+        Ok(OutletEngine {
+            kind,
+            gpu: gpu.cloned(),
+            params,
+            outlets: Arc::new(outlets),
+            every,
+            inner,
+            rng,
+            steps_done: 0,
+            keep: false,
+            looks: Vec::new(),
+        })
+    }
+
+    /// The outlets.
+    pub fn outlets(&self) -> &[Outlet] {
+        &self.outlets
+    }
+
+    /// Every look so far.
+    pub fn looks(&self) -> &[Look] {
+        &self.looks
+    }
+
+    /// Looks at the outlets now: removes (or puts back) what entered,
+    /// rebuilds the inner engine if anything did.
+    fn look(&mut self) -> Result<(), Error> {
+        let mut state = self.inner.read_state()?;
+        let (gone, moved, tallies) = outlet::apply(&self.outlets, &mut state, &mut self.rng);
+        let step = self.params.first_step + self.steps_done;
+        let any = tallies.iter().any(|t| t.count > 0);
+        self.looks.push(Look { step, tallies });
+        if !any {
+            return Ok(());
+        }
+        let history: ContactHistory = self.inner.read_history()?;
+        let history = history.without(&moved, false).without(&gone, true);
+        let state = outlet::remove(&state, &gone);
+        let mut physics = self.params.clone();
+        physics.first_step = step;
+        if state.is_empty() {
+            return Err(Error::invalid(format!(
+                "every sphere left through the outlets by step {step}: nothing is left to run"
+            )));
+        }
+        let mut inner =
+            self.kind
+                .build_with_history(self.gpu.as_ref(), &physics, &state, Some(&history))?;
+        inner.keep_last_good(self.keep);
+        self.inner = inner;
+        Ok(())
+    }
+}
+
+impl Engine for OutletEngine {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn device(&self) -> String {
+        self.inner.device()
+    }
+
+    fn timer(&self) -> crate::sim::TimerKind {
+        self.inner.timer()
+    }
+
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn run(&mut self, steps: u32) -> Result<Vec<crate::sim::StepStats>, Error> {
+        let mut out = Vec::with_capacity(steps as usize);
+        let mut left = steps;
+        while left > 0 {
+            let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
+            let chunk = left.min(to_next);
+            out.extend(self.inner.run(chunk)?);
+            self.steps_done += u64::from(chunk);
+            left -= chunk;
+            if self.steps_done.is_multiple_of(u64::from(self.every)) {
+                self.look()?;
+            }
+        }
+        Ok(out)
+    }
+
+    fn keep_last_good(&mut self, keep: bool) {
+        self.keep = keep;
+        self.inner.keep_last_good(keep);
+    }
+
+    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+        self.inner.last_good()
+    }
+
+    fn read_state(&mut self) -> Result<ParticleState, Error> {
+        self.inner.read_state()
+    }
+
+    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
+        self.inner.view_state(f)
+    }
+
+    fn read_history(&mut self) -> Result<ContactHistory, Error> {
+        self.inner.read_history()
+    }
+
+    fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
+        self.inner.wall_loads()
+    }
+
+    fn resume_data(&mut self) -> Result<Resume, Error> {
+        Err(Error::invalid(
+            "checkpoints do not hold outlets yet: run without --checkpoint",
+        ))
+    }
+}
+
+impl AnyEngine for OutletEngine {
+    fn gpu(&self) -> Option<&dyn GpuResident> {
+        self.inner.gpu()
+    }
+
+    fn with_outlets(&self) -> Option<&OutletEngine> {
+        Some(self)
+    }
+}
