@@ -92,6 +92,12 @@ fn float_array(
 impl Simulation {
     fn build(py: Python<'_>, start: Start, engine: &str, settings: Settings) -> PyResult<Self> {
         let params = settings.physics().map_err(to_py)?;
+        if !settings.outlets.is_empty() {
+            return Err(invalid(jostle::Error::invalid(
+                "outlets ([[outlets]]) run from the command line so far (jostle run), not from \
+                 Python yet",
+            )));
+        }
         let want = engine_choice(engine)?;
         let chosen = py
             .detach(|| EngineKind::choose(want, None))

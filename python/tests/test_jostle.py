@@ -242,6 +242,12 @@ def test_a_case_with_walls_gives_the_forces_on_them_as_the_cli_does(tmp_path):
     assert [float(x) for x in row[3:9]] == pytest.approx(
         list(drum["force"]) + list(drum["torque"]), rel=1e-6, abs=1e-12)
     assert jostle.Simulation(n=10).wall_forces == []
+    # Outlets are the command line's alone so far: refused, not ignored.
+    outlet = tmp_path / "outlet.toml"
+    outlet.write_text("[model]\nresponse = 'dem'\n[[outlets]]\nshape = 'plane'\n"
+                      "point = [0, 0, 0]\nnormal = [0, -1, 0]\n")
+    with pytest.raises(jostle.InvalidInputError, match=r"outlets .* not from Python yet"):
+        jostle.Simulation.from_case(outlet)
 
 
 @pytest.mark.parametrize("kwargs,flags", [
