@@ -644,71 +644,88 @@ impl PouringEngine {
     }
 }
 
-impl Engine for PouringEngine {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
+/// The [`Engine`] of a wrapper with an `inner` engine (a
+/// [`PouringEngine`], an [`OutletEngine`]): stepped in pieces that end
+/// where its `steps_done` reaches a multiple of its `every`, calling
+/// `self.$due()` there; `keep_last_good` remembered in `keep` for the
+/// engines it rebuilds; `resume_data` given as `|self| expr`; the rest the
+/// inner engine's.
+macro_rules! wrapping_engine {
+    ($ty:ty, $due:ident, |$s:ident| $resume:expr) => {
+        impl Engine for $ty {
+            fn name(&self) -> &'static str {
+                self.inner.name()
+            }
 
-    fn device(&self) -> String {
-        self.inner.device()
-    }
+            fn device(&self) -> String {
+                self.inner.device()
+            }
 
-    fn timer(&self) -> crate::sim::TimerKind {
-        self.inner.timer()
-    }
+            fn timer(&self) -> crate::sim::TimerKind {
+                self.inner.timer()
+            }
 
-    fn len(&self) -> usize {
-        self.inner.len()
-    }
+            fn len(&self) -> usize {
+                self.inner.len()
+            }
 
-    fn run(&mut self, steps: u32) -> Result<Vec<crate::sim::StepStats>, Error> {
-        let mut out = Vec::with_capacity(steps as usize);
-        let mut left = steps;
-        while left > 0 {
-            let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
-            let chunk = left.min(to_next);
-            out.extend(self.inner.run(chunk)?);
-            self.steps_done += u64::from(chunk);
-            left -= chunk;
-            if self.steps_done.is_multiple_of(u64::from(self.every)) {
-                self.insert_due()?;
+            fn run(&mut self, steps: u32) -> Result<Vec<crate::sim::StepStats>, Error> {
+                let mut out = Vec::with_capacity(steps as usize);
+                let mut left = steps;
+                while left > 0 {
+                    let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
+                    let chunk = left.min(to_next);
+                    out.extend(self.inner.run(chunk)?);
+                    self.steps_done += u64::from(chunk);
+                    left -= chunk;
+                    if self.steps_done.is_multiple_of(u64::from(self.every)) {
+                        self.$due()?;
+                    }
+                }
+                Ok(out)
+            }
+
+            fn keep_last_good(&mut self, keep: bool) {
+                self.keep = keep;
+                self.inner.keep_last_good(keep);
+            }
+
+            fn last_good(&mut self) -> Option<(u64, ParticleState)> {
+                self.inner.last_good()
+            }
+
+            fn read_state(&mut self) -> Result<ParticleState, Error> {
+                self.inner.read_state()
+            }
+
+            fn view_state(
+                &mut self,
+                f: &mut dyn FnMut(crate::sim::StateView<'_>),
+            ) -> Result<(), Error> {
+                self.inner.view_state(f)
+            }
+
+            fn read_history(&mut self) -> Result<ContactHistory, Error> {
+                self.inner.read_history()
+            }
+
+            fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
+                self.inner.wall_loads()
+            }
+
+            fn resume_data(&mut self) -> Result<Resume, Error> {
+                let $s = self;
+                $resume
             }
         }
-        Ok(out)
-    }
-
-    fn keep_last_good(&mut self, keep: bool) {
-        self.keep = keep;
-        self.inner.keep_last_good(keep);
-    }
-
-    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
-        self.inner.last_good()
-    }
-
-    fn read_state(&mut self) -> Result<ParticleState, Error> {
-        self.inner.read_state()
-    }
-
-    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
-        self.inner.view_state(f)
-    }
-
-    fn read_history(&mut self) -> Result<ContactHistory, Error> {
-        self.inner.read_history()
-    }
-
-    fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
-        self.inner.wall_loads()
-    }
-
-    fn resume_data(&mut self) -> Result<Resume, Error> {
-        Ok(Resume {
-            pour: Some(PourResume::new(self.spec, self.steps_done, &self.rng)),
-            ..self.inner.resume_data()?
-        })
-    }
+    };
 }
+pub(crate) use wrapping_engine;
+
+wrapping_engine!(PouringEngine, insert_due, |s| Ok(Resume {
+    pour: Some(PourResume::new(s.spec, s.steps_done, &s.rng)),
+    ..s.inner.resume_data()?
+}));
 
 /// An engine as the app shell (CLI, viewer, benchmarks) holds it: the
 /// simulation ([`Engine`], which never names the GPU) and, for engines

@@ -120,70 +120,9 @@ impl OutletEngine {
     }
 }
 
-impl Engine for OutletEngine {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-
-    fn device(&self) -> String {
-        self.inner.device()
-    }
-
-    fn timer(&self) -> crate::sim::TimerKind {
-        self.inner.timer()
-    }
-
-    fn len(&self) -> usize {
-        self.inner.len()
-    }
-
-    fn run(&mut self, steps: u32) -> Result<Vec<crate::sim::StepStats>, Error> {
-        let mut out = Vec::with_capacity(steps as usize);
-        let mut left = steps;
-        while left > 0 {
-            let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
-            let chunk = left.min(to_next);
-            out.extend(self.inner.run(chunk)?);
-            self.steps_done += u64::from(chunk);
-            left -= chunk;
-            if self.steps_done.is_multiple_of(u64::from(self.every)) {
-                self.look()?;
-            }
-        }
-        Ok(out)
-    }
-
-    fn keep_last_good(&mut self, keep: bool) {
-        self.keep = keep;
-        self.inner.keep_last_good(keep);
-    }
-
-    fn last_good(&mut self) -> Option<(u64, ParticleState)> {
-        self.inner.last_good()
-    }
-
-    fn read_state(&mut self) -> Result<ParticleState, Error> {
-        self.inner.read_state()
-    }
-
-    fn view_state(&mut self, f: &mut dyn FnMut(crate::sim::StateView<'_>)) -> Result<(), Error> {
-        self.inner.view_state(f)
-    }
-
-    fn read_history(&mut self) -> Result<ContactHistory, Error> {
-        self.inner.read_history()
-    }
-
-    fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
-        self.inner.wall_loads()
-    }
-
-    fn resume_data(&mut self) -> Result<Resume, Error> {
-        Err(Error::invalid(
-            "checkpoints do not hold outlets yet: run without --checkpoint",
-        ))
-    }
-}
+super::wrapping_engine!(OutletEngine, look, |_s| Err(Error::invalid(
+    "checkpoints do not hold outlets yet: run without --checkpoint",
+)));
 
 impl AnyEngine for OutletEngine {
     fn gpu(&self) -> Option<&dyn GpuResident> {
