@@ -214,7 +214,12 @@ fn a_mixture_pours_and_restarts_bit_for_bit() {
     let build = || kind.build_scene(None, &physics, &spec).unwrap().0;
     let ((a, ha), (b, hb), c) =
         straight_and_resumed(kind, &build, &physics, 6000, 6000, dir.path());
-    assert_eq!(c.params, physics, "the checkpoint keeps the pair table");
+    // It keeps the pair table, and goes on at the run's step.
+    let going_on = Physics {
+        first_step: 6000,
+        ..physics.clone()
+    };
+    assert_eq!(c.params, going_on, "the checkpoint keeps the pair table");
     assert_eq!(
         c.resume.pour.unwrap().spec.mixture,
         spec.mixture,
@@ -539,6 +544,115 @@ fn run_then_restart_equals_one_run_and_refuses_new_physics() {
     std::fs::write(d.join("bad.ckpt"), b"JOSTLE-CHECKPOINT\nnot really").unwrap();
     let o = run(d, &["--restart", "bad.ckpt", "-s", "5"]);
     common::assert_error(&o, 2, "not a usable checkpoint");
+}
+
+#[test]
+fn walls_that_shake_and_a_servo_lid_restart_bit_for_bit() {
+    // A bed in a shaking box pressed by a servo lid: a restart from half
+    // way reads the walls again from the checkpoint's case, starts them at
+    // the run's time, the servo where it stood and cpu-grid's lists with
+    // the walls where they were, so it ends as one run does, to the bit,
+    // with the same forces on the walls.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("box.toml"),
+        r#"
+[run]
+spheres = 200
+
+[scene]
+kind = "lattice"
+radius = 0.02
+
+[model]
+response = "dem"
+tangential = "history"
+dt = 2e-4
+
+[material]
+stiffness = 2000.0
+density = 2500.0
+
+[[walls]]
+name = "box"
+shape = "block"
+lo = [-0.16, -0.1, -0.16]
+hi = [0.16, 0.6, 0.16]
+wiggle = { amplitude = [0.004, 0.0, 0.0], period = 0.01 }
+
+[[walls]]
+name = "lid"
+shape = "plane"
+point = [0.0, 0.3, 0.0]
+normal = [0.0, -1.0, 0.0]
+servo = { force = 2.0, max_speed = 1.0 }
+"#,
+    )
+    .unwrap();
+    for engine in ["cpu-seq", "cpu-grid"] {
+        let go = |args: &[&str]| {
+            let o = run(
+                d,
+                &[&["-e", engine, "-q", "--wall-forces-every", "50"], args].concat(),
+            );
+            assert!(o.status.success(), "{engine}: {:?}", common::text(&o));
+        };
+        go(&[
+            "box.toml",
+            "-s",
+            "600",
+            "--out",
+            "straight.csv",
+            "--wall-forces",
+            "a.csv",
+        ]);
+        go(&[
+            "box.toml",
+            "-s",
+            "300",
+            "--out",
+            "half.csv",
+            "--checkpoint",
+            "h.ckpt",
+        ]);
+        go(&[
+            "--restart",
+            "h.ckpt",
+            "-s",
+            "300",
+            "--out",
+            "resumed.csv",
+            "--wall-forces",
+            "b.csv",
+        ]);
+        assert!(
+            std::fs::read(d.join("straight.csv")).unwrap()
+                == std::fs::read(d.join("resumed.csv")).unwrap(),
+            "{engine}: the restart differs from one run"
+        );
+        // The lid pressed on the bed (so where its servo stood mattered),
+        // and the walls' loads after the restart are the run's.
+        let rows = |f: &str| -> Vec<String> {
+            let text = std::fs::read_to_string(d.join(f)).unwrap();
+            text.lines().skip(1).map(str::to_string).collect()
+        };
+        let (a, b) = (rows("a.csv"), rows("b.csv"));
+        assert_eq!(a[a.len() - b.len()..], b[..], "{engine}: wall loads differ");
+        let lid = a
+            .iter()
+            .rev()
+            .find(|r| r.split(',').nth(2) == Some("lid"))
+            .unwrap();
+        let contacts: u32 = lid.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(
+            contacts > 0,
+            "{engine}: the lid never reached the bed: {lid}"
+        );
+    }
+    // gpu-grid refuses the walls of a checkpoint as it refuses a run's.
+    let o = run(d, &["--restart", "h.ckpt", "-e", "gpu-grid", "-s", "5"]);
+    common::assert_error(&o, 2, "cpu-seq and cpu-grid");
 }
 
 /// Starts a long `run` writing a trajectory and checkpoints.

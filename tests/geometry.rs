@@ -519,12 +519,8 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
         assert_eq!(&f[9..12], &["0", "0.105", "0"]);
     }
     // What walls refuse, each in one line.
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 3] = [
         (&["--engine", "gpu-grid"], "cpu-seq and cpu-grid"),
-        (
-            &["--checkpoint", "c.ckpt"],
-            "checkpoints do not hold the walls",
-        ),
         (&["--wall-forces-every", "0"], "at least 1"),
         (&["--response", "none"], "need the dem response"),
     ];
@@ -1208,4 +1204,99 @@ fn run_logs_what_leaves_through_its_outlets_and_refuses_what_they_cannot_do() {
     .unwrap();
     let o = common::jostle(dir.path(), &["run", "bad.toml", "-n", "20", "-s", "10"]);
     common::assert_error(&o, 2, "[[outlets]] 1 (outlet 1): unknown shape cone");
+}
+
+#[test]
+fn run_draws_its_walls_beside_its_frames_where_they_are_then() {
+    use jostle::io::vtk::{read_pvd, read_surface_vtp};
+    let dir = tempfile::tempdir().unwrap();
+    let case = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/src/cases/drum.toml");
+    let case = case.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", case, "-n", "40", "-s", "400", "-q"];
+        args.extend_from_slice(extra);
+        common::jostle(dir.path(), &args)
+    };
+    // A trajectory: the drum beside it, a surface a frame, turned by ω·t
+    // about its axis (once every 4 s).
+    let o = run(&["--save-every", "200", "--out", "d.pvd"]);
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("d-walls.pvd (3 surfaces, one a frame)"),
+        "{out}"
+    );
+    let series = read_pvd(&dir.path().join("d-walls.pvd")).unwrap();
+    assert_eq!(series.len(), 3);
+    let (first, _) = read_surface_vtp(&series[0].file).unwrap();
+    assert!(first.triangles.len() > 100 && first.wall.iter().all(|&w| w == 0));
+    let centre = Vec3::new(0.0, 0.105, 0.0);
+    for (k, entry) in series.iter().enumerate() {
+        let (s, time) = read_surface_vtp(&entry.file).unwrap();
+        let t = k as f64 * 200.0 * 2e-5;
+        // dt is an f32: 2e-5 to 1e-8.
+        assert!((time.unwrap() - t).abs() < 1e-9 && (entry.time - t).abs() < 1e-9);
+        let turn = Quat::from_rotation_z((std::f64::consts::TAU / 4.0 * t) as f32);
+        assert_eq!(s.triangles, first.triangles);
+        for (p, p0) in s.points.iter().zip(&first.points) {
+            let want = turn * (*p0 - centre) + centre;
+            assert!((*p - want).length() < 1e-6, "frame {k}: {p} vs {want}");
+            let r = (*p - centre).truncate().length();
+            assert!(r <= 0.1 + 1e-6 && p.z.abs() <= 0.03 + 1e-6, "{p}");
+        }
+    }
+    // One frame: where the walls end. `none`: nothing.
+    let o = run(&["--out", "end.vtp", "--walls-out", "w.vtp"]);
+    assert!(o.status.success(), "{}", common::text(&o).1);
+    let (_, time) = read_surface_vtp(&dir.path().join("w.vtp")).unwrap();
+    assert!((time.unwrap() - 400.0 * 2e-5).abs() < 1e-9);
+    let o = run(&["--out", "end2.vtp", "--walls-out", "none"]);
+    assert!(o.status.success(), "{}", common::text(&o).1);
+    assert!(!dir.path().join("end2-walls.vtp").exists());
+    common::assert_error(&run(&["--walls-out", "w.stl"]), 2, "name it .pvd");
+    let o = common::jostle(
+        dir.path(),
+        &["run", "-n", "9", "-s", "2", "--walls-out", "x.pvd"],
+    );
+    common::assert_error(&o, 2, "--walls-out needs walls");
+    // A servo lid closing on nothing, at its top speed: drawn where it
+    // has got to, 0.5 m/s × t below where it began.
+    std::fs::write(
+        dir.path().join("lid.toml"),
+        "[model]\nresponse = 'dem'\n[[walls]]\nname = 'lid'\nshape = 'plane'\n\
+         point = [0, 50, 0]\nnormal = [0, -1, 0]\nservo = { force = 1.0, max_speed = 0.5 }\n",
+    )
+    .unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "lid.toml",
+            "-n",
+            "9",
+            "-s",
+            "1000",
+            "--dt",
+            "1e-4",
+            "--save-every",
+            "500",
+            "--out",
+            "lid.xyz",
+            "-q",
+        ],
+    );
+    assert!(o.status.success(), "{}", common::text(&o).1);
+    let series = read_pvd(&dir.path().join("lid-walls.pvd")).unwrap();
+    for (k, entry) in series.iter().enumerate() {
+        let (s, _) = read_surface_vtp(&entry.file).unwrap();
+        let want = 50.0 - 0.5 * (k as f32 * 500.0 * 1e-4);
+        assert_eq!(s.triangles.len(), 2);
+        for p in &s.points {
+            assert!(
+                (p.y - want).abs() < 1e-4,
+                "frame {k}: lid at {} not {want}",
+                p.y
+            );
+        }
+    }
 }

@@ -49,6 +49,9 @@ pub struct Simulation {
     steps_done: u64,
     origin: String,
     note: Option<String>,
+    /// The run's case (every setting, TOML), which a checkpoint keeps:
+    /// what holds its walls.
+    case: Option<String>,
     /// The state read back whole, for `frame`, `render` and the setters;
     /// dropped at every step (the getters copy from the engine instead).
     cache: Mutex<Option<ParticleState>>,
@@ -131,6 +134,14 @@ impl Simulation {
         if let Some(msg) = settings.check_dt(&params, &state).map_err(to_py)? {
             warn(py, &msg)?;
         }
+        let mut settings = settings;
+        for w in &mut settings.walls {
+            if let Some(f) = &mut w.file {
+                *f = std::path::absolute(&*f)
+                    .map_err(|e| InvalidInputError::new_err(format!("{}: {e}", f.display())))?;
+            }
+        }
+        let case = jostle::sim::case::Case::to_toml(&settings).map_err(to_py)?;
         Ok(Simulation {
             engine: Mutex::new(engine),
             kind,
@@ -139,6 +150,7 @@ impl Simulation {
             steps_done: 0,
             origin,
             note: chosen.note,
+            case: Some(case),
             cache: Mutex::new(Some(state)),
             snapshot: Mutex::new(None),
         })
@@ -465,6 +477,7 @@ impl Simulation {
             steps_done: c.steps,
             origin: c.origin.clone(),
             note: chosen.note,
+            case: c.case.clone(),
             cache: Mutex::new(None),
             snapshot: Mutex::new(None),
         })
@@ -475,9 +488,14 @@ impl Simulation {
     fn checkpoint(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<u64> {
         let (params, steps, origin) = (self.params.clone(), self.steps_done, self.origin.clone());
         crate::frames::folder_must_exist(&path)?;
+        let case = self.case.clone();
         let engine = self.engine();
-        py.detach(|| Checkpoint::of(engine.as_mut(), params, steps, &origin)?.write(&path))
-            .map_err(to_py)
+        py.detach(|| {
+            Checkpoint::of(engine.as_mut(), params, steps, &origin)?
+                .with_case(case)
+                .write(&path)
+        })
+        .map_err(to_py)
     }
 
     /// Advances ``steps`` steps. Returns per-step stats as NumPy arrays:

@@ -14,6 +14,7 @@ mod run;
 mod run_mpi;
 mod view;
 mod wall_forces;
+mod wall_surfaces;
 
 use std::path::PathBuf;
 
@@ -345,6 +346,17 @@ struct RunArgs {
     #[arg(long, value_name = "K", default_value_t = 100)]
     wall_forces_every: u32,
 
+    /// Write the walls of the case's [[walls]] as triangle surfaces for
+    /// ParaView, where they are at each saved frame: a .pvd series (a
+    /// .vtp a frame in the folder NAME/ beside NAME.pvd; the cell array
+    /// `wall` is each triangle's wall, its index in [[walls]]), or one
+    /// .vtp of where they end. By default, when the run has walls and
+    /// --out writes frames (not the state CSV), beside --out as
+    /// NAME-walls.pvd with --save-every, else NAME-walls.vtp; `none`
+    /// writes none.
+    #[arg(long, value_name = "FILE")]
+    walls_out: Option<PathBuf>,
+
     /// Write what leaves through each outlet of the case's [[outlets]] to
     /// this CSV, one row per outlet at every look (--outlet-every): step,
     /// time, outlet, removed (spheres that entered it since the last
@@ -581,6 +593,9 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(k)) = (given("wall_forces_every"), run.wall_forces_every) {
         a.wall_forces_every = k;
+    }
+    if let (false, Some(f)) = (given("walls_out"), &run.walls_out) {
+        a.walls_out = Some(f.clone());
     }
     if let (false, Some(f)) = (given("outlet_log"), &run.outlet_log) {
         a.outlet_log = Some(f.clone());

@@ -22,7 +22,7 @@ pub(super) fn write(
             text += &format!(
                 "{},{},{},{},{},{}\n",
                 l.step,
-                params.time_at(l.step),
+                params.time_of_run_step(l.step),
                 o.name,
                 t.count,
                 t.mass,
@@ -52,7 +52,7 @@ pub(super) fn print(looks: &[Look], outlets: &[Outlet], params: &Physics) {
                 let m: f64 = half[1..].iter().map(|l| l.tallies[k].mass).sum();
                 format!(
                     ", {:.4e} kg/s over the second half",
-                    m / (params.time_at(b.step) - params.time_at(a.step))
+                    m / (params.time_of_run_step(b.step) - params.time_of_run_step(a.step))
                 )
             }
             _ => String::new(),

@@ -17,6 +17,7 @@ use super::common::{
 };
 use super::interrupt::{Interrupt, signal_name};
 use super::wall_forces::WallForces;
+use super::wall_surfaces::WallSurfaces;
 use super::{EngineChoice, InitArgs, OutArgs, RunArgs, SimArgs};
 
 /// `state` after `step` steps of a run under `params` as a frame: its
@@ -112,6 +113,15 @@ impl Output {
             every: out.save_every,
             last: None,
         })
+    }
+
+    /// The format of the frames written, if `--out` is frames (not the
+    /// state CSV, nor one frame in pieces).
+    pub(super) fn frames_format(&self) -> Option<Format> {
+        match self {
+            Output::Frames { writer, .. } => Some(writer.format()),
+            Output::Csv(_) | Output::Pieces { .. } => None,
+        }
     }
 
     /// The steps between saved frames, if frames are saved as the run goes.
@@ -308,7 +318,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         Some((_, c)) => c.params.clone(),
         None => sim.physics()?,
     };
-    let wall_forces = check_walls(a, ckpt, &params)?;
+    let wall_forces = check_walls(a, &params)?;
     let outlets = check_outlets(a, ckpt)?;
     let mut walls_log = WallForces::new(&params.walls);
     check_steps(steps)?;
@@ -322,6 +332,13 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         eprintln!("jostle: wrote the case to {}", path.display());
     }
     let mut output = Output::create(out)?;
+    let mut surfaces = WallSurfaces::create(
+        a.walls_out.as_deref(),
+        &params,
+        &out.out,
+        output.frames_format(),
+        output.every().is_some(),
+    )?;
     let choice = match (&restart, choice) {
         (Some((_, c)), EngineChoice::Auto) => EngineChoice::of_kind(engine_named(&c.engine)?),
         _ => choice,
@@ -424,6 +441,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if every.is_some() {
         // Frame 0 is the start; then one every `every` steps.
         output.frame(&state, base, &params)?;
+        if let Some(w) = &mut surfaces {
+            w.frame(&state, base, &params, engine.servos())?;
+        }
     }
     let bar = progress(steps, out.quiet, engine.name());
     // About a hundred progress updates, at most 64 steps (one GPU batch)
@@ -450,11 +470,14 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         bar.set_position(u64::from(done));
         let step = base + u64::from(done);
         if wall_forces.is_some_and(|e| done.is_multiple_of(e)) {
-            walls_log.sample(step, params.time_at(step), engine.wall_loads());
+            walls_log.sample(step, params.time_of_run_step(step), engine.wall_loads());
         }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
             output.frame(&state, step, &params)?;
+            if let Some(w) = &mut surfaces {
+                w.frame(&state, step, &params, engine.servos())?;
+            }
         }
         if let (Some(p), Some(c)) = (ckpt.path, ckpt.every)
             && done.is_multiple_of(c)
@@ -519,6 +542,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
                 p.display()
             ));
         }
+        if let Some(w) = &mut surfaces {
+            w.frame(&state, step, &params, engine.servos())?;
+            wrote.push(format!("walls in {}", w.path().display()));
+        }
         let path = output.finish(&state, step, &params)?;
         wrote.push(format!("state in {}", path.display()));
         if let Some(c) = record_case(&path, case.as_deref())? {
@@ -547,6 +574,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         )),
         None => None,
     };
+    if let Some(w) = &mut surfaces {
+        w.frame(&state, step, &params, engine.servos())?;
+    }
     let path = output.finish(&state, step, &params)?;
     let case_path = record_case(&path, case.as_deref())?;
 
@@ -596,6 +626,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             path.display(),
         ),
         None => println!("  final state  {}", path.display()),
+    }
+    if let Some(w) = &surfaces {
+        w.print();
     }
     if let Some(c) = &case_path {
         println!(
@@ -667,6 +700,10 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         save_every: a.out.save_every,
         wall_forces: a.wall_forces.as_deref().map(absolute).transpose()?,
         wall_forces_every: a.wall_forces.as_ref().map(|_| a.wall_forces_every),
+        walls_out: match a.walls_out.as_deref() {
+            Some(p) if p == Path::new("none") => Some(p.to_path_buf()),
+            p => p.map(absolute).transpose()?,
+        },
         outlet_log: a.outlet_log.as_deref().map(absolute).transpose()?,
         outlet_every: (!a.sim.settings().outlets.is_empty()).then_some(a.outlet_every),
     };
@@ -871,18 +908,12 @@ fn check_outlets(
     Ok(outlets)
 }
 
-/// Refuses what walls of any shape do not support yet (checkpoints), and
-/// `--wall-forces` without walls; says what the walls' meshes left out;
-/// returns the steps between wall-force rows, if they are wanted. Makes
-/// sure the file can be written.
-fn check_walls(a: &RunArgs, ckpt: &Checkpointing, params: &Physics) -> Result<Option<u32>, Error> {
+/// Refuses `--wall-forces` without walls; says what the walls' meshes
+/// left out; returns the steps between wall-force rows, if they are
+/// wanted. Makes sure the file can be written.
+fn check_walls(a: &RunArgs, params: &Physics) -> Result<Option<u32>, Error> {
     for w in params.walls.warnings() {
         eprintln!("jostle: warning: {w}");
-    }
-    if !params.walls.is_empty() && (ckpt.path.is_some() || ckpt.restart.is_some()) {
-        return Err(Error::invalid(
-            "checkpoints do not hold the walls of [[walls]] yet: run without --checkpoint",
-        ));
     }
     let Some(p) = &a.wall_forces else {
         return Ok(None);

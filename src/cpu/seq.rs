@@ -49,7 +49,7 @@ impl CpuSeqEngine {
         Ok(CpuSeqEngine {
             tables: ContactTables::with_history(state.len(), &params, history)?,
             loads: vec![WallLoad::default(); params.walls.len()],
-            servos: Servos::new(&params.walls),
+            servos: params.start_servos(),
             params,
             state,
             steps_done: 0,
@@ -252,6 +252,17 @@ impl Engine for CpuSeqEngine {
 
     fn wall_loads(&self) -> Vec<WallLoad> {
         self.loads.clone()
+    }
+
+    fn servos(&self) -> Option<Servos> {
+        self.params.walls.servos().then(|| self.servos.clone())
+    }
+
+    fn resume_data(&mut self) -> Result<crate::sim::Resume, Error> {
+        Ok(crate::sim::Resume {
+            servos: self.servos(),
+            ..crate::sim::Resume::default()
+        })
     }
 
     fn read_history(&mut self) -> Result<ContactHistory, Error> {

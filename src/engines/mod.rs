@@ -543,7 +543,15 @@ impl PouringEngine {
         }
         kind.check(gpu.map(|g| g.as_ref()), &params, pour.spec.total)?;
         let rng = pour.rng();
-        let inner = kind.resume_inner(gpu, params.clone(), state, history, resume)?;
+        // The inner engine goes on at the pour's step; the pour counts its
+        // own steps from the run's start.
+        let mut inner_params = params.clone();
+        inner_params.first_step = pour.steps_done;
+        let inner = kind.resume_inner(gpu, inner_params, state, history, resume)?;
+        let params = Physics {
+            first_step: 0,
+            ..params
+        };
         Ok(PouringEngine {
             kind,
             gpu: gpu.cloned(),
@@ -711,6 +719,10 @@ macro_rules! wrapping_engine {
 
             fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
                 self.inner.wall_loads()
+            }
+
+            fn servos(&self) -> Option<crate::sim::geometry::Servos> {
+                self.inner.servos()
             }
 
             fn resume_data(&mut self) -> Result<Resume, Error> {

@@ -41,10 +41,13 @@ use crate::sim::{
 
 const MAGIC: &[u8; 18] = b"JOSTLE-CHECKPOINT\n";
 /// Bumped whenever the layout or `SimParams` changes. Version 2 added the
-/// pair table, version 3 the cohesion fields of `SimParams`; version 1
-/// files (one material: the parameters' own) and 2 are read too (their
-/// parameters without cohesion).
-pub const FORMAT_VERSION: u32 = 3;
+/// pair table, version 3 the cohesion fields of `SimParams`, version 4
+/// walls (`[[walls]]`, kept by the run's case in the header, read again
+/// from it), where servo walls stand and the walls' time in `cpu-grid`'s
+/// lists (header fields; an older jostle refuses the file rather than go on
+/// without its walls); version 1 files (one material: the parameters' own),
+/// 2 and 3 are read too (their parameters without cohesion before 3).
+pub const FORMAT_VERSION: u32 = 4;
 
 /// The bytes of [`SimParams`] in formats 1 and 2, before the cohesion
 /// fields (format 3).
@@ -100,6 +103,9 @@ struct Header {
     history_entries: u64,
     lists: Option<ListsHeader>,
     pour: Option<PourHeader>,
+    /// Where the servo walls stand; absent without servos.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    servos: Option<ServosHeader>,
     /// The run's full case file, when known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     case: Option<String>,
@@ -110,6 +116,20 @@ struct Header {
 struct ListsHeader {
     stale: bool,
     rebuilds: u64,
+    /// The walls' time and servo shifts in the lists (`ListResume`);
+    /// absent before version 4 (no walls).
+    #[serde(default)]
+    time: f64,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    servo_shift: Vec<f64>,
+}
+
+/// Where the servo walls stand (`Servos`): JSON numbers, which carry an
+/// f64 exactly.
+#[derive(Serialize, Deserialize)]
+struct ServosHeader {
+    shift: Vec<f64>,
+    speed: Vec<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -147,13 +167,7 @@ impl Checkpoint {
         steps: u64,
         origin: &str,
     ) -> Result<Self, Error> {
-        let params: Physics = params.into();
-        if !params.walls.is_empty() {
-            return Err(Error::invalid(
-                "checkpoints do not hold the walls of [[walls]] yet, so none is written: a \
-                 restart would go on without them",
-            ));
-        }
+        let mut params: Physics = params.into();
         let state = engine.read_state()?;
         if let Some(i) = state.first_non_finite() {
             return Err(Error::NonFinite(format!(
@@ -164,6 +178,10 @@ impl Checkpoint {
                 state.velocities[i]
             )));
         }
+        let resume = engine.resume_data()?;
+        // The physics the run goes on with from here, as a restart reads it.
+        params.first_step = steps;
+        params.servos.clone_from(&resume.servos);
         Ok(Checkpoint {
             engine: engine.name().into(),
             device: engine.device(),
@@ -173,7 +191,7 @@ impl Checkpoint {
             params,
             state,
             history: engine.read_history()?,
-            resume: engine.resume_data()?,
+            resume,
             case: None,
         })
     }
@@ -184,8 +202,17 @@ impl Checkpoint {
         self
     }
 
-    /// Writes it to `path` atomically; returns the bytes written.
+    /// Writes it to `path` atomically; returns the bytes written. A run
+    /// with walls keeps them through its case ([`Checkpoint::with_case`]):
+    /// without one it is refused.
     pub fn write(&self, path: &Path) -> Result<u64, Error> {
+        if !self.params.walls.is_empty() && self.case.is_none() {
+            return Err(Error::invalid(format!(
+                "{}: a checkpoint keeps walls ([[walls]]) through the run's case file, and this \
+                 run has none recorded: run it from a case file",
+                path.display()
+            )));
+        }
         let h = &self.history;
         let head = CheckpointHead {
             engine: &self.engine,
@@ -433,6 +460,12 @@ impl CheckpointWriter {
             lists: head.resume.lists.as_ref().map(|l| ListsHeader {
                 stale: l.stale,
                 rebuilds: l.rebuilds,
+                time: l.time,
+                servo_shift: l.servo_shift.clone(),
+            }),
+            servos: head.resume.servos.as_ref().map(|s| ServosHeader {
+                shift: s.shift.clone(),
+                speed: s.speed.clone(),
             }),
             pour: p.map(|p| PourHeader {
                 total: p.spec.total,
@@ -712,6 +745,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             Physics::new(params, table)
                 .map_err(|e| bad(&format!("its pair table is invalid: {e}")))?
         };
+        r.params = r.run_physics()?;
         for name in ["positions", "velocities", "colours", "omegas"] {
             let (_, _, l) = r.section(name)?;
             if Some(l) != (spheres as u64).checked_mul(16) {
@@ -762,6 +796,30 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     /// How the run started.
     pub fn origin(&self) -> &str {
         &self.header.origin
+    }
+
+    /// The physics a restart goes on with: the parameters and pair table,
+    /// the walls of the run's case (their meshes read again from where it
+    /// names them), the first step the run's own, the servos where they
+    /// stood.
+    fn run_physics(&self) -> Result<Physics, Error> {
+        let mut params = self.params.clone();
+        if let Some(text) = &self.header.case {
+            let settings: crate::sim::settings::Settings = toml::from_str(text)
+                .map_err(|e| self.bad(&format!("its case does not read: {e}")))?;
+            if !settings.walls.is_empty() {
+                let walls = settings
+                    .physics()
+                    .map_err(|e| self.bad(&format!("the walls of its case: {e}")))?
+                    .walls;
+                params = params
+                    .with_walls((*walls).clone())
+                    .map_err(|e| self.bad(&format!("the walls of its case: {e}")))?;
+            }
+        }
+        params.first_step = self.header.steps;
+        params.servos = self.servos()?;
+        Ok(params)
     }
 
     fn bad(&self, m: &str) -> Error {
@@ -915,7 +973,8 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         let lists = match &self.header.lists {
             None => None,
             Some(l) => {
-                let (stale, rebuilds) = (l.stale, l.rebuilds);
+                let (stale, rebuilds, time) = (l.stale, l.rebuilds, l.time);
+                let servo_shift = l.servo_shift.clone();
                 let ids: Vec<u32> = self
                     .section_bytes("list_ids", 0, u64::MAX)?
                     .chunks_exact(4)
@@ -936,13 +995,28 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
                     anchor,
                     stale,
                     rebuilds,
+                    time,
+                    servo_shift,
                 })
             }
         };
         Ok(Resume {
             lists,
             pour: self.pour()?,
+            servos: self.servos()?,
         })
+    }
+
+    /// Where the servo walls stood, if the run has any (from the header).
+    fn servos(&self) -> Result<Option<crate::sim::geometry::Servos>, Error> {
+        match &self.header.servos {
+            None => Ok(None),
+            Some(s) if s.shift.len() == s.speed.len() => Ok(Some(crate::sim::geometry::Servos {
+                shift: s.shift.clone(),
+                speed: s.speed.clone(),
+            })),
+            Some(_) => Err(self.bad("its servos' shifts and speeds differ in number")),
+        }
     }
 
     /// Where a pour stands, if the run is one (from the header).
@@ -1030,6 +1104,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     pub fn read_all(mut self) -> Result<Checkpoint, Error> {
         let resume = self.resume()?;
         let (state, history) = self.read_range(0..self.spheres)?;
+        let params = self.params.clone();
         let h = self.header;
         Ok(Checkpoint {
             engine: h.engine,
@@ -1037,7 +1112,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             steps: h.steps,
             time: h.time,
             origin: h.origin,
-            params: self.params.clone(),
+            params,
             state,
             history,
             resume,

@@ -18,6 +18,8 @@ pub mod frame;
 pub mod lammps;
 pub mod mesh_file;
 pub mod ply;
+pub mod rows;
+pub mod sim_box;
 pub mod text;
 pub mod trajectory;
 pub mod vtk;

@@ -56,13 +56,14 @@ impl Case {
             &mut settings.run.init,
             &mut settings.run.out,
             &mut settings.run.wall_forces,
+            &mut settings.run.walls_out,
             &mut settings.run.outlet_log,
         ]
         .into_iter()
         .chain(meshes)
         .flatten()
         {
-            if p.is_relative() {
+            if p.is_relative() && p != Path::new("none") {
                 *p = dir.join(&*p);
             }
         }

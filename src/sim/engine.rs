@@ -113,6 +113,12 @@ pub trait Engine {
         Vec::new()
     }
 
+    /// Where the servo walls have got to (for drawing the walls where they
+    /// are); `None` when the engine moves none.
+    fn servos(&self) -> Option<super::geometry::Servos> {
+        None
+    }
+
     /// What a checkpoint must keep beyond state and history ([`Resume`]);
     /// nothing by default.
     fn resume_data(&mut self) -> Result<Resume, Error> {
@@ -140,6 +146,8 @@ pub struct Resume {
     pub lists: Option<ListResume>,
     /// A pour's schedule and random stream.
     pub pour: Option<PourResume>,
+    /// Where the servo walls stand (a run with servos).
+    pub servos: Option<super::geometry::Servos>,
 }
 
 /// `cpu-grid`'s lists: rebuilt from these positions in this slot order they
@@ -154,6 +162,11 @@ pub struct ListResume {
     pub stale: bool,
     /// Rebuilds so far.
     pub rebuilds: u64,
+    /// The run's time the lists were built at (s), and how far each servo
+    /// had moved its wall then (m): where the walls were in them. Zero
+    /// (and empty) for runs without walls.
+    pub time: f64,
+    pub servo_shift: Vec<f64>,
 }
 
 /// A pour: what it inserts, and where its schedule and its random stream

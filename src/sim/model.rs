@@ -5,7 +5,7 @@
 use std::ops::Deref;
 use std::sync::Arc;
 
-use super::geometry::Walls;
+use super::geometry::{Servos, Walls};
 use super::{PairTable, SimParams};
 use crate::Error;
 
@@ -22,8 +22,11 @@ pub struct Physics {
     pub walls: Arc<Walls>,
     /// The run's step at which the engine's first step is (the walls move
     /// with the run's time, `step · dt`): 0 for a fresh run; a pour's
-    /// rebuild sets it (checkpoints refuse walls so far).
+    /// rebuild and a restart set it.
     pub first_step: u64,
+    /// Where the servo walls start: `None` where the case puts them (a
+    /// fresh run), a restart's where its checkpoint left them.
+    pub servos: Option<Servos>,
 }
 
 impl Physics {
@@ -38,6 +41,7 @@ impl Physics {
             pairs: Arc::new(pairs),
             walls: Arc::default(),
             first_step: 0,
+            servos: None,
         })
     }
 
@@ -48,6 +52,7 @@ impl Physics {
             params,
             walls: Arc::default(),
             first_step: 0,
+            servos: None,
         }
     }
 
@@ -105,6 +110,20 @@ impl Physics {
         }
         self.walls = Arc::new(walls);
         Ok(self)
+    }
+
+    /// Where the engine's servo walls start ([`Physics::servos`]).
+    pub fn start_servos(&self) -> Servos {
+        self.servos
+            .clone()
+            .unwrap_or_else(|| Servos::new(&self.walls))
+    }
+
+    /// The time at the run's step `step`, counted from the run's start
+    /// whatever step the engine began at (a restart's), s.
+    #[inline]
+    pub fn time_of_run_step(&self, step: u64) -> f64 {
+        step as f64 * self.params.dt as f64
     }
 
     /// The run's time at the engine's step `step` (steps it has done), s.

@@ -187,7 +187,7 @@ impl CpuGridEngine {
             now: params.time_at(0),
             lists_time: params.time_at(0),
             loads: vec![Default::default(); params.walls.len()],
-            servos: crate::sim::geometry::Servos::new(&params.walls),
+            servos: params.start_servos(),
             servos_at_build: vec![0.0; params.walls.len()],
             owned,
             keys,
@@ -253,6 +253,18 @@ impl CpuGridEngine {
         for (slot, &id) in e.ids.iter().enumerate() {
             e.slot_of[id as usize] = slot as u32;
         }
+        if !(lists.servo_shift.is_empty() || lists.servo_shift.len() == e.params.walls.len()) {
+            return Err(Error::invalid(format!(
+                "the checkpoint's cpu-grid lists name {} servo walls, the run has {} walls",
+                lists.servo_shift.len(),
+                e.params.walls.len()
+            )));
+        }
+        // The walls where they were when the lists were built.
+        e.lists_time = lists.time;
+        if !lists.servo_shift.is_empty() {
+            e.servos_at_build.clone_from(&lists.servo_shift);
+        }
         if !lists.anchor.is_empty() {
             // Bin and list the anchors (the positions the lists were built
             // from, already in cell order), then put the current ones back.
@@ -264,14 +276,15 @@ impl CpuGridEngine {
                 .map(|(p, a)| a.extend(p.w))
                 .collect();
             let current = std::mem::replace(&mut e.state.positions, anchors);
+            let shift = std::mem::replace(&mut e.servos.shift, e.servos_at_build.clone());
             e.grid = e.bin();
             e.check_list_size()?;
             e.build_lists();
             e.build_pairs_if_dem();
             e.state.positions = current;
+            e.servos.shift = shift;
         }
-        // Walls that move: the time the lists were built is not kept.
-        e.stale = lists.stale || lists.anchor.is_empty() || e.params.walls.change();
+        e.stale = lists.stale || lists.anchor.is_empty();
         e.rebuilds = lists.rebuilds;
         Ok(e)
     }
@@ -576,6 +589,10 @@ impl Engine for CpuGridEngine {
         self.loads.clone()
     }
 
+    fn servos(&self) -> Option<crate::sim::geometry::Servos> {
+        self.params.walls.servos().then(|| self.servos.clone())
+    }
+
     fn read_history(&mut self) -> Result<ContactHistory, Error> {
         // Sphere i is in slot slot_of[i]: in original order.
         let slot_of = &self.slot_of;
@@ -589,8 +606,11 @@ impl Engine for CpuGridEngine {
                 anchor: self.anchor.iter().map(|&a| a.into()).collect(),
                 stale: self.stale,
                 rebuilds: self.rebuilds,
+                time: self.lists_time,
+                servo_shift: self.servos_at_build.clone(),
             }),
             pour: None,
+            servos: self.servos(),
         })
     }
 }

@@ -2,8 +2,8 @@
 //! ASCII or big-endian BINARY), XML `.vtu` / `.vtp` (inline ascii or
 //! base64, appended raw or base64, zlib-compressed or not), and `.pvd`
 //! series of them for trajectories; one file a format (`legacy.rs`,
-//! `xml.rs`, `parallel.rs` for `.pvtp`/`.pvtu`, `pvd.rs`), the point arrays
-//! they share here.
+//! `xml.rs`, `parallel.rs` for `.pvtp`/`.pvtu`, `pvd.rs`; `surface.rs`: walls
+//! as triangles), the point arrays they share here.
 //!
 //! Hand-written: the one Rust VTK crate (`vtkio` 0.6) is unmaintained and
 //! pulls old parser stacks and a C compression library. XML is parsed with
@@ -26,11 +26,13 @@ use crate::io::text::{io_error, parse_error};
 mod legacy;
 mod parallel;
 mod pvd;
+mod surface;
 mod xml;
 
 pub use legacy::{read_legacy, read_legacy_bytes, write_legacy};
 pub use parallel::{parallel_pieces, write_pvtp, write_pvtu};
 pub use pvd::{MAX_PVD, SeriesEntry, pvd_entries, pvd_text, read_pvd};
+pub use surface::{read_surface_vtp, write_surface_vtp};
 pub use xml::{PieceLoader, read_xml, read_xml_bytes, read_xml_with, write_vtp, write_vtu};
 
 /// Largest single VTK file read into memory (the legacy and XML readers

@@ -1,6 +1,7 @@
 //! Walls of any analytic shape that move (issue #32): the case file's
 //! `[[walls]]` (`spec.rs`), the shapes and their contacts with a sphere
-//! (`shape.rs`), their motion (`motion.rs`), and here the run's list of
+//! (`shape.rs`), their motion (`motion.rs`), their triangles for drawing
+//! (`surface.rs`), and here the run's list of
 //! them ([`Walls`]), each placed at a time ([`Placed`]) and the force and
 //! torque the spheres put on each ([`WallLoad`]).
 //!
@@ -18,6 +19,7 @@ pub mod outlet;
 mod servo;
 mod shape;
 mod spec;
+mod surface;
 
 pub use mesh::TriMesh;
 pub use motion::{Motion, Pose, Rotation, Wiggle};
@@ -25,6 +27,7 @@ pub use outlet::{BoxSpec, Outlet, OutletSpec, Region, Tally};
 pub use servo::{Servo, Servos};
 pub use shape::{Frustum, Shape, Side, Touch};
 pub use spec::{RotateSpec, ServoSpec, WallSpec, WiggleSpec};
+pub use surface::Surface;
 
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 
