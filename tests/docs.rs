@@ -397,6 +397,8 @@ const CAPS: &[(&str, u64)] = &[
     ("--save-every", 10),
     ("--checkpoint-every", 10),
     ("--frames", 3),
+    // A frame of a trajectory the short run wrote (4 frames at most).
+    ("--frame", 3),
     ("--every", 5),
     ("--max-n", 4096),
     ("--brute-max-n", 2048),

@@ -1245,6 +1245,33 @@ fn run_draws_its_walls_beside_its_frames_where_they_are_then() {
             assert!(r <= 0.1 + 1e-6 && p.z.abs() <= 0.03 + 1e-6, "{p}");
         }
     }
+    // `render` draws them beside the trajectory by default: the picture
+    // differs from the one without them (`--wall-surfaces none`).
+    let render = |extra: &[&str]| {
+        let mut args = vec![
+            "render", "d.pvd", "--frame", "2", "--width", "160", "--height", "120",
+        ];
+        args.extend_from_slice(extra);
+        common::jostle(dir.path(), &args)
+    };
+    let o = render(&["-o", "with.png"]);
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(err.contains("drawing the walls of d-walls.pvd"), "{err}");
+    let o = render(&["-o", "without.png", "--wall-surfaces", "none"]);
+    assert!(o.status.success(), "{}", common::text(&o).1);
+    let (a, b) = (
+        image::open(dir.path().join("with.png")).unwrap().to_rgba8(),
+        image::open(dir.path().join("without.png"))
+            .unwrap()
+            .to_rgba8(),
+    );
+    let changed = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+    assert!(
+        changed > 160 * 120 / 20,
+        "the drum covers {changed} pixels only"
+    );
+    common::assert_error(&render(&["--wall-surfaces", "nope.pvd"]), 2, "no such file");
     // One frame: where the walls end. `none`: nothing.
     let o = run(&["--out", "end.vtp", "--walls-out", "w.vtp"]);
     assert!(o.status.success(), "{}", common::text(&o).1);

@@ -300,3 +300,111 @@ fn impostor_depth_is_exact_where_two_spheres_intersect() {
         "{wrong} of {checked} pixels show the farther sphere"
     );
 }
+
+/// Draws `state` (instanced) with `walls` over it, from `camera`.
+fn render_with_walls(
+    ctx: &GpuContext,
+    state: &ParticleState,
+    walls: Option<&jostle::sim::geometry::Surface>,
+    camera: &OrbitCamera,
+    size: (u32, u32),
+) -> RgbaImage {
+    let mut renderer = Renderer::new(ctx, OFFSCREEN_FORMAT, Default::default()).unwrap();
+    renderer.set_walls(ctx, walls);
+    let target = OffscreenTarget::new(ctx, size.0, size.1).unwrap();
+    let uploaded = UploadedSpheres::new(ctx, state);
+    let style = Style {
+        ground: false,
+        ..Style::default()
+    };
+    draw_to_image(
+        ctx,
+        &mut renderer,
+        None,
+        &target,
+        camera,
+        &style,
+        RenderMode::Instanced,
+        &uploaded.buffers(),
+        Some(state),
+        None,
+    )
+    .unwrap()
+}
+
+#[test]
+fn walls_are_drawn_half_transparent_over_what_is_behind_them_and_hidden_by_what_is_in_front() {
+    let ctx = common::gpu();
+    let camera = OrbitCamera::framing(Vec3::splat(-1.0), Vec3::splat(1.0));
+    let size = (320, 240);
+    // The view's axes: d into the screen, u to the right, v up.
+    let d = (camera.target - camera.eye()).normalize();
+    let u = d.cross(Vec3::Y).normalize();
+    let v = u.cross(d);
+    // A square wall facing the camera a little in front of the target,
+    // one sphere behind it and one in front of it, both within it.
+    let m = camera.target - d * 0.3;
+    let h = 0.6;
+    let corners = [
+        m - u * h - v * h,
+        m + u * h - v * h,
+        m + u * h + v * h,
+        m - u * h + v * h,
+    ];
+    let wall = jostle::sim::geometry::Surface {
+        points: corners.to_vec(),
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        wall: vec![0, 0],
+    };
+    let behind = camera.target + d * 0.3;
+    let front = m - d * 0.3 + u * 0.3;
+    let mut state = ParticleState::default();
+    for (c, r) in [(behind, 0.15), (front, 0.08)] {
+        state.positions.push(c.extend(r));
+        state.velocities.push(Vec4::ZERO);
+        state.omegas.push(Vec4::ZERO);
+        state.colours.push(Vec4::new(0.95, 0.75, 0.1, 0.0));
+    }
+    let without = render_with_walls(&ctx, &state, None, &camera, size);
+    let with = render_with_walls(&ctx, &state, Some(&wall), &camera, size);
+    let empty = render_with_walls(&ctx, &ParticleState::default(), None, &camera, size);
+    let at = |p: Vec3| project(&camera, size, p).expect("on screen");
+    let px = |img: &RgbaImage, p: Vec3| {
+        let (x, y) = at(p);
+        *img.get_pixel(x, y)
+    };
+    // Outside the wall: nothing changes.
+    let outside = m + u * 1.2;
+    assert_eq!(
+        px(&with, outside),
+        px(&without, outside),
+        "outside the wall"
+    );
+    // On the wall, clear of the spheres: the wall, not the background.
+    let bare = m - u * 0.4 + v * 0.45;
+    assert!(
+        differs(&px(&with, bare), &px(&empty, bare)),
+        "the wall is drawn"
+    );
+    assert_eq!(
+        px(&without, bare),
+        px(&empty, bare),
+        "nothing there without it"
+    );
+    // Behind the wall: the sphere shows through it, tinted.
+    let (a, b, c) = (px(&with, behind), px(&without, behind), px(&with, bare));
+    assert!(
+        differs(&a, &b),
+        "the wall covers the sphere behind it: {a:?} vs {b:?}"
+    );
+    assert!(
+        differs(&a, &c),
+        "the sphere shows through the wall: {a:?} vs bare wall {c:?}"
+    );
+    // In front of the wall: the sphere hides it, to the bit.
+    assert_eq!(
+        px(&with, front),
+        px(&without, front),
+        "the nearer sphere hides the wall"
+    );
+}

@@ -150,9 +150,49 @@ pub struct DataArgs {
     /// codes, whose gravity is along −z).
     #[arg(long, value_enum, default_value_t = UpAxis::Y)]
     pub up: UpAxis,
+
+    /// Draw these walls with FILE's spheres, half transparent: a .pvd
+    /// series of surfaces (each frame gets the one nearest its time, else
+    /// the one of its number) or one .vtp, as `run --walls-out` writes
+    /// them. By default NAME-walls.pvd (or .vtp) beside FILE NAME.…, if
+    /// there is one; `none` draws none.
+    #[arg(long, value_name = "WALLS")]
+    pub wall_surfaces: Option<PathBuf>,
 }
 
 impl DataArgs {
+    /// The walls to draw with `file`: `--wall-surfaces` (`none` for none),
+    /// else `NAME-walls.pvd` or `NAME-walls.vtp` beside it, if there is one.
+    pub fn wall_surfaces(
+        &self,
+        file: &std::path::Path,
+    ) -> Result<Option<jostle::io::vtk::SurfaceSeries>, Error> {
+        let path = match &self.wall_surfaces {
+            Some(p) if p == std::path::Path::new("none") => return Ok(None),
+            Some(p) => p.clone(),
+            None => {
+                let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+                let beside = ["pvd", "vtp"]
+                    .map(|ext| file.with_file_name(format!("{stem}-walls.{ext}")))
+                    .into_iter()
+                    .find(|p| p.is_file());
+                let Some(p) = beside else { return Ok(None) };
+                eprintln!(
+                    "jostle: drawing the walls of {} (--wall-surfaces none leaves them out)",
+                    p.display()
+                );
+                p
+            }
+        };
+        if !path.exists() {
+            return Err(Error::invalid(format!(
+                "--wall-surfaces {}: no such file",
+                path.display()
+            )));
+        }
+        jostle::io::vtk::SurfaceSeries::open(&path).map(Some)
+    }
+
     /// The draw style: colour column (`own` for none), range, radius, box.
     pub fn style(&self, color_by: &str, range: Option<(f32, f32)>) -> Result<DataStyle, Error> {
         let radius = match &self.radius_from {

@@ -340,6 +340,7 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
         eprintln!("jostle: warning: {p}");
     }
     let count = indices.len() as u32;
+    let mut walls = args.data.wall_surfaces(file)?;
     let mp4 = check_outputs(args, count)?;
     let gpu =
         GpuContext::new().map_err(|e| Error::NoGpu(format!("render needs a GPU adapter: {e}")))?;
@@ -391,8 +392,20 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
                 .then(|| data::box_edges(&frame, data_style.up))
                 .as_deref(),
         );
+        let surface = match &mut walls {
+            Some(w) => Some(data::surface_to_world(
+                w.surface_for(k, frame.time)?,
+                data_style.up,
+            )),
+            None => None,
+        };
+        renderer.set_walls(&gpu, surface.as_ref());
         let camera = *camera.get_or_insert_with(|| {
-            let (lo, hi) = data::bounds(&frame, &state, data_style.up);
+            let (mut lo, mut hi) = data::bounds(&frame, &state, data_style.up);
+            // The walls are framed too (a drum, not only its bed).
+            for p in surface.iter().flat_map(|s| &s.points) {
+                (lo, hi) = (lo.min(*p), hi.max(*p));
+            }
             aim(
                 OrbitCamera::framing(lo, hi),
                 args.yaw,
@@ -441,7 +454,6 @@ fn render_file(args: &RenderArgs, file: &Path, every: u32) -> Result<(), Error> 
     Ok(())
 }
 
-/// `cam` turned to --yaw / --pitch.
 /// Encodes the frames with ffmpeg into a temporary file, renamed into place.
 fn encode_mp4(out: &Path, frames: u32, mp4: &Path) -> Result<(), Error> {
     let temp = jostle::io::temp_beside(mp4)?;

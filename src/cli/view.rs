@@ -134,6 +134,7 @@ pub fn view(args: &ViewArgs) -> Result<(), Error> {
                 frame: args.data.frame,
                 fps: args.fps,
                 follow: args.follow,
+                walls: args.data.wall_surfaces(path)?,
             }),
             ColorBy::Own,
         ),

@@ -172,6 +172,17 @@ pub fn spheres(
     Ok((state, out))
 }
 
+/// Walls' `surface` (in the file's axes) in the world `up` makes.
+pub fn surface_to_world(
+    mut surface: crate::sim::geometry::Surface,
+    up: UpAxis,
+) -> crate::sim::geometry::Surface {
+    for p in &mut surface.points {
+        *p = up.to_world(p.as_dvec3().to_array());
+    }
+    surface
+}
+
 /// The box's twelve edges in the world `up` makes, for
 /// [`Renderer::set_lines`](super::Renderer::set_lines).
 pub fn box_edges(frame: &Frame, up: UpAxis) -> Vec<[Vec3; 2]> {

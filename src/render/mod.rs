@@ -15,6 +15,7 @@ mod overlay;
 mod pace;
 mod snapshot;
 mod style;
+mod walls;
 
 use std::borrow::Cow;
 use std::num::NonZeroU64;
@@ -31,6 +32,7 @@ pub use overlay::{Overlay, legend, legend_titled};
 pub use pace::{CPU_MAX_STEPS_PER_FRAME, MAX_STEPS_PER_FRAME, Pace, Pacer};
 pub use snapshot::{Snapshot, SnapshotView, aim, framing};
 pub use style::{COLORMAP_ENTRIES, ColorBy, Colormap, Style, linear_to_srgb, srgb_to_linear};
+pub use walls::{WALL_ALPHA, WALL_COLOUR};
 
 use crate::Error;
 use crate::gpu::GpuContext;
@@ -119,6 +121,14 @@ pub const SHADERS: &[(&str, &str)] = &[
             include_str!("common.wgsl"),
             "\n",
             include_str!("lines.wgsl")
+        ),
+    ),
+    (
+        "render/walls",
+        concat!(
+            include_str!("common.wgsl"),
+            "\n",
+            include_str!("walls.wgsl")
         ),
     ),
 ];
@@ -295,6 +305,8 @@ pub struct Renderer {
     lines: wgpu::RenderPipeline,
     /// Box edges to draw (two vertices a segment), when set.
     box_lines: Option<(wgpu::Buffer, u32)>,
+    /// Walls to draw over the spheres, when set.
+    walls: walls::WallsPass,
     mesh: wgpu::Buffer,
     mesh_vertices: u32,
     slot_layout: wgpu::BindGroupLayout,
@@ -393,6 +405,7 @@ impl Renderer {
         };
         let (points_m, mesh_m, impostor_m, ground_m, lines_m) =
             (module(0), module(1), module(2), module(3), module(4));
+        let walls = walls::WallsPass::new(device, &frame_only, &module(5), format);
 
         let per_instance_0 = instance_layouts(0);
         let per_instance_1 = instance_layouts(1);
@@ -520,6 +533,7 @@ impl Renderer {
                 None,
             ),
             box_lines: None,
+            walls,
             mesh: {
                 use wgpu::util::DeviceExt;
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -555,6 +569,12 @@ impl Renderer {
                 });
             (buffer, 2 * s.len() as u32)
         });
+    }
+
+    /// Sets the walls drawn over the spheres (half transparent, where
+    /// `surface` puts them); `None` draws none.
+    pub fn set_walls(&mut self, ctx: &GpuContext, surface: Option<&crate::sim::geometry::Surface>) {
+        self.walls.set(ctx, surface);
     }
 
     /// Most spheres `per-draw` can take on this device (its uniform slots
@@ -615,7 +635,7 @@ impl Renderer {
         Ok(())
     }
 
-    /// Records one frame into `encoder`: clear, ground, spheres. `per-draw`
+    /// Records one frame into `encoder`: clear, ground, spheres, walls. `per-draw`
     /// needs `cpu_state` (it is the CPU that supplies each sphere); the
     /// other modes read `spheres` only.
     #[allow(clippy::too_many_arguments)]
@@ -685,9 +705,21 @@ impl Renderer {
             pass.set_vertex_buffer(0, buffer.slice(..));
             pass.draw(0..*vertices, 0..1);
         }
+        self.draw_spheres(&mut pass, mode, spheres);
+        self.walls.draw(&mut pass);
+        Ok(())
+    }
+
+    /// The spheres' draw, in `mode`.
+    fn draw_spheres(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        mode: RenderMode,
+        spheres: &SphereBuffers<'_>,
+    ) {
         let n = spheres.count;
         if n == 0 {
-            return Ok(());
+            return;
         }
         let set_instances = |pass: &mut wgpu::RenderPass<'_>, first_slot: u32| {
             pass.set_vertex_buffer(first_slot, spheres.positions.slice(..));
@@ -701,13 +733,13 @@ impl Renderer {
                 } else {
                     &self.impostor
                 });
-                set_instances(&mut pass, 0);
+                set_instances(pass, 0);
                 pass.draw(0..4, 0..n);
             }
             RenderMode::Instanced => {
                 pass.set_pipeline(&self.instanced);
                 pass.set_vertex_buffer(0, self.mesh.slice(..));
-                set_instances(&mut pass, 1);
+                set_instances(pass, 1);
                 pass.draw(0..self.mesh_vertices, 0..n);
             }
             RenderMode::PerDraw => {
@@ -720,7 +752,6 @@ impl Renderer {
                 }
             }
         }
-        Ok(())
     }
 }
 

@@ -26,6 +26,9 @@ pub struct FileSource {
     /// Watch the file for frames still being appended (a running
     /// simulation's trajectory).
     pub follow: bool,
+    /// Walls to draw with the spheres, one surface a frame (a run's
+    /// `--walls-out`); none by default.
+    pub walls: Option<crate::io::vtk::SurfaceSeries>,
 }
 
 /// A trajectory being shown.
@@ -82,6 +85,8 @@ impl Playback {
                 .then(|| data::box_edges(&frame, source.style.up))
                 .as_deref(),
         );
+        let mut source = source;
+        set_walls(gpu, renderer, &mut source, &frame, index)?;
         Ok(Playback {
             trajectory,
             source,
@@ -152,6 +157,7 @@ impl Playback {
                 .then(|| data::box_edges(&frame, style.up))
                 .as_deref(),
         );
+        set_walls(gpu, renderer, &mut self.source, &frame, k)?;
         self.style = out;
         self.index = k;
         self.frame = frame;
@@ -417,4 +423,22 @@ pub struct PanelChange {
     pub seek: Option<usize>,
     pub restyle: bool,
     pub reset_range: bool,
+}
+
+/// Draws the walls of `source` for `frame` (frame `k`), in the world its
+/// up axis makes; none without walls.
+fn set_walls(
+    gpu: &GpuContext,
+    renderer: &mut Renderer,
+    source: &mut FileSource,
+    frame: &Frame,
+    k: usize,
+) -> Result<(), Error> {
+    let up = source.style.up;
+    let surface = match &mut source.walls {
+        Some(w) => Some(data::surface_to_world(w.surface_for(k, frame.time)?, up)),
+        None => None,
+    };
+    renderer.set_walls(gpu, surface.as_ref());
+    Ok(())
 }

@@ -32,7 +32,7 @@ mod xml;
 pub use legacy::{read_legacy, read_legacy_bytes, write_legacy};
 pub use parallel::{parallel_pieces, write_pvtp, write_pvtu};
 pub use pvd::{MAX_PVD, SeriesEntry, pvd_entries, pvd_text, read_pvd};
-pub use surface::{read_surface_vtp, write_surface_vtp};
+pub use surface::{SurfaceSeries, read_surface_vtp, write_surface_vtp};
 pub use xml::{PieceLoader, read_xml, read_xml_bytes, read_xml_with, write_vtp, write_vtu};
 
 /// Largest single VTK file read into memory (the legacy and XML readers

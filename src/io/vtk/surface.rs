@@ -169,6 +169,68 @@ pub fn read_surface_vtp(path: &Path) -> Result<(Surface, Option<f64>), Error> {
     Ok((surface, time))
 }
 
+/// Walls' surfaces over a run: a `.pvd` series of them (one a saved
+/// frame, as `run --walls-out` writes), or one `.vtp` for every frame.
+#[derive(Clone, Debug)]
+pub struct SurfaceSeries {
+    path: PathBuf,
+    entries: Vec<SeriesEntry>,
+}
+
+impl SurfaceSeries {
+    /// Opens `path`, a `.pvd` of surfaces or a single `.vtp`.
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        let entries = match path.extension().and_then(|e| e.to_str()) {
+            Some("pvd") => read_pvd(path)?,
+            Some("vtp") => vec![SeriesEntry {
+                time: f64::NAN,
+                file: path.to_path_buf(),
+            }],
+            _ => {
+                return Err(Error::invalid(format!(
+                    "{}: walls are read from a .pvd series of surfaces or one .vtp (what run \
+                     --walls-out writes)",
+                    path.display()
+                )));
+            }
+        };
+        Ok(SurfaceSeries {
+            path: path.to_path_buf(),
+            entries,
+        })
+    }
+
+    /// How many surfaces it holds.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The surface for particle frame `k` (at `time`, if the frame says):
+    /// the one nearest in time when both have times, else the `k`-th (the
+    /// last past the end; a single `.vtp` for every frame). A `.pvd` is
+    /// read again when the frame is past its last surface (a run still
+    /// writing both).
+    pub fn surface_for(&mut self, k: usize, time: Option<f64>) -> Result<Surface, Error> {
+        let last = self.entries.last().map_or(f64::NAN, |e| e.time);
+        let past = k >= self.entries.len() || time.is_some_and(|t| t > last);
+        if past && self.path.extension().is_some_and(|e| e == "pvd") {
+            self.entries = read_pvd(&self.path)?;
+        }
+        let by_time = time.filter(|t| t.is_finite()).and_then(|t| {
+            self.entries
+                .iter()
+                .filter(|e| e.time.is_finite())
+                .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
+        });
+        let entry = by_time.unwrap_or(&self.entries[k.min(self.entries.len() - 1)]);
+        Ok(read_surface_vtp(&entry.file)?.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
