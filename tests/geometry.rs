@@ -1327,3 +1327,35 @@ fn run_draws_its_walls_beside_its_frames_where_they_are_then() {
         }
     }
 }
+
+#[test]
+fn bench_drum_quick_times_the_bed_in_a_box_an_analytic_drum_and_a_meshed_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = common::jostle(dir.path(), &["bench", "drum", "--quick", "-o", "d.csv"]);
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let text = std::fs::read_to_string(dir.path().join("d.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(text.as_bytes());
+    let header = rows.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rows.records().map(Result::unwrap).collect();
+    let holders: Vec<&str> = rows.iter().map(|r| &r[col("holder")]).collect();
+    assert_eq!(holders, ["periodic-box", "analytic-drum", "mesh-drum"]);
+    for r in &rows {
+        assert_eq!(&r[col("status")], "ok", "{r:?}");
+        let rate: f64 = r[col("particle_steps_per_s")].parse().unwrap();
+        let contacts: f64 = r[col("contacts_per_sphere")].parse().unwrap();
+        assert!(rate > 0.0 && rate.is_finite(), "{r:?}");
+        // A dense bed: about six contacts a sphere, in the drums too.
+        assert!(contacts > 4.0, "{r:?}");
+    }
+    assert_eq!(&rows[0][col("cost_vs_box")], "1.000");
+    let triangles: usize = rows[2][col("triangles")].parse().unwrap();
+    assert!(triangles > 90_000, "{triangles}");
+    assert!(out.contains("vs box"), "{out}");
+    common::assert_error(
+        &common::jostle(dir.path(), &["bench", "drum", "--sizes", "10"]),
+        2,
+        "at least 64 spheres",
+    );
+}

@@ -10,6 +10,7 @@ pub mod bulk;
 pub mod chute;
 pub mod cohesion;
 pub mod csv_plot;
+pub mod drum;
 mod fall;
 pub mod heap;
 pub mod impacts;

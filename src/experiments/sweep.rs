@@ -27,7 +27,7 @@ pub fn gpu_for(engines: &[EngineKind]) -> Result<Option<Arc<GpuContext>>, Error>
 
 /// [`csv_text`] with where and when the rows ran as the last columns:
 /// `device`, `cpu`, `date`, `commit` (the fall and chute CSVs).
-fn csv_with_meta<I, R>(header: &[&str], rows: I, meta: &Meta) -> String
+pub(crate) fn csv_with_meta<I, R>(header: &[&str], rows: I, meta: &Meta) -> String
 where
     I: IntoIterator<Item = R>,
     R: IntoIterator<Item = String>,

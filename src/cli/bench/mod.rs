@@ -3,6 +3,7 @@
 //! and writes is `jostle::experiments`'; here are its arguments, its
 //! progress and its table.
 
+mod drum;
 mod io;
 mod mpi;
 mod paper;
@@ -47,6 +48,11 @@ pub enum BenchCommand {
     /// z, gravity tilted 26°, six contacts per sphere) under the full
     /// model (hooke + history + rolling), per engine; CSV.
     Chute(ChuteArgs),
+    /// What walls cost: the chute's dense bed (full model) on cpu-grid in a
+    /// periodic box, in a rotating analytic drum and in the same drum as a
+    /// mesh of about 100 K triangles, N = 131072 and 1048576; particle-steps/s
+    /// and each one's cost over the box's. CSV.
+    Drum(drum::DrumArgs),
     /// Particle-steps/s against N (16 K … 1 M, doubling) for every engine on
     /// the fall workload; CSV and a log–log plot (PNG, SVG).
     Scale(ScaleArgs),
@@ -118,6 +124,7 @@ pub fn bench(cmd: &BenchCommand) -> Result<(), Error> {
         BenchCommand::Paper(a) => paper(a),
         BenchCommand::Fall(a) => fall(a),
         BenchCommand::Chute(a) => chute(a),
+        BenchCommand::Drum(a) => drum::drum(a),
         BenchCommand::Mpi(a) => mpi(a),
         BenchCommand::MpiRank(a) => mpi_rank(a),
         BenchCommand::Scale(a) => scale(a),
