@@ -1359,3 +1359,64 @@ fn bench_drum_quick_times_the_bed_in_a_box_an_analytic_drum_and_a_meshed_one() {
         "at least 64 spheres",
     );
 }
+
+#[test]
+fn a_wall_keeps_its_load_through_the_rebuild_an_outlet_makes() {
+    // A sphere resting on a shelf while another falls through an outlet:
+    // at the look that removes it the engine is rebuilt, and the wall's
+    // load is still the last step's (the shelf's engine without the
+    // outlet says what it is), not the new engine's zeros.
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(23)
+    };
+    let physics = with_walls(
+        p,
+        &["name = 'shelf'\nshape = 'block'\nside = 'out'\nlo = [4, 0, -1]\nhi = [6, 1, 1]"],
+    );
+    let r = 0.05;
+    let start = ParticleState {
+        positions: vec![
+            Vec4::new(5.0, 1.0 + 0.999 * r, 0.0, r),
+            Vec4::new(0.0, -0.001, 0.0, r),
+        ],
+        velocities: vec![Vec3::ZERO.extend(p.mass_of(r)); 2],
+        omegas: vec![Vec4::ZERO; 2],
+        colours: vec![Vec4::ONE; 2],
+    };
+    let outlet = toml::from_str::<jostle::sim::geometry::OutletSpec>(
+        "shape = 'block'\nlo = [-1, -5, -1]\nhi = [1, 0, 1]",
+    )
+    .unwrap()
+    .outlet(0)
+    .unwrap();
+    let every = 20;
+    for kind in CPU {
+        let mut plain = kind.build(None, physics.clone(), &start).unwrap();
+        let inner = kind.build(None, physics.clone(), &start).unwrap();
+        let mut e = jostle::engines::OutletEngine::new(
+            kind,
+            None,
+            physics.clone(),
+            inner,
+            vec![outlet.clone()],
+            every,
+        )
+        .unwrap();
+        let mut rebuilt = false;
+        for _ in 0..10 {
+            plain.run(every).unwrap();
+            e.run(every).unwrap();
+            let (want, got) = (plain.wall_loads(), e.wall_loads());
+            assert_eq!(
+                want[0].contacts,
+                1,
+                "{}: the shelf holds its sphere",
+                kind.name()
+            );
+            assert_eq!(got, want, "{}", kind.name());
+            rebuilt |= e.len() == 1;
+        }
+        assert!(rebuilt, "{}: the falling sphere left", kind.name());
+    }
+}

@@ -490,6 +490,9 @@ pub struct PouringEngine {
     every: u32,
     steps_done: u64,
     keep: bool,
+    /// The wall loads of the last step run (a rebuild's new engine has
+    /// run none).
+    loads: Vec<crate::sim::geometry::WallLoad>,
 }
 
 impl PouringEngine {
@@ -518,6 +521,7 @@ impl PouringEngine {
             every,
             steps_done: 0,
             keep: false,
+            loads: Vec::new(),
         };
         Ok((engine, state))
     }
@@ -562,6 +566,7 @@ impl PouringEngine {
             rng,
             steps_done: pour.steps_done,
             keep: false,
+            loads: Vec::new(),
         })
     }
 
@@ -656,8 +661,9 @@ impl PouringEngine {
 /// [`PouringEngine`], an [`OutletEngine`]): stepped in pieces that end
 /// where its `steps_done` reaches a multiple of its `every`, calling
 /// `self.$due()` there; `keep_last_good` remembered in `keep` for the
-/// engines it rebuilds; `resume_data` given as `|self| expr`; the rest the
-/// inner engine's.
+/// engines it rebuilds; the wall loads of the last step kept in `loads`
+/// (the inner engine a rebuild makes has run none); `resume_data` given as
+/// `|self| expr`; the rest the inner engine's.
 macro_rules! wrapping_engine {
     ($ty:ty, $due:ident, |$s:ident| $resume:expr) => {
         impl Engine for $ty {
@@ -684,6 +690,8 @@ macro_rules! wrapping_engine {
                     let to_next = self.every - (self.steps_done % u64::from(self.every)) as u32;
                     let chunk = left.min(to_next);
                     out.extend(self.inner.run(chunk)?);
+                    // Before a rebuild at `$due` replaces the inner engine.
+                    self.loads = self.inner.wall_loads();
                     self.steps_done += u64::from(chunk);
                     left -= chunk;
                     if self.steps_done.is_multiple_of(u64::from(self.every)) {
@@ -718,7 +726,7 @@ macro_rules! wrapping_engine {
             }
 
             fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
-                self.inner.wall_loads()
+                self.loads.clone()
             }
 
             fn servos(&self) -> Option<crate::sim::geometry::Servos> {

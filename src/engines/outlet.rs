@@ -34,6 +34,9 @@ pub struct OutletEngine {
     steps_done: u64,
     keep: bool,
     looks: Vec<Look>,
+    /// The wall loads of the last step run (a rebuild's new engine has
+    /// run none).
+    loads: Vec<crate::sim::geometry::WallLoad>,
 }
 
 impl OutletEngine {
@@ -76,6 +79,7 @@ impl OutletEngine {
             rng,
             steps_done: 0,
             keep: false,
+            loads: Vec::new(),
             looks: Vec::new(),
         })
     }
