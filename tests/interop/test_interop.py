@@ -573,3 +573,39 @@ def test_ovito_reads_a_periodic_runs_cell(tmp_path, ext):
     np.testing.assert_allclose(cell[[0, 2], 3], [-10.0, -10.0], **F32)
     y = np.array(data.particles.positions)[:, 1]
     assert cell[1, 3] <= y.min() and cell[1, 3] + cell[1, 1] >= y.max()
+
+
+# --- walls' surfaces (run --walls-out) ------------------------------------------
+
+
+def test_vtk_and_meshio_read_a_turning_drums_surfaces(tmp_path):
+    """A run with walls writes NAME-walls.pvd beside its frames: VTK's PolyData
+    reader finds triangles on the drum (radius 0.1 m about (0, 0.105) along
+    z), a cell array `wall`, and the series' times rise with the frames'; the
+    drum turns between frames (its points move), as ParaView would play it;
+    meshio reads a surface as triangles."""
+    import meshio
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    case = ROOT / "docs" / "src" / "cases" / "drum.toml"
+    jostle("run", case, "-n", "40", "-s", "400", "--save-every", "200", "--out",
+           tmp_path / "d.pvd", "-q")
+    times, files = pvd_datasets(tmp_path / "d-walls.pvd")
+    part_times, _ = pvd_datasets(tmp_path / "d.pvd")
+    assert times == part_times and len(times) == 3
+    points = []
+    for f in files:
+        ds = vtk_read(vtkXMLPolyDataReader, f)
+        assert ds.GetNumberOfPolys() > 100
+        assert all(ds.GetCell(k).GetNumberOfPoints() == 3 for k in range(ds.GetNumberOfCells()))
+        wall = vtk_to_numpy(ds.GetCellData().GetArray("wall"))
+        assert len(wall) == ds.GetNumberOfCells() and (wall == 0).all()
+        p = vtk_to_numpy(ds.GetPoints().GetData()).astype(np.float64)
+        r = np.hypot(p[:, 0], p[:, 1] - 0.105)
+        assert r.max() <= 0.1 + 1e-6 and np.abs(p[:, 2]).max() <= 0.03 + 1e-6
+        points.append(p)
+    assert np.abs(points[1] - points[0]).max() > 1e-4, "the drum turns"
+    m = meshio.read(str(files[0]))
+    assert m.cells_dict["triangle"].shape[1] == 3
+    assert np.allclose(m.points, points[0], atol=1e-7)
