@@ -13,13 +13,16 @@ the bulk density is the settled bed's. The rates are fitted to
     W = C · ρ_b · √g · (D − k·d)^(5/2)
 
 (least squares over k, C closed-form for each k), and the fit's R² given.
+Then the fill-height check (Janssen): at D/d = 8 the bed cut to 2.5 D
+(+ 1 cm) above the floor against the full one.
 
     python3 scripts/beverloo.py [--jostle PATH] [--work DIR] [--out results/beverloo]
 
 writes OUT.csv (one row per orifice, measured and fitted), OUT-fit.csv
 (the fitted curve, for the plot), OUT.md (the table, the fit, the run's
-settings), and OUT.png / OUT.svg through `jostle bench plot`. It runs six
-jostle runs of about 28,000 beads: about 20 minutes on two cores.
+settings), and OUT.png / OUT.svg through `jostle bench plot`. It runs seven
+jostle runs of up to 28,000 beads: about 30 minutes on two cores. Runs whose
+output is in the work folder already are not run again.
 """
 import argparse
 import csv
@@ -42,6 +45,7 @@ DENSITY = 2500.0        # kg/m³
 DT = 2.5e-5             # s
 G = 9.81
 ORIFICES = [5, 6, 8, 10, 12]   # D/d
+JANSSEN = 8                    # D/d of the fill-height check
 SETTLE = 0.3            # s
 DISCHARGE = 0.45        # s
 SET_IN = 0.12           # s: the rate is fitted after this
@@ -149,18 +153,18 @@ normal = [0.0, 1.0, 0.0]
     rho_b = inside * mass / (math.pi * R_SILO ** 2 * (hi - lo))
     print(f"beverloo: {len(bed)} beads, bed top {top * 1e3:.1f} mm, bulk density {rho_b:.1f} kg/m³")
 
-    rates = []
-    for ratio in ORIFICES:
+    def discharge(ratio, name, init, fill_top):
+        """The steady rate through an orifice of D/d = `ratio` from the bed
+        `init` whose top is at `fill_top`, kept there by re-insertion."""
         d_o = ratio * D_BEAD
-        name = f"D{ratio}"
         v, fc = annulus(d_o / 2, R_SILO + 0.003, 96)
-        write_obj(work / f"{name}.obj", v, fc, f"a silo floor with a {d_o * 1e3:.0f} mm orifice")
+        write_obj(work / f"D{ratio}.obj", v, fc, f"a silo floor with a {d_o * 1e3:.0f} mm orifice")
         (work / f"{name}.toml").write_text(
             MODEL + f"""
 [[walls]]
 name = "floor"
 shape = "mesh"
-file = "{name}.obj"
+file = "D{ratio}.obj"
 translate = [0.0, {FLOOR}, 0.0]
 
 [[outlets]]
@@ -168,12 +172,12 @@ name = "orifice"
 shape = "block"
 lo = [-0.1, -0.1, -0.1]
 hi = [0.1, {FLOOR - 0.004}, 0.1]
-reinsert = {{ lo = [-0.03, {top + 0.004}, -0.03], hi = [0.03, {top + 0.024}, 0.03] }}
+reinsert = {{ lo = [-0.03, {fill_top + 0.004}, -0.03], hi = [0.03, {fill_top + 0.024}, 0.03] }}
 """
         )
         log = work / f"{name}-out.csv"
         if not log.exists():
-            run(jostle, work, ["run", f"{name}.toml", "-e", "cpu-grid", "--init", "settled.csv",
+            run(jostle, work, ["run", f"{name}.toml", "-e", "cpu-grid", "--init", init,
                                "-s", str(round(DISCHARGE / DT)), "--outlet-every", str(LOOK),
                                "--outlet-log", log.name, "--out", f"{name}-end.csv", "-q"])
         rows = read_csv(log)
@@ -186,8 +190,28 @@ reinsert = {{ lo = [-0.03, {top + 0.004}, -0.03], hi = [0.03, {top + 0.024}, 0.0
         w = slope(ts, ms)
         back = sum(int(r["reinserted"]) for r in rows)
         gone = sum(int(r["removed"]) for r in rows)
-        print(f"beverloo: D/d = {ratio}: {w:.4e} kg/s ({gone} left, {back} put back)")
+        print(f"beverloo: {name}: {w:.4e} kg/s ({gone} left, {back} put back)")
+        return d_o, w, gone, back
+
+    rates = []
+    for ratio in ORIFICES:
+        d_o, w, gone, back = discharge(ratio, f"D{ratio}", "settled.csv", top)
         rates.append((ratio, d_o, w, gone, back))
+
+    # Janssen: the rate does not depend on the fill height above about
+    # 2.5 D. The bed cut to 2.5 D + 1 cm above the floor, D/d = 8.
+    ratio = JANSSEN
+    low_top = FLOOR + 2.5 * ratio * D_BEAD + 0.01
+    with open(work / "settled-low.csv", "w") as f:
+        f.write("x,y,z,r\n")
+        for x, y, z in bed:
+            if y < low_top:
+                f.write(f"{x:.7g},{y:.7g},{z:.7g},{R_BEAD}\n")
+    _, w_low, _, _ = discharge(ratio, f"D{ratio}-low", "settled-low.csv", low_top)
+    w_full = next(w for r, _, w, _, _ in rates if r == ratio)
+    janssen = w_low / w_full - 1
+    print(f"beverloo: fill {(low_top - FLOOR) * 1e3:.0f} mm against {(top - FLOOR) * 1e3:.0f} mm: "
+          f"{janssen * 100:+.1f} %")
 
     # Fit C and k: for each k the least-squares C, the k of least residual.
     def f(d_o, k):
@@ -245,6 +269,11 @@ settled bed's, between 1 cm above the floor and 1 cm below its top.
 
 Fit of W = C·ρ_b·√g·(D − k·d)^(5/2): **C = {c:.3f}, k = {k:.3f}, R² = {r2:.4f}**
 (the issue asks for C in 0.5–0.7, k in 1–2, R² ≥ 0.99).
+
+Fill height (Janssen: the rate should not depend on it above about 2.5 D):
+at D/d = {JANSSEN} the bed cut to {(low_top - FLOOR) * 1e3:.0f} mm above the floor ({(low_top - FLOOR) / (JANSSEN * D_BEAD):.1f} D)
+discharges at {w_low:.4e} kg/s against {w_full:.4e} kg/s from {(top - FLOOR) * 1e3:.0f} mm
+({(top - FLOOR) / (JANSSEN * D_BEAD):.1f} D): **{janssen * 100:+.1f} %** (the issue asks for 5 %).
 
 ![jostle's rates and the fit](beverloo.png)
 """)
