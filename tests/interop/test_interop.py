@@ -582,9 +582,8 @@ def test_vtk_and_meshio_read_a_turning_drums_surfaces(tmp_path):
     """A run with walls writes NAME-walls.pvd beside its frames: VTK's PolyData
     reader finds triangles on the drum (radius 0.1 m about (0, 0.105) along
     z), a cell array `wall`, and the series' times rise with the frames'; the
-    drum turns between frames (its points move), as ParaView would play it;
-    meshio reads a surface as triangles."""
-    import meshio
+    drum turns between frames (its points move), as ParaView would play it.
+    (meshio reads no .vtp.)"""
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
@@ -606,6 +605,3 @@ def test_vtk_and_meshio_read_a_turning_drums_surfaces(tmp_path):
         assert r.max() <= 0.1 + 1e-6 and np.abs(p[:, 2]).max() <= 0.03 + 1e-6
         points.append(p)
     assert np.abs(points[1] - points[0]).max() > 1e-4, "the drum turns"
-    m = meshio.read(str(files[0]))
-    assert m.cells_dict["triangle"].shape[1] == 3
-    assert np.allclose(m.points, points[0], atol=1e-7)
