@@ -267,13 +267,15 @@ impl TriMesh {
         }; HITS];
         let mut n = 0;
         self.bins.visit(x, reach, |k| {
-            if hits[..n].iter().any(|h| h.tri == k) {
-                return;
-            }
+            // The cheap test first (most triangles a query visits are out
+            // of reach), then whether another bin gave this one already.
             let t = &self.tris[k as usize];
             let Some(hit) = t.hit(x, reach, k) else {
                 return;
             };
+            if hits[..n].iter().any(|h| h.tri == k) {
+                return;
+            }
             if n < HITS {
                 hits[n] = hit;
                 n += 1;
