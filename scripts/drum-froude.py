@@ -114,7 +114,8 @@ def dump_frames(path, dt):
 
 
 def summary(frames):
-    a = [angle(xs, ys) for t, xs, ys in frames if t is not None and t >= SKIP_T - 1e-9]
+    # Times from f32 steps (jostle) fall a little short of 1.5 s: 1e-6 slack.
+    a = [angle(xs, ys) for t, xs, ys in frames if t is not None and t >= SKIP_T - 1e-6]
     m = sum(a) / len(a)
     sd = (sum((x - m) ** 2 for x in a) / len(a)) ** 0.5
     return m, sd, sd / len(a) ** 0.5, len(a)

@@ -1361,18 +1361,25 @@ fn bench_drum_quick_times_the_bed_in_a_box_an_analytic_drum_and_a_meshed_one() {
 }
 
 #[test]
-fn a_wall_keeps_its_load_through_the_rebuild_an_outlet_makes() {
-    // A sphere resting on a shelf while another falls through an outlet:
-    // at the look that removes it the engine is rebuilt, and the wall's
-    // load is still the last step's (the shelf's engine without the
-    // outlet says what it is), not the new engine's zeros.
+fn walls_keep_their_loads_and_servos_through_the_rebuild_an_outlet_makes() {
+    // A sphere resting on a shelf under a servo lid while another falls
+    // through an outlet: at the look that removes it the engine is
+    // rebuilt; the walls' loads are still the last step's and the lid goes
+    // on from where it stands, as on the same shelf without the outlet
+    // (bit for bit), not from the new engine's zeros and start.
     let p = SimParams {
         ground_height: -1e3,
         ..common::full_model(23)
     };
     let physics = with_walls(
         p,
-        &["name = 'shelf'\nshape = 'block'\nside = 'out'\nlo = [4, 0, -1]\nhi = [6, 1, 1]"],
+        &[
+            "name = 'shelf'\nshape = 'block'\nside = 'out'\nlo = [4, 0, -1]\nhi = [6, 1, 1]",
+            // A servo lid closing on the shelf's sphere: it must go on
+            // from where it stands through the rebuild.
+            "name = 'lid'\nshape = 'plane'\npoint = [0, 1.12, 0]\nnormal = [0, -1, 0]\n\
+             servo = { force = 0.5, max_speed = 0.5 }",
+        ],
     );
     let r = 0.05;
     let start = ParticleState {
@@ -1403,8 +1410,8 @@ fn a_wall_keeps_its_load_through_the_rebuild_an_outlet_makes() {
             every,
         )
         .unwrap();
-        let mut rebuilt = false;
-        for _ in 0..10 {
+        let (mut rebuilt, mut pressed) = (false, false);
+        for _ in 0..40 {
             plain.run(every).unwrap();
             e.run(every).unwrap();
             let (want, got) = (plain.wall_loads(), e.wall_loads());
@@ -1415,8 +1422,67 @@ fn a_wall_keeps_its_load_through_the_rebuild_an_outlet_makes() {
                 kind.name()
             );
             assert_eq!(got, want, "{}", kind.name());
+            assert_eq!(e.servos(), plain.servos(), "{}", kind.name());
             rebuilt |= e.len() == 1;
+            pressed |= got[1].contacts > 0;
         }
         assert!(rebuilt, "{}: the falling sphere left", kind.name());
+        // The lid came down onto the sphere and pressed it.
+        let shift = e.servos().unwrap().shift[1];
+        assert!(
+            pressed && shift > 0.015,
+            "{}: lid {shift} m down",
+            kind.name()
+        );
+    }
+}
+
+#[test]
+fn a_servo_lid_goes_on_closing_through_a_pours_rebuilds() {
+    // A pour under a servo lid high above it: every batch rebuilds the
+    // engine, and the lid, which meets nothing, closes at its top speed
+    // throughout: drawn 0.5 m/s × t lower at every frame.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("pour.toml"),
+        "[scene]\nkind = 'pour'\npour_rate = 200.0\n[model]\nresponse = 'dem'\n[[walls]]\nname = 'lid'\n\
+         shape = 'plane'\npoint = [0, 30, 0]\nnormal = [0, -1, 0]\n\
+         servo = { force = 1.0, max_speed = 0.5 }\n",
+    )
+    .unwrap();
+    let o = common::jostle(
+        dir.path(),
+        &[
+            "run",
+            "pour.toml",
+            "-n",
+            "200",
+            "-s",
+            "20000",
+            "--save-every",
+            "5000",
+            "--out",
+            "p.xyz",
+            "-q",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let series = jostle::io::vtk::read_pvd(&dir.path().join("p-walls.pvd")).unwrap();
+    assert_eq!(series.len(), 5);
+    let grew = jostle::io::Trajectory::open(&dir.path().join("p.xyz"), None).unwrap();
+    let (first, last) = (grew.read(0).unwrap(), grew.read(4).unwrap());
+    assert!(last.len() > first.len(), "the pour inserted batches");
+    for entry in &series {
+        let (s, time) = jostle::io::vtk::read_surface_vtp(&entry.file).unwrap();
+        let want = 30.0 - 0.5 * time.unwrap() as f32;
+        for p in &s.points {
+            assert!(
+                (p.y - want).abs() < 1e-3,
+                "t = {:?}: lid at {} not {want}",
+                time,
+                p.y
+            );
+        }
     }
 }

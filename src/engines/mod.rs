@@ -172,13 +172,6 @@ impl EngineKind {
                     "the pour scene piles spheres up: use it with --response dem",
                 ));
             }
-            if params.walls.servos() {
-                return Err(Error::invalid(
-                    "servo walls do not go with the pour scene yet (each batch rebuilds the \
-                     engine, which would lose where the servos stand): start from a file \
-                     (--init) instead",
-                ));
-            }
             let pour = spec.pour(&params);
             let (engine, start) = PouringEngine::start(self, gpu, params, pour)?;
             return Ok((Box::new(engine), start));
@@ -629,9 +622,13 @@ impl PouringEngine {
         mut history: ContactHistory,
     ) -> Result<(), Error> {
         let have = state.len() as u32;
-        // Clear of the walls where they are now (no servo goes with a
-        // pour, so the time says where).
-        let walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        // Clear of the walls where they are now: where the time and the
+        // servos put them.
+        let servos = self.inner.servos();
+        let mut walls = self.params.walls.at(self.params.time_at(self.steps_done));
+        if let Some(s) = &servos {
+            s.apply(&mut walls);
+        }
         let added = crate::sim::pour::insert_clear_of(
             &mut state,
             &self.spec,
@@ -648,6 +645,7 @@ impl PouringEngine {
         // The new engine's first step is the pour's next: walls move on.
         let mut physics = self.params.clone();
         physics.first_step = self.steps_done;
+        physics.servos = servos;
         let mut inner =
             self.kind
                 .build_with_history(self.gpu.as_ref(), &physics, &state, Some(&history))?;

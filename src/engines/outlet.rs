@@ -41,8 +41,8 @@ pub struct OutletEngine {
 
 impl OutletEngine {
     /// Wraps `inner` (built by `kind` on `params`) with `outlets`, looked
-    /// at every `every` steps. Refuses what would lose state at a rebuild:
-    /// servo walls and a pour.
+    /// at every `every` steps. Refuses a pour (both rebuild the engine);
+    /// servo walls go on through a rebuild from where they stand.
     pub fn new(
         kind: EngineKind,
         gpu: Option<&Arc<GpuContext>>,
@@ -58,12 +58,6 @@ impl OutletEngine {
             return Err(Error::invalid(
                 "outlets do not go with the pour scene yet (both rebuild the engine): fill the \
                  silo first and start from its state (--init), with reinsert to keep it full",
-            ));
-        }
-        if params.walls.servos() {
-            return Err(Error::invalid(
-                "outlets do not go with servo walls yet (a rebuild would lose where the servos \
-                 stand)",
             ));
         }
         // Its own stream, apart from the scene's and the pour's.
@@ -110,6 +104,8 @@ impl OutletEngine {
         let state = outlet::remove(&state, &gone);
         let mut physics = self.params.clone();
         physics.first_step = step;
+        // The servo walls go on from where they stand.
+        physics.servos = self.inner.servos();
         if state.is_empty() {
             return Err(Error::invalid(format!(
                 "every sphere left through the outlets by step {step}: nothing is left to run"

@@ -188,7 +188,7 @@ impl CpuGridEngine {
             lists_time: params.time_at(0),
             loads: vec![Default::default(); params.walls.len()],
             servos: params.start_servos(),
-            servos_at_build: vec![0.0; params.walls.len()],
+            servos_at_build: params.start_servos().shift,
             owned,
             keys,
             slot_of: (0..n as u32).collect(),
