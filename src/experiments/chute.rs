@@ -164,12 +164,7 @@ pub fn run_chute(
     e.run(warmup)?;
     let (seconds, stats) = super::timed(steps, |k| e.run(k))?;
     let colliding: u64 = stats.iter().map(|s| u64::from(s.colliding)).sum();
-    let history = e.read_history()?;
-    let held = history
-        .ids
-        .iter()
-        .filter(|&&id| id != crate::sim::history::EMPTY)
-        .count();
+    let held = e.read_history()?.occupied();
     let state = e.read_state()?;
     let finite = state.first_non_finite().is_none();
     let mean_vx = state.velocities.iter().map(|v| f64::from(v.x)).sum::<f64>() / f64::from(n);

@@ -225,12 +225,7 @@ pub fn run_drum(holder: Holder, n: u32, warmup: u32, steps: u32) -> Result<DrumR
     drop(start);
     e.run(warmup)?;
     let (seconds, _) = super::timed(steps, |k| e.run(k))?;
-    let history = e.read_history()?;
-    let held = history
-        .ids
-        .iter()
-        .filter(|&&id| id != crate::sim::history::EMPTY)
-        .count();
+    let held = e.read_history()?.occupied();
     let finite = e.read_state()?.first_non_finite().is_none();
     Ok(DrumRow {
         holder: holder.name(),

@@ -52,6 +52,12 @@ pub struct ContactHistory {
 }
 
 impl ContactHistory {
+    /// Occupied slots: contacts held (a sphere–sphere contact twice, once
+    /// per side; walls and the ground once).
+    pub fn occupied(&self) -> usize {
+        self.ids.iter().filter(|&&id| id != EMPTY).count()
+    }
+
     /// Spheres it holds tables for (0 without history).
     pub fn spheres(&self) -> usize {
         self.ids.len().checked_div(self.slots).unwrap_or(0)
