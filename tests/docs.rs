@@ -432,7 +432,7 @@ fn shorten(args: &[String]) -> Vec<String> {
     // Benchmarks at their smallest.
     let sub: Vec<&str> = out.iter().take(2).map(String::as_str).collect();
     match sub.as_slice() {
-        ["bench", "fall" | "chute" | "paper"] if !out.iter().any(|a| a == "--quick") => {
+        ["bench", "fall" | "chute" | "paper" | "drum"] if !out.iter().any(|a| a == "--quick") => {
             out.push("--quick".into())
         }
         _ => {}

@@ -804,7 +804,14 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     /// stood.
     fn run_physics(&self) -> Result<Physics, Error> {
         let mut params = self.params.clone();
-        if let Some(text) = &self.header.case {
+        // Only a case with walls is read (walls came with version 4: an
+        // older file's case is kept as it is, whatever keys it has).
+        if let Some(text) = self
+            .header
+            .case
+            .as_ref()
+            .filter(|t| t.contains("[[walls]]"))
+        {
             let settings: crate::sim::settings::Settings = toml::from_str(text)
                 .map_err(|e| self.bad(&format!("its case does not read: {e}")))?;
             if !settings.walls.is_empty() {
