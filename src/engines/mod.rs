@@ -504,6 +504,7 @@ impl PouringEngine {
         let every = spec.every(&params);
         kind.check(gpu.map(|g| g.as_ref()), &params, spec.total)?;
         let inner = kind.build(gpu, params.clone(), &state)?;
+        let loads = inner.wall_loads();
         let engine = PouringEngine {
             kind,
             gpu: gpu.cloned(),
@@ -514,7 +515,7 @@ impl PouringEngine {
             every,
             steps_done: 0,
             keep: false,
-            loads: Vec::new(),
+            loads,
         };
         Ok((engine, state))
     }
@@ -549,6 +550,7 @@ impl PouringEngine {
             first_step: 0,
             ..params
         };
+        let loads = inner.wall_loads();
         Ok(PouringEngine {
             kind,
             gpu: gpu.cloned(),
@@ -559,7 +561,7 @@ impl PouringEngine {
             rng,
             steps_done: pour.steps_done,
             keep: false,
-            loads: Vec::new(),
+            loads,
         })
     }
 

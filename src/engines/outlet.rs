@@ -63,6 +63,7 @@ impl OutletEngine {
         // Its own stream, apart from the scene's and the pour's.
         const OUTLETS: u64 = 0x0007_1e75;
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params.params.seed) ^ OUTLETS);
+        let loads = inner.wall_loads();
         Ok(OutletEngine {
             kind,
             gpu: gpu.cloned(),
@@ -73,7 +74,7 @@ impl OutletEngine {
             rng,
             steps_done: 0,
             keep: false,
-            loads: Vec::new(),
+            loads,
             looks: Vec::new(),
         })
     }
