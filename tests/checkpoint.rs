@@ -650,9 +650,44 @@ servo = { force = 2.0, max_speed = 1.0 }
             "{engine}: the lid never reached the bed: {lid}"
         );
     }
-    // gpu-grid refuses the walls of a checkpoint as it refuses a run's.
-    let o = run(d, &["--restart", "h.ckpt", "-e", "gpu-grid", "-s", "5"]);
-    common::assert_error(&o, 2, "cpu-seq and cpu-grid");
+    // gpu-grid goes on from its own checkpoint with the servo where it
+    // stood (not bit for bit: its sort's atomics order the force sums): the
+    // lid pushes as in one straight run, within 2 %.
+    let go = |args: &[&str]| {
+        let o = run(
+            d,
+            &[&["-e", "gpu-grid", "-q", "--wall-forces-every", "50"], args].concat(),
+        );
+        assert!(o.status.success(), "gpu-grid: {:?}", common::text(&o));
+    };
+    go(&["box.toml", "-s", "600", "--wall-forces", "ga.csv"]);
+    go(&["box.toml", "-s", "300", "--checkpoint", "g.ckpt"]);
+    go(&[
+        "--restart",
+        "g.ckpt",
+        "-s",
+        "300",
+        "--wall-forces",
+        "gb.csv",
+    ]);
+    let lid_push = |f: &str| -> (f64, u32) {
+        let text = std::fs::read_to_string(d.join(f)).unwrap();
+        let row: Vec<String> = text
+            .lines()
+            .rev()
+            .find(|r| r.split(',').nth(2) == Some("lid"))
+            .unwrap()
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        (row[4].parse().unwrap(), row[12].parse().unwrap())
+    };
+    let ((a, na), (b, nb)) = (lid_push("ga.csv"), lid_push("gb.csv"));
+    assert!(na > 0 && nb > 0, "the lid reached the bed: {na}, {nb}");
+    assert!(
+        (a - b).abs() <= 0.02 * a.abs(),
+        "gpu-grid: the lid pushes {a} N straight, {b} N restarted"
+    );
 }
 
 /// Starts a long `run` writing a trajectory and checkpoints.

@@ -1,9 +1,10 @@
-//! Walls of any shape (`[[walls]]`, `sim::geometry`) on the CPU engines:
-//! a plane wall is the ground, a tilted one the ground under tilted
-//! gravity, a turning drum spins what it holds as rolling says, the forces
-//! on a wall are the weight it carries, and `cpu-seq` and `cpu-grid` agree
-//! on a lid pressing into a hopper. The GPU engines refuse walls (tested
-//! here too).
+//! Walls of any shape (`[[walls]]`, `sim::geometry`): a plane wall is the
+//! ground, a tilted one the ground under tilted gravity, a turning drum
+//! spins what it holds as rolling says, the forces on a wall are the
+//! weight it carries, `cpu-seq`, `cpu-grid` and `gpu-grid` agree on every
+//! analytic shape, a lid pressing into a box and a servo lid, meshes on
+//! the CPU engines; `gpu-brute` refuses walls and `gpu-grid` meshes
+//! (tested here too).
 
 mod common;
 
@@ -11,10 +12,12 @@ use glam::{Quat, Vec3, Vec4};
 use jostle::engines::EngineKind;
 use jostle::sim::geometry::{WallSpec, Walls};
 use jostle::sim::{Engine, ParticleState, Physics, Response, SimParams, Tolerance, compare_states};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const CPU: [EngineKind; 2] = [EngineKind::CpuSeq, EngineKind::CpuGrid];
+/// The engines that take walls of any analytic shape.
+const WALLED: [EngineKind; 3] = [EngineKind::CpuSeq, EngineKind::CpuGrid, EngineKind::GpuGrid];
 
 /// `params` with the walls the TOML `entries` (one `[[walls]]` table
 /// each) describe, every sphere of its one material.
@@ -43,6 +46,149 @@ fn bits(s: &ParticleState) -> Vec<u32> {
         .iter()
         .flat_map(|a| a.iter().flat_map(|v| v.to_array().map(f32::to_bits)))
         .collect()
+}
+
+/// Every analytic shape from both sides, moving every way a wall moves,
+/// in one run: a tilted plane turning and sliding, a box from inside
+/// (wiggling) and a block from outside, balls from inside and outside, a
+/// capped drum turning about its axis, an open tube and an endless rod
+/// turning about another line, a hopper cone and a cone from outside.
+const EVERY_SHAPE: [&str; 11] = [
+    "shape = 'plane'\npoint = [0, -0.7, 0]\nnormal = [0.3, 1, 0.2]\nvelocity = [0.1, 0, 0]\n\
+     rotate = { axis = [0, 1, 0], point = [0.2, 0, 0], omega = 2.0 }",
+    "shape = 'block'\nlo = [-0.92, -0.95, -0.9]\nhi = [0.9, 0.93, 0.91]\n\
+     wiggle = { amplitude = [0.01, 0, 0.02], period = 0.01 }",
+    "shape = 'block'\nside = 'out'\nlo = [-0.3, -0.2, -0.3]\nhi = [0.2, 0.3, 0.25]\nvelocity = [0, 0, 0.3]",
+    "shape = 'sphere'\ncentre = [0.05, 0, 0]\nradius = 1.3",
+    "shape = 'sphere'\nside = 'out'\ncentre = [0.4, 0.4, 0.4]\nradius = 0.4\n\
+     rotate = { axis = [1, 0, 0], point = [0.4, 0.4, 0.4], omega = 5.0 }",
+    "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.85\nspan = [-0.7, 0.7]\n\
+     rotate = { axis = [0, 0, 1], omega = 3.0 }",
+    "shape = 'cylinder'\ncentre = [0.2, -0.3, 0]\naxis = [1, 0, 0]\nradius = 0.45\nspan = [-0.4, 0.4]\n\
+     caps = false",
+    "shape = 'cylinder'\nside = 'out'\ncentre = [0, 0.55, -0.5]\naxis = [1, 0, 1]\nradius = 0.12\n\
+     rotate = { axis = [0, 1, 0], point = [0, 0, 0], omega = 1.5 }",
+    "shape = 'cone'\ncentre = [0, -0.5, 0]\naxis = [0, 1, 0]\nradii = [0.15, 0.6]\nspan = [0, 0.7]\n\
+     caps = false",
+    "shape = 'cone'\nside = 'out'\ncentre = [0.5, -0.3, -0.5]\naxis = [0, -1, 0.3]\n\
+     radii = [0.25, 0.05]\nspan = [-0.2, 0.2]",
+    "shape = 'cone'\ncentre = [0, 0, 0]\naxis = [1, 1, 0]\nradii = [0.6, 0.35]\nspan = [-0.5, 0.4]",
+];
+
+#[test]
+fn gpu_grid_places_and_pushes_every_wall_shape_as_cpu_seq_does() {
+    // Each shape alone, with spheres at random spots near its surface
+    // (overlapping it by up to 0.3 r, or just clear of it) and a few
+    // elsewhere, none touching another: what gpu-grid's wall kernel does
+    // against its CPU twin (cpu-seq) on fresh random input.
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(17)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-gpu-twins"));
+    let ctx = common::gpu();
+    for (k, entry) in EVERY_SHAPE.iter().enumerate() {
+        let physics = with_walls(p, &[entry]);
+        let placed = physics.walls.at(0.0);
+        let mut start = ParticleState::default();
+        let (mut touching, mut free) = (0, 0);
+        for _ in 0..200_000 {
+            if touching >= 50 && free >= 10 {
+                break;
+            }
+            let r = rng.random_range(0.04..0.06);
+            let c = Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            let mut most = f32::NEG_INFINITY;
+            placed[0].touches(c.extend(r), -r, |_, t| most = most.max(t.overlap));
+            let near = most > 0.0 && most < 0.3 * r;
+            let clear = most == f32::NEG_INFINITY || most < -0.1 * r;
+            let apart = start
+                .positions
+                .iter()
+                .all(|q| (q.truncate() - c).length() > q.w + r + 0.02);
+            if !apart || !(near && touching < 50 || clear && free < 10) {
+                continue;
+            }
+            if near {
+                touching += 1;
+            } else {
+                free += 1;
+            }
+            start.positions.push(c.extend(r));
+            let v = Vec3::new(
+                rng.random_range(-0.3..0.3),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(-0.3..0.3),
+            );
+            start.velocities.push(v.extend(p.mass_of(r)));
+            let w = Vec3::new(
+                rng.random_range(-5.0..5.0),
+                rng.random_range(-5.0..5.0),
+                rng.random_range(-5.0..5.0),
+            );
+            start.omegas.push(w.extend(0.0));
+            start.colours.push(Vec4::ONE);
+        }
+        assert!(touching >= 30, "wall {k}: {touching} spheres touch it");
+        let run = |kind: EngineKind, steps: u32| {
+            let mut e = kind.build(Some(&ctx), &physics, &start).unwrap();
+            e.run(steps).unwrap();
+            (e.read_state().unwrap(), e.wall_loads())
+        };
+        // One step: each sphere's push from the wall, through its velocity
+        // and spin; the wall's load.
+        let (seq, seq_loads) = run(EngineKind::CpuSeq, 1);
+        let (gpu, gpu_loads) = run(EngineKind::GpuGrid, 1);
+        let g = Vec3::from(p.gravity) * p.dt;
+        let mut pushed = 0;
+        for i in 0..start.len() {
+            let dv = seq.velocities[i].truncate() - start.velocities[i].truncate() - g;
+            let diff = (gpu.velocities[i] - seq.velocities[i]).truncate().length();
+            assert!(
+                diff <= 2e-4 * dv.length() + 1e-6,
+                "wall {k}, sphere {i} at {}: gpu-grid {} vs cpu-seq {} (pushed by {dv})",
+                start.positions[i],
+                gpu.velocities[i],
+                seq.velocities[i]
+            );
+            let spin = (gpu.omegas[i] - seq.omegas[i]).truncate().length();
+            let dw = (seq.omegas[i] - start.omegas[i]).truncate().length();
+            assert!(
+                spin <= 2e-4 * dw + 1e-5,
+                "wall {k}, sphere {i}: spin off by {spin} of {dw}"
+            );
+            pushed += usize::from(dv.length() > 1e-6);
+        }
+        assert!(pushed >= 30, "wall {k}: {pushed} spheres pushed");
+        let (a, b) = (seq_loads[0], gpu_loads[0]);
+        assert_eq!(a.contacts, b.contacts, "wall {k}");
+        assert!(a.contacts >= 30, "wall {k}: {a:?}");
+        assert!(
+            (a.force - b.force).length() <= 1e-4 * a.force.length(),
+            "wall {k}: {a:?} vs {b:?}"
+        );
+        assert!(
+            (a.torque - b.torque).length() <= 1e-4 * a.torque.length().max(1e-3),
+            "wall {k}: {a:?} vs {b:?}"
+        );
+        // And on for 300 steps, the contacts' springs building up as the
+        // wall moves: the same spheres, the same load.
+        let steps = 300;
+        let (seq, seq_loads) = run(EngineKind::CpuSeq, steps);
+        let (gpu, gpu_loads) = run(EngineKind::GpuGrid, steps);
+        let c = compare_states(&seq, &gpu, Tolerance::for_response(steps, Response::Dem));
+        assert!(c.agrees(), "wall {k}: cpu-seq and gpu-grid: {c:?}");
+        let (a, b) = (seq_loads[0], gpu_loads[0]);
+        assert_eq!(a.contacts, b.contacts, "wall {k}");
+        assert!(
+            (a.force - b.force).length() <= 1e-3 * a.force.length().max(1e-2),
+            "wall {k}: {a:?} vs {b:?}"
+        );
+    }
 }
 
 #[test]
@@ -320,7 +466,7 @@ fn run_until_still(e: &mut dyn Engine, wall: usize, still: f64, pieces: usize) {
 }
 
 #[test]
-fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
+fn a_bed_in_a_box_weighs_on_its_floor_and_the_engines_agree_under_a_lid() {
     // 125 spheres settle in a box (block, inside) under strong damping
     // (acting both ways): the box carries their weight (0.1 %).
     let p = SimParams {
@@ -351,9 +497,10 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
     );
     let physics = with_walls(p, &[&block]);
     let weight: f64 = start.velocities.iter().map(|v| f64::from(v.w) * 9.81).sum();
-    let mut engines: Vec<_> = CPU
+    let ctx = common::gpu();
+    let mut engines: Vec<_> = WALLED
         .iter()
-        .map(|k| k.build(None, &physics, &start).unwrap())
+        .map(|k| k.build(Some(&ctx), &physics, &start).unwrap())
         .collect();
     for e in &mut engines {
         run_until_still(e.as_mut(), 0, 1e-4 * weight, 60);
@@ -366,7 +513,7 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
         );
     }
     // A lid comes down on them at 5 cm/s from 2 mm above the settled bed:
-    // both engines, side by side.
+    // every engine, side by side.
     let settled = engines[0].read_state().unwrap();
     let top = settled
         .positions
@@ -378,26 +525,35 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
         "shape = 'plane'\npoint = [0, {lid_at}, 0]\nnormal = [0, -1, 0]\nvelocity = [0, -0.05, 0]"
     );
     let pressed = with_walls(p, &[&block, &lid]);
-    let mut runs: Vec<_> = CPU
+    let mut runs: Vec<_> = WALLED
         .iter()
         .map(|k| {
-            let mut e = k.build(None, &pressed, &settled).unwrap();
+            let mut e = k.build(Some(&ctx), &pressed, &settled).unwrap();
             e.run(3000).unwrap();
             (e.read_state().unwrap(), e.wall_loads())
         })
         .collect();
-    let (grid, grid_loads) = runs.pop().unwrap();
-    let (seq, seq_loads) = runs.pop().unwrap();
+    let (seq, seq_loads) = runs.remove(0);
     assert!(
         seq_loads[1].contacts >= 1 && seq_loads[1].force.y > 0.01 * weight,
         "the lid pressed on the bed: {:?}",
         seq_loads[1]
     );
-    let c = compare_states(&seq, &grid, Tolerance::for_response(3000, Response::Dem));
-    assert!(c.agrees(), "cpu-seq and cpu-grid under the lid: {c:?}");
-    for (a, b) in seq_loads.iter().zip(&grid_loads) {
-        assert_eq!(a.contacts, b.contacts);
-        assert!((a.force - b.force).length() <= 1e-3 * a.force.length().max(weight));
+    for (kind, (other, loads)) in WALLED[1..].iter().zip(&runs) {
+        let c = compare_states(&seq, other, Tolerance::for_response(3000, Response::Dem));
+        assert!(
+            c.agrees(),
+            "cpu-seq and {} under the lid: {c:?}",
+            kind.name()
+        );
+        for (a, b) in seq_loads.iter().zip(loads) {
+            assert_eq!(a.contacts, b.contacts, "{}", kind.name());
+            assert!(
+                (a.force - b.force).length() <= 1e-3 * a.force.length().max(weight),
+                "{}: {a:?} vs {b:?}",
+                kind.name()
+            );
+        }
     }
     // A servo lid that holds a quarter of the bed's weight on it: it
     // closes at up to 5 cm/s (these soft spheres give way by 2 cm before
@@ -409,8 +565,8 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
          servo = {{ force = {target}, max_speed = 0.05, gain = 0.002 }}"
     );
     let held = with_walls(p, &[&block, &servo]);
-    for kind in CPU {
-        let mut e = kind.build(None, &held, &settled).unwrap();
+    for kind in WALLED {
+        let mut e = kind.build(Some(&ctx), &held, &settled).unwrap();
         e.run(12_000).unwrap();
         run_until_still(e.as_mut(), 1, 1e-3 * target, 30);
         let lid = e.wall_loads()[1];
@@ -430,10 +586,10 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_cpu_engines_agree_under_a_lid() {
 }
 
 #[test]
-fn a_hopper_holds_its_spheres_until_its_gate_opens_and_gpu_engines_refuse_walls() {
+fn a_hopper_holds_its_spheres_until_its_gate_opens_and_gpu_brute_refuses_walls() {
     // A cone narrowing to an 8 cm orifice, closed by a gate (a block
     // below it) until t = 0.1 s: the spheres rest on the gate, then fall
-    // through. On both CPU engines.
+    // through. On every engine that takes walls.
     let p = SimParams {
         ground_height: -1e3,
         dt: 1e-4,
@@ -453,8 +609,9 @@ fn a_hopper_holds_its_spheres_until_its_gate_opens_and_gpu_engines_refuse_walls(
         s.omegas.push(Vec4::ZERO);
         s.colours.push(Vec4::ONE);
     }
-    for kind in CPU {
-        let mut e = kind.build(None, &physics, &s).unwrap();
+    let ctx = common::gpu();
+    for kind in WALLED {
+        let mut e = kind.build(Some(&ctx), &physics, &s).unwrap();
         e.run(900).unwrap();
         let held = e.read_state().unwrap();
         assert!(
@@ -469,12 +626,9 @@ fn a_hopper_holds_its_spheres_until_its_gate_opens_and_gpu_engines_refuse_walls(
         assert!(below >= 4, "{}: {below} of 6 fell through", kind.name());
         assert_eq!(e.wall_loads()[1].contacts, 0);
     }
-    let ctx = common::gpu();
-    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
-        let e = kind.build(Some(&ctx), &physics, &s);
-        let msg = e.err().expect("refused").to_string();
-        assert!(msg.contains("cpu-seq and cpu-grid"), "{msg}");
-    }
+    let e = EngineKind::GpuBrute.build(Some(&ctx), &physics, &s);
+    let msg = e.err().expect("refused").to_string();
+    assert!(msg.contains("gpu-brute takes no walls"), "{msg}");
 }
 
 #[test]
@@ -520,7 +674,7 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
     }
     // What walls refuse, each in one line.
     let cases: [(&[&str], &str); 3] = [
-        (&["--engine", "gpu-grid"], "cpu-seq and cpu-grid"),
+        (&["--engine", "gpu-brute"], "gpu-brute takes no walls"),
         (&["--wall-forces-every", "0"], "at least 1"),
         (&["--response", "none"], "need the dem response"),
     ];
@@ -586,11 +740,12 @@ fn run_writes_each_walls_forces_and_refuses_what_walls_cannot_do_yet() {
 }
 
 #[test]
-fn cpu_seq_and_cpu_grid_agree_in_a_drum_that_turns_and_shakes() {
+fn the_engines_agree_in_a_drum_that_turns_and_shakes() {
     // 300 spheres tumbling in a capped drum that turns about its axis and
     // wiggles sideways (its surface moves, so cpu-grid must rebuild its
-    // lists and re-mark the spheres near it as the drum goes): both CPU
-    // engines give the same spheres and the same loads.
+    // lists and re-mark the spheres near it as the drum goes): every
+    // engine gives the same spheres and the same loads, the analytic drum
+    // on gpu-grid too (which refuses the mesh, naming what takes it).
     let p = SimParams {
         ground_height: -1e3,
         dt: 1e-4,
@@ -620,30 +775,47 @@ fn cpu_seq_and_cpu_grid_agree_in_a_drum_that_turns_and_shakes() {
         "rotate = { axis = [0, 0, 1], omega = 3.0 }
          wiggle = { amplitude = [0.03, 0, 0], period = 0.05 }",
     );
+    let ctx = common::gpu();
     for (what, wall) in [("analytic", drum), ("mesh", meshed.as_str())] {
         let physics = with_walls(p, &[wall]);
         assert!(physics.walls.overlapping(&start, 0.0).is_empty());
         let steps = 2500;
-        let mut runs: Vec<_> = CPU
+        let kinds: &[EngineKind] = if what == "mesh" {
+            let e = EngineKind::GpuGrid.build(Some(&ctx), &physics, &start);
+            let msg = e.err().expect("refused").to_string();
+            assert!(
+                msg.contains("triangle-mesh") && msg.contains("cpu-grid"),
+                "{msg}"
+            );
+            &CPU
+        } else {
+            &WALLED
+        };
+        let mut runs: Vec<_> = kinds
             .iter()
             .map(|k| {
-                let mut e = k.build(None, &physics, &start).unwrap();
+                let mut e = k.build(Some(&ctx), &physics, &start).unwrap();
                 e.run(steps).unwrap();
                 (e.read_state().unwrap(), e.wall_loads())
             })
             .collect();
-        let (grid, grid_loads) = runs.pop().unwrap();
-        let (seq, seq_loads) = runs.pop().unwrap();
+        let (seq, seq_loads) = runs.remove(0);
         assert!(
             seq_loads[0].contacts > 10,
             "the {what} drum holds them: {:?}",
             seq_loads[0]
         );
-        let c = compare_states(&seq, &grid, Tolerance::for_response(steps, Response::Dem));
-        assert!(c.agrees(), "cpu-seq and cpu-grid in the {what} drum: {c:?}");
-        assert_eq!(seq_loads[0].contacts, grid_loads[0].contacts);
-        let (a, b) = (seq_loads[0].force, grid_loads[0].force);
-        assert!((a - b).length() <= 1e-3 * a.length(), "{what}: {a} vs {b}");
+        for (kind, (other, loads)) in kinds[1..].iter().zip(&runs) {
+            let name = kind.name();
+            let c = compare_states(&seq, other, Tolerance::for_response(steps, Response::Dem));
+            assert!(c.agrees(), "cpu-seq and {name} in the {what} drum: {c:?}");
+            assert_eq!(seq_loads[0].contacts, loads[0].contacts, "{name}");
+            let (a, b) = (seq_loads[0].force, loads[0].force);
+            assert!(
+                (a - b).length() <= 1e-3 * a.length(),
+                "{what}, {name}: {a} vs {b}"
+            );
+        }
     }
 }
 

@@ -119,12 +119,11 @@ impl EngineKind {
     ) -> Result<Box<dyn AnyEngine>, Error> {
         let params: Physics = params.into();
         params.check_types(state)?;
-        if !params.walls.is_empty() && matches!(self, EngineKind::GpuBrute | EngineKind::GpuGrid) {
-            return Err(Error::invalid(format!(
-                "walls of any shape ([[walls]]) run on cpu-seq and cpu-grid so far, not on {}: \
-                 choose --engine cpu-grid",
-                self.name()
-            )));
+        if !params.walls.is_empty() && self == EngineKind::GpuBrute {
+            return Err(Error::invalid(
+                "gpu-brute takes no walls of any shape ([[walls]]): choose --engine gpu-grid \
+                 (or cpu-grid)",
+            ));
         }
         Ok(match self {
             EngineKind::CpuSeq => {

@@ -8,9 +8,11 @@
 
 use std::time::{Duration, Instant};
 
+use super::grid::walls::LoadReadout;
 use super::timestamps::PassTimer;
 use super::{GpuContext, MapInFlight};
 use crate::Error;
+use crate::sim::geometry::WallLoad;
 use crate::sim::{StepStats, TimerKind};
 
 /// Steps recorded into one submission before the per-step colliding counts
@@ -18,8 +20,13 @@ use crate::sim::{StepStats, TimerKind};
 pub const BATCH: u32 = 64;
 
 /// Bytes of one step's counters: the colliding count, the status word and
-/// the overflowing sphere's id (`StepCounters` in `common.wgsl`).
+/// the overflowing sphere's id (`StepCounters` in `common.wgsl`); `gpu-grid`
+/// adds the walls' loads after them (`gpu::grid::walls::counter_bytes`).
 pub const COUNTER_BYTES: u64 = 12;
+
+/// The walls' loads and the servos' (shift, speed) of a batch's last step,
+/// when the engine has walls.
+type BatchLoads = Option<(Vec<WallLoad>, Vec<(f32, f32)>)>;
 
 /// The first step of a batch (0-based) whose status word is set, the word,
 /// and the step's overflow id word (meaningful when the word has
@@ -33,6 +40,14 @@ pub struct BatchStats {
     /// word and the overflow id (`StepCounters` in `common.wgsl`).
     counts: wgpu::Buffer,
     count_stride: u32,
+    /// Bytes of one step's counters (the binding's size).
+    counter_bytes: u64,
+    /// How the walls' loads are read from them (`gpu-grid` with walls).
+    readout: Option<LoadReadout>,
+    /// The loads on each wall in the last step read back, and the servos'
+    /// (shift, speed) then.
+    pub loads: Vec<WallLoad>,
+    pub servo_words: Vec<(f32, f32)>,
     timer: Option<PassTimer>,
     /// Where a batch's counts (at 0) and timestamps (at
     /// `timestamps_offset`) are copied for mapping.
@@ -73,10 +88,18 @@ struct AsyncRead {
 
 impl BatchStats {
     pub fn new(ctx: &GpuContext) -> Self {
-        let count_stride = ctx
-            .limits()
-            .min_storage_buffer_offset_alignment
-            .max(COUNTER_BYTES as u32);
+        Self::with_counters(ctx, COUNTER_BYTES, None)
+    }
+
+    /// Counters of `counter_bytes` a step, with the walls' loads read by
+    /// `readout` when there are walls.
+    pub fn with_counters(
+        ctx: &GpuContext,
+        counter_bytes: u64,
+        readout: Option<LoadReadout>,
+    ) -> Self {
+        let count_stride = (counter_bytes as u32)
+            .next_multiple_of(ctx.limits().min_storage_buffer_offset_alignment);
         let counts = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("step counters"),
             size: u64::from(count_stride) * u64::from(BATCH),
@@ -92,9 +115,14 @@ impl BatchStats {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let walls = readout.map_or(0, |r| r.walls);
         BatchStats {
             counts,
             count_stride,
+            counter_bytes,
+            readout,
+            loads: vec![WallLoad::default(); walls],
+            servo_words: Vec::new(),
             timer: PassTimer::new(ctx, 2 * BATCH),
             staging,
             timestamps_offset,
@@ -116,8 +144,21 @@ impl BatchStats {
         wgpu::BindingResource::Buffer(wgpu::BufferBinding {
             buffer: &self.counts,
             offset: 0,
-            size: wgpu::BufferSize::new(COUNTER_BYTES),
+            size: wgpu::BufferSize::new(self.counter_bytes),
         })
+    }
+
+    /// Bytes of one step's counters.
+    pub fn counter_bytes(&self) -> u64 {
+        self.counter_bytes
+    }
+
+    /// Keeps a batch's last loads ([`BatchStats::parse`]'s).
+    fn keep_loads(&mut self, loads: BatchLoads) {
+        if let Some((loads, servos)) = loads {
+            self.loads = loads;
+            self.servo_words = servos;
+        }
     }
 
     /// The dynamic offset of step `slot`'s counters.
@@ -165,19 +206,20 @@ impl BatchStats {
         ctx: &GpuContext,
         steps: u32,
         wall: &[(Duration, Duration)],
-    ) -> Result<(Vec<StepStats>, Option<StatusWord>), Error> {
+    ) -> Result<(Vec<StepStats>, Option<StatusWord>, BatchLoads), Error> {
         let bytes = ctx.map_read(&self.staging)?;
         Ok(self.parse(&bytes, steps, wall))
     }
 
-    /// The counts, times and first status word of `steps` steps, from the
-    /// staging buffer's bytes (see [`BatchStats::read`]).
+    /// The counts, times and first status word of `steps` steps, and the
+    /// last step's loads, from the staging buffer's bytes (see
+    /// [`BatchStats::read`]).
     fn parse(
         &self,
         bytes: &[u8],
         steps: u32,
         wall: &[(Duration, Duration)],
-    ) -> (Vec<StepStats>, Option<StatusWord>) {
+    ) -> (Vec<StepStats>, Option<StatusWord>, BatchLoads) {
         let stride = self.count_stride as usize;
         let times: Vec<(Duration, Duration)> = match &self.timer {
             Some(timer) => {
@@ -206,7 +248,11 @@ impl BatchStats {
         let bad = (0..steps)
             .map(|s| (s, word(s as usize, 1), word(s as usize, 2)))
             .find(|&(_, w, _)| w != 0);
-        (stats, bad)
+        let loads = self.readout.filter(|_| steps > 0).map(|r| {
+            let at = (steps as usize - 1) * stride;
+            r.read(&bytes[at..at + self.counter_bytes as usize])
+        });
+        (stats, bad, loads)
     }
 }
 
@@ -252,6 +298,13 @@ pub trait GpuStages {
     /// Called after each recorded step (engines that ping-pong buffers
     /// switch here).
     fn after_step(&mut self) {}
+    /// Called before the next `steps` steps are recorded (`gpu-grid`
+    /// writes its walls' poses for them).
+    fn prepare_batch(&mut self, _steps: u32) {}
+    /// Where the servo walls stand after the last step read back.
+    fn servos(&self) -> Option<crate::sim::geometry::Servos> {
+        None
+    }
 }
 
 fn record_step<E: GpuStages>(
@@ -285,6 +338,7 @@ fn record_steps_only<E: GpuStages>(
 ) -> u32 {
     let steps = steps.min(BATCH);
     encoder.clear_buffer(&e.stats().counts, 0, None);
+    e.prepare_batch(steps);
     let timed = e.stats().timer.is_some();
     for s in 0..steps {
         record_step(e, encoder, s, timed);
@@ -345,13 +399,15 @@ fn batches<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
             let mut enc = encoder(e);
             record_batch(e, &mut enc, b);
             submit_and_wait(e.ctx(), enc)?;
-            let (stats, bad) = e.stats().read(e.ctx(), b, &[])?;
+            let (stats, bad, loads) = e.stats().read(e.ctx(), b, &[])?;
+            e.stats_mut().keep_loads(loads);
             finish_batch(e, &mut out, stats, bad, b)?;
             continue;
         }
         let mut enc = encoder(e);
         enc.clear_buffer(&e.stats().counts, 0, None);
         submit_and_wait(e.ctx(), enc)?;
+        e.prepare_batch(b);
         let mut wall = Vec::new();
         for s in 0..b {
             let (mut a, mut d) = (encoder(e), encoder(e));
@@ -370,7 +426,8 @@ fn batches<E: GpuStages>(e: &mut E, steps: u32) -> Result<Vec<StepStats>, Error>
         let mut enc = encoder(e);
         e.stats().record_copy(&mut enc, b);
         submit_and_wait(e.ctx(), enc)?;
-        let (stats, bad) = e.stats().read(e.ctx(), b, &wall)?;
+        let (stats, bad, loads) = e.stats().read(e.ctx(), b, &wall)?;
+        e.stats_mut().keep_loads(loads);
         finish_batch(e, &mut out, stats, bad, b)?;
     }
     Ok(out)
@@ -443,7 +500,9 @@ pub fn recorded_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> 
         return Ok(Vec::new());
     }
     e.stats_mut().steps_done += u64::from(steps);
-    Ok(e.stats().read(e.ctx(), steps, &[])?.0)
+    let (stats, _, loads) = e.stats().read(e.ctx(), steps, &[])?;
+    e.stats_mut().keep_loads(loads);
+    Ok(stats)
 }
 
 /// For `GpuResident::record_steps_async`.
@@ -502,7 +561,8 @@ fn take_stats<E: GpuStages>(e: &mut E) -> Result<Vec<StepStats>, Error> {
         let steps = std::mem::take(&mut read.steps);
         let first = stats.steps_done;
         stats.steps_done += u64::from(steps);
-        let (batch, bad) = stats.parse(&bytes, steps, &[]);
+        let (batch, bad, loads) = stats.parse(&bytes, steps, &[]);
+        stats.keep_loads(loads);
         match bad {
             None => out.extend(batch),
             Some((_, word, sphere)) if word & OVERFLOW != 0 => {
@@ -554,6 +614,21 @@ impl<E: GpuStages> crate::sim::Engine for E {
 
     fn read_history(&mut self) -> Result<crate::sim::history::ContactHistory, Error> {
         self.download_history()
+    }
+
+    fn wall_loads(&self) -> Vec<WallLoad> {
+        self.stats().loads.clone()
+    }
+
+    fn servos(&self) -> Option<crate::sim::geometry::Servos> {
+        GpuStages::servos(self)
+    }
+
+    fn resume_data(&mut self) -> Result<crate::sim::Resume, Error> {
+        Ok(crate::sim::Resume {
+            servos: GpuStages::servos(self),
+            ..crate::sim::Resume::default()
+        })
     }
 }
 

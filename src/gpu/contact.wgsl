@@ -123,12 +123,15 @@ fn table_push(acc: ptr<function, SphereContacts>, partner: u32, h: History) {
     (*acc).count = k + 1u;
 }
 
-fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact, k: PairCoeffs) {
+// Adds contact `c` with `partner`, its history read and written; returns
+// the force and torque it put on this sphere.
+fn add_contact(acc: ptr<function, SphereContacts>, partner: u32, c: Contact, k: PairCoeffs) -> ForceTorque {
     var h = table_find(acc, partner);
     let ft = contact_force(c, params, k, &h);
     (*acc).force = (*acc).force + ft.force;
     (*acc).torque = (*acc).torque + ft.torque;
     table_push(acc, partner, h);
+    return ft;
 }
 
 fn add_sphere(acc: ptr<function, SphereContacts>, id: u32, pb: vec4<f32>, vb: vec4<f32>, wb: vec4<f32>) {

@@ -11,6 +11,17 @@ pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     buffer_entry(binding, wgpu::BufferBindingType::Uniform, false, None)
 }
 
+/// A uniform binding of `size` bytes whose offset is given at
+/// `set_bind_group` time.
+pub fn dynamic_uniform_entry(binding: u32, size: u64) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Uniform,
+        true,
+        NonZeroU64::new(size),
+    )
+}
+
 /// A compute-visible storage buffer binding.
 pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     buffer_entry(

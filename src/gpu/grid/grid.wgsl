@@ -56,7 +56,7 @@ struct GridParams {
 @group(1) @binding(0) var<storage, read_write> forces: array<vec4<f32>>;
 @group(1) @binding(3) var<storage, read_write> torques: array<vec4<f32>>;
 // This step's counters, by dynamic offset.
-@group(1) @binding(1) var<storage, read_write> counters: StepCounters;
+@group(1) @binding(1) var<storage, read_write> counters: GridCounters;
 // The `vec4` arrays are reached through `gpu::split`'s accessors
 // (`positions_get`, `sorted_positions_set`, …), appended to this module,
 // so they may be bound in parts.
@@ -248,6 +248,7 @@ fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         var acc = sphere_contacts(my_id, me, my_v, my_w);
         let hit = visit_neighbours(s, me, true, &acc);
         add_boundaries(&acc);
+        add_walls(&acc);
         forces_set(s, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
         torques_set(s, vec4<f32>(acc.torque, 0.0));
         let overflow = finish_table(&acc);

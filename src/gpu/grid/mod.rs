@@ -7,7 +7,8 @@
 //!
 //! Here: the engine, its buffers and how a step is recorded; `passes.rs`
 //! the passes of a step and what each binds, `scan.rs` the prefix scan,
-//! `ghost.rs` a distributed run's ghost exchange.
+//! `walls.rs` the walls of any shape (`[[walls]]`), `ghost.rs` a
+//! distributed run's ghost exchange.
 
 use std::sync::Arc;
 
@@ -17,6 +18,7 @@ use wgpu::util::DeviceExt;
 mod ghost;
 mod passes;
 mod scan;
+pub mod walls;
 
 pub use ghost::{GHOST_SHADER, GhostParams};
 pub use scan::{PrefixScan, SCAN_SHADER};
@@ -38,6 +40,8 @@ pub const GRID_SHADER: &str = concat!(
     "\n",
     include_str!("../contact.wgsl"),
     "\n",
+    include_str!("walls.wgsl"),
+    "\n",
     include_str!("grid.wgsl")
 );
 
@@ -53,7 +57,7 @@ pub fn storage_buffers_per_stage(split: Split) -> u32 {
     Pass::ALL
         .iter()
         .map(|p| {
-            let (g0, g1) = (p.group0(split), p.group1(split));
+            let (g0, g1) = (p.group0(split), p.group1(split, walls::counter_bytes(0)));
             if p.detects() {
                 storage_buffers(&[&g0, &g1, &tables])
             } else {
@@ -150,6 +154,9 @@ pub struct GpuGridEngine {
     /// The ghost exchange, when this engine is one process's part of a
     /// distributed run.
     ghosts: Option<ghost::GhostStage>,
+    /// The walls' uniforms and servo pass (bound, with no walls, as an
+    /// empty set).
+    walls: walls::GpuWalls,
 }
 
 /// Hash buckets for `n` spheres: the power of two at or above N (at least
@@ -231,7 +238,12 @@ impl GpuGridEngine {
         let dispatch = Dispatch::new(n, wg, limits.max_compute_workgroups_per_dimension)?;
         let r_max = state.positions.iter().map(|p| p.w).fold(0.0, f32::max);
         let ids: Vec<u32> = (0..n).collect();
-        let mut stats = BatchStats::new(&ctx);
+        let readout = walls::LoadReadout::new(&params, state);
+        let mut stats = BatchStats::with_counters(
+            &ctx,
+            walls::counter_bytes(params.walls.len()),
+            (!params.walls.is_empty()).then_some(readout),
+        );
         stats.contact_slots = params.contact_slots;
         let make_set = |label: &str| -> Result<Set, Error> {
             let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
@@ -300,12 +312,30 @@ impl GpuGridEngine {
         let dem = params.response() == Response::Dem;
         let source = grid_source(split);
         let table_entries = super::contact::layout_entries();
+        let counter_bytes = stats.counter_bytes();
+        let gpu_walls = walls::GpuWalls::new(
+            &ctx,
+            &params,
+            state,
+            stats.counter_binding(),
+            counter_bytes,
+            &source,
+            super::batch::BATCH,
+        )?;
+        let wall_entries = walls::layout_entries();
         for pass in Pass::step(dem) {
             let label = pass.entry_point();
-            let (e0, e1) = (pass.group0(split), pass.group1(split));
+            let (e0, e1) = (pass.group0(split), pass.group1(split, counter_bytes));
             let l0 = layout(label, &e0);
             let l1 = layout(label, &e1);
-            let layouts = if pass.detects() {
+            let layouts = if pass == Pass::DetectDem {
+                vec![
+                    Some((&l0, &e0[..])),
+                    Some((&l1, &e1[..])),
+                    Some((&tables.layout, &table_entries[..])),
+                    Some((&gpu_walls.layout, &wall_entries[..])),
+                ]
+            } else if pass.detects() {
                 vec![
                     Some((&l0, &e0[..])),
                     Some((&l1, &e1[..])),
@@ -358,6 +388,7 @@ impl GpuGridEngine {
             grid_params,
             grid_values,
             ghosts: None,
+            walls: gpu_walls,
         })
     }
 
@@ -461,10 +492,24 @@ impl GpuStages for GpuGridEngine {
         // outgrow a storage binding); `none` needs no tables.
         let tables = &self.tables.groups[self.current];
         let windows = if self.dem { &tables[..] } else { &tables[..1] };
+        if self.dem {
+            pass.set_bind_group(3, &self.walls.group, &[self.walls.offset(slot)]);
+        }
         for group in windows {
             pass.set_bind_group(2, group, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
+        drop(pass);
+        self.walls
+            .record_servo(encoder, slot, self.stats.offset(slot));
+    }
+
+    fn prepare_batch(&mut self, steps: u32) {
+        self.walls.prepare(&self.ctx, steps);
+    }
+
+    fn servos(&self) -> Option<crate::sim::geometry::Servos> {
+        self.walls.servos(&self.stats.servo_words)
     }
 
     fn detect_first(&self) -> bool {

@@ -5,7 +5,6 @@
 //! buffer it is bound to (`group0_resource`).
 
 use super::Set;
-use crate::gpu::batch::COUNTER_BYTES;
 use crate::gpu::pipeline::{dynamic_storage_entry, storage_entry, uniform_entry};
 use crate::gpu::split::{Array, Split};
 
@@ -79,17 +78,22 @@ impl Pass {
         split.expand(entries, &ARRAYS_GROUP0)
     }
 
-    /// Group 1: the detection passes' outputs (forces, counters, torques;
-    /// `none` only the counters). Group 2, the contact tables, is
-    /// [`crate::gpu::contact::layout_entries`].
-    pub(super) fn group1(self, split: Split) -> Vec<wgpu::BindGroupLayoutEntry> {
+    /// Group 1: the detection passes' outputs (forces, counters of
+    /// `counter_bytes` a step, torques; `none` only the counters). Group 2,
+    /// the contact tables, is [`crate::gpu::contact::layout_entries`];
+    /// group 3, `dem`'s walls, [`super::walls::layout_entries`].
+    pub(super) fn group1(
+        self,
+        split: Split,
+        counter_bytes: u64,
+    ) -> Vec<wgpu::BindGroupLayoutEntry> {
         let entries = match self {
             Pass::DetectDem => vec![
                 storage_entry(0, false),
-                dynamic_storage_entry(1, COUNTER_BYTES),
+                dynamic_storage_entry(1, counter_bytes),
                 storage_entry(3, false),
             ],
-            Pass::DetectNone => vec![dynamic_storage_entry(1, COUNTER_BYTES)],
+            Pass::DetectNone => vec![dynamic_storage_entry(1, counter_bytes)],
             _ => Vec::new(),
         };
         split.expand(entries, &[0, 3])
