@@ -1525,10 +1525,35 @@ fn bench_drum_quick_times_the_bed_in_a_box_an_analytic_drum_and_a_meshed_one() {
     let triangles: usize = rows[2][col("triangles")].parse().unwrap();
     assert!(triangles > 90_000, "{triangles}");
     assert!(out.contains("vs box"), "{out}");
+    assert!(rows.iter().all(|r| &r[col("engine")] == "cpu-grid"));
+    // On gpu-grid: the box and the analytic drum (it takes no meshes yet).
+    let o = common::jostle(
+        dir.path(),
+        &["bench", "drum", "--quick", "-e", "gpu-grid", "-o", "g.csv"],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("skipped: gpu-grid takes no meshes yet"), "{out}");
+    let text = std::fs::read_to_string(dir.path().join("g.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(text.as_bytes());
+    let rows: Vec<csv::StringRecord> = rows.records().map(Result::unwrap).collect();
+    let holders: Vec<&str> = rows.iter().map(|r| &r[col("holder")]).collect();
+    assert_eq!(holders, ["periodic-box", "analytic-drum"]);
+    for r in &rows {
+        assert_eq!(&r[col("engine")], "gpu-grid");
+        assert_eq!(&r[col("status")], "ok", "{r:?}");
+        let contacts: f64 = r[col("contacts_per_sphere")].parse().unwrap();
+        assert!(contacts > 4.0, "{r:?}");
+    }
     common::assert_error(
         &common::jostle(dir.path(), &["bench", "drum", "--sizes", "10"]),
         2,
         "at least 64 spheres",
+    );
+    common::assert_error(
+        &common::jostle(dir.path(), &["bench", "drum", "-e", "gpu-brute"]),
+        2,
+        "cpu-grid or gpu-grid",
     );
 }
 

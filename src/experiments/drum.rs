@@ -57,6 +57,7 @@ impl Holder {
 /// One timed run.
 #[derive(Clone, Debug, Serialize)]
 pub struct DrumRow {
+    pub engine: &'static str,
     pub holder: &'static str,
     pub n: u32,
     pub triangles: usize,
@@ -215,19 +216,27 @@ pub fn drum_setup(holder: Holder, n: u32) -> Result<(Physics, ParticleState, usi
     }
 }
 
-/// Times `holder` for about `n` spheres on `cpu-grid`.
-pub fn run_drum(holder: Holder, n: u32, warmup: u32, steps: u32) -> Result<DrumRow, Error> {
+/// Times `holder` for about `n` spheres on `engine` (`gpu` for a GPU
+/// engine).
+pub fn run_drum(
+    engine: EngineKind,
+    gpu: Option<&std::sync::Arc<crate::gpu::GpuContext>>,
+    holder: Holder,
+    n: u32,
+    warmup: u32,
+    steps: u32,
+) -> Result<DrumRow, Error> {
     let (physics, start, triangles) = drum_setup(holder, n)?;
     let n = start.len() as u32;
-    let engine = EngineKind::CpuGrid;
-    engine.check(None, &physics, n)?;
-    let mut e = engine.build(None, &physics, &start)?;
+    engine.check(gpu.map(|g| &**g), &physics, n)?;
+    let mut e = engine.build(gpu, &physics, &start)?;
     drop(start);
     e.run(warmup)?;
     let (seconds, _) = super::timed(steps, |k| e.run(k))?;
     let held = e.read_history()?.occupied();
     let finite = e.read_state()?.first_non_finite().is_none();
     Ok(DrumRow {
+        engine: engine.name(),
         holder: holder.name(),
         n,
         triangles,
@@ -266,6 +275,7 @@ pub fn relative_costs(rows: &mut [DrumRow]) {
 /// The rows as CSV, with the machine and commit.
 pub fn drum_csv(rows: &[DrumRow], meta: &super::Meta) -> String {
     let header = [
+        "engine",
         "holder",
         "n",
         "triangles",
@@ -281,6 +291,7 @@ pub fn drum_csv(rows: &[DrumRow], meta: &super::Meta) -> String {
         &header,
         rows.iter().map(|r| {
             vec![
+                r.engine.to_string(),
                 r.holder.to_string(),
                 r.n.to_string(),
                 r.triangles.to_string(),

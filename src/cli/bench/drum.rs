@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use jostle::Error;
+use jostle::engines::EngineKind;
 use jostle::experiments::Meta;
 use jostle::experiments::drum::{Holder, drum_csv, relative_costs, run_drum};
 
@@ -30,6 +31,11 @@ pub struct DrumArgs {
     #[arg(long, default_value_t = 32)]
     warmup: u32,
 
+    /// The engine: cpu-grid, or gpu-grid (which times the box and the
+    /// analytic drum: it takes no meshes yet).
+    #[arg(long, short, default_value = "cpu-grid")]
+    engine: EngineKind,
+
     /// Where to write the CSV (atomically).
     #[arg(long, short, default_value = "bench-drum.csv")]
     out: PathBuf,
@@ -49,11 +55,22 @@ pub(super) fn drum(args: &DrumArgs) -> Result<(), Error> {
     if steps == 0 {
         return Err(Error::invalid("--steps 0: time at least one step"));
     }
+    let engine = args.engine;
+    if !matches!(engine, EngineKind::CpuGrid | EngineKind::GpuGrid) {
+        return Err(Error::invalid(format!(
+            "--engine {}: bench drum times cpu-grid or gpu-grid",
+            engine.name()
+        )));
+    }
     drop(jostle::io::temp_beside(&args.out)?);
-    let meta = Meta::of(None);
+    let gpu = jostle::experiments::sweep::gpu_for(&[engine])?;
+    let meta = Meta::of(gpu.as_deref());
     println!(
-        "jostle bench drum on {}, cpu-grid, commit {}",
-        meta.cpu, meta.commit
+        "jostle bench drum on {}, {}, {}, commit {}",
+        meta.cpu,
+        meta.adapter,
+        engine.name(),
+        meta.commit
     );
     println!(
         "{:>14} {:>9} {:>10} {:>14} {:>9} {:>8}  status",
@@ -62,7 +79,11 @@ pub(super) fn drum(args: &DrumArgs) -> Result<(), Error> {
     let mut rows = Vec::new();
     for &n in &sizes {
         for holder in Holder::ALL {
-            let row = run_drum(holder, n, warmup, steps)?;
+            if engine == EngineKind::GpuGrid && holder == Holder::MeshDrum {
+                println!("{:>14} {:>9}  skipped: gpu-grid takes no meshes yet", holder.name(), n);
+                continue;
+            }
+            let row = run_drum(engine, gpu.as_ref(), holder, n, warmup, steps)?;
             rows.push(row);
             relative_costs(&mut rows);
             let r = rows.last().expect("just pushed");
