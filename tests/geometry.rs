@@ -2,9 +2,8 @@
 //! ground, a tilted one the ground under tilted gravity, a turning drum
 //! spins what it holds as rolling says, the forces on a wall are the
 //! weight it carries, `cpu-seq`, `cpu-grid` and `gpu-grid` agree on every
-//! analytic shape, a lid pressing into a box and a servo lid, meshes on
-//! the CPU engines; `gpu-brute` refuses walls and `gpu-grid` meshes
-//! (tested here too).
+//! analytic shape and on meshes, a lid pressing into a box and a servo
+//! lid; `gpu-brute` refuses walls (tested here too).
 
 mod common;
 
@@ -89,110 +88,177 @@ fn gpu_grid_places_and_pushes_every_wall_shape_as_cpu_seq_does() {
     let ctx = common::gpu();
     for (k, entry) in EVERY_SHAPE.iter().enumerate() {
         let physics = with_walls(p, &[entry]);
-        let placed = physics.walls.at(0.0);
-        let mut start = ParticleState::default();
-        let (mut touching, mut free) = (0, 0);
-        for _ in 0..200_000 {
-            if touching >= 50 && free >= 10 {
-                break;
-            }
-            let r = rng.random_range(0.04..0.06);
-            let c = Vec3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            let mut most = f32::NEG_INFINITY;
-            placed[0].touches(c.extend(r), -r, |_, t| most = most.max(t.overlap));
-            let near = most > 0.0 && most < 0.3 * r;
-            let clear = most == f32::NEG_INFINITY || most < -0.1 * r;
-            let apart = start
-                .positions
-                .iter()
-                .all(|q| (q.truncate() - c).length() > q.w + r + 0.02);
-            if !apart || !(near && touching < 50 || clear && free < 10) {
-                continue;
-            }
-            if near {
-                touching += 1;
-            } else {
-                free += 1;
-            }
-            start.positions.push(c.extend(r));
-            let v = Vec3::new(
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.3..0.3),
-            );
-            start.velocities.push(v.extend(p.mass_of(r)));
-            let w = Vec3::new(
-                rng.random_range(-5.0..5.0),
-                rng.random_range(-5.0..5.0),
-                rng.random_range(-5.0..5.0),
-            );
-            start.omegas.push(w.extend(0.0));
-            start.colours.push(Vec4::ONE);
-        }
-        assert!(touching >= 30, "wall {k}: {touching} spheres touch it");
-        let run = |kind: EngineKind, steps: u32| {
-            let mut e = kind.build(Some(&ctx), &physics, &start).unwrap();
-            e.run(steps).unwrap();
-            (e.read_state().unwrap(), e.wall_loads())
-        };
-        // One step: each sphere's push from the wall, through its velocity
-        // and spin; the wall's load.
-        let (seq, seq_loads) = run(EngineKind::CpuSeq, 1);
-        let (gpu, gpu_loads) = run(EngineKind::GpuGrid, 1);
-        let g = Vec3::from(p.gravity) * p.dt;
-        let mut pushed = 0;
-        for i in 0..start.len() {
-            let dv = seq.velocities[i].truncate() - start.velocities[i].truncate() - g;
-            let diff = (gpu.velocities[i] - seq.velocities[i]).truncate().length();
-            assert!(
-                diff <= 2e-4 * dv.length() + 1e-6,
-                "wall {k}, sphere {i} at {}: gpu-grid {} vs cpu-seq {} (pushed by {dv})",
-                start.positions[i],
-                gpu.velocities[i],
-                seq.velocities[i]
-            );
-            let spin = (gpu.omegas[i] - seq.omegas[i]).truncate().length();
-            let dw = (seq.omegas[i] - start.omegas[i]).truncate().length();
-            assert!(
-                spin <= 2e-4 * dw + 1e-5,
-                "wall {k}, sphere {i}: spin off by {spin} of {dw}"
-            );
-            pushed += usize::from(dv.length() > 1e-6);
-        }
-        assert!(pushed >= 30, "wall {k}: {pushed} spheres pushed");
-        let (a, b) = (seq_loads[0], gpu_loads[0]);
-        assert_eq!(a.contacts, b.contacts, "wall {k}");
-        assert!(a.contacts >= 30, "wall {k}: {a:?}");
-        assert!(
-            (a.force - b.force).length() <= 1e-4 * a.force.length(),
-            "wall {k}: {a:?} vs {b:?}"
-        );
-        assert!(
-            (a.torque - b.torque).length() <= 1e-4 * a.torque.length().max(1e-3),
-            "wall {k}: {a:?} vs {b:?}"
-        );
-        // And on for 300 steps, the contacts' springs building up as the
-        // wall moves: the same spheres, the same load.
-        let steps = 300;
-        let (seq, seq_loads) = run(EngineKind::CpuSeq, steps);
-        let (gpu, gpu_loads) = run(EngineKind::GpuGrid, steps);
-        let c = compare_states(&seq, &gpu, Tolerance::for_response(steps, Response::Dem));
-        assert!(c.agrees(), "wall {k}: cpu-seq and gpu-grid: {c:?}");
-        let (a, b) = (seq_loads[0], gpu_loads[0]);
-        assert_eq!(a.contacts, b.contacts, "wall {k}");
-        assert!(
-            (a.force - b.force).length() <= 1e-3 * a.force.length().max(1e-2),
-            "wall {k}: {a:?} vs {b:?}"
-        );
+        gpu_twin(&format!("wall {k}"), &physics, &mut rng, &ctx);
     }
 }
 
 #[test]
+fn gpu_grid_meets_triangle_meshes_as_cpu_seq_does() {
+    // Meshes whose features a sphere meets every way: a cone of 10 facets
+    // (each its own patch: creases between them, edges and corners
+    // between patches), one of 40 (one smooth patch), a floor of
+    // triangles smaller than the spheres (dozens within reach, the four
+    // deepest kept) and a jagged heightfield (creases at random), turning,
+    // sliding and wiggling: gpu-grid's mesh query against cpu-seq's.
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(19)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-gpu-mesh-twins"));
+    let ctx = common::gpu();
+    let dir = tempfile::tempdir().unwrap();
+    let shapes = jostle::sim::geometry::mesh_shapes::frustum;
+    let mut jagged = Vec::new();
+    let h: Vec<Vec<f32>> = (0..9)
+        .map(|_| (0..9).map(|_| rng.random_range(-0.15..0.15)).collect())
+        .collect();
+    let at = |i: usize, j: usize| Vec3::new(-0.8 + 0.2 * i as f32, h[i][j], -0.8 + 0.2 * j as f32);
+    for i in 0..8 {
+        for j in 0..8 {
+            jagged.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+            jagged.push([at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)]);
+        }
+    }
+    let meshes: [(&str, Vec<[Vec3; 3]>, &str); 4] = [
+        (
+            "cone10",
+            shapes(-0.5, 0.5, 0.8, 0.3, 10, 2, true),
+            "rotate = { axis = [0, 1, 0], omega = 2.0 }",
+        ),
+        (
+            "cone40",
+            shapes(-0.5, 0.5, 0.7, 0.4, 40, 4, false),
+            "velocity = [0.05, 0, 0]\nwiggle = { amplitude = [0, 0.01, 0], period = 0.02 }",
+        ),
+        (
+            "fine",
+            jostle::sim::geometry::mesh_shapes::grid_square([-0.9, -0.9], [0.9, 0.9], 0.0, 60),
+            "rotate = { axis = [1, 0, 0], point = [0, -0.5, 0], omega = 1.0 }",
+        ),
+        ("jagged", jagged, "velocity = [0, 0, 0.2]"),
+    ];
+    for (name, tris, motion) in &meshes {
+        let physics = with_walls(p, &[&mesh_entry(dir.path(), name, tris, motion)]);
+        gpu_twin(name, &physics, &mut rng, &ctx);
+    }
+}
+
+/// Spheres at random spots near the one wall of `physics` (overlapping it
+/// by up to 0.3 r, or just clear of it) and a few elsewhere, none touching
+/// another: one step on cpu-seq and gpu-grid gives each sphere the same
+/// push (2·10⁻⁴) and the wall the same load (10⁻⁴), and 300 steps the same
+/// state (the cross-engine tolerance) and load (10⁻³).
+fn gpu_twin(
+    what: &str,
+    physics: &Physics,
+    rng: &mut ChaCha8Rng,
+    ctx: &std::sync::Arc<jostle::gpu::GpuContext>,
+) {
+    let p = physics.params;
+    let placed = physics.walls.at(0.0);
+    let mut start = ParticleState::default();
+    let (mut touching, mut free) = (0, 0);
+    for _ in 0..200_000 {
+        if touching >= 50 && free >= 10 {
+            break;
+        }
+        let r = rng.random_range(0.04..0.06);
+        let c = Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let mut most = f32::NEG_INFINITY;
+        placed[0].touches(c.extend(r), -r, |_, t| most = most.max(t.overlap));
+        let near = most > 0.0 && most < 0.3 * r;
+        let clear = most == f32::NEG_INFINITY || most < -0.1 * r;
+        let apart = start
+            .positions
+            .iter()
+            .all(|q| (q.truncate() - c).length() > q.w + r + 0.02);
+        if !apart || !(near && touching < 50 || clear && free < 10) {
+            continue;
+        }
+        if near {
+            touching += 1;
+        } else {
+            free += 1;
+        }
+        start.positions.push(c.extend(r));
+        let v = Vec3::new(
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+        );
+        start.velocities.push(v.extend(p.mass_of(r)));
+        let w = Vec3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+        );
+        start.omegas.push(w.extend(0.0));
+        start.colours.push(Vec4::ONE);
+    }
+    assert!(touching >= 30, "{what}: {touching} spheres touch it");
+    let run = |kind: EngineKind, steps: u32| {
+        let mut e = kind.build(Some(ctx), physics, &start).unwrap();
+        e.run(steps).unwrap();
+        (e.read_state().unwrap(), e.wall_loads())
+    };
+    // One step: each sphere's push from the wall, through its velocity
+    // and spin; the wall's load.
+    let (seq, seq_loads) = run(EngineKind::CpuSeq, 1);
+    let (gpu, gpu_loads) = run(EngineKind::GpuGrid, 1);
+    let g = Vec3::from(p.gravity) * p.dt;
+    let mut pushed = 0;
+    for i in 0..start.len() {
+        let dv = seq.velocities[i].truncate() - start.velocities[i].truncate() - g;
+        let diff = (gpu.velocities[i] - seq.velocities[i]).truncate().length();
+        assert!(
+            diff <= 2e-4 * dv.length() + 1e-6,
+            "{what}, sphere {i} at {}: gpu-grid {} vs cpu-seq {} (pushed by {dv})",
+            start.positions[i],
+            gpu.velocities[i],
+            seq.velocities[i]
+        );
+        let spin = (gpu.omegas[i] - seq.omegas[i]).truncate().length();
+        let dw = (seq.omegas[i] - start.omegas[i]).truncate().length();
+        assert!(
+            spin <= 2e-4 * dw + 1e-5,
+            "{what}, sphere {i}: spin off by {spin} of {dw}"
+        );
+        pushed += usize::from(dv.length() > 1e-6);
+    }
+    assert!(pushed >= 30, "{what}: {pushed} spheres pushed");
+    let (a, b) = (seq_loads[0], gpu_loads[0]);
+    assert_eq!(a.contacts, b.contacts, "{what}");
+    assert!(a.contacts >= 30, "{what}: {a:?}");
+    assert!(
+        (a.force - b.force).length() <= 1e-4 * a.force.length(),
+        "{what}: {a:?} vs {b:?}"
+    );
+    assert!(
+        (a.torque - b.torque).length() <= 1e-4 * a.torque.length().max(1e-3),
+        "{what}: {a:?} vs {b:?}"
+    );
+    // And on for 300 steps, the contacts' springs building up as the
+    // wall moves: the same spheres, the same load.
+    let steps = 300;
+    let (seq, seq_loads) = run(EngineKind::CpuSeq, steps);
+    let (gpu, gpu_loads) = run(EngineKind::GpuGrid, steps);
+    let c = compare_states(&seq, &gpu, Tolerance::for_response(steps, Response::Dem));
+    assert!(c.agrees(), "{what}: cpu-seq and gpu-grid: {c:?}");
+    let (a, b) = (seq_loads[0], gpu_loads[0]);
+    assert_eq!(a.contacts, b.contacts, "{what}");
+    assert!(
+        (a.force - b.force).length() <= 1e-3 * a.force.length().max(1e-2),
+        "{what}: {a:?} vs {b:?}"
+    );
+}
+
+#[test]
 fn a_plane_wall_is_the_ground_bit_for_bit_and_a_tilted_one_the_ground_under_tilted_gravity() {
+    let ctx = common::gpu();
     let base = common::full_model(7);
     // A sphere thrown onto the floor with spin: it bounces, slides, rolls.
     let start = one(
@@ -207,10 +273,10 @@ fn a_plane_wall_is_the_ground_bit_for_bit_and_a_tilted_one_the_ground_under_tilt
         ground_height: -1e3,
         ..base
     };
-    for kind in CPU {
-        let mut ground = kind.build(None, base, &start).unwrap();
+    for kind in WALLED {
+        let mut ground = kind.build(Some(&ctx), base, &start).unwrap();
         let mut wall = kind
-            .build(None, with_walls(no_ground, &[plane]), &start)
+            .build(Some(&ctx), with_walls(no_ground, &[plane]), &start)
             .unwrap();
         let mut touched = 0;
         for _ in 0..15 {
@@ -497,10 +563,13 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_the_engines_agree_under_a_lid() {
     );
     let physics = with_walls(p, &[&block]);
     let weight: f64 = start.velocities.iter().map(|v| f64::from(v.w) * 9.81).sum();
+    // (Settling takes seconds of simulated time: the CPU engines only, as
+    // lavapipe's memory grows with every GPU step; gpu-grid's loads are
+    // held to cpu-seq's from the settled bed on.)
     let ctx = common::gpu();
-    let mut engines: Vec<_> = WALLED
+    let mut engines: Vec<_> = CPU
         .iter()
-        .map(|k| k.build(Some(&ctx), &physics, &start).unwrap())
+        .map(|k| k.build(None, &physics, &start).unwrap())
         .collect();
     for e in &mut engines {
         run_until_still(e.as_mut(), 0, 1e-4 * weight, 60);
@@ -744,8 +813,8 @@ fn the_engines_agree_in_a_drum_that_turns_and_shakes() {
     // 300 spheres tumbling in a capped drum that turns about its axis and
     // wiggles sideways (its surface moves, so cpu-grid must rebuild its
     // lists and re-mark the spheres near it as the drum goes): every
-    // engine gives the same spheres and the same loads, the analytic drum
-    // on gpu-grid too (which refuses the mesh, naming what takes it).
+    // engine gives the same spheres and the same loads, analytic and
+    // meshed.
     let p = SimParams {
         ground_height: -1e3,
         dt: 1e-4,
@@ -780,17 +849,7 @@ fn the_engines_agree_in_a_drum_that_turns_and_shakes() {
         let physics = with_walls(p, &[wall]);
         assert!(physics.walls.overlapping(&start, 0.0).is_empty());
         let steps = 2500;
-        let kinds: &[EngineKind] = if what == "mesh" {
-            let e = EngineKind::GpuGrid.build(Some(&ctx), &physics, &start);
-            let msg = e.err().expect("refused").to_string();
-            assert!(
-                msg.contains("triangle-mesh") && msg.contains("cpu-grid"),
-                "{msg}"
-            );
-            &CPU
-        } else {
-            &WALLED
-        };
+        let kinds = WALLED;
         let mut runs: Vec<_> = kinds
             .iter()
             .map(|k| {
@@ -820,7 +879,8 @@ fn the_engines_agree_in_a_drum_that_turns_and_shakes() {
 }
 
 #[test]
-fn a_lid_coming_down_on_a_sphere_at_rest_reaches_it_on_both_engines() {
+fn a_lid_coming_down_on_a_sphere_at_rest_reaches_it_on_every_engine() {
+    let ctx = common::gpu();
     // A sphere at rest on a floor never moves enough to make cpu-grid
     // rebuild its lists; the lid, starting 1 cm (2.5 skins) above it at
     // 10 cm/s, must make it rebuild and mark the sphere as near the lid
@@ -847,8 +907,8 @@ fn a_lid_coming_down_on_a_sphere_at_rest_reaches_it_on_both_engines() {
     );
     let physics = with_walls(p, &[floor, &lid]);
     let mut pushes = Vec::new();
-    for kind in CPU {
-        let mut e = kind.build(None, &physics, &start).unwrap();
+    for kind in WALLED {
+        let mut e = kind.build(Some(&ctx), &physics, &start).unwrap();
         e.run(1500).unwrap();
         let s = e.read_state().unwrap();
         let l = e.wall_loads()[1];
@@ -960,6 +1020,7 @@ fn a_triangulated_floor_is_the_plane_whether_its_triangles_are_small_or_large() 
 
 #[test]
 fn a_sphere_on_a_corner_of_six_triangles_rests_on_one_contact() {
+    let ctx = common::gpu();
     // A sphere at rest on the centre of a hexagon of six triangles, and
     // others on an edge and on a face of it: each sits at its Hertz
     // overlap against one contact (six would hold it higher, at 6^(-2/3)
@@ -986,8 +1047,11 @@ fn a_sphere_on_a_corner_of_six_triangles_rests_on_one_contact() {
         Vec3::new(0.04, 0.0, -0.01),
     ] {
         let start = one(&p, at + Vec3::Y * (r - delta), r, Vec3::ZERO, Vec3::ZERO);
-        for kind in CPU {
-            let mut e = kind.build(None, &physics, &start).unwrap();
+        // gpu-grid on the corner, the hardest (its memory on lavapipe grows
+        // with every step it runs).
+        let kinds: &[EngineKind] = if at == Vec3::ZERO { &WALLED } else { &CPU };
+        for &kind in kinds {
+            let mut e = kind.build(Some(&ctx), &physics, &start).unwrap();
             e.run(3000).unwrap();
             let s = e.read_state().unwrap();
             let sunk = r - s.positions[0].y;
@@ -1526,19 +1590,18 @@ fn bench_drum_quick_times_the_bed_in_a_box_an_analytic_drum_and_a_meshed_one() {
     assert!(triangles > 90_000, "{triangles}");
     assert!(out.contains("vs box"), "{out}");
     assert!(rows.iter().all(|r| &r[col("engine")] == "cpu-grid"));
-    // On gpu-grid: the box and the analytic drum (it takes no meshes yet).
+    // On gpu-grid: the same three.
     let o = common::jostle(
         dir.path(),
         &["bench", "drum", "--quick", "-e", "gpu-grid", "-o", "g.csv"],
     );
     let (out, err) = common::text(&o);
     assert!(o.status.success(), "{out}\n{err}");
-    assert!(out.contains("skipped: gpu-grid takes no meshes yet"), "{out}");
     let text = std::fs::read_to_string(dir.path().join("g.csv")).unwrap();
     let mut rows = csv::Reader::from_reader(text.as_bytes());
     let rows: Vec<csv::StringRecord> = rows.records().map(Result::unwrap).collect();
     let holders: Vec<&str> = rows.iter().map(|r| &r[col("holder")]).collect();
-    assert_eq!(holders, ["periodic-box", "analytic-drum"]);
+    assert_eq!(holders, ["periodic-box", "analytic-drum", "mesh-drum"]);
     for r in &rows {
         assert_eq!(&r[col("engine")], "gpu-grid");
         assert_eq!(&r[col("status")], "ok", "{r:?}");

@@ -40,6 +40,7 @@ pub fn shaders(split: Split) -> Vec<(&'static str, String)> {
         ("integrate", integrate::source(split)),
         ("brute/detect", brute::detect_source(split)),
         ("grid/grid", grid::grid_source(split)),
+        ("grid/grid with meshes", grid::grid_source_with(split, true)),
         ("grid/scan", grid::SCAN_SHADER.to_string()),
         ("grid/ghost", grid::GHOST_SHADER.to_string()),
     ]

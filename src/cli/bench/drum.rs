@@ -31,8 +31,7 @@ pub struct DrumArgs {
     #[arg(long, default_value_t = 32)]
     warmup: u32,
 
-    /// The engine: cpu-grid, or gpu-grid (which times the box and the
-    /// analytic drum: it takes no meshes yet).
+    /// The engine: cpu-grid or gpu-grid.
     #[arg(long, short, default_value = "cpu-grid")]
     engine: EngineKind,
 
@@ -79,10 +78,6 @@ pub(super) fn drum(args: &DrumArgs) -> Result<(), Error> {
     let mut rows = Vec::new();
     for &n in &sizes {
         for holder in Holder::ALL {
-            if engine == EngineKind::GpuGrid && holder == Holder::MeshDrum {
-                println!("{:>14} {:>9}  skipped: gpu-grid takes no meshes yet", holder.name(), n);
-                continue;
-            }
             let row = run_drum(engine, gpu.as_ref(), holder, n, warmup, steps)?;
             rows.push(row);
             relative_costs(&mut rows);

@@ -45,9 +45,21 @@ pub const GRID_SHADER: &str = concat!(
     include_str!("grid.wgsl")
 );
 
-/// The grid module as the device gets it under `split`.
+/// The grid module as the device gets it under `split`, for a run without
+/// mesh walls.
 pub fn grid_source(split: Split) -> String {
-    format!("{GRID_SHADER}{}", split.wgsl(&ARRAYS))
+    grid_source_with(split, false)
+}
+
+/// The grid module under `split`, with the mesh walls' query when `meshes`
+/// (`walls_mesh.wgsl`, which binds one more storage buffer).
+pub fn grid_source_with(split: Split, meshes: bool) -> String {
+    let mesh = if meshes {
+        include_str!("walls_mesh.wgsl")
+    } else {
+        include_str!("walls_no_mesh.wgsl")
+    };
+    format!("{GRID_SHADER}\n{mesh}{}", split.wgsl(&ARRAYS))
 }
 
 /// Storage buffers the engine's largest pipeline binds in its stage under
@@ -310,7 +322,16 @@ impl GpuGridEngine {
         let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
         let mut outputs = Vec::new();
         let dem = params.response() == Response::Dem;
-        let source = grid_source(split);
+        let meshes = params.walls.meshes();
+        if meshes {
+            super::check_storage_buffers(
+                &ctx,
+                "gpu-grid with mesh walls",
+                storage_buffers_per_stage(split) + 1,
+                split,
+            )?;
+        }
+        let source = grid_source_with(split, meshes);
         let table_entries = super::contact::layout_entries();
         let counter_bytes = stats.counter_bytes();
         let gpu_walls = walls::GpuWalls::new(
@@ -322,7 +343,7 @@ impl GpuGridEngine {
             &source,
             super::batch::BATCH,
         )?;
-        let wall_entries = walls::layout_entries();
+        let wall_entries = walls::layout_entries(meshes);
         for pass in Pass::step(dem) {
             let label = pass.entry_point();
             let (e0, e1) = (pass.group0(split), pass.group1(split, counter_bytes));

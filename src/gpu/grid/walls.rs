@@ -6,8 +6,9 @@
 //! and read back with the batch's statistics ([`LoadReadout`]), and the
 //! servo pass that moves servo walls on from each step's loads.
 //!
-//! Triangle meshes are not on the GPU yet: a run with one is refused with
-//! a message naming the CPU engines.
+//! Triangle meshes (`walls_mesh.wgsl`, in the module only when the run has
+//! one) go into one more storage buffer ([`pack_mesh`]): their triangles,
+//! edges and bins as `TriMesh` keeps them, queried as it queries them.
 
 use glam::{DVec3, Vec3};
 use wgpu::util::DeviceExt;
@@ -18,7 +19,8 @@ use crate::gpu::pipeline::{
     bind_numbered, compute_pipeline_with, dynamic_storage_entry, dynamic_uniform_entry,
     storage_entry, uniform_entry,
 };
-use crate::sim::geometry::{MAX_WALLS, Placed, Servos, Shape, Side, WallLoad, Walls};
+use crate::sim::geometry::mesh::CREASE_DEGREES;
+use crate::sim::geometry::{MAX_WALLS, Placed, Servos, Shape, Side, TriMesh, WallLoad, Walls};
 use crate::sim::{ParticleState, Physics};
 
 /// Words of one wall's load in a step's counters (`LOAD_WORDS` in
@@ -56,7 +58,39 @@ fn finite_end(x: f32) -> f32 {
     x.clamp(-3.0e38, 3.0e38)
 }
 
-/// The `WallRecord` rows of one wall (mirrors `walls.wgsl`).
+/// Packs `mesh` after `rows` (the mesh buffer's, `walls_mesh.wgsl`):
+/// two header rows, five rows a triangle, then the bin starts, the bin
+/// items and the edges' corner ids, a word each. Returns its record's `c`
+/// row: the first row, and where the starts, items and edge ends begin
+/// (word indices).
+pub fn pack_mesh(mesh: &TriMesh, rows: &mut Vec<Row>) -> Row {
+    let p = mesh.parts();
+    let head = rows.len() as u32;
+    let lo = p.bins_lo;
+    rows.push([lo.x, lo.y, lo.z, p.bin_size].map(f32::to_bits));
+    let [dx, dy, dz] = p.bin_dims;
+    rows.push([dx, dy, dz, p.triangles.len() as u32]);
+    for ([a, b, c], n, corners, edges, patch) in &p.triangles {
+        rows.push(row(*a, n.x));
+        rows.push(row(*b, n.y));
+        rows.push(row(*c, n.z));
+        rows.push([corners[0], corners[1], corners[2], *patch]);
+        rows.push([edges[0], edges[1], edges[2], 0]);
+    }
+    let mut words: Vec<u32> = Vec::new();
+    let first = rows.len() as u32 * 4;
+    words.extend_from_slice(p.bin_start);
+    let items = first + words.len() as u32;
+    words.extend_from_slice(p.bin_items);
+    let edges = first + words.len() as u32;
+    words.extend(p.edge_ends.iter().flatten());
+    words.resize(words.len().next_multiple_of(4), 0);
+    rows.extend(words.chunks_exact(4).map(|w| [w[0], w[1], w[2], w[3]]));
+    [head, first, items, edges]
+}
+
+/// The `WallRecord` rows of one wall (mirrors `walls.wgsl`); a mesh is
+/// packed into `mesh_rows`.
 fn record(
     shape: &Shape,
     side: Side,
@@ -64,6 +98,7 @@ fn record(
     first_id: u32,
     about: Vec3,
     servo: Option<crate::sim::geometry::Servo>,
+    mesh_rows: &mut Vec<Row>,
 ) -> Result<[Row; RECORD_ROWS], Error> {
     let zero = row(Vec3::ZERO, 0.0);
     let (kind, flags, a, b, c) = match *shape {
@@ -83,12 +118,7 @@ fn record(
                 row(Vec3::new(f.radius_lo, f.radius_hi, 0.0), 0.0),
             )
         }
-        Shape::Mesh(_) => {
-            return Err(Error::invalid(
-                "gpu-grid does not take triangle-mesh walls yet (shape = \"mesh\"): \
-                 choose --engine cpu-grid (or cpu-seq)",
-            ));
-        }
+        Shape::Mesh(ref m) => (4, 0, zero, zero, pack_mesh(m, mesh_rows)),
     };
     let side = u32::from(side == Side::Out);
     let info = [
@@ -218,6 +248,8 @@ pub struct GpuWalls {
     /// Group 3 of the detection pass: the set and the poses.
     pub layout: wgpu::BindGroupLayout,
     pub group: wgpu::BindGroup,
+    /// The meshes' rows (`walls_mesh.wgsl`), when there are meshes.
+    _meshes: Option<wgpu::Buffer>,
     servo: Option<ServoPass>,
     pub readout: LoadReadout,
     /// Steps whose poses have been written (the engine's steps recorded).
@@ -234,9 +266,14 @@ struct ServoPass {
     walls: u64,
 }
 
-/// Group 3's entries in the detection pass.
-pub fn layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![uniform_entry(0), dynamic_uniform_entry(1, POSES_BYTES)]
+/// Group 3's entries in the detection pass (the meshes' rows at 3 when
+/// there are meshes).
+pub fn layout_entries(meshes: bool) -> Vec<wgpu::BindGroupLayoutEntry> {
+    let mut e = vec![uniform_entry(0), dynamic_uniform_entry(1, POSES_BYTES)];
+    if meshes {
+        e.push(storage_entry(3, true));
+    }
+    e
 }
 
 impl GpuWalls {
@@ -267,13 +304,14 @@ impl GpuWalls {
             readout.force_scale as f32,
             readout.torque_scale as f32,
             physics.params.dt,
-            0.0,
+            CREASE_DEGREES.to_radians().cos(),
         ]
         .map(f32::to_bits);
         let servo_rows: Vec<Row> = (0..walls.len())
             .map(|k| [servos.shift[k] as f32, servos.speed[k] as f32, 0.0, 0.0].map(f32::to_bits))
             .collect();
         rows[2..2 + walls.len()].copy_from_slice(&servo_rows);
+        let mut mesh_rows: Vec<Row> = Vec::new();
         for ((k, w), first) in walls.list.iter().enumerate().zip(walls.first_ids()) {
             let at = 2 + MAX_WALLS + k * RECORD_ROWS;
             rows[at..at + RECORD_ROWS].copy_from_slice(&record(
@@ -283,9 +321,37 @@ impl GpuWalls {
                 first,
                 w.torque_about,
                 w.servo,
+                &mut mesh_rows,
             )?);
         }
+        let meshes = walls.meshes();
+        let mesh_bytes = mesh_rows.len() as u64 * 16;
+        if mesh_bytes > ctx.max_storage_bytes() {
+            return Err(Error::invalid(format!(
+                "the walls' meshes take {:.1} MiB on the GPU ({} triangles) and this adapter \
+                 ({}) binds at most {:.1} MiB in one buffer: use coarser meshes, or \
+                 --engine cpu-grid",
+                mesh_bytes as f64 / 1048576.0,
+                walls
+                    .list
+                    .iter()
+                    .map(|w| match &w.shape {
+                        Shape::Mesh(m) => m.triangles(),
+                        _ => 0,
+                    })
+                    .sum::<usize>(),
+                ctx.describe(),
+                ctx.max_storage_bytes() as f64 / 1048576.0
+            )));
+        }
         let device = &ctx.device;
+        let mesh_buffer = meshes.then(|| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("wall meshes"),
+                contents: bytemuck::cast_slice(&mesh_rows),
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        });
         let set = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("walls"),
             contents: bytemuck::cast_slice(&rows),
@@ -306,14 +372,18 @@ impl GpuWalls {
                 size: wgpu::BufferSize::new(POSES_BYTES),
             })
         };
-        let entries = layout_entries();
+        let entries = layout_entries(meshes);
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("walls"),
             entries: &entries,
         });
         let group = bind_numbered(ctx, "walls", &layout, &entries, |b| match b {
             0 => set.as_entire_binding(),
-            _ => pose_binding(),
+            1 => pose_binding(),
+            _ => mesh_buffer
+                .as_ref()
+                .expect("bound only with meshes")
+                .as_entire_binding(),
         });
         let servo = if walls.servos() {
             let state_bytes: Vec<u8> = bytemuck::cast_slice(&servo_rows).to_vec();
@@ -367,6 +437,7 @@ impl GpuWalls {
             pose_stride,
             layout,
             group,
+            _meshes: mesh_buffer,
             servo,
             readout,
             recorded: 0,

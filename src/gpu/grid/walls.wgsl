@@ -21,7 +21,7 @@ const LOAD_WORDS: u32 = 16u;
 
 // Mirrors `gpu::grid::walls::WallRecord`.
 struct WallRecord {
-    // x: kind (0 plane, 1 block, 2 ball, 3 frustum) + 16·side (0 in, 1
+    // x: kind (0 plane, 1 block, 2 ball, 3 frustum, 4 mesh) + 16·side (0 in, 1
     // out) + 256·flags (1 caps, 2 cylinder, 4 lo end finite, 8 hi end
     // finite); y: its pair-table body; z: its first history id; w: 1 with
     // a servo.
@@ -30,7 +30,9 @@ struct WallRecord {
     a: vec4<f32>,
     // Plane: the normal; block: hi; frustum: the axis, hi.
     b: vec4<f32>,
-    // Frustum: the radius at lo and at hi.
+    // Frustum: the radius at lo and at hi. Mesh (as bits): its first row
+    // in `mesh_rows` and where its bin starts, bin items and edge ends
+    // start, in words (`walls_mesh.wgsl`).
     c: vec4<f32>,
     // The point torques are taken about.
     about: vec4<f32>,
@@ -42,7 +44,8 @@ struct WallRecord {
 struct WallSet {
     // x: walls; y: 1 when some wall has a servo.
     head: vec4<u32>,
-    // Fixed-point scales of the force and the torque sums, and dt.
+    // Fixed-point scales of the force and the torque sums, dt, and the
+    // cosine of a mesh's crease angle (`mesh::CREASE_DEGREES`).
     scales: vec4<f32>,
     // Each wall's servo shift along its normal (m) and speed (m/s), copied
     // in from `servo_state` after each step's servo pass.
@@ -326,8 +329,11 @@ fn shape_touches(w: WallRecord, x: vec3<f32>, r: f32, near: f32, ts: ptr<functio
                 report(ts, 0u, -n, w.a.w - dist, x, r, near);
             }
         }
-        default: {
+        case 3u: {
             frustum_touches(w, out, flags, x, r, near, ts);
+        }
+        default: {
+            mesh_touches(w, x, r, near, ts);
         }
     }
 }

@@ -45,7 +45,7 @@ pub const CREASE_DEGREES: f32 = 30.0;
 pub const MESH_CONTACTS: u32 = 4;
 /// The most contacts within reach a sphere's query holds before keeping
 /// only the deepest (triangles much smaller than a sphere).
-const HITS: usize = 64;
+pub(crate) const HITS: usize = 64;
 
 /// One triangle: its corners, unit normal (right-handed from a, b, c),
 /// the welded corner ids, its edges' ids (ab, bc, ca) and its patch.
@@ -85,6 +85,23 @@ struct Bins {
     dims: [u32; 3],
     start: Vec<u32>,
     items: Vec<u32>,
+}
+
+/// A triangle as [`TriMesh::parts`] gives it: corners, unit normal,
+/// corner ids, edge ids (ab, bc, ca), patch.
+pub(crate) type TriPart = ([Vec3; 3], Vec3, [u32; 3], [u32; 3], u32);
+
+/// A mesh's insides for a GPU engine ([`TriMesh::parts`]): its triangles,
+/// edges and bins (each bin `z·dy·dx + y·dx + x` lists the triangles
+/// `items[start[b]..start[b + 1]]`).
+pub(crate) struct MeshParts<'a> {
+    pub triangles: Vec<TriPart>,
+    pub edge_ends: &'a [[u32; 2]],
+    pub bins_lo: Vec3,
+    pub bin_size: f32,
+    pub bin_dims: [u32; 3],
+    pub bin_start: &'a [u32],
+    pub bin_items: &'a [u32],
 }
 
 /// A welded, binned triangle surface.
@@ -249,6 +266,26 @@ impl TriMesh {
     /// Each triangle's corners, for drawing and output.
     pub fn triangle_corners(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
         self.tris.iter().map(|t| [t.a, t.b, t.c])
+    }
+
+    /// What a GPU engine needs to query the mesh as [`TriMesh::touches`]
+    /// does (`gpu::grid::walls`): each triangle's corners, unit normal,
+    /// welded corner ids, edge ids and patch, in order; each edge's two
+    /// corner ids; and the bins.
+    pub(crate) fn parts(&self) -> MeshParts<'_> {
+        MeshParts {
+            triangles: self
+                .tris
+                .iter()
+                .map(|t| ([t.a, t.b, t.c], t.normal, t.corners, t.edges, t.patch))
+                .collect(),
+            edge_ends: &self.edge_ends,
+            bins_lo: self.bins.lo,
+            bin_size: self.bins.size,
+            bin_dims: self.bins.dims,
+            bin_start: &self.bins.start,
+            bin_items: &self.bins.items,
+        }
     }
 
     /// Calls `report(facet, normal, gap)` for each contact of a sphere at

@@ -154,6 +154,11 @@ impl Walls {
         })
     }
 
+    /// Whether any wall is a triangle mesh.
+    pub fn meshes(&self) -> bool {
+        self.list.iter().any(|w| matches!(w.shape, Shape::Mesh(_)))
+    }
+
     /// Whether any wall has a servo.
     pub fn servos(&self) -> bool {
         self.list.iter().any(|w| w.servo.is_some())
