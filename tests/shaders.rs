@@ -127,6 +127,54 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
     }
 }
 
+/// The walls' uniforms in `walls.wgsl` are the sizes `gpu::grid::walls`
+/// packs: `WallSet` (its servo rows and records where the rows go),
+/// `WallPoses`, a record and a pose.
+#[test]
+fn wall_uniforms_are_laid_out_as_they_are_packed() {
+    use jostle::gpu::grid::walls::{POSE_ROWS, POSES_BYTES, RECORD_ROWS, SERVO_OFFSET, SET_BYTES};
+    use jostle::sim::geometry::MAX_WALLS;
+    let grid = jostle::gpu::grid::grid_source_with(jostle::gpu::Split::ONE, true);
+    let (module, _) = validate("grid/grid with meshes", &grid);
+    let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
+        let ty = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no struct {name} in walls.wgsl"))
+            .1;
+        match &ty.inner {
+            naga::TypeInner::Struct { members, span } => (
+                members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap(), m.offset))
+                    .collect(),
+                *span,
+            ),
+            other => panic!("{name} is {other:?}"),
+        }
+    };
+    let (set, span) = layout("WallSet");
+    assert_eq!(u64::from(span), SET_BYTES);
+    assert_eq!(
+        set,
+        [
+            ("head".to_string(), 0),
+            ("scales".to_string(), 16),
+            ("servo".to_string(), SERVO_OFFSET as u32),
+            (
+                "walls".to_string(),
+                (SERVO_OFFSET as usize + 16 * MAX_WALLS) as u32
+            ),
+        ]
+    );
+    assert_eq!(layout("WallRecord").1 as usize, 16 * RECORD_ROWS);
+    assert_eq!(layout("WallPose").1 as usize, 16 * POSE_ROWS);
+    assert_eq!(u64::from(layout("WallPoses").1), POSES_BYTES);
+    let (counters, _) = layout("GridCounters");
+    assert_eq!(counters.last().unwrap(), &("loads".to_string(), 16));
+}
+
 /// `struct SimParams` and `struct Dispatch` in `common.wgsl` (and
 /// `GridParams`, `Frame`) have the same fields at the same offsets as the
 /// Rust structs uploaded into them.

@@ -36,14 +36,15 @@ pub fn counter_bytes(walls: usize) -> u64 {
     16 + 4 * u64::from(LOAD_WORDS) * walls.max(1) as u64
 }
 
-/// Rows (16 bytes) of one [`WallRecord`] and one [`WallPose`].
-const RECORD_ROWS: usize = 6;
-const POSE_ROWS: usize = 5;
+/// Rows (16 bytes) of one `WallRecord` and one `WallPose` (`walls.wgsl`).
+pub const RECORD_ROWS: usize = 6;
+pub const POSE_ROWS: usize = 5;
 /// Bytes of `WallPoses` (one step's poses) and of `WallSet`.
 pub const POSES_BYTES: u64 = (MAX_WALLS * POSE_ROWS * 16) as u64;
-const SET_BYTES: u64 = (32 + MAX_WALLS * 16 + MAX_WALLS * RECORD_ROWS * 16) as u64;
-/// Where `WallSet::servo` starts.
-const SERVO_OFFSET: u64 = 32;
+pub const SET_BYTES: u64 =
+    (SERVO_OFFSET as usize + MAX_WALLS * 16 + MAX_WALLS * RECORD_ROWS * 16) as u64;
+/// Where `WallSet::servo` starts (`walls` follows it).
+pub const SERVO_OFFSET: u64 = 32;
 
 /// A 16-byte row of a uniform, floats as their bits.
 type Row = [u32; 4];
@@ -555,6 +556,29 @@ mod tests {
         assert_eq!(loads[0].torque.x, -1.25);
         assert_eq!(loads[0].contacts, 7);
         assert_eq!(servos[0], (0.5, 0.0));
+    }
+
+    #[test]
+    fn the_mesh_query_holds_as_many_hits_as_the_cpus() {
+        let want = format!(
+            "const MESH_HITS: u32 = {}u;",
+            crate::sim::geometry::mesh::HITS
+        );
+        assert!(include_str!("walls_mesh.wgsl").contains(&want), "{want}");
+        let want = format!(
+            "const MESH_CONTACTS: u32 = {}u;",
+            crate::sim::geometry::mesh::MESH_CONTACTS
+        );
+        assert!(include_str!("walls_mesh.wgsl").contains(&want), "{want}");
+        let want = format!("const LOAD_WORDS: u32 = {LOAD_WORDS}u;");
+        assert!(include_str!("walls.wgsl").contains(&want), "{want}");
+        let want = format!("const MAX_WALLS: u32 = {MAX_WALLS}u;");
+        assert!(include_str!("walls.wgsl").contains(&want), "{want}");
+        let want = format!(
+            "const FIRST_WALL_ID: u32 = {:#010x}u;",
+            crate::sim::geometry::FIRST_WALL_ID
+        );
+        assert!(include_str!("walls.wgsl").contains(&want), "{want}");
     }
 
     #[test]
