@@ -241,6 +241,13 @@ def test_a_case_with_walls_gives_the_forces_on_them_as_the_cli_does(tmp_path):
     assert row[2] == "drum" and int(row[12]) == drum["contacts"]
     assert [float(x) for x in row[3:9]] == pytest.approx(
         list(drum["force"]) + list(drum["torque"]), rel=1e-6, abs=1e-12)
+    # gpu-grid runs the same drum: the same contacts, the same load (the
+    # cross-engine tolerance).
+    gpu = jostle.Simulation.from_case(case, engine="gpu-grid")
+    gpu.step(300)
+    (gdrum,) = gpu.wall_forces
+    assert gdrum["contacts"] == drum["contacts"]
+    assert list(gdrum["force"]) == pytest.approx(list(drum["force"]), rel=1e-3, abs=1e-9)
     assert jostle.Simulation(n=10).wall_forces == []
     # Outlets are the command line's alone so far: refused, not ignored.
     outlet = tmp_path / "outlet.toml"
