@@ -358,11 +358,23 @@ impl GpuWalls {
             contents: bytemuck::cast_slice(&rows),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        let align = ctx.limits().min_uniform_buffer_offset_alignment;
-        let pose_stride = (POSES_BYTES as u32).next_multiple_of(align);
+        let limits = ctx.limits();
+        let pose_stride =
+            (POSES_BYTES as u32).next_multiple_of(limits.min_uniform_buffer_offset_alignment);
+        // A slot a step of a batch; one, never written, without walls.
+        let slots = if walls.is_empty() { 1 } else { batch };
+        let poses_size = u64::from(pose_stride) * u64::from(slots);
+        if poses_size > limits.max_buffer_size {
+            return Err(Error::invalid(format!(
+                "the walls' poses take {poses_size} bytes a batch and this adapter ({}) allows \
+                 buffers of {} bytes: choose --engine cpu-grid",
+                ctx.describe(),
+                limits.max_buffer_size
+            )));
+        }
         let poses = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("wall poses"),
-            size: u64::from(pose_stride) * u64::from(batch),
+            size: poses_size,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -466,9 +478,14 @@ impl GpuWalls {
         self.recorded += u64::from(steps);
     }
 
-    /// The dynamic offset of step `slot`'s poses.
+    /// The dynamic offset of step `slot`'s poses (0 without walls: one
+    /// slot, never read).
     pub fn offset(&self, slot: u32) -> u32 {
-        slot * self.pose_stride
+        if self.physics.walls.is_empty() {
+            0
+        } else {
+            slot * self.pose_stride
+        }
     }
 
     /// Records the servo pass of step `slot` (its counters at
