@@ -1746,3 +1746,127 @@ fn a_servo_lid_goes_on_closing_through_a_pours_rebuilds() {
         }
     }
 }
+
+#[test]
+fn a_table_moves_and_turns_a_wall_as_its_rows_say_on_every_engine() {
+    // A drum turned by a table's angle column (3 rad/s, two rows a second
+    // apart, straight) and slid by its y column, against the same drum
+    // with rotate and velocity: the same spheres on every engine.
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("turn.csv");
+    std::fs::write(&table, "t,y,angle\n0,0,0\n1,0.02,3\n").unwrap();
+    let p = SimParams {
+        ground_height: -1e3,
+        ..common::full_model(23)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-table"));
+    let mut start = common::dense_heap(&mut rng, 120, &p, 2.3);
+    let mid = start
+        .positions
+        .iter()
+        .fold(Vec3::ZERO, |s, q| s + q.truncate())
+        / start.len() as f32;
+    for q in &mut start.positions {
+        *q -= mid.extend(0.0);
+    }
+    let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.5\n\
+                span = [-0.4, 0.4]\n";
+    let by_table = format!(
+        "{drum}table = {{ file = '{}', axis = [0, 0, 1] }}",
+        table.display()
+    );
+    let by_keys =
+        format!("{drum}rotate = {{ axis = [0, 0, 1], omega = 3.0 }}\nvelocity = [0, 0.02, 0]");
+    let tabled = with_walls(p, &[&by_table]);
+    let keyed = with_walls(p, &[&by_keys]);
+    // The poses agree to f32 (the table's 0.02 and 3 are exact in f64).
+    for t in [0.0, 0.013, 0.5] {
+        let (a, b) = (tabled.walls.at(t)[0].pose, keyed.walls.at(t)[0].pose);
+        assert!((a.offset - b.offset).length() < 1e-7, "{t}: {a:?} vs {b:?}");
+        let turned = |q: Quat| q * Vec3::X;
+        assert!((a.spin - b.spin).length() < 1e-6, "{t}: {a:?} vs {b:?}");
+        assert!(
+            (turned(a.rotation) - turned(b.rotation)).length() < 1e-6,
+            "{t}"
+        );
+    }
+    let ctx = common::gpu();
+    // Long enough for the block to fall onto the drum and be dragged.
+    let steps = 2500;
+    for kind in WALLED {
+        let mut a = kind.build(Some(&ctx), &tabled, &start).unwrap();
+        let mut b = kind.build(Some(&ctx), &keyed, &start).unwrap();
+        a.run(steps).unwrap();
+        b.run(steps).unwrap();
+        let (sa, sb) = (a.read_state().unwrap(), b.read_state().unwrap());
+        let c = compare_states(&sb, &sa, Tolerance::for_response(steps, Response::Dem));
+        assert!(c.agrees(), "{}: table vs keys: {c:?}", kind.name());
+        let held = a.wall_loads()[0].contacts;
+        assert!(held > 10, "{}: {held} contacts with the drum", kind.name());
+    }
+    // Bad tables and keys, each in one line naming the file.
+    for (text, want) in [
+        ("t,y\n0,0\n0,1\n", "times must increase"),
+        ("t,angle\n0,0\n1,1\n", "give the axis"),
+    ] {
+        std::fs::write(&table, text).unwrap();
+        let entry = format!("{drum}table = {{ file = '{}' }}", table.display());
+        let e = toml::from_str::<WallSpec>(&entry)
+            .unwrap()
+            .wall(0)
+            .unwrap_err();
+        assert!(e.contains(want) && e.contains("turn.csv"), "{e}");
+    }
+    std::fs::write(&table, "t,angle\n0,0\n1,1\n").unwrap();
+    let both = format!(
+        "{by_keys}\ntable = {{ file = '{}', axis = [0, 0, 1] }}",
+        table.display()
+    );
+    let e = toml::from_str::<WallSpec>(&both)
+        .unwrap()
+        .wall(0)
+        .unwrap_err();
+    assert!(e.contains("give one"), "{e}");
+}
+
+#[test]
+fn a_case_files_table_is_read_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("lift.csv"), "t,y\n0,0\n0.01,0.001\n").unwrap();
+    std::fs::write(
+        dir.path().join("lift.toml"),
+        "[model]\nresponse = 'dem'\n[[walls]]\nname = 'floor'\nshape = 'plane'\n\
+         point = [0, 0, 0]\nnormal = [0, 1, 0]\ntable = { file = 'lift.csv' }\n",
+    )
+    .unwrap();
+    let sub = dir.path().join("elsewhere");
+    std::fs::create_dir(&sub).unwrap();
+    let o = common::jostle(
+        &sub,
+        &[
+            "run",
+            "../lift.toml",
+            "-n",
+            "20",
+            "-s",
+            "20",
+            "-q",
+            "--write-case",
+            "w.toml",
+        ],
+    );
+    let (out, err) = common::text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    // The written case names the table by an absolute path to it.
+    let written = std::fs::read_to_string(sub.join("w.toml")).unwrap();
+    let line = written
+        .lines()
+        .find(|l| l.contains("lift.csv"))
+        .unwrap_or_else(|| panic!("{written}"));
+    let path = line.split('"').nth(1).unwrap();
+    assert!(std::path::Path::new(path).is_absolute(), "{line}");
+    assert!(std::path::Path::new(path).exists(), "{line}");
+    std::fs::write(dir.path().join("lift.csv"), "t,y\n0,0\n0.01,high\n").unwrap();
+    let o = common::jostle(&sub, &["run", "../lift.toml", "-n", "20", "-s", "20"]);
+    common::assert_error(&o, 2, "lift.csv, line 3: y = \"high\" is not a number");
+}

@@ -688,6 +688,9 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         if let Some(f) = &mut w.file {
             *f = absolute(f)?;
         }
+        if let Some(t) = &mut w.table {
+            t.file = absolute(&t.file)?;
+        }
     }
     settings.run = jostle::sim::settings::RunSection {
         engine: Some(a.engine.name().to_string()),

@@ -67,6 +67,11 @@ impl Case {
                 *p = dir.join(&*p);
             }
         }
+        for t in settings.walls.iter_mut().filter_map(|w| w.table.as_mut()) {
+            if t.file.is_relative() {
+                t.file = dir.join(&t.file);
+            }
+        }
         let case = Case {
             settings,
             path: path.to_path_buf(),

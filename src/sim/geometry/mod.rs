@@ -20,6 +20,7 @@ mod servo;
 mod shape;
 mod spec;
 mod surface;
+pub mod table;
 
 pub use mesh::TriMesh;
 pub use motion::{Motion, Pose, Rotation, Wiggle};
@@ -221,8 +222,8 @@ impl Walls {
             let m = &w.motion;
             switched |= m.present(t0) != m.present(t1);
             if m.moves() {
-                let (point, turns) = match m.rotation {
-                    Some(r) => (r.point, w.shape.turns_in_place(r.point, r.axis)),
+                let (point, turns) = match m.turning() {
+                    Some((point, axis)) => (point, w.shape.turns_in_place(point, axis)),
                     None => (Vec3::ZERO, true),
                 };
                 far = far.max(m.travel(t0, t1, w.shape.extent_from(point), turns));

@@ -1,12 +1,18 @@
 //! How a wall moves: a steady velocity, a rotation about an axis, a
-//! wiggle, in any combination, and when it is there at all. The wall's
+//! wiggle, a table of displacements and angles (`table.rs`), in any
+//! combination (one rotation: `rotate` or the table's angle), and when it
+//! is there at all. The wall's
 //! pose at time t maps its own frame (the case file's numbers) to the
 //! world: x ↦ R(ωt)·(x − c) + c + d(t), the rotation about the line
 //! through `c` and the displacement d(t) = v·t + A·sin(2πt/T). Evaluated
 //! in f64 from the time, so a drum turned for a million steps is where
 //! ω·t says, not where a million small f32 turns would have put it.
 
+use std::sync::Arc;
+
 use glam::{DQuat, DVec3, Quat, Vec3};
+
+use super::table::MotionTable;
 
 /// A rotation about the line through `point` along the unit `axis`, at
 /// `omega` rad/s (right-handed about the axis).
@@ -25,12 +31,15 @@ pub struct Wiggle {
 }
 
 /// A wall's motion and the time it is there. Default: still, always.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Motion {
     /// Steady velocity, m/s. Default zero.
     pub velocity: Vec3,
     pub rotation: Option<Rotation>,
     pub wiggle: Option<Wiggle>,
+    /// Displacements (added to the others) and angles (the rotation, when
+    /// it has an `angle` column) at given times. Default none.
+    pub table: Option<Arc<MotionTable>>,
     /// The wall is there from this time on (s). Default 0.
     pub from: f64,
     /// … and until this time (s), when it is removed (a lid, an outlet's
@@ -44,6 +53,7 @@ impl Default for Motion {
             velocity: Vec3::ZERO,
             rotation: None,
             wiggle: None,
+            table: None,
             from: 0.0,
             until: f64::INFINITY,
         }
@@ -106,6 +116,11 @@ impl Motion {
                 w.period
             ));
         }
+        if self.rotation.is_some() && self.table_turns() {
+            return Err(
+                "rotate and a table with an angle column both turn the wall: give one".into(),
+            );
+        }
         if self.from.is_nan() || self.until.is_nan() || self.from >= self.until {
             return Err(format!(
                 "from must be before until (from {}, until {})",
@@ -120,6 +135,22 @@ impl Motion {
         self.velocity != Vec3::ZERO
             || self.rotation.is_some_and(|r| r.omega != 0.0)
             || self.wiggle.is_some_and(|w| w.amplitude != Vec3::ZERO)
+            || self.table.as_ref().is_some_and(|t| t.moves())
+    }
+
+    /// Whether its table turns it (has an `angle` column).
+    fn table_turns(&self) -> bool {
+        self.table.as_ref().is_some_and(|t| t.angles.is_some())
+    }
+
+    /// The line it turns about, (point, unit axis): `rotate`'s or its
+    /// table's; `None` when it does not turn.
+    pub fn turning(&self) -> Option<(Vec3, Vec3)> {
+        match (&self.rotation, &self.table) {
+            (Some(r), _) => Some((r.point, r.axis)),
+            (None, Some(t)) if t.angles.is_some() => Some((t.point, t.axis)),
+            _ => None,
+        }
     }
 
     /// Whether the wall is there at time `t`.
@@ -128,9 +159,16 @@ impl Motion {
         t >= self.from && t < self.until
     }
 
-    /// The rotation angle at time `t`, rad.
-    fn angle(&self, t: f64) -> f64 {
-        self.rotation.map_or(0.0, |r| r.omega as f64 * t)
+    /// The rotation angle at time `t` (rad) and its rate (rad/s).
+    fn angle(&self, t: f64) -> (f64, f64) {
+        match (&self.rotation, &self.table) {
+            (Some(r), _) => (r.omega as f64 * t, r.omega as f64),
+            (None, Some(table)) if table.angles.is_some() => {
+                let at = table.at(t);
+                (at.angle, at.rate)
+            }
+            _ => (0.0, 0.0),
+        }
     }
 
     /// The displacement d(t) and its rate.
@@ -142,18 +180,26 @@ impl Motion {
             d += w.amplitude.as_dvec3() * (k * t).sin();
             v += w.amplitude.as_dvec3() * (k * (k * t).cos());
         }
+        if let Some(table) = &self.table {
+            let at = table.at(t);
+            d += at.offset;
+            v += at.velocity;
+        }
         (d, v)
     }
 
     /// The pose at time `t`.
     pub fn pose(&self, t: f64) -> Pose {
         let (d, v) = self.displacement(t);
-        let (rotation, centre, spin) = match self.rotation {
-            Some(r) => (
-                DQuat::from_axis_angle(r.axis.as_dvec3(), self.angle(t)).as_quat(),
-                r.point,
-                r.axis * r.omega,
-            ),
+        let (rotation, centre, spin) = match self.turning() {
+            Some((point, axis)) => {
+                let (angle, rate) = self.angle(t);
+                (
+                    DQuat::from_axis_angle(axis.as_dvec3(), angle).as_quat(),
+                    point,
+                    (axis.as_dvec3() * rate).as_vec3(),
+                )
+            }
             None => (Quat::IDENTITY, Vec3::ZERO, Vec3::ZERO),
         };
         Pose {
@@ -173,7 +219,17 @@ impl Motion {
         let (d0, _) = self.displacement(t0);
         let (d1, _) = self.displacement(t1);
         let mut far = (d1 - d0).length();
-        let angle = (self.angle(t1) - self.angle(t0)).abs();
+        let mut angle = (self.angle(t1).0 - self.angle(t0).0).abs();
+        if let Some(table) = &self.table {
+            // A table may turn back within the span: the farthest of its
+            // rows, on top of the rest of the displacement.
+            let (moved, turned) = table.travel(t0, t1);
+            let rest = (d1 - d0) - (table.at(t1).offset - table.at(t0).offset);
+            far = rest.length() + moved;
+            if table.angles.is_some() {
+                angle = angle.max(turned);
+            }
+        }
         if !turns_in_place && angle > 0.0 {
             // An arc of the circle of radius `extent`, at most.
             far += angle.min(std::f64::consts::PI) * extent as f64;

@@ -16,6 +16,13 @@
 //! rotate = { axis = [0, 0, 1], point = [0, 0, 0], period = 2.0 }
 //!
 //! [[walls]]
+//! name = "press"
+//! shape = "plane"
+//! point = [0, 0.1, 0]
+//! normal = [0, -1, 0]
+//! table = { file = "press.csv" }   # t, y (and x, z, angle with axis): linear between rows
+//!
+//! [[walls]]
 //! name = "chute"
 //! shape = "mesh"
 //! file = "chute.stl"     # .stl (binary or ASCII) or .obj, relative to the case file
@@ -30,6 +37,7 @@ use std::sync::Arc;
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
+use super::table::MotionTable;
 use super::{Frustum, Motion, Rotation, Servo, Shape, Side, TriMesh, Wall, Wiggle};
 use crate::sim::WallMaterial;
 
@@ -118,6 +126,27 @@ pub struct WallSpec {
     /// plane: move along the normal to hold a force. Default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub servo: Option<ServoSpec>,
+    /// Displacements and angles at given times from a CSV file. Default
+    /// none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<TableSpec>,
+}
+
+/// `table = { file = "lid.csv", axis = [0, 1, 0], point = [0, 0, 0] }`:
+/// the wall's displacement (columns `x`, `y`, `z`, m) and rotation angle
+/// (`angle`, rad, about `axis` through `point`, default the origin) at the
+/// times of column `t` (s), linear between rows, held before the first
+/// and after the last (`sim::geometry::table`). `axis` is needed with an
+/// `angle` column and used only then.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// The CSV file (relative to the case file).
+    pub file: PathBuf,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f32; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f32; 3]>,
 }
 
 /// `servo = { force = F, max_speed = v }` (or `pressure = P, area = A`
@@ -340,6 +369,7 @@ impl WallSpec {
                 amplitude: Vec3::from(w.amplitude),
                 period: w.period,
             }),
+            table: self.table.as_ref().map(TableSpec::table).transpose()?,
             from: self.from.unwrap_or(0.0),
             until: self.until.unwrap_or(f64::INFINITY),
         };
@@ -370,6 +400,23 @@ impl WallSpec {
             body: 0,
             servo,
         })
+    }
+}
+
+impl TableSpec {
+    /// The table read.
+    fn table(&self) -> Result<Arc<MotionTable>, String> {
+        let axis = self.axis.map(Vec3::from);
+        let point = Vec3::from(self.point.unwrap_or([0.0; 3]));
+        let t = MotionTable::read(&self.file, axis.unwrap_or(Vec3::Z), point)?;
+        if t.angles.is_some() && axis.is_none() {
+            return Err(format!(
+                "table: {} has an angle column: give the axis it turns about \
+                 (table = {{ file = …, axis = [x, y, z] }})",
+                self.file.display()
+            ));
+        }
+        Ok(Arc::new(t))
     }
 }
 
