@@ -40,6 +40,14 @@ fn one(p: &SimParams, c: Vec3, r: f32, v: Vec3, w: Vec3) -> ParticleState {
     }
 }
 
+/// Moves the spheres so that their mean centre is the origin.
+fn centre_on_origin(s: &mut ParticleState) {
+    let mid = s.positions.iter().fold(Vec3::ZERO, |m, q| m + q.truncate()) / s.len() as f32;
+    for q in &mut s.positions {
+        *q -= mid.extend(0.0);
+    }
+}
+
 fn bits(s: &ParticleState) -> Vec<u32> {
     [&s.positions, &s.velocities, &s.omegas]
         .iter()
@@ -823,14 +831,7 @@ fn the_engines_agree_in_a_drum_that_turns_and_shakes() {
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-drum"));
     let mut start = common::dense_heap(&mut rng, 300, &p, 2.3);
     // Centre the block on the drum's axis.
-    let mid = start
-        .positions
-        .iter()
-        .fold(Vec3::ZERO, |s, q| s + q.truncate())
-        / start.len() as f32;
-    for q in &mut start.positions {
-        *q -= mid.extend(0.0);
-    }
+    centre_on_origin(&mut start);
     let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.6\n\
                 span = [-0.4, 0.4]\nrotate = { axis = [0, 0, 1], omega = 3.0 }\n\
                 wiggle = { amplitude = [0.03, 0, 0], period = 0.05 }";
@@ -1761,14 +1762,7 @@ fn a_table_moves_and_turns_a_wall_as_its_rows_say_on_every_engine() {
     };
     let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("geometry-table"));
     let mut start = common::dense_heap(&mut rng, 120, &p, 2.3);
-    let mid = start
-        .positions
-        .iter()
-        .fold(Vec3::ZERO, |s, q| s + q.truncate())
-        / start.len() as f32;
-    for q in &mut start.positions {
-        *q -= mid.extend(0.0);
-    }
+    centre_on_origin(&mut start);
     let drum = "shape = 'cylinder'\ncentre = [0, 0, 0]\naxis = [0, 0, 1]\nradius = 0.5\n\
                 span = [-0.4, 0.4]\n";
     let by_table = format!(

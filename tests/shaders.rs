@@ -127,6 +127,26 @@ fn composed_shaders_specialise_for_every_workgroup_size() {
     }
 }
 
+/// The members (name, offset) and size of struct `name` in `module`.
+fn struct_layout(module: &naga::Module, name: &str) -> (Vec<(String, u32)>, u32) {
+    let ty = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name} in the module"))
+        .1;
+    match &ty.inner {
+        naga::TypeInner::Struct { members, span } => (
+            members
+                .iter()
+                .map(|m| (m.name.clone().unwrap(), m.offset))
+                .collect(),
+            *span,
+        ),
+        other => panic!("{name} is {other:?}"),
+    }
+}
+
 /// The walls' uniforms in `walls.wgsl` are the sizes `gpu::grid::walls`
 /// packs: `WallSet` (its servo rows and records where the rows go),
 /// `WallPoses`, a record and a pose.
@@ -136,24 +156,7 @@ fn wall_uniforms_are_laid_out_as_they_are_packed() {
     use jostle::sim::geometry::MAX_WALLS;
     let grid = jostle::gpu::grid::grid_source_with(jostle::gpu::Split::ONE, true);
     let (module, _) = validate("grid/grid with meshes", &grid);
-    let layout = |name: &str| -> (Vec<(String, u32)>, u32) {
-        let ty = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("no struct {name} in walls.wgsl"))
-            .1;
-        match &ty.inner {
-            naga::TypeInner::Struct { members, span } => (
-                members
-                    .iter()
-                    .map(|m| (m.name.clone().unwrap(), m.offset))
-                    .collect(),
-                *span,
-            ),
-            other => panic!("{name} is {other:?}"),
-        }
-    };
+    let layout = |name: &str| struct_layout(&module, name);
     let (set, span) = layout("WallSet");
     assert_eq!(u64::from(span), SET_BYTES);
     assert_eq!(
@@ -195,22 +198,7 @@ fn wgsl_structs_mirror_the_rust_ones() {
             "GhostParams" => &ghost_module,
             _ => &module,
         };
-        let ty = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("no struct {name} in common.wgsl"))
-            .1;
-        match &ty.inner {
-            naga::TypeInner::Struct { members, span } => (
-                members
-                    .iter()
-                    .map(|m| (m.name.clone().unwrap(), m.offset))
-                    .collect(),
-                *span,
-            ),
-            other => panic!("{name} is {other:?}"),
-        }
+        struct_layout(module, name)
     };
     let sim = vec![
         ("gravity", offset_of!(SimParams, gravity)),

@@ -513,31 +513,18 @@ impl GpuWalls {
         if read.is_empty() {
             return Some(self.physics.start_servos());
         }
-        let walls = &self.physics.walls.list;
-        Some(Servos {
-            shift: walls
-                .iter()
-                .zip(read)
-                .map(|(w, s)| {
-                    if w.servo.is_some() {
-                        f64::from(s.0)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-            speed: walls
-                .iter()
-                .zip(read)
-                .map(|(w, s)| {
-                    if w.servo.is_some() {
-                        f64::from(s.1)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-        })
+        let (shift, speed) = self
+            .physics
+            .walls
+            .list
+            .iter()
+            .zip(read)
+            .map(|(w, s)| match w.servo {
+                Some(_) => (f64::from(s.0), f64::from(s.1)),
+                None => (0.0, 0.0),
+            })
+            .unzip();
+        Some(Servos { shift, speed })
     }
 }
 
