@@ -51,7 +51,14 @@ pub struct IntegrateStage {
 }
 
 impl IntegrateStage {
-    pub fn new(ctx: &GpuContext, state: &StateBuffers, workgroup_size: u32) -> Result<Self, Error> {
+    /// The stage for `dem` (semi-implicit Euler under the stored forces)
+    /// or `none` (the Euler step and ground bounce): one entry point each.
+    pub fn new(
+        ctx: &GpuContext,
+        state: &StateBuffers,
+        workgroup_size: u32,
+        dem: bool,
+    ) -> Result<Self, Error> {
         let split = state.split;
         let entries = layout_entries(split);
         let layout = ctx
@@ -60,11 +67,16 @@ impl IntegrateStage {
                 label: Some("integrate"),
                 entries: &entries,
             });
+        let entry = if dem {
+            "integrate_dem_step"
+        } else {
+            "integrate_none"
+        };
         let pipeline = compute_pipeline_with(
             ctx,
             "integrate",
             &source(split),
-            "integrate",
+            entry,
             &[Some((&layout, &entries))],
             workgroup_size,
         )?;

@@ -21,8 +21,12 @@
 // (`positions_get`, `positions_set`, …), appended to this module, so that
 // it may be bound in parts.
 
+// Two entry points, one a response (the engine picks its own): Mesa's
+// lavapipe (22.3) leaked about 120 KB a dispatch of one shader holding
+// both steps behind a branch on `params.response`, and either alone
+// leaks nothing.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn integrate(
+fn integrate_none(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
@@ -32,17 +36,29 @@ fn integrate(
     }
     var p = positions_get(i);
     var v = velocities_get(i);
-    if (params.response == 1u) {
-        var w = omegas_get(i);
-        let f = forces_get(i);
-        integrate_dem(&p, &v, &w, f.xyz, torques_get(i).xyz, params);
-        omegas_set(i, w);
-        var c = colours_get(i);
-        c.w = f.w;
-        colours_set(i, c);
-    } else {
-        integrate_sphere(&p, &v, params);
+    integrate_sphere(&p, &v, params);
+    positions_set(i, p);
+    velocities_set(i, v);
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn integrate_dem_step(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = group_index(wid, dispatch) * WORKGROUP_SIZE + lid;
+    if (i >= dispatch.num_spheres) {
+        return;
     }
+    var p = positions_get(i);
+    var v = velocities_get(i);
+    var w = omegas_get(i);
+    let f = forces_get(i);
+    integrate_dem(&p, &v, &w, f.xyz, torques_get(i).xyz, params);
+    omegas_set(i, w);
+    var c = colours_get(i);
+    c.w = f.w;
+    colours_set(i, c);
     positions_set(i, p);
     velocities_set(i, v);
 }

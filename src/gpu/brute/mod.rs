@@ -146,7 +146,8 @@ impl GpuBruteEngine {
         let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
         let mut stats = BatchStats::new(&ctx);
         stats.contact_slots = params.contact_slots;
-        let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
+        let integrate =
+            IntegrateStage::new(&ctx, &buffers, wg, params.response() == Response::Dem)?;
         let entries = detect_entries(split);
         let layout = ctx
             .device

@@ -65,12 +65,12 @@ fn cell_of(p: vec3<f32>) -> vec3<i32> {
     // Clamped so a sphere flung very far still has a cell.
     var c = vec3<i32>(floor(clamp(p / grid.cell, vec3<f32>(-1e9), vec3<f32>(1e9))));
     // Periodic axes: positions lie in [−L/2, L/2); cells count from −L/2.
-    if (grid.wrap_x != 0u) {
-        c.x = clamp(i32(floor((p.x + 0.5 * params.period_x) / grid.cell.x)), 0, i32(grid.wrap_x) - 1);
-    }
-    if (grid.wrap_z != 0u) {
-        c.z = clamp(i32(floor((p.z + 0.5 * params.period_z) / grid.cell.z)), 0, i32(grid.wrap_z) - 1);
-    }
+    // Selected rather than branched on: Mesa's lavapipe (22.3) leaked
+    // memory on every dispatch of `bin` with the branches.
+    let wx = clamp(i32(floor((p.x + 0.5 * params.period_x) / grid.cell.x)), 0, max(i32(grid.wrap_x) - 1, 0));
+    let wz = clamp(i32(floor((p.z + 0.5 * params.period_z) / grid.cell.z)), 0, max(i32(grid.wrap_z) - 1, 0));
+    c.x = select(c.x, wx, grid.wrap_x != 0u);
+    c.z = select(c.z, wz, grid.wrap_z != 0u);
     return c;
 }
 

@@ -257,9 +257,10 @@ impl GpuGridEngine {
             (!params.walls.is_empty()).then_some(readout),
         );
         stats.contact_slots = params.contact_slots;
+        let dem = params.response() == Response::Dem;
         let make_set = |label: &str| -> Result<Set, Error> {
             let buffers = StateBuffers::upload(&ctx, &params, &dispatch, state)?;
-            let integrate = IntegrateStage::new(&ctx, &buffers, wg)?;
+            let integrate = IntegrateStage::new(&ctx, &buffers, wg, dem)?;
             let ids = ctx
                 .device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -321,7 +322,6 @@ impl GpuGridEngine {
         let mut passes = Vec::new();
         let mut groups: [Vec<wgpu::BindGroup>; 2] = [Vec::new(), Vec::new()];
         let mut outputs = Vec::new();
-        let dem = params.response() == Response::Dem;
         let meshes = params.walls.meshes();
         if meshes {
             super::check_storage_buffers(
