@@ -404,6 +404,8 @@ const CAPS: &[(&str, u64)] = &[
     ("--brute-max-n", 2048),
     ("--particles", 20_000),
     ("--pour-rate", 100_000),
+    // A benchmark's one size.
+    ("--sizes", 4096),
 ];
 
 /// The short version of a documented command.
@@ -434,6 +436,16 @@ fn shorten(args: &[String]) -> Vec<String> {
     match sub.as_slice() {
         ["bench", "fall" | "chute" | "paper" | "drum"] if !out.iter().any(|a| a == "--quick") => {
             out.push("--quick".into())
+        }
+        // A case file's run without `-s` runs the case's own steps (the
+        // silo's 60,000): capped as `-s` is.
+        ["run", case]
+            if case.ends_with(".toml")
+                && !out
+                    .iter()
+                    .any(|a| a == "-s" || a == "--steps" || a.starts_with("--steps=")) =>
+        {
+            out.extend(["-s".into(), "30".into()])
         }
         _ => {}
     }
@@ -525,6 +537,10 @@ fn short_versions_keep_every_option_and_shrink_the_sizes() {
         vec!["jostle run -n 5".to_string(), "jostle info".to_string()]
     );
     assert!(matches!(plan("jostle view traj.dump"), Plan::Parse(..)));
+    assert_eq!(
+        shorten(&["run".into(), "silo.toml".into(), "--out".into(), "f.csv".into()]).join(" "),
+        "run silo.toml --out f.csv -s 30"
+    );
 }
 
 fn run_line(dir: &Path, args: &[String], what: &str) -> std::process::Output {

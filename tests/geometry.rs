@@ -642,8 +642,9 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_the_engines_agree_under_a_lid() {
          servo = {{ force = {target}, max_speed = 0.05, gain = 0.002 }}"
     );
     let held = with_walls(p, &[&block, &servo]);
-    for kind in WALLED {
-        let mut e = kind.build(Some(&ctx), &held, &settled).unwrap();
+    let mut settled_under_servo = None;
+    for kind in CPU {
+        let mut e = kind.build(None, &held, &settled).unwrap();
         e.run(12_000).unwrap();
         run_until_still(e.as_mut(), 1, 1e-3 * target, 30);
         let lid = e.wall_loads()[1];
@@ -659,7 +660,64 @@ fn a_bed_in_a_box_weighs_on_its_floor_and_the_engines_agree_under_a_lid() {
             (floor + weight + target).abs() <= 0.01 * (weight + target),
             "{floor}"
         );
+        if settled_under_servo.is_none() {
+            let state = e.read_state().unwrap();
+            let history = e.read_history().unwrap();
+            settled_under_servo = Some((state, history, e.resume_data().unwrap()));
+        }
     }
+    // gpu-grid's servo beside cpu-seq's, from cpu-seq's settled bed with
+    // the target raised by a fifth: the lid moves down to the new target
+    // (2.4 mm) in the same way on both. (Servo-to-rest from
+    // the start takes ~15,000 steps, 40 s of lavapipe; this 2000.)
+    let (state, history, resume) = settled_under_servo.unwrap();
+    let before = resume.servos.as_ref().unwrap().shift[1];
+    let mut raised = with_walls(
+        p,
+        &[
+            &block,
+            &servo.replace(
+                &format!("force = {target}"),
+                &format!("force = {}", 1.2 * target),
+            ),
+        ],
+    );
+    raised.servos.clone_from(&resume.servos);
+    let pushed: Vec<_> = [EngineKind::CpuSeq, EngineKind::GpuGrid]
+        .iter()
+        .map(|kind| {
+            let mut e = kind
+                .resume(Some(&ctx), raised.clone(), &state, Some(&history), &resume)
+                .unwrap();
+            e.run(2000).unwrap();
+            (
+                e.read_state().unwrap(),
+                e.servos().unwrap(),
+                e.wall_loads()[1],
+            )
+        })
+        .collect();
+    let (seq, seq_servo, seq_lid) = &pushed[0];
+    let (gpu, gpu_servo, gpu_lid) = &pushed[1];
+    assert!(
+        seq_servo.shift[1] - before > 1e-3,
+        "the raised target moved the lid on: {before} m to {} m",
+        seq_servo.shift[1]
+    );
+    let (a, b) = (seq_servo.shift[1] - before, gpu_servo.shift[1] - before);
+    assert!(
+        (a - b).abs() <= 0.02 * a,
+        "the lid moved {a} m on cpu-seq, {b} m on gpu-grid"
+    );
+    assert!(
+        (seq_lid.force.y - gpu_lid.force.y).abs() <= 0.01 * target,
+        "{seq_lid:?} vs {gpu_lid:?}"
+    );
+    let c = compare_states(seq, gpu, Tolerance::for_response(2000, Response::Dem));
+    assert!(
+        c.agrees(),
+        "cpu-seq and gpu-grid under the raised servo: {c:?}"
+    );
 }
 
 #[test]

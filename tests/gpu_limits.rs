@@ -116,7 +116,7 @@ fn below_what_an_engine_binds_it_is_refused_with_the_figures() {
 }
 
 /// The state arrays past one storage binding (`gpu::Split`): on a device
-/// whose bindings are capped at 32 KiB (2048 spheres of 16 bytes), 4200
+/// whose bindings are capped at 16 KiB (1024 spheres of 16 bytes), 2100
 /// spheres are bound in three parts an array — what 8,388,608 spheres and
 /// more are on lavapipe's real 128 MiB — and both engines step as on the
 /// full device, where one binding holds them all: gpu-brute bit for bit,
@@ -129,15 +129,15 @@ fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
     let full_device = common::gpu();
     let ctx = Arc::new(
         GpuContext::with_limits(true, |l| {
-            l.max_storage_buffer_binding_size = 32 << 10;
+            l.max_storage_buffer_binding_size = 16 << 10;
         })
         .unwrap(),
     );
     let seed = common::fresh_seed("split state arrays");
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let n = 4200;
+    let n = 2100;
     let split = jostle::gpu::Split::for_spheres(&ctx.limits(), n as u32);
-    assert_eq!((split.parts, split.per_part()), (3, 2048));
+    assert_eq!((split.parts, split.per_part()), (3, 1024));
     let full = common::full_model(seed as u32);
     let pressed = common::dense_heap(&mut rng, n, &full, 1.98);
     let gas = common::random_state(&mut rng, n, 2.0, 0.02..0.05);
@@ -161,7 +161,7 @@ fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
             );
             // Spheres of every part moved.
             for part in 0..3 {
-                let i = part * 2048 + 7;
+                let i = part * 1024 + 7;
                 assert_ne!(a.positions[i], start.positions[i], "{label}: sphere {i}");
             }
             let counts =
@@ -177,7 +177,7 @@ fn state_arrays_past_one_storage_binding_are_bound_in_parts() {
                         bytemuck::cast_slice(&h.hist).to_vec()
                     };
                     assert_eq!(bits(&x), bits(&y), "{label}: contact history");
-                    assert!(x.ids.iter().filter(|&&i| i != u32::MAX).count() > 5000);
+                    assert!(x.ids.iter().filter(|&&i| i != u32::MAX).count() > 2500);
                 }
             } else {
                 let cmp = compare_states(&b, &a, Tolerance::for_response(steps, response));
