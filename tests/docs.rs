@@ -538,7 +538,13 @@ fn short_versions_keep_every_option_and_shrink_the_sizes() {
     );
     assert!(matches!(plan("jostle view traj.dump"), Plan::Parse(..)));
     assert_eq!(
-        shorten(&["run".into(), "silo.toml".into(), "--out".into(), "f.csv".into()]).join(" "),
+        shorten(&[
+            "run".into(),
+            "silo.toml".into(),
+            "--out".into(),
+            "f.csv".into()
+        ])
+        .join(" "),
         "run silo.toml --out f.csv -s 30"
     );
 }

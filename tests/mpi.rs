@@ -1163,3 +1163,215 @@ fn a_checkpoint_with_processes_that_own_no_sphere_restarts() {
     let o = mpirun(d, 3, &["run", "--restart", "t.ckpt", "-s", "5", "-q"]);
     ok(&o, "restart on three");
 }
+
+/// A bed in a shaking box on a turning dome under a servo lid
+/// (`[[walls]]` of three shapes, every kind of motion) over MPI: on one
+/// process the same bits as without MPI (the walls at the run's time
+/// across the processes' rebuilds, the loads summed, the servo moved as
+/// one process moves it); on three the same colliding count each step
+/// (a tenth of the steps may differ by rounding), positions within the
+/// cross-engine tolerance and each wall's force and torque, summed over
+/// the processes, within 10⁻³ of its largest; and a checkpoint of two
+/// processes goes on on three with the servo where it stood.
+#[test]
+fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("box.toml"), WALLED_BOX).unwrap();
+    let run = |label: &str, p: Option<usize>, args: &[&str]| {
+        let full: Vec<&str> = [
+            "run",
+            "box.toml",
+            "-e",
+            "cpu-grid",
+            "-q",
+            "--wall-forces-every",
+            "100",
+            "--balance-every",
+            "40",
+        ]
+        .into_iter()
+        .chain(args.iter().copied())
+        .collect();
+        let o = match p {
+            Some(p) => mpirun(d, p, &full),
+            None => common::jostle(d, &full),
+        };
+        ok(&o, label);
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let out = |name: &str| {
+        [
+            "-s",
+            "600",
+            "-o",
+            Box::leak(format!("{name}.csv").into_boxed_str()) as &str,
+            "--wall-forces",
+            Box::leak(format!("{name}-w.csv").into_boxed_str()),
+            "--step-log",
+            Box::leak(format!("{name}.log").into_boxed_str()),
+        ]
+    };
+    run("one process", None, &out("one"));
+    let np1 = run("mpirun -np 1", Some(1), &out("np1"));
+    assert!(np1.contains("summed over the processes"), "{np1}");
+    let read = |f: &str| std::fs::read(d.join(f)).unwrap();
+    assert!(
+        read("one.csv") == read("np1.csv"),
+        "one MPI process differs from no MPI"
+    );
+    assert!(
+        read("one-w.csv") == read("np1-w.csv"),
+        "the wall forces differ on one MPI process"
+    );
+    let np3 = run("mpirun -np 3", Some(3), &out("np3"));
+    let migrated: u64 = np3
+        .lines()
+        .filter(|l| l.trim_start().starts_with("rank "))
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w[w.len() - 2].parse::<u64>().unwrap()
+        })
+        .sum();
+    assert!(migrated > 100, "{migrated} migrated\n{np3}");
+    let (a, b) = (colliding(&d.join("one.log")), colliding(&d.join("np3.log")));
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    assert!(
+        a.len() == 600 && differing <= 60,
+        "colliding counts differ in {differing} of 600 steps"
+    );
+    let tol = Tolerance::for_response(600, Response::Dem);
+    let reference = read_state_csv(&d.join("one.csv")).unwrap();
+    let c = compare_states(
+        &reference,
+        &read_state_csv(&d.join("np3.csv")).unwrap(),
+        tol,
+    );
+    assert!(c.agrees(), "P = 3: {c:?}");
+    let loads = |f: &str| -> Vec<(String, [f64; 7])> {
+        std::fs::read_to_string(d.join(f))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let w: Vec<&str> = l.split(',').collect();
+                let v: Vec<f64> = [3, 4, 5, 6, 7, 8, 12]
+                    .map(|k| w[k].parse().unwrap())
+                    .to_vec();
+                (format!("{} {}", w[0], w[2]), v.try_into().unwrap())
+            })
+            .collect()
+    };
+    let same_loads = |x: &[(String, [f64; 7])], y: &[(String, [f64; 7])], what: &str| {
+        assert_eq!(x.len(), y.len(), "{what}");
+        for ((k, u), (l, v)) in x.iter().zip(y) {
+            assert_eq!(k, l, "{what}");
+            let big = u[..6].iter().fold(1.0f64, |m, a| m.max(a.abs()));
+            for q in 0..6 {
+                assert!(
+                    (u[q] - v[q]).abs() <= 1e-3 * big,
+                    "{what}, {k}: {u:?} vs {v:?}"
+                );
+            }
+        }
+    };
+    let one = loads("one-w.csv");
+    // Every wall carried the bed somewhere in the run (so its load was
+    // summed from the processes' shares).
+    for wall in ["box", "dome", "lid"] {
+        assert!(
+            one.iter().any(|(k, v)| k.ends_with(wall) && v[6] >= 1.0),
+            "{wall} touched nothing: {one:?}"
+        );
+    }
+    same_loads(&one, &loads("np3-w.csv"), "P = 3");
+    // Half the run on two processes, the rest on three from its
+    // checkpoint.
+    run(
+        "mpirun -np 2, first half",
+        Some(2),
+        &["-s", "300", "-o", "half.csv", "--checkpoint", "h.ckpt"],
+    );
+    let full: Vec<&str> = [
+        "run",
+        "--restart",
+        "h.ckpt",
+        "-s",
+        "300",
+        "-q",
+        "-o",
+        "resumed.csv",
+        "--wall-forces",
+        "resumed-w.csv",
+        "--wall-forces-every",
+        "100",
+    ]
+    .to_vec();
+    ok(&mpirun(d, 3, &full), "mpirun -np 3 --restart");
+    let c = compare_states(
+        &reference,
+        &read_state_csv(&d.join("resumed.csv")).unwrap(),
+        tol,
+    );
+    assert!(c.agrees(), "restarted: {c:?}");
+    let after: Vec<_> = one
+        .iter()
+        .filter(|(k, _)| k.split(' ').next().unwrap().parse::<u64>().unwrap() > 300)
+        .cloned()
+        .collect();
+    same_loads(&after, &loads("resumed-w.csv"), "restarted");
+    // gpu-grid's servo pass runs on the GPU before the processes' sum is
+    // known: refused with the engine that takes walls.
+    let o = mpirun(
+        d,
+        1,
+        &["run", "box.toml", "-e", "gpu-grid", "-s", "1", "-q"],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("gpu-grid does not take walls ([[walls]]) over MPI: give --engine cpu-grid"),
+        "{err}"
+    );
+}
+
+/// The case of the walled-box test above.
+const WALLED_BOX: &str = r#"
+[run]
+spheres = 600
+
+[scene]
+kind = "lattice"
+radius = 0.015
+
+[model]
+response = "dem"
+tangential = "history"
+dt = 2e-4
+
+[material]
+stiffness = 2000.0
+density = 2500.0
+
+[[walls]]
+name = "box"
+shape = "block"
+lo = [-0.16, -0.1, -0.16]
+hi = [0.16, 0.6, 0.16]
+wiggle = { amplitude = [0.004, 0.0, 0.0], period = 0.01 }
+
+[[walls]]
+name = "dome"
+shape = "sphere"
+side = "out"
+centre = [0.0, -0.25, 0.0]
+radius = 0.26
+rotate = { point = [0.0, -0.25, 0.0], axis = [0.0, 1.0, 0.0], period = 0.5 }
+
+[[walls]]
+name = "lid"
+shape = "plane"
+point = [0.0, 0.3, 0.0]
+normal = [0.0, -1.0, 0.0]
+servo = { force = 2.0, max_speed = 1.0 }
+"#;

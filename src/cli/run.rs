@@ -318,7 +318,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         Some((_, c)) => c.params.clone(),
         None => sim.physics()?,
     };
-    let wall_forces = check_walls(a, &params)?;
+    let wall_forces = check_walls(a, &params, true)?;
     let outlets = check_outlets(a, ckpt)?;
     let mut walls_log = WallForces::new(&params.walls);
     check_steps(steps)?;
@@ -833,7 +833,7 @@ pub(super) fn check_disk(
 /// `state` with no sphere overlapping a wall by more than a tenth of its
 /// radius at the start: refused (`refuse`, naming the first and the
 /// count) or those spheres removed (`remove`, saying how many).
-fn clear_of_walls(
+pub(super) fn clear_of_walls(
     state: ParticleState,
     params: &Physics,
     what: super::WallOverlaps,
@@ -914,8 +914,8 @@ fn check_outlets(
 /// Refuses `--wall-forces` without walls; says what the walls' meshes
 /// left out; returns the steps between wall-force rows, if they are
 /// wanted. Makes sure the file can be written.
-fn check_walls(a: &RunArgs, params: &Physics) -> Result<Option<u32>, Error> {
-    for w in params.walls.warnings() {
+pub(super) fn check_walls(a: &RunArgs, params: &Physics, warn: bool) -> Result<Option<u32>, Error> {
+    for w in params.walls.warnings().into_iter().filter(|_| warn) {
         eprintln!("jostle: warning: {w}");
     }
     let Some(p) = &a.wall_forces else {

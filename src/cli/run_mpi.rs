@@ -40,6 +40,7 @@ use super::interrupt::{Interrupt, signal_name};
 use super::run::{
     Checkpointing, Output, check_disk, initial_state, print_start, print_steps, write_step_log,
 };
+use super::wall_forces::WallForces;
 use super::{EngineChoice, OutArgs, RunArgs};
 
 /// `run` over MPI; never returns on a failure of one process alone.
@@ -51,7 +52,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     // A panic must end the whole run: unwinding would finalise MPI, which
     // waits for the other processes, and they wait for this one.
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        if on_gpus(&comm, a.engine) {
+        // Walls run on cpu-grid processes: `auto` picks it for a case with
+        // walls (the same case on every process).
+        let walls = !a.sim.settings().walls.is_empty();
+        if on_gpus(&comm, a.engine, walls) {
             run_ranks::<GpuLocal>(&comm, a, ckpt, gpu_local)
         } else {
             run_ranks::<CpuGridEngine>(&comm, a, ckpt, cpu_local)
@@ -130,16 +134,18 @@ struct Start {
     line: String,
     params: jostle::sim::Physics,
     pour: Option<PourResume>,
+    /// A restart's case file (its walls), as its checkpoint recorded it.
+    case: Option<String>,
 }
 
 /// Whether every process runs `gpu-grid`: asked for, or under `auto` when
 /// every process finds a hardware GPU (as `auto` chooses in one process;
 /// a software adapter runs compute shaders slower than `cpu-grid`).
-/// Collective.
-fn on_gpus(comm: &Mpi, choice: EngineChoice) -> bool {
+/// Collective. Not under `auto` for a case with `walls`.
+fn on_gpus(comm: &Mpi, choice: EngineChoice, walls: bool) -> bool {
     match choice {
         EngineChoice::GpuGrid => true,
-        EngineChoice::Auto => {
+        EngineChoice::Auto if !walls => {
             let hardware = jostle::gpu::list_adapters()
                 .iter()
                 .any(|a| !jostle::gpu::is_software_adapter(&a.get_info()));
@@ -206,6 +212,8 @@ fn run_ranks<L: Local>(
         params,
         mut output,
     } = agree(comm, setup(comm, a, ckpt))?;
+    let setup_walls = params.walls.clone();
+    let wall_forces = a.wall_forces.as_ref().map(|_| a.wall_forces_every);
     let (local, engine_line) = agree(comm, local())?;
     // Rank 0 reads or builds the start; a failure there (a malformed
     // file) is reported by it alone and ends every process with its code.
@@ -238,10 +246,49 @@ fn run_ranks<L: Local>(
     let base = u64::from_le_bytes(shared[at..at + 8].try_into().expect("8 bytes"));
     let types = u32::from_le_bytes(shared[at + 8..at + 12].try_into().expect("4 bytes"));
     let entries: Vec<jostle::sim::PairCoeffs> = bytemuck::pod_collect_to_vec(&shared[at + 12..]);
-    let params = jostle::sim::Physics::new(
+    let mut params = jostle::sim::Physics::new(
         uniform,
         jostle::sim::PairTable::new(&uniform, types, entries),
     )?;
+    // The walls: a fresh run's from the case every process read, a
+    // restart's from its checkpoint's case (rank 0 sends it; each process
+    // reads the meshes it names), with the servos where it left them.
+    if ckpt.restart.is_some() {
+        let case = start
+            .as_ref()
+            .and_then(|s| s.case.clone())
+            .unwrap_or_default();
+        let case = String::from_utf8(broadcast(comm, case.into_bytes())).unwrap_or_default();
+        params = agree(
+            comm,
+            jostle::io::checkpoint::with_case_walls(params, &case)
+                .map_err(|e| Error::invalid(format!("the checkpoint could not be used: {e}"))),
+        )?;
+        let servos = start.as_ref().and_then(|s| s.params.servos.clone());
+        let bytes: Vec<u8> = servos
+            .iter()
+            .flat_map(|s| s.shift.iter().chain(&s.speed))
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        let got: Vec<f64> = broadcast(comm, bytes)
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .collect();
+        if !got.is_empty() {
+            let (shift, speed) = got.split_at(got.len() / 2);
+            params.servos = Some(jostle::sim::geometry::Servos {
+                shift: shift.to_vec(),
+                speed: speed.to_vec(),
+            });
+        }
+    } else if !setup_walls.is_empty() {
+        params = params.with_walls((*setup_walls).clone())?;
+    }
+    params.first_step = base;
+    if ckpt.restart.is_some() {
+        agree(comm, super::run::check_walls(a, &params, root))?;
+    }
+    let mut walls_log = WallForces::new(&params.walls);
     let mut pour = Pour::broadcast(comm, *params, start.as_ref().and_then(|s| s.pour.as_ref()));
     let (part, n, origin, start_line) = match start {
         Some(Start {
@@ -323,6 +370,7 @@ fn run_ranks<L: Local>(
             let device = format!("{size} processes over MPI, {engine_line}");
             let resume = Resume {
                 pour: pour.map(Pour::resume),
+                servos: engine.servos(),
                 ..Resume::default()
             };
             // Streamed to rank 0 a range of ids at a time; the counts are
@@ -350,7 +398,7 @@ fn run_ranks<L: Local>(
     let mut stopped = None;
     while done < steps {
         let mut k = chunk.min(steps - done);
-        for e in [every, ckpt.every].into_iter().flatten() {
+        for e in [every, ckpt.every, wall_forces].into_iter().flatten() {
             k = k.min(e - done % e);
         }
         stats.extend(match pour.as_mut() {
@@ -360,6 +408,11 @@ fn run_ranks<L: Local>(
         done += k;
         bar.set_position(u64::from(done));
         let step = base + u64::from(done);
+        if root && wall_forces.is_some_and(|e| done.is_multiple_of(e)) {
+            // The whole run's loads, the same on every process.
+            let loads = engine.wall_loads().to_vec();
+            walls_log.sample(step, params.time_of_run_step(step), loads);
+        }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             frames.save(&mut engine, &mut output, out, step, &params)?;
         }
@@ -421,6 +474,9 @@ fn run_ranks<L: Local>(
     if let Some(p) = step_log {
         write_step_log(p, &stats, base)?;
     }
+    if let Some(p) = &a.wall_forces {
+        walls_log.write(p)?;
+    }
     if let Some(sig) = stopped {
         let kept = match ckpt.path {
             Some(p) => format!(
@@ -454,6 +510,14 @@ fn run_ranks<L: Local>(
             "  pour         {} of {} spheres inserted (from N = {n}; each batch placed by rank 0)",
             engine.total(),
             p.total()
+        );
+    }
+    walls_log.print_last(engine.wall_loads());
+    if let Some(p) = &a.wall_forces {
+        println!(
+            "  wall forces  {} (every {} steps, summed over the processes)",
+            p.display(),
+            a.wall_forces_every
         );
     }
     print_traffic(&traffic, engine.total() as usize, steps);
@@ -515,10 +579,16 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
     // read by rank 0 alone (`read_start`).
     let restart = ckpt.restart_checks(root)?;
     let params = sim.physics()?;
-    if !params.walls.is_empty() {
-        // Refused on every process alike (each reads the same case).
+    // Checked on every process alike (each reads the same case); rank 0
+    // alone warns.
+    // (A restart's walls are its checkpoint's: checked once they are read.)
+    if ckpt.restart.is_none() {
+        super::run::check_walls(a, &params, root)?;
+    }
+    if a.walls_out.is_some() {
         return Err(Error::invalid(
-            "walls of any shape ([[walls]]) do not run over MPI yet: run on one process",
+            "--walls-out does not run over MPI yet: run on one process to write the walls' \
+             surfaces",
         ));
     }
     if !sim.settings().outlets.is_empty() {
@@ -579,6 +649,7 @@ fn read_start(
                 line,
                 params: file.params().clone(),
                 pour: file.pour()?,
+                case: file.case().map(str::to_string),
                 spheres: Spheres::Checkpoint(Box::new(file)),
             }
         }
@@ -590,6 +661,7 @@ fn read_start(
             let spheres = match initial_state(init, sim, &params)? {
                 Some(s) => {
                     sim.check_dt(&params, &s)?;
+                    let s = super::run::clear_of_walls(s, &params, a.wall_overlaps)?;
                     Spheres::InMemory(s, ContactHistory::default())
                 }
                 None if spec.kind == SceneKind::Pour => {
@@ -623,6 +695,7 @@ fn read_start(
                 line,
                 params,
                 pour,
+                case: None,
             }
         }
     };

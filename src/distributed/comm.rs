@@ -122,3 +122,29 @@ pub fn broadcast<C: Comm + ?Sized>(comm: &C, bytes: Vec<u8>) -> Vec<u8> {
     comm.exchange(&sends, &[]);
     bytes
 }
+
+/// Element-wise sum of `v` over every process, added up in rank order on
+/// rank 0 and sent back, so every process holds the same bits whatever
+/// order MPI's reductions would add in (a servo wall moved by the sum
+/// must stand in the same place on every process). Collective.
+pub fn sum_f64_in_rank_order<C: Comm + ?Sized>(comm: &C, v: &mut [f64]) {
+    if comm.size() == 1 {
+        return;
+    }
+    let mine: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    let summed = comm.gather(&mine).map(|all| {
+        let mut sum = vec![0.0f64; v.len()];
+        for bytes in all {
+            for (s, b) in sum.iter_mut().zip(bytes.chunks_exact(8)) {
+                *s += f64::from_le_bytes(b.try_into().expect("8 bytes"));
+            }
+        }
+        sum.iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect::<Vec<u8>>()
+    });
+    let summed = broadcast(comm, summed.unwrap_or_default());
+    for (x, b) in v.iter_mut().zip(summed.chunks_exact(8)) {
+        *x = f64::from_le_bytes(b.try_into().expect("8 bytes"));
+    }
+}

@@ -20,18 +20,19 @@
 
 use std::time::{Duration, Instant};
 
-use glam::{Vec3, Vec4, Vec4Swizzles};
+use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 
 mod checkpoint;
 mod output;
 
-use super::comm::Comm;
+use super::comm::{Comm, sum_f64_in_rank_order};
 use super::decomp::{Cuts, Decomposition, depth_inside, point_distance};
 use super::local::Local;
 use super::part::Part;
 use super::traffic::Traffic;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
+use crate::sim::geometry::{Servos, WallLoad};
 use crate::sim::history::ContactHistory;
 use crate::sim::{ParticleState, Physics, Response, SimParams, StepStats};
 
@@ -70,6 +71,14 @@ pub struct Distributed<C: Comm, L: Local = CpuGridEngine> {
     /// Sum over every process of the ids after each migration, checked
     /// against the whole run (a lost or duplicated sphere changes it).
     check_ids: bool,
+    /// The whole run's load on each wall (`[[walls]]`) in the last step,
+    /// and where the servo walls stand: the same on every process.
+    loads: Vec<WallLoad>,
+    servos: Servos,
+    /// The run's time at the last rebuild, and the servos' shifts then:
+    /// where the walls were in the engine's lists.
+    rebuilt_at: f64,
+    servos_at_rebuild: Vec<f64>,
 }
 
 impl<C: Comm> Distributed<C> {
@@ -100,6 +109,12 @@ impl<C: Comm, L: Local> Distributed<C, L> {
         cuts: Cuts,
     ) -> Result<Self, Error> {
         let params: Physics = params.into();
+        if !params.walls.is_empty() && !L::WALLS {
+            return Err(Error::invalid(format!(
+                "{} does not take walls ([[walls]]) over MPI: give --engine cpu-grid",
+                L::NAME
+            )));
+        }
         let mut r_max = [part.state.positions.iter().map(|p| p.w).fold(0.0, f32::max)];
         comm.max_f32(&mut r_max);
         let params = params.for_radius(r_max[0]);
@@ -131,6 +146,10 @@ impl<C: Comm, L: Local> Distributed<C, L> {
             last_balance: 0,
             traffic: Traffic::default(),
             check_ids: cfg!(debug_assertions) || std::env::var_os("JOSTLE_CHECK_IDS").is_some(),
+            loads: vec![WallLoad::default(); params.walls.len()],
+            servos: params.start_servos(),
+            rebuilt_at: 0.0,
+            servos_at_rebuild: Vec::new(),
             setup,
             comm,
             params,
@@ -341,7 +360,13 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     /// Cuts the boxes again if asked, migrates, chooses the ghosts and
     /// builds the engine over own spheres and ghosts. Collective.
     fn rebuild(&mut self, part: Part, recut: bool) -> Result<(), Error> {
-        let params = self.params.clone();
+        let mut params = self.params.clone();
+        // The engine built now starts at the run's step and with the
+        // servos where they stand.
+        params.first_step += self.steps_done;
+        params.servos = Some(self.servos.clone());
+        self.rebuilt_at = params.time_at(0);
+        self.servos_at_rebuild.clone_from(&self.servos.shift);
         let me = self.rank();
         let own = if recut {
             let points: Vec<Vec3> = part.state.positions.iter().map(|p| p.xyz()).collect();
@@ -515,6 +540,9 @@ impl<C: Comm, L: Local> Distributed<C, L> {
                 (hits, moved) = l.dem_step()?;
                 t_detect = t0.elapsed();
             }
+            if !self.loads.is_empty() {
+                self.sum_wall_loads()?;
+            }
             let t1 = Instant::now();
             // An engine that detects as it moves (gpu-grid) has the count
             // now; the others detect once the ghosts are in.
@@ -532,7 +560,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
             self.diverged()?;
             let t2 = Instant::now();
             self.forward()?;
-            let mut stale = [u64::from(moved)];
+            let mut stale = [u64::from(moved || self.walls_due())];
             self.comm.sum_u64(&mut stale);
             if stale[0] > 0 {
                 let recut = self.balance_every > 0
@@ -568,5 +596,71 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     /// The parameters of the run.
     pub fn params(&self) -> &SimParams {
         &self.params
+    }
+
+    /// The whole run's force and torque on each wall in the last step.
+    pub fn wall_loads(&self) -> &[WallLoad] {
+        &self.loads
+    }
+
+    /// Where the servo walls stand (a run with servos).
+    pub fn servos(&self) -> Option<Servos> {
+        self.params.walls.servos().then(|| self.servos.clone())
+    }
+
+    /// Whether the walls will have moved (or switched) by the next step so
+    /// far from where the lists were built that they no longer hold: the
+    /// rule `cpu-grid` applies at the start of that step, applied here at
+    /// the end of this one, so that the processes rebuild together (ghosts
+    /// chosen again) rather than each engine rebuilding its lists alone
+    /// with the anchors its moves are measured from — and at the very step
+    /// one process's `cpu-grid` rebuilds. The same on every process.
+    fn walls_due(&self) -> bool {
+        if !self.params.walls.change() {
+            return false;
+        }
+        let next = self.params.time_at(self.steps_done);
+        let (far, switched) = self.params.walls.moved(self.rebuilt_at, next);
+        let far = far + self.servos.moved_since(&self.servos_at_rebuild);
+        switched || far > 0.5 * f64::from(self.skin)
+    }
+
+    /// After a step (`steps_done` not yet counted): each wall's load
+    /// summed over the processes in rank order, and the servos moved on
+    /// from it as one process moves them ([`Servos::update`], with the
+    /// walls where that step had them), the same bits on every process,
+    /// then handed to the engine. Collective.
+    fn sum_wall_loads(&mut self) -> Result<(), Error> {
+        let own = match &self.local {
+            Some(l) => l.wall_loads(),
+            None => vec![WallLoad::default(); self.loads.len()],
+        };
+        let mut flat: Vec<f64> = own
+            .iter()
+            .flat_map(|l| {
+                let (f, t) = (l.force, l.torque);
+                [f.x, f.y, f.z, t.x, t.y, t.z, f64::from(l.contacts)]
+            })
+            .collect();
+        let t = Instant::now();
+        sum_f64_in_rank_order(&self.comm, &mut flat);
+        self.traffic.comm += t.elapsed();
+        for (l, v) in self.loads.iter_mut().zip(flat.chunks_exact(7)) {
+            *l = WallLoad {
+                force: DVec3::new(v[0], v[1], v[2]),
+                torque: DVec3::new(v[3], v[4], v[5]),
+                contacts: v[6] as u32,
+            };
+        }
+        if self.params.walls.servos() {
+            let mut placed = self.params.walls.at(self.params.time_at(self.steps_done));
+            self.servos.apply(&mut placed);
+            self.servos
+                .update(&placed, &self.loads, f64::from(self.params.dt));
+            if let Some(l) = self.local.as_mut() {
+                l.set_servos(&self.servos)?;
+            }
+        }
+        Ok(())
     }
 }

@@ -12,6 +12,7 @@ use glam::Vec4;
 use crate::Error;
 use crate::cpu::{CpuGridEngine, Ghosted};
 use crate::gpu::{GpuContext, GpuGridEngine};
+use crate::sim::geometry::{Servos, WallLoad};
 use crate::sim::history::{ContactHistory, EMPTY, MAX_SPHERE_ID};
 use crate::sim::{Engine, ParticleState, Physics, StateView};
 
@@ -82,11 +83,33 @@ pub trait Local: Sized {
     fn unpacked(&mut self) -> Result<(), Error> {
         Ok(())
     }
+
+    /// Whether it takes walls of any shape (`[[walls]]`) over MPI; one
+    /// that does not is refused a run with walls.
+    const WALLS: bool;
+
+    /// The force and torque the own spheres put on each wall in the last
+    /// step (the process's share of each wall's load).
+    fn wall_loads(&self) -> Vec<WallLoad>;
+
+    /// Puts the servo walls where the whole run's loads moved them in the
+    /// last step (the engine's own step moved them by its share alone).
+    fn set_servos(&mut self, servos: &Servos) -> Result<(), Error>;
 }
 
 impl Local for CpuGridEngine {
     type Setup = ();
     const NAME: &'static str = "cpu-grid";
+    const WALLS: bool = true;
+
+    fn wall_loads(&self) -> Vec<WallLoad> {
+        Engine::wall_loads(self)
+    }
+
+    fn set_servos(&mut self, servos: &Servos) -> Result<(), Error> {
+        CpuGridEngine::set_servos(self, servos);
+        Ok(())
+    }
 
     fn ghosted(
         _: &(),
@@ -117,11 +140,15 @@ impl Local for CpuGridEngine {
     }
 
     fn dem_step(&mut self) -> Result<(u32, bool), Error> {
-        CpuGridEngine::dem_step(self)
+        let out = CpuGridEngine::dem_step(self)?;
+        self.count_step();
+        Ok(out)
     }
 
     fn integrate(&mut self) -> Result<(bool, Option<u32>), Error> {
-        Ok((CpuGridEngine::integrate(self), None))
+        let moved = CpuGridEngine::integrate(self);
+        self.count_step();
+        Ok((moved, None))
     }
 
     fn detect(&mut self) -> Result<u32, Error> {
@@ -240,6 +267,19 @@ impl GpuLocal {
 impl Local for GpuLocal {
     type Setup = Arc<GpuContext>;
     const NAME: &'static str = "gpu-grid";
+    // Its servo pass moves the walls on the GPU from the process's own
+    // loads, before the run's sum is known.
+    const WALLS: bool = false;
+
+    fn wall_loads(&self) -> Vec<WallLoad> {
+        self.engine.wall_loads()
+    }
+
+    fn set_servos(&mut self, _: &Servos) -> Result<(), Error> {
+        Err(Error::invalid(
+            "gpu-grid does not take walls over MPI: give --engine cpu-grid",
+        ))
+    }
 
     fn ghosted(
         ctx: &Arc<GpuContext>,

@@ -804,29 +804,17 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
     /// stood.
     fn run_physics(&self) -> Result<Physics, Error> {
         let mut params = self.params.clone();
-        // Only a case with walls is read (walls came with version 4: an
-        // older file's case is kept as it is, whatever keys it has).
-        if let Some(text) = self
-            .header
-            .case
-            .as_ref()
-            .filter(|t| t.contains("[[walls]]"))
-        {
-            let settings: crate::sim::settings::Settings = toml::from_str(text)
-                .map_err(|e| self.bad(&format!("its case does not read: {e}")))?;
-            if !settings.walls.is_empty() {
-                let walls = settings
-                    .physics()
-                    .map_err(|e| self.bad(&format!("the walls of its case: {e}")))?
-                    .walls;
-                params = params
-                    .with_walls((*walls).clone())
-                    .map_err(|e| self.bad(&format!("the walls of its case: {e}")))?;
-            }
+        if let Some(text) = self.header.case.as_deref() {
+            params = with_case_walls(params, text).map_err(|e| self.bad(&e))?;
         }
         params.first_step = self.header.steps;
         params.servos = self.servos()?;
         Ok(params)
+    }
+
+    /// The run's full case file, when it was recorded.
+    pub fn case(&self) -> Option<&str> {
+        self.header.case.as_deref()
     }
 
     fn bad(&self, m: &str) -> Error {
@@ -1182,4 +1170,27 @@ impl<W: Write> Write for Hashing<W> {
     fn flush(&mut self) -> std::io::Result<()> {
         self.inner.flush()
     }
+}
+
+/// `params` with the walls of the case file `text` (a checkpoint's): its
+/// meshes read again from where it names them. Only a case with walls is
+/// read (walls came with version 4: an older file's case is kept as it is,
+/// whatever keys it has). The error says what is wrong, for the caller to
+/// name the file.
+pub fn with_case_walls(params: Physics, text: &str) -> Result<Physics, String> {
+    if !text.contains("[[walls]]") {
+        return Ok(params);
+    }
+    let settings: crate::sim::settings::Settings =
+        toml::from_str(text).map_err(|e| format!("its case does not read: {e}"))?;
+    if settings.walls.is_empty() {
+        return Ok(params);
+    }
+    let walls = settings
+        .physics()
+        .map_err(|e| format!("the walls of its case: {e}"))?
+        .walls;
+    params
+        .with_walls((*walls).clone())
+        .map_err(|e| format!("the walls of its case: {e}"))
 }

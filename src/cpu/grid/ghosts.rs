@@ -29,11 +29,6 @@ impl CpuGridEngine {
         ghosted: Ghosted,
     ) -> Result<Self, Error> {
         let params: Physics = params.into();
-        if !params.walls.is_empty() {
-            return Err(Error::invalid(
-                "walls of any shape ([[walls]]) do not run over MPI yet: run on one process",
-            ));
-        }
         if ghosted.keys.len() != state.len() || ghosted.owned > state.len() {
             return Err(Error::invalid(format!(
                 "{} spheres with {} ids, {} of them owned",

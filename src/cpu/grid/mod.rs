@@ -304,6 +304,19 @@ impl CpuGridEngine {
         self.rebuilds
     }
 
+    /// Counts a step made by [`CpuGridEngine::dem_step`] or
+    /// [`CpuGridEngine::integrate`] outside [`Engine::run`] (a distributed
+    /// run's): the walls move with the steps done.
+    pub fn count_step(&mut self) {
+        self.steps_done += 1;
+    }
+
+    /// Moves the servo walls to `servos` (a distributed run's, from the
+    /// whole run's loads) before the next step.
+    pub fn set_servos(&mut self, servos: &crate::sim::geometry::Servos) {
+        self.servos.clone_from(servos);
+    }
+
     /// Rebuilds the lists if they are stale: some sphere moved more than
     /// half the skin since they were built (the integration pass checks),
     /// so two spheres may have closed by more than the skin.
