@@ -1136,3 +1136,95 @@ fn a_soak_killed_and_resumed_goes_on_bit_for_bit_and_keeps_its_samples() {
     );
     common::assert_error(&o, 2, "expected the columns");
 }
+
+#[test]
+fn an_outlet_run_restarts_bit_for_bit_with_its_looks_and_reinsertions() {
+    // Spheres fall into a floor outlet that puts each back in at random
+    // high up: a restart from a checkpoint between two looks keeps the
+    // looks so far, when the next falls, and the reinsertion stream, so it
+    // ends as one run does, to the bit, with the same outlet log.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("out.toml"),
+        "[model]\nresponse = 'dem'\ntangential = 'history'\n[[outlets]]\nname = 'floor'\n\
+         shape = 'block'\nlo = [-10, -1, -10]\nhi = [10, 0.2, 10]\n\
+         reinsert = { lo = [-0.5, 1.5, -0.5], hi = [0.5, 2.0, 0.5] }\n",
+    )
+    .unwrap();
+    for engine in ["cpu-seq", "cpu-grid"] {
+        let go = |args: &[&str]| {
+            let o = run(
+                d,
+                &[
+                    &["-e", engine, "-q", "-n", "60", "--outlet-every", "40"],
+                    args,
+                ]
+                .concat(),
+            );
+            assert!(o.status.success(), "{engine}: {:?}", common::text(&o));
+            common::text(&o).0
+        };
+        let straight = go(&[
+            "out.toml",
+            "-s",
+            "2000",
+            "--out",
+            "straight.csv",
+            "--outlet-log",
+            "a.csv",
+        ]);
+        go(&[
+            "out.toml",
+            "-s",
+            "1010",
+            "--out",
+            "half.csv",
+            "--checkpoint",
+            "h.ckpt",
+        ]);
+        let o = run(
+            d,
+            &[
+                "-e",
+                engine,
+                "-q",
+                "--restart",
+                "h.ckpt",
+                "-s",
+                "990",
+                "--out",
+                "resumed.csv",
+                "--outlet-log",
+                "b.csv",
+            ],
+        );
+        assert!(o.status.success(), "{engine}: {:?}", common::text(&o));
+        let resumed = common::text(&o).0;
+        assert!(
+            std::fs::read(d.join("straight.csv")).unwrap()
+                == std::fs::read(d.join("resumed.csv")).unwrap(),
+            "{engine}: the restart differs from one run"
+        );
+        let (a, b) = (
+            std::fs::read_to_string(d.join("a.csv")).unwrap(),
+            std::fs::read_to_string(d.join("b.csv")).unwrap(),
+        );
+        assert_eq!(a, b, "{engine}: the outlet logs differ");
+        // Spheres went out and came back in on both sides of the restart.
+        let back = |rows: &str, lo: u64, hi: u64| -> u32 {
+            rows.lines()
+                .skip(1)
+                .map(|l| l.split(',').collect::<Vec<_>>())
+                .filter(|r| (lo..hi).contains(&r[0].parse::<u64>().unwrap()))
+                .map(|r| r[5].parse::<u32>().unwrap())
+                .sum()
+        };
+        assert!(
+            back(&a, 0, 1010) > 0 && back(&a, 1010, 2001) > 0,
+            "{engine}: {a}"
+        );
+        let totals = |s: &str| s.lines().find(|l| l.contains("floor:")).map(str::to_string);
+        assert_eq!(totals(&straight), totals(&resumed), "{engine}");
+    }
+}

@@ -1470,20 +1470,6 @@ fn run_logs_what_leaves_through_its_outlets_and_refuses_what_they_cannot_do() {
     // What outlets refuse.
     let o = common::jostle(
         dir.path(),
-        &[
-            "run",
-            "out.toml",
-            "-n",
-            "20",
-            "-s",
-            "10",
-            "--checkpoint",
-            "c.ckpt",
-        ],
-    );
-    common::assert_error(&o, 2, "checkpoints do not hold the outlets");
-    let o = common::jostle(
-        dir.path(),
         &["run", "-n", "20", "-s", "10", "--outlet-log", "x.csv"],
     );
     common::assert_error(&o, 2, "--outlet-log needs outlets");

@@ -319,7 +319,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => sim.physics()?,
     };
     let wall_forces = check_walls(a, &params, true)?;
-    let outlets = check_outlets(a, ckpt)?;
+    let outlets = check_outlets(a, restart.as_ref().map(|(_, c)| c))?;
+    let outlets_at = restart.as_ref().and_then(|(_, c)| c.resume.outlets.clone());
     let mut walls_log = WallForces::new(&params.walls);
     check_steps(steps)?;
     // What checkpoints record: a restart's own case, else this run's.
@@ -425,14 +426,26 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     sim.check_dt(&params, &state)?;
     check_disk(out, ckpt, &params, engine.len() as u64, steps)?;
     if !outlets.is_empty() {
-        engine = Box::new(jostle::engines::OutletEngine::new(
-            kind,
-            gpu.as_ref(),
-            params.clone(),
-            engine,
-            outlets.clone(),
-            a.outlet_every,
-        )?);
+        use jostle::engines::OutletEngine;
+        engine = Box::new(match &outlets_at {
+            // A restart's looks go on where its checkpoint left them.
+            Some(at) => OutletEngine::resume(
+                kind,
+                gpu.as_ref(),
+                params.clone(),
+                engine,
+                outlets.clone(),
+                at,
+            )?,
+            None => OutletEngine::new(
+                kind,
+                gpu.as_ref(),
+                params.clone(),
+                engine,
+                outlets.clone(),
+                a.outlet_every,
+            )?,
+        });
     }
 
     engine.keep_last_good(true);
@@ -884,19 +897,29 @@ pub(super) fn clear_of_walls(
     }
 }
 
-/// The case's outlets, checked; refuses what they do not support yet
-/// (checkpoints) and `--outlet-log` without them. Makes sure the file can
-/// be written.
+/// The case's outlets (a restart's: its checkpoint's case's, when it
+/// kept their looks), checked; refuses `--outlet-log` without them. Makes
+/// sure the file can be written.
 fn check_outlets(
     a: &RunArgs,
-    ckpt: &Checkpointing,
+    restart: Option<&Checkpoint>,
 ) -> Result<Vec<jostle::sim::geometry::Outlet>, Error> {
-    let outlets = a.sim.settings().outlets()?;
-    if !outlets.is_empty() && (ckpt.path.is_some() || ckpt.restart.is_some()) {
-        return Err(Error::invalid(
-            "checkpoints do not hold the outlets of [[outlets]] yet: run without --checkpoint",
-        ));
-    }
+    let outlets = match restart {
+        None => a.sim.settings().outlets()?,
+        Some(c) if c.resume.outlets.is_none() => Vec::new(),
+        Some(c) => {
+            let case = c.case.as_deref().unwrap_or_default();
+            let settings: jostle::sim::settings::Settings = toml::from_str(case)
+                .map_err(|e| Error::invalid(format!("the checkpoint's case does not read: {e}")))?;
+            let outlets = settings.outlets()?;
+            if outlets.is_empty() {
+                return Err(Error::invalid(
+                    "the checkpoint kept outlet looks, but its case has no [[outlets]]",
+                ));
+            }
+            outlets
+        }
+    };
     if a.outlet_every == 0 {
         return Err(Error::invalid("--outlet-every must be at least 1"));
     }

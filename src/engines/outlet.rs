@@ -14,7 +14,7 @@ use crate::Error;
 use crate::gpu::{GpuContext, GpuResident};
 use crate::sim::geometry::{Outlet, Tally, outlet};
 use crate::sim::history::ContactHistory;
-use crate::sim::{Engine, ParticleState, Physics, Resume};
+use crate::sim::{Engine, OutletResume, ParticleState, Physics, Resume, StreamAt};
 
 /// One look at the outlets: the run's step and each outlet's tally.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,7 +31,10 @@ pub struct OutletEngine {
     every: u32,
     inner: Box<dyn AnyEngine>,
     rng: rand_chacha::ChaCha8Rng,
+    /// Steps since the outlets started (looks fall at its multiples of
+    /// `every`), and the run's step they started at.
     steps_done: u64,
+    first_step: u64,
     keep: bool,
     looks: Vec<Look>,
     /// The wall loads of the last step run (a rebuild's new engine has
@@ -64,6 +67,7 @@ impl OutletEngine {
         const OUTLETS: u64 = 0x0007_1e75;
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(u64::from(params.params.seed) ^ OUTLETS);
         let loads = inner.wall_loads();
+        let first_step = params.first_step;
         Ok(OutletEngine {
             kind,
             gpu: gpu.cloned(),
@@ -73,10 +77,66 @@ impl OutletEngine {
             inner,
             rng,
             steps_done: 0,
+            first_step,
             keep: false,
             loads,
             looks: Vec::new(),
         })
+    }
+
+    /// [`OutletEngine::new`] going on where `at` (a checkpoint's) left
+    /// it: the looks so far, the next look's step and the reinsertion
+    /// stream, so a restart looks and puts back in as the run would have.
+    pub fn resume(
+        kind: EngineKind,
+        gpu: Option<&Arc<GpuContext>>,
+        params: Physics,
+        inner: Box<dyn AnyEngine>,
+        outlets: Vec<Outlet>,
+        at: &OutletResume,
+    ) -> Result<Self, Error> {
+        if at.looks.iter().any(|(_, t)| t.len() != outlets.len()) {
+            return Err(Error::invalid(format!(
+                "the checkpoint's outlet looks count other than its case's {} outlets",
+                outlets.len()
+            )));
+        }
+        let mut e = Self::new(kind, gpu, params, inner, outlets, at.every)?;
+        e.rng = at.stream.rng();
+        e.steps_done = at.steps_done;
+        e.first_step = e
+            .params
+            .first_step
+            .checked_sub(at.steps_done)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "the checkpoint's outlets ran {} steps, more than its run's {}",
+                    at.steps_done, e.params.first_step
+                ))
+            })?;
+        e.looks = at
+            .looks
+            .iter()
+            .map(|(step, tallies)| Look {
+                step: *step,
+                tallies: tallies.clone(),
+            })
+            .collect();
+        Ok(e)
+    }
+
+    /// Where its looks and stream stand ([`OutletEngine::resume`]).
+    fn outlet_resume(&self) -> OutletResume {
+        OutletResume {
+            every: self.every,
+            steps_done: self.steps_done,
+            stream: StreamAt::of(&self.rng),
+            looks: self
+                .looks
+                .iter()
+                .map(|l| (l.step, l.tallies.clone()))
+                .collect(),
+        }
     }
 
     /// The outlets.
@@ -94,7 +154,7 @@ impl OutletEngine {
     fn look(&mut self) -> Result<(), Error> {
         let mut state = self.inner.read_state()?;
         let (gone, moved, tallies) = outlet::apply(&self.outlets, &mut state, &mut self.rng);
-        let step = self.params.first_step + self.steps_done;
+        let step = self.first_step + self.steps_done;
         let any = tallies.iter().any(|t| t.count > 0);
         self.looks.push(Look { step, tallies });
         if !any {
@@ -121,9 +181,10 @@ impl OutletEngine {
     }
 }
 
-super::wrapping_engine!(OutletEngine, look, |_s| Err(Error::invalid(
-    "checkpoints do not hold outlets yet: run without --checkpoint",
-)));
+super::wrapping_engine!(OutletEngine, look, |s| Ok(Resume {
+    outlets: Some(s.outlet_resume()),
+    ..s.inner.resume_data()?
+}));
 
 impl AnyEngine for OutletEngine {
     fn gpu(&self) -> Option<&dyn GpuResident> {

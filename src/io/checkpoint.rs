@@ -106,6 +106,9 @@ struct Header {
     /// Where the servo walls stand; absent without servos.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     servos: Option<ServosHeader>,
+    /// An outlets run's looks and stream; absent without outlets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    outlets: Option<OutletsHeader>,
     /// The run's full case file, when known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     case: Option<String>,
@@ -130,6 +133,18 @@ struct ListsHeader {
 struct ServosHeader {
     shift: Vec<f64>,
     speed: Vec<f64>,
+}
+
+/// `OutletResume`: the stream as the pour's is written, each look as
+/// (step, [(count, mass, reinserted) per outlet]).
+#[derive(Serialize, Deserialize)]
+struct OutletsHeader {
+    every: u32,
+    steps_done: u64,
+    rng_seed: String,
+    rng_stream: u64,
+    rng_word_pos: String,
+    looks: Vec<(u64, Vec<(u32, f64, u32)>)>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -467,6 +482,21 @@ impl CheckpointWriter {
                 shift: s.shift.clone(),
                 speed: s.speed.clone(),
             }),
+            outlets: head.resume.outlets.as_ref().map(|o| OutletsHeader {
+                every: o.every,
+                steps_done: o.steps_done,
+                rng_seed: hex_of(&o.stream.seed),
+                rng_stream: o.stream.stream,
+                rng_word_pos: o.stream.word_pos.to_string(),
+                looks: o
+                    .looks
+                    .iter()
+                    .map(|(step, t)| {
+                        let t = t.iter().map(|t| (t.count, t.mass, t.reinserted)).collect();
+                        (*step, t)
+                    })
+                    .collect(),
+            }),
             pour: p.map(|p| PourHeader {
                 total: p.spec.total,
                 rate: p.spec.rate,
@@ -481,7 +511,7 @@ impl CheckpointWriter {
                 radius_range: [p.spec.radius_range.0, p.spec.radius_range.1],
                 velocity: p.spec.velocity.to_array(),
                 steps_done: p.steps_done,
-                rng_seed: p.rng_seed.iter().map(|b| format!("{b:02x}")).collect(),
+                rng_seed: hex_of(&p.rng_seed),
                 rng_stream: p.rng_stream,
                 rng_word_pos: p.rng_word_pos.to_string(),
                 mixture: p.spec.mixture,
@@ -999,7 +1029,52 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             lists,
             pour: self.pour()?,
             servos: self.servos()?,
+            outlets: self.outlets()?,
         })
+    }
+
+    /// An outlets run's looks and stream (from the header).
+    fn outlets(&self) -> Result<Option<crate::sim::OutletResume>, Error> {
+        let Some(o) = &self.header.outlets else {
+            return Ok(None);
+        };
+        let tally = |&(count, mass, reinserted): &(u32, f64, u32)| crate::sim::geometry::Tally {
+            count,
+            mass,
+            reinserted,
+        };
+        Ok(Some(crate::sim::OutletResume {
+            every: o.every,
+            steps_done: o.steps_done,
+            stream: crate::sim::StreamAt {
+                seed: self.seed_of(&o.rng_seed, "outlets'")?,
+                stream: o.rng_stream,
+                word_pos: o
+                    .rng_word_pos
+                    .parse()
+                    .map_err(|_| self.bad("its outlets' random position is not a number"))?,
+            },
+            looks: o
+                .looks
+                .iter()
+                .map(|(step, t)| (*step, t.iter().map(tally).collect()))
+                .collect(),
+        }))
+    }
+
+    /// 32 bytes from 64 hex digits (a random stream's seed; `whose` names
+    /// it in the error).
+    fn seed_of(&self, hex: &str, whose: &str) -> Result<[u8; 32], Error> {
+        let hex = hex.as_bytes();
+        if hex.len() != 64 || !hex.iter().all(u8::is_ascii_hexdigit) {
+            return Err(self.bad(&format!("its {whose} random seed is not 64 hex digits")));
+        }
+        let digit = |c: u8| (c as char).to_digit(16).expect("checked hex") as u8;
+        let mut seed = [0u8; 32];
+        for (s, d) in seed.iter_mut().zip(hex.chunks(2)) {
+            *s = digit(d[0]) << 4 | digit(d[1]);
+        }
+        Ok(seed)
     }
 
     /// Where the servo walls stood, if the run has any (from the header).
@@ -1019,17 +1094,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         Ok(match &self.header.pour {
             None => None,
             Some(p) => {
-                let hex = p.rng_seed.as_bytes();
-                if hex.len() != 64 || !hex.iter().all(u8::is_ascii_hexdigit) {
-                    return Err(self.bad("its pour's random seed is not 64 hex digits"));
-                }
-                let seed: Vec<u8> = hex
-                    .chunks(2)
-                    .map(|d| {
-                        let digit = |c: u8| (c as char).to_digit(16).expect("checked hex") as u8;
-                        digit(d[0]) << 4 | digit(d[1])
-                    })
-                    .collect();
+                let seed = self.seed_of(&p.rng_seed, "pour's")?;
                 let r = p.region;
                 Some(PourResume {
                     spec: crate::sim::pour::PourSpec {
@@ -1041,9 +1106,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
                         mixture: p.mixture,
                     },
                     steps_done: p.steps_done,
-                    rng_seed: seed
-                        .try_into()
-                        .map_err(|_| self.bad("its pour's random seed is not 32 bytes"))?,
+                    rng_seed: seed,
                     rng_stream: p.rng_stream,
                     rng_word_pos: p
                         .rng_word_pos
@@ -1170,6 +1233,11 @@ impl<W: Write> Write for Hashing<W> {
     fn flush(&mut self) -> std::io::Result<()> {
         self.inner.flush()
     }
+}
+
+/// Lower-case hex digits of `bytes` (a random seed in the header).
+fn hex_of(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// `params` with the walls of the case file `text` (a checkpoint's): its

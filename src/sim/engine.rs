@@ -148,6 +148,50 @@ pub struct Resume {
     pub pour: Option<PourResume>,
     /// Where the servo walls stand (a run with servos).
     pub servos: Option<super::geometry::Servos>,
+    /// An outlets run's looks and reinsertion stream.
+    pub outlets: Option<OutletResume>,
+}
+
+/// A run with outlets (`[[outlets]]`): where its looks' schedule and its
+/// reinsertion stream stand, and every look so far (for the outlet log
+/// and the summary's rates).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutletResume {
+    /// Steps between looks.
+    pub every: u32,
+    /// Steps run since the outlets' engine started (a look falls at every
+    /// multiple of `every`).
+    pub steps_done: u64,
+    pub stream: StreamAt,
+    /// Each look: the run's step and each outlet's tally.
+    pub looks: Vec<(u64, Vec<super::geometry::Tally>)>,
+}
+
+/// A random stream (ChaCha8) where it stands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamAt {
+    pub seed: [u8; 32],
+    pub stream: u64,
+    pub word_pos: u128,
+}
+
+impl StreamAt {
+    pub fn of(rng: &ChaCha8Rng) -> Self {
+        StreamAt {
+            seed: rng.get_seed(),
+            stream: rng.get_stream(),
+            word_pos: rng.get_word_pos(),
+        }
+    }
+
+    /// The stream where it stood.
+    pub fn rng(&self) -> ChaCha8Rng {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::from_seed(self.seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(self.word_pos);
+        rng
+    }
 }
 
 /// `cpu-grid`'s lists: rebuilt from these positions in this slot order they
@@ -196,10 +240,11 @@ impl PourResume {
 
     /// The random stream where it stood.
     pub fn rng(&self) -> ChaCha8Rng {
-        use rand::SeedableRng;
-        let mut rng = ChaCha8Rng::from_seed(self.rng_seed);
-        rng.set_stream(self.rng_stream);
-        rng.set_word_pos(self.rng_word_pos);
-        rng
+        StreamAt {
+            seed: self.rng_seed,
+            stream: self.rng_stream,
+            word_pos: self.rng_word_pos,
+        }
+        .rng()
     }
 }

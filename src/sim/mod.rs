@@ -30,7 +30,9 @@ pub use contact::{
     CohesionModel, ContactModel, DampingForm, DampingMode, NormalModel, PairCoeffs, PairTable,
     TangentialModel,
 };
-pub use engine::{Engine, ListResume, PourResume, Resume, StateView, StepStats, TimerKind};
+pub use engine::{
+    Engine, ListResume, OutletResume, PourResume, Resume, StateView, StepStats, StreamAt, TimerKind,
+};
 pub use material::{Material, Materials, PairOverride, WALL, WallMaterial};
 pub use mixture::{FractionBy, Mixture, RadiusDistribution};
 pub use model::Physics;

@@ -622,6 +622,7 @@ impl Engine for CpuGridEngine {
                 time: self.lists_time,
                 servo_shift: self.servos_at_build.clone(),
             }),
+            outlets: None,
             pour: None,
             servos: self.servos(),
         })
