@@ -144,8 +144,11 @@ struct OutletsHeader {
     rng_seed: String,
     rng_stream: u64,
     rng_word_pos: String,
-    looks: Vec<(u64, Vec<(u32, f64, u32)>)>,
+    looks: Vec<(u64, Vec<TallyRow>)>,
 }
+
+/// One outlet's tally of a look: (count, mass, reinserted).
+type TallyRow = (u32, f64, u32);
 
 #[derive(Serialize, Deserialize)]
 struct PourHeader {
@@ -1038,7 +1041,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         let Some(o) = &self.header.outlets else {
             return Ok(None);
         };
-        let tally = |&(count, mass, reinserted): &(u32, f64, u32)| crate::sim::geometry::Tally {
+        let tally = |&(count, mass, reinserted): &TallyRow| crate::sim::geometry::Tally {
             count,
             mass,
             reinserted,
