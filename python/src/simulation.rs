@@ -10,7 +10,7 @@ use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 
-use jostle::engines::{AnyEngine, EngineKind};
+use jostle::engines::{AnyEngine, EngineKind, OutletEngine};
 use jostle::gpu::GpuContext;
 use jostle::io::{Checkpoint, Frame};
 use jostle::render::{
@@ -95,12 +95,11 @@ fn float_array(
 impl Simulation {
     fn build(py: Python<'_>, start: Start, engine: &str, settings: Settings) -> PyResult<Self> {
         let params = settings.physics().map_err(to_py)?;
-        if !settings.outlets.is_empty() {
-            return Err(invalid(jostle::Error::invalid(
-                "outlets ([[outlets]]) run from the command line so far (jostle run), not from \
-                 Python yet",
-            )));
-        }
+        let outlets = settings.outlets().map_err(to_py)?;
+        let outlet_every = settings
+            .run
+            .outlet_every
+            .unwrap_or(jostle::engines::OUTLET_EVERY);
         let want = engine_choice(engine)?;
         let chosen = py
             .detach(|| EngineKind::choose(want, None))
@@ -131,6 +130,16 @@ impl Simulation {
                 (engine, state, origin)
             }
         };
+        let engine = OutletEngine::wrap(
+            kind,
+            gpu.as_ref(),
+            &params,
+            engine,
+            &outlets,
+            outlet_every,
+            None,
+        )
+        .map_err(to_py)?;
         if let Some(msg) = settings.check_dt(&params, &state).map_err(to_py)? {
             warn(py, &msg)?;
         }
@@ -194,7 +203,12 @@ impl Simulation {
                 // The positions changed: cpu-grid's lists are rebuilt.
                 resume.lists = None;
                 let history = (history.slots > 0).then_some(&history);
-                kind.resume(gpu.as_ref(), params, &state, history, &resume)
+                let outlets = engine.with_outlets().map(|o| o.outlets().to_vec());
+                let inner = kind.resume(gpu.as_ref(), params.clone(), &state, history, &resume)?;
+                // The outlets go on with their looks.
+                let outlets = outlets.unwrap_or_default();
+                let at = resume.outlets.as_ref();
+                OutletEngine::wrap(kind, gpu.as_ref(), &params, inner, &outlets, 1, at)
             })
             .map_err(to_py)?;
         *self.engine() = rebuilt;
@@ -469,6 +483,19 @@ impl Simulation {
         let (engine, _) = py
             .detach(|| kind.restart(chosen.gpu.as_ref(), &c))
             .map_err(to_py)?;
+        // A run with outlets goes on with their looks.
+        let outlets = c.outlets().map_err(to_py)?;
+        let at = c.resume.outlets.as_ref();
+        let engine = OutletEngine::wrap(
+            kind,
+            chosen.gpu.as_ref(),
+            &c.params,
+            engine,
+            &outlets,
+            1,
+            at,
+        )
+        .map_err(to_py)?;
         Ok(Simulation {
             engine: Mutex::new(engine),
             kind,
@@ -582,6 +609,40 @@ impl Simulation {
                 let a = w.torque_about;
                 d.set_item("about", (a.x, a.y, a.z))?;
                 d.set_item("contacts", l.contacts)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// What left through each outlet of the case's ``[[outlets]]``, a
+    /// dict per outlet in their order: ``name``, and per look (every
+    /// ``outlet_every`` steps, as ``--outlet-log`` writes them) ``step``
+    /// (uint64, the run's step), ``removed`` (uint32, spheres that entered
+    /// it since the last look), ``mass`` (float64, kg) and ``reinserted``
+    /// (uint32, how many of them were put back in). Empty without outlets.
+    #[getter]
+    fn outlets<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let Some(o) = self.engine().with_outlets() else {
+            return Ok(Vec::new());
+        };
+        let looks = o.looks();
+        o.outlets()
+            .iter()
+            .enumerate()
+            .map(|(k, outlet)| {
+                let d = PyDict::new(py);
+                d.set_item("name", &outlet.name)?;
+                let steps: Vec<u64> = looks.iter().map(|l| l.step).collect();
+                let column = |f: &dyn Fn(&jostle::sim::geometry::Tally) -> f64| -> Vec<f64> {
+                    looks.iter().map(|l| f(&l.tallies[k])).collect()
+                };
+                let counts = |f: &dyn Fn(&jostle::sim::geometry::Tally) -> u32| -> Vec<u32> {
+                    looks.iter().map(|l| f(&l.tallies[k])).collect()
+                };
+                d.set_item("step", steps.into_pyarray(py))?;
+                d.set_item("removed", counts(&|t| t.count).into_pyarray(py))?;
+                d.set_item("mass", column(&|t| t.mass).into_pyarray(py))?;
+                d.set_item("reinserted", counts(&|t| t.reinserted).into_pyarray(py))?;
                 Ok(d)
             })
             .collect()

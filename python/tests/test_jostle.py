@@ -249,12 +249,40 @@ def test_a_case_with_walls_gives_the_forces_on_them_as_the_cli_does(tmp_path):
     assert gdrum["contacts"] == drum["contacts"]
     assert list(gdrum["force"]) == pytest.approx(list(drum["force"]), rel=1e-3, abs=1e-9)
     assert jostle.Simulation(n=10).wall_forces == []
-    # Outlets are the command line's alone so far: refused, not ignored.
-    outlet = tmp_path / "outlet.toml"
-    outlet.write_text("[model]\nresponse = 'dem'\n[[outlets]]\nshape = 'plane'\n"
-                      "point = [0, 0, 0]\nnormal = [0, -1, 0]\n")
-    with pytest.raises(jostle.InvalidInputError, match=r"outlets .* not from Python yet"):
-        jostle.Simulation.from_case(outlet)
+
+
+def test_a_case_with_outlets_counts_what_leaves_as_the_cli_does_and_restarts(tmp_path):
+    # The default scene's 60 spheres fall onto a thin outlet over the
+    # ground, looked at every 20 steps: the same looks as `jostle run`'s
+    # --outlet-log, what left is what N lacks, and a checkpoint half way
+    # goes on with the looks so far.
+    case = tmp_path / "outlet.toml"
+    case.write_text("[run]\nspheres = 60\noutlet_every = 20\n[model]\nresponse = 'dem'\n"
+                    "[[outlets]]\nname = 'floor'\nshape = 'block'\n"
+                    "lo = [-10, -1, -10]\nhi = [10, 0.2, 10]\n")
+    log = tmp_path / "left.csv"
+    cli("run", case, "-q", "-e", "cpu-grid", "-s", "3000", "--outlet-log", log,
+        "--out", tmp_path / "end.csv")
+    rows = [r.split(",") for r in log.read_text().splitlines()[1:]]
+    sim = jostle.Simulation.from_case(case, engine="cpu-grid")
+    assert [o["name"] for o in sim.outlets] == ["floor"] and len(sim.outlets[0]["step"]) == 0
+    sim.step(3000)
+    (floor,) = sim.outlets
+    assert floor["step"].tolist() == [int(r[0]) for r in rows]
+    assert floor["removed"].tolist() == [int(r[3]) for r in rows]
+    assert floor["mass"].tolist() == pytest.approx([float(r[4]) for r in rows], rel=1e-12)
+    assert floor["removed"].dtype == np.uint32 and floor["reinserted"].sum() == 0
+    assert floor["removed"].sum() > 0 and sim.n + floor["removed"].sum() == 60
+    half = jostle.Simulation.from_case(case, engine="cpu-grid")
+    half.step(1510)
+    half.checkpoint(tmp_path / "h.ckpt")
+    again = jostle.Simulation.restart(tmp_path / "h.ckpt")
+    again.step(1490)
+    (resumed,) = again.outlets
+    for key in ("step", "removed", "mass", "reinserted"):
+        assert resumed[key].tolist() == floor[key].tolist(), key
+    assert np.array_equal(again.positions, sim.positions)
+    assert jostle.Simulation(n=10).outlets == []
 
 
 @pytest.mark.parametrize("kwargs,flags", [

@@ -368,7 +368,7 @@ struct RunArgs {
 
     /// Steps between looks at the outlets: a sphere that entered one
     /// leaves (or is put back in) at the next look.
-    #[arg(long, value_name = "K", default_value_t = 100)]
+    #[arg(long, value_name = "K", default_value_t = jostle::engines::OUTLET_EVERY)]
     outlet_every: u32,
 
     /// What to do with spheres that start overlapping a wall of [[walls]]

@@ -350,7 +350,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     }
     // The checkpoint is moved in: its history goes once the engine holds
     // it, and its state becomes the start's.
-    let (mut engine, state, origin, base, start_line, estimate) = match restart {
+    let (engine, state, origin, base, start_line, estimate) = match restart {
         Some((path, c)) => {
             let (engine, estimate) = kind.restart(gpu.as_ref(), &c)?;
             let how = if kind.name() == c.engine {
@@ -425,28 +425,16 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     };
     sim.check_dt(&params, &state)?;
     check_disk(out, ckpt, &params, engine.len() as u64, steps)?;
-    if !outlets.is_empty() {
-        use jostle::engines::OutletEngine;
-        engine = Box::new(match &outlets_at {
-            // A restart's looks go on where its checkpoint left them.
-            Some(at) => OutletEngine::resume(
-                kind,
-                gpu.as_ref(),
-                params.clone(),
-                engine,
-                outlets.clone(),
-                at,
-            )?,
-            None => OutletEngine::new(
-                kind,
-                gpu.as_ref(),
-                params.clone(),
-                engine,
-                outlets.clone(),
-                a.outlet_every,
-            )?,
-        });
-    }
+    // A restart's looks go on where its checkpoint left them.
+    let mut engine = jostle::engines::OutletEngine::wrap(
+        kind,
+        gpu.as_ref(),
+        &params,
+        engine,
+        &outlets,
+        a.outlet_every,
+        outlets_at.as_ref(),
+    )?;
 
     engine.keep_last_good(true);
     let t0 = Instant::now();
@@ -906,19 +894,7 @@ fn check_outlets(
 ) -> Result<Vec<jostle::sim::geometry::Outlet>, Error> {
     let outlets = match restart {
         None => a.sim.settings().outlets()?,
-        Some(c) if c.resume.outlets.is_none() => Vec::new(),
-        Some(c) => {
-            let case = c.case.as_deref().unwrap_or_default();
-            let settings: jostle::sim::settings::Settings = toml::from_str(case)
-                .map_err(|e| Error::invalid(format!("the checkpoint's case does not read: {e}")))?;
-            let outlets = settings.outlets()?;
-            if outlets.is_empty() {
-                return Err(Error::invalid(
-                    "the checkpoint kept outlet looks, but its case has no [[outlets]]",
-                ));
-            }
-            outlets
-        }
+        Some(c) => c.outlets()?,
     };
     if a.outlet_every == 0 {
         return Err(Error::invalid("--outlet-every must be at least 1"));

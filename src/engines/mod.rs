@@ -6,7 +6,7 @@ mod outlet;
 
 use std::sync::Arc;
 
-pub use outlet::{Look, OutletEngine};
+pub use outlet::{Look, OUTLET_EVERY, OutletEngine};
 
 use crate::Error;
 use crate::cpu::{CpuGridEngine, CpuSeqEngine};

@@ -16,6 +16,9 @@ use crate::sim::geometry::{Outlet, Tally, outlet};
 use crate::sim::history::ContactHistory;
 use crate::sim::{Engine, OutletResume, ParticleState, Physics, Resume, StreamAt};
 
+/// Steps between looks at the outlets by default (`--outlet-every`).
+pub const OUTLET_EVERY: u32 = 100;
+
 /// One look at the outlets: the run's step and each outlet's tally.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Look {
@@ -123,6 +126,28 @@ impl OutletEngine {
             })
             .collect();
         Ok(e)
+    }
+
+    /// `inner` with `outlets` looked at every `every` steps, or going on
+    /// from `at` (a checkpoint's, which gives the cadence); `inner` as it
+    /// is without outlets.
+    pub fn wrap(
+        kind: EngineKind,
+        gpu: Option<&Arc<GpuContext>>,
+        params: &Physics,
+        inner: Box<dyn AnyEngine>,
+        outlets: &[Outlet],
+        every: u32,
+        at: Option<&OutletResume>,
+    ) -> Result<Box<dyn AnyEngine>, Error> {
+        if outlets.is_empty() {
+            return Ok(inner);
+        }
+        let (params, outlets) = (params.clone(), outlets.to_vec());
+        Ok(Box::new(match at {
+            Some(at) => Self::resume(kind, gpu, params, inner, outlets, at)?,
+            None => Self::new(kind, gpu, params, inner, outlets, every)?,
+        }))
     }
 
     /// Where its looks and stream stand ([`OutletEngine::resume`]).

@@ -176,6 +176,24 @@ struct Section {
 pub const ENTRY: usize = 12 + 32;
 
 impl Checkpoint {
+    /// The outlets of the run's case (`[[outlets]]`, read again from the
+    /// recorded case) when the checkpoint kept their looks; none else.
+    pub fn outlets(&self) -> Result<Vec<crate::sim::geometry::Outlet>, Error> {
+        if self.resume.outlets.is_none() {
+            return Ok(Vec::new());
+        }
+        let settings: crate::sim::settings::Settings =
+            toml::from_str(self.case.as_deref().unwrap_or_default())
+                .map_err(|e| Error::invalid(format!("the checkpoint's case does not read: {e}")))?;
+        let outlets = settings.outlets()?;
+        if outlets.is_empty() {
+            return Err(Error::invalid(
+                "the checkpoint kept outlet looks, but its case has no [[outlets]]",
+            ));
+        }
+        Ok(outlets)
+    }
+
     /// The checkpoint of `engine` after `steps` steps of the run (`origin`:
     /// how the run started). A state that is not finite is refused, so the
     /// previous checkpoint is never replaced by a diverged one.
