@@ -125,6 +125,7 @@ class Simulation:
         pitch: float | None = None,
         zoom: float | None = None,
         legend: bool = True,
+        walls: bool = True,
     ) -> npt.NDArray[np.uint8]: ...
     def _repr_png_(self) -> bytes: ...
 

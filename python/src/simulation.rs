@@ -767,8 +767,10 @@ impl Simulation {
     /// RGBA array. ``mode``: impostor, instanced, per-draw or points;
     /// ``color_by``: own, collided, speed, height or collisions;
     /// ``colormap``: viridis, …; ``yaw``/``pitch`` in degrees, ``zoom`` a
-    /// factor. Needs a GPU adapter (lavapipe will do).
-    #[pyo3(signature = (mode = "impostor", width = 640, height = 480, color_by = "own", colormap = "viridis", yaw = None, pitch = None, zoom = None, legend = true))]
+    /// factor; ``walls``: draw a case's ``[[walls]]`` where they stand
+    /// (they are framed either way). Needs a GPU adapter (lavapipe will
+    /// do).
+    #[pyo3(signature = (mode = "impostor", width = 640, height = 480, color_by = "own", colormap = "viridis", yaw = None, pitch = None, zoom = None, legend = true, walls = true))]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
         &mut self,
@@ -782,9 +784,10 @@ impl Simulation {
         pitch: Option<f32>,
         zoom: Option<f32>,
         legend: bool,
+        walls: bool,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let img = self.draw(
-            py, mode, width, height, color_by, colormap, yaw, pitch, zoom, legend,
+            py, mode, width, height, color_by, colormap, yaw, pitch, zoom, legend, walls,
         )?;
         let (w, h) = img.dimensions();
         Ok(
@@ -798,7 +801,7 @@ impl Simulation {
     /// simulation.
     fn _repr_png_<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let img = self.draw(
-            py, "impostor", 640, 480, "own", "viridis", None, None, None, true,
+            py, "impostor", 640, 480, "own", "viridis", None, None, None, true, true,
         )?;
         let mut png = std::io::Cursor::new(Vec::new());
         img.write_to(&mut png, image::ImageFormat::Png)
@@ -832,6 +835,7 @@ impl Simulation {
         pitch: Option<f32>,
         zoom: Option<f32>,
         legend: bool,
+        draw_walls: bool,
     ) -> PyResult<image::RgbaImage> {
         let mode: RenderMode = keywords::named("mode", mode)?;
         let color_by: ColorBy = keywords::named("color_by", color_by)?;
@@ -843,6 +847,8 @@ impl Simulation {
         let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
         let slot = self.snapshot.get_mut().unwrap_or_else(|p| p.into_inner());
         let params = self.params.clone();
+        let time = self.steps_done as f64 * f64::from(params.dt);
+        let walls = jostle::render::wall_surface(&params, state, time, engine.servos().as_ref());
         // The engine's own device, else the one a first render opened.
         let ctx = match self
             .gpu
@@ -863,7 +869,7 @@ impl Simulation {
                 range: color_by.range_of(state),
                 ..Style::default()
             },
-            camera: jostle::render::framing(&params, state, yaw, pitch, zoom),
+            camera: jostle::render::framing(&params, state, walls.as_ref(), yaw, pitch, zoom),
             size: (width, height),
             legend: legend && color_by.uses_colormap(),
         };
@@ -873,7 +879,8 @@ impl Simulation {
             }
             let (ctx, snapshot) = slot.as_mut().expect("just set");
             let on_gpu = engine.gpu().map(|g| g.state_buffers());
-            snapshot.draw(ctx, &params, state, on_gpu, &view)
+            let walls = walls.as_ref().filter(|_| draw_walls);
+            snapshot.draw(ctx, &params, state, on_gpu, walls, &view)
         })
         .map_err(to_py)
     }

@@ -249,6 +249,13 @@ def test_a_case_with_walls_gives_the_forces_on_them_as_the_cli_does(tmp_path):
     assert gdrum["contacts"] == drum["contacts"]
     assert list(gdrum["force"]) == pytest.approx(list(drum["force"]), rel=1e-3, abs=1e-9)
     assert jostle.Simulation(n=10).wall_forces == []
+    # render draws the drum where it stands, framed with its bed: the
+    # picture differs from the one without it (the same camera) in more
+    # than a twentieth of its pixels.
+    with_walls = sim.render(width=160, height=120)
+    without = sim.render(width=160, height=120, walls=False)
+    changed = int(np.any(with_walls != without, axis=2).sum())
+    assert changed > 160 * 120 // 20, changed
 
 
 def test_a_case_with_outlets_counts_what_leaves_as_the_cli_does_and_restarts(tmp_path):

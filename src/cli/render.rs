@@ -231,12 +231,12 @@ pub fn render(args: &RenderArgs) -> Result<(), Error> {
                 range: args.range.unwrap_or_else(|| color_by.range_of(&state)),
                 ..Style::default()
             },
-            camera: framing(&params, &state, args.yaw, args.pitch, args.zoom),
+            camera: framing(&params, &state, None, args.yaw, args.pitch, args.zoom),
             size: (args.width, args.height),
             legend: true,
         });
         let on_gpu = engine.gpu().map(|g| g.state_buffers());
-        let image = snapshot.draw(&gpu, &params, &state, on_gpu, &view)?;
+        let image = snapshot.draw(&gpu, &params, &state, on_gpu, None, &view)?;
         let path = frame_path(&args.out, k, args.frames);
         save_png(&image, &path)?;
         written.push(path);

@@ -30,7 +30,7 @@ pub use mesh::{MeshResolution, uv_sphere};
 pub use offscreen::{OffscreenTarget, PendingImage, save_png};
 pub use overlay::{Overlay, legend, legend_titled};
 pub use pace::{CPU_MAX_STEPS_PER_FRAME, MAX_STEPS_PER_FRAME, Pace, Pacer};
-pub use snapshot::{Snapshot, SnapshotView, aim, framing};
+pub use snapshot::{Snapshot, SnapshotView, aim, framing, wall_surface};
 pub use style::{COLORMAP_ENTRIES, ColorBy, Colormap, Style, linear_to_srgb, srgb_to_linear};
 pub use walls::{WALL_ALPHA, WALL_COLOUR};
 

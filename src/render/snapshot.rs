@@ -1,9 +1,12 @@
 //! A simulation state drawn offscreen to an image, frame after frame:
 //! what `jostle render` and the Python package's `Simulation.render` share.
 
+use glam::Vec3;
+
 use crate::Error;
 use crate::gpu::{GpuContext, StateBuffers};
-use crate::sim::{ParticleState, SimParams};
+use crate::sim::geometry::{Servos, Surface};
+use crate::sim::{ParticleState, Physics, SimParams};
 
 use super::{
     MeshResolution, OFFSCREEN_FORMAT, OVERLAY_FORMAT, OffscreenTarget, OrbitCamera, Overlay,
@@ -50,6 +53,7 @@ impl Snapshot {
         params: &SimParams,
         state: &ParticleState,
         on_gpu: Option<&StateBuffers>,
+        walls: Option<&Surface>,
         view: &SnapshotView,
     ) -> Result<image::RgbaImage, Error> {
         if self.target.as_ref().map(|t| t.size()) != Some(view.size) {
@@ -57,6 +61,7 @@ impl Snapshot {
         }
         self.renderer
             .set_lines(ctx, data::domain_edges(params, state).as_deref());
+        self.renderer.set_walls(ctx, walls);
         let spheres = match on_gpu {
             Some(buffers) => SphereBuffers::of(buffers),
             None => {
@@ -91,12 +96,44 @@ impl Snapshot {
 pub fn framing(
     params: &SimParams,
     state: &ParticleState,
+    walls: Option<&Surface>,
     yaw: Option<f32>,
     pitch: Option<f32>,
     zoom: Option<f32>,
 ) -> OrbitCamera {
-    let (lo, hi) = data::sim_bounds(params, state);
+    let (mut lo, mut hi) = data::sim_bounds(params, state);
+    // The walls are framed too (a drum, not only its bed).
+    for p in walls.iter().flat_map(|s| &s.points) {
+        (lo, hi) = (lo.min(*p), hi.max(*p));
+    }
     aim(OrbitCamera::framing(lo, hi), yaw, pitch, zoom)
+}
+
+/// The walls of `physics` (`[[walls]]`) where they stand at `time`, moved
+/// by `servos`: a surface whose endless planes and tubes are cut to cover
+/// `state`'s spheres, as `run --walls-out` writes it. `None` without
+/// walls.
+pub fn wall_surface(
+    physics: &Physics,
+    state: &ParticleState,
+    time: f64,
+    servos: Option<&Servos>,
+) -> Option<Surface> {
+    if physics.walls.is_empty() {
+        return None;
+    }
+    let mut placed = physics.walls.at(time);
+    if let Some(s) = servos {
+        s.apply(&mut placed);
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in &state.positions {
+        (lo, hi) = (lo.min(p.truncate() - p.w), hi.max(p.truncate() + p.w));
+    }
+    if state.is_empty() {
+        (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+    }
+    Some(Surface::of_walls(&placed, lo, hi))
 }
 
 /// `camera` turned to `yaw` and `pitch` (degrees) and zoomed in by `zoom`
