@@ -265,6 +265,90 @@ fn gpu_twin(
 }
 
 #[test]
+fn a_bounded_plane_holds_what_lands_on_it_and_lets_the_rest_fall_past() {
+    // A plate 20 cm along its edge, 10 cm across, tilted 10° about z: a
+    // sphere dropped on its middle sits as on the endless plane (the same
+    // place within 10⁻⁶ m, one contact); one dropped 7 cm along x from
+    // the middle lands on the plate when its edge runs along x and falls
+    // past it when the edge runs along z (the 10 cm side along x then).
+    // (Both 2 cm off the plate's diagonal, the edge its two triangles
+    // share.)
+    let ctx = common::gpu();
+    let base = SimParams {
+        ground_height: -1e3,
+        damping: 20.0,
+        damping_mode: 1,
+        ..common::full_model(3)
+    };
+    let turn = Quat::from_rotation_z(10f32.to_radians());
+    let n = turn * Vec3::Y;
+    let normal = format!("normal = [{}, {}, {}]", n.x, n.y, n.z);
+    let plate = |edge: Vec3| {
+        let e = turn * edge;
+        format!(
+            "shape = 'plane'\npoint = [0, 0, 0]\n{normal}\nsize = [0.2, 0.1]\n\
+             edge = [{}, {}, {}]",
+            e.x, e.y, e.z
+        )
+    };
+    let endless = format!("shape = 'plane'\npoint = [0, 0, 0]\n{normal}");
+    let r = 0.01;
+    let at = |along: f32| turn * Vec3::new(along, r + 0.002, 0.02);
+    let drop = |along: f32| one(&base, at(along), r, Vec3::ZERO, Vec3::ZERO);
+    for kind in WALLED {
+        let run = |wall: &str, along: f32| {
+            let mut e = kind
+                .build(Some(&ctx), with_walls(base, &[wall]), &drop(along))
+                .unwrap();
+            e.run(1500).unwrap();
+            (e.read_state().unwrap().positions[0], e.wall_loads()[0])
+        };
+        let (on_plate, load) = run(&plate(Vec3::X), 0.0);
+        let (on_plane, _) = run(&endless, 0.0);
+        assert_eq!(load.contacts, 1, "{}: {load:?}", kind.name());
+        assert!(
+            (on_plate - on_plane).truncate().length() < 1e-6,
+            "{}: {on_plate} on the plate, {on_plane} on the plane",
+            kind.name()
+        );
+        let height = |p: Vec4| p.truncate().dot(n);
+        assert!(
+            height(on_plate) < r && height(on_plate) > 0.95 * r,
+            "{}",
+            kind.name()
+        );
+        let (held, _) = run(&plate(Vec3::X), 0.07);
+        assert!(height(held) > 0.95 * r, "{}: {held}", kind.name());
+        let (fell, load) = run(&plate(Vec3::Z), 0.07);
+        assert!(
+            height(fell) < -0.05 && load.contacts == 0,
+            "{}: {fell}",
+            kind.name()
+        );
+    }
+    // What a bounded plane refuses.
+    for (extra, needle) in [
+        ("size = [0.2, 0]", "both sides must be > 0"),
+        (
+            "size = [0.2, 0.1]\nedge = [0, 1, 0]",
+            "it lies along the normal",
+        ),
+        ("edge = [1, 0, 0]", "give its size too"),
+        (
+            "size = [0.2, 0.1]\nservo = { force = 1, max_speed = 1 }",
+            "takes no servo yet",
+        ),
+    ] {
+        let spec = format!("shape = 'plane'\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\n{extra}");
+        let err = toml::from_str::<WallSpec>(&spec)
+            .unwrap()
+            .wall(0)
+            .unwrap_err();
+        assert!(err.contains(needle), "{extra}: {err}");
+    }
+}
+
+#[test]
 fn a_plane_wall_is_the_ground_bit_for_bit_and_a_tilted_one_the_ground_under_tilted_gravity() {
     let ctx = common::gpu();
     let base = common::full_model(7);

@@ -65,6 +65,16 @@ pub struct WallSpec {
     /// plane: the side the spheres are on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal: Option<[f32; 3]>,
+    /// plane: bounded to a rectangle of these sides (m) centred on
+    /// `point`, met from either side (a plate: two triangles, exact).
+    /// Default endless.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f32; 2]>,
+    /// plane with `size`: the direction of its first side (in the plane).
+    /// Default the x axis projected onto the plane (z where the normal is
+    /// along x).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge: Option<[f32; 3]>,
     /// block: its low and high corners.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lo: Option<[f32; 3]>,
@@ -241,7 +251,7 @@ impl WallSpec {
         };
         // Keys each shape reads; any other shape key given is a mistake.
         let uses: &[&str] = match self.shape.as_str() {
-            "plane" => &["point", "normal"],
+            "plane" => &["point", "normal", "size", "edge"],
             "block" => &["lo", "hi"],
             "sphere" => &["centre", "radius"],
             "cylinder" => &["centre", "axis", "radius", "span", "caps"],
@@ -261,6 +271,8 @@ impl WallSpec {
         let given = [
             ("point", self.point.is_some()),
             ("normal", self.normal.is_some()),
+            ("size", self.size.is_some()),
+            ("edge", self.edge.is_some()),
             ("lo", self.lo.is_some()),
             ("hi", self.hi.is_some()),
             ("centre", self.centre.is_some()),
@@ -282,6 +294,9 @@ impl WallSpec {
             ));
         }
         let side = match (self.shape.as_str(), self.side.as_deref()) {
+            ("plane", Some(_)) if self.size.is_some() => {
+                return Err("a bounded plane has no side: spheres meet it from either side".into());
+            }
             ("plane", Some(_)) => {
                 return Err("a plane has no side: its normal points to the spheres".into());
             }
@@ -299,7 +314,27 @@ impl WallSpec {
                 None => Err(format!("a {} needs span = [from, to]", self.shape)),
             }
         };
+        if self.edge.is_some() && self.size.is_none() {
+            return Err("edge orients a bounded plane: give its size too".into());
+        }
         let shape = match self.shape.as_str() {
+            "plane" if self.size.is_some() => {
+                if self.servo.is_some() {
+                    return Err(
+                        "a bounded plane (size) takes no servo yet: leave size out for an \
+                         endless servo plane"
+                            .into(),
+                    );
+                }
+                let corners = rectangle(
+                    need("point", self.point)?,
+                    need("normal", self.normal)?,
+                    self.size.expect("checked"),
+                    v(self.edge),
+                )?;
+                let [a, b, c, d] = corners;
+                Shape::Mesh(Arc::new(TriMesh::new(&[[a, b, c], [a, c, d]])?))
+            }
             "plane" => Shape::Plane {
                 point: need("point", self.point)?,
                 normal: need("normal", self.normal)?,
@@ -401,6 +436,42 @@ impl WallSpec {
             servo,
         })
     }
+}
+
+/// The corners, in turn, of a rectangle of sides `size` centred on
+/// `point` in the plane of `normal`, its first side along `edge` (default
+/// x, or z where the normal is along x) projected onto the plane.
+fn rectangle(
+    point: Vec3,
+    normal: Vec3,
+    size: [f32; 2],
+    edge: Option<Vec3>,
+) -> Result<[Vec3; 4], String> {
+    if !(normal.is_finite() && normal.length() > 1e-12) {
+        return Err("the normal has zero length: give a direction".into());
+    }
+    let [w, h] = size;
+    if !(w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite()) {
+        return Err(format!(
+            "size = [{w}, {h}]: both sides must be > 0 and finite"
+        ));
+    }
+    let n = normal.normalize();
+    let guess = edge.unwrap_or(if n.x.abs() > 0.9 { Vec3::Z } else { Vec3::X });
+    let e1 = guess - n * guess.dot(n);
+    if !(e1.is_finite() && e1.length() > 1e-6 * guess.length().max(1e-30)) {
+        return Err(format!(
+            "edge = {guess}: it lies along the normal; give a direction in the plane"
+        ));
+    }
+    let e1 = e1.normalize() * (0.5 * w);
+    let e2 = n.cross(e1.normalize()) * (0.5 * h);
+    Ok([
+        point - e1 - e2,
+        point + e1 - e2,
+        point + e1 + e2,
+        point - e1 + e2,
+    ])
 }
 
 impl TableSpec {
