@@ -1321,7 +1321,7 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
         .collect();
     same_loads(&after, &loads("resumed-w.csv"), "restarted");
     // gpu-grid's servo pass runs on the GPU before the processes' sum is
-    // known: refused with the engine that takes walls.
+    // known: servo walls are refused, naming the engine that takes them.
     let o = mpirun(
         d,
         1,
@@ -1330,9 +1330,60 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("gpu-grid does not take walls ([[walls]]) over MPI: give --engine cpu-grid"),
+        err.contains("gpu-grid does not take servo walls over MPI") && err.contains("cpu-grid"),
         "{err}"
     );
+    // Without the lid, gpu-grid on two processes (its ghosts' wall
+    // contacts left out of the loads) agrees with one cpu-grid process.
+    let lid = WALLED_BOX.find("[[walls]]\nname = \"lid\"").unwrap();
+    std::fs::write(d.join("box.toml"), &WALLED_BOX[..lid]).unwrap();
+    let short = |name: &str| {
+        [
+            "-s",
+            "300",
+            "-o",
+            Box::leak(format!("{name}.csv").into_boxed_str()) as &str,
+            "--wall-forces",
+            Box::leak(format!("{name}-w.csv").into_boxed_str()),
+            "--step-log",
+            Box::leak(format!("{name}.log").into_boxed_str()),
+        ]
+    };
+    run("one process, no lid", None, &short("cpu"));
+    let full: Vec<&str> = [
+        &[
+            "run",
+            "box.toml",
+            "-e",
+            "gpu-grid",
+            "-q",
+            "--wall-forces-every",
+            "100",
+        ][..],
+        &short("gpu"),
+    ]
+    .concat();
+    let o = mpirun(d, 2, &full);
+    ok(&o, "mpirun -np 2 gpu-grid");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("gpu-grid over MPI: 2 processes"));
+    let (a, b) = (colliding(&d.join("cpu.log")), colliding(&d.join("gpu.log")));
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    assert!(
+        differing <= 30,
+        "gpu-grid: colliding counts differ in {differing} of 300 steps"
+    );
+    let c = compare_states(
+        &read_state_csv(&d.join("cpu.csv")).unwrap(),
+        &read_state_csv(&d.join("gpu.csv")).unwrap(),
+        Tolerance::for_response(300, Response::Dem),
+    );
+    assert!(c.agrees(), "gpu-grid on 2 processes: {c:?}");
+    let cpu = loads("cpu-w.csv");
+    assert!(
+        cpu.iter().any(|(k, v)| k.ends_with("dome") && v[6] >= 1.0),
+        "{cpu:?}"
+    );
+    same_loads(&cpu, &loads("gpu-w.csv"), "gpu-grid on 2 processes");
 }
 
 /// The case of the walled-box test above.

@@ -52,9 +52,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     // A panic must end the whole run: unwinding would finalise MPI, which
     // waits for the other processes, and they wait for this one.
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // Walls run on cpu-grid processes: `auto` picks it for a case with
-        // walls (the same case on every process).
-        let walls = !a.sim.settings().walls.is_empty();
+        // Servo walls run on cpu-grid processes: `auto` picks it for a case
+        // with them (the same case on every process).
+        let walls = a.sim.settings().walls.iter().any(|w| w.servo.is_some());
         if on_gpus(&comm, a.engine, walls) {
             run_ranks::<GpuLocal>(&comm, a, ckpt, gpu_local)
         } else {
@@ -141,7 +141,7 @@ struct Start {
 /// Whether every process runs `gpu-grid`: asked for, or under `auto` when
 /// every process finds a hardware GPU (as `auto` chooses in one process;
 /// a software adapter runs compute shaders slower than `cpu-grid`).
-/// Collective. Not under `auto` for a case with `walls`.
+/// Collective. Not under `auto` for a case with servo `walls`.
 fn on_gpus(comm: &Mpi, choice: EngineChoice, walls: bool) -> bool {
     match choice {
         EngineChoice::GpuGrid => true,

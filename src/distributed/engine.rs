@@ -109,9 +109,10 @@ impl<C: Comm, L: Local> Distributed<C, L> {
         cuts: Cuts,
     ) -> Result<Self, Error> {
         let params: Physics = params.into();
-        if !params.walls.is_empty() && !L::WALLS {
+        if params.walls.servos() && !L::SERVOS {
             return Err(Error::invalid(format!(
-                "{} does not take walls ([[walls]]) over MPI: give --engine cpu-grid",
+                "{} does not take servo walls over MPI (its servo pass moves them on the GPU \
+                 before the processes' loads are summed): give --engine cpu-grid",
                 L::NAME
             )));
         }
@@ -616,7 +617,7 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     /// with the anchors its moves are measured from — and at the very step
     /// one process's `cpu-grid` rebuilds. The same on every process.
     fn walls_due(&self) -> bool {
-        if !self.params.walls.change() {
+        if !L::WALL_LISTS || !self.params.walls.change() {
             return false;
         }
         let next = self.params.time_at(self.steps_done);

@@ -84,9 +84,14 @@ pub trait Local: Sized {
         Ok(())
     }
 
-    /// Whether it takes walls of any shape (`[[walls]]`) over MPI; one
-    /// that does not is refused a run with walls.
-    const WALLS: bool;
+    /// Whether it takes servo walls over MPI, moved from the run's summed
+    /// loads ([`Local::set_servos`]); one that does not is refused them.
+    const SERVOS: bool;
+
+    /// Whether its lists hold the walls where they were built (so the
+    /// processes rebuild together when the walls have moved half the
+    /// skin); an engine that sorts every step needs no such rebuild.
+    const WALL_LISTS: bool;
 
     /// The force and torque the own spheres put on each wall in the last
     /// step (the process's share of each wall's load).
@@ -100,7 +105,8 @@ pub trait Local: Sized {
 impl Local for CpuGridEngine {
     type Setup = ();
     const NAME: &'static str = "cpu-grid";
-    const WALLS: bool = true;
+    const SERVOS: bool = true;
+    const WALL_LISTS: bool = true;
 
     fn wall_loads(&self) -> Vec<WallLoad> {
         Engine::wall_loads(self)
@@ -268,8 +274,10 @@ impl Local for GpuLocal {
     type Setup = Arc<GpuContext>;
     const NAME: &'static str = "gpu-grid";
     // Its servo pass moves the walls on the GPU from the process's own
-    // loads, before the run's sum is known.
-    const WALLS: bool = false;
+    // loads, before the run's sum is known. Its walls' loads leave out
+    // the ghosts (`add_load`'s share).
+    const SERVOS: bool = false;
+    const WALL_LISTS: bool = false;
 
     fn wall_loads(&self) -> Vec<WallLoad> {
         self.engine.wall_loads()
@@ -277,7 +285,7 @@ impl Local for GpuLocal {
 
     fn set_servos(&mut self, _: &Servos) -> Result<(), Error> {
         Err(Error::invalid(
-            "gpu-grid does not take walls over MPI: give --engine cpu-grid",
+            "gpu-grid does not take servo walls over MPI: give --engine cpu-grid",
         ))
     }
 

@@ -248,7 +248,7 @@ fn detect_dem(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         var acc = sphere_contacts(my_id, me, my_v, my_w);
         let hit = visit_neighbours(s, me, true, &acc);
         add_boundaries(&acc);
-        add_walls(&acc);
+        add_walls(&acc, select(0u, 1u, my_id < grid.owned));
         forces_set(s, vec4<f32>(acc.force, select(0.0, 1.0, hit)));
         torques_set(s, vec4<f32>(acc.torque, 0.0));
         let overflow = finish_table(&acc);

@@ -362,14 +362,17 @@ fn add_fixed(at: u32, v: f32, scale: f32) {
     }
 }
 
-// The force and torque a contact puts on wall `k`.
-fn add_load(k: u32, force: vec3<f32>, torque: vec3<f32>) {
+// The force and torque a contact puts on wall `k`, times `share`: 1 for
+// an own sphere, 0 for a ghost (a distributed run's; its owner counts it).
+// A product, not a branch: lavapipe leaks on some branch shapes.
+fn add_load(k: u32, force: vec3<f32>, torque: vec3<f32>, share: u32) {
     let base = k * LOAD_WORDS;
+    let f = f32(share);
     for (var c = 0u; c < 3u; c++) {
-        add_fixed(base + 2u * c, force[c], walls.scales.x);
-        add_fixed(base + 6u + 2u * c, torque[c], walls.scales.y);
+        add_fixed(base + 2u * c, f * force[c], walls.scales.x);
+        add_fixed(base + 6u + 2u * c, f * torque[c], walls.scales.y);
     }
-    atomicAdd(&counters.loads[base + 12u], 1u);
+    atomicAdd(&counters.loads[base + 12u], share);
 }
 
 // The offset and velocity of wall `k`'s frame with its servo's shift.
@@ -387,7 +390,7 @@ fn servo_moved(k: u32, w: WallRecord, pose: WallPose) -> array<vec3<f32>, 2> {
 
 // `SphereContacts::add_walls`: every wall there at this step, its
 // contacts' reactions into its load.
-fn add_walls(acc: ptr<function, SphereContacts>) {
+fn add_walls(acc: ptr<function, SphereContacts>, share: u32) {
     let count = walls.head.x;
     let pos = (*acc).position;
     let near = -params.cohesion_reach;
@@ -422,7 +425,7 @@ fn add_walls(acc: ptr<function, SphereContacts>) {
                 continue;
             }
             let ft = add_contact(acc, id, c, kc);
-            add_load(k, -ft.force, -(cross(pos.xyz - w.about.xyz, ft.force) + ft.torque));
+            add_load(k, -ft.force, -(cross(pos.xyz - w.about.xyz, ft.force) + ft.torque), share);
         }
     }
 }
