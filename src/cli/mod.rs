@@ -6,6 +6,7 @@ mod data;
 mod info;
 mod interrupt;
 mod outlet_log;
+mod output;
 mod physics;
 mod reference;
 mod render;

@@ -37,8 +37,9 @@ use jostle::sim::{ParticleState, PourResume, Resume, SceneBuilder, SceneKind};
 
 use super::common::{check_steps, progress};
 use super::interrupt::{Interrupt, signal_name};
+use super::output::Output;
 use super::run::{
-    Checkpointing, Output, check_disk, initial_state, print_start, print_steps, write_step_log,
+    Checkpointing, check_disk, initial_state, print_start, print_steps, write_step_log,
 };
 use super::wall_forces::WallForces;
 use super::{EngineChoice, OutArgs, RunArgs};

@@ -14,7 +14,7 @@ use jostle::io::{Format, TrajectoryWriter};
 use jostle::sim::geometry::{Servos, Surface};
 use jostle::sim::{ParticleState, Physics};
 
-use super::run::run_frame;
+use super::output::run_frame;
 
 /// The surfaces written so far.
 pub(super) struct WallSurfaces {
