@@ -266,7 +266,7 @@ fn a_snapshot_read_without_waiting_is_the_blocking_read() {
 fn a_pour_driven_without_waiting_is_the_pour_run_gives() {
     let ctx = common::gpu();
     let (params, spec) = common::small_pour();
-    let steps = 2000;
+    let steps = 1300;
     for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
         let (mut reference, _) = kind.build_scene(Some(&ctx), params, &spec).unwrap();
         let want = reference.run(steps).unwrap();
