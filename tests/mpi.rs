@@ -1200,20 +1200,22 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
         ok(&o, label);
         String::from_utf8_lossy(&o.stdout).to_string()
     };
-    let out = |name: &str| {
+    // `steps` steps, the state, wall forces and step log as `name`.*.
+    let outputs = |name: &str, steps: u32| -> Vec<String> {
         [
-            "-s",
-            "600",
-            "-o",
-            Box::leak(format!("{name}.csv").into_boxed_str()) as &str,
-            "--wall-forces",
-            Box::leak(format!("{name}-w.csv").into_boxed_str()),
-            "--step-log",
-            Box::leak(format!("{name}.log").into_boxed_str()),
+            "-s".to_string(),
+            steps.to_string(),
+            "-o".into(),
+            format!("{name}.csv"),
+            "--wall-forces".into(),
+            format!("{name}-w.csv"),
+            "--step-log".into(),
+            format!("{name}.log"),
         ]
+        .to_vec()
     };
-    run("one process", None, &out("one"));
-    let np1 = run("mpirun -np 1", Some(1), &out("np1"));
+    run("one process", None, &strs(&outputs("one", 600)));
+    let np1 = run("mpirun -np 1", Some(1), &strs(&outputs("np1", 600)));
     assert!(np1.contains("summed over the processes"), "{np1}");
     let read = |f: &str| std::fs::read(d.join(f)).unwrap();
     assert!(
@@ -1224,7 +1226,7 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
         read("one-w.csv") == read("np1-w.csv"),
         "the wall forces differ on one MPI process"
     );
-    let np3 = run("mpirun -np 3", Some(3), &out("np3"));
+    let np3 = run("mpirun -np 3", Some(3), &strs(&outputs("np3", 600)));
     let migrated: u64 = np3
         .lines()
         .filter(|l| l.trim_start().starts_with("rank "))
@@ -1337,19 +1339,8 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
     // contacts left out of the loads) agrees with one cpu-grid process.
     let lid = WALLED_BOX.find("[[walls]]\nname = \"lid\"").unwrap();
     std::fs::write(d.join("box.toml"), &WALLED_BOX[..lid]).unwrap();
-    let short = |name: &str| {
-        [
-            "-s",
-            "300",
-            "-o",
-            Box::leak(format!("{name}.csv").into_boxed_str()) as &str,
-            "--wall-forces",
-            Box::leak(format!("{name}-w.csv").into_boxed_str()),
-            "--step-log",
-            Box::leak(format!("{name}.log").into_boxed_str()),
-        ]
-    };
-    run("one process, no lid", None, &short("cpu"));
+    run("one process, no lid", None, &strs(&outputs("cpu", 300)));
+    let gpu_out = outputs("gpu", 300);
     let full: Vec<&str> = [
         &[
             "run",
@@ -1360,7 +1351,7 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
             "--wall-forces-every",
             "100",
         ][..],
-        &short("gpu"),
+        &strs(&gpu_out),
     ]
     .concat();
     let o = mpirun(d, 2, &full);
