@@ -157,20 +157,26 @@ fn agree_on(
         let c = compare_states(&reference, &state, tol);
         assert!(c.agrees(), "P = {p}: {c:?}");
         // The spheres did cross between processes.
-        let migrated: u64 = log
-            .lines()
-            .filter(|l| l.trim_start().starts_with("rank "))
-            .map(|l| {
-                let w: Vec<&str> = l.split_whitespace().collect();
-                w[w.len() - 2].parse::<u64>().unwrap()
-            })
-            .sum();
+        let migrated = migrated(&log);
         assert!(
             p == 1 || migrated > 100,
             "P = {p}: {migrated} migrated\n{log}"
         );
     }
     counts.iter().map(|&c| f64::from(c)).sum::<f64>() / counts.len() as f64
+}
+
+/// The spheres that migrated between processes, summed over the summary's
+/// per-rank rows.
+fn migrated(summary: &str) -> u64 {
+    summary
+        .lines()
+        .filter(|l| l.trim_start().starts_with("rank "))
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w[w.len() - 2].parse::<u64>().unwrap()
+        })
+        .sum()
 }
 
 /// A gas: random positions, velocities of a few m/s in every direction.
@@ -1227,14 +1233,7 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
         "the wall forces differ on one MPI process"
     );
     let np3 = run("mpirun -np 3", Some(3), &strs(&outputs("np3", 600)));
-    let migrated: u64 = np3
-        .lines()
-        .filter(|l| l.trim_start().starts_with("rank "))
-        .map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            w[w.len() - 2].parse::<u64>().unwrap()
-        })
-        .sum();
+    let migrated = migrated(&np3);
     assert!(migrated > 100, "{migrated} migrated\n{np3}");
     let (a, b) = (colliding(&d.join("one.log")), colliding(&d.join("np3.log")));
     let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
