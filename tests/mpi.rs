@@ -1321,6 +1321,36 @@ fn walls_that_move_shake_and_servo_over_the_processes_agree_with_one_process() {
         .cloned()
         .collect();
     same_loads(&after, &loads("resumed-w.csv"), "restarted");
+    // A checkpoint of a run with outlets does not restart over MPI (the
+    // outlets would be lost): refused, naming them.
+    std::fs::write(
+        d.join("out.toml"),
+        "[model]\nresponse = 'dem'\n[[outlets]]\nshape = 'block'\nlo = [-10, -1, -10]\n\
+         hi = [10, 0.2, 10]\n",
+    )
+    .unwrap();
+    let args = [
+        "run",
+        "out.toml",
+        "-n",
+        "20",
+        "-s",
+        "10",
+        "-q",
+        "--checkpoint",
+        "o.ckpt",
+    ];
+    ok(
+        &common::jostle(d, &args),
+        "a run with outlets and a checkpoint",
+    );
+    let o = mpirun(d, 1, &["run", "--restart", "o.ckpt", "-s", "10", "-q"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("outlets ([[outlets]]), which do not run over MPI yet"),
+        "{err}"
+    );
     // gpu-grid's servo pass runs on the GPU before the processes' sum is
     // known: servo walls are refused, naming the engine that takes them.
     let o = mpirun(

@@ -633,6 +633,13 @@ fn read_start(
             // Checked whole (its checksum, in one pass), then read a
             // process's range at a time: rank 0 never holds all of it.
             let mut file = CheckpointReader::open(path)?;
+            if file.has_outlets() {
+                return Err(Error::invalid(format!(
+                    "{} holds a run with outlets ([[outlets]]), which do not run over MPI yet: \
+                     restart it on one process",
+                    path.display()
+                )));
+            }
             let (mass, radius) = file.smallest()?;
             sim.check_dt_for(file.params(), mass, radius)?;
             let line = format!(

@@ -863,6 +863,11 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
         Ok(params)
     }
 
+    /// Whether it kept an outlets run's looks (`[[outlets]]`).
+    pub fn has_outlets(&self) -> bool {
+        self.header.outlets.is_some()
+    }
+
     /// The run's full case file, when it was recorded.
     pub fn case(&self) -> Option<&str> {
         self.header.case.as_deref()
