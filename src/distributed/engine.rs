@@ -617,13 +617,14 @@ impl<C: Comm, L: Local> Distributed<C, L> {
     /// with the anchors its moves are measured from — and at the very step
     /// one process's `cpu-grid` rebuilds. The same on every process.
     fn walls_due(&self) -> bool {
-        if !L::WALL_LISTS || !self.params.walls.change() {
-            return false;
-        }
         let next = self.params.time_at(self.steps_done);
-        let (far, switched) = self.params.walls.moved(self.rebuilt_at, next);
-        let far = far + self.servos.moved_since(&self.servos_at_rebuild);
-        switched || far > 0.5 * f64::from(self.skin)
+        L::WALL_LISTS
+            && self.params.walls.lists_stale(
+                (self.rebuilt_at, next),
+                &self.servos,
+                &self.servos_at_rebuild,
+                self.skin,
+            )
     }
 
     /// After a step (`steps_done` not yet counted): each wall's load

@@ -323,13 +323,12 @@ impl CpuGridEngine {
     /// that far.
     pub(super) fn contacts_and_moves(&mut self) -> Result<(u32, Overflow, bool), Error> {
         self.now = self.params.time_at(self.steps_done);
-        if self.params.walls.change() {
-            // The lists hold while spheres and walls together have closed
-            // by less than the skin: each by less than half of it.
-            let (far, switched) = self.params.walls.moved(self.lists_time, self.now);
-            let far = far + self.servos.moved_since(&self.servos_at_build);
-            self.stale |= switched || far > 0.5 * f64::from(self.skin);
-        }
+        self.stale |= self.params.walls.lists_stale(
+            (self.lists_time, self.now),
+            &self.servos,
+            &self.servos_at_build,
+            self.skin,
+        );
         self.refresh()?;
         self.pair_pass();
         let n = self.state.len();

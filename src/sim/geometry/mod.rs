@@ -212,6 +212,27 @@ impl Walls {
             .collect()
     }
 
+    /// Whether neighbour lists of skin `skin` built with the walls at `t0`
+    /// and the servos shifted by `at_build` no longer hold at `t1`, the
+    /// servos at `servos`: the spheres and walls together may have closed
+    /// by the skin, each by half of it (a sphere's own half is checked as
+    /// it moves), or a wall came or went. `cpu-grid`'s rule, and a
+    /// distributed run's for all its processes at once.
+    pub fn lists_stale(
+        &self,
+        (t0, t1): (f64, f64),
+        servos: &Servos,
+        at_build: &[f64],
+        skin: f32,
+    ) -> bool {
+        if !self.change() {
+            return false;
+        }
+        let (far, switched) = self.moved(t0, t1);
+        let far = far + servos.moved_since(at_build);
+        switched || far > 0.5 * f64::from(skin)
+    }
+
     /// How far any wall's surface may have moved between `t0` and `t1`
     /// (s), and whether the set of walls present changed: what decides
     /// whether neighbour lists built at `t0` still hold at `t1`.
