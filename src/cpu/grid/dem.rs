@@ -5,7 +5,7 @@
 //! tables, written to this step's), integrates them and checks the moves,
 //! into the spare arrays that then become the state.
 
-use super::pairs::{APART, MIRROR, NO_PAIR, PairChunk, TOUCHING};
+use super::pairs::Acc;
 use super::*;
 use crate::sim::geometry::{Placed, WallLoad, sum_loads};
 
@@ -19,10 +19,6 @@ pub(super) struct DemPass<'a> {
     pub(super) vel: &'a [Vec4],
     pub(super) omg: &'a [Vec4],
     pub(super) lists: &'a [ListChunk],
-    /// This step's pairs and each list entry's pair ([`pairs`](super::pairs)).
-    pub(super) pairs: &'a [PairChunk],
-    pub(super) refs: &'a [Vec<u32>],
-    pub(super) touched: &'a [AtomicBool],
     pub(super) ids: &'a [u32],
     pub(super) keys: Option<&'a [u32]>,
     /// Where each slot was when the lists were built (the pass runs after
@@ -38,9 +34,11 @@ pub(super) struct DemPass<'a> {
     pub(super) walls: &'a [Placed<'a>],
 }
 
-/// One block's rows of the state after the step.
+/// One block's rows of the state after the step, and its spheres' sums
+/// over their pairs this step (read and cleared).
 pub(super) struct Rows<'a> {
     pub(super) hits: &'a mut [u8],
+    pub(super) acc: &'a mut [Acc],
     pub(super) pos: &'a mut [Vec4],
     pub(super) vel: &'a mut [Vec4],
     pub(super) omg: &'a mut [Vec4],
@@ -87,6 +85,7 @@ impl DemPass<'_> {
         let params = self.params;
         let Rows {
             hits,
+            acc,
             pos,
             vel,
             omg,
@@ -106,19 +105,17 @@ impl DemPass<'_> {
         for &k in &chunk.busy {
             let (k, i) = (k as usize, first + k as usize);
             let p0 = self.pos[i];
-            let entries = chunk.start[k] as usize..chunk.start[k + 1] as usize;
-            // Most busy spheres of a cloud touch nothing: their lists are
-            // walked only when the pair pass flagged a contact.
-            let touched = self.touched[i].load(Relaxed);
+            // Most busy spheres of a cloud touch nothing.
+            let [f, t] = std::mem::take(&mut acc[k]);
             let walls = chunk.walls.get(k).copied().unwrap_or(0);
-            if !touched && !touches_boundary(p0, params) && !self.near_walls(p0, walls) {
+            if f.w == 0.0 && !touches_boundary(p0, params) && !self.near_walls(p0, walls) {
                 continue;
             }
-            let sum = if touched {
-                self.touched[i].store(false, Relaxed);
-                self.pair_sum(c, &chunk.list[entries.clone()], &self.refs[c][entries])
-            } else {
-                PairSum::default()
+            let sum = PairSum {
+                force: f.xyz(),
+                torque: t.xyz(),
+                hit: t.w > 0.0,
+                count: f.w as u32,
             };
             let table = match &mut tables {
                 Some(t) => t.writer(k),
@@ -136,43 +133,6 @@ impl DemPass<'_> {
         }
         (out.2, out.3) = self.check_moves(first, &chunk.ghosts, (pos, vel, omg));
         out
-    }
-
-    /// The sum of this step's pair results of a sphere of chunk `c` over
-    /// its list entries `list` (partner slots) and `refs` (their pairs),
-    /// in list order: the force and torque on it, whether it touches
-    /// another sphere, and how many contacts it has with spheres.
-    #[inline]
-    pub(super) fn pair_sum(&self, c: usize, list: &[u32], refs: &[u32]) -> PairSum {
-        let mut sum = PairSum::default();
-        for (&j, &r) in list.iter().zip(refs) {
-            if r == NO_PAIR {
-                continue;
-            }
-            let (o, mirror) = if r & MIRROR == 0 {
-                (&self.pairs[c].out[r as usize], false)
-            } else {
-                (
-                    &self.pairs[j as usize / LIST_CHUNK].out[(r ^ MIRROR) as usize],
-                    true,
-                )
-            };
-            let flag = o[0].w;
-            if flag == APART {
-                continue;
-            }
-            // The pair holds a's side: b gets minus the force, its torque.
-            let (f, t) = if mirror {
-                (-o[0].xyz(), o[2].xyz())
-            } else {
-                (o[0].xyz(), o[1].xyz())
-            };
-            sum.force += f;
-            sum.torque += t;
-            sum.hit |= flag == TOUCHING;
-            sum.count += 1;
-        }
-        sum
     }
 
     /// The runs of a block of `len` slots between its ghosts (`ghosts`:
@@ -300,7 +260,7 @@ impl DemPass<'_> {
     }
 }
 
-/// A sphere's sum over its pairs this step ([`DemPass::pair_sum`]).
+/// A sphere's sum over its pairs this step (from the pair pass's `acc`).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct PairSum {
     pub(super) force: Vec3,
@@ -351,9 +311,6 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             lists: &self.lists,
-            pairs: &self.pairs,
-            refs: &self.refs,
-            touched: &self.touched,
             ids: &self.ids,
             keys: self.keys.as_deref(),
             anchor: &self.anchor,
@@ -369,12 +326,14 @@ impl CpuGridEngine {
         let blocks = self
             .hits
             .par_chunks_mut(LIST_CHUNK)
+            .zip(self.acc.par_chunks_mut(LIST_CHUNK))
             .zip(spare.positions.par_chunks_mut(LIST_CHUNK))
             .zip(spare.velocities.par_chunks_mut(LIST_CHUNK))
             .zip(spare.omegas.par_chunks_mut(LIST_CHUNK))
             .enumerate();
-        let rows = |(((hits, pos), vel), omg)| Rows {
+        let rows = |((((hits, acc), pos), vel), omg)| Rows {
             hits,
+            acc,
             pos,
             vel,
             omg,

@@ -23,7 +23,6 @@
 //! run adds (ghosts, packing their rows).
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 use std::time::Instant;
 
 use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
@@ -112,11 +111,15 @@ pub struct CpuGridEngine {
     /// Whether `pairs` match the lists and hold the latest history (else
     /// the handover holds it).
     pairs_current: bool,
-    /// Under `dem`: whether each slot has a pair in contact this step, set
-    /// by the pair pass (for both spheres of a pair: stores of `true`
-    /// only, so the same flags in any order) and cleared by the sphere's
-    /// own sum, which skips its list when it is not set.
-    touched: Vec<AtomicBool>,
+    /// Under `dem`: each slot's sums over its pairs this step, made by the
+    /// pair pass and read (and cleared) by the sphere's move.
+    acc: Vec<pairs::Acc>,
+    /// Under `dem`: the chunks of a pair group (`pairs.rs`), set at each
+    /// rebuild.
+    group: usize,
+    /// How many pairs of the last step sent b's share as a record
+    /// (`pairs.rs`).
+    far_pairs: usize,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -201,7 +204,9 @@ impl CpuGridEngine {
             pairs: Vec::new(),
             refs: Vec::new(),
             pairs_current: false,
-            touched: Vec::new(),
+            acc: Vec::new(),
+            group: 1,
+            far_pairs: 0,
             stale: true,
             rebuilds: 0,
             finite: true,

@@ -11,14 +11,15 @@
 //! with [`MIRROR`] into the partner's chunk, where the sphere is the
 //! pair's b).
 //!
-//! A step first computes every pair once ([`CpuGridEngine::pair_pass`]:
-//! the force on a, the torques on a and b, [`pair_force`]), then each
-//! sphere sums its pairs' results along its own list, in list order
-//! (`dem.rs`): the same sums, in the same order, with the same bits as
-//! when each sphere computed its own side (the contact law is exactly
-//! antisymmetric), without the second half of the arithmetic and without
-//! searching a table for the partner's id. Each sphere writes only its own
-//! sum, so the step is the same for every thread count.
+//! A step computes every pair once ([`CpuGridEngine::pair_pass`]: the
+//! force on a, the torques on a and b, [`pair_force`]) and adds it at once
+//! to both spheres' sums (`acc`; minus the force on b), in pair groups
+//! that no two tasks share, then each sphere adds its boundaries and moves
+//! (`dem.rs`): half the contact arithmetic of computing each side, no
+//! search for the partner's id, no second pass over the pairs. The order
+//! of every sum is fixed by the lists, so the step is the same for every
+//! thread count. The lists' entries still name their pairs (`refs`), for
+//! reading the history out (`handover.rs`).
 //!
 //! History leaves the pairs only at a rebuild, for the handover
 //! (`handover.rs`: before the sort, each sphere's contacts by partner id;
@@ -41,12 +42,9 @@ pub(super) const MIRROR: u32 = 1 << 31;
 /// symmetric) an entry whose partner's list lacks the sphere.
 pub(super) const NO_PAIR: u32 = u32::MAX;
 
-/// A pair's result this step (`out[q][0].w`): not a contact.
-pub(super) const APART: f32 = 0.0;
-/// A pair's result this step: the spheres touch (detection's flag).
-pub(super) const TOUCHING: f32 = 1.0;
-/// A pair's result this step: a JKR contact held in tension.
-pub(super) const HELD: f32 = 2.0;
+/// A pair's b that is a ghost ([`PairChunk::b`]): its own process sums
+/// it.
+pub(super) const GHOST: u32 = 1 << 31;
 
 /// The pairs held by the spheres of one list chunk (slots
 /// `c·LIST_CHUNK ..`).
@@ -57,7 +55,8 @@ pub(super) struct PairChunk {
     /// The `k`s (ascending) of the spheres that hold a pair: the others
     /// (most of a sparse cloud) cost the step nothing here.
     pub(super) holders: Vec<u32>,
-    /// Each pair's other sphere (slot), in list order.
+    /// Each pair's other sphere (slot), in list order; with [`GHOST`] set
+    /// when it is a ghost.
     pub(super) b: Vec<u32>,
     /// Each pair's history from a's side: tangential displacement and
     /// twist, rolling displacement (empty without history).
@@ -65,10 +64,6 @@ pub(super) struct PairChunk {
     /// Whether each pair was a contact at the last step (empty without
     /// history).
     pub(super) live: Vec<bool>,
-    /// This step's result of each pair: the force on a with the flag in
-    /// `w` ([`APART`], [`TOUCHING`], [`HELD`]), the torque on a, the
-    /// torque on b.
-    pub(super) out: Vec<[Vec4; 3]>,
 }
 
 /// Whether a contact in tension holds ([`holds`]): out of line, off the
@@ -120,7 +115,7 @@ impl CpuGridEngine {
                             let j = j as usize;
                             if !own(j) || j > i {
                                 *r = pc.b.len() as u32;
-                                pc.b.push(j as u32);
+                                pc.b.push(if own(j) { j as u32 } else { j as u32 | GHOST });
                                 if history {
                                     let key = Self::table_key(ids, keys, j);
                                     let found = handover.find(ids[i] as usize, key);
@@ -135,8 +130,6 @@ impl CpuGridEngine {
                     }
                     pc.start.push(pc.b.len() as u32);
                 }
-                pc.out.clear();
-                pc.out.resize(pc.b.len(), [Vec4::ZERO; 3]);
             });
         // The other entries of own spheres: the pair is j's, at the place
         // of i among the pairs j holds.
@@ -170,78 +163,313 @@ impl CpuGridEngine {
             }
         });
         self.handover.done();
-        self.touched.clear();
-        self.touched
-            .resize_with(self.state.len(), || AtomicBool::new(false));
+        self.group = self.group_of_pairs();
+        self.acc.clear();
+        self.acc.resize(self.state.len(), [Vec4::ZERO; 2]);
         self.pairs_current = true;
     }
 
-    /// Every pair of the lists once, in parallel by chunk: whether its
-    /// spheres touch (or, under JKR, hold in tension), and if so the force
-    /// on a and the torques on both ([`pair_force`]), its history updated
-    /// (dropped when the contact has opened).
+    /// Every pair of the lists once, its result added straight to both
+    /// spheres' sums (`acc`): whether its spheres touch (or, under JKR,
+    /// hold in tension), and if so the force on a, minus it on b, and the
+    /// torques on both ([`pair_force`]), its history updated (dropped when
+    /// the contact has opened).
+    ///
+    /// The chunks are taken in groups of [`CpuGridEngine::group`] chunks,
+    /// so that almost every pair held in group g has its b in group g or
+    /// g + 1 (slots are in cell order, y slowest: a pair reaches at most a
+    /// layer of cells up). The even groups run in parallel, then the odd
+    /// ones: no two tasks write the same sums at once, so no atomics. A
+    /// pair whose b lies further (the last layer's with the first across a
+    /// periodic y, a sparse cloud's long reach) sends b's share back as a
+    /// record, added after its phase in group order. Each sphere's sums
+    /// are thus made in an order fixed by the lists alone: the same for
+    /// every thread count.
     pub(super) fn pair_pass(&mut self) {
-        let history = self.tables.slots > 0;
-        let params: &SimParams = &self.params;
-        let table = &self.params.pairs;
-        let s = &self.state;
-        let (pos, vel, omg) = (&s.positions, &s.velocities, &s.omegas);
-        let touched = &self.touched;
-        self.pairs.par_iter_mut().enumerate().for_each(|(c, pc)| {
-            let first = c * LIST_CHUNK;
-            let PairChunk {
-                start,
-                holders,
-                b,
-                hist,
-                live,
-                out,
-            } = pc;
-            for &k in holders.iter() {
-                let k = k as usize;
-                let a = first + k;
-                let (pa, va, wa) = (pos[a], vel[a], omg[a]);
-                let ty = table.type_of(wa.w);
-                for q in start[k] as usize..start[k + 1] as usize {
-                    let j = b[q] as usize;
-                    // The distance first: b's other rows only for a contact.
-                    let pb = pos[j];
-                    let contact = contact_offset(pa, pb, params).and_then(|(d, d2)| {
-                        let (vb, wb) = (vel[j], omg[j]);
-                        let (c, lb) = sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb);
-                        let k = table.get(ty, table.type_of(wb.w));
-                        let existed = history && live[q];
-                        (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
-                    });
-                    let Some((c, lb, k)) = contact else {
-                        out[q][0].w = APART;
-                        if history && live[q] {
-                            live[q] = false;
-                            hist[q] = [Vec4::ZERO; 2];
-                        }
-                        continue;
-                    };
-                    let mut h = if history {
-                        let [t, r] = hist[q];
-                        History {
-                            tangential: t.xyz(),
-                            rolling: r.xyz(),
-                            twist: t.w,
-                        }
-                    } else {
-                        History::default()
-                    };
-                    let (f, ta, tb) = pair_force(&c, lb, params, k, &mut h);
-                    if history {
-                        hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(0.0)];
-                        live[q] = true;
+        let n = self.state.len();
+        let m = self.group.max(1);
+        self.far_pairs = 0;
+        let span = m * LIST_CHUNK;
+        let pass = PairPass {
+            params: &self.params,
+            table: &self.params.pairs,
+            pos: &self.state.positions,
+            vel: &self.state.velocities,
+            omg: &self.state.omegas,
+            history: self.tables.slots > 0,
+        };
+        for phase in 0..2 {
+            let first = phase * span;
+            if first >= n {
+                break;
+            }
+            let far: Vec<Vec<(u32, Acc)>> = self.pairs[phase * m..]
+                .par_chunks_mut(2 * m)
+                .zip(self.acc[first..].par_chunks_mut(2 * span))
+                .enumerate()
+                .map(|(t, (pcs, acc))| {
+                    let base = first + 2 * t * span;
+                    let mut far = Vec::new();
+                    let held = pcs.len().min(m);
+                    for (k, pc) in pcs[..held].iter_mut().enumerate() {
+                        let chunk_first = base + k * LIST_CHUNK;
+                        pass.chunk(chunk_first, pc, (base, acc), &mut far);
                     }
-                    touched[a].store(true, Relaxed);
-                    touched[j].store(true, Relaxed);
-                    let flag = if c.overlap >= 0.0 { TOUCHING } else { HELD };
-                    out[q] = [f.extend(flag), ta.extend(0.0), tb.extend(0.0)];
+                    far
+                })
+                .collect();
+            self.far_pairs += far.iter().map(Vec::len).sum::<usize>();
+            for (b, [f, t]) in far.iter().flatten() {
+                let row = &mut self.acc[*b as usize];
+                row[0] += *f;
+                row[1] += *t;
+            }
+        }
+    }
+
+    /// The chunks a pair group holds ([`CpuGridEngine::pair_pass`]): the
+    /// fewest whose groups keep all but [`FAR_SHARE`] of the pairs within
+    /// their own group and the next, from the pairs' reach in chunks
+    /// (binned in quarter octaves: the group comes out at most a fifth
+    /// larger than needed).
+    pub(super) fn group_of_pairs(&self) -> usize {
+        const BINS: usize = 4 * 32;
+        let bin = |d: u32| (4.0 * f64::from(d + 1).log2()) as usize;
+        let hist = self
+            .pairs
+            .par_iter()
+            .enumerate()
+            .map(|(c, pc)| {
+                let mut h = [0u64; BINS];
+                for (k, w) in pc.start.windows(2).enumerate() {
+                    let a = c * LIST_CHUNK + k;
+                    for &b in &pc.b[w[0] as usize..w[1] as usize] {
+                        if b & GHOST == 0 {
+                            let d = (b as usize / LIST_CHUNK).saturating_sub(a / LIST_CHUNK);
+                            h[bin(d as u32).min(BINS - 1)] += 1;
+                        }
+                    }
+                }
+                h
+            })
+            .reduce(
+                || [0u64; BINS],
+                |mut x, y| {
+                    x.iter_mut().zip(y).for_each(|(x, y)| *x += y);
+                    x
+                },
+            );
+        let total: u64 = hist.iter().sum();
+        let keep = total - (total as f64 * FAR_SHARE) as u64;
+        let mut seen = 0;
+        for (i, &h) in hist.iter().enumerate() {
+            seen += h;
+            if seen >= keep {
+                // The bin's upper edge: 2^((i + 1)/4) − 1 chunks.
+                let edge = (2f64.powf((i + 1) as f64 / 4.0) - 1.0).ceil() as usize;
+                return edge.clamp(1, self.pairs.len().max(1));
+            }
+        }
+        1
+    }
+}
+
+/// The share of the pairs that may send b's part as a record
+/// ([`CpuGridEngine::group_of_pairs`]).
+const FAR_SHARE: f64 = 0.15;
+
+/// One sphere's sums over its pairs in a step: the force with the number
+/// of its contacts with spheres in `w`, the torque with the number of
+/// those that touch (not held in tension) in `w` (small whole numbers,
+/// exact in f32).
+pub(super) type Acc = [Vec4; 2];
+
+/// What the pair pass reads, shared by its tasks.
+struct PairPass<'a> {
+    params: &'a SimParams,
+    table: &'a crate::sim::PairTable,
+    pos: &'a [Vec4],
+    vel: &'a [Vec4],
+    omg: &'a [Vec4],
+    history: bool,
+}
+
+impl PairPass<'_> {
+    /// The pairs of the chunk of slots `first..` (`pc`), into the sums of
+    /// slots `base..base + acc.len()`, b's share as a record in `far` when
+    /// its slot is outside them.
+    #[inline]
+    fn chunk(
+        &self,
+        first: usize,
+        pc: &mut PairChunk,
+        (base, acc): (usize, &mut [Acc]),
+        far: &mut Vec<(u32, Acc)>,
+    ) {
+        let (params, table, history) = (self.params, self.table, self.history);
+        let (pos, vel, omg) = (self.pos, self.vel, self.omg);
+        let PairChunk {
+            start,
+            holders,
+            b,
+            hist,
+            live,
+        } = pc;
+        for &k in holders.iter() {
+            let k = k as usize;
+            let a = first + k;
+            let (pa, va, wa) = (pos[a], vel[a], omg[a]);
+            let ty = table.type_of(wa.w);
+            let mut sum: Acc = [Vec4::ZERO; 2];
+            for q in start[k] as usize..start[k + 1] as usize {
+                let bq = b[q];
+                let j = (bq & !GHOST) as usize;
+                // The distance first: b's other rows only for a contact.
+                let pb = pos[j];
+                let contact = contact_offset(pa, pb, params).and_then(|(d, d2)| {
+                    let (vb, wb) = (vel[j], omg[j]);
+                    let (c, lb) = sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb);
+                    let k = table.get(ty, table.type_of(wb.w));
+                    let existed = history && live[q];
+                    (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
+                });
+                let Some((c, lb, k)) = contact else {
+                    if history && live[q] {
+                        live[q] = false;
+                        hist[q] = [Vec4::ZERO; 2];
+                    }
+                    continue;
+                };
+                let mut h = if history {
+                    let [t, r] = hist[q];
+                    History {
+                        tangential: t.xyz(),
+                        rolling: r.xyz(),
+                        twist: t.w,
+                    }
+                } else {
+                    History::default()
+                };
+                let (f, ta, tb) = pair_force(&c, lb, params, k, &mut h);
+                if history {
+                    hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(0.0)];
+                    live[q] = true;
+                }
+                let touching = f32::from(u8::from(c.overlap >= 0.0));
+                sum[0] += f.extend(1.0);
+                sum[1] += ta.extend(touching);
+                // A ghost's own process sums it.
+                if bq & GHOST == 0 {
+                    let share = [(-f).extend(1.0), tb.extend(touching)];
+                    match acc.get_mut(j.wrapping_sub(base)) {
+                        Some(row) => {
+                            row[0] += share[0];
+                            row[1] += share[1];
+                        }
+                        None => far.push((j as u32, share)),
+                    }
                 }
             }
-        });
+            let row = &mut acc[a - base];
+            row[0] += sum[0];
+            row[1] += sum[1];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::cpu::CpuSeqEngine;
+    use crate::sim::contact::tests::history_params;
+    use crate::sim::{PERIODIC_X, PERIODIC_Z};
+
+    /// A packed bed 8 × 4 × 96 spheres, slightly overlapping, periodic in
+    /// x and z (z the long, slowest axis: pairs across its period reach
+    /// from the first chunk to the last), random velocities and spins.
+    fn bed() -> (SimParams, ParticleState) {
+        let (r, gap) = (0.05f32, 0.097f32);
+        let dims = [8, 4, 96];
+        let params = SimParams {
+            rolling_friction: 0.1,
+            density: 2500.0,
+            periodic: PERIODIC_X | PERIODIC_Z,
+            period: [dims[0] as f32 * gap, dims[2] as f32 * gap],
+            ..history_params()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut s = ParticleState::default();
+        for y in 0..dims[1] {
+            for z in 0..dims[2] {
+                for x in 0..dims[0] {
+                    let c = Vec3::new(
+                        (x as f32 + 0.5) * gap - 0.5 * params.period[0],
+                        0.047 + y as f32 * gap,
+                        (z as f32 + 0.5) * gap - 0.5 * params.period[1],
+                    );
+                    let jitter =
+                        Vec3::from_array(std::array::from_fn(|_| rng.random_range(-0.002..0.002)));
+                    s.positions.push((c + jitter).extend(r));
+                    let v =
+                        Vec3::from_array(std::array::from_fn(|_| rng.random_range(-0.05..0.05)));
+                    s.velocities.push(v.extend(params.mass_of(r)));
+                    s.colours.push(Vec4::ONE);
+                    let w = Vec3::from_array(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+                    s.omegas.push(w.extend(0.0));
+                }
+            }
+        }
+        (params, s)
+    }
+
+    fn run_on(threads: usize, params: SimParams, start: &ParticleState) -> CpuGridEngine {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut e = CpuGridEngine::new(params, start.clone()).unwrap();
+            e.run(30).unwrap();
+            e
+        })
+    }
+
+    #[test]
+    fn pairs_summed_in_groups_agree_with_the_reference_for_any_thread_count() {
+        let (params, start) = bed();
+        let mut one = run_on(1, params, &start);
+        let groups = one.pairs.len().div_ceil(one.group);
+        assert!(
+            groups >= 3 && one.far_pairs > 0,
+            "{groups} groups of {} chunks, {} far pairs: not the case meant",
+            one.group,
+            one.far_pairs
+        );
+        // The sums' order is the lists': the same bits on any threads.
+        let mut three = run_on(3, params, &start);
+        let state = one.read_state().unwrap();
+        assert_eq!(state, three.read_state().unwrap());
+        assert_eq!(one.read_history().unwrap(), three.read_history().unwrap());
+        // And the same physics as the reference, both sides of every
+        // pair computed, to rounding (30 steps of a dense bed).
+        let mut seq = CpuSeqEngine::new(params, start.clone()).unwrap();
+        let stats = seq.run(30).unwrap();
+        assert!(stats.iter().all(|s| s.colliding > 3000), "a dense bed");
+        let reference = seq.read_state().unwrap();
+        let worst = state
+            .positions
+            .iter()
+            .zip(&reference.positions)
+            .map(|(a, b)| (a.xyz() - b.xyz()).length())
+            .fold(0.0, f32::max);
+        let worst_v = state
+            .velocities
+            .iter()
+            .zip(&reference.velocities)
+            .map(|(a, b)| (a.xyz() - b.xyz()).length())
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-6 && worst_v < 1e-4, "{worst} m, {worst_v} m/s");
     }
 }
