@@ -344,7 +344,7 @@ pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History
 /// history: the arithmetic is exactly antisymmetric (the module docs), so
 /// n × Ft is the same from both sides and the rolling and twisting
 /// torques are exact opposites.
-#[inline]
+#[inline(always)]
 pub fn pair_force(
     c: &Contact,
     lever_b: f32,

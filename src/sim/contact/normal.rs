@@ -36,7 +36,7 @@ pub struct Normal {
 
 /// Elastic force, secant stiffness, dashpot stiffness and contact radius
 /// of the normal model (the JKR curve for a JKR pair, which needs hertz).
-#[inline]
+#[inline(always)]
 pub fn normal_elastic(c: &Contact, p: &SimParams, k: &PairCoeffs) -> (f32, f32, f32, f32) {
     match p.normal_model() {
         NormalModel::Hooke => (
@@ -68,7 +68,7 @@ fn jkr_elastic(c: &Contact, k: &PairCoeffs) -> (f32, f32, f32, f32) {
 
 /// The normal force: elastic part, dashpot as the damping mode says,
 /// cohesion.
-#[inline]
+#[inline(always)]
 pub fn normal_force(c: &Contact, p: &SimParams, k: &PairCoeffs) -> Normal {
     let (elastic, kn, kd, radius) = normal_elastic(c, p, k);
     let gamma = damping_coefficient(k.damping, p, kd, c.m_eff);
