@@ -16,9 +16,8 @@ pub struct CellGrid {
     pub wraps: [bool; 2],
     /// Cells along x, y, z.
     pub dims: [u32; 3],
-    /// Whether z, not y, is the slowest axis of the cell order
-    /// ([`CellGrid::index`]).
-    pub z_slowest: bool,
+    /// The step in cell index along x (1), y and z ([`CellGrid::index`]).
+    pub strides: [u32; 3],
     /// Spheres of cell c are slots `start[c] .. start[c + 1]`.
     pub start: Vec<u32>,
 }
@@ -39,17 +38,13 @@ impl CellGrid {
 
     /// Linear cell index: x fastest (the runs of `neighbour_runs` are
     /// adjacent in memory), then the shorter of y and z, then the longer
-    /// ([`CellGrid::z_slowest`]): a layer of cells across the slowest axis
+    /// ([`CellGrid::strides`]): a layer of cells across the slowest axis
     /// then holds the fewest spheres, and that layer is how far in memory
     /// a pair reaches (`pairs.rs` groups the pairs by it).
     #[inline]
     pub(super) fn index(&self, c: [u32; 3]) -> usize {
-        let [dx, dy, dz] = self.dims;
-        if self.z_slowest {
-            (c[0] + dx * (c[1] + dy * c[2])) as usize
-        } else {
-            (c[0] + dx * (c[2] + dz * c[1])) as usize
-        }
+        let [_, sy, sz] = self.strides;
+        (c[0] + sy * c[1] + sz * c[2]) as usize
     }
 
     /// The grid for these positions: cell edge at least `min_cell`, and at
@@ -107,7 +102,11 @@ impl CellGrid {
             origin,
             cell,
             wraps: [periods[0].is_some(), periods[2].is_some()],
-            z_slowest: dims[2] > dims[1],
+            strides: if dims[2] > dims[1] {
+                [1, dims[0], dims[0] * dims[1]]
+            } else {
+                [1, dims[0] * dims[2], dims[0]]
+            },
             dims,
             start: Vec::new(),
         }

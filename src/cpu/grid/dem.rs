@@ -105,8 +105,12 @@ impl DemPass<'_> {
         for &k in &chunk.busy {
             let (k, i) = (k as usize, first + k as usize);
             let p0 = self.pos[i];
-            // Most busy spheres of a cloud touch nothing.
-            let [f, t] = std::mem::take(&mut acc[k]);
+            // Most busy spheres of a cloud touch nothing: their sums are
+            // left as they are, zero.
+            let [f, t] = acc[k];
+            if f.w != 0.0 {
+                acc[k] = [Vec4::ZERO; 2];
+            }
             let walls = chunk.walls.get(k).copied().unwrap_or(0);
             if f.w == 0.0 && !touches_boundary(p0, params) && !self.near_walls(p0, walls) {
                 continue;

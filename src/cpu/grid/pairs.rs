@@ -28,6 +28,7 @@
 //! [`ContactTables`] layout, both sides). The boundaries' contacts keep
 //! their own small tables.
 
+use super::lanes::{Batch, LANES, Law};
 use super::*;
 use crate::sim::contact::cohesion::holds;
 use crate::sim::contact::{
@@ -197,6 +198,7 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             history: self.tables.slots > 0,
+            law: self.lanes.then(|| Law::of(&self.params)),
         };
         for phase in 0..2 {
             let first = phase * span;
@@ -213,7 +215,12 @@ impl CpuGridEngine {
                     let held = pcs.len().min(m);
                     for (k, pc) in pcs[..held].iter_mut().enumerate() {
                         let chunk_first = base + k * LIST_CHUNK;
-                        pass.chunk(chunk_first, pc, (base, acc), &mut far);
+                        match &pass.law {
+                            Some(law) => {
+                                pass.chunk_lanes(law, chunk_first, pc, (base, acc), &mut far)
+                            }
+                            None => pass.chunk(chunk_first, pc, (base, acc), &mut far),
+                        }
                     }
                     far
                 })
@@ -230,44 +237,48 @@ impl CpuGridEngine {
     /// The chunks a pair group holds ([`CpuGridEngine::pair_pass`]): the
     /// fewest whose groups keep all but [`FAR_SHARE`] of the pairs within
     /// their own group and the next, from the pairs' reach in chunks
-    /// (binned in quarter octaves: the group comes out at most a fifth
-    /// larger than needed).
+    /// (counted in quarter octaves, each bin with the longest reach in it:
+    /// integer arithmetic, at every rebuild).
     pub(super) fn group_of_pairs(&self) -> usize {
         const BINS: usize = 4 * 32;
-        let bin = |d: u32| (4.0 * f64::from(d + 1).log2()) as usize;
+        // x ≥ 1: its octave and the two bits below the leading one.
+        let bin = |x: u32| {
+            let o = 31 - x.leading_zeros();
+            let frac = if o >= 2 { x >> (o - 2) } else { x << (2 - o) } & 3;
+            (4 * o + frac) as usize
+        };
+        let add = |mut x: [(u64, u32); BINS], y: [(u64, u32); BINS]| {
+            for (x, y) in x.iter_mut().zip(y) {
+                *x = (x.0 + y.0, x.1.max(y.1));
+            }
+            x
+        };
         let hist = self
             .pairs
             .par_iter()
             .enumerate()
             .map(|(c, pc)| {
-                let mut h = [0u64; BINS];
-                for (k, w) in pc.start.windows(2).enumerate() {
-                    let a = c * LIST_CHUNK + k;
-                    for &b in &pc.b[w[0] as usize..w[1] as usize] {
+                let mut h = [(0u64, 0u32); BINS];
+                for &k in &pc.holders {
+                    let (k, a) = (k as usize, c * LIST_CHUNK + k as usize);
+                    for &b in &pc.b[pc.start[k] as usize..pc.start[k + 1] as usize] {
                         if b & GHOST == 0 {
-                            let d = (b as usize / LIST_CHUNK).saturating_sub(a / LIST_CHUNK);
-                            h[bin(d as u32).min(BINS - 1)] += 1;
+                            let d = (b as usize / LIST_CHUNK - a / LIST_CHUNK) as u32;
+                            let e = &mut h[bin(d + 1)];
+                            *e = (e.0 + 1, e.1.max(d));
                         }
                     }
                 }
                 h
             })
-            .reduce(
-                || [0u64; BINS],
-                |mut x, y| {
-                    x.iter_mut().zip(y).for_each(|(x, y)| *x += y);
-                    x
-                },
-            );
-        let total: u64 = hist.iter().sum();
+            .reduce(|| [(0u64, 0u32); BINS], add);
+        let total: u64 = hist.iter().map(|h| h.0).sum();
         let keep = total - (total as f64 * FAR_SHARE) as u64;
         let mut seen = 0;
-        for (i, &h) in hist.iter().enumerate() {
-            seen += h;
-            if seen >= keep {
-                // The bin's upper edge: 2^((i + 1)/4) − 1 chunks.
-                let edge = (2f64.powf((i + 1) as f64 / 4.0) - 1.0).ceil() as usize;
-                return edge.clamp(1, self.pairs.len().max(1));
+        for &(count, reach) in &hist {
+            seen += count;
+            if count > 0 && seen >= keep {
+                return (reach as usize).clamp(1, self.pairs.len().max(1));
             }
         }
         1
@@ -292,6 +303,17 @@ struct PairPass<'a> {
     vel: &'a [Vec4],
     omg: &'a [Vec4],
     history: bool,
+    /// The law four contacts at a time, when the run's fits
+    /// ([`lanes::fits`]).
+    law: Option<Law>,
+}
+
+/// Where a lane's result goes: its pair, a's slot, b's (with [`GHOST`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct Dest {
+    q: u32,
+    a: u32,
+    b: u32,
 }
 
 impl PairPass<'_> {
@@ -320,7 +342,6 @@ impl PairPass<'_> {
             let a = first + k;
             let (pa, va, wa) = (pos[a], vel[a], omg[a]);
             let ty = table.type_of(wa.w);
-            let mut sum: Acc = [Vec4::ZERO; 2];
             for q in start[k] as usize..start[k + 1] as usize {
                 let bq = b[q];
                 let j = (bq & !GHOST) as usize;
@@ -356,23 +377,143 @@ impl PairPass<'_> {
                     live[q] = true;
                 }
                 let touching = f32::from(u8::from(c.overlap >= 0.0));
-                sum[0] += f.extend(1.0);
-                sum[1] += ta.extend(touching);
-                // A ghost's own process sums it.
-                if bq & GHOST == 0 {
-                    let share = [(-f).extend(1.0), tb.extend(touching)];
-                    match acc.get_mut(j.wrapping_sub(base)) {
-                        Some(row) => {
-                            row[0] += share[0];
-                            row[1] += share[1];
-                        }
-                        None => far.push((j as u32, share)),
+                add_pair((a, bq), (f, ta, tb), touching, (base, acc), far);
+            }
+        }
+    }
+
+    /// [`PairPass::chunk`] with the contacts found by the distance test
+    /// gathered four at a time and the law applied to the four at once
+    /// ([`Law::apply`]); their results are added in the pairs' order, as
+    /// `chunk` adds them, so the sums are the same bit for bit.
+    #[inline(never)]
+    fn chunk_lanes(
+        &self,
+        law: &Law,
+        first: usize,
+        pc: &mut PairChunk,
+        (base, acc): (usize, &mut [Acc]),
+        far: &mut Vec<(u32, Acc)>,
+    ) {
+        let (params, table, history) = (self.params, self.table, self.history);
+        let (pos, vel, omg) = (self.pos, self.vel, self.omg);
+        let PairChunk {
+            start,
+            holders,
+            b,
+            hist,
+            live,
+        } = pc;
+        let mut batch = Batch::default();
+        let mut dest = [Dest::default(); LANES];
+        let mut len = 0;
+        let mut sums = (base, &mut *acc, &mut *far);
+        for &k in holders.iter() {
+            let k = k as usize;
+            let a = first + k;
+            let row_a = [pos[a], vel[a], omg[a]];
+            let ty = table.type_of(row_a[2].w);
+            for q in start[k] as usize..start[k + 1] as usize {
+                let bq = b[q];
+                let j = (bq & !GHOST) as usize;
+                let pb = pos[j];
+                // No cohesion: every pair within reach touches.
+                let Some((d, d2)) = contact_offset(row_a[0], pb, params) else {
+                    if history && live[q] {
+                        live[q] = false;
+                        hist[q] = [Vec4::ZERO; 2];
                     }
+                    continue;
+                };
+                let wb = omg[j];
+                let k = table.get(ty, table.type_of(wb.w));
+                let spring = if history {
+                    hist[q][0].xyz()
+                } else {
+                    Vec3::ZERO
+                };
+                batch.set(len, (d, d2), row_a, [pb, vel[j], wb], k, spring);
+                dest[len] = Dest {
+                    q: q as u32,
+                    a: a as u32,
+                    b: bq,
+                };
+                len += 1;
+                if len == LANES {
+                    land(
+                        law,
+                        (&mut batch, &dest, LANES),
+                        history,
+                        (hist, live),
+                        &mut sums,
+                    );
+                    len = 0;
                 }
             }
-            let row = &mut acc[a - base];
-            row[0] += sum[0];
-            row[1] += sum[1];
+        }
+        if len > 0 {
+            land(
+                law,
+                (&mut batch, &dest, len),
+                history,
+                (hist, live),
+                &mut sums,
+            );
+        }
+    }
+}
+
+/// The law applied to a batch of `len` lanes (the rest padded with copies
+/// of the first), each result added in order: its pair's history (with
+/// `history`), then [`add_pair`].
+#[inline(always)]
+fn land(
+    law: &Law,
+    (batch, dest, len): (&mut Batch, &[Dest; LANES], usize),
+    history: bool,
+    (hist, live): (&mut [[Vec4; 2]], &mut [bool]),
+    (base, acc, far): &mut (usize, &mut [Acc], &mut Vec<(u32, Acc)>),
+) {
+    batch.pad(len);
+    let out = law.apply(batch);
+    for (i, d) in dest[..len].iter().enumerate() {
+        if history {
+            let q = d.q as usize;
+            let [t, r] = hist[q];
+            hist[q] = [out.spring[i].truncate().extend(t.w), r.xyz().extend(0.0)];
+            live[q] = true;
+        }
+        let row = |r: &[Vec4; LANES]| r[i].truncate();
+        let forces = (row(&out.force), row(&out.torque_a), row(&out.torque_b));
+        add_pair((d.a as usize, d.b), forces, 1.0, (*base, acc), far);
+    }
+}
+
+/// Adds a pair's result to its spheres' sums: the force on a and a's
+/// torque to a's (`acc`, slots from `base`), minus the force and b's
+/// torque to b's, or as a record into `far` when b's are not among them
+/// (none for a ghost b: its own process sums it). `touching`: 1 when the
+/// spheres touch, 0 for a contact held in tension.
+#[inline(always)]
+fn add_pair(
+    (a, bq): (usize, u32),
+    (f, ta, tb): (Vec3, Vec3, Vec3),
+    touching: f32,
+    (base, acc): (usize, &mut [Acc]),
+    far: &mut Vec<(u32, Acc)>,
+) {
+    let row = &mut acc[a - base];
+    row[0] += f.extend(1.0);
+    row[1] += ta.extend(touching);
+    if bq & GHOST == 0 {
+        let j = bq as usize;
+        let share = [(-f).extend(1.0), tb.extend(touching)];
+        match acc.get_mut(j.wrapping_sub(base)) {
+            Some(row) => {
+                row[0] += share[0];
+                row[1] += share[1];
+            }
+            None => far.push((j as u32, share)),
         }
     }
 }
@@ -425,15 +566,60 @@ mod tests {
     }
 
     fn run_on(threads: usize, params: SimParams, start: &ParticleState) -> CpuGridEngine {
+        run_with(threads, params, start, None)
+    }
+
+    /// 30 steps on `threads` threads, the law four contacts at a time or
+    /// not as `lanes` says (`None`: as the run's law fits).
+    fn run_with(
+        threads: usize,
+        params: SimParams,
+        start: &ParticleState,
+        lanes: Option<bool>,
+    ) -> CpuGridEngine {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
             let mut e = CpuGridEngine::new(params, start.clone()).unwrap();
+            if let Some(lanes) = lanes {
+                e.lanes = lanes;
+            }
             e.run(30).unwrap();
             e
         })
+    }
+
+    /// The law four contacts at a time gives the engine the same bits as
+    /// one at a time, for every normal and tangential model (the lanes'
+    /// own test checks the law contact by contact; this one the batches,
+    /// their padding, the history written back and the sums' order).
+    #[test]
+    fn the_law_in_lanes_steps_the_bed_as_the_law_one_at_a_time() {
+        let (bed_params, start) = bed();
+        for (normal_model, tangential_model) in [(0, 1), (1, 1), (1, 0)] {
+            let params = SimParams {
+                rolling_friction: 0.0,
+                normal_model,
+                tangential_model,
+                youngs: 5e6,
+                ..bed_params
+            };
+            let mut lanes = run_with(2, params, &start, None);
+            assert!(lanes.lanes, "the law fits four lanes");
+            let mut one = run_with(2, params, &start, Some(false));
+            let state = lanes.read_state().unwrap();
+            assert_eq!(
+                state,
+                one.read_state().unwrap(),
+                "{normal_model}, {tangential_model}"
+            );
+            assert_eq!(lanes.read_history().unwrap(), one.read_history().unwrap());
+            assert!(state.positions != start.positions);
+        }
+        // Rolling resistance keeps the law one contact at a time.
+        assert!(!run_with(1, bed_params, &start, None).lanes);
     }
 
     #[test]
