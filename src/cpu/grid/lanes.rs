@@ -1,9 +1,9 @@
 //! `cpu-grid`'s pair law four contacts at a time: [`sphere_pair_at`] and
 //! [`pair_force`] written over four lanes (`Vec4`: one SSE register a
-//! quantity on x86-64), for the runs whose law has no branch that lanes
-//! cannot take together — no cohesion, no rolling or twisting resistance
-//! ([`fits`]); the others go through the scalar law one contact at a
-//! time. Every lane does the scalar law's operations in the scalar law's
+//! quantity on x86-64), rolling resistance included, for the runs whose
+//! law has no branch that lanes cannot take together — no cohesion, no
+//! twisting resistance ([`fits`]); the others go through the scalar law
+//! one contact at a time. Every lane does the scalar law's operations in the scalar law's
 //! order (a branch becomes both sides and a select), so each lane's
 //! result is the scalar law's, bit for bit (`tests`: random contacts of
 //! every normal, damping and tangential model); the gain is that the
@@ -21,15 +21,14 @@ use crate::sim::{NormalModel, PairTable, SimParams};
 pub(super) const LANES: usize = 4;
 
 /// Whether the run's law goes four contacts at a time: no cohesion and no
-/// pair with rolling or twisting resistance.
+/// pair with twisting resistance.
 pub(super) fn fits(p: &SimParams, table: &PairTable) -> bool {
-    p.cohesion_model == 0
-        && (0..table.types).all(|i| {
-            (0..table.types).all(|j| {
-                let k = table.get(i, j);
-                k.rolling_friction <= 0.0 && k.twisting_friction <= 0.0
-            })
-        })
+    p.cohesion_model == 0 && !any_pair(table, |k| k.twisting_friction > 0.0)
+}
+
+/// Whether some sphere–sphere pair of the table has `what`.
+fn any_pair(table: &PairTable, what: impl Fn(&PairCoeffs) -> bool) -> bool {
+    (0..table.types).any(|i| (0..table.types).any(|j| what(table.get(i, j))))
 }
 
 /// A 3-vector of four lanes.
@@ -118,15 +117,49 @@ fn sqrt(v: Vec4) -> Vec4 {
     }
 }
 
+/// `tangential::rotate_into_plane`, four lanes.
+#[inline(always)]
+fn rotate_into_plane(h: V3, n: V3) -> V3 {
+    let hn = h.dot(n);
+    let old2 = h.dot(h);
+    let projected = h.sub(n.scale(hn));
+    let new2 = projected.dot(projected);
+    let rotated = V3::select(
+        new2.cmpgt(Vec4::ZERO),
+        projected.scale(sqrt(old2 / new2)),
+        V3::splat(Vec3::ZERO),
+    );
+    V3::select(hn.cmpeq(Vec4::ZERO), h, rotated)
+}
+
+/// `tangential::cap_force`, four lanes: `f` scaled down to `cap` where
+/// longer, and where it was.
+#[inline(always)]
+fn cap_force(f: V3, cap: Vec4) -> (V3, BVec4A) {
+    let f2 = f.dot(f);
+    let over = f2.cmpgt(cap * cap);
+    (V3::select(over, f.scale(cap / sqrt(f2)), f), over)
+}
+
+/// `tangential::back_solve`, four lanes.
+#[inline(always)]
+fn back_solve(force: V3, v: V3, gamma: Vec4, k: Vec4) -> V3 {
+    V3::select(
+        k.cmpgt(Vec4::ZERO),
+        force.add(v.scale(gamma)).scale(Vec4::splat(-1.0) / k),
+        V3::splat(Vec3::ZERO),
+    )
+}
+
 /// Up to four contacts, as rows (`rows[r][lane]`) that [`transpose`]
 /// turns into lanes: a's position, velocity and spin, b's, the offset
 /// b → a (minimum image) with its squared length in `w` (as
 /// [`contact_offset`](crate::sim::contact::contact_offset) gave them),
-/// the pair's tangential displacement from a's side, and the first two
-/// rows of its [`PairCoeffs`].
+/// the pair's tangential and rolling displacements from a's side, and
+/// the first three rows of its [`PairCoeffs`].
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Batch {
-    rows: [[Vec4; LANES]; 10],
+    rows: [[Vec4; LANES]; 13],
 }
 
 /// Rows of a [`Batch`].
@@ -140,6 +173,9 @@ const D: usize = 6;
 const SPRING: usize = 7;
 const K0: usize = 8;
 const K1: usize = 9;
+const ROLL: usize = 10;
+const K2: usize = 11;
+const WREL: usize = 12;
 
 impl Batch {
     /// Lane `i`'s contact.
@@ -152,15 +188,17 @@ impl Batch {
         a: [Vec4; 3],
         b: [Vec4; 3],
         k: &PairCoeffs,
-        spring: Vec3,
+        (spring, rolling): (Vec3, Vec3),
     ) {
         let r = &mut self.rows;
         (r[PA][i], r[VA][i], r[WA][i]) = (a[0], a[1], a[2]);
         (r[PB][i], r[VB][i], r[WB][i]) = (b[0], b[1], b[2]);
         r[D][i] = d.extend(d2);
         r[SPRING][i] = spring.extend(0.0);
+        r[ROLL][i] = rolling.extend(0.0);
+        r[WREL][i] = a[2] - b[2];
         let k: &[Vec4; 4] = bytemuck::cast_ref(k);
-        (r[K0][i], r[K1][i]) = (k[0], k[1]);
+        (r[K0][i], r[K1][i], r[K2][i]) = (k[0], k[1], k[2]);
     }
 
     /// Lanes `len..` as copies of lane 0, so that every lane computes
@@ -215,12 +253,14 @@ fn transpose(r: [Vec4; 4]) -> [Vec4; 4] {
 }
 
 /// What the law gives each lane, as rows: the force on a, the torques on
-/// a and b, and the tangential displacement after the step (`w` 0).
+/// a and b, and the tangential and rolling displacements after the step
+/// (`w` 0).
 pub(super) struct BatchOut {
     pub(super) force: [Vec4; LANES],
     pub(super) torque_a: [Vec4; LANES],
     pub(super) torque_b: [Vec4; LANES],
     pub(super) spring: [Vec4; LANES],
+    pub(super) rolling: [Vec4; LANES],
 }
 
 /// The run's law with its models read once.
@@ -230,16 +270,19 @@ pub(super) struct Law {
     form: DampingForm,
     mode: DampingMode,
     tangential: TangentialModel,
+    /// Whether some pair resists rolling.
+    rolling: bool,
     dt: Vec4,
 }
 
 impl Law {
-    pub(super) fn of(p: &SimParams) -> Law {
+    pub(super) fn of(p: &SimParams, table: &PairTable) -> Law {
         Law {
             normal: p.normal_model(),
             form: p.damping_form(),
             mode: p.damping_mode(),
             tangential: p.tangential_model(),
+            rolling: any_pair(table, |k| k.rolling_friction > 0.0),
             dt: Vec4::splat(p.dt),
         }
     }
@@ -266,7 +309,7 @@ impl Law {
         let [vbx, vby, vbz, mb] = batch.lanes(VB);
         let [dx, dy, dz, d2] = batch.lanes(D);
         let [kn_hooke, kt_hooke, e_star, g_star] = batch.lanes(K0);
-        let [damping, damping_t, friction, _] = batch.lanes(K1);
+        let [damping, damping_t, friction, mu_roll] = batch.lanes(K1);
         let d = V3 {
             x: dx,
             y: dy,
@@ -305,12 +348,11 @@ impl Law {
             .add(v3(batch.lanes(WB)).scale(lb));
         // normal_force (no cohesion: the load is |Fn|)
         let radius = sqrt(r_eff * overlap);
-        let (elastic, kd) = match self.normal {
-            NormalModel::Hooke => (kn_hooke * overlap, kn_hooke),
+        let (elastic, kn_secant, kd) = match self.normal {
+            NormalModel::Hooke => (kn_hooke * overlap, kn_hooke, kn_hooke),
             NormalModel::Hertz => {
-                let e = e_star;
-                let kn = Vec4::splat(4.0 / 3.0) * e * radius;
-                (kn * overlap, Vec4::splat(5.0 / 3.0) * e * radius)
+                let kn = Vec4::splat(4.0 / 3.0) * e_star * radius;
+                (kn * overlap, kn, Vec4::splat(5.0 / 3.0) * e_star * radius)
             }
         };
         let gamma = self.damping(damping, kd, m_eff);
@@ -334,49 +376,57 @@ impl Law {
         };
         let gamma_t = self.damping(damping_t, kd_t, m_eff);
         let cap = friction * load;
-        let capped = |f: V3| {
-            let f2 = f.dot(f);
-            let over = f2.cmpgt(cap * cap);
-            (V3::select(over, f.scale(cap / sqrt(f2)), f), over)
-        };
         let (ft, spring) = match self.tangential {
-            TangentialModel::Viscous => (capped(vt.scale(-gamma_t)).0, V3::splat(Vec3::ZERO)),
+            TangentialModel::Viscous => {
+                (cap_force(vt.scale(-gamma_t), cap).0, V3::splat(Vec3::ZERO))
+            }
             TangentialModel::History => {
-                // rotate_into_plane
-                let h = v3(batch.lanes(SPRING));
-                let hn = h.dot(n);
-                let old2 = h.dot(h);
-                let projected = h.sub(n.scale(hn));
-                let new2 = projected.dot(projected);
-                let rotated = V3::select(
-                    new2.cmpgt(Vec4::ZERO),
-                    projected.scale(sqrt(old2 / new2)),
-                    V3::splat(Vec3::ZERO),
-                );
-                let h = V3::select(hn.cmpeq(Vec4::ZERO), h, rotated);
                 // tangential_history
+                let h = rotate_into_plane(v3(batch.lanes(SPRING)), n);
                 let spring = h.add(vt.scale(self.dt));
                 let trial = spring.scale(-kt).sub(vt.scale(gamma_t));
-                let (force, slipped) = capped(trial);
-                // back_solve
-                let solved = V3::select(
-                    kt.cmpgt(Vec4::ZERO),
-                    force.add(vt.scale(gamma_t)).scale(Vec4::splat(-1.0) / kt),
-                    V3::splat(Vec3::ZERO),
-                );
+                let (force, slipped) = cap_force(trial, cap);
+                let solved = back_solve(force, vt, gamma_t, kt);
                 (force, V3::select(slipped, solved, spring))
             }
         };
         let force = n.scale(normal).add(ft);
         let n_ft = n.cross(ft);
-        let ta = n_ft.scale(-la);
-        let tb = n_ft.scale(-lb);
+        let mut ta = n_ft.scale(-la);
+        let mut tb = n_ft.scale(-lb);
+        let mut rolling = v3(batch.lanes(ROLL));
+        if self.rolling {
+            // rolling_resistance, where the pair has it
+            let [kr_given, gamma_r, _, _] = batch.lanes(K2);
+            let resists = mu_roll.cmpgt(Vec4::ZERO);
+            let v_roll = v3(batch.lanes(WREL)).cross(n).scale(r_eff);
+            let kr = Vec4::select(
+                kr_given.cmpgt(Vec4::ZERO),
+                kr_given,
+                Vec4::splat(2.25) * mu_roll * mu_roll * kn_secant,
+            );
+            let h = rotate_into_plane(rolling, n);
+            let spring = h.add(v_roll.scale(self.dt));
+            let trial = spring.scale(-kr).sub(v_roll.scale(gamma_r));
+            let (force, slipped) = cap_force(trial, mu_roll * load);
+            let solved = back_solve(force, v_roll, gamma_r, kr);
+            let t = n.cross(force).scale(r_eff);
+            rolling = V3::select(resists, V3::select(slipped, solved, spring), rolling);
+            let neg = V3 {
+                x: -t.x,
+                y: -t.y,
+                z: -t.z,
+            };
+            ta = V3::select(resists, ta.add(t), ta);
+            tb = V3::select(resists, tb.add(neg), tb);
+        }
         let rows = |v: V3| transpose([v.x, v.y, v.z, Vec4::ZERO]);
         BatchOut {
             force: rows(force),
             torque_a: rows(ta),
             torque_b: rows(tb),
             spring: rows(spring),
+            rolling: rows(rolling),
         }
     }
 }
@@ -400,7 +450,7 @@ mod tests {
         for normal in [0, 1] {
             for form in [0, 1, 2] {
                 for mode in [0, 1, 2] {
-                    for tangential in [0, 1] {
+                    for (tangential, rolling) in [(0, 0.0), (1, 0.0), (1, 0.3)] {
                         let p = SimParams {
                             response: 1,
                             normal_model: normal,
@@ -410,18 +460,20 @@ mod tests {
                             youngs: 1e6,
                             friction: 0.4,
                             dt: 1e-4,
+                            rolling_friction: rolling,
                             ..Default::default()
                         };
                         let table = PairTable::of(&p);
                         assert!(fits(&p, &table));
-                        let law = Law::of(&p);
+                        let law = Law::of(&p, &table);
+                        assert_eq!(law.rolling, rolling > 0.0);
                         for round in 0..200 {
                             let lanes: [Lane; LANES] =
                                 std::array::from_fn(|_| random_lane(&mut rng, &p, &table, round));
                             let mut batch = Batch::default();
                             let len = 1 + round % LANES;
                             for (i, l) in lanes[..len].iter().enumerate() {
-                                batch.set(i, (l.d, l.d2), l.a, l.b, &l.k, l.spring);
+                                batch.set(i, (l.d, l.d2), l.a, l.b, &l.k, (l.spring, l.rolling));
                             }
                             batch.pad(len);
                             let out = law.apply(&batch);
@@ -431,7 +483,8 @@ mod tests {
                                 );
                                 let mut h = History {
                                     tangential: l.spring,
-                                    ..Default::default()
+                                    rolling: l.rolling,
+                                    twist: 0.0,
                                 };
                                 let (f, ta, tb) = pair_force(&c, lb, &p, &l.k, &mut h);
                                 let spring = if tangential == 1 {
@@ -439,17 +492,23 @@ mod tests {
                                 } else {
                                     Vec3::ZERO
                                 };
-                                let bits = |v: [Vec3; 4]| v.map(|v| v.to_array().map(f32::to_bits));
-                                let got = [out.force, out.torque_a, out.torque_b, out.spring]
-                                    .map(|r| r[i].truncate());
+                                let bits = |v: [Vec3; 5]| v.map(|v| v.to_array().map(f32::to_bits));
+                                let got = [
+                                    out.force,
+                                    out.torque_a,
+                                    out.torque_b,
+                                    out.spring,
+                                    out.rolling,
+                                ]
+                                .map(|r| r[i].truncate());
                                 assert_eq!(
                                     bits(got),
-                                    bits([f, ta, tb, spring]),
+                                    bits([f, ta, tb, spring, h.rolling]),
                                     "normal {normal}, form {form}, mode {mode}, tangential \
                                      {tangential}: {got:?} against {:?} for {l:?}",
-                                    [f, ta, tb, spring]
+                                    [f, ta, tb, spring, h.rolling]
                                 );
-                                assert!(out.spring[i].w == 0.0);
+                                assert!(out.spring[i].w == 0.0 && out.rolling[i].w == 0.0);
                                 checked += 1;
                             }
                         }
@@ -458,7 +517,7 @@ mod tests {
             }
         }
         // Batches of 1 to 4 contacts, every length equally often.
-        assert_eq!(checked, 2 * 3 * 3 * 2 * 50 * (1 + 2 + 3 + 4));
+        assert_eq!(checked, 2 * 3 * 3 * 3 * 50 * (1 + 2 + 3 + 4));
     }
 
     /// One random contact ([`random_lane`]).
@@ -470,13 +529,15 @@ mod tests {
         b: [Vec4; 3],
         k: PairCoeffs,
         spring: Vec3,
+        rolling: Vec3,
     }
 
     /// A contact of two random spheres: overlapping by up to a tenth of
     /// the smaller radius (every 50th at one centre), random velocities
     /// and spins, a random spring (every 7th none, every 5th in the
-    /// contact plane, large ones to slip), the pair's coefficients varied
-    /// (every 11th with no stiffness).
+    /// contact plane, large ones to slip) and rolling displacement, the
+    /// pair's coefficients varied (every 11th with no stiffness; rolling
+    /// resistance off on every third pair where the run has it).
     fn random_lane(rng: &mut impl Rng, p: &SimParams, table: &PairTable, round: usize) -> Lane {
         let (ra, rb) = (
             rng.random_range(0.01..0.1f32),
@@ -518,6 +579,14 @@ mod tests {
         if round % 11 == 0 {
             (k.stiffness, k.tangential_stiffness, k.e_star, k.g_star) = (0.0, 0.0, 0.0, 0.0);
         }
+        // Rolling resistance on most pairs of a run that has it, its
+        // stiffness given or EPSD's.
+        if k.rolling_friction > 0.0 {
+            k.rolling_friction = [0.0, 0.05, 0.3][round % 3];
+            k.rolling_stiffness = [0.0, 50.0][round % 2];
+            k.rolling_damping = rng.random_range(0.0..0.01);
+        }
+        let rolling = rand3(rng, if round % 4 == 0 { 1e-2 } else { 1e-5 });
         let spring = match round % 7 {
             0 => Vec3::ZERO,
             _ => {
@@ -537,6 +606,7 @@ mod tests {
             b,
             k,
             spring,
+            rolling,
         }
     }
 }

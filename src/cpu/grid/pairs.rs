@@ -198,7 +198,9 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             history: self.tables.slots > 0,
-            law: self.lanes.then(|| Law::of(&self.params)),
+            law: self
+                .lanes
+                .then(|| Law::of(&self.params, &self.params.pairs)),
         };
         for phase in 0..2 {
             let first = phase * span;
@@ -427,12 +429,13 @@ impl PairPass<'_> {
                 };
                 let wb = omg[j];
                 let k = table.get(ty, table.type_of(wb.w));
-                let spring = if history {
-                    hist[q][0].xyz()
+                let springs = if history {
+                    let [t, r] = hist[q];
+                    (t.xyz(), r.xyz())
                 } else {
-                    Vec3::ZERO
+                    (Vec3::ZERO, Vec3::ZERO)
                 };
-                batch.set(len, (d, d2), row_a, [pb, vel[j], wb], k, spring);
+                batch.set(len, (d, d2), row_a, [pb, vel[j], wb], k, springs);
                 dest[len] = Dest {
                     q: q as u32,
                     a: a as u32,
@@ -479,8 +482,8 @@ fn land(
     for (i, d) in dest[..len].iter().enumerate() {
         if history {
             let q = d.q as usize;
-            let [t, r] = hist[q];
-            hist[q] = [out.spring[i].truncate().extend(t.w), r.xyz().extend(0.0)];
+            let twist = hist[q][0].w;
+            hist[q] = [out.spring[i].truncate().extend(twist), out.rolling[i]];
             live[q] = true;
         }
         let row = |r: &[Vec4; LANES]| r[i].truncate();
@@ -598,9 +601,11 @@ mod tests {
     #[test]
     fn the_law_in_lanes_steps_the_bed_as_the_law_one_at_a_time() {
         let (bed_params, start) = bed();
-        for (normal_model, tangential_model) in [(0, 1), (1, 1), (1, 0)] {
+        for (normal_model, tangential_model, rolling_friction) in
+            [(0, 1, 0.1), (0, 1, 0.0), (1, 1, 0.1), (1, 0, 0.0)]
+        {
             let params = SimParams {
-                rolling_friction: 0.0,
+                rolling_friction,
                 normal_model,
                 tangential_model,
                 youngs: 5e6,
@@ -618,8 +623,12 @@ mod tests {
             assert_eq!(lanes.read_history().unwrap(), one.read_history().unwrap());
             assert!(state.positions != start.positions);
         }
-        // Rolling resistance keeps the law one contact at a time.
-        assert!(!run_with(1, bed_params, &start, None).lanes);
+        // Twisting resistance keeps the law one contact at a time.
+        let twisting = SimParams {
+            twisting_friction: 0.1,
+            ..bed_params
+        };
+        assert!(!run_with(1, twisting, &start, None).lanes);
     }
 
     #[test]
