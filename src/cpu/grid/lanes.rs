@@ -545,7 +545,7 @@ mod tests {
         );
         let dir = Vec3::from_array(std::array::from_fn(|_| rng.random_range(-1.0..1.0f32)))
             .normalize_or(Vec3::X);
-        let dist = if round % 50 == 0 {
+        let dist = if round.is_multiple_of(50) {
             0.0
         } else {
             (ra + rb) - rng.random_range(0.0..0.1) * ra.min(rb)
@@ -576,7 +576,7 @@ mod tests {
         k.damping = rng.random_range(0.0..2.0);
         k.tangential_damping = rng.random_range(0.0..2.0);
         k.friction = rng.random_range(0.1..1.0);
-        if round % 11 == 0 {
+        if round.is_multiple_of(11) {
             (k.stiffness, k.tangential_stiffness, k.e_star, k.g_star) = (0.0, 0.0, 0.0, 0.0);
         }
         // Rolling resistance on most pairs of a run that has it, its
@@ -586,12 +586,12 @@ mod tests {
             k.rolling_stiffness = [0.0, 50.0][round % 2];
             k.rolling_damping = rng.random_range(0.0..0.01);
         }
-        let rolling = rand3(rng, if round % 4 == 0 { 1e-2 } else { 1e-5 });
+        let rolling = rand3(rng, if round.is_multiple_of(4) { 1e-2 } else { 1e-5 });
         let spring = match round % 7 {
             0 => Vec3::ZERO,
             _ => {
-                let s = rand3(rng, if round % 3 == 0 { 1e-2 } else { 1e-5 });
-                if round % 5 == 0 {
+                let s = rand3(rng, if round.is_multiple_of(3) { 1e-2 } else { 1e-5 });
+                if round.is_multiple_of(5) {
                     let n = d.normalize_or(Vec3::Y);
                     s - n * s.dot(n)
                 } else {
