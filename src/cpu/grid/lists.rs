@@ -6,8 +6,12 @@
 use super::*;
 
 /// Spheres per chunk of the Verlet lists: each chunk is built by one task
-/// into its own buffers, kept from one build to the next.
-pub(super) const LIST_CHUNK: usize = 512;
+/// into its own buffers, kept from one build to the next. The pair groups
+/// are whole chunks (`pairs.rs`): 256 gives a 3 K chute twelve of them,
+/// six tasks a phase, where 512 left one of two threads idle a third of
+/// the time (12 % of its step on 2 threads; 1 M spheres within the runs'
+/// spread either way).
+pub(super) const LIST_CHUNK: usize = 256;
 
 /// The Verlet lists of spheres `c·LIST_CHUNK ..` (slots): sphere
 /// `c·LIST_CHUNK + k`'s neighbours are `list[start[k]..start[k + 1]]`.
