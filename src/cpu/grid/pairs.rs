@@ -178,12 +178,13 @@ impl CpuGridEngine {
     ///
     /// The chunks are taken in groups of [`CpuGridEngine::group`] chunks,
     /// so that almost every pair held in group g has its b in group g or
-    /// g + 1 (slots are in cell order, y slowest: a pair reaches at most a
-    /// layer of cells up). The even groups run in parallel, then the odd
-    /// ones: no two tasks write the same sums at once, so no atomics. A
-    /// pair whose b lies further (the last layer's with the first across a
-    /// periodic y, a sparse cloud's long reach) sends b's share back as a
-    /// record, added after its phase in group order. Each sphere's sums
+    /// g + 1 (slots are in cell order, the longer of y and z slowest, and
+    /// a pair is held by its lower slot: b is at most a layer of cells
+    /// up). The even groups run in parallel, then the odd ones: no two
+    /// tasks write the same sums at once, so no atomics. A pair whose b
+    /// lies further (the first layer's with the last across a periodic z,
+    /// a sparse cloud's long reach) sends b's share back as a record,
+    /// added after its phase in group order. Each sphere's sums
     /// are thus made in an order fixed by the lists alone: the same for
     /// every thread count.
     pub(super) fn pair_pass(&mut self) {
