@@ -3,11 +3,12 @@
 //! quantity on x86-64), rolling resistance included, for the runs whose
 //! law has no branch that lanes cannot take together — no cohesion, no
 //! twisting resistance ([`fits`]); the others go through the scalar law
-//! one contact at a time. Every lane does the scalar law's operations in the scalar law's
-//! order (a branch becomes both sides and a select), so each lane's
-//! result is the scalar law's, bit for bit (`tests`: random contacts of
-//! every normal, damping and tangential model); the gain is that the
-//! divisions and square roots of four contacts cost what one costs.
+//! one contact at a time. Every lane does the scalar law's operations in
+//! the scalar law's order (a branch becomes both sides and a select), so
+//! each lane's result is the scalar law's, bit for bit (`tests`: random
+//! contacts of every normal, damping, tangential and rolling model); the
+//! gain is that the divisions and square roots of four contacts cost what
+//! one costs.
 //!
 //! [`sphere_pair_at`]: crate::sim::contact::sphere_pair_at
 //! [`pair_force`]: crate::sim::contact::pair_force
