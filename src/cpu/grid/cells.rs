@@ -16,7 +16,7 @@ pub struct CellGrid {
     pub wraps: [bool; 2],
     /// Cells along x, y, z.
     pub dims: [u32; 3],
-    /// The step in cell index along x (1), y and z ([`CellGrid::index`]).
+    /// The step in cell index along x (1), y and z (`CellGrid::index`).
     pub strides: [u32; 3],
     /// Spheres of cell c are slots `start[c] .. start[c + 1]`.
     pub start: Vec<u32>,
