@@ -121,9 +121,9 @@ pub struct CpuGridEngine {
     /// How many pairs of the last step sent b's share as a record
     /// (`pairs.rs`).
     far_pairs: usize,
-    /// Whether the pair pass applies the law four contacts at a time
-    /// (`lanes.rs`: the run's law fits).
-    lanes: bool,
+    /// The law four contacts at a time, when the run's law fits
+    /// (`lanes.rs`); `None`: one contact at a time.
+    law: Option<lanes::Law>,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -190,7 +190,8 @@ impl CpuGridEngine {
         let skin = 0.1 * r_max;
         let params = params.for_radius(r_max);
         let reach = params.cohesion_reach;
-        let lanes = lanes::fits(&params, &params.pairs);
+        let law =
+            lanes::fits(&params, &params.pairs).then(|| lanes::Law::of(&params, &params.pairs));
         Ok(CpuGridEngine {
             now: params.time_at(0),
             lists_time: params.time_at(0),
@@ -212,7 +213,7 @@ impl CpuGridEngine {
             acc: Vec::new(),
             group: 1,
             far_pairs: 0,
-            lanes,
+            law,
             stale: true,
             rebuilds: 0,
             finite: true,

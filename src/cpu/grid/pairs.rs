@@ -199,9 +199,7 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             history: self.tables.slots > 0,
-            law: self
-                .lanes
-                .then(|| Law::of(&self.params, &self.params.pairs)),
+            law: self.law,
         };
         for phase in 0..2 {
             let first = phase * span;
@@ -358,10 +356,7 @@ impl PairPass<'_> {
                     (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
                 });
                 let Some((c, lb, k)) = contact else {
-                    if history && live[q] {
-                        live[q] = false;
-                        hist[q] = [Vec4::ZERO; 2];
-                    }
+                    opened(history, (hist, live), q);
                     continue;
                 };
                 let mut h = if history {
@@ -422,10 +417,7 @@ impl PairPass<'_> {
                 let pb = pos[j];
                 // No cohesion: every pair within reach touches.
                 let Some((d, d2)) = contact_offset(row_a[0], pb, params) else {
-                    if history && live[q] {
-                        live[q] = false;
-                        hist[q] = [Vec4::ZERO; 2];
-                    }
+                    opened(history, (hist, live), q);
                     continue;
                 };
                 let wb = omg[j];
@@ -464,6 +456,16 @@ impl PairPass<'_> {
                 &mut sums,
             );
         }
+    }
+}
+
+/// Pair `q` is no contact this step: its history, if it had one, is
+/// dropped.
+#[inline(always)]
+fn opened(history: bool, (hist, live): (&mut [[Vec4; 2]], &mut [bool]), q: usize) {
+    if history && live[q] {
+        live[q] = false;
+        hist[q] = [Vec4::ZERO; 2];
     }
 }
 
@@ -569,12 +571,8 @@ mod tests {
         (params, s)
     }
 
-    fn run_on(threads: usize, params: SimParams, start: &ParticleState) -> CpuGridEngine {
-        run_with(threads, params, start, None)
-    }
-
-    /// 30 steps on `threads` threads, the law four contacts at a time or
-    /// not as `lanes` says (`None`: as the run's law fits).
+    /// 30 steps on `threads` threads; `lanes` `Some(false)`: the law one
+    /// contact at a time even where it fits four lanes.
     fn run_with(
         threads: usize,
         params: SimParams,
@@ -587,8 +585,8 @@ mod tests {
             .unwrap();
         pool.install(|| {
             let mut e = CpuGridEngine::new(params, start.clone()).unwrap();
-            if let Some(lanes) = lanes {
-                e.lanes = lanes;
+            if lanes == Some(false) {
+                e.law = None;
             }
             e.run(30).unwrap();
             e
@@ -613,7 +611,7 @@ mod tests {
                 ..bed_params
             };
             let mut lanes = run_with(2, params, &start, None);
-            assert!(lanes.lanes, "the law fits four lanes");
+            assert!(lanes.law.is_some(), "the law fits four lanes");
             let mut one = run_with(2, params, &start, Some(false));
             let state = lanes.read_state().unwrap();
             assert_eq!(
@@ -629,13 +627,13 @@ mod tests {
             twisting_friction: 0.1,
             ..bed_params
         };
-        assert!(!run_with(1, twisting, &start, None).lanes);
+        assert!(run_with(1, twisting, &start, None).law.is_none());
     }
 
     #[test]
     fn pairs_summed_in_groups_agree_with_the_reference_for_any_thread_count() {
         let (params, start) = bed();
-        let mut one = run_on(1, params, &start);
+        let mut one = run_with(1, params, &start, None);
         let groups = one.pairs.len().div_ceil(one.group);
         assert!(
             groups >= 3 && one.far_pairs > 0,
@@ -644,7 +642,7 @@ mod tests {
             one.far_pairs
         );
         // The sums' order is the lists': the same bits on any threads.
-        let mut three = run_on(3, params, &start);
+        let mut three = run_with(3, params, &start, None);
         let state = one.read_state().unwrap();
         assert_eq!(state, three.read_state().unwrap());
         assert_eq!(one.read_history().unwrap(), three.read_history().unwrap());
