@@ -36,6 +36,7 @@ pub mod error;
 pub mod experiments;
 pub mod gpu;
 pub mod io;
+pub mod measure;
 pub mod render;
 pub mod resources;
 pub mod sim;

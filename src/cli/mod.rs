@@ -347,6 +347,29 @@ struct RunArgs {
     #[arg(long, value_name = "K", default_value_t = 100)]
     wall_forces_every: u32,
 
+    /// Print a line of the run's time series every K steps, as LAMMPS
+    /// prints its thermo lines: step, time, N, kinetic, rotational and
+    /// gravitational energy, the elastic energy the contacts hold, the
+    /// energy dissipated so far, the balance (held + dissipated − the
+    /// walls' work − what added or removed spheres brought: constant up to
+    /// the integrator's error), contacts, mean coordination number and the
+    /// largest overlap over radius. Under dem the engines cpu-seq and
+    /// cpu-grid keep the energy books (a little cost on every contact;
+    /// cpu-grid then computes its pairs one at a time); the others leave
+    /// the dissipated and balance columns empty.
+    #[arg(long, value_name = "K")]
+    thermo: Option<u32>,
+
+    /// Write the time series to this CSV (every --thermo K steps, 100 when
+    /// --thermo is not given): the columns of the lines, each elastic and
+    /// dissipated energy by mechanism (normal, tangential, friction,
+    /// rolling, twisting), the walls' work, the momentum and the force on
+    /// each wall of [[walls]] (NAME_fx, NAME_fy, NAME_fz). Written
+    /// atomically at the end, and on an interrupt. See the guide's
+    /// analysis chapter.
+    #[arg(long, value_name = "FILE")]
+    thermo_out: Option<PathBuf>,
+
     /// Write the walls of the case's [[walls]] as triangle surfaces for
     /// ParaView, where they are at each saved frame: a .pvd series (a
     /// .vtp a frame in the folder NAME/ beside NAME.pvd; the cell array
@@ -603,6 +626,12 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(k)) = (given("outlet_every"), run.outlet_every) {
         a.outlet_every = k;
+    }
+    if let (false, Some(k)) = (given("thermo"), run.thermo) {
+        a.thermo = Some(k);
+    }
+    if let (false, Some(f)) = (given("thermo_out"), &run.thermo_out) {
+        a.thermo_out = Some(f.clone());
     }
     a.case_path = Some(path);
     Ok(())

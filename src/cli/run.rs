@@ -7,6 +7,7 @@ use jostle::engines::EngineKind;
 use std::path::{Path, PathBuf};
 
 use jostle::io::{Checkpoint, read_frame};
+use jostle::measure::Thermo;
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
 use jostle::sim::{Physics, SimParams};
 
@@ -114,6 +115,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         None => sim.physics()?,
     };
     let wall_forces = check_walls(a, &params, true)?;
+    let thermo_every = check_thermo(a)?;
     let outlets = check_outlets(a, restart.as_ref().map(|(_, c)| c))?;
     let outlets_at = restart.as_ref().and_then(|(_, c)| c.resume.outlets.clone());
     let mut walls_log = WallForces::new(&params.walls);
@@ -232,6 +234,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     )?;
 
     engine.keep_last_good(true);
+    let mut thermo = match thermo_every {
+        Some(_) => Some(start_thermo(engine.as_mut(), &params, base, out.quiet)?),
+        None => None,
+    };
     let t0 = Instant::now();
     let every = output.every();
     if every.is_some() {
@@ -252,7 +258,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let mut checkpoints = 0u32;
     while done < steps {
         let mut k = chunk.min(steps - done);
-        for e in [every, ckpt.every, wall_forces].into_iter().flatten() {
+        for e in [every, ckpt.every, wall_forces, thermo_every]
+            .into_iter()
+            .flatten()
+        {
             k = k.min(e - done % e);
         }
         match engine.run(k) {
@@ -267,6 +276,14 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         let step = base + u64::from(done);
         if wall_forces.is_some_and(|e| done.is_multiple_of(e)) {
             walls_log.sample(step, params.time_of_run_step(step), engine.wall_loads());
+        }
+        if let (Some(t), Some(e)) = (&mut thermo, thermo_every)
+            && done.is_multiple_of(e)
+        {
+            let row = t.sample(engine.as_mut(), &params, step)?;
+            if !out.quiet {
+                bar.suspend(|| println!("{}", Thermo::line(row)));
+            }
         }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
@@ -321,6 +338,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     }
     if let Some(p) = &a.wall_forces {
         walls_log.write(p)?;
+    }
+    if let (Some(p), Some(t)) = (&a.thermo_out, &thermo) {
+        t.write_csv(p)?;
     }
     if let (Some(p), Some(o)) = (&a.outlet_log, engine.with_outlets()) {
         super::outlet_log::write(p, o.looks(), o.outlets(), &params)?;
@@ -505,8 +525,48 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         },
         outlet_log: a.outlet_log.as_deref().map(absolute).transpose()?,
         outlet_every: (!a.sim.settings().outlets.is_empty()).then_some(a.outlet_every),
+        thermo: a.thermo,
+        thermo_out: a.thermo_out.as_deref().map(absolute).transpose()?,
     };
     jostle::sim::case::Case::to_toml(&settings)
+}
+
+/// The steps between rows of the time series: `--thermo`, or 100 when only
+/// `--thermo-out` is given; `None` for none.
+pub(super) fn check_thermo(a: &RunArgs) -> Result<Option<u32>, Error> {
+    match (a.thermo, &a.thermo_out) {
+        (Some(0), _) => Err(Error::invalid(
+            "--thermo 0: give the steps between rows of the time series, at least 1",
+        )),
+        (Some(k), _) => Ok(Some(k)),
+        (None, Some(p)) => {
+            drop(jostle::io::temp_beside(p)?);
+            Ok(Some(100))
+        }
+        (None, None) => Ok(None),
+    }
+}
+
+/// The time series' first row (the start), its header printed, the energy
+/// books kept where the engine can (the others' rows leave them empty).
+fn start_thermo(
+    engine: &mut dyn jostle::engines::AnyEngine,
+    params: &Physics,
+    base: u64,
+    quiet: bool,
+) -> Result<Thermo, Error> {
+    if params.response() == jostle::sim::Response::Dem
+        && let Err(e) = engine.meter_energy(Some(jostle::sim::contact::Ledger::default()))
+    {
+        eprintln!("jostle: note: {e}");
+    }
+    let mut t = Thermo::new(params);
+    t.sample(engine, params, base)?;
+    if !quiet {
+        println!("{}", t.header());
+        println!("{}", Thermo::line(&t.rows()[0]));
+    }
+    Ok(t)
 }
 
 /// The summary's response, steps (numbered in the whole run after a

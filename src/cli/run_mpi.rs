@@ -575,6 +575,12 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
             )));
         }
     }
+    if a.thermo.is_some() || a.thermo_out.is_some() {
+        return Err(Error::invalid(
+            "--thermo and --thermo-out do not run over MPI yet: run the case in one process \
+             (cpu-grid uses every core) for its time series",
+        ));
+    }
     let interrupt = Interrupt::install()?;
     // The checks of the checkpoint options on every process; the file is
     // read by rank 0 alone (`read_start`).

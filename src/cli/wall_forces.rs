@@ -49,7 +49,7 @@ impl WallForces {
                 writeln!(
                     w,
                     "{step},{time:.6e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{}",
-                    csv_field(name),
+                    jostle::io::text::csv_field(name),
                     f.x,
                     f.y,
                     f.z,
@@ -79,14 +79,5 @@ impl WallForces {
                 f.x, f.y, f.z, t.x, t.y, t.z, about[0], about[1], about[2], l.contacts
             );
         }
-    }
-}
-
-/// A name as one CSV field: quoted when it holds a comma or a quote.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
     }
 }

@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use crate::Error;
+use crate::sim::contact::Ledger;
 use crate::sim::geometry::{Servos, WallLoad};
 use crate::sim::history::{ContactHistory, ContactTables};
 use crate::sim::integrate::{integrate_dem, integrate_sphere};
@@ -25,6 +26,8 @@ pub struct CpuSeqEngine {
     loads: Vec<WallLoad>,
     /// Where the servo walls have got to.
     servos: Servos,
+    /// The energy books, when kept.
+    ledger: Option<Ledger>,
     /// Keep a copy of the state at the start of each `run`.
     keep: bool,
     /// The state at the start of the last `run`, when `keep`.
@@ -53,6 +56,7 @@ impl CpuSeqEngine {
             params,
             state,
             steps_done: 0,
+            ledger: None,
             keep: false,
             last_good: None,
         })
@@ -102,6 +106,8 @@ impl CpuSeqEngine {
         self.servos.apply(&mut walls);
         let loads = &mut self.loads;
         loads.fill(WallLoad::default());
+        let metered = self.ledger.is_some();
+        let mut spent = Ledger::default();
         let (force, hit) = {
             let (old, new) = self.tables.split();
             let mut writers = new.writers();
@@ -117,7 +123,8 @@ impl CpuSeqEngine {
                     s.omegas[i],
                     old.get(i),
                     table,
-                );
+                )
+                .metered(metered);
                 for j in 0..n {
                     if j != i {
                         c.add_sphere(
@@ -131,6 +138,9 @@ impl CpuSeqEngine {
                 }
                 c.add_boundaries(&self.params);
                 c.add_walls(&walls, &self.params, Some(loads));
+                if let Some(l) = c.take_ledger() {
+                    spent.merge(&l);
+                }
                 let (f, t, h, count) = c.finish();
                 if old.slots > 0 && count as usize > old.slots && overflow.is_none() {
                     overflow = Some((i, count));
@@ -143,6 +153,9 @@ impl CpuSeqEngine {
             }
             (force, hit)
         };
+        if let Some(l) = &mut self.ledger {
+            l.merge(&spent);
+        }
         self.tables.swap();
         self.servos
             .update(&walls, &self.loads, f64::from(self.params.dt));
@@ -252,6 +265,15 @@ impl Engine for CpuSeqEngine {
 
     fn wall_loads(&self) -> Vec<WallLoad> {
         self.loads.clone()
+    }
+
+    fn meter_energy(&mut self, from: Option<Ledger>) -> Result<(), Error> {
+        self.ledger = from;
+        Ok(())
+    }
+
+    fn ledger(&self) -> Option<Ledger> {
+        self.ledger
     }
 
     fn servos(&self) -> Option<Servos> {

@@ -642,6 +642,13 @@ impl PouringEngine {
         if added == 0 {
             return Ok(());
         }
+        // The books go on in the new engine, with what the new spheres
+        // bring.
+        let ledger = self.inner.ledger().map(|mut l| {
+            l.exchanged +=
+                crate::sim::contact::energy::energy_of(&state, have as usize.., &self.params);
+            l
+        });
         history.extend_empty(added as usize);
         // The new engine's first step is the pour's next: walls move on.
         let mut physics = self.params.clone();
@@ -651,6 +658,9 @@ impl PouringEngine {
             self.kind
                 .build_with_history(self.gpu.as_ref(), &physics, &state, Some(&history))?;
         inner.keep_last_good(self.keep);
+        if ledger.is_some() {
+            inner.meter_energy(ledger)?;
+        }
         self.inner = inner;
         Ok(())
     }
@@ -726,6 +736,17 @@ macro_rules! wrapping_engine {
 
             fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {
                 self.loads.clone()
+            }
+
+            fn meter_energy(
+                &mut self,
+                from: Option<crate::sim::contact::Ledger>,
+            ) -> Result<(), Error> {
+                self.inner.meter_energy(from)
+            }
+
+            fn ledger(&self) -> Option<crate::sim::contact::Ledger> {
+                self.inner.ledger()
             }
 
             fn servos(&self) -> Option<crate::sim::geometry::Servos> {

@@ -5,6 +5,7 @@
 //! renumbered. Read back once per look, never per step; rebuilt only when
 //! a sphere left. Each look's tallies are kept for the outlet log.
 
+use crate::sim::contact::energy::energy_of;
 use std::sync::Arc;
 
 use rand::SeedableRng;
@@ -178,6 +179,8 @@ impl OutletEngine {
     /// rebuilds the inner engine if anything did.
     fn look(&mut self) -> Result<(), Error> {
         let mut state = self.inner.read_state()?;
+        let ledger = self.inner.ledger();
+        let before = ledger.map(|_| energy_of(&state, 0.., &self.params));
         let (gone, moved, tallies) = outlet::apply(&self.outlets, &mut state, &mut self.rng);
         let step = self.first_step + self.steps_done;
         let any = tallies.iter().any(|t| t.count > 0);
@@ -201,6 +204,12 @@ impl OutletEngine {
             self.kind
                 .build_with_history(self.gpu.as_ref(), &physics, &state, Some(&history))?;
         inner.keep_last_good(self.keep);
+        // The books go on in the new engine, with what the outlets took out
+        // and put back.
+        if let (Some(mut l), Some(before)) = (ledger, before) {
+            l.exchanged += energy_of(&state, 0.., &self.params) - before;
+            inner.meter_energy(Some(l))?;
+        }
         self.inner = inner;
         Ok(())
     }

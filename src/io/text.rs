@@ -277,6 +277,16 @@ impl<R: BufRead> Lines<R> {
     }
 }
 
+/// A name as one CSV field: quoted when it holds a comma, a quote or a
+/// line break.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
 /// Splits a line into white-space separated fields.
 pub fn fields(line: &str) -> std::str::SplitAsciiWhitespace<'_> {
     line.split_ascii_whitespace()

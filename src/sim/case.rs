@@ -58,6 +58,7 @@ impl Case {
             &mut settings.run.wall_forces,
             &mut settings.run.walls_out,
             &mut settings.run.outlet_log,
+            &mut settings.run.thermo_out,
         ]
         .into_iter()
         .chain(meshes)

@@ -119,6 +119,29 @@ pub trait Engine {
         None
     }
 
+    /// Keeps the energy books from now on, starting from `from` (every
+    /// contact's spent energy and the walls' work,
+    /// [`super::contact::energy`]), or stops keeping them (`None`). Off by
+    /// default: it costs a little on every contact. An engine that cannot
+    /// keep them says so.
+    fn meter_energy(&mut self, from: Option<super::contact::Ledger>) -> Result<(), Error> {
+        if from.is_some() {
+            return Err(Error::InvalidInput(format!(
+                "the `{}` engine does not keep the energy books yet (the energy \
+                 dissipated by the contacts, the walls' work): run on cpu-seq or \
+                 cpu-grid for those columns",
+                self.name()
+            )));
+        }
+        Ok(())
+    }
+
+    /// The energy books: what [`Engine::meter_energy`] started them from
+    /// and everything since; `None` when they are not kept.
+    fn ledger(&self) -> Option<super::contact::Ledger> {
+        None
+    }
+
     /// What a checkpoint must keep beyond state and history ([`Resume`]);
     /// nothing by default.
     fn resume_data(&mut self) -> Result<Resume, Error> {

@@ -7,8 +7,10 @@
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::contact::cohesion::holds;
+use super::contact::energy::wall_work;
 use super::contact::{
-    Contact, History, contact_force, moving_wall_contact, sphere_contact, wall_contact,
+    Contact, History, Ledger, contact_force, contact_force_spent, moving_wall_contact,
+    sphere_contact, wall_contact,
 };
 use super::geometry::{Placed, WallLoad};
 use super::history::{GROUND, WALLS};
@@ -62,11 +64,19 @@ impl TableWrite<'_> {
     /// Stores `h` for `partner` in the next slot, if there is one.
     #[inline]
     pub fn push(&mut self, partner: u32, h: &History) {
+        self.push_held(partner, h, 0.0);
+    }
+
+    /// [`TableWrite::push`] with what the contact's springs hold
+    /// ([`crate::sim::contact::Spent::held`]) in the rolling entry's fourth
+    /// component (0 where no energy books are kept).
+    #[inline]
+    pub fn push_held(&mut self, partner: u32, h: &History, held: f32) {
         let k = self.count as usize;
         if k < self.ids.len() {
             self.ids[k] = partner;
             self.hist[2 * k] = h.tangential.extend(h.twist);
-            self.hist[2 * k + 1] = h.rolling.extend(0.0);
+            self.hist[2 * k + 1] = h.rolling.extend(held);
         }
         self.count += 1;
     }
@@ -101,6 +111,10 @@ pub struct SphereContacts<'a> {
     pub torque: Vec3,
     /// Whether it overlaps another sphere (detection's flag).
     pub hit: bool,
+    /// The energy books of this sphere's contacts, when kept
+    /// ([`SphereContacts::metered`]): a sphere–sphere contact counts half
+    /// (its partner computes the other half), a boundary or wall whole.
+    pub ledger: Option<Ledger>,
 }
 
 impl<'a> SphereContacts<'a> {
@@ -123,19 +137,47 @@ impl<'a> SphereContacts<'a> {
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
             hit: false,
+            ledger: None,
         }
     }
 
+    /// Keeps the energy books of the contacts added from now on
+    /// ([`SphereContacts::ledger`]).
+    pub fn metered(mut self, on: bool) -> Self {
+        self.ledger = on.then(Ledger::default);
+        self
+    }
+
     /// Adds contact `c` with `partner`, its history read and written;
-    /// returns the force and torque it put on this sphere.
+    /// returns the force and torque it put on this sphere, and the couple
+    /// of its rolling and twisting torques when the books are kept (zero
+    /// otherwise). `share`: what of its spent energy goes in the books.
     #[inline]
-    fn add(&mut self, partner: u32, c: &Contact, p: &SimParams, k: &PairCoeffs) -> (Vec3, Vec3) {
+    fn add(
+        &mut self,
+        partner: u32,
+        c: &Contact,
+        p: &SimParams,
+        k: &PairCoeffs,
+        share: f64,
+    ) -> (Vec3, Vec3, Vec3) {
         let mut h = self.old.find(partner);
-        let (f, t) = contact_force(c, p, k, &mut h);
+        let (f, t, couple) = match &mut self.ledger {
+            None => {
+                let (f, t) = contact_force(c, p, k, &mut h);
+                self.new.push(partner, &h);
+                (f, t, Vec3::ZERO)
+            }
+            Some(ledger) => {
+                let (f, t, couple, spent) = contact_force_spent(c, p, k, &mut h);
+                ledger.add(&spent, share);
+                self.new.push_held(partner, &h, spent.held);
+                (f, t, couple)
+            }
+        };
         self.force += f;
         self.torque += t;
-        self.new.push(partner, &h);
-        (f, t)
+        (f, t, couple)
     }
 
     /// Whether a contact with `partner` in tension (δ < 0, only under JKR
@@ -157,7 +199,7 @@ impl<'a> SphereContacts<'a> {
             }
             // The detection flag: touching, not held in tension.
             self.hit |= c.overlap >= 0.0;
-            self.add(id, &c, p, &k);
+            self.add(id, &c, p, &k, 0.5);
         }
     }
 
@@ -172,7 +214,7 @@ impl<'a> SphereContacts<'a> {
             if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
                 return;
             }
-            self.add(id, &c, p, &k);
+            self.add(id, &c, p, &k, 1.0);
         });
     }
 
@@ -198,7 +240,10 @@ impl<'a> SphereContacts<'a> {
                 if c.overlap < 0.0 && !self.holds(id, &c, p, &k) {
                     return;
                 }
-                let (f, tq) = self.add(id, &c, p, &k);
+                let (f, tq, couple) = self.add(id, &c, p, &k, 1.0);
+                if let Some(ledger) = &mut self.ledger {
+                    ledger.walls += wall_work(f, couple, moving, p.dt);
+                }
                 if let Some(loads) = loads.as_deref_mut() {
                     let l = &mut loads[placed.index as usize];
                     let (f, tq) = (f.as_dvec3(), tq.as_dvec3());
@@ -209,6 +254,26 @@ impl<'a> SphereContacts<'a> {
                 }
             });
         }
+    }
+
+    /// The energy books of this sphere's contacts, taken out (`None` where
+    /// none are kept), with the contacts of last step's table that opened
+    /// ([`Ledger::opened`]: half of a sphere's, whose partner counts the
+    /// other half; a wall's whole). Before [`SphereContacts::finish`].
+    pub fn take_ledger(&mut self) -> Option<Ledger> {
+        let mut ledger = self.ledger.take()?;
+        let written = &self.new.ids[..(self.new.count as usize).min(self.new.ids.len())];
+        for (k, id) in self.old.ids.iter().enumerate() {
+            if !written.contains(id) {
+                let share = if *id <= super::history::MAX_SPHERE_ID {
+                    0.5
+                } else {
+                    1.0
+                };
+                ledger.opened(self.old.hist[2 * k + 1].w, share);
+            }
+        }
+        Some(ledger)
     }
 
     /// Force, torque, sphere–sphere flag, and the number of contacts

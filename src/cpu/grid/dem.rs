@@ -7,6 +7,7 @@
 
 use super::pairs::Acc;
 use super::*;
+use crate::sim::contact::Ledger;
 use crate::sim::geometry::{Placed, WallLoad, sum_loads};
 
 /// What one `dem` step reads ([`CpuGridEngine::contacts_and_moves`]),
@@ -32,6 +33,8 @@ pub(super) struct DemPass<'a> {
     pub(super) old: TableSet<'a>,
     /// The walls of any shape at this step's time.
     pub(super) walls: &'a [Placed<'a>],
+    /// Whether the energy books are kept.
+    pub(super) metered: bool,
 }
 
 /// One block's rows of the state after the step, and its spheres' sums
@@ -80,7 +83,7 @@ impl DemPass<'_> {
         first: usize,
         rows: Rows<'_>,
         mut tables: Option<TableSetMut<'_>>,
-        loads: &mut [WallLoad],
+        (loads, spent): (&mut [WallLoad], &mut Ledger),
     ) -> PassOut {
         let params = self.params;
         let Rows {
@@ -113,6 +116,13 @@ impl DemPass<'_> {
             }
             let walls = chunk.walls.get(k).copied().unwrap_or(0);
             if f.w == 0.0 && !touches_boundary(p0, params) && !self.near_walls(p0, walls) {
+                if self.metered {
+                    // Its boundary contacts of last step, if any, opened.
+                    let old = self.old.get(i);
+                    for k in 0..old.ids.len() {
+                        spent.opened(old.hist[2 * k + 1].w, 1.0);
+                    }
+                }
                 continue;
             }
             let sum = PairSum {
@@ -127,7 +137,7 @@ impl DemPass<'_> {
             };
             let (p, v, w) = (&mut pos[k], &mut vel[k], &mut omg[k]);
             (*p, *v, *w) = (p0, self.vel[i], self.omg[i]);
-            let (h, count) = self.touching(i, sum, (p, v, w), table, (walls, loads));
+            let (h, count) = self.touching(i, sum, (p, v, w), table, (walls, loads, spent));
             hits[k] = u8::from(h);
             out.0 += u32::from(h);
             let slots = self.contact_slots;
@@ -249,14 +259,18 @@ impl DemPass<'_> {
         sum: PairSum,
         (p, v, w): (&mut Vec4, &mut Vec4, &mut Vec4),
         table: TableWrite<'_>,
-        (walls, loads): (u64, &mut [WallLoad]),
+        (walls, loads, spent): (u64, &mut [WallLoad], &mut Ledger),
     ) -> (bool, u32) {
         let params = self.params;
-        let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table);
+        let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table)
+            .metered(self.metered);
         (c.force, c.torque, c.hit) = (sum.force, sum.torque, sum.hit);
         c.add_boundaries(params);
         if walls != 0 {
             c.add_walls(self.walls_of(walls), params, Some(loads));
+        }
+        if let Some(l) = c.take_ledger() {
+            spent.merge(&l);
         }
         let (f, t, h, count) = c.finish();
         integrate_dem(p, v, w, f, t, params);
@@ -326,6 +340,7 @@ impl CpuGridEngine {
             },
             old,
             walls: &walls,
+            metered: self.ledger.is_some(),
         };
         let blocks = self
             .hits
@@ -343,38 +358,50 @@ impl CpuGridEngine {
             omg,
         };
         let none: PassOut = (0, None, false, true);
-        // With walls each block sums its own walls' loads, added up in
-        // block order after the pass, so the sums do not depend on the
-        // threads; without, nothing is collected (a step of a few spheres
-        // is a microsecond: an allocation would show).
+        // With walls or the energy books each block sums its own walls'
+        // loads and spent energy, added up in block order after the pass,
+        // so the sums do not depend on the threads; without, nothing is
+        // collected (a step of a few spheres is a microsecond: an
+        // allocation would show).
         let wall_count = walls.len();
-        let block =
-            |b: usize, r, t, loads: &mut [WallLoad]| pass.block(b * LIST_CHUNK, rows(r), t, loads);
-        let with_loads = |b: usize, r, t| {
-            let mut loads = vec![WallLoad::default(); wall_count];
-            (block(b, r, t, &mut loads), loads)
+        let metered = pass.metered;
+        let block = |b: usize, r, t, sums: (&mut [WallLoad], &mut Ledger)| {
+            pass.block(b * LIST_CHUNK, rows(r), t, sums)
         };
-        let (colliding, over, moved_far, finite) = match (slots > 0, wall_count > 0) {
+        let with_sums = |b: usize, r, t| {
+            let mut loads = vec![WallLoad::default(); wall_count];
+            let mut spent = Ledger::default();
+            (block(b, r, t, (&mut loads, &mut spent)), loads, spent)
+        };
+        let mut spent = Ledger::default();
+        let (colliding, over, moved_far, finite) = match (slots > 0, wall_count > 0 || metered) {
             (true, false) => blocks
                 .zip(new.par_blocks(LIST_CHUNK))
-                .map(|((b, r), t)| block(b, r, Some(t), &mut []))
+                .map(|((b, r), t)| block(b, r, Some(t), (&mut [], &mut Ledger::default())))
                 .reduce(|| none, merge),
             (false, false) => blocks
-                .map(|(b, r)| block(b, r, None, &mut []))
+                .map(|(b, r)| block(b, r, None, (&mut [], &mut Ledger::default())))
                 .reduce(|| none, merge),
             (history, true) => {
-                let outs: Vec<(PassOut, Vec<WallLoad>)> = if history {
+                type Out = (PassOut, Vec<WallLoad>, Ledger);
+                let outs: Vec<Out> = if history {
                     blocks
                         .zip(new.par_blocks(LIST_CHUNK))
-                        .map(|((b, r), t)| with_loads(b, r, Some(t)))
+                        .map(|((b, r), t)| with_sums(b, r, Some(t)))
                         .collect()
                 } else {
-                    blocks.map(|(b, r)| with_loads(b, r, None)).collect()
+                    blocks.map(|(b, r)| with_sums(b, r, None)).collect()
                 };
                 sum_loads(&mut self.loads, outs.iter().map(|o| &o.1[..]));
+                for o in &outs {
+                    spent.merge(&o.2);
+                }
                 outs.iter().map(|o| o.0).fold(none, merge)
             }
         };
+        if let Some(l) = &mut self.ledger {
+            l.merge(&spent);
+        }
         self.servos
             .update(&walls, &self.loads, f64::from(self.params.dt));
         self.tables.swap();

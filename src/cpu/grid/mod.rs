@@ -43,6 +43,7 @@ use lists::{LIST_CHUNK, ListChunk};
 use pairs::PairChunk;
 
 use crate::Error;
+use crate::sim::contact::Ledger;
 use crate::sim::history::{ContactHistory, ContactTables, TableSet, TableSetMut, retain_spheres};
 use crate::sim::integrate::{FreeMove, integrate_dem, integrate_sphere};
 use crate::sim::physics::{min_image, spheres_overlap};
@@ -124,6 +125,9 @@ pub struct CpuGridEngine {
     /// The law four contacts at a time, when the run's law fits
     /// (`lanes.rs`); `None`: one contact at a time.
     law: Option<lanes::Law>,
+    /// The energy books, when kept (the pairs then go one at a time, not
+    /// in lanes).
+    ledger: Option<Ledger>,
     /// Whether the lists must be rebuilt before the next use.
     stale: bool,
     /// How many times the lists were rebuilt.
@@ -214,6 +218,7 @@ impl CpuGridEngine {
             group: 1,
             far_pairs: 0,
             law,
+            ledger: None,
             stale: true,
             rebuilds: 0,
             finite: true,
@@ -608,6 +613,15 @@ impl Engine for CpuGridEngine {
             ids: Some(&self.ids),
         });
         Ok(())
+    }
+
+    fn meter_energy(&mut self, from: Option<Ledger>) -> Result<(), Error> {
+        self.ledger = from;
+        Ok(())
+    }
+
+    fn ledger(&self) -> Option<Ledger> {
+        self.ledger
     }
 
     fn wall_loads(&self) -> Vec<crate::sim::geometry::WallLoad> {

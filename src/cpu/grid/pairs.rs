@@ -12,7 +12,7 @@
 //! pair's b).
 //!
 //! A step computes every pair once ([`CpuGridEngine::pair_pass`]: the
-//! force on a, the torques on a and b, [`pair_force`]) and adds it at once
+//! force on a, the torques on a and b, [`pair_force`](crate::sim::contact::pair_force)) and adds it at once
 //! to both spheres' sums (`acc`; minus the force on b), in pair groups
 //! that no two tasks share, then each sphere adds its boundaries and moves
 //! (`dem.rs`): half the contact arithmetic of computing each side, no
@@ -32,7 +32,7 @@ use super::lanes::{Batch, LANES, Law};
 use super::*;
 use crate::sim::contact::cohesion::holds;
 use crate::sim::contact::{
-    Contact, History, PairCoeffs, contact_offset, pair_force, sphere_pair_at,
+    Contact, History, PairCoeffs, contact_offset, pair_force_spent, sphere_pair_at,
 };
 
 /// An entry of the lists whose pair is held by the partner's chunk (the
@@ -173,7 +173,7 @@ impl CpuGridEngine {
     /// Every pair of the lists once, its result added straight to both
     /// spheres' sums (`acc`): whether its spheres touch (or, under JKR,
     /// hold in tension), and if so the force on a, minus it on b, and the
-    /// torques on both ([`pair_force`]), its history updated (dropped when
+    /// torques on both ([`pair_force`](crate::sim::contact::pair_force)), its history updated (dropped when
     /// the contact has opened).
     ///
     /// The chunks are taken in groups of [`CpuGridEngine::group`] chunks,
@@ -192,6 +192,7 @@ impl CpuGridEngine {
         let m = self.group.max(1);
         self.far_pairs = 0;
         let span = m * LIST_CHUNK;
+        let metered = self.ledger.is_some();
         let pass = PairPass {
             params: &self.params,
             table: &self.params.pairs,
@@ -199,39 +200,53 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             history: self.tables.slots > 0,
-            law: self.law,
+            // The books are kept one contact at a time.
+            law: self.law.filter(|_| !metered),
         };
+        let mut spent = Ledger::default();
         for phase in 0..2 {
             let first = phase * span;
             if first >= n {
                 break;
             }
-            let far: Vec<Vec<(u32, Acc)>> = self.pairs[phase * m..]
+            let tasks: Vec<(Vec<(u32, Acc)>, Ledger)> = self.pairs[phase * m..]
                 .par_chunks_mut(2 * m)
                 .zip(self.acc[first..].par_chunks_mut(2 * span))
                 .enumerate()
                 .map(|(t, (pcs, acc))| {
                     let base = first + 2 * t * span;
                     let mut far = Vec::new();
+                    let mut spent = Ledger::default();
                     let held = pcs.len().min(m);
                     for (k, pc) in pcs[..held].iter_mut().enumerate() {
                         let chunk_first = base + k * LIST_CHUNK;
+                        let sums = (base, &mut *acc);
                         match &pass.law {
-                            Some(law) => {
-                                pass.chunk_lanes(law, chunk_first, pc, (base, acc), &mut far)
+                            Some(law) => pass.chunk_lanes(law, chunk_first, pc, sums, &mut far),
+                            None if metered => {
+                                pass.chunk::<true>(chunk_first, pc, sums, &mut far, &mut spent)
                             }
-                            None => pass.chunk(chunk_first, pc, (base, acc), &mut far),
+                            None => {
+                                pass.chunk::<false>(chunk_first, pc, sums, &mut far, &mut spent)
+                            }
                         }
                     }
-                    far
+                    (far, spent)
                 })
                 .collect();
-            self.far_pairs += far.iter().map(Vec::len).sum::<usize>();
-            for (b, [f, t]) in far.iter().flatten() {
-                let row = &mut self.acc[*b as usize];
-                row[0] += *f;
-                row[1] += *t;
+            self.far_pairs += tasks.iter().map(|t| t.0.len()).sum::<usize>();
+            for (far, task_spent) in &tasks {
+                for (b, [f, t]) in far {
+                    let row = &mut self.acc[*b as usize];
+                    row[0] += *f;
+                    row[1] += *t;
+                }
+                // In task order: the same sums for every thread count.
+                spent.merge(task_spent);
             }
+        }
+        if let Some(l) = &mut self.ledger {
+            l.merge(&spent);
         }
     }
 
@@ -320,14 +335,16 @@ struct Dest {
 impl PairPass<'_> {
     /// The pairs of the chunk of slots `first..` (`pc`), into the sums of
     /// slots `base..base + acc.len()`, b's share as a record in `far` when
-    /// its slot is outside them.
+    /// its slot is outside them; with `METER` each contact's spent energy
+    /// into `spent`.
     #[inline]
-    fn chunk(
+    fn chunk<const METER: bool>(
         &self,
         first: usize,
         pc: &mut PairChunk,
         (base, acc): (usize, &mut [Acc]),
         far: &mut Vec<(u32, Acc)>,
+        spent: &mut Ledger,
     ) {
         let (params, table, history) = (self.params, self.table, self.history);
         let (pos, vel, omg) = (self.pos, self.vel, self.omg);
@@ -356,6 +373,9 @@ impl PairPass<'_> {
                     (c.overlap >= 0.0 || held(&c, params, k, existed)).then_some((c, lb, k))
                 });
                 let Some((c, lb, k)) = contact else {
+                    if METER && history && live[q] {
+                        spent.opened(hist[q][1].w, 1.0);
+                    }
                     opened(history, (hist, live), q);
                     continue;
                 };
@@ -369,9 +389,13 @@ impl PairPass<'_> {
                 } else {
                     History::default()
                 };
-                let (f, ta, tb) = pair_force(&c, lb, params, k, &mut h);
+                let (f, ta, tb, used) = pair_force_spent(&c, lb, params, k, &mut h);
+                if METER {
+                    spent.add(&used, 1.0);
+                }
                 if history {
-                    hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(0.0)];
+                    let held = if METER { used.held } else { 0.0 };
+                    hist[q] = [h.tangential.extend(h.twist), h.rolling.extend(held)];
                     live[q] = true;
                 }
                 let touching = f32::from(u8::from(c.overlap >= 0.0));

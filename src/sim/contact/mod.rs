@@ -115,6 +115,7 @@ macro_rules! model_enum {
 
 pub mod cohesion;
 pub mod damping;
+pub mod energy;
 pub mod normal;
 pub mod pair;
 pub mod rolling;
@@ -123,6 +124,7 @@ pub mod twisting;
 
 pub use cohesion::CohesionModel;
 pub use damping::{DampingForm, DampingMode};
+pub use energy::{Ledger, Spent};
 pub use normal::{Normal, NormalModel};
 pub use pair::{MAX_MATERIALS, PairCoeffs, PairTable};
 pub use tangential::TangentialModel;
@@ -326,6 +328,32 @@ pub fn moving_wall_contact(
 /// pair is `k`, history `h` updated.
 #[inline]
 pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) -> (Vec3, Vec3) {
+    let (force, torque, _) = contact_force_parts(c, p, k, h);
+    (force, torque)
+}
+
+/// [`contact_force`] and what the energy ledger needs: the couple (the
+/// rolling and twisting torques, which a moving wall works against) and
+/// the energy the contact's dissipative parts took out this step.
+#[inline]
+pub fn contact_force_spent(
+    c: &Contact,
+    p: &SimParams,
+    k: &PairCoeffs,
+    h: &mut History,
+) -> (Vec3, Vec3, Vec3, Spent) {
+    let (force, torque, parts) = contact_force_parts(c, p, k, h);
+    let couple = parts.rolling.unwrap_or(Vec3::ZERO) + parts.twisting.unwrap_or(Vec3::ZERO);
+    (force, torque, couple, parts.spent)
+}
+
+#[inline(always)]
+fn contact_force_parts(
+    c: &Contact,
+    p: &SimParams,
+    k: &PairCoeffs,
+    h: &mut History,
+) -> (Vec3, Vec3, Parts) {
     let parts = contact_parts(c, p, k, h);
     let mut torque = parts.n_ft * -c.lever;
     if let Some(t) = parts.rolling {
@@ -334,7 +362,7 @@ pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History
     if let Some(t) = parts.twisting {
         torque += t;
     }
-    (parts.force, torque)
+    (parts.force, torque, parts)
 }
 
 /// A sphere–sphere contact computed once for both spheres: the force and
@@ -352,6 +380,20 @@ pub fn pair_force(
     k: &PairCoeffs,
     h: &mut History,
 ) -> (Vec3, Vec3, Vec3) {
+    let (f, ta, tb, _) = pair_force_spent(c, lever_b, p, k, h);
+    (f, ta, tb)
+}
+
+/// [`pair_force`] and the energy the contact's dissipative parts took out
+/// this step.
+#[inline(always)]
+pub fn pair_force_spent(
+    c: &Contact,
+    lever_b: f32,
+    p: &SimParams,
+    k: &PairCoeffs,
+    h: &mut History,
+) -> (Vec3, Vec3, Vec3, Spent) {
     let parts = contact_parts(c, p, k, h);
     let mut ta = parts.n_ft * -c.lever;
     let mut tb = parts.n_ft * -lever_b;
@@ -363,17 +405,20 @@ pub fn pair_force(
         ta += t;
         tb += -t;
     }
-    (parts.force, ta, tb)
+    (parts.force, ta, tb, parts.spent)
 }
 
 /// What [`contact_force`] and [`pair_force`] put together: the force on
-/// the receiver, n × Ft (its tangential torque over minus its lever), and
-/// the rolling and twisting torques where the pair has them.
+/// the receiver, n × Ft (its tangential torque over minus its lever), the
+/// rolling and twisting torques where the pair has them, and the energy
+/// the dissipative parts took out (dropped, unused, where no ledger is
+/// kept: the functions are inlined).
 struct Parts {
     force: Vec3,
     n_ft: Vec3,
     rolling: Option<Vec3>,
     twisting: Option<Vec3>,
+    spent: Spent,
 }
 
 #[inline(always)]
@@ -383,21 +428,45 @@ fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) ->
     let vt = c.v_rel - c.n * vn - c.w_rel.cross(c.n);
     let fn_abs = normal.load;
     let (kt, gamma_t) = tangential::tangential_coefficients(c, p, k, normal.radius);
-    let ft = match p.tangential_model() {
-        TangentialModel::Viscous => tangential::tangential_viscous(vt, fn_abs, gamma_t, k),
-        TangentialModel::History => {
-            tangential::tangential_history(c.n, vt, fn_abs, kt, gamma_t, p, k, &mut h.tangential)
+    // Half the step's change of the slip velocity per newton of the
+    // tangential force, as far as that force alone changes it: 7/2 over m*
+    // (a solid sphere's tangential mass, its spin included), × dt/2.
+    let kick = 1.75 * p.dt / c.m_eff;
+    let (ft, [tangential, friction, held]) = match p.tangential_model() {
+        TangentialModel::Viscous => {
+            tangential::tangential_viscous_spent(vt, fn_abs, gamma_t, k, (p.dt, kick))
         }
+        TangentialModel::History => tangential::tangential_history_spent(
+            c.n,
+            vt,
+            fn_abs,
+            kt,
+            gamma_t,
+            p,
+            k,
+            &mut h.tangential,
+            kick,
+        ),
     };
     let rolling = (k.rolling_friction > 0.0)
-        .then(|| rolling::rolling_resistance(c, &normal, p, k, &mut h.rolling));
+        .then(|| rolling::rolling_resistance_spent(c, &normal, p, k, &mut h.rolling));
     let twisting = (k.twisting_friction > 0.0)
-        .then(|| twisting::twisting_resistance(c, &normal, kt, gamma_t, p, k, &mut h.twist));
+        .then(|| twisting::twisting_resistance_spent(c, &normal, kt, gamma_t, p, k, &mut h.twist));
     Parts {
         force: c.n * normal.force + ft,
         n_ft: c.n.cross(ft),
-        rolling,
-        twisting,
+        rolling: rolling.map(|r| r.0),
+        twisting: twisting.map(|t| t.0),
+        spent: Spent {
+            // The dashpot on vn half way through the step, as far as the
+            // normal force changes it: vn + Fn·dt/(2m*).
+            normal: -normal.dashpot * (vn + normal.force * (0.5 * p.dt / c.m_eff)) * p.dt,
+            tangential,
+            friction,
+            rolling: rolling.map_or(0.0, |r| r.1),
+            twisting: twisting.map_or(0.0, |t| t.1),
+            held: held + rolling.map_or(0.0, |r| r.2) + twisting.map_or(0.0, |t| t.2),
+        },
     }
 }
 

@@ -32,6 +32,10 @@ pub struct Normal {
     /// What caps friction, rolling and twisting: |Fn|, or with cohesion
     /// [`super::cohesion::cohesive_force`]'s load, N.
     pub load: f32,
+    /// The dashpot's part of `force`, N (what it adds to the elastic
+    /// part, as the damping mode says): the energy ledger's normal
+    /// damping (`super::energy`).
+    pub dashpot: f32,
 }
 
 /// Elastic force, secant stiffness, dashpot stiffness and contact radius
@@ -73,11 +77,13 @@ pub fn normal_force(c: &Contact, p: &SimParams, k: &PairCoeffs) -> Normal {
     let (elastic, kn, kd, radius) = normal_elastic(c, p, k);
     let gamma = damping_coefficient(k.damping, p, kd, c.m_eff);
     let vn = c.v_rel.dot(c.n);
-    let (force, load) = cohesive_force(normal_dashpot(elastic, gamma, vn, p), elastic, c, p, k);
+    let damped = normal_dashpot(elastic, gamma, vn, p);
+    let (force, load) = cohesive_force(damped, elastic, c, p, k);
     Normal {
         force,
         stiffness: kn,
         radius,
         load,
+        dashpot: damped - elastic,
     }
 }

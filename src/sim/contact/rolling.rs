@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 
-use super::tangential::{back_solve, cap_force, rotate_into_plane};
+use super::tangential::{back_solve, cap_force, rotate_into_plane, slip_loss};
 use super::{Contact, Normal, PairCoeffs};
 use crate::sim::SimParams;
 
@@ -23,6 +23,20 @@ pub fn rolling_resistance(
     k: &PairCoeffs,
     hr: &mut Vec3,
 ) -> Vec3 {
+    rolling_resistance_spent(c, normal, p, k, hr).0
+}
+
+/// [`rolling_resistance`], the energy it took out this step, J (the
+/// dashpot's γr·|vr|²·dt while it sticks, [`slip_loss`] when it slips),
+/// and what its spring holds after the step, ½·kr·|hr'|².
+#[inline(always)]
+pub fn rolling_resistance_spent(
+    c: &Contact,
+    normal: &Normal,
+    p: &SimParams,
+    k: &PairCoeffs,
+    hr: &mut Vec3,
+) -> (Vec3, f32, f32) {
     let v_roll = c.rel_rot.cross(c.n) * c.r_eff;
     let kr = if k.rolling_stiffness > 0.0 {
         k.rolling_stiffness
@@ -32,10 +46,17 @@ pub fn rolling_resistance(
     let spring = rotate_into_plane(*hr, c.n) + v_roll * p.dt;
     let trial = spring * -kr - v_roll * k.rolling_damping;
     let (force, slipped) = cap_force(trial, k.rolling_friction * normal.load);
+    let before = hr.dot(*hr);
     *hr = if slipped {
         back_solve(force, v_roll, k.rolling_damping, kr)
     } else {
         spring
     };
-    c.n.cross(force) * c.r_eff
+    let after = hr.dot(*hr);
+    let spent = if slipped {
+        slip_loss(force.dot(v_roll), kr, before, after, p.dt)
+    } else {
+        k.rolling_damping * v_roll.dot(v_roll) * p.dt
+    };
+    (c.n.cross(force) * c.r_eff, spent, 0.5 * kr * after)
 }

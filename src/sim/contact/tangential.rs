@@ -90,6 +90,31 @@ pub fn tangential_viscous(vt: Vec3, fn_abs: f32, gamma_t: f32, k: &PairCoeffs) -
     cap_force(vt * -gamma_t, k.friction * fn_abs).0
 }
 
+/// [`tangential_viscous`] and the energy it took out in a step of `dt`,
+/// J, as (damping, slip, held): the work −Ft·v̄t·dt, the dashpot's while
+/// the cap does not hold, the slider's when it does; no spring holds any.
+/// v̄t = vt + `kick`·Ft is the slip velocity half way through the step,
+/// as far as this force changes it ([`super::energy`]).
+#[inline(always)]
+pub fn tangential_viscous_spent(
+    vt: Vec3,
+    fn_abs: f32,
+    gamma_t: f32,
+    k: &PairCoeffs,
+    (dt, kick): (f32, f32),
+) -> (Vec3, [f32; 3]) {
+    let (force, slipped) = cap_force(vt * -gamma_t, k.friction * fn_abs);
+    let work = -force.dot(vt + force * kick) * dt;
+    (
+        force,
+        if slipped {
+            [0.0, work, 0.0]
+        } else {
+            [work, 0.0, 0.0]
+        },
+    )
+}
+
 /// The tangential spring with history `h` (updated in place): rotate,
 /// accumulate vt·dt, Ft = −kt·h − γt·vt, cap at μ·|Fn| and back-solve h on
 /// slip.
@@ -105,15 +130,60 @@ pub fn tangential_history(
     k: &PairCoeffs,
     h: &mut Vec3,
 ) -> Vec3 {
+    tangential_history_spent(n, vt, fn_abs, kt, gamma_t, p, k, h, 0.0).0
+}
+
+/// [`tangential_history`] and the energy it took out this step, J, as
+/// (damping, slip, held): while the contact sticks the dashpot's
+/// γt·vt·v̄t·dt; when it slips the work of the capped force on the slip,
+/// −Ft·v̄t·dt, plus what the spring gave up, ½·kt·(|h|² − |h'|²) at this
+/// step's kt; and what the spring holds after the step, ½·kt·|h'|².
+/// v̄t = vt + `kick`·Ft is the slip velocity half way through the step,
+/// as far as this force changes it ([`super::energy`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn tangential_history_spent(
+    n: Vec3,
+    vt: Vec3,
+    fn_abs: f32,
+    kt: f32,
+    gamma_t: f32,
+    p: &SimParams,
+    k: &PairCoeffs,
+    h: &mut Vec3,
+    kick: f32,
+) -> (Vec3, [f32; 3]) {
     let spring = rotate_into_plane(*h, n) + vt * p.dt;
     let trial = spring * -kt - vt * gamma_t;
     let (force, slipped) = cap_force(trial, k.friction * fn_abs);
+    let before = *h;
     *h = if slipped {
         back_solve(force, vt, gamma_t, kt)
     } else {
         spring
     };
-    force
+    let after = h.dot(*h);
+    let mid = vt + force * kick;
+    let spent = if slipped {
+        [
+            0.0,
+            slip_loss(force.dot(mid), kt, before.dot(before), after, p.dt),
+        ]
+    } else {
+        [gamma_t * vt.dot(mid) * p.dt, 0.0]
+    };
+    (force, [spent[0], spent[1], 0.5 * kt * after])
+}
+
+/// The energy a spring–dashpot–slider takes out in a step of `dt` in which
+/// it slips: the work of its capped force on the slip, −F·v·dt (`force_dot_v`
+/// = F·v), plus what
+/// the spring of stiffness `k` gave up, ½k·(|h|² − |h'|²) (`h2`, `h2_after`
+/// the squared displacements before and after). Shared by the tangential,
+/// rolling and twisting springs.
+#[inline(always)]
+pub fn slip_loss(force_dot_v: f32, k: f32, h2: f32, h2_after: f32, dt: f32) -> f32 {
+    -force_dot_v * dt + 0.5 * k * (h2 - h2_after)
 }
 
 #[cfg(test)]

@@ -26,6 +26,23 @@ pub fn twisting_resistance(
     k: &PairCoeffs,
     twist: &mut f32,
 ) -> Vec3 {
+    twisting_resistance_spent(c, normal, kt, gamma_t, p, k, twist).0
+}
+
+/// [`twisting_resistance`], the energy it took out this step, J (the
+/// dashpot's γ·rate²·dt while it sticks, the slip loss
+/// [`super::tangential::slip_loss`] when it slips), and what its spring
+/// holds after the step, ½·ktw·θ'².
+#[inline(always)]
+pub fn twisting_resistance_spent(
+    c: &Contact,
+    normal: &Normal,
+    kt: f32,
+    gamma_t: f32,
+    p: &SimParams,
+    k: &PairCoeffs,
+    twist: &mut f32,
+) -> (Vec3, f32, f32) {
     let a2 = normal.radius * normal.radius;
     let ktw = if k.twisting_stiffness > 0.0 {
         k.twisting_stiffness
@@ -41,17 +58,25 @@ pub fn twisting_resistance(
     let spring = *twist + rate * p.dt;
     let trial = -ktw * spring - gamma * rate;
     let limit = k.twisting_friction * normal.radius * normal.load;
-    let torque = if trial.abs() > limit {
+    let before = *twist;
+    let (torque, spent) = if trial.abs() > limit {
         let capped = limit.copysign(trial);
         *twist = if ktw > 0.0 {
             -(capped + gamma * rate) / ktw
         } else {
             0.0
         };
-        capped
+        let loss = super::tangential::slip_loss(
+            capped * rate,
+            ktw,
+            before * before,
+            *twist * *twist,
+            p.dt,
+        );
+        (capped, loss)
     } else {
         *twist = spring;
-        trial
+        (trial, gamma * rate * rate * p.dt)
     };
-    c.n * torque
+    (c.n * torque, spent, 0.5 * ktw * *twist * *twist)
 }

@@ -132,6 +132,12 @@ pub struct RunSection {
     /// `--outlet-every`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub outlet_every: Option<u32>,
+    /// `--thermo`, steps between rows of the time series.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thermo: Option<u32>,
+    /// `--thermo-out` (relative to the case file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thermo_out: Option<std::path::PathBuf>,
 }
 is_empty!(RunSection);
 

@@ -1,0 +1,11 @@
+//! What a run measures beyond its state: the time series of energies,
+//! energy books and contacts (`thermo.rs`), from the census of a state's
+//! contacts (`census.rs`). Works from what any engine reads back (state,
+//! history, energy books, wall loads), so every engine gives the same
+//! columns.
+
+pub mod census;
+pub mod thermo;
+
+pub use census::{Census, census};
+pub use thermo::{Thermo, ThermoRow};
