@@ -6,8 +6,10 @@ mod common;
 
 use glam::{Vec3, Vec4};
 use jostle::engines::EngineKind;
+use jostle::measure::{Thermo, ThermoRow};
 use jostle::sim::DampingMode;
 use jostle::sim::analytic::linear_restitution;
+use jostle::sim::contact::Ledger;
 use jostle::sim::{ParticleState, SimParams, Tolerance, compare_states};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -132,4 +134,244 @@ fn gpu_brute_agrees_with_cpu_seq_under_dem() {
         .filter(|(x, y)| (x.x - y.x).abs() > 1e-3)
         .count();
     assert!(moved > 50, "only {moved} spheres were pushed sideways");
+}
+
+/// The energy books (`sim::contact::energy`) of a run of `case` (a case
+/// file's text) on `kind` for `steps` steps of `spheres`, one thermo row
+/// every `every` steps.
+fn books(kind: EngineKind, case: &str, spheres: u32, steps: u32, every: u32) -> Thermo {
+    let case = jostle::sim::case::Case::parse(case, std::path::Path::new("books.toml")).unwrap();
+    let physics = case.settings.physics().unwrap();
+    let spec = case.settings.scene(spheres).unwrap();
+    let (mut engine, _) = kind.build_scene(None, &physics, &spec).unwrap();
+    engine.meter_energy(Some(Ledger::default())).unwrap();
+    let mut thermo = Thermo::new(&physics);
+    thermo.sample(engine.as_mut(), &physics, 0).unwrap();
+    for k in 1..=steps / every {
+        engine.run(every).unwrap();
+        thermo
+            .sample(engine.as_mut(), &physics, u64::from(k * every))
+            .unwrap();
+    }
+    thermo
+}
+
+/// Beads poured into a drum that turns once a second: hooke normal,
+/// Cundall–Strack spring, rolling resistance, every dashpot.
+const DRUM: &str = r#"
+[scene]
+kind = "pour"
+radius = 0.004
+pour_rate = 1000.0
+pour_width = 0.05
+seed = 7
+
+[model]
+response = "dem"
+normal = "hooke"
+tangential = "history"
+damping_form = "ratio"
+dt = 1e-5
+
+[material]
+density = 2500.0
+stiffness = 2000.0
+damping = 0.2
+tangential_damping = 0.2
+friction = 0.5
+rolling_friction = 0.02
+
+[boundaries]
+ground = 0.0
+
+[[walls]]
+name = "drum"
+shape = "cylinder"
+centre = [0.0, 0.065, 0.0]
+axis = [0.0, 0.0, 1.0]
+radius = 0.06
+span = [-0.02, 0.02]
+rotate = { point = [0.0, 0.065, 0.0], axis = [0.0, 0.0, 1.0], period = 1.0 }
+"#;
+
+/// Energy is neither made nor lost in the books: spheres poured into a
+/// turning drum (new spheres bring their energy, the drum works on them,
+/// every dashpot and slider spends) keep kinetic + potential + elastic +
+/// dissipated − the drum's work − what the new spheres brought equal to
+/// the start's within 1% of the energy in play at every row, on both
+/// engines that keep the books. (The rest is the first-order integrator's
+/// own error, which halves with dt: the guide's analysis chapter.)
+#[test]
+fn the_energy_books_balance_as_spheres_pour_into_a_turning_drum() {
+    for kind in [EngineKind::CpuSeq, EngineKind::CpuGrid] {
+        let thermo = books(kind, DRUM, 150, 36_000, 4000);
+        let rows = thermo.rows();
+        let start = rows[0].balance().unwrap();
+        let last = rows.last().unwrap();
+        let books = last.ledger.unwrap();
+        let in_play = start + books.exchanged + books.walls;
+        for r in rows {
+            let err = r.balance().unwrap() - start;
+            assert!(
+                err.abs() <= 0.01 * in_play,
+                "{}: step {}: the balance moved {err:.3e} J of {in_play:.3e} J in play",
+                kind.name(),
+                r.step
+            );
+        }
+        assert_eq!(last.n, 150, "{}: every sphere poured", kind.name());
+        assert!(
+            last.contacts > 50,
+            "{}: a bed formed: {last:?}",
+            kind.name()
+        );
+        for (what, v) in [
+            ("the drum's work", books.walls),
+            ("the poured spheres' energy", books.exchanged),
+            ("normal damping", books.normal),
+            ("tangential damping", books.tangential),
+            ("friction", books.friction),
+            ("rolling", books.rolling),
+        ] {
+            assert!(v > 0.001 * in_play, "{}: {what} is {v:.3e} J", kind.name());
+        }
+        assert_eq!(
+            books.twisting,
+            0.0,
+            "{}: no twisting resistance",
+            kind.name()
+        );
+        // Hooke's tangential stiffness is constant: no stiffening (rounding).
+        assert!(books.stiffening.abs() < 1e-6 * in_play, "{books:?}");
+    }
+}
+
+/// A jittered lattice settling on the ground, every mechanism on but those
+/// `off` names.
+fn settling(off: &str) -> String {
+    let line = |key: &str, on: &str| {
+        if off == key {
+            format!("{key} = 0.0\n")
+        } else {
+            format!("{key} = {on}\n")
+        }
+    };
+    format!(
+        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = 3\n\n[model]\nresponse = \"dem\"\n\
+         tangential = \"history\"\ndamping_form = \"ratio\"\ndamping_mode = \"always\"\n\
+         dt = 2e-5\n\n[material]\ndensity = 2500.0\nstiffness = 5000.0\n{}{}{}{}{}",
+        line("damping", "0.3"),
+        line("tangential_damping", "0.3"),
+        line("friction", "0.5"),
+        line("rolling_friction", "0.05"),
+        line("twisting_friction", "0.05"),
+    )
+}
+
+/// Each term of the books is zero when its mechanism is off, and only
+/// then; and cpu-seq and cpu-grid keep the same books (the same
+/// arithmetic, summed in another order: within 10⁻³ of the energy in play
+/// while the bed settles).
+#[test]
+fn each_mechanism_switched_off_spends_nothing_and_both_engines_agree() {
+    let spent = |r: &ThermoRow| {
+        let l = r.ledger.unwrap();
+        [l.normal, l.tangential, l.friction, l.rolling, l.twisting]
+    };
+    let names = ["normal", "tangential", "friction", "rolling", "twisting"];
+    let on = books(EngineKind::CpuGrid, &settling(""), 216, 3000, 1000);
+    for (name, v) in names.iter().zip(spent(on.rows().last().unwrap())) {
+        assert!(v > 0.0, "{name}: {v}");
+    }
+    for (k, key) in [
+        "damping",
+        "tangential_damping",
+        "friction",
+        "rolling_friction",
+        "twisting_friction",
+    ]
+    .iter()
+    .enumerate()
+    {
+        for kind in [EngineKind::CpuSeq, EngineKind::CpuGrid] {
+            let thermo = books(kind, &settling(key), 216, 3000, 1000);
+            let row = thermo.rows().last().unwrap();
+            let last = spent(row);
+            let others = last.iter().enumerate().filter(|(j, _)| *j != k);
+            // Without friction nothing sticks: no tangential damping
+            // either, and the friction term is minus what the springs the
+            // back-solve sets against the dashpots hold (given back as the
+            // contacts open): nothing is spent, to rounding.
+            match *key {
+                "friction" => {
+                    assert_eq!(last[1], 0.0, "{}: {last:?}", kind.name());
+                    let net = last[2] + row.elastic.tangential;
+                    assert!(
+                        net.abs() < 1e-6 * last[0],
+                        "{}: {net:e}: {row:?}",
+                        kind.name()
+                    );
+                    assert!(row.elastic.tangential > 0.0, "{}: {row:?}", kind.name());
+                }
+                _ => assert_eq!(last[k], 0.0, "{} {key} off: {last:?}", kind.name()),
+            }
+            // Every other mechanism spends. (Friction's term can be
+            // negative: on slip the back-solve stores the dashpot's force in
+            // the spring, which the dashpot spends later; the tangential
+            // model's two terms together are positive.)
+            for (j, v) in others {
+                match (*key, j) {
+                    // Without friction nothing turns the spheres: no
+                    // rolling or twisting either.
+                    ("friction", 1 | 3 | 4) => {}
+                    (_, 2) => {
+                        assert!(*v != 0.0, "{} {key} off: friction: {last:?}", kind.name());
+                        assert!(v + last[1] > 0.0, "{} {key} off: {last:?}", kind.name());
+                    }
+                    _ => assert!(
+                        *v > 0.0,
+                        "{} {key} off: {} spends: {last:?}",
+                        kind.name(),
+                        names[j]
+                    ),
+                }
+            }
+        }
+    }
+    let seq = books(EngineKind::CpuSeq, &settling(""), 216, 3000, 1000);
+    let scale = seq.rows()[0].held();
+    for (a, b) in seq.rows().iter().zip(on.rows()) {
+        let (va, vb) = (Thermo::values(a), Thermo::values(b));
+        for ((name, x), y) in seq.columns().iter().zip(&va).zip(&vb) {
+            let tol = match name.as_str() {
+                "contacts" | "wall_contacts" => 0.02 * x.max(1.0),
+                "coordination" | "max_overlap" => 0.02 * x.abs().max(1e-3),
+                "px" | "py" | "pz" => 1e-3 * scale.sqrt(),
+                _ => 1e-3 * scale,
+            };
+            assert!(
+                (x - y).abs() <= tol,
+                "step {}: {name}: cpu-seq {x}, cpu-grid {y}",
+                a.step
+            );
+        }
+    }
+}
+
+/// The GPU engines keep no books yet, and say which engines do.
+#[test]
+fn an_engine_without_energy_books_says_which_engines_keep_them() {
+    let ctx = common::gpu();
+    let start = state(&[(Vec3::new(0.0, 0.2, 0.0), 0.1, Vec3::ZERO)]);
+    for kind in [EngineKind::GpuBrute, EngineKind::GpuGrid] {
+        let mut e = kind
+            .build(Some(&ctx), dem(SimParams::default()), &start)
+            .unwrap();
+        let err = e
+            .meter_energy(Some(Ledger::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("cpu-seq") && err.contains("cpu-grid"), "{err}");
+        assert!(e.ledger().is_none());
+    }
 }

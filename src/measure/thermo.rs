@@ -67,11 +67,12 @@ impl ThermoRow {
     }
 
     /// The balance: what is held, plus what was dissipated, less what the
-    /// walls and the spheres added or removed brought in; constant up to
-    /// the integrator's error where the books are kept.
+    /// walls, the spheres added or removed and the Mindlin springs'
+    /// stiffening brought in; constant up to the integrator's error where
+    /// the books are kept.
     pub fn balance(&self) -> Option<f64> {
         self.ledger
-            .map(|l| self.held() + l.dissipated() - l.walls - l.exchanged)
+            .map(|l| self.held() + l.dissipated() - l.walls - l.exchanged - l.stiffening)
     }
 }
 
@@ -272,6 +273,7 @@ impl Thermo {
             "dissipated_rolling",
             "dissipated_twisting",
             "wall_work",
+            "stiffening",
             "exchanged",
             "balance",
             "contacts",
@@ -314,6 +316,7 @@ impl Thermo {
             books(|l| l.rolling),
             books(|l| l.twisting),
             books(|l| l.walls),
+            books(|l| l.stiffening),
             books(|l| l.exchanged),
             row.balance().unwrap_or(f64::NAN),
             row.contacts as f64,
@@ -348,7 +351,7 @@ impl Thermo {
                 .enumerate()
                 .map(|(k, v)| match k {
                     _ if v.is_nan() => String::new(),
-                    0 | 2 | 18 | 19 => format!("{v}"),
+                    0 | 2 | 19 | 20 => format!("{v}"),
                     _ => format!("{v:.9e}"),
                 })
                 .collect();

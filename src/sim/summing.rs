@@ -32,6 +32,24 @@ impl TableRead<'_> {
         self.ids.contains(&partner)
     }
 
+    /// [`TableRead::find`] and what the contact's tangential spring held
+    /// after the last step where the energy books are kept (the rolling
+    /// entry's fourth component; 0 when it is new).
+    #[inline]
+    pub fn find_held(&self, partner: u32) -> (History, f32) {
+        for (k, &id) in self.ids.iter().enumerate() {
+            if id == partner {
+                let h = History {
+                    tangential: self.hist[2 * k].xyz(),
+                    rolling: self.hist[2 * k + 1].xyz(),
+                    twist: self.hist[2 * k].w,
+                };
+                return (h, self.hist[2 * k + 1].w);
+            }
+        }
+        (History::default(), 0.0)
+    }
+
     /// The history of the contact with `partner`, zero when it is new.
     #[inline]
     pub fn find(&self, partner: u32) -> History {
@@ -67,7 +85,7 @@ impl TableWrite<'_> {
         self.push_held(partner, h, 0.0);
     }
 
-    /// [`TableWrite::push`] with what the contact's springs hold
+    /// [`TableWrite::push`] with what the contact's tangential spring holds
     /// ([`crate::sim::contact::Spent::held`]) in the rolling entry's fourth
     /// component (0 where no energy books are kept).
     #[inline]
@@ -161,15 +179,16 @@ impl<'a> SphereContacts<'a> {
         k: &PairCoeffs,
         share: f64,
     ) -> (Vec3, Vec3, Vec3) {
-        let mut h = self.old.find(partner);
         let (f, t, couple) = match &mut self.ledger {
             None => {
+                let mut h = self.old.find(partner);
                 let (f, t) = contact_force(c, p, k, &mut h);
                 self.new.push(partner, &h);
                 (f, t, Vec3::ZERO)
             }
             Some(ledger) => {
-                let (f, t, couple, spent) = contact_force_spent(c, p, k, &mut h);
+                let (mut h, held) = self.old.find_held(partner);
+                let (f, t, couple, spent) = contact_force_spent(c, p, k, &mut h, held);
                 ledger.add(&spent, share);
                 self.new.push_held(partner, &h, spent.held);
                 (f, t, couple)

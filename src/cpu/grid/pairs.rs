@@ -389,7 +389,8 @@ impl PairPass<'_> {
                 } else {
                     History::default()
                 };
-                let (f, ta, tb, used) = pair_force_spent(&c, lb, params, k, &mut h);
+                let held = if METER { hist[q][1].w } else { 0.0 };
+                let (f, ta, tb, used) = pair_force_spent(&c, lb, params, k, &mut h, held);
                 if METER {
                     spent.add(&used, 1.0);
                 }

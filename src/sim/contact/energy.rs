@@ -16,8 +16,11 @@
 //!   plus what the spring gave up ([`super::tangential::slip_loss`]; the
 //!   viscous model: −Ft·vt·dt while the cap holds it);
 //! - **rolling**, **twisting**: the same for their springs;
-//! - when a contact opens, what its springs still held is counted as
-//!   friction ([`Ledger::opened`]).
+//! - when a contact opens, what its tangential spring still held is
+//!   counted as friction ([`Ledger::opened`]);
+//! - hertz's tangential stiffness kt = 8G*a changes with the overlap, so
+//!   its spring gains or loses energy with no work done while it sticks:
+//!   the books keep that apart ([`Spent::stiffening`]).
 //!
 //! Each is zero when its mechanism is off (no dashpot, no friction limit
 //! reached, no rolling or twisting resistance). The velocities are those
@@ -40,11 +43,15 @@ pub struct Spent {
     pub friction: f32,
     pub rolling: f32,
     pub twisting: f32,
-    /// ½k·|h|² of the springs after the step, J: kept in the contact's
-    /// history (the rolling entry's fourth component) while the books are
-    /// kept, and counted as friction when the contact opens
-    /// ([`Ledger::opened`]).
+    /// ½kt·|h|² of the tangential spring after the step, J: kept in the
+    /// contact's history (the rolling entry's fourth component) while the
+    /// books are kept, for the next step's slip, and counted as friction
+    /// when the contact opens ([`Ledger::opened`]).
     pub held: f32,
+    /// What the tangential spring gained while it stuck from its stiffness
+    /// changing with the overlap (hertz's kt = 8G*a; zero for hooke), J:
+    /// Mindlin's spring is not conservative, and the books say by how much.
+    pub stiffening: f32,
 }
 
 /// A run's energy books so far, J: the energy dissipated by each
@@ -59,6 +66,8 @@ pub struct Ledger {
     pub twisting: f64,
     /// Work of the walls of any shape on the spheres ([`wall_work`]).
     pub walls: f64,
+    /// [`Spent::stiffening`] summed, J.
+    pub stiffening: f64,
     /// What spheres put in or taken out of the run brought, J (their
     /// kinetic and potential energy, [`energy_of`]): a pour's new spheres
     /// add theirs; an outlet's removed spheres take theirs away and its
@@ -77,11 +86,14 @@ impl Ledger {
         self.friction += f64::from(s.friction) * share;
         self.rolling += f64::from(s.rolling) * share;
         self.twisting += f64::from(s.twisting) * share;
+        self.stiffening += f64::from(s.stiffening) * share;
     }
 
-    /// A contact with history has opened: what its springs held
+    /// A contact with history has opened: what its tangential spring held
     /// ([`Spent::held`], `share` of it) is lost, counted as friction (as
-    /// the load goes to zero the springs slip free).
+    /// the load goes to zero the spring slips free). (What the rolling and
+    /// twisting springs held is not counted: their stiffness scales with
+    /// μr² and the contact radius, so it is small.)
     #[inline]
     pub fn opened(&mut self, held: f32, share: f64) {
         self.friction += f64::from(held) * share;
@@ -95,6 +107,7 @@ impl Ledger {
         self.rolling += o.rolling;
         self.twisting += o.twisting;
         self.walls += o.walls;
+        self.stiffening += o.stiffening;
         self.exchanged += o.exchanged;
     }
 
@@ -249,6 +262,7 @@ mod tests {
         let start = energy(va, vb, wa, wb);
         let mut ledger = Ledger::default();
         let mut stored_now = 0.0;
+        let mut held = 0.0;
         for _ in 0..4000 {
             let pos = |x: Vec3| x.extend(r);
             let c = sphere_pair(
@@ -262,12 +276,15 @@ mod tests {
             );
             let (f, ta, tb) = match c {
                 Some((c, lb)) => {
-                    let (f, ta, tb, spent) = pair_force_spent(&c, lb, p, &k, &mut h);
+                    let (f, ta, tb, spent) = pair_force_spent(&c, lb, p, &k, &mut h, held);
                     ledger.add(&spent, 1.0);
+                    held = spent.held;
                     (f, ta, tb)
                 }
                 None => {
                     h = History::default();
+                    ledger.opened(held, 1.0);
+                    held = 0.0;
                     (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO)
                 }
             };
@@ -326,7 +343,8 @@ mod tests {
         ] {
             let (start, end, ledger) = collide(&p);
             let lost = start - end;
-            let spent = ledger.dissipated();
+            // Hertz's spring stiffening gives energy the bodies then lose.
+            let spent = ledger.dissipated() - ledger.stiffening;
             assert!(
                 spent > 0.05 * start,
                 "{name}: something is spent: {ledger:?}"
@@ -372,10 +390,13 @@ mod tests {
                     ..base
                 },
             ),
+            // No friction: no tangential force (the spring the back-solve
+            // sets against the dashpot holds energy while in contact, given
+            // back as the contact opens).
             (
                 "friction",
                 SimParams {
-                    friction: 100.0,
+                    friction: 0.0,
                     ..base
                 },
             ),
@@ -386,7 +407,13 @@ mod tests {
                 "normal" => (l.normal, l.tangential + l.friction),
                 "rolling" => (l.rolling, l.normal),
                 "twisting" => (l.twisting, l.normal),
-                _ => (l.friction, l.normal + l.tangential),
+                // The spring the back-solve sets against the dashpot holds
+                // energy in contact and gives it back as the contact opens:
+                // the same to rounding.
+                _ => (
+                    l.tangential + (l.friction.abs() - 1e-6 * l.normal).max(0.0),
+                    l.normal,
+                ),
             };
             assert_eq!(zero, 0.0, "{name} off: {l:?}");
             assert!(rest > 0.0, "{name} off, the others still spend: {l:?}");

@@ -328,21 +328,24 @@ pub fn moving_wall_contact(
 /// pair is `k`, history `h` updated.
 #[inline]
 pub fn contact_force(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) -> (Vec3, Vec3) {
-    let (force, torque, _) = contact_force_parts(c, p, k, h);
+    let (force, torque, _) = contact_force_parts(c, p, k, h, 0.0);
     (force, torque)
 }
 
 /// [`contact_force`] and what the energy ledger needs: the couple (the
 /// rolling and twisting torques, which a moving wall works against) and
-/// the energy the contact's dissipative parts took out this step.
+/// the energy the contact's dissipative parts took out this step; `held`
+/// is what its springs held after the last step ([`Spent::held`], as
+/// recorded in its history).
 #[inline]
 pub fn contact_force_spent(
     c: &Contact,
     p: &SimParams,
     k: &PairCoeffs,
     h: &mut History,
+    held: f32,
 ) -> (Vec3, Vec3, Vec3, Spent) {
-    let (force, torque, parts) = contact_force_parts(c, p, k, h);
+    let (force, torque, parts) = contact_force_parts(c, p, k, h, held);
     let couple = parts.rolling.unwrap_or(Vec3::ZERO) + parts.twisting.unwrap_or(Vec3::ZERO);
     (force, torque, couple, parts.spent)
 }
@@ -353,8 +356,9 @@ fn contact_force_parts(
     p: &SimParams,
     k: &PairCoeffs,
     h: &mut History,
+    held: f32,
 ) -> (Vec3, Vec3, Parts) {
-    let parts = contact_parts(c, p, k, h);
+    let parts = contact_parts(c, p, k, h, held);
     let mut torque = parts.n_ft * -c.lever;
     if let Some(t) = parts.rolling {
         torque += t;
@@ -380,12 +384,12 @@ pub fn pair_force(
     k: &PairCoeffs,
     h: &mut History,
 ) -> (Vec3, Vec3, Vec3) {
-    let (f, ta, tb, _) = pair_force_spent(c, lever_b, p, k, h);
+    let (f, ta, tb, _) = pair_force_spent(c, lever_b, p, k, h, 0.0);
     (f, ta, tb)
 }
 
 /// [`pair_force`] and the energy the contact's dissipative parts took out
-/// this step.
+/// this step (`held`: as for [`contact_force_spent`]).
 #[inline(always)]
 pub fn pair_force_spent(
     c: &Contact,
@@ -393,8 +397,9 @@ pub fn pair_force_spent(
     p: &SimParams,
     k: &PairCoeffs,
     h: &mut History,
+    held: f32,
 ) -> (Vec3, Vec3, Vec3, Spent) {
-    let parts = contact_parts(c, p, k, h);
+    let parts = contact_parts(c, p, k, h, held);
     let mut ta = parts.n_ft * -c.lever;
     let mut tb = parts.n_ft * -lever_b;
     if let Some(t) = parts.rolling {
@@ -422,17 +427,21 @@ struct Parts {
 }
 
 #[inline(always)]
-fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) -> Parts {
+fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History, held: f32) -> Parts {
     let normal = normal::normal_force(c, p, k);
     let vn = c.v_rel.dot(c.n);
     let vt = c.v_rel - c.n * vn - c.w_rel.cross(c.n);
     let fn_abs = normal.load;
     let (kt, gamma_t) = tangential::tangential_coefficients(c, p, k, normal.radius);
+    let rolling = (k.rolling_friction > 0.0)
+        .then(|| rolling::rolling_resistance_spent(c, &normal, p, k, &mut h.rolling));
+    let twisting = (k.twisting_friction > 0.0)
+        .then(|| twisting::twisting_resistance_spent(c, &normal, kt, gamma_t, p, k, &mut h.twist));
     // Half the step's change of the slip velocity per newton of the
     // tangential force, as far as that force alone changes it: 7/2 over m*
     // (a solid sphere's tangential mass, its spin included), × dt/2.
     let kick = 1.75 * p.dt / c.m_eff;
-    let (ft, [tangential, friction, held]) = match p.tangential_model() {
+    let (ft, [tangential, friction, held_after, stiffening]) = match p.tangential_model() {
         TangentialModel::Viscous => {
             tangential::tangential_viscous_spent(vt, fn_abs, gamma_t, k, (p.dt, kick))
         }
@@ -445,13 +454,9 @@ fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) ->
             p,
             k,
             &mut h.tangential,
-            kick,
+            (held, kick),
         ),
     };
-    let rolling = (k.rolling_friction > 0.0)
-        .then(|| rolling::rolling_resistance_spent(c, &normal, p, k, &mut h.rolling));
-    let twisting = (k.twisting_friction > 0.0)
-        .then(|| twisting::twisting_resistance_spent(c, &normal, kt, gamma_t, p, k, &mut h.twist));
     Parts {
         force: c.n * normal.force + ft,
         n_ft: c.n.cross(ft),
@@ -465,7 +470,8 @@ fn contact_parts(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &mut History) ->
             friction,
             rolling: rolling.map_or(0.0, |r| r.1),
             twisting: twisting.map_or(0.0, |t| t.1),
-            held: held + rolling.map_or(0.0, |r| r.2) + twisting.map_or(0.0, |t| t.2),
+            held: held_after,
+            stiffening,
         },
     }
 }

@@ -27,8 +27,8 @@ pub fn rolling_resistance(
 }
 
 /// [`rolling_resistance`], the energy it took out this step, J (the
-/// dashpot's γr·|vr|²·dt while it sticks, [`slip_loss`] when it slips),
-/// and what its spring holds after the step, ½·kr·|hr'|².
+/// dashpot's γr·|vr|²·dt while it sticks, [`slip_loss`] when it slips).
+
 #[inline(always)]
 pub fn rolling_resistance_spent(
     c: &Contact,
@@ -36,7 +36,7 @@ pub fn rolling_resistance_spent(
     p: &SimParams,
     k: &PairCoeffs,
     hr: &mut Vec3,
-) -> (Vec3, f32, f32) {
+) -> (Vec3, f32) {
     let v_roll = c.rel_rot.cross(c.n) * c.r_eff;
     let kr = if k.rolling_stiffness > 0.0 {
         k.rolling_stiffness
@@ -58,5 +58,5 @@ pub fn rolling_resistance_spent(
     } else {
         k.rolling_damping * v_roll.dot(v_roll) * p.dt
     };
-    (c.n.cross(force) * c.r_eff, spent, 0.5 * kr * after)
+    (c.n.cross(force) * c.r_eff, spent)
 }

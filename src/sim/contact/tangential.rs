@@ -91,8 +91,9 @@ pub fn tangential_viscous(vt: Vec3, fn_abs: f32, gamma_t: f32, k: &PairCoeffs) -
 }
 
 /// [`tangential_viscous`] and the energy it took out in a step of `dt`,
-/// J, as (damping, slip, held): the work −Ft·v̄t·dt, the dashpot's while
-/// the cap does not hold, the slider's when it does; no spring holds any.
+/// J, as (damping, slip, held, stiffening): the work −Ft·v̄t·dt, the
+/// dashpot's while the cap does not hold, the slider's when it does; no
+/// spring holds any.
 /// v̄t = vt + `kick`·Ft is the slip velocity half way through the step,
 /// as far as this force changes it ([`super::energy`]).
 #[inline(always)]
@@ -102,15 +103,15 @@ pub fn tangential_viscous_spent(
     gamma_t: f32,
     k: &PairCoeffs,
     (dt, kick): (f32, f32),
-) -> (Vec3, [f32; 3]) {
+) -> (Vec3, [f32; 4]) {
     let (force, slipped) = cap_force(vt * -gamma_t, k.friction * fn_abs);
     let work = -force.dot(vt + force * kick) * dt;
     (
         force,
         if slipped {
-            [0.0, work, 0.0]
+            [0.0, work, 0.0, 0.0]
         } else {
-            [work, 0.0, 0.0]
+            [work, 0.0, 0.0, 0.0]
         },
     )
 }
@@ -130,16 +131,20 @@ pub fn tangential_history(
     k: &PairCoeffs,
     h: &mut Vec3,
 ) -> Vec3 {
-    tangential_history_spent(n, vt, fn_abs, kt, gamma_t, p, k, h, 0.0).0
+    tangential_history_spent(n, vt, fn_abs, kt, gamma_t, p, k, h, (0.0, 0.0)).0
 }
 
 /// [`tangential_history`] and the energy it took out this step, J, as
-/// (damping, slip, held): while the contact sticks the dashpot's
-/// γt·vt·v̄t·dt; when it slips the work of the capped force on the slip,
-/// −Ft·v̄t·dt, plus what the spring gave up, ½·kt·(|h|² − |h'|²) at this
-/// step's kt; and what the spring holds after the step, ½·kt·|h'|².
-/// v̄t = vt + `kick`·Ft is the slip velocity half way through the step,
-/// as far as this force changes it ([`super::energy`]).
+/// (damping, slip, held, stiffening): while the contact sticks the
+/// dashpot's γt·vt·v̄t·dt; when it slips the work of the capped force on
+/// the slip, −Ft·v̄t·dt, plus what the spring gave up since the last step,
+/// `held` − ½·kt·|h'|² (`held`: what it held after the last step, as the
+/// books recorded it); what the spring holds after the step, ½·kt·|h'|²;
+/// and while it sticks, what the spring's stiffness changing with the
+/// overlap (hertz: kt = 8G*a) gave it since the last step, ½·kt·|h|² −
+/// `held` (zero for hooke, whose kt is constant: Mindlin's spring is not
+/// conservative). v̄t = vt + `kick`·Ft is the slip velocity half way
+/// through the step, as far as this force changes it ([`super::energy`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn tangential_history_spent(
@@ -151,28 +156,25 @@ pub fn tangential_history_spent(
     p: &SimParams,
     k: &PairCoeffs,
     h: &mut Vec3,
-    kick: f32,
-) -> (Vec3, [f32; 3]) {
+    (held, kick): (f32, f32),
+) -> (Vec3, [f32; 4]) {
     let spring = rotate_into_plane(*h, n) + vt * p.dt;
     let trial = spring * -kt - vt * gamma_t;
     let (force, slipped) = cap_force(trial, k.friction * fn_abs);
-    let before = *h;
+    let before = 0.5 * kt * h.dot(*h);
     *h = if slipped {
         back_solve(force, vt, gamma_t, kt)
     } else {
         spring
     };
-    let after = h.dot(*h);
+    let after = 0.5 * kt * h.dot(*h);
     let mid = vt + force * kick;
     let spent = if slipped {
-        [
-            0.0,
-            slip_loss(force.dot(mid), kt, before.dot(before), after, p.dt),
-        ]
+        [0.0, -force.dot(mid) * p.dt + held - after, 0.0]
     } else {
-        [gamma_t * vt.dot(mid) * p.dt, 0.0]
+        [gamma_t * vt.dot(mid) * p.dt, 0.0, before - held]
     };
-    (force, [spent[0], spent[1], 0.5 * kt * after])
+    (force, [spent[0], spent[1], after, spent[2]])
 }
 
 /// The energy a spring–dashpot–slider takes out in a step of `dt` in which

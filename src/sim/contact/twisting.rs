@@ -31,8 +31,7 @@ pub fn twisting_resistance(
 
 /// [`twisting_resistance`], the energy it took out this step, J (the
 /// dashpot's γ·rate²·dt while it sticks, the slip loss
-/// [`super::tangential::slip_loss`] when it slips), and what its spring
-/// holds after the step, ½·ktw·θ'².
+/// [`super::tangential::slip_loss`] when it slips).
 #[inline(always)]
 pub fn twisting_resistance_spent(
     c: &Contact,
@@ -42,7 +41,7 @@ pub fn twisting_resistance_spent(
     p: &SimParams,
     k: &PairCoeffs,
     twist: &mut f32,
-) -> (Vec3, f32, f32) {
+) -> (Vec3, f32) {
     let a2 = normal.radius * normal.radius;
     let ktw = if k.twisting_stiffness > 0.0 {
         k.twisting_stiffness
@@ -78,5 +77,5 @@ pub fn twisting_resistance_spent(
         *twist = spring;
         (trial, gamma * rate * rate * p.dt)
     };
-    (c.n * torque, spent, 0.5 * ktw * *twist * *twist)
+    (c.n * torque, spent)
 }
