@@ -752,3 +752,132 @@ fn a_build_without_mpi_refuses_to_run_under_an_mpi_launcher() {
     assert!(err.contains("--features mpi"), "{err}");
     assert!(!dir.path().join("jostle-final-state.csv").exists());
 }
+
+/// `run --thermo K --thermo-out F`: a header and a line every K steps on
+/// the terminal, the same rows in the CSV with every column, the balance
+/// within 1% of the start; the case file keeps both keys; bad values are
+/// refused before the run.
+#[test]
+fn thermo_prints_the_time_series_and_writes_it_as_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "run",
+        "--response",
+        "dem",
+        "--scene",
+        "lattice",
+        "-n",
+        "343",
+        "-s",
+        "600",
+        "--tangential",
+        "history",
+        "--restitution-coeff",
+        "0.6",
+        "--engine",
+        "cpu-grid",
+        "--thermo",
+        "200",
+        "--thermo-out",
+        "energy.csv",
+        "--write-case",
+        "case.toml",
+    ];
+    let o = jostle(dir.path(), &args);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let header = out
+        .lines()
+        .position(|l| l.contains("KinEng") && l.contains("Balance"));
+    let header = header.unwrap_or_else(|| panic!("no thermo header:\n{out}"));
+    let lines: Vec<&str> = out.lines().skip(header + 1).take(4).collect();
+    for (k, l) in lines.iter().enumerate() {
+        let first = l.split_whitespace().next().unwrap();
+        assert_eq!(first, (200 * k).to_string(), "{l}");
+    }
+    let table = rows(&dir.path().join("energy.csv"));
+    assert_eq!(table.len(), 5, "header and 4 rows: {table:?}");
+    let col = |name: &str| table[0].iter().position(|c| c == name).unwrap();
+    for name in [
+        "kinetic",
+        "potential",
+        "elastic_tangential",
+        "dissipated_normal",
+        "dissipated_friction",
+        "balance",
+        "coordination",
+    ] {
+        assert!(
+            table[0].iter().any(|c| c == name),
+            "no column {name}: {:?}",
+            table[0]
+        );
+    }
+    let value = |r: usize, name: &str| table[r][col(name)].parse::<f64>().unwrap();
+    let start = value(1, "balance");
+    assert!(value(4, "dissipated_normal") > 0.0);
+    for r in 1..5 {
+        assert!(
+            (value(r, "balance") - start).abs() < 0.01 * start,
+            "{:?}",
+            table[r]
+        );
+        assert_eq!(value(r, "step"), (200 * (r - 1)) as f64);
+    }
+    let case = std::fs::read_to_string(dir.path().join("case.toml")).unwrap();
+    assert!(
+        case.contains("thermo = 200") && case.contains("thermo_out"),
+        "{case}"
+    );
+    // A GPU engine keeps no books: it says so, and its dissipated columns
+    // are empty.
+    let o = jostle(
+        dir.path(),
+        &[
+            "run",
+            "--response",
+            "dem",
+            "--scene",
+            "lattice",
+            "-n",
+            "64",
+            "-s",
+            "20",
+            "--engine",
+            "gpu-grid",
+            "--thermo",
+            "10",
+            "--thermo-out",
+            "gpu.csv",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(
+        o.status.success(),
+        "{out}
+{err}"
+    );
+    assert!(err.contains("does not keep the energy books"), "{err}");
+    let gpu = rows(&dir.path().join("gpu.csv"));
+    let at = gpu[0]
+        .iter()
+        .position(|c| c == "dissipated_normal")
+        .unwrap();
+    assert_eq!(gpu.len(), 4);
+    assert!(
+        gpu[1..]
+            .iter()
+            .all(|r| r[at].is_empty() && !r[3].is_empty()),
+        "{gpu:?}"
+    );
+    // Bad values.
+    for (bad, needle) in [
+        (&["run", "--thermo", "0"][..], "--thermo 0"),
+        (
+            &["run", "--thermo-out", "no/such/dir/e.csv"][..],
+            "no/such/dir",
+        ),
+    ] {
+        assert_error(&jostle(dir.path(), bad), 2, needle);
+    }
+}
