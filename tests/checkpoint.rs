@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use jostle::engines::{AnyEngine, EngineKind};
 use jostle::io::{Checkpoint, CheckpointReader, Trajectory};
+use jostle::sim::contact::Ledger;
 use jostle::sim::{
     Material, ParticleState, Physics, RadiusDistribution, Response, SceneKind, SceneSpec, Settings,
     SimParams, Tolerance, compare_states,
@@ -1226,5 +1227,45 @@ fn an_outlet_run_restarts_bit_for_bit_with_its_looks_and_reinsertions() {
         );
         let totals = |s: &str| s.lines().find(|l| l.contains("floor:")).map(str::to_string);
         assert_eq!(totals(&straight), totals(&resumed), "{engine}");
+    }
+}
+
+/// The energy books cross a checkpoint: a run that keeps them, stopped,
+/// written, read back and resumed with its books, ends with the books of
+/// the run that never stopped, to the bit, on both engines that keep them.
+#[test]
+fn the_energy_books_go_on_across_a_restart_bit_for_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(common::fresh_seed("books restart"));
+    let params = common::full_model(rng.random());
+    let start = common::dense_heap(&mut rng, 400, &params, 1.9);
+    let dir = tempfile::tempdir().unwrap();
+    for kind in [EngineKind::CpuSeq, EngineKind::CpuGrid] {
+        let metered = || {
+            let mut e = kind.build(None, params, &start).unwrap();
+            e.meter_energy(Some(Ledger::default())).unwrap();
+            e
+        };
+        let mut straight = metered();
+        straight.run(200).unwrap();
+        let want = straight.ledger().unwrap();
+        let mut e = metered();
+        e.run(100).unwrap();
+        let path = dir.path().join(format!("{}.ckpt", kind.name()));
+        checkpoint_of(e.as_mut(), params, 100).write(&path).unwrap();
+        let back = Checkpoint::read(&path).unwrap();
+        let kept = back.resume.ledger.expect("the checkpoint keeps the books");
+        assert_eq!(
+            kept,
+            e.ledger().unwrap(),
+            "{}: the books read back",
+            kind.name()
+        );
+        let (mut resumed, _) = kind.restart(None, &back).unwrap();
+        assert!(resumed.ledger().is_none(), "books are kept when asked");
+        resumed.meter_energy(back.resume.ledger).unwrap();
+        resumed.run(100).unwrap();
+        let got = resumed.ledger().unwrap();
+        assert!(got.normal > kept.normal && kept.normal > 0.0, "{got:?}");
+        assert_eq!(got, want, "{}: the books after the restart", kind.name());
     }
 }

@@ -147,8 +147,10 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     }
     // The checkpoint is moved in: its history goes once the engine holds
     // it, and its state becomes the start's.
+    let mut books = None;
     let (engine, state, origin, base, start_line, estimate) = match restart {
         Some((path, c)) => {
+            books = c.resume.ledger;
             let (engine, estimate) = kind.restart(gpu.as_ref(), &c)?;
             let how = if kind.name() == c.engine {
                 "the same engine".to_string()
@@ -235,7 +237,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
 
     engine.keep_last_good(true);
     let mut thermo = match thermo_every {
-        Some(_) => Some(start_thermo(engine.as_mut(), &params, base, out.quiet)?),
+        Some(_) => Some(start_thermo(
+            engine.as_mut(),
+            &params,
+            (base, books),
+            out.quiet,
+        )?),
         None => None,
     };
     let t0 = Instant::now();
@@ -547,16 +554,17 @@ pub(super) fn check_thermo(a: &RunArgs) -> Result<Option<u32>, Error> {
     }
 }
 
-/// The time series' first row (the start), its header printed, the energy
-/// books kept where the engine can (the others' rows leave them empty).
+/// The time series' first row (the start, step `base`), its header
+/// printed, the energy books kept where the engine can (from `books`, a
+/// restart's, else from zero; the others' rows leave them empty).
 fn start_thermo(
     engine: &mut dyn jostle::engines::AnyEngine,
     params: &Physics,
-    base: u64,
+    (base, books): (u64, Option<jostle::sim::contact::Ledger>),
     quiet: bool,
 ) -> Result<Thermo, Error> {
     if params.response() == jostle::sim::Response::Dem
-        && let Err(e) = engine.meter_energy(Some(jostle::sim::contact::Ledger::default()))
+        && let Err(e) = engine.meter_energy(Some(books.unwrap_or_default()))
     {
         eprintln!("jostle: note: {e}");
     }

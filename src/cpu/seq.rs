@@ -283,6 +283,7 @@ impl Engine for CpuSeqEngine {
     fn resume_data(&mut self) -> Result<crate::sim::Resume, Error> {
         Ok(crate::sim::Resume {
             servos: self.servos(),
+            ledger: self.ledger,
             ..crate::sim::Resume::default()
         })
     }

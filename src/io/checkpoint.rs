@@ -109,10 +109,27 @@ struct Header {
     /// An outlets run's looks and stream; absent without outlets.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     outlets: Option<OutletsHeader>,
+    /// The energy books, J (JSON numbers carry an f64 exactly); absent
+    /// where none were kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    ledger: Option<LedgerHeader>,
     /// The run's full case file, when known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     case: Option<String>,
     sections: Vec<Section>,
+}
+
+/// [`Ledger`](crate::sim::contact::Ledger)'s sums.
+#[derive(Serialize, Deserialize)]
+struct LedgerHeader {
+    normal: f64,
+    tangential: f64,
+    friction: f64,
+    rolling: f64,
+    twisting: f64,
+    walls: f64,
+    stiffening: f64,
+    exchanged: f64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -502,6 +519,16 @@ impl CheckpointWriter {
             servos: head.resume.servos.as_ref().map(|s| ServosHeader {
                 shift: s.shift.clone(),
                 speed: s.speed.clone(),
+            }),
+            ledger: head.resume.ledger.map(|l| LedgerHeader {
+                normal: l.normal,
+                tangential: l.tangential,
+                friction: l.friction,
+                rolling: l.rolling,
+                twisting: l.twisting,
+                walls: l.walls,
+                stiffening: l.stiffening,
+                exchanged: l.exchanged,
             }),
             outlets: head.resume.outlets.as_ref().map(|o| OutletsHeader {
                 every: o.every,
@@ -1056,6 +1083,20 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             pour: self.pour()?,
             servos: self.servos()?,
             outlets: self.outlets()?,
+            ledger: self
+                .header
+                .ledger
+                .as_ref()
+                .map(|l| crate::sim::contact::Ledger {
+                    normal: l.normal,
+                    tangential: l.tangential,
+                    friction: l.friction,
+                    rolling: l.rolling,
+                    twisting: l.twisting,
+                    walls: l.walls,
+                    stiffening: l.stiffening,
+                    exchanged: l.exchanged,
+                }),
         })
     }
 

@@ -173,6 +173,8 @@ pub struct Resume {
     pub servos: Option<super::geometry::Servos>,
     /// An outlets run's looks and reinsertion stream.
     pub outlets: Option<OutletResume>,
+    /// The energy books, where the engine keeps them.
+    pub ledger: Option<super::contact::Ledger>,
 }
 
 /// A run with outlets (`[[outlets]]`): where its looks' schedule and its

@@ -651,6 +651,7 @@ impl Engine for CpuGridEngine {
             outlets: None,
             pour: None,
             servos: self.servos(),
+            ledger: self.ledger,
         })
     }
 }
