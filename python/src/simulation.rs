@@ -13,9 +13,12 @@ use pyo3::types::{PyBytes, PyDict, PyTuple};
 use jostle::engines::{AnyEngine, EngineKind, OutletEngine};
 use jostle::gpu::GpuContext;
 use jostle::io::{Checkpoint, Frame};
+use jostle::measure::Thermo;
 use jostle::render::{
     ColorBy, Colormap, MeshResolution, RenderMode, Snapshot, SnapshotView, Style,
 };
+use jostle::sim::contact::Ledger;
+use jostle::sim::contact::energy::energy_of;
 use jostle::sim::{ParticleState, Physics, Settings};
 
 use crate::arrays::{numbers, triples};
@@ -56,6 +59,10 @@ pub struct Simulation {
     /// dropped at every step (the getters copy from the engine instead).
     cache: Mutex<Option<ParticleState>>,
     snapshot: Mutex<Option<(Arc<GpuContext>, Snapshot)>>,
+    /// The time series (`step(…, thermo=K)`), once one is taken.
+    thermo: Option<Thermo>,
+    /// A restart's energy books, for its time series to go on with.
+    books: Option<Ledger>,
 }
 
 /// How a new simulation starts.
@@ -162,6 +169,8 @@ impl Simulation {
             case: Some(case),
             cache: Mutex::new(Some(state)),
             snapshot: Mutex::new(None),
+            thermo: None,
+            books: None,
         })
     }
 
@@ -191,7 +200,8 @@ impl Simulation {
         py: Python<'_>,
         change: impl FnOnce(&mut ParticleState),
     ) -> PyResult<()> {
-        let mut state = self.state(py)?.clone();
+        let before = self.state(py)?.clone();
+        let mut state = before.clone();
         change(&mut state);
         state.validate_for(&self.params).map_err(invalid)?;
         let (kind, params, gpu) = (self.kind, self.params.clone(), self.gpu.clone());
@@ -204,7 +214,14 @@ impl Simulation {
                 resume.lists = None;
                 let history = (history.slots > 0).then_some(&history);
                 let outlets = engine.with_outlets().map(|o| o.outlets().to_vec());
-                let inner = kind.resume(gpu.as_ref(), params.clone(), &state, history, &resume)?;
+                let mut inner =
+                    kind.resume(gpu.as_ref(), params.clone(), &state, history, &resume)?;
+                // The books go on, with what the change brought.
+                if let Some(mut l) = resume.ledger {
+                    l.exchanged +=
+                        energy_of(&state, 0.., &params) - energy_of(&before, 0.., &params);
+                    inner.meter_energy(Some(l))?;
+                }
                 // The outlets go on with their looks.
                 let outlets = outlets.unwrap_or_default();
                 let at = resume.outlets.as_ref();
@@ -218,6 +235,31 @@ impl Simulation {
 }
 
 impl Simulation {
+    /// Starts the time series: the energy books kept where the engine can
+    /// (a restart's going on), the start's row taken.
+    fn start_thermo(&mut self, py: Python<'_>) -> PyResult<()> {
+        if self.params.response() == jostle::sim::Response::Dem {
+            let books = Some(self.books.take().unwrap_or_default());
+            let engine = self.engine();
+            if let Err(e) = py.detach(|| engine.meter_energy(books)) {
+                warn(py, &e.to_string())?;
+            }
+        }
+        self.thermo = Some(Thermo::new(&self.params));
+        self.sample_thermo(py)
+    }
+
+    /// A row of the time series, now.
+    fn sample_thermo(&mut self, py: Python<'_>) -> PyResult<()> {
+        let (params, step) = (self.params.clone(), self.steps_done);
+        let engine = self.engine.get_mut().unwrap_or_else(|p| p.into_inner());
+        let Some(t) = self.thermo.as_mut() else {
+            return Ok(());
+        };
+        py.detach(|| t.sample(engine.as_mut(), &params, step).map(|_| ()))
+            .map_err(to_py)
+    }
+
     /// `C` numbers per sphere of one of the state's arrays (`pick`), in
     /// original order: one copy, straight from the engine's memory on the
     /// CPU engines ([`Engine::view_state`](jostle::sim::Engine::view_state));
@@ -507,6 +549,8 @@ impl Simulation {
             case: c.case.clone(),
             cache: Mutex::new(None),
             snapshot: Mutex::new(None),
+            thermo: None,
+            books: c.resume.ledger,
         })
     }
 
@@ -532,15 +576,37 @@ impl Simulation {
     /// runs; Ctrl-C stops at the next batch boundary (at most 64 steps)
     /// with ``KeyboardInterrupt``, the state valid and ``steps_done``
     /// counting the steps that ran.
-    #[pyo3(signature = (steps = 1))]
-    fn step<'py>(&mut self, py: Python<'py>, steps: u64) -> PyResult<Bound<'py, PyDict>> {
+    ///
+    /// ``thermo=K`` adds a row to :attr:`thermo` whenever ``steps_done``
+    /// reaches a multiple of K (and one for the start, the first time), as
+    /// ``jostle run --thermo K``; from then on the engine keeps the energy
+    /// books (cpu-seq and cpu-grid; the other engines warn and leave those
+    /// columns NaN).
+    #[pyo3(signature = (steps = 1, *, thermo = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        steps: u64,
+        thermo: Option<u32>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if thermo == Some(0) {
+            return Err(InvalidInputError::new_err(
+                "thermo=0: give the steps between rows of the time series, at least 1",
+            ));
+        }
+        if thermo.is_some() && self.thermo.is_none() {
+            self.start_thermo(py)?;
+        }
         let mut colliding = Vec::with_capacity(steps.min(1 << 24) as usize);
         let mut integrate = Vec::with_capacity(colliding.capacity());
         let mut detect = Vec::with_capacity(colliding.capacity());
         let mut done = 0u64;
         let mut chunk = 1u32;
         while done < steps {
-            let k = (u64::from(chunk).min(steps - done)) as u32;
+            let mut k = (u64::from(chunk).min(steps - done)) as u32;
+            if let Some(e) = thermo {
+                k = k.min(e - (self.steps_done % u64::from(e)) as u32);
+            }
             let started = Instant::now();
             let engine = self.engine();
             let result = py.detach(|| engine.run(k));
@@ -552,6 +618,11 @@ impl Simulation {
             }
             done += u64::from(k);
             self.steps_done += u64::from(k);
+            if let Some(e) = thermo
+                && self.steps_done.is_multiple_of(u64::from(e))
+            {
+                self.sample_thermo(py)?;
+            }
             py.check_signals()?;
             let took = started.elapsed();
             if took < CHUNK_TIME / 2 && chunk < MAX_CHUNK {
@@ -646,6 +717,32 @@ impl Simulation {
                 Ok(d)
             })
             .collect()
+    }
+
+    /// The time series taken with ``step(…, thermo=K)``: a dict of NumPy
+    /// arrays, one entry per row, under the column names of ``jostle run
+    /// --thermo-out`` (``step``, ``n``, ``contacts`` and ``wall_contacts``
+    /// int64; the rest float64, NaN where the engine keeps no energy
+    /// books: ``kinetic``, ``potential``, ``elastic_normal``, …,
+    /// ``dissipated_friction``, …, ``balance``, ``px``, and
+    /// ``NAME_fx`` … per wall). Empty before the first such step.
+    #[getter]
+    fn thermo<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let Some(t) = &self.thermo else {
+            return Ok(d);
+        };
+        let rows: Vec<Vec<f64>> = t.rows().iter().map(Thermo::values).collect();
+        for (k, name) in t.columns().iter().enumerate() {
+            let column: Vec<f64> = rows.iter().map(|r| r[k]).collect();
+            if matches!(name.as_str(), "step" | "n" | "contacts" | "wall_contacts") {
+                let ints: Vec<i64> = column.iter().map(|&v| v as i64).collect();
+                d.set_item(name, ints.into_pyarray(py))?;
+            } else {
+                d.set_item(name, column.into_pyarray(py))?;
+            }
+        }
+        Ok(d)
     }
 
     /// The engine's name (``cpu-grid``, …).

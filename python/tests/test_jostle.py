@@ -292,6 +292,51 @@ def test_a_case_with_outlets_counts_what_leaves_as_the_cli_does_and_restarts(tmp
     assert jostle.Simulation(n=10).outlets == []
 
 
+def test_thermo_gives_the_cli_time_series_and_keeps_the_books_through_a_restart(tmp_path):
+    # The same run as `jostle run --thermo 200 --thermo-out`: the same
+    # columns and numbers; the books go on across a checkpoint and through
+    # a change of the state (what it brought is in `exchanged`).
+    flags = dict(scene="lattice", response="dem", tangential="history",
+                 restitution_coeff=0.6, seed=4)
+    out = tmp_path / "energy.csv"
+    cli("run", "-q", "-e", "cpu-grid", "-n", 125, "-s", 600, "--scene", "lattice",
+        "--response", "dem", "--tangential", "history", "--restitution-coeff", 0.6,
+        "--seed", 4, "--thermo", 200, "--thermo-out", out, "--out", tmp_path / "end.csv")
+    lines = out.read_text().splitlines()
+    names = lines[0].split(",")
+    sim = jostle.Simulation(n=125, engine="cpu-grid", **flags)
+    assert sim.thermo == {}
+    sim.step(600, thermo=200)
+    t = sim.thermo
+    assert list(t) == names
+    assert t["step"].tolist() == [0, 200, 400, 600] and t["step"].dtype == np.int64
+    for k, name in enumerate(names):
+        want = [float(r.split(",")[k]) for r in lines[1:]]
+        assert t[name].tolist() == pytest.approx(want, rel=1e-8, abs=1e-300), name
+    assert t["dissipated_normal"][-1] > 0
+    assert abs(t["balance"][-1] - t["balance"][0]) < 0.01 * t["balance"][0]
+    with pytest.raises(jostle.InvalidInputError):
+        sim.step(1, thermo=0)
+    # A checkpoint half way: the books go on to the same numbers.
+    half = jostle.Simulation(n=125, engine="cpu-grid", **flags)
+    half.step(400, thermo=200)
+    half.checkpoint(tmp_path / "h.ckpt")
+    again = jostle.Simulation.restart(tmp_path / "h.ckpt")
+    again.step(200, thermo=200)
+    assert again.thermo["step"].tolist() == [400, 600]
+    for name in ("dissipated_normal", "dissipated_friction", "balance"):
+        assert again.thermo[name][-1] == t[name][-1], name
+    # Spheres made to move: their kinetic energy comes in through
+    # `exchanged`, and the balance holds.
+    before = again.thermo["balance"][-1]
+    v = again.velocities
+    v[:, 0] += 0.5
+    again.velocities = v
+    again.step(200, thermo=200)
+    assert again.thermo["exchanged"][-1] > 0
+    assert abs(again.thermo["balance"][-1] - before) < 0.01 * before
+
+
 @pytest.mark.parametrize("kwargs,flags", [
     ({"dt": -1}, ["--dt", "-1"]),
     ({"stiffness": -1}, ["--stiffness", "-1"]),

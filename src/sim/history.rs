@@ -7,7 +7,9 @@
 //! With history (a tangential spring, or rolling resistance), each sphere
 //! owns a table of `contact_slots` slots: the partner's id (a sphere's
 //! original index, or one of the wall ids below) and two `vec4`s, tangential
-//! and rolling displacement. Tables are double-buffered: a step reads the
+//! and rolling displacement (the first's `w` the twist; the second's the
+//! tangential spring's energy while the energy books are kept,
+//! `sim::contact::energy`, else 0). Tables are double-buffered: a step reads the
 //! previous step's table ([`TableRead`]), finds each current contact's
 //! history by partner id (zero for a new contact) and writes the updated
 //! entries, packed, into the other table ([`TableWrite`]); a contact that
