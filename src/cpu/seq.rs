@@ -123,8 +123,10 @@ impl CpuSeqEngine {
                     s.omegas[i],
                     old.get(i),
                     table,
-                )
-                .metered(metered);
+                );
+                if metered {
+                    c.ledger = Some(&mut spent);
+                }
                 for j in 0..n {
                     if j != i {
                         c.add_sphere(
@@ -138,8 +140,8 @@ impl CpuSeqEngine {
                 }
                 c.add_boundaries(&self.params);
                 c.add_walls(&walls, &self.params, Some(loads));
-                if let Some(l) = c.take_ledger() {
-                    spent.merge(&l);
+                if metered {
+                    c.close_books();
                 }
                 let (f, t, h, count) = c.finish();
                 if old.slots > 0 && count as usize > old.slots && overflow.is_none() {

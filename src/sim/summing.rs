@@ -129,10 +129,11 @@ pub struct SphereContacts<'a> {
     pub torque: Vec3,
     /// Whether it overlaps another sphere (detection's flag).
     pub hit: bool,
-    /// The energy books of this sphere's contacts, when kept
-    /// ([`SphereContacts::metered`]): a sphere–sphere contact counts half
-    /// (its partner computes the other half), a boundary or wall whole.
-    pub ledger: Option<Ledger>,
+    /// Where this sphere's contacts go in the energy books, when they are
+    /// kept: a sphere–sphere contact counts half (its partner computes the
+    /// other half), a boundary or wall whole. Then call
+    /// [`SphereContacts::close_books`] before [`SphereContacts::finish`].
+    pub ledger: Option<&'a mut Ledger>,
 }
 
 impl<'a> SphereContacts<'a> {
@@ -159,13 +160,6 @@ impl<'a> SphereContacts<'a> {
         }
     }
 
-    /// Keeps the energy books of the contacts added from now on
-    /// ([`SphereContacts::ledger`]).
-    pub fn metered(mut self, on: bool) -> Self {
-        self.ledger = on.then(Ledger::default);
-        self
-    }
-
     /// Adds contact `c` with `partner`, its history read and written;
     /// returns the force and torque it put on this sphere, and the couple
     /// of its rolling and twisting torques when the books are kept (zero
@@ -179,21 +173,34 @@ impl<'a> SphereContacts<'a> {
         k: &PairCoeffs,
         share: f64,
     ) -> (Vec3, Vec3, Vec3) {
-        let (f, t, couple) = match &mut self.ledger {
-            None => {
-                let mut h = self.old.find(partner);
-                let (f, t) = contact_force(c, p, k, &mut h);
-                self.new.push(partner, &h);
-                (f, t, Vec3::ZERO)
-            }
-            Some(ledger) => {
-                let (mut h, held) = self.old.find_held(partner);
-                let (f, t, couple, spent) = contact_force_spent(c, p, k, &mut h, held);
-                ledger.add(&spent, share);
-                self.new.push_held(partner, &h, spent.held);
-                (f, t, couple)
-            }
-        };
+        if self.ledger.is_some() {
+            return self.add_metered(partner, c, p, k, share);
+        }
+        let mut h = self.old.find(partner);
+        let (f, t) = contact_force(c, p, k, &mut h);
+        self.force += f;
+        self.torque += t;
+        self.new.push(partner, &h);
+        (f, t, Vec3::ZERO)
+    }
+
+    /// [`SphereContacts::add`] keeping the books: out of line, so that the
+    /// contacts of a run without them keep a short inlined path.
+    #[inline(never)]
+    fn add_metered(
+        &mut self,
+        partner: u32,
+        c: &Contact,
+        p: &SimParams,
+        k: &PairCoeffs,
+        share: f64,
+    ) -> (Vec3, Vec3, Vec3) {
+        let (mut h, held) = self.old.find_held(partner);
+        let (f, t, couple, spent) = contact_force_spent(c, p, k, &mut h, held);
+        if let Some(ledger) = &mut self.ledger {
+            ledger.add(&spent, share);
+        }
+        self.new.push_held(partner, &h, spent.held);
         self.force += f;
         self.torque += t;
         (f, t, couple)
@@ -275,12 +282,15 @@ impl<'a> SphereContacts<'a> {
         }
     }
 
-    /// The energy books of this sphere's contacts, taken out (`None` where
-    /// none are kept), with the contacts of last step's table that opened
-    /// ([`Ledger::opened`]: half of a sphere's, whose partner counts the
-    /// other half; a wall's whole). Before [`SphereContacts::finish`].
-    pub fn take_ledger(&mut self) -> Option<Ledger> {
-        let mut ledger = self.ledger.take()?;
+    /// Adds to the energy books (where they are kept) the contacts of last
+    /// step's table that opened ([`Ledger::opened`]: half of a sphere's,
+    /// whose partner counts the other half; a wall's whole). Before
+    /// [`SphereContacts::finish`]; out of line (only runs with books kept).
+    #[inline(never)]
+    pub fn close_books(&mut self) {
+        let Some(ledger) = self.ledger.as_deref_mut() else {
+            return;
+        };
         let written = &self.new.ids[..(self.new.count as usize).min(self.new.ids.len())];
         for (k, id) in self.old.ids.iter().enumerate() {
             if !written.contains(id) {
@@ -292,7 +302,6 @@ impl<'a> SphereContacts<'a> {
                 ledger.opened(self.old.hist[2 * k + 1].w, share);
             }
         }
-        Some(ledger)
     }
 
     /// Force, torque, sphere–sphere flag, and the number of contacts

@@ -262,15 +262,17 @@ impl DemPass<'_> {
         (walls, loads, spent): (u64, &mut [WallLoad], &mut Ledger),
     ) -> (bool, u32) {
         let params = self.params;
-        let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table)
-            .metered(self.metered);
+        let mut c = SphereContacts::new(self.pairs_table, *p, *v, *w, self.old.get(i), table);
+        if self.metered {
+            c.ledger = Some(spent);
+        }
         (c.force, c.torque, c.hit) = (sum.force, sum.torque, sum.hit);
         c.add_boundaries(params);
         if walls != 0 {
             c.add_walls(self.walls_of(walls), params, Some(loads));
         }
-        if let Some(l) = c.take_ledger() {
-            spent.merge(&l);
+        if self.metered {
+            c.close_books();
         }
         let (f, t, h, count) = c.finish();
         integrate_dem(p, v, w, f, t, params);
