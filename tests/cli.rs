@@ -881,3 +881,76 @@ fn thermo_prints_the_time_series_and_writes_it_as_csv() {
         assert_error(&jostle(dir.path(), bad), 2, needle);
     }
 }
+
+/// `run --contacts-out`: a dump local of every sample (each frame's count
+/// matching its entries, ids within N) and its summary line; a .vtp of the
+/// last sample; a bad name or --contacts-every 0 refused before the run.
+#[test]
+fn contacts_out_writes_every_sample_and_refuses_bad_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &str| {
+        let args = [
+            "run",
+            "--response",
+            "dem",
+            "--scene",
+            "lattice",
+            "-n",
+            "216",
+            "-s",
+            "2400",
+            "--engine",
+            "cpu-grid",
+            "--contacts-every",
+            "800",
+            "--contacts-out",
+            out,
+            "-o",
+            "end.csv",
+        ];
+        jostle(dir.path(), &args)
+    };
+    let o = run("c.dump");
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("c.dump (4 samples, every 800 steps;"), "{out}");
+    let dump = std::fs::read_to_string(dir.path().join("c.dump")).unwrap();
+    let frames: Vec<&str> = dump.split("ITEM: TIMESTEP\n").skip(1).collect();
+    assert_eq!(frames.len(), 4);
+    let mut pairs = 0;
+    for (k, f) in frames.iter().enumerate() {
+        let lines: Vec<&str> = f.lines().collect();
+        assert_eq!(lines[0], (800 * k).to_string());
+        let count: usize = lines[2].parse().unwrap();
+        assert!(
+            lines[7].starts_with("ITEM: BONDS id1 id2 px"),
+            "{}",
+            lines[7]
+        );
+        assert_eq!(lines.len(), 8 + count, "frame {k}");
+        for l in &lines[8..] {
+            let v: Vec<f64> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(v.len(), 16);
+            assert!(v[0] >= 1.0 && v[0] < v[1] && v[1] <= 216.0, "{l}");
+            assert!(v[8] >= 0.0, "overlap: {l}");
+        }
+        pairs = count;
+    }
+    assert!(pairs > 20, "the bed has contacts by the end: {pairs}");
+    let o = run("last.vtp");
+    assert!(o.status.success());
+    let vtp = std::fs::read_to_string(dir.path().join("last.vtp")).unwrap();
+    assert!(vtp.contains("<PolyData>") && vtp.contains("Name=\"normal_force\""));
+    assert_error(&run("c.txt"), 2, "name it .dump");
+    let zero = [
+        "run",
+        "--response",
+        "dem",
+        "--contacts-every",
+        "0",
+        "--contacts-out",
+        "c.dump",
+    ];
+    assert_error(&jostle(dir.path(), &zero), 2, "--contacts-every 0");
+    assert!(!dir.path().join("c.txt").exists());
+}

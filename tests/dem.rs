@@ -375,3 +375,70 @@ fn an_engine_without_energy_books_says_which_engines_keep_them() {
         assert!(e.ledger().is_none());
     }
 }
+
+/// The contacts of a settled bed (`measure::contacts`) carry its weight:
+/// the forces of the ground and the box walls (which carry a share by
+/// friction) sum to the spheres' weight within 0.1%, and each sphere's
+/// contact forces balance its own weight (within 1% of it).
+#[test]
+fn a_settled_beds_contact_forces_carry_its_weight() {
+    let case = jostle::sim::case::Case::parse(
+        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = 5\n[model]\nresponse = \"dem\"\n\
+         tangential = \"history\"\ndt = 2e-5\n[material]\ndensity = 2500.0\nstiffness = 5000.0\n\
+         restitution_coeff = 0.2\nfriction = 0.5\nrolling_friction = 0.3\n\
+         [boundaries]\nwalls = 0.06\n",
+        std::path::Path::new("bed.toml"),
+    )
+    .unwrap();
+    let physics = case.settings.physics().unwrap();
+    let spec = case.settings.scene(125).unwrap();
+    let (mut e, _) = EngineKind::CpuGrid
+        .build_scene(None, &physics, &spec)
+        .unwrap();
+    e.run(100_000).unwrap();
+    let s = e.read_state().unwrap();
+    let fastest = s
+        .velocities
+        .iter()
+        .map(|v| v.truncate().length())
+        .fold(0.0, f32::max);
+    assert!(fastest < 5e-3, "settled: {fastest} m/s");
+    let contacts = jostle::measure::contact_list(&s, &e.read_history().unwrap(), &physics, &[]);
+    let g = -physics.params.gravity[1] as f64;
+    let weight: f64 = s.velocities.iter().map(|v| f64::from(v.w) * g).sum();
+    let force =
+        |c: &jostle::measure::ContactRecord| (c.normal_force + c.tangential_force).as_dvec3();
+    let held = |body: fn(u32) -> bool| -> f64 {
+        contacts
+            .iter()
+            .filter(|c| body(c.body()))
+            .map(|c| force(c).y)
+            .sum()
+    };
+    let (ground, walls) = (held(|b| b == 1), held(|b| b == 2));
+    assert!(
+        ground > 0.9 * weight && walls > 0.0,
+        "ground {ground} N, walls {walls} N"
+    );
+    let total = ground + walls;
+    assert!(
+        (total - weight).abs() < 1e-3 * weight,
+        "ground and walls {total} N, weight {weight} N"
+    );
+    let mut on = vec![glam::DVec3::ZERO; s.len()];
+    for c in &contacts {
+        on[c.a as usize] += force(c);
+        if let Some(b) = c.b() {
+            on[b as usize] -= force(c);
+        }
+    }
+    assert!(contacts.iter().filter(|c| c.b().is_some()).count() > 100);
+    for (i, f) in on.iter().enumerate() {
+        let w = f64::from(s.velocities[i].w) * g;
+        let net = *f - glam::DVec3::new(0.0, w, 0.0);
+        assert!(
+            net.length() < 0.01 * w,
+            "sphere {i}: contacts {f}, weight {w}"
+        );
+    }
+}

@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod contacts_out;
 mod data;
 mod info;
 mod interrupt;
@@ -370,6 +371,24 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     thermo_out: Option<PathBuf>,
 
+    /// Write every contact with its forces every --contacts-every steps
+    /// (and at the start): the two spheres' ids (1-based, 0 for a wall),
+    /// the body (0 a sphere, 1 the ground, 2 a box wall, 3 + k the wall k
+    /// of [[walls]]), the contact point, the normal, the overlap, the
+    /// normal and tangential force on the first sphere and whether it
+    /// slides. By the extension: .dump, a LAMMPS dump local of every sample
+    /// (OVITO reads it as bonds); .pvd, a ParaView series of .vtp lines
+    /// from centre to centre with the forces as cell data (force chains);
+    /// .vtp, the last sample. The forces are the law's at that state with
+    /// the history the tables hold (what the next step applies). See the
+    /// guide's analysis chapter.
+    #[arg(long, value_name = "FILE")]
+    contacts_out: Option<PathBuf>,
+
+    /// Steps between samples of --contacts-out.
+    #[arg(long, value_name = "K", default_value_t = 100)]
+    contacts_every: u32,
+
     /// Write the walls of the case's [[walls]] as triangle surfaces for
     /// ParaView, where they are at each saved frame: a .pvd series (a
     /// .vtp a frame in the folder NAME/ beside NAME.pvd; the cell array
@@ -632,6 +651,12 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(f)) = (given("thermo_out"), &run.thermo_out) {
         a.thermo_out = Some(f.clone());
+    }
+    if let (false, Some(f)) = (given("contacts_out"), &run.contacts_out) {
+        a.contacts_out = Some(f.clone());
+    }
+    if let (false, Some(k)) = (given("contacts_every"), run.contacts_every) {
+        a.contacts_every = k;
     }
     a.case_path = Some(path);
     Ok(())

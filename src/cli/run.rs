@@ -116,6 +116,20 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     };
     let wall_forces = check_walls(a, &params, true)?;
     let thermo_every = check_thermo(a)?;
+    let contacts_every = match &a.contacts_out {
+        Some(_) if a.contacts_every == 0 => {
+            return Err(Error::invalid(
+                "--contacts-every 0: give the steps between samples of --contacts-out, at least 1",
+            ));
+        }
+        Some(_) => Some(a.contacts_every),
+        None => None,
+    };
+    let mut contacts = a
+        .contacts_out
+        .as_deref()
+        .map(super::contacts_out::ContactsOut::create)
+        .transpose()?;
     let outlets = check_outlets(a, restart.as_ref().map(|(_, c)| c))?;
     let outlets_at = restart.as_ref().and_then(|(_, c)| c.resume.outlets.clone());
     let mut walls_log = WallForces::new(&params.walls);
@@ -245,6 +259,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         )?),
         None => None,
     };
+    if let Some(c) = &mut contacts {
+        c.sample(engine.as_mut(), &params, base)?;
+    }
     let t0 = Instant::now();
     let every = output.every();
     if every.is_some() {
@@ -265,7 +282,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let mut checkpoints = 0u32;
     while done < steps {
         let mut k = chunk.min(steps - done);
-        for e in [every, ckpt.every, wall_forces, thermo_every]
+        for e in [every, ckpt.every, wall_forces, thermo_every, contacts_every]
             .into_iter()
             .flatten()
         {
@@ -291,6 +308,11 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             if !out.quiet {
                 bar.suspend(|| println!("{}", Thermo::line(row)));
             }
+        }
+        if let (Some(c), Some(e)) = (&mut contacts, contacts_every)
+            && done.is_multiple_of(e)
+        {
+            c.sample(engine.as_mut(), &params, step)?;
         }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
@@ -349,6 +371,14 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if let (Some(p), Some(t)) = (&a.thermo_out, &thermo) {
         t.write_csv(p)?;
     }
+    let contacts_line = match contacts {
+        Some(c) => {
+            let line = c.summary(a.contacts_every);
+            c.finish()?;
+            Some(line)
+        }
+        None => None,
+    };
     if let (Some(p), Some(o)) = (&a.outlet_log, engine.with_outlets()) {
         super::outlet_log::write(p, o.looks(), o.outlets(), &params)?;
     }
@@ -368,6 +398,9 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         if let Some(w) = &mut surfaces {
             w.frame(&state, step, &params, engine.servos())?;
             wrote.push(format!("walls in {}", w.path().display()));
+        }
+        if let Some(p) = &a.contacts_out {
+            wrote.push(format!("contacts in {}", p.display()));
         }
         let path = output.finish(&state, step, &params)?;
         wrote.push(format!("state in {}", path.display()));
@@ -434,6 +467,12 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
             p.display(),
             a.wall_forces_every
         );
+    }
+    if let Some(line) = &contacts_line {
+        println!("{line}");
+    }
+    if let Some(p) = &a.thermo_out {
+        println!("  thermo       {}", p.display());
     }
     println!("  wall time    {:.2} s", wall.as_secs_f64());
     if let Some(peak) = jostle::resources::peak_rss() {
@@ -534,6 +573,8 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         outlet_every: (!a.sim.settings().outlets.is_empty()).then_some(a.outlet_every),
         thermo: a.thermo,
         thermo_out: a.thermo_out.as_deref().map(absolute).transpose()?,
+        contacts_out: a.contacts_out.as_deref().map(absolute).transpose()?,
+        contacts_every: a.contacts_out.as_ref().map(|_| a.contacts_every),
     };
     jostle::sim::case::Case::to_toml(&settings)
 }

@@ -9,7 +9,9 @@ use glam::{IVec3, Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::sim::contact::energy::{Stored, stored};
-use crate::sim::contact::{contact_offset, sphere_pair_at, wall_contact};
+use crate::sim::contact::{
+    Contact, History, PairCoeffs, contact_offset, moving_wall_contact, sphere_pair_at, wall_contact,
+};
 use crate::sim::geometry::Placed;
 use crate::sim::history::ContactHistory;
 use crate::sim::summing::{TableRead, for_each_boundary};
@@ -42,20 +44,44 @@ impl Census {
 /// threads.
 const CHUNK: usize = 4096;
 
-/// The census of `state` with its contact `history` (original order; empty
-/// without history) under `physics`, with the walls `walls` placed where
-/// they stand.
-pub fn census(
+/// What a contact of a state touches besides its sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Other {
+    /// Another sphere (its index, above the first's: each pair once).
+    Sphere(usize),
+    /// The ground (0) or a box wall (1..=4, `history::WALLS`' order).
+    Boundary(u32),
+    /// The wall of `[[walls]]` with this index.
+    Wall(u32),
+}
+
+/// One contact of a state: sphere `i`'s side of it ([`Contact`]: n from the
+/// other body into sphere i), its pair's coefficients and its history as
+/// the tables hold it.
+pub struct Seen<'s> {
+    pub i: usize,
+    pub other: Other,
+    pub contact: Contact,
+    pub pair: &'s PairCoeffs,
+    pub history: History,
+}
+
+/// Calls `visit(acc, contact)` for every touching contact of `state` (each
+/// sphere pair once, then each sphere's boundaries and walls), with one
+/// accumulator per fixed chunk of spheres; returns the accumulators in
+/// sphere order, so what they hold does not depend on the threads.
+pub fn each_contact<T: Default + Send>(
     state: &ParticleState,
     history: &ContactHistory,
     physics: &Physics,
     walls: &[Placed<'_>],
-) -> Census {
+    visit: impl Fn(&mut T, Seen<'_>) + Sync,
+) -> Vec<T> {
     let p = &physics.params;
     let table = &physics.pairs;
     let n = state.len();
     if n == 0 {
-        return Census::default();
+        return Vec::new();
     }
     let cells = Cells::of(&state.positions, physics);
     let slots = history.slots;
@@ -72,11 +98,11 @@ pub fn census(
         },
     };
     let wall_body = table.wall_body();
-    let parts: Vec<Census> = (0..n)
+    (0..n)
         .into_par_iter()
         .chunks(CHUNK)
         .map(|spheres| {
-            let mut out = Census::default();
+            let mut out = T::default();
             for i in spheres {
                 let (pa, va, wa) = (state.positions[i], state.velocities[i], state.omegas[i]);
                 let ty = table.type_of(wa.w);
@@ -94,30 +120,75 @@ pub fn census(
                     if c.overlap < 0.0 {
                         return;
                     }
-                    let k = table.get(ty, table.type_of(wb.w));
-                    out.pairs += 1;
-                    out.max_overlap = out.max_overlap.max(c.overlap / pa.w.min(pb.w));
-                    out.stored.add(&stored(&c, p, k, &old.find(j as u32)));
+                    let seen = Seen {
+                        i,
+                        other: Other::Sphere(j),
+                        contact: c,
+                        pair: table.get(ty, table.type_of(wb.w)),
+                        history: old.find(j as u32),
+                    };
+                    visit(&mut out, seen);
                 });
                 let k = table.get(ty, wall_body);
-                let mut wall = |id: u32, n: Vec3, overlap: f32, body: &crate::sim::PairCoeffs| {
-                    if overlap < 0.0 {
-                        return;
+                for_each_boundary(pa, p, |id, normal, overlap| {
+                    if overlap >= 0.0 {
+                        let seen = Seen {
+                            i,
+                            other: Other::Boundary(u32::MAX - 1 - id),
+                            contact: wall_contact(pa, va, wa, normal, overlap),
+                            pair: k,
+                            history: old.find(id),
+                        };
+                        visit(&mut out, seen);
                     }
-                    let c = wall_contact(pa, va, wa, n, overlap);
-                    out.walls += 1;
-                    out.max_overlap = out.max_overlap.max(overlap / pa.w);
-                    out.stored.add(&stored(&c, p, body, &old.find(id)));
-                };
-                for_each_boundary(pa, p, |id, n, overlap| wall(id, n, overlap, k));
+                });
                 for placed in walls {
                     let k = table.get(ty, placed.wall.body);
-                    placed.touches(pa, 0.0, |id, t| wall(id, t.normal, t.overlap, k));
+                    placed.touches(pa, 0.0, |id, t| {
+                        if t.overlap >= 0.0 {
+                            let moving = (placed.pose.velocity_at(t.point), placed.pose.spin);
+                            let seen = Seen {
+                                i,
+                                other: Other::Wall(placed.index),
+                                contact: moving_wall_contact(
+                                    pa, va, wa, t.normal, t.overlap, moving,
+                                ),
+                                pair: k,
+                                history: old.find(id),
+                            };
+                            visit(&mut out, seen);
+                        }
+                    });
                 }
             }
             out
         })
-        .collect();
+        .collect()
+}
+
+/// The census of `state` with its contact `history` (original order; empty
+/// without history) under `physics`, with the walls `walls` placed where
+/// they stand.
+pub fn census(
+    state: &ParticleState,
+    history: &ContactHistory,
+    physics: &Physics,
+    walls: &[Placed<'_>],
+) -> Census {
+    let p = &physics.params;
+    let parts = each_contact(state, history, physics, walls, |out: &mut Census, s| {
+        let c = &s.contact;
+        let r = match s.other {
+            Other::Sphere(j) => state.positions[s.i].w.min(state.positions[j].w),
+            _ => state.positions[s.i].w,
+        };
+        match s.other {
+            Other::Sphere(_) => out.pairs += 1,
+            _ => out.walls += 1,
+        }
+        out.max_overlap = out.max_overlap.max(c.overlap / r);
+        out.stored.add(&stored(c, p, s.pair, &s.history));
+    });
     let mut total = Census::default();
     for c in &parts {
         total.add(c);

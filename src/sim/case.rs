@@ -59,6 +59,7 @@ impl Case {
             &mut settings.run.walls_out,
             &mut settings.run.outlet_log,
             &mut settings.run.thermo_out,
+            &mut settings.run.contacts_out,
         ]
         .into_iter()
         .chain(meshes)

@@ -605,3 +605,52 @@ def test_vtk_and_meshio_read_a_turning_drums_surfaces(tmp_path):
         assert r.max() <= 0.1 + 1e-6 and np.abs(p[:, 2]).max() <= 0.03 + 1e-6
         points.append(p)
     assert np.abs(points[1] - points[0]).max() > 1e-4, "the drum turns"
+
+
+# --- contacts (run --contacts-out) -------------------------------------------
+
+
+def test_ovito_reads_the_contacts_as_bonds_and_vtk_as_lines(tmp_path):
+    """A settling bed's contacts every 2000 steps: OVITO attaches the dump
+    local to the particle dump as bonds (Load trajectory, the ids mapped to
+    Particle Identifiers.1 and .2), one bond per sphere–sphere contact with
+    its force; VTK's PolyData reader finds a line per contact (walls
+    included) with the force as cell data, the same forces as the dump."""
+    from ovito.io import import_file
+    from ovito.modifiers import LoadTrajectoryModifier
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    common = ["run", "-n", 343, "--scene", "lattice", "--response", "dem", "--engine",
+              "cpu-grid", "-s", 4000, "--tangential", "history", "--restitution-coeff", 0.6,
+              "-q", "--contacts-every", 2000]
+    jostle(*common, "--save-every", 2000, "--out", tmp_path / "bed.dump",
+           "--contacts-out", tmp_path / "c.dump")
+    jostle(*common, "--out", tmp_path / "bed.csv", "--contacts-out", tmp_path / "c.pvd")
+    pipeline = import_file(str(tmp_path / "bed.dump"))
+    load = LoadTrajectoryModifier()
+    pipeline.modifiers.append(load)
+    cols = ["Particle Identifiers.1", "Particle Identifiers.2", "px", "py", "pz", "nx", "ny",
+            "nz", "overlap", "fnx", "fny", "fnz", "ftx", "fty", "ftz", "sliding"]
+    load.source.load(str(tmp_path / "c.dump"), columns=cols)
+    assert pipeline.source.num_frames == 3
+    data = pipeline.compute(2)
+    bonds = data.particles.bonds
+    assert bonds.count > 20
+    ends = np.array(bonds.topology)
+    pos = np.array(data.particles.positions)
+    radii = np.array(data.particles["Radius"])
+    gap = np.linalg.norm(pos[ends[:, 0]] - pos[ends[:, 1]], axis=1)
+    overlap = np.array(bonds["overlap"])
+    np.testing.assert_allclose(gap, radii[ends[:, 0]] + radii[ends[:, 1]] - overlap, atol=1e-6)
+    assert (overlap >= 0).all()
+    _, files = pvd_datasets(tmp_path / "c.pvd")
+    ds = vtk_read(vtkXMLPolyDataReader, files[-1])
+    body = vtk_to_numpy(ds.GetCellData().GetArray("body"))
+    force = vtk_to_numpy(ds.GetCellData().GetArray("force"))
+    assert ds.GetNumberOfLines() == len(body) == len(force)
+    assert (body == 0).sum() == bonds.count and (body == 1).sum() > 0, "pairs and the ground"
+    fn = np.stack([np.array(bonds[c]) for c in ("fnx", "fny", "fnz")], axis=1)
+    ft = np.stack([np.array(bonds[c]) for c in ("ftx", "fty", "ftz")], axis=1)
+    np.testing.assert_allclose(np.sort(np.linalg.norm(force[body == 0], axis=1)),
+                               np.sort(np.linalg.norm(fn + ft, axis=1)), rtol=1e-5)

@@ -138,6 +138,12 @@ pub struct RunSection {
     /// `--thermo-out` (relative to the case file).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub thermo_out: Option<std::path::PathBuf>,
+    /// `--contacts-out` (relative to the case file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contacts_out: Option<std::path::PathBuf>,
+    /// `--contacts-every`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contacts_every: Option<u32>,
 }
 is_empty!(RunSection);
 
