@@ -821,11 +821,13 @@ fn tangential_rolling_and_twisting_twins_agree() {
             Vec4::ZERO,
         ]
     });
+    // The dashpot's part is the energy books' only (no WGSL twin).
     let normal_of = |a: Vec4| Normal {
         force: a.x,
         stiffness: a.y,
         radius: a.z,
         load: a.w,
+        dashpot: 0.0,
     };
     check(
         &ctx,
