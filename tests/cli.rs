@@ -942,6 +942,45 @@ fn contacts_out_writes_every_sample_and_refuses_bad_names() {
     let vtp = std::fs::read_to_string(dir.path().join("last.vtp")).unwrap();
     assert!(vtp.contains("<PolyData>") && vtp.contains("Name=\"normal_force\""));
     assert_error(&run("c.txt"), 2, "name it .dump");
+    // --columns: each sphere's sums in the frames.
+    let cols = [
+        "run",
+        "--response",
+        "dem",
+        "--scene",
+        "lattice",
+        "-n",
+        "216",
+        "-s",
+        "2400",
+        "--engine",
+        "cpu-grid",
+        "--columns",
+        "force,contacts,stress",
+        "-o",
+        "bed.dump",
+    ];
+    let o = jostle(dir.path(), &cols);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let bed = std::fs::read_to_string(dir.path().join("bed.dump")).unwrap();
+    let header = bed.lines().find(|l| l.starts_with("ITEM: ATOMS")).unwrap();
+    for c in [
+        "fx", "fy", "fz", "contacts", "sxx", "syy", "szz", "sxy", "sxz", "syz",
+    ] {
+        assert!(header.split(' ').any(|h| h == c), "{c}: {header}");
+    }
+    assert!(!header.contains("tqx"), "{header}");
+    let bad = |extra: &[&str]| {
+        let mut a = vec!["run", "--response", "dem", "-n", "10", "-s", "1"];
+        a.extend(extra);
+        jostle(dir.path(), &a)
+    };
+    assert_error(&bad(&["--columns", "speed"]), 2, "--columns speed");
+    assert_error(
+        &bad(&["--columns", "stress", "-o", "s.csv"]),
+        2,
+        "the state CSV",
+    );
     let zero = [
         "run",
         "--response",

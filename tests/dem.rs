@@ -442,3 +442,63 @@ fn a_settled_beds_contact_forces_carry_its_weight() {
         );
     }
 }
+
+/// Each sphere's Love–Weber stress (`measure::spheres`), summed with its
+/// volume over a settled bed on the ground (y = 0, no other boundary), is
+/// what static equilibrium gives in closed form: Σᵢ Vᵢ·σᵢ,yy = −g·Σᵢ mᵢ·yᵢ
+/// (the pairs' f ⊗ l sum to f ⊗ (x_b − x_a); each sphere's forces to its
+/// weight), within 1%; nine spheres in ten are in compression (σyy < 0),
+/// and each counts its contacts.
+#[test]
+fn a_settled_beds_particle_stress_sums_to_the_weights_moment() {
+    let case = jostle::sim::case::Case::parse(
+        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = 6\n[model]\nresponse = \"dem\"\n\
+         tangential = \"history\"\ndt = 2e-5\n[material]\ndensity = 2500.0\nstiffness = 5000.0\n\
+         restitution_coeff = 0.2\nfriction = 0.5\nrolling_friction = 0.3\n",
+        std::path::Path::new("bed.toml"),
+    )
+    .unwrap();
+    let physics = case.settings.physics().unwrap();
+    let spec = case.settings.scene(125).unwrap();
+    let (mut e, _) = EngineKind::CpuSeq
+        .build_scene(None, &physics, &spec)
+        .unwrap();
+    e.run(60_000).unwrap();
+    let s = e.read_state().unwrap();
+    let fastest = s
+        .velocities
+        .iter()
+        .map(|v| v.truncate().length())
+        .fold(0.0, f32::max);
+    assert!(fastest < 5e-3, "settled: {fastest} m/s");
+    let records = jostle::measure::contact_list(&s, &e.read_history().unwrap(), &physics, &[]);
+    let sums = jostle::measure::spheres::SphereSums::of(&s, &records);
+    let g = -f64::from(physics.params.gravity[1]);
+    let moment: f64 = s
+        .positions
+        .iter()
+        .zip(&s.velocities)
+        .map(|(x, v)| -g * f64::from(v.w) * f64::from(x.y))
+        .sum();
+    let summed: f64 = sums.moment.iter().map(|m| m.col(1)[1]).sum();
+    assert!(
+        (summed - moment).abs() < 0.01 * moment.abs(),
+        "Σ V σyy = {summed}, −g Σ m y = {moment}"
+    );
+    let mut compressive = 0;
+    for (i, x) in s.positions.iter().enumerate() {
+        let st = sums.stress(i, x.w);
+        compressive += usize::from(st[1] < 0.0);
+        assert_eq!(
+            sums.contacts[i] as usize,
+            records
+                .iter()
+                .filter(|r| r.a as usize == i || r.b() == Some(i as u32))
+                .count()
+        );
+    }
+    assert!(
+        compressive as f64 > 0.9 * s.len() as f64,
+        "σyy < 0 in {compressive} spheres"
+    );
+}

@@ -389,6 +389,17 @@ struct RunArgs {
     #[arg(long, value_name = "K", default_value_t = 100)]
     contacts_every: u32,
 
+    /// Columns to add to every frame --out writes, from each sphere's
+    /// contacts at that frame (dem): `force` (fx, fy, fz: the sum of its
+    /// contact forces, N), `torque` (tqx, tqy, tqz, N·m), `contacts` (its
+    /// contact count) and `stress` (sxx, syy, szz, sxy, sxz, syz: its
+    /// Love–Weber particle stress (1/V)·Σ f ⊗ l over its contacts, l from
+    /// its centre to the contact point, symmetrised, Pa, tension
+    /// positive); comma-separated, or `all`. Not with the state CSV (name
+    /// --out .dump, .xyz, .vtp, .pvd or another frame format).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    columns: Vec<String>,
+
     /// Write the walls of the case's [[walls]] as triangle surfaces for
     /// ParaView, where they are at each saved frame: a .pvd series (a
     /// .vtp a frame in the folder NAME/ beside NAME.pvd; the cell array
@@ -657,6 +668,9 @@ fn apply_case(a: &mut RunArgs, matches: &clap::ArgMatches) -> Result<(), Error> 
     }
     if let (false, Some(k)) = (given("contacts_every"), run.contacts_every) {
         a.contacts_every = k;
+    }
+    if let (false, Some(c)) = (given("columns"), &run.columns) {
+        a.columns = c.clone();
     }
     a.case_path = Some(path);
     Ok(())

@@ -5,7 +5,9 @@
 use std::path::PathBuf;
 
 use jostle::Error;
-use jostle::io::{Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions};
+use jostle::io::{
+    Attribute, Commit, Format, Frame, StateCsvWriter, TrajectoryWriter, WriteOptions,
+};
 use jostle::sim::{ParticleState, SimParams};
 
 use super::OutArgs;
@@ -130,10 +132,23 @@ impl Output {
         step: u64,
         params: &SimParams,
     ) -> Result<(), Error> {
+        self.frame_with(state, step, params, Vec::new())
+    }
+
+    /// [`Output::frame`] with `extra` columns (`run --columns`).
+    pub(super) fn frame_with(
+        &mut self,
+        state: &ParticleState,
+        step: u64,
+        params: &SimParams,
+        extra: Vec<Attribute>,
+    ) -> Result<(), Error> {
         if let Output::Frames { writer, last, .. } = self
             && *last != Some(step)
         {
-            writer.write(&run_frame(state, step, params))?;
+            let mut frame = run_frame(state, step, params);
+            frame.attributes.extend(extra);
+            writer.write(&frame)?;
             *last = Some(step);
         }
         Ok(())
@@ -179,12 +194,24 @@ impl Output {
     /// Writes the final `state` (after `step` steps of a run under
     /// `params`) and closes the file.
     pub(super) fn finish(
-        mut self,
+        self,
         state: &ParticleState,
         step: u64,
         params: &SimParams,
     ) -> Result<PathBuf, Error> {
-        self.frame(state, step, params)?;
+        self.finish_with(state, step, params, Vec::new())
+    }
+
+    /// [`Output::finish`] with `extra` columns in the last frame (`run
+    /// --columns`).
+    pub(super) fn finish_with(
+        mut self,
+        state: &ParticleState,
+        step: u64,
+        params: &SimParams,
+        extra: Vec<Attribute>,
+    ) -> Result<PathBuf, Error> {
+        self.frame_with(state, step, params, extra.clone())?;
         match self {
             Output::Csv(w) => w.write(state),
             Output::Frames { writer, .. } => writer.finish(),
@@ -193,7 +220,8 @@ impl Output {
                 written: true,
             } => Ok(path),
             Output::Pieces { path, .. } => {
-                let frame = run_frame(state, step, params);
+                let mut frame = run_frame(state, step, params);
+                frame.attributes.extend(extra);
                 jostle::io::write_parallel_piece(&path, 0, &frame)?;
                 jostle::io::write_parallel_file(&path, &frame, 1)?;
                 Ok(path)

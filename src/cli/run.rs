@@ -125,6 +125,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         Some(_) => Some(a.contacts_every),
         None => None,
     };
+    let columns = check_columns(a, &params)?;
     let mut contacts = a
         .contacts_out
         .as_deref()
@@ -266,7 +267,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     let every = output.every();
     if every.is_some() {
         // Frame 0 is the start; then one every `every` steps.
-        output.frame(&state, base, &params)?;
+        let extra = sphere_columns(engine.as_mut(), &state, (base, &params), &columns)?;
+        output.frame_with(&state, base, &params, extra)?;
         if let Some(w) = &mut surfaces {
             w.frame(&state, base, &params, engine.servos())?;
         }
@@ -316,7 +318,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         }
         if every.is_some_and(|e| done.is_multiple_of(e)) {
             let state = final_state(engine.as_mut(), step)?;
-            output.frame(&state, step, &params)?;
+            let extra = sphere_columns(engine.as_mut(), &state, (step, &params), &columns)?;
+            output.frame_with(&state, step, &params, extra)?;
             if let Some(w) = &mut surfaces {
                 w.frame(&state, step, &params, engine.servos())?;
             }
@@ -402,7 +405,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
         if let Some(p) = &a.contacts_out {
             wrote.push(format!("contacts in {}", p.display()));
         }
-        let path = output.finish(&state, step, &params)?;
+        let extra = sphere_columns(engine.as_mut(), &state, (step, &params), &columns)?;
+        let path = output.finish_with(&state, step, &params, extra)?;
         wrote.push(format!("state in {}", path.display()));
         if let Some(c) = record_case(&path, case.as_deref())? {
             wrote.push(format!("its case in {}", c.display()));
@@ -433,7 +437,8 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     if let Some(w) = &mut surfaces {
         w.frame(&state, step, &params, engine.servos())?;
     }
-    let path = output.finish(&state, step, &params)?;
+    let extra = sphere_columns(engine.as_mut(), &state, (step, &params), &columns)?;
+    let path = output.finish_with(&state, step, &params, extra)?;
     let case_path = record_case(&path, case.as_deref())?;
 
     println!("jostle run");
@@ -575,8 +580,69 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         thermo_out: a.thermo_out.as_deref().map(absolute).transpose()?,
         contacts_out: a.contacts_out.as_deref().map(absolute).transpose()?,
         contacts_every: a.contacts_out.as_ref().map(|_| a.contacts_every),
+        columns: (!a.columns.is_empty()).then(|| a.columns.clone()),
     };
     jostle::sim::case::Case::to_toml(&settings)
+}
+
+/// The column groups `--columns` asks for (`all`: every one), checked:
+/// known names, dem, and an output that holds columns.
+fn check_columns(a: &RunArgs, params: &Physics) -> Result<Vec<String>, Error> {
+    use jostle::measure::spheres::COLUMN_GROUPS;
+    let known: Vec<&str> = COLUMN_GROUPS.iter().map(|g| g.0).collect();
+    let mut groups = Vec::new();
+    for c in &a.columns {
+        match c.as_str() {
+            "all" => groups.extend(known.iter().map(|s| s.to_string())),
+            g if known.contains(&g) => groups.push(g.to_string()),
+            other => {
+                return Err(Error::invalid(format!(
+                    "--columns {other}: the columns are {}, or all",
+                    known.join(", ")
+                )));
+            }
+        }
+    }
+    groups.dedup();
+    if groups.is_empty() {
+        return Ok(groups);
+    }
+    if params.response() != jostle::sim::Response::Dem {
+        return Err(Error::invalid(
+            "--columns sums each sphere's contact forces: run with --response dem",
+        ));
+    }
+    let format = jostle::io::Format::for_output(&a.out.out, a.out.format)?;
+    if Output::is_state_csv(&a.out, format) {
+        return Err(Error::invalid(format!(
+            "--columns adds columns to the frames, but {} is the state CSV, whose columns are \
+             fixed: name --out .dump, .xyz, .vtp or .pvd (or give --out-format csv)",
+            a.out.out.display()
+        )));
+    }
+    Ok(groups)
+}
+
+/// The `--columns` of the frame of `state` after `step` steps (none when
+/// none are asked for): each sphere's sums over its contacts, from the
+/// engine's history.
+fn sphere_columns(
+    engine: &mut dyn jostle::engines::AnyEngine,
+    state: &ParticleState,
+    (step, params): (u64, &Physics),
+    groups: &[String],
+) -> Result<Vec<jostle::io::Attribute>, Error> {
+    if groups.is_empty() {
+        return Ok(Vec::new());
+    }
+    let history = engine.read_history()?;
+    let mut walls = params.walls.at(params.time_of_run_step(step));
+    if let Some(s) = engine.servos() {
+        s.apply(&mut walls);
+    }
+    let records = jostle::measure::contact_list(state, &history, params, &walls);
+    let sums = jostle::measure::spheres::SphereSums::of(state, &records);
+    Ok(jostle::measure::spheres::columns(state, &sums, groups))
 }
 
 /// The steps between rows of the time series: `--thermo`, or 100 when only

@@ -575,10 +575,14 @@ fn setup(comm: &Mpi, a: &RunArgs, ckpt: &Checkpointing) -> Result<Setup, Error> 
             )));
         }
     }
-    if a.thermo.is_some() || a.thermo_out.is_some() || a.contacts_out.is_some() {
+    if a.thermo.is_some()
+        || a.thermo_out.is_some()
+        || a.contacts_out.is_some()
+        || !a.columns.is_empty()
+    {
         return Err(Error::invalid(
-            "--thermo, --thermo-out and --contacts-out do not run over MPI yet: run the case in \
-             one process (cpu-grid uses every core) for its time series and contacts",
+            "--thermo, --thermo-out, --contacts-out and --columns do not run over MPI yet: run \
+             the case in one process (cpu-grid uses every core) for its time series and contacts",
         ));
     }
     let interrupt = Interrupt::install()?;

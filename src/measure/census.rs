@@ -62,6 +62,9 @@ pub struct Seen<'s> {
     pub i: usize,
     pub other: Other,
     pub contact: Contact,
+    /// The other sphere's lever (the distance from its centre to the
+    /// contact point), for its torque; 0 for a boundary or wall.
+    pub lever_b: f32,
     pub pair: &'s PairCoeffs,
     pub history: History,
 }
@@ -116,7 +119,7 @@ pub fn each_contact<T: Default + Send>(
                         return;
                     };
                     let (vb, wb) = (state.velocities[j], state.omegas[j]);
-                    let (c, _) = sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb);
+                    let (c, lever_b) = sphere_pair_at(d, d2, pa, va, wa, pb, vb, wb);
                     if c.overlap < 0.0 {
                         return;
                     }
@@ -124,6 +127,7 @@ pub fn each_contact<T: Default + Send>(
                         i,
                         other: Other::Sphere(j),
                         contact: c,
+                        lever_b,
                         pair: table.get(ty, table.type_of(wb.w)),
                         history: old.find(j as u32),
                     };
@@ -136,6 +140,7 @@ pub fn each_contact<T: Default + Send>(
                             i,
                             other: Other::Boundary(u32::MAX - 1 - id),
                             contact: wall_contact(pa, va, wa, normal, overlap),
+                            lever_b: 0.0,
                             pair: k,
                             history: old.find(id),
                         };
@@ -153,6 +158,7 @@ pub fn each_contact<T: Default + Send>(
                                 contact: moving_wall_contact(
                                     pa, va, wa, t.normal, t.overlap, moving,
                                 ),
+                                lever_b: 0.0,
                                 pair: k,
                                 history: old.find(id),
                             };

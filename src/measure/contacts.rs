@@ -11,7 +11,7 @@ use std::io::Write;
 use glam::{Vec3, Vec4Swizzles};
 
 use super::census::{Other, each_contact};
-use crate::sim::contact::contact_force;
+use crate::sim::contact::{contact_force, pair_force};
 use crate::sim::geometry::Placed;
 use crate::sim::history::ContactHistory;
 use crate::sim::{ParticleState, Physics};
@@ -34,6 +34,10 @@ pub struct ContactRecord {
     pub tangential_force: Vec3,
     /// Whether the tangential force is at the Coulomb limit.
     pub sliding: bool,
+    /// The torque on sphere `a` and, for a sphere pair, on the other
+    /// sphere (zero for a wall), N·m.
+    pub torque_a: Vec3,
+    pub torque_b: Vec3,
 }
 
 impl ContactRecord {
@@ -74,7 +78,13 @@ pub fn contact_list(
         |out: &mut Vec<ContactRecord>, s| {
             let c = &s.contact;
             let mut h = s.history;
-            let (force, _) = contact_force(c, p, s.pair, &mut h);
+            let (force, torque_a, torque_b) = match s.other {
+                Other::Sphere(_) => pair_force(c, s.lever_b, p, s.pair, &mut h),
+                _ => {
+                    let (f, t) = contact_force(c, p, s.pair, &mut h);
+                    (f, t, Vec3::ZERO)
+                }
+            };
             let along = force.dot(c.n);
             let normal_force = c.n * along;
             let tangential_force = force - normal_force;
@@ -89,6 +99,8 @@ pub fn contact_list(
                 normal_force,
                 tangential_force,
                 sliding,
+                torque_a,
+                torque_b,
             });
         },
     );

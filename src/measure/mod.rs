@@ -7,6 +7,7 @@
 
 pub mod census;
 pub mod contacts;
+pub mod spheres;
 pub mod thermo;
 
 pub use census::{Census, census};

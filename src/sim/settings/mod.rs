@@ -144,6 +144,9 @@ pub struct RunSection {
     /// `--contacts-every`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contacts_every: Option<u32>,
+    /// `--columns`, the per-sphere columns added to the frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub columns: Option<Vec<String>>,
 }
 is_empty!(RunSection);
 
