@@ -13,7 +13,7 @@ use pyo3::types::{PyBytes, PyDict, PyTuple};
 use jostle::engines::{AnyEngine, EngineKind, OutletEngine};
 use jostle::gpu::GpuContext;
 use jostle::io::{Checkpoint, Frame};
-use jostle::measure::Thermo;
+use jostle::measure::{ContactRecord, Thermo};
 use jostle::render::{
     ColorBy, Colormap, MeshResolution, RenderMode, Snapshot, SnapshotView, Style,
 };
@@ -247,6 +247,25 @@ impl Simulation {
         }
         self.thermo = Some(Thermo::new(&self.params));
         self.sample_thermo(py)
+    }
+
+    /// The contacts of the current state with their forces.
+    fn contact_records(&mut self, py: Python<'_>) -> PyResult<Vec<ContactRecord>> {
+        let params = self.params.clone();
+        let step = self.steps_done;
+        let state = self.state(py)?.clone();
+        let engine = self.engine();
+        py.detach(|| {
+            let history = engine.read_history()?;
+            let mut walls = params.walls.at(params.time_of_run_step(step));
+            if let Some(s) = engine.servos() {
+                s.apply(&mut walls);
+            }
+            Ok(jostle::measure::contact_list(
+                &state, &history, &params, &walls,
+            ))
+        })
+        .map_err(to_py)
     }
 
     /// A row of the time series, now.
@@ -658,6 +677,74 @@ impl Simulation {
     #[getter]
     fn time(&self) -> f64 {
         self.steps_done as f64 * f64::from(self.params.dt)
+    }
+
+    /// Every contact of the current state with its forces (as ``jostle run
+    /// --contacts-out`` writes them): a dict of NumPy arrays, one entry per
+    /// contact, each sphere pair once — ``a`` and ``b`` (int64 sphere
+    /// indices, 0-based; ``b`` is -1 for the ground or a wall), ``body``
+    /// (0 a sphere, 1 the ground, 2 a box wall, 3 + k the wall k of
+    /// ``[[walls]]``), ``point`` and ``normal`` (K×3, the normal from b
+    /// into a), ``overlap`` (m), ``normal_force`` and ``tangential_force``
+    /// (K×3, N, on sphere a), ``sliding`` (bool). The forces are the
+    /// law's at this state with the history as held: what the next step
+    /// applies.
+    fn contacts<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let records = self.contact_records(py)?;
+        let d = PyDict::new(py);
+        let ints =
+            |f: &dyn Fn(&ContactRecord) -> i64| -> Vec<i64> { records.iter().map(f).collect() };
+        d.set_item("a", ints(&|r| i64::from(r.a)).into_pyarray(py))?;
+        d.set_item("b", ints(&|r| r.b().map_or(-1, i64::from)).into_pyarray(py))?;
+        d.set_item("body", ints(&|r| i64::from(r.body())).into_pyarray(py))?;
+        let rows = |f: &dyn Fn(&ContactRecord) -> glam::Vec3| {
+            let flat: Vec<f32> = records.iter().flat_map(|r| f(r).to_array()).collect();
+            Array2::from_shape_vec((records.len(), 3), flat)
+                .expect("3 per row")
+                .into_pyarray(py)
+        };
+        d.set_item("point", rows(&|r| r.point))?;
+        d.set_item("normal", rows(&|r| r.normal))?;
+        d.set_item("normal_force", rows(&|r| r.normal_force))?;
+        d.set_item("tangential_force", rows(&|r| r.tangential_force))?;
+        let overlap: Vec<f32> = records.iter().map(|r| r.overlap).collect();
+        d.set_item("overlap", overlap.into_pyarray(py))?;
+        let sliding: Vec<bool> = records.iter().map(|r| r.sliding).collect();
+        d.set_item("sliding", sliding.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Each sphere's sums over its contacts in the current state (as
+    /// ``jostle run --columns`` writes them): ``force`` and ``torque``
+    /// (N×3 float64, N and N·m), ``contacts`` (N int64) and ``stress``
+    /// (N×6 float64, Pa: its Love–Weber stress (1/V)·Σ f ⊗ l,
+    /// symmetrised, as xx, yy, zz, xy, xz, yz; tension positive).
+    fn sphere_sums<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let records = self.contact_records(py)?;
+        let state = self.state(py)?.clone();
+        let sums = jostle::measure::spheres::SphereSums::of(&state, &records);
+        let n = state.len();
+        let d = PyDict::new(py);
+        let rows3 = |v: &[glam::DVec3]| {
+            let flat: Vec<f64> = v.iter().flat_map(|x| x.to_array()).collect();
+            Array2::from_shape_vec((n, 3), flat)
+                .expect("3 per row")
+                .into_pyarray(py)
+        };
+        d.set_item("force", rows3(&sums.force))?;
+        d.set_item("torque", rows3(&sums.torque))?;
+        let counts: Vec<i64> = sums.contacts.iter().map(|&c| i64::from(c)).collect();
+        d.set_item("contacts", counts.into_pyarray(py))?;
+        let stress: Vec<f64> = (0..n)
+            .flat_map(|i| sums.stress(i, state.positions[i].w))
+            .collect();
+        d.set_item(
+            "stress",
+            Array2::from_shape_vec((n, 6), stress)
+                .expect("6 per row")
+                .into_pyarray(py),
+        )?;
+        Ok(d)
     }
 
     /// The force and torque the spheres put on each wall of the case's

@@ -337,6 +337,32 @@ def test_thermo_gives_the_cli_time_series_and_keeps_the_books_through_a_restart(
     assert abs(again.thermo["balance"][-1] - before) < 0.01 * before
 
 
+def test_contacts_and_sphere_sums_of_a_settled_bed_carry_its_weight():
+    # A bed settled on the ground: the ground's contacts carry the weight,
+    # each sphere's contact forces its own, and the contacts and the sums
+    # agree with each other.
+    sim = jostle.Simulation(n=64, engine="cpu-grid", scene="lattice", response="dem",
+                            tangential="history", restitution_coeff=0.2, rolling_friction=0.3,
+                            radius=0.01, density=2500, stiffness=5000, dt=2e-5, seed=6)
+    sim.step(100000)
+    assert np.abs(sim.velocities).max() < 5e-3, "settled"
+    c = sim.contacts()
+    k = len(c["a"])
+    assert k > 50 and c["point"].shape == (k, 3) and c["sliding"].dtype == bool
+    weight = sim.masses.astype(np.float64).sum() * 9.81
+    ground = c["body"] == 1
+    assert (c["b"][ground] == -1).all() and (c["b"][c["body"] == 0] > c["a"][c["body"] == 0]).all()
+    held = (c["normal_force"][ground, 1].astype(np.float64)
+            + c["tangential_force"][ground, 1]).sum()
+    assert held == pytest.approx(weight, rel=1e-3)
+    s = sim.sphere_sums()
+    assert s["force"].shape == (64, 3) and s["stress"].shape == (64, 6)
+    np.testing.assert_allclose(s["force"][:, 1], sim.masses * 9.81, rtol=0.02)
+    counts = np.bincount(np.concatenate([c["a"], c["b"][c["b"] >= 0]]), minlength=64)
+    assert (counts == s["contacts"]).all()
+    assert (s["stress"][:, 1] < 0).mean() > 0.9
+
+
 @pytest.mark.parametrize("kwargs,flags", [
     ({"dt": -1}, ["--dt", "-1"]),
     ({"stiffness": -1}, ["--stiffness", "-1"]),

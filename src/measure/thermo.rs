@@ -235,22 +235,32 @@ impl Thermo {
 
     /// A row as a terminal line under [`Thermo::header`].
     pub fn line(row: &ThermoRow) -> String {
-        let opt =
-            |v: Option<f64>| v.map_or_else(|| format!("{:>12}", "-"), |v| format!("{v:>12.5e}"));
+        // Six significant digits; an exact zero as LAMMPS prints it, `0`.
+        let num = |v: f64| {
+            if v == 0.0 {
+                format!("{:>12}", 0)
+            } else {
+                format!("{v:>12.5e}")
+            }
+        };
+        let opt = |v: Option<f64>| v.map_or_else(|| format!("{:>12}", "-"), num);
+        let overlap = match row.max_overlap {
+            0.0 => format!("{:>10}", 0),
+            v => format!("{v:>10.3e}"),
+        };
         format!(
-            "{:>10} {:>12.5e} {:>9} {:>12.5e} {:>12.5e} {:>12.5e} {:>12.5e} {} {} {:>9} {:>6.3} {:>10.3e}",
+            "{:>10} {} {:>9} {} {} {} {} {} {} {:>9} {:>6.3} {overlap}",
             row.step,
-            row.time,
+            num(row.time),
             row.n,
-            row.kinetic,
-            row.rotational,
-            row.potential,
-            row.elastic.total(),
+            num(row.kinetic),
+            num(row.rotational),
+            num(row.potential),
+            num(row.elastic.total()),
             opt(row.ledger.map(|l| l.dissipated())),
             opt(row.balance()),
             row.contacts,
             row.coordination(),
-            row.max_overlap
         )
     }
 

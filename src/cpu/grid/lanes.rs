@@ -15,7 +15,7 @@
 
 use glam::{BVec4A, Vec3, Vec4};
 
-use crate::sim::contact::{DampingForm, DampingMode, PairCoeffs, TangentialModel};
+use crate::sim::contact::{DampingForm, DampingMode, PairCoeffs, Spent, TangentialModel};
 use crate::sim::{NormalModel, PairTable, SimParams};
 
 /// Contacts a batch holds.
@@ -189,14 +189,14 @@ impl Batch {
         a: [Vec4; 3],
         b: [Vec4; 3],
         k: &PairCoeffs,
-        (spring, rolling): (Vec3, Vec3),
+        (spring, rolling, held): (Vec3, Vec3, f32),
     ) {
         let r = &mut self.rows;
         (r[PA][i], r[VA][i], r[WA][i]) = (a[0], a[1], a[2]);
         (r[PB][i], r[VB][i], r[WB][i]) = (b[0], b[1], b[2]);
         r[D][i] = d.extend(d2);
         r[SPRING][i] = spring.extend(0.0);
-        r[ROLL][i] = rolling.extend(0.0);
+        r[ROLL][i] = rolling.extend(held);
         r[WREL][i] = a[2] - b[2];
         let k: &[Vec4; 4] = bytemuck::cast_ref(k);
         (r[K0][i], r[K1][i], r[K2][i]) = (k[0], k[1], k[2]);
@@ -262,6 +262,9 @@ pub(super) struct BatchOut {
     pub(super) torque_b: [Vec4; LANES],
     pub(super) spring: [Vec4; LANES],
     pub(super) rolling: [Vec4; LANES],
+    /// Each lane's energy books ([`Law::apply_with`] with `METER`; zero
+    /// otherwise), the scalar law's `Spent` bit for bit.
+    pub(super) spent: [Spent; LANES],
 }
 
 /// The run's law with its models read once.
@@ -300,9 +303,12 @@ impl Law {
 
     /// The contacts of a batch (all four lanes computed: [`Batch::pad`] a
     /// short one), as `sphere_pair_at` then `pair_force` give them one at
-    /// a time without cohesion, rolling or twisting.
+    /// a time without cohesion or twisting; and with `METER` each lane's
+    /// energy books ([`Spent`], the scalar law's formulas in its order; the
+    /// tangential spring's energy after the last step read from the ROLL
+    /// row's w).
     #[inline(always)]
-    pub(super) fn apply(&self, batch: &Batch) -> BatchOut {
+    pub(super) fn apply_with<const METER: bool>(&self, batch: &Batch) -> BatchOut {
         let v3 = |[x, y, z, _]: [Vec4; 4]| V3 { x, y, z };
         let [_, _, _, ra] = batch.lanes(PA);
         let [_, _, _, rb] = batch.lanes(PB);
@@ -377,20 +383,58 @@ impl Law {
         };
         let gamma_t = self.damping(damping_t, kd_t, m_eff);
         let cap = friction * load;
-        let (ft, spring) = match self.tangential {
+        // The energy books' pieces (energy.rs; unused without METER).
+        let dt = self.dt;
+        let kick = Vec4::splat(1.75) * self.dt / m_eff;
+        let zero = Vec4::ZERO;
+        let (ft, spring, [tangential, friction, held_after, stiffening]) = match self.tangential {
             TangentialModel::Viscous => {
-                (cap_force(vt.scale(-gamma_t), cap).0, V3::splat(Vec3::ZERO))
+                let (force, slipped) = cap_force(vt.scale(-gamma_t), cap);
+                let work = -force.dot(vt.add(force.scale(kick))) * dt;
+                let books = [
+                    Vec4::select(slipped, zero, work),
+                    Vec4::select(slipped, work, zero),
+                    zero,
+                    zero,
+                ];
+                (force, V3::splat(Vec3::ZERO), books)
             }
             TangentialModel::History => {
                 // tangential_history
-                let h = rotate_into_plane(v3(batch.lanes(SPRING)), n);
+                let old = v3(batch.lanes(SPRING));
+                let h = rotate_into_plane(old, n);
                 let spring = h.add(vt.scale(self.dt));
                 let trial = spring.scale(-kt).sub(vt.scale(gamma_t));
                 let (force, slipped) = cap_force(trial, cap);
                 let solved = back_solve(force, vt, gamma_t, kt);
-                (force, V3::select(slipped, solved, spring))
+                let new = V3::select(slipped, solved, spring);
+                let books = if METER {
+                    let [_, _, _, held] = batch.lanes(ROLL);
+                    let half_kt = Vec4::splat(0.5) * kt;
+                    let before = half_kt * old.dot(old);
+                    let after = half_kt * new.dot(new);
+                    let mid = vt.add(force.scale(kick));
+                    let slip = -force.dot(mid) * dt + held - after;
+                    let stick = gamma_t * vt.dot(mid) * dt;
+                    [
+                        Vec4::select(slipped, zero, stick),
+                        Vec4::select(slipped, slip, zero),
+                        after,
+                        Vec4::select(slipped, zero, before - held),
+                    ]
+                } else {
+                    [zero; 4]
+                };
+                (force, new, books)
             }
         };
+        let spent_normal = if METER {
+            let dashpot = normal - elastic;
+            -dashpot * (vn + normal * (Vec4::splat(0.5) * self.dt / m_eff)) * dt
+        } else {
+            zero
+        };
+        let mut spent_rolling = zero;
         let force = n.scale(normal).add(ft);
         let n_ft = n.cross(ft);
         let mut ta = n_ft.scale(-la);
@@ -412,7 +456,15 @@ impl Law {
             let (force, slipped) = cap_force(trial, mu_roll * load);
             let solved = back_solve(force, v_roll, gamma_r, kr);
             let t = n.cross(force).scale(r_eff);
-            rolling = V3::select(resists, V3::select(slipped, solved, spring), rolling);
+            let new = V3::select(slipped, solved, spring);
+            if METER {
+                // rolling_resistance_spent
+                let (before, after) = (rolling.dot(rolling), new.dot(new));
+                let slip = -force.dot(v_roll) * dt + Vec4::splat(0.5) * kr * (before - after);
+                let stick = gamma_r * v_roll.dot(v_roll) * dt;
+                spent_rolling = Vec4::select(resists, Vec4::select(slipped, slip, stick), zero);
+            }
+            rolling = V3::select(resists, new, rolling);
             let neg = V3 {
                 x: -t.x,
                 y: -t.y,
@@ -422,12 +474,27 @@ impl Law {
             tb = V3::select(resists, tb.add(neg), tb);
         }
         let rows = |v: V3| transpose([v.x, v.y, v.z, Vec4::ZERO]);
+        let mut spent = [Spent::default(); LANES];
+        if METER {
+            for (i, s) in spent.iter_mut().enumerate() {
+                *s = Spent {
+                    normal: spent_normal[i],
+                    tangential: tangential[i],
+                    friction: friction[i],
+                    rolling: spent_rolling[i],
+                    twisting: 0.0,
+                    held: held_after[i],
+                    stiffening: stiffening[i],
+                };
+            }
+        }
         BatchOut {
             force: rows(force),
             torque_a: rows(ta),
             torque_b: rows(tb),
             spring: rows(spring),
             rolling: rows(rolling),
+            spent,
         }
     }
 }
@@ -438,7 +505,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::*;
-    use crate::sim::contact::{History, contact_offset, pair_force, sphere_pair_at};
+    use crate::sim::contact::{History, contact_offset, pair_force_spent, sphere_pair_at};
 
     /// Random contacts under every normal, damping and tangential model:
     /// each lane's force, torques and spring are the scalar law's, bit for
@@ -474,10 +541,19 @@ mod tests {
                             let mut batch = Batch::default();
                             let len = 1 + round % LANES;
                             for (i, l) in lanes[..len].iter().enumerate() {
-                                batch.set(i, (l.d, l.d2), l.a, l.b, &l.k, (l.spring, l.rolling));
+                                batch.set(
+                                    i,
+                                    (l.d, l.d2),
+                                    l.a,
+                                    l.b,
+                                    &l.k,
+                                    (l.spring, l.rolling, l.held),
+                                );
                             }
                             batch.pad(len);
-                            let out = law.apply(&batch);
+                            // With the books: the same forces, and the
+                            // scalar law's books bit for bit.
+                            let out = law.apply_with::<true>(&batch);
                             for (i, l) in lanes[..len].iter().enumerate() {
                                 let (c, lb) = sphere_pair_at(
                                     l.d, l.d2, l.a[0], l.a[1], l.a[2], l.b[0], l.b[1], l.b[2],
@@ -487,7 +563,8 @@ mod tests {
                                     rolling: l.rolling,
                                     twist: 0.0,
                                 };
-                                let (f, ta, tb) = pair_force(&c, lb, &p, &l.k, &mut h);
+                                let (f, ta, tb, spent) =
+                                    pair_force_spent(&c, lb, &p, &l.k, &mut h, l.held);
                                 let spring = if tangential == 1 {
                                     h.tangential
                                 } else {
@@ -510,6 +587,25 @@ mod tests {
                                     [f, ta, tb, spring, h.rolling]
                                 );
                                 assert!(out.spring[i].w == 0.0 && out.rolling[i].w == 0.0);
+                                let books = |s: &Spent| {
+                                    [
+                                        s.normal,
+                                        s.tangential,
+                                        s.friction,
+                                        s.rolling,
+                                        s.twisting,
+                                        s.held,
+                                        s.stiffening,
+                                    ]
+                                    .map(f32::to_bits)
+                                };
+                                assert_eq!(
+                                    books(&out.spent[i]),
+                                    books(&spent),
+                                    "books: normal {normal}, form {form}, mode {mode}, \
+                                     tangential {tangential}: {:?} against {spent:?}",
+                                    out.spent[i]
+                                );
                                 checked += 1;
                             }
                         }
@@ -531,6 +627,8 @@ mod tests {
         k: PairCoeffs,
         spring: Vec3,
         rolling: Vec3,
+        /// What the tangential spring held after the last step.
+        held: f32,
     }
 
     /// A contact of two random spheres: overlapping by up to a tenth of
@@ -608,6 +706,7 @@ mod tests {
             k,
             spring,
             rolling,
+            held: rng.random_range(0.0..1e-3),
         }
     }
 }

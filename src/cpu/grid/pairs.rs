@@ -200,8 +200,7 @@ impl CpuGridEngine {
             vel: &self.state.velocities,
             omg: &self.state.omegas,
             history: self.tables.slots > 0,
-            // The books are kept one contact at a time.
-            law: self.law.filter(|_| !metered),
+            law: self.law,
         };
         let mut spent = Ledger::default();
         for phase in 0..2 {
@@ -222,7 +221,22 @@ impl CpuGridEngine {
                         let chunk_first = base + k * LIST_CHUNK;
                         let sums = (base, &mut *acc);
                         match &pass.law {
-                            Some(law) => pass.chunk_lanes(law, chunk_first, pc, sums, &mut far),
+                            Some(law) if metered => pass.chunk_lanes::<true>(
+                                law,
+                                chunk_first,
+                                pc,
+                                sums,
+                                &mut far,
+                                &mut spent,
+                            ),
+                            Some(law) => pass.chunk_lanes::<false>(
+                                law,
+                                chunk_first,
+                                pc,
+                                sums,
+                                &mut far,
+                                &mut spent,
+                            ),
                             None if metered => {
                                 pass.chunk::<true>(chunk_first, pc, sums, &mut far, &mut spent)
                             }
@@ -407,16 +421,19 @@ impl PairPass<'_> {
 
     /// [`PairPass::chunk`] with the contacts found by the distance test
     /// gathered four at a time and the law applied to the four at once
-    /// ([`Law::apply`]); their results are added in the pairs' order, as
+    /// ([`Law::apply_with`]); their results are added in the pairs' order, as
     /// `chunk` adds them, so the sums are the same bit for bit.
+    /// With `METER` each contact's spent energy goes into `spent`, as
+    /// [`PairPass::chunk`] books it.
     #[inline(never)]
-    fn chunk_lanes(
+    fn chunk_lanes<const METER: bool>(
         &self,
         law: &Law,
         first: usize,
         pc: &mut PairChunk,
         (base, acc): (usize, &mut [Acc]),
         far: &mut Vec<(u32, Acc)>,
+        spent: &mut Ledger,
     ) {
         let (params, table, history) = (self.params, self.table, self.history);
         let (pos, vel, omg) = (self.pos, self.vel, self.omg);
@@ -442,6 +459,9 @@ impl PairPass<'_> {
                 let pb = pos[j];
                 // No cohesion: every pair within reach touches.
                 let Some((d, d2)) = contact_offset(row_a[0], pb, params) else {
+                    if METER && history && live[q] {
+                        spent.opened(hist[q][1].w, 1.0);
+                    }
                     opened(history, (hist, live), q);
                     continue;
                 };
@@ -449,9 +469,9 @@ impl PairPass<'_> {
                 let k = table.get(ty, table.type_of(wb.w));
                 let springs = if history {
                     let [t, r] = hist[q];
-                    (t.xyz(), r.xyz())
+                    (t.xyz(), r.xyz(), if METER { r.w } else { 0.0 })
                 } else {
-                    (Vec3::ZERO, Vec3::ZERO)
+                    (Vec3::ZERO, Vec3::ZERO, 0.0)
                 };
                 batch.set(len, (d, d2), row_a, [pb, vel[j], wb], k, springs);
                 dest[len] = Dest {
@@ -461,24 +481,24 @@ impl PairPass<'_> {
                 };
                 len += 1;
                 if len == LANES {
-                    land(
+                    land::<METER>(
                         law,
                         (&mut batch, &dest, LANES),
                         history,
                         (hist, live),
-                        &mut sums,
+                        (&mut sums, &mut *spent),
                     );
                     len = 0;
                 }
             }
         }
         if len > 0 {
-            land(
+            land::<METER>(
                 law,
                 (&mut batch, &dest, len),
                 history,
                 (hist, live),
-                &mut sums,
+                (&mut sums, spent),
             );
         }
     }
@@ -496,23 +516,31 @@ fn opened(history: bool, (hist, live): (&mut [[Vec4; 2]], &mut [bool]), q: usize
 
 /// The law applied to a batch of `len` lanes (the rest padded with copies
 /// of the first), each result added in order: its pair's history (with
-/// `history`), then [`add_pair`].
+/// `history`), then [`add_pair`]; with `METER` its spent energy into the
+/// books and the tangential spring's energy into its history.
 #[inline(always)]
-fn land(
+fn land<const METER: bool>(
     law: &Law,
     (batch, dest, len): (&mut Batch, &[Dest; LANES], usize),
     history: bool,
     (hist, live): (&mut [[Vec4; 2]], &mut [bool]),
-    (base, acc, far): &mut (usize, &mut [Acc], &mut Vec<(u32, Acc)>),
+    ((base, acc, far), spent): (&mut (usize, &mut [Acc], &mut Vec<(u32, Acc)>), &mut Ledger),
 ) {
     batch.pad(len);
-    let out = law.apply(batch);
+    let out = law.apply_with::<METER>(batch);
     for (i, d) in dest[..len].iter().enumerate() {
         if history {
             let q = d.q as usize;
             let twist = hist[q][0].w;
-            hist[q] = [out.spring[i].truncate().extend(twist), out.rolling[i]];
+            let mut rolling = out.rolling[i];
+            if METER {
+                rolling.w = out.spent[i].held;
+            }
+            hist[q] = [out.spring[i].truncate().extend(twist), rolling];
             live[q] = true;
+        }
+        if METER {
+            spent.add(&out.spent[i], 1.0);
         }
         let row = |r: &[Vec4; LANES]| r[i].truncate();
         let forces = (row(&out.force), row(&out.torque_a), row(&out.torque_b));
