@@ -816,11 +816,10 @@ fn thermo_prints_the_time_series_and_writes_it_as_csv() {
     let value = |r: usize, name: &str| table[r][col(name)].parse::<f64>().unwrap();
     let start = value(1, "balance");
     assert!(value(4, "dissipated_normal") > 0.0);
-    for r in 1..5 {
+    for (r, row) in table.iter().enumerate().skip(1) {
         assert!(
             (value(r, "balance") - start).abs() < 0.01 * start,
-            "{:?}",
-            table[r]
+            "{row:?}"
         );
         assert_eq!(value(r, "step"), (200 * (r - 1)) as f64);
     }

@@ -126,6 +126,7 @@ impl Output {
 
     /// Writes `state` after `step` steps of a run under `params` as a
     /// trajectory frame.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
     pub(super) fn frame(
         &mut self,
         state: &ParticleState,

@@ -221,7 +221,8 @@ fn vtp_body(
     }
     writeln!(w, "\n</DataArray></Lines>")?;
     writeln!(w, "<CellData Scalars=\"normal_force\" Vectors=\"force\">")?;
-    let scalars: [(&str, &str, fn(&ContactRecord) -> String); 4] = [
+    type Column = fn(&ContactRecord) -> String;
+    let scalars: [(&str, &str, Column); 4] = [
         ("normal_force", "Float32", |r| {
             r.normal_force.length().to_string()
         }),
@@ -239,7 +240,8 @@ fn vtp_body(
         }
         writeln!(w, "\n</DataArray>")?;
     }
-    let vectors: [(&str, fn(&ContactRecord) -> Vec3); 2] = [
+    type Vector = fn(&ContactRecord) -> Vec3;
+    let vectors: [(&str, Vector); 2] = [
         ("force", |r| r.normal_force + r.tangential_force),
         ("tangential_force", |r| r.tangential_force),
     ];

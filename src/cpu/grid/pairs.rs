@@ -514,6 +514,10 @@ fn opened(history: bool, (hist, live): (&mut [[Vec4; 2]], &mut [bool]), q: usize
     }
 }
 
+/// Where a batch's results go: the sums of the slots from `base`, and the
+/// far pairs' records.
+type Sums<'a> = (usize, &'a mut [Acc], &'a mut Vec<(u32, Acc)>);
+
 /// The law applied to a batch of `len` lanes (the rest padded with copies
 /// of the first), each result added in order: its pair's history (with
 /// `history`), then [`add_pair`]; with `METER` its spent energy into the
@@ -524,7 +528,7 @@ fn land<const METER: bool>(
     (batch, dest, len): (&mut Batch, &[Dest; LANES], usize),
     history: bool,
     (hist, live): (&mut [[Vec4; 2]], &mut [bool]),
-    ((base, acc, far), spent): (&mut (usize, &mut [Acc], &mut Vec<(u32, Acc)>), &mut Ledger),
+    ((base, acc, far), spent): (&mut Sums<'_>, &mut Ledger),
 ) {
     batch.pad(len);
     let out = law.apply_with::<METER>(batch);

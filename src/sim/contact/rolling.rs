@@ -28,7 +28,6 @@ pub fn rolling_resistance(
 
 /// [`rolling_resistance`], the energy it took out this step, J (the
 /// dashpot's γr·|vr|²·dt while it sticks, [`slip_loss`] when it slips).
-
 #[inline(always)]
 pub fn rolling_resistance_spent(
     c: &Contact,
