@@ -376,26 +376,28 @@ fn an_engine_without_energy_books_says_which_engines_keep_them() {
     }
 }
 
-/// The contacts of a settled bed (`measure::contacts`) carry its weight:
-/// the forces of the ground and the box walls (which carry a share by
-/// friction) sum to the spheres' weight within 0.1%, and each sphere's
-/// contact forces balance its own weight (within 1% of it).
-#[test]
-fn a_settled_beds_contact_forces_carry_its_weight() {
-    let case = jostle::sim::case::Case::parse(
-        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = 5\n[model]\nresponse = \"dem\"\n\
+/// 125 spheres of a jittered lattice (r = 1 cm, seed `seed`), hooke, a
+/// Cundall–Strack spring, restitution 0.2 and rolling resistance so that
+/// they come to rest, `extra` added to the case (a `[boundaries]`), run
+/// `steps` steps of 20 µs on cpu-grid and checked to be at rest (no sphere
+/// faster than 5 mm/s).
+fn settled_bed(
+    seed: u32,
+    extra: &str,
+    steps: u32,
+) -> (jostle::sim::Physics, Box<dyn jostle::engines::AnyEngine>) {
+    let text = format!(
+        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = {seed}\n[model]\nresponse = \"dem\"\n\
          tangential = \"history\"\ndt = 2e-5\n[material]\ndensity = 2500.0\nstiffness = 5000.0\n\
-         restitution_coeff = 0.2\nfriction = 0.5\nrolling_friction = 0.3\n\
-         [boundaries]\nwalls = 0.06\n",
-        std::path::Path::new("bed.toml"),
-    )
-    .unwrap();
+         restitution_coeff = 0.2\nfriction = 0.5\nrolling_friction = 0.3\n{extra}"
+    );
+    let case = jostle::sim::case::Case::parse(&text, std::path::Path::new("bed.toml")).unwrap();
     let physics = case.settings.physics().unwrap();
     let spec = case.settings.scene(125).unwrap();
     let (mut e, _) = EngineKind::CpuGrid
         .build_scene(None, &physics, &spec)
         .unwrap();
-    e.run(100_000).unwrap();
+    e.run(steps).unwrap();
     let s = e.read_state().unwrap();
     let fastest = s
         .velocities
@@ -403,6 +405,17 @@ fn a_settled_beds_contact_forces_carry_its_weight() {
         .map(|v| v.truncate().length())
         .fold(0.0, f32::max);
     assert!(fastest < 5e-3, "settled: {fastest} m/s");
+    (physics, e)
+}
+
+/// The contacts of a settled bed (`measure::contacts`) carry its weight:
+/// the forces of the ground and the box walls (which carry a share by
+/// friction) sum to the spheres' weight within 0.1%, and each sphere's
+/// contact forces balance its own weight (within 1% of it).
+#[test]
+fn a_settled_beds_contact_forces_carry_its_weight() {
+    let (physics, mut e) = settled_bed(5, "[boundaries]\nwalls = 0.06\n", 100_000);
+    let s = e.read_state().unwrap();
     let contacts = jostle::measure::contact_list(&s, &e.read_history().unwrap(), &physics, &[]);
     let g = -physics.params.gravity[1] as f64;
     let weight: f64 = s.velocities.iter().map(|v| f64::from(v.w) * g).sum();
@@ -451,26 +464,8 @@ fn a_settled_beds_contact_forces_carry_its_weight() {
 /// and each counts its contacts.
 #[test]
 fn a_settled_beds_particle_stress_sums_to_the_weights_moment() {
-    let case = jostle::sim::case::Case::parse(
-        "[scene]\nkind = \"lattice\"\nradius = 0.01\nseed = 6\n[model]\nresponse = \"dem\"\n\
-         tangential = \"history\"\ndt = 2e-5\n[material]\ndensity = 2500.0\nstiffness = 5000.0\n\
-         restitution_coeff = 0.2\nfriction = 0.5\nrolling_friction = 0.3\n",
-        std::path::Path::new("bed.toml"),
-    )
-    .unwrap();
-    let physics = case.settings.physics().unwrap();
-    let spec = case.settings.scene(125).unwrap();
-    let (mut e, _) = EngineKind::CpuSeq
-        .build_scene(None, &physics, &spec)
-        .unwrap();
-    e.run(60_000).unwrap();
+    let (physics, mut e) = settled_bed(6, "", 60_000);
     let s = e.read_state().unwrap();
-    let fastest = s
-        .velocities
-        .iter()
-        .map(|v| v.truncate().length())
-        .fold(0.0, f32::max);
-    assert!(fastest < 5e-3, "settled: {fastest} m/s");
     let records = jostle::measure::contact_list(&s, &e.read_history().unwrap(), &physics, &[]);
     let sums = jostle::measure::spheres::SphereSums::of(&s, &records);
     let g = -f64::from(physics.params.gravity[1]);

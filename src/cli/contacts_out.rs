@@ -63,13 +63,8 @@ impl ContactsOut {
         params: &Physics,
         step: u64,
     ) -> Result<(), Error> {
-        let state = engine.read_state()?;
-        let history = engine.read_history()?;
+        let (state, history, walls) = jostle::measure::read_back(engine, params, step)?;
         let time = params.time_of_run_step(step);
-        let mut walls = params.walls.at(time);
-        if let Some(s) = engine.servos() {
-            s.apply(&mut walls);
-        }
         let records = contact_list(&state, &history, params, &walls);
         let io = |e| jostle::io::text::io_error(&self.path, e);
         match &mut self.sink {

@@ -636,10 +636,7 @@ fn sphere_columns(
         return Ok(Vec::new());
     }
     let history = engine.read_history()?;
-    let mut walls = params.walls.at(params.time_of_run_step(step));
-    if let Some(s) = engine.servos() {
-        s.apply(&mut walls);
-    }
+    let walls = jostle::measure::walls_at(engine, params, step);
     let records = jostle::measure::contact_list(state, &history, params, &walls);
     let sums = jostle::measure::spheres::SphereSums::of(state, &records);
     Ok(jostle::measure::spheres::columns(state, &sums, groups))

@@ -132,6 +132,27 @@ struct LedgerHeader {
     exchanged: f64,
 }
 
+/// The header's copy of a ledger, field by field (the two must name the
+/// same sums: `Ledger` is not serde's, the header is).
+macro_rules! ledger_fields {
+    ($($f:ident),*) => {
+        impl From<crate::sim::contact::Ledger> for LedgerHeader {
+            fn from(l: crate::sim::contact::Ledger) -> Self {
+                LedgerHeader { $($f: l.$f),* }
+            }
+        }
+
+        impl LedgerHeader {
+            fn ledger(&self) -> crate::sim::contact::Ledger {
+                crate::sim::contact::Ledger { $($f: self.$f),* }
+            }
+        }
+    };
+}
+ledger_fields!(
+    normal, tangential, friction, rolling, twisting, walls, stiffening, exchanged
+);
+
 #[derive(Serialize, Deserialize)]
 struct ListsHeader {
     stale: bool,
@@ -520,16 +541,7 @@ impl CheckpointWriter {
                 shift: s.shift.clone(),
                 speed: s.speed.clone(),
             }),
-            ledger: head.resume.ledger.map(|l| LedgerHeader {
-                normal: l.normal,
-                tangential: l.tangential,
-                friction: l.friction,
-                rolling: l.rolling,
-                twisting: l.twisting,
-                walls: l.walls,
-                stiffening: l.stiffening,
-                exchanged: l.exchanged,
-            }),
+            ledger: head.resume.ledger.map(LedgerHeader::from),
             outlets: head.resume.outlets.as_ref().map(|o| OutletsHeader {
                 every: o.every,
                 steps_done: o.steps_done,
@@ -1083,20 +1095,7 @@ impl<R: std::io::Read + std::io::Seek> CheckpointReader<R> {
             pour: self.pour()?,
             servos: self.servos()?,
             outlets: self.outlets()?,
-            ledger: self
-                .header
-                .ledger
-                .as_ref()
-                .map(|l| crate::sim::contact::Ledger {
-                    normal: l.normal,
-                    tangential: l.tangential,
-                    friction: l.friction,
-                    rolling: l.rolling,
-                    twisting: l.twisting,
-                    walls: l.walls,
-                    stiffening: l.stiffening,
-                    exchanged: l.exchanged,
-                }),
+            ledger: self.header.ledger.as_ref().map(LedgerHeader::ledger),
         })
     }
 

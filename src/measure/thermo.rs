@@ -111,13 +111,8 @@ impl Thermo {
         physics: &Physics,
         step: u64,
     ) -> Result<&ThermoRow, Error> {
-        let state = engine.read_state()?;
-        let history = engine.read_history()?;
+        let (state, history, walls) = super::read_back(engine, physics, step)?;
         let time = physics.time_of_run_step(step);
-        let mut walls = physics.walls.at(time);
-        if let Some(s) = engine.servos() {
-            s.apply(&mut walls);
-        }
         let count = census(&state, &history, physics, &walls);
         let potential = self.potential(&state, physics, step)?;
         let (mut kinetic, mut rotational, mut momentum) = (0.0, 0.0, DVec3::ZERO);

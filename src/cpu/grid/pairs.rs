@@ -220,29 +220,10 @@ impl CpuGridEngine {
                     for (k, pc) in pcs[..held].iter_mut().enumerate() {
                         let chunk_first = base + k * LIST_CHUNK;
                         let sums = (base, &mut *acc);
-                        match &pass.law {
-                            Some(law) if metered => pass.chunk_lanes::<true>(
-                                law,
-                                chunk_first,
-                                pc,
-                                sums,
-                                &mut far,
-                                &mut spent,
-                            ),
-                            Some(law) => pass.chunk_lanes::<false>(
-                                law,
-                                chunk_first,
-                                pc,
-                                sums,
-                                &mut far,
-                                &mut spent,
-                            ),
-                            None if metered => {
-                                pass.chunk::<true>(chunk_first, pc, sums, &mut far, &mut spent)
-                            }
-                            None => {
-                                pass.chunk::<false>(chunk_first, pc, sums, &mut far, &mut spent)
-                            }
+                        let out = (&mut far, &mut spent);
+                        match metered {
+                            true => pass.chunk_any::<true>(chunk_first, pc, sums, out),
+                            false => pass.chunk_any::<false>(chunk_first, pc, sums, out),
                         }
                     }
                     (far, spent)
@@ -347,6 +328,23 @@ struct Dest {
 }
 
 impl PairPass<'_> {
+    /// The pairs of chunk `pc` four at a time where the law fits
+    /// ([`PairPass::chunk_lanes`]), else one at a time
+    /// ([`PairPass::chunk`]), the books kept with `METER`.
+    #[inline(always)]
+    fn chunk_any<const METER: bool>(
+        &self,
+        first: usize,
+        pc: &mut PairChunk,
+        sums: (usize, &mut [Acc]),
+        (far, spent): (&mut Vec<(u32, Acc)>, &mut Ledger),
+    ) {
+        match &self.law {
+            Some(law) => self.chunk_lanes::<METER>(law, first, pc, sums, far, spent),
+            None => self.chunk::<METER>(first, pc, sums, far, spent),
+        }
+    }
+
     /// The pairs of the chunk of slots `first..` (`pc`), into the sums of
     /// slots `base..base + acc.len()`, b's share as a record in `far` when
     /// its slot is outside them; with `METER` each contact's spent energy
