@@ -6,6 +6,7 @@ mod contacts_out;
 mod data;
 mod info;
 mod interrupt;
+mod measure;
 mod outlet_log;
 mod output;
 mod physics;

@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use jostle::io::{Checkpoint, read_frame};
 use jostle::measure::Thermo;
+
+use super::measure::{check_columns, check_contacts, check_thermo, sphere_columns, start_thermo};
 use jostle::sim::{ParticleState, RunSummary, StepStats, Tolerance, compare_states};
 use jostle::sim::{Physics, SimParams};
 
@@ -116,15 +118,7 @@ pub fn run(a: &RunArgs, ckpt: &Checkpointing) -> Result<(), Error> {
     };
     let wall_forces = check_walls(a, &params, true)?;
     let thermo_every = check_thermo(a)?;
-    let contacts_every = match &a.contacts_out {
-        Some(_) if a.contacts_every == 0 => {
-            return Err(Error::invalid(
-                "--contacts-every 0: give the steps between samples of --contacts-out, at least 1",
-            ));
-        }
-        Some(_) => Some(a.contacts_every),
-        None => None,
-    };
+    let contacts_every = check_contacts(a)?;
     let columns = check_columns(a, &params)?;
     let mut contacts = a
         .contacts_out
@@ -583,102 +577,6 @@ pub(super) fn case_text(a: &RunArgs) -> Result<String, Error> {
         columns: (!a.columns.is_empty()).then(|| a.columns.clone()),
     };
     jostle::sim::case::Case::to_toml(&settings)
-}
-
-/// The column groups `--columns` asks for (`all`: every one), checked:
-/// known names, dem, and an output that holds columns.
-fn check_columns(a: &RunArgs, params: &Physics) -> Result<Vec<String>, Error> {
-    use jostle::measure::spheres::COLUMN_GROUPS;
-    let known: Vec<&str> = COLUMN_GROUPS.iter().map(|g| g.0).collect();
-    let mut groups = Vec::new();
-    for c in &a.columns {
-        match c.as_str() {
-            "all" => groups.extend(known.iter().map(|s| s.to_string())),
-            g if known.contains(&g) => groups.push(g.to_string()),
-            other => {
-                return Err(Error::invalid(format!(
-                    "--columns {other}: the columns are {}, or all",
-                    known.join(", ")
-                )));
-            }
-        }
-    }
-    groups.dedup();
-    if groups.is_empty() {
-        return Ok(groups);
-    }
-    if params.response() != jostle::sim::Response::Dem {
-        return Err(Error::invalid(
-            "--columns sums each sphere's contact forces: run with --response dem",
-        ));
-    }
-    let format = jostle::io::Format::for_output(&a.out.out, a.out.format)?;
-    if Output::is_state_csv(&a.out, format) {
-        return Err(Error::invalid(format!(
-            "--columns adds columns to the frames, but {} is the state CSV, whose columns are \
-             fixed: name --out .dump, .xyz, .vtp or .pvd (or give --out-format csv)",
-            a.out.out.display()
-        )));
-    }
-    Ok(groups)
-}
-
-/// The `--columns` of the frame of `state` after `step` steps (none when
-/// none are asked for): each sphere's sums over its contacts, from the
-/// engine's history.
-fn sphere_columns(
-    engine: &mut dyn jostle::engines::AnyEngine,
-    state: &ParticleState,
-    (step, params): (u64, &Physics),
-    groups: &[String],
-) -> Result<Vec<jostle::io::Attribute>, Error> {
-    if groups.is_empty() {
-        return Ok(Vec::new());
-    }
-    let history = engine.read_history()?;
-    let walls = jostle::measure::walls_at(engine, params, step);
-    let records = jostle::measure::contact_list(state, &history, params, &walls);
-    let sums = jostle::measure::spheres::SphereSums::of(state, &records);
-    Ok(jostle::measure::spheres::columns(state, &sums, groups))
-}
-
-/// The steps between rows of the time series: `--thermo`, or 100 when only
-/// `--thermo-out` is given; `None` for none.
-pub(super) fn check_thermo(a: &RunArgs) -> Result<Option<u32>, Error> {
-    match (a.thermo, &a.thermo_out) {
-        (Some(0), _) => Err(Error::invalid(
-            "--thermo 0: give the steps between rows of the time series, at least 1",
-        )),
-        (Some(k), _) => Ok(Some(k)),
-        (None, Some(p)) => {
-            drop(jostle::io::temp_beside(p)?);
-            Ok(Some(100))
-        }
-        (None, None) => Ok(None),
-    }
-}
-
-/// The time series' first row (the start, step `base`), its header
-/// printed, the energy books kept where the engine can (from `books`, a
-/// restart's, else from zero; the others' rows leave them empty).
-fn start_thermo(
-    engine: &mut dyn jostle::engines::AnyEngine,
-    params: &Physics,
-    (base, books): (u64, Option<jostle::sim::contact::Ledger>),
-    quiet: bool,
-) -> Result<Thermo, Error> {
-    if params.response() == jostle::sim::Response::Dem
-        && let Err(e) = engine.meter_energy(Some(books.unwrap_or_default()))
-    {
-        eprintln!("jostle: note: {e}");
-    }
-    let mut t = Thermo::new(params);
-    t.sample(engine, params, base)?;
-    if !quiet {
-        println!("{}", t.header());
-        println!("{}", Thermo::line(&t.rows()[0]));
-    }
-    Ok(t)
 }
 
 /// The summary's response, steps (numbered in the whole run after a

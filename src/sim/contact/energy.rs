@@ -241,7 +241,7 @@ pub fn stored(c: &Contact, p: &SimParams, k: &PairCoeffs, h: &History) -> Stored
 mod tests {
     use super::*;
     use crate::sim::contact::tests::history_params;
-    use crate::sim::contact::{pair_force_spent, sphere_contact, sphere_pair};
+    use crate::sim::contact::{pair_force_spent, sphere_pair};
 
     /// Two spheres pressed together and let go, stepped by hand with the
     /// law: what the bodies lose is what the contact stores and spends.
@@ -263,18 +263,13 @@ mod tests {
         let mut ledger = Ledger::default();
         let mut stored_now = 0.0;
         let mut held = 0.0;
+        // The two spheres' contact as they stand, and b's lever.
+        let contact = |(xa, va, wa): (Vec3, Vec3, Vec3), (xb, vb, wb): (Vec3, Vec3, Vec3)| {
+            let (a, b) = ([xa.extend(r), va.extend(m)], [xb.extend(r), vb.extend(m)]);
+            sphere_pair(a[0], a[1], wa.extend(0.0), b[0], b[1], wb.extend(0.0), p)
+        };
         for _ in 0..4000 {
-            let pos = |x: Vec3| x.extend(r);
-            let c = sphere_pair(
-                pos(xa),
-                va.extend(m),
-                wa.extend(0.0),
-                pos(xb),
-                vb.extend(m),
-                wb.extend(0.0),
-                p,
-            );
-            let (f, ta, tb) = match c {
+            let (f, ta, tb) = match contact((xa, va, wa), (xb, vb, wb)) {
                 Some((c, lb)) => {
                     let (f, ta, tb, spent) = pair_force_spent(&c, lb, p, &k, &mut h, held);
                     ledger.add(&spent, 1.0);
@@ -295,25 +290,18 @@ mod tests {
             wb += tb / i * p.dt;
             xa += va * p.dt;
             xb += vb * p.dt;
-            stored_now = match sphere_contact(
-                pos(xa),
-                va.extend(m),
-                wa.extend(0.0),
-                pos(xb),
-                vb.extend(m),
-                wb.extend(0.0),
-                p,
-            ) {
-                Some(c) => stored(&c, p, &k, &h).total(),
+            stored_now = match contact((xa, va, wa), (xb, vb, wb)) {
+                Some((c, _)) => stored(&c, p, &k, &h).total(),
                 None => 0.0,
             };
         }
         (start, energy(va, vb, wa, wb) + stored_now, ledger)
     }
 
-    #[test]
-    fn a_collision_loses_what_its_contact_spends() {
-        let base = SimParams {
+    /// A stiff hooke contact with every dashpot, friction, rolling and
+    /// twisting resistance, dt 20 µs.
+    fn every_mechanism() -> SimParams {
+        SimParams {
             stiffness: 1e4,
             damping: 5.0,
             tangential_damping: 2.0,
@@ -322,7 +310,12 @@ mod tests {
             twisting_friction: 0.1,
             dt: 2e-5,
             ..history_params()
-        };
+        }
+    }
+
+    #[test]
+    fn a_collision_loses_what_its_contact_spends() {
+        let base = every_mechanism();
         for (name, p) in [
             ("hooke, history", base),
             (
@@ -358,16 +351,7 @@ mod tests {
 
     #[test]
     fn each_mechanism_switched_off_spends_nothing() {
-        let base = SimParams {
-            stiffness: 1e4,
-            damping: 5.0,
-            tangential_damping: 2.0,
-            friction: 0.3,
-            rolling_friction: 0.1,
-            twisting_friction: 0.1,
-            dt: 2e-5,
-            ..history_params()
-        };
+        let base = every_mechanism();
         let off = [
             (
                 "normal",
